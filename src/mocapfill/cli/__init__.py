@@ -1,0 +1,1 @@
+"""The ``mocapfill`` command line."""

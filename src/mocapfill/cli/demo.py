@@ -1,0 +1,96 @@
+"""``mocapfill demo``: the main job on the shipped sample, end to end.
+
+Cuts simulated gaps (seeded) into the shipped sample take, whose truth is known, fills
+them, writes the filled C3D and a figure of one filled trajectory against the truth and
+against linear interpolation, and prints the error of each.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from ..evaluation.corruption import apply_mask, long_gap, random_gaps
+from ..evaluation.metrics import filled_fraction, rmse_per_coordinate
+from ..fill import METHODS, get_method
+from ..io import read_motion, write_motion
+
+SAMPLE = "sample_jumpturn.c3d"
+LONG_GAP_MARKERS = ("RELB", "RWRA", "RWRB")
+
+
+def sample_path() -> Path:
+    return Path(str(resources.files("mocapfill") / "data" / SAMPLE))
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("demo", help="fill simulated gaps in the shipped sample and show the error",
+                       description="Cut simulated gaps into the shipped sample take (CMU 85_02, jump turn), "
+                                   "fill them, write the filled C3D and a figure, print the errors.")
+    p.add_argument("-o", "--output-dir", default="mocapfill-demo", help="folder for the outputs (default mocapfill-demo)")
+    p.add_argument("--method", default="linear", choices=list(METHODS), help="fill method to show")
+    p.add_argument("--seed", type=int, default=0, help="seed of the simulated gaps")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    out_dir = Path(args.output_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    truth = read_motion(sample_path())
+    rng = np.random.default_rng(args.seed)
+    markers = truth.fillable
+    eligible = ~truth.missing & markers[None, :]
+    mask = random_gaps(truth.n_frames, truth.n_points, 0.10, rng, eligible=eligible)
+    long_idx = truth.index_of(LONG_GAP_MARKERS)
+    start = truth.n_frames // 2 - int(truth.rate // 2)
+    mask |= long_gap(truth.n_frames, truth.n_points, long_idx, start, int(truth.rate)) & eligible
+    corrupted = truth.with_positions(apply_mask(truth.positions, mask))
+
+    result = get_method(args.method).fit_transform(corrupted)
+    baseline = get_method("linear").fit_transform(corrupted)
+    filled_path = out_dir / "filled.c3d"
+    write_motion(result.motion, filled_path, force=True, inputs=(sample_path(),))
+
+    scale = truth.scale_to_mm()
+    t_mm, f_mm, b_mm = truth.positions * scale, result.motion.positions * scale, baseline.motion.positions * scale
+    long_mask = long_gap(truth.n_frames, truth.n_points, long_idx, start, int(truth.rate)) & eligible
+    short_mask = mask & ~long_mask
+    figure = out_dir / "trajectory.png"
+    plot_trajectory(truth, corrupted, result.motion, baseline.motion, long_idx[-1], figure, args.method)
+
+    print(f"sample: {sample_path().name} ({truth.n_frames} frames, {truth.n_points} markers, {truth.rate:g} Hz)")
+    print(f"simulated gaps (seed {args.seed}): {int(mask.sum())} samples removed = "
+          f"{100 * mask.sum() / eligible.sum():.1f} %: random N(10, 5)-frame gaps over 10 % of samples, "
+          f"plus 1 s of {', '.join(LONG_GAP_MARKERS)}")
+    print(f"{'':24}{'short gaps':>14}{'1 s gap':>12}{'all':>10}   filled")
+    for name, est in ((args.method, f_mm), ("linear interpolation", b_mm)):
+        print(f"  {name:<22}{rmse_per_coordinate(t_mm, est, short_mask):>11.2f} cm"
+              f"{rmse_per_coordinate(t_mm, est, long_mask):>9.2f} cm{rmse_per_coordinate(t_mm, est, mask):>7.2f} cm"
+              f"   {100 * filled_fraction(est, mask):5.1f} %")
+    print("  (RMSE per coordinate over the removed samples that were filled)")
+    print(f"wrote {filled_path} and {figure}")
+    return 0
+
+
+def plot_trajectory(truth, corrupted, filled, baseline, point: int, path: Path, method: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = np.arange(truth.n_frames) / truth.rate
+    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    for k, ax in enumerate(axes):
+        ax.plot(t, truth.positions[:, point, k], color="0.6", lw=3, label="truth")
+        ax.plot(t, baseline.positions[:, point, k], color="tab:orange", lw=1.2, ls="--", label="linear interpolation")
+        ax.plot(t, filled.positions[:, point, k], color="tab:blue", lw=1.2, label=f"{method} fill")
+        ax.plot(t, corrupted.positions[:, point, k], color="k", lw=1.2, label="observed")
+        ax.set_ylabel(f"{'XYZ'[k]} ({truth.units})")
+    axes[0].legend(loc="upper right", fontsize=8, ncol=4)
+    axes[0].set_title(f"{truth.labels[point]}: gaps filled by {method} vs linear interpolation")
+    axes[-1].set_xlabel("time (s)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,83 @@
+"""``mocapfill fill IN -o OUT``: fill the gaps of a take and write it."""
+
+from __future__ import annotations
+
+from collections import Counter
+
+from ..fill import METHODS, FillResult, get_method
+from ..io import read_motion, write_motion
+from ..io.atomic import check_output_path
+
+
+def add_parser(sub) -> None:
+    methods = "\n".join(f"  {name:<8} {cls.summary}" for name, cls in METHODS.items())
+    p = sub.add_parser(
+        "fill", help="fill the gaps of a take and write the result",
+        description="Fill missing samples and write the format OUTPUT's suffix names (.c3d, .trc, .csv). "
+                    "Observed samples and everything else in a C3D input are kept as they were.",
+        epilog="methods:\n" + methods,
+        formatter_class=__import__("argparse").RawDescriptionHelpFormatter,
+    )
+    p.add_argument("input", help="C3D, TRC, CSV, BVH or AMC file")
+    p.add_argument("-o", "--output", required=True, help="output file (.c3d, .trc or .csv)")
+    p.add_argument("--method", default="linear", choices=list(METHODS), help="fill method (default linear)")
+    p.add_argument("--max-gap", type=float, metavar="SECONDS", help="leave gaps longer than this unfilled")
+    p.add_argument("--edges", choices=["leave", "hold"], default="leave",
+                   help="gaps at the take's start or end: leave them (default) or hold the nearest sample")
+    p.add_argument("--force", action="store_true", help="overwrite OUTPUT if it exists")
+    p.add_argument("--skeleton", metavar="ASF", help="ASF skeleton for an AMC input")
+    p.add_argument("--units", choices=["mm", "cm", "m", "in"], help="length unit of a BVH input (default cm)")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from pathlib import Path
+
+    from .main import UsageError
+
+    if args.max_gap is not None and not args.max_gap > 0:
+        raise UsageError("--max-gap must be a positive number of seconds")
+    check_output_path(Path(args.output), (Path(args.input),), args.force)  # fail before the work
+    motion = read_motion(args.input, skeleton=args.skeleton, units=args.units)
+    params = {"max_gap": args.max_gap}
+    if args.method == "linear":
+        params["edges"] = args.edges
+    result = get_method(args.method, **params).fit_transform(motion)
+    notes = write_motion(result.motion, args.output, force=args.force, inputs=(args.input,))
+    if not args.quiet:
+        print(summarise(result, args.input, args.output))
+        for note in notes:
+            print(f"  note: {note}")
+    return 0
+
+
+def summarise(result: FillResult, source: str, output: str) -> str:
+    m = result.motion
+    n_gaps_filled = 0
+    points = set()
+    from ..gaps import runs
+
+    for p in range(m.n_points):
+        r = runs(result.filled[:, p])
+        n_gaps_filled += len(r)
+        if r:
+            points.add(p)
+    lines = [f"{source} -> {output}: {result.method} filled {result.n_filled} samples in {n_gaps_filled} gaps "
+             f"of {len(points)} points"]
+    skipped = [p for p in range(m.n_points) if not m.fillable[p] and result.motion.missing[:, p].any()]
+    if skipped:
+        kinds = Counter(m.kinds[p] for p in skipped)
+        lines.append(f"  not filled: {len(skipped)} points with gaps that are not markers ("
+                     + ", ".join(f"{n} {k}" for k, n in kinds.items()) + ")")
+    if result.left:
+        by_reason = Counter(lg.reason for lg in result.left)
+        lines.append(f"  left {len(result.left)} gaps unfilled: "
+                     + "; ".join(f"{n} {reason}" for reason, n in by_reason.items()))
+        for lg in result.left[:10]:
+            g = lg.gap
+            lines.append(f"    {m.labels[g.point]}: frames {m.first_frame + g.start}-{m.first_frame + g.stop - 1} "
+                         f"({g.length} frames, {g.length / m.rate:.2f} s): {lg.reason}")
+        if len(result.left) > 10:
+            lines.append(f"    ... and {len(result.left) - 10} more")
+    return "\n".join(lines)

@@ -1,0 +1,63 @@
+"""Entry point: parse the command line, run one command, turn failures into one line.
+
+Exit codes: 0 success, 2 bad input (a file that cannot be read or written, a bad option),
+1 an internal error (set MOCAPFILL_DEBUG=1 for the traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+
+from .. import __version__
+from ..io import MotionFileError
+from . import demo, fill, info
+
+COMMANDS = (demo, info, fill)
+
+
+class UsageError(Exception):
+    """A bad combination of options, reported like argparse's own errors."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="mocapfill",
+        description="Reconstruct missing markers in motion capture (C3D, TRC, CSV; BVH and ASF/AMC in).",
+    )
+    parser.add_argument("--version", action="version", version=f"mocapfill {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for module in COMMANDS:
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    if hasattr(signal, "SIGPIPE"):  # `mocapfill info x | head` ends quietly, as other tools do
+        signal.signal(signal.SIGPIPE, signal.SIG_DFL)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.run(args) or 0)
+    except MotionFileError as exc:
+        print(f"mocapfill: error: {exc}", file=sys.stderr)
+        return 2
+    except UsageError as exc:
+        print(f"mocapfill {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("mocapfill: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # noqa: BLE001 - the promise is one line, never a traceback
+        if os.environ.get("MOCAPFILL_DEBUG"):
+            raise
+        print(f"mocapfill: internal error: {type(exc).__name__}: {exc} (MOCAPFILL_DEBUG=1 shows details)",
+              file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Simulated gaps and error metrics, shared by the demo, evaluation and training."""

@@ -1,0 +1,65 @@
+"""Simulated gaps cut into complete takes, as in Section 6 of the paper.
+
+Every generator returns a (frames, points) bool mask of samples to remove and takes a
+``numpy.random.Generator``, so that every experiment is repeatable from its seed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def random_gaps(
+    n_frames: int,
+    n_points: int,
+    rate: float,
+    rng: np.random.Generator,
+    mean_length: float = 10.0,
+    sd_length: float = 5.0,
+    eligible: np.ndarray | None = None,
+) -> np.ndarray:
+    """Gaps of random markers and start frames, lengths drawn from N(mean, sd) (at least one
+    frame), until ``rate`` of the eligible samples are missing (Section 6.1: 10, 20, 30 %).
+
+    ``eligible`` (frames, points) limits the gaps to samples that may be removed (observed
+    samples of markers); overlapping draws merge, and the last gap is cut so the missing
+    fraction lands on ``rate`` (to one sample).
+    """
+    if not 0.0 <= rate < 1.0:
+        raise ValueError("rate must be in [0, 1)")
+    ok = np.ones((n_frames, n_points), bool) if eligible is None else np.asarray(eligible, bool)
+    target = int(round(rate * ok.sum()))
+    mask = np.zeros((n_frames, n_points), bool)
+    cols = np.flatnonzero(ok.any(axis=0))
+    if target == 0 or cols.size == 0 or n_frames == 0:
+        return mask
+    count = 0
+    for _ in range(100 * target + 1000):
+        p = int(rng.choice(cols))
+        length = max(1, int(round(rng.normal(mean_length, sd_length))))
+        start = int(rng.integers(-length + 1, n_frames))
+        a, b = max(0, start), min(n_frames, start + length)
+        new = ok[a:b, p] & ~mask[a:b, p]
+        idx = np.flatnonzero(new) + a
+        if idx.size == 0:
+            continue
+        idx = idx[: target - count]
+        mask[idx, p] = True
+        count += idx.size
+        if count >= target:
+            break
+    return mask
+
+
+def long_gap(n_frames: int, n_points: int, points: np.ndarray | list[int], start: int, length: int) -> np.ndarray:
+    """The same markers missing for ``length`` frames from ``start`` (Section 6.3)."""
+    mask = np.zeros((n_frames, n_points), bool)
+    mask[max(0, start):min(n_frames, start + length), list(points)] = True
+    return mask
+
+
+def apply_mask(positions: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """A copy of ``positions`` with the samples of ``mask`` set missing."""
+    out = np.array(positions, dtype=np.float64, copy=True)
+    out[mask] = np.nan
+    return out

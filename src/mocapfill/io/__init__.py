@@ -1,0 +1,102 @@
+"""Motion files in and out: one reader per format, chosen by the file's suffix.
+
+``read_motion`` and ``write_motion`` are the only entry points the rest of mocapfill uses.
+Every failure is a :class:`MotionFileError` naming the file and the problem in one line.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Callable
+
+from ..motion import Motion
+from .atomic import atomic_path, check_output_path
+from .errors import MotionFileError
+
+READ_SUFFIXES = (".c3d", ".trc", ".csv", ".bvh", ".amc")
+WRITE_SUFFIXES = (".c3d", ".trc", ".csv")
+
+
+def _reader(suffix: str) -> Callable[..., Motion]:
+    if suffix == ".c3d":
+        from .c3d import read_c3d as reader
+    elif suffix == ".trc":
+        from .trc import read_trc as reader
+    elif suffix == ".csv":
+        from .csvfile import read_csv as reader
+    elif suffix == ".bvh":
+        from .bvh import read_bvh as reader
+    elif suffix == ".amc":
+        from .asfamc import read_amc as reader
+    else:
+        raise KeyError(suffix)
+    return reader
+
+
+def _writer(suffix: str):
+    if suffix == ".c3d":
+        from .c3d import write_c3d as writer
+    elif suffix == ".trc":
+        from .trc import write_trc as writer
+    elif suffix == ".csv":
+        from .csvfile import write_csv as writer
+    else:
+        raise KeyError(suffix)
+    return writer
+
+
+def read_motion(path: str | os.PathLike[str], **options) -> Motion:
+    """Read a C3D, TRC, CSV, BVH or AMC file (``skeleton=`` names an AMC's ASF file).
+
+    Options a format does not take are ignored, so callers can pass the same ones to all.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in READ_SUFFIXES:
+        raise MotionFileError(path, f"unknown file type {path.suffix or '(no suffix)'!r}; "
+                                    f"mocapfill reads {', '.join(READ_SUFFIXES)}")
+    if not path.exists():
+        raise MotionFileError(path, "no such file")
+    if path.is_dir():
+        raise MotionFileError(path, "is a directory, not a motion file")
+    accepted = {".bvh": ("units",), ".amc": ("skeleton", "rate")}.get(suffix, ())
+    kwargs = {k: v for k, v in options.items() if k in accepted and v is not None}
+    try:
+        return _reader(suffix)(path, **kwargs)
+    except MotionFileError:
+        raise
+    except (OSError, ValueError, IndexError, KeyError, TypeError, OverflowError, MemoryError) as exc:
+        raise MotionFileError(path, f"cannot read {suffix[1:].upper()} file ({type(exc).__name__}: {exc})") from None
+
+
+def write_motion(motion: Motion, path: str | os.PathLike[str], force: bool = False,
+                 inputs: tuple[str | os.PathLike[str], ...] = ()) -> list[str]:
+    """Write ``motion`` atomically in the format ``path``'s suffix names.
+
+    Refuses to overwrite an existing file without ``force`` and never writes over an input.
+    Returns notes about anything that could not be kept exactly (empty when all was kept).
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in WRITE_SUFFIXES:
+        raise MotionFileError(path, f"cannot write {path.suffix or '(no suffix)'!r} files; "
+                                    f"mocapfill writes {', '.join(WRITE_SUFFIXES)}")
+    check_output_path(path, tuple(Path(p) for p in inputs), force)
+    notes: list[str] = []
+    if motion.source is not None and suffix != f".{motion.info.get('format', '')}":
+        fmt = motion.info.get("format", "?").upper()
+        if fmt == "C3D":
+            notes.append("C3D analog channels, events and parameters have no place in "
+                         f"{suffix[1:].upper()} and are not written")
+    try:
+        with atomic_path(path) as tmp:
+            notes += _writer(suffix)(motion, tmp, path)
+    except MotionFileError:
+        raise
+    except OSError as exc:
+        raise MotionFileError(path, f"cannot write ({exc.strerror or exc})") from None
+    return notes
+
+
+__all__ = ["MotionFileError", "read_motion", "write_motion", "READ_SUFFIXES", "WRITE_SUFFIXES"]

@@ -1,0 +1,258 @@
+"""Acclaim ASF (skeleton) and AMC (motion), read as one 3D point per joint.
+
+Points: ``root`` and, for every bone, the bone's distal end (``lfemur`` is the knee), which
+is where the next bone starts. Conventions, as in the CMU database and its viewer:
+each bone's local frame C comes from its ``axis`` angles applied in the given order about
+fixed axes; per frame, a bone's rotation is C · Rz·Ry·Rx(dof angles) · C⁻¹, composed
+down the hierarchy; bone vectors are ``direction · length``. Lengths and the root
+translation are in ASF units; ``:units length L`` means one ASF unit is 1/L inches (CMU:
+L = 0.45), so points are returned in millimetres.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..motion import Motion
+from ..skeleton import euler_matrix
+from .errors import MotionFileError
+from .text import read_text_lines
+
+CMU_RATE = 120.0
+
+
+@dataclass
+class Bone:
+    name: str
+    direction: np.ndarray
+    length: float
+    axis: np.ndarray
+    axis_order: str
+    dof: list[str] = field(default_factory=list)
+    parent: str = "root"
+
+
+@dataclass
+class Skeleton:
+    bones: dict[str, Bone]
+    order: list[str]  # bones, parents before children
+    root_order: list[str]
+    root_axis: str
+    root_position: np.ndarray
+    root_orientation: np.ndarray
+    length_unit: float  # ':units length', ASF units per inch inverse
+    angle_unit: str
+
+
+def read_asf(path: str | os.PathLike[str]) -> Skeleton:
+    path = Path(path)
+    lines = read_text_lines(path)
+    bones: dict[str, Bone] = {}
+    length_unit = 1.0
+    angle_unit = "deg"
+    root_order = ["TX", "TY", "TZ", "RX", "RY", "RZ"]
+    root_axis = "XYZ"
+    root_position = np.zeros(3)
+    root_orientation = np.zeros(3)
+    section = ""
+    current: dict | None = None
+    hierarchy: list[tuple[str, list[str]]] = []
+    seen_header = False
+    try:
+        for raw in lines:
+            line = raw.split("#", 1)[0].strip()
+            if not line:
+                continue
+            if line.startswith(":"):
+                seen_header = True
+                parts = line.split()
+                section = parts[0][1:].lower()
+                continue
+            words = line.split()
+            key = words[0].lower()
+            if section == "units":
+                if key == "length":
+                    length_unit = float(words[1])
+                elif key == "angle":
+                    angle_unit = words[1].lower()
+            elif section == "root":
+                if key == "order":
+                    root_order = [w.upper() for w in words[1:]]
+                elif key == "axis":
+                    root_axis = words[1].upper()
+                elif key == "position":
+                    root_position = np.array([float(x) for x in words[1:4]])
+                elif key == "orientation":
+                    root_orientation = np.array([float(x) for x in words[1:4]])
+            elif section == "bonedata":
+                if key == "begin":
+                    current = {"dof": []}
+                elif key == "end":
+                    if current is None or "name" not in current:
+                        raise ValueError("bone without a name")
+                    bones[current["name"]] = Bone(
+                        name=current["name"],
+                        direction=np.asarray(current.get("direction", np.zeros(3))),
+                        length=float(current.get("length", 0.0)),
+                        axis=np.asarray(current.get("axis", np.zeros(3))),
+                        axis_order=current.get("axis_order", "XYZ"),
+                        dof=current["dof"],
+                    )
+                    current = None
+                elif current is not None:
+                    if key == "name":
+                        current["name"] = words[1]
+                    elif key == "direction":
+                        current["direction"] = np.array([float(x) for x in words[1:4]])
+                    elif key == "length":
+                        current["length"] = float(words[1])
+                    elif key == "axis":
+                        current["axis"] = np.array([float(x) for x in words[1:4]])
+                        current["axis_order"] = words[4].upper() if len(words) > 4 else "XYZ"
+                    elif key == "dof":
+                        current["dof"] = [w.lower() for w in words[1:]]
+            elif section == "hierarchy":
+                if key in ("begin", "end"):
+                    continue
+                hierarchy.append((words[0], words[1:]))
+    except (ValueError, IndexError) as exc:
+        raise MotionFileError(path, f"malformed ASF ({exc})") from None
+    if not seen_header or not bones:
+        raise MotionFileError(path, "not an ASF skeleton (no :bonedata)")
+    for parent, children in hierarchy:
+        for child in children:
+            if child not in bones:
+                raise MotionFileError(path, f"ASF hierarchy names unknown bone {child!r}")
+            bones[child].parent = parent
+    order: list[str] = []
+    frontier = ["root"]
+    while frontier:
+        p = frontier.pop(0)
+        kids = [b for b in bones.values() if b.parent == p and b.name not in order]
+        for b in kids:
+            order.append(b.name)
+            frontier.append(b.name)
+    missing = [b for b in bones if b not in order]
+    if missing:
+        raise MotionFileError(path, f"ASF bones not connected to the root: {', '.join(missing)}")
+    return Skeleton(bones, order, root_order, root_axis, root_position, root_orientation, length_unit, angle_unit)
+
+
+def _acclaim_matrix(angles_deg: np.ndarray, order: str) -> np.ndarray:
+    """Rotation about fixed axes, the first of ``order`` applied first."""
+    return euler_matrix(angles_deg[..., ::-1], order[::-1])
+
+
+def read_amc_frames(path: Path, skeleton: Skeleton) -> dict[str, np.ndarray]:
+    lines = read_text_lines(path)
+    frames: list[dict[str, list[float]]] = []
+    current: dict[str, list[float]] | None = None
+    for raw in lines:
+        line = raw.strip()
+        if not line or line.startswith("#") or line.startswith(":"):
+            continue
+        words = line.split()
+        if len(words) == 1 and words[0].isdigit():
+            current = {}
+            frames.append(current)
+            continue
+        if current is None:
+            raise MotionFileError(path, "not an AMC file (data before the first frame number)")
+        try:
+            current[words[0]] = [float(x) for x in words[1:]]
+        except ValueError:
+            raise MotionFileError(path, f"AMC frame {len(frames)} holds a value that is not a number") from None
+    if not frames:
+        raise MotionFileError(path, "AMC file holds no frames")
+    out: dict[str, np.ndarray] = {}
+    names = ["root"] + skeleton.order
+    for name in names:
+        want = len(skeleton.root_order) if name == "root" else len(skeleton.bones[name].dof)
+        if want == 0:
+            continue
+        arr = np.full((len(frames), want), np.nan)
+        for f, fr in enumerate(frames):
+            vals = fr.get(name)
+            if vals is None:
+                if f == len(frames) - 1:
+                    raise MotionFileError(path, f"truncated AMC: last frame lacks {name!r}")
+                continue
+            if len(vals) != want:
+                raise MotionFileError(path, f"AMC frame {f + 1}: {name!r} has {len(vals)} values, ASF says {want}")
+            arr[f] = vals
+        out[name] = arr
+    return out
+
+
+def find_asf(amc: Path) -> Path | None:
+    """The skeleton for an AMC file: ``<subject>.asf`` for ``<subject>_<trial>.amc``, or the
+    only ASF in the folder."""
+    folder = amc.parent
+    stem = amc.stem
+    for cand in (stem.split("_")[0], stem.rsplit("_", 1)[0], "_".join(stem.split("_")[:2])):
+        p = folder / f"{cand}.asf"
+        if p.exists():
+            return p
+    asfs = sorted(folder.glob("*.asf"))
+    return asfs[0] if len(asfs) == 1 else None
+
+
+def read_amc(path: str | os.PathLike[str], skeleton: str | os.PathLike[str] | None = None, rate: float = CMU_RATE) -> Motion:
+    path = Path(path)
+    if skeleton is None:
+        found = find_asf(path)
+        if found is None:
+            raise MotionFileError(path, "no ASF skeleton found beside the AMC file; pass one")
+        skeleton = found
+    skel = read_asf(skeleton)
+    data = read_amc_frames(path, skel)
+    to_mm = 25.4 / skel.length_unit
+    n_frames = next(iter(data.values())).shape[0]
+    deg = skel.angle_unit.startswith("deg")
+
+    def angles(v: np.ndarray) -> np.ndarray:
+        return v if deg else np.rad2deg(v)
+
+    root_vals = data.get("root", np.zeros((n_frames, 6)))
+    trans = np.zeros((n_frames, 3))
+    rot = np.zeros((n_frames, 3))
+    for k, ch in enumerate(skel.root_order):
+        axis = "XYZ".index(ch[1])
+        if ch.startswith("T"):
+            trans[:, axis] = root_vals[:, k]
+        else:
+            rot[:, axis] = root_vals[:, k]
+    root_c = _acclaim_matrix(skel.root_orientation, skel.root_axis)
+    root_rot_order = "".join(ch[1] for ch in skel.root_order if ch.startswith("R")) or "XYZ"
+    root_m = _acclaim_matrix(angles(np.stack([rot[:, "XYZ".index(a)] for a in root_rot_order], axis=1)), root_rot_order)
+    global_rot = {"root": root_c @ root_m @ root_c.T}
+    global_pos = {"root": (trans + skel.root_position) * to_mm}
+    for name in skel.order:
+        bone = skel.bones[name]
+        c = _acclaim_matrix(bone.axis, bone.axis_order)
+        dof_angles = np.zeros((n_frames, 3))
+        if bone.dof:
+            vals = angles(data[name])
+            for k, d in enumerate(bone.dof):
+                if d in ("rx", "ry", "rz"):
+                    dof_angles[:, "xyz".index(d[1])] = vals[:, k]
+        m = _acclaim_matrix(dof_angles, "XYZ")
+        parent_rot = global_rot[bone.parent]
+        global_rot[name] = parent_rot @ c @ m @ c.T
+        vec = bone.direction * bone.length * to_mm
+        global_pos[name] = global_pos[bone.parent] + np.einsum("fij,j->fi", global_rot[name], vec)
+    names = ["root"] + skel.order
+    positions = np.stack([global_pos[n] for n in names], axis=1)
+    positions[~np.isfinite(positions).all(axis=2)] = np.nan
+    return Motion(
+        positions=positions,
+        labels=tuple(names),
+        rate=rate,
+        units="mm",
+        kinds=("joint",) * len(names),
+        info={"format": "amc", "skeleton": str(skeleton), "note": f"AMC has no frame rate; {rate:g} Hz assumed (CMU)"},
+    )

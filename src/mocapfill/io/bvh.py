@@ -1,0 +1,164 @@
+"""BVH skeletal motion, read as one 3D point per joint through forward kinematics.
+
+Each joint's position is the translation of its global transform; End Sites are not joints
+and give no point. Position channels add to the joint's OFFSET. BVH carries no length unit:
+the CMU releases in use are in centimetres, which is the default (``units=`` overrides).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..motion import Motion, normalise_units
+from ..skeleton import euler_matrix
+from .errors import MotionFileError
+from .text import read_text_lines
+
+
+@dataclass
+class BVHJoint:
+    name: str
+    parent: int
+    offset: np.ndarray
+    channels: list[str] = field(default_factory=list)
+
+
+def _tokens(path: Path, lines: list[str], start: int, stop: int) -> list[str]:
+    out: list[str] = []
+    for line in lines[start:stop]:
+        out.extend(line.replace("{", " { ").replace("}", " } ").split())
+    return out
+
+
+def parse_hierarchy(path: Path, tokens: list[str]) -> list[BVHJoint]:
+    joints: list[BVHJoint] = []
+    stack: list[int] = []
+    i = 0
+    try:
+        while i < len(tokens):
+            t = tokens[i]
+            if t in ("ROOT", "JOINT"):
+                parent = stack[-1] if stack else -1
+                joints.append(BVHJoint(tokens[i + 1], parent, np.zeros(3)))
+                i += 2
+                if tokens[i] != "{":
+                    raise ValueError("expected {")
+                stack.append(len(joints) - 1)
+                i += 1
+            elif t == "End":
+                i += 2  # "End Site"
+                if tokens[i] != "{":
+                    raise ValueError("expected {")
+                stack.append(-2)
+                i += 1
+            elif t == "OFFSET":
+                vals = np.array([float(x) for x in tokens[i + 1 : i + 4]])
+                if len(vals) != 3:
+                    raise ValueError("short OFFSET")
+                if stack and stack[-1] >= 0:
+                    joints[stack[-1]].offset = vals
+                i += 4
+            elif t == "CHANNELS":
+                n = int(tokens[i + 1])
+                chans = tokens[i + 2 : i + 2 + n]
+                if len(chans) != n:
+                    raise ValueError("short CHANNELS")
+                for c in chans:
+                    if c.lower() not in ("xposition", "yposition", "zposition", "xrotation", "yrotation", "zrotation"):
+                        raise ValueError(f"unknown channel {c}")
+                joints[stack[-1]].channels = chans
+                i += 2 + n
+            elif t == "}":
+                stack.pop()
+                i += 1
+            else:
+                raise ValueError(f"unexpected {t!r}")
+    except (IndexError, ValueError) as exc:
+        raise MotionFileError(path, f"malformed BVH HIERARCHY ({exc})") from None
+    if stack:
+        raise MotionFileError(path, "malformed BVH HIERARCHY (unbalanced braces)")
+    if not joints:
+        raise MotionFileError(path, "BVH HIERARCHY defines no joint")
+    return joints
+
+
+def forward_kinematics(joints: list[BVHJoint], values: np.ndarray) -> np.ndarray:
+    """Joint positions (frames, joints, 3) from channel values (frames, channels)."""
+    n_frames = values.shape[0]
+    rot = np.empty((len(joints), n_frames, 3, 3))
+    pos = np.empty((len(joints), n_frames, 3))
+    col = 0
+    for j, joint in enumerate(joints):
+        trans = np.broadcast_to(joint.offset, (n_frames, 3)).copy()
+        rot_axes = ""
+        rot_cols = []
+        for c in joint.channels:
+            axis = c[0].upper()
+            if c.lower().endswith("position"):
+                trans[:, "XYZ".index(axis)] += values[:, col]
+            else:
+                rot_axes += axis
+                rot_cols.append(col)
+            col += 1
+        local = euler_matrix(values[:, rot_cols], rot_axes) if rot_axes else np.broadcast_to(np.eye(3), (n_frames, 3, 3))
+        if joint.parent < 0:
+            rot[j] = local
+            pos[j] = trans
+        else:
+            p = joint.parent
+            rot[j] = rot[p] @ local
+            pos[j] = pos[p] + np.einsum("fij,fj->fi", rot[p], trans)
+    return np.transpose(pos, (1, 0, 2))
+
+
+def _rate_from_frame_time(frame_time: float) -> float:
+    """BVH stores 1/120 as 0.0083333: give 120, not 120.0005."""
+    rate = 1.0 / frame_time
+    return float(round(rate)) if abs(rate - round(rate)) < 0.01 else rate
+
+
+def read_bvh(path: str | os.PathLike[str], units: str = "cm") -> Motion:
+    path = Path(path)
+    lines = read_text_lines(path)
+    if not lines or lines[0].strip() != "HIERARCHY":
+        raise MotionFileError(path, "not a BVH file (no HIERARCHY line)")
+    try:
+        motion_at = next(i for i, line in enumerate(lines) if line.strip() == "MOTION")
+    except StopIteration:
+        raise MotionFileError(path, "truncated BVH: no MOTION section") from None
+    joints = parse_hierarchy(path, _tokens(path, lines, 1, motion_at))
+    try:
+        n_frames = int(lines[motion_at + 1].split(":")[1])
+        frame_time = float(lines[motion_at + 2].split(":")[1])
+    except (IndexError, ValueError):
+        raise MotionFileError(path, "malformed BVH MOTION header (Frames / Frame Time)") from None
+    if not np.isfinite(frame_time) or frame_time <= 0:
+        raise MotionFileError(path, f"BVH Frame Time {frame_time} is not positive")
+    n_channels = sum(len(j.channels) for j in joints)
+    rows = [line.split() for line in lines[motion_at + 3 :] if line.strip()]
+    if len(rows) < n_frames:
+        raise MotionFileError(path, f"truncated BVH: {len(rows)} of {n_frames} frames present")
+    rows = rows[:n_frames]
+    try:
+        values = np.array([[float(x) for x in r] for r in rows], dtype=np.float64) if rows else np.zeros((0, n_channels))
+    except ValueError:
+        raise MotionFileError(path, "BVH motion data holds a value that is not a number") from None
+    if values.ndim != 2 or values.shape[1] != n_channels:
+        raise MotionFileError(path, f"BVH frames do not hold {n_channels} channel values each")
+    positions = forward_kinematics(joints, values)
+    positions[~np.isfinite(positions).all(axis=2)] = np.nan
+    u = normalise_units(units)
+    if u is None:
+        raise MotionFileError(path, f"unknown units {units!r}")
+    return Motion(
+        positions=positions,
+        labels=tuple(j.name for j in joints),
+        rate=_rate_from_frame_time(frame_time),
+        units=u,
+        kinds=("joint",) * len(joints),
+        info={"format": "bvh", "note": f"BVH has no length unit; read as {u}"},
+    )

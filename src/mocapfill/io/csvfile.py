@@ -1,0 +1,151 @@
+"""CSV marker tables.
+
+Read: an optional ``# units=mm rate=120`` comment line; a header row whose coordinate
+columns are named ``<label>_X``, ``<label>_Y``, ``<label>_Z`` (also ``:X`` or `` X``), with
+optional ``frame`` and ``time`` columns; or no header at all, 3·n numeric columns (labels
+M1..Mn). Empty, ``NaN`` or non-numeric cells are missing. The frame rate comes from the
+comment, else from the time column, else is assumed to be 120 Hz (CMU's rate) and reported
+as assumed. Write: the comment line, ``frame,time,<label>_X,...`` and one row per frame
+(a point without a label is written as ``*<index>``).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import re
+from pathlib import Path
+
+import numpy as np
+
+from ..motion import Motion, normalise_units
+from .errors import MotionFileError
+from .text import format_number, format_row, parse_float, read_text_lines
+
+DEFAULT_RATE = 120.0
+_AXIS = re.compile(r"^(?P<label>.*?)[ _:.\-]?(?P<axis>[XYZxyz])$")
+
+
+def _parse_comment(line: str) -> dict[str, str]:
+    return dict(re.findall(r"(\w+)\s*=\s*([^\s,;]+)", line))
+
+
+def read_csv(path: str | os.PathLike[str]) -> Motion:
+    path = Path(path)
+    lines = read_text_lines(path)
+    meta: dict[str, str] = {}
+    body = []
+    for line in lines:
+        if line.lstrip().startswith("#"):
+            meta.update(_parse_comment(line.lstrip()[1:]))
+        elif line.strip():
+            body.append(line)
+    if not body:
+        raise MotionFileError(path, "CSV file holds no rows")
+    dialect_delim = ";" if body[0].count(";") > body[0].count(",") else ","
+    rows = list(csv.reader(io.StringIO("\n".join(body)), delimiter=dialect_delim))
+    first = [c.strip() for c in rows[0]]
+    while first and first[-1] == "":
+        first.pop()
+    numeric_header = all(c == "" or _is_number(c) for c in first)
+    if numeric_header:
+        n_cols = len(first)
+        if n_cols == 0 or n_cols % 3:
+            raise MotionFileError(path, f"headerless CSV needs 3 columns per marker, found {n_cols}")
+        labels = [f"M{i + 1}" for i in range(n_cols // 3)]
+        coord_cols = list(range(n_cols))
+        time_col = None
+        data_rows = rows
+    else:
+        labels, coord_cols, time_col = _columns_from_header(path, first)
+        data_rows = rows[1:]
+    n = len(labels)
+    values = np.full((len(data_rows), 3 * n), np.nan)
+    times = []
+    for r, row in enumerate(data_rows):
+        for j, c in enumerate(coord_cols):
+            if c < len(row):
+                values[r, j] = parse_float(row[c])
+        if time_col is not None and time_col < len(row):
+            times.append(parse_float(row[time_col]))
+    pos = values.reshape(len(data_rows), n, 3)
+    pos[~np.isfinite(pos).all(axis=2)] = np.nan
+    info: dict = {"format": "csv"}
+    rate = _rate(meta, times)
+    if rate is None:
+        rate = DEFAULT_RATE
+        info["note"] = f"no frame rate in the file; assumed {DEFAULT_RATE:g} Hz"
+    units = normalise_units(meta.get("units", "mm"))
+    if units is None:
+        info["note"] = f"units {meta.get('units')!r} unknown; assumed mm"
+        units = "mm"
+    return Motion(positions=pos, labels=tuple(labels), rate=rate, units=units, info=info)
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+        return True
+    except ValueError:
+        return text.lower() in ("nan", "inf", "-inf")
+
+
+def _columns_from_header(path: Path, header: list[str]) -> tuple[list[str], list[int], int | None]:
+    labels: list[str] = []
+    cols: list[int] = []
+    time_col = None
+    pending: dict[str, dict[str, int]] = {}
+    order: list[str] = []
+    for j, name in enumerate(header):
+        low = name.lower()
+        if low in ("frame", "frame#", "frames", "index", ""):
+            continue
+        if low in ("time", "t", "time (s)", "time_s", "seconds"):
+            time_col = j
+            continue
+        m = _AXIS.match(name)
+        if not m or not m.group("label"):
+            raise MotionFileError(path, f"CSV column {name!r} is not <label>_X/_Y/_Z, frame or time")
+        lab = m.group("label")
+        if lab not in pending:
+            pending[lab] = {}
+            order.append(lab)
+        pending[lab][m.group("axis").upper()] = j
+    for lab in order:
+        axes = pending[lab]
+        if set(axes) != {"X", "Y", "Z"}:
+            raise MotionFileError(path, f"CSV marker {lab!r} lacks a coordinate column ({''.join(sorted(axes))} only)")
+        labels.append(lab)
+        cols.extend(axes[a] for a in "XYZ")
+    if not labels:
+        raise MotionFileError(path, "CSV header names no marker coordinate columns")
+    return labels, cols, time_col
+
+
+def _rate(meta: dict[str, str], times: list[float]) -> float | None:
+    if "rate" in meta:
+        try:
+            r = float(meta["rate"])
+            if np.isfinite(r) and r > 0:
+                return r
+        except ValueError:
+            pass
+    t = np.asarray(times, dtype=float)
+    t = t[np.isfinite(t)]
+    if t.size >= 2:
+        step = np.median(np.diff(t))
+        if step > 0:
+            return float(round(1.0 / step, 6))
+    return None
+
+
+def write_csv(motion: Motion, target: Path, final: Path) -> list[str]:
+    with open(target, "w", newline="", encoding="utf-8") as fh:
+        fh.write(f"# units={motion.units} rate={format_number(motion.rate)}\n")
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(["frame", "time"] + [f"{lab or f'*{i}'}_{a}" for i, lab in enumerate(motion.labels) for a in "XYZ"])
+        flat = motion.positions.reshape(motion.n_frames, -1)
+        for f in range(motion.n_frames):
+            w.writerow([motion.first_frame + f, format_number(round(f / motion.rate, 9))] + format_row(flat[f]))
+    return []

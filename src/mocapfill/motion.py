@@ -1,0 +1,192 @@
+"""The one in-memory motion type that every module of mocapfill speaks.
+
+A :class:`Motion` is a take: point positions over time with NaN where a sample is missing.
+It keeps positions in the units of the file they came from so that observed samples can be
+written back bit for bit; methods that need metric scale ask for :meth:`Motion.scale_to_mm`.
+Anything of the source file that must survive a write-back (parameters, analog channels,
+events, residuals) lives in ``source``, an opaque object owned by the reader of that format.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+
+#: Kinds of point a file may hold. Only ``marker`` points are gap-filled: ``unlabelled``
+#: points are unidentified trajectories, and the biomechanical outputs (angles, forces,
+#: moments, powers) that Vicon stores as C3D points are not marker positions at all.
+POINT_KINDS = ("marker", "unlabelled", "joint", "angle", "force", "moment", "power")
+FILLABLE_KINDS = ("marker", "joint")
+
+#: Millimetres per unit, for the length units motion files use.
+MM_PER_UNIT = {"mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.4}
+
+
+def normalise_units(text: str | None) -> str | None:
+    """Map a file's unit string (``'mm'``, ``'Meters'``, ``'mete'``, ...) to a key of MM_PER_UNIT.
+
+    Returns None when the string names no length unit we know, so that callers can say so.
+    """
+    if text is None:
+        return None
+    t = str(text).strip().lower().rstrip(".")
+    if t in ("mm", "millimeter", "millimeters", "millimetre", "millimetres"):
+        return "mm"
+    if t in ("cm", "centimeter", "centimeters", "centimetre", "centimetres"):
+        return "cm"
+    if t in ("m", "meter", "meters", "metre", "metres") or (len(t) >= 3 and "meters".startswith(t)):
+        return "m"
+    if t in ("in", "inch", "inches"):
+        return "in"
+    return None
+
+
+def marker_name(label: str) -> str:
+    """The marker name of a label, without a subject prefix: ``'Male:LSHO'`` gives ``'LSHO'``.
+
+    Vicon and others prefix labels with the subject's name; models and users match markers
+    by name, so matching ignores the prefix while files keep it.
+    """
+    return label.rsplit(":", 1)[-1].strip()
+
+
+def is_unlabelled(label: str) -> bool:
+    """Whether a label marks an unidentified trajectory (``*12``, ``''``, ``'*'``)."""
+    name = marker_name(label)
+    return name == "" or name.startswith("*")
+
+
+@dataclass(frozen=True)
+class Motion:
+    """A motion-capture take.
+
+    positions: (frames, points, 3) float64, NaN for a missing sample (all three coordinates
+        of a point are missing together).
+    labels: one label per point, exactly as in the file (subject prefix kept).
+    rate: frames per second.
+    units: length unit of ``positions`` (a key of MM_PER_UNIT).
+    kinds: one of POINT_KINDS per point.
+    first_frame: number of the first frame in the source file (C3D and TRC count from 1 or
+        from the capture's start), so that reports can name frames the way other tools do.
+    source: what the reader of the source format needs to write the rest of the file back.
+    info: free-form facts about the source (format, notes such as an assumed rate).
+    """
+
+    positions: np.ndarray
+    labels: tuple[str, ...]
+    rate: float
+    units: str = "mm"
+    kinds: tuple[str, ...] = ()
+    first_frame: int = 1
+    source: Any = field(default=None, compare=False, repr=False)
+    info: Mapping[str, Any] = field(default_factory=dict, compare=False)
+
+    def __post_init__(self) -> None:
+        pos = np.asarray(self.positions, dtype=np.float64)
+        if pos.ndim != 3 or pos.shape[2] != 3:
+            raise ValueError(f"positions must be (frames, points, 3), got {pos.shape}")
+        object.__setattr__(self, "positions", pos)
+        object.__setattr__(self, "labels", tuple(str(x) for x in self.labels))
+        if len(self.labels) != pos.shape[1]:
+            raise ValueError(f"{len(self.labels)} labels for {pos.shape[1]} points")
+        kinds = tuple(self.kinds) or tuple(
+            "unlabelled" if is_unlabelled(lab) else "marker" for lab in self.labels
+        )
+        if len(kinds) != pos.shape[1] or any(k not in POINT_KINDS for k in kinds):
+            raise ValueError(f"kinds must give one of {POINT_KINDS} per point")
+        object.__setattr__(self, "kinds", kinds)
+        if self.units not in MM_PER_UNIT:
+            raise ValueError(f"unknown units {self.units!r}")
+        if not (np.isfinite(self.rate) and self.rate > 0):
+            raise ValueError(f"frame rate must be positive, got {self.rate}")
+
+    # --- shape -------------------------------------------------------------------------
+    @property
+    def n_frames(self) -> int:
+        return self.positions.shape[0]
+
+    @property
+    def n_points(self) -> int:
+        return self.positions.shape[1]
+
+    @property
+    def duration(self) -> float:
+        """Seconds from the first to the last frame's end (frames / rate)."""
+        return self.n_frames / self.rate
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Marker names without subject prefixes, for matching."""
+        return tuple(marker_name(lab) for lab in self.labels)
+
+    # --- missing data ------------------------------------------------------------------
+    @property
+    def missing(self) -> np.ndarray:
+        """(frames, points) bool: True where a sample is missing."""
+        return np.isnan(self.positions).any(axis=2)
+
+    @property
+    def fillable(self) -> np.ndarray:
+        """(points,) bool: points whose gaps fill methods may fill."""
+        return np.array([k in FILLABLE_KINDS for k in self.kinds], dtype=bool)
+
+    # --- derived motions (copies, never views of self) ---------------------------------
+    def with_positions(self, positions: np.ndarray) -> "Motion":
+        """The same take with other positions (same shape), e.g. a filled or corrupted copy."""
+        positions = np.array(positions, dtype=np.float64, copy=True)
+        if positions.shape != self.positions.shape:
+            raise ValueError(f"shape {positions.shape} differs from {self.positions.shape}")
+        return replace(self, positions=positions)
+
+    def scale_to_mm(self) -> float:
+        """Millimetres per unit of ``positions``."""
+        return MM_PER_UNIT[self.units]
+
+    def in_units(self, units: str) -> "Motion":
+        """A copy with positions converted to ``units`` (mm, cm, m or in)."""
+        if units not in MM_PER_UNIT:
+            raise ValueError(f"unknown units {units!r}")
+        factor = MM_PER_UNIT[self.units] / MM_PER_UNIT[units]
+        return replace(self, positions=self.positions * factor, units=units)
+
+    def index_of(self, names: Iterable[str]) -> list[int]:
+        """Point indices of marker ``names`` (prefix ignored on both sides).
+
+        Raises KeyError listing every name that is not in the take.
+        """
+        lookup: dict[str, int] = {}
+        for i, n in enumerate(self.names):
+            lookup.setdefault(n.upper(), i)
+        wanted = [marker_name(n) for n in names]
+        absent = [n for n in wanted if n.upper() not in lookup]
+        if absent:
+            raise KeyError("not in the take: " + ", ".join(absent))
+        return [lookup[n.upper()] for n in wanted]
+
+    def select(self, indices: Sequence[int]) -> "Motion":
+        """A copy holding only the points at ``indices`` (the source is dropped: a subset
+        cannot be written back over the original file)."""
+        idx = list(indices)
+        return Motion(
+            positions=self.positions[:, idx].copy(),
+            labels=tuple(self.labels[i] for i in idx),
+            rate=self.rate,
+            units=self.units,
+            kinds=tuple(self.kinds[i] for i in idx),
+            first_frame=self.first_frame,
+            info=dict(self.info),
+        )
+
+    def frames(self, start: int, stop: int) -> "Motion":
+        """A copy of frames [start, stop) (source dropped, as for :meth:`select`)."""
+        return Motion(
+            positions=self.positions[start:stop].copy(),
+            labels=self.labels,
+            rate=self.rate,
+            units=self.units,
+            kinds=self.kinds,
+            first_frame=self.first_frame + start,
+            info=dict(self.info),
+        )
