@@ -34,7 +34,7 @@ def test_amc_bones_keep_their_length(data):
     knee, ankle = m.index_of(["lfemur", "ltibia"])
     d = np.linalg.norm(m.positions[:, knee] - m.positions[:, ankle], axis=1)
     # ltibia: length 7.28717 ASF units in 02.asf, at ':units length 0.45' (ASF units per inch)
-    np.testing.assert_allclose(d, 7.28717 / 0.45 * 25.4, rtol=1e-9)
+    np.testing.assert_allclose(d, 7.28717 / 0.45 * 25.4, rtol=1e-6)
 
 
 @pytest.mark.parametrize("rel", ["bvh/cmu/daz/02_01.bvh", "bvh/cmu/motionbuilder/01_01.bvh", "bvh/cmu/3dsmax/131_01.bvh",

@@ -92,8 +92,10 @@ def write_motion(motion: Motion, path: str | os.PathLike[str], force: bool = Fal
     try:
         with atomic_path(path) as tmp:
             notes += _writer(suffix)(motion, tmp, path)
-    except MotionFileError:
-        raise
+    except MotionFileError as exc:
+        if exc.path == str(path) or Path(exc.path).parent != path.parent:
+            raise
+        raise MotionFileError(path, exc.problem) from None  # name the output, not its temporary file
     except OSError as exc:
         raise MotionFileError(path, f"cannot write ({exc.strerror or exc})") from None
     return notes

@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import os
 import signal
+import struct
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -129,6 +130,32 @@ def _open(path: Path):
         raise MotionFileError(path, f"not a readable C3D file ({exc})") from None
 
 
+def _check_complete(path: Path, c, processor: str) -> None:
+    """ezc3d reads a truncated data section without complaint (and adjusts POINT:FRAMES to
+    what it got): compare the file's size with what its stored parameters say it needs."""
+    from .c3d_params import read_parameters
+
+    blob = path.read_bytes()
+    stored = read_parameters(blob, blob[0], processor)
+    start = stored.get(("POINT", "DATA_START"))
+    if not isinstance(start, int) or start < 2:
+        return
+    # Header words (16-bit, little-endian on Intel and DEC): 2 points, 3 analog samples per
+    # frame, 4 first frame, 5 last frame, 7-8 the scale factor, negative for float storage;
+    # its sign bit is the top bit of byte 15 for Intel floats and of byte 13 for DEC floats.
+    n_points, analog_per_frame, first, last = struct.unpack("<4H", blob[2:10])
+    sign_byte = blob[13] if processor == "DEC" else blob[15]
+    word = 4 if sign_byte & 0x80 else 2
+    frames = stored.get(("POINT", "FRAMES"))
+    if isinstance(frames, (int, float)) and frames != 0:  # wins over the 16-bit header
+        n_frames = int(frames) + 65536 if frames < 0 else int(frames)
+    else:
+        n_frames = last - first + 1 if last >= first else 0
+    need = (start - 1) * _HEADER_BYTES + word * n_frames * (4 * n_points + analog_per_frame)
+    if len(blob) < need:
+        raise MotionFileError(path, f"truncated: {len(blob)} bytes, its parameters need {need}")
+
+
 def _param(c, group: str, name: str, default=None):
     try:
         return c["parameters"][group][name]["value"]
@@ -171,6 +198,7 @@ def read_c3d(path: str | os.PathLike[str]) -> Motion:
     processor = _check_header(path)
     _probe_in_child(path, timeout_s=60.0 + path.stat().st_size / 2e6)
     c = _open(path)
+    _check_complete(path, c, processor)
     raw = np.asarray(c["data"]["points"], dtype=np.float64)
     if raw.ndim != 3 or raw.shape[0] < 3:
         raise MotionFileError(path, "C3D point data has an unexpected shape")

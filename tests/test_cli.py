@@ -1,0 +1,165 @@
+"""The command line as users meet it: info, fill, demo and the bad-input promise."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from mocapfill import read_motion
+from mocapfill.cli.main import main
+from mocapfill.evaluation.corruption import apply_mask, random_gaps
+from mocapfill.io import write_motion
+
+
+def run_cli(*args, cwd=None):
+    """Run the installed console command in a fresh process (real exit codes and output)."""
+    exe = shutil.which("mocapfill", path=os.path.dirname(sys.executable)) or "mocapfill"
+    return subprocess.run([exe, *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=120)
+
+
+def test_info_text_and_json(data, capsys):
+    f = data / "c3d/real-gaps/numediart_03_rolling.c3d"
+    assert main(["info", str(f)]) == 0
+    text = capsys.readouterr().out
+    assert "frames 2305, 175 Hz" in text and "total" in text
+    assert main(["info", str(f), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["frames"] == 2305 and d["points"] == 68 and d["units"] == "mm"
+    per = {p["label"]: p for p in d["per_point"]}
+    assert sum(p["missing_samples"] for p in per.values()) == d["missing_samples"]
+    assert d["longest_gap_frames"] == max(p["longest_gap_frames"] for p in per.values())
+    assert d["longest_gap_seconds"] == pytest.approx(d["longest_gap_frames"] / 175)
+
+
+def test_fill_gaps_cut_into_a_cmu41_take(data, tmp_path, capsys):
+    truth = read_motion(data / "c3d/cmu41/02_01.c3d")
+    rng = np.random.default_rng(1)
+    mask = random_gaps(truth.n_frames, truth.n_points, 0.1, rng, mean_length=8, sd_length=3)
+    src = tmp_path / "gappy.c3d"
+    write_motion(truth.with_positions(apply_mask(truth.positions, mask)), src)
+    out = tmp_path / "filled.c3d"
+    assert main(["fill", str(src), "-o", str(out)]) == 0
+    summary = capsys.readouterr().out
+    assert "linear filled" in summary
+    filled = read_motion(out)
+    inner = mask & ~filled.missing
+    err = np.sqrt(np.mean((filled.positions[inner] - truth.positions[inner]) ** 2))
+    assert inner.sum() > 0.9 * mask.sum()
+    assert err < 20.0  # mm; walking, gaps of ~8 frames
+    np.testing.assert_array_equal(filled.positions[~mask], truth.positions[~mask].astype(np.float32))
+    # edge gaps are left and reported
+    edge = mask[0].any() or mask[-1].any()
+    assert ("take's start or end" in summary) == edge
+
+
+def test_fill_to_other_formats(data, tmp_path):
+    src = data / "trc/other/Gait.trc"
+    for suffix in (".csv", ".trc", ".c3d"):
+        out = tmp_path / f"o{suffix}"
+        assert main(["fill", str(src), "-o", str(out), "-q"]) == 0
+        assert read_motion(out).missing.sum() < read_motion(src).missing.sum()
+
+
+def test_max_gap_leaves_long_gaps(data, tmp_path, capsys):
+    src = data / "c3d/real-gaps/numediart_03_rolling.c3d"
+    out = tmp_path / "o.c3d"
+    assert main(["fill", str(src), "-o", str(out), "--max-gap", "0.1"]) == 0
+    text = capsys.readouterr().out
+    assert "longer than --max-gap" in text
+    m = read_motion(out)
+    from mocapfill.gaps import find_gaps
+
+    limit = int(0.1 * 175)
+    for g in find_gaps(read_motion(src).missing):
+        if g.length > limit:
+            assert m.missing[g.start:g.stop, g.point].all()
+
+
+def test_existing_output_needs_force_on_the_command_line(data, tmp_path):
+    out = tmp_path / "o.c3d"
+    out.write_bytes(b"keep me")
+    r = run_cli("fill", data / "c3d/cmu41/02_01.c3d", "-o", out)
+    assert r.returncode == 2 and "--force" in r.stderr
+    assert out.read_bytes() == b"keep me"
+    r = run_cli("fill", data / "c3d/cmu41/02_01.c3d", "-o", out, "--force")
+    assert r.returncode == 0, r.stderr
+
+
+BAD_INPUTS = {
+    "missing": None,
+    "empty.c3d": b"",
+    "text.c3d": b"this is not a motion file\n" * 40,
+    "random.c3d": bytes(np.random.default_rng(0).integers(0, 256, 4096, dtype=np.uint8)),
+    "empty.trc": b"",
+    "garbage.trc": b"hello\nworld\n",
+    "binary.csv": b"\x00\x01\x02" * 100,
+    "empty.bvh": b"",
+    "notbvh.bvh": b"HIERARCHY\nROOT\n",
+    "take.xyz": b"1 2 3\n",
+    "noext": b"1 2 3\n",
+}
+
+
+@pytest.mark.parametrize("name", sorted(BAD_INPUTS))
+def test_bad_input_gives_one_line_exit_2_and_no_output(tmp_path, name):
+    content = BAD_INPUTS[name]
+    src = tmp_path / (name if content is not None else "nope.c3d")
+    if content is not None:
+        src.write_bytes(content)
+    out = tmp_path / "out.c3d"
+    for args in (("info", src), ("fill", src, "-o", out)):
+        r = run_cli(*args)
+        assert r.returncode == 2, (args, r.stderr)
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and str(src) in lines[0], r.stderr
+        assert "Traceback" not in r.stderr
+        assert not out.exists()
+        assert [p.name for p in tmp_path.iterdir()] == ([src.name] if content is not None else [])
+
+
+def test_truncated_c3d(data, tmp_path):
+    raw = (data / "c3d/cmu41/02_01.c3d").read_bytes()
+    for cut in (100, 600, 5000, len(raw) // 2):
+        src = tmp_path / f"cut{cut}.c3d"
+        src.write_bytes(raw[:cut])
+        r = run_cli("fill", src, "-o", tmp_path / "o.c3d")
+        assert r.returncode == 2, (cut, r.stderr)
+        assert len(r.stderr.strip().splitlines()) == 1 and src.name in r.stderr
+        assert not (tmp_path / "o.c3d").exists()
+
+
+def test_bad_parameter_section_is_refused(data):
+    """ezc3d 1.7 has crashed the whole process on this file; mocapfill refuses it and lives on."""
+    r = run_cli("info", data / "c3d/samples/c3d.org/sample18/bad_parameter_section.c3d")
+    assert r.returncode == 2 and "bad_parameter_section.c3d" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_a_reader_crash_becomes_an_error(data, monkeypatch):
+    """The C3D reader first opens a file in a forked child: a segfault there is an error here."""
+    import signal
+
+    import ezc3d
+
+    from mocapfill import MotionFileError
+
+    monkeypatch.setattr(ezc3d, "c3d", lambda *a, **k: os.kill(os.getpid(), signal.SIGSEGV))
+    with pytest.raises(MotionFileError, match="crashed"):
+        read_motion(data / "c3d/cmu41/02_01.c3d")
+
+
+def test_help_lists_methods():
+    r = run_cli("fill", "--help")
+    assert r.returncode == 0 and "linear" in r.stdout
+
+
+def test_demo_runs_and_writes_its_outputs(tmp_path):
+    r = run_cli("demo", "-o", tmp_path / "demo")
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "demo" / "filled.c3d").exists() and (tmp_path / "demo" / "trajectory.png").exists()
+    assert "linear interpolation" in r.stdout and " cm" in r.stdout
+    again = run_cli("demo", "-o", tmp_path / "demo")
+    assert again.stdout == r.stdout  # deterministic
