@@ -4,8 +4,15 @@ from __future__ import annotations
 
 from .base import FillMethod, FillResult, LeftGap
 from .interpolation import LinearFill
+from .kalman import KalmanFill
+from .pattern import PatternFill
+from .pca import PCAFill
+from .rigid import RigidFill
+from .spline import SplineFill
 
-METHODS: dict[str, type[FillMethod]] = {cls.name: cls for cls in (LinearFill,)}
+METHODS: dict[str, type[FillMethod]] = {
+    cls.name: cls for cls in (LinearFill, SplineFill, PCAFill, KalmanFill, RigidFill, PatternFill)
+}
 
 
 def get_method(name: str, **params) -> FillMethod:

@@ -81,7 +81,11 @@ def _probe_in_child(path: Path, timeout_s: float) -> None:
         code = 0
         msg = b""
         try:
+            import faulthandler
+
             import ezc3d as _e
+
+            faulthandler.disable()  # a crash here is expected news for the parent, not a report
 
             with open(os.devnull, "w") as devnull:
                 os.dup2(devnull.fileno(), 1)

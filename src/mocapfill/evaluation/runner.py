@@ -1,0 +1,32 @@
+"""Run one fill on one corrupted take and measure it against the truth."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..fill import FillMethod
+from ..motion import Motion
+from .corruption import apply_mask
+from .metrics import filled_fraction, rmse_euclidean, rmse_per_coordinate
+
+
+@dataclass(frozen=True)
+class Score:
+    rmse_cm: float  # per coordinate, over removed samples that were filled
+    rmse3d_cm: float  # Euclidean
+    filled: float  # fraction of removed samples filled
+    seconds: float
+
+
+def score_fill(method: FillMethod, truth: Motion, mask: np.ndarray) -> Score:
+    corrupted = truth.with_positions(apply_mask(truth.positions, mask))
+    t0 = time.perf_counter()
+    result = method.fit([corrupted]).transform(corrupted)
+    seconds = time.perf_counter() - t0
+    scale = truth.scale_to_mm()
+    t_mm, e_mm = truth.positions * scale, result.motion.positions * scale
+    return Score(rmse_per_coordinate(t_mm, e_mm, mask), rmse_euclidean(t_mm, e_mm, mask),
+                 filled_fraction(e_mm, mask), seconds)

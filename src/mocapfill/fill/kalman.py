@@ -1,0 +1,151 @@
+"""PCA plus Kalman smoothing in the low-dimensional space, after Burke & Lasenby (2016).
+
+Reference: Burke M, Lasenby J (2016) Estimating missing marker positions using low
+dimensional Kalman smoothing. J. Biomech. 49(9): 1854-1858. The pose is modelled as
+mean + V·z with z of low dimension; z follows a constant-velocity model; every frame's
+observed coordinates are a noisy linear view of z; the Rauch-Tung-Striebel smoother gives
+z for every frame, and the missing coordinates are read off mean + V·z.
+
+Departures: Burke's code learns the subspace from complete frames only, which collapses
+when few frames are complete (every marker with gaps): here it is learned from all frames
+by iterative PCA imputation (EM-style: fill, fit PCA, refill, repeat). Process noise comes
+from the imputed scores' second differences, observation noise from the PCA residual of
+observed samples; the number of components reaches ``min_cum_var`` of the variance (capped
+at ``max_components``). The fill is joined to the observed samples at the gap's ends.
+
+Assumes one low-dimensional linear subspace of poses for the whole take and smooth motion
+within it; learns from the take plus any takes given to ``fit`` with the same markers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..gaps import runs
+from .base import FillMethod
+from .continuity import match_gap_ends
+
+
+class KalmanFill(FillMethod):
+    name = "kalman"
+    summary = "PCA + Kalman smoothing in the low-dimensional space (Burke & Lasenby 2016)"
+
+    def __init__(self, max_gap: float | None = None, min_cum_var: float = 0.995, max_components: int = 30,
+                 iterations: int = 15, min_complete_frames: int = 100) -> None:
+        super().__init__(max_gap)
+        self.min_cum_var = min_cum_var
+        self.max_components = max_components
+        self.iterations = iterations
+        self.min_complete_frames = min_complete_frames
+
+    def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float) -> np.ndarray:
+        n_frames, n_points, _ = positions.shape
+        observed = np.isfinite(positions).all(axis=2)
+        usable = observed.any(axis=0)
+        out = np.full_like(positions, np.nan)
+        if n_frames < 3 or usable.sum() == 0:
+            return out
+        cols = np.flatnonzero(usable)
+        root = _translation_reference(positions[:, cols], observed[:, cols])
+        x = (positions[:, cols] - root[:, None]).reshape(n_frames, -1)
+        obs = np.repeat(observed[:, cols], 3, axis=1)
+        mean, basis, scores, noise = self._subspace(x, obs)
+        z = _rts_smooth(x, obs, mean, basis, scores, noise)
+        recon = (mean + z @ basis.T).reshape(n_frames, len(cols), 3) + root[:, None]
+        for k, p in enumerate(cols):
+            if not fill_mask[:, p].any():
+                continue
+            for a, b in runs(fill_mask[:, p]):
+                out[a:b, p] = match_gap_ends(recon[:, k], positions[:, p], a, b)
+        return out
+
+    def _subspace(self, x, obs):
+        complete = obs.all(axis=1)
+        filled = _interpolate_columns(x, obs)
+        if complete.sum() >= self.min_complete_frames:
+            # enough complete frames: learn the subspace from them alone, as Burke does,
+            # so that imputed values cannot shape it
+            filled = x[complete]
+            obs_fit = obs[complete]
+            x_fit = x[complete]
+        else:
+            obs_fit, x_fit = obs, x
+        for _ in range(self.iterations if not complete.sum() >= self.min_complete_frames else 1):
+            mean = filled.mean(axis=0)
+            u, s, vt = np.linalg.svd(filled - mean, full_matrices=False)
+            var = s**2
+            k = int(np.searchsorted(np.cumsum(var) / var.sum(), self.min_cum_var) + 1) if var.sum() > 0 else 1
+            k = max(1, min(k, self.max_components, len(s)))
+            recon = mean + (u[:, :k] * s[:k]) @ vt[:k]
+            filled = np.where(obs_fit, x_fit, recon)
+        mean = filled.mean(axis=0)
+        u, s, vt = np.linalg.svd(filled - mean, full_matrices=False)
+        basis = vt[:k].T  # (dims, k)
+        scores = (_interpolate_columns(x, obs) - mean) @ basis
+        resid = (x - mean - scores @ basis.T)[obs]
+        noise = max(float(np.mean(resid**2)), 1.0)  # mm², floor at 1 mm²
+        return mean, basis, scores, noise
+
+
+def _translation_reference(positions, observed):
+    """Per-frame translation removed before the PCA, so that the subspace models pose, not
+    where the subject is: the centroid of the markers observed in every frame when there are
+    three or more, else the centroid of all markers after linear interpolation."""
+    always = observed.all(axis=0)
+    if always.sum() >= 3:
+        return positions[:, always].mean(axis=1)
+    n = positions.shape[0]
+    flat = positions.reshape(n, -1)
+    filled = _interpolate_columns(flat, np.repeat(observed, 3, axis=1))
+    return filled.reshape(positions.shape).mean(axis=1)
+
+
+def _interpolate_columns(x, obs):
+    out = x.copy()
+    t = np.arange(x.shape[0])
+    for j in range(x.shape[1]):
+        o = obs[:, j]
+        if o.all():
+            continue
+        out[~o, j] = np.interp(t[~o], t[o], x[o, j]) if o.any() else 0.0
+    return out
+
+
+def _rts_smooth(x, obs, mean, basis, scores, noise):
+    """Constant-velocity Kalman filter and RTS smoother on the PC scores."""
+    n, k = scores.shape
+    acc = np.diff(scores, n=2, axis=0)
+    q = np.maximum(acc.var(axis=0), 1e-6) if len(acc) else np.ones(k)
+    f = np.block([[np.eye(k), np.eye(k)], [np.zeros((k, k)), np.eye(k)]])
+    qm = np.block([[np.diag(q / 4), np.diag(q / 2)], [np.diag(q / 2), np.diag(q)]])
+    m = np.zeros(2 * k)
+    m[:k] = scores[0]
+    P = np.eye(2 * k) * (scores.var(axis=0).max() + 1.0)
+    ms, Ps, mp_list, Pp_list = [], [], [], []
+    for t in range(n):
+        if t > 0:
+            m = f @ m
+            P = f @ P @ f.T + qm
+        mp_list.append(m)
+        Pp_list.append(P)
+        o = obs[t]
+        if o.any():
+            h = np.zeros((int(o.sum()), 2 * k))
+            h[:, :k] = basis[o]
+            y = x[t, o] - mean[o]
+            # information form: cheap when observations outnumber the state
+            Pi = np.linalg.inv(P) + h.T @ h / noise
+            P = np.linalg.inv(Pi)
+            P = (P + P.T) / 2
+            m = P @ (np.linalg.solve(Pp_list[-1], mp_list[-1]) + h.T @ y / noise)
+        ms.append(m)
+        Ps.append(P)
+    zs = np.empty((n, k))
+    m_s, P_s = ms[-1], Ps[-1]
+    zs[-1] = m_s[:k]
+    for t in range(n - 2, -1, -1):
+        g = Ps[t] @ f.T @ np.linalg.inv(Pp_list[t + 1])
+        m_s = ms[t] + g @ (m_s - mp_list[t + 1])
+        P_s = Ps[t] + g @ (P_s - Pp_list[t + 1]) @ g.T
+        zs[t] = m_s[:k]
+    return zs

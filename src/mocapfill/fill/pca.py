@@ -1,0 +1,114 @@
+"""Distance-weighted PCA fill after Gløersen & Federolf (2016), "PredictMissingMarkers".
+
+Reference: Gløersen Ø, Federolf P (2016) Predicting Missing Marker Trajectories in Human
+Motion Data Using Marker Intercorrelations. PLoS ONE 11(3): e0152616. Strategy R2: each
+marker with gaps is reconstructed on its own, from a PCA of the markers near it, weighted
+by exp(-d²/(2σ²)) (σ = ``weight_scale`` = 200 mm) with weight ``mm_weight`` = 0.02 on the
+missing marker itself; markers farther than ``distal_threshold`` = 0.5 times the average
+distance between all markers are not used; the PCs kept reach ``min_cum_sv`` = 0.99 of the
+summed singular values.
+
+Departures, each so that the method works where the published code fills nothing:
+* the published code needs frames where every marker is present (at least one marker
+  without gaps); here the PCA of each gap is learned from the frames where the missing
+  marker and that gap's donors are all observed, and donors are the markers observed
+  throughout the gap (dropping those seen least if too few training frames remain);
+* when fewer than three donors lie within the distal cutoff, the three nearest are used;
+* translation is removed with the donors' centroid per frame (the published code removes
+  the mean of all markers), and the fill is joined to the observed samples at the gap's
+  ends (``continuity.match_gap_ends``).
+
+Assumes the take's markers move in a few correlated patterns, so that a marker is a linear
+function of its neighbours; learns only from the take itself plus any takes given to
+``fit`` with the same markers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..gaps import runs
+from ..geometry import pair_distance_stats
+from .base import FillMethod
+from .continuity import match_gap_ends
+
+
+class PCAFill(FillMethod):
+    name = "pca"
+    summary = "distance-weighted PCA of inter-marker correlations (Gløersen & Federolf 2016, R2)"
+
+    def __init__(self, max_gap: float | None = None, weight_scale: float = 200.0, mm_weight: float = 0.02,
+                 distal_threshold: float = 0.5, min_cum_sv: float = 0.99, min_train_frames: int = 30) -> None:
+        super().__init__(max_gap)
+        self.weight_scale = weight_scale
+        self.mm_weight = mm_weight
+        self.distal_threshold = distal_threshold
+        self.min_cum_sv = min_cum_sv
+        self.min_train_frames = min_train_frames
+
+    def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float) -> np.ndarray:
+        out = np.full_like(positions, np.nan)
+        observed = np.isfinite(positions).all(axis=2)
+        mean_d, _, _ = pair_distance_stats(positions)
+        avg = np.nanmean(mean_d[~np.eye(len(mean_d), dtype=bool)]) if len(mean_d) > 1 else np.nan
+        cutoff = self.distal_threshold * avg
+        for p in np.flatnonzero(fill_mask.any(axis=0)):
+            for a, b in runs(fill_mask[:, p]):
+                est = self._estimate(positions, observed, mean_d[p], cutoff, p, a, b)
+                if est is not None:
+                    out[a:b, p] = est
+        return out
+
+    def _donors(self, observed, dist_p, cutoff, p, a, b):
+        through = observed[a:b].all(axis=0)
+        through[p] = False
+        cand = [int(j) for j in np.argsort(np.where(through, dist_p, np.inf)) if through[j] and np.isfinite(dist_p[j])]
+        near = [j for j in cand if dist_p[j] <= cutoff]
+        donors = near if len(near) >= 3 else cand[:3]
+        if len(donors) < 1:
+            return None, None
+        # drop the donors seen least until enough frames show all of them with p
+        while True:
+            train = observed[:, p] & observed[:, donors].all(axis=1)
+            if train.sum() >= self.min_train_frames or len(donors) <= 1:
+                break
+            seen = observed[:, donors][observed[:, p]].sum(axis=0)
+            donors = [d for k, d in enumerate(donors) if k != int(np.argmin(seen))]
+        if train.sum() < 3:
+            return None, None
+        return donors, train
+
+    def _estimate(self, positions, observed, dist_p, cutoff, p, a, b):
+        donors, train = self._donors(observed, dist_p, cutoff, p, a, b)
+        if donors is None:
+            return None
+        cols = donors + [p]
+        weights = np.append(np.exp(-dist_p[donors] ** 2 / (2 * self.weight_scale**2)), self.mm_weight)
+        weights = np.maximum(weights, 1e-6)
+        frames = np.flatnonzero(train)
+        centroid = positions[frames][:, donors].mean(axis=1, keepdims=True)
+        x = (positions[frames][:, cols] - centroid).reshape(len(frames), -1)
+        mu = x.mean(axis=0)
+        w = np.repeat(weights, 3)
+        xw = (x - mu) * w
+        _, s, vt = np.linalg.svd(xw, full_matrices=False)
+        if s.sum() <= 0:
+            k = 0
+        else:
+            k = int(np.searchsorted(np.cumsum(s) / s.sum(), self.min_cum_sv) + 1)
+        k = min(k, 3 * len(donors), vt.shape[0])
+        # the whole take where donors are observed, so the ends can be matched
+        span = np.arange(max(0, a - 1), min(positions.shape[0], b + 1))
+        c_span = positions[span][:, donors].mean(axis=1, keepdims=True)
+        xd = ((positions[span][:, donors] - c_span).reshape(len(span), -1) - mu[:-3]) * w[:-3]
+        est = np.full((positions.shape[0], 3), np.nan)
+        if k == 0:
+            rec = np.zeros((len(span), 3))
+        else:
+            basis = vt[:k]  # (k, 3*(d+1)), orthonormal rows
+            # as published: project with the missing marker's coordinates at their mean (an
+            # exact least-squares fit to the donors overfits when k nears the donors' dims)
+            coef = xd @ basis[:, :-3].T
+            rec = (coef @ basis[:, -3:]) / w[-3:]
+        est[span] = rec + mu[-3:] + c_span[:, 0]
+        return match_gap_ends(est, positions[:, p], a, b)

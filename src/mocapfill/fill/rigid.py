@@ -1,0 +1,86 @@
+"""Rigid-body fill: the missing marker rides with donors that keep their distance to it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..gaps import runs
+from ..geometry import best_fit_transform, pair_distance_stats
+from .base import FillMethod
+
+
+class RigidFill(FillMethod):
+    """Per gap, choose ``n_donors`` (at least 3) markers that are observed throughout the gap
+    and whose distance to the missing marker varies least over the take (standard deviation
+    at most ``max_distance_sd`` mm); per frame, the best-fit rotation and translation of the
+    donors carries the marker's position in the donors' frame, taken at the frames just
+    before and after the gap and interpolated linearly between them (so the fill meets both
+    ends). A gap at the take's edge uses its one side.
+
+    Assumes the marker and its donors form a rigid body (one segment); skin motion and joint
+    crossings break that, which the distance spread measures. Gaps with fewer than three
+    such donors, or collinear ones, are left.
+    """
+
+    name = "rigid"
+    summary = "rigid-body fill from 3+ donor markers at near-constant distance (best-fit rotation per frame)"
+
+    def __init__(self, max_gap: float | None = None, n_donors: int = 4, max_distance_sd: float = 15.0) -> None:
+        super().__init__(max_gap)
+        if n_donors < 3:
+            raise ValueError("a rigid body needs at least 3 donors")
+        self.n_donors = n_donors
+        self.max_distance_sd = max_distance_sd
+
+    def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float) -> np.ndarray:
+        out = np.full_like(positions, np.nan)
+        observed = np.isfinite(positions).all(axis=2)
+        n = positions.shape[0]
+        _, sd, count = pair_distance_stats(positions)
+        for p in np.flatnonzero(fill_mask.any(axis=0)):
+            for a, b in runs(fill_mask[:, p]):
+                filled = self._fill_gap(positions, observed, sd[p], count[p], p, a, b, n)
+                if filled is not None:
+                    out[a:b, p] = filled
+        return out
+
+    def _fill_gap(self, positions, observed, sd_p, count_p, p, a, b, n):
+        through = observed[a:b].all(axis=0)
+        # reference frames: nearest frames on each side where p is observed
+        before = np.flatnonzero(observed[:a, p])
+        after = np.flatnonzero(observed[b:, p]) + b
+        refs = ([before[-1]] if before.size else []) + ([after[0]] if after.size else [])
+        if not refs:
+            return None
+        ok = through & observed[refs].all(axis=0) & (count_p > 10) & (sd_p <= self.max_distance_sd)
+        ok[p] = False
+        order = [int(j) for j in np.argsort(np.where(ok, sd_p, np.inf)) if ok[j]]
+        donors: list[int] = []
+        for j in order:
+            trial = donors + [j]
+            if len(trial) >= 3 and not _spread(positions[refs[0], trial]):
+                continue
+            donors = trial
+            if len(donors) == self.n_donors:
+                break
+        if len(donors) < 3:
+            return None
+        frames = np.arange(a, b)
+        template = positions[refs[0], donors]
+        r_gap, t_gap = best_fit_transform(np.broadcast_to(template, (b - a,) + template.shape), positions[a:b, donors])
+        estimates = []
+        for f in refs:
+            r_f, t_f = best_fit_transform(template, positions[f, donors])
+            local = r_f.T @ (positions[f, p] - t_f)  # the marker in the template's frame
+            estimates.append(np.einsum("fij,j->fi", r_gap, local) + t_gap)
+        if len(estimates) == 1:
+            return estimates[0]
+        lo, hi = refs
+        w = ((frames - lo) / (hi - lo))[:, None]
+        return (1 - w) * estimates[0] + w * estimates[1]
+
+
+def _spread(points: np.ndarray) -> bool:
+    """Whether points span a plane (not collinear), so a rotation is determined."""
+    s = np.linalg.svd(points - points.mean(axis=0), compute_uv=False)
+    return s[1] > 0.05 * s[0]

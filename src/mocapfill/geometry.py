@@ -1,0 +1,43 @@
+"""Rigid-body geometry shared by fill methods and checks."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def best_fit_transform(source: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation R and translation t minimising sum |R @ s + t - q|^2 (Kabsch, no reflection).
+
+    source, target: (..., n, 3) with n >= 3 non-collinear points; batched over leading axes.
+    """
+    sc = source.mean(axis=-2, keepdims=True)
+    tc = target.mean(axis=-2, keepdims=True)
+    h = np.swapaxes(source - sc, -1, -2) @ (target - tc)
+    u, _, vt = np.linalg.svd(h)
+    d = np.sign(np.linalg.det(np.swapaxes(vt, -1, -2) @ np.swapaxes(u, -1, -2)))
+    fix = np.broadcast_to(np.eye(3), d.shape + (3, 3)).copy()
+    fix[..., 2, 2] = d
+    r = np.swapaxes(vt, -1, -2) @ fix @ np.swapaxes(u, -1, -2)
+    t = tc[..., 0, :] - np.einsum("...ij,...j->...i", r, sc[..., 0, :])
+    return r, t
+
+
+def pair_distance_stats(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean and standard deviation of the distance between every pair of points over the
+    frames where both are observed, and how many such frames there are: (points, points) each."""
+    n = positions.shape[1]
+    obs = np.isfinite(positions).all(axis=2)
+    mean = np.full((n, n), np.nan)
+    sd = np.full((n, n), np.nan)
+    count = obs.T.astype(np.int64) @ obs.astype(np.int64)
+    filled = np.where(obs[..., None], positions, 0.0)
+    for i in range(n):
+        d = np.linalg.norm(filled[:, i:i + 1] - filled, axis=2)  # (frames, n)
+        both = obs[:, i:i + 1] & obs
+        c = both.sum(axis=0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            m = np.where(both, d, 0).sum(axis=0) / c
+            v = np.where(both, (d - m) ** 2, 0).sum(axis=0) / c
+        mean[i] = np.where(c > 0, m, np.nan)
+        sd[i] = np.where(c > 1, np.sqrt(v), np.nan)
+    return mean, sd, count

@@ -1,0 +1,124 @@
+"""Invariants of every fill method on real takes, and where each is expected to win."""
+
+import numpy as np
+import pytest
+
+from mocapfill import read_motion
+from mocapfill.evaluation.cases import case_mask
+from mocapfill.evaluation.corruption import apply_mask, long_gap
+from mocapfill.evaluation.runner import score_fill
+from mocapfill.fill import METHODS, get_method
+
+
+@pytest.fixture(scope="module")
+def walk(data):
+    return read_motion(data / "c3d/cmu41/02_01.c3d")
+
+
+@pytest.fixture(scope="module")
+def hdm(data):
+    return read_motion(data / "c3d/hdm05/HDM_dg_06-03_03_120.c3d")
+
+
+def corrupted_take(truth, seed=0):
+    """Random gaps plus several markers missing at once, at both edges and mid-take."""
+    mask = case_mask(truth, "r20", seed)
+    idx = truth.index_of(["LELB", "LWRA", "LWRB", "LFIN"])
+    mask |= long_gap(truth.n_frames, truth.n_points, idx, 100, 60)
+    mask |= long_gap(truth.n_frames, truth.n_points, truth.index_of(["RKNE"]), 0, 15)
+    mask |= long_gap(truth.n_frames, truth.n_points, truth.index_of(["LKNE"]), truth.n_frames - 12, 12)
+    return truth.with_positions(apply_mask(truth.positions, mask)), mask
+
+
+@pytest.mark.parametrize("name", list(METHODS))
+def test_invariants_on_a_real_take(walk, name):
+    corrupted, mask = corrupted_take(walk)
+    result = get_method(name).fit_transform(corrupted)
+    observed = ~corrupted.missing
+    np.testing.assert_array_equal(result.motion.positions[observed], corrupted.positions[observed])
+    assert (result.filled <= corrupted.missing).all()  # only gaps are filled
+    assert np.isfinite(result.motion.positions[result.filled]).all()
+    assert np.isnan(result.motion.positions[corrupted.missing & ~result.filled]).all()
+    assert result.motion.labels == walk.labels and result.motion.positions.shape == walk.positions.shape
+    # every gap is filled whole or reported
+    from mocapfill.gaps import find_gaps
+
+    left = {(lg.gap.point, lg.gap.start) for lg in result.left}
+    for g in find_gaps(corrupted.missing):
+        whole = result.filled[g.start:g.stop, g.point]
+        assert whole.all() or (not whole.any() and (g.point, g.start) in left)
+    again = get_method(name).fit_transform(corrupted)
+    np.testing.assert_array_equal(again.motion.positions, result.motion.positions)
+    assert result.filled.sum() > 0.4 * mask.sum()
+
+
+@pytest.mark.parametrize("name", list(METHODS))
+def test_unlabelled_copies_are_never_read_or_filled(hdm, name):
+    """HDM05's *0 *1 *2 copy labelled markers: a fill that read them would see the truth."""
+    truth = hdm
+    copies = [i for i, k in enumerate(truth.kinds) if k == "unlabelled"]
+    assert len(copies) == 3
+    mask = case_mask(truth, "l3", 0)
+    corrupted = truth.with_positions(apply_mask(truth.positions, mask))
+    shifted = corrupted.positions.copy()
+    shifted[:, copies] += 1000.0  # if a method used the copies, its fill would change
+    a = get_method(name).fit_transform(corrupted)
+    b = get_method(name).fit_transform(corrupted.with_positions(shifted))
+    np.testing.assert_array_equal(a.filled, b.filled)
+    np.testing.assert_allclose(a.motion.positions[a.filled], b.motion.positions[b.filled])
+    assert not a.filled[:, copies].any()
+
+
+def test_never_observed_marker_is_reported(walk):
+    pos = walk.positions.copy()
+    pos[:, 5] = np.nan
+    for name in METHODS:
+        r = get_method(name).fit_transform(walk.with_positions(pos))
+        assert not r.filled[:, 5].any()
+        assert any(lg.gap.point == 5 and "never observed" in lg.reason for lg in r.left)
+
+
+def test_long_gap_models_beat_interpolation(data):
+    """Section 6.3's point on a real take: over a long gap, the fills that use other markers
+    (rigid, pca, kalman) beat interpolation from the marker's own ends."""
+    truth = read_motion(data / "c3d/cmu41/85_12.c3d").frames(0, 1200)
+    mask = case_mask(truth, "l3", 0)
+    err = {m: score_fill(get_method(m), truth, mask).rmse_cm for m in ("linear", "rigid", "pca", "kalman")}
+    assert err["rigid"] < err["linear"] / 3
+    assert err["pca"] < err["linear"] / 2
+    assert err["kalman"] < err["linear"]
+
+
+def test_spline_beats_linear_on_short_gaps(data):
+    truth = read_motion(data / "c3d/cmu41/85_12.c3d").frames(0, 1200)
+    mask = case_mask(truth, "r10", 1)
+    lin = score_fill(get_method("linear"), truth, mask)
+    spl = score_fill(get_method("spline"), truth, mask)
+    assert spl.rmse_cm < lin.rmse_cm
+
+
+def test_rigid_needs_three_rigid_donors():
+    """Three points moving apart are no rigid body: nothing is filled."""
+    from mocapfill.motion import Motion
+
+    t = np.linspace(0, 1, 50)[:, None]
+    pos = np.stack([np.hstack([t * 0, t * 0, t * 0]), np.hstack([100 + 500 * t, t * 0, t * 0]),
+                    np.hstack([t * 0, 100 + 400 * t, t * 0]), np.hstack([t * 0, t * 0, 100 + 300 * t])], 1)
+    pos[20:30, 0] = np.nan
+    r = get_method("rigid").fit_transform(Motion(pos, ("A", "B", "C", "D"), rate=50))
+    assert r.filled.sum() == 0 and r.left
+
+
+def test_rigid_is_exact_on_a_rigid_body():
+    from mocapfill.geometry import best_fit_transform  # noqa: F401  (the method's own helper)
+    from mocapfill.motion import Motion
+
+    rng = np.random.default_rng(0)
+    body = rng.normal(size=(5, 3)) * 100
+    angles = np.linspace(0, 2, 80)
+    rot = np.stack([np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]]) for a in angles])
+    pos = np.einsum("fij,pj->fpi", rot, body) + np.linspace(0, 500, 80)[:, None, None]
+    gappy = pos.copy()
+    gappy[30:50, 2] = np.nan
+    r = get_method("rigid").fit_transform(Motion(gappy, tuple("ABCDE"), rate=100))
+    np.testing.assert_allclose(r.motion.positions, pos, atol=1e-6)
