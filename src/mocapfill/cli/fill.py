@@ -5,12 +5,17 @@ from __future__ import annotations
 from collections import Counter
 
 from ..fill import METHODS, FillResult, get_method
+
+NETWORKS = ("lstm", "window")
 from ..io import read_motion, write_motion
 from ..io.atomic import check_output_path
 
 
 def add_parser(sub) -> None:
+    from ..fill.network import NetworkFill
+
     methods = "\n".join(f"  {name:<8} {cls.summary}" for name, cls in METHODS.items())
+    methods += "".join(f"\n  {name:<8} {NetworkFill.summary}" for name in NETWORKS)
     p = sub.add_parser(
         "fill", help="fill the gaps of a take and write the result",
         description="Fill missing samples and write the format OUTPUT's suffix names (.c3d, .trc, .csv). "
@@ -20,7 +25,10 @@ def add_parser(sub) -> None:
     )
     p.add_argument("input", help="C3D, TRC, CSV, BVH or AMC file")
     p.add_argument("-o", "--output", required=True, help="output file (.c3d, .trc or .csv)")
-    p.add_argument("--method", default="linear", choices=list(METHODS), help="fill method (default linear)")
+    p.add_argument("--method", default="linear", choices=list(METHODS) + list(NETWORKS),
+                   help="fill method (default linear)")
+    p.add_argument("--model", metavar="MODEL", help="trained model file, for --method lstm or window")
+    p.add_argument("--online", action="store_true", help="network fills: use no future frame (frame by frame)")
     p.add_argument("--max-gap", type=float, metavar="SECONDS", help="leave gaps longer than this unfilled")
     p.add_argument("--edges", choices=["leave", "hold"], default="leave",
                    help="gaps at the take's start or end: leave them (default) or hold the nearest sample")
@@ -40,16 +48,37 @@ def run(args) -> int:
         raise UsageError("--max-gap must be a positive number of seconds")
     check_output_path(Path(args.output), (Path(args.input),), args.force)  # fail before the work
     motion = read_motion(args.input, skeleton=args.skeleton, units=args.units)
-    params = {"max_gap": args.max_gap}
-    if args.method == "linear":
-        params["edges"] = args.edges
-    result = get_method(args.method, **params).fit_transform(motion)
+    method = build_method(args)
+    try:
+        result = method.fit_transform(motion)
+    except ValueError as exc:  # a take the method cannot work on (markers, rate)
+        raise UsageError(f"{args.input}: {exc}") from None
     notes = write_motion(result.motion, args.output, force=args.force, inputs=(args.input,))
     if not args.quiet:
         print(summarise(result, args.input, args.output))
         for note in notes:
             print(f"  note: {note}")
     return 0
+
+
+def build_method(args):
+    from .main import UsageError
+
+    if args.method in NETWORKS:
+        from ..fill.network import NetworkFill
+
+        if not args.model:
+            raise UsageError(f"--method {args.method} needs --model MODEL (train one with mocapfill train)")
+        method = NetworkFill(args.model, max_gap=args.max_gap, online=args.online)
+        if method.model.config.model != args.method:
+            raise UsageError(f"{args.model} is a {method.model.config.model} model, not {args.method}")
+        return method
+    if args.model or args.online:
+        raise UsageError("--model and --online apply to --method lstm or window")
+    params = {"max_gap": args.max_gap}
+    if args.method == "linear":
+        params["edges"] = args.edges
+    return get_method(args.method, **params)
 
 
 def summarise(result: FillResult, source: str, output: str) -> str:

@@ -13,9 +13,9 @@ import sys
 
 from .. import __version__
 from ..io import MotionFileError
-from . import demo, fill, info
+from . import demo, fill, info, train
 
-COMMANDS = (demo, info, fill)
+COMMANDS = (demo, info, fill, train)
 
 
 class UsageError(Exception):

@@ -1,0 +1,96 @@
+"""``mocapfill train``: train one of the paper's networks on complete takes."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..io import READ_SUFFIXES, read_motion
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("train", help="train the paper's LSTM or window network",
+                       description="Train a denoising network on takes (files or folders of them) with the same "
+                                   "markers. Defaults are the paper's (Table 1). A checkpoint MODEL.ckpt is "
+                                   "written after every epoch; --resume continues from it.")
+    p.add_argument("--model", choices=["lstm", "window"], required=True)
+    p.add_argument("--train", nargs="+", required=True, metavar="PATH", help="training takes or folders")
+    p.add_argument("--val", nargs="+", required=True, metavar="PATH", help="validation takes or folders")
+    p.add_argument("-o", "--output", required=True, metavar="MODEL", help="model file to write (.pt)")
+    p.add_argument("--epochs", type=int, default=100)
+    p.add_argument("--width", type=int, help="units per layer (Table 1: lstm 1024, window 512)")
+    p.add_argument("--depth", type=int, help="layers (Table 1: 2)")
+    p.add_argument("--dropout", type=float, help="dropout (Table 1: 0.1, keep probability 0.9)")
+    p.add_argument("--lr", type=float, help="learning rate (Table 1: lstm 0.0002, window 0.0001)")
+    p.add_argument("--sequence-length", type=int, help="LSTM sequence or window length (Table 1: 64, 20)")
+    p.add_argument("--batch-size", type=int, default=32)
+    p.add_argument("--noise", type=float, default=0.3, help="denoising noise α (default 0.3)")
+    p.add_argument("--missing-rate", type=float, default=0.2, help="share of marker samples masked (default 0.2)")
+    p.add_argument("--gap-mean", type=float, default=10.0, help="mean gap length in frames (default 10)")
+    p.add_argument("--gap-sd", type=float, default=5.0, help="s.d. of gap length in frames (default 5)")
+    p.add_argument("--long-gap-probability", type=float, default=0.0,
+                   help="share of sequences that also lose chosen markers throughout (Section 6.3)")
+    p.add_argument("--patience", type=int, default=10, help="early stopping patience in epochs")
+    p.add_argument("--max-batches", type=int, default=0, help="batches per epoch (0: all windows)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--device", help="cpu or cuda (default: cuda when available)")
+    p.add_argument("--resume", action="store_true", help="continue from MODEL.ckpt")
+    p.add_argument("--force", action="store_true", help="overwrite MODEL if it exists")
+    p.set_defaults(run=run)
+
+
+def expand(paths: list[str]) -> list[Path]:
+    out: list[Path] = []
+    for p in map(Path, paths):
+        if p.is_dir():
+            out += sorted(f for f in p.rglob("*") if f.suffix.lower() in READ_SUFFIXES and f.is_file())
+        else:
+            out.append(p)
+    return out
+
+
+def run(args) -> int:
+    from ..io.atomic import check_output_path
+    from ..nn.config import NetworkConfig
+    from ..nn.modelfile import save_model
+    from ..nn.training import Trainer
+    from .main import UsageError
+
+    out = Path(args.output)
+    check_output_path(out, (), args.force)
+    config = NetworkConfig(
+        model=args.model, width=args.width or 0, depth=args.depth or 0,
+        dropout=args.dropout if args.dropout is not None else -1.0, learning_rate=args.lr or 0.0,
+        sequence_length=args.sequence_length or 0, batch_size=args.batch_size, noise=args.noise,
+        missing_rate=args.missing_rate, gap_mean=args.gap_mean, gap_sd=args.gap_sd,
+        long_gap_probability=args.long_gap_probability, epochs=args.epochs, patience=args.patience,
+        max_batches_per_epoch=args.max_batches, seed=args.seed,
+    )
+    train_files, val_files = expand(args.train), expand(args.val)
+    if not train_files or not val_files:
+        raise UsageError("no takes found in --train or --val")
+    train = [_read(f) for f in train_files]
+    val = [_read(f) for f in val_files]
+    try:
+        trainer = Trainer(config, train, val, device=args.device)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    ckpt = out.with_name(out.name + ".ckpt")
+    if args.resume:
+        if not ckpt.exists():
+            raise UsageError(f"--resume: no checkpoint {ckpt}")
+        trainer.load_checkpoint(ckpt)
+        print(f"resumed from {ckpt} after epoch {trainer.epoch}")
+    print(f"training {config.model} ({config.width}x{config.depth}) on {len(train)} takes "
+          f"({trainer.summary_takes['train_frames']} frames), validating on {len(val)} "
+          f"({trainer.summary_takes['val_frames']} frames), {len(trainer.labels)} markers, device {trainer.device}")
+    model = trainer.fit(checkpoint=ckpt)
+    save_model(model, out)
+    print(f"wrote {out}: best validation RMSE {model.summary['best_val_rmse_cm']:.2f} cm after {model.summary['epochs']} epochs")
+    return 0
+
+
+def _read(path: Path):
+    from dataclasses import replace
+
+    m = read_motion(path)
+    return replace(m, info={**m.info, "path": str(path)})

@@ -1,0 +1,58 @@
+"""Fill with one of the paper's trained networks (a model file from ``mocapfill train``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..motion import Motion
+from .base import FillMethod
+
+
+class NetworkFill(FillMethod):
+    """Reconstruct missing markers through a denoising network trained on human motion.
+
+    Assumes the take holds exactly the model's markers (labelled markers; unlabelled points
+    and model outputs are ignored) at the model's frame rate, and motion like the training
+    data's. ``online=True`` uses no future frame: it runs :class:`OnlineFiller` over the
+    take, frame by frame, and gives exactly what that API gives.
+    """
+
+    summary = "the paper's network (needs --model; --online for the causal, frame-by-frame mode)"
+
+    def __init__(self, model, max_gap: float | None = None, online: bool = False) -> None:
+        super().__init__(max_gap)
+        from ..nn.modelfile import TrainedModel, load_model
+
+        self.model: TrainedModel = model if isinstance(model, TrainedModel) else load_model(model)
+        self.name = self.model.config.model
+        self.online = online
+        self._columns: list[int] = []
+        self._labels: tuple[str, ...] = ()
+
+    def transform(self, motion: Motion):
+        from ..nn.training import match_markers
+
+        if abs(motion.rate - self.model.rate) > 1e-6:
+            raise ValueError(f"take is {motion.rate:g} Hz but the model was trained at {self.model.rate:g} Hz; "
+                             "resample the take first")
+        fillable = list(np.flatnonzero(motion.fillable))
+        idx = match_markers(motion, self.model.labels)
+        self._columns = [fillable.index(i) for i in idx]
+        self._labels = tuple(motion.labels[i] for i in fillable)
+        return super().transform(motion)
+
+    def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float) -> np.ndarray:
+        from ..nn.inference import OnlineFiller, reconstruct
+        from ..nn.preprocessing import hip_centre
+
+        pos = positions[:, self._columns]
+        out = np.full_like(positions, np.nan)
+        if self.online:
+            filler = OnlineFiller(self.model)
+            rec = np.stack([filler.step(frame) for frame in pos])
+        else:
+            sub = Motion(pos, tuple(self.model.labels), rate=rate, units="mm")
+            centre = hip_centre(sub)
+            rec = reconstruct(self.model, pos - centre[:, None]) + centre[:, None]
+        out[:, self._columns] = rec
+        return out

@@ -1,0 +1,1 @@
+"""The paper's networks: LSTM and window models trained as denoising autoencoders."""

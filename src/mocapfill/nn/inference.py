@@ -1,0 +1,119 @@
+"""Running a trained network over a take: offline (whole take) and online (frame by frame).
+
+Offline, LSTM: one causal pass over the whole take, in chunks of ``chunk`` frames with the
+LSTM state carried from chunk to chunk, so memory stays bounded and the result equals one
+pass over the whole take (the paper's LSTM is unidirectional, so offline and online differ
+only in the hip centre, which offline may take from future frames).
+Offline, window: every window of the take (stride 1) is reconstructed and each frame takes
+the mean of the reconstructions of all windows that contain it, so each frame uses up to
+a window's length of context on both sides.
+
+Online: :class:`OnlineFiller` takes one frame at a time, uses no future frame, and returns
+that frame filled. Its hip centre is the mean of the pelvis markers observed in the frame,
+each corrected by its offset from the centre at the last frame where all four were seen;
+with none observed, the last centre.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from .modelfile import TrainedModel
+from .preprocessing import PELVIS
+
+CHUNK = 4096
+
+
+def _pelvis_columns(model: TrainedModel) -> list[int]:
+    upper = [lab.upper() for lab in model.labels]
+    return [upper.index(p) for p in PELVIS if p in upper]
+
+
+@torch.no_grad()
+def reconstruct(model: TrainedModel, centred: np.ndarray, chunk: int = CHUNK) -> np.ndarray:
+    """Hips-centred mm (frames, markers, 3) with NaN -> reconstruction of every sample."""
+    x = model.normaliser.encode(centred)
+    n = x.shape[0]
+    if model.config.model == "lstm":
+        out = np.empty_like(x)
+        state = None
+        for a in range(0, n, chunk):
+            y, state = model.net(torch.from_numpy(x[None, a:a + chunk]), state)
+            out[a:a + chunk] = y[0].numpy()
+        return model.normaliser.decode(out)
+    T = model.config.sequence_length
+    pad = np.zeros((T - 1, x.shape[1]), np.float32)
+    xp = np.concatenate([pad, x, pad])  # zero = missing, as the network was trained
+    total = np.zeros((xp.shape[0], x.shape[1]), np.float64)
+    count = np.zeros(xp.shape[0])
+    starts = np.arange(0, xp.shape[0] - T + 1)
+    for a in range(0, len(starts), max(1, chunk // T)):
+        s = starts[a:a + max(1, chunk // T)]
+        windows = np.stack([xp[i:i + T] for i in s])
+        y = model.net(torch.from_numpy(windows)).numpy()
+        for k, i in enumerate(s):
+            total[i:i + T] += y[k]
+            count[i:i + T] += 1
+    out = (total / count[:, None])[T - 1:T - 1 + n]
+    return model.normaliser.decode(out)
+
+
+class OnlineFiller:
+    """Fill a stream of frames as they arrive.
+
+    ``step(frame)`` takes (markers, 3) in mm, in ``model.labels`` order, NaN for missing
+    markers, and returns the frame with every marker reconstructed and observed markers
+    passed through unchanged.
+    """
+
+    def __init__(self, model: TrainedModel) -> None:
+        self.model = model
+        self.pelvis = _pelvis_columns(model)
+        self.reset()
+
+    def reset(self) -> None:
+        self.state = None
+        self.window: list[np.ndarray] = []
+        self.centre: np.ndarray | None = None
+        self.offsets: np.ndarray | None = None  # pelvis marker - centre, last frame all seen
+
+    def _centre(self, frame: np.ndarray) -> np.ndarray:
+        pel = frame[self.pelvis]
+        seen = np.isfinite(pel).all(axis=1)
+        if seen.all():
+            c = pel.mean(axis=0)
+            self.offsets = pel - c
+        elif seen.any():
+            if self.offsets is not None:
+                c = (pel[seen] - self.offsets[seen]).mean(axis=0)
+            else:
+                c = pel[seen].mean(axis=0)
+        else:
+            c = self.centre if self.centre is not None else np.zeros(3)
+        self.centre = c
+        return c
+
+    @torch.no_grad()
+    def step(self, frame: np.ndarray) -> np.ndarray:
+        frame = np.asarray(frame, dtype=np.float64)
+        c = self._centre(frame)
+        x = self.model.normaliser.encode((frame - c)[None])
+        if self.model.config.model == "lstm":
+            y, self.state = self.model.net(torch.from_numpy(x[None]), self.state)
+            rec = y[0].numpy()
+        else:
+            T = self.model.config.sequence_length
+            self.window = (self.window + [x[0]])[-T:]
+            win = np.zeros((T, x.shape[1]), np.float32)
+            win[T - len(self.window):] = np.stack(self.window)
+            rec = self.model.net(torch.from_numpy(win[None])).numpy()[0, -1:]
+        out = self.model.normaliser.decode(rec)[0] + c
+        missing = ~np.isfinite(frame).all(axis=1)
+        return np.where(missing[:, None], out, frame)
+
+
+def causal_centres(model: TrainedModel, positions: np.ndarray) -> np.ndarray:
+    """The hip centres OnlineFiller uses, for a whole take (frames, markers, 3) at once."""
+    f = OnlineFiller(model)
+    return np.stack([f._centre(frame) for frame in positions])

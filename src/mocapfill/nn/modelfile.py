@@ -1,0 +1,79 @@
+"""The model file: weights, configuration, normalisation, labels and a training summary.
+
+One ``torch.save`` dictionary of plain types and tensors, loaded with ``weights_only=True``
+onto the CPU whatever device trained it, so a file from a GPU runs anywhere.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+
+from ..io.errors import MotionFileError
+from .config import NetworkConfig
+from .models import LSTMNet, WindowNet
+from .preprocessing import Normaliser
+
+FORMAT = "mocapfill-model"
+VERSION = 1
+
+
+@dataclass
+class TrainedModel:
+    config: NetworkConfig
+    labels: tuple[str, ...]  # marker names the network expects, in order
+    rate: float
+    normaliser: Normaliser
+    net: torch.nn.Module
+    summary: dict = field(default_factory=dict)
+
+    @property
+    def pose_dim(self) -> int:
+        return 3 * len(self.labels)
+
+
+def build_net(config: NetworkConfig, n_markers: int) -> torch.nn.Module:
+    if config.model == "lstm":
+        return LSTMNet(3 * n_markers, config.width, config.depth, config.dropout)
+    return WindowNet(3 * n_markers, config.sequence_length, config.width, config.depth, config.dropout)
+
+
+def save_model(model: TrainedModel, path: str | os.PathLike[str]) -> None:
+    from ..io.atomic import atomic_path
+
+    payload = {
+        "format": FORMAT,
+        "version": VERSION,
+        "config": model.config.to_dict(),
+        "labels": list(model.labels),
+        "rate": float(model.rate),
+        "normaliser": model.normaliser.to_dict(),
+        "state_dict": {k: v.detach().cpu() for k, v in model.net.state_dict().items()},
+        "summary": model.summary,
+    }
+    with atomic_path(path) as tmp:
+        torch.save(payload, tmp)
+
+
+def load_model(path: str | os.PathLike[str]) -> TrainedModel:
+    path = Path(path)
+    if not path.exists():
+        raise MotionFileError(path, "no such model file")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is the same problem to the user
+        raise MotionFileError(path, f"not a mocapfill model file ({type(exc).__name__})") from None
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+        raise MotionFileError(path, "not a mocapfill model file")
+    if payload.get("version", 0) > VERSION:
+        raise MotionFileError(path, f"model file version {payload['version']} is newer than this mocapfill reads")
+    config = NetworkConfig.from_dict(payload["config"])
+    labels = tuple(payload["labels"])
+    net = build_net(config, len(labels))
+    net.load_state_dict(payload["state_dict"])
+    net.eval()
+    return TrainedModel(config, labels, payload["rate"], Normaliser.from_dict(payload["normaliser"]), net,
+                        payload.get("summary", {}))

@@ -1,0 +1,241 @@
+"""Denoising-autoencoder training of the paper's networks (Sections 3 and 5).
+
+Sliding-window sequences from the training takes, shuffled every epoch; Adam; batch 32;
+input noise N(0, σ(X)·α) added before masking; masks drawn afresh for every batch; early
+stopping on the validation takes with fixed, seeded masks; a checkpoint after every epoch
+from which training resumes exactly.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import platform
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+import torch
+
+from ..motion import Motion
+from .config import NetworkConfig
+from .masks import training_mask
+from .modelfile import TrainedModel, build_net
+from .preprocessing import Normaliser, centred_positions
+
+
+def model_markers(motion: Motion) -> list[str]:
+    """The marker names of a take that a model learns: its labelled marker points."""
+    return [motion.names[i] for i in np.flatnonzero(motion.fillable)]
+
+
+def match_markers(motion: Motion, labels: Sequence[str], what: str = "model") -> list[int]:
+    """Point indices of ``labels`` in a take; a clear error listing missing or extra markers."""
+    have = {n.upper(): i for i, n in zip(np.flatnonzero(motion.fillable), [motion.names[i] for i in np.flatnonzero(motion.fillable)])}
+    want = [lab.upper() for lab in labels]
+    missing = [lab for lab in labels if lab.upper() not in have]
+    extra = [motion.names[i] for k, i in have.items() if k not in set(want)]
+    if missing or extra:
+        parts = []
+        if missing:
+            parts.append(f"missing {len(missing)} of the {what}'s markers: {', '.join(missing)}")
+        if extra:
+            parts.append(f"{len(extra)} markers the {what} does not know: {', '.join(extra)}")
+        raise ValueError("markers do not match the " + what + ": " + "; ".join(parts))
+    return [have[w] for w in want]
+
+
+def _windows(lengths: list[int], size: int, stride: int) -> list[tuple[int, int]]:
+    out = []
+    for t, n in enumerate(lengths):
+        if n >= size:
+            out += [(t, s) for s in range(0, n - size + 1, stride)]
+            if (n - size) % stride:
+                out.append((t, n - size))
+    return out
+
+
+@dataclass
+class EpochLog:
+    epoch: int
+    train_rmse_cm: float
+    val_rmse_cm: float
+    seconds: float
+
+
+class Trainer:
+    def __init__(self, config: NetworkConfig, train: Sequence[Motion], val: Sequence[Motion],
+                 device: str | None = None, log: Callable[[str], None] = print, progress: bool = True) -> None:
+        if not train or not val:
+            raise ValueError("training needs at least one training and one validation take")
+        self.config = config
+        self.labels = tuple(model_markers(train[0]))
+        self.rate = train[0].rate
+        for m in list(train) + list(val):
+            if abs(m.rate - self.rate) > 1e-6:
+                raise ValueError(f"all takes must share one frame rate ({self.rate:g} Hz); one is {m.rate:g} Hz")
+        self.train_pos = [centred_positions(m, match_markers(m, self.labels, "first training take"))[0] for m in train]
+        self.val_pos = [centred_positions(m, match_markers(m, self.labels, "first training take"))[0] for m in val]
+        self.normaliser = Normaliser.fit(self.train_pos)
+        self.train_x = [self.normaliser.encode(p) for p in self.train_pos]
+        self.train_ok = [~np.isnan(p).any(axis=2) for p in self.train_pos]
+        self.val_x = [self.normaliser.encode(p) for p in self.val_pos]
+        self.val_ok = [~np.isnan(p).any(axis=2) for p in self.val_pos]
+        self.device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
+        self.log = log
+        self.progress = progress
+        torch.manual_seed(config.seed)
+        self.net = build_net(config, len(self.labels)).to(self.device)
+        self.opt = torch.optim.Adam(self.net.parameters(), lr=config.learning_rate)
+        self.epoch = 0
+        self.best = float("inf")
+        self.best_state = copy.deepcopy(self.net.state_dict())
+        self.stale = 0
+        self.history: list[EpochLog] = []
+        self.seconds = 0.0
+        self.summary_takes = {
+            "train": [m.info.get("path", m.info.get("format", "?")) for m in train],
+            "val": [m.info.get("path", m.info.get("format", "?")) for m in val],
+            "train_frames": int(sum(len(p) for p in self.train_pos)),
+            "val_frames": int(sum(len(p) for p in self.val_pos)),
+        }
+        T = config.sequence_length
+        self.train_windows = _windows([len(x) for x in self.train_x], T, config.stride)
+        self.val_windows = _windows([len(x) for x in self.val_x], T, T)
+        if not self.train_windows or not self.val_windows:
+            raise ValueError(f"takes are shorter than the sequence length ({T} frames)")
+        rng = np.random.default_rng(10_000 + config.seed)
+        self.val_masks = [self._mask(rng) for _ in self.val_windows]
+
+    # --- batches --------------------------------------------------------------------
+    def _mask(self, rng: np.random.Generator) -> np.ndarray:
+        c = self.config
+        return training_mask(c.sequence_length, len(self.labels), rng, c.missing_rate, c.gap_mean, c.gap_sd,
+                             c.long_gap_probability, c.long_gap_markers)
+
+    def _batch(self, xs, oks, windows, masks, noise_rng=None):
+        T = self.config.sequence_length
+        truth = np.stack([xs[t][s:s + T] for t, s in windows])
+        ok = np.stack([oks[t][s:s + T] for t, s in windows])
+        mask = np.stack(masks) | ~ok
+        inp = truth.copy()
+        if noise_rng is not None and self.config.noise > 0:
+            inp = inp + noise_rng.normal(0.0, self.normaliser.std * self.config.noise, inp.shape).astype(np.float32)
+        inp[np.repeat(mask, 3, axis=2)] = 0.0
+        weight = np.repeat(ok, 3, axis=2).astype(np.float32)  # learn only from observed truth
+        scored = np.repeat(np.stack(masks) & ok, 3, axis=2)
+        to = lambda a: torch.from_numpy(np.ascontiguousarray(a)).to(self.device)  # noqa: E731
+        return to(inp.astype(np.float32)), to(truth), to(weight), to(scored)
+
+    def _forward(self, inp):
+        out = self.net(inp)
+        return out[0] if isinstance(out, tuple) else out
+
+    def _rmse_cm(self, sq_err_sum: float, n: int) -> float:
+        return float(np.sqrt(sq_err_sum / max(n, 1)) * self.normaliser.scale / 10.0)
+
+    # --- epochs ---------------------------------------------------------------------
+    def run_epoch(self) -> EpochLog:
+        from tqdm import tqdm
+
+        c = self.config
+        t0 = time.perf_counter()
+        rng = np.random.default_rng([c.seed, self.epoch])
+        order = rng.permutation(len(self.train_windows))
+        n_batches = int(np.ceil(len(order) / c.batch_size))
+        if c.max_batches_per_epoch:
+            n_batches = min(n_batches, c.max_batches_per_epoch)
+        torch.manual_seed(c.seed * 100_003 + self.epoch)
+        self.net.train()
+        sq, cnt = 0.0, 0
+        bar = tqdm(range(n_batches), desc=f"epoch {self.epoch + 1}", unit="batch", leave=False,
+                   disable=not self.progress)
+        for b in bar:
+            idx = order[b * c.batch_size:(b + 1) * c.batch_size]
+            windows = [self.train_windows[i] for i in idx]
+            masks = [self._mask(rng) for _ in windows]
+            inp, truth, weight, scored = self._batch(self.train_x, self.train_ok, windows, masks, rng)
+            pred = self._forward(inp)
+            loss = ((pred - truth) ** 2 * weight).sum() / weight.sum().clamp(min=1)
+            self.opt.zero_grad()
+            loss.backward()
+            self.opt.step()
+            with torch.no_grad():
+                sq += float((((pred - truth) ** 2) * scored).sum())
+                cnt += int(scored.sum())
+        val = self.validate()
+        self.epoch += 1
+        seconds = time.perf_counter() - t0
+        self.seconds += seconds
+        entry = EpochLog(self.epoch, self._rmse_cm(sq, cnt), val, seconds)
+        self.history.append(entry)
+        if val < self.best:
+            self.best, self.stale = val, 0
+            self.best_state = copy.deepcopy(self.net.state_dict())
+        else:
+            self.stale += 1
+        return entry
+
+    @torch.no_grad()
+    def validate(self) -> float:
+        """RMSE per coordinate (cm) over the masked, observed samples of the validation takes."""
+        self.net.eval()
+        sq, cnt = 0.0, 0
+        bs = 64
+        for b in range(0, len(self.val_windows), bs):
+            windows = self.val_windows[b:b + bs]
+            inp, truth, _, scored = self._batch(self.val_x, self.val_ok, windows, self.val_masks[b:b + bs])
+            pred = self._forward(inp)
+            sq += float((((pred - truth) ** 2) * scored).sum())
+            cnt += int(scored.sum())
+        return self._rmse_cm(sq, cnt)
+
+    def fit(self, checkpoint: str | os.PathLike[str] | None = None) -> TrainedModel:
+        while self.epoch < self.config.epochs and self.stale < self.config.patience:
+            e = self.run_epoch()
+            self.log(f"epoch {e.epoch:3d}  train RMSE {e.train_rmse_cm:6.2f} cm  val RMSE {e.val_rmse_cm:6.2f} cm"
+                     f"  ({e.seconds:.1f} s){'  *' if self.stale == 0 else ''}")
+            if checkpoint:
+                self.save_checkpoint(checkpoint)
+        if self.stale >= self.config.patience:
+            self.log(f"early stop: no validation improvement for {self.config.patience} epochs")
+        return self.trained_model()
+
+    def trained_model(self) -> TrainedModel:
+        net = build_net(self.config, len(self.labels))
+        net.load_state_dict({k: v.cpu() for k, v in self.best_state.items()})
+        net.eval()
+        summary = dict(self.summary_takes)
+        summary.update({
+            "epochs": self.epoch,
+            "best_val_rmse_cm": self.best,
+            "history": [e.__dict__ for e in self.history],
+            "training_seconds": round(self.seconds, 1),
+            "device": str(self.device) + (f" ({torch.cuda.get_device_name(0)})" if self.device.type == "cuda" else
+                                          f" ({platform.processor() or platform.machine()}, {torch.get_num_threads()} threads)"),
+            "torch": str(torch.__version__),
+        })
+        return TrainedModel(self.config, self.labels, self.rate, self.normaliser, net, summary)
+
+    # --- checkpoints ----------------------------------------------------------------
+    def save_checkpoint(self, path: str | os.PathLike[str]) -> None:
+        from ..io.atomic import atomic_path
+
+        state = {"epoch": self.epoch, "best": self.best, "stale": self.stale, "seconds": self.seconds,
+                 "net": self.net.state_dict(), "opt": self.opt.state_dict(), "best_state": self.best_state,
+                 "history": [e.__dict__ for e in self.history], "config": self.config.to_dict(),
+                 "labels": list(self.labels)}
+        with atomic_path(Path(path)) as tmp:
+            torch.save(state, tmp)
+
+    def load_checkpoint(self, path: str | os.PathLike[str]) -> None:
+        state = torch.load(path, map_location=self.device, weights_only=True)
+        if state["config"] != self.config.to_dict() or tuple(state["labels"]) != self.labels:
+            raise ValueError(f"{path}: checkpoint was made with other settings or markers")
+        self.epoch, self.best, self.stale, self.seconds = state["epoch"], state["best"], state["stale"], state["seconds"]
+        self.net.load_state_dict(state["net"])
+        self.opt.load_state_dict(state["opt"])
+        self.best_state = state["best_state"]
+        self.history = [EpochLog(**e) for e in state["history"]]

@@ -1,0 +1,148 @@
+"""The paper's networks, trained small on real takes."""
+
+import numpy as np
+import pytest
+import torch
+
+from mocapfill import read_motion
+from mocapfill.evaluation.cases import case_mask
+from mocapfill.evaluation.corruption import apply_mask, long_gap
+from mocapfill.fill.network import NetworkFill
+from mocapfill.gaps import runs
+from mocapfill.nn.config import NetworkConfig
+from mocapfill.nn.inference import OnlineFiller, causal_centres, reconstruct
+from mocapfill.nn.masks import training_mask
+from mocapfill.nn.modelfile import load_model, save_model
+from mocapfill.nn.training import Trainer, match_markers
+
+SMALL = dict(width=32, depth=1, epochs=3, max_batches_per_epoch=6, batch_size=16, stride=16)
+
+
+@pytest.fixture(scope="module")
+def takes(data):
+    train = [read_motion(data / "c3d/cmu41/85_12.c3d").frames(0, 1500)]
+    val = [read_motion(data / "c3d/cmu41/02_01.c3d")]
+    return train, val
+
+
+@pytest.fixture(scope="module")
+def lstm(takes):
+    trainer = Trainer(NetworkConfig(model="lstm", **SMALL), *takes, device="cpu", log=lambda s: None, progress=False)
+    return trainer.fit()
+
+
+@pytest.fixture(scope="module")
+def window(takes):
+    cfg = NetworkConfig(model="window", sequence_length=10, **SMALL)
+    return Trainer(cfg, *takes, device="cpu", log=lambda s: None, progress=False).fit()
+
+
+def test_table1_defaults():
+    lstm = NetworkConfig(model="lstm")
+    win = NetworkConfig(model="window")
+    assert (lstm.width, lstm.depth, lstm.dropout, lstm.learning_rate, lstm.sequence_length) == (1024, 2, 0.1, 2e-4, 64)
+    assert (win.width, win.depth, win.dropout, win.learning_rate, win.sequence_length) == (512, 2, 0.1, 1e-4, 20)
+    assert lstm.batch_size == 32 and lstm.noise == 0.3 and (lstm.gap_mean, lstm.gap_sd) == (10, 5)
+
+
+@pytest.mark.parametrize("model", ["lstm", "window"])
+def test_training_lowers_validation_error(takes, model):
+    cfg = NetworkConfig(model=model, width=64, depth=1, epochs=6, max_batches_per_epoch=10, batch_size=16, stride=16,
+                        learning_rate=1e-3)
+    trainer = Trainer(cfg, *takes, device="cpu", log=lambda s: None, progress=False)
+    before = trainer.validate()
+    trainer.fit()
+    assert trainer.best < 0.95 * before
+
+
+def test_training_is_deterministic_and_resumes_exactly(takes, tmp_path):
+    cfg = NetworkConfig(model="lstm", **{**SMALL, "epochs": 2})
+    a = Trainer(cfg, *takes, device="cpu", log=lambda s: None, progress=False)
+    a.fit()
+    b = Trainer(cfg, *takes, device="cpu", log=lambda s: None, progress=False)
+    b.run_epoch()
+    b.save_checkpoint(tmp_path / "c.ckpt")
+    c = Trainer(cfg, *takes, device="cpu", log=lambda s: None, progress=False)
+    c.load_checkpoint(tmp_path / "c.ckpt")
+    c.fit()
+    for k, v in a.net.state_dict().items():
+        assert torch.equal(v, c.net.state_dict()[k]), k
+    assert [e.val_rmse_cm for e in a.history] == [e.val_rmse_cm for e in c.history]
+
+
+def test_save_and_load_reproduce_outputs(lstm, takes, tmp_path):
+    path = tmp_path / "m.pt"
+    save_model(lstm, path)
+    back = load_model(path)
+    assert back.labels == lstm.labels and back.config == lstm.config and back.rate == 120
+    assert back.summary["train_frames"] == 1500 and "best_val_rmse_cm" in back.summary
+    take = takes[1][0]
+    idx = match_markers(take, lstm.labels)
+    pos = take.positions[:, idx]
+    np.testing.assert_array_equal(reconstruct(lstm, pos), reconstruct(back, pos))
+
+
+def test_online_api_agrees_with_the_offline_causal_pass(lstm, takes):
+    take = takes[1][0]
+    idx = match_markers(take, lstm.labels)
+    mask = case_mask(take, "r20", 0)[:, idx]
+    pos = apply_mask(take.positions[:, idx], mask)
+    filler = OnlineFiller(lstm)
+    online = np.stack([filler.step(f) for f in pos])
+    centres = causal_centres(lstm, pos)
+    batch = reconstruct(lstm, pos - centres[:, None]) + centres[:, None]
+    batch = np.where(np.isnan(pos), batch, pos)
+    np.testing.assert_allclose(online, batch, atol=1e-3)  # mm; float32 batched vs stepwise
+    np.testing.assert_array_equal(online[~mask], pos[~mask])
+
+
+@pytest.mark.parametrize("which", ["lstm", "window"])
+def test_online_uses_no_future_frame(which, lstm, window, takes):
+    model = {"lstm": lstm, "window": window}[which]
+    take = takes[1][0]
+    pos = take.positions[:, match_markers(take, model.labels)].copy()
+    pos[100:110, 5] = np.nan
+    a = OnlineFiller(model)
+    first = np.stack([a.step(f) for f in pos])
+    changed = pos.copy()
+    changed[110:] += 500.0
+    b = OnlineFiller(model)
+    second = np.stack([b.step(f) for f in changed])
+    np.testing.assert_array_equal(first[:110], second[:110])
+
+
+@pytest.mark.parametrize("which", ["lstm", "window"])
+def test_fill_cli_method_and_online_equals_the_api(which, lstm, window, takes):
+    model = {"lstm": lstm, "window": window}[which]
+    take = takes[1][0]
+    mask = case_mask(take, "r10", 2)
+    pelvis = take.index_of(["LFWT", "RFWT", "LBWT", "RBWT"])
+    mask |= long_gap(take.n_frames, take.n_points, pelvis, 150, 30)  # pelvis gone: frames still filled
+    gappy = take.with_positions(apply_mask(take.positions, mask))
+    offline = NetworkFill(model).fit_transform(gappy)
+    assert offline.filled.sum() == mask.sum()
+    online = NetworkFill(model, online=True).fit_transform(gappy)
+    filler = OnlineFiller(model)
+    idx = match_markers(gappy, model.labels)
+    api = np.stack([filler.step(f) for f in gappy.positions[:, idx]])
+    np.testing.assert_array_equal(online.motion.positions[:, idx], api)
+    np.testing.assert_array_equal(offline.motion.positions[~mask], take.positions[~mask])
+
+
+def test_marker_mismatch_is_a_clear_error(lstm, data):
+    other = read_motion(data / "c3d/real-gaps/numediart_03_rolling.c3d")
+    with pytest.raises(ValueError, match=r"missing \d+ of the model's markers: .*LFWT"):
+        match_markers(other, lstm.labels)
+    hdm = read_motion(data / "c3d/hdm05/HDM_dg_06-03_03_120.c3d")
+    assert len(match_markers(hdm, lstm.labels)) == 41  # unlabelled copies are not extra markers
+
+
+def test_training_masks_have_the_requested_rate_and_lengths():
+    rng = np.random.default_rng(0)
+    masks = [training_mask(64, 41, rng, 0.2, 10, 5) for _ in range(200)]
+    rates = [m.mean() for m in masks]
+    assert np.mean(rates) == pytest.approx(0.2, abs=0.002)
+    lengths = [b - a for m in masks[:50] for p in range(41) for a, b in runs(m[:, p])]
+    assert 7 < np.mean(lengths) < 14
+    long = training_mask(64, 41, np.random.default_rng(1), 0.1, 10, 5, long_gap_probability=1.0, long_gap_markers=3)
+    assert 1 <= long.all(axis=0).sum() <= 3 + 1
