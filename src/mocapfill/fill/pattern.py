@@ -6,6 +6,7 @@ import numpy as np
 
 from ..gaps import runs
 from .base import FillMethod
+from .continuity import match_gap_ends
 
 
 class PatternFill(FillMethod):
@@ -16,7 +17,9 @@ class PatternFill(FillMethod):
     (markers on one segment or neighbouring segments). The donor is the candidate with the
     steadiest distance to the missing marker over the take (``donor`` names one instead).
     A gap at the take's edge keeps the one offset it has (the donor's motion is real data,
-    so this extrapolates far less than holding a position would).
+    so this extrapolates far less than holding a position would). The offsets are joined
+    exactly as a model's estimate is (``continuity.match_gap_ends``), the donor's
+    trajectory being the estimate.
     """
 
     name = "pattern"
@@ -57,14 +60,5 @@ class PatternFill(FillMethod):
                     cands = [int(np.argmin(score))] if np.isfinite(score).any() else []
                 if not cands:
                     continue
-                d = cands[0]
-                off_lo = positions[lo, p] - positions[lo, d] if has_lo else None
-                off_hi = positions[hi, p] - positions[hi, d] if has_hi else None
-                frames = np.arange(a, b)
-                if off_lo is not None and off_hi is not None:
-                    w = ((frames - lo) / (hi - lo))[:, None]
-                    offset = (1 - w) * off_lo + w * off_hi
-                else:
-                    offset = off_lo if off_lo is not None else off_hi
-                out[a:b, p] = positions[a:b, d] + offset
+                out[a:b, p] = match_gap_ends(positions[:, cands[0]], positions[:, p], a, b)
         return out
