@@ -30,7 +30,9 @@ def add_parser(sub) -> None:
                        description="Cut simulated gaps into the shipped sample take (CMU 85_02, jump turn), "
                                    "fill them, write the filled C3D and a figure, print the errors.")
     p.add_argument("-o", "--output-dir", default="mocapfill-demo", help="folder for the outputs (default mocapfill-demo)")
-    p.add_argument("--method", default="linear", choices=list(METHODS), help="fill method to show")
+    p.add_argument("--method", default="pca", choices=list(METHODS),
+                   help="fill method to show (default pca: it fills every gap and is among the best on "
+                        "both short and long gaps in docs/classical-fills.md)")
     p.add_argument("--seed", type=int, default=0, help="seed of the simulated gaps")
     p.set_defaults(run=run)
 
