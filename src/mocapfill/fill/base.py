@@ -14,13 +14,13 @@ fillable points; this class guarantees the invariants users rely on:
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
+from abc import ABC
 from dataclasses import dataclass
 from typing import ClassVar, Sequence
 
 import numpy as np
 
-from ..gaps import Gap, find_gaps
+from ..gaps import Gap, find_gaps, runs
 from ..motion import Motion
 
 #: Reasons a gap is left unfilled, as the summary prints them.
@@ -66,14 +66,31 @@ class FillMethod(ABC):
         self.training_ = list(motions)
         return self
 
-    @abstractmethod
     def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float) -> np.ndarray:
         """Return positions (frames, points, 3) in mm with values for the samples of
         ``fill_mask`` (frames, points) that the method can fill, NaN where it cannot.
 
         ``positions`` holds NaN for every missing sample, including ones not to fill.
-        Values outside ``fill_mask`` are ignored.
+        Values outside ``fill_mask`` are ignored. The default fills gap by gap through
+        :meth:`_prepare` (once per take) and :meth:`_fill_gap`; methods that model the whole
+        take at once override this instead.
         """
+        out = np.full_like(positions, np.nan)
+        context = self._prepare(positions)
+        for p in np.flatnonzero(fill_mask.any(axis=0)):
+            for a, b in runs(fill_mask[:, p]):
+                estimate = self._fill_gap(positions, context, p, a, b)
+                if estimate is not None:
+                    out[a:b, p] = estimate
+        return out
+
+    def _prepare(self, positions: np.ndarray):
+        """What every gap of the take needs (statistics, masks), computed once."""
+        return np.isfinite(positions).all(axis=2)
+
+    def _fill_gap(self, positions: np.ndarray, context, p: int, a: int, b: int) -> np.ndarray | None:
+        """(b - a, 3) mm for frames [a, b) of point p, or None when this gap cannot be filled."""
+        raise NotImplementedError
 
     def transform(self, motion: Motion) -> FillResult:
         fillable = motion.fillable

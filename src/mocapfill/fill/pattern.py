@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..gaps import runs
+from ..geometry import pair_distance_stats
 from .base import FillMethod
 from .continuity import match_gap_ends
 
@@ -37,28 +37,23 @@ class PatternFill(FillMethod):
             self._donor_index = idx.index(motion.index_of([self.donor])[0])
         return super().transform(motion)
 
-    def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float) -> np.ndarray:
-        from ..geometry import pair_distance_stats
-
-        out = np.full_like(positions, np.nan)
-        observed = np.isfinite(positions).all(axis=2)
-        n = positions.shape[0]
+    def _prepare(self, positions):
         _, sd, count = pair_distance_stats(positions)
-        for p in np.flatnonzero(fill_mask.any(axis=0)):
-            for a, b in runs(fill_mask[:, p]):
-                lo, hi = a - 1, b  # anchor frames
-                has_lo, has_hi = lo >= 0 and observed[lo, p], hi < n and observed[hi, p]
-                if not (has_lo or has_hi):
-                    continue
-                need = slice(max(lo, 0), min(hi + 1, n))
-                ok = observed[need].all(axis=0)
-                ok[p] = False
-                if self._donor_index is not None:
-                    cands = [self._donor_index] if ok[self._donor_index] else []
-                else:
-                    score = np.where(ok & (count[p] > 10), sd[p], np.inf)
-                    cands = [int(np.argmin(score))] if np.isfinite(score).any() else []
-                if not cands:
-                    continue
-                out[a:b, p] = match_gap_ends(positions[:, cands[0]], positions[:, p], a, b)
-        return out
+        return np.isfinite(positions).all(axis=2), sd, count
+
+    def _fill_gap(self, positions, context, p, a, b):
+        observed, sd, count = context
+        n = positions.shape[0]
+        lo, hi = a - 1, b  # anchor frames
+        if not ((lo >= 0 and observed[lo, p]) or (hi < n and observed[hi, p])):
+            return None
+        ok = observed[max(lo, 0):min(hi + 1, n)].all(axis=0)
+        ok[p] = False
+        if self._donor_index is not None:
+            donor = self._donor_index if ok[self._donor_index] else None
+        else:
+            score = np.where(ok & (count[p] > 10), sd[p], np.inf)
+            donor = int(np.argmin(score)) if np.isfinite(score).any() else None
+        if donor is None:
+            return None
+        return match_gap_ends(positions[:, donor], positions[:, p], a, b)

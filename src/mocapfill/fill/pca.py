@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..gaps import runs
 from ..geometry import pair_distance_stats
 from .base import FillMethod
 from .continuity import match_gap_ends
@@ -46,18 +45,14 @@ class PCAFill(FillMethod):
         self.min_cum_sv = min_cum_sv
         self.min_train_frames = min_train_frames
 
-    def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float) -> np.ndarray:
-        out = np.full_like(positions, np.nan)
-        observed = np.isfinite(positions).all(axis=2)
+    def _prepare(self, positions):
         mean_d, _, _ = pair_distance_stats(positions)
         avg = np.nanmean(mean_d[~np.eye(len(mean_d), dtype=bool)]) if len(mean_d) > 1 else np.nan
-        cutoff = self.distal_threshold * avg
-        for p in np.flatnonzero(fill_mask.any(axis=0)):
-            for a, b in runs(fill_mask[:, p]):
-                est = self._estimate(positions, observed, mean_d[p], cutoff, p, a, b)
-                if est is not None:
-                    out[a:b, p] = est
-        return out
+        return np.isfinite(positions).all(axis=2), mean_d, self.distal_threshold * avg
+
+    def _fill_gap(self, positions, context, p, a, b):
+        observed, mean_d, cutoff = context
+        return self._estimate(positions, observed, mean_d[p], cutoff, p, a, b)
 
     def _donors(self, observed, dist_p, cutoff, p, a, b):
         through = observed[a:b].all(axis=0)

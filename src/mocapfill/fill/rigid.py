@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..gaps import runs
 from ..geometry import best_fit_transform, pair_distance_stats
 from .base import FillMethod
 
@@ -32,19 +31,13 @@ class RigidFill(FillMethod):
         self.n_donors = n_donors
         self.max_distance_sd = max_distance_sd
 
-    def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float) -> np.ndarray:
-        out = np.full_like(positions, np.nan)
-        observed = np.isfinite(positions).all(axis=2)
-        n = positions.shape[0]
+    def _prepare(self, positions):
         _, sd, count = pair_distance_stats(positions)
-        for p in np.flatnonzero(fill_mask.any(axis=0)):
-            for a, b in runs(fill_mask[:, p]):
-                filled = self._fill_gap(positions, observed, sd[p], count[p], p, a, b, n)
-                if filled is not None:
-                    out[a:b, p] = filled
-        return out
+        return np.isfinite(positions).all(axis=2), sd, count
 
-    def _fill_gap(self, positions, observed, sd_p, count_p, p, a, b, n):
+    def _fill_gap(self, positions, context, p, a, b):
+        observed, sd, count = context
+        sd_p, count_p = sd[p], count[p]
         through = observed[a:b].all(axis=0)
         # reference frames: nearest frames on each side where p is observed
         before = np.flatnonzero(observed[:a, p])

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from ..gaps import runs
 from .base import FillMethod
 
 
@@ -29,20 +28,14 @@ class SplineFill(FillMethod):
         self.support = support
         self.min_support = min_support
 
-    def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float) -> np.ndarray:
-        out = np.full_like(positions, np.nan)
-        observed = np.isfinite(positions).all(axis=2)
+    def _fill_gap(self, positions, observed, p, a, b):
         n = positions.shape[0]
-        for p in np.flatnonzero(fill_mask.any(axis=0)):
-            obs = observed[:, p]
-            for a, b in runs(fill_mask[:, p]):
-                if a == 0 or b == n:
-                    continue
-                before = np.flatnonzero(obs[max(0, a - 4 * self.support):a])[-self.support:] + max(0, a - 4 * self.support)
-                after = np.flatnonzero(obs[b:b + 4 * self.support])[: self.support] + b
-                if before.size < self.min_support or after.size < self.min_support:
-                    continue
-                t = np.concatenate([before, after])
-                spline = CubicSpline(t, positions[t, p], axis=0)
-                out[a:b, p] = spline(np.arange(a, b))
-        return out
+        if a == 0 or b == n:
+            return None
+        lo = max(0, a - 4 * self.support)
+        before = np.flatnonzero(observed[lo:a, p])[-self.support:] + lo
+        after = np.flatnonzero(observed[b:b + 4 * self.support, p])[: self.support] + b
+        if before.size < self.min_support or after.size < self.min_support:
+            return None
+        t = np.concatenate([before, after])
+        return CubicSpline(t, positions[t, p], axis=0)(np.arange(a, b))
