@@ -232,7 +232,10 @@ class Trainer:
 
     def load_checkpoint(self, path: str | os.PathLike[str]) -> None:
         state = torch.load(path, map_location=self.device, weights_only=True)
-        if state["config"] != self.config.to_dict() or tuple(state["labels"]) != self.labels:
+        # the schedule (epochs, patience) may change on resume; nothing else may
+        same = {k: v for k, v in state["config"].items() if k not in ("epochs", "patience")} == \
+            {k: v for k, v in self.config.to_dict().items() if k not in ("epochs", "patience")}
+        if not same or tuple(state["labels"]) != self.labels:
             raise ValueError(f"{path}: checkpoint was made with other settings or markers")
         self.epoch, self.best, self.stale, self.seconds = state["epoch"], state["best"], state["stale"], state["seconds"]
         self.net.load_state_dict(state["net"])
