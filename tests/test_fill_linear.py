@@ -1,5 +1,4 @@
 import numpy as np
-import pytest
 
 from mocapfill import read_motion
 from mocapfill.fill import get_method

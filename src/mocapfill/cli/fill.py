@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import argparse
 from collections import Counter
+from pathlib import Path
 
 from ..fill import METHODS, FillResult, get_method
+from ..gaps import runs
 
 NETWORKS = ("lstm", "window")
 from ..io import read_motion, write_motion
@@ -21,7 +24,7 @@ def add_parser(sub) -> None:
         description="Fill missing samples and write the format OUTPUT's suffix names (.c3d, .trc, .csv). "
                     "Observed samples and everything else in a C3D input are kept as they were.",
         epilog="methods:\n" + methods,
-        formatter_class=__import__("argparse").RawDescriptionHelpFormatter,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("input", help="C3D, TRC, CSV, BVH or AMC file")
     p.add_argument("-o", "--output", required=True, help="output file (.c3d, .trc or .csv)")
@@ -40,8 +43,6 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from pathlib import Path
-
     from .main import UsageError
 
     if args.max_gap is not None and not args.max_gap > 0:
@@ -85,8 +86,6 @@ def summarise(result: FillResult, source: str, output: str) -> str:
     m = result.motion
     n_gaps_filled = 0
     points = set()
-    from ..gaps import runs
-
     for p in range(m.n_points):
         r = runs(result.filled[:, p])
         n_gaps_filled += len(r)

@@ -38,11 +38,7 @@ class C3DSource:
 
 
 def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
+    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def _check_header(path: Path) -> str:
@@ -134,12 +130,11 @@ def _open(path: Path):
         raise MotionFileError(path, f"not a readable C3D file ({exc})") from None
 
 
-def _check_complete(path: Path, c, processor: str) -> None:
+def _check_complete(path: Path, blob: bytes, processor: str) -> None:
     """ezc3d reads a truncated data section without complaint (and adjusts POINT:FRAMES to
     what it got): compare the file's size with what its stored parameters say it needs."""
     from .c3d_params import read_parameters
 
-    blob = path.read_bytes()
     stored = read_parameters(blob, blob[0], processor)
     start = stored.get(("POINT", "DATA_START"))
     if not isinstance(start, int) or start < 2:
@@ -202,7 +197,8 @@ def read_c3d(path: str | os.PathLike[str]) -> Motion:
     processor = _check_header(path)
     _probe_in_child(path, timeout_s=60.0 + path.stat().st_size / 2e6)
     c = _open(path)
-    _check_complete(path, c, processor)
+    blob = path.read_bytes()
+    _check_complete(path, blob, processor)
     raw = np.asarray(c["data"]["points"], dtype=np.float64)
     if raw.ndim != 3 or raw.shape[0] < 3:
         raise MotionFileError(path, "C3D point data has an unexpected shape")
@@ -232,7 +228,7 @@ def read_c3d(path: str | os.PathLike[str]) -> Motion:
     info["processor"] = processor
     info["storage"] = "integer" if integer_storage else "float"
     labels = _point_labels(c, n_points)
-    source = C3DSource(str(path.resolve()), _sha256(path), missing.copy(), integer_storage)
+    source = C3DSource(str(path.resolve()), hashlib.sha256(blob).hexdigest(), missing.copy(), integer_storage)
     return Motion(
         positions=xyz,
         labels=tuple(labels),

@@ -71,15 +71,16 @@ def read_csv(path: str | os.PathLike[str]) -> Motion:
             times.append(parse_float(row[time_col]))
     pos = values.reshape(len(data_rows), n, 3)
     pos[~np.isfinite(pos).all(axis=2)] = np.nan
-    info: dict = {"format": "csv"}
+    notes = []
     rate = _rate(meta, times)
     if rate is None:
         rate = DEFAULT_RATE
-        info["note"] = f"no frame rate in the file; assumed {DEFAULT_RATE:g} Hz"
+        notes.append(f"no frame rate in the file; assumed {DEFAULT_RATE:g} Hz")
     units = normalise_units(meta.get("units", "mm"))
     if units is None:
-        info["note"] = f"units {meta.get('units')!r} unknown; assumed mm"
+        notes.append(f"units {meta.get('units')!r} unknown; assumed mm")
         units = "mm"
+    info: dict = {"format": "csv", **({"note": "; ".join(notes)} if notes else {})}
     return Motion(positions=pos, labels=tuple(labels), rate=rate, units=units, info=info)
 
 

@@ -33,7 +33,7 @@ def model_markers(motion: Motion) -> list[str]:
 
 def match_markers(motion: Motion, labels: Sequence[str], what: str = "model") -> list[int]:
     """Point indices of ``labels`` in a take; a clear error listing missing or extra markers."""
-    have = {n.upper(): i for i, n in zip(np.flatnonzero(motion.fillable), [motion.names[i] for i in np.flatnonzero(motion.fillable)])}
+    have = {motion.names[i].upper(): i for i in np.flatnonzero(motion.fillable)}
     want = [lab.upper() for lab in labels]
     missing = [lab for lab in labels if lab.upper() not in have]
     extra = [motion.names[i] for k, i in have.items() if k not in set(want)]
