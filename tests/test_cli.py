@@ -132,23 +132,12 @@ def test_truncated_c3d(data, tmp_path):
         assert not (tmp_path / "o.c3d").exists()
 
 
-def test_bad_parameter_section_is_refused(data):
-    """ezc3d 1.7 has crashed the whole process on this file; mocapfill refuses it and lives on."""
+def test_bad_parameter_section_is_read_with_a_note(data):
+    """ezc3d 1.7 crashed the whole process on this file (its last, empty group links to -1
+    instead of ending the section); mocapfill reads the complete parameters before it and says so."""
     r = run_cli("info", data / "c3d/samples/c3d.org/sample18/bad_parameter_section.c3d")
-    assert r.returncode == 2 and "bad_parameter_section.c3d" in r.stderr and "Traceback" not in r.stderr
-
-
-def test_a_reader_crash_becomes_an_error(data, monkeypatch):
-    """The C3D reader first opens a file in a forked child: a segfault there is an error here."""
-    import signal
-
-    import ezc3d
-
-    from mocapfill import MotionFileError
-
-    monkeypatch.setattr(ezc3d, "c3d", lambda *a, **k: os.kill(os.getpid(), signal.SIGSEGV))
-    with pytest.raises(MotionFileError, match="crashed"):
-        read_motion(data / "c3d/cmu41/02_01.c3d")
+    assert r.returncode == 0, r.stderr
+    assert "frames 332, 120 Hz" in r.stdout and "links backwards" in r.stdout
 
 
 def test_help_lists_methods():

@@ -57,16 +57,33 @@ def cut_gaps(motion, seed=0, rate=0.1):
     return motion.with_positions(apply_mask(motion.positions, mask)), mask
 
 
-def test_round_trip_cmu41_is_exact(data, tmp_path):
+def point_word_bytes(layout, mask):
+    """Byte mask over a file: True on the four words of each sample in ``mask``."""
+    size = layout.end
+    out = np.zeros(size, dtype=bool)
+    f_idx, p_idx = np.nonzero(mask)
+    base = layout.data_offset + f_idx * layout.frame_bytes + p_idx * 4 * layout.word
+    for k in range(4 * layout.word):
+        out[base + k] = True
+    return out
+
+
+def assert_bytes_differ_only_at(src_bytes, out_bytes, layout, mask):
+    assert len(src_bytes) == len(out_bytes)
+    a = np.frombuffer(src_bytes, dtype=np.uint8)
+    b = np.frombuffer(out_bytes, dtype=np.uint8)
+    allowed = np.zeros(len(a), dtype=bool)
+    allowed[:layout.end] = point_word_bytes(layout, mask)
+    assert (a[~allowed] == b[~allowed]).all(), "bytes changed outside the filled samples"
+
+
+def test_round_trip_cmu41_is_byte_exact(data, tmp_path):
     src = data / "c3d/cmu41/85_02.c3d"
     m = read_motion(src)
     assert m.labels[0] == "Male:LFWT" and m.names[0] == "LFWT" and m.units == "mm" and m.rate == 120
     out = tmp_path / "copy.c3d"
     assert write_motion(m, out) == []
-    back = read_motion(out)
-    np.testing.assert_array_equal(back.positions, m.positions)
-    assert back.labels == m.labels
-    assert_same_except_points(src, out)
+    assert out.read_bytes() == src.read_bytes()
 
 
 def test_fill_writes_only_filled_samples_and_keeps_the_rest(data, tmp_path):
@@ -80,6 +97,9 @@ def test_fill_writes_only_filled_samples_and_keeps_the_rest(data, tmp_path):
     out = tmp_path / "filled.c3d"
     write_motion(result.motion, out, inputs=(src,))
     assert sha(src) == before  # input untouched
+    # Only the words of missing samples may differ (filled, or marked missing if left).
+    assert_bytes_differ_only_at(src.read_bytes(), out.read_bytes(), truth.source.layout, mask | truth.missing)
+    # An independent reader (ezc3d) sees the same parameters, analog channels and events.
     a, b = assert_same_except_points(src, out)
     back = read_motion(out)
     assert back.labels == truth.labels and back.kinds == truth.kinds
@@ -94,14 +114,14 @@ def test_fill_writes_only_filled_samples_and_keeps_the_rest(data, tmp_path):
     assert back.missing[mask & ~result.filled].all()
 
 
-def test_unfilled_missing_samples_keep_their_raw_form(data, tmp_path):
-    src = data / "c3d/real-gaps/PiG_Motion3_FF.c3d"
-    m = read_motion(src)
-    out = tmp_path / "same.c3d"
-    write_motion(m, out)
-    a, b = ezc3d.c3d(str(src)), ezc3d.c3d(str(out))
-    np.testing.assert_array_equal(a["data"]["meta_points"]["residuals"], b["data"]["meta_points"]["residuals"])
-    np.testing.assert_array_equal(a["data"]["points"], b["data"]["points"])
+def test_unchanged_motion_writes_back_the_same_bytes(data, tmp_path):
+    """Unfilled missing samples keep their raw form: the whole file comes back as it was."""
+    for rel in ("c3d/real-gaps/PiG_Motion3_FF.c3d", "c3d/samples/btk_others/Gait.c3d",
+                "c3d/samples/c3d.org/sample01/Eb015si.c3d"):
+        src = data / rel
+        out = tmp_path / (src.stem + ".c3d")
+        write_motion(read_motion(src), out)
+        assert out.read_bytes() == src.read_bytes(), rel
 
 
 def test_existing_output_needs_force(data, tmp_path):
@@ -157,13 +177,42 @@ def test_zero_coordinates_are_missing(data, tmp_path):
     assert m.missing[10:15, 2].all() and m.missing.sum() == 5
 
 
-def test_integer_storage_is_flagged(data, tmp_path):
-    m = read_motion(data / "c3d/samples/btk_others/ADemo1_rewrite_c3d_pc_integer.c3d")
-    notes = write_motion(m, tmp_path / "o.c3d")
-    assert any("integers" in n for n in notes)
-    back = read_motion(tmp_path / "o.c3d")
-    obs = ~m.missing
-    np.testing.assert_allclose(back.positions[obs], m.positions[obs], rtol=0, atol=1e-3)
+@pytest.mark.parametrize("rel", [
+    "c3d/samples/btk_others/ADemo1_rewrite_c3d_pc_integer.c3d",  # Intel, integer
+    "c3d/samples/c3d.org/sample01/Eb015si.c3d",  # MIPS, integer
+    "c3d/samples/c3d.org/sample01/Eb015sr.c3d",  # MIPS, float
+    "c3d/samples/c3d.org/sample01/Eb015vi.c3d",  # DEC, integer
+    "c3d/samples/c3d.org/sample01/Eb015vr.c3d",  # DEC, float
+])
+def test_fill_writes_back_in_the_files_own_encoding(data, tmp_path, rel):
+    src = data / rel
+    truth = read_motion(src)
+    corrupted, mask = cut_gaps(truth, rate=0.05)
+    result = get_method("linear").fit_transform(corrupted)
+    out = tmp_path / "o.c3d"
+    assert write_motion(result.motion, out) == []
+    layout = truth.source.layout
+    assert_bytes_differ_only_at(src.read_bytes(), out.read_bytes(), layout, mask | truth.missing)
+    back = read_motion(out)
+    obs = ~corrupted.missing
+    np.testing.assert_array_equal(back.positions[obs], truth.positions[obs])
+    step = abs(layout.scale) / 2 if layout.integer else 1e-3
+    np.testing.assert_allclose(back.positions[result.filled], result.motion.positions[result.filled],
+                               rtol=1e-6, atol=step + 1e-9)
+    assert back.missing[mask & ~result.filled].all()
+
+
+def test_processors_and_storages_read_alike(data):
+    """The c3d.org sample01 take is stored six ways (Intel, DEC, MIPS x integer, float)."""
+    d = data / "c3d/samples/c3d.org/sample01"
+    takes = {n: read_motion(d / f"Eb015{n}.c3d") for n in ("pi", "pr", "vi", "vr", "si", "sr")}
+    ref = takes["pr"]
+    assert {m.info["processor"] for m in takes.values()} == {"Intel", "DEC", "MIPS"}
+    for name, m in takes.items():
+        assert m.labels == ref.labels and m.rate == ref.rate and m.n_frames == ref.n_frames, name
+        np.testing.assert_array_equal(m.missing, ref.missing, err_msg=name)
+        tol = 0.05 if name.endswith("i") else 1e-4  # integer storage: half a scale step
+        np.testing.assert_allclose(m.positions[~m.missing], ref.positions[~ref.missing], atol=tol, err_msg=name)
 
 
 def test_new_c3d_from_other_format(data, tmp_path):

@@ -8,10 +8,10 @@ from pathlib import Path
 
 from ..fill import METHODS, FillResult, get_method
 from ..gaps import runs
-
-NETWORKS = ("lstm", "window")
 from ..io import read_motion, write_motion
 from ..io.atomic import check_output_path
+
+NETWORKS = ("lstm", "window")
 
 
 def add_parser(sub) -> None:
@@ -55,6 +55,8 @@ def run(args) -> int:
     except ValueError as exc:  # a take the method cannot work on (markers, rate)
         raise UsageError(f"{args.input}: {exc}") from None
     notes = write_motion(result.motion, args.output, force=args.force, inputs=(args.input,))
+    if "note" in motion.info:
+        notes.insert(0, f"input: {motion.info['note']}")
     if not args.quiet:
         print(summarise(result, args.input, args.output))
         for note in notes:

@@ -10,6 +10,7 @@ import argparse
 import os
 import signal
 import sys
+import warnings
 
 from .. import __version__
 from ..io import MotionFileError
@@ -38,6 +39,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     if hasattr(signal, "SIGPIPE"):  # `mocapfill info x | head` ends quietly, as other tools do
         signal.signal(signal.SIGPIPE, signal.SIG_DFL)
+    if not os.environ.get("MOCAPFILL_DEBUG"):
+        warnings.simplefilter("ignore")  # numerical warnings on damaged data would break the one-line promise
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

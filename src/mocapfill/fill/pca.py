@@ -47,7 +47,8 @@ class PCAFill(FillMethod):
 
     def _prepare(self, positions):
         mean_d, _, _ = pair_distance_stats(positions)
-        avg = np.nanmean(mean_d[~np.eye(len(mean_d), dtype=bool)]) if len(mean_d) > 1 else np.nan
+        off_diagonal = mean_d[~np.eye(len(mean_d), dtype=bool)]
+        avg = np.nanmean(off_diagonal) if np.isfinite(off_diagonal).any() else np.nan
         return np.isfinite(positions).all(axis=2), mean_d, self.distal_threshold * avg
 
     def _fill_gap(self, positions, context, p, a, b):

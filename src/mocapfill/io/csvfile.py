@@ -146,7 +146,7 @@ def write_csv(motion: Motion, target: Path, final: Path) -> list[str]:
         fh.write(f"# units={motion.units} rate={format_number(motion.rate)}\n")
         w = csv.writer(fh, lineterminator="\n")
         w.writerow(["frame", "time"] + [f"{lab or f'*{i}'}_{a}" for i, lab in enumerate(motion.labels) for a in "XYZ"])
-        flat = motion.positions.reshape(motion.n_frames, -1)
+        flat = motion.positions.reshape(motion.n_frames, 3 * motion.n_points)
         for f in range(motion.n_frames):
             w.writerow([motion.first_frame + f, format_number(round(f / motion.rate, 9))] + format_row(flat[f]))
     return []

@@ -110,7 +110,7 @@ def write_trc(motion: Motion, target: Path, final: Path) -> list[str]:
         fh.write("Frame#\tTime\t" + "\t".join(f"{lab}\t\t" for lab in motion.labels) + "\n")
         fh.write("\t\t" + "\t".join(f"X{i}\tY{i}\tZ{i}" for i in range(1, motion.n_points + 1)) + "\n")
         fh.write("\n")
-        flat = motion.positions.reshape(motion.n_frames, -1)
+        flat = motion.positions.reshape(motion.n_frames, 3 * motion.n_points)
         for f in range(motion.n_frames):
             if keep_index:
                 frame, time = src.frame_numbers[f], src.times[f]

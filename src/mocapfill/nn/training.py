@@ -33,7 +33,13 @@ def model_markers(motion: Motion) -> list[str]:
 
 def match_markers(motion: Motion, labels: Sequence[str], what: str = "model") -> list[int]:
     """Point indices of ``labels`` in a take; a clear error listing missing or extra markers."""
-    have = {motion.names[i].upper(): i for i in np.flatnonzero(motion.fillable)}
+    have: dict[str, int] = {}
+    for i in np.flatnonzero(motion.fillable):
+        name = motion.names[i].upper()
+        if name in have:
+            raise ValueError(f"marker label {motion.names[i]} appears twice (points {have[name] + 1} and {i + 1}); "
+                             f"the {what} cannot tell them apart")
+        have[name] = int(i)
     want = [lab.upper() for lab in labels]
     missing = [lab for lab in labels if lab.upper() not in have]
     extra = [motion.names[i] for k, i in have.items() if k not in set(want)]
