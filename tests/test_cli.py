@@ -42,7 +42,7 @@ def test_fill_gaps_cut_into_a_cmu41_take(data, tmp_path, capsys):
     src = tmp_path / "gappy.c3d"
     write_motion(truth.with_positions(apply_mask(truth.positions, mask)), src)
     out = tmp_path / "filled.c3d"
-    assert main(["fill", str(src), "-o", str(out)]) == 0
+    assert main(["fill", str(src), "-o", str(out), "--method", "linear"]) == 0
     summary = capsys.readouterr().out
     assert "linear filled" in summary
     filled = read_motion(out)

@@ -29,7 +29,15 @@ def fill_cli(capsys, src, out, *extra):
     return code, o, e
 
 
-@pytest.mark.parametrize("method", list(METHODS))
+def make(method):
+    if method == "auto":
+        from mocapfill.fill.auto import AutoFill
+
+        return AutoFill()
+    return get_method(method)
+
+
+@pytest.mark.parametrize("method", list(METHODS) + ["auto"])
 def test_degenerate_takes_do_not_break_any_method(walk, method):
     pos = walk.positions.copy()
     pos[:, 3] = np.nan  # never observed
@@ -43,14 +51,14 @@ def test_degenerate_takes_do_not_break_any_method(walk, method):
                                                                        np.arange(walk.n_frames)[:, None] % 7 == 3)),
     }
     for name, m in cases.items():
-        r = get_method(method).fit_transform(m)
+        r = make(method).fit_transform(m)
         assert r.motion.positions.shape == m.positions.shape, name
         still = r.motion.missing & m.fillable[None, :]
         explained = np.zeros_like(still)
         for lg in r.left:
             explained[lg.gap.start:lg.gap.stop, lg.gap.point] = True
         assert not (still & ~explained).any(), f"{name}: NaN left without a reason"
-    never = [lg for lg in get_method(method).fit_transform(cases["one marker never observed"]).left if lg.gap.point == 3]
+    never = [lg for lg in make(method).fit_transform(cases["one marker never observed"]).left if lg.gap.point == 3]
     assert never and "never observed" in never[0].reason
 
 

@@ -44,7 +44,7 @@ def test_bvh_forward_kinematics_is_rigid(data, manifest, rel):
     row = manifest[rel]
     assert m.n_frames == int(row["frames"]) and m.n_points == int(row["markers_or_joints"])
     assert m.rate == pytest.approx(float(row["fps"]), rel=1e-3)
-    from mocapfill.io.bvh import parse_hierarchy, _tokens
+    from mocapfill.io.bvh import _tokens, parse_hierarchy
     from mocapfill.io.text import read_text_lines
 
     lines = read_text_lines(data / rel)

@@ -146,3 +146,27 @@ def test_training_masks_have_the_requested_rate_and_lengths():
     assert 7 < np.mean(lengths) < 14
     long = training_mask(64, 41, np.random.default_rng(1), 0.1, 10, 5, long_gap_probability=1.0, long_gap_markers=3)
     assert 1 <= long.all(axis=0).sum() <= 3 + 1
+
+
+def test_fused_streaming_step_equals_nn_lstm(lstm, takes):
+    """The fused per-frame LSTM step gives what nn.LSTM gives, frame after frame."""
+    truth = takes[1][0]
+    idx = match_markers(truth, lstm.labels)
+    pos = truth.positions[:, idx].copy()
+    pos[50:120, 4] = np.nan
+    fused, plain = OnlineFiller(lstm, fused=True), OnlineFiller(lstm, fused=False)
+    a = np.stack([fused.step(f) for f in pos])
+    b = np.stack([plain.step(f) for f in pos])
+    np.testing.assert_allclose(a, b, atol=1e-3)  # mm
+
+
+def test_batched_offline_pass_equals_one_pass(lstm, takes):
+    """Segments run side by side with a warm-up give what one pass over the take gives."""
+    truth = takes[0][0]
+    idx = match_markers(truth, lstm.labels)
+    pos = truth.positions[:, idx].copy()
+    pos -= np.nanmean(pos, axis=1, keepdims=True)
+    pos[200:260, 3] = np.nan
+    one = reconstruct(lstm, pos, sequential=True)
+    batched = reconstruct(lstm, pos, segment=256, warmup=240, batch=4)
+    assert np.abs(one - batched).max() < 0.5  # mm, after the warm-up the states agree

@@ -41,12 +41,20 @@ def build(takes, case):
     return m.with_positions(apply_mask(m.positions, mask))
 
 
-@pytest.mark.parametrize("method", list(METHODS))
+def make(method):
+    if method == "auto":
+        from mocapfill.fill.auto import AutoFill
+
+        return AutoFill(use_network=False)
+    return get_method(method)
+
+
+@pytest.mark.parametrize("method", list(METHODS) + ["auto"])
 @settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(case=gappy_case)
 def test_fill_invariants(takes, method, case):
     m = build(takes, case)
-    result = get_method(method).fit_transform(m)
+    result = make(method).fit_transform(m)
     out = result.motion
     # shape, labels, kinds, rate and units are kept
     assert out.positions.shape == m.positions.shape
@@ -66,5 +74,5 @@ def test_fill_invariants(takes, method, case):
         explained[lg.gap.start:lg.gap.stop, lg.gap.point] = True
     assert not (out.missing & m.fillable[None, :] & ~explained).any()
     # deterministic
-    again = get_method(method).fit_transform(m)
+    again = make(method).fit_transform(m)
     np.testing.assert_array_equal(again.motion.positions, out.positions)

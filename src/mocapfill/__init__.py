@@ -4,8 +4,8 @@ Implements Kucherenko, Beskow and Kjellström (2018), *A Neural Network Approach
 Marker Reconstruction in Human Motion Capture*, beside the classical gap fills.
 """
 
-from .motion import Motion, marker_name
 from .io import MotionFileError, read_motion, write_motion
+from .motion import Motion, marker_name
 
 __version__ = "0.1.0"
 __all__ = ["Motion", "MotionFileError", "marker_name", "read_motion", "write_motion", "__version__"]

@@ -30,9 +30,8 @@ def add_parser(sub) -> None:
                        description="Cut simulated gaps into the shipped sample take (CMU 85_02, jump turn), "
                                    "fill them, write the filled C3D and a figure, print the errors.")
     p.add_argument("-o", "--output-dir", default="mocapfill-demo", help="folder for the outputs (default mocapfill-demo)")
-    p.add_argument("--method", default="pca", choices=list(METHODS),
-                   help="fill method to show (default pca: it fills every gap and is among the best on "
-                        "both short and long gaps in docs/classical-fills.md)")
+    p.add_argument("--method", default="auto", choices=["auto"] + list(METHODS),
+                   help="fill method to show (default auto, the default of mocapfill fill)")
     p.add_argument("--seed", type=int, default=0, help="seed of the simulated gaps")
     p.set_defaults(run=run)
 
@@ -50,7 +49,13 @@ def run(args) -> int:
     mask |= long_gap(truth.n_frames, truth.n_points, long_idx, start, int(truth.rate)) & eligible
     corrupted = truth.with_positions(apply_mask(truth.positions, mask))
 
-    result = get_method(args.method).fit_transform(corrupted)
+    if args.method == "auto":
+        from ..fill.auto import AutoFill
+
+        method = AutoFill()
+    else:
+        method = get_method(args.method)
+    result = method.fit_transform(corrupted)
     baseline = get_method("linear").fit_transform(corrupted)
     filled_path = out_dir / "filled.c3d"
     write_motion(result.motion, filled_path, force=True, inputs=(sample_path(),))
@@ -72,6 +77,11 @@ def run(args) -> int:
               f"{rmse_per_coordinate(t_mm, est, long_mask):>9.2f} cm{rmse_per_coordinate(t_mm, est, mask):>7.2f} cm"
               f"   {100 * filled_fraction(est, mask):5.1f} %")
     print("  (RMSE per coordinate over the removed samples that were filled)")
+    if args.method == "auto":
+        from .fill import describe_auto
+
+        for line in describe_auto(method):
+            print(f"  {line}")
     print(f"wrote {filled_path} and {figure}")
     return 0
 

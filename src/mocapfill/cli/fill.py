@@ -15,9 +15,11 @@ NETWORKS = ("lstm", "window")
 
 
 def add_parser(sub) -> None:
+    from ..fill.auto import AutoFill
     from ..fill.network import NetworkFill
 
-    methods = "\n".join(f"  {name:<8} {cls.summary}" for name, cls in METHODS.items())
+    methods = f"  {'auto':<8} {AutoFill.summary} (default)\n"
+    methods += "\n".join(f"  {name:<8} {cls.summary}" for name, cls in METHODS.items())
     methods += "".join(f"\n  {name:<8} {NetworkFill.summary}" for name in NETWORKS)
     p = sub.add_parser(
         "fill", help="fill the gaps of a take and write the result",
@@ -28,9 +30,11 @@ def add_parser(sub) -> None:
     )
     p.add_argument("input", help="C3D, TRC, CSV, BVH or AMC file")
     p.add_argument("-o", "--output", required=True, help="output file (.c3d, .trc or .csv)")
-    p.add_argument("--method", default="linear", choices=list(METHODS) + list(NETWORKS),
-                   help="fill method (default linear)")
-    p.add_argument("--model", metavar="MODEL", help="trained model file, for --method lstm or window")
+    p.add_argument("--method", default="auto", choices=["auto"] + list(METHODS) + list(NETWORKS),
+                   help="fill method (default auto: the best blend for each gap)")
+    p.add_argument("--model", metavar="MODEL",
+                   help="trained model file, for --method lstm or window (auto: instead of the shipped one)")
+    p.add_argument("--no-network", action="store_true", help="auto: use the classical fills only")
     p.add_argument("--online", action="store_true", help="network fills: use no future frame (frame by frame)")
     p.add_argument("--max-gap", type=float, metavar="SECONDS", help="leave gaps longer than this unfilled")
     p.add_argument("--edges", choices=["leave", "hold"], default="leave",
@@ -59,6 +63,9 @@ def run(args) -> int:
         notes.insert(0, f"input: {motion.info['note']}")
     if not args.quiet:
         print(summarise(result, args.input, args.output))
+        if args.method == "auto":
+            for line in describe_auto(method):
+                print(f"  {line}")
         for note in notes:
             print(f"  note: {note}")
     return 0
@@ -76,12 +83,31 @@ def build_method(args):
         if method.model.config.model != args.method:
             raise UsageError(f"{args.model} is a {method.model.config.model} model, not {args.method}")
         return method
-    if args.model or args.online:
-        raise UsageError("--model and --online apply to --method lstm or window")
+    if args.method == "auto":
+        if args.online:
+            raise UsageError("--online applies to --method lstm or window")
+        from ..fill.auto import AutoFill
+
+        try:
+            return AutoFill(max_gap=args.max_gap, model=args.model, use_network=not args.no_network)
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
+    if args.model or args.online or args.no_network:
+        raise UsageError("--model, --online and --no-network apply to --method auto, lstm or window")
     params = {"max_gap": args.max_gap}
     if args.method == "linear":
         params["edges"] = args.edges
     return get_method(args.method, **params)
+
+
+def describe_auto(method) -> list[str]:
+    """What the default fill used, and why (its weights come from the validation takes)."""
+    lines = list(method.why)
+    if method.used:
+        lines.append("blend: " + ", ".join(f"{name} {100 * share:.0f} %" for name, share in method.used.items())
+                     + " of the filled samples' weight (weights: 1/σ² of each method's validation error for "
+                     "that gap length and share of markers missing; docs/auto-weights.md)")
+    return lines
 
 
 def summarise(result: FillResult, source: str, output: str) -> str:

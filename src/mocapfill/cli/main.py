@@ -14,9 +14,9 @@ import warnings
 
 from .. import __version__
 from ..io import MotionFileError
-from . import demo, fill, info, train
+from . import bench, demo, evaluate, fill, info, synth, train
 
-COMMANDS = (demo, info, fill, train)
+COMMANDS = (demo, info, fill, train, evaluate, synth, bench)
 
 
 class UsageError(Exception):

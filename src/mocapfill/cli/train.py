@@ -27,6 +27,8 @@ def add_parser(sub) -> None:
     p.add_argument("--missing-rate", type=float, default=0.2, help="share of marker samples masked (default 0.2)")
     p.add_argument("--gap-mean", type=float, default=10.0, help="mean gap length in frames (default 10)")
     p.add_argument("--gap-sd", type=float, default=5.0, help="s.d. of gap length in frames (default 5)")
+    p.add_argument("--long-gap-markers", type=int, default=3,
+                   help="a long gap takes 1 to this many markers (default 3)")
     p.add_argument("--long-gap-probability", type=float, default=0.0,
                    help="share of sequences that also lose chosen markers throughout (Section 6.3)")
     p.add_argument("--patience", type=int, default=10, help="early stopping patience in epochs")
@@ -62,7 +64,8 @@ def run(args) -> int:
         dropout=args.dropout if args.dropout is not None else -1.0, learning_rate=args.lr or 0.0,
         sequence_length=args.sequence_length or 0, batch_size=args.batch_size, noise=args.noise,
         missing_rate=args.missing_rate, gap_mean=args.gap_mean, gap_sd=args.gap_sd,
-        long_gap_probability=args.long_gap_probability, epochs=args.epochs, patience=args.patience,
+        long_gap_probability=args.long_gap_probability,
+        long_gap_markers=args.long_gap_markers, epochs=args.epochs, patience=args.patience,
         max_batches_per_epoch=args.max_batches, seed=args.seed,
     )
     train_files, val_files = expand(args.train), expand(args.val)

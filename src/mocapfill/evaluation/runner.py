@@ -21,12 +21,19 @@ class Score:
     seconds: float
 
 
-def score_fill(method: FillMethod, truth: Motion, mask: np.ndarray) -> Score:
+def fill_and_score(method: FillMethod, truth: Motion, mask: np.ndarray) -> tuple[Score, np.ndarray]:
+    """Remove ``mask`` from ``truth``, fill (fitting on the corrupted take itself, as a user
+    would), and score; also returns the filled positions in mm."""
     corrupted = truth.with_positions(apply_mask(truth.positions, mask))
     t0 = time.perf_counter()
     result = method.fit([corrupted]).transform(corrupted)
     seconds = time.perf_counter() - t0
     scale = truth.scale_to_mm()
     t_mm, e_mm = truth.positions * scale, result.motion.positions * scale
-    return Score(rmse_per_coordinate(t_mm, e_mm, mask), rmse_euclidean(t_mm, e_mm, mask),
-                 filled_fraction(e_mm, mask), seconds)
+    score = Score(rmse_per_coordinate(t_mm, e_mm, mask), rmse_euclidean(t_mm, e_mm, mask),
+                  filled_fraction(e_mm, mask), seconds)
+    return score, e_mm
+
+
+def score_fill(method: FillMethod, truth: Motion, mask: np.ndarray) -> Score:
+    return fill_and_score(method, truth, mask)[0]

@@ -19,13 +19,14 @@ class NetworkFill(FillMethod):
 
     summary = "the paper's network (needs --model; --online for the causal, frame-by-frame mode)"
 
-    def __init__(self, model, max_gap: float | None = None, online: bool = False) -> None:
+    def __init__(self, model, max_gap: float | None = None, online: bool = False, sequential: bool = False) -> None:
         super().__init__(max_gap)
         from ..nn.modelfile import TrainedModel, load_model
 
         self.model: TrainedModel = model if isinstance(model, TrainedModel) else load_model(model)
         self.name = self.model.config.model
         self.online = online
+        self.sequential = sequential  # offline LSTM in one pass instead of batched segments (nn.inference)
         self._columns: list[int] = []
         self._labels: tuple[str, ...] = ()
 
@@ -53,6 +54,6 @@ class NetworkFill(FillMethod):
         else:
             sub = Motion(pos, tuple(self.model.labels), rate=rate, units="mm")
             centre = hip_centre(sub)
-            rec = reconstruct(self.model, pos - centre[:, None]) + centre[:, None]
+            rec = reconstruct(self.model, pos - centre[:, None], sequential=self.sequential) + centre[:, None]
         out[:, self._columns] = rec
         return out

@@ -201,15 +201,9 @@ def find_asf(amc: Path) -> Path | None:
     return asfs[0] if len(asfs) == 1 else None
 
 
-def read_amc(path: str | os.PathLike[str], skeleton: str | os.PathLike[str] | None = None, rate: float = CMU_RATE) -> Motion:
-    path = Path(path)
-    if skeleton is None:
-        found = find_asf(path)
-        if found is None:
-            raise MotionFileError(path, "no ASF skeleton found beside the AMC file; pass one")
-        skeleton = found
-    skel = read_asf(skeleton)
-    data = read_amc_frames(path, skel)
+def amc_transforms(skel: Skeleton, data: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Per bone, the global rotation (frames, 3, 3) and the distal end (frames, 3) in mm;
+    ``root`` gives the root's rotation and position. A bone starts at its parent's end."""
     to_mm = 25.4 / skel.length_unit
     n_frames = next(iter(data.values())).shape[0]
     deg = skel.angle_unit.startswith("deg")
@@ -245,6 +239,19 @@ def read_amc(path: str | os.PathLike[str], skeleton: str | os.PathLike[str] | No
         global_rot[name] = parent_rot @ c @ m @ c.T
         vec = bone.direction * bone.length * to_mm
         global_pos[name] = global_pos[bone.parent] + np.einsum("fij,j->fi", global_rot[name], vec)
+    return global_rot, global_pos
+
+
+def read_amc(path: str | os.PathLike[str], skeleton: str | os.PathLike[str] | None = None, rate: float = CMU_RATE) -> Motion:
+    path = Path(path)
+    if skeleton is None:
+        found = find_asf(path)
+        if found is None:
+            raise MotionFileError(path, "no ASF skeleton found beside the AMC file; pass one")
+        skeleton = found
+    skel = read_asf(skeleton)
+    data = read_amc_frames(path, skel)
+    _, global_pos = amc_transforms(skel, data)
     names = ["root"] + skel.order
     positions = np.stack([global_pos[n] for n in names], axis=1)
     positions[~np.isfinite(positions).all(axis=2)] = np.nan

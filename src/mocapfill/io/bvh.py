@@ -25,6 +25,7 @@ class BVHJoint:
     parent: int
     offset: np.ndarray
     channels: list[str] = field(default_factory=list)
+    end_offset: np.ndarray | None = None  # the End Site's offset, for joints that end a chain
 
 
 def _tokens(path: Path, lines: list[str], start: int, stop: int) -> list[str]:
@@ -61,6 +62,8 @@ def parse_hierarchy(path: Path, tokens: list[str]) -> list[BVHJoint]:
                     raise ValueError("short OFFSET")
                 if stack and stack[-1] >= 0:
                     joints[stack[-1]].offset = vals
+                elif len(stack) >= 2 and stack[-1] == -2 and stack[-2] >= 0:
+                    joints[stack[-2]].end_offset = vals
                 i += 4
             elif t == "CHANNELS":
                 n = int(tokens[i + 1])
@@ -88,6 +91,11 @@ def parse_hierarchy(path: Path, tokens: list[str]) -> list[BVHJoint]:
 
 def forward_kinematics(joints: list[BVHJoint], values: np.ndarray) -> np.ndarray:
     """Joint positions (frames, joints, 3) from channel values (frames, channels)."""
+    return global_transforms(joints, values)[1]
+
+
+def global_transforms(joints: list[BVHJoint], values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each joint's global rotation (frames, joints, 3, 3) and position (frames, joints, 3)."""
     n_frames = values.shape[0]
     rot = np.empty((len(joints), n_frames, 3, 3))
     pos = np.empty((len(joints), n_frames, 3))
@@ -112,7 +120,7 @@ def forward_kinematics(joints: list[BVHJoint], values: np.ndarray) -> np.ndarray
             p = joint.parent
             rot[j] = rot[p] @ local
             pos[j] = pos[p] + np.einsum("fij,fj->fi", rot[p], trans)
-    return np.transpose(pos, (1, 0, 2))
+    return np.transpose(rot, (1, 0, 2, 3)), np.transpose(pos, (1, 0, 2))
 
 
 def _rate_from_frame_time(frame_time: float) -> float:
@@ -121,8 +129,8 @@ def _rate_from_frame_time(frame_time: float) -> float:
     return float(round(rate)) if abs(rate - round(rate)) < 0.01 else rate
 
 
-def read_bvh(path: str | os.PathLike[str], units: str = "cm") -> Motion:
-    path = Path(path)
+def read_bvh_channels(path: Path) -> tuple[list[BVHJoint], np.ndarray, float]:
+    """The hierarchy, channel values (frames, channels) and frame rate of a BVH file."""
     lines = read_text_lines(path)
     if not lines or lines[0].strip() != "HIERARCHY":
         raise MotionFileError(path, "not a BVH file (no HIERARCHY line)")
@@ -149,6 +157,12 @@ def read_bvh(path: str | os.PathLike[str], units: str = "cm") -> Motion:
         raise MotionFileError(path, "BVH motion data holds a value that is not a number") from None
     if values.ndim != 2 or values.shape[1] != n_channels:
         raise MotionFileError(path, f"BVH frames do not hold {n_channels} channel values each")
+    return joints, values, _rate_from_frame_time(frame_time)
+
+
+def read_bvh(path: str | os.PathLike[str], units: str = "cm") -> Motion:
+    path = Path(path)
+    joints, values, rate = read_bvh_channels(path)
     positions = forward_kinematics(joints, values)
     positions[~np.isfinite(positions).all(axis=2)] = np.nan
     u = normalise_units(units)
@@ -157,7 +171,7 @@ def read_bvh(path: str | os.PathLike[str], units: str = "cm") -> Motion:
     return Motion(
         positions=positions,
         labels=tuple(j.name for j in joints),
-        rate=_rate_from_frame_time(frame_time),
+        rate=rate,
         units=u,
         kinds=("joint",) * len(joints),
         info={"format": "bvh", "note": f"BVH has no length unit; read as {u}"},

@@ -1,9 +1,14 @@
 """Running a trained network over a take: offline (whole take) and online (frame by frame).
 
-Offline, LSTM: one causal pass over the whole take, in chunks of ``chunk`` frames with the
-LSTM state carried from chunk to chunk, so memory stays bounded and the result equals one
-pass over the whole take (the paper's LSTM is unidirectional, so offline and online differ
-only in the hip centre, which offline may take from future frames).
+Offline, LSTM: the take is cut into segments of ``SEGMENT`` frames, each read from
+``WARMUP`` frames earlier so that the LSTM's state has built up when its segment starts, and
+up to ``BATCH`` segments run side by side as one batch: a pass at batch size one is a chain of
+matrix-vector products, a batch makes them matrix products, several times faster per frame
+(``mocapfill bench``). Memory is bounded by the batch, whatever the take's length. The
+result differs from one pass over the whole take only in the state at segment starts, which
+the warm-up makes negligible (tests measure it); ``sequential=True`` gives the single pass,
+in chunks with the state carried (the paper's LSTM is unidirectional, so offline and online
+differ only there and in the hip centre, which offline may take from future frames).
 Offline, window: every window of the take (stride 1) is reconstructed and each frame takes
 the mean of the reconstructions of all windows that contain it, so each frame uses up to
 a window's length of context on both sides.
@@ -23,6 +28,9 @@ from .modelfile import TrainedModel
 from .preprocessing import PELVIS
 
 CHUNK = 4096
+SEGMENT = 1024  # frames of a take an LSTM segment reconstructs
+WARMUP = 240  # frames before a segment the LSTM reads first, to build up its state (2 s at 120 Hz)
+BATCH = 64  # segments run side by side
 
 
 def _pelvis_columns(model: TrainedModel) -> list[int]:
@@ -31,11 +39,39 @@ def _pelvis_columns(model: TrainedModel) -> list[int]:
 
 
 @torch.no_grad()
-def reconstruct(model: TrainedModel, centred: np.ndarray, chunk: int = CHUNK) -> np.ndarray:
+def _lstm_segments(model: TrainedModel, x: np.ndarray, segment: int, warmup: int, batch: int) -> np.ndarray:
+    n = x.shape[0]
+    out = np.empty_like(x)
+    starts = list(range(0, n, segment))
+    for k in range(0, len(starts), batch):
+        group = starts[k:k + batch]
+        length = min(segment, n - group[0]) + warmup
+        inp = np.zeros((len(group), length, x.shape[1]), np.float32)  # zero = all missing
+        for j, s in enumerate(group):
+            lo = max(0, s - warmup)
+            hi = min(n, s + segment)
+            inp[j, warmup - (s - lo):warmup - (s - lo) + (hi - lo)] = x[lo:hi]
+        # the first segment of a take has no history: run it from a zero state, unpadded
+        y, _ = model.net(torch.from_numpy(inp))
+        y = y.numpy()
+        for j, s in enumerate(group):
+            hi = min(n, s + segment)
+            out[s:hi] = y[j, warmup:warmup + hi - s]
+        if group[0] == 0:
+            y0, _ = model.net(torch.from_numpy(x[None, :min(n, segment)]))
+            out[:min(n, segment)] = y0[0].numpy()
+    return out
+
+
+@torch.no_grad()
+def reconstruct(model: TrainedModel, centred: np.ndarray, chunk: int = CHUNK, sequential: bool = False,
+                segment: int = SEGMENT, warmup: int = WARMUP, batch: int = BATCH) -> np.ndarray:
     """Hips-centred mm (frames, markers, 3) with NaN -> reconstruction of every sample."""
     x = model.normaliser.encode(centred)
     n = x.shape[0]
     if model.config.model == "lstm":
+        if not sequential:
+            return model.normaliser.decode(_lstm_segments(model, x, segment, warmup, batch))
         out = np.empty_like(x)
         state = None
         for a in range(0, n, chunk):
@@ -64,16 +100,24 @@ class OnlineFiller:
 
     ``step(frame)`` takes (markers, 3) in mm, in ``model.labels`` order, NaN for missing
     markers, and returns the frame with every marker reconstructed and observed markers
-    passed through unchanged.
+    passed through unchanged. An LSTM steps through :class:`FusedLSTMStep` (``fused=False``:
+    through ``nn.LSTM`` itself, the reference the fused step is tested against).
     """
 
-    def __init__(self, model: TrainedModel) -> None:
+    def __init__(self, model: TrainedModel, fused: bool = True) -> None:
         self.model = model
         self.pelvis = _pelvis_columns(model)
+        self.fused = None
+        if fused and model.config.model == "lstm":
+            from .streaming import FusedLSTMStep
+
+            self.fused = FusedLSTMStep(model.net)
         self.reset()
 
     def reset(self) -> None:
         self.state = None
+        if self.fused is not None:
+            self.fused.reset()
         self.window: list[np.ndarray] = []
         self.centre: np.ndarray | None = None
         self.offsets: np.ndarray | None = None  # pelvis marker - centre, last frame all seen
@@ -99,7 +143,9 @@ class OnlineFiller:
         frame = np.asarray(frame, dtype=np.float64)
         c = self._centre(frame)
         x = self.model.normaliser.encode((frame - c)[None])
-        if self.model.config.model == "lstm":
+        if self.fused is not None:
+            rec = self.fused.step(torch.from_numpy(x[0])).numpy()[None]
+        elif self.model.config.model == "lstm":
             y, self.state = self.model.net(torch.from_numpy(x[None]), self.state)
             rec = y[0].numpy()
         else:

@@ -8,7 +8,7 @@
 
 Frames whose pelvis markers are missing still need a hip centre. The centre is the mean of
 the four pelvis markers after those four have been filled with the classical ``kalman``
-fill (which models them from the rest of the body); where even that leaves a pelvis marker
+fill (which models them from the markers of the trunk and thighs); where even that leaves a pelvis marker
 missing, the centre comes from the others, and failing all, from the nearest frame that
 has one. The network never sees the centre, only positions relative to it, so an error in
 it moves the whole reconstructed frame, not its shape.
@@ -23,6 +23,9 @@ import numpy as np
 from ..motion import Motion
 
 PELVIS = ("LFWT", "RFWT", "LBWT", "RBWT")
+# Markers that move with the pelvis, which the kalman fill of the pelvis learns from (a
+# model of the whole body would cost far more and tell little more about the pelvis).
+PELVIS_PREDICTORS = ("T10", "RBAC", "STRN", "LTHI", "RTHI", "LKNE", "RKNE", "C7", "CLAV")
 ROOT_JOINTS = ("root", "hip", "hips", "Hips")
 
 
@@ -41,8 +44,10 @@ def hip_centre(motion: Motion) -> np.ndarray:
         if np.isnan(pos).any() and (~np.isnan(pos).any(axis=2)).any():
             from ..fill import get_method
 
-            filled = get_method("kalman").fit_transform(motion).motion
-            pos = np.where(np.isnan(pos), filled.positions[:, pelvis] * scale, pos)
+            helpers = [names.index(p) for p in PELVIS_PREDICTORS if p in names]
+            local = motion.select(pelvis + helpers)
+            filled = get_method("kalman").fit_transform(local).motion
+            pos = np.where(np.isnan(pos), filled.positions[:, :len(pelvis)] * scale, pos)
         with np.errstate(invalid="ignore"):
             centre = np.nanmean(pos, axis=1) if np.isfinite(pos).any() else np.full((motion.n_frames, 3), np.nan)
     ok = np.isfinite(centre).all(axis=1)

@@ -1,0 +1,146 @@
+"""``mocapfill bench``: fill throughput, online latency, training throughput and memory, each
+set against the machine's matrix-multiply rate measured in the same run."""
+
+from __future__ import annotations
+
+import json
+import platform
+from pathlib import Path
+
+import numpy as np
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("bench", help="measure speed and memory of every fill method and network",
+                       description="On a take of --frames frames (the shipped sample played back and forth, 41 "
+                                   "markers, 20 %% missing), one thread: fill throughput of every method, online "
+                                   "latency per frame (p50, p99) of the streaming API, training throughput, peak "
+                                   "memory, the matrix-multiply GFLOP/s of this machine and each network's FLOPs per "
+                                   "frame and share of that limit; also a --long-minutes take filled by the network.")
+    p.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
+    p.add_argument("--frames", type=int, default=5000)
+    p.add_argument("--long-minutes", type=float, default=10.0,
+                   help="length of the long take the network fills (default 10; 60 for the one-hour check)")
+    p.add_argument("--auto-minutes", type=float, default=0.0,
+                   help="also fill a take this long with the default fill and report its time and peak memory")
+    p.add_argument("--model", metavar="MODEL", help="network to measure (default: the shipped one)")
+    p.add_argument("--methods", nargs="*", default=None, help="fill methods to time (default all)")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from ..evaluation.speed import (
+        bench_take,
+        latencies_ms,
+        matmul_gflops,
+        measure,
+        network_flops_per_frame,
+        set_single_thread,
+    )
+    from ..fill import METHODS, get_method
+    from ..fill.auto import AutoFill, shipped_model_path
+    from ..fill.network import NetworkFill
+    from ..io import read_motion
+    from ..nn.inference import OnlineFiller
+    from ..nn.modelfile import load_model
+    from ..nn.training import match_markers
+    from .demo import sample_path
+    from .main import UsageError
+
+    set_single_thread()
+    model_path = args.model or shipped_model_path()
+    model = load_model(model_path) if model_path else None
+    sample = read_motion(sample_path())
+    truth, take = bench_take(sample, args.frames)
+    gflops = matmul_gflops()
+    out: dict = {"machine": f"{platform.machine()} {platform.processor() or ''}".strip(), "threads": 1,
+                 "matmul_gflops": round(gflops, 1),
+                 "take": {"frames": take.n_frames, "markers": take.n_points, "missing": 0.2, "rate": take.rate},
+                 "fill": {}, "networks": {}}
+    names = args.methods if args.methods is not None else ["auto"] + list(METHODS) + (
+        ["lstm offline", "lstm offline sequential", "lstm online"] if model else [])
+    print(f"matrix multiply, 1 thread: {gflops:.1f} GFLOP/s; take: {take.n_frames} frames, {take.n_points} markers, "
+          "20 % missing")
+    print(f"  {'method':<26}{'frames/s':>12}{'seconds':>10}{'peak RSS':>12}")
+    for name in names:
+        if name == "auto":
+            def make():
+                return AutoFill(model=model)
+        elif name in METHODS:
+            def make(name=name):
+                return get_method(name)
+        elif name.startswith("lstm") and model is not None:
+            def make(name=name):
+                return NetworkFill(model, online=name.endswith("online"), sequential=name.endswith("sequential"))
+        else:
+            raise UsageError(f"unknown method {name!r}")
+        m = measure(lambda make=make: make().fit_transform(take).n_filled)
+        fps = take.n_frames / m.seconds
+        entry = {"frames_per_s": round(fps, 1), "seconds": round(m.seconds, 3), "peak_rss_mb": round(m.peak_rss_mb, 1)}
+        if name.startswith("lstm"):
+            flops = network_flops_per_frame(model)
+            entry["share_of_matmul_limit"] = round(fps * flops / (gflops * 1e9), 3)
+        out["fill"][name] = entry
+        print(f"  {name:<26}{fps:>12.0f}{m.seconds:>10.2f}{m.peak_rss_mb:>9.0f} MB"
+              + (f"   {100 * entry['share_of_matmul_limit']:.0f} % of the matmul limit"
+                 if "share_of_matmul_limit" in entry else ""))
+    if model is not None:
+        flops = network_flops_per_frame(model)
+        net = {"model": Path(str(model_path)).name, "architecture": f"{model.config.model} {model.config.width}x"
+               f"{model.config.depth}", "flops_per_frame": int(flops)}
+        idx = match_markers(take, model.labels)
+        frames = take.positions[:, idx] * take.scale_to_mm()
+        for fused in (True, False):
+            filler = OnlineFiller(model, fused=fused)
+            lat = latencies_ms(filler.step, frames[:2000])
+            key = "online_fused" if fused else "online_plain"
+            net[f"{key}_p50_ms"] = round(float(np.percentile(lat, 50)), 3)
+            net[f"{key}_p99_ms"] = round(float(np.percentile(lat, 99)), 3)
+        print(f"online, per frame: fused p50 {net['online_fused_p50_ms']:.2f} ms, p99 {net['online_fused_p99_ms']:.2f} ms"
+              f"; nn.LSTM p50 {net['online_plain_p50_ms']:.2f} ms, p99 {net['online_plain_p99_ms']:.2f} ms "
+              f"(budget at {take.rate:g} Hz: {1000 / take.rate:.1f} ms)")
+        net["training"] = _training_throughput(model, truth, gflops, measure)
+        t = net["training"]
+        print(f"training: {t['frames_per_s']:.0f} frames/s ({t['share_of_matmul_limit'] * 100:.0f} % of the matmul "
+              f"limit at 3x the forward FLOPs), peak RSS {t['peak_rss_mb']:.0f} MB")
+        if args.long_minutes > 0:
+            n_long = int(args.long_minutes * 60 * take.rate)
+            _, long_take = bench_take(sample, n_long, seed=1)
+            m = measure(lambda: NetworkFill(model).fit_transform(long_take).n_filled, timeout_s=3600)
+            net["long_take"] = {"frames": n_long, "frames_per_s": round(n_long / m.seconds, 1),
+                                "peak_rss_mb": round(m.peak_rss_mb, 1),
+                                "share_of_matmul_limit": round(n_long / m.seconds * flops / (gflops * 1e9), 3)}
+            lt = net["long_take"]
+            print(f"long take ({args.long_minutes:g} min, {n_long} frames), lstm offline: {lt['frames_per_s']:.0f} "
+                  f"frames/s, {100 * lt['share_of_matmul_limit']:.0f} % of the matmul limit, peak RSS "
+                  f"{lt['peak_rss_mb']:.0f} MB")
+        out["networks"]["lstm"] = net
+    if args.auto_minutes > 0:
+        n_auto = int(args.auto_minutes * 60 * take.rate)
+        _, auto_take = bench_take(sample, n_auto, seed=2)
+        m = measure(lambda: AutoFill(model=model).fit_transform(auto_take).n_filled, timeout_s=3600)
+        out["auto_long_take"] = {"frames": n_auto, "seconds": round(m.seconds, 1), "peak_rss_mb": round(m.peak_rss_mb, 1)}
+        print(f"default fill, {args.auto_minutes:g} min take ({n_auto} frames, 20 % missing): {m.seconds:.0f} s, "
+              f"peak RSS {m.peak_rss_mb:.0f} MB")
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
+        print(f"wrote {args.json}")
+    return 0
+
+
+def _training_throughput(model, truth, gflops: float, measure) -> dict:
+    from ..nn.config import NetworkConfig
+    from ..nn.training import Trainer
+
+    cfg = NetworkConfig.from_dict({**model.config.to_dict(), "epochs": 1, "max_batches_per_epoch": 8})
+
+    def train() -> int:
+        Trainer(cfg, [truth], [truth.frames(0, 500)], device="cpu", log=lambda s: None, progress=False).fit()
+        return 8 * cfg.batch_size * cfg.sequence_length
+
+    m = measure(train)
+    from ..evaluation.speed import network_flops_per_frame
+
+    fps = m.value / m.seconds
+    return {"frames_per_s": round(fps, 1), "peak_rss_mb": round(m.peak_rss_mb, 1),
+            "share_of_matmul_limit": round(3 * fps * network_flops_per_frame(model) / (gflops * 1e9), 3)}

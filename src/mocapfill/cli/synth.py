@@ -1,0 +1,148 @@
+"""``mocapfill synth fit|render``: marker layouts from paired takes, marker takes from skeletons."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("synth", help="fit a marker layout on a paired take; render markers from skeletal motion",
+                       description="Turn skeletal motion (ASF/AMC, BVH) into marker takes for training.")
+    s = p.add_subparsers(dest="synth_command", metavar="SUBCOMMAND")
+    s.required = True
+    f = s.add_parser("fit", help="fit a marker layout on a take that exists as markers and as skeleton",
+                     description="For each marker, the segment it rides on and its offset there (least squares "
+                                 "over the take), with the fit's residual per marker.")
+    f.add_argument("--c3d", required=True, metavar="TAKE", help="the marker take (C3D, TRC or CSV)")
+    _skeleton_args(f)
+    f.add_argument("--skip", type=int, default=0, metavar="FRAMES",
+                   help="leave the first frames out of the fit (a skeleton release's blend-in from its rest pose)")
+    f.add_argument("--first", type=float, default=1.0, metavar="SHARE",
+                   help="fit on this first share of the frames and report the error on the rest (default: all)")
+    f.add_argument("-o", "--output", required=True, metavar="LAYOUT", help="layout file to write (.json)")
+    f.add_argument("--force", action="store_true")
+    f.set_defaults(run=run_fit)
+    r = s.add_parser("render", help="render a marker take from skeletal motion with a layout",
+                     description="Markers with the layout's labels at the motion's frame rate; offsets follow "
+                                 "the matching segments and scale with the bone lengths of the new skeleton.")
+    r.add_argument("layout", help="layout file (from synth fit, or a shipped one: cmu41-asf, cmu41-daz)")
+    _skeleton_args(r)
+    r.add_argument("-o", "--output", required=True, metavar="OUT", help="marker take to write (.c3d, .trc, .csv)")
+    r.add_argument("--augment", action="store_true", help="rotate, mirror, scale and jitter (see --seed)")
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--force", action="store_true")
+    r.set_defaults(run=run_render)
+
+
+def _skeleton_args(p) -> None:
+    p.add_argument("--asf", metavar="SKELETON", help="ASF skeleton (with --amc)")
+    p.add_argument("--amc", metavar="MOTION", help="AMC motion")
+    p.add_argument("--bvh", metavar="MOTION", help="BVH motion (instead of --asf/--amc)")
+    p.add_argument("--units", default="cm", choices=["mm", "cm", "m", "in"], help="BVH length unit (default cm)")
+
+
+def load_pose(args):
+    from ..io import MotionFileError
+    from ..synth.pose import pose_from_amc, pose_from_bvh
+    from .main import UsageError
+
+    if args.bvh and (args.asf or args.amc):
+        raise UsageError("give --bvh or --asf with --amc, not both")
+    if args.bvh:
+        return pose_from_bvh(args.bvh, args.units)
+    if not (args.asf and args.amc):
+        raise UsageError("give --asf SKELETON --amc MOTION, or --bvh MOTION")
+    for path in (args.asf, args.amc):
+        if not Path(path).is_file():
+            raise MotionFileError(path, "no such file")
+    return pose_from_amc(args.asf, args.amc)
+
+
+def shipped_layout(name: str) -> Path | None:
+    from importlib.resources import files
+
+    candidate = files("mocapfill") / "data" / "layouts" / f"{name}.json"
+    return Path(str(candidate)) if candidate.is_file() else None
+
+
+def run_fit(args) -> int:
+    from ..io import read_motion
+    from ..io.atomic import atomic_path, check_output_path
+    from ..synth.layout import fit_layout, save_layout
+    from ..synth.render import render
+    from .main import UsageError
+
+    out = Path(args.output)
+    check_output_path(out, (Path(args.c3d),), args.force)
+    markers = read_motion(args.c3d)
+    pose = load_pose(args)
+    n = min(markers.n_frames, pose.n_frames)
+    cut = int(round(args.first * n))
+    if not 0 < args.first <= 1 or cut - args.skip < 10:
+        raise UsageError("--first and --skip leave fewer than 10 frames to fit on")
+    try:
+        layout = fit_layout(markers, pose, frames=slice(args.skip, cut))
+    except ValueError as exc:
+        raise UsageError(f"{args.c3d}: {exc}") from None
+    with atomic_path(out) as tmp:
+        save_layout(layout, tmp)
+    res = layout.residual_mm
+    print(f"{out}: {len(layout.labels)} markers on {len(set(layout.segments))} segments; skeleton scale "
+          f"{layout.scale:.4f}, frame offset {layout.frame_offset}; fit residual RMS "
+          f"{np.sqrt(np.mean(np.square(list(res.values())))):.1f} mm")
+    if cut < n:
+        rendered = render(layout, pose)
+        held = held_out_error(markers, rendered, layout, cut)
+        print(f"  held-out frames {cut}-{n - 1}: RMS {held['overall']:.1f} mm")
+        for lab in layout.labels:
+            print(f"    {lab:<6} on {layout.segments[layout.labels.index(lab)]:<12} fit {res[lab]:6.1f} mm   "
+                  f"held out {held[lab]:6.1f} mm")
+    else:
+        for lab, seg in zip(layout.labels, layout.segments):
+            print(f"    {lab:<6} on {seg:<12} {res[lab]:6.1f} mm")
+    return 0
+
+
+def held_out_error(markers, rendered, layout, cut: int) -> dict[str, float]:
+    """Per marker and overall RMS distance (mm) between real and rendered markers, frames from ``cut``."""
+    real = markers.in_units("mm")
+    cols = [real.names.index(lab) for lab in layout.labels]
+    k = layout.frame_offset
+    n = min(real.n_frames, rendered.n_frames - k)
+    a = real.positions[cut:n, cols]
+    b = rendered.positions[cut + k:n + k]
+    d = np.linalg.norm(a - b, axis=2)
+    out = {lab: float(np.sqrt(np.nanmean(d[:, i] ** 2))) for i, lab in enumerate(layout.labels)}
+    out["overall"] = float(np.sqrt(np.nanmean(d**2)))
+    return out
+
+
+def run_render(args) -> int:
+    from ..io import write_motion
+    from ..io.atomic import check_output_path
+    from ..synth.augment import Augmentation, augment
+    from ..synth.layout import load_layout
+    from ..synth.render import render
+    from .main import UsageError
+
+    check_output_path(Path(args.output), (), args.force)
+    path = Path(args.layout)
+    if not path.is_file():
+        path = shipped_layout(args.layout) or path
+    try:
+        layout = load_layout(path)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    pose = load_pose(args)
+    try:
+        take = render(layout, pose)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    if args.augment:
+        take = augment(take, np.random.default_rng(args.seed), Augmentation())
+    write_motion(take, args.output, force=args.force)
+    print(f"{args.output}: {take.n_frames} frames of {take.n_points} markers at {take.rate:g} Hz "
+          f"(layout {path.name}{', augmented' if args.augment else ''})")
+    return 0

@@ -1,0 +1,125 @@
+"""Speed and memory of the fills, measured: what ``mocapfill bench`` reports.
+
+Every figure is measured in the run that reports it, on one thread (torch and BLAS), so
+that throughputs can be set against the machine's matrix-multiply rate measured in the
+same run: a network's throughput times its FLOPs per frame, over that rate, is the share
+of the hardware limit it reaches.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import resource
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from ..evaluation.corruption import apply_mask, random_gaps
+from ..motion import Motion
+
+
+def set_single_thread() -> None:
+    import torch
+
+    torch.set_num_threads(1)
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+
+
+def bench_take(sample: Motion, n_frames: int = 5000, missing: float = 0.2, seed: int = 0) -> tuple[Motion, Motion]:
+    """(complete, gappy) takes of ``n_frames``: the sample played forwards and backwards in
+    turn (no jumps), with ``missing`` of its marker samples cut in N(10, 5)-frame gaps."""
+    pos = sample.positions
+    loop = np.concatenate([pos, pos[::-1]])
+    reps = int(np.ceil(n_frames / len(loop)))
+    full = np.concatenate([loop] * reps)[:n_frames]
+    truth = Motion(full, sample.labels, sample.rate, sample.units, sample.kinds)
+    eligible = ~truth.missing & truth.fillable[None, :]
+    mask = random_gaps(truth.n_frames, truth.n_points, missing, np.random.default_rng(seed), eligible=eligible)
+    return truth, truth.with_positions(apply_mask(truth.positions, mask))
+
+
+def matmul_gflops(n: int = 1024, seconds: float = 1.0) -> float:
+    """Single-thread float32 matrix-multiply rate (GFLOP/s), best of repeated n x n products."""
+    import torch
+
+    a, b = torch.randn(n, n), torch.randn(n, n)
+    c = torch.empty(n, n)
+    torch.mm(a, b, out=c)
+    best = float("inf")
+    t_end = time.perf_counter() + seconds
+    while time.perf_counter() < t_end:
+        t0 = time.perf_counter()
+        torch.mm(a, b, out=c)
+        best = min(best, time.perf_counter() - t0)
+    return 2 * n**3 / best / 1e9
+
+
+def network_flops_per_frame(model) -> float:
+    """Multiply-adds x 2 of one frame through the network (gate and activation arithmetic,
+    a few per unit, left out)."""
+    cfg, d = model.config, model.pose_dim
+    if cfg.model == "lstm":
+        flops, n_in = 0.0, d
+        for _ in range(cfg.depth):
+            flops += 2 * 4 * cfg.width * (n_in + cfg.width)
+            n_in = cfg.width
+        return flops + 2 * cfg.width * d
+    # window: a window's forward pass, once per frame offline (stride 1)
+    flops, n_in = 0.0, d * cfg.sequence_length
+    for _ in range(cfg.depth):
+        flops += 2 * n_in * cfg.width
+        n_in = cfg.width
+    return flops + 2 * n_in * d * cfg.sequence_length
+
+
+@dataclass(frozen=True)
+class Measured:
+    seconds: float
+    peak_rss_mb: float
+    value: object = None
+
+
+def _child(fn, conn) -> None:
+    try:
+        set_single_thread()
+        t0 = time.perf_counter()
+        value = fn()
+        seconds = time.perf_counter() - t0
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB on Linux
+        conn.send(("ok", seconds, peak, value))
+    except BaseException as exc:  # noqa: BLE001 - reported to the parent
+        conn.send(("error", 0.0, 0.0, f"{type(exc).__name__}: {exc}"))
+    finally:
+        conn.close()
+
+
+def measure(fn: Callable[[], object], timeout_s: float = 600.0) -> Measured:
+    """Run ``fn`` in a fresh forked process: its time, its peak resident memory (which
+    includes what the parent had at the fork), and its return value."""
+    ctx = mp.get_context("fork")
+    parent, child = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_child, args=(fn, child))
+    proc.start()
+    child.close()
+    if not parent.poll(timeout_s):
+        proc.kill()
+        proc.join()
+        raise RuntimeError(f"benchmark step ran past {timeout_s:.0f} s")
+    status, seconds, peak, value = parent.recv()
+    proc.join()
+    if status != "ok":
+        raise RuntimeError(value)
+    return Measured(seconds, peak, value)
+
+
+def latencies_ms(step: Callable[[np.ndarray], object], frames: np.ndarray, warmup: int = 50) -> np.ndarray:
+    out = np.empty(len(frames))
+    for i, frame in enumerate(frames):
+        t0 = time.perf_counter()
+        step(frame)
+        out[i] = (time.perf_counter() - t0) * 1000.0
+    return out[warmup:]

@@ -1,0 +1,233 @@
+"""The default fill: every method that can fill a gap fills it, and their estimates are
+blended with weights measured for that kind of gap, on validation takes and on the take itself.
+
+Why a blend: no single method is best everywhere. Rigid-body fills are the most accurate
+where three donors are seen through the gap, splines on short gaps, PCA and the network on
+long gaps where many markers are gone; and where two good methods err independently their
+inverse-variance average beats both. The weights are 1/σ² with σ the RMSE each method had,
+on complete validation takes with simulated gaps, for gaps of that length bin and that
+share of markers missing during the gap (``benchmarks/fit_auto.py`` measures them into
+``data/models/auto-weights.json``; the test take 85_02 is not among the validation takes).
+A method is a candidate for a gap only if its validation error for that kind of gap is
+known; the pretrained network only where the take holds the model's markers at its rate.
+
+Validation takes are not the user's take, so each σ is also measured on the take: its own
+pattern of gaps, moved to other markers and other times, is cut into its observed samples
+(``probes`` times), every method fills those probe gaps, and the take's own squared errors
+update the validation σ² (which counts as ``prior_samples`` coordinates of evidence). A
+method that suits this take's motion thus gains weight on it.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from importlib.resources import files
+from pathlib import Path
+
+import numpy as np
+
+from ..gaps import runs
+from ..motion import Motion
+from .base import FillMethod, FillResult
+
+LENGTH_BINS = (1, 6, 16, 41, 101, 301, 10**9)  # frames: [1,6), [6,16), ... (at 120 Hz: to 50 ms, 125 ms, ...)
+CROWD_BINS = (0.0, 0.1, 0.3, 1.01)  # share of the other markers missing during the gap
+SEEN_BINS = (0.0, 0.6, 0.9, 1.01)  # share of the take's frames in which the gap's marker is observed
+CLASSICAL = ("spline", "pca", "kalman", "rigid", "pattern")
+ALL_GAPS = (-1, -1, -1)  # the weights' key for a method's error over all gaps
+
+
+def length_bin(length: int) -> int:
+    return int(np.searchsorted(LENGTH_BINS, length, side="right") - 1)
+
+
+def crowd_bin(share: float) -> int:
+    return int(np.searchsorted(CROWD_BINS, share, side="right") - 1)
+
+
+def gap_kind(missing: np.ndarray, p: int, a: int, b: int) -> tuple[int, int, int]:
+    """(length bin, crowd bin, seen bin) of the gap [a, b) of point p in a (frames, points)
+    mask. The last says how much of the take a per-take model (PCA, Kalman, pattern) has to
+    learn this marker from: a 5 s gap in a 7 s take is another problem than in a 40 s one."""
+    others = np.delete(missing[a:b], p, axis=1)
+    share = float(others.mean()) if others.size else 1.0
+    seen = 1.0 - float(missing[:, p].mean())
+    return (length_bin(b - a), crowd_bin(share),
+            int(np.searchsorted(SEEN_BINS, seen, side="right") - 1))
+
+
+@dataclass(frozen=True)
+class Weights:
+    """σ (cm) per method and gap kind; a missing entry means 'not a candidate there'."""
+
+    sigma: dict[str, dict[tuple[int, ...], float]]
+    source: str = ""
+
+    def to_dict(self) -> dict:
+        return {"length_bins": list(LENGTH_BINS), "crowd_bins": list(CROWD_BINS), "seen_bins": list(SEEN_BINS),
+                "source": self.source,
+                "sigma_cm": {m: {",".join(map(str, k)): v for k, v in d.items()} for m, d in self.sigma.items()}}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Weights":
+        if (tuple(d["length_bins"]), tuple(d["crowd_bins"]), tuple(d.get("seen_bins", ()))) != \
+                (LENGTH_BINS, CROWD_BINS, SEEN_BINS):
+            raise ValueError("weights were measured with other gap bins")
+        sigma = {m: {tuple(int(x) for x in k.split(",")): float(v) for k, v in t.items()}
+                 for m, t in d["sigma_cm"].items()}
+        return cls(sigma, d.get("source", ""))
+
+
+def shipped_weights() -> Weights | None:
+    path = files("mocapfill") / "data" / "models" / "auto-weights.json"
+    if not path.is_file():
+        return None
+    return Weights.from_dict(json.loads(path.read_text()))
+
+
+def shipped_model_path() -> Path | None:
+    path = files("mocapfill") / "data" / "models" / "lstm-cmu41.pt"
+    return Path(str(path)) if path.is_file() else None
+
+
+class AutoFill(FillMethod):
+    name = "auto"
+    summary = "the default: each gap filled by every method that can, blended by their measured accuracy"
+
+    def __init__(self, max_gap: float | None = None, model=None, weights: Weights | None = None,
+                 use_network: bool = True, probes: int = 2, prior_samples: float = 300.0, seed: int = 0,
+                 blend_within: float = 2.0) -> None:
+        super().__init__(max_gap)
+        self.blend_within = blend_within
+        self.probes = probes
+        self.prior_samples = prior_samples
+        self.seed = seed
+        self.weights = weights or shipped_weights()
+        if self.weights is None:
+            raise ValueError("no fill weights found (data/models/auto-weights.json); run benchmarks/fit_auto.py")
+        self.model_source = model if model is not None else (shipped_model_path() if use_network else None)
+        self._model = None
+        self.use_network = use_network
+        self.used: dict[str, float] = {}  # method -> share of filled samples it contributed to (by weight)
+        self.why: list[str] = []
+
+    def _network(self, motion: Motion):
+        """The network fill if the take suits the model (markers, rate), with the reason if not."""
+        from .network import NetworkFill
+
+        if not self.use_network or self.model_source is None or "lstm" not in self.weights.sigma:
+            return None, "no pretrained network"
+        if self._model is None:
+            from ..nn.modelfile import TrainedModel, load_model
+
+            src = self.model_source
+            self._model = src if isinstance(src, TrainedModel) else load_model(src)
+        method = NetworkFill(self._model)
+        if abs(motion.rate - self._model.rate) > 1e-6:
+            return None, f"the network was trained at {self._model.rate:g} Hz, the take is {motion.rate:g} Hz"
+        try:
+            from ..nn.training import match_markers
+
+            match_markers(motion, self._model.labels)
+        except ValueError as exc:
+            return None, f"the network's markers do not match the take ({str(exc).split(': ', 1)[-1][:120]})"
+        return method, "the take holds the network's markers"
+
+    def transform(self, motion: Motion) -> FillResult:
+        from . import get_method
+
+        self.used, self.why = {}, []
+        candidates: dict[str, FillMethod] = {m: get_method(m) for m in CLASSICAL if m in self.weights.sigma}
+        network, why = self._network(motion)
+        self.why.append(f"network: {'used' if network else 'not used'} ({why})")
+        if network is not None:
+            candidates["lstm"] = network
+        self._estimates = {n: self._run(m, motion) for n, m in candidates.items()}
+        self._sigma = self._take_sigma(motion, candidates)
+        self._fillable_columns = np.flatnonzero(motion.fillable)
+        result = super().transform(motion)
+        return FillResult(result.motion, result.filled, result.left, self.name)
+
+    @staticmethod
+    def _run(method: FillMethod, motion: Motion) -> np.ndarray:
+        return method.fit([motion]).transform(motion).motion.in_units("mm").positions
+
+    def probe_masks(self, motion: Motion) -> list[np.ndarray]:
+        """The take's gap pattern moved to other markers and times, over observed samples."""
+        rng = np.random.default_rng(self.seed)
+        missing = motion.missing
+        cols = np.flatnonzero(motion.fillable)
+        observed = ~missing & motion.fillable[None, :]
+        out = []
+        for _ in range(self.probes):
+            pattern = np.zeros_like(missing)
+            pattern[:, cols] = missing[:, rng.permutation(cols)]
+            pattern = np.roll(pattern, int(rng.integers(0, max(1, motion.n_frames))), axis=0)
+            out.append(pattern & observed)
+        return out
+
+    def _take_sigma(self, motion: Motion, candidates: dict[str, FillMethod]) -> dict[str, dict[tuple[int, ...], float]]:
+        prior = self.weights.sigma
+        acc: dict[str, dict[tuple[int, ...], list[float]]] = {}
+        truth = motion.in_units("mm").positions
+        for probe in self.probe_masks(motion):
+            if not probe.any():
+                continue
+            corrupted = motion.with_positions(np.where(probe[..., None], np.nan, motion.positions))
+            cut = corrupted.missing
+            for name, method in candidates.items():
+                est = self._run(method, corrupted)
+                for p in np.flatnonzero(probe.any(axis=0)):
+                    for a, b in runs(probe[:, p]):
+                        e = (est[a:b, p] - truth[a:b, p]) / 10.0
+                        if np.isfinite(e).all():
+                            for key in (gap_kind(cut, p, a, b), ALL_GAPS):
+                                slot = acc.setdefault(name, {}).setdefault(key, [0.0, 0])
+                                slot[0] += float((e**2).sum())
+                                slot[1] += e.size
+        k = self.prior_samples
+        sigma: dict[str, dict[tuple[int, ...], float]] = {}
+        for name in candidates:
+            sigma[name] = {}
+            for key, s_val in prior.get(name, {}).items():
+                s_sum, n = acc.get(name, {}).get(key, (0.0, 0))
+                sigma[name][key] = float(np.sqrt((s_sum + k * s_val**2) / (n + k)))
+        return sigma
+
+    def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float) -> np.ndarray:
+        # positions are the fillable points only; the estimates cover every point of the take
+        out = np.full_like(positions, np.nan)
+        fillable_cols = self._fillable_columns
+        missing = ~np.isfinite(positions).all(axis=2)
+        contribution: dict[str, float] = {}
+        for p in np.flatnonzero(fill_mask.any(axis=0)):
+            for a, b in runs(fill_mask[:, p]):
+                kind = gap_kind(missing, p, a, b)
+                weights, gaps = {}, {}
+                for key in (kind, ALL_GAPS):  # a kind no validation gap had: each method's overall error
+                    for name, est in self._estimates.items():
+                        sigma = self._sigma.get(name, {}).get(key)
+                        gap = est[a:b, fillable_cols[p]]
+                        if sigma is not None and np.isfinite(gap).all():
+                            weights[name], gaps[name] = 1.0 / max(sigma, 1e-3) ** 2, gap
+                    if weights:
+                        break
+                # Inverse-variance blending assumes unbiased, independent errors; a method far
+                # worse than the best one for this kind of gap only adds its bias. Candidates
+                # within blend_within x the best σ are blended, the others dropped
+                # (benchmarks/choose_blend.py chose the factor on validation takes).
+                if weights:
+                    best = max(weights.values())
+                    weights = {n: w for n, w in weights.items() if w * self.blend_within**2 >= best}
+                total = sum(weights.values())
+                if total > 0:
+                    out[a:b, p] = sum(w * gaps[n] for n, w in weights.items()) / total
+                    for name, w in weights.items():
+                        contribution[name] = contribution.get(name, 0.0) + (b - a) * w / total
+        norm = sum(contribution.values())
+        self.used = {k: v / norm for k, v in sorted(contribution.items(), key=lambda kv: -kv[1])} if norm else {}
+        return out
+
+    def fit_transform(self, motion: Motion) -> FillResult:
+        return self.transform(motion)

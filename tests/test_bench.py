@@ -1,0 +1,43 @@
+"""`mocapfill bench` runs end to end at a small size and reports what it promises."""
+
+import json
+
+from mocapfill.cli.main import main
+from mocapfill.evaluation.speed import (
+    bench_take,
+    matmul_gflops,
+    measure,
+    network_flops_per_frame,
+)
+
+
+def test_bench_small(tmp_path, capsys):
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--frames", "600", "--long-minutes", "0.1", "--methods", "linear", "lstm online",
+                 "--json", str(out)]) == 0
+    d = json.loads(out.read_text())
+    assert d["matmul_gflops"] > 1 and d["take"]["frames"] == 600
+    assert d["fill"]["linear"]["frames_per_s"] > 0 and d["fill"]["linear"]["peak_rss_mb"] > 0
+    net = d["networks"]["lstm"]
+    for key in ("online_fused_p50_ms", "online_fused_p99_ms", "online_plain_p99_ms", "flops_per_frame"):
+        assert net[key] > 0
+    assert 0 < d["fill"]["lstm online"]["share_of_matmul_limit"] < 1.5
+    assert net["long_take"]["frames"] == 720 and net["training"]["frames_per_s"] > 0
+    assert "GFLOP/s" in capsys.readouterr().out
+
+
+def test_bench_take_and_flops():
+    from mocapfill import read_motion
+    from mocapfill.cli.demo import sample_path
+    from mocapfill.nn.config import NetworkConfig
+
+    truth, take = bench_take(read_motion(sample_path()), 1234)
+    assert take.n_frames == 1234 and not truth.missing.any()
+    assert abs(take.missing.mean() - 0.2) < 0.01
+
+    class M:
+        config = NetworkConfig(model="lstm", width=512, depth=2)
+        pose_dim = 123
+
+    assert network_flops_per_frame(M) == 2 * 4 * 512 * (123 + 512) + 2 * 4 * 512 * 1024 + 2 * 512 * 123
+    assert measure(lambda: 41).value == 41 and matmul_gflops(n=128, seconds=0.05) > 0
