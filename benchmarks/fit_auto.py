@@ -2,10 +2,11 @@
 
     .venv/bin/python benchmarks/fit_auto.py [--model src/mocapfill/data/models/lstm-cmu41.pt]
 
-Writes src/mocapfill/data/models/auto-weights.json (σ in cm per method, gap length bin and
-share of other markers missing) and docs/auto-weights.md. Validation takes: complete real
-takes that the shipped network neither trained nor early-stopped on... see VALIDATION; the
-test take 85_02 is never used. Gap patterns: random gaps of N(10, 5) and N(60, 30) frames
+Writes src/mocapfill/data/models/auto-weights.json (σ in cm per method and kind of gap) and
+docs/auto-weights.md. The classical fills learn nothing, so every complete real take but the
+test take scores them (VALIDATION); the network is scored on the real takes it did not train
+on (VALIDATION_NETWORK: its early-stopping takes) and on rendered motions held out of its
+training (RENDERED). The test take 85_02 is never used. Gap patterns: random gaps of N(10, 5) and N(60, 30) frames
 at 10-30 %, and long gaps of 0.5-5 s on 3, 10 or 30 markers.
 """
 
@@ -38,8 +39,8 @@ from mocapfill.gaps import runs  # noqa: E402
 DATA = ROOT.parent / "shared" / "data"
 # The network is scored only on takes it neither trained nor stopped early on; the classical
 # fills learn nothing, so every complete real take but the test take scores them.
-VALIDATION_NETWORK = ["c3d/cmu41/02_01.c3d", "c3d/hdm05/HDM_dg_06-03_03_120.c3d", "c3d/hdm05/HDM_bd_01-02_01_120.c3d"]
-VALIDATION = VALIDATION_NETWORK + ["c3d/cmu41/85_12.c3d", "c3d/cmu41/135_02.c3d"]
+VALIDATION_NETWORK = ["c3d/cmu41/02_01.c3d", "c3d/hdm05/HDM_dg_06-03_03_120.c3d"]
+VALIDATION = VALIDATION_NETWORK + ["c3d/hdm05/HDM_bd_01-02_01_120.c3d", "c3d/cmu41/85_12.c3d", "c3d/cmu41/135_02.c3d"]
 # Rendered motions the shipped network never saw (scripts/train_shipped_model.py HELD_OUT).
 RENDERED = ("13_11", "13_13", "14_04", "14_21", "14_37")
 MIN_SAMPLES = 30

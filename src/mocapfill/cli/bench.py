@@ -35,13 +35,14 @@ def run(args) -> int:
         matmul_gflops,
         measure,
         network_flops_per_frame,
+        network_matmul_gflops,
         set_single_thread,
     )
     from ..fill import METHODS, get_method
     from ..fill.auto import AutoFill, shipped_model_path
     from ..fill.network import NetworkFill
     from ..io import read_motion
-    from ..nn.inference import OnlineFiller
+    from ..nn.inference import BATCH, OnlineFiller
     from ..nn.modelfile import load_model
     from ..nn.training import match_markers
     from .demo import sample_path
@@ -86,19 +87,28 @@ def run(args) -> int:
                  if "share_of_matmul_limit" in entry else ""))
     if model is not None:
         flops = network_flops_per_frame(model)
+        shape_gflops = network_matmul_gflops(model, BATCH)
         net = {"model": Path(str(model_path)).name, "architecture": f"{model.config.model} {model.config.width}x"
-               f"{model.config.depth}", "flops_per_frame": int(flops)}
+               f"{model.config.depth}", "flops_per_frame": int(flops),
+               "matmul_gflops_at_network_shapes": round(shape_gflops, 1), "offline_batch": BATCH}
+        print(f"network {net['architecture']}: {flops / 1e6:.2f} MFLOP per frame; matrix multiply at its shapes "
+              f"(batch {BATCH}): {shape_gflops:.1f} GFLOP/s")
         idx = match_markers(take, model.labels)
         frames = take.positions[:, idx] * take.scale_to_mm()
+        truth_mm = truth.positions[:, idx] * truth.scale_to_mm()
+        gaps = np.isnan(frames[:2000]).any(axis=2)
         for fused in (True, False):
             filler = OnlineFiller(model, fused=fused)
-            lat = latencies_ms(filler.step, frames[:2000])
+            lat, rec = latencies_ms(filler.step, frames[:2000])
             key = "online_fused" if fused else "online_plain"
             net[f"{key}_p50_ms"] = round(float(np.percentile(lat, 50)), 3)
             net[f"{key}_p99_ms"] = round(float(np.percentile(lat, 99)), 3)
+            err = (rec[gaps] - truth_mm[:2000][gaps]) / 10.0
+            net[f"{key}_rmse_cm"] = round(float(np.sqrt(np.mean(err**2))), 4)
         print(f"online, per frame: fused p50 {net['online_fused_p50_ms']:.2f} ms, p99 {net['online_fused_p99_ms']:.2f} ms"
               f"; nn.LSTM p50 {net['online_plain_p50_ms']:.2f} ms, p99 {net['online_plain_p99_ms']:.2f} ms "
-              f"(budget at {take.rate:g} Hz: {1000 / take.rate:.1f} ms)")
+              f"(budget at {take.rate:g} Hz: {1000 / take.rate:.1f} ms); RMSE over the gaps of these frames: fused "
+              f"{net['online_fused_rmse_cm']:.4f} cm, nn.LSTM {net['online_plain_rmse_cm']:.4f} cm")
         net["training"] = _training_throughput(model, truth, gflops, measure)
         t = net["training"]
         print(f"training: {t['frames_per_s']:.0f} frames/s ({t['share_of_matmul_limit'] * 100:.0f} % of the matmul "
@@ -107,13 +117,22 @@ def run(args) -> int:
             n_long = int(args.long_minutes * 60 * take.rate)
             _, long_take = bench_take(sample, n_long, seed=1)
             m = measure(lambda: NetworkFill(model).fit_transform(long_take).n_filled, timeout_s=3600)
-            net["long_take"] = {"frames": n_long, "frames_per_s": round(n_long / m.seconds, 1),
-                                "peak_rss_mb": round(m.peak_rss_mb, 1),
-                                "share_of_matmul_limit": round(n_long / m.seconds * flops / (gflops * 1e9), 3)}
+            from ..nn.inference import reconstruct
+
+            centred = long_take.positions[:, match_markers(long_take, model.labels)] * long_take.scale_to_mm()
+            centred = centred - np.nanmean(centred[:, :4], axis=1, keepdims=True)
+            p = measure(lambda: reconstruct(model, centred).shape[0], timeout_s=3600)
+            fill_fps, pass_fps = n_long / m.seconds, n_long / p.seconds
+            net["long_take"] = {
+                "frames": n_long, "fill_frames_per_s": round(fill_fps, 1), "fill_peak_rss_mb": round(m.peak_rss_mb, 1),
+                "network_pass_frames_per_s": round(pass_fps, 1),
+                "network_pass_share_of_matmul_limit": round(pass_fps * flops / (gflops * 1e9), 3),
+                "network_pass_share_of_network_shape_limit": round(pass_fps * flops / (shape_gflops * 1e9), 3)}
             lt = net["long_take"]
-            print(f"long take ({args.long_minutes:g} min, {n_long} frames), lstm offline: {lt['frames_per_s']:.0f} "
-                  f"frames/s, {100 * lt['share_of_matmul_limit']:.0f} % of the matmul limit, peak RSS "
-                  f"{lt['peak_rss_mb']:.0f} MB")
+            print(f"long take ({args.long_minutes:g} min, {n_long} frames), lstm offline: fill {fill_fps:.0f} frames/s, "
+                  f"peak RSS {m.peak_rss_mb:.0f} MB; the network pass alone {pass_fps:.0f} frames/s = "
+                  f"{100 * lt['network_pass_share_of_matmul_limit']:.0f} % of the square-matmul rate, "
+                  f"{100 * lt['network_pass_share_of_network_shape_limit']:.0f} % of the rate at the network's shapes")
         out["networks"]["lstm"] = net
     if args.auto_minutes > 0:
         n_auto = int(args.auto_minutes * 60 * take.rate)

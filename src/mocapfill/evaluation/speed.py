@@ -58,6 +58,38 @@ def matmul_gflops(n: int = 1024, seconds: float = 1.0) -> float:
     return 2 * n**3 / best / 1e9
 
 
+def network_matmul_gflops(model, batch: int, seconds: float = 1.0) -> float:
+    """The matrix-multiply rate (GFLOP/s, one thread) at the network's own shapes: for an
+    LSTM, per layer (batch x (inputs + width)) @ ((inputs + width) x 4 width), and the
+    read-out; for the window net, its layers at that batch. The limit a batched pass of the
+    network could reach, were it nothing but its matrix products."""
+    import torch
+
+    cfg, d = model.config, model.pose_dim
+    if cfg.model == "lstm":
+        shapes, n_in = [], d
+        for _ in range(cfg.depth):
+            shapes.append((n_in + cfg.width, 4 * cfg.width))
+            n_in = cfg.width
+        shapes.append((cfg.width, d))
+    else:
+        shapes, n_in = [], d * cfg.sequence_length
+        for _ in range(cfg.depth):
+            shapes.append((n_in, cfg.width))
+            n_in = cfg.width
+        shapes.append((n_in, d * cfg.sequence_length))
+    mats = [(torch.randn(batch, k), torch.randn(k, m), torch.empty(batch, m)) for k, m in shapes]
+    flops = sum(2 * batch * k * m for k, m in shapes)
+    best = float("inf")
+    t_end = time.perf_counter() + seconds
+    while time.perf_counter() < t_end:
+        t0 = time.perf_counter()
+        for a, b, c in mats:
+            torch.mm(a, b, out=c)
+        best = min(best, time.perf_counter() - t0)
+    return flops / best / 1e9
+
+
 def network_flops_per_frame(model) -> float:
     """Multiply-adds x 2 of one frame through the network (gate and activation arithmetic,
     a few per unit, left out)."""
@@ -116,10 +148,13 @@ def measure(fn: Callable[[], object], timeout_s: float = 600.0) -> Measured:
     return Measured(seconds, peak, value)
 
 
-def latencies_ms(step: Callable[[np.ndarray], object], frames: np.ndarray, warmup: int = 50) -> np.ndarray:
-    out = np.empty(len(frames))
+def latencies_ms(step: Callable[[np.ndarray], np.ndarray], frames: np.ndarray,
+                 warmup: int = 50) -> tuple[np.ndarray, np.ndarray]:
+    """Per-frame latency (ms, after ``warmup`` frames) of a streaming step, and its outputs."""
+    lat = np.empty(len(frames))
+    outputs = []
     for i, frame in enumerate(frames):
         t0 = time.perf_counter()
-        step(frame)
-        out[i] = (time.perf_counter() - t0) * 1000.0
-    return out[warmup:]
+        outputs.append(step(frame))
+        lat[i] = (time.perf_counter() - t0) * 1000.0
+    return lat[warmup:], np.stack(outputs)

@@ -30,7 +30,7 @@ from .preprocessing import PELVIS
 CHUNK = 4096
 SEGMENT = 1024  # frames of a take an LSTM segment reconstructs
 WARMUP = 240  # frames before a segment the LSTM reads first, to build up its state (2 s at 120 Hz)
-BATCH = 64  # segments run side by side
+BATCH = 128  # segments run side by side
 
 
 def _pelvis_columns(model: TrainedModel) -> list[int]:
@@ -42,6 +42,11 @@ def _pelvis_columns(model: TrainedModel) -> list[int]:
 def _lstm_segments(model: TrainedModel, x: np.ndarray, segment: int, warmup: int, batch: int) -> np.ndarray:
     n = x.shape[0]
     out = np.empty_like(x)
+    # More segments than a batch holds: as few batches as the segment length allows, all of
+    # them full (a batch of a few segments costs as much time per step as a full one).
+    if -(-n // segment) > batch:
+        groups = -(-n // (batch * segment))
+        segment = -(-n // (groups * batch))
     starts = list(range(0, n, segment))
     for k in range(0, len(starts), batch):
         group = starts[k:k + batch]
@@ -52,13 +57,12 @@ def _lstm_segments(model: TrainedModel, x: np.ndarray, segment: int, warmup: int
             hi = min(n, s + segment)
             inp[j, warmup - (s - lo):warmup - (s - lo) + (hi - lo)] = x[lo:hi]
         # the first segment of a take has no history: run it from a zero state, unpadded
-        y, _ = model.net(torch.from_numpy(inp))
-        y = y.numpy()
+        y = model.net(torch.from_numpy(inp))[0].numpy()
         for j, s in enumerate(group):
             hi = min(n, s + segment)
             out[s:hi] = y[j, warmup:warmup + hi - s]
         if group[0] == 0:
-            y0, _ = model.net(torch.from_numpy(x[None, :min(n, segment)]))
+            y0 = model.net(torch.from_numpy(x[None, :min(n, segment)]))[0]
             out[:min(n, segment)] = y0[0].numpy()
     return out
 
