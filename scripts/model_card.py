@@ -22,6 +22,11 @@ from mocapfill.nn.modelfile import load_model  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
 TEST = "c3d/cmu41/85_02.c3d"
+# What the summary cannot say: how the shipped model's training ended and on what.
+NOTES = {"lstm-cmu41.pt": "Trained on this project's 2-core CPU machine with one thread (`OMP_NUM_THREADS=1`; "
+                          "no GPU was lent) and stopped by hand after epoch 53 for the session's time (at most 80 "
+                          "were set; early stopping had not triggered, validation was still falling slowly); "
+                          "written from the epoch-53 checkpoint with `--resume --epochs 53`."}
 CASES = ("r10", "r20", "r30", "l3", "l30")
 
 
@@ -55,16 +60,21 @@ without `--method`), which blends it with the classical fills gap by gap; alone 
 - Settings: sequence {c.sequence_length}, batch {c.batch_size}, Adam lr {c.learning_rate}, input noise α {c.noise},
   masks: {100 * c.missing_rate:.0f} % of samples in N({c.gap_mean:g}, {c.gap_sd:g})-frame gaps, and in
   {100 * c.long_gap_probability:.0f} % of sequences 1-{c.long_gap_markers} markers missing throughout; seed {c.seed}.
-- Schedule: {s.get("epochs", "?")} epochs (at most {c.epochs}), best validation RMSE {s.get("best_val_rmse_cm", float("nan")):.2f} cm
-  (per coordinate, over masked samples, the training masks), {s.get("training_seconds", "?")} s on
-  {s.get("device", "?")}, torch {s.get("torch", "?")}.
-- Reproduce: `.venv/bin/python scripts/train_shipped_model.py` then this script.
+- Schedule: {s.get("epochs", "?")} epochs, best validation RMSE {s.get("best_val_rmse_cm", float("nan")):.2f} cm
+  (per coordinate, over masked samples, the training masks), {s.get("training_seconds", "?")} s of
+  training, torch {s.get("torch", "?")}. {NOTES.get(Path(path).name, "")}
+- Reproduce: `OMP_NUM_THREADS=1 .venv/bin/python scripts/train_shipped_model.py --epochs {s.get("epochs", "?")}`
+  (seeded; it writes the model and this card).
 
 ## Test: 85_02 (jump turn), simulated gaps
 
 RMSE per coordinate (cm) over the removed samples, mean ± s.d. of 3 gap draws
 (`evaluation.cases`: r = random gaps of N(10, 5) frames over 10/20/30 % of the samples,
 l3/l30 = one gap of 5 s or the take's length less 1 s on 3 or 30 markers):
+
+Offline fills are joined to the observed samples at each gap's ends (`fill.continuity`, as
+the pca and pattern fills are; the raw reconstruction misses them by a little); online the
+frame after a gap is not known yet, so the online column is the raw reconstruction.
 
 | case | offline | online (causal, frame by frame) |
 |---|---|---|

@@ -105,8 +105,8 @@ def describe_auto(method) -> list[str]:
     lines = list(method.why)
     if method.used:
         lines.append("blend: " + ", ".join(f"{name} {100 * share:.0f} %" for name, share in method.used.items())
-                     + " of the filled samples' weight (weights: 1/σ² of each method's validation error for "
-                     "that gap length and share of markers missing; docs/auto-weights.md)")
+                     + " of the filled samples' weight (1/σ² of each method's error for that kind of gap: "
+                     "measured on validation takes, docs/auto-weights.md, and on this take's own samples)")
     return lines
 
 

@@ -19,7 +19,8 @@ class NetworkFill(FillMethod):
 
     summary = "the paper's network (needs --model; --online for the causal, frame-by-frame mode)"
 
-    def __init__(self, model, max_gap: float | None = None, online: bool = False, sequential: bool = False) -> None:
+    def __init__(self, model, max_gap: float | None = None, online: bool = False, sequential: bool = False,
+                 join_ends: bool = True) -> None:
         super().__init__(max_gap)
         from ..nn.modelfile import TrainedModel, load_model
 
@@ -27,6 +28,10 @@ class NetworkFill(FillMethod):
         self.name = self.model.config.model
         self.online = online
         self.sequential = sequential  # offline LSTM in one pass instead of batched segments (nn.inference)
+        # The reconstruction misses the observed samples next to a gap by a little; joined to
+        # them (fill.continuity, as the pca and pattern fills are), the fill has no jump at
+        # the gap's ends. Offline only: online, the frame after a gap is not known yet.
+        self.join_ends = join_ends and not online
         self._columns: list[int] = []
         self._labels: tuple[str, ...] = ()
 
@@ -56,4 +61,11 @@ class NetworkFill(FillMethod):
             centre = hip_centre(sub)
             rec = reconstruct(self.model, pos - centre[:, None], sequential=self.sequential) + centre[:, None]
         out[:, self._columns] = rec
+        if self.join_ends:
+            from ..gaps import runs
+            from .continuity import match_gap_ends
+
+            for p in np.flatnonzero(fill_mask.any(axis=0)):
+                for a, b in runs(fill_mask[:, p]):
+                    out[a:b, p] = match_gap_ends(out[:, p], positions[:, p], a, b)
         return out
