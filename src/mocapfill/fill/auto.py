@@ -171,18 +171,19 @@ class AutoFill(FillMethod):
         prior = self.weights.sigma
         acc: dict[str, dict[tuple[int, ...], list[float]]] = {}
         truth = motion.in_units("mm").positions
+        cols = np.flatnonzero(motion.fillable)  # kinds count fillable points only, as in _fill
         for probe in self.probe_masks(motion):
             if not probe.any():
                 continue
             corrupted = motion.with_positions(np.where(probe[..., None], np.nan, motion.positions))
-            cut = corrupted.missing
+            cut = corrupted.missing[:, cols]
             for name, method in candidates.items():
                 est = self._run(method, corrupted)
-                for p in np.flatnonzero(probe.any(axis=0)):
+                for j, p in enumerate(cols):
                     for a, b in runs(probe[:, p]):
                         e = (est[a:b, p] - truth[a:b, p]) / 10.0
                         if np.isfinite(e).all():
-                            for key in (gap_kind(cut, p, a, b), ALL_GAPS):
+                            for key in (gap_kind(cut, j, a, b), ALL_GAPS):
                                 slot = acc.setdefault(name, {}).setdefault(key, [0.0, 0])
                                 slot[0] += float((e**2).sum())
                                 slot[1] += e.size
