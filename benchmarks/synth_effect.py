@@ -29,17 +29,10 @@ from mocapfill.evaluation.runner import score_fill  # noqa: E402
 from mocapfill.fill.network import NetworkFill  # noqa: E402
 from mocapfill.nn.config import NetworkConfig  # noqa: E402
 from mocapfill.nn.training import Trainer  # noqa: E402
-from mocapfill.synth import (  # noqa: E402
-    Augmentation,
-    augmented_copies,
-    load_layout,
-    pose_from_amc,
-    pose_from_bvh,
-    render,
-)
+from mocapfill.synth import Augmentation, augmented_copies  # noqa: E402
+from mocapfill.synth.corpus import render_corpus  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
-LAYOUTS = ROOT / "src" / "mocapfill" / "data" / "layouts"
 REAL_TRAIN = ["c3d/cmu41/85_12.c3d", "c3d/cmu41/135_02.c3d", "c3d/hdm05/HDM_bd_01-02_01_120.c3d"]
 VAL = ["c3d/cmu41/02_01.c3d", "c3d/hdm05/HDM_dg_06-03_03_120.c3d"]
 TEST = "c3d/cmu41/85_02.c3d"
@@ -48,17 +41,7 @@ CASES = ("r20", "l3", "l30")
 
 
 def rendered_takes(log) -> list:
-    asf_layout, daz_layout = load_layout(LAYOUTS / "cmu41-asf.json"), load_layout(LAYOUTS / "cmu41-daz.json")
-    takes = []
-    for amc in sorted((DATA / "amc/cmu").glob("*.amc")):
-        if amc.stem in HELD_OUT_MOTIONS:
-            continue
-        asf = DATA / "amc/cmu" / f"{amc.stem.split('_')[0]}.asf"
-        takes.append(render(asf_layout, pose_from_amc(asf, amc)))
-    for bvh in sorted((DATA / "bvh/cmu/daz").glob("*.bvh")):
-        if bvh.stem in HELD_OUT_MOTIONS:
-            continue
-        takes.append(render(daz_layout, pose_from_bvh(bvh, "cm")).frames(30, None))  # skip the blend-in
+    takes = [m for _, m in render_corpus(DATA, exclude=HELD_OUT_MOTIONS)]
     log(f"rendered {len(takes)} takes, {sum(t.n_frames for t in takes)} frames")
     return takes
 

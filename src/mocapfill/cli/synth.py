@@ -60,13 +60,6 @@ def load_pose(args):
     return pose_from_amc(args.asf, args.amc)
 
 
-def shipped_layout(name: str) -> Path | None:
-    from importlib.resources import files
-
-    candidate = files("mocapfill") / "data" / "layouts" / f"{name}.json"
-    return Path(str(candidate)) if candidate.is_file() else None
-
-
 def run_fit(args) -> int:
     from ..io import read_motion
     from ..io.atomic import atomic_path, check_output_path
@@ -130,7 +123,10 @@ def run_render(args) -> int:
     check_output_path(Path(args.output), (), args.force)
     path = Path(args.layout)
     if not path.is_file():
-        path = shipped_layout(args.layout) or path
+        from ..synth.corpus import shipped_layout_path
+
+        shipped = shipped_layout_path(args.layout)
+        path = shipped if shipped.is_file() else path
     try:
         layout = load_layout(path)
     except ValueError as exc:
