@@ -5,7 +5,7 @@ import pytest
 
 from mocapfill import read_motion
 from mocapfill.evaluation.cases import case_mask
-from mocapfill.evaluation.corruption import apply_mask, long_gap
+from mocapfill.evaluation.corruption import apply_mask, long_gap, random_gaps
 from mocapfill.evaluation.runner import score_fill
 from mocapfill.fill import METHODS, get_method
 
@@ -122,3 +122,23 @@ def test_rigid_is_exact_on_a_rigid_body():
     gappy[30:50, 2] = np.nan
     r = get_method("rigid").fit_transform(Motion(gappy, tuple("ABCDE"), rate=100))
     np.testing.assert_allclose(r.motion.positions, pos, atol=1e-6)
+
+
+def test_joining_all_gaps_at_once_equals_joining_each(data):
+    """The vectorised join of whole-take models gives what the per-gap join gives, edges included."""
+    from mocapfill.fill.continuity import join_gap_ends, match_gap_ends
+    from mocapfill.gaps import runs
+
+    truth = read_motion(data / "c3d/cmu41/02_01.c3d")
+    rng = np.random.default_rng(5)
+    mask = random_gaps(truth.n_frames, truth.n_points, 0.3, rng)
+    mask[:15, 0] = True  # a gap at the start
+    mask[-9:, 1] = True  # and at the end
+    observed = apply_mask(truth.positions, mask)
+    estimate = truth.positions + rng.normal(0, 5, truth.positions.shape)
+    estimate[100:103, 5] = np.nan  # an estimate with a hole of its own
+    joined = join_gap_ends(estimate, observed, mask)
+    for p in range(truth.n_points):
+        for a, b in runs(mask[:, p]):
+            np.testing.assert_allclose(joined[a:b, p], match_gap_ends(estimate[:, p], observed[:, p], a, b))
+    np.testing.assert_array_equal(joined[~mask], estimate[~mask])

@@ -46,3 +46,19 @@ def test_info_figures_match_manifest(data, manifest, rel):
     if row["fps"]:
         assert r.rate == pytest.approx(float(row["fps"]), rel=1e-4)
     assert r.missing_fraction == pytest.approx(float(row["missing_fraction"]), abs=6e-5)
+
+
+def test_gap_arrays_runs_mask_and_run_sums_agree_with_runs():
+    from mocapfill.gaps import gap_arrays, run_sums, runs_mask
+
+    rng = np.random.default_rng(3)
+    mask = rng.random((200, 7)) < 0.3
+    mask[:, 2] = True
+    mask[:, 3] = False
+    points, starts, stops = gap_arrays(mask)
+    expected = [(p, a, b) for p in range(7) for a, b in runs(mask[:, p])]
+    assert list(zip(points.tolist(), starts.tolist(), stops.tolist())) == expected
+    np.testing.assert_array_equal(runs_mask(mask.shape, points, starts, stops), mask)
+    values = rng.random((200, 7))
+    np.testing.assert_allclose(run_sums(values, points, starts, stops),
+                               [values[a:b, p].sum() for p, a, b in expected])

@@ -10,7 +10,12 @@ from mocapfill.evaluation.corruption import apply_mask, long_gap
 from mocapfill.fill.network import NetworkFill
 from mocapfill.gaps import runs
 from mocapfill.nn.config import NetworkConfig
-from mocapfill.nn.inference import OnlineFiller, causal_centres, reconstruct
+from mocapfill.nn.inference import (
+    OnlineFiller,
+    causal_centres,
+    reconstruct,
+    segment_plan,
+)
 from mocapfill.nn.masks import training_mask
 from mocapfill.nn.modelfile import load_model, save_model
 from mocapfill.nn.training import Trainer, match_markers
@@ -168,5 +173,8 @@ def test_batched_offline_pass_equals_one_pass(lstm, takes):
     pos -= np.nanmean(pos, axis=1, keepdims=True)
     pos[200:260, 3] = np.nan
     one = reconstruct(lstm, pos, sequential=True)
-    batched = reconstruct(lstm, pos, segment=256, warmup=240, batch=4)
+    assert segment_plan(len(pos), 240, 4)[0] == 4  # the batched path is what runs below
+    batched = reconstruct(lstm, pos, warmup=240, batch=4)
+    first = len(pos) - 3 * segment_plan(len(pos), 240, 4)[1]  # frames the first segment gives
+    np.testing.assert_allclose(batched[:first], one[:first], atol=1e-3)  # from the same zero state
     assert np.abs(one - batched).max() < 0.5  # mm, after the warm-up the states agree

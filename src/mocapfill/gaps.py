@@ -38,9 +38,37 @@ def runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(starts.tolist(), stops.tolist()))
 
 
+def gap_arrays(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(points, starts, stops) of every run of True in a (frames, points) mask, ordered by
+    point then start: :func:`find_gaps` as arrays, for takes with hundreds of thousands of gaps."""
+    n, p = mask.shape
+    padded = np.zeros((p, n + 2), np.int8)
+    padded[:, 1:-1] = mask.T
+    edges = np.diff(padded, axis=1)  # (points, frames + 1)
+    points, starts = np.nonzero(edges == 1)
+    _, stops = np.nonzero(edges == -1)
+    return points, starts, stops
+
+
+def runs_mask(shape: tuple[int, int], points: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
+    """The (frames, points) mask that is True on the given runs: the inverse of :func:`gap_arrays`
+    (runs of one point neither overlap nor touch, as that gives them)."""
+    marks = np.zeros((shape[0] + 1, shape[1]), np.int8)
+    marks[starts, points] = 1
+    marks[stops, points] = -1
+    return np.cumsum(marks, axis=0, dtype=np.int8)[:-1] > 0
+
+
+def run_sums(values: np.ndarray, points: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
+    """Sum of a (frames, points) array over each run."""
+    cum = np.zeros((values.shape[0] + 1, values.shape[1]), np.float64)
+    np.cumsum(values, axis=0, out=cum[1:])
+    return cum[stops, points] - cum[starts, points]
+
+
 def find_gaps(missing: np.ndarray) -> list[Gap]:
     """Every gap of a (frames, points) missing mask, ordered by point then start."""
-    return [Gap(p, a, b) for p in range(missing.shape[1]) for a, b in runs(missing[:, p])]
+    return [Gap(int(p), int(a), int(b)) for p, a, b in zip(*gap_arrays(missing))]
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,7 @@ from typing import ClassVar, Sequence
 
 import numpy as np
 
-from ..gaps import Gap, find_gaps, runs
+from ..gaps import Gap, gap_arrays, run_sums, runs, runs_mask
 from ..motion import Motion
 
 #: Reasons a gap is left unfilled, as the summary prints them.
@@ -76,7 +76,7 @@ class FillMethod(ABC):
         take at once override this instead.
         """
         out = np.full_like(positions, np.nan)
-        context = self._prepare(positions)
+        context = self._prepare(positions, rate)
         for p in np.flatnonzero(fill_mask.any(axis=0)):
             for a, b in runs(fill_mask[:, p]):
                 estimate = self._fill_gap(positions, context, p, a, b)
@@ -84,7 +84,7 @@ class FillMethod(ABC):
                     out[a:b, p] = estimate
         return out
 
-    def _prepare(self, positions: np.ndarray):
+    def _prepare(self, positions: np.ndarray, rate: float):
         """What every gap of the take needs (statistics, masks), computed once."""
         return np.isfinite(positions).all(axis=2)
 
@@ -93,39 +93,37 @@ class FillMethod(ABC):
         raise NotImplementedError
 
     def transform(self, motion: Motion) -> FillResult:
+        # gaps as arrays, not Gap objects: an hour-long take has hundreds of thousands
         fillable = motion.fillable
         idx = np.flatnonzero(fillable)
         missing = motion.missing
-        gaps = [g for g in find_gaps(missing) if fillable[g.point]]
-        never = {p for p in idx if motion.n_frames and missing[:, p].all()}
-        left: list[LeftGap] = []
-        want = np.zeros_like(missing)
+        points, starts, stops = gap_arrays(missing)
+        keep = fillable[points]
+        points, starts, stops = points[keep], starts[keep], stops[keep]
+        never = missing.all(axis=0) & (motion.n_frames > 0)
         limit = None if self.max_gap is None else int(np.floor(self.max_gap * motion.rate + 1e-9))
-        for g in gaps:
-            if g.point in never:
-                left.append(LeftGap(g, REASON_NEVER_OBSERVED))
-            elif limit is not None and g.length > limit:
-                left.append(LeftGap(g, REASON_TOO_LONG))
-            else:
-                want[g.start:g.stop, g.point] = True
+        too_long = (stops - starts > limit) if limit is not None else np.zeros(points.shape, bool)
+        wanted = ~never[points] & ~too_long
+        left = [LeftGap(Gap(int(p), int(a), int(b)), REASON_NEVER_OBSERVED if never[p] else REASON_TOO_LONG)
+                for p, a, b in zip(points[~wanted], starts[~wanted], stops[~wanted])]
+        points, starts, stops = points[wanted], starts[wanted], stops[wanted]
+        want = runs_mask(missing.shape, points, starts, stops)
         out = motion.positions.copy()
         filled = np.zeros_like(missing)
-        if want.any():
+        if points.size:
             scale = motion.scale_to_mm()
-            sub = motion.positions[:, idx] * scale
-            result = self._fill(sub, want[:, idx], motion.rate)
-            values = np.full_like(out, np.nan)
-            values[:, idx] = np.asarray(result, dtype=np.float64) / scale
-            ok = np.isfinite(values).all(axis=2)
-            for g in gaps:
-                if not want[g.start, g.point]:
-                    continue
-                if ok[g.start:g.stop, g.point].all():
-                    out[g.start:g.stop, g.point] = values[g.start:g.stop, g.point]
-                    filled[g.start:g.stop, g.point] = True
-                else:
-                    reason = REASON_EDGE if g.at_edge(motion.n_frames) else REASON_METHOD
-                    left.append(LeftGap(g, reason))
+            result = np.asarray(self._fill(motion.positions[:, idx] * scale, want[:, idx], motion.rate), np.float64)
+            ok = np.zeros(missing.shape, bool)
+            ok[:, idx] = np.isfinite(result).all(axis=2)
+            whole = run_sums(~ok, points, starts, stops) == 0  # a gap is filled whole or left whole
+            filled = runs_mask(missing.shape, points[whole], starts[whole], stops[whole])
+            columns = np.full(motion.n_points, -1)
+            columns[idx] = np.arange(idx.size)
+            frames, pts = np.nonzero(filled)
+            out[frames, pts] = result[frames, columns[pts]] / scale
+            n_frames = motion.n_frames
+            left += [LeftGap(Gap(int(p), int(a), int(b)), REASON_EDGE if a == 0 or b == n_frames else REASON_METHOD)
+                     for p, a, b in zip(points[~whole], starts[~whole], stops[~whole])]
         left.sort(key=lambda lg: (lg.gap.point, lg.gap.start))
         return FillResult(motion.with_positions(out), filled, tuple(left), self.name)
 

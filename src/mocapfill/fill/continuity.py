@@ -26,3 +26,39 @@ def match_gap_ends(estimate: np.ndarray, observed: np.ndarray, a: int, b: int) -
         return gap + (off_lo if off_lo is not None else off_hi)
     w = ((np.arange(a, b) - lo) / (hi - lo))[:, None]
     return gap + (1 - w) * off_lo + w * off_hi
+
+
+def join_gap_ends(estimate: np.ndarray, observed: np.ndarray, fill_mask: np.ndarray) -> np.ndarray:
+    """:func:`match_gap_ends` for every gap of ``fill_mask`` (frames, points) at once.
+
+    estimate, observed: (frames, points, 3), observed NaN where missing. Returns a copy of
+    the estimate with every gap joined to the observed samples at its ends; samples outside
+    the gaps are the estimate's. Vectorised: a whole-take model (network, Kalman) of an
+    hour-long take has hundreds of thousands of gaps.
+    """
+    from ..gaps import gap_arrays
+
+    n = observed.shape[0]
+    out = np.array(estimate, dtype=np.float64, copy=True)
+    points, starts, stops = gap_arrays(fill_mask)
+    if not points.size:
+        return out
+
+    def end_offset(frames: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        inside = (frames >= 0) & (frames < n)
+        f = np.clip(frames, 0, n - 1)
+        off = observed[f, points] - estimate[f, points]
+        ok = inside & np.isfinite(off).all(axis=1)
+        return np.where(ok[:, None], off, 0.0), ok
+
+    off_lo, ok_lo = end_offset(starts - 1)
+    off_hi, ok_hi = end_offset(stops)
+    lengths = stops - starts
+    gap = np.repeat(np.arange(points.size), lengths)
+    frames = np.arange(gap.size) - np.repeat(np.cumsum(lengths) - lengths, lengths) + starts[gap]
+    span = (stops - starts + 1).astype(np.float64)
+    w = ((frames - (starts[gap] - 1)) / span[gap])[:, None]
+    both = (ok_lo & ok_hi)[gap, None]
+    shift = np.where(both, (1 - w) * off_lo[gap] + w * off_hi[gap], off_lo[gap] + off_hi[gap])
+    out[frames, points[gap]] += shift
+    return out

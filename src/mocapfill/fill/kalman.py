@@ -21,9 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..gaps import runs
 from .base import FillMethod
-from .continuity import match_gap_ends
+from .continuity import join_gap_ends
 
 
 class KalmanFill(FillMethod):
@@ -51,13 +50,8 @@ class KalmanFill(FillMethod):
         obs = np.repeat(observed[:, cols], 3, axis=1)
         mean, basis, scores, noise = self._subspace(x, obs)
         z = _rts_smooth(x, obs, mean, basis, scores, noise)
-        recon = (mean + z @ basis.T).reshape(n_frames, len(cols), 3) + root[:, None]
-        for k, p in enumerate(cols):
-            if not fill_mask[:, p].any():
-                continue
-            for a, b in runs(fill_mask[:, p]):
-                out[a:b, p] = match_gap_ends(recon[:, k], positions[:, p], a, b)
-        return out
+        out[:, cols] = (mean + z @ basis.T).reshape(n_frames, len(cols), 3) + root[:, None]
+        return join_gap_ends(out, positions, fill_mask)
 
     def _subspace(self, x, obs):
         complete = obs.all(axis=1)

@@ -51,21 +51,23 @@ class NetworkFill(FillMethod):
         from ..nn.inference import OnlineFiller, reconstruct
         from ..nn.preprocessing import hip_centre
 
-        pos = positions[:, self._columns]
-        out = np.full_like(positions, np.nan)
+        every = self._columns == list(range(positions.shape[1]))
+        pos = positions if every else positions[:, self._columns]
         if self.online:
             filler = OnlineFiller(self.model)
             rec = np.stack([filler.step(frame) for frame in pos])
         else:
             sub = Motion(pos, tuple(self.model.labels), rate=rate, units="mm")
             centre = hip_centre(sub)
-            rec = reconstruct(self.model, pos - centre[:, None], sequential=self.sequential) + centre[:, None]
-        out[:, self._columns] = rec
+            rec = reconstruct(self.model, pos - centre[:, None], sequential=self.sequential)
+            rec += centre[:, None]
+        if every:
+            out = rec
+        else:
+            out = np.full_like(positions, np.nan)
+            out[:, self._columns] = rec
         if self.join_ends:
-            from ..gaps import runs
-            from .continuity import match_gap_ends
+            from .continuity import join_gap_ends
 
-            for p in np.flatnonzero(fill_mask.any(axis=0)):
-                for a, b in runs(fill_mask[:, p]):
-                    out[a:b, p] = match_gap_ends(out[:, p], positions[:, p], a, b)
+            out = join_gap_ends(out, positions, fill_mask)
         return out

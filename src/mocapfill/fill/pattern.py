@@ -37,7 +37,7 @@ class PatternFill(FillMethod):
             self._donor_index = idx.index(motion.index_of([self.donor])[0])
         return super().transform(motion)
 
-    def _prepare(self, positions):
+    def _prepare(self, positions, rate):
         _, sd, count = pair_distance_stats(positions)
         return np.isfinite(positions).all(axis=2), sd, count
 

@@ -37,23 +37,30 @@ class PCAFill(FillMethod):
     summary = "distance-weighted PCA of inter-marker correlations (Gløersen & Federolf 2016, R2)"
 
     def __init__(self, max_gap: float | None = None, weight_scale: float = 200.0, mm_weight: float = 0.02,
-                 distal_threshold: float = 0.5, min_cum_sv: float = 0.99, min_train_frames: int = 30) -> None:
+                 distal_threshold: float = 0.5, min_cum_sv: float = 0.99, min_train_frames: int = 30,
+                 context_s: float | None = 10.0) -> None:
         super().__init__(max_gap)
         self.weight_scale = weight_scale
         self.mm_weight = mm_weight
         self.distal_threshold = distal_threshold
         self.min_cum_sv = min_cum_sv
         self.min_train_frames = min_train_frames
+        # Each gap's PCA learns from the frames within context_s of it (None: the whole
+        # take): poses far away in a long take tell little about this gap, and learning from
+        # all of them made the fill's time grow with the square of the take's length.
+        self.context_s = context_s
 
-    def _prepare(self, positions):
+    def _prepare(self, positions, rate):
         mean_d, _, _ = pair_distance_stats(positions)
         off_diagonal = mean_d[~np.eye(len(mean_d), dtype=bool)]
         avg = np.nanmean(off_diagonal) if np.isfinite(off_diagonal).any() else np.nan
-        return np.isfinite(positions).all(axis=2), mean_d, self.distal_threshold * avg
+        context = positions.shape[0] if self.context_s is None else int(round(self.context_s * rate))
+        return np.isfinite(positions).all(axis=2), mean_d, self.distal_threshold * avg, context
 
     def _fill_gap(self, positions, context, p, a, b):
-        observed, mean_d, cutoff = context
-        return self._estimate(positions, observed, mean_d[p], cutoff, p, a, b)
+        observed, mean_d, cutoff, frames = context
+        lo, hi = max(0, a - frames), min(positions.shape[0], b + frames)
+        return self._estimate(positions[lo:hi], observed[lo:hi], mean_d[p], cutoff, p, a - lo, b - lo)
 
     def _donors(self, observed, dist_p, cutoff, p, a, b):
         through = observed[a:b].all(axis=0)
@@ -93,7 +100,7 @@ class PCAFill(FillMethod):
         else:
             k = int(np.searchsorted(np.cumsum(s) / s.sum(), self.min_cum_sv) + 1)
         k = min(k, 3 * len(donors), vt.shape[0])
-        # the whole take where donors are observed, so the ends can be matched
+        # the gap and the frame either side, so the ends can be matched
         span = np.arange(max(0, a - 1), min(positions.shape[0], b + 1))
         c_span = positions[span][:, donors].mean(axis=1, keepdims=True)
         xd = ((positions[span][:, donors] - c_span).reshape(len(span), -1) - mu[:-3]) * w[:-3]

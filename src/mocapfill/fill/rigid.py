@@ -31,7 +31,7 @@ class RigidFill(FillMethod):
         self.n_donors = n_donors
         self.max_distance_sd = max_distance_sd
 
-    def _prepare(self, positions):
+    def _prepare(self, positions, rate):
         _, sd, count = pair_distance_stats(positions)
         return np.isfinite(positions).all(axis=2), sd, count
 

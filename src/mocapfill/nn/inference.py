@@ -1,14 +1,17 @@
 """Running a trained network over a take: offline (whole take) and online (frame by frame).
 
-Offline, LSTM: the take is cut into segments of ``SEGMENT`` frames, each read from
-``WARMUP`` frames earlier so that the LSTM's state has built up when its segment starts, and
-up to ``BATCH`` segments run side by side as one batch: a pass at batch size one is a chain of
-matrix-vector products, a batch makes them matrix products, several times faster per frame
-(``mocapfill bench``). Memory is bounded by the batch, whatever the take's length. The
-result differs from one pass over the whole take only in the state at segment starts, which
-the warm-up makes negligible (tests measure it); ``sequential=True`` gives the single pass,
-in chunks with the state carried (the paper's LSTM is unidirectional, so offline and online
-differ only there and in the hip centre, which offline may take from future frames).
+Offline, LSTM: the take is cut into ``S`` segments that run side by side as one batch: a
+pass at batch size one is a chain of matrix-vector products, a batch makes them matrix
+products, several times faster per frame (``mocapfill bench``). The first segment starts
+at the take's first frame from the LSTM's zero state, exactly as one pass over the take
+would; every later one reads ``WARMUP`` frames before the frames it gives, so that its
+state has built up when they start (tests measure how close that comes to one pass). The
+batch runs through time in chunks of ``TIME_CHUNK`` frames with the state carried, so
+memory is bounded by the batch, whatever the take's length. ``S`` minimises the estimated
+time: more segments make each step a larger (more efficient) matrix product but add
+warm-up frames (:func:`segment_plan`). ``sequential=True`` gives the single pass (the paper's
+LSTM is unidirectional, so offline and online differ only in the hip centre, which offline
+may take from future frames).
 Offline, window: every window of the take (stride 1) is reconstructed and each frame takes
 the mean of the reconstructions of all windows that contain it, so each frame uses up to
 a window's length of context on both sides.
@@ -27,10 +30,13 @@ import torch
 from .modelfile import TrainedModel
 from .preprocessing import PELVIS
 
-CHUNK = 4096
-SEGMENT = 1024  # frames of a take an LSTM segment reconstructs
-WARMUP = 240  # frames before a segment the LSTM reads first, to build up its state (2 s at 120 Hz)
-BATCH = 128  # segments run side by side
+CHUNK = 4096  # frames per call of the window net
+WARMUP = 120  # frames a later LSTM segment reads before its own, to build up its state (1 s at 120 Hz)
+BATCH = 128  # at most this many LSTM segments side by side
+TIME_CHUNK = 128  # frames of the batch per call, the state carried between calls
+# One step of a batch of B rows costs about as much as B + STEP_OVERHEAD_ROWS rows would at
+# full efficiency (one thread, 512x2 LSTM: 67 % of the matmul rate at B = 16, 87 % at 64).
+STEP_OVERHEAD_ROWS = 8
 
 
 def _pelvis_columns(model: TrainedModel) -> list[int]:
@@ -38,50 +44,60 @@ def _pelvis_columns(model: TrainedModel) -> list[int]:
     return [upper.index(p) for p in PELVIS if p in upper]
 
 
+def segment_plan(n: int, warmup: int = WARMUP, max_batch: int = BATCH) -> tuple[int, int]:
+    """(segments, frames each later segment gives) for an ``n``-frame take: the cheapest by
+    the cost model above (steps x (rows + overhead)); one segment is the single pass."""
+    best, plan = n * (1 + STEP_OVERHEAD_ROWS), (1, n)
+    for s in range(2, max_batch + 1):
+        seg = -(-(n - warmup) // s)
+        if seg < 1:
+            break
+        cost = (seg + warmup) * (s + STEP_OVERHEAD_ROWS)
+        if cost < best:
+            best, plan = cost, (s, seg)
+    return plan
+
+
 @torch.no_grad()
-def _lstm_segments(model: TrainedModel, x: np.ndarray, segment: int, warmup: int, batch: int) -> np.ndarray:
-    n = x.shape[0]
-    out = np.empty_like(x)
-    # More segments than a batch holds: as few batches as the segment length allows, all of
-    # them full (a batch of a few segments costs as much time per step as a full one).
-    if -(-n // segment) > batch:
-        groups = -(-n // (batch * segment))
-        segment = -(-n // (groups * batch))
-    starts = list(range(0, n, segment))
-    for k in range(0, len(starts), batch):
-        group = starts[k:k + batch]
-        length = min(segment, n - group[0]) + warmup
-        inp = np.zeros((len(group), length, x.shape[1]), np.float32)  # zero = all missing
-        for j, s in enumerate(group):
-            lo = max(0, s - warmup)
-            hi = min(n, s + segment)
-            inp[j, warmup - (s - lo):warmup - (s - lo) + (hi - lo)] = x[lo:hi]
-        # the first segment of a take has no history: run it from a zero state, unpadded
-        y = model.net(torch.from_numpy(inp))[0].numpy()
-        for j, s in enumerate(group):
-            hi = min(n, s + segment)
-            out[s:hi] = y[j, warmup:warmup + hi - s]
-        if group[0] == 0:
-            y0 = model.net(torch.from_numpy(x[None, :min(n, segment)]))[0]
-            out[:min(n, segment)] = y0[0].numpy()
-    return out
+def _lstm_segments(model: TrainedModel, x: np.ndarray, warmup: int, segments: int, seg: int) -> np.ndarray:
+    n, d = x.shape
+    if segments == 1:
+        length, warmup = n, 0
+    else:
+        length = seg + warmup
+    # segment s reads frames [s seg, s seg + length): the first gives all of them, later ones
+    # all but their first ``warmup``; past the take's end the batch reads zeros (all missing),
+    # which only frames after the take could feel, the LSTM being causal
+    total = (segments - 1) * seg + length
+    xp = np.zeros((max(total, n), d), np.float32)
+    xp[:n] = x
+    reads = np.arange(segments)[:, None] * seg
+    y = np.empty((segments, length, d), np.float32)
+    state = None
+    for t0 in range(0, length, TIME_CHUNK):
+        t1 = min(length, t0 + TIME_CHUNK)
+        chunk = xp[reads + np.arange(t0, t1)[None, :]]
+        out, state = model.net(torch.from_numpy(chunk), state)
+        y[:, t0:t1] = out.numpy()
+    result = np.empty((n, d), np.float32)
+    result[:min(n, length)] = y[0, :n]
+    for s in range(1, segments):
+        a = s * seg + warmup
+        b = min(n, a + seg)
+        if a < b:
+            result[a:b] = y[s, warmup:warmup + b - a]
+    return result
 
 
 @torch.no_grad()
 def reconstruct(model: TrainedModel, centred: np.ndarray, chunk: int = CHUNK, sequential: bool = False,
-                segment: int = SEGMENT, warmup: int = WARMUP, batch: int = BATCH) -> np.ndarray:
+                warmup: int = WARMUP, batch: int = BATCH) -> np.ndarray:
     """Hips-centred mm (frames, markers, 3) with NaN -> reconstruction of every sample."""
     x = model.normaliser.encode(centred)
     n = x.shape[0]
     if model.config.model == "lstm":
-        if not sequential:
-            return model.normaliser.decode(_lstm_segments(model, x, segment, warmup, batch))
-        out = np.empty_like(x)
-        state = None
-        for a in range(0, n, chunk):
-            y, state = model.net(torch.from_numpy(x[None, a:a + chunk]), state)
-            out[a:a + chunk] = y[0].numpy()
-        return model.normaliser.decode(out)
+        segments, seg = (1, n) if sequential else segment_plan(n, warmup, batch)
+        return model.normaliser.decode(_lstm_segments(model, x, warmup, segments, seg))
     T = model.config.sequence_length
     pad = np.zeros((T - 1, x.shape[1]), np.float32)
     xp = np.concatenate([pad, x, pad])  # zero = missing, as the network was trained
