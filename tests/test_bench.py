@@ -24,6 +24,8 @@ def test_bench_small(tmp_path, capsys):
     assert 0 < d["fill"]["lstm online"]["share_of_matmul_limit"] < 1.5
     assert net["long_take"]["frames"] == 720 and net["training"]["frames_per_s"] > 0
     assert 0 < net["long_take"]["network_pass_share_of_network_shape_limit"] < 2
+    assert 0 < net["long_take"]["fill_share_of_network_shape_limit"] < 2
+    assert 0 < d["fill"]["lstm online"]["share_of_network_shape_limit"] < 2
     assert "GFLOP/s" in capsys.readouterr().out
 
 

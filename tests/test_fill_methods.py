@@ -142,3 +142,23 @@ def test_joining_all_gaps_at_once_equals_joining_each(data):
         for a, b in runs(mask[:, p]):
             np.testing.assert_allclose(joined[a:b, p], match_gap_ends(estimate[:, p], observed[:, p], a, b))
     np.testing.assert_array_equal(joined[~mask], estimate[~mask])
+
+
+def test_rigidity_error_tells_a_rigid_body_from_markers_across_joints(data):
+    """The head's markers carry each other; the trunk's do not carry a wrist."""
+    from mocapfill.fill.rigid import RigidFill, rigidity_error
+
+    take = read_motion(data / "c3d/cmu41/02_01.c3d")
+    pos = take.in_units("mm").positions
+    names = [n.split(":")[-1] for n in take.labels]
+    idx = {n: i for i, n in enumerate(names)}
+    frames = np.arange(take.n_frames)
+    head = rigidity_error(pos, idx["LFHD"], [idx["RFHD"], idx["LBHD"], idx["RBHD"]], 0, frames)
+    wrist = rigidity_error(pos, idx["LWRA"], [idx["C7"], idx["CLAV"], idx["STRN"], idx["T10"]], 0, frames)
+    assert head < 5 < 30 < wrist
+    mask = np.zeros(take.missing.shape, bool)
+    mask[100:200, idx["LFHD"]] = True  # long enough to be checked
+    mask[100:110, idx["RFHD"]] = True  # too short to be
+    fill = RigidFill()
+    fill.fit_transform(take.with_positions(apply_mask(take.positions, mask)))
+    assert set(fill.rigidity_) == {(idx["LFHD"], 100)} and fill.rigidity_[(idx["LFHD"], 100)] < 10

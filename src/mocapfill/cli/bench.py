@@ -54,6 +54,8 @@ def run(args) -> int:
     sample = read_motion(sample_path())
     truth, take = bench_take(sample, args.frames)
     gflops = matmul_gflops()
+    # the limit for the network itself: matrix products of its own shapes at the offline batch
+    shape_gflops = network_matmul_gflops(model, BATCH) if model is not None else None
     out: dict = {"machine": f"{platform.machine()} {platform.processor() or ''}".strip(), "threads": 1,
                  "matmul_gflops": round(gflops, 1),
                  "take": {"frames": take.n_frames, "markers": take.n_points, "missing": 0.2, "rate": take.rate},
@@ -81,13 +83,14 @@ def run(args) -> int:
         if name.startswith("lstm"):
             flops = network_flops_per_frame(model)
             entry["share_of_matmul_limit"] = round(fps * flops / (gflops * 1e9), 3)
+            entry["share_of_network_shape_limit"] = round(fps * flops / (shape_gflops * 1e9), 3)
         out["fill"][name] = entry
         print(f"  {name:<26}{fps:>12.0f}{m.seconds:>10.2f}{m.peak_rss_mb:>9.0f} MB"
-              + (f"   {100 * entry['share_of_matmul_limit']:.0f} % of the matmul limit"
+              + (f"   {100 * entry['share_of_matmul_limit']:.0f} % of the matmul limit, "
+                 f"{100 * entry['share_of_network_shape_limit']:.0f} % at the network's shapes"
                  if "share_of_matmul_limit" in entry else ""))
     if model is not None:
         flops = network_flops_per_frame(model)
-        shape_gflops = network_matmul_gflops(model, BATCH)
         net = {"model": Path(str(model_path)).name, "architecture": f"{model.config.model} {model.config.width}x"
                f"{model.config.depth}", "flops_per_frame": int(flops),
                "matmul_gflops_at_network_shapes": round(shape_gflops, 1), "offline_batch": BATCH}
@@ -125,11 +128,15 @@ def run(args) -> int:
             fill_fps, pass_fps = n_long / m.seconds, n_long / p.seconds
             net["long_take"] = {
                 "frames": n_long, "fill_frames_per_s": round(fill_fps, 1), "fill_peak_rss_mb": round(m.peak_rss_mb, 1),
+                "fill_share_of_matmul_limit": round(fill_fps * flops / (gflops * 1e9), 3),
+                "fill_share_of_network_shape_limit": round(fill_fps * flops / (shape_gflops * 1e9), 3),
                 "network_pass_frames_per_s": round(pass_fps, 1),
                 "network_pass_share_of_matmul_limit": round(pass_fps * flops / (gflops * 1e9), 3),
                 "network_pass_share_of_network_shape_limit": round(pass_fps * flops / (shape_gflops * 1e9), 3)}
             lt = net["long_take"]
-            print(f"long take ({args.long_minutes:g} min, {n_long} frames), lstm offline: fill {fill_fps:.0f} frames/s, "
+            print(f"long take ({args.long_minutes:g} min, {n_long} frames), lstm offline: fill {fill_fps:.0f} frames/s = "
+                  f"{100 * lt['fill_share_of_matmul_limit']:.0f} % of the square-matmul rate, "
+                  f"{100 * lt['fill_share_of_network_shape_limit']:.0f} % of the rate at the network's shapes, "
                   f"peak RSS {m.peak_rss_mb:.0f} MB; the network pass alone {pass_fps:.0f} frames/s = "
                   f"{100 * lt['network_pass_share_of_matmul_limit']:.0f} % of the square-matmul rate, "
                   f"{100 * lt['network_pass_share_of_network_shape_limit']:.0f} % of the rate at the network's shapes")

@@ -36,6 +36,12 @@ CROWD_BINS = (0.0, 0.1, 0.3, 1.01)  # share of the other markers missing during 
 SEEN_BINS = (0.0, 0.6, 0.9, 1.01)  # share of the take's frames in which the gap's marker is observed
 CLASSICAL = ("spline", "pca", "kalman", "rigid", "pattern")
 ALL_GAPS = (-1, -1, -1)  # the weights' key for a method's error over all gaps
+# Per crowd bin: candidates within this factor of the best σ are blended, the others dropped
+# (1: the best method alone; inf: all, by 1/σ²). Chosen jointly on validation takes by
+# benchmarks/choose_blend.py; where few other markers are missing, one method is usually
+# clearly right for the gap (a rigid body, a spline), where many are, errors average out.
+RIGIDITY_FLOOR_CM = 0.05  # a rigid body is never trusted beyond half a millimetre
+BLEND_WITHIN = (2.0, float("inf"), float("inf"))
 
 
 def length_bin(length: int) -> int:
@@ -97,9 +103,15 @@ class AutoFill(FillMethod):
 
     def __init__(self, max_gap: float | None = None, model=None, weights: Weights | None = None,
                  use_network: bool = True, probes: int = 2, prior_samples: float = 300.0, seed: int = 0,
-                 blend_within: float = 2.0) -> None:
+                 blend_within: float | tuple[float, ...] = BLEND_WITHIN, rigidity: bool = True) -> None:
         super().__init__(max_gap)
-        self.blend_within = blend_within
+        # a long gap's rigid estimate is weighed by how rigid its marker and donors are in
+        # this take (RigidFill.rigidity_), not by the σ of rigid fills of that kind of gap
+        # elsewhere: whether a marker has a rigid body to ride on is a property of the
+        # marker, the same at any gap length (benchmarks/choose_blend.py, validation)
+        self.rigidity = rigidity
+        self.blend_within = tuple(blend_within) if isinstance(blend_within, (tuple, list)) else \
+            (float(blend_within),) * (len(CROWD_BINS) - 1)
         self.probes = probes
         self.prior_samples = prior_samples
         self.seed = seed
@@ -144,6 +156,7 @@ class AutoFill(FillMethod):
         if network is not None:
             candidates["lstm"] = network
         self._estimates = {n: self._run(m, motion) for n, m in candidates.items()}
+        self._rigidity = dict(getattr(candidates.get("rigid"), "rigidity_", {})) if self.rigidity else {}
         self._sigma = self._take_sigma(motion, candidates)
         self._fillable_columns = np.flatnonzero(motion.fillable)
         result = super().transform(motion)
@@ -209,6 +222,8 @@ class AutoFill(FillMethod):
                 for key in (kind, ALL_GAPS):  # a kind no validation gap had: each method's overall error
                     for name, est in self._estimates.items():
                         sigma = self._sigma.get(name, {}).get(key)
+                        if name == "rigid" and (p, a) in self._rigidity and np.isfinite(self._rigidity[(p, a)]):
+                            sigma = max(self._rigidity[(p, a)] / 10.0, RIGIDITY_FLOOR_CM)
                         gap = est[a:b, fillable_cols[p]]
                         if sigma is not None and np.isfinite(gap).all():
                             weights[name], gaps[name] = 1.0 / max(sigma, 1e-3) ** 2, gap
@@ -216,11 +231,11 @@ class AutoFill(FillMethod):
                         break
                 # Inverse-variance blending assumes unbiased, independent errors; a method far
                 # worse than the best one for this kind of gap only adds its bias. Candidates
-                # within blend_within x the best σ are blended, the others dropped
-                # (benchmarks/choose_blend.py chose the factor on validation takes).
+                # within blend_within x the best σ are blended, the others dropped.
                 if weights:
                     best = max(weights.values())
-                    weights = {n: w for n, w in weights.items() if w * self.blend_within**2 >= best}
+                    factor = self.blend_within[kind[1]]
+                    weights = {n: w for n, w in weights.items() if w * factor**2 >= best}
                 total = sum(weights.values())
                 if total > 0:
                     out[a:b, p] = sum(w * gaps[n] for n, w in weights.items()) / total

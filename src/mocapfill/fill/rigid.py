@@ -24,19 +24,38 @@ class RigidFill(FillMethod):
     name = "rigid"
     summary = "rigid-body fill from 3+ donor markers at near-constant distance (best-fit rotation per frame)"
 
-    def __init__(self, max_gap: float | None = None, n_donors: int = 4, max_distance_sd: float = 15.0) -> None:
+    def __init__(self, max_gap: float | None = None, n_donors: int = 4, max_distance_sd: float = 15.0,
+                 check_from: int = 41) -> None:
         super().__init__(max_gap)
+        # For gaps of check_from frames or more, rigidity_[(point, start)] is how far the
+        # marker and its donors are from a rigid body in this take (mm, rigidity_error over
+        # the frames within 10 s of the gap): the default fill weighs the rigid estimate by it.
+        self.check_from = check_from
+        self.rigidity_: dict[tuple[int, int], float] = {}
         if n_donors < 3:
             raise ValueError("a rigid body needs at least 3 donors")
         self.n_donors = n_donors
         self.max_distance_sd = max_distance_sd
 
     def _prepare(self, positions, rate):
+        self.rigidity_ = {}
         _, sd, count = pair_distance_stats(positions)
-        return np.isfinite(positions).all(axis=2), sd, count
+        return np.isfinite(positions).all(axis=2), sd, count, int(round(10 * rate))
 
     def _fill_gap(self, positions, context, p, a, b):
-        observed, sd, count = context
+        plan = self._plan(positions, context, p, a, b)
+        if plan is None:
+            return None
+        if b - a >= self.check_from:
+            window = context[3]
+            frames = np.arange(max(0, a - window), min(positions.shape[0], b + window))
+            step = max(1, frames.size // 600)  # a few hundred frames tell the spread well enough
+            self.rigidity_[(int(p), int(a))] = rigidity_error(positions, p, plan[0], plan[1][0], frames[::step])
+        return self._estimate(positions, p, a, b, *plan)
+
+    def _plan(self, positions, context, p, a, b):
+        """(donors, reference frames) for the gap, or None."""
+        observed, sd, count = context[:3]
         sd_p, count_p = sd[p], count[p]
         through = observed[a:b].all(axis=0)
         # reference frames: nearest frames on each side where p is observed
@@ -58,6 +77,9 @@ class RigidFill(FillMethod):
                 break
         if len(donors) < 3:
             return None
+        return donors, refs
+
+    def _estimate(self, positions, p, a, b, donors, refs):
         frames = np.arange(a, b)
         template = positions[refs[0], donors]
         r_gap, t_gap = best_fit_transform(np.broadcast_to(template, (b - a,) + template.shape), positions[a:b, donors])
@@ -77,3 +99,19 @@ def _spread(points: np.ndarray) -> bool:
     """Whether points span a plane (not collinear), so a rotation is determined."""
     s = np.linalg.svd(points - points.mean(axis=0), compute_uv=False)
     return s[1] > 0.05 * s[0]
+
+
+def rigidity_error(positions: np.ndarray, p: int, donors: list[int], ref: int, frames: np.ndarray) -> float:
+    """RMSE per coordinate (mm) of carrying marker p with ``donors`` from frame ``ref`` to
+    ``frames`` where all of them are observed: how far p and its donors are from a rigid body
+    in this take, which is what a rigid fill of p with them gets wrong."""
+    obs = np.isfinite(positions[frames][:, donors + [p]]).all(axis=(1, 2))
+    frames = frames[obs]
+    if not frames.size:
+        return float("nan")
+    template = positions[ref, donors]
+    r, t = best_fit_transform(np.broadcast_to(template, (frames.size,) + template.shape), positions[frames][:, donors])
+    r0, t0 = best_fit_transform(template, positions[ref, donors])
+    local = r0.T @ (positions[ref, p] - t0)
+    est = np.einsum("fij,j->fi", r, local) + t
+    return float(np.sqrt(np.mean((est - positions[frames, p]) ** 2)))
