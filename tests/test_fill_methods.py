@@ -162,3 +162,13 @@ def test_rigidity_error_tells_a_rigid_body_from_markers_across_joints(data):
     fill = RigidFill()
     fill.fit_transform(take.with_positions(apply_mask(take.positions, mask)))
     assert set(fill.rigidity_) == {(idx["LFHD"], 100)} and fill.rigidity_[(idx["LFHD"], 100)] < 10
+
+
+def test_kalman_fills_a_long_take_window_by_window(data):
+    """Windows (here 10 s on a 43 s take) fill every gap, about as well as the whole take at once."""
+    take = read_motion(data / "c3d/cmu41/135_02.c3d")
+    mask = case_mask(take, "r20", 0)
+    whole = score_fill(get_method("kalman", window_s=None), take, mask)
+    windows = score_fill(get_method("kalman", window_s=10.0, margin_s=2.0), take, mask)
+    assert windows.filled == whole.filled == 1.0
+    assert windows.rmse_cm < 1.3 * whole.rmse_cm

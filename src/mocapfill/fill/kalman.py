@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..gaps import gap_arrays, runs_mask
 from .base import FillMethod
 from .continuity import join_gap_ends
 
@@ -30,14 +31,38 @@ class KalmanFill(FillMethod):
     summary = "PCA + Kalman smoothing in the low-dimensional space (Burke & Lasenby 2016)"
 
     def __init__(self, max_gap: float | None = None, min_cum_var: float = 0.995, max_components: int = 30,
-                 iterations: int = 15, min_complete_frames: int = 100) -> None:
+                 iterations: int = 15, min_complete_frames: int = 100, window_s: float | None = 60.0,
+                 margin_s: float = 5.0) -> None:
         super().__init__(max_gap)
+        # Takes longer than 1.5 window_s are filled window by window (each gap in the window
+        # where it starts, with margin_s of context either side and the gap's whole length):
+        # the smoother keeps a covariance per frame, so memory and the subspace's reach stay
+        # those of a minute of motion whatever the take's length (None: the whole take at once).
+        self.window_s = window_s
+        self.margin_s = margin_s
         self.min_cum_var = min_cum_var
         self.max_components = max_components
         self.iterations = iterations
         self.min_complete_frames = min_complete_frames
 
     def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float) -> np.ndarray:
+        n = positions.shape[0]
+        if self.window_s is None or n <= 1.5 * self.window_s * rate:
+            return self._fill_window(positions, fill_mask)
+        core, margin = int(round(self.window_s * rate)), int(round(self.margin_s * rate))
+        points, starts, stops = gap_arrays(fill_mask)
+        out = np.full_like(positions, np.nan)
+        for c0 in range(0, n, core):
+            here = (starts >= c0) & (starts < c0 + core)
+            if not here.any():
+                continue
+            lo, hi = max(0, c0 - margin), min(n, max(c0 + core, int(stops[here].max())) + margin)
+            local = runs_mask((hi - lo, positions.shape[1]), points[here], starts[here] - lo, stops[here] - lo)
+            part = self._fill_window(positions[lo:hi], local)
+            out[lo:hi][local] = part[local]
+        return out
+
+    def _fill_window(self, positions: np.ndarray, fill_mask: np.ndarray) -> np.ndarray:
         n_frames, n_points, _ = positions.shape
         observed = np.isfinite(positions).all(axis=2)
         usable = observed.any(axis=0)
