@@ -1,0 +1,53 @@
+"""How long a warm-up the batched offline LSTM pass needs (``nn.inference.WARMUP``).
+
+    .venv/bin/python benchmarks/lstm_warmup.py
+
+On validation takes (02_01, HDM_dg, and 135_02, which the shipped network trained on but
+whose 5202 frames make many segments), cases r20, l3, l30 (evaluation.cases, seed 0): the
+largest and mean difference (mm) over the removed samples between the single causal pass
+and the batched pass with each warm-up.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from mocapfill import read_motion  # noqa: E402
+from mocapfill.evaluation.cases import case_mask  # noqa: E402
+from mocapfill.evaluation.corruption import apply_mask  # noqa: E402
+from mocapfill.fill.auto import shipped_model_path  # noqa: E402
+from mocapfill.nn.inference import reconstruct, segment_plan  # noqa: E402
+from mocapfill.nn.modelfile import load_model  # noqa: E402
+from mocapfill.nn.preprocessing import hip_centre  # noqa: E402
+from mocapfill.nn.training import match_markers  # noqa: E402
+
+DATA = ROOT.parent / "shared" / "data"
+TAKES = ["c3d/cmu41/02_01.c3d", "c3d/hdm05/HDM_dg_06-03_03_120.c3d", "c3d/cmu41/135_02.c3d"]
+
+
+def main() -> int:
+    model = load_model(shipped_model_path())
+    print(f"{'take':<24}{'case':<6}{'warm-up':>8}{'segments':>10}{'max mm':>10}{'mean mm':>10}")
+    for rel in TAKES:
+        take = read_motion(DATA / rel)
+        take = take.select(match_markers(take, model.labels))
+        for case in ("r20", "l3", "l30"):
+            mask = case_mask(take, case, 0)
+            gappy = take.with_positions(apply_mask(take.positions, mask))
+            centred = gappy.positions * gappy.scale_to_mm() - hip_centre(gappy)[:, None]
+            one = reconstruct(model, centred, sequential=True)
+            for warmup in (30, 60, 120, 240):
+                diff = np.linalg.norm(one - reconstruct(model, centred, warmup=warmup, batch=16), axis=2)[mask]
+                print(f"{Path(rel).stem:<24}{case:<6}{warmup:>8}{segment_plan(take.n_frames, warmup, 16)[0]:>10}"
+                      f"{diff.max():>10.4f}{diff.mean():>10.5f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
