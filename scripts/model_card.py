@@ -74,7 +74,9 @@ l3/l30 = one gap of 5 s or the take's length less 1 s on 3 or 30 markers):
 
 Offline fills are joined to the observed samples at each gap's ends (`fill.continuity`, as
 the pca and pattern fills are; the raw reconstruction misses them by a little); online the
-frame after a gap is not known yet, so the online column is the raw reconstruction.
+frame after a gap is not known yet, so each gap is joined to where its marker was last seen,
+the offset fading with a 1 s time constant (`nn.inference.OnlineFiller`; on validation takes
+it takes the online r20 from 3.84 to 2.66 cm, `benchmarks/online_join.py`).
 
 | case | offline | online (causal, frame by frame) |
 |---|---|---|

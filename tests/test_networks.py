@@ -92,13 +92,31 @@ def test_online_api_agrees_with_the_offline_causal_pass(lstm, takes):
     idx = match_markers(take, lstm.labels)
     mask = case_mask(take, "r20", 0)[:, idx]
     pos = apply_mask(take.positions[:, idx], mask)
-    filler = OnlineFiller(lstm)
+    filler = OnlineFiller(lstm, join_tau_s=None)
     online = np.stack([filler.step(f) for f in pos])
     centres = causal_centres(lstm, pos)
     batch = reconstruct(lstm, pos - centres[:, None]) + centres[:, None]
     batch = np.where(np.isnan(pos), batch, pos)
     np.testing.assert_allclose(online, batch, atol=1e-3)  # mm; float32 batched vs stepwise
     np.testing.assert_array_equal(online[~mask], pos[~mask])
+
+
+def test_online_join_carries_the_last_seen_offset_fading(lstm, takes):
+    """Online, a gap starts where the marker was last seen relative to the network's
+    reconstruction, and that offset fades with the join's time constant."""
+    take = takes[1][0]
+    pos = take.positions[:, match_markers(take, lstm.labels)].copy()
+    pos[100:160, 7] = np.nan
+    filler = OnlineFiller(lstm, join_tau_s=0.5)
+    out, raw = [], []
+    for f in pos:
+        out.append(filler.step(f))
+        raw.append(filler.reconstruction)
+    out, raw = np.stack(out), np.stack(raw)
+    offset = pos[99, 7] - raw[99, 7]
+    fade = np.exp(-np.arange(1, 61) / (0.5 * lstm.rate))[:, None]
+    np.testing.assert_allclose(out[100:160, 7], raw[100:160, 7] + fade * offset, atol=1e-9)
+    np.testing.assert_array_equal(out[~np.isnan(pos).any(axis=2)], pos[~np.isnan(pos).any(axis=2)])
 
 
 @pytest.mark.parametrize("which", ["lstm", "window"])

@@ -20,7 +20,7 @@ class NetworkFill(FillMethod):
     summary = "the paper's network (needs --model; --online for the causal, frame-by-frame mode)"
 
     def __init__(self, model, max_gap: float | None = None, online: bool = False, sequential: bool = False,
-                 join_ends: bool = True) -> None:
+                 join_ends: bool = True, join_tau_s: float | None = None) -> None:
         super().__init__(max_gap)
         from ..nn.modelfile import TrainedModel, load_model
 
@@ -30,8 +30,13 @@ class NetworkFill(FillMethod):
         self.sequential = sequential  # offline LSTM in one pass instead of batched segments (nn.inference)
         # The reconstruction misses the observed samples next to a gap by a little; joined to
         # them (fill.continuity, as the pca and pattern fills are), the fill has no jump at
-        # the gap's ends. Offline only: online, the frame after a gap is not known yet.
+        # the gap's ends. Offline only: online, the frame after a gap is not known yet, and the
+        # gap is joined to its start alone, inside OnlineFiller.
         self.join_ends = join_ends and not online
+        # online, each gap joined to where its marker was last seen (nn.inference.OnlineFiller)
+        from ..nn.inference import JOIN_TAU_S
+
+        self.join_tau_s = (join_tau_s if join_tau_s is not None else JOIN_TAU_S) if join_ends else None
         self._columns: list[int] = []
         self._labels: tuple[str, ...] = ()
 
@@ -54,7 +59,7 @@ class NetworkFill(FillMethod):
         every = self._columns == list(range(positions.shape[1]))
         pos = positions if every else positions[:, self._columns]
         if self.online:
-            filler = OnlineFiller(self.model)
+            filler = OnlineFiller(self.model, join_tau_s=self.join_tau_s)
             rec = np.stack([filler.step(frame) for frame in pos])
         else:
             sub = Motion(pos, tuple(self.model.labels), rate=rate, units="mm")

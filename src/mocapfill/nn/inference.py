@@ -17,7 +17,10 @@ the mean of the reconstructions of all windows that contain it, so each frame us
 a window's length of context on both sides.
 
 Online: :class:`OnlineFiller` takes one frame at a time, uses no future frame, and returns
-that frame filled. Its hip centre is the mean of the pelvis markers observed in the frame,
+that frame filled. A missing marker's reconstruction is joined to where the marker was last
+seen: the offset between its last observed position and the network's reconstruction there
+is added, fading with time constant ``join_tau_s`` (the causal half of the offline join to
+a gap's ends; the frame after the gap is not known yet). Its hip centre is the mean of the pelvis markers observed in the frame,
 each corrected by its offset from the centre at the last frame where all four were seen;
 with none observed, the last centre.
 """
@@ -37,6 +40,7 @@ TIME_CHUNK = 128  # frames of the batch per call, the state carried between call
 # One step of a batch of B rows costs about as much as B + STEP_OVERHEAD_ROWS rows would at
 # full efficiency (one thread, 512x2 LSTM: 67 % of the matmul rate at B = 16, 87 % at 64).
 STEP_OVERHEAD_ROWS = 8
+JOIN_TAU_S = 1.0  # s, the online join's fading time constant (chosen on validation: benchmarks/online_join.py)
 
 
 def _pelvis_columns(model: TrainedModel) -> list[int]:
@@ -124,8 +128,11 @@ class OnlineFiller:
     through ``nn.LSTM`` itself, the reference the fused step is tested against).
     """
 
-    def __init__(self, model: TrainedModel, fused: bool = True) -> None:
+    def __init__(self, model: TrainedModel, fused: bool = True, join_tau_s: float | None = JOIN_TAU_S) -> None:
         self.model = model
+        # per frame, the offset's fading factor (None: no join, the raw reconstruction)
+        self.fade = None if join_tau_s is None else (
+            1.0 if np.isinf(join_tau_s) else float(np.exp(-1.0 / (join_tau_s * model.rate))))
         self.pelvis = _pelvis_columns(model)
         self.fused = None
         if fused and model.config.model == "lstm":
@@ -141,6 +148,7 @@ class OnlineFiller:
         self.window: list[np.ndarray] = []
         self.centre: np.ndarray | None = None
         self.offsets: np.ndarray | None = None  # pelvis marker - centre, last frame all seen
+        self.join: np.ndarray | None = None  # per marker: observed - reconstruction, faded since seen
 
     def _centre(self, frame: np.ndarray) -> np.ndarray:
         pel = frame[self.pelvis]
@@ -176,6 +184,13 @@ class OnlineFiller:
             rec = self.model.net(torch.from_numpy(win[None])).numpy()[0, -1:]
         out = self.model.normaliser.decode(rec)[0] + c
         missing = ~np.isfinite(frame).all(axis=1)
+        self.reconstruction = out  # the network's own, before the join
+        if self.fade is not None:
+            if self.join is None:
+                self.join = np.zeros_like(out)
+            self.join *= self.fade
+            self.join[~missing] = frame[~missing] - out[~missing]
+            out = out + self.join
         return np.where(missing[:, None], out, frame)
 
 
