@@ -125,6 +125,7 @@ def run(args) -> int:
             centred = long_take.positions[:, match_markers(long_take, model.labels)] * long_take.scale_to_mm()
             centred = centred - np.nanmean(centred[:, :4], axis=1, keepdims=True)
             p = measure(lambda: reconstruct(model, centred).shape[0], timeout_s=3600)
+            del long_take, centred  # a later step's forked process would count them in its peak memory
             fill_fps, pass_fps = n_long / m.seconds, n_long / p.seconds
             net["long_take"] = {
                 "frames": n_long, "fill_frames_per_s": round(fill_fps, 1), "fill_peak_rss_mb": round(m.peak_rss_mb, 1),

@@ -115,12 +115,20 @@ class Measured:
     value: object = None
 
 
+REPEAT_BELOW_S = 5.0  # a step shorter than this runs three times and reports its fastest run
+
+
 def _child(fn, conn) -> None:
     try:
         set_single_thread()
         t0 = time.perf_counter()
         value = fn()
         seconds = time.perf_counter() - t0
+        if seconds < REPEAT_BELOW_S:  # one short run is at the mercy of first-call costs and the machine
+            for _ in range(2):
+                t0 = time.perf_counter()
+                fn()
+                seconds = min(seconds, time.perf_counter() - t0)
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB on Linux
         conn.send(("ok", seconds, peak, value))
     except BaseException as exc:  # noqa: BLE001 - reported to the parent
@@ -130,8 +138,9 @@ def _child(fn, conn) -> None:
 
 
 def measure(fn: Callable[[], object], timeout_s: float = 600.0) -> Measured:
-    """Run ``fn`` in a fresh forked process: its time, its peak resident memory (which
-    includes what the parent had at the fork), and its return value."""
+    """Run ``fn`` in a fresh forked process: its time (the fastest of three runs when one
+    takes under ``REPEAT_BELOW_S``), its peak resident memory (which includes what the parent
+    had at the fork), and its return value."""
     ctx = mp.get_context("fork")
     parent, child = ctx.Pipe(duplex=False)
     proc = ctx.Process(target=_child, args=(fn, child))

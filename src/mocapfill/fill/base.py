@@ -15,7 +15,7 @@ fillable points; this class guarantees the invariants users rely on:
 from __future__ import annotations
 
 from abc import ABC
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import ClassVar, Sequence
 
 import numpy as np
@@ -108,24 +108,35 @@ class FillMethod(ABC):
                 for p, a, b in zip(points[~wanted], starts[~wanted], stops[~wanted])]
         points, starts, stops = points[wanted], starts[wanted], stops[wanted]
         want = runs_mask(missing.shape, points, starts, stops)
-        out = motion.positions.copy()
+        out = motion.positions
         filled = np.zeros_like(missing)
         if points.size:
             scale = motion.scale_to_mm()
-            result = np.asarray(self._fill(motion.positions[:, idx] * scale, want[:, idx], motion.rate), np.float64)
+            if scale == 1 and idx.size == motion.n_points and motion.positions.flags.c_contiguous:
+                sub = motion.positions.view()  # no copy of an hour-long take; methods only read it
+                sub.flags.writeable = False
+            else:
+                # C order: a fancy index over the points leaves another memory layout, which
+                # every later step of a whole-take method (reshapes, encodings) would copy
+                sub = np.multiply(motion.positions[:, idx], scale, order="C")
+            result = np.asarray(self._fill(sub, want[:, idx], motion.rate), np.float64)
             ok = np.zeros(missing.shape, bool)
             ok[:, idx] = np.isfinite(result).all(axis=2)
             whole = run_sums(~ok, points, starts, stops) == 0  # a gap is filled whole or left whole
             filled = runs_mask(missing.shape, points[whole], starts[whole], stops[whole])
-            columns = np.full(motion.n_points, -1)
-            columns[idx] = np.arange(idx.size)
-            frames, pts = np.nonzero(filled)
-            out[frames, pts] = result[frames, columns[pts]] / scale
+            values = result / scale if scale != 1 else result
+            if idx.size == motion.n_points:
+                out = np.where(filled[..., None], values, motion.positions)
+            else:
+                out = out.copy()
+                out[:, idx] = np.where(filled[:, idx, None], values, out[:, idx])
             n_frames = motion.n_frames
             left += [LeftGap(Gap(int(p), int(a), int(b)), REASON_EDGE if a == 0 or b == n_frames else REASON_METHOD)
                      for p, a, b in zip(points[~whole], starts[~whole], stops[~whole])]
         left.sort(key=lambda lg: (lg.gap.point, lg.gap.start))
-        return FillResult(motion.with_positions(out), filled, tuple(left), self.name)
+        # out is either the input's own array (copied) or a new one made here (kept)
+        filled_motion = motion.with_positions(out) if out is motion.positions else replace(motion, positions=out)
+        return FillResult(filled_motion, filled, tuple(left), self.name)
 
     def fit_transform(self, motion: Motion) -> FillResult:
         return self.fit([motion]).transform(motion)

@@ -28,18 +28,20 @@ def match_gap_ends(estimate: np.ndarray, observed: np.ndarray, a: int, b: int) -
     return gap + (1 - w) * off_lo + w * off_hi
 
 
-def join_gap_ends(estimate: np.ndarray, observed: np.ndarray, fill_mask: np.ndarray) -> np.ndarray:
+def join_gap_ends(estimate: np.ndarray, observed: np.ndarray, fill_mask: np.ndarray,
+                  in_place: bool = False) -> np.ndarray:
     """:func:`match_gap_ends` for every gap of ``fill_mask`` (frames, points) at once.
 
-    estimate, observed: (frames, points, 3), observed NaN where missing. Returns a copy of
-    the estimate with every gap joined to the observed samples at its ends; samples outside
-    the gaps are the estimate's. Vectorised: a whole-take model (network, Kalman) of an
-    hour-long take has hundreds of thousands of gaps.
+    estimate, observed: (frames, points, 3), observed NaN where missing. Returns the estimate
+    with every gap joined to the observed samples at its ends (a copy, or the float64
+    estimate itself with ``in_place``: an hour-long take is 0.4 GB); samples outside the gaps
+    are the estimate's. Vectorised: a whole-take model (network, Kalman) of an hour-long take
+    has hundreds of thousands of gaps.
     """
     from ..gaps import gap_arrays
 
     n = observed.shape[0]
-    out = np.array(estimate, dtype=np.float64, copy=True)
+    out = estimate if in_place and estimate.dtype == np.float64 else np.array(estimate, dtype=np.float64, copy=True)
     points, starts, stops = gap_arrays(fill_mask)
     if not points.size:
         return out

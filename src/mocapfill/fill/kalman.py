@@ -76,7 +76,7 @@ class KalmanFill(FillMethod):
         mean, basis, scores, noise = self._subspace(x, obs)
         z = _rts_smooth(x, obs, mean, basis, scores, noise)
         out[:, cols] = (mean + z @ basis.T).reshape(n_frames, len(cols), 3) + root[:, None]
-        return join_gap_ends(out, positions, fill_mask)
+        return join_gap_ends(out, positions, fill_mask, in_place=True)
 
     def _subspace(self, x, obs):
         complete = obs.all(axis=1)

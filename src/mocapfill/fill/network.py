@@ -74,5 +74,5 @@ class NetworkFill(FillMethod):
         if self.join_ends:
             from .continuity import join_gap_ends
 
-            out = join_gap_ends(out, positions, fill_mask)
+            out = join_gap_ends(out, positions, fill_mask, in_place=True)
         return out

@@ -72,24 +72,22 @@ def _lstm_segments(model: TrainedModel, x: np.ndarray, warmup: int, segments: in
     # segment s reads frames [s seg, s seg + length): the first gives all of them, later ones
     # all but their first ``warmup``; past the take's end the batch reads zeros (all missing),
     # which only frames after the take could feel, the LSTM being causal
-    total = (segments - 1) * seg + length
-    xp = np.zeros((max(total, n), d), np.float32)
-    xp[:n] = x
     reads = np.arange(segments)[:, None] * seg
-    y = np.empty((segments, length, d), np.float32)
+    result = np.empty((n, d), np.float32)
     state = None
     for t0 in range(0, length, TIME_CHUNK):
         t1 = min(length, t0 + TIME_CHUNK)
-        chunk = xp[reads + np.arange(t0, t1)[None, :]]
+        frames = reads + np.arange(t0, t1)[None, :]
+        chunk = x[np.minimum(frames, n - 1)]
+        chunk[frames >= n] = 0.0
         out, state = model.net(torch.from_numpy(chunk), state)
-        y[:, t0:t1] = out.numpy()
-    result = np.empty((n, d), np.float32)
-    result[:min(n, length)] = y[0, :n]
-    for s in range(1, segments):
-        a = s * seg + warmup
-        b = min(n, a + seg)
-        if a < b:
-            result[a:b] = y[s, warmup:warmup + b - a]
+        y = out.numpy()
+        # each segment's frames after its warm-up (all of the first's) go straight to the result
+        for s in range(segments):
+            lo = t0 if s == 0 else max(t0, warmup)
+            a, b = s * seg + lo, min(n, s * seg + t1)
+            if a < b:
+                result[a:b] = y[s, lo - t0:lo - t0 + b - a]
     return result
 
 

@@ -202,7 +202,8 @@ class Normaliser:
         """(frames, points, 3) hips-centred mm with NaN -> (frames, points*3) float32, 0 where missing."""
         x = np.subtract(centred.reshape(centred.shape[0], -1), self.mean_pose, dtype=np.float32)
         x *= np.float32(1.0 / self.scale)
-        return np.nan_to_num(x, copy=False, nan=0.0)
+        x[~np.isfinite(x)] = 0.0
+        return x
 
     def decode(self, x: np.ndarray) -> np.ndarray:
         out = np.multiply(x, self.scale, dtype=np.float64)
