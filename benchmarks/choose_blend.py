@@ -1,7 +1,7 @@
 """Choose the default fill's blend factors (``fill.auto.BLEND_WITHIN``, one per crowd bin) on
 validation takes, never on the test take 85_02.
 
-    .venv/bin/python benchmarks/choose_blend.py [--model M] [--weights W] [--no-rigidity] [--no-held-out]
+    .venv/bin/python benchmarks/choose_blend.py [--model M] [--weights W] [--no-rigidity]
 
 Per crowd bin (share of the other markers missing during the gap: < 10 %, 10-30 %, 30 % or
 more), the factor f blends the candidates whose σ is within f of the best one (1: the best
@@ -63,8 +63,6 @@ def main() -> int:
     ap.add_argument("--weights", default=str(ROOT / "src/mocapfill/data/models/auto-weights.json"))
     ap.add_argument("--no-rigidity", dest="rigidity", action="store_false",
                     help="weigh long gaps' rigid estimates by the σ of their kind of gap, as before RigidFill.rigidity_")
-    ap.add_argument("--no-held-out", dest="held_out", action="store_false",
-                    help="weigh long gaps' pca estimates by the σ of their kind of gap, as before PCAFill.check_")
     args = ap.parse_args()
     weights = Weights.from_dict(json.loads(Path(args.weights).read_text()))
     model = load_model(args.model)
@@ -81,7 +79,7 @@ def main() -> int:
             for seed in (10, 11):
                 mask = mask_for(take, case, seed)
                 gappy = take.with_positions(apply_mask(take.positions, mask))
-                fill = _Cached(model=model, weights=weights, rigidity=args.rigidity, held_out=args.held_out)
+                fill = _Cached(model=model, weights=weights, rigidity=args.rigidity)
                 for combo in combos:
                     fill.blend_within = combo
                     out = fill.transform(gappy).motion.in_units("mm").positions

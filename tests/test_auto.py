@@ -39,7 +39,7 @@ def test_gap_kinds():
 def test_blend_weights_by_inverse_variance(walk):
     gappy = walk.with_positions(apply_mask(walk.positions, case_mask(walk, "r20", 0)))
     sigma = {"spline": {ALL_GAPS: 1.0}, "pca": {ALL_GAPS: 2.0}}
-    auto = AutoFill(weights=Weights(sigma), use_network=False, probes=0, rigidity=False, held_out=False)
+    auto = AutoFill(weights=Weights(sigma), use_network=False, probes=0)
     result = auto.fit_transform(gappy)
     spline = get_method("spline").fit_transform(gappy).motion.positions
     pca = get_method("pca").fit_transform(gappy).motion.positions

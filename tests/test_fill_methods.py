@@ -172,18 +172,3 @@ def test_kalman_fills_a_long_take_window_by_window(data):
     windows = score_fill(get_method("kalman", window_s=10.0, margin_s=2.0), take, mask)
     assert windows.filled == whole.filled == 1.0
     assert windows.rmse_cm < 1.3 * whole.rmse_cm
-
-
-def test_pca_checks_each_long_gaps_model_on_held_out_frames(data):
-    """Long gaps get their model's error on held-out frames of the take, keyed by the take's
-    frame even where the PCA learns from a window; short gaps get none."""
-    from mocapfill.fill.pca import PCAFill
-
-    take = read_motion(data / "c3d/cmu41/135_02.c3d")  # 43 s: the 10 s windows start past frame 0
-    mask = np.zeros(take.missing.shape, bool)
-    mask[3000:3200, 5] = True
-    mask[3000:3010, 6] = True
-    fill = PCAFill()
-    fill.fit_transform(take.with_positions(apply_mask(take.positions, mask)))
-    assert set(fill.check_) == {(5, 3000)}
-    assert 0 < fill.check_[(5, 3000)] < 100  # mm

@@ -103,12 +103,8 @@ class AutoFill(FillMethod):
 
     def __init__(self, max_gap: float | None = None, model=None, weights: Weights | None = None,
                  use_network: bool = True, probes: int = 2, prior_samples: float = 300.0, seed: int = 0,
-                 blend_within: float | tuple[float, ...] = BLEND_WITHIN, rigidity: bool = True,
-                 held_out: bool = True) -> None:
+                 blend_within: float | tuple[float, ...] = BLEND_WITHIN, rigidity: bool = True) -> None:
         super().__init__(max_gap)
-        # likewise a long gap's pca estimate by its model's error on held-out frames of the
-        # take (PCAFill.check_)
-        self.held_out = held_out
         # a long gap's rigid estimate is weighed by how rigid its marker and donors are in
         # this take (RigidFill.rigidity_), not by the σ of rigid fills of that kind of gap
         # elsewhere: whether a marker has a rigid body to ride on is a property of the
@@ -161,7 +157,6 @@ class AutoFill(FillMethod):
             candidates["lstm"] = network
         self._estimates = {n: self._run(m, motion) for n, m in candidates.items()}
         self._rigidity = dict(getattr(candidates.get("rigid"), "rigidity_", {})) if self.rigidity else {}
-        self._held_out = dict(getattr(candidates.get("pca"), "check_", {})) if self.held_out else {}
         self._sigma = self._take_sigma(motion, candidates)
         self._fillable_columns = np.flatnonzero(motion.fillable)
         result = super().transform(motion)
@@ -229,8 +224,6 @@ class AutoFill(FillMethod):
                         sigma = self._sigma.get(name, {}).get(key)
                         if name == "rigid" and (p, a) in self._rigidity and np.isfinite(self._rigidity[(p, a)]):
                             sigma = max(self._rigidity[(p, a)] / 10.0, RIGIDITY_FLOOR_CM)
-                        if name == "pca" and (p, a) in self._held_out and np.isfinite(self._held_out[(p, a)]):
-                            sigma = max(self._held_out[(p, a)] / 10.0, RIGIDITY_FLOOR_CM)
                         gap = est[a:b, fillable_cols[p]]
                         if sigma is not None and np.isfinite(gap).all():
                             weights[name], gaps[name] = 1.0 / max(sigma, 1e-3) ** 2, gap

@@ -38,7 +38,7 @@ class PCAFill(FillMethod):
 
     def __init__(self, max_gap: float | None = None, weight_scale: float = 200.0, mm_weight: float = 0.02,
                  distal_threshold: float = 0.5, min_cum_sv: float = 0.99, min_train_frames: int = 30,
-                 context_s: float | None = 10.0, check_from: int | None = 41) -> None:
+                 context_s: float | None = 10.0) -> None:
         super().__init__(max_gap)
         self.weight_scale = weight_scale
         self.mm_weight = mm_weight
@@ -49,25 +49,17 @@ class PCAFill(FillMethod):
         # take): poses far away in a long take tell little about this gap, and learning from
         # all of them made the fill's time grow with the square of the take's length.
         self.context_s = context_s
-        # For gaps of check_from frames or more, check_[(point, start)] is the gap's model's
-        # error on held-out frames of the take (mm, _held_out_error): the default fill
-        # weighs the pca estimate by it. None: no check.
-        self.check_from = check_from
-        self.check_: dict[tuple[int, int], float] = {}
-        self._offset = 0
 
     def _prepare(self, positions, rate):
         mean_d, _, _ = pair_distance_stats(positions)
         off_diagonal = mean_d[~np.eye(len(mean_d), dtype=bool)]
         avg = np.nanmean(off_diagonal) if np.isfinite(off_diagonal).any() else np.nan
         context = positions.shape[0] if self.context_s is None else int(round(self.context_s * rate))
-        self.check_ = {}
         return np.isfinite(positions).all(axis=2), mean_d, self.distal_threshold * avg, context
 
     def _fill_gap(self, positions, context, p, a, b):
         observed, mean_d, cutoff, frames = context
         lo, hi = max(0, a - frames), min(positions.shape[0], b + frames)
-        self._offset = lo  # check_ is keyed by the take's frame, not the window's
         return self._estimate(positions[lo:hi], observed[lo:hi], mean_d[p], cutoff, p, a - lo, b - lo)
 
     def _donors(self, observed, dist_p, cutoff, p, a, b):
@@ -93,50 +85,33 @@ class PCAFill(FillMethod):
         donors, train = self._donors(observed, dist_p, cutoff, p, a, b)
         if donors is None:
             return None
+        cols = donors + [p]
         weights = np.append(np.exp(-dist_p[donors] ** 2 / (2 * self.weight_scale**2)), self.mm_weight)
-        w = np.repeat(np.maximum(weights, 1e-6), 3)
+        weights = np.maximum(weights, 1e-6)
         frames = np.flatnonzero(train)
-        if self.check_from is not None and b - a >= self.check_from:
-            self.check_[(int(p), int(a) + self._offset)] = self._held_out_error(positions, frames, donors, p, w, a)
-        model = self._model(positions, frames, donors, p, w)
+        centroid = positions[frames][:, donors].mean(axis=1, keepdims=True)
+        x = (positions[frames][:, cols] - centroid).reshape(len(frames), -1)
+        mu = x.mean(axis=0)
+        w = np.repeat(weights, 3)
+        xw = (x - mu) * w
+        _, s, vt = np.linalg.svd(xw, full_matrices=False)
+        if s.sum() <= 0:
+            k = 0
+        else:
+            k = int(np.searchsorted(np.cumsum(s) / s.sum(), self.min_cum_sv) + 1)
+        k = min(k, 3 * len(donors), vt.shape[0])
         # the gap and the frame either side, so the ends can be matched
         span = np.arange(max(0, a - 1), min(positions.shape[0], b + 1))
+        c_span = positions[span][:, donors].mean(axis=1, keepdims=True)
+        xd = ((positions[span][:, donors] - c_span).reshape(len(span), -1) - mu[:-3]) * w[:-3]
         est = np.full((positions.shape[0], 3), np.nan)
-        est[span] = self._predict(positions, span, donors, w, *model)
-        return match_gap_ends(est, positions[:, p], a, b)
-
-    def _model(self, positions, frames, donors, p, w):
-        """(mean, basis) of the weighted PCA of marker p and its donors over ``frames``."""
-        centroid = positions[frames][:, donors].mean(axis=1, keepdims=True)
-        x = (positions[frames][:, donors + [p]] - centroid).reshape(len(frames), -1)
-        mu = x.mean(axis=0)
-        _, s, vt = np.linalg.svd((x - mu) * w, full_matrices=False)
-        k = 0 if s.sum() <= 0 else int(np.searchsorted(np.cumsum(s) / s.sum(), self.min_cum_sv) + 1)
-        k = min(k, 3 * len(donors), vt.shape[0])
-        return mu, vt[:k]  # basis: (k, 3*(d+1)), orthonormal rows
-
-    @staticmethod
-    def _predict(positions, frames, donors, w, mu, basis):
-        """Marker p at ``frames`` from its donors there."""
-        c = positions[frames][:, donors].mean(axis=1, keepdims=True)
-        xd = ((positions[frames][:, donors] - c).reshape(len(frames), -1) - mu[:-3]) * w[:-3]
-        if not len(basis):
-            rec = np.zeros((len(frames), 3))
+        if k == 0:
+            rec = np.zeros((len(span), 3))
         else:
+            basis = vt[:k]  # (k, 3*(d+1)), orthonormal rows
             # as published: project with the missing marker's coordinates at their mean (an
             # exact least-squares fit to the donors overfits when k nears the donors' dims)
-            rec = ((xd @ basis[:, :-3].T) @ basis[:, -3:]) / w[-3:]
-        return rec + mu[-3:] + c[:, 0]
-
-    def _held_out_error(self, positions, frames, donors, p, w, a):
-        """RMSE (mm) of predicting p at the third of the training frames nearest the gap from
-        a PCA of the other two thirds: how well this gap's model carries to poses it has not
-        seen, measured on the take itself."""
-        order = np.argsort(np.abs(frames - a), kind="stable")
-        held = np.sort(order[:len(frames) // 3])
-        if len(held) < 3 or len(frames) - len(held) < 3:
-            return float("nan")
-        rest = np.setdiff1d(np.arange(len(frames)), held)
-        model = self._model(positions, frames[rest], donors, p, w)
-        pred = self._predict(positions, frames[held], donors, w, *model)
-        return float(np.sqrt(np.mean((pred - positions[frames[held], p]) ** 2)))
+            coef = xd @ basis[:, :-3].T
+            rec = (coef @ basis[:, -3:]) / w[-3:]
+        est[span] = rec + mu[-3:] + c_span[:, 0]
+        return match_gap_ends(est, positions[:, p], a, b)
