@@ -81,18 +81,27 @@ class RigidFill(FillMethod):
 
     def _estimate(self, positions, p, a, b, donors, refs):
         frames = np.arange(a, b)
-        template = positions[refs[0], donors]
-        r_gap, t_gap = best_fit_transform(np.broadcast_to(template, (b - a,) + template.shape), positions[a:b, donors])
-        estimates = []
-        for f in refs:
-            r_f, t_f = best_fit_transform(template, positions[f, donors])
-            local = r_f.T @ (positions[f, p] - t_f)  # the marker in the template's frame
-            estimates.append(np.einsum("fij,j->fi", r_gap, local) + t_gap)
+        estimates = carried(positions, p, donors, refs[0], refs, frames)
         if len(estimates) == 1:
             return estimates[0]
         lo, hi = refs
         w = ((frames - lo) / (hi - lo))[:, None]
         return (1 - w) * estimates[0] + w * estimates[1]
+
+
+def carried(positions: np.ndarray, p: int, donors: list[int], template: int, refs: list[int],
+            frames: np.ndarray) -> list[np.ndarray]:
+    """Marker p at ``frames`` (where the donors are observed) carried by the best-fit motion of
+    ``donors`` from their pose at frame ``template``, once for each reference frame in
+    ``refs`` (the marker's place among the donors as seen there)."""
+    shape = positions[template, donors]
+    r, t = best_fit_transform(np.broadcast_to(shape, (frames.size,) + shape.shape), positions[frames][:, donors])
+    out = []
+    for f in refs:
+        r_f, t_f = best_fit_transform(shape, positions[f, donors])
+        local = r_f.T @ (positions[f, p] - t_f)  # the marker in the template's frame
+        out.append(np.einsum("fij,j->fi", r, local) + t)
+    return out
 
 
 def _spread(points: np.ndarray) -> bool:
@@ -109,9 +118,5 @@ def rigidity_error(positions: np.ndarray, p: int, donors: list[int], ref: int, f
     frames = frames[obs]
     if not frames.size:
         return float("nan")
-    template = positions[ref, donors]
-    r, t = best_fit_transform(np.broadcast_to(template, (frames.size,) + template.shape), positions[frames][:, donors])
-    r0, t0 = best_fit_transform(template, positions[ref, donors])
-    local = r0.T @ (positions[ref, p] - t0)
-    est = np.einsum("fij,j->fi", r, local) + t
+    est = carried(positions, p, donors, ref, [ref], frames)[0]
     return float(np.sqrt(np.mean((est - positions[frames, p]) ** 2)))
