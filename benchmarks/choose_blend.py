@@ -1,5 +1,6 @@
-"""Choose the default fill's blend factors (``fill.auto.BLEND_WITHIN``, one per crowd bin) on
-validation takes, never on the test take 85_02.
+"""Choose the default fill's blend factors (``fill.auto.BLEND_WITHIN``, one per crowd bin) and
+the scale of the rigid fill's σ on long gaps (``fill.auto.RIGIDITY_SCALE``) on validation takes,
+never on the test take 85_02.
 
     .venv/bin/python benchmarks/choose_blend.py [--model M] [--weights W] [--no-rigidity]
 
@@ -7,11 +8,21 @@ Per crowd bin (share of the other markers missing during the gap: < 10 %, 10-30 
 more), the factor f blends the candidates whose σ is within f of the best one (1: the best
 alone; inf: all by 1/σ²). Every combination of factors is scored on the cases r3, r20, r30,
 l3 and l30 (evaluation.cases; r3 = random N(10, 5)-frame gaps over 3 % of the samples, the
-sparse gaps of a good take) of the validation takes, 2 seeds; the combination with the
+sparse gaps of a good take) of the validation takes, 4 seeds; the combination with the
 lowest mean relative error (each case's RMSE over the best combination's for that case, so
 that the long gaps' centimetres do not outweigh the short gaps') wins. The methods'
 estimates and σ do not depend on the factors, so each take and gap pattern is filled once and
 only the blend is redone per combination.
+
+Besides the network's validation takes (02_01, HDM_dg) and an 8 s crop of HDM_bd, CROPS adds
+take-length crops of 85_12 and 135_02 (810 frames, the length of 85_02) for the long-gap cases
+only, where one gap covers most of a short take; the network trained on those takes, so they
+are filled without it (for a few markers missing it is rarely within reach of the best σ).
+
+Measured (4 seeds; the shipped network and weights, PCA aligned from 41 frames): best
+(2, inf, 1.5) with rigid scale 1.25, mean relative error 1.009; mean RMSE r3 0.205, r20 0.553,
+r30 0.822, l3 1.187, l30 9.291 cm; rigid scale 1.0: 1.010 (l3 1.195), 1.5: 1.012, 0.75: 1.013;
+a factor 2 for the most crowded bin: 1.014 (l30 9.748). With 2 seeds the same choice won.
 """
 
 from __future__ import annotations
@@ -30,13 +41,18 @@ sys.path.insert(0, str(ROOT / "src"))
 from mocapfill import read_motion  # noqa: E402
 from mocapfill.evaluation.cases import case_mask  # noqa: E402
 from mocapfill.evaluation.corruption import apply_mask, random_gaps  # noqa: E402
-from mocapfill.fill.auto import BLEND_WITHIN, AutoFill, Weights  # noqa: E402
+from mocapfill.fill.auto import BLEND_WITHIN, RIGIDITY_SCALE, AutoFill, Weights  # noqa: E402
 from mocapfill.nn.modelfile import load_model  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
 TAKES = ["c3d/cmu41/02_01.c3d", "c3d/hdm05/HDM_dg_06-03_03_120.c3d", "c3d/hdm05/HDM_bd_01-02_01_120.c3d"]
+CROPS = [("c3d/cmu41/85_12.c3d", start) for start in (0, 1300, 2600)] + \
+    [("c3d/cmu41/135_02.c3d", start) for start in (0, 1300, 2600, 3900)]
+CROP_FRAMES = 810
 FACTORS = (1.0, 1.5, 2.0, 3.0, float("inf"))
+SCALES = (0.75, 1.0, 1.25, 1.5, 2.0)
 CASES = ("r3", "r20", "r30", "l3", "l30")
+LONG_CASES = ("l3", "l30")
 
 
 class _Cached(AutoFill):
@@ -61,27 +77,30 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--model", default=str(ROOT / "src/mocapfill/data/models/lstm-cmu41.pt"))
     ap.add_argument("--weights", default=str(ROOT / "src/mocapfill/data/models/auto-weights.json"))
+    ap.add_argument("--seeds", type=int, default=4, help="gap draws per take and case (seeds 10, 11, ...)")
     ap.add_argument("--no-rigidity", dest="rigidity", action="store_false",
                     help="weigh long gaps' rigid estimates by the σ of their kind of gap, as before RigidFill.rigidity_")
     args = ap.parse_args()
     weights = Weights.from_dict(json.loads(Path(args.weights).read_text()))
     model = load_model(args.model)
-    takes = []
+    takes = []  # (take, cases, with the network)
     for rel in TAKES:
         t = read_motion(DATA / rel)
         # the long HDM_bd take: an 8 s crop, so the long-gap cases resemble a short take's
-        takes.append(t.frames(600, 1560) if t.n_frames > 2000 else t)
-    combos = list(itertools.product(FACTORS, repeat=3))
+        takes.append((t.frames(600, 1560) if t.n_frames > 2000 else t, CASES, True))
+    for rel, start in CROPS:
+        takes.append((read_motion(DATA / rel).frames(start, start + CROP_FRAMES), LONG_CASES, False))
+    combos = list(itertools.product(FACTORS, FACTORS, FACTORS, SCALES if args.rigidity else (1.0,)))
     errors = {c: {case: [] for case in CASES} for c in combos}
-    for take in takes:
+    for take, cases, with_network in takes:
         truth = take.in_units("mm").positions
-        for case in CASES:
-            for seed in (10, 11):
+        for case in cases:
+            for seed in range(10, 10 + args.seeds):
                 mask = mask_for(take, case, seed)
                 gappy = take.with_positions(apply_mask(take.positions, mask))
-                fill = _Cached(model=model, weights=weights, rigidity=args.rigidity)
+                fill = _Cached(model=model, weights=weights, rigidity=args.rigidity, use_network=with_network)
                 for combo in combos:
-                    fill.blend_within = combo
+                    fill.blend_within, fill.rigidity_scale = combo[:3], combo[3]
                     out = fill.transform(gappy).motion.in_units("mm").positions
                     e = (out[mask] - truth[mask]) / 10.0
                     errors[combo][case].append(float(np.sqrt(np.nanmean(e**2))))
@@ -90,10 +109,12 @@ def main() -> int:
     best_case = {case: min(m[case] for m in mean.values()) for case in CASES}
     score = {c: float(np.mean([m[case] / best_case[case] for case in CASES])) for c, m in mean.items()}
     ranked = sorted(score, key=score.get)
-    print(f"{'factors (crowd < 10 %, 10-30 %, >= 30 %)':<44}" + "".join(f"{c:>8}" for c in CASES) + f"{'rel. err':>10}")
-    for c in ranked[:8] + [tuple(BLEND_WITHIN)] if tuple(BLEND_WITHIN) not in ranked[:8] else ranked[:8]:
-        print(f"{str(c):<44}" + "".join(f"{mean[c][case]:>8.3f}" for case in CASES) + f"{score[c]:>10.3f}")
-    print(f"best on validation: {ranked[0]} (now in fill.auto.BLEND_WITHIN: {tuple(BLEND_WITHIN)})")
+    now = tuple(BLEND_WITHIN) + (RIGIDITY_SCALE if args.rigidity else 1.0,)
+    print(f"{'factors (crowd < 10 %, 10-30 %, >= 30 %), rigid scale':<56}" + "".join(f"{c:>8}" for c in CASES)
+          + f"{'rel. err':>10}")
+    for c in ranked[:8] + ([now] if now not in ranked[:8] else []):
+        print(f"{str(c):<56}" + "".join(f"{mean[c][case]:>8.3f}" for case in CASES) + f"{score[c]:>10.3f}")
+    print(f"best on validation: {ranked[0]} (now fill.auto.BLEND_WITHIN, RIGIDITY_SCALE: {now})")
     return 0
 
 

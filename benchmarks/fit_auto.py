@@ -76,8 +76,8 @@ def main() -> int:
     ap.add_argument("--seeds", type=int, default=4)
     ap.add_argument("--out", default=str(ROOT / "src/mocapfill/data/models/auto-weights.json"))
     ap.add_argument("--no-docs", dest="docs", action="store_false", help="do not rewrite docs/auto-weights.md")
-    ap.add_argument("--only-network", action="store_true",
-                    help="measure the network only and keep the classical fills' σ from --out as it is")
+    ap.add_argument("--only", nargs="+", metavar="METHOD", choices=CLASSICAL + ("lstm",),
+                    help="measure these methods only and keep the others' σ from --out as it is")
     args = ap.parse_args()
     from mocapfill.fill.network import NetworkFill
     from mocapfill.nn.modelfile import load_model
@@ -99,8 +99,9 @@ def main() -> int:
                     c0, c1 = rest[0]
                     take, mask = truth.frames(c0, c1), mask[c0:c1]
                 corrupted = take.with_positions(apply_mask(take.positions, mask))
-                methods = {} if args.only_network else {m: get_method(m) for m in CLASSICAL}
-                if model is not None and (rel in VALIDATION_NETWORK or rel in rendered):
+                methods = {m: get_method(m) for m in CLASSICAL if not args.only or m in args.only}
+                if model is not None and (rel in VALIDATION_NETWORK or rel in rendered) and \
+                        (not args.only or "lstm" in args.only):
                     methods["lstm"] = NetworkFill(model)
                 for m, method in methods.items():
                     est = method.fit([corrupted]).transform(corrupted).motion.positions
@@ -116,9 +117,9 @@ def main() -> int:
                 print(f"{Path(rel).stem} seed {seed} {name}: done", flush=True)
     sigma = {m: {k: float(np.sqrt(s / n)) / 10.0 for k, (s, n) in d.items() if n >= 3 * MIN_SAMPLES}
              for m, d in sums.items()}
-    if args.only_network and Path(args.out).exists():
+    if args.only and Path(args.out).exists():
         kept = Weights.from_dict(json.loads(Path(args.out).read_text())).sigma
-        sigma = {**{m: v for m, v in kept.items() if m != "lstm"}, **sigma}
+        sigma = {m: sigma[m] if m in args.only else kept[m] for m in {**kept, **sigma}}
     source = (f"benchmarks/fit_auto.py, {args.seeds} seeds; classical fills on "
               f"{', '.join(Path(v).stem for v in VALIDATION)} and rendered {', '.join(RENDERED)}; network "
               f"{Path(args.model).name if model is not None else '(none)'} on "

@@ -24,9 +24,9 @@ DATA = ROOT.parent / "shared" / "data"
 TEST = "c3d/cmu41/85_02.c3d"
 # What the summary cannot say: how the shipped model's training ended and on what.
 NOTES = {"lstm-cmu41.pt": "Trained on this project's 2-core CPU machine with one thread (`OMP_NUM_THREADS=1`; "
-                          "no GPU was lent) and stopped by hand after epoch 53 for the session's time (at most 80 "
-                          "were set; early stopping had not triggered, validation was still falling slowly); "
-                          "written from the epoch-53 checkpoint with `--resume --epochs 53`."}
+                          "no GPU was lent), in two runs: epochs 1-53 in one session and 54-65 resumed from the "
+                          "epoch-53 checkpoint (`--resume`) in the next; early stopping ended it at epoch 65, "
+                          "twelve epochs after the best, and the weights are those of epoch 53."}
 CASES = ("r10", "r20", "r30", "l3", "l30")
 
 

@@ -39,7 +39,7 @@ def test_gap_kinds():
 def test_blend_weights_by_inverse_variance(walk):
     gappy = walk.with_positions(apply_mask(walk.positions, case_mask(walk, "r20", 0)))
     sigma = {"spline": {ALL_GAPS: 1.0}, "pca": {ALL_GAPS: 2.0}}
-    auto = AutoFill(weights=Weights(sigma), use_network=False, probes=0)
+    auto = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=float("inf"))
     result = auto.fit_transform(gappy)
     spline = get_method("spline").fit_transform(gappy).motion.positions
     pca = get_method("pca").fit_transform(gappy).motion.positions
@@ -50,6 +50,9 @@ def test_blend_weights_by_inverse_variance(walk):
     np.testing.assert_allclose(result.motion.positions[only_pca], pca[only_pca])
     assert set(auto.used) == {"spline", "pca"} and auto.used["spline"] > auto.used["pca"]
     assert not result.left
+    # a candidate beyond blend_within x the best σ is dropped, not blended
+    near = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=1.5).fit_transform(gappy)
+    np.testing.assert_allclose(near.motion.positions[both], spline[both])
 
 
 def test_probes_cut_the_takes_own_pattern_into_observed_samples(walk):

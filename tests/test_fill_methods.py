@@ -172,3 +172,31 @@ def test_kalman_fills_a_long_take_window_by_window(data):
     windows = score_fill(get_method("kalman", window_s=10.0, margin_s=2.0), take, mask)
     assert windows.filled == whole.filled == 1.0
     assert windows.rmse_cm < 1.3 * whole.rmse_cm
+
+
+def _turned(take, start: int, stop: int, degrees: float):
+    """The take turned about the vertical (z) through ``degrees`` between frames start and
+    stop (and held there after), about the first frame's centroid: a real walk made to turn."""
+    pos = take.in_units("mm").positions
+    angle = np.radians(degrees) * np.clip((np.arange(take.n_frames) - start) / (stop - start), 0, 1)
+    c, s = np.cos(angle), np.sin(angle)
+    rot = np.zeros((take.n_frames, 3, 3))
+    rot[:, 0, 0], rot[:, 0, 1], rot[:, 1, 0], rot[:, 1, 1], rot[:, 2, 2] = c, -s, s, c, 1
+    centre = np.nanmean(pos[0], axis=0)
+    take = take.in_units("mm")
+    return take.with_positions(np.einsum("fij,fpj->fpi", rot, pos - centre) + centre)
+
+
+def test_pca_fills_a_long_gap_through_a_turn_in_the_donors_frame(walk):
+    """A long gap across a turn: the lab-frame PCA, learned from frames that face two ways,
+    cannot express the poses between; removing the donors' rotation can (and is about as
+    good as on the same walk without the turn)."""
+    from mocapfill.fill.pca import PCAFill
+
+    turned = _turned(walk, 80, 260, 180.0)
+    mask = long_gap(walk.n_frames, walk.n_points, walk.index_of(["LELB", "RKNE", "LFHD"]), 60, 240)
+    lab = score_fill(PCAFill(align_from=None), turned, mask).rmse_cm
+    aligned = score_fill(PCAFill(align_from=41), turned, mask).rmse_cm
+    straight = score_fill(PCAFill(align_from=41), walk, mask).rmse_cm
+    assert aligned < lab / 2
+    assert aligned < 1.1 * straight + 0.1  # the turn makes no difference in the donors' frame

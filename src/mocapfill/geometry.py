@@ -5,14 +5,18 @@ from __future__ import annotations
 import numpy as np
 
 
-def best_fit_transform(source: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Rotation R and translation t minimising sum |R @ s + t - q|^2 (Kabsch, no reflection).
+def best_fit_transform(source: np.ndarray, target: np.ndarray,
+                       weights: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation R and translation t minimising sum w |R @ s + t - q|^2 (Kabsch, no reflection).
 
-    source, target: (..., n, 3) with n >= 3 non-collinear points; batched over leading axes.
+    source, target: (..., n, 3) with n >= 3 non-collinear points; batched over leading axes;
+    weights: (n,) or None for equal weights.
     """
-    sc = source.mean(axis=-2, keepdims=True)
-    tc = target.mean(axis=-2, keepdims=True)
-    h = np.swapaxes(source - sc, -1, -2) @ (target - tc)
+    w = np.ones(source.shape[-2]) if weights is None else np.asarray(weights, dtype=float)
+    w = (w / w.sum())[:, None]
+    sc = (source * w).sum(axis=-2, keepdims=True)
+    tc = (target * w).sum(axis=-2, keepdims=True)
+    h = np.swapaxes((source - sc) * w, -1, -2) @ (target - tc)
     u, _, vt = np.linalg.svd(h)
     d = np.sign(np.linalg.det(np.swapaxes(vt, -1, -2) @ np.swapaxes(u, -1, -2)))
     fix = np.broadcast_to(np.eye(3), d.shape + (3, 3)).copy()
@@ -20,6 +24,13 @@ def best_fit_transform(source: np.ndarray, target: np.ndarray) -> tuple[np.ndarr
     r = np.swapaxes(vt, -1, -2) @ fix @ np.swapaxes(u, -1, -2)
     t = tc[..., 0, :] - np.einsum("...ij,...j->...i", r, sc[..., 0, :])
     return r, t
+
+
+def spans_plane(points: np.ndarray) -> bool:
+    """Whether (n, 3) points span a plane (are not collinear), so that a rotation fitted to
+    them is determined."""
+    s = np.linalg.svd(points - points.mean(axis=0), compute_uv=False)
+    return bool(s[1] > 0.05 * s[0])
 
 
 def pair_distance_stats(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

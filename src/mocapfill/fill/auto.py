@@ -39,9 +39,13 @@ ALL_GAPS = (-1, -1, -1)  # the weights' key for a method's error over all gaps
 # Per crowd bin: candidates within this factor of the best σ are blended, the others dropped
 # (1: the best method alone; inf: all, by 1/σ²). Chosen jointly on validation takes by
 # benchmarks/choose_blend.py; where few other markers are missing, one method is usually
-# clearly right for the gap (a rigid body, a spline), where many are, errors average out.
+# clearly right for the gap (a rigid body, a spline), where more are, errors average out,
+# and where most are, the methods far behind the best only add their bias.
 RIGIDITY_FLOOR_CM = 0.05  # a rigid body is never trusted beyond half a millimetre
-BLEND_WITHIN = (2.0, float("inf"), float("inf"))
+BLEND_WITHIN = (2.0, float("inf"), 1.5)
+# A long gap's rigid σ is RIGIDITY_SCALE x the take's rigidity measure of its marker and donors
+# (the measure sees the frames around the gap, not the gap); chosen with BLEND_WITHIN.
+RIGIDITY_SCALE = 1.25
 
 
 def length_bin(length: int) -> int:
@@ -103,13 +107,15 @@ class AutoFill(FillMethod):
 
     def __init__(self, max_gap: float | None = None, model=None, weights: Weights | None = None,
                  use_network: bool = True, probes: int = 2, prior_samples: float = 300.0, seed: int = 0,
-                 blend_within: float | tuple[float, ...] = BLEND_WITHIN, rigidity: bool = True) -> None:
+                 blend_within: float | tuple[float, ...] = BLEND_WITHIN, rigidity: bool = True,
+                 rigidity_scale: float = RIGIDITY_SCALE) -> None:
         super().__init__(max_gap)
         # a long gap's rigid estimate is weighed by how rigid its marker and donors are in
         # this take (RigidFill.rigidity_), not by the σ of rigid fills of that kind of gap
         # elsewhere: whether a marker has a rigid body to ride on is a property of the
         # marker, the same at any gap length (benchmarks/choose_blend.py, validation)
         self.rigidity = rigidity
+        self.rigidity_scale = rigidity_scale
         self.blend_within = tuple(blend_within) if isinstance(blend_within, (tuple, list)) else \
             (float(blend_within),) * (len(CROWD_BINS) - 1)
         self.probes = probes
@@ -223,7 +229,7 @@ class AutoFill(FillMethod):
                     for name, est in self._estimates.items():
                         sigma = self._sigma.get(name, {}).get(key)
                         if name == "rigid" and (p, a) in self._rigidity and np.isfinite(self._rigidity[(p, a)]):
-                            sigma = max(self._rigidity[(p, a)] / 10.0, RIGIDITY_FLOOR_CM)
+                            sigma = max(self.rigidity_scale * self._rigidity[(p, a)] / 10.0, RIGIDITY_FLOOR_CM)
                         gap = est[a:b, fillable_cols[p]]
                         if sigma is not None and np.isfinite(gap).all():
                             weights[name], gaps[name] = 1.0 / max(sigma, 1e-3) ** 2, gap

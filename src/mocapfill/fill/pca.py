@@ -18,6 +18,12 @@ Departures, each so that the method works where the published code fills nothing
   the mean of all markers), and the fill is joined to the observed samples at the gap's
   ends (``continuity.match_gap_ends``).
 
+One departure for accuracy: for gaps of ``align_from`` frames or more the donors' weighted
+best-fit rotation is removed too, so that a turn during a long gap is not asked of a linear
+model learned from frames that face other ways (validation takes, benchmarks/pca_align.py:
+mean RMSE l3 2.63 -> 1.59 cm, l30 9.27 -> 7.16, N(60, 30)-frame gaps 1.02 -> 0.91; it loses
+on a few takes, the straight walk 02_01 most; short gaps stay in the lab frame).
+
 Assumes the take's markers move in a few correlated patterns, so that a marker is a linear
 function of its neighbours; learns only from the take itself plus any takes given to
 ``fit`` with the same markers.
@@ -27,7 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry import pair_distance_stats
+from ..geometry import best_fit_transform, pair_distance_stats, spans_plane
 from .base import FillMethod
 from .continuity import match_gap_ends
 
@@ -38,8 +44,13 @@ class PCAFill(FillMethod):
 
     def __init__(self, max_gap: float | None = None, weight_scale: float = 200.0, mm_weight: float = 0.02,
                  distal_threshold: float = 0.5, min_cum_sv: float = 0.99, min_train_frames: int = 30,
-                 context_s: float | None = 10.0) -> None:
+                 context_s: float | None = 10.0, align_from: int | None = 41) -> None:
         super().__init__(max_gap)
+        # Gaps of align_from frames or more are learned and filled in the frame that moves
+        # with the donors, so that the PCA models the body's shape, not where it faces: a
+        # long gap may span a turn that the frames around it, facing other ways, cannot
+        # express as a linear mix (benchmarks/pca_align.py, validation takes).
+        self.align_from = align_from
         self.weight_scale = weight_scale
         self.mm_weight = mm_weight
         self.distal_threshold = distal_threshold
@@ -85,10 +96,19 @@ class PCAFill(FillMethod):
         donors, train = self._donors(observed, dist_p, cutoff, p, a, b)
         if donors is None:
             return None
+        aligned = self.align_from is not None and b - a >= self.align_from and len(donors) >= 3
+        return self._reconstruct(positions, donors, np.flatnonzero(train), dist_p, p, a, b, aligned)
+
+    def _reconstruct(self, positions, donors, frames, dist_p, p, a, b, aligned: bool):
+        """Marker p over the gap [a, b) from ``donors``, learned on ``frames``, in the lab frame
+        or the donors' own."""
         cols = donors + [p]
         weights = np.append(np.exp(-dist_p[donors] ** 2 / (2 * self.weight_scale**2)), self.mm_weight)
         weights = np.maximum(weights, 1e-6)
-        frames = np.flatnonzero(train)
+        lab = positions
+        aligned = aligned and spans_plane(positions[frames[0], donors])
+        if aligned:
+            positions, back = _donor_frame(positions, donors, frames[np.argmin(np.abs(frames - a))], weights[:-1])
         centroid = positions[frames][:, donors].mean(axis=1, keepdims=True)
         x = (positions[frames][:, cols] - centroid).reshape(len(frames), -1)
         mu = x.mean(axis=0)
@@ -114,4 +134,24 @@ class PCAFill(FillMethod):
             coef = xd @ basis[:, :-3].T
             rec = (coef @ basis[:, -3:]) / w[-3:]
         est[span] = rec + mu[-3:] + c_span[:, 0]
-        return match_gap_ends(est, positions[:, p], a, b)
+        if aligned:
+            est = back(est)
+        return match_gap_ends(est, lab[:, p], a, b)
+
+
+def _donor_frame(positions: np.ndarray, donors: list[int], template: int, weights: np.ndarray):
+    """The window's positions in the frame that moves with the donors (their weighted best-fit
+    rotation and translation from their pose at ``template``), and the map of a (frames, 3)
+    trajectory back to the lab frame."""
+    shape = positions[template, donors]
+    seen = np.isfinite(positions[:, donors]).all(axis=(1, 2))
+    target = positions[seen][:, donors]
+    r = np.full((positions.shape[0], 3, 3), np.nan)
+    t = np.full((positions.shape[0], 3), np.nan)
+    r[seen], t[seen] = best_fit_transform(np.broadcast_to(shape, target.shape), target, weights)
+    local = np.einsum("fji,fpj->fpi", r, positions - t[:, None, :])
+
+    def back(traj: np.ndarray) -> np.ndarray:
+        return np.einsum("fij,fj->fi", r, traj) + t
+
+    return local, back

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry import best_fit_transform, pair_distance_stats
+from ..geometry import best_fit_transform, pair_distance_stats, spans_plane
 from .base import FillMethod
 
 
@@ -70,7 +70,7 @@ class RigidFill(FillMethod):
         donors: list[int] = []
         for j in order:
             trial = donors + [j]
-            if len(trial) >= 3 and not _spread(positions[refs[0], trial]):
+            if len(trial) >= 3 and not spans_plane(positions[refs[0], trial]):
                 continue
             donors = trial
             if len(donors) == self.n_donors:
@@ -102,12 +102,6 @@ def carried(positions: np.ndarray, p: int, donors: list[int], template: int, ref
         local = r_f.T @ (positions[f, p] - t_f)  # the marker in the template's frame
         out.append(np.einsum("fij,j->fi", r, local) + t)
     return out
-
-
-def _spread(points: np.ndarray) -> bool:
-    """Whether points span a plane (not collinear), so a rotation is determined."""
-    s = np.linalg.svd(points - points.mean(axis=0), compute_uv=False)
-    return s[1] > 0.05 * s[0]
 
 
 def rigidity_error(positions: np.ndarray, p: int, donors: list[int], ref: int, frames: np.ndarray) -> float:
