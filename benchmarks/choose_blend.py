@@ -23,6 +23,10 @@ Measured (4 seeds; the shipped network and weights, PCA aligned from 41 frames):
 (2, inf, 1.5) with rigid scale 1.25, mean relative error 1.009; mean RMSE r3 0.205, r20 0.553,
 r30 0.822, l3 1.187, l30 9.291 cm; rigid scale 1.0: 1.010 (l3 1.195), 1.5: 1.012, 0.75: 1.013;
 a factor 2 for the most crowded bin: 1.014 (l30 9.748). With 2 seeds the same choice won.
+Tried and dropped: weighing a long gap's PCA estimate by its error on the gap's nearest donor,
+hidden and filled from the other donors over the gap's frames (σ = k x that error, k 0.3-1.2;
+the error's log correlates 0.55 with the PCA's actual error's on real l3/l30 gaps): l30 gained
+(8.63 against 9.29 cm at k = 0.6) but l3 (1.35 against 1.19) and r20 (0.62 against 0.55) lost.
 """
 
 from __future__ import annotations

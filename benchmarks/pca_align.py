@@ -15,10 +15,16 @@ l3 2.63 / 1.59 / 1.59 / 1.60; l30 9.27 / 7.16 / 7.16 / 7.26; N(60,30) 1.02 / 0.9
 (better than the lab frame on 10-13 of the 16 takes; worst loss the straight walk 02_01, l3 0.60
 -> 1.16). PCAFill aligns from 41 frames (the long-gap bins of the default fill), which keeps
 the short gaps, where the rotation of non-rigid donors adds only noise, in the lab frame.
-Tried and dropped: choosing the frame per gap by which one better predicts the nearest donor
-during the gap (l3 1.68, l30 7.01, N(60,30) 0.90: no better than always aligning, and it
-still aligns on 02_01); the frame of all markers seen through the gap instead of the donors'
-(N(60,30) 0.86, but l3 1.90, l30 7.81).
+Tried and dropped: regressing the marker on its donors in their frame (ridge, penalty by
+generalised cross-validation) instead of reading it off the principal components, from 4 donors
+on: the PCA alone got better (l3 1.46, N(60,30) 0.89, l30 7.21) but the default fill,
+re-weighted and re-chosen with it (benchmarks/fit_auto.py, choose_blend.py), got worse on the
+validation l3 (1.30 against 1.19 cm; l30 9.30 against 9.29); choosing the frame per gap by
+which one better predicts the nearest donor during the gap (l3 1.68, l30 7.01, N(60,30) 0.90:
+no better than always aligning, and it still aligns on 02_01); the frame of all markers seen
+through the gap instead of the donors' (N(60,30) 0.86, but l3 1.90, l30 7.81); the frame of the
+4 donors whose distance to the marker varies least, as the rigid fill's (l3 1.41, but its
+median 1.19 against 1.11, better on only 4 of the 11 real takes; l30 7.21, N(60,30) 0.916).
 """
 
 from __future__ import annotations
@@ -41,7 +47,12 @@ from mocapfill.synth.corpus import render_corpus  # noqa: E402
 DATA = ROOT.parent / "shared" / "data"
 RENDERED = ("13_11", "13_13", "14_04", "14_21", "14_37")
 CROP = 810  # frames, as 85_02
-VARIANTS = {"lab frame": None, "aligned from 16": 16, "aligned from 41": 41, "aligned from 101": 101}
+VARIANTS = {  # PCAFill settings
+    "lab frame": dict(align_from=None),
+    "aligned from 16": dict(align_from=16),
+    "aligned from 41": dict(align_from=41),
+    "aligned from 101": dict(align_from=101),
+}
 
 
 def validation_takes():
@@ -74,12 +85,12 @@ def main() -> int:
         truth = take.in_units("mm").positions
         line = f"{name:<26}"
         for case in cases:
-            for variant, align_from in VARIANTS.items():
+            for variant, settings in VARIANTS.items():
                 errors = []
                 for seed in range(args.seeds):
                     mask = mask_for(take, case, seed)
                     gappy = take.with_positions(apply_mask(take.positions, mask))
-                    est = PCAFill(align_from=align_from).fit_transform(gappy).motion.in_units("mm").positions
+                    est = PCAFill(**settings).fit_transform(gappy).motion.in_units("mm").positions
                     errors.append(float(np.sqrt(np.nanmean((est[mask] - truth[mask]) ** 2))) / 10.0)
                 scores.setdefault((case, variant), []).append(float(np.mean(errors)))
                 line += f"{np.mean(errors):>24.2f}"
