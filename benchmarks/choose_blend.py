@@ -19,10 +19,11 @@ take-length crops of 85_12 and 135_02 (810 frames, the length of 85_02) for the 
 only, where one gap covers most of a short take; the network trained on those takes, so they
 are filled without it (for a few markers missing it is rarely within reach of the best σ).
 
-Measured (4 seeds; the shipped network and weights, PCA aligned from 41 frames): best
-(2, inf, 1.5) with rigid scale 1.25, mean relative error 1.009; mean RMSE r3 0.205, r20 0.553,
-r30 0.822, l3 1.187, l30 9.291 cm; rigid scale 1.0: 1.010 (l3 1.195), 1.5: 1.012, 0.75: 1.013;
-a factor 2 for the most crowded bin: 1.014 (l30 9.748). With 2 seeds the same choice won.
+Measured (4 seeds; the shipped network and weights, PCA aligned from 41 frames, rigid donors
+weighted by steadiness): best (2, inf, 1.5) with rigid scale 1.0, mean relative error 1.008;
+mean RMSE r3 0.192, r20 0.552, r30 0.823, l3 1.164, l30 9.285 cm; rigid scale 0.75: 1.011,
+1.25: 1.012 (l3 1.186), 1.5: 1.014; a factor 2 for the most crowded bin: 1.014 (l30 9.741).
+(Before the rigid fill weighed its donors the same choice won with scale 1.25, l3 1.187.)
 Tried and dropped: weighing a long gap's PCA estimate by its error on the gap's nearest donor,
 hidden and filled from the other donors over the gap's frames (σ = k x that error, k 0.3-1.2;
 the error's log correlates 0.55 with the PCA's actual error's on real l3/l30 gaps): l30 gained

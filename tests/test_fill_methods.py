@@ -200,3 +200,25 @@ def test_pca_fills_a_long_gap_through_a_turn_in_the_donors_frame(walk):
     straight = score_fill(PCAFill(align_from=41), walk, mask).rmse_cm
     assert aligned < lab / 2
     assert aligned < 1.1 * straight + 0.1  # the turn makes no difference in the donors' frame
+
+
+def test_rigid_fill_trusts_steady_donors_most():
+    """Four donors ride with the marker; one of them jitters by 10 mm (a marker on skin): the
+    fill that weighs donors by the steadiness of their distance errs less than equal weights."""
+    from mocapfill.fill.rigid import RigidFill
+    from mocapfill.motion import Motion
+
+    rng = np.random.default_rng(1)
+    body = rng.normal(size=(5, 3)) * 100
+    angles = np.linspace(0, 3, 200)
+    rot = np.stack([np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]]) for a in angles])
+    pos = np.einsum("fij,pj->fpi", rot, body) + np.linspace(0, 800, 200)[:, None, None]
+    pos[:, 1] += rng.normal(0, 10, size=(200, 3))  # the unsteady donor
+    gappy = pos.copy()
+    gappy[60:160, 0] = np.nan
+    take = Motion(gappy, tuple("ABCDE"), rate=100)
+    errors = {}
+    for steady in (None, 0.5):
+        est = RigidFill(steady_mm=steady).fit_transform(take).motion.positions
+        errors[steady] = np.sqrt(np.mean((est[60:160, 0] - pos[60:160, 0]) ** 2))
+    assert errors[0.5] < errors[None] / 2

@@ -45,7 +45,7 @@ RIGIDITY_FLOOR_CM = 0.05  # a rigid body is never trusted beyond half a millimet
 BLEND_WITHIN = (2.0, float("inf"), 1.5)
 # A long gap's rigid σ is RIGIDITY_SCALE x the take's rigidity measure of its marker and donors
 # (the measure sees the frames around the gap, not the gap); chosen with BLEND_WITHIN.
-RIGIDITY_SCALE = 1.25
+RIGIDITY_SCALE = 1.0
 
 
 def length_bin(length: int) -> int:

@@ -7,14 +7,21 @@ import numpy as np
 from ..geometry import best_fit_transform, pair_distance_stats, spans_plane
 from .base import FillMethod
 
+# A donor's weight in the best fit is 1 / (sd² + STEADY_MM²), sd (mm) the spread of its distance
+# to the marker over the take: the steadier a donor, the more it says where the marker is; the
+# floor keeps an exactly rigid pair from taking all the weight (validation takes,
+# benchmarks/rigid_weights.py: 0.1-0.5 mm equally good, larger worse).
+STEADY_MM = 0.5
+
 
 class RigidFill(FillMethod):
     """Per gap, choose ``n_donors`` (at least 3) markers that are observed throughout the gap
     and whose distance to the missing marker varies least over the take (standard deviation
     at most ``max_distance_sd`` mm); per frame, the best-fit rotation and translation of the
-    donors carries the marker's position in the donors' frame, taken at the frames just
-    before and after the gap and interpolated linearly between them (so the fill meets both
-    ends). A gap at the take's edge uses its one side.
+    donors (each weighted by 1 / (sd² + ``steady_mm``²), sd that spread) carries the marker's
+    position in the donors' frame, taken at the frames just before and after the gap and
+    interpolated linearly between them (so the fill meets both ends). A gap at the take's
+    edge uses its one side.
 
     Assumes the marker and its donors form a rigid body (one segment); skin motion and joint
     crossings break that, which the distance spread measures. Gaps with fewer than three
@@ -25,8 +32,9 @@ class RigidFill(FillMethod):
     summary = "rigid-body fill from 3+ donor markers at near-constant distance (best-fit rotation per frame)"
 
     def __init__(self, max_gap: float | None = None, n_donors: int = 4, max_distance_sd: float = 15.0,
-                 check_from: int = 41) -> None:
+                 check_from: int = 41, steady_mm: float | None = STEADY_MM) -> None:
         super().__init__(max_gap)
+        self.steady_mm = steady_mm  # None: every donor weighs the same in the best fit
         # For gaps of check_from frames or more, rigidity_[(point, start)] is how far the
         # marker and its donors are from a rigid body in this take (mm, rigidity_error over
         # the frames within 10 s of the gap): the default fill weighs the rigid estimate by it.
@@ -50,11 +58,12 @@ class RigidFill(FillMethod):
             window = context[3]
             frames = np.arange(max(0, a - window), min(positions.shape[0], b + window))
             step = max(1, frames.size // 600)  # a few hundred frames tell the spread well enough
-            self.rigidity_[(int(p), int(a))] = rigidity_error(positions, p, plan[0], plan[1][0], frames[::step])
+            donors, refs, weights = plan
+            self.rigidity_[(int(p), int(a))] = rigidity_error(positions, p, donors, refs[0], frames[::step], weights)
         return self._estimate(positions, p, a, b, *plan)
 
     def _plan(self, positions, context, p, a, b):
-        """(donors, reference frames) for the gap, or None."""
+        """(donors, reference frames, donor weights) for the gap, or None."""
         observed, sd, count = context[:3]
         sd_p, count_p = sd[p], count[p]
         through = observed[a:b].all(axis=0)
@@ -77,11 +86,12 @@ class RigidFill(FillMethod):
                 break
         if len(donors) < 3:
             return None
-        return donors, refs
+        weights = None if self.steady_mm is None else 1.0 / (sd_p[donors] ** 2 + self.steady_mm**2)
+        return donors, refs, weights
 
-    def _estimate(self, positions, p, a, b, donors, refs):
+    def _estimate(self, positions, p, a, b, donors, refs, weights):
         frames = np.arange(a, b)
-        estimates = carried(positions, p, donors, refs[0], refs, frames)
+        estimates = carried(positions, p, donors, refs[0], refs, frames, weights)
         if len(estimates) == 1:
             return estimates[0]
         lo, hi = refs
@@ -90,21 +100,23 @@ class RigidFill(FillMethod):
 
 
 def carried(positions: np.ndarray, p: int, donors: list[int], template: int, refs: list[int],
-            frames: np.ndarray) -> list[np.ndarray]:
+            frames: np.ndarray, weights: np.ndarray | None = None) -> list[np.ndarray]:
     """Marker p at ``frames`` (where the donors are observed) carried by the best-fit motion of
-    ``donors`` from their pose at frame ``template``, once for each reference frame in
-    ``refs`` (the marker's place among the donors as seen there)."""
+    ``donors`` (weighted by ``weights``, equal if None) from their pose at frame ``template``,
+    once for each reference frame in ``refs`` (the marker's place among the donors as seen there)."""
     shape = positions[template, donors]
-    r, t = best_fit_transform(np.broadcast_to(shape, (frames.size,) + shape.shape), positions[frames][:, donors])
+    r, t = best_fit_transform(np.broadcast_to(shape, (frames.size,) + shape.shape), positions[frames][:, donors],
+                              weights)
     out = []
     for f in refs:
-        r_f, t_f = best_fit_transform(shape, positions[f, donors])
+        r_f, t_f = best_fit_transform(shape, positions[f, donors], weights)
         local = r_f.T @ (positions[f, p] - t_f)  # the marker in the template's frame
         out.append(np.einsum("fij,j->fi", r, local) + t)
     return out
 
 
-def rigidity_error(positions: np.ndarray, p: int, donors: list[int], ref: int, frames: np.ndarray) -> float:
+def rigidity_error(positions: np.ndarray, p: int, donors: list[int], ref: int, frames: np.ndarray,
+                   weights: np.ndarray | None = None) -> float:
     """RMSE per coordinate (mm) of carrying marker p with ``donors`` from frame ``ref`` to
     ``frames`` where all of them are observed: how far p and its donors are from a rigid body
     in this take, which is what a rigid fill of p with them gets wrong."""
@@ -112,5 +124,5 @@ def rigidity_error(positions: np.ndarray, p: int, donors: list[int], ref: int, f
     frames = frames[obs]
     if not frames.size:
         return float("nan")
-    est = carried(positions, p, donors, ref, [ref], frames)[0]
+    est = carried(positions, p, donors, ref, [ref], frames, weights)[0]
     return float(np.sqrt(np.mean((est - positions[frames, p]) ** 2)))

@@ -1,0 +1,74 @@
+"""Should the rigid fill weigh its donors by how steady their distance to the marker is?
+
+    .venv/bin/python benchmarks/rigid_weights.py [--seeds 2]
+
+``RigidFill(steady_mm=e)`` weighs each donor in the best-fit rotation by 1 / (sd² + e²), sd (mm)
+the spread of its distance to the marker over the take; None weighs them equally, as before.
+Validation takes of benchmarks/pca_align.py (02_01, HDM_dg, 810-frame crops of 85_12, 135_02,
+HDM_bd, the held-out rendered motions; never 85_02); cases l3, l30, r20 (evaluation.cases) and
+random N(60, 30)-frame gaps over 10 %. RMSE per coordinate (cm) over the removed samples the
+rigid fill filled (the weights do not change which ones), mean over seeds, per take; then the
+mean, the median, and on how many takes each setting beats equal weights.
+
+Measured (2 seeds), equal / e = 0.1 / 0.5 / 1 / 2 mm, mean over the 16 takes (better than equal
+weights on how many): l3 1.91 / 1.69 / 1.71 / 1.74 / 1.77 (15 of 16 at every e); l30 3.37 / 3.12 /
+3.12 / 3.14 / 3.17 (10 better, 6 worse); r20 0.315 / 0.300 / 0.300 / 0.300 / 0.301 (15 of 16);
+N(60,30) 1.07 / 0.93 / 0.93 / 0.94 / 0.96 (14-15 of 16). STEADY_MM = 0.5.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from pca_align import mask_for, validation_takes  # noqa: E402
+
+from mocapfill.evaluation.corruption import apply_mask  # noqa: E402
+from mocapfill.fill.rigid import RigidFill  # noqa: E402
+
+VARIANTS = {"equal": None, "0.1 mm": 0.1, "0.5 mm": 0.5, "1 mm": 1.0, "2 mm": 2.0}
+CASES = ("l3", "l30", "r20", "N(60,30)")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seeds", type=int, default=2)
+    args = ap.parse_args()
+    scores: dict[tuple[str, str], list[float]] = {}
+    for name, take in validation_takes():
+        truth = take.in_units("mm").positions
+        line = f"{name:<26}"
+        for case in CASES:
+            for variant, steady in VARIANTS.items():
+                errors = []
+                for seed in range(args.seeds):
+                    mask = mask_for(take, case, seed)
+                    gappy = take.with_positions(apply_mask(take.positions, mask))
+                    est = RigidFill(steady_mm=steady).fit_transform(gappy).motion.in_units("mm").positions
+                    done = mask & np.isfinite(est).all(axis=2)
+                    errors.append(float(np.sqrt(np.mean((est[done] - truth[done]) ** 2))) / 10.0 if done.any()
+                                  else np.nan)
+                scores.setdefault((case, variant), []).append(float(np.nanmean(errors)) if np.isfinite(errors).any()
+                                                             else np.nan)
+                line += f" {case} {variant} {scores[(case, variant)][-1]:.2f}"
+        print(line, flush=True)
+    print()
+    print(f"{'case':<10}{'weights':<10}{'mean':>8}{'median':>8}{'better':>8}{'worse':>8}")
+    for case in CASES:
+        equal = np.array(scores[(case, "equal")])
+        for variant in VARIANTS:
+            v = np.array(scores[(case, variant)])
+            print(f"{case:<10}{variant:<10}{np.nanmean(v):>8.3f}{np.nanmedian(v):>8.3f}"
+                  f"{int((v < equal - 1e-9).sum()):>8}{int((v > equal + 1e-9).sum()):>8}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
