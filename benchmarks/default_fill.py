@@ -21,7 +21,7 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from mocapfill import read_motion  # noqa: E402
 from mocapfill.evaluation.cases import case_mask  # noqa: E402
-from mocapfill.evaluation.runner import score_fill  # noqa: E402
+from mocapfill.evaluation.runner import fill_and_score  # noqa: E402
 from mocapfill.fill import get_method  # noqa: E402
 from mocapfill.fill.auto import AutoFill, shipped_model_path  # noqa: E402
 from mocapfill.fill.network import NetworkFill  # noqa: E402
@@ -51,15 +51,32 @@ def main() -> int:
             return NetworkFill(model, online=name.endswith("online"))
         return get_method(name)
 
-    rows = []
+    rows, paired = [], []  # paired: (take, case, method, its RMSE, auto's RMSE) over the samples it filled
     for take_name, truth in takes:
+        mm = truth.positions * truth.scale_to_mm()
         for case in CASES:
+            outputs = {}  # (method, seed) -> filled positions (mm)
             for name in METHODS:
-                scores = [score_fill(make(name), truth, case_mask(truth, case, seed)) for seed in range(3)]
+                scores = []
+                for seed in range(3):
+                    score, outputs[(name, seed)] = fill_and_score(make(name), truth, case_mask(truth, case, seed))
+                    scores.append(score)
                 rows.append((take_name, case, name, float(np.mean([s.rmse_cm for s in scores])),
                              float(np.std([s.rmse_cm for s in scores])), float(np.mean([s.filled for s in scores]))))
                 print(f"{take_name:22s} {case:4s} {name:12s} {rows[-1][3]:7.2f} cm  filled {rows[-1][5]:.3f}",
                       flush=True)
+            for name in METHODS[1:]:
+                if next(r for r in rows if r[:3] == (take_name, case, name))[5] >= 0.995:
+                    continue
+                own, auto = [], []
+                for seed in range(3):
+                    mask = case_mask(truth, case, seed)
+                    done = mask & np.isfinite(outputs[(name, seed)]).all(axis=2)
+                    if done.any():
+                        own.append(np.sqrt(np.mean((outputs[(name, seed)][done] - mm[done]) ** 2)) / 10)
+                        auto.append(np.sqrt(np.mean((outputs[("auto", seed)][done] - mm[done]) ** 2)) / 10)
+                if own:
+                    paired.append((take_name, case, name, float(np.mean(own)), float(np.mean(auto))))
     with open(ROOT / "docs/default-fill.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["take", "case", "method", "rmse_cm_mean", "rmse_cm_sd", "filled"])
@@ -84,6 +101,12 @@ def main() -> int:
                 r = next(r for r in rows if r[0] == take_name and r[1] == case and r[2] == "auto")
                 ok = "met" if r[3] <= TARGETS[case] else "not met"
                 lines.append(f"| {case} | ≤ {TARGETS[case]:g} | {BEST_PUBLISHED[case]} | {r[3]:.2f} ({ok}) |")
+        pairs = [q for q in paired if q[0] == take_name]
+        if pairs:
+            lines += ["", "Where a method fills only part of the gaps, its RMSE and the default fill's over the same "
+                      "samples (the ones that method filled), mean of the 3 seeds:", "",
+                      "| case | method | that method | default fill |", "|---|---|---|---|"]
+            lines += [f"| {c} | {m} | {a:.2f} | {b:.2f} |" for _, c, m, a, b in pairs]
         lines.append("")
     (ROOT / "docs/default-fill.md").write_text("\n".join(lines) + "\n")
     print("wrote docs/default-fill.md")
