@@ -74,6 +74,17 @@ def mask_for(take, case: str, seed: int) -> np.ndarray:
     return case_mask(take, case, seed)
 
 
+def rmse_over_filled(method, take, case: str, seed: int) -> float:
+    """RMSE per coordinate (cm) of ``method`` over the samples of the case's gaps it filled
+    (NaN if none)."""
+    mask = mask_for(take, case, seed)
+    gappy = take.with_positions(apply_mask(take.positions, mask))
+    est = method.fit_transform(gappy).motion.in_units("mm").positions
+    done = mask & np.isfinite(est).all(axis=2)
+    truth = take.in_units("mm").positions
+    return float(np.sqrt(np.mean((est[done] - truth[done]) ** 2))) / 10.0 if done.any() else float("nan")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=2)
@@ -82,16 +93,10 @@ def main() -> int:
     scores: dict[tuple[str, str], list[float]] = {}
     print(f"{'take':<26}" + "".join(f"{c + ' ' + v:>24}" for c in cases for v in VARIANTS))
     for name, take in validation_takes():
-        truth = take.in_units("mm").positions
         line = f"{name:<26}"
         for case in cases:
             for variant, settings in VARIANTS.items():
-                errors = []
-                for seed in range(args.seeds):
-                    mask = mask_for(take, case, seed)
-                    gappy = take.with_positions(apply_mask(take.positions, mask))
-                    est = PCAFill(**settings).fit_transform(gappy).motion.in_units("mm").positions
-                    errors.append(float(np.sqrt(np.nanmean((est[mask] - truth[mask]) ** 2))) / 10.0)
+                errors = [rmse_over_filled(PCAFill(**settings), take, case, seed) for seed in range(args.seeds)]
                 scores.setdefault((case, variant), []).append(float(np.mean(errors)))
                 line += f"{np.mean(errors):>24.2f}"
         print(line, flush=True)

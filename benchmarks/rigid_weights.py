@@ -28,9 +28,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from pca_align import mask_for, validation_takes  # noqa: E402
+from pca_align import rmse_over_filled, validation_takes  # noqa: E402
 
-from mocapfill.evaluation.corruption import apply_mask  # noqa: E402
 from mocapfill.fill.rigid import RigidFill  # noqa: E402
 
 VARIANTS = {"equal": None, "0.1 mm": 0.1, "0.5 mm": 0.5, "1 mm": 1.0, "2 mm": 2.0}
@@ -43,18 +42,10 @@ def main() -> int:
     args = ap.parse_args()
     scores: dict[tuple[str, str], list[float]] = {}
     for name, take in validation_takes():
-        truth = take.in_units("mm").positions
         line = f"{name:<26}"
         for case in CASES:
             for variant, steady in VARIANTS.items():
-                errors = []
-                for seed in range(args.seeds):
-                    mask = mask_for(take, case, seed)
-                    gappy = take.with_positions(apply_mask(take.positions, mask))
-                    est = RigidFill(steady_mm=steady).fit_transform(gappy).motion.in_units("mm").positions
-                    done = mask & np.isfinite(est).all(axis=2)
-                    errors.append(float(np.sqrt(np.mean((est[done] - truth[done]) ** 2))) / 10.0 if done.any()
-                                  else np.nan)
+                errors = [rmse_over_filled(RigidFill(steady_mm=steady), take, case, seed) for seed in range(args.seeds)]
                 scores.setdefault((case, variant), []).append(float(np.nanmean(errors)) if np.isfinite(errors).any()
                                                              else np.nan)
                 line += f" {case} {variant} {scores[(case, variant)][-1]:.2f}"
