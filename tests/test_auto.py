@@ -18,6 +18,7 @@ from mocapfill.fill.auto import (
     length_bin,
     shipped_weights,
 )
+from mocapfill.gaps import runs
 
 
 @pytest.fixture(scope="module")
@@ -55,16 +56,55 @@ def test_blend_weights_by_inverse_variance(walk):
     np.testing.assert_allclose(near.motion.positions[both], spline[both])
 
 
-def test_probes_cut_the_takes_own_pattern_into_observed_samples(walk):
-    gappy = walk.with_positions(apply_mask(walk.positions, case_mask(walk, "l3", 0)))
+def test_probes_copy_the_takes_own_gaps_onto_observed_samples_of_the_same_markers(walk):
+    gappy = walk.with_positions(apply_mask(walk.positions, case_mask(walk, "r20", 0)))
     auto = AutoFill(weights=Weights({"spline": {ALL_GAPS: 1.0}}), use_network=False, probes=3, seed=4)
     probes = auto.probe_masks(gappy)
     assert len(probes) == 3
+    real = {(p, a, b) for p in range(walk.n_points) for a, b in runs(gappy.missing[:, p])}
+    n = walk.n_frames
     for probe in probes:
-        assert not (probe & gappy.missing).any()  # only observed samples are cut
-        # the same number of markers missing, for as long (up to the overlap with real gaps)
-        assert (probe.any(axis=0)).sum() <= 3 and probe.sum() <= gappy.missing.sum()
-        assert probe.sum() > 0
+        copies = [(p, a, b) for p in range(walk.n_points) for a, b in runs(probe[:, p])]
+        assert copies
+        # each copy is a whole real gap of its marker, every copy shifted by the same frames
+        shifts = [{(a - a0) % n for (p0, a0, b0) in real if p0 == p and b0 - a0 == b - a} for p, a, b in copies]
+        assert set.intersection(*shifts)
+        # on observed samples, with an observed frame either side (a copy never runs into a gap)
+        seen = ~gappy.missing
+        for p, a, b in copies:
+            assert seen[max(0, a - 1):min(n, b + 1), p].all()
+    half = AutoFill(weights=Weights({"spline": {ALL_GAPS: 1.0}}), use_network=False, probes=1, seed=4,
+                    probe_share=0.5)  # the same shift, half the copies
+    assert half.probe_masks(gappy)[0].sum() < probes[0].sum()
+
+
+def test_a_long_gap_without_room_on_its_marker_is_copied_onto_another(walk):
+    """In the 2.9 s walk a 1.9 s gap on 3 markers has no room elsewhere on them."""
+    gappy = walk.with_positions(apply_mask(walk.positions, case_mask(walk, "l3", 0)))
+    real = {(p, a, b) for p in range(walk.n_points) for a, b in runs(gappy.missing[:, p])}
+    auto = AutoFill(weights=Weights({"spline": {ALL_GAPS: 1.0}}), use_network=False, probes=2, seed=1)
+    for copies in auto.probe_copies(gappy):
+        assert copies
+        for q, a, b, p, a0, b0 in copies:
+            assert (p, a0, b0) in real and q != p and b - a == b0 - a0
+            assert not gappy.missing[max(0, a - 1):b + 1, q].any()
+    alone = AutoFill(weights=Weights({"spline": {ALL_GAPS: 1.0}}), use_network=False, probes=2, seed=1,
+                     other_marker_from=None)
+    assert not any(alone.probe_copies(gappy))
+
+
+def test_a_copys_errors_count_for_the_kind_of_the_gap_it_copies(walk):
+    """A 100-frame gap in the 343-frame walk: its marker is seen in 71 % of the take, its copy's
+    in 42 %. The evidence must still update the real gap's kind, the σ it is blended with."""
+    mask = np.zeros(walk.missing.shape, dtype=bool)
+    mask[200:300, 5] = True
+    gappy = walk.with_positions(apply_mask(walk.positions, mask))
+    kind = gap_kind(gappy.missing, 5, 200, 300)
+    prior = {"spline": {kind: 50.0, ALL_GAPS: 50.0}, "pca": {kind: 50.0, ALL_GAPS: 50.0}}
+    auto = AutoFill(weights=Weights(prior), use_network=False, probes=2, seed=0)
+    auto.transform(gappy)
+    assert any(copies for copies in auto.probe_copies(gappy))
+    assert auto._sigma["pca"][kind] < 45.0 and auto._sigma["spline"][kind] < 45.0  # (unmoved: 50)
 
 
 def test_take_probes_move_the_weights_toward_what_works_on_the_take(walk):

@@ -11,8 +11,9 @@ share of markers missing during the gap (``benchmarks/fit_auto.py`` measures the
 A method is a candidate for a gap only if its validation error for that kind of gap is
 known; the pretrained network only where the take holds the model's markers at its rate.
 
-Validation takes are not the user's take, so each σ is also measured on the take: its own
-pattern of gaps, moved to other markers and other times, is cut into its observed samples
+Validation takes are not the user's take, so each σ is also measured on the take: copies of
+its own gaps, shifted in time onto observed samples of the same markers (a long gap without
+room there: of another marker), are cut into it
 (``probes`` times), every method fills those probe gaps, and the take's own squared errors
 update the validation σ² (which counts as ``prior_samples`` coordinates of evidence). A
 method that suits this take's motion thus gains weight on it.
@@ -42,10 +43,14 @@ ALL_GAPS = (-1, -1, -1)  # the weights' key for a method's error over all gaps
 # clearly right for the gap (a rigid body, a spline), where more are, errors average out,
 # and where most are, the methods far behind the best only add their bias.
 RIGIDITY_FLOOR_CM = 0.05  # a rigid body is never trusted beyond half a millimetre
-BLEND_WITHIN = (2.0, float("inf"), 1.5)
+BLEND_WITHIN = (2.0, 3.0, 2.0)
 # A long gap's rigid σ is RIGIDITY_SCALE x the take's rigidity measure of its marker and donors
 # (the measure sees the frames around the gap, not the gap); chosen with BLEND_WITHIN.
 RIGIDITY_SCALE = 1.0
+# Share of the take's gaps each probe copies (AutoFill.probe_masks); benchmarks/take_probes.py.
+PROBE_SHARE = 1.0
+# A gap this long (frames) with no room for a copy on its own marker is copied onto another.
+OTHER_MARKER_FROM = 41
 
 
 def length_bin(length: int) -> int:
@@ -108,7 +113,8 @@ class AutoFill(FillMethod):
     def __init__(self, max_gap: float | None = None, model=None, weights: Weights | None = None,
                  use_network: bool = True, probes: int = 2, prior_samples: float = 300.0, seed: int = 0,
                  blend_within: float | tuple[float, ...] = BLEND_WITHIN, rigidity: bool = True,
-                 rigidity_scale: float = RIGIDITY_SCALE) -> None:
+                 rigidity_scale: float = RIGIDITY_SCALE, probe_share: float = PROBE_SHARE,
+                 other_marker_from: int | None = OTHER_MARKER_FROM) -> None:
         super().__init__(max_gap)
         # a long gap's rigid estimate is weighed by how rigid its marker and donors are in
         # this take (RigidFill.rigidity_), not by the σ of rigid fills of that kind of gap
@@ -119,6 +125,8 @@ class AutoFill(FillMethod):
         self.blend_within = tuple(blend_within) if isinstance(blend_within, (tuple, list)) else \
             (float(blend_within),) * (len(CROWD_BINS) - 1)
         self.probes = probes
+        self.probe_share = probe_share
+        self.other_marker_from = other_marker_from
         self.prior_samples = prior_samples
         self.seed = seed
         self.weights = weights or shipped_weights()
@@ -173,39 +181,101 @@ class AutoFill(FillMethod):
         return method.fit([motion]).transform(motion).motion.in_units("mm").positions
 
     def probe_masks(self, motion: Motion) -> list[np.ndarray]:
-        """The take's gap pattern moved to other markers and times, over observed samples."""
+        """Copies of the take's own gaps, each on its own marker, shifted in time to samples
+        that are observed; where a long gap has no room on its marker, on another marker.
+
+        One shift per probe for every gap keeps the pattern's structure: an occlusion of 30
+        markers stays one of the same 30 markers, and each copy asks the method to fill the
+        same marker, with the same donors, that the real gap does. A copy is kept only whole
+        and with an observed frame on either side: one that ran into a real gap would have the
+        method fill a longer gap than it is scored for, and would crowd the real gaps around
+        it. A long gap (OTHER_MARKER_FROM frames or more) in a short take often has no such
+        room on its own marker; it is then copied onto another marker (a random pairing per
+        probe), at the shifted frames or its own, which asks a less similar question but keeps
+        a method that fails on this take from keeping its validation σ. Copying a random share
+        (``probe_share``) of the gaps instead of all was no better (benchmarks/take_probes.py).
+        """
+        masks = []
+        for copies in self.probe_copies(motion):
+            mask = np.zeros(motion.missing.shape, dtype=bool)
+            for p, a, b, *_ in copies:
+                mask[a:b, p] = True
+            masks.append(mask)
+        return masks
+
+    def probe_copies(self, motion: Motion) -> list[list[tuple[int, int, int, int, int, int]]]:
+        """Per probe, (point, start, stop) of each copy and (point, start, stop) of its source gap."""
         rng = np.random.default_rng(self.seed)
         missing = motion.missing
+        n_frames = motion.n_frames
         cols = np.flatnonzero(motion.fillable)
         observed = ~missing & motion.fillable[None, :]
+        gaps = [(p, a, b) for p in cols for a, b in runs(missing[:, p])]
         out = []
         for _ in range(self.probes):
-            pattern = np.zeros_like(missing)
-            pattern[:, cols] = missing[:, rng.permutation(cols)]
-            pattern = np.roll(pattern, int(rng.integers(0, max(1, motion.n_frames))), axis=0)
-            out.append(pattern & observed)
+            shift = int(rng.integers(0, max(1, n_frames)))
+            keep = rng.random(len(gaps)) < self.probe_share
+            other = dict(zip(cols.tolist(), rng.permutation(cols).tolist()))
+            taken = np.zeros_like(missing)
+            copies = []
+
+            def fits(q: int, a: int, b: int) -> bool:
+                lo, hi = max(0, a - 1), min(n_frames, b + 1)
+                return b <= n_frames and bool(observed[lo:hi, q].all()) and not taken[lo:hi, q].any()
+
+            unplaced = []
+            for (p, a, b), kept in zip(gaps, keep):
+                a2, b2 = (a + shift, b + shift) if a + shift < n_frames else (a + shift - n_frames, b + shift - n_frames)
+                if fits(p, a2, b2):
+                    if kept:
+                        taken[a2:b2, p] = True
+                        copies.append((int(p), a2, b2, int(p), a, b))
+                elif kept and self.other_marker_from is not None and b - a >= self.other_marker_from:
+                    unplaced.append((p, a, b, a2, b2))
+            for p, a, b, a2, b2 in unplaced:  # no room on its own marker: another marker
+                q = other[int(p)]
+                for c, d in ((a2, b2), (a, b)):
+                    if q != p and fits(q, c, d):
+                        taken[c:d, q] = True
+                        copies.append((int(q), c, d, int(p), a, b))
+                        break
+            out.append(copies)
         return out
+
+    @staticmethod
+    def _copy_kind(real: np.ndarray, corrupted: np.ndarray, copy: tuple[int, int, int], source: tuple[int, int, int]):
+        """The kind a copy's errors count for: its source gap's, in the take's own gaps. The
+        copy's own kind in the probed take is another: its marker is missing for longer, so
+        it is seen in less of the take (a 200-frame gap in 810 frames, seen 75 %, has copies
+        seen 51 %), and other copies crowd it; counted there, the evidence misses the σ the
+        real gap is blended with."""
+        return gap_kind(real, *source)
 
     def _take_sigma(self, motion: Motion, candidates: dict[str, FillMethod]) -> dict[str, dict[tuple[int, ...], float]]:
         prior = self.weights.sigma
         acc: dict[str, dict[tuple[int, ...], list[float]]] = {}
         truth = motion.in_units("mm").positions
         cols = np.flatnonzero(motion.fillable)  # kinds count fillable points only, as in _fill
-        for probe in self.probe_masks(motion):
-            if not probe.any():
+        column = {int(p): j for j, p in enumerate(cols)}
+        real = motion.missing[:, cols]
+        for copies in self.probe_copies(motion):
+            if not copies:
                 continue
+            probe = np.zeros(motion.missing.shape, dtype=bool)
+            for p, a, b, *_ in copies:
+                probe[a:b, p] = True
             corrupted = motion.with_positions(np.where(probe[..., None], np.nan, motion.positions))
             cut = corrupted.missing[:, cols]
+            kinds = [self._copy_kind(real, cut, (column[p], a, b), (column[p0], a0, b0)) for p, a, b, p0, a0, b0 in copies]
             for name, method in candidates.items():
                 est = self._run(method, corrupted)
-                for j, p in enumerate(cols):
-                    for a, b in runs(probe[:, p]):
-                        e = (est[a:b, p] - truth[a:b, p]) / 10.0
-                        if np.isfinite(e).all():
-                            for key in (gap_kind(cut, j, a, b), ALL_GAPS):
-                                slot = acc.setdefault(name, {}).setdefault(key, [0.0, 0])
-                                slot[0] += float((e**2).sum())
-                                slot[1] += e.size
+                for (p, a, b, *_), kind in zip(copies, kinds):
+                    e = (est[a:b, p] - truth[a:b, p]) / 10.0
+                    if np.isfinite(e).all():
+                        for key in (kind, ALL_GAPS):
+                            slot = acc.setdefault(name, {}).setdefault(key, [0.0, 0])
+                            slot[0] += float((e**2).sum())
+                            slot[1] += e.size
         k = self.prior_samples
         sigma: dict[str, dict[tuple[int, ...], float]] = {}
         for name in candidates:

@@ -1,0 +1,210 @@
+"""How should the default fill probe the user's take for each method's error on it?
+
+    .venv/bin/python benchmarks/take_probes.py [--seeds 2]
+    .venv/bin/python benchmarks/take_probes.py --blend-set    # choose_blend.py's short-gap takes and seeds
+
+``AutoFill`` cuts copies of the take's own gaps into observed samples, has every method fill
+them, and moves each method's validation σ towards its error there (``fill.auto``). Compared:
+
+- other markers (before): the whole gap pattern moved to other markers (a permutation) and
+  rolled in time, cut where it met real gaps, each cut run counted for its own kind of gap in
+  the probed take;
+- own markers, copy's kind: copies on the gaps' own markers (one time shift per probe, whole,
+  with an observed frame either side), counted for the copy's own kind in the probed take;
+- own markers: the same, counted for the kind of the gap each copies;
+- own markers, else another (ships): the same, and a gap of 41 frames or more without room on
+  its own marker copied onto another marker (a random pairing per probe), at the shifted
+  frames or its own, counted for its source gap's kind;
+- own markers, share 0.5: a random half of the gaps copied (``probe_share``).
+
+Validation takes only, never 85_02: 02_01, HDM_dg, an 8 s crop of HDM_bd, an 810-frame crop of
+85_12 (filled without the network, which trained on it) and three rendered motions held out of
+the network's training. Cases r20, l3, l30 (evaluation.cases), g200 and g300 (5 markers with
+one gap of 200 or 300 frames each, as the gap-duration protocol, evaluation.protocols; takes
+too short skipped); ``--cases r3`` adds N(10, 5)-frame gaps over 3 % of the samples. Seeds 0, 1.
+
+Printed per variant: the mean RMSE per case (cm, over takes and seeds), and the peers that
+beat the default fill: (take, case, method) where the method's RMSE over the samples it
+filled, mean over seeds, is below the default fill's over the same samples.
+
+Measured (2 seeds; 7 takes, 5 peers: spline, rigid, kalman, pca, pattern; the shipped blend
+factors (2, 3, 2), chosen by choose_blend.py with the own-marker probes before the fallback
+to another marker was added):
+
+| probes | r20 | l3 | l30 | g200 | g300 | peers ahead |
+|---|---|---|---|---|---|---|
+| other markers (before) | 0.422 | 1.059 | 4.537 | 1.911 | 0.930 | 27 of 166 |
+| own markers, copy's kind | 0.408 | 0.967 | 3.514 | 2.083 | 1.538 | 25 |
+| own markers | 0.396 | 0.967 | 3.514 | 1.870 | 1.538 | 23 |
+| own markers, else another (ships) | 0.404 | 0.847 | 3.870 | 1.839 | 0.900 | 17 |
+| own markers, share 0.5 | 0.386 | 0.967 | 3.514 | 1.882 | 1.538 | 23 |
+
+(r3, an earlier run with factors (2, inf, 2): before 0.152, own markers 0.147.)
+
+What each step fixed. The earlier probes misled on HDM_dg l30 (an 82-frame gap on 30 markers
+in a 202-frame take): their copies, on other markers at times overlapping the real gap, left
+almost no marker seen and rated the Kalman fill at 14.6 cm, against 1.5 cm on validation and
+1.4 cm actual; and on the r20 gaps of 02_01 they doubled the share of markers missing, so most
+copies fell in the 30 %-or-more crowd bin and the real gaps' bin kept its validation σ (rigid
+0.41 cm for 16-40-frame gaps, actual 0.83). Counting a copy for its own kind misleads too: its
+marker is missing for longer, so it is seen in less of the take and falls in another seen bin.
+Copies only on the gaps' own markers leave a long gap in a short take with no copy, so its σ
+stay the validation takes': g300 1.54 against 0.93; on 85_02 the gap-duration protocol of
+scripts/results showed it first (300-frame gaps 7.96 cm against 2.85: the Kalman fill's
+validation σ for those gaps is 1.7 cm, its errors there 7-60 cm); the fallback to another
+marker is what validation (g300 here) then chose. The peers still ahead are mostly long gaps
+in these short takes (l30: Kalman; g200/g300: PCA, or rigid on the part it fills) and a few
+short-gap cases within 0.01-0.2 cm.
+
+Tried and dropped (each measured with a variant of this script, not kept; before copies
+counted for their source gap's kind): copying a long gap without room onto the neighbouring
+marker steadiest in distance to it, at its own frames, one copy per occlusion: l3 1.050, l30
+3.500; weighing each copy by how close its crowd is to the real gap's (within 0.1: no change);
+an extra probe per long occlusion on the longest window where all its markers are seen
+(HDM_dg l30 back to 5.8 cm: the per-take models then learn from too little of a short take);
+scaling a method's σ on every kind of gap by its error ratio, take over validation, on the
+kinds probed (r20 0.397 against 0.399, the rest unchanged); 4 probes instead of 2 (r20 0.381
+against 0.399, the rest unchanged, for 5 fills of the take by every method instead of 3); a
+prior of 100 or 1000 samples instead of 300 (r20 0.398 / 0.406). On choose_blend.py's short-gap
+takes and seeds (what ``--blend-set`` runs; measured then, with factors (2, inf, 2)) copying half
+the gaps lost on sparse gaps: r3 0.205 against 0.194 with all.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from choose_blend import mask_for  # noqa: E402  (r3 and the evaluation cases)
+
+from mocapfill import read_motion  # noqa: E402
+from mocapfill.evaluation.corruption import apply_mask  # noqa: E402
+from mocapfill.evaluation.protocols import gap_duration  # noqa: E402
+from mocapfill.fill import get_method  # noqa: E402
+from mocapfill.fill.auto import AutoFill, gap_kind, shipped_model_path  # noqa: E402
+from mocapfill.gaps import runs  # noqa: E402
+from mocapfill.nn.modelfile import load_model  # noqa: E402
+from mocapfill.synth.corpus import render_corpus  # noqa: E402
+
+DATA = ROOT.parent / "shared" / "data"
+CASES = ("r20", "l3", "l30", "g200", "g300")
+PEERS = ("spline", "rigid", "kalman", "pca", "pattern")
+
+
+class OtherMarkerProbes(AutoFill):
+    """The earlier probes: the whole pattern moved to other markers and rolled in time, cut
+    where it met real gaps, each cut run's errors counted for its own kind of gap in the
+    probed take."""
+
+    def probe_copies(self, motion):
+        rng = np.random.default_rng(self.seed)
+        missing = motion.missing
+        cols = np.flatnonzero(motion.fillable)
+        observed = ~missing & motion.fillable[None, :]
+        out = []
+        for _ in range(self.probes):
+            pattern = np.zeros_like(missing)
+            pattern[:, cols] = missing[:, rng.permutation(cols)]
+            pattern = np.roll(pattern, int(rng.integers(0, max(1, motion.n_frames))), axis=0) & observed
+            out.append([(int(p), a, b, int(p), a, b) for p in cols for a, b in runs(pattern[:, p])])
+        return out
+
+    @staticmethod
+    def _copy_kind(real, corrupted, copy, source):
+        return gap_kind(corrupted, *copy)
+
+
+class CopyKind(AutoFill):
+    """Copies on the gaps' own markers, their errors counted for the copy's own kind of gap in
+    the probed take instead of their source gap's."""
+
+    @staticmethod
+    def _copy_kind(real, corrupted, copy, source):
+        return gap_kind(corrupted, *copy)
+
+
+VARIANTS = {
+    "other markers (before)": lambda **kw: OtherMarkerProbes(**kw),
+    "own markers, copy's kind": lambda **kw: CopyKind(other_marker_from=None, **kw),
+    "own markers": lambda **kw: AutoFill(other_marker_from=None, **kw),
+    "own markers, else another (ships)": lambda **kw: AutoFill(**kw),
+    "own markers, share 0.5": lambda **kw: AutoFill(probe_share=0.5, other_marker_from=None, **kw),
+}
+
+
+def blend_set_takes():
+    """choose_blend.py's takes for the short-gap cases (its seeds are 10-13)."""
+    yield "02_01", read_motion(DATA / "c3d/cmu41/02_01.c3d"), True
+    yield "HDM_dg", read_motion(DATA / "c3d/hdm05/HDM_dg_06-03_03_120.c3d"), True
+    yield "HDM_bd@600", read_motion(DATA / "c3d/hdm05/HDM_bd_01-02_01_120.c3d").frames(600, 1560), True
+
+
+def takes():
+    """(name, take, whether the network may fill it)."""
+    yield "02_01", read_motion(DATA / "c3d/cmu41/02_01.c3d"), True
+    yield "HDM_dg", read_motion(DATA / "c3d/hdm05/HDM_dg_06-03_03_120.c3d"), True
+    yield "HDM_bd@600", read_motion(DATA / "c3d/hdm05/HDM_bd_01-02_01_120.c3d").frames(600, 1560), True
+    yield "85_12@1300", read_motion(DATA / "c3d/cmu41/85_12.c3d").frames(1300, 2110), False
+    for name, take in render_corpus(DATA):
+        if name in ("daz:13_11", "daz:14_04", "daz:14_37"):
+            yield name.split(":")[1], take.frames(0, 1200), True
+
+
+def rmse(est: np.ndarray, truth: np.ndarray, where: np.ndarray) -> float:
+    return float(np.sqrt(np.mean((est[where] - truth[where]) ** 2))) / 10.0
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seeds", type=int, default=2)
+    ap.add_argument("--cases", nargs="+", default=list(CASES), help="r3, r10-r30, l3, l30, gN (N-frame gaps)")
+    ap.add_argument("--blend-set", action="store_true",
+                    help="choose_blend.py's short-gap takes, cases r3, r20, r30 and seeds 10-13 instead")
+    args = ap.parse_args()
+    cases, seeds, take_list = tuple(args.cases), range(args.seeds), takes
+    if args.blend_set:
+        cases, seeds, take_list = ("r3", "r20", "r30"), range(10, 14), blend_set_takes
+    model = load_model(shipped_model_path())
+    overall = {v: {c: [] for c in cases} for v in VARIANTS}
+    paired: dict[tuple, list[tuple[float, float]]] = {}  # (variant, take, case, peer) -> [(peer, auto)]
+    for take_name, take, with_network in take_list():
+        truth = take.in_units("mm").positions
+        for case in cases:
+            for seed in seeds:
+                if case.startswith("g"):  # 5 markers, one gap each of that many frames
+                    trials = gap_duration(take, (seed,), (int(case[1:]),))
+                    if not trials:
+                        continue
+                    mask = trials[0].mask
+                else:
+                    mask = mask_for(take, case, seed)
+                gappy = take.with_positions(apply_mask(take.positions, mask))
+                peers = {p: get_method(p).fit([gappy]).transform(gappy).motion.in_units("mm").positions for p in PEERS}
+                for variant, make in VARIANTS.items():
+                    est = make(model=model, use_network=with_network).transform(gappy).motion.in_units("mm").positions
+                    overall[variant][case].append(rmse(est, truth, mask))
+                    for peer, peer_est in peers.items():
+                        done = mask & np.isfinite(peer_est).all(axis=2)
+                        if done.any():
+                            paired.setdefault((variant, take_name, case, peer), []).append(
+                                (rmse(peer_est, truth, done), rmse(est, truth, done)))
+        print(f"filled {take_name}", flush=True)
+    print(f"\n{'probes':<26}" + "".join(f"{c:>8}" for c in cases) + "  peers ahead")
+    for variant in VARIANTS:
+        ahead = [(t, c, p, float(np.mean([x[1] for x in v])), float(np.mean([x[0] for x in v])))
+                 for (vv, t, c, p), v in paired.items() if vv == variant]
+        losses = [a for a in ahead if a[4] < a[3]]
+        print(f"{variant:<26}" + "".join(f"{np.mean(overall[variant][c]):>8.3f}" for c in cases)
+              + f"  {len(losses)} of {len(ahead)}")
+        print("    " + ", ".join(f"{t} {c} {p} {mine:.2f} vs {theirs:.2f}" for t, c, p, mine, theirs in losses))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
