@@ -20,13 +20,15 @@ only, where one gap covers most of a short take; the network trained on those ta
 are filled without it (for a few markers missing it is rarely within reach of the best σ).
 
 Measured (4 seeds; the shipped network and weights, PCA aligned from 41 frames, rigid donors
-weighted by steadiness, the take's probes copied on the gaps' own markers and counted for
-their source gap's kind): best (2, 3, 2) with rigid scale 1.0, mean relative error 1.002;
-mean RMSE r3 0.192, r20 0.507, r30 0.723, l3 1.148, l30 7.636 cm; (2, 3, 3): 1.002;
-(2, inf, 2): 1.003 (r20 0.509); (2, inf, 1.5): 1.004 (r30 0.730); rigid scale 1.25 is not
-among the best 8. With the earlier probes (the pattern moved to other markers) the best was
-(2, inf, 1.5), scale 1.0: r3 0.192, r20 0.552, r30 0.823, l3 1.164, l30 9.285
-(benchmarks/take_probes.py compares the probes).
+weighted by steadiness, the take's probes as shipped: copies on the gaps' own markers, long
+gaps without room there on another marker, counted for their source gap's kind): best
+(2, inf, 2) with rigid scale 1.0, mean relative error 1.003; mean RMSE r3 0.194, r20 0.504,
+r30 0.711, l3 1.160, l30 8.040 cm; (2, 3, 2): 1.003 (r20 0.505, r30 0.709); rigid scale 1.25
+and 0.75: 1.003 / 1.004; (2, inf, 1.5): 1.004 (l30 8.004). Before the fallback to another
+marker (own markers only) the best was (2, 3, 2): r3 0.192, r20 0.507, r30 0.723, l3 1.148,
+l30 7.636. With the earlier probes (the pattern moved to other markers) it was (2, inf, 1.5):
+r3 0.192, r20 0.552, r30 0.823, l3 1.164, l30 9.285 (benchmarks/take_probes.py compares the
+probes).
 Tried and dropped: weighing a long gap's PCA estimate by its error on the gap's nearest donor,
 hidden and filled from the other donors over the gap's frames (σ = k x that error, k 0.3-1.2;
 the error's log correlates 0.55 with the PCA's actual error's on real l3/l30 gaps): l30 gained

@@ -27,9 +27,9 @@ Printed per variant: the mean RMSE per case (cm, over takes and seeds), and the 
 beat the default fill: (take, case, method) where the method's RMSE over the samples it
 filled, mean over seeds, is below the default fill's over the same samples.
 
-Measured (2 seeds; 7 takes, 5 peers: spline, rigid, kalman, pca, pattern; the shipped blend
-factors (2, 3, 2), chosen by choose_blend.py with the own-marker probes before the fallback
-to another marker was added):
+Measured (2 seeds; 7 takes, 5 peers: spline, rigid, kalman, pca, pattern; blend factors
+(2, 3, 2), which choose_blend.py chose with the own-marker probes; with the fallback to another
+marker it then chose (2, inf, 2), 1.003 against 1.003):
 
 | probes | r20 | l3 | l30 | g200 | g300 | peers ahead |
 |---|---|---|---|---|---|---|

@@ -43,7 +43,7 @@ ALL_GAPS = (-1, -1, -1)  # the weights' key for a method's error over all gaps
 # clearly right for the gap (a rigid body, a spline), where more are, errors average out,
 # and where most are, the methods far behind the best only add their bias.
 RIGIDITY_FLOOR_CM = 0.05  # a rigid body is never trusted beyond half a millimetre
-BLEND_WITHIN = (2.0, 3.0, 2.0)
+BLEND_WITHIN = (2.0, float("inf"), 2.0)
 # A long gap's rigid σ is RIGIDITY_SCALE x the take's rigidity measure of its marker and donors
 # (the measure sees the frames around the gap, not the gap); chosen with BLEND_WITHIN.
 RIGIDITY_SCALE = 1.0
