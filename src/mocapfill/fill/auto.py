@@ -47,10 +47,17 @@ BLEND_WITHIN = (2.0, float("inf"), 2.0)
 # A long gap's rigid σ is RIGIDITY_SCALE x the take's rigidity measure of its marker and donors
 # (the measure sees the frames around the gap, not the gap); chosen with BLEND_WITHIN.
 RIGIDITY_SCALE = 1.0
-# Share of the take's gaps each probe copies (AutoFill.probe_masks); benchmarks/take_probes.py.
+# Share of the take's gaps each probe copies (AutoFill.probe_copies); benchmarks/take_probes.py.
 PROBE_SHARE = 1.0
 # A gap this long (frames) with no room for a copy on its own marker is copied onto another.
 OTHER_MARKER_FROM = 41
+
+
+def _mask_of(shape: tuple[int, int], copies) -> np.ndarray:
+    mask = np.zeros(shape, dtype=bool)
+    for p, a, b, *_ in copies:
+        mask[a:b, p] = True
+    return mask
 
 
 def length_bin(length: int) -> int:
@@ -181,7 +188,12 @@ class AutoFill(FillMethod):
         return method.fit([motion]).transform(motion).motion.in_units("mm").positions
 
     def probe_masks(self, motion: Motion) -> list[np.ndarray]:
-        """Copies of the take's own gaps, each on its own marker, shifted in time to samples
+        """The samples each probe cuts (``probe_copies``), as (frames, points) masks."""
+        return [_mask_of(motion.missing.shape, copies) for copies in self.probe_copies(motion)]
+
+    def probe_copies(self, motion: Motion) -> list[list[tuple[int, int, int, int, int, int]]]:
+        """Per probe, (point, start, stop) of each copy and (point, start, stop) of its source
+        gap: copies of the take's own gaps, each on its own marker, shifted in time to samples
         that are observed; where a long gap has no room on its marker, on another marker.
 
         One shift per probe for every gap keeps the pattern's structure: an occlusion of 30
@@ -195,16 +207,6 @@ class AutoFill(FillMethod):
         a method that fails on this take from keeping its validation σ. Copying a random share
         (``probe_share``) of the gaps instead of all was no better (benchmarks/take_probes.py).
         """
-        masks = []
-        for copies in self.probe_copies(motion):
-            mask = np.zeros(motion.missing.shape, dtype=bool)
-            for p, a, b, *_ in copies:
-                mask[a:b, p] = True
-            masks.append(mask)
-        return masks
-
-    def probe_copies(self, motion: Motion) -> list[list[tuple[int, int, int, int, int, int]]]:
-        """Per probe, (point, start, stop) of each copy and (point, start, stop) of its source gap."""
         rng = np.random.default_rng(self.seed)
         missing = motion.missing
         n_frames = motion.n_frames
@@ -261,9 +263,7 @@ class AutoFill(FillMethod):
         for copies in self.probe_copies(motion):
             if not copies:
                 continue
-            probe = np.zeros(motion.missing.shape, dtype=bool)
-            for p, a, b, *_ in copies:
-                probe[a:b, p] = True
+            probe = _mask_of(motion.missing.shape, copies)
             corrupted = motion.with_positions(np.where(probe[..., None], np.nan, motion.positions))
             cut = corrupted.missing[:, cols]
             kinds = [self._copy_kind(real, cut, (column[p], a, b), (column[p0], a0, b0)) for p, a, b, p0, a0, b0 in copies]
