@@ -21,10 +21,16 @@ are filled without it (for a few markers missing it is rarely within reach of th
 
 Measured (4 seeds; the shipped network and weights, PCA aligned from 41 frames, rigid donors
 weighted by steadiness, the take's probes as shipped: copies on the gaps' own markers, long
-gaps without room there on another marker, counted for their source gap's kind): best
-(2, inf, 2) with rigid scale 1.0, mean relative error 1.003; mean RMSE r3 0.194, r20 0.504,
-r30 0.711, l3 1.160, l30 8.040 cm; (2, 3, 2): 1.003 (r20 0.505, r30 0.709); rigid scale 1.25
-and 0.75: 1.003 / 1.004; (2, inf, 1.5): 1.004 (l30 8.004). Before the fallback to another
+gaps without room there on another marker counted half, for their source gap's kind; a long
+gap's rigidity measure pooled with its kind's σ by the frames it saw): best (2, inf, 2) with
+rigid scale 0.75, mean relative error 1.004; mean RMSE r3 0.194, r20 0.502, r30 0.713, l3
+1.125, l30 8.043 cm; (2, 3, 2) 1.004 (r30 0.711); scale 0.5: 1.004 (l3 1.121, l30 8.061), 1.0:
+1.007 (l3 1.144, l30 8.041); (2, inf, 1.5): 1.005 (l30 8.006). Shipped: (2, inf, 2) with scale
+1.0, since benchmarks/take_probes.py's validation takes and cases prefer it (300-frame gaps
+0.862 against 0.920 cm, l30 3.70 against 3.75, l3 0.792 against 0.793) by more than these
+prefer 0.75. Before pooling the rigidity
+(the measure alone was the rigid σ) the best was (2, inf, 2) with scale 1.0, 1.003: r3 0.194,
+r20 0.504, r30 0.711, l3 1.160, l30 8.040 cm. Before the fallback to another
 marker (own markers only) the best was (2, 3, 2): r3 0.192, r20 0.507, r30 0.723, l3 1.148,
 l30 7.636. With the earlier probes (the pattern moved to other markers) it was (2, inf, 1.5):
 r3 0.192, r20 0.552, r30 0.823, l3 1.164, l30 9.285 (benchmarks/take_probes.py compares the
@@ -60,7 +66,7 @@ CROPS = [("c3d/cmu41/85_12.c3d", start) for start in (0, 1300, 2600)] + \
     [("c3d/cmu41/135_02.c3d", start) for start in (0, 1300, 2600, 3900)]
 CROP_FRAMES = 810
 FACTORS = (1.0, 1.5, 2.0, 3.0, float("inf"))
-SCALES = (0.75, 1.0, 1.25, 1.5, 2.0)
+SCALES = (0.5, 0.75, 1.0, 1.25, 1.5, 2.0)
 CASES = ("r3", "r20", "r30", "l3", "l30")
 LONG_CASES = ("l3", "l30")
 

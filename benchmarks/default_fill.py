@@ -2,8 +2,13 @@
 
     .venv/bin/python benchmarks/default_fill.py          # writes docs/default-fill.md and .csv
 
-Cases r20, l3, l30 (evaluation.cases), 3 seeds. Takes: 85_02, which no model, weight or
-setting saw; the network's validation takes (02_01, HDM_dg: the network early-stopped on
+Cases r20, l3, l30 (evaluation.cases) and rec: the gaps of a real recording with occlusions
+(c3d/real-gaps/numediart_03_rolling, 68 markers at 175 Hz, 23 % missing; a random window as
+long as the take and a random recorded marker for each of the take's markers,
+``evaluation.corruption.recorded_gaps``; a marker the window misses throughout is left whole);
+3 seeds. Takes: 85_02, which no model, weight or
+setting saw; the MOTEK ballet clip (trc/other, another lab, 41 CMU markers at 30 fps, 100
+frames), which none saw either and which the network cannot fill (trained at 120 Hz); the network's validation takes (02_01, HDM_dg: the network early-stopped on
 them and the blend weights were measured on them); rendered motions held out of the
 network's training (the blend weights were measured on them).
 """
@@ -21,6 +26,7 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from mocapfill import read_motion  # noqa: E402
 from mocapfill.evaluation.cases import case_mask  # noqa: E402
+from mocapfill.evaluation.corruption import recorded_gaps  # noqa: E402
 from mocapfill.evaluation.runner import fill_and_score  # noqa: E402
 from mocapfill.fill import get_method  # noqa: E402
 from mocapfill.fill.auto import AutoFill, shipped_model_path  # noqa: E402
@@ -29,11 +35,24 @@ from mocapfill.nn.modelfile import load_model  # noqa: E402
 from mocapfill.synth.corpus import render_corpus  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
-CASES = ("r20", "l3", "l30")
+CASES = ("r20", "l3", "l30", "rec")
+RECORDED = "c3d/real-gaps/numediart_03_rolling.c3d"
 METHODS = ("auto", "lstm", "lstm online", "spline", "rigid", "kalman", "pca", "pattern", "linear")
 TARGETS = {"r20": 0.85, "l3": 1.6, "l30": 15.0}
 BEST_PUBLISHED = {"r20": "0.88 (Tits 2018, observed-marker centre); spline 1.07", "l3": "1.64 (rigid body)",
                   "l30": "31 (Burke)"}
+
+
+def mask_for(truth, case: str, seed: int) -> np.ndarray:
+    if case != "rec":
+        return case_mask(truth, case, seed)
+    recording = read_motion(DATA / RECORDED)
+    points = np.flatnonzero(truth.fillable)
+    mask = recorded_gaps(recording.missing[:, recording.fillable], recording.rate, truth.n_frames, truth.n_points,
+                         truth.rate, np.random.default_rng(seed), points)
+    mask &= ~truth.missing
+    mask[:, (mask | truth.missing).all(axis=0)] = False  # a marker missing throughout: nothing to fill it from
+    return mask
 
 
 def main() -> int:
@@ -41,6 +60,7 @@ def main() -> int:
     takes = [("85_02 (unseen)", read_motion(DATA / "c3d/cmu41/85_02.c3d")),
              ("02_01 (validation)", read_motion(DATA / "c3d/cmu41/02_01.c3d")),
              ("HDM_dg (validation)", read_motion(DATA / "c3d/hdm05/HDM_dg_06-03_03_120.c3d"))]
+    takes.insert(1, ("MOTEK ballet, 30 fps (unseen)", read_motion(DATA / "trc/other/MOTEK_ballet_reduced.trc")))
     takes += [(f"rendered {n.split(':')[1]}", m.frames(0, 1200)) for n, m in render_corpus(DATA)
               if n in ("daz:13_11", "daz:14_04", "daz:14_37")]
 
@@ -57,20 +77,23 @@ def main() -> int:
         for case in CASES:
             outputs = {}  # (method, seed) -> filled positions (mm)
             for name in METHODS:
+                if name.startswith("lstm") and abs(truth.rate - model.rate) > 1e-6:
+                    rows.append((take_name, case, name, float("nan"), float("nan"), 0.0))
+                    continue
                 scores = []
                 for seed in range(3):
-                    score, outputs[(name, seed)] = fill_and_score(make(name), truth, case_mask(truth, case, seed))
+                    score, outputs[(name, seed)] = fill_and_score(make(name), truth, mask_for(truth, case, seed))
                     scores.append(score)
                 rows.append((take_name, case, name, float(np.mean([s.rmse_cm for s in scores])),
                              float(np.std([s.rmse_cm for s in scores])), float(np.mean([s.filled for s in scores]))))
                 print(f"{take_name:22s} {case:4s} {name:12s} {rows[-1][3]:7.2f} cm  filled {rows[-1][5]:.3f}",
                       flush=True)
             for name in METHODS[1:]:
-                if next(r for r in rows if r[:3] == (take_name, case, name))[5] >= 0.995:
+                if not 0 < next(r for r in rows if r[:3] == (take_name, case, name))[5] < 0.995:
                     continue
                 own, auto = [], []
                 for seed in range(3):
-                    mask = case_mask(truth, case, seed)
+                    mask = mask_for(truth, case, seed)
                     done = mask & np.isfinite(outputs[(name, seed)]).all(axis=2)
                     if done.any():
                         own.append(np.sqrt(np.mean((outputs[(name, seed)][done] - mm[done]) ** 2)) / 10)
@@ -84,20 +107,24 @@ def main() -> int:
     lines = ["# The default fill against the others", "",
              "Generated by `.venv/bin/python benchmarks/default_fill.py`. Cases of the classical-fill issue "
              "(`evaluation.cases`): r20 random N(10, 5)-frame gaps over 20 % of the samples; l3, l30 one mid-take "
-             "gap of 5 s (the take's length less 1 s if shorter) on 3 or 30 markers. RMSE per coordinate (cm) over "
-             "the removed samples, mean ± s.d. of 3 seeds; the share filled where below 100 %.", ""]
+             "gap of 5 s (the take's length less 1 s if shorter) on 3 or 30 markers; rec the gaps of a recording with real occlusions "
+             "(numediart_03_rolling, 23 % missing: a window as long as the take, a random recorded marker per marker, "
+             "`evaluation.corruption.recorded_gaps`; one missing throughout left whole). RMSE per coordinate (cm) over "
+             "the removed samples, mean ± s.d. of 3 seeds; the share filled where below 100 %; – where the "
+             "method cannot fill the take (the network at another frame rate).", ""]
     for take_name, _ in takes:
         lines += [f"## {take_name}", "", "| case | " + " | ".join(METHODS) + " |", "|---|" + "---|" * len(METHODS)]
         for case in CASES:
             cells = []
             for name in METHODS:
                 r = next(r for r in rows if r[0] == take_name and r[1] == case and r[2] == name)
-                cells.append(f"{r[3]:.2f} ± {r[4]:.2f}" + (f" ({100 * r[5]:.0f} %)" if r[5] < 0.995 else ""))
+                cells.append("–" if not np.isfinite(r[3]) else
+                             f"{r[3]:.2f} ± {r[4]:.2f}" + (f" ({100 * r[5]:.0f} %)" if r[5] < 0.995 else ""))
             lines.append(f"| {case} | " + " | ".join(cells) + " |")
         if take_name.startswith("85_02"):
             lines += ["", "Targets on 85_02 (issue 7) and the best published figures (classical-fill issue):", "",
                       "| case | target | best published | default fill |", "|---|---|---|---|"]
-            for case in CASES:
+            for case in TARGETS:
                 r = next(r for r in rows if r[0] == take_name and r[1] == case and r[2] == "auto")
                 ok = "met" if r[3] <= TARGETS[case] else "not met"
                 lines.append(f"| {case} | ≤ {TARGETS[case]:g} | {BEST_PUBLISHED[case]} | {r[3]:.2f} ({ok}) |")

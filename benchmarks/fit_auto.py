@@ -110,7 +110,7 @@ def main() -> int:
                             e = est[a:b, p] - take.positions[a:b, p]
                             if not np.isfinite(e).all():
                                 continue
-                            for key in (gap_kind(corrupted.missing, p, a, b), ALL_GAPS):
+                            for key in (gap_kind(corrupted.missing, p, a, b, corrupted.rate), ALL_GAPS):
                                 acc = sums.setdefault(m, {}).setdefault(key, [0.0, 0])
                                 acc[0] += float((e**2).sum())
                                 acc[1] += e.size

@@ -12,10 +12,18 @@ them, and moves each method's validation σ towards its error there (``fill.auto
 - own markers, copy's kind: copies on the gaps' own markers (one time shift per probe, whole,
   with an observed frame either side), counted for the copy's own kind in the probed take;
 - own markers: the same, counted for the kind of the gap each copies;
-- own markers, else another (ships): the same, and a gap of 41 frames or more without room on
+- own markers, else another: the same, and a gap of 41 frames or more without room on
   its own marker copied onto another marker (a random pairing per probe), at the shifted
   frames or its own, counted for its source gap's kind;
-- own markers, share 0.5: a random half of the gaps copied (``probe_share``).
+- own markers, share 0.5: a random half of the gaps copied (``probe_share``);
+- + rigidity pooled: as "else another", and a long gap's rigidity measure (``fill.rigid``)
+  counts as evidence, 3 coordinates per frame it saw, against the rigid σ of its kind of gap
+  (``AutoFill(rigidity_pooled=True)``) instead of replacing it;
+- + other marker x 0.5 (ships): and a copy on another marker counts half as much per
+  coordinate as one on its gap's own marker (``OTHER_MARKER_WEIGHT``);
+- + rigid scale 0.75: and the rigidity measure scaled by 0.75 (``RIGIDITY_SCALE``), which
+  choose_blend.py then preferred (1.004 against 1.007 for 1.0, l3 1.125 against 1.144 cm) and
+  this script did not (below: g300 0.920 against 0.862, l30 3.75 against 3.70); kept at 1.
 
 Validation takes only, never 85_02: 02_01, HDM_dg, an 8 s crop of HDM_bd, an 810-frame crop of
 85_12 (filled without the network, which trained on it) and three rendered motions held out of
@@ -27,17 +35,22 @@ Printed per variant: the mean RMSE per case (cm, over takes and seeds), and the 
 beat the default fill: (take, case, method) where the method's RMSE over the samples it
 filled, mean over seeds, is below the default fill's over the same samples.
 
-Measured (2 seeds; 7 takes, 5 peers: spline, rigid, kalman, pca, pattern; blend factors
-(2, 3, 2), which choose_blend.py chose with the own-marker probes; with the fallback to another
-marker it then chose (2, inf, 2), 1.003 against 1.003):
+Measured (2 seeds; 7 takes, 5 peers: spline, rigid, kalman, pca, pattern). The first five rows
+with blend factors (2, 3, 2), which choose_blend.py chose with the own-marker probes; with the
+fallback to another marker it then chose (2, inf, 2), 1.003 against 1.003. The last four rows
+with (2, inf, 2):
 
 | probes | r20 | l3 | l30 | g200 | g300 | peers ahead |
 |---|---|---|---|---|---|---|
 | other markers (before) | 0.422 | 1.059 | 4.537 | 1.911 | 0.930 | 27 of 166 |
 | own markers, copy's kind | 0.408 | 0.967 | 3.514 | 2.083 | 1.538 | 25 |
 | own markers | 0.396 | 0.967 | 3.514 | 1.870 | 1.538 | 23 |
-| own markers, else another (ships) | 0.404 | 0.847 | 3.870 | 1.839 | 0.900 | 17 |
+| own markers, else another | 0.404 | 0.847 | 3.870 | 1.839 | 0.900 | 17 |
 | own markers, share 0.5 | 0.386 | 0.967 | 3.514 | 1.882 | 1.538 | 23 |
+| own markers, else another, (2, inf, 2) | 0.399 | 0.847 | 3.870 | 1.839 | 0.900 | 17 |
+| + rigidity pooled | 0.399 | 0.824 | 3.713 | 1.823 | 0.859 | 17 |
+| + other marker x 0.5 (ships) | 0.398 | 0.792 | 3.702 | 1.826 | 0.862 | 17 |
+| + rigid scale 0.75 | 0.398 | 0.793 | 3.746 | 1.831 | 0.920 | 19 |
 
 (r3, an earlier run with factors (2, inf, 2): before 0.152, own markers 0.147.)
 
@@ -52,9 +65,15 @@ Copies only on the gaps' own markers leave a long gap in a short take with no co
 stay the validation takes': g300 1.54 against 0.93; on 85_02 the gap-duration protocol of
 scripts/results showed it first (300-frame gaps 7.96 cm against 2.85: the Kalman fill's
 validation σ for those gaps is 1.7 cm, its errors there 7-60 cm); the fallback to another
-marker is what validation (g300 here) then chose. The peers still ahead are mostly long gaps
-in these short takes (l30: Kalman; g200/g300: PCA, or rigid on the part it fills) and a few
-short-gap cases within 0.01-0.2 cm.
+marker is what validation (g300 here) then chose. Pooling the rigidity measure: in a short take
+it sees only the frames either side of a long gap, little of the motion, and rated the donors
+of HDM_dg's 30-marker occlusion (202 frames) at 1-5 mm where the rigid fill erred by 3 cm; over
+120 frames it now counts as 360 coordinates against the kind's 300, in an 810-frame take as
+about 2000. Weighing copies on other markers by half: they ask whether a method fills another
+marker (often one as hard as a hand) with the gap's frames missing, and one such copy of 82
+frames had moved Kalman's σ on HDM_dg from 1.5 to 13 cm (its real error there 1.5). The peers
+still ahead are mostly long gaps in these short takes (l30: Kalman; g200/g300: PCA, or rigid on
+the part it fills) and a few short-gap cases within 0.01-0.2 cm.
 
 Tried and dropped (each measured with a variant of this script, not kept; before copies
 counted for their source gap's kind): copying a long gap without room onto the neighbouring
@@ -67,7 +86,14 @@ kinds probed (r20 0.397 against 0.399, the rest unchanged); 4 probes instead of 
 against 0.399, the rest unchanged, for 5 fills of the take by every method instead of 3); a
 prior of 100 or 1000 samples instead of 300 (r20 0.398 / 0.406). On choose_blend.py's short-gap
 takes and seeds (what ``--blend-set`` runs; measured then, with factors (2, inf, 2)) copying half
-the gaps lost on sparse gaps: r3 0.205 against 0.194 with all.
+the gaps lost on sparse gaps: r3 0.205 against 0.194 with all. Also dropped (variants
+of this script, cases l3 l30 g200 g300, 131 paired comparisons): at most 1 or 3 copies on other
+markers at any frame instead of all (l3 0.813 / 0.910, l30 4.13 / 3.99, g300 0.965 / 0.938; 15 /
+18 peers ahead against 12; with the rigidity pooled, 1 at once: l3 0.847, l30 3.98, g300 0.824,
+15); the copies of each gap updating that gap's own σ too (prior 300 to 10000 coordinates:
+r20 0.396-0.399, g300 1.176 to 0.858 against 0.900; with the rigidity pooled, 10000: g300 0.919
+against 0.859); copies on other markers weighted 0.25 or 0.1 instead of 0.5 (l3 0.785 / 0.786,
+l30 3.68 / 3.61, g300 0.875 / 0.901; 13 / 14 peers ahead against 12).
 """
 
 from __future__ import annotations
@@ -116,8 +142,8 @@ class OtherMarkerProbes(AutoFill):
         return out
 
     @staticmethod
-    def _copy_kind(real, corrupted, copy, source):
-        return gap_kind(corrupted, *copy)
+    def _copy_kind(real, corrupted, copy, source, rate):
+        return gap_kind(corrupted, *copy, rate=rate)
 
 
 class CopyKind(AutoFill):
@@ -125,16 +151,20 @@ class CopyKind(AutoFill):
     the probed take instead of their source gap's."""
 
     @staticmethod
-    def _copy_kind(real, corrupted, copy, source):
-        return gap_kind(corrupted, *copy)
+    def _copy_kind(real, corrupted, copy, source, rate):
+        return gap_kind(corrupted, *copy, rate=rate)
 
 
+BEFORE = dict(rigidity_pooled=False, other_marker_weight=1.0, rigidity_scale=1.0)  # the rows before pooling the rigidity
 VARIANTS = {
-    "other markers (before)": lambda **kw: OtherMarkerProbes(**kw),
-    "own markers, copy's kind": lambda **kw: CopyKind(other_marker_from=None, **kw),
-    "own markers": lambda **kw: AutoFill(other_marker_from=None, **kw),
-    "own markers, else another (ships)": lambda **kw: AutoFill(**kw),
-    "own markers, share 0.5": lambda **kw: AutoFill(probe_share=0.5, other_marker_from=None, **kw),
+    "other markers (before)": lambda **kw: OtherMarkerProbes(**BEFORE, **kw),
+    "own markers, copy's kind": lambda **kw: CopyKind(other_marker_from=None, **BEFORE, **kw),
+    "own markers": lambda **kw: AutoFill(other_marker_from=None, **BEFORE, **kw),
+    "own markers, else another": lambda **kw: AutoFill(**BEFORE, **kw),
+    "own markers, share 0.5": lambda **kw: AutoFill(probe_share=0.5, other_marker_from=None, **BEFORE, **kw),
+    "+ rigidity pooled": lambda **kw: AutoFill(other_marker_weight=1.0, rigidity_scale=1.0, **kw),
+    "+ other marker x 0.5 (ships)": lambda **kw: AutoFill(**kw),
+    "+ rigid scale 0.75": lambda **kw: AutoFill(rigidity_scale=0.75, **kw),
 }
 
 
@@ -166,7 +196,11 @@ def main() -> int:
     ap.add_argument("--cases", nargs="+", default=list(CASES), help="r3, r10-r30, l3, l30, gN (N-frame gaps)")
     ap.add_argument("--blend-set", action="store_true",
                     help="choose_blend.py's short-gap takes, cases r3, r20, r30 and seeds 10-13 instead")
+    ap.add_argument("--variants", nargs="+", help="run only these (names as printed)")
     args = ap.parse_args()
+    if args.variants:
+        for name in [v for v in VARIANTS if v not in args.variants]:
+            del VARIANTS[name]
     cases, seeds, take_list = tuple(args.cases), range(args.seeds), takes
     if args.blend_set:
         cases, seeds, take_list = ("r3", "r20", "r30"), range(10, 14), blend_set_takes

@@ -12,6 +12,7 @@ from mocapfill.evaluation.corruption import apply_mask
 from mocapfill.fill import get_method
 from mocapfill.fill.auto import (
     ALL_GAPS,
+    RIGIDITY_SCALE,
     AutoFill,
     Weights,
     gap_kind,
@@ -35,6 +36,9 @@ def test_gap_kinds():
     missing[10:20, 1:5] = True  # 4 of the 9 others
     missing[30:80, 0] = True
     assert gap_kind(missing, 0, 10, 20) == (1, 2, 0)  # crowded; the marker is seen in 40 % of the take
+    # the weights' length bins are of 120 Hz frames: 10 frames at 30 Hz last as long as 40 at 120
+    assert gap_kind(missing, 0, 10, 20, rate=30.0)[0] == length_bin(40) == 2
+    assert gap_kind(missing, 0, 10, 20, rate=240.0)[0] == length_bin(5) == 0
 
 
 def test_blend_weights_by_inverse_variance(walk):
@@ -105,6 +109,33 @@ def test_a_copys_errors_count_for_the_kind_of_the_gap_it_copies(walk):
     auto.transform(gappy)
     assert any(copies for copies in auto.probe_copies(gappy))
     assert auto._sigma["pca"][kind] < 45.0 and auto._sigma["spline"][kind] < 45.0  # (unmoved: 50)
+
+
+def test_a_long_gaps_rigidity_counts_by_the_frames_it_saw(walk):
+    """The rigidity measure of a head marker says a few millimetres; seen over the
+    243 frames of the walk around the gap it is 729 coordinates of evidence against the 300
+    of the rigid σ of that kind of gap, so the blend gives the rigid fill the pooled σ, not
+    the measure's alone (which on a short take sees little of the motion)."""
+    p = [n.split(":")[-1] for n in walk.labels].index("LFHD")
+    mask = np.zeros(walk.missing.shape, dtype=bool)
+    mask[100:200, p] = True
+    gappy = walk.with_positions(apply_mask(walk.positions, mask))
+    kind = gap_kind(gappy.missing, p, 100, 200)
+    sigma = {"rigid": {kind: 10.0}, "pca": {kind: 1.0}}
+    rigid = get_method("rigid")
+    rigid_pos = rigid.fit_transform(gappy).motion.positions[100:200, p]
+    pca_pos = get_method("pca").fit_transform(gappy).motion.positions[100:200, p]
+    measure, frames = rigid.rigidity_[(p, 100)] / 10.0, rigid.rigidity_frames_[(p, 100)]
+    assert frames == walk.n_frames - 100 and measure < 0.5
+    w_rigid = 1.0 / ((3 * frames * max(RIGIDITY_SCALE * measure, 0.05) ** 2 + 300 * 10.0**2) / (3 * frames + 300))
+    expected = (w_rigid * rigid_pos + pca_pos) / (w_rigid + 1.0)
+    pooled = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=float("inf"))
+    np.testing.assert_allclose(pooled.transform(gappy).motion.positions[100:200, p], expected, rtol=1e-9)
+    alone = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=float("inf"),
+                     rigidity_pooled=False)
+    w_alone = 1.0 / max(RIGIDITY_SCALE * measure, 0.05) ** 2
+    np.testing.assert_allclose(alone.transform(gappy).motion.positions[100:200, p],
+                               (w_alone * rigid_pos + pca_pos) / (w_alone + 1.0), rtol=1e-9)
 
 
 def test_take_probes_move_the_weights_toward_what_works_on_the_take(walk):

@@ -136,3 +136,24 @@ def test_generalization_trains_three_models(data, tmp_path, capsys):
         assert variant in md and (tmp_path / "models" / f"lstm-{variant.replace(' ', '-')}.pt").exists()
     assert "without the subject: HDM_bd_01-02_01_120" in md and "without the motion: 85_12" in md
     assert "shortened schedule" in md and "7.9 ± 0.14" in md
+
+
+def test_recorded_gaps_lay_a_real_takes_occlusions_onto_a_complete_take(data):
+    from mocapfill.evaluation.corruption import recorded_gaps
+
+    rng = np.random.default_rng(0)
+    pattern = rng.random((240, 6)) < 0.3
+    same = recorded_gaps(pattern, 120.0, 240, 6, 120.0, np.random.default_rng(1))
+    assert sorted(map(bytes, same.T)) == sorted(map(bytes, pattern.T))  # the whole recording, markers permuted
+    half = recorded_gaps(pattern, 120.0, 120, 8, 60.0, np.random.default_rng(1), points=np.arange(2, 8))
+    assert half.shape == (120, 8) and not half[:, :2].any()
+    assert sorted(map(bytes, half[:, 2:].T)) == sorted(map(bytes, pattern[::2].T))  # sampled at the take's frames
+    np.testing.assert_array_equal(recorded_gaps(pattern, 120.0, 100, 6, 120.0, np.random.default_rng(3)),
+                                  recorded_gaps(pattern, 120.0, 100, 6, 120.0, np.random.default_rng(3)))
+    with pytest.raises(ValueError, match="shorter than the take"):
+        recorded_gaps(pattern, 120.0, 300, 6, 120.0, rng)
+    with pytest.raises(ValueError, match="markers"):
+        recorded_gaps(pattern, 120.0, 100, 7, 120.0, rng)
+    real = read_motion(data / "c3d/real-gaps/numediart_03_rolling.c3d")
+    mask = recorded_gaps(real.missing, real.rate, 810, 41, 120.0, np.random.default_rng(0))
+    assert 0.1 < mask.mean() < 0.4 and max(b - a for p in range(41) for a, b in runs(mask[:, p])) > 120

@@ -63,3 +63,29 @@ def apply_mask(positions: np.ndarray, mask: np.ndarray) -> np.ndarray:
     out = np.array(positions, dtype=np.float64, copy=True)
     out[mask] = np.nan
     return out
+
+
+
+def recorded_gaps(pattern: np.ndarray, pattern_rate: float, n_frames: int, n_points: int, rate: float,
+                  rng: np.random.Generator, points: np.ndarray | None = None) -> np.ndarray:
+    """A real take's missing samples (``pattern``, (frames, markers) at ``pattern_rate`` Hz)
+    laid onto ``points`` (default: all) of a complete take of ``n_frames`` at ``rate`` Hz: a
+    random window of the recording as long in seconds as the take, sampled at the take's
+    frame times, and a random recorded marker (without repeats) for each point. Real
+    occlusions come in bursts, several markers at once and for seconds, which random
+    N(10, 5)-frame gaps do not have.
+    """
+    pattern = np.asarray(pattern, bool)
+    points = np.arange(n_points) if points is None else np.asarray(points, int)
+    if pattern.shape[1] < points.size:
+        raise ValueError(f"the recording has {pattern.shape[1]} markers, the take needs {points.size}")
+    slack = pattern.shape[0] / pattern_rate - n_frames / rate  # seconds the window may start at
+    if slack < 0:
+        raise ValueError(f"the recording ({pattern.shape[0] / pattern_rate:.1f} s) is shorter than the take")
+    t0 = float(rng.uniform(0.0, slack))
+    frames = np.minimum((t0 * pattern_rate + np.arange(n_frames) * pattern_rate / rate).astype(int),
+                        pattern.shape[0] - 1)
+    columns = rng.choice(pattern.shape[1], size=points.size, replace=False)
+    mask = np.zeros((n_frames, n_points), bool)
+    mask[:, points] = pattern[np.ix_(frames, columns)]
+    return mask

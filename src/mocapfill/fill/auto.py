@@ -5,18 +5,21 @@ Why a blend: no single method is best everywhere. Rigid-body fills are the most 
 where three donors are seen through the gap, splines on short gaps, PCA and the network on
 long gaps where many markers are gone; and where two good methods err independently their
 inverse-variance average beats both. The weights are 1/σ² with σ the RMSE each method had,
-on complete validation takes with simulated gaps, for gaps of that length bin and that
-share of markers missing during the gap (``benchmarks/fit_auto.py`` measures them into
+on complete validation takes with simulated gaps, for gaps of that length bin (of the gap's
+duration, in frames at the validation takes' 120 Hz) and that share of markers missing during
+the gap (``benchmarks/fit_auto.py`` measures them into
 ``data/models/auto-weights.json``; the test take 85_02 is not among the validation takes).
 A method is a candidate for a gap only if its validation error for that kind of gap is
 known; the pretrained network only where the take holds the model's markers at its rate.
 
 Validation takes are not the user's take, so each σ is also measured on the take: copies of
 its own gaps, shifted in time onto observed samples of the same markers (a long gap without
-room there: of another marker), are cut into it
+room there: of another marker, counted half), are cut into it
 (``probes`` times), every method fills those probe gaps, and the take's own squared errors
 update the validation σ² (which counts as ``prior_samples`` coordinates of evidence). A
-method that suits this take's motion thus gains weight on it.
+method that suits this take's motion thus gains weight on it. A long gap's rigid σ also
+draws on how rigid its marker and donors are in the take, by as many frames as that
+measure saw.
 """
 
 from __future__ import annotations
@@ -32,7 +35,10 @@ from ..gaps import runs
 from ..motion import Motion
 from .base import FillMethod, FillResult
 
-LENGTH_BINS = (1, 6, 16, 41, 101, 301, 10**9)  # frames: [1,6), [6,16), ... (at 120 Hz: to 50 ms, 125 ms, ...)
+LENGTH_BINS = (1, 6, 16, 41, 101, 301, 10**9)  # frames at 120 Hz: [1,6), [6,16), ... (to 50 ms, 125 ms, ...)
+# The rate the weights were measured at: a gap's length bin is of its duration in frames at
+# this rate, so that a 10-frame gap at 30 Hz counts as the 1/3 s it is (benchmarks/rate_kinds.py).
+WEIGHTS_RATE = 120.0
 CROWD_BINS = (0.0, 0.1, 0.3, 1.01)  # share of the other markers missing during the gap
 SEEN_BINS = (0.0, 0.6, 0.9, 1.01)  # share of the take's frames in which the gap's marker is observed
 CLASSICAL = ("spline", "pca", "kalman", "rigid", "pattern")
@@ -44,13 +50,17 @@ ALL_GAPS = (-1, -1, -1)  # the weights' key for a method's error over all gaps
 # and where most are, the methods far behind the best only add their bias.
 RIGIDITY_FLOOR_CM = 0.05  # a rigid body is never trusted beyond half a millimetre
 BLEND_WITHIN = (2.0, float("inf"), 2.0)
-# A long gap's rigid σ is RIGIDITY_SCALE x the take's rigidity measure of its marker and donors
-# (the measure sees the frames around the gap, not the gap); chosen with BLEND_WITHIN.
+# The take's rigidity measure of a long gap's marker and donors, scaled by RIGIDITY_SCALE, is
+# pooled with the rigid σ of the gap's kind (AutoFill.rigidity_pooled; the measure sees the
+# frames around the gap, not the gap); chosen with BLEND_WITHIN.
 RIGIDITY_SCALE = 1.0
 # Share of the take's gaps each probe copies (AutoFill.probe_copies); benchmarks/take_probes.py.
 PROBE_SHARE = 1.0
 # A gap this long (frames) with no room for a copy on its own marker is copied onto another.
 OTHER_MARKER_FROM = 41
+# Such a copy asks a less similar question than one on the gap's own marker: its squared
+# errors count this much per coordinate (benchmarks/take_probes.py, validation).
+OTHER_MARKER_WEIGHT = 0.5
 
 
 def _mask_of(shape: tuple[int, int], copies) -> np.ndarray:
@@ -68,14 +78,14 @@ def crowd_bin(share: float) -> int:
     return int(np.searchsorted(CROWD_BINS, share, side="right") - 1)
 
 
-def gap_kind(missing: np.ndarray, p: int, a: int, b: int) -> tuple[int, int, int]:
+def gap_kind(missing: np.ndarray, p: int, a: int, b: int, rate: float = WEIGHTS_RATE) -> tuple[int, int, int]:
     """(length bin, crowd bin, seen bin) of the gap [a, b) of point p in a (frames, points)
-    mask. The last says how much of the take a per-take model (PCA, Kalman, pattern) has to
+    mask of a take at ``rate`` Hz. The last says how much of the take a per-take model (PCA, Kalman, pattern) has to
     learn this marker from: a 5 s gap in a 7 s take is another problem than in a 40 s one."""
     others = np.delete(missing[a:b], p, axis=1)
     share = float(others.mean()) if others.size else 1.0
     seen = 1.0 - float(missing[:, p].mean())
-    return (length_bin(b - a), crowd_bin(share),
+    return (length_bin(max(1, int(round((b - a) * WEIGHTS_RATE / rate)))), crowd_bin(share),
             int(np.searchsorted(SEEN_BINS, seen, side="right") - 1))
 
 
@@ -121,12 +131,17 @@ class AutoFill(FillMethod):
                  use_network: bool = True, probes: int = 2, prior_samples: float = 300.0, seed: int = 0,
                  blend_within: float | tuple[float, ...] = BLEND_WITHIN, rigidity: bool = True,
                  rigidity_scale: float = RIGIDITY_SCALE, probe_share: float = PROBE_SHARE,
-                 other_marker_from: int | None = OTHER_MARKER_FROM) -> None:
+                 other_marker_from: int | None = OTHER_MARKER_FROM, other_marker_weight: float = OTHER_MARKER_WEIGHT,
+                 rigidity_pooled: bool = True, kinds_in_time: bool = True) -> None:
         super().__init__(max_gap)
         # a long gap's rigid estimate is weighed by how rigid its marker and donors are in
         # this take (RigidFill.rigidity_), not by the σ of rigid fills of that kind of gap
         # elsewhere: whether a marker has a rigid body to ride on is a property of the
-        # marker, the same at any gap length (benchmarks/choose_blend.py, validation)
+        # marker, the same at any gap length (benchmarks/choose_blend.py, validation).
+        # Pooled (rigidity_pooled): the measure counts as 3 coordinates of evidence per frame
+        # it saw against prior_samples of the kind's σ; in a short take it sees little of
+        # the motion and rated a 30-marker occlusion's donors at a few mm where the rigid fill
+        # erred by 3 cm (benchmarks/take_probes.py).
         self.rigidity = rigidity
         self.rigidity_scale = rigidity_scale
         self.blend_within = tuple(blend_within) if isinstance(blend_within, (tuple, list)) else \
@@ -134,6 +149,9 @@ class AutoFill(FillMethod):
         self.probes = probes
         self.probe_share = probe_share
         self.other_marker_from = other_marker_from
+        self.rigidity_pooled = rigidity_pooled
+        self.kinds_in_time = kinds_in_time  # False: length bins in the take's frames, whatever its rate
+        self.other_marker_weight = other_marker_weight
         self.prior_samples = prior_samples
         self.seed = seed
         self.weights = weights or shipped_weights()
@@ -178,6 +196,8 @@ class AutoFill(FillMethod):
             candidates["lstm"] = network
         self._estimates = {n: self._run(m, motion) for n, m in candidates.items()}
         self._rigidity = dict(getattr(candidates.get("rigid"), "rigidity_", {})) if self.rigidity else {}
+        self._rigidity_frames = dict(getattr(candidates.get("rigid"), "rigidity_frames_", {}))
+        self._kind_rate = motion.rate if self.kinds_in_time else WEIGHTS_RATE
         self._sigma = self._take_sigma(motion, candidates)
         self._fillable_columns = np.flatnonzero(motion.fillable)
         result = super().transform(motion)
@@ -245,13 +265,14 @@ class AutoFill(FillMethod):
         return out
 
     @staticmethod
-    def _copy_kind(real: np.ndarray, corrupted: np.ndarray, copy: tuple[int, int, int], source: tuple[int, int, int]):
+    def _copy_kind(real: np.ndarray, corrupted: np.ndarray, copy: tuple[int, int, int], source: tuple[int, int, int],
+                   rate: float = WEIGHTS_RATE):
         """The kind a copy's errors count for: its source gap's, in the take's own gaps. The
         copy's own kind in the probed take is another: its marker is missing for longer, so
         it is seen in less of the take (a 200-frame gap in 810 frames, seen 75 %, has copies
         seen 51 %), and other copies crowd it; counted there, the evidence misses the σ the
         real gap is blended with."""
-        return gap_kind(real, *source)
+        return gap_kind(real, *source, rate=rate)
 
     def _take_sigma(self, motion: Motion, candidates: dict[str, FillMethod]) -> dict[str, dict[tuple[int, ...], float]]:
         prior = self.weights.sigma
@@ -266,16 +287,18 @@ class AutoFill(FillMethod):
             probe = _mask_of(motion.missing.shape, copies)
             corrupted = motion.with_positions(np.where(probe[..., None], np.nan, motion.positions))
             cut = corrupted.missing[:, cols]
-            kinds = [self._copy_kind(real, cut, (column[p], a, b), (column[p0], a0, b0)) for p, a, b, p0, a0, b0 in copies]
+            kinds = [self._copy_kind(real, cut, (column[p], a, b), (column[p0], a0, b0), self._kind_rate)
+                     for p, a, b, p0, a0, b0 in copies]
             for name, method in candidates.items():
                 est = self._run(method, corrupted)
-                for (p, a, b, *_), kind in zip(copies, kinds):
+                for (p, a, b, p0, *_), kind in zip(copies, kinds):
                     e = (est[a:b, p] - truth[a:b, p]) / 10.0
                     if np.isfinite(e).all():
+                        w = 1.0 if p == p0 else self.other_marker_weight
                         for key in (kind, ALL_GAPS):
                             slot = acc.setdefault(name, {}).setdefault(key, [0.0, 0])
-                            slot[0] += float((e**2).sum())
-                            slot[1] += e.size
+                            slot[0] += w * float((e**2).sum())
+                            slot[1] += w * e.size
         k = self.prior_samples
         sigma: dict[str, dict[tuple[int, ...], float]] = {}
         for name in candidates:
@@ -293,13 +316,18 @@ class AutoFill(FillMethod):
         contribution: dict[str, float] = {}
         for p in np.flatnonzero(fill_mask.any(axis=0)):
             for a, b in runs(fill_mask[:, p]):
-                kind = gap_kind(missing, p, a, b)
+                kind = gap_kind(missing, p, a, b, self._kind_rate)
                 weights, gaps = {}, {}
                 for key in (kind, ALL_GAPS):  # a kind no validation gap had: each method's overall error
                     for name, est in self._estimates.items():
                         sigma = self._sigma.get(name, {}).get(key)
                         if name == "rigid" and (p, a) in self._rigidity and np.isfinite(self._rigidity[(p, a)]):
-                            sigma = max(self.rigidity_scale * self._rigidity[(p, a)] / 10.0, RIGIDITY_FLOOR_CM)
+                            measured = max(self.rigidity_scale * self._rigidity[(p, a)] / 10.0, RIGIDITY_FLOOR_CM)
+                            if self.rigidity_pooled and sigma is not None:
+                                n, k = 3 * self._rigidity_frames.get((p, a), 0), self.prior_samples
+                                sigma = float(np.sqrt((n * measured**2 + k * sigma**2) / (n + k)))
+                            else:
+                                sigma = measured
                         gap = est[a:b, fillable_cols[p]]
                         if sigma is not None and np.isfinite(gap).all():
                             weights[name], gaps[name] = 1.0 / max(sigma, 1e-3) ** 2, gap

@@ -40,13 +40,14 @@ class RigidFill(FillMethod):
         # the frames within 10 s of the gap): the default fill weighs the rigid estimate by it.
         self.check_from = check_from
         self.rigidity_: dict[tuple[int, int], float] = {}
+        self.rigidity_frames_: dict[tuple[int, int], int] = {}  # how many frames that measure saw
         if n_donors < 3:
             raise ValueError("a rigid body needs at least 3 donors")
         self.n_donors = n_donors
         self.max_distance_sd = max_distance_sd
 
     def _prepare(self, positions, rate):
-        self.rigidity_ = {}
+        self.rigidity_, self.rigidity_frames_ = {}, {}
         _, sd, count = pair_distance_stats(positions)
         return np.isfinite(positions).all(axis=2), sd, count, int(round(10 * rate))
 
@@ -60,6 +61,7 @@ class RigidFill(FillMethod):
             step = max(1, frames.size // 600)  # a few hundred frames tell the spread well enough
             donors, refs, weights = plan
             self.rigidity_[(int(p), int(a))] = rigidity_error(positions, p, donors, refs[0], frames[::step], weights)
+            self.rigidity_frames_[(int(p), int(a))] = int(context[0][frames][:, donors + [p]].all(axis=1).sum())
         return self._estimate(positions, p, a, b, *plan)
 
     def _plan(self, positions, context, p, a, b):
