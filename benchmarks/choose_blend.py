@@ -56,7 +56,7 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from mocapfill import read_motion  # noqa: E402
 from mocapfill.evaluation.cases import case_mask  # noqa: E402
-from mocapfill.evaluation.corruption import apply_mask, random_gaps  # noqa: E402
+from mocapfill.evaluation.corruption import apply_mask, random_gaps, recorded_gaps  # noqa: E402
 from mocapfill.fill.auto import BLEND_WITHIN, RIGIDITY_SCALE, AutoFill, Weights  # noqa: E402
 from mocapfill.nn.modelfile import load_model  # noqa: E402
 
@@ -82,10 +82,24 @@ class _Cached(AutoFill):
         return FillMethod.transform(self, motion)
 
 
+RECORDED = "c3d/real-gaps/numediart_03_rolling.c3d"  # 68 markers at 175 Hz, 23 % missing
+
+
 def mask_for(take, case: str, seed: int) -> np.ndarray:
+    """The evaluation cases (``evaluation.cases``), r3 (random N(10, 5)-frame gaps over 3 % of
+    the samples) and rec: the gaps of a recording with real occlusions, a window as long as
+    the take and a random recorded marker for each of its markers
+    (``evaluation.corruption.recorded_gaps``), a marker missing throughout left whole."""
+    elig = ~take.missing & take.fillable[None, :]
     if case == "r3":
-        elig = ~take.missing & take.fillable[None, :]
         return random_gaps(take.n_frames, take.n_points, 0.03, np.random.default_rng(seed), eligible=elig)
+    if case == "rec":
+        recording = read_motion(DATA / RECORDED)
+        mask = recorded_gaps(recording.missing[:, recording.fillable], recording.rate, take.n_frames,
+                             take.n_points, take.rate, np.random.default_rng(seed), np.flatnonzero(take.fillable))
+        mask &= elig
+        mask[:, (mask | take.missing).all(axis=0)] = False  # nothing to fill such a marker from
+        return mask
     return case_mask(take, case, seed)
 
 

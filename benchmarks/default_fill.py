@@ -24,9 +24,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
+from choose_blend import mask_for  # noqa: E402  (the evaluation cases and rec)
+
 from mocapfill import read_motion  # noqa: E402
-from mocapfill.evaluation.cases import case_mask  # noqa: E402
-from mocapfill.evaluation.corruption import recorded_gaps  # noqa: E402
 from mocapfill.evaluation.runner import fill_and_score  # noqa: E402
 from mocapfill.fill import get_method  # noqa: E402
 from mocapfill.fill.auto import AutoFill, shipped_model_path  # noqa: E402
@@ -36,23 +36,10 @@ from mocapfill.synth.corpus import render_corpus  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
 CASES = ("r20", "l3", "l30", "rec")
-RECORDED = "c3d/real-gaps/numediart_03_rolling.c3d"
 METHODS = ("auto", "lstm", "lstm online", "spline", "rigid", "kalman", "pca", "pattern", "linear")
 TARGETS = {"r20": 0.85, "l3": 1.6, "l30": 15.0}
 BEST_PUBLISHED = {"r20": "0.88 (Tits 2018, observed-marker centre); spline 1.07", "l3": "1.64 (rigid body)",
                   "l30": "31 (Burke)"}
-
-
-def mask_for(truth, case: str, seed: int) -> np.ndarray:
-    if case != "rec":
-        return case_mask(truth, case, seed)
-    recording = read_motion(DATA / RECORDED)
-    points = np.flatnonzero(truth.fillable)
-    mask = recorded_gaps(recording.missing[:, recording.fillable], recording.rate, truth.n_frames, truth.n_points,
-                         truth.rate, np.random.default_rng(seed), points)
-    mask &= ~truth.missing
-    mask[:, (mask | truth.missing).all(axis=0)] = False  # a marker missing throughout: nothing to fill it from
-    return mask
 
 
 def main() -> int:

@@ -19,17 +19,21 @@ them, and moves each method's validation σ towards its error there (``fill.auto
 - + rigidity pooled: as "else another", and a long gap's rigidity measure (``fill.rigid``)
   counts as evidence, 3 coordinates per frame it saw, against the rigid σ of its kind of gap
   (``AutoFill(rigidity_pooled=True)``) instead of replacing it;
-- + other marker x 0.5 (ships): and a copy on another marker counts half as much per
-  coordinate as one on its gap's own marker (``OTHER_MARKER_WEIGHT``);
+- + other marker x 0.5: and a copy on another marker counts half as much per coordinate as
+  one on its gap's own marker (``OTHER_MARKER_WEIGHT``);
 - + rigid scale 0.75: and the rigidity measure scaled by 0.75 (``RIGIDITY_SCALE``), which
   choose_blend.py then preferred (1.004 against 1.007 for 1.0, l3 1.125 against 1.144 cm) and
-  this script did not (below: g300 0.920 against 0.862, l30 3.75 against 3.70); kept at 1.
+  this script did not (below: g300 0.920 against 0.862, l30 3.75 against 3.70); kept at 1;
+- + ends probed at the other end (ships): as "+ other marker x 0.5", and a gap at one end of
+  the take copied to the other end (``AutoFill(edge_probes=True)``), its evidence kept apart
+  from that of gaps inside the take.
 
 Validation takes only, never 85_02: 02_01, HDM_dg, an 8 s crop of HDM_bd, an 810-frame crop of
 85_12 (filled without the network, which trained on it) and three rendered motions held out of
 the network's training. Cases r20, l3, l30 (evaluation.cases), g200 and g300 (5 markers with
 one gap of 200 or 300 frames each, as the gap-duration protocol, evaluation.protocols; takes
-too short skipped); ``--cases r3`` adds N(10, 5)-frame gaps over 3 % of the samples. Seeds 0, 1.
+too short skipped); ``--cases r3`` adds N(10, 5)-frame gaps over 3 % of the samples, ``rec`` the
+gaps of a recording with real occlusions (choose_blend.mask_for). Seeds 0, 1.
 
 Printed per variant: the mean RMSE per case (cm, over takes and seeds), and the peers that
 beat the default fill: (take, case, method) where the method's RMSE over the samples it
@@ -51,6 +55,14 @@ with (2, inf, 2):
 | + rigidity pooled | 0.399 | 0.824 | 3.713 | 1.823 | 0.859 | 17 |
 | + other marker x 0.5 (ships) | 0.398 | 0.792 | 3.702 | 1.826 | 0.862 | 17 |
 | + rigid scale 0.75 | 0.398 | 0.793 | 3.746 | 1.831 | 0.920 | 19 |
+
+The last step, with case rec too (the gaps of a recording with real occlusions,
+numediart_03_rolling, laid onto the take: choose_blend.mask_for; 201 paired comparisons):
+
+| probes | r20 | l3 | l30 | g200 | g300 | rec | peers ahead |
+|---|---|---|---|---|---|---|---|
+| + other marker x 0.5 | 0.398 | 0.792 | 3.702 | 1.826 | 0.862 | 3.472 | 22 of 201 |
+| + ends probed at the other end (ships) | 0.377 | 0.792 | 3.702 | 1.826 | 0.862 | 3.262 | 21 |
 
 (r3, an earlier run with factors (2, inf, 2): before 0.152, own markers 0.147.)
 
@@ -107,7 +119,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from choose_blend import mask_for  # noqa: E402  (r3 and the evaluation cases)
+from choose_blend import mask_for  # noqa: E402  (r3, rec and the evaluation cases)
 
 from mocapfill import read_motion  # noqa: E402
 from mocapfill.evaluation.corruption import apply_mask  # noqa: E402
@@ -155,16 +167,17 @@ class CopyKind(AutoFill):
         return gap_kind(corrupted, *copy, rate=rate)
 
 
-BEFORE = dict(rigidity_pooled=False, other_marker_weight=1.0, rigidity_scale=1.0)  # the rows before pooling the rigidity
+BEFORE = dict(rigidity_pooled=False, other_marker_weight=1.0, edge_probes=False)  # the rows before pooling the rigidity
 VARIANTS = {
     "other markers (before)": lambda **kw: OtherMarkerProbes(**BEFORE, **kw),
     "own markers, copy's kind": lambda **kw: CopyKind(other_marker_from=None, **BEFORE, **kw),
     "own markers": lambda **kw: AutoFill(other_marker_from=None, **BEFORE, **kw),
     "own markers, else another": lambda **kw: AutoFill(**BEFORE, **kw),
     "own markers, share 0.5": lambda **kw: AutoFill(probe_share=0.5, other_marker_from=None, **BEFORE, **kw),
-    "+ rigidity pooled": lambda **kw: AutoFill(other_marker_weight=1.0, rigidity_scale=1.0, **kw),
-    "+ other marker x 0.5 (ships)": lambda **kw: AutoFill(**kw),
-    "+ rigid scale 0.75": lambda **kw: AutoFill(rigidity_scale=0.75, **kw),
+    "+ rigidity pooled": lambda **kw: AutoFill(other_marker_weight=1.0, edge_probes=False, **kw),
+    "+ other marker x 0.5": lambda **kw: AutoFill(edge_probes=False, **kw),
+    "+ rigid scale 0.75": lambda **kw: AutoFill(rigidity_scale=0.75, edge_probes=False, **kw),
+    "+ ends probed at the other end (ships)": lambda **kw: AutoFill(**kw),
 }
 
 
@@ -190,10 +203,42 @@ def rmse(est: np.ndarray, truth: np.ndarray, where: np.ndarray) -> float:
     return float(np.sqrt(np.mean((est[where] - truth[where]) ** 2))) / 10.0
 
 
+def score(fills: dict, take, mask: np.ndarray, take_name: str, case: str, overall: dict, paired: dict) -> None:
+    """Cut ``mask`` from ``take``, fill it with every variant (name -> motion -> FillResult)
+    and every peer; record each variant's RMSE (cm) over ``mask`` in ``overall[variant][case]``
+    and, per peer, the peer's and the variant's RMSE over the samples the peer filled in
+    ``paired``."""
+    truth = take.in_units("mm").positions
+    gappy = take.with_positions(apply_mask(take.positions, mask))
+    peers = {p: get_method(p).fit([gappy]).transform(gappy).motion.in_units("mm").positions for p in PEERS}
+    for variant, fill in fills.items():
+        est = fill(gappy).motion.in_units("mm").positions
+        overall.setdefault(variant, {}).setdefault(case, []).append(rmse(est, truth, mask))
+        for peer, peer_est in peers.items():
+            done = mask & np.isfinite(peer_est).all(axis=2)
+            if done.any():
+                paired.setdefault((variant, take_name, case, peer), []).append(
+                    (rmse(peer_est, truth, done), rmse(est, truth, done)))
+
+
+def report(title: str, cases, overall: dict, paired: dict) -> None:
+    """Per variant: the mean RMSE per case, and the peers ahead of it (mean over seeds, on
+    the samples each peer filled)."""
+    width = max([26] + [len(v) + 1 for v in overall])
+    print(f"\n{title:<{width}}" + "".join(f"{c:>8}" for c in cases) + "  peers ahead")
+    for variant in overall:
+        ahead = [(t, c, p, float(np.mean([x[1] for x in v])), float(np.mean([x[0] for x in v])))
+                 for (vv, t, c, p), v in paired.items() if vv == variant]
+        losses = [a for a in ahead if a[4] < a[3]]
+        print(f"{variant:<{width}}" + "".join(f"{np.mean(overall[variant].get(c, [np.nan])):>8.3f}" for c in cases)
+              + f"  {len(losses)} of {len(ahead)}")
+        print("    " + ", ".join(f"{t} {c} {p} {mine:.2f} vs {theirs:.2f}" for t, c, p, mine, theirs in losses))
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=2)
-    ap.add_argument("--cases", nargs="+", default=list(CASES), help="r3, r10-r30, l3, l30, gN (N-frame gaps)")
+    ap.add_argument("--cases", nargs="+", default=list(CASES), help="r3, r10-r30, l3, l30, rec, gN (N-frame gaps)")
     ap.add_argument("--blend-set", action="store_true",
                     help="choose_blend.py's short-gap takes, cases r3, r20, r30 and seeds 10-13 instead")
     ap.add_argument("--variants", nargs="+", help="run only these (names as printed)")
@@ -205,10 +250,9 @@ def main() -> int:
     if args.blend_set:
         cases, seeds, take_list = ("r3", "r20", "r30"), range(10, 14), blend_set_takes
     model = load_model(shipped_model_path())
-    overall = {v: {c: [] for c in cases} for v in VARIANTS}
+    overall: dict[str, dict[str, list[float]]] = {}
     paired: dict[tuple, list[tuple[float, float]]] = {}  # (variant, take, case, peer) -> [(peer, auto)]
     for take_name, take, with_network in take_list():
-        truth = take.in_units("mm").positions
         for case in cases:
             for seed in seeds:
                 if case.startswith("g"):  # 5 markers, one gap each of that many frames
@@ -218,25 +262,11 @@ def main() -> int:
                     mask = trials[0].mask
                 else:
                     mask = mask_for(take, case, seed)
-                gappy = take.with_positions(apply_mask(take.positions, mask))
-                peers = {p: get_method(p).fit([gappy]).transform(gappy).motion.in_units("mm").positions for p in PEERS}
-                for variant, make in VARIANTS.items():
-                    est = make(model=model, use_network=with_network).transform(gappy).motion.in_units("mm").positions
-                    overall[variant][case].append(rmse(est, truth, mask))
-                    for peer, peer_est in peers.items():
-                        done = mask & np.isfinite(peer_est).all(axis=2)
-                        if done.any():
-                            paired.setdefault((variant, take_name, case, peer), []).append(
-                                (rmse(peer_est, truth, done), rmse(est, truth, done)))
+                fills = {v: (lambda m, make=make: make(model=model, use_network=with_network).transform(m))
+                         for v, make in VARIANTS.items()}
+                score(fills, take, mask, take_name, case, overall, paired)
         print(f"filled {take_name}", flush=True)
-    print(f"\n{'probes':<26}" + "".join(f"{c:>8}" for c in cases) + "  peers ahead")
-    for variant in VARIANTS:
-        ahead = [(t, c, p, float(np.mean([x[1] for x in v])), float(np.mean([x[0] for x in v])))
-                 for (vv, t, c, p), v in paired.items() if vv == variant]
-        losses = [a for a in ahead if a[4] < a[3]]
-        print(f"{variant:<26}" + "".join(f"{np.mean(overall[variant][c]):>8.3f}" for c in cases)
-              + f"  {len(losses)} of {len(ahead)}")
-        print("    " + ", ".join(f"{t} {c} {p} {mine:.2f} vs {theirs:.2f}" for t, c, p, mine, theirs in losses))
+    report("probes", cases, overall, paired)
     return 0
 
 

@@ -63,23 +63,25 @@ def test_blend_weights_by_inverse_variance(walk):
 def test_probes_copy_the_takes_own_gaps_onto_observed_samples_of_the_same_markers(walk):
     gappy = walk.with_positions(apply_mask(walk.positions, case_mask(walk, "r20", 0)))
     auto = AutoFill(weights=Weights({"spline": {ALL_GAPS: 1.0}}), use_network=False, probes=3, seed=4)
-    probes = auto.probe_masks(gappy)
+    probes = auto.probe_copies(gappy)
     assert len(probes) == 3
     real = {(p, a, b) for p in range(walk.n_points) for a, b in runs(gappy.missing[:, p])}
     n = walk.n_frames
-    for probe in probes:
-        copies = [(p, a, b) for p in range(walk.n_points) for a, b in runs(probe[:, p])]
-        assert copies
-        # each copy is a whole real gap of its marker, every copy shifted by the same frames
-        shifts = [{(a - a0) % n for (p0, a0, b0) in real if p0 == p and b0 - a0 == b - a} for p, a, b in copies]
-        assert set.intersection(*shifts)
-        # on observed samples, with an observed frame either side (a copy never runs into a gap)
-        seen = ~gappy.missing
-        for p, a, b in copies:
+    seen = ~gappy.missing
+    for copies in probes:
+        inner = [c for c in copies if 0 < c[4] and c[5] < n]
+        edge = [c for c in copies if c[4] == 0 or c[5] == n]
+        assert inner and edge
+        for q, a, b, p, a0, b0 in copies:
+            assert q == p and (p, a0, b0) in real and b - a == b0 - a0  # a whole real gap, on its marker
+            # on observed samples, with an observed frame either side (a copy never runs into a gap)
             assert seen[max(0, a - 1):min(n, b + 1), p].all()
+        # gaps inside the take all shifted by the same frames; a gap at one end copied to the other
+        assert len({(a - a0) % n for _, a, _, _, a0, _ in inner}) == 1
+        assert all((a, b) == ((n - b0, n) if a0 == 0 else (0, b0 - a0)) for _, a, b, _, a0, b0 in edge)
     half = AutoFill(weights=Weights({"spline": {ALL_GAPS: 1.0}}), use_network=False, probes=1, seed=4,
                     probe_share=0.5)  # the same shift, half the copies
-    assert half.probe_masks(gappy)[0].sum() < probes[0].sum()
+    assert half.probe_masks(gappy)[0].sum() < auto.probe_masks(gappy)[0].sum()
 
 
 def test_a_long_gap_without_room_on_its_marker_is_copied_onto_another(walk):
@@ -108,7 +110,27 @@ def test_a_copys_errors_count_for_the_kind_of_the_gap_it_copies(walk):
     auto = AutoFill(weights=Weights(prior), use_network=False, probes=2, seed=0)
     auto.transform(gappy)
     assert any(copies for copies in auto.probe_copies(gappy))
-    assert auto._sigma["pca"][kind] < 45.0 and auto._sigma["spline"][kind] < 45.0  # (unmoved: 50)
+    inside, at_end = kind + (0,), kind + (1,)
+    assert auto._sigma["pca"][inside] < 45.0 and auto._sigma["spline"][inside] < 45.0  # (unmoved: 50)
+    assert auto._sigma["pca"][at_end] == 50.0  # a gap inside the take says nothing on extrapolating
+
+
+def test_a_gap_at_one_end_is_probed_at_the_other_and_counted_apart(walk):
+    """Filling the first 60 frames of a marker is extrapolation, which a copy inside the take
+    (bridged from both sides) would rate too kindly: the copy goes to the take's last 60
+    frames, and its evidence updates the σ of gaps at an end, not of those inside."""
+    mask = np.zeros(walk.missing.shape, dtype=bool)
+    mask[:60, 5] = True
+    gappy = walk.with_positions(apply_mask(walk.positions, mask))
+    kind = gap_kind(gappy.missing, 5, 0, 60)
+    prior = {"pca": {kind: 50.0, ALL_GAPS: 50.0}}
+    auto = AutoFill(weights=Weights(prior), use_network=False, probes=2, seed=0)
+    auto.transform(gappy)
+    assert all(copies == [(5, walk.n_frames - 60, walk.n_frames, 5, 0, 60)] for copies in auto.probe_copies(gappy))
+    assert auto._sigma["pca"][kind + (1,)] < 45.0 and auto._sigma["pca"][kind + (0,)] == 50.0
+    before = AutoFill(weights=Weights(prior), use_network=False, probes=2, seed=0, edge_probes=False)
+    before.transform(gappy)
+    assert kind in before._sigma["pca"] and kind + (1,) not in before._sigma["pca"]  # one σ for both
 
 
 def test_a_long_gaps_rigidity_counts_by_the_frames_it_saw(walk):

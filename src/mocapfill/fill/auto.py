@@ -13,8 +13,9 @@ A method is a candidate for a gap only if its validation error for that kind of 
 known; the pretrained network only where the take holds the model's markers at its rate.
 
 Validation takes are not the user's take, so each σ is also measured on the take: copies of
-its own gaps, shifted in time onto observed samples of the same markers (a long gap without
-room there: of another marker, counted half), are cut into it
+its own gaps, shifted in time onto observed samples of the same markers (a gap at one end of
+the take: to the other end, its evidence kept apart; a long gap without room: onto another
+marker, counted half), are cut into it
 (``probes`` times), every method fills those probe gaps, and the take's own squared errors
 update the validation σ² (which counts as ``prior_samples`` coordinates of evidence). A
 method that suits this take's motion thus gains weight on it. A long gap's rigid σ also
@@ -68,6 +69,11 @@ def _mask_of(shape: tuple[int, int], copies) -> np.ndarray:
     for p, a, b, *_ in copies:
         mask[a:b, p] = True
     return mask
+
+
+def at_edge(a: int, b: int, n_frames: int) -> bool:
+    """Whether the gap [a, b) reaches one end of the take (not both): it is extrapolated, not bridged."""
+    return (a == 0) != (b == n_frames)
 
 
 def length_bin(length: int) -> int:
@@ -132,7 +138,7 @@ class AutoFill(FillMethod):
                  blend_within: float | tuple[float, ...] = BLEND_WITHIN, rigidity: bool = True,
                  rigidity_scale: float = RIGIDITY_SCALE, probe_share: float = PROBE_SHARE,
                  other_marker_from: int | None = OTHER_MARKER_FROM, other_marker_weight: float = OTHER_MARKER_WEIGHT,
-                 rigidity_pooled: bool = True, kinds_in_time: bool = True) -> None:
+                 rigidity_pooled: bool = True, kinds_in_time: bool = True, edge_probes: bool = True) -> None:
         super().__init__(max_gap)
         # a long gap's rigid estimate is weighed by how rigid its marker and donors are in
         # this take (RigidFill.rigidity_), not by the σ of rigid fills of that kind of gap
@@ -150,6 +156,7 @@ class AutoFill(FillMethod):
         self.probe_share = probe_share
         self.other_marker_from = other_marker_from
         self.rigidity_pooled = rigidity_pooled
+        self.edge_probes = edge_probes
         self.kinds_in_time = kinds_in_time  # False: length bins in the take's frames, whatever its rate
         self.other_marker_weight = other_marker_weight
         self.prior_samples = prior_samples
@@ -214,7 +221,8 @@ class AutoFill(FillMethod):
     def probe_copies(self, motion: Motion) -> list[list[tuple[int, int, int, int, int, int]]]:
         """Per probe, (point, start, stop) of each copy and (point, start, stop) of its source
         gap: copies of the take's own gaps, each on its own marker, shifted in time to samples
-        that are observed; where a long gap has no room on its marker, on another marker.
+        that are observed (a gap at one end of the take: to the other end); where a long gap
+        has no room on its marker, on another marker.
 
         One shift per probe for every gap keeps the pattern's structure: an occlusion of 30
         markers stays one of the same 30 markers, and each copy asks the method to fill the
@@ -224,8 +232,11 @@ class AutoFill(FillMethod):
         it. A long gap (OTHER_MARKER_FROM frames or more) in a short take often has no such
         room on its own marker; it is then copied onto another marker (a random pairing per
         probe), at the shifted frames or its own, which asks a less similar question but keeps
-        a method that fails on this take from keeping its validation σ. Copying a random share
-        (``probe_share``) of the gaps instead of all was no better (benchmarks/take_probes.py).
+        a method that fails on this take from keeping its validation σ. A gap at one end of the
+        take (``edge_probes``) is copied to the other end instead: filling it is extrapolation,
+        which a copy inside the take, bridged from both sides, would rate too kindly; its
+        evidence is kept apart (``_edge_key``). Copying a random share (``probe_share``) of the
+        gaps instead of all was no better (benchmarks/take_probes.py).
         """
         rng = np.random.default_rng(self.seed)
         missing = motion.missing
@@ -248,6 +259,8 @@ class AutoFill(FillMethod):
             unplaced = []
             for (p, a, b), kept in zip(gaps, keep):
                 a2, b2 = (a + shift, b + shift) if a + shift < n_frames else (a + shift - n_frames, b + shift - n_frames)
+                if self.edge_probes and at_edge(a, b, n_frames):  # at the other end: extrapolated too
+                    a2, b2 = (n_frames - (b - a), n_frames) if a == 0 else (0, b - a)
                 if fits(p, a2, b2):
                     if kept:
                         taken[a2:b2, p] = True
@@ -288,7 +301,7 @@ class AutoFill(FillMethod):
             corrupted = motion.with_positions(np.where(probe[..., None], np.nan, motion.positions))
             cut = corrupted.missing[:, cols]
             kinds = [self._copy_kind(real, cut, (column[p], a, b), (column[p0], a0, b0), self._kind_rate)
-                     for p, a, b, p0, a0, b0 in copies]
+                     + self._edge_key(a0, b0, motion.n_frames) for p, a, b, p0, a0, b0 in copies]
             for name, method in candidates.items():
                 est = self._run(method, corrupted)
                 for (p, a, b, p0, *_), kind in zip(copies, kinds):
@@ -304,9 +317,17 @@ class AutoFill(FillMethod):
         for name in candidates:
             sigma[name] = {}
             for key, s_val in prior.get(name, {}).items():
-                s_sum, n = acc.get(name, {}).get(key, (0.0, 0))
-                sigma[name][key] = float(np.sqrt((s_sum + k * s_val**2) / (n + k)))
+                for suffix in ((0,), (1,)) if self.edge_probes and key != ALL_GAPS else ((),):
+                    full = key + suffix
+                    s_sum, n = acc.get(name, {}).get(full, (0.0, 0))
+                    sigma[name][full] = float(np.sqrt((s_sum + k * s_val**2) / (n + k)))
         return sigma
+
+    def _edge_key(self, a: int, b: int, n_frames: int) -> tuple[int, ...]:
+        """(1,) for a gap at one end of the take, (0,) inside it, () without edge_probes: the
+        take's evidence on extrapolating a marker is kept apart from that on bridging a gap,
+        both starting from the kind's validation σ (which has no such split)."""
+        return (int(at_edge(a, b, n_frames)),) if self.edge_probes else ()
 
     def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float) -> np.ndarray:
         # positions are the fillable points only; the estimates cover every point of the take
@@ -318,7 +339,8 @@ class AutoFill(FillMethod):
             for a, b in runs(fill_mask[:, p]):
                 kind = gap_kind(missing, p, a, b, self._kind_rate)
                 weights, gaps = {}, {}
-                for key in (kind, ALL_GAPS):  # a kind no validation gap had: each method's overall error
+                # a kind no validation gap had: each method's overall error
+                for key in (kind + self._edge_key(a, b, missing.shape[0]), ALL_GAPS):
                     for name, est in self._estimates.items():
                         sigma = self._sigma.get(name, {}).get(key)
                         if name == "rigid" and (p, a) in self._rigidity and np.isfinite(self._rigidity[(p, a)]):
