@@ -28,7 +28,10 @@ rigid scale 0.75, mean relative error 1.004; mean RMSE r3 0.194, r20 0.502, r30 
 1.007 (l3 1.144, l30 8.041); (2, inf, 1.5): 1.005 (l30 8.006). Shipped: (2, inf, 2) with scale
 1.0, since benchmarks/take_probes.py's validation takes and cases prefer it (300-frame gaps
 0.862 against 0.920 cm, l30 3.70 against 3.75, l3 0.792 against 0.793) by more than these
-prefer 0.75. Before pooling the rigidity
+prefer 0.75. Those runs came before gaps at the take's ends were probed at the other end; with
+that (σ of the parts starting from the validation σ, a variant not shipped) the best was
+(3, inf, 2) with scale 0.75, 1.004, against 1.008 for (2, inf, 2) with 1.0; not rerun with the
+shipped variant (σ of both parts starting from the kind's σ on the take). Before pooling the rigidity
 (the measure alone was the rigid σ) the best was (2, inf, 2) with scale 1.0, 1.003: r3 0.194,
 r20 0.504, r30 0.711, l3 1.160, l30 8.040 cm. Before the fallback to another
 marker (own markers only) the best was (2, 3, 2): r3 0.192, r20 0.507, r30 0.723, l3 1.148,

@@ -26,7 +26,7 @@ them, and moves each method's validation σ towards its error there (``fill.auto
   this script did not (below: g300 0.920 against 0.862, l30 3.75 against 3.70); kept at 1;
 - + ends probed at the other end (ships): as "+ other marker x 0.5", and a gap at one end of
   the take copied to the other end (``AutoFill(edge_probes=True)``), its evidence kept apart
-  from that of gaps inside the take.
+  from that of gaps inside the take and starting from theirs.
 
 Validation takes only, never 85_02: 02_01, HDM_dg, an 8 s crop of HDM_bd, an 810-frame crop of
 85_12 (filled without the network, which trained on it) and three rendered motions held out of
@@ -62,7 +62,18 @@ numediart_03_rolling, laid onto the take: choose_blend.mask_for; 201 paired comp
 | probes | r20 | l3 | l30 | g200 | g300 | rec | peers ahead |
 |---|---|---|---|---|---|---|---|
 | + other marker x 0.5 | 0.398 | 0.792 | 3.702 | 1.826 | 0.862 | 3.472 | 22 of 201 |
-| + ends probed at the other end (ships) | 0.377 | 0.792 | 3.702 | 1.826 | 0.862 | 3.262 | 21 |
+| + ends probed at the other end, prior the validation σ | 0.377 | 0.792 | 3.702 | 1.826 | 0.862 | 3.262 | 21 |
+
+The second row's σ for gaps at an end started from the kind's validation σ; on choose_blend.py's
+short-gap takes and seeds (``--blend-set``) it lost: r3 0.200, r20 0.508, r30 0.724 against
+0.194, 0.502, 0.711 without it (an end of the take has few gaps, their copies alone are noisy
+evidence). Shipped: the σ of gaps at an end starts from that of the gaps inside, on the take
+(the validation σ updated by their copies): --blend-set r3 0.200, r20 0.499, r30 0.712 (7 peers
+ahead of 45, as without); cases r20 and rec of the takes above 0.382 and 3.271 (9 peers ahead of
+70, against 10 without ends probed apart). Also tried: both parts starting from the kind's σ on
+the take from all its copies (which counts the copies inside twice for the gaps inside):
+--blend-set 0.197 / 0.496 / 0.706, r20 0.382, rec 3.265, but on docs/default-fill.md's takes
+long gaps lost (85_02 l3 1.59 -> 1.61, HDM_dg l30 3.58 -> 3.92). Cases l3 to g300 not rerun.
 
 (r3, an earlier run with factors (2, inf, 2): before 0.152, own markers 0.147.)
 

@@ -112,7 +112,8 @@ def test_a_copys_errors_count_for_the_kind_of_the_gap_it_copies(walk):
     assert any(copies for copies in auto.probe_copies(gappy))
     inside, at_end = kind + (0,), kind + (1,)
     assert auto._sigma["pca"][inside] < 45.0 and auto._sigma["spline"][inside] < 45.0  # (unmoved: 50)
-    assert auto._sigma["pca"][at_end] == 50.0  # a gap inside the take says nothing on extrapolating
+    # without copies of gaps at an end, their σ is that of the gaps inside, on this take
+    assert auto._sigma["pca"][at_end] == auto._sigma["pca"][inside]
 
 
 def test_a_gap_at_one_end_is_probed_at_the_other_and_counted_apart(walk):

@@ -317,16 +317,24 @@ class AutoFill(FillMethod):
         for name in candidates:
             sigma[name] = {}
             for key, s_val in prior.get(name, {}).items():
-                for suffix in ((0,), (1,)) if self.edge_probes and key != ALL_GAPS else ((),):
-                    full = key + suffix
-                    s_sum, n = acc.get(name, {}).get(full, (0.0, 0))
-                    sigma[name][full] = float(np.sqrt((s_sum + k * s_val**2) / (n + k)))
+                if not self.edge_probes or key == ALL_GAPS:
+                    s_sum, n = acc.get(name, {}).get(key, (0.0, 0))
+                    sigma[name][key] = float(np.sqrt((s_sum + k * s_val**2) / (n + k)))
+                    continue
+                # gaps inside the take: the validation σ updated by their copies; gaps at an end:
+                # that σ updated by theirs (an end of the take has few gaps, and their copies
+                # alone, against the validation σ, are noisy evidence)
+                for edge in (0, 1):
+                    s_sum, n = acc.get(name, {}).get(key + (edge,), (0.0, 0))
+                    s_val = float(np.sqrt((s_sum + k * s_val**2) / (n + k)))
+                    sigma[name][key + (edge,)] = s_val
         return sigma
 
     def _edge_key(self, a: int, b: int, n_frames: int) -> tuple[int, ...]:
         """(1,) for a gap at one end of the take, (0,) inside it, () without edge_probes: the
         take's evidence on extrapolating a marker is kept apart from that on bridging a gap,
-        both starting from the kind's validation σ (which has no such split)."""
+        and starts from the σ the latter gives the kind on the take (the validation σ has no
+        such split)."""
         return (int(at_edge(a, b, n_frames)),) if self.edge_probes else ()
 
     def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float) -> np.ndarray:
