@@ -86,8 +86,8 @@ def crowd_bin(share: float) -> int:
 
 def gap_kind(missing: np.ndarray, p: int, a: int, b: int, rate: float = WEIGHTS_RATE) -> tuple[int, int, int]:
     """(length bin, crowd bin, seen bin) of the gap [a, b) of point p in a (frames, points)
-    mask of a take at ``rate`` Hz. The last says how much of the take a per-take model (PCA, Kalman, pattern) has to
-    learn this marker from: a 5 s gap in a 7 s take is another problem than in a 40 s one."""
+    mask of a take at ``rate`` Hz. The last says how much of the take a per-take model (PCA,
+    Kalman, pattern) has to learn this marker from: a 5 s gap in a 7 s take is another problem than in a 40 s one."""
     others = np.delete(missing[a:b], p, axis=1)
     share = float(others.mean()) if others.size else 1.0
     seen = 1.0 - float(missing[:, p].mean())
