@@ -31,7 +31,7 @@ rigid scale 0.75, mean relative error 1.004; mean RMSE r3 0.194, r20 0.502, r30 
 prefer 0.75. Those runs came before gaps at the take's ends were probed at the other end; with
 that (σ of the parts starting from the validation σ, a variant not shipped) the best was
 (3, inf, 2) with scale 0.75, 1.004, against 1.008 for (2, inf, 2) with 1.0; not rerun with the
-shipped variant (σ of both parts starting from the kind's σ on the take). Before pooling the rigidity
+shipped variant (the σ of gaps at an end starting from that of the gaps inside, on the take). Before pooling the rigidity
 (the measure alone was the rigid σ) the best was (2, inf, 2) with scale 1.0, 1.003: r3 0.194,
 r20 0.504, r30 0.711, l3 1.160, l30 8.040 cm. Before the fallback to another
 marker (own markers only) the best was (2, 3, 2): r3 0.192, r20 0.507, r30 0.723, l3 1.148,
@@ -47,6 +47,7 @@ the error's log correlates 0.55 with the PCA's actual error's on real l3/l30 gap
 from __future__ import annotations
 
 import argparse
+import functools
 import itertools
 import json
 import sys
@@ -88,6 +89,13 @@ class _Cached(AutoFill):
 RECORDED = "c3d/real-gaps/numediart_03_rolling.c3d"  # 68 markers at 175 Hz, 23 % missing
 
 
+@functools.lru_cache(maxsize=1)
+def recorded_pattern() -> tuple[np.ndarray, float]:
+    """The recording's missing samples (frames, markers) and its rate, read once."""
+    recording = read_motion(DATA / RECORDED)
+    return recording.missing[:, recording.fillable], recording.rate
+
+
 def mask_for(take, case: str, seed: int) -> np.ndarray:
     """The evaluation cases (``evaluation.cases``), r3 (random N(10, 5)-frame gaps over 3 % of
     the samples) and rec: the gaps of a recording with real occlusions, a window as long as
@@ -97,9 +105,9 @@ def mask_for(take, case: str, seed: int) -> np.ndarray:
     if case == "r3":
         return random_gaps(take.n_frames, take.n_points, 0.03, np.random.default_rng(seed), eligible=elig)
     if case == "rec":
-        recording = read_motion(DATA / RECORDED)
-        mask = recorded_gaps(recording.missing[:, recording.fillable], recording.rate, take.n_frames,
-                             take.n_points, take.rate, np.random.default_rng(seed), np.flatnonzero(take.fillable))
+        pattern, rate = recorded_pattern()
+        mask = recorded_gaps(pattern, rate, take.n_frames, take.n_points, take.rate, np.random.default_rng(seed),
+                             np.flatnonzero(take.fillable))
         mask &= elig
         mask[:, (mask | take.missing).all(axis=0)] = False  # nothing to fill such a marker from
         return mask

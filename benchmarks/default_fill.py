@@ -6,9 +6,9 @@ Cases r20, l3, l30 (evaluation.cases) and rec: the gaps of a real recording with
 (c3d/real-gaps/numediart_03_rolling, 68 markers at 175 Hz, 23 % missing; a random window as
 long as the take and a random recorded marker for each of the take's markers,
 ``evaluation.corruption.recorded_gaps``; a marker the window misses throughout is left whole);
-3 seeds. Takes: 85_02, which no model, weight or
-setting saw; the MOTEK ballet clip (trc/other, another lab, 41 CMU markers at 30 fps, 100
-frames), which none saw either and which the network cannot fill (trained at 120 Hz); the network's validation takes (02_01, HDM_dg: the network early-stopped on
+3 seeds. Takes: 85_02, which no model, weight or setting saw; the MOTEK ballet clip (trc/other,
+another lab, 41 CMU markers at 30 fps, 100 frames), which none saw either and which the
+network cannot fill (trained at 120 Hz); the network's validation takes (02_01, HDM_dg: the network early-stopped on
 them and the blend weights were measured on them); rendered motions held out of the
 network's training (the blend weights were measured on them).
 """
