@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/take_probes.py [--seeds 2]
     .venv/bin/python benchmarks/take_probes.py --blend-set    # choose_blend.py's short-gap takes and seeds
+    .venv/bin/python benchmarks/take_probes.py --short-set --seeds 3 --cases r20 l3 l30 rec
 
 ``AutoFill`` cuts copies of the take's own gaps into observed samples, has every method fill
 them, and moves each method's validation σ towards its error there (``fill.auto``). Compared:
@@ -24,9 +25,13 @@ them, and moves each method's validation σ towards its error there (``fill.auto
 - + rigid scale 0.75: and the rigidity measure scaled by 0.75 (``RIGIDITY_SCALE``), which
   choose_blend.py then preferred (1.004 against 1.007 for 1.0, l3 1.125 against 1.144 cm) and
   this script did not (below: g300 0.920 against 0.862, l30 3.75 against 3.70); kept at 1;
-- + ends probed at the other end (ships): as "+ other marker x 0.5", and a gap at one end of
+- + ends probed at the other end: as "+ other marker x 0.5", and a gap at one end of
   the take copied to the other end (``AutoFill(edge_probes=True)``), its evidence kept apart
-  from that of gaps inside the take and starting from theirs.
+  from that of gaps inside the take and starting from theirs;
+- + a straying method's σ raised (ships): and on a gap of 41 frames or more (at 120 Hz), the
+  one method whose estimate is further from the others' blend than twice what its σ and
+  theirs allow, and as far from at least two of them pairwise, gets the σ that explains the
+  distance (``AutoFill._consistent``, ``CONSENSUS``).
 
 Validation takes only, never 85_02: 02_01, HDM_dg, an 8 s crop of HDM_bd, an 810-frame crop of
 85_12 (filled without the network, which trained on it) and three rendered motions held out of
@@ -77,6 +82,45 @@ long gaps lost (85_02 l3 1.59 -> 1.61, HDM_dg l30 3.58 -> 3.92). Cases l3 to g30
 
 (r3, an earlier run with factors (2, inf, 2): before 0.152, own markers 0.147.)
 
+The straying method (``CONSENSUS``). On 13_11's 200-frame gaps (seed 1) PCA filled the front
+head marker 14 cm off with a σ of 1.6 cm for that kind of gap, while the rigid, pattern and
+network fills agreed within 3 cm; the blend took PCA and erred by 6.3 cm over the five gaps,
+0.88 with PCA's σ raised to the 14 cm it strayed by. Measured on the takes above (2 seeds) and
+on ``--short-set`` (3 seeds: 100-frame crops at 30 Hz of 02_01, HDM_bd, 85_12, 135_02 and the
+three rendered takes, as short as the unseen ballet take and filled without the network),
+against the row before (ends probed). Factor c: a method is checked when its mean squared
+distance from the others' blend exceeds c² (its σ² + the blend's); odds: how many others it
+must also be that far from pairwise; long: gaps of 41 frames or more (at 120 Hz) only; one:
+at most one method raised per gap (else the worst, then the rest again):
+
+| variant | l3 | l30 | g200 | g300 | rec | peers ahead | short r20 | l3 | l30 | rec | peers ahead |
+|---|---|---|---|---|---|---|---|---|---|---|---|
+| ends probed (before) | 0.792 | 3.702 | 1.826 | 0.862 | 3.271 | 16 of 166 | 1.664 | 0.813 | 4.971 | 3.025 | 26 of 200 |
+| c 2 | 0.637 | 3.703 | 1.431 | 0.896 | 3.400 | 14 | 1.697 | 0.852 | 4.900 | 3.149 | 24 |
+| c 3 | 0.855 | 3.702 | 1.438 | 0.862 | 3.150 | 13 | 1.748 | 0.801 | 4.925 | 3.097 | 26 |
+| c 1.5 | 0.743 | 3.708 | 1.493 | 0.917 | 3.353 | 18 | 1.688 | 0.797 | 4.824 | 3.208 | 25 |
+| c 2, long | | | | | 3.415 | | 1.682 | | | 3.140 | |
+| c 3, long | | | | | 3.169 | | 1.728 | | | 3.086 | |
+| c 2, odds 2 | 0.792 | 3.691 | 1.431 | 0.862 | 3.152 | 12 | 1.698 | 0.801 | 4.895 | 3.156 | 25 |
+| c 3, odds 2 | 0.792 | 3.702 | 1.826 | 0.862 | 3.177 | 14 | 1.675 | 0.801 | 4.944 | 3.047 | 25 |
+| c 2, odds 2, long | 0.792 | 3.691 | 1.431 | 0.862 | 3.167 | 12 | 1.679 | 0.801 | 4.895 | 3.146 | 25 |
+| c 3, odds 2, long | 0.792 | 3.702 | 1.826 | 0.862 | 3.196 | 14 | 1.671 | 0.801 | 4.944 | 3.037 | 25 |
+| c 2, odds 2, long, rigid with a rigidity measure never raised | 0.792 | 3.691 | 1.431 | 0.862 | 3.138 | 11 | 1.679 | 0.915 | 4.895 | 3.121 | 25 |
+| c 2, odds 2, long, one (ships) | 0.792 | 3.691 | 1.431 | 0.862 | 3.153 | 12 | 1.680 | 0.801 | 4.895 | 3.078 | 24 |
+
+(empty: as the row above it without "long", those cases' gaps all being long.) The shipped
+row has the lowest mean ratio to the row before over the nine case means (0.971; c 2, odds 2
+0.975; c 3, odds 2, long 0.996) and is no worse on any of the first set's cases; on the short
+set it loses r20 (+0.016 cm) and rec (+0.05), where 10-frame gaps at 30 Hz are 40 at 120 Hz
+and rigid fills ahead of the others get outvoted by methods that share a failure (PCA and the
+pattern fill following the same donors). On ``--blend-set``: r3 0.200, r20 0.486, r30 0.713 (6
+peers ahead of 45) against 0.200, 0.499, 0.712 (7). Without "odds 2" the check raised PCA on a 14_37
+head marker that it and the rigid fill, erring in opposite ways, had filled to 1.28 cm
+together (2.82 alone). Also dropped: a smaller prior for the rigidity measure where fewer
+than 10 % of the other markers are missing (100 or 30 coordinates against 300; short set l3
+0.813 -> 0.793 / 0.784, but the first set's l3 0.792 -> 0.800 / 0.809, g300 0.862 -> 0.861 /
+0.898).
+
 What each step fixed. The earlier probes misled on HDM_dg l30 (an 82-frame gap on 30 markers
 in a 202-frame take): their copies, on other markers at times overlapping the real gap, left
 almost no marker seen and rated the Kalman fill at 14.6 cm, against 1.5 cm on validation and
@@ -122,6 +166,7 @@ l30 3.68 / 3.61, g300 0.875 / 0.901; 13 / 14 peers ahead against 12).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -178,17 +223,19 @@ class CopyKind(AutoFill):
         return gap_kind(corrupted, *copy, rate=rate)
 
 
-BEFORE = dict(rigidity_pooled=False, other_marker_weight=1.0, edge_probes=False)  # the rows before pooling the rigidity
+# the rows before pooling the rigidity, and before a straying method's σ was raised
+BEFORE = dict(rigidity_pooled=False, other_marker_weight=1.0, edge_probes=False, consensus=None)
 VARIANTS = {
     "other markers (before)": lambda **kw: OtherMarkerProbes(**BEFORE, **kw),
     "own markers, copy's kind": lambda **kw: CopyKind(other_marker_from=None, **BEFORE, **kw),
     "own markers": lambda **kw: AutoFill(other_marker_from=None, **BEFORE, **kw),
     "own markers, else another": lambda **kw: AutoFill(**BEFORE, **kw),
     "own markers, share 0.5": lambda **kw: AutoFill(probe_share=0.5, other_marker_from=None, **BEFORE, **kw),
-    "+ rigidity pooled": lambda **kw: AutoFill(other_marker_weight=1.0, edge_probes=False, **kw),
-    "+ other marker x 0.5": lambda **kw: AutoFill(edge_probes=False, **kw),
-    "+ rigid scale 0.75": lambda **kw: AutoFill(rigidity_scale=0.75, edge_probes=False, **kw),
-    "+ ends probed at the other end (ships)": lambda **kw: AutoFill(**kw),
+    "+ rigidity pooled": lambda **kw: AutoFill(other_marker_weight=1.0, edge_probes=False, consensus=None, **kw),
+    "+ other marker x 0.5": lambda **kw: AutoFill(edge_probes=False, consensus=None, **kw),
+    "+ rigid scale 0.75": lambda **kw: AutoFill(rigidity_scale=0.75, edge_probes=False, consensus=None, **kw),
+    "+ ends probed at the other end": lambda **kw: AutoFill(consensus=None, **kw),
+    "+ a straying method's σ raised (ships)": lambda **kw: AutoFill(**kw),
 }
 
 
@@ -197,6 +244,23 @@ def blend_set_takes():
     yield "02_01", read_motion(DATA / "c3d/cmu41/02_01.c3d"), True
     yield "HDM_dg", read_motion(DATA / "c3d/hdm05/HDM_dg_06-03_03_120.c3d"), True
     yield "HDM_bd@600", read_motion(DATA / "c3d/hdm05/HDM_bd_01-02_01_120.c3d").frames(600, 1560), True
+
+
+def short_takes():
+    """100-frame crops of validation takes subsampled to 30 Hz, as short as the ballet take."""
+    def at_30(take):
+        step = int(round(take.rate / 30.0))
+        return dataclasses.replace(take, positions=take.positions[::step].copy(), rate=take.rate / step)
+
+    yield "02_01@30Hz", at_30(read_motion(DATA / "c3d/cmu41/02_01.c3d")).frames(0, 85), False
+    for rel, starts in (("c3d/hdm05/HDM_bd_01-02_01_120.c3d", (0, 300)), ("c3d/cmu41/85_12.c3d", (0, 300)),
+                        ("c3d/cmu41/135_02.c3d", (0, 200))):
+        take = at_30(read_motion(DATA / rel))
+        for start in starts:
+            yield f"{Path(rel).stem[:6]}@30Hz+{start}", take.frames(start, start + 100), False
+    for name, take in render_corpus(DATA):
+        if name in ("daz:13_11", "daz:14_04", "daz:14_37"):
+            yield name.split(":")[1] + "@30Hz", at_30(take).frames(0, 100), False
 
 
 def takes():
@@ -252,6 +316,8 @@ def main() -> int:
     ap.add_argument("--cases", nargs="+", default=list(CASES), help="r3, r10-r30, l3, l30, rec, gN (N-frame gaps)")
     ap.add_argument("--blend-set", action="store_true",
                     help="choose_blend.py's short-gap takes, cases r3, r20, r30 and seeds 10-13 instead")
+    ap.add_argument("--short-set", action="store_true",
+                    help="100-frame crops at 30 Hz of the validation takes (as short as the ballet take)")
     ap.add_argument("--variants", nargs="+", help="run only these (names as printed)")
     args = ap.parse_args()
     if args.variants:
@@ -260,6 +326,8 @@ def main() -> int:
     cases, seeds, take_list = tuple(args.cases), range(args.seeds), takes
     if args.blend_set:
         cases, seeds, take_list = ("r3", "r20", "r30"), range(10, 14), blend_set_takes
+    if args.short_set:
+        take_list = short_takes
     model = load_model(shipped_model_path())
     overall: dict[str, dict[str, list[float]]] = {}
     paired: dict[tuple, list[tuple[float, float]]] = {}  # (variant, take, case, peer) -> [(peer, auto)]

@@ -60,6 +60,27 @@ def test_blend_weights_by_inverse_variance(walk):
     np.testing.assert_allclose(near.motion.positions[both], spline[both])
 
 
+def test_a_method_straying_from_the_others_beyond_its_sigma_loses_its_weight():
+    rng = np.random.default_rng(0)
+    truth = np.cumsum(rng.normal(0, 5, (200, 3)), axis=0)  # mm
+    # three methods within their σ (1, 2, 3 cm) of the truth, a fourth 14 cm off that claims 1.5
+    gaps = {m: truth + rng.normal(0, 10 * s, truth.shape) for m, s in (("a", 1.0), ("b", 2.0), ("c", 3.0))}
+    gaps["d"] = truth + 140.0
+    weights = {"a": 1.0, "b": 1 / 4, "c": 1 / 9, "d": 1 / 1.5**2}
+    auto = AutoFill(weights=Weights({}), use_network=False, consensus=2.0)
+    checked = auto._consistent(weights, gaps)
+    assert checked["d"] < 1 / 13.0**2  # raised to about the 14 cm it strays by
+    assert {m: checked[m] for m in "abc"} == {m: weights[m] for m in "abc"}  # the others keep theirs
+    honest = {m: gaps[m] for m in "abc"}
+    assert auto._consistent({m: weights[m] for m in "abc"}, honest) == {m: weights[m] for m in "abc"}
+    # far from one other only (the third allows anything): either of the two may be right
+    vague = {"a": 1.0, "d": weights["d"], "e": 1 / 20.0**2}
+    assert auto._consistent(vague, {**gaps, "e": truth}) == vague
+    # two candidates cannot tell which one strays; without the check nothing changes
+    assert auto._consistent({"a": 1.0, "d": weights["d"]}, gaps) == {"a": 1.0, "d": weights["d"]}
+    assert AutoFill(weights=Weights({}), use_network=False, consensus=None)._consistent(weights, gaps) == weights
+
+
 def test_probes_copy_the_takes_own_gaps_onto_observed_samples_of_the_same_markers(walk):
     gappy = walk.with_positions(apply_mask(walk.positions, case_mask(walk, "r20", 0)))
     auto = AutoFill(weights=Weights({"spline": {ALL_GAPS: 1.0}}), use_network=False, probes=3, seed=4)

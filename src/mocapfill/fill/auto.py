@@ -20,7 +20,9 @@ marker, counted half), are cut into it
 update the validation σ² (which counts as ``prior_samples`` coordinates of evidence). A
 method that suits this take's motion thus gains weight on it. A long gap's rigid σ also
 draws on how rigid its marker and donors are in the take, by as many frames as that
-measure saw.
+measure saw. And where one method's estimate of a long gap strays from the others' far beyond
+what their σ allow, its σ is raised to what explains it (``AutoFill._consistent``): a σ is
+of a kind of gap, and on one gap a method can fail far beyond it.
 """
 
 from __future__ import annotations
@@ -55,6 +57,13 @@ BLEND_WITHIN = (2.0, float("inf"), 2.0)
 # pooled with the rigid σ of the gap's kind (AutoFill.rigidity_pooled; the measure sees the
 # frames around the gap, not the gap); chosen with BLEND_WITHIN.
 RIGIDITY_SCALE = 1.0
+# A long gap's estimate that strays from the other methods' blend by more than CONSENSUS times
+# the distance their σ allow, and from CONSENSUS_ODDS of them pairwise, has its σ raised to
+# explain it (AutoFill._consistent); gaps of length bin CONSENSUS_FROM_BIN (41 frames at 120 Hz)
+# or longer. Chosen on validation takes, benchmarks/take_probes.py (also --short-set).
+CONSENSUS = 2.0
+CONSENSUS_ODDS = 2
+CONSENSUS_FROM_BIN = 3
 # Share of the take's gaps each probe copies (AutoFill.probe_copies); benchmarks/take_probes.py.
 PROBE_SHARE = 1.0
 # A gap this long (frames) with no room for a copy on its own marker is copied onto another.
@@ -138,7 +147,8 @@ class AutoFill(FillMethod):
                  blend_within: float | tuple[float, ...] = BLEND_WITHIN, rigidity: bool = True,
                  rigidity_scale: float = RIGIDITY_SCALE, probe_share: float = PROBE_SHARE,
                  other_marker_from: int | None = OTHER_MARKER_FROM, other_marker_weight: float = OTHER_MARKER_WEIGHT,
-                 rigidity_pooled: bool = True, kinds_in_time: bool = True, edge_probes: bool = True) -> None:
+                 rigidity_pooled: bool = True, kinds_in_time: bool = True, edge_probes: bool = True,
+                 consensus: float | None = CONSENSUS) -> None:
         super().__init__(max_gap)
         # a long gap's rigid estimate is weighed by how rigid its marker and donors are in
         # this take (RigidFill.rigidity_), not by the σ of rigid fills of that kind of gap
@@ -156,6 +166,7 @@ class AutoFill(FillMethod):
         self.probe_share = probe_share
         self.other_marker_from = other_marker_from
         self.rigidity_pooled = rigidity_pooled
+        self.consensus = consensus  # None: every method keeps its σ whatever the others say (_consistent)
         self.edge_probes = edge_probes
         self.kinds_in_time = kinds_in_time  # False: length bins in the take's frames, whatever its rate
         self.other_marker_weight = other_marker_weight
@@ -363,6 +374,8 @@ class AutoFill(FillMethod):
                             weights[name], gaps[name] = 1.0 / max(sigma, 1e-3) ** 2, gap
                     if weights:
                         break
+                if kind[0] >= CONSENSUS_FROM_BIN:
+                    weights = self._consistent(weights, gaps)
                 # Inverse-variance blending assumes unbiased, independent errors; a method far
                 # worse than the best one for this kind of gap only adds its bias. Candidates
                 # within blend_within x the best σ are blended, the others dropped.
@@ -378,6 +391,40 @@ class AutoFill(FillMethod):
         norm = sum(contribution.values())
         self.used = {k: v / norm for k, v in sorted(contribution.items(), key=lambda kv: -kv[1])} if norm else {}
         return out
+
+    def _consistent(self, weights: dict[str, float], gaps: dict[str, np.ndarray]) -> dict[str, float]:
+        """The weights (1/σ², cm⁻²) of one gap's candidates (estimates in mm), with the σ of the
+        one method that strays from the others raised to what explains how far it strays.
+
+        The σ are of a kind of gap; on one gap a method can fail far beyond its σ (PCA
+        reconstructing a head marker from donors that turn during the gap: 14 cm off where
+        its σ said 1.6 cm and the rigid, pattern and network fills agreed within 3 cm). Were
+        the estimates unbiased with these σ, a method's mean squared distance from the
+        others' blend would be about its σ² plus the blend's. The method furthest beyond
+        ``consensus``² times that, if it is also that far (pairwise) from at least
+        CONSENSUS_ODDS others, gets as σ² the distance less the blend's σ². Far from one
+        other only, it may be the right one of the two (a rigid fill and PCA erring in
+        opposite ways average well); one method at most per gap, since methods that share a
+        failure (two that follow the same wrong donors) can outvote the right one.
+        """
+        if self.consensus is None or len(weights) < 3:
+            return weights
+        c2 = self.consensus**2
+        worst, worst_z, raised = None, 1.0, 0.0
+        for m in weights:
+            at_odds = sum(float(np.mean((gaps[m] - gaps[n]) ** 2)) / 100.0 > c2 * (1.0 / weights[m] + 1.0 / weights[n])
+                          for n in weights if n != m)
+            if at_odds < CONSENSUS_ODDS:
+                continue
+            total = sum(v for n, v in weights.items() if n != m)
+            others = sum(v * gaps[n] for n, v in weights.items() if n != m) / total
+            d2 = float(np.mean((gaps[m] - others) ** 2)) / 100.0  # mm² -> cm²
+            z = d2 / (c2 * (1.0 / weights[m] + 1.0 / total))
+            if z > worst_z:
+                worst, worst_z, raised = m, z, d2 - 1.0 / total
+        if worst is None:
+            return weights
+        return {**weights, worst: 1.0 / max(raised, 1.0 / weights[worst])}
 
     def fit_transform(self, motion: Motion) -> FillResult:
         return self.transform(motion)
