@@ -28,10 +28,13 @@ them, and moves each method's validation σ towards its error there (``fill.auto
 - + ends probed at the other end: as "+ other marker x 0.5", and a gap at one end of
   the take copied to the other end (``AutoFill(edge_probes=True)``), its evidence kept apart
   from that of gaps inside the take and starting from theirs;
-- + a straying method's σ raised (ships): and on a gap of 41 frames or more (at 120 Hz), the
+- + a straying method's σ raised: and on a gap of 41 frames or more (at 120 Hz), the
   one method whose estimate is further from the others' blend than twice what its σ and
   theirs allow, and as far from at least two of them pairwise, gets the σ that explains the
-  distance (``AutoFill._consistent``, ``CONSENSUS``).
+  distance (``AutoFill._consistent``, ``CONSENSUS``);
+- + each gap's own copies, prior N: and each gap's σ for every method pooled with the squared
+  errors of that gap's own copies (same marker, same length), the kind's σ counting as N
+  coordinates (``AutoFill._gap_sigma``, ``GAP_PRIOR`` = 100 ships).
 
 Validation takes only, never 85_02: 02_01, HDM_dg, an 8 s crop of HDM_bd, an 810-frame crop of
 85_12 (filled without the network, which trained on it) and three rendered motions held out of
@@ -58,7 +61,7 @@ with (2, inf, 2):
 | own markers, share 0.5 | 0.386 | 0.967 | 3.514 | 1.882 | 1.538 | 23 |
 | own markers, else another, (2, inf, 2) | 0.399 | 0.847 | 3.870 | 1.839 | 0.900 | 17 |
 | + rigidity pooled | 0.399 | 0.824 | 3.713 | 1.823 | 0.859 | 17 |
-| + other marker x 0.5 (ships) | 0.398 | 0.792 | 3.702 | 1.826 | 0.862 | 17 |
+| + other marker x 0.5 (then shipped) | 0.398 | 0.792 | 3.702 | 1.826 | 0.862 | 17 |
 | + rigid scale 0.75 | 0.398 | 0.793 | 3.746 | 1.831 | 0.920 | 19 |
 
 The last step, with case rec too (the gaps of a recording with real occlusions,
@@ -106,7 +109,7 @@ at most one method raised per gap (else the worst, then the rest again):
 | c 2, odds 2, long | 0.792 | 3.691 | 1.431 | 0.862 | 3.167 | 12 | 1.679 | 0.801 | 4.895 | 3.146 | 25 |
 | c 3, odds 2, long | 0.792 | 3.702 | 1.826 | 0.862 | 3.196 | 14 | 1.671 | 0.801 | 4.944 | 3.037 | 25 |
 | c 2, odds 2, long, rigid with a rigidity measure never raised | 0.792 | 3.691 | 1.431 | 0.862 | 3.138 | 11 | 1.679 | 0.915 | 4.895 | 3.121 | 25 |
-| c 2, odds 2, long, one (ships) | 0.792 | 3.691 | 1.431 | 0.862 | 3.153 | 12 | 1.680 | 0.801 | 4.895 | 3.078 | 24 |
+| c 2, odds 2, long, one (shipped) | 0.792 | 3.691 | 1.431 | 0.862 | 3.153 | 12 | 1.680 | 0.801 | 4.895 | 3.078 | 24 |
 
 (empty: as the row above it without "long", those cases' gaps all being long.) The shipped
 row has the lowest mean ratio to the row before over the nine case means (0.971; c 2, odds 2
@@ -114,7 +117,31 @@ row has the lowest mean ratio to the row before over the nine case means (0.971;
 set it loses r20 (+0.016 cm) and rec (+0.05), where 10-frame gaps at 30 Hz are 40 at 120 Hz
 and rigid fills ahead of the others get outvoted by methods that share a failure (PCA and the
 pattern fill following the same donors). On ``--blend-set``: r3 0.200, r20 0.486, r30 0.713 (6
-peers ahead of 45) against 0.200, 0.499, 0.712 (7). Without "odds 2" the check raised PCA on a 14_37
+peers ahead of 45) against 0.200, 0.499, 0.712 (7). Then each gap's own copies (choose_blend.py's short-gap set too, ``--blend-set``; the row
+before recomputed for r20, which the first set's table lacked):
+
+| variant | r20 | l3 | l30 | g200 | g300 | rec | short r20 | l3 | l30 | rec | blend r3 | r20 | r30 |
+|---|---|---|---|---|---|---|---|---|---|---|---|---|---|
+| a straying method's σ raised | 0.383 | 0.792 | 3.691 | 1.431 | 0.862 | 3.153 | 1.680 | 0.801 | 4.895 | 3.078 | 0.200 | 0.486 | 0.713 |
+| + gap's own copies, prior 1000 | 0.380 | 0.792 | 3.691 | 1.427 | 0.862 | 3.133 | 1.681 | 0.801 | 4.895 | 3.078 | | | |
+| + gap's own copies, prior 300 | 0.378 | 0.792 | 3.691 | 1.384 | 0.862 | 3.128 | 1.681 | 0.801 | 4.895 | 3.080 | 0.184 | 0.486 | 0.712 |
+| + gap's own copies, prior 100 (ships) | 0.375 | 0.792 | 3.691 | 1.362 | 0.862 | 3.129 | 1.684 | 0.801 | 4.895 | 3.082 | 0.175 | 0.488 | 0.709 |
+
+Peers ahead 17 / 24 / 6 (of 201 / 200 / 45) for the first row; 17 / 25 / 8 with prior 300; 16 /
+25 / 6 with 100: mean ratio to the first row over the 13 case means 0.990 (300) and 0.985
+(100). The gains are where a marker suits one method better than its kind says (200-frame
+gaps, sparse short gaps); the short set's long gaps have no room for copies on their own
+markers. (Tried before, with copies on other markers counted too: g300 0.86 -> 0.92.) On the
+test take 85_02 (scripts/results, after the choice) the prior of 100 lost on the gap-duration
+protocol's 100- and 200-frame gaps (0.93 -> 1.23, 1.20 -> 3.82 cm, one trial) and on rec (9.04
+-> 9.31), and won on 20- and 40-frame gaps (0.21 -> 0.16, 0.82 -> 0.63). A copy's σ lowering a
+method's below its kind's is what can go wrong there (one lucky copy), so a variant that lets
+a gap's copies only raise σ was measured on the validation sets afterwards: prior 100 r20 0.379,
+g200 1.437, rec 3.142, short r20 1.685, rec 3.053, blend r3 0.184, r20 0.490, r30 0.713 (19 / 25
+/ 8 peers ahead); prior 300 0.380, 1.434, 3.143, 1.682, 3.080, 0.187, 0.488, 0.713 (18 / 25 / 8);
+mean ratio 0.993, against 0.985 for the shipped, which stays.
+
+Without "odds 2" the check raised PCA on a 14_37
 head marker that it and the rigid fill, erring in opposite ways, had filled to 1.28 cm
 together (2.82 alone). Also dropped: a smaller prior for the rigidity measure where fewer
 than 10 % of the other markers are missing (100 or 30 coordinates against 300; short set l3
@@ -223,19 +250,22 @@ class CopyKind(AutoFill):
         return gap_kind(corrupted, *copy, rate=rate)
 
 
-# the rows before pooling the rigidity, and before a straying method's σ was raised
-BEFORE = dict(rigidity_pooled=False, other_marker_weight=1.0, edge_probes=False, consensus=None)
+LATER = dict(consensus=None, gap_prior=None)  # what came after those rows
+BEFORE = dict(rigidity_pooled=False, other_marker_weight=1.0, edge_probes=False, **LATER)  # before pooling the rigidity
 VARIANTS = {
     "other markers (before)": lambda **kw: OtherMarkerProbes(**BEFORE, **kw),
     "own markers, copy's kind": lambda **kw: CopyKind(other_marker_from=None, **BEFORE, **kw),
     "own markers": lambda **kw: AutoFill(other_marker_from=None, **BEFORE, **kw),
     "own markers, else another": lambda **kw: AutoFill(**BEFORE, **kw),
     "own markers, share 0.5": lambda **kw: AutoFill(probe_share=0.5, other_marker_from=None, **BEFORE, **kw),
-    "+ rigidity pooled": lambda **kw: AutoFill(other_marker_weight=1.0, edge_probes=False, consensus=None, **kw),
-    "+ other marker x 0.5": lambda **kw: AutoFill(edge_probes=False, consensus=None, **kw),
-    "+ rigid scale 0.75": lambda **kw: AutoFill(rigidity_scale=0.75, edge_probes=False, consensus=None, **kw),
-    "+ ends probed at the other end": lambda **kw: AutoFill(consensus=None, **kw),
-    "+ a straying method's σ raised (ships)": lambda **kw: AutoFill(**kw),
+    "+ rigidity pooled": lambda **kw: AutoFill(other_marker_weight=1.0, edge_probes=False, **LATER, **kw),
+    "+ other marker x 0.5": lambda **kw: AutoFill(edge_probes=False, **LATER, **kw),
+    "+ rigid scale 0.75": lambda **kw: AutoFill(rigidity_scale=0.75, edge_probes=False, **LATER, **kw),
+    "+ ends probed at the other end": lambda **kw: AutoFill(**LATER, **kw),
+    "+ a straying method's σ raised": lambda **kw: AutoFill(gap_prior=None, **kw),
+    "+ each gap's own copies, prior 1000": lambda **kw: AutoFill(gap_prior=1000.0, **kw),
+    "+ each gap's own copies, prior 300": lambda **kw: AutoFill(gap_prior=300.0, **kw),
+    "+ each gap's own copies, prior 100 (ships)": lambda **kw: AutoFill(**kw),
 }
 
 

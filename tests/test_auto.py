@@ -137,6 +137,32 @@ def test_a_copys_errors_count_for_the_kind_of_the_gap_it_copies(walk):
     assert auto._sigma["pca"][at_end] == auto._sigma["pca"][inside]
 
 
+def test_a_gaps_own_copies_weigh_on_that_gap_alone(walk):
+    """Two 40-frame gaps of the same kind: each copy on its own marker is evidence on its own
+    gap's σ (gap_prior), the other gap's unmoved by it."""
+    mask = np.zeros(walk.missing.shape, dtype=bool)
+    mask[100:140, 5] = True
+    mask[200:240, 9] = True
+    gappy = walk.with_positions(apply_mask(walk.positions, mask))
+    kind = gap_kind(gappy.missing, 5, 100, 140)
+    assert gap_kind(gappy.missing, 9, 200, 240) == kind
+    prior = {"spline": {kind: 50.0, ALL_GAPS: 50.0}, "pca": {kind: 50.0, ALL_GAPS: 50.0}}
+    auto = AutoFill(weights=Weights(prior), use_network=False, probes=2, seed=0, gap_prior=300.0)
+    auto.transform(gappy)
+    copies = [c for probe in auto.probe_copies(gappy) for c in probe]
+    column = {int(p): j for j, p in enumerate(np.flatnonzero(gappy.fillable))}
+    for p, a in ((5, 100), (9, 200)):
+        own = [c for c in copies if c[0] == c[3] == p and c[4] == a]
+        assert own  # each has room on its own marker in the 343 frames
+        s_sum, n = auto._gap_evidence["pca"][(column[p], a)]
+        assert n == 3 * 40 * len(own) and s_sum > 0
+        # that gap's σ: its kind's, pooled with its own copies' squared errors
+        expected = np.sqrt((s_sum + 300.0 * 2.0**2) / (n + 300.0))
+        assert auto._gap_sigma("pca", column[p], a, 2.0) == pytest.approx(expected)
+    assert auto._gap_sigma("pca", column[5], 0, 2.0) == 2.0  # no copies of a gap there
+    assert AutoFill(weights=Weights(prior), use_network=False, probes=2)._gap_sigma("pca", 0, 0, 2.0) == 2.0
+
+
 def test_a_gap_at_one_end_is_probed_at_the_other_and_counted_apart(walk):
     """Filling the first 60 frames of a marker is extrapolation, which a copy inside the take
     (bridged from both sides) would rate too kindly: the copy goes to the take's last 60

@@ -15,14 +15,14 @@ known; the pretrained network only where the take holds the model's markers at i
 Validation takes are not the user's take, so each σ is also measured on the take: copies of
 its own gaps, shifted in time onto observed samples of the same markers (a gap at one end of
 the take: to the other end, its evidence kept apart; a long gap without room: onto another
-marker, counted half), are cut into it
-(``probes`` times), every method fills those probe gaps, and the take's own squared errors
-update the validation σ² (which counts as ``prior_samples`` coordinates of evidence). A
-method that suits this take's motion thus gains weight on it. A long gap's rigid σ also
-draws on how rigid its marker and donors are in the take, by as many frames as that
-measure saw. And where one method's estimate of a long gap strays from the others' far beyond
-what their σ allow, its σ is raised to what explains it (``AutoFill._consistent``): a σ is
-of a kind of gap, and on one gap a method can fail far beyond it.
+marker, counted half), are cut into it (``probes`` times), every method fills those probe
+gaps, and the take's own squared errors update the validation σ² (which counts as
+``prior_samples`` coordinates of evidence). A method that suits this take's motion thus gains
+weight on it. Each gap's σ also draws on the copies of that gap alone (``GAP_PRIOR``), and a
+long gap's rigid σ on how rigid its marker and donors are in the take, by as many frames as
+that measure saw. Where one method's estimate of a long gap strays from the others' far
+beyond what their σ allow, its σ is raised to what explains it (``AutoFill._consistent``): a
+σ is of a kind of gap, and on one gap a method can fail far beyond it.
 """
 
 from __future__ import annotations
@@ -64,6 +64,9 @@ RIGIDITY_SCALE = 1.0
 CONSENSUS = 2.0
 CONSENSUS_ODDS = 2
 CONSENSUS_FROM_BIN = 3
+# A gap's own copies (same marker, same length) are evidence on that gap's σ alone, against
+# the σ of its kind counted as GAP_PRIOR coordinates (AutoFill._gap_sigma; benchmarks/take_probes.py).
+GAP_PRIOR = 100.0
 # Share of the take's gaps each probe copies (AutoFill.probe_copies); benchmarks/take_probes.py.
 PROBE_SHARE = 1.0
 # A gap this long (frames) with no room for a copy on its own marker is copied onto another.
@@ -148,7 +151,7 @@ class AutoFill(FillMethod):
                  rigidity_scale: float = RIGIDITY_SCALE, probe_share: float = PROBE_SHARE,
                  other_marker_from: int | None = OTHER_MARKER_FROM, other_marker_weight: float = OTHER_MARKER_WEIGHT,
                  rigidity_pooled: bool = True, kinds_in_time: bool = True, edge_probes: bool = True,
-                 consensus: float | None = CONSENSUS) -> None:
+                 consensus: float | None = CONSENSUS, gap_prior: float | None = GAP_PRIOR) -> None:
         super().__init__(max_gap)
         # a long gap's rigid estimate is weighed by how rigid its marker and donors are in
         # this take (RigidFill.rigidity_), not by the σ of rigid fills of that kind of gap
@@ -166,6 +169,9 @@ class AutoFill(FillMethod):
         self.probe_share = probe_share
         self.other_marker_from = other_marker_from
         self.rigidity_pooled = rigidity_pooled
+        # each gap's σ also draws on its own copies: whether a rigid body or PCA suits this
+        # marker is a property of the marker, which the kind's σ averages away
+        self.gap_prior = gap_prior
         self.consensus = consensus  # None: every method keeps its σ whatever the others say (_consistent)
         self.edge_probes = edge_probes
         self.kinds_in_time = kinds_in_time  # False: length bins in the take's frames, whatever its rate
@@ -305,6 +311,7 @@ class AutoFill(FillMethod):
         cols = np.flatnonzero(motion.fillable)  # kinds count fillable points only, as in _fill
         column = {int(p): j for j, p in enumerate(cols)}
         real = motion.missing[:, cols]
+        self._gap_evidence: dict[str, dict[tuple[int, int], list[float]]] = {}
         for copies in self.probe_copies(motion):
             if not copies:
                 continue
@@ -315,7 +322,7 @@ class AutoFill(FillMethod):
                      + self._edge_key(a0, b0, motion.n_frames) for p, a, b, p0, a0, b0 in copies]
             for name, method in candidates.items():
                 est = self._run(method, corrupted)
-                for (p, a, b, p0, *_), kind in zip(copies, kinds):
+                for (p, a, b, p0, a0, _), kind in zip(copies, kinds):
                     e = (est[a:b, p] - truth[a:b, p]) / 10.0
                     if np.isfinite(e).all():
                         w = 1.0 if p == p0 else self.other_marker_weight
@@ -323,6 +330,10 @@ class AutoFill(FillMethod):
                             slot = acc.setdefault(name, {}).setdefault(key, [0.0, 0])
                             slot[0] += w * float((e**2).sum())
                             slot[1] += w * e.size
+                        if p == p0:  # this gap's own evidence: the same marker, the same length
+                            slot = self._gap_evidence.setdefault(name, {}).setdefault((column[p0], a0), [0.0, 0])
+                            slot[0] += float((e**2).sum())
+                            slot[1] += e.size
         k = self.prior_samples
         sigma: dict[str, dict[tuple[int, ...], float]] = {}
         for name in candidates:
@@ -369,6 +380,8 @@ class AutoFill(FillMethod):
                                 sigma = float(np.sqrt((n * measured**2 + k * sigma**2) / (n + k)))
                             else:
                                 sigma = measured
+                        if sigma is not None:
+                            sigma = self._gap_sigma(name, int(p), int(a), sigma)
                         gap = est[a:b, fillable_cols[p]]
                         if sigma is not None and np.isfinite(gap).all():
                             weights[name], gaps[name] = 1.0 / max(sigma, 1e-3) ** 2, gap
@@ -391,6 +404,15 @@ class AutoFill(FillMethod):
         norm = sum(contribution.values())
         self.used = {k: v / norm for k, v in sorted(contribution.items(), key=lambda kv: -kv[1])} if norm else {}
         return out
+
+    def _gap_sigma(self, name: str, p: int, a: int, sigma: float) -> float:
+        """σ of ``name`` on the gap of fillable column p starting at frame a: the σ of its kind
+        pooled with the squared errors of the gap's own copies (same marker, same length),
+        which count against ``gap_prior`` coordinates of the kind's σ (None: the kind's alone)."""
+        if self.gap_prior is None:
+            return sigma
+        s_sum, n = getattr(self, "_gap_evidence", {}).get(name, {}).get((p, a), (0.0, 0))
+        return float(np.sqrt((s_sum + self.gap_prior * sigma**2) / (n + self.gap_prior)))
 
     def _consistent(self, weights: dict[str, float], gaps: dict[str, np.ndarray]) -> dict[str, float]:
         """The weights (1/σ², cm⁻²) of one gap's candidates (estimates in mm), with the σ of the
