@@ -172,6 +172,7 @@ class AutoFill(FillMethod):
         # each gap's σ also draws on its own copies: whether a rigid body or PCA suits this
         # marker is a property of the marker, which the kind's σ averages away
         self.gap_prior = gap_prior
+        self._gap_evidence: dict[str, dict[tuple[int, int], list[float]]] = {}  # (column, start) -> [Σe², n]
         self.consensus = consensus  # None: every method keeps its σ whatever the others say (_consistent)
         self.edge_probes = edge_probes
         self.kinds_in_time = kinds_in_time  # False: length bins in the take's frames, whatever its rate
@@ -311,7 +312,7 @@ class AutoFill(FillMethod):
         cols = np.flatnonzero(motion.fillable)  # kinds count fillable points only, as in _fill
         column = {int(p): j for j, p in enumerate(cols)}
         real = motion.missing[:, cols]
-        self._gap_evidence: dict[str, dict[tuple[int, int], list[float]]] = {}
+        self._gap_evidence = {}
         for copies in self.probe_copies(motion):
             if not copies:
                 continue
@@ -411,7 +412,7 @@ class AutoFill(FillMethod):
         which count against ``gap_prior`` coordinates of the kind's σ (None: the kind's alone)."""
         if self.gap_prior is None:
             return sigma
-        s_sum, n = getattr(self, "_gap_evidence", {}).get(name, {}).get((p, a), (0.0, 0))
+        s_sum, n = self._gap_evidence.get(name, {}).get((p, a), (0.0, 0))
         return float(np.sqrt((s_sum + self.gap_prior * sigma**2) / (n + self.gap_prior)))
 
     def _consistent(self, weights: dict[str, float], gaps: dict[str, np.ndarray]) -> dict[str, float]:
