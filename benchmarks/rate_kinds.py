@@ -28,6 +28,13 @@ end, fill.auto ``edge_probes``):
 The duration is better on every case's mean; more peers edge ahead of it, mostly by under
 0.05 cm (PCA on the l3 gaps of 85_12 and 135_02: 0.87 against 0.84, 1.37 against 1.37), while
 Kalman stays ahead on HDM_bd's l30 either way.
+
+Later, with the straying check and each gap's own copies shipped (fill.auto): the rigid fill's
+rigidity measure taken for gaps of 41 frames at 120 Hz or as long in time (``RigidFill.check_from``,
+before: 41 frames at the take's rate, 1.4 s at 30 Hz): duration r20 1.526 -> 1.511, l3 0.820 and
+l30 5.868 unchanged, peers ahead 7 -> 6 of 120 (length in frames 1.633 -> 1.614); on
+``take_probes.py --short-set`` r20 1.684 -> 1.663, rec 3.082 -> 3.103, l3 and l30 unchanged,
+peers ahead 25 -> 23 of 200. Shipped.
 """
 
 from __future__ import annotations

@@ -35,9 +35,11 @@ class RigidFill(FillMethod):
                  check_from: int = 41, steady_mm: float | None = STEADY_MM) -> None:
         super().__init__(max_gap)
         self.steady_mm = steady_mm  # None: every donor weighs the same in the best fit
-        # For gaps of check_from frames or more, rigidity_[(point, start)] is how far the
-        # marker and its donors are from a rigid body in this take (mm, rigidity_error over
-        # the frames within 10 s of the gap): the default fill weighs the rigid estimate by it.
+        # For gaps of check_from frames or more (at 120 Hz: as long in time at any rate, as the
+        # default fill's gap kinds; benchmarks/rate_kinds.py, take_probes.py --short-set),
+        # rigidity_[(point, start)] is how far the marker and its donors are from a rigid body
+        # in this take (mm, rigidity_error over the frames within 10 s of the gap): the default
+        # fill weighs the rigid estimate by it.
         self.check_from = check_from
         self.rigidity_: dict[tuple[int, int], float] = {}
         self.rigidity_frames_: dict[tuple[int, int], int] = {}  # how many frames that measure saw
@@ -49,13 +51,14 @@ class RigidFill(FillMethod):
     def _prepare(self, positions, rate):
         self.rigidity_, self.rigidity_frames_ = {}, {}
         _, sd, count = pair_distance_stats(positions)
-        return np.isfinite(positions).all(axis=2), sd, count, int(round(10 * rate))
+        check = max(1, int(round(self.check_from * rate / 120.0)))  # check_from is in frames at 120 Hz
+        return np.isfinite(positions).all(axis=2), sd, count, int(round(10 * rate)), check
 
     def _fill_gap(self, positions, context, p, a, b):
         plan = self._plan(positions, context, p, a, b)
         if plan is None:
             return None
-        if b - a >= self.check_from:
+        if b - a >= context[4]:
             window = context[3]
             frames = np.arange(max(0, a - window), min(positions.shape[0], b + window))
             step = max(1, frames.size // 600)  # a few hundred frames tell the spread well enough
