@@ -117,7 +117,13 @@ row has the lowest mean ratio to the row before over the nine case means (0.971;
 set it loses r20 (+0.016 cm) and rec (+0.05), where 10-frame gaps at 30 Hz are 40 at 120 Hz
 and rigid fills ahead of the others get outvoted by methods that share a failure (PCA and the
 pattern fill following the same donors). On ``--blend-set``: r3 0.200, r20 0.486, r30 0.713 (6
-peers ahead of 45) against 0.200, 0.499, 0.712 (7). Then each gap's own copies (choose_blend.py's short-gap set too, ``--blend-set``; the row
+peers ahead of 45) against 0.200, 0.499, 0.712 (7). Without "odds 2" the check raised PCA on a
+14_37 head marker that it and the rigid fill, erring in opposite ways, had filled to 1.28 cm
+together (2.82 alone). Also dropped: a smaller prior for the rigidity measure where fewer than
+10 % of the other markers are missing (100 or 30 coordinates against 300; short set l3 0.813 ->
+0.793 / 0.784, but the first set's l3 0.792 -> 0.800 / 0.809, g300 0.862 -> 0.861 / 0.898).
+
+Then each gap's own copies (choose_blend.py's short-gap set too, ``--blend-set``; the row
 before recomputed for r20, which the first set's table lacked):
 
 | variant | r20 | l3 | l30 | g200 | g300 | rec | short r20 | l3 | l30 | rec | blend r3 | r20 | r30 |
@@ -140,13 +146,6 @@ a gap's copies only raise σ was measured on the validation sets afterwards: pri
 g200 1.437, rec 3.142, short r20 1.685, rec 3.053, blend r3 0.184, r20 0.490, r30 0.713 (19 / 25
 / 8 peers ahead); prior 300 0.380, 1.434, 3.143, 1.682, 3.080, 0.187, 0.488, 0.713 (18 / 25 / 8);
 mean ratio 0.993, against 0.985 for the shipped, which stays.
-
-Without "odds 2" the check raised PCA on a 14_37
-head marker that it and the rigid fill, erring in opposite ways, had filled to 1.28 cm
-together (2.82 alone). Also dropped: a smaller prior for the rigidity measure where fewer
-than 10 % of the other markers are missing (100 or 30 coordinates against 300; short set l3
-0.813 -> 0.793 / 0.784, but the first set's l3 0.792 -> 0.800 / 0.809, g300 0.862 -> 0.861 /
-0.898).
 
 What each step fixed. The earlier probes misled on HDM_dg l30 (an 82-frame gap on 30 markers
 in a 202-frame take): their copies, on other markers at times overlapping the real gap, left
