@@ -40,7 +40,6 @@ peers ahead 25 -> 23 of 200. Shipped.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from pathlib import Path
 
@@ -52,16 +51,11 @@ from take_probes import report, score  # noqa: E402  (the comparison with the pe
 from mocapfill import read_motion  # noqa: E402
 from mocapfill.evaluation.cases import case_mask  # noqa: E402
 from mocapfill.fill.auto import AutoFill  # noqa: E402
-from mocapfill.motion import Motion  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
 TAKES = ("c3d/cmu41/02_01.c3d", "c3d/hdm05/HDM_bd_01-02_01_120.c3d", "c3d/cmu41/85_12.c3d", "c3d/cmu41/135_02.c3d")
 CASES = ("r20", "l3", "l30")
 VARIANTS = {"length in frames": False, "duration (ships)": True}
-
-
-def subsampled(take: Motion, step: int) -> Motion:
-    return dataclasses.replace(take, positions=take.positions[::step].copy(), rate=take.rate / step)
 
 
 def main() -> int:
@@ -72,7 +66,7 @@ def main() -> int:
     paired: dict[tuple, list[tuple[float, float]]] = {}
     for rel in TAKES:
         for step in (2, 4):
-            take = subsampled(read_motion(DATA / rel), step)
+            take = read_motion(DATA / rel).every(step)
             name = f"{Path(rel).stem}@{take.rate:g}Hz"
             fills = {v: (lambda m, t=in_time: AutoFill(use_network=False, kinds_in_time=t).transform(m))
                      for v, in_time in VARIANTS.items()}

@@ -192,7 +192,6 @@ l30 3.68 / 3.61, g300 0.875 / 0.901; 13 / 14 peers ahead against 12).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from pathlib import Path
 
@@ -278,8 +277,7 @@ def blend_set_takes():
 def short_takes():
     """100-frame crops of validation takes subsampled to 30 Hz, as short as the ballet take."""
     def at_30(take):
-        step = int(round(take.rate / 30.0))
-        return dataclasses.replace(take, positions=take.positions[::step].copy(), rate=take.rate / step)
+        return take.every(int(round(take.rate / 30.0)))
 
     yield "02_01@30Hz", at_30(read_motion(DATA / "c3d/cmu41/02_01.c3d")).frames(0, 85), False
     for rel, starts in (("c3d/hdm05/HDM_bd_01-02_01_120.c3d", (0, 300)), ("c3d/cmu41/85_12.c3d", (0, 300)),

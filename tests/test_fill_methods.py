@@ -1,7 +1,5 @@
 """Invariants of every fill method on real takes, and where each is expected to win."""
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -165,7 +163,7 @@ def test_rigidity_error_tells_a_rigid_body_from_markers_across_joints(data):
     fill.fit_transform(take.with_positions(apply_mask(take.positions, mask)))
     assert set(fill.rigidity_) == {(idx["LFHD"], 100)} and fill.rigidity_[(idx["LFHD"], 100)] < 10
     # as long in time at any rate: at 30 Hz a 12-frame gap lasts as long as 48 frames at 120
-    slow = dataclasses.replace(take, positions=take.positions[::4].copy(), rate=30.0)
+    slow = take.every(4)
     mask = np.zeros(slow.missing.shape, bool)
     mask[30:42, idx["LFHD"]] = True
     mask[30:38, idx["RFHD"]] = True  # 32 frames at 120 Hz: too short

@@ -60,3 +60,15 @@ def test_rejects_inconsistent_shapes():
         Motion(np.zeros((3, 2, 2)), ("A", "B"), rate=100)
     with pytest.raises(ValueError):
         Motion(np.zeros((3, 1, 3)), ("A",), rate=0)
+
+
+def test_every_nth_frame_is_the_take_at_a_lower_rate_and_a_copy():
+    m = make(n_frames=7)
+    slow = m.every(3)
+    assert slow.rate == pytest.approx(100.0 / 3) and slow.n_frames == 3
+    np.testing.assert_array_equal(slow.positions, m.positions[[0, 3, 6]])
+    slow.positions[0] = -1.0
+    assert (m.positions[0] >= 0).all()
+    assert m.every(1).rate == m.rate
+    with pytest.raises(ValueError):
+        m.every(0)

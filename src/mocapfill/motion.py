@@ -179,6 +179,21 @@ class Motion:
             info=dict(self.info),
         )
 
+    def every(self, step: int) -> "Motion":
+        """A copy of every ``step``-th frame from the first, at rate / step (source dropped, as
+        for :meth:`frames`): the take as a slower system would have recorded it."""
+        if step < 1:
+            raise ValueError(f"step must be at least 1, not {step}")
+        return Motion(
+            positions=self.positions[::step].copy(),
+            labels=self.labels,
+            rate=self.rate / step,
+            units=self.units,
+            kinds=self.kinds,
+            first_frame=self.first_frame,
+            info=dict(self.info),
+        )
+
     def frames(self, start: int, stop: int) -> "Motion":
         """A copy of frames [start, stop) (source dropped, as for :meth:`select`)."""
         return Motion(

@@ -14,6 +14,11 @@ from .base import FillMethod
 STEADY_MM = 0.5
 
 
+# check_from counts frames at this rate, the rate the default fill's gap kinds are counted at
+# (fill.auto.WEIGHTS_RATE), so that the check asks for the same duration at any rate.
+CHECK_RATE = 120.0
+
+
 class RigidFill(FillMethod):
     """Per gap, choose ``n_donors`` (at least 3) markers that are observed throughout the gap
     and whose distance to the missing marker varies least over the take (standard deviation
@@ -51,7 +56,7 @@ class RigidFill(FillMethod):
     def _prepare(self, positions, rate):
         self.rigidity_, self.rigidity_frames_ = {}, {}
         _, sd, count = pair_distance_stats(positions)
-        check = max(1, int(round(self.check_from * rate / 120.0)))  # check_from is in frames at 120 Hz
+        check = max(1, int(round(self.check_from * rate / CHECK_RATE)))
         return np.isfinite(positions).all(axis=2), sd, count, int(round(10 * rate)), check
 
     def _fill_gap(self, positions, context, p, a, b):
