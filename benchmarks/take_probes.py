@@ -34,7 +34,10 @@ them, and moves each method's validation σ towards its error there (``fill.auto
   distance (``AutoFill._consistent``, ``CONSENSUS``);
 - + each gap's own copies, prior N: and each gap's σ for every method pooled with the squared
   errors of that gap's own copies (same marker, same length), the kind's σ counting as N
-  coordinates (``AutoFill._gap_sigma``, ``GAP_PRIOR`` = 100 ships).
+  coordinates (``AutoFill._gap_sigma``, ``GAP_PRIOR`` = 100 ships);
+- + other-marker copies S of those seen: and a probe's copies on other markers take at most
+  the share S of the markers seen at any frame, the rest going to extra probes
+  (``OTHER_MARKER_SHARE`` = 0.1 ships).
 
 Validation takes only, never 85_02: 02_01, HDM_dg, an 8 s crop of HDM_bd, an 810-frame crop of
 85_12 (filled without the network, which trained on it) and three rendered motions held out of
@@ -147,6 +150,37 @@ g200 1.437, rec 3.142, short r20 1.685, rec 3.053, blend r3 0.184, r20 0.490, r3
 / 8 peers ahead); prior 300 0.380, 1.434, 3.143, 1.682, 3.080, 0.187, 0.488, 0.713 (18 / 25 / 8);
 mean ratio 0.993, against 0.985 for the shipped, which stays.
 
+Then the blackout (``OTHER_MARKER_SHARE``). A long occlusion of many markers in a short take
+leaves no room for copies on its own markers, so they go onto the markers still seen, and,
+placed together, at the occlusion's own frames: on the short set's l30 the probed take had
+one to three of 41 markers seen there, and PCA's, Kalman's and the pattern fill's σ on the
+take rose to 20-34 cm where their errors on the real gaps were 5-9 (85_12@30Hz+300: PCA σ 34
+cm, actual 8.8; the spline, which needs no other marker, was rated about right and took
+weight). Now a probe's copies on other markers take at most a share of the markers seen at
+any frame (at least one), the rest going to extra probes (at most ``EXTRA_PROBE_FRAMES`` =
+20 000 frames of them in all: none for a take over 10 000 frames, where a long gap rarely
+lacks room; a cost bound, not a choice made here). Against the row before (2 / 3 seeds; first
+set with rec; short set; --blend-set):
+
+| variant | r20 | l3 | l30 | g200 | g300 | rec | short r20 | l3 | l30 | rec | blend r3 | r20 | r30 |
+|---|---|---|---|---|---|---|---|---|---|---|---|---|---|
+| each gap's own copies, prior 100 (before) | 0.375 | 0.792 | 3.691 | 1.362 | 0.862 | 3.129 | 1.663 | 0.801 | 4.895 | 3.103 | 0.175 | 0.488 | 0.709 |
+| at most 1 other-marker copy per frame | 0.365 | 0.804 | 3.655 | 1.344 | 0.891 | 3.108 | 1.663 | 0.804 | 4.376 | 3.108 | | | |
+| at most 2 per frame | 0.365 | 0.804 | 3.709 | 1.348 | 0.911 | 3.060 | 1.663 | 0.794 | 4.398 | 3.126 | | | |
+| share 0.5 of those seen | 0.365 | 0.792 | 3.656 | 1.362 | 0.862 | 3.079 | 1.663 | 0.801 | 4.559 | 3.127 | | | |
+| share 0.25 | 0.365 | 0.792 | 3.709 | 1.362 | 0.862 | 3.083 | 1.663 | 0.801 | 4.398 | 3.127 | | | |
+| share 0.1 (ships) | 0.365 | 0.792 | 3.655 | 1.348 | 0.801 | 3.037 | 1.663 | 0.801 | 4.376 | 3.127 | 0.175 | 0.488 | 0.711 |
+
+Peers ahead 16 / 23 / 6 (of 201 / 200 / 45) before, 15 / 17 / 6 with the share of 0.1 (the
+short set's l30 losses to PCA and the rigid fill mostly gone). Mean ratio to the row before over
+the ten case means of the first two sets: 0.976 (0.1), 0.987 (0.25), 0.989 (0.5), 0.989 (1 per
+frame). The fixed counts (1 or 2 per frame whatever the number seen) were a variant not kept;
+with about 38 markers seen, 0.1 allows 3 at once, and the fixed 1 cost the first set's l3 and
+g300 (more probes, each with fewer copies, no blackout to undo there). r20 moves because a
+short take's merged random gaps can reach 41 frames without room. Cost: 02_01's l30 fill 1.0 ->
+6.0 s (15 probes instead of 2), the 810-frame 85_12 crop's 2.2 -> 11.7 s, its rec 3.4 -> 8.8 s
+(this machine, one thread).
+
 What each step fixed. The earlier probes misled on HDM_dg l30 (an 82-frame gap on 30 markers
 in a 202-frame take): their copies, on other markers at times overlapping the real gap, left
 almost no marker seen and rated the Kalman fill at 14.6 cm, against 1.5 cm on validation and
@@ -248,7 +282,7 @@ class CopyKind(AutoFill):
         return gap_kind(corrupted, *copy, rate=rate)
 
 
-LATER = dict(consensus=None, gap_prior=None)  # what came after those rows
+LATER = dict(consensus=None, gap_prior=None, other_marker_share=None)  # what came after those rows
 BEFORE = dict(rigidity_pooled=False, other_marker_weight=1.0, edge_probes=False, **LATER)  # before pooling the rigidity
 VARIANTS = {
     "other markers (before)": lambda **kw: OtherMarkerProbes(**BEFORE, **kw),
@@ -260,10 +294,13 @@ VARIANTS = {
     "+ other marker x 0.5": lambda **kw: AutoFill(edge_probes=False, **LATER, **kw),
     "+ rigid scale 0.75": lambda **kw: AutoFill(rigidity_scale=0.75, edge_probes=False, **LATER, **kw),
     "+ ends probed at the other end": lambda **kw: AutoFill(**LATER, **kw),
-    "+ a straying method's σ raised": lambda **kw: AutoFill(gap_prior=None, **kw),
-    "+ each gap's own copies, prior 1000": lambda **kw: AutoFill(gap_prior=1000.0, **kw),
-    "+ each gap's own copies, prior 300": lambda **kw: AutoFill(gap_prior=300.0, **kw),
-    "+ each gap's own copies, prior 100 (ships)": lambda **kw: AutoFill(**kw),
+    "+ a straying method's σ raised": lambda **kw: AutoFill(gap_prior=None, other_marker_share=None, **kw),
+    "+ each gap's own copies, prior 1000": lambda **kw: AutoFill(gap_prior=1000.0, other_marker_share=None, **kw),
+    "+ each gap's own copies, prior 300": lambda **kw: AutoFill(gap_prior=300.0, other_marker_share=None, **kw),
+    "+ each gap's own copies, prior 100": lambda **kw: AutoFill(other_marker_share=None, **kw),
+    "+ other-marker copies 0.5 of those seen": lambda **kw: AutoFill(other_marker_share=0.5, **kw),
+    "+ other-marker copies 0.25 of those seen": lambda **kw: AutoFill(other_marker_share=0.25, **kw),
+    "+ other-marker copies 0.1 of those seen (ships)": lambda **kw: AutoFill(**kw),
 }
 
 

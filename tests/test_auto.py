@@ -83,7 +83,8 @@ def test_a_method_straying_from_the_others_beyond_its_sigma_loses_its_weight():
 
 def test_probes_copy_the_takes_own_gaps_onto_observed_samples_of_the_same_markers(walk):
     gappy = walk.with_positions(apply_mask(walk.positions, case_mask(walk, "r20", 0)))
-    auto = AutoFill(weights=Weights({"spline": {ALL_GAPS: 1.0}}), use_network=False, probes=3, seed=4)
+    auto = AutoFill(weights=Weights({"spline": {ALL_GAPS: 1.0}}), use_network=False, probes=3, seed=4,
+                    other_marker_from=None)  # copies on other markers: the tests below
     probes = auto.probe_copies(gappy)
     assert len(probes) == 3
     real = {(p, a, b) for p in range(walk.n_points) for a, b in runs(gappy.missing[:, p])}
@@ -101,7 +102,7 @@ def test_probes_copy_the_takes_own_gaps_onto_observed_samples_of_the_same_marker
         assert len({(a - a0) % n for _, a, _, _, a0, _ in inner}) == 1
         assert all((a, b) == ((n - b0, n) if a0 == 0 else (0, b0 - a0)) for _, a, b, _, a0, b0 in edge)
     half = AutoFill(weights=Weights({"spline": {ALL_GAPS: 1.0}}), use_network=False, probes=1, seed=4,
-                    probe_share=0.5)  # the same shift, half the copies
+                    probe_share=0.5, other_marker_from=None)  # the same shift, half the copies
     assert half.probe_masks(gappy)[0].sum() < auto.probe_masks(gappy)[0].sum()
 
 
@@ -118,6 +119,38 @@ def test_a_long_gap_without_room_on_its_marker_is_copied_onto_another(walk):
     alone = AutoFill(weights=Weights({"spline": {ALL_GAPS: 1.0}}), use_network=False, probes=2, seed=1,
                      other_marker_from=None)
     assert not any(alone.probe_copies(gappy))
+
+
+def test_copies_on_other_markers_leave_most_markers_seen_at_each_frame(walk):
+    """A 1.9 s occlusion of 30 markers in the 2.9 s walk: no copy has room on its own marker,
+    and placed together their copies on the 11 markers left would land at the occlusion's own
+    frames and leave next to nothing seen there. With ``other_marker_share`` each probe's copies take
+    at most that share of the markers seen at a frame; the rest go to extra probes, as many as
+    ``extra_probe_frames`` allows, the last of which takes what is left."""
+    gappy = walk.with_positions(apply_mask(walk.positions, case_mask(walk, "l30", 0)))
+    seen = (~gappy.missing & gappy.fillable[None, :]).sum(axis=1)
+    weights = Weights({"spline": {ALL_GAPS: 1.0}})
+    together = AutoFill(weights=weights, use_network=False, probes=2, seed=1, other_marker_share=None)
+    apart = AutoFill(weights=weights, use_network=False, probes=2, seed=1, other_marker_share=0.25)
+    [first, second] = together.probe_copies(gappy)
+    spread = apart.probe_copies(gappy)
+    assert len(spread) > 2
+    assert sorted(c for probe in spread for c in probe) == sorted(first + second)  # the same copies
+    for copies in spread:
+        crowd = np.zeros(gappy.n_frames, dtype=int)
+        for q, a, b, p, *_ in copies:
+            assert q != p
+            crowd[a:b] += 1
+        assert (crowd <= np.maximum(1, np.floor(0.25 * seen))).all()
+    def fewest_seen(probe_mask):
+        return int((~(probe_mask | gappy.missing) & gappy.fillable[None, :]).sum(axis=1).min())
+
+    assert seen.min() == 11
+    assert min(fewest_seen(m) for m in together.probe_masks(gappy)) <= 3  # what the share prevents
+    assert min(fewest_seen(m) for m in apart.probe_masks(gappy)) >= 11 - 2
+    # no frames for extra probes: all in one, as without the share
+    assert AutoFill(weights=weights, use_network=False, probes=2, seed=1, other_marker_share=0.25,
+                    extra_probe_frames=0).probe_copies(gappy) == [first, second]
 
 
 def test_a_copys_errors_count_for_the_kind_of_the_gap_it_copies(walk):

@@ -15,7 +15,8 @@ known; the pretrained network only where the take holds the model's markers at i
 Validation takes are not the user's take, so each σ is also measured on the take: copies of
 its own gaps, shifted in time onto observed samples of the same markers (a gap at one end of
 the take: to the other end, its evidence kept apart; a long gap without room: onto another
-marker, counted half), are cut into it (``probes`` times), every method fills those probe
+marker, counted half, and spread over extra probes so that none leaves the frames of a long
+occlusion all but bare), are cut into it (``probes`` times), every method fills those probe
 gaps, and the take's own squared errors update the validation σ² (which counts as
 ``prior_samples`` coordinates of evidence). A method that suits this take's motion thus gains
 weight on it. Each gap's σ also draws on the copies of that gap alone (``GAP_PRIOR``), and a
@@ -74,6 +75,12 @@ OTHER_MARKER_FROM = 41
 # Such a copy asks a less similar question than one on the gap's own marker: its squared
 # errors count this much per coordinate (benchmarks/take_probes.py, validation).
 OTHER_MARKER_WEIGHT = 0.5
+# A probe's copies on other markers take at most this share of the markers seen at any frame
+# (at least one): placed together, the copies of a long occlusion in a short take land at its
+# own frames and leave nothing seen there. The rest go to extra probes, which fill at most
+# EXTRA_PROBE_FRAMES frames in all (None: all in one probe, the earlier behaviour).
+OTHER_MARKER_SHARE: float | None = 0.1
+EXTRA_PROBE_FRAMES = 20_000
 
 
 def _mask_of(shape: tuple[int, int], copies) -> np.ndarray:
@@ -151,7 +158,9 @@ class AutoFill(FillMethod):
                  rigidity_scale: float = RIGIDITY_SCALE, probe_share: float = PROBE_SHARE,
                  other_marker_from: int | None = OTHER_MARKER_FROM, other_marker_weight: float = OTHER_MARKER_WEIGHT,
                  rigidity_pooled: bool = True, kinds_in_time: bool = True, edge_probes: bool = True,
-                 consensus: float | None = CONSENSUS, gap_prior: float | None = GAP_PRIOR) -> None:
+                 consensus: float | None = CONSENSUS, gap_prior: float | None = GAP_PRIOR,
+                 other_marker_share: float | None = OTHER_MARKER_SHARE,
+                 extra_probe_frames: int = EXTRA_PROBE_FRAMES) -> None:
         super().__init__(max_gap)
         # a long gap's rigid estimate is weighed by how rigid its marker and donors are in
         # this take (RigidFill.rigidity_), not by the σ of rigid fills of that kind of gap
@@ -168,6 +177,8 @@ class AutoFill(FillMethod):
         self.probes = probes
         self.probe_share = probe_share
         self.other_marker_from = other_marker_from
+        self.other_marker_share = other_marker_share
+        self.extra_probe_frames = extra_probe_frames
         self.rigidity_pooled = rigidity_pooled
         # each gap's σ also draws on its own copies: whether a rigid body or PCA suits this
         # marker is a property of the marker, which the kind's σ averages away
@@ -250,7 +261,11 @@ class AutoFill(FillMethod):
         it. A long gap (OTHER_MARKER_FROM frames or more) in a short take often has no such
         room on its own marker; it is then copied onto another marker (a random pairing per
         probe), at the shifted frames or its own, which asks a less similar question but keeps
-        a method that fails on this take from keeping its validation σ. A gap at one end of the
+        a method that fails on this take from keeping its validation σ; such copies take at most
+        ``other_marker_share`` of the markers seen at any frame, the rest going to extra probes
+        (a list of its own each), or the copies of a long occlusion land at its own frames and
+        leave next to nothing seen, so that every method that needs other markers looks far
+        worse than it is on the real gaps. A gap at one end of the
         take (``edge_probes``) is copied to the other end instead: filling it is extrapolation,
         which a copy inside the take, bridged from both sides, would rate too kindly; its
         evidence is kept apart (``_edge_key``). Copying a random share (``probe_share``) of the
@@ -262,6 +277,9 @@ class AutoFill(FillMethod):
         cols = np.flatnonzero(motion.fillable)
         observed = ~missing & motion.fillable[None, :]
         gaps = [(p, a, b) for p in cols for a, b in runs(missing[:, p])]
+        share = self.other_marker_share
+        cap = None if share is None else np.maximum(1, np.floor(share * observed.sum(axis=1))).astype(int)
+        limit = 1 if cap is None else 1 + self.extra_probe_frames // max(1, self.probes * n_frames)
         out = []
         for _ in range(self.probes):
             shift = int(rng.integers(0, max(1, n_frames)))
@@ -285,14 +303,33 @@ class AutoFill(FillMethod):
                         copies.append((int(p), a2, b2, int(p), a, b))
                 elif kept and self.other_marker_from is not None and b - a >= self.other_marker_from:
                     unplaced.append((p, a, b, a2, b2))
-            for p, a, b, a2, b2 in unplaced:  # no room on its own marker: another marker
+            # no room on its own marker: another marker. A probe's copies on other markers take at
+            # most other_marker_share of the markers seen at any frame, the rest going to extra
+            # probes; the last one allowed (extra_probe_frames) takes what is left
+            rounds = [(copies, taken, np.zeros(n_frames, dtype=int))]
+            for p, a, b, a2, b2 in unplaced:
                 q = other[int(p)]
-                for c, d in ((a2, b2), (a, b)):
-                    if q != p and fits(q, c, d):
-                        taken[c:d, q] = True
-                        copies.append((int(q), c, d, int(p), a, b))
-                        break
-            out.append(copies)
+                if q == p:
+                    continue
+                for r in range(limit):
+                    if r == len(rounds):  # a fresh probe, of other-marker copies only
+                        rounds.append(([], np.zeros_like(missing), np.zeros(n_frames, dtype=int)))
+                    copies_r, taken_r, crowd = rounds[r]
+                    for c, d in ((a2, b2), (a, b)):
+                        lo, hi = max(0, c - 1), min(n_frames, d + 1)
+                        room = cap is None or r == limit - 1 or bool((crowd[c:d] < cap[c:d]).all())
+                        if room and d <= n_frames and observed[lo:hi, q].all() and not taken_r[lo:hi, q].any():
+                            taken_r[c:d, q] = True
+                            crowd[c:d] += 1
+                            copies_r.append((int(q), c, d, int(p), a, b))
+                            break
+                    else:
+                        if r > 0 and not copies_r:  # a fresh probe had no room either: q is not seen there
+                            rounds.pop()
+                            break
+                        continue
+                    break
+            out.extend(r[0] for r in rounds if r[0] or r is rounds[0])
         return out
 
     @staticmethod
