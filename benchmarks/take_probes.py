@@ -181,6 +181,15 @@ short take's merged random gaps can reach 41 frames without room. Cost: 02_01's 
 6.0 s (15 probes instead of 2), the 810-frame 85_12 crop's 2.2 -> 11.7 s, its rec 3.4 -> 8.8 s
 (this machine, one thread).
 
+Tried after it and dropped: blend weights from the correlation of the methods' errors on the
+take's probes (w ∝ C⁻¹1, C the errors' second moments σ_m σ_n r_mn per kind of gap, each r
+shrunk towards 0 by N coordinates of evidence, negative weights dropped; a variant of this
+script, not kept): N = 300: r20 0.359, l3 0.822, l30 3.729, g200 1.279, g300 0.797, rec 3.033,
+short set 1.671, 0.803, 4.374, 3.164 (16 / 22 peers ahead); N = 3000: 0.361, 0.805, 3.731,
+1.320, 0.798, 2.991, short 1.662, 0.801, 4.351, 3.132 (15 / 19); mean ratio to the shipped
+row 1.000 and 0.998. The errors of short crowded gaps correlate at 0.7-0.98 between every pair
+of methods (all are joined to the gap's ends), of long gaps at -0.1-0.5.
+
 What each step fixed. The earlier probes misled on HDM_dg l30 (an 82-frame gap on 30 markers
 in a 202-frame take): their copies, on other markers at times overlapping the real gap, left
 almost no marker seen and rated the Kalman fill at 14.6 cm, against 1.5 cm on validation and
