@@ -190,6 +190,16 @@ short set 1.671, 0.803, 4.374, 3.164 (16 / 22 peers ahead); N = 3000: 0.361, 0.8
 row 1.000 and 0.998. The errors of short crowded gaps correlate at 0.7-0.98 between every pair
 of methods (all are joined to the gap's ends), of long gaps at -0.1-0.5.
 
+And the blend factor for gaps of 41 frames or more apart from the shorter (``BLEND_WITHIN`` is
+per crowd bin, 2 where fewer than 10 % of the other markers are missing; on 85_02, PCA alone
+and the rigid fill alone beat the blend on 80- to 200-frame gaps on 5 markers and on l3). Per
+crowd bin for long gaps (a variant not kept), first set l3, g200, g300, rec; short set l3, rec:
+(1, inf, 2) 1.054, 1.397, 0.938, 3.043; 0.927, 3.140 (14 / 14 peers ahead); (1.5, inf, 2) 0.914,
+1.360, 0.862, 3.040; 0.811, 3.138 (8 / 10); (3, inf, 2) 0.803, 1.338, 0.791, 3.038; 0.785, 3.128
+(9 / 9), against the shipped (2, inf, 2) 0.792, 1.348, 0.801, 3.037; 0.801, 3.127 (7 / 10 of
+131 / 100): the best method alone loses on validation, a wider blend gains 0.4 % on the mean
+ratio (noise), so the factor stays one per crowd bin.
+
 What each step fixed. The earlier probes misled on HDM_dg l30 (an 82-frame gap on 30 markers
 in a 202-frame take): their copies, on other markers at times overlapping the real gap, left
 almost no marker seen and rated the Kalman fill at 14.6 cm, against 1.5 cm on validation and
