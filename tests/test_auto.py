@@ -260,8 +260,9 @@ def test_shipped_default_fill_fills_everything_and_says_how(walk, tmp_path, caps
 
     write_motion(gappy, src)
     assert main(["fill", str(src), "-o", str(tmp_path / "out.c3d")]) == 0
-    out = capsys.readouterr().out
+    out, err_text = capsys.readouterr()
     assert "auto filled" in out and "network: used" in out and "blend:" in out
+    assert "filling" not in err_text  # the progress bar is for a terminal, not a log
     filled = read_motion(tmp_path / "out.c3d")
     assert not filled.missing.any()
     mask = gappy.missing
@@ -269,3 +270,14 @@ def test_shipped_default_fill_fills_everything_and_says_how(walk, tmp_path, caps
     assert err < 1.5  # cm; r10 on the walk (the linear fill gives about 2)
     assert main(["fill", str(src), "-o", str(tmp_path / "out2.c3d"), "--no-network"]) == 0
     assert "network: not used" in capsys.readouterr().out
+
+
+def test_the_progress_bar_counts_every_fill_and_changes_nothing(walk, capsys):
+    """Every method fills the take and each probe of it; the bar counts those fills."""
+    gappy = walk.with_positions(apply_mask(walk.positions, case_mask(walk, "l3", 0)))
+    quiet = AutoFill(use_network=False)
+    shown = AutoFill(use_network=False, progress=True)
+    a, b = quiet.fit_transform(gappy).motion.positions, shown.fit_transform(gappy).motion.positions
+    np.testing.assert_array_equal(a, b)
+    fills = len(shown._estimates) * (1 + sum(1 for copies in shown.probe_copies(gappy) if copies))
+    assert f" 0/{fills} " in capsys.readouterr().err

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from collections import Counter
 from pathlib import Path
 
@@ -89,7 +90,8 @@ def build_method(args):
         from ..fill.auto import AutoFill
 
         try:
-            return AutoFill(max_gap=args.max_gap, model=args.model, use_network=not args.no_network)
+            return AutoFill(max_gap=args.max_gap, model=args.model, use_network=not args.no_network,
+                            progress=not args.quiet and sys.stderr.isatty())
         except ValueError as exc:
             raise UsageError(str(exc)) from None
     if args.model or args.online or args.no_network:

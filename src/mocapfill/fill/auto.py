@@ -160,7 +160,7 @@ class AutoFill(FillMethod):
                  rigidity_pooled: bool = True, kinds_in_time: bool = True, edge_probes: bool = True,
                  consensus: float | None = CONSENSUS, gap_prior: float | None = GAP_PRIOR,
                  other_marker_share: float | None = OTHER_MARKER_SHARE,
-                 extra_probe_frames: int = EXTRA_PROBE_FRAMES) -> None:
+                 extra_probe_frames: int = EXTRA_PROBE_FRAMES, progress: bool = False) -> None:
         super().__init__(max_gap)
         # a long gap's rigid estimate is weighed by how rigid its marker and donors are in
         # this take (RigidFill.rigidity_), not by the σ of rigid fills of that kind of gap
@@ -175,6 +175,7 @@ class AutoFill(FillMethod):
         self.blend_within = tuple(blend_within) if isinstance(blend_within, (tuple, list)) else \
             (float(blend_within),) * (len(CROWD_BINS) - 1)
         self.probes = probes
+        self.progress = progress  # a progress bar on stderr
         self.probe_share = probe_share
         self.other_marker_from = other_marker_from
         self.other_marker_share = other_marker_share
@@ -230,11 +231,20 @@ class AutoFill(FillMethod):
         self.why.append(f"network: {'used' if network else 'not used'} ({why})")
         if network is not None:
             candidates["lstm"] = network
-        self._estimates = {n: self._run(m, motion) for n, m in candidates.items()}
-        self._rigidity = dict(getattr(candidates.get("rigid"), "rigidity_", {})) if self.rigidity else {}
-        self._rigidity_frames = dict(getattr(candidates.get("rigid"), "rigidity_frames_", {}))
-        self._kind_rate = motion.rate if self.kinds_in_time else WEIGHTS_RATE
-        self._sigma = self._take_sigma(motion, candidates)
+        probes = [copies for copies in self.probe_copies(motion) if copies]
+        from tqdm import tqdm
+
+        # every method fills the take and each probe of it: minutes for a long take
+        with tqdm(total=len(candidates) * (1 + len(probes)), desc="filling", unit="fill", leave=False,
+                  disable=not self.progress) as bar:
+            self._estimates = {}
+            for name, method in candidates.items():
+                self._estimates[name] = self._run(method, motion)
+                bar.update()
+            self._rigidity = dict(getattr(candidates.get("rigid"), "rigidity_", {})) if self.rigidity else {}
+            self._rigidity_frames = dict(getattr(candidates.get("rigid"), "rigidity_frames_", {}))
+            self._kind_rate = motion.rate if self.kinds_in_time else WEIGHTS_RATE
+            self._sigma = self._take_sigma(motion, candidates, probes, bar.update)
         self._fillable_columns = np.flatnonzero(motion.fillable)
         result = super().transform(motion)
         return FillResult(result.motion, result.filled, result.left, self.name)
@@ -342,7 +352,11 @@ class AutoFill(FillMethod):
         real gap is blended with."""
         return gap_kind(real, *source, rate=rate)
 
-    def _take_sigma(self, motion: Motion, candidates: dict[str, FillMethod]) -> dict[str, dict[tuple[int, ...], float]]:
+    def _take_sigma(self, motion: Motion, candidates: dict[str, FillMethod], probes: list | None = None,
+                    done=lambda: None) -> dict[str, dict[tuple[int, ...], float]]:
+        """Each method's σ per kind of gap on this take: the validation σ updated by the
+        squared errors of its fills of the probes (``probe_copies`` unless given); ``done`` is
+        called after each fill."""
         prior = self.weights.sigma
         acc: dict[str, dict[tuple[int, ...], list[float]]] = {}
         truth = motion.in_units("mm").positions
@@ -350,7 +364,7 @@ class AutoFill(FillMethod):
         column = {int(p): j for j, p in enumerate(cols)}
         real = motion.missing[:, cols]
         self._gap_evidence = {}
-        for copies in self.probe_copies(motion):
+        for copies in self.probe_copies(motion) if probes is None else probes:
             if not copies:
                 continue
             probe = _mask_of(motion.missing.shape, copies)
@@ -360,6 +374,7 @@ class AutoFill(FillMethod):
                      + self._edge_key(a0, b0, motion.n_frames) for p, a, b, p0, a0, b0 in copies]
             for name, method in candidates.items():
                 est = self._run(method, corrupted)
+                done()
                 for (p, a, b, p0, a0, _), kind in zip(copies, kinds):
                     e = (est[a:b, p] - truth[a:b, p]) / 10.0
                     if np.isfinite(e).all():
