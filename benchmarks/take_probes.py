@@ -134,7 +134,7 @@ before recomputed for r20, which the first set's table lacked):
 | a straying method's σ raised | 0.383 | 0.792 | 3.691 | 1.431 | 0.862 | 3.153 | 1.680 | 0.801 | 4.895 | 3.078 | 0.200 | 0.486 | 0.713 |
 | + gap's own copies, prior 1000 | 0.380 | 0.792 | 3.691 | 1.427 | 0.862 | 3.133 | 1.681 | 0.801 | 4.895 | 3.078 | | | |
 | + gap's own copies, prior 300 | 0.378 | 0.792 | 3.691 | 1.384 | 0.862 | 3.128 | 1.681 | 0.801 | 4.895 | 3.080 | 0.184 | 0.486 | 0.712 |
-| + gap's own copies, prior 100 (ships) | 0.375 | 0.792 | 3.691 | 1.362 | 0.862 | 3.129 | 1.684 | 0.801 | 4.895 | 3.082 | 0.175 | 0.488 | 0.709 |
+| + gap's own copies, prior 100 (then shipped) | 0.375 | 0.792 | 3.691 | 1.362 | 0.862 | 3.129 | 1.684 | 0.801 | 4.895 | 3.082 | 0.175 | 0.488 | 0.709 |
 
 Peers ahead 17 / 24 / 6 (of 201 / 200 / 45) for the first row; 17 / 25 / 8 with prior 300; 16 /
 25 / 6 with 100: mean ratio to the first row over the 13 case means 0.990 (300) and 0.985

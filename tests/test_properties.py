@@ -76,3 +76,31 @@ def test_fill_invariants(takes, method, case):
     # deterministic
     again = make(method).fit_transform(m)
     np.testing.assert_array_equal(again.motion.positions, out.positions)
+
+
+@settings(max_examples=60, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(case=gappy_case)
+def test_probe_copies_lie_on_observed_samples_and_spare_the_markers_seen(takes, case):
+    """Whatever the gaps: each probe's copies lie whole on observed samples of a fillable
+    marker with an observed frame either side, never two on one marker's frames, and the
+    copies on other markers take at most the share of the markers seen at any frame (with
+    room for as many extra probes as it takes)."""
+    from mocapfill.fill.auto import OTHER_MARKER_SHARE, AutoFill, Weights
+
+    m = build(takes, case)
+    auto = AutoFill(weights=Weights({"spline": {(-1, -1, -1): 1.0}}), use_network=False, seed=case["seed"] % 1000,
+                    other_marker_from=10, extra_probe_frames=10**9)
+    probes = auto.probe_copies(m)
+    observed = ~m.missing & m.fillable[None, :]
+    cap = np.maximum(1, np.floor(OTHER_MARKER_SHARE * observed.sum(axis=1)))
+    for copies in probes:
+        taken = np.zeros(m.missing.shape, dtype=int)
+        crowd = np.zeros(m.n_frames, dtype=int)
+        for q, a, b, p, a0, b0 in copies:
+            assert 0 <= a < b <= m.n_frames and b - a == b0 - a0 and m.missing[a0:b0, p].all()
+            assert observed[max(0, a - 1):min(m.n_frames, b + 1), q].all()
+            taken[a:b, q] += 1
+            crowd[a:b] += q != p
+        assert taken.max(initial=0) <= 1 and (crowd <= cap).all()
+    n_other = sum(q != p for copies in probes for q, _, _, p, *_ in copies)
+    assert len(probes) <= auto.probes + n_other  # an extra probe only for copies that need one
