@@ -298,7 +298,7 @@ class AutoFill(FillMethod):
             taken = np.zeros_like(missing)
             copies = []
 
-            def fits(q: int, a: int, b: int) -> bool:
+            def fits(q: int, a: int, b: int, taken: np.ndarray = taken) -> bool:
                 lo, hi = max(0, a - 1), min(n_frames, b + 1)
                 return b <= n_frames and bool(observed[lo:hi, q].all()) and not taken[lo:hi, q].any()
 
@@ -316,29 +316,28 @@ class AutoFill(FillMethod):
             # no room on its own marker: another marker. A probe's copies on other markers take at
             # most other_marker_share of the markers seen at any frame, the rest going to extra
             # probes; the last one allowed (extra_probe_frames) takes what is left
-            rounds = [(copies, taken, np.zeros(n_frames, dtype=int))]
-            for p, a, b, a2, b2 in unplaced:
-                q = other[int(p)]
-                if q == p:
-                    continue
+            rounds = [(copies, taken, np.zeros(n_frames, dtype=int))]  # (copies, cut, other-marker copies per frame)
+
+            def place_elsewhere(q: int, spans, source: tuple[int, int, int]) -> None:
                 for r in range(limit):
                     if r == len(rounds):  # a fresh probe, of other-marker copies only
                         rounds.append(([], np.zeros_like(missing), np.zeros(n_frames, dtype=int)))
                     copies_r, taken_r, crowd = rounds[r]
-                    for c, d in ((a2, b2), (a, b)):
-                        lo, hi = max(0, c - 1), min(n_frames, d + 1)
+                    for c, d in spans:
                         room = cap is None or r == limit - 1 or bool((crowd[c:d] < cap[c:d]).all())
-                        if room and d <= n_frames and observed[lo:hi, q].all() and not taken_r[lo:hi, q].any():
+                        if room and fits(q, c, d, taken_r):
                             taken_r[c:d, q] = True
                             crowd[c:d] += 1
-                            copies_r.append((int(q), c, d, int(p), a, b))
-                            break
-                    else:
-                        if r > 0 and not copies_r:  # a fresh probe had no room either: q is not seen there
-                            rounds.pop()
-                            break
-                        continue
-                    break
+                            copies_r.append((q, c, d) + source)
+                            return
+                    if r > 0 and not copies_r:  # a fresh probe had no room either: q is not seen there
+                        rounds.pop()
+                        return
+
+            for p, a, b, a2, b2 in unplaced:
+                q = other[int(p)]
+                if q != p:
+                    place_elsewhere(int(q), ((a2, b2), (a, b)), (int(p), a, b))
             out.extend(r[0] for r in rounds if r[0] or r is rounds[0])
         return out
 
@@ -352,11 +351,11 @@ class AutoFill(FillMethod):
         real gap is blended with."""
         return gap_kind(real, *source, rate=rate)
 
-    def _take_sigma(self, motion: Motion, candidates: dict[str, FillMethod], probes: list | None = None,
+    def _take_sigma(self, motion: Motion, candidates: dict[str, FillMethod], probes: list[list[tuple]],
                     done=lambda: None) -> dict[str, dict[tuple[int, ...], float]]:
         """Each method's σ per kind of gap on this take: the validation σ updated by the
-        squared errors of its fills of the probes (``probe_copies`` unless given); ``done`` is
-        called after each fill."""
+        squared errors of its fills of ``probes`` (``probe_copies``, empty ones left out);
+        ``done`` is called after each fill."""
         prior = self.weights.sigma
         acc: dict[str, dict[tuple[int, ...], list[float]]] = {}
         truth = motion.in_units("mm").positions
@@ -364,9 +363,7 @@ class AutoFill(FillMethod):
         column = {int(p): j for j, p in enumerate(cols)}
         real = motion.missing[:, cols]
         self._gap_evidence = {}
-        for copies in self.probe_copies(motion) if probes is None else probes:
-            if not copies:
-                continue
+        for copies in probes:
             probe = _mask_of(motion.missing.shape, copies)
             corrupted = motion.with_positions(np.where(probe[..., None], np.nan, motion.positions))
             cut = corrupted.missing[:, cols]
