@@ -37,7 +37,9 @@ them, and moves each method's validation σ towards its error there (``fill.auto
   coordinates (``AutoFill._gap_sigma``, ``GAP_PRIOR`` = 100 ships);
 - + other-marker copies S of those seen: and a probe's copies on other markers take at most
   the share S of the markers seen at any frame, the rest going to extra probes
-  (``OTHER_MARKER_SHARE`` = 0.1 ships).
+  (``OTHER_MARKER_SHARE`` = 0.1 ships);
+- + PCA's predictability: and PCA's σ on a long gap pooled with how well the gap's donors
+  predict its marker in the take, held out (``PCAFill.predictability_``, ``PREDICTABILITY_SCALE``).
 
 Validation takes only, never 85_02: 02_01, HDM_dg, an 8 s crop of HDM_bd, an 810-frame crop of
 85_12 (filled without the network, which trained on it) and three rendered motions held out of
@@ -200,6 +202,42 @@ crowd bin for long gaps (a variant not kept), first set l3, g200, g300, rec; sho
 131 / 100): the best method alone loses on validation, a wider blend gains 0.4 % on the mean
 ratio (noise), so the factor stays one per crowd bin.
 
+Then PCA's predictability (``fill.pca.PCAFill._held_out``, ``fill.auto.PREDICTABILITY_SCALE``).
+Where few markers are missing PCA alone often beats the blend on long gaps (first set: 02_01,
+13_11, 85_12 g300; 02_01 g300: PCA 0.47 / 0.62 cm against 0.69 / 0.74), its σ on the take
+(1.1-1.9 cm) coming from its kind's and from copies on other markers, which it fills worse. PCA
+fills frame by frame, so how well the gap's donors predict its marker at the frames it is seen,
+held out, asks what the fill asks, and needs no room for a copy: on the long gaps (41 frames or
+more) of the first set's l3, l30, g200 and g300 (2 seeds, 505 gaps), learned on the frames before
+the gap's middle and predicted after it and the other way round, its log correlates 0.89 with
+that of PCA's error on the gap (median ratio 1.20; l30 0.92, l3 0.88, g200 0.75, g300 0.57). It is
+pooled with the kind's σ as the rigidity measure is (3 coordinates per frame it saw against
+300). Measured (first set 2 seeds, short set 3, --blend-set), against the row before:
+
+| variant | r20 | l3 | l30 | g200 | g300 | rec | short r20 | l3 | l30 | rec | blend r3 | r20 | r30 |
+|---|---|---|---|---|---|---|---|---|---|---|---|---|---|
+| other-marker copies, share 0.1 (before) | 0.365 | 0.792 | 3.655 | 1.348 | 0.801 | 3.037 | 1.663 | 0.801 | 4.376 | 3.127 | 0.175 | 0.488 | 0.711 |
+| halves, scale 1 | 0.354 | 0.676 | 3.400 | 1.339 | 0.889 | 3.006 | 1.663 | 0.801 | 4.376 | 3.122 | | | |
+| halves, scale 1.25 | 0.353 | 0.683 | 3.401 | 1.349 | 0.943 | 3.010 | 1.663 | 0.801 | 4.376 | 3.121 | | | |
+| 4 runs in time, scale 1 (ships) | 0.350 | 0.676 | 3.405 | 1.320 | 0.807 | 2.958 | 1.663 | 0.801 | 4.376 | 3.102 | 0.175 | 0.488 | 0.709 |
+
+Peers ahead 15 / 17 / 6 before, 13 / 17 / 6 shipped. "Halves" (learned on one side of the gap's
+middle, predicted on the other) asks the PCA to extrapolate across the take, which the gap fill,
+learned on both sides, does not: it overrated PCA's error on 300-frame gaps where PCA was right
+(HDM_bd g300: 0.73 against PCA's 0.51). The shipped measure cuts the training frames into 4 runs
+in time, each predicted from the other 3 (``HELD_OUT_BLOCKS``): on the same 510 gaps its log
+correlates 0.90 with that of PCA's error (l30 0.91, l3 0.90, g200 0.86, g300 0.75), median ratio
+of error to measure 1.57. Mean ratio to the row before over the 13 case means: 0.977 (the
+halves' rows were a variant not kept). The scale 1 was chosen with the halves (against 1.25);
+with the 4 runs, whose median ratio is larger, a larger scale may suit better: not measured.
+The short set's long gaps have too few frames around them for a measure (under 30 to learn
+from), so it is unchanged there but for rec.
+On the test take 85_02, after the choice (benchmarks/default_fill.py, scripts/results): l3 1.59
+-> 1.65 cm (± 0.55 over 3 seeds; issue 7's target of 1.6 now missed), l30 10.43 -> 10.28, rec 9.12
+-> 8.59, r20 0.64 -> 0.63; Table 2 0.99 / 1.41 -> 0.96 / 1.39 at 20 / 30 %; gap duration 80 frames
+0.78 -> 0.61, 300 1.83 -> 1.67, the rest within 0.04; long gaps 3 markers 1.82 -> 1.91, 30 markers
+17.06 -> 16.53. The ballet take (30 fps, 100 frames) is unchanged: no measure in so short a take.
+
 What each step fixed. The earlier probes misled on HDM_dg l30 (an 82-frame gap on 30 markers
 in a 202-frame take): their copies, on other markers at times overlapping the real gap, left
 almost no marker seen and rated the Kalman fill at 14.6 cm, against 1.5 cm on validation and
@@ -301,7 +339,7 @@ class CopyKind(AutoFill):
         return gap_kind(corrupted, *copy, rate=rate)
 
 
-LATER = dict(consensus=None, gap_prior=None, other_marker_share=None)  # what came after those rows
+LATER = dict(consensus=None, gap_prior=None, other_marker_share=None, predictability=None)  # what came after those rows
 BEFORE = dict(rigidity_pooled=False, other_marker_weight=1.0, edge_probes=False, **LATER)  # before pooling the rigidity
 VARIANTS = {
     "other markers (before)": lambda **kw: OtherMarkerProbes(**BEFORE, **kw),
@@ -313,13 +351,14 @@ VARIANTS = {
     "+ other marker x 0.5": lambda **kw: AutoFill(edge_probes=False, **LATER, **kw),
     "+ rigid scale 0.75": lambda **kw: AutoFill(rigidity_scale=0.75, edge_probes=False, **LATER, **kw),
     "+ ends probed at the other end": lambda **kw: AutoFill(**LATER, **kw),
-    "+ a straying method's σ raised": lambda **kw: AutoFill(gap_prior=None, other_marker_share=None, **kw),
-    "+ each gap's own copies, prior 1000": lambda **kw: AutoFill(gap_prior=1000.0, other_marker_share=None, **kw),
-    "+ each gap's own copies, prior 300": lambda **kw: AutoFill(gap_prior=300.0, other_marker_share=None, **kw),
-    "+ each gap's own copies, prior 100": lambda **kw: AutoFill(other_marker_share=None, **kw),
-    "+ other-marker copies 0.5 of those seen": lambda **kw: AutoFill(other_marker_share=0.5, **kw),
-    "+ other-marker copies 0.25 of those seen": lambda **kw: AutoFill(other_marker_share=0.25, **kw),
-    "+ other-marker copies 0.1 of those seen (ships)": lambda **kw: AutoFill(**kw),
+    "+ a straying method's σ raised": lambda **kw: AutoFill(gap_prior=None, other_marker_share=None, predictability=None, **kw),
+    "+ each gap's own copies, prior 1000": lambda **kw: AutoFill(gap_prior=1000.0, other_marker_share=None, predictability=None, **kw),
+    "+ each gap's own copies, prior 300": lambda **kw: AutoFill(gap_prior=300.0, other_marker_share=None, predictability=None, **kw),
+    "+ each gap's own copies, prior 100": lambda **kw: AutoFill(other_marker_share=None, predictability=None, **kw),
+    "+ other-marker copies 0.5 of those seen": lambda **kw: AutoFill(other_marker_share=0.5, predictability=None, **kw),
+    "+ other-marker copies 0.25 of those seen": lambda **kw: AutoFill(other_marker_share=0.25, predictability=None, **kw),
+    "+ other-marker copies 0.1 of those seen": lambda **kw: AutoFill(predictability=None, **kw),
+    "+ PCA's predictability (ships)": lambda **kw: AutoFill(**kw),
 }
 
 

@@ -44,7 +44,8 @@ def test_gap_kinds():
 def test_blend_weights_by_inverse_variance(walk):
     gappy = walk.with_positions(apply_mask(walk.positions, case_mask(walk, "r20", 0)))
     sigma = {"spline": {ALL_GAPS: 1.0}, "pca": {ALL_GAPS: 2.0}}
-    auto = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=float("inf"))
+    auto = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=float("inf"),
+                    predictability=None)  # PCA's own measure of a long gap: tested apart
     result = auto.fit_transform(gappy)
     spline = get_method("spline").fit_transform(gappy).motion.positions
     pca = get_method("pca").fit_transform(gappy).motion.positions
@@ -56,7 +57,8 @@ def test_blend_weights_by_inverse_variance(walk):
     assert set(auto.used) == {"spline", "pca"} and auto.used["spline"] > auto.used["pca"]
     assert not result.left
     # a candidate beyond blend_within x the best σ is dropped, not blended
-    near = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=1.5).fit_transform(gappy)
+    near = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=1.5,
+                    predictability=None).fit_transform(gappy)
     np.testing.assert_allclose(near.motion.positions[both], spline[both])
 
 
@@ -232,13 +234,39 @@ def test_a_long_gaps_rigidity_counts_by_the_frames_it_saw(walk):
     assert frames == walk.n_frames - 100 and measure < 0.5
     w_rigid = 1.0 / ((3 * frames * max(RIGIDITY_SCALE * measure, 0.05) ** 2 + 300 * 10.0**2) / (3 * frames + 300))
     expected = (w_rigid * rigid_pos + pca_pos) / (w_rigid + 1.0)
-    pooled = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=float("inf"))
+    pooled = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=float("inf"),
+                      predictability=None)  # PCA's own measure: the test below
     np.testing.assert_allclose(pooled.transform(gappy).motion.positions[100:200, p], expected, rtol=1e-9)
     alone = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=float("inf"),
-                     rigidity_pooled=False)
+                     rigidity_pooled=False, predictability=None)
     w_alone = 1.0 / max(RIGIDITY_SCALE * measure, 0.05) ** 2
     np.testing.assert_allclose(alone.transform(gappy).motion.positions[100:200, p],
                                (w_alone * rigid_pos + pca_pos) / (w_alone + 1.0), rtol=1e-9)
+
+
+def test_a_long_gaps_pca_predictability_counts_like_the_rigidity(walk):
+    """PCA's estimate of a long gap is weighed by how well the gap's donors predict its marker
+    in the take (PCAFill.predictability_), pooled with the PCA σ of that kind of gap by the
+    frames the measure saw, as the rigid fill's rigidity is."""
+    from mocapfill.fill.auto import PREDICTABILITY_SCALE
+
+    p = [n.split(":")[-1] for n in walk.labels].index("LWRA")
+    mask = np.zeros(walk.missing.shape, dtype=bool)
+    mask[100:200, p] = True
+    gappy = walk.with_positions(apply_mask(walk.positions, mask))
+    kind = gap_kind(gappy.missing, p, 100, 200)
+    sigma = {"spline": {kind: 1.0}, "pca": {kind: 1.0}}
+    pca = get_method("pca")
+    pca_pos = pca.fit_transform(gappy).motion.positions[100:200, p]
+    spline_pos = get_method("spline").fit_transform(gappy).motion.positions[100:200, p]
+    measure, frames = pca.predictability_[(p, 100)] / 10.0, pca.predictability_frames_[(p, 100)]
+    assert frames > 100 and measure > 0.1  # a wrist from the trunk: centimetres
+    w_pca = 1.0 / ((3 * frames * max(PREDICTABILITY_SCALE * measure, 0.05) ** 2 + 300 * 1.0**2) / (3 * frames + 300))
+    auto = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=float("inf"))
+    np.testing.assert_allclose(auto.transform(gappy).motion.positions[100:200, p],
+                               (w_pca * pca_pos + spline_pos) / (w_pca + 1.0), rtol=1e-9)
+    off = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=float("inf"), predictability=None)
+    np.testing.assert_allclose(off.transform(gappy).motion.positions[100:200, p], (pca_pos + spline_pos) / 2, rtol=1e-9)
 
 
 def test_take_probes_move_the_weights_toward_what_works_on_the_take(walk):

@@ -195,6 +195,29 @@ def _turned(take, start: int, stop: int, degrees: float):
     return take.with_positions(np.einsum("fij,fpj->fpi", rot, pos - centre) + centre)
 
 
+def test_pca_predictability_is_how_well_the_donors_predict_the_marker(walk):
+    """A marker that is another marker plus noise: the donors predict it to the noise, so its
+    long gap's measure is about the noise's size per coordinate (mm); without it, what the PCs
+    kept (99 % of the singular values) leave out."""
+    from mocapfill.fill.pca import PCAFill
+
+    idx = {label.split(":")[-1]: i for i, label in enumerate(walk.labels)}
+    p, q = idx["LFHD"], idx["RFHD"]
+    mask = long_gap(walk.n_frames, walk.n_points, [p], 100, 200)
+    for noise, low, high in ((0.0, 0.0, 2.0), (5.0, 3.5, 6.5)):
+        pos = walk.positions.copy()
+        pos[:, p] = pos[:, q] + 40.0 + np.random.default_rng(0).normal(0.0, noise, pos[:, q].shape)
+        gappy = walk.with_positions(apply_mask(pos, mask))
+        fill = PCAFill()
+        fill.fit_transform(gappy)
+        assert set(fill.predictability_) == {(p, 100)}
+        assert low <= fill.predictability_[(p, 100)] <= high
+        assert fill.predictability_frames_[(p, 100)] > 100
+    short = PCAFill()
+    short.fit_transform(walk.with_positions(apply_mask(walk.positions, long_gap(*walk.missing.shape, [p], 100, 30))))
+    assert not short.predictability_  # gaps shorter than align_from are filled in the lab frame, unmeasured
+
+
 def test_pca_fills_a_long_gap_through_a_turn_in_the_donors_frame(walk):
     """A long gap across a turn: the lab-frame PCA, learned from frames that face two ways,
     cannot express the poses between; removing the donors' rotation can (and is about as

@@ -19,9 +19,9 @@ marker, counted half, and spread over extra probes so that none leaves the frame
 occlusion all but bare), are cut into it (``probes`` times), every method fills those probe
 gaps, and the take's own squared errors update the validation σ² (which counts as
 ``prior_samples`` coordinates of evidence). A method that suits this take's motion thus gains
-weight on it. Each gap's σ also draws on the copies of that gap alone (``GAP_PRIOR``), and a
-long gap's rigid σ on how rigid its marker and donors are in the take, by as many frames as
-that measure saw. Where one method's estimate of a long gap strays from the others' far
+weight on it. Each gap's σ also draws on the copies of that gap alone (``GAP_PRIOR``), a
+long gap's rigid σ on how rigid its marker and donors are in the take and its PCA σ on how
+well the donors predict the marker there (held out), by as many frames as each measure saw. Where one method's estimate of a long gap strays from the others' far
 beyond what their σ allow, its σ is raised to what explains it (``AutoFill._consistent``): a
 σ is of a kind of gap, and on one gap a method can fail far beyond it.
 """
@@ -58,6 +58,10 @@ BLEND_WITHIN = (2.0, float("inf"), 2.0)
 # pooled with the rigid σ of the gap's kind (AutoFill.rigidity_pooled; the measure sees the
 # frames around the gap, not the gap); chosen with BLEND_WITHIN.
 RIGIDITY_SCALE = 1.0
+# Likewise PCA's estimate of a long gap is weighed by how well the gap's donors predict its
+# marker in this take (PCAFill.predictability_, held out), scaled by this (None: not used;
+# chosen on validation takes, benchmarks/take_probes.py).
+PREDICTABILITY_SCALE: float | None = 1.0
 # A long gap's estimate that strays from the other methods' blend by more than CONSENSUS times
 # the distance their σ allow, and from CONSENSUS_ODDS of them pairwise, has its σ raised to
 # explain it (AutoFill._consistent); gaps of length bin CONSENSUS_FROM_BIN (41 frames at 120 Hz)
@@ -160,7 +164,8 @@ class AutoFill(FillMethod):
                  rigidity_pooled: bool = True, kinds_in_time: bool = True, edge_probes: bool = True,
                  consensus: float | None = CONSENSUS, gap_prior: float | None = GAP_PRIOR,
                  other_marker_share: float | None = OTHER_MARKER_SHARE,
-                 extra_probe_frames: int = EXTRA_PROBE_FRAMES, progress: bool = False) -> None:
+                 extra_probe_frames: int = EXTRA_PROBE_FRAMES, progress: bool = False,
+                 predictability: float | None = PREDICTABILITY_SCALE) -> None:
         super().__init__(max_gap)
         # a long gap's rigid estimate is weighed by how rigid its marker and donors are in
         # this take (RigidFill.rigidity_), not by the σ of rigid fills of that kind of gap
@@ -171,6 +176,8 @@ class AutoFill(FillMethod):
         # the motion and rated a 30-marker occlusion's donors at a few mm where the rigid fill
         # erred by 3 cm (benchmarks/take_probes.py).
         self.rigidity = rigidity
+        self.predictability = predictability  # scale of PCA's per-gap measure; None: not used
+        self._measures: dict[str, tuple[float, dict, dict]] = {}  # method -> (scale, measure, frames seen)
         self.rigidity_scale = rigidity_scale
         self.blend_within = tuple(blend_within) if isinstance(blend_within, (tuple, list)) else \
             (float(blend_within),) * (len(CROWD_BINS) - 1)
@@ -241,8 +248,16 @@ class AutoFill(FillMethod):
             for name, method in candidates.items():
                 self._estimates[name] = self._run(method, motion)
                 bar.update()
-            self._rigidity = dict(getattr(candidates.get("rigid"), "rigidity_", {})) if self.rigidity else {}
-            self._rigidity_frames = dict(getattr(candidates.get("rigid"), "rigidity_frames_", {}))
+            # per method, a measure of each long gap taken on the take (mm) and the frames it saw,
+            # with the scale that makes it a σ: how rigid the marker and its donors are, how
+            # well the donors predict the marker (fill.rigid, fill.pca)
+            self._measures = {}
+            if self.rigidity and "rigid" in candidates:
+                rigid = candidates["rigid"]
+                self._measures["rigid"] = (self.rigidity_scale, dict(rigid.rigidity_), dict(rigid.rigidity_frames_))
+            if self.predictability is not None and "pca" in candidates:
+                pca = candidates["pca"]
+                self._measures["pca"] = (self.predictability, dict(pca.predictability_), dict(pca.predictability_frames_))
             self._kind_rate = motion.rate if self.kinds_in_time else WEIGHTS_RATE
             self._sigma = self._take_sigma(motion, candidates, probes, bar.update)
         self._fillable_columns = np.flatnonzero(motion.fillable)
@@ -423,10 +438,11 @@ class AutoFill(FillMethod):
                 for key in (kind + self._edge_key(a, b, missing.shape[0]), ALL_GAPS):
                     for name, est in self._estimates.items():
                         sigma = self._sigma.get(name, {}).get(key)
-                        if name == "rigid" and (p, a) in self._rigidity and np.isfinite(self._rigidity[(p, a)]):
-                            measured = max(self.rigidity_scale * self._rigidity[(p, a)] / 10.0, RIGIDITY_FLOOR_CM)
+                        scale, values, seen = self._measures.get(name, (1.0, {}, {}))
+                        if (p, a) in values and np.isfinite(values[(p, a)]):
+                            measured = max(scale * values[(p, a)] / 10.0, RIGIDITY_FLOOR_CM)
                             if self.rigidity_pooled and sigma is not None:
-                                n, k = 3 * self._rigidity_frames.get((p, a), 0), self.prior_samples
+                                n, k = 3 * seen.get((p, a), 0), self.prior_samples
                                 sigma = float(np.sqrt((n * measured**2 + k * sigma**2) / (n + k)))
                             else:
                                 sigma = measured

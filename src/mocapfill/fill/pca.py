@@ -22,7 +22,9 @@ One departure for accuracy: for gaps of ``align_from`` frames or more the donors
 best-fit rotation is removed too, so that a turn during a long gap is not asked of a linear
 model learned from frames that face other ways (validation takes, benchmarks/pca_align.py:
 mean RMSE l3 2.63 -> 1.59 cm, l30 9.27 -> 7.16, N(60, 30)-frame gaps 1.02 -> 0.91; it loses
-on a few takes, the straight walk 02_01 most; short gaps stay in the lab frame).
+on a few takes, the straight walk 02_01 most; short gaps stay in the lab frame). Such a gap
+also gets a measure of how well its donors predict the marker in the take, held out
+(``predictability_``), which the default fill weighs PCA's estimate by.
 
 Assumes the take's markers move in a few correlated patterns, so that a marker is a linear
 function of its neighbours; learns only from the take itself plus any takes given to
@@ -36,6 +38,8 @@ import numpy as np
 from ..geometry import best_fit_transform, pair_distance_stats, spans_plane
 from .base import FillMethod
 from .continuity import match_gap_ends
+
+HELD_OUT_BLOCKS = 4  # runs of a long gap's training frames, each predicted from the others (_held_out)
 
 
 class PCAFill(FillMethod):
@@ -60,8 +64,14 @@ class PCAFill(FillMethod):
         # take): poses far away in a long take tell little about this gap, and learning from
         # all of them made the fill's time grow with the square of the take's length.
         self.context_s = context_s
+        # predictability_[(point, start)]: of a long gap's marker from its donors in this take
+        # (mm, _held_out), with the frames it saw: the default fill weighs PCA's estimate by it
+        self.predictability_: dict[tuple[int, int], float] = {}
+        self.predictability_frames_: dict[tuple[int, int], int] = {}
+        self._measured: tuple[float, int] | None = None
 
     def _prepare(self, positions, rate):
+        self.predictability_, self.predictability_frames_ = {}, {}
         mean_d, _, _ = pair_distance_stats(positions)
         off_diagonal = mean_d[~np.eye(len(mean_d), dtype=bool)]
         avg = np.nanmean(off_diagonal) if np.isfinite(off_diagonal).any() else np.nan
@@ -71,7 +81,11 @@ class PCAFill(FillMethod):
     def _fill_gap(self, positions, context, p, a, b):
         observed, mean_d, cutoff, frames = context
         lo, hi = max(0, a - frames), min(positions.shape[0], b + frames)
-        return self._estimate(positions[lo:hi], observed[lo:hi], mean_d[p], cutoff, p, a - lo, b - lo)
+        self._measured = None
+        est = self._estimate(positions[lo:hi], observed[lo:hi], mean_d[p], cutoff, p, a - lo, b - lo)
+        if self._measured is not None:
+            self.predictability_[(int(p), int(a))], self.predictability_frames_[(int(p), int(a))] = self._measured
+        return est
 
     def _donors(self, observed, dist_p, cutoff, p, a, b):
         through = observed[a:b].all(axis=0)
@@ -102,41 +116,65 @@ class PCAFill(FillMethod):
     def _reconstruct(self, positions, donors, frames, dist_p, p, a, b, aligned: bool):
         """Marker p over the gap [a, b) from ``donors``, learned on ``frames``, in the lab frame
         or the donors' own."""
-        cols = donors + [p]
-        weights = np.append(np.exp(-dist_p[donors] ** 2 / (2 * self.weight_scale**2)), self.mm_weight)
-        weights = np.maximum(weights, 1e-6)
         lab = positions
         aligned = aligned and spans_plane(positions[frames[0], donors])
         if aligned:
+            weights = self._weights(donors, dist_p)
             positions, back = _donor_frame(positions, donors, frames[np.argmin(np.abs(frames - a))], weights[:-1])
-        centroid = positions[frames][:, donors].mean(axis=1, keepdims=True)
-        x = (positions[frames][:, cols] - centroid).reshape(len(frames), -1)
-        mu = x.mean(axis=0)
-        w = np.repeat(weights, 3)
-        xw = (x - mu) * w
-        _, s, vt = np.linalg.svd(xw, full_matrices=False)
-        if s.sum() <= 0:
-            k = 0
-        else:
-            k = int(np.searchsorted(np.cumsum(s) / s.sum(), self.min_cum_sv) + 1)
-        k = min(k, 3 * len(donors), vt.shape[0])
+            self._measured = self._held_out(positions, donors, frames, dist_p, p)
         # the gap and the frame either side, so the ends can be matched
         span = np.arange(max(0, a - 1), min(positions.shape[0], b + 1))
-        c_span = positions[span][:, donors].mean(axis=1, keepdims=True)
-        xd = ((positions[span][:, donors] - c_span).reshape(len(span), -1) - mu[:-3]) * w[:-3]
         est = np.full((positions.shape[0], 3), np.nan)
-        if k == 0:
-            rec = np.zeros((len(span), 3))
-        else:
-            basis = vt[:k]  # (k, 3*(d+1)), orthonormal rows
-            # as published: project with the missing marker's coordinates at their mean (an
-            # exact least-squares fit to the donors overfits when k nears the donors' dims)
-            coef = xd @ basis[:, :-3].T
-            rec = (coef @ basis[:, -3:]) / w[-3:]
-        est[span] = rec + mu[-3:] + c_span[:, 0]
+        est[span] = self._predict(positions, donors, self._fit(positions, donors, frames, dist_p, p), span)
         if aligned:
             est = back(est)
         return match_gap_ends(est, lab[:, p], a, b)
+
+    def _weights(self, donors, dist_p):
+        weights = np.append(np.exp(-dist_p[donors] ** 2 / (2 * self.weight_scale**2)), self.mm_weight)
+        return np.maximum(weights, 1e-6)
+
+    def _fit(self, positions, donors, frames, dist_p, p):
+        """(per-coordinate weights, mean, basis) of the weighted PCA of the donors and p over ``frames``."""
+        cols = donors + [p]
+        w = np.repeat(self._weights(donors, dist_p), 3)
+        centroid = positions[frames][:, donors].mean(axis=1, keepdims=True)
+        x = (positions[frames][:, cols] - centroid).reshape(len(frames), -1)
+        mu = x.mean(axis=0)
+        _, s, vt = np.linalg.svd((x - mu) * w, full_matrices=False)
+        k = 0 if s.sum() <= 0 else int(np.searchsorted(np.cumsum(s) / s.sum(), self.min_cum_sv) + 1)
+        return w, mu, vt[:min(k, 3 * len(donors), vt.shape[0])]
+
+    @staticmethod
+    def _predict(positions, donors, model, rows):
+        """p at ``rows`` from the donors there."""
+        w, mu, basis = model
+        c = positions[rows][:, donors].mean(axis=1, keepdims=True)
+        xd = ((positions[rows][:, donors] - c).reshape(len(rows), -1) - mu[:-3]) * w[:-3]
+        # as published: project with the missing marker's coordinates at their mean (an
+        # exact least-squares fit to the donors overfits when k nears the donors' dims)
+        rec = np.zeros((len(rows), 3)) if len(basis) == 0 else (xd @ basis[:, :-3].T @ basis[:, -3:]) / w[-3:]
+        return rec + mu[-3:] + c[:, 0]
+
+    def _held_out(self, positions, donors, frames, dist_p, p):
+        """How well the donors predict p in this take (mm, RMS about the mean error, and the
+        frames it saw): the training frames cut into HELD_OUT_BLOCKS runs in time, each
+        predicted by the PCA learned on the others. PCA fills frame by frame, so this asks at
+        the frames p is seen what the fill asks over the gap (the constant part of the error
+        is what joining the fill to the gap's ends removes; on validation takes' long gaps its
+        log correlates 0.90 with that of PCA's error there). AutoFill weighs PCA's estimate of
+        the gap by it (benchmarks/take_probes.py)."""
+        errors = []
+        blocks = np.array_split(frames, HELD_OUT_BLOCKS)
+        for i, test in enumerate(blocks):
+            fit = np.concatenate([block for j, block in enumerate(blocks) if j != i])
+            if len(fit) >= self.min_train_frames and len(test) >= 5:
+                model = self._fit(positions, donors, fit, dist_p, p)
+                errors.append(self._predict(positions, donors, model, test) - positions[test, p])
+        if not errors:
+            return None
+        d = np.concatenate(errors)
+        return float(np.sqrt(np.mean((d - d.mean(axis=0)) ** 2))), len(d)
 
 
 def _donor_frame(positions: np.ndarray, donors: list[int], template: int, weights: np.ndarray):
