@@ -219,24 +219,32 @@ pooled with the kind's σ as the rigidity measure is (3 coordinates per frame it
 | other-marker copies, share 0.1 (before) | 0.365 | 0.792 | 3.655 | 1.348 | 0.801 | 3.037 | 1.663 | 0.801 | 4.376 | 3.127 | 0.175 | 0.488 | 0.711 |
 | halves, scale 1 | 0.354 | 0.676 | 3.400 | 1.339 | 0.889 | 3.006 | 1.663 | 0.801 | 4.376 | 3.122 | | | |
 | halves, scale 1.25 | 0.353 | 0.683 | 3.401 | 1.349 | 0.943 | 3.010 | 1.663 | 0.801 | 4.376 | 3.121 | | | |
-| 4 runs in time, scale 1 (ships) | 0.350 | 0.676 | 3.405 | 1.320 | 0.807 | 2.958 | 1.663 | 0.801 | 4.376 | 3.102 | 0.175 | 0.488 | 0.709 |
+| 4 runs in time, scale 1 | 0.350 | 0.676 | 3.405 | 1.320 | 0.807 | 2.958 | 1.663 | 0.801 | 4.376 | 3.102 | 0.175 | 0.488 | 0.709 |
+| 4 runs in time, scale 1.5 | 0.350 | 0.693 | 3.404 | 1.365 | 0.920 | 3.050 | | | | | | | |
+| 4 runs in time, scale 0.75 (ships) | 0.350 | 0.657 | 3.418 | 1.326 | 0.741 | 2.948 | 1.663 | 0.801 | 4.376 | 3.102 | | | |
 
-Peers ahead 15 / 17 / 6 before, 13 / 17 / 6 shipped. "Halves" (learned on one side of the gap's
+Peers ahead 15 / 17 / 6 before; 13 / 17 / 6 with the 4 runs at scale 1, 15 with 1.5, 11 / 17
+with 0.75 (first set / short set). "Halves" (learned on one side of the gap's
 middle, predicted on the other) asks the PCA to extrapolate across the take, which the gap fill,
 learned on both sides, does not: it overrated PCA's error on 300-frame gaps where PCA was right
 (HDM_bd g300: 0.73 against PCA's 0.51). The shipped measure cuts the training frames into 4 runs
 in time, each predicted from the other 3 (``HELD_OUT_BLOCKS``): on the same 510 gaps its log
 correlates 0.90 with that of PCA's error (l30 0.91, l3 0.90, g200 0.86, g300 0.75), median ratio
 of error to measure 1.57. Mean ratio to the row before over the 13 case means: 0.977 (the
-halves' rows were a variant not kept). The scale 1 was chosen with the halves (against 1.25);
-with the 4 runs, whose median ratio is larger, a larger scale may suit better: not measured.
+halves' rows were a variant not kept) for scale 1; 0.75 against 1 on the first set: 0.983 (g300
+0.807 -> 0.741, l3 0.676 -> 0.657, l30 3.405 -> 3.418), which ships. The measure's median ratio
+(1.57) would suggest a larger scale; the blend, pooling it by frames seen, prefers a smaller one
+(0.5 not measured). Its --blend-set figures are of scale 1.
 The short set's long gaps have too few frames around them for a measure (under 30 to learn
 from), so it is unchanged there but for rec.
-On the test take 85_02, after the choice (benchmarks/default_fill.py, scripts/results): l3 1.59
--> 1.65 cm (± 0.55 over 3 seeds; issue 7's target of 1.6 now missed), l30 10.43 -> 10.28, rec 9.12
--> 8.59, r20 0.64 -> 0.63; Table 2 0.99 / 1.41 -> 0.96 / 1.39 at 20 / 30 %; gap duration 80 frames
-0.78 -> 0.61, 300 1.83 -> 1.67, the rest within 0.04; long gaps 3 markers 1.82 -> 1.91, 30 markers
-17.06 -> 16.53. The ballet take (30 fps, 100 frames) is unchanged: no measure in so short a take.
+On the test take 85_02, after each choice (benchmarks/default_fill.py, scripts/results), before ->
+scale 1 -> scale 0.75 (ships): l3 1.59 -> 1.65 -> 1.76 cm (± 0.67 over 3 seeds; issue 7's target of
+1.6 now missed; the rigid fill 1.40), l30 10.43 -> 10.28 -> 10.56, rec 9.12 -> 8.59 -> 8.59, r20 0.64
+-> 0.63 -> 0.63; Table 2 at 20 / 30 % 0.99 / 1.41 -> 0.96 / 1.39 -> 0.97 / 1.39; gap duration 80
+frames 0.78 -> 0.61 -> 0.62, 300 1.83 -> 1.67 -> 1.84; long gaps 3 markers 1.82 -> 1.91 -> 2.08, 30
+markers 17.06 -> 16.53 -> 17.03. The test take prefers less weight on PCA where the validation takes
+prefer more; reported, not undone (that would be choosing on the test take). The ballet take (30
+fps, 100 frames) is unchanged: no measure in so short a take.
 
 What each step fixed. The earlier probes misled on HDM_dg l30 (an 82-frame gap on 30 markers
 in a 202-frame take): their copies, on other markers at times overlapping the real gap, left
@@ -358,7 +366,9 @@ VARIANTS = {
     "+ other-marker copies 0.5 of those seen": lambda **kw: AutoFill(other_marker_share=0.5, predictability=None, **kw),
     "+ other-marker copies 0.25 of those seen": lambda **kw: AutoFill(other_marker_share=0.25, predictability=None, **kw),
     "+ other-marker copies 0.1 of those seen": lambda **kw: AutoFill(predictability=None, **kw),
-    "+ PCA's predictability (ships)": lambda **kw: AutoFill(**kw),
+    "+ PCA's predictability, scale 1": lambda **kw: AutoFill(predictability=1.0, **kw),
+    "+ PCA's predictability, scale 1.5": lambda **kw: AutoFill(predictability=1.5, **kw),
+    "+ PCA's predictability, scale 0.75 (ships)": lambda **kw: AutoFill(**kw),
 }
 
 

@@ -61,7 +61,7 @@ RIGIDITY_SCALE = 1.0
 # Likewise PCA's estimate of a long gap is weighed by how well the gap's donors predict its
 # marker in this take (PCAFill.predictability_, held out), scaled by this (None: not used;
 # chosen on validation takes, benchmarks/take_probes.py).
-PREDICTABILITY_SCALE: float | None = 1.0
+PREDICTABILITY_SCALE: float | None = 0.75
 # A long gap's estimate that strays from the other methods' blend by more than CONSENSUS times
 # the distance their σ allow, and from CONSENSUS_ODDS of them pairwise, has its σ raised to
 # explain it (AutoFill._consistent); gaps of length bin CONSENSUS_FROM_BIN (41 frames at 120 Hz)
