@@ -216,23 +216,33 @@ def test_a_gap_at_one_end_is_probed_at_the_other_and_counted_apart(walk):
     assert kind in before._sigma["pca"] and kind + (1,) not in before._sigma["pca"]  # one σ for both
 
 
+def _one_long_gap(walk, marker):
+    """The walk with frames 100-200 of ``marker`` cut, the marker's column and that gap's kind."""
+    p = [n.split(":")[-1] for n in walk.labels].index(marker)
+    mask = np.zeros(walk.missing.shape, dtype=bool)
+    mask[100:200, p] = True
+    gappy = walk.with_positions(apply_mask(walk.positions, mask))
+    return gappy, p, gap_kind(gappy.missing, p, 100, 200)
+
+
+def _pooled_weight(measure_cm: float, frames: int, kind_sigma: float, scale: float) -> float:
+    """1/σ² of a measure seen over ``frames`` (3 coordinates each) pooled with 300 of the kind's σ."""
+    return 1.0 / ((3 * frames * max(scale * measure_cm, 0.05) ** 2 + 300 * kind_sigma**2) / (3 * frames + 300))
+
+
 def test_a_long_gaps_rigidity_counts_by_the_frames_it_saw(walk):
     """The rigidity measure of a head marker says a few millimetres; seen over the
     243 frames of the walk around the gap it is 729 coordinates of evidence against the 300
     of the rigid σ of that kind of gap, so the blend gives the rigid fill the pooled σ, not
     the measure's alone (which on a short take sees little of the motion)."""
-    p = [n.split(":")[-1] for n in walk.labels].index("LFHD")
-    mask = np.zeros(walk.missing.shape, dtype=bool)
-    mask[100:200, p] = True
-    gappy = walk.with_positions(apply_mask(walk.positions, mask))
-    kind = gap_kind(gappy.missing, p, 100, 200)
+    gappy, p, kind = _one_long_gap(walk, "LFHD")
     sigma = {"rigid": {kind: 10.0}, "pca": {kind: 1.0}}
     rigid = get_method("rigid")
     rigid_pos = rigid.fit_transform(gappy).motion.positions[100:200, p]
     pca_pos = get_method("pca").fit_transform(gappy).motion.positions[100:200, p]
     measure, frames = rigid.rigidity_[(p, 100)] / 10.0, rigid.rigidity_frames_[(p, 100)]
     assert frames == walk.n_frames - 100 and measure < 0.5
-    w_rigid = 1.0 / ((3 * frames * max(RIGIDITY_SCALE * measure, 0.05) ** 2 + 300 * 10.0**2) / (3 * frames + 300))
+    w_rigid = _pooled_weight(measure, frames, 10.0, RIGIDITY_SCALE)
     expected = (w_rigid * rigid_pos + pca_pos) / (w_rigid + 1.0)
     pooled = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=float("inf"),
                       predictability=None)  # PCA's own measure: the test below
@@ -250,18 +260,14 @@ def test_a_long_gaps_pca_predictability_counts_like_the_rigidity(walk):
     frames the measure saw, as the rigid fill's rigidity is."""
     from mocapfill.fill.auto import PREDICTABILITY_SCALE
 
-    p = [n.split(":")[-1] for n in walk.labels].index("LWRA")
-    mask = np.zeros(walk.missing.shape, dtype=bool)
-    mask[100:200, p] = True
-    gappy = walk.with_positions(apply_mask(walk.positions, mask))
-    kind = gap_kind(gappy.missing, p, 100, 200)
+    gappy, p, kind = _one_long_gap(walk, "LWRA")
     sigma = {"spline": {kind: 1.0}, "pca": {kind: 1.0}}
     pca = get_method("pca")
     pca_pos = pca.fit_transform(gappy).motion.positions[100:200, p]
     spline_pos = get_method("spline").fit_transform(gappy).motion.positions[100:200, p]
     measure, frames = pca.predictability_[(p, 100)] / 10.0, pca.predictability_frames_[(p, 100)]
     assert frames > 100 and measure > 0.1  # a wrist from the trunk: centimetres
-    w_pca = 1.0 / ((3 * frames * max(PREDICTABILITY_SCALE * measure, 0.05) ** 2 + 300 * 1.0**2) / (3 * frames + 300))
+    w_pca = _pooled_weight(measure, frames, 1.0, PREDICTABILITY_SCALE)
     auto = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=float("inf"))
     np.testing.assert_allclose(auto.transform(gappy).motion.positions[100:200, p],
                                (w_pca * pca_pos + spline_pos) / (w_pca + 1.0), rtol=1e-9)
