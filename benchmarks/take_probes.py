@@ -3,6 +3,7 @@
     .venv/bin/python benchmarks/take_probes.py [--seeds 2]
     .venv/bin/python benchmarks/take_probes.py --blend-set    # choose_blend.py's short-gap takes and seeds
     .venv/bin/python benchmarks/take_probes.py --short-set --seeds 3 --cases r20 l3 l30 rec
+    .venv/bin/python benchmarks/take_probes.py --long-set --cases l3 g100 g200
 
 ``AutoFill`` cuts copies of the take's own gaps into observed samples, has every method fill
 them, and moves each method's validation σ towards its error there (``fill.auto``). Compared:
@@ -39,14 +40,21 @@ them, and moves each method's validation σ towards its error there (``fill.auto
   the share S of the markers seen at any frame, the rest going to extra probes
   (``OTHER_MARKER_SHARE`` = 0.1 ships);
 - + PCA's predictability: and PCA's σ on a long gap pooled with how well the gap's donors
-  predict its marker in the take, held out (``PCAFill.predictability_``, ``PREDICTABILITY_SCALE``).
+  predict its marker in the take, held out (``PCAFill.predictability_``, ``PREDICTABILITY_SCALE``);
+- + straying unless the gap's own copies back it: and the straying check leaves alone a method
+  whose σ on the gap rests on the gap's own copies (``AutoFill(consensus_evidenced=True)``);
+- + measures x share^β: and the rigidity and PCA measures multiplied by (gap length / frames
+  its marker is seen)^β (``MEASURE_SLOPES``, benchmarks/measure_calibration.py).
 
 Validation takes only, never 85_02: 02_01, HDM_dg, an 8 s crop of HDM_bd, an 810-frame crop of
 85_12 (filled without the network, which trained on it) and three rendered motions held out of
 the network's training. Cases r20, l3, l30 (evaluation.cases), g200 and g300 (5 markers with
 one gap of 200 or 300 frames each, as the gap-duration protocol, evaluation.protocols; takes
 too short skipped); ``--cases r3`` adds N(10, 5)-frame gaps over 3 % of the samples, ``rec`` the
-gaps of a recording with real occlusions (choose_blend.mask_for). Seeds 0, 1.
+gaps of a recording with real occlusions (choose_blend.mask_for). Seeds 0, 1. ``--long-set``:
+810-frame crops (as long as 85_02, at 120 Hz) of the two long CMU takes, 85_12 at frames 0,
+2500, 3600 and 135_02 at 0, 1400, 2800, 4200, filled without the network (which trained on
+them); cases l3, g100, g200, where 85_02's results had the rigid fill and PCA ahead.
 
 Printed per variant: the mean RMSE per case (cm, over takes and seeds), and the peers that
 beat the default fill: (take, case, method) where the method's RMSE over the samples it
@@ -246,6 +254,50 @@ markers 17.06 -> 16.53 -> 17.03. The test take prefers less weight on PCA where 
 prefer more; reported, not undone (that would be choosing on the test take). The ballet take (30
 fps, 100 frames) is unchanged: no measure in so short a take.
 
+Then the long set (``--long-set``, added after the PCA measure shipped, to see on validation
+what the test take 85_02 showed: 3-marker long gaps and 5-marker 100-200-frame gaps in an
+810-frame take, where the rigid fill or PCA alone beat the blend). It showed more than
+85_02: on 135_02@0 g200 (seed 1) the blend erred by 3.8 cm where PCA alone erred by 0.9,
+nearly all of it on one wrist gap (LWRB, 200 frames): PCA 1.8 cm off with σ 0.35 on that gap
+(its own copies, 600 coordinates), the Kalman and pattern fills 9.5 and 8.4 cm off together,
+and the straying check raised PCA's σ to 7.9 cm, handing the gap to the two that shared a
+failure (blend 8.5 cm). Variants (2 seeds; first set l3, g200, g300 and long set; "before" is
+the shipped row of the table above):
+
+| variant | first l3 | g200 | g300 | peers ahead | long l3 | g100 | g200 | peers ahead |
+|---|---|---|---|---|---|---|---|---|
+| PCA's measure, scale 0.75 (before) | 0.657 | 1.326 | 0.741 | 4 of 96 | 1.653 | 0.796 | 1.276 | 10 of 105 |
+| PCA's measure not used | | | | | 1.743 | 0.808 | 1.283 | 11 |
+| PCA's measure, scale 0.5 | | | | | 1.746 | 0.803 | 1.277 | 11 |
+| PCA's measure, scale 1 | | | | | 1.588 | 0.740 | 1.277 | 9 |
+| no straying check | 0.820 | 1.496 | 0.741 | 6 | 1.717 | 0.755 | 1.019 | 9 |
+| straying only from others that agree | 0.820 | 1.326 | 0.741 | 5 | 1.653 | 0.713 | 0.984 | 8 |
+| straying unless the gap's own copies back it | 0.657 | 1.326 | 0.741 | 4 | 1.653 | 0.755 | 1.019 | 9 |
+| + PCA's measure x share^0.17 | 0.657 | 1.326 | 0.739 | 4 | 1.605 | 0.771 | 1.004 | 9 |
+| + measures x share^(0.62, 0.45) (ships) | 0.627 | 1.314 | 0.717 | 3 | 1.660 | 0.771 | 0.946 | 7 |
+
+"Others that agree" (a variant not kept): a method is raised only if two of those it strays
+from are within the check's distance of each other; it lost 13_11's l3 (seed 1: PCA 8.7 cm off
+with σ 1.6, the network right at 2.2 and the rigid fill 13 cm off, the two at odds) where
+raising PCA had helped. "Unless the gap's own copies back it": a method whose σ on the gap rests
+on the gap's own copies at least as much as on its kind's (``GAP_PRIOR`` coordinates or more) is
+not raised; the check was made for a kind's σ that a marker's gap defies, and such a σ is that
+marker's at that length. Its other cases against before: first set r20 0.350 =, l30 3.418 =,
+rec 2.948 -> 2.943 (8 of 105 peers ahead against 7); short set r20 1.663 -> 1.668, l3 0.801 =,
+l30 4.376 =, rec 3.102 -> 3.072 (18 of 200 against 17).
+
+The share^β: the measures see the frames around a gap, not the gap, and
+benchmarks/measure_calibration.py (PCA and the rigid fill alone on these takes' long gaps)
+finds both fills' error against their measure growing with the gap's length against the frames
+its marker is seen: log(error / measure) = c + β log(length / seen), β 0.62 for PCA and 0.45 for
+the rigid fill where few markers are missing (430 and 394 gaps; on their own the first set's
+0.63 / 0.40, the long set's 0.48 / 0.44). The fitted β multiply the measures (``MEASURE_SLOPES``;
+their scales stay); "PCA's measure x share^0.17" applied only the difference of the two β. With
+both, the other cases: first set r20 0.351, l30 3.414, rec 2.935 (8 of 105); short set r20 1.669,
+l3 0.786, l30 4.372, rec 3.059 (18 of 200). Mean ratio to before over the 13 case means of the
+three sets: 0.980 (the copies' backing alone), 0.969 (with both β), which ships. Not rerun on
+--blend-set: its gaps are under 41 frames, where neither the check nor the measures apply.
+
 What each step fixed. The earlier probes misled on HDM_dg l30 (an 82-frame gap on 30 markers
 in a 202-frame take): their copies, on other markers at times overlapping the real gap, left
 almost no marker seen and rated the Kalman fill at 14.6 cm, against 1.5 cm on validation and
@@ -347,7 +399,8 @@ class CopyKind(AutoFill):
         return gap_kind(corrupted, *copy, rate=rate)
 
 
-LATER = dict(consensus=None, gap_prior=None, other_marker_share=None, predictability=None)  # what came after those rows
+PREVIOUS = dict(consensus_evidenced=False, measure_slopes={})  # what came after the PCA measure's scale
+LATER = dict(consensus=None, gap_prior=None, other_marker_share=None, predictability=None, **PREVIOUS)
 BEFORE = dict(rigidity_pooled=False, other_marker_weight=1.0, edge_probes=False, **LATER)  # before pooling the rigidity
 VARIANTS = {
     "other markers (before)": lambda **kw: OtherMarkerProbes(**BEFORE, **kw),
@@ -359,16 +412,27 @@ VARIANTS = {
     "+ other marker x 0.5": lambda **kw: AutoFill(edge_probes=False, **LATER, **kw),
     "+ rigid scale 0.75": lambda **kw: AutoFill(rigidity_scale=0.75, edge_probes=False, **LATER, **kw),
     "+ ends probed at the other end": lambda **kw: AutoFill(**LATER, **kw),
-    "+ a straying method's σ raised": lambda **kw: AutoFill(gap_prior=None, other_marker_share=None, predictability=None, **kw),
-    "+ each gap's own copies, prior 1000": lambda **kw: AutoFill(gap_prior=1000.0, other_marker_share=None, predictability=None, **kw),
-    "+ each gap's own copies, prior 300": lambda **kw: AutoFill(gap_prior=300.0, other_marker_share=None, predictability=None, **kw),
-    "+ each gap's own copies, prior 100": lambda **kw: AutoFill(other_marker_share=None, predictability=None, **kw),
-    "+ other-marker copies 0.5 of those seen": lambda **kw: AutoFill(other_marker_share=0.5, predictability=None, **kw),
-    "+ other-marker copies 0.25 of those seen": lambda **kw: AutoFill(other_marker_share=0.25, predictability=None, **kw),
-    "+ other-marker copies 0.1 of those seen": lambda **kw: AutoFill(predictability=None, **kw),
-    "+ PCA's predictability, scale 1": lambda **kw: AutoFill(predictability=1.0, **kw),
-    "+ PCA's predictability, scale 1.5": lambda **kw: AutoFill(predictability=1.5, **kw),
-    "+ PCA's predictability, scale 0.75 (ships)": lambda **kw: AutoFill(**kw),
+    "+ a straying method's σ raised": lambda **kw: AutoFill(gap_prior=None, other_marker_share=None, predictability=None,
+                                                            **PREVIOUS, **kw),
+    "+ each gap's own copies, prior 1000": lambda **kw: AutoFill(gap_prior=1000.0, other_marker_share=None,
+                                                                 predictability=None, **PREVIOUS, **kw),
+    "+ each gap's own copies, prior 300": lambda **kw: AutoFill(gap_prior=300.0, other_marker_share=None,
+                                                                predictability=None, **PREVIOUS, **kw),
+    "+ each gap's own copies, prior 100": lambda **kw: AutoFill(other_marker_share=None, predictability=None,
+                                                                **PREVIOUS, **kw),
+    "+ other-marker copies 0.5 of those seen": lambda **kw: AutoFill(other_marker_share=0.5, predictability=None,
+                                                                     **PREVIOUS, **kw),
+    "+ other-marker copies 0.25 of those seen": lambda **kw: AutoFill(other_marker_share=0.25, predictability=None,
+                                                                      **PREVIOUS, **kw),
+    "+ other-marker copies 0.1 of those seen": lambda **kw: AutoFill(predictability=None, **PREVIOUS, **kw),
+    "+ PCA's predictability, scale 1": lambda **kw: AutoFill(predictability=1.0, **PREVIOUS, **kw),
+    "+ PCA's predictability, scale 1.5": lambda **kw: AutoFill(predictability=1.5, **PREVIOUS, **kw),
+    "+ PCA's predictability, scale 0.5": lambda **kw: AutoFill(predictability=0.5, **PREVIOUS, **kw),
+    "+ PCA's predictability, scale 0.75": lambda **kw: AutoFill(**PREVIOUS, **kw),
+    "no straying check": lambda **kw: AutoFill(consensus=None, measure_slopes={}, **kw),
+    "+ straying unless the gap's own copies back it": lambda **kw: AutoFill(measure_slopes={}, **kw),
+    "+ PCA's measure x share^0.17": lambda **kw: AutoFill(measure_slopes={"pca": 0.17}, **kw),
+    "+ measures x share^(0.62, 0.45) (ships)": lambda **kw: AutoFill(**kw),
 }
 
 
@@ -393,6 +457,15 @@ def short_takes():
     for name, take in render_corpus(DATA):
         if name in ("daz:13_11", "daz:14_04", "daz:14_37"):
             yield name.split(":")[1] + "@30Hz", at_30(take).frames(0, 100), False
+
+
+def long_takes():
+    """810-frame crops at 120 Hz of the two long CMU takes, as long as 85_02 (the network
+    trained on them: filled without it; 85_12@1300 is the first set's)."""
+    for rel, starts in (("c3d/cmu41/85_12.c3d", (0, 2500, 3600)), ("c3d/cmu41/135_02.c3d", (0, 1400, 2800, 4200))):
+        take = read_motion(DATA / rel)
+        for start in starts:
+            yield f"{Path(rel).stem}@{start}", take.frames(start, start + 810), False
 
 
 def takes():
@@ -450,6 +523,8 @@ def main() -> int:
                     help="choose_blend.py's short-gap takes, cases r3, r20, r30 and seeds 10-13 instead")
     ap.add_argument("--short-set", action="store_true",
                     help="100-frame crops at 30 Hz of the validation takes (as short as the ballet take)")
+    ap.add_argument("--long-set", action="store_true",
+                    help="810-frame crops of the long CMU takes, as long as 85_02, without the network")
     ap.add_argument("--variants", nargs="+", help="run only these (names as printed)")
     args = ap.parse_args()
     if args.variants:
@@ -460,6 +535,8 @@ def main() -> int:
         cases, seeds, take_list = ("r3", "r20", "r30"), range(10, 14), blend_set_takes
     if args.short_set:
         take_list = short_takes
+    if args.long_set:
+        take_list = long_takes
     model = load_model(shipped_model_path())
     overall: dict[str, dict[str, list[float]]] = {}
     paired: dict[tuple, list[tuple[float, float]]] = {}  # (variant, take, case, peer) -> [(peer, auto)]

@@ -12,6 +12,7 @@ from mocapfill.evaluation.corruption import apply_mask
 from mocapfill.fill import get_method
 from mocapfill.fill.auto import (
     ALL_GAPS,
+    MEASURE_SLOPES,
     RIGIDITY_SCALE,
     AutoFill,
     Weights,
@@ -78,6 +79,16 @@ def test_a_method_straying_from_the_others_beyond_its_sigma_loses_its_weight():
     # far from one other only (the third allows anything): either of the two may be right
     vague = {"a": 1.0, "d": weights["d"], "e": 1 / 20.0**2}
     assert auto._consistent(vague, {**gaps, "e": truth}) == vague
+    # d's σ measured on this gap's own copies (as many coordinates as the kind's prior): kept
+    auto._gap_evidence = {"d": {(3, 50): [0.0, 100]}}
+    assert auto._consistent(weights, gaps, (3, 50)) == weights
+    assert auto._consistent(weights, gaps, (4, 50))["d"] == checked["d"]  # another gap's copies
+    auto._gap_evidence = {"d": {(3, 50): [0.0, 99]}}
+    assert auto._consistent(weights, gaps, (3, 50))["d"] == checked["d"]  # more of the kind's than its own
+    auto._gap_evidence = {"d": {(3, 50): [0.0, 100]}}
+    before = AutoFill(weights=Weights({}), use_network=False, consensus=2.0, consensus_evidenced=False)
+    before._gap_evidence = auto._gap_evidence
+    assert before._consistent(weights, gaps, (3, 50))["d"] == checked["d"]
     # two candidates cannot tell which one strays; without the check nothing changes
     assert auto._consistent({"a": 1.0, "d": weights["d"]}, gaps) == {"a": 1.0, "d": weights["d"]}
     assert AutoFill(weights=Weights({}), use_network=False, consensus=None)._consistent(weights, gaps) == weights
@@ -225,6 +236,11 @@ def _one_long_gap(walk, marker):
     return gappy, p, gap_kind(gappy.missing, p, 100, 200)
 
 
+def _share_factor(walk, method: str) -> float:
+    """(gap length / frames seen)^β of ``_one_long_gap``'s gap: the measures grow with it (MEASURE_SLOPES)."""
+    return (100 / (walk.n_frames - 100)) ** MEASURE_SLOPES[method]
+
+
 def _pooled_weight(measure_cm: float, frames: int, kind_sigma: float, scale: float) -> float:
     """1/σ² of a measure seen over ``frames`` (3 coordinates each) pooled with 300 of the kind's σ."""
     return 1.0 / ((3 * frames * max(scale * measure_cm, 0.05) ** 2 + 300 * kind_sigma**2) / (3 * frames + 300))
@@ -242,14 +258,15 @@ def test_a_long_gaps_rigidity_counts_by_the_frames_it_saw(walk):
     pca_pos = get_method("pca").fit_transform(gappy).motion.positions[100:200, p]
     measure, frames = rigid.rigidity_[(p, 100)] / 10.0, rigid.rigidity_frames_[(p, 100)]
     assert frames == walk.n_frames - 100 and measure < 0.5
-    w_rigid = _pooled_weight(measure, frames, 10.0, RIGIDITY_SCALE)
+    scale = RIGIDITY_SCALE * _share_factor(walk, "rigid")
+    w_rigid = _pooled_weight(measure, frames, 10.0, scale)
     expected = (w_rigid * rigid_pos + pca_pos) / (w_rigid + 1.0)
     pooled = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=float("inf"),
                       predictability=None)  # PCA's own measure: the test below
     np.testing.assert_allclose(pooled.transform(gappy).motion.positions[100:200, p], expected, rtol=1e-9)
     alone = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=float("inf"),
                      rigidity_pooled=False, predictability=None)
-    w_alone = 1.0 / max(RIGIDITY_SCALE * measure, 0.05) ** 2
+    w_alone = 1.0 / max(scale * measure, 0.05) ** 2
     np.testing.assert_allclose(alone.transform(gappy).motion.positions[100:200, p],
                                (w_alone * rigid_pos + pca_pos) / (w_alone + 1.0), rtol=1e-9)
 
@@ -267,12 +284,18 @@ def test_a_long_gaps_pca_predictability_counts_like_the_rigidity(walk):
     spline_pos = get_method("spline").fit_transform(gappy).motion.positions[100:200, p]
     measure, frames = pca.predictability_[(p, 100)] / 10.0, pca.predictability_frames_[(p, 100)]
     assert frames > 100 and measure > 0.1  # a wrist from the trunk: centimetres
-    w_pca = _pooled_weight(measure, frames, 1.0, PREDICTABILITY_SCALE)
+    w_pca = _pooled_weight(measure, frames, 1.0, PREDICTABILITY_SCALE * _share_factor(walk, "pca"))
     auto = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=float("inf"))
     np.testing.assert_allclose(auto.transform(gappy).motion.positions[100:200, p],
                                (w_pca * pca_pos + spline_pos) / (w_pca + 1.0), rtol=1e-9)
     off = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=float("inf"), predictability=None)
     np.testing.assert_allclose(off.transform(gappy).motion.positions[100:200, p], (pca_pos + spline_pos) / 2, rtol=1e-9)
+    # without the growth with the gap's length against the frames seen: the measure as it is
+    flat = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=float("inf"), measure_slopes={})
+    w_flat = _pooled_weight(measure, frames, 1.0, PREDICTABILITY_SCALE)
+    assert w_pca > w_flat  # a 100-frame gap against 243 frames seen: the measure shrinks
+    np.testing.assert_allclose(flat.transform(gappy).motion.positions[100:200, p],
+                               (w_flat * pca_pos + spline_pos) / (w_flat + 1.0), rtol=1e-9)
 
 
 def test_take_probes_move_the_weights_toward_what_works_on_the_take(walk):

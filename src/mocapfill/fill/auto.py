@@ -62,10 +62,19 @@ RIGIDITY_SCALE = 1.0
 # marker in this take (PCAFill.predictability_, held out), scaled by this (None: not used;
 # chosen on validation takes, benchmarks/take_probes.py).
 PREDICTABILITY_SCALE: float | None = 0.75
+# Both measures see the frames around a gap, not the gap: the longer the gap against the frames
+# its marker is seen, the more the fill errs against the measure (poses further from any seen;
+# a short gap's fill is joined to the samples at its ends). Each is multiplied by
+# (gap length / frames seen)^β, β fitted on validation gaps (benchmarks/measure_calibration.py)
+# and kept on how the blend fills (benchmarks/take_probes.py).
+MEASURE_SLOPES: dict[str, float] = {"pca": 0.62, "rigid": 0.45}
 # A long gap's estimate that strays from the other methods' blend by more than CONSENSUS times
 # the distance their σ allow, and from CONSENSUS_ODDS of them pairwise, has its σ raised to
 # explain it (AutoFill._consistent); gaps of length bin CONSENSUS_FROM_BIN (41 frames at 120 Hz)
 # or longer. Chosen on validation takes, benchmarks/take_probes.py (also --short-set).
+# A method whose σ on the gap rests on the gap's own copies (GAP_PRIOR coordinates or more) is
+# not raised: that σ is the gap's, not its kind's, and methods that agree with each other there
+# may share a failure (AutoFill(consensus_evidenced=False): the check as before).
 CONSENSUS = 2.0
 CONSENSUS_ODDS = 2
 CONSENSUS_FROM_BIN = 3
@@ -165,7 +174,8 @@ class AutoFill(FillMethod):
                  consensus: float | None = CONSENSUS, gap_prior: float | None = GAP_PRIOR,
                  other_marker_share: float | None = OTHER_MARKER_SHARE,
                  extra_probe_frames: int = EXTRA_PROBE_FRAMES, progress: bool = False,
-                 predictability: float | None = PREDICTABILITY_SCALE) -> None:
+                 predictability: float | None = PREDICTABILITY_SCALE,
+                 consensus_evidenced: bool = True, measure_slopes: dict[str, float] | None = None) -> None:
         super().__init__(max_gap)
         # a long gap's rigid estimate is weighed by how rigid its marker and donors are in
         # this take (RigidFill.rigidity_), not by the σ of rigid fills of that kind of gap
@@ -193,6 +203,9 @@ class AutoFill(FillMethod):
         self.gap_prior = gap_prior
         self._gap_evidence: dict[str, dict[tuple[int, int], list[float]]] = {}  # (column, start) -> [Σe², n]
         self.consensus = consensus  # None: every method keeps its σ whatever the others say (_consistent)
+        self.consensus_evidenced = consensus_evidenced  # a σ resting on the gap's own copies is not raised
+        # method -> β: a long gap's measure times (gap length / frames its marker is seen)^β
+        self.measure_slopes = dict(MEASURE_SLOPES if measure_slopes is None else measure_slopes)
         self.edge_probes = edge_probes
         self.kinds_in_time = kinds_in_time  # False: length bins in the take's frames, whatever its rate
         self.other_marker_weight = other_marker_weight
@@ -440,7 +453,9 @@ class AutoFill(FillMethod):
                         sigma = self._sigma.get(name, {}).get(key)
                         scale, values, seen = self._measures.get(name, (1.0, {}, {}))
                         if (p, a) in values and np.isfinite(values[(p, a)]):
-                            measured = max(scale * values[(p, a)] / 10.0, RIGIDITY_FLOOR_CM)
+                            slope = self.measure_slopes.get(name, 0.0)
+                            share = ((b - a) / max(1, int((~missing[:, p]).sum()))) ** slope if slope else 1.0
+                            measured = max(scale * share * values[(p, a)] / 10.0, RIGIDITY_FLOOR_CM)
                             if self.rigidity_pooled and sigma is not None:
                                 n, k = 3 * seen.get((p, a), 0), self.prior_samples
                                 sigma = float(np.sqrt((n * measured**2 + k * sigma**2) / (n + k)))
@@ -454,7 +469,7 @@ class AutoFill(FillMethod):
                     if weights:
                         break
                 if kind[0] >= CONSENSUS_FROM_BIN:
-                    weights = self._consistent(weights, gaps)
+                    weights = self._consistent(weights, gaps, (int(p), int(a)))
                 # Inverse-variance blending assumes unbiased, independent errors; a method far
                 # worse than the best one for this kind of gap only adds its bias. Candidates
                 # within blend_within x the best σ are blended, the others dropped.
@@ -480,7 +495,8 @@ class AutoFill(FillMethod):
         s_sum, n = self._gap_evidence.get(name, {}).get((p, a), (0.0, 0))
         return float(np.sqrt((s_sum + self.gap_prior * sigma**2) / (n + self.gap_prior)))
 
-    def _consistent(self, weights: dict[str, float], gaps: dict[str, np.ndarray]) -> dict[str, float]:
+    def _consistent(self, weights: dict[str, float], gaps: dict[str, np.ndarray],
+                    gap: tuple[int, int] = (-1, -1)) -> dict[str, float]:
         """The weights (1/σ², cm⁻²) of one gap's candidates (estimates in mm), with the σ of the
         one method that strays from the others raised to what explains how far it strays.
 
@@ -493,7 +509,11 @@ class AutoFill(FillMethod):
         CONSENSUS_ODDS others, gets as σ² the distance less the blend's σ². Far from one
         other only, it may be the right one of the two (a rigid fill and PCA erring in
         opposite ways average well); one method at most per gap, since methods that share a
-        failure (two that follow the same wrong donors) can outvote the right one.
+        failure (two that follow the same wrong donors) can outvote the right one. For the
+        same reason a method whose σ on ``gap`` ((column, start)) rests on the gap's own copies
+        is not raised (``consensus_evidenced``): that σ was measured on this marker at this
+        length, and on 135_02's wrist PCA, 1.8 cm off, was outvoted by the Kalman and pattern
+        fills, 8-10 cm off together (benchmarks/take_probes.py, ``--long-set``).
         """
         if self.consensus is None or len(weights) < 3:
             return weights
@@ -502,7 +522,7 @@ class AutoFill(FillMethod):
         for m in weights:
             at_odds = sum(float(np.mean((gaps[m] - gaps[n]) ** 2)) / 100.0 > c2 * (1.0 / weights[m] + 1.0 / weights[n])
                           for n in weights if n != m)
-            if at_odds < CONSENSUS_ODDS:
+            if at_odds < CONSENSUS_ODDS or self._evidenced(m, gap):
                 continue
             total = sum(v for n, v in weights.items() if n != m)
             others = sum(v * gaps[n] for n, v in weights.items() if n != m) / total
@@ -513,6 +533,13 @@ class AutoFill(FillMethod):
         if worst is None:
             return weights
         return {**weights, worst: 1.0 / max(raised, 1.0 / weights[worst])}
+
+    def _evidenced(self, name: str, gap: tuple[int, int]) -> bool:
+        """Whether ``name``'s σ on ``gap`` rests on the gap's own copies at least as much as on
+        its kind's σ (``_gap_sigma``)."""
+        if not self.consensus_evidenced or self.gap_prior is None:
+            return False
+        return self._gap_evidence.get(name, {}).get(gap, (0.0, 0))[1] >= self.gap_prior
 
     def fit_transform(self, motion: Motion) -> FillResult:
         return self.transform(motion)
