@@ -43,11 +43,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from choose_blend import mask_for  # noqa: E402
-from take_probes import long_takes, takes  # noqa: E402
+from take_probes import case_mask, long_takes, takes  # noqa: E402
 
 from mocapfill.evaluation.corruption import apply_mask  # noqa: E402
-from mocapfill.evaluation.protocols import gap_duration  # noqa: E402
 from mocapfill.fill.pca import PCAFill  # noqa: E402
 from mocapfill.fill.rigid import RigidFill  # noqa: E402
 from mocapfill.gaps import runs  # noqa: E402
@@ -65,13 +63,9 @@ def gap_rows(set_name: str, take_list, seeds=(0, 1)) -> list[dict]:
         truth = take.in_units("mm").positions
         for case in CASES:
             for seed in seeds:
-                if case.startswith("g"):
-                    trials = gap_duration(take, (seed,), (int(case[1:]),))
-                    if not trials:
-                        continue
-                    mask = trials[0].mask
-                else:
-                    mask = mask_for(take, case, seed)
+                mask = case_mask(take, case, seed)
+                if mask is None:
+                    continue
                 gappy = take.with_positions(apply_mask(take.positions, mask)).in_units("mm")
                 fitted = {}
                 for name, (cls, _) in MEASURES.items():

@@ -433,6 +433,8 @@ VARIANTS = {
     "+ straying unless the gap's own copies back it": lambda **kw: AutoFill(measure_slopes={}, **kw),
     "+ PCA's measure x share^0.17": lambda **kw: AutoFill(measure_slopes={"pca": 0.17}, **kw),
     "+ measures x share^(0.62, 0.45) (ships)": lambda **kw: AutoFill(**kw),
+    "+ and PCA's scale 1": lambda **kw: AutoFill(predictability=1.0, **kw),
+    "+ and PCA's scale 1.25": lambda **kw: AutoFill(predictability=1.25, **kw),
 }
 
 
@@ -477,6 +479,15 @@ def takes():
     for name, take in render_corpus(DATA):
         if name in ("daz:13_11", "daz:14_04", "daz:14_37"):
             yield name.split(":")[1], take.frames(0, 1200), True
+
+
+def case_mask(take, case: str, seed: int) -> np.ndarray | None:
+    """The samples a case cuts from the take: gN, 5 markers with one gap each of N frames (None
+    where the take is too short); the others as choose_blend.mask_for."""
+    if case.startswith("g"):
+        trials = gap_duration(take, (seed,), (int(case[1:]),))
+        return trials[0].mask if trials else None
+    return mask_for(take, case, seed)
 
 
 def rmse(est: np.ndarray, truth: np.ndarray, where: np.ndarray) -> float:
@@ -543,13 +554,9 @@ def main() -> int:
     for take_name, take, with_network in take_list():
         for case in cases:
             for seed in seeds:
-                if case.startswith("g"):  # 5 markers, one gap each of that many frames
-                    trials = gap_duration(take, (seed,), (int(case[1:]),))
-                    if not trials:
-                        continue
-                    mask = trials[0].mask
-                else:
-                    mask = mask_for(take, case, seed)
+                mask = case_mask(take, case, seed)
+                if mask is None:
+                    continue
                 fills = {v: (lambda m, make=make: make(model=model, use_network=with_network).transform(m))
                          for v, make in VARIANTS.items()}
                 score(fills, take, mask, take_name, case, overall, paired)
