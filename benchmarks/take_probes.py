@@ -297,6 +297,18 @@ both, the other cases: first set r20 0.351, l30 3.414, rec 2.935 (8 of 105); sho
 l3 0.786, l30 4.372, rec 3.059 (18 of 200). Mean ratio to before over the 13 case means of the
 three sets: 0.980 (the copies' backing alone), 0.969 (with both β), which ships. Not rerun on
 --blend-set: its gaps are under 41 frames, where neither the check nor the measures apply.
+PCA's scale again, with the β (all three sets; against the shipped 0.75):
+
+| scale | r20 | l3 | l30 | g200 | g300 | rec | short r20 | l3 | l30 | rec | long l3 | g100 | g200 |
+|---|---|---|---|---|---|---|---|---|---|---|---|---|---|
+| 0.75 (ships) | 0.351 | 0.627 | 3.414 | 1.314 | 0.717 | 2.935 | 1.669 | 0.786 | 4.372 | 3.059 | 1.660 | 0.771 | 0.946 |
+| 1 | 0.350 | 0.642 | 3.416 | 1.311 | 0.725 | 2.937 | 1.669 | 0.786 | 4.372 | 3.044 | 1.552 | 0.767 | 0.959 |
+| 1.25 | 0.350 | 0.654 | 3.435 | 1.376 | 0.779 | 2.943 | 1.669 | 0.786 | 4.372 | 3.045 | 1.476 | 0.762 | 0.993 |
+
+Peers ahead 11 / 18 / 7 (first / short / long set), 12 / 17 / 7, 14 / 17 / 7. Mean ratio to 0.75
+over the 13 case means: 0.998 (1), 1.008 (1.25): the long set's l3 prefers a larger scale (less
+weight on PCA over 5 s gaps; 1.66 -> 1.48) and the first set's l3 and g300 a smaller one; a 0.2 %
+gain is noise by the rule used for the blend factor above, so 0.75 stays.
 
 What each step fixed. The earlier probes misled on HDM_dg l30 (an 82-frame gap on 30 markers
 in a 202-frame take): their copies, on other markers at times overlapping the real gap, left
