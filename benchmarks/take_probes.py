@@ -309,6 +309,21 @@ Peers ahead 11 / 18 / 7 (first / short / long set), 12 / 17 / 7, 14 / 17 / 7. Me
 over the 13 case means: 0.998 (1), 1.008 (1.25): the long set's l3 prefers a larger scale (less
 weight on PCA over 5 s gaps; 1.66 -> 1.48) and the first set's l3 and g300 a smaller one; a 0.2 %
 gain is noise by the rule used for the blend factor above, so 0.75 stays.
+Also dropped (a variant not kept): PCA's measure grown by how novel the gap's donor poses are
+instead of by the share, the donors' Hotelling T² over the gap against its mean over the
+training frames, to the power 0.46. On the same 430 few-marker gaps it explains PCA's error
+against its measure better than the share does (log correlation 0.78 against 0.54; residual s.d.
+0.78 against 1.04; slope 0.46 on the first set, 0.41 on the long set; a diagnostic script, not
+kept), but the blend loses with it: PCA's scale 0.2 / 0.3 (about where 0.75 sits against the
+share fit's level: the T² fit's intercept is 1.3 lower in log): first set r20 0.356 / 0.353, l3 0.710 / 0.641, l30 3.628 / 3.575, g200 1.343 / 1.312,
+g300 0.731 / 0.747, rec 3.052 / 3.032 (11 / 11 peers ahead); short set rec 3.069 / 3.068, the
+rest as shipped; long set l3 1.924 / 1.765, g100 0.735 / 0.722, g200 0.980 / 1.086 (9 / 8). On
+135_02@1400's l3 the rigid fill is right (1.06) and the blend with it 2.85 / 2.52 (shipped 1.86):
+what decides is PCA's error against the rigid fill's, and a better measure of one alone moves
+the balance where the other errs too. Nor the Kalman smoother's own posterior σ of a gap as its
+measure: its log correlates 0.7-0.8 with the Kalman fill's error within a set of takes, but its
+ratio to the error is 0.7 on the first set's l30 and 8 on the 30 Hz short set's (log correlation 0.39
+over both; a diagnostic, not kept).
 
 What each step fixed. The earlier probes misled on HDM_dg l30 (an 82-frame gap on 30 markers
 in a 202-frame take): their copies, on other markers at times overlapping the real gap, left
