@@ -246,6 +246,12 @@ def _pooled_weight(measure_cm: float, frames: int, kind_sigma: float, scale: flo
     return 1.0 / ((3 * frames * max(scale * measure_cm, 0.05) ** 2 + 300 * kind_sigma**2) / (3 * frames + 300))
 
 
+def _assert_blended(auto: AutoFill, gappy, p: int, weight: float, first: np.ndarray, second: np.ndarray) -> None:
+    """``auto`` fills ``_one_long_gap``'s gap as first and second blended by weight : 1."""
+    np.testing.assert_allclose(auto.transform(gappy).motion.positions[100:200, p],
+                               (weight * first + second) / (weight + 1.0), rtol=1e-9)
+
+
 def test_a_long_gaps_rigidity_counts_by_the_frames_it_saw(walk):
     """The rigidity measure of a head marker says a few millimetres; seen over the
     243 frames of the walk around the gap it is 729 coordinates of evidence against the 300
@@ -259,16 +265,12 @@ def test_a_long_gaps_rigidity_counts_by_the_frames_it_saw(walk):
     measure, frames = rigid.rigidity_[(p, 100)] / 10.0, rigid.rigidity_frames_[(p, 100)]
     assert frames == walk.n_frames - 100 and measure < 0.5
     scale = RIGIDITY_SCALE * _share_factor(walk, "rigid")
-    w_rigid = _pooled_weight(measure, frames, 10.0, scale)
-    expected = (w_rigid * rigid_pos + pca_pos) / (w_rigid + 1.0)
     pooled = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=float("inf"),
                       predictability=None)  # PCA's own measure: the test below
-    np.testing.assert_allclose(pooled.transform(gappy).motion.positions[100:200, p], expected, rtol=1e-9)
+    _assert_blended(pooled, gappy, p, _pooled_weight(measure, frames, 10.0, scale), rigid_pos, pca_pos)
     alone = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=float("inf"),
                      rigidity_pooled=False, predictability=None)
-    w_alone = 1.0 / max(scale * measure, 0.05) ** 2
-    np.testing.assert_allclose(alone.transform(gappy).motion.positions[100:200, p],
-                               (w_alone * rigid_pos + pca_pos) / (w_alone + 1.0), rtol=1e-9)
+    _assert_blended(alone, gappy, p, 1.0 / max(scale * measure, 0.05) ** 2, rigid_pos, pca_pos)
 
 
 def test_a_long_gaps_pca_predictability_counts_like_the_rigidity(walk):
@@ -286,16 +288,14 @@ def test_a_long_gaps_pca_predictability_counts_like_the_rigidity(walk):
     assert frames > 100 and measure > 0.1  # a wrist from the trunk: centimetres
     w_pca = _pooled_weight(measure, frames, 1.0, PREDICTABILITY_SCALE * _share_factor(walk, "pca"))
     auto = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=float("inf"))
-    np.testing.assert_allclose(auto.transform(gappy).motion.positions[100:200, p],
-                               (w_pca * pca_pos + spline_pos) / (w_pca + 1.0), rtol=1e-9)
+    _assert_blended(auto, gappy, p, w_pca, pca_pos, spline_pos)
     off = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=float("inf"), predictability=None)
-    np.testing.assert_allclose(off.transform(gappy).motion.positions[100:200, p], (pca_pos + spline_pos) / 2, rtol=1e-9)
+    _assert_blended(off, gappy, p, 1.0, pca_pos, spline_pos)
     # without the growth with the gap's length against the frames seen: the measure as it is
     flat = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=float("inf"), measure_slopes={})
     w_flat = _pooled_weight(measure, frames, 1.0, PREDICTABILITY_SCALE)
     assert w_pca > w_flat  # a 100-frame gap against 243 frames seen: the measure shrinks
-    np.testing.assert_allclose(flat.transform(gappy).motion.positions[100:200, p],
-                               (w_flat * pca_pos + spline_pos) / (w_flat + 1.0), rtol=1e-9)
+    _assert_blended(flat, gappy, p, w_flat, pca_pos, spline_pos)
 
 
 def test_take_probes_move_the_weights_toward_what_works_on_the_take(walk):
