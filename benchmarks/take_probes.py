@@ -308,7 +308,13 @@ PCA's scale again, with the β (all three sets; against the shipped 0.75):
 Peers ahead 11 / 18 / 7 (first / short / long set), 12 / 17 / 7, 14 / 17 / 7. Mean ratio to 0.75
 over the 13 case means: 0.998 (1), 1.008 (1.25): the long set's l3 prefers a larger scale (less
 weight on PCA over 5 s gaps; 1.66 -> 1.48) and the first set's l3 and g300 a smaller one; a 0.2 %
-gain is noise by the rule used for the blend factor above, so 0.75 stays.
+gain is noise by the rule used for the blend factor above, so 0.75 stays. The rigid scale
+likewise (its β raised the rigidity measure on 5 s gaps by about 1.6): 0.75: first set r20 0.351,
+l3 0.673, l30 3.430, g200 1.312, g300 0.724, rec 2.938 (11 peers ahead); short set 1.672, 0.797,
+4.376, 3.049 (20); long set l3 1.554, g100 0.769, g200 0.948 (7); 0.6: 0.351, 0.856, 3.513, 1.323,
+0.743, 2.943 (15); 1.676, 0.799, 4.378, 3.048 (19); 1.486, 0.767, 0.956 (6). Mean ratio to 1 (ships)
+1.003 and 1.028: the same trade as PCA's scale (the long set's l3 against the first set's), so 1
+stays.
 Also dropped (a variant not kept): PCA's measure grown by how novel the gap's donor poses are
 instead of by the share, the donors' Hotelling T² over the gap against its mean over the
 training frames, to the power 0.46. On the same 430 few-marker gaps it explains PCA's error
@@ -462,6 +468,8 @@ VARIANTS = {
     "+ measures x share^(0.62, 0.45) (ships)": lambda **kw: AutoFill(**kw),
     "+ and PCA's scale 1": lambda **kw: AutoFill(predictability=1.0, **kw),
     "+ and PCA's scale 1.25": lambda **kw: AutoFill(predictability=1.25, **kw),
+    "+ and the rigid scale 0.75": lambda **kw: AutoFill(rigidity_scale=0.75, **kw),
+    "+ and the rigid scale 0.6": lambda **kw: AutoFill(rigidity_scale=0.6, **kw),
 }
 
 
