@@ -246,6 +246,14 @@ def _pooled_weight(measure_cm: float, frames: int, kind_sigma: float, scale: flo
     return 1.0 / ((3 * frames * max(scale * measure_cm, 0.05) ** 2 + 300 * kind_sigma**2) / (3 * frames + 300))
 
 
+def _gap_fills(gappy, p: int, measured: str, other: str):
+    """The ``measured`` method fitted on ``gappy`` (its measures read after), and its and
+    ``other``'s fill of ``_one_long_gap``'s gap."""
+    method = get_method(measured)
+    fill = method.fit_transform(gappy).motion.positions[100:200, p]
+    return method, fill, get_method(other).fit_transform(gappy).motion.positions[100:200, p]
+
+
 def _assert_blended(auto: AutoFill, gappy, p: int, weight: float, first: np.ndarray, second: np.ndarray) -> None:
     """``auto`` fills ``_one_long_gap``'s gap as first and second blended by weight : 1."""
     np.testing.assert_allclose(auto.transform(gappy).motion.positions[100:200, p],
@@ -259,9 +267,7 @@ def test_a_long_gaps_rigidity_counts_by_the_frames_it_saw(walk):
     the measure's alone (which on a short take sees little of the motion)."""
     gappy, p, kind = _one_long_gap(walk, "LFHD")
     sigma = {"rigid": {kind: 10.0}, "pca": {kind: 1.0}}
-    rigid = get_method("rigid")
-    rigid_pos = rigid.fit_transform(gappy).motion.positions[100:200, p]
-    pca_pos = get_method("pca").fit_transform(gappy).motion.positions[100:200, p]
+    rigid, rigid_pos, pca_pos = _gap_fills(gappy, p, "rigid", "pca")
     measure, frames = rigid.rigidity_[(p, 100)] / 10.0, rigid.rigidity_frames_[(p, 100)]
     assert frames == walk.n_frames - 100 and measure < 0.5
     scale = RIGIDITY_SCALE * _share_factor(walk, "rigid")
@@ -281,9 +287,7 @@ def test_a_long_gaps_pca_predictability_counts_like_the_rigidity(walk):
 
     gappy, p, kind = _one_long_gap(walk, "LWRA")
     sigma = {"spline": {kind: 1.0}, "pca": {kind: 1.0}}
-    pca = get_method("pca")
-    pca_pos = pca.fit_transform(gappy).motion.positions[100:200, p]
-    spline_pos = get_method("spline").fit_transform(gappy).motion.positions[100:200, p]
+    pca, pca_pos, spline_pos = _gap_fills(gappy, p, "pca", "spline")
     measure, frames = pca.predictability_[(p, 100)] / 10.0, pca.predictability_frames_[(p, 100)]
     assert frames > 100 and measure > 0.1  # a wrist from the trunk: centimetres
     w_pca = _pooled_weight(measure, frames, 1.0, PREDICTABILITY_SCALE * _share_factor(walk, "pca"))

@@ -442,6 +442,7 @@ class AutoFill(FillMethod):
         out = np.full_like(positions, np.nan)
         fillable_cols = self._fillable_columns
         missing = ~np.isfinite(positions).all(axis=2)
+        frames_seen = np.maximum(1, (~missing).sum(axis=0))  # per point, for the measures' growth
         contribution: dict[str, float] = {}
         for p in np.flatnonzero(fill_mask.any(axis=0)):
             for a, b in runs(fill_mask[:, p]):
@@ -454,7 +455,7 @@ class AutoFill(FillMethod):
                         scale, values, seen = self._measures.get(name, (1.0, {}, {}))
                         if (p, a) in values and np.isfinite(values[(p, a)]):
                             slope = self.measure_slopes.get(name, 0.0)
-                            share = ((b - a) / max(1, int((~missing[:, p]).sum()))) ** slope if slope else 1.0
+                            share = ((b - a) / int(frames_seen[p])) ** slope if slope else 1.0
                             measured = max(scale * share * values[(p, a)] / 10.0, RIGIDITY_FLOOR_CM)
                             if self.rigidity_pooled and sigma is not None:
                                 n, k = 3 * seen.get((p, a), 0), self.prior_samples
