@@ -18,14 +18,20 @@ few markers missing (l3, g100, g200, g300; take_probes.py's first and long sets,
 chosen on how the blend fills, not on this fit). l30 is printed apart: there most donors are
 missing with the marker, and the rigid fill's ratio does not grow with the gap (β ≈ 0).
 
-Measured (1334 gaps, 430 and 394 with a measure and an estimate in the few-marker cases):
+Measured (1334 gaps, 430 and 394 with a measure and an estimate in the few-marker cases),
+with the rigid fill that places the marker by its donors' shape on long gaps
+(``fill.rigid.placed_by_shape``); before it, the rigid rows were c -0.13, β 0.45 (0.40, 0.44)
+and on l30 c 0.51, β -0.03:
 
 | method | cases | gaps | c | β | β first set | β long set |
 |---|---|---|---|---|---|---|
 | pca | l3, g100-g300 | 430 | 0.36 | 0.62 | 0.63 | 0.48 |
-| rigid | l3, g100-g300 | 394 | -0.13 | 0.45 | 0.40 | 0.44 |
+| rigid | l3, g100-g300 | 394 | -0.47 | 0.46 | 0.48 | 0.43 |
 | pca | l30 | 794 | 0.02 | 0.45 | 0.67 | 0.12 |
-| rigid | l30 | 339 | 0.51 | -0.03 | 0.03 | 0.10 |
+| rigid | l30 | 339 | -0.05 | 0.29 | 0.34 | 0.03 |
+
+The shape-placed rigid fill errs less against the same rigidity measure (c -0.13 -> -0.47, a
+factor of 0.71), at the same growth with the gap.
 
 Validation takes only (take_probes.py's ``takes`` and ``long_takes``), never 85_02.
 """

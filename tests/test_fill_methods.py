@@ -124,6 +124,51 @@ def test_rigid_is_exact_on_a_rigid_body():
     np.testing.assert_allclose(r.motion.positions, pos, atol=1e-6)
 
 
+def _turning(body: np.ndarray, n_frames: int, turns: float) -> np.ndarray:
+    """(frames, points, 3): ``body`` (points, 3), or (frames, points, 3), turning about z and drifting."""
+    angles = np.linspace(0, turns, n_frames)
+    rot = np.stack([np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]]) for a in angles])
+    local = np.broadcast_to(body, (n_frames,) + body.shape[-2:])
+    return np.einsum("fij,fpj->fpi", rot, local) + np.linspace(0, 500, n_frames)[:, None, None]
+
+
+def test_rigid_fill_is_exact_on_a_rigid_body_over_a_long_gap():
+    """On a long gap the marker's place among its donors comes from the frames it is seen in;
+    on a rigid body that place never changes, so the fill stays exact."""
+    from mocapfill.fill.rigid import RigidFill
+    from mocapfill.motion import Motion
+
+    pos = _turning(np.random.default_rng(0).normal(size=(5, 3)) * 100, 300, 3)
+    gappy = pos.copy()
+    gappy[100:220, 2] = np.nan
+    r = RigidFill().fit_transform(Motion(gappy, tuple("ABCDE"), rate=100))
+    np.testing.assert_allclose(r.motion.positions, pos, atol=1e-6)
+
+
+def test_rigid_fill_places_the_marker_where_its_donors_were_shaped_alike():
+    """A marker and one donor slide on the skin with the same rhythm (8 mm): over a gap of one
+    full cycle, the place interpolated between the gap's ends misses the slide, the place
+    taken from the seen frames with the same donor shape follows it."""
+    from mocapfill.fill.rigid import RigidFill
+    from mocapfill.motion import Motion
+
+    n = 600
+    slide = 8.0 * np.sin(2 * np.pi * np.arange(n) / 100.0)[:, None]
+    body = np.tile(np.array([[0, 0, 0], [120, 0, 0], [0, 110, 0], [60, 60, 90], [80, 40, 40.0]]), (n, 1, 1))
+    body[:, 3] += slide * np.array([1.0, 0, 0])  # the sliding donor
+    body[:, 4] += slide * np.array([0, 0.6, 0.8])  # the marker, sliding another way
+    pos = _turning(body, n, 2)
+    gappy = pos.copy()
+    gappy[250:350, 4] = np.nan
+    take = Motion(gappy, tuple("ABCDE"), rate=100)
+    errors = {}
+    for width in (None, 0.5):
+        est = RigidFill(shape_kernel=width).fit_transform(take).motion.positions
+        errors[width] = np.sqrt(np.mean((est[250:350, 4] - pos[250:350, 4]) ** 2))
+    assert errors[None] > 3.0  # mm: the slide is there to miss
+    assert errors[0.5] < errors[None] / 5
+
+
 def test_joining_all_gaps_at_once_equals_joining_each(data):
     """The vectorised join of whole-take models gives what the per-gap join gives, edges included."""
     from mocapfill.fill.continuity import join_gap_ends, match_gap_ends

@@ -56,8 +56,10 @@ RIGIDITY_FLOOR_CM = 0.05  # a rigid body is never trusted beyond half a millimet
 BLEND_WITHIN = (2.0, float("inf"), 2.0)
 # The take's rigidity measure of a long gap's marker and donors, scaled by RIGIDITY_SCALE, is
 # pooled with the rigid σ of the gap's kind (AutoFill.rigidity_pooled; the measure sees the
-# frames around the gap, not the gap); chosen with BLEND_WITHIN.
-RIGIDITY_SCALE = 1.0
+# frames around the gap, not the gap). 0.6 since the rigid fill places a long gap's marker by
+# its donors' shape and errs less against the same measure (fill.rigid.placed_by_shape; of
+# 0.5-1.25 on six validation sets, benchmarks/blend_stage.py; 1 before).
+RIGIDITY_SCALE = 0.6
 # Likewise PCA's estimate of a long gap is weighed by how well the gap's donors predict its
 # marker in this take (PCAFill.predictability_, held out), scaled by this (None: not used;
 # chosen on validation takes, benchmarks/take_probes.py).
@@ -66,8 +68,8 @@ PREDICTABILITY_SCALE: float | None = 0.75
 # its marker is seen, the more the fill errs against the measure (poses further from any seen;
 # a short gap's fill is joined to the samples at its ends). Each is multiplied by
 # (gap length / frames seen)^β, β fitted on validation gaps (benchmarks/measure_calibration.py)
-# and kept on how the blend fills (benchmarks/take_probes.py).
-MEASURE_SLOPES: dict[str, float] = {"pca": 0.62, "rigid": 0.45}
+# and kept on how the blend fills (benchmarks/take_probes.py, benchmarks/blend_stage.py).
+MEASURE_SLOPES: dict[str, float] = {"pca": 0.62, "rigid": 0.46}
 # A long gap's estimate that strays from the other methods' blend by more than CONSENSUS times
 # the distance their σ allow, and from CONSENSUS_ODDS of them pairwise, has its σ raised to
 # explain it (AutoFill._consistent); gaps of length bin CONSENSUS_FROM_BIN (41 frames at 120 Hz)

@@ -6,12 +6,22 @@ import numpy as np
 
 from ..geometry import best_fit_transform, pair_distance_stats, spans_plane
 from .base import FillMethod
+from .continuity import match_gap_ends
 
 # A donor's weight in the best fit is 1 / (sd² + STEADY_MM²), sd (mm) the spread of its distance
 # to the marker over the take: the steadier a donor, the more it says where the marker is; the
 # floor keeps an exactly rigid pair from taking all the weight (validation takes,
 # benchmarks/rigid_weights.py: 0.1-0.5 mm equally good, larger worse).
 STEADY_MM = 0.5
+# On a long gap the marker's place among its donors is taken from the frames it is seen in
+# whose donor shape is most like the gap frame's (``placed_by_shape``), a Gaussian kernel of
+# this width relative to the typical distance between the seen frames' shapes (None: the
+# place interpolated in time between the gap's ends, as for short gaps). Validation takes,
+# benchmarks/rigid_place.py.
+SHAPE_KERNEL: float | None = 0.25
+# frames the kernel's width is measured on, and gap frames weighed at once (bounded memory)
+SHAPE_SAMPLE = 300
+SHAPE_BLOCK = 512
 
 
 # check_from counts frames at this rate, the rate the default fill's gap kinds are counted at
@@ -26,7 +36,10 @@ class RigidFill(FillMethod):
     donors (each weighted by 1 / (sd² + ``steady_mm``²), sd that spread) carries the marker's
     position in the donors' frame, taken at the frames just before and after the gap and
     interpolated linearly between them (so the fill meets both ends). A gap at the take's
-    edge uses its one side.
+    edge uses its one side. On a gap of ``check_from`` frames or more (at 120 Hz) that
+    position is instead, at each gap frame, the kernel-weighted mean of its positions in the
+    donors' frame at the frames within 10 s where it is seen, weighted by how alike the
+    donors' shape is there (``shape_kernel``, ``placed_by_shape``), joined to both ends.
 
     Assumes the marker and its donors form a rigid body (one segment); skin motion and joint
     crossings break that, which the distance spread measures. Gaps with fewer than three
@@ -37,8 +50,13 @@ class RigidFill(FillMethod):
     summary = "rigid-body fill from 3+ donor markers at near-constant distance (best-fit rotation per frame)"
 
     def __init__(self, max_gap: float | None = None, n_donors: int = 4, max_distance_sd: float = 15.0,
-                 check_from: int = 41, steady_mm: float | None = STEADY_MM) -> None:
+                 check_from: int = 41, steady_mm: float | None = STEADY_MM,
+                 shape_kernel: float | None = SHAPE_KERNEL) -> None:
         super().__init__(max_gap)
+        # Markers ride on skin and cross joints: a wrist marker sits elsewhere among its
+        # donors when the wrist bends. Over a long gap the place at its ends says little about
+        # the middle, and the frames where the donors were shaped as they are now say more.
+        self.shape_kernel = shape_kernel
         self.steady_mm = steady_mm  # None: every donor weighs the same in the best fit
         # For gaps of check_from frames or more (at 120 Hz: as long in time at any rate, as the
         # default fill's gap kinds; benchmarks/rate_kinds.py, take_probes.py --short-set),
@@ -70,6 +88,11 @@ class RigidFill(FillMethod):
             donors, refs, weights = plan
             self.rigidity_[(int(p), int(a))] = rigidity_error(positions, p, donors, refs[0], frames[::step], weights)
             self.rigidity_frames_[(int(p), int(a))] = int(context[0][frames][:, donors + [p]].all(axis=1).sum())
+            if self.shape_kernel is not None:
+                donors, refs, weights = plan
+                est = placed_by_shape(positions, p, donors, refs[0], a, b, weights, context[3], self.shape_kernel)
+                if est is not None:
+                    return est
         return self._estimate(positions, p, a, b, *plan)
 
     def _plan(self, positions, context, p, a, b):
@@ -123,6 +146,46 @@ def carried(positions: np.ndarray, p: int, donors: list[int], template: int, ref
         local = r_f.T @ (positions[f, p] - t_f)  # the marker in the template's frame
         out.append(np.einsum("fij,j->fi", r, local) + t)
     return out
+
+
+def placed_by_shape(positions: np.ndarray, p: int, donors: list[int], template: int, a: int, b: int,
+                    weights: np.ndarray | None, window: int, bandwidth: float) -> np.ndarray | None:
+    """Marker p over the gap [a, b), (b - a, 3), carried by its donors' best-fit motion from
+    their pose at ``template``, at the place among them (in their frame) it had in the frames
+    within ``window`` of the gap where it is seen, each weighted by how alike the donors' shape
+    (their deformation from the template pose, in their frame) is to theirs at the gap frame:
+    a Gaussian kernel ``bandwidth`` times the median distance between seen frames' shapes
+    wide. Joined to the samples at the gap's ends. None with fewer than 10 such frames."""
+    n = positions.shape[0]
+    frames = np.arange(max(0, a - window), min(n, b + window))
+    ok = np.isfinite(positions[frames][:, donors + [p]]).all(axis=(1, 2))
+    seen = frames[ok]
+    query = np.arange(max(0, a - 1), min(n, b + 1))  # the gap and the frame either side
+    if seen.size < 10 or not np.isfinite(positions[query][:, donors]).all():
+        return None
+    shape = positions[template, donors]
+
+    def in_donor_frame(at: np.ndarray):
+        r, t = best_fit_transform(np.broadcast_to(shape, (at.size,) + shape.shape), positions[at][:, donors], weights)
+        deformation = np.einsum("fji,fpj->fpi", r, positions[at][:, donors] - t[:, None, :]) - shape
+        return r, t, deformation.reshape(at.size, -1)
+
+    r_s, t_s, shape_s = in_donor_frame(seen)
+    place = np.einsum("fji,fj->fi", r_s, positions[seen, p] - t_s)  # p among its donors where seen
+    sample = shape_s[np.linspace(0, seen.size - 1, min(seen.size, SHAPE_SAMPLE)).astype(int)]
+    spread = np.median(((sample[:, None, :] - sample[None, :, :]) ** 2).sum(axis=2))
+    h2 = 2.0 * bandwidth**2 * spread + 1e-12
+    r_q, t_q, shape_q = in_donor_frame(query)
+    local = np.empty((query.size, 3))
+    norms = (shape_s**2).sum(axis=1)
+    for i in range(0, query.size, SHAPE_BLOCK):
+        q = shape_q[i:i + SHAPE_BLOCK]
+        d2 = np.maximum((q**2).sum(axis=1)[:, None] + norms[None, :] - 2.0 * q @ shape_s.T, 0.0)
+        k = np.exp(-(d2 - d2.min(axis=1, keepdims=True)) / h2)
+        local[i:i + SHAPE_BLOCK] = (k @ place) / k.sum(axis=1, keepdims=True)
+    estimate = np.full((n, 3), np.nan)
+    estimate[query] = np.einsum("fij,fj->fi", r_q, local) + t_q
+    return match_gap_ends(estimate, positions[:, p], a, b)
 
 
 def rigidity_error(positions: np.ndarray, p: int, donors: list[int], ref: int, frames: np.ndarray,
