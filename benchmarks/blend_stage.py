@@ -76,7 +76,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from take_probes import PEERS, case_mask, long_takes, report, rmse, short_takes, takes  # noqa: E402
+from take_probes import PEERS, case_mask, long_takes, record, report, short_takes, takes  # noqa: E402
 
 from mocapfill.evaluation.corruption import apply_mask  # noqa: E402
 from mocapfill.fill.auto import AutoFill, shipped_model_path  # noqa: E402
@@ -160,13 +160,7 @@ def main() -> int:
                 fill.transform(gappy)
                 peers = {p: fill._estimates[p] for p in PEERS if p in fill._estimates}
                 for variant, change in VARIANTS.items():
-                    est = reblend(fill, gappy, change)
-                    overall.setdefault(variant, {}).setdefault(case, []).append(rmse(est, truth, mask))
-                    for peer, peer_est in peers.items():
-                        done = mask & np.isfinite(peer_est).all(axis=2)
-                        if done.any():
-                            paired.setdefault((variant, take_name, case, peer), []).append(
-                                (rmse(peer_est, truth, done), rmse(est, truth, done)))
+                    record(variant, reblend(fill, gappy, change), peers, truth, mask, take_name, case, overall, paired)
         print(f"filled {take_name}", flush=True)
     report(f"{args.set} {lo}:{hi}", cases, overall, paired)
     base = {c: np.mean(v) for c, v in overall["shipped"].items()}

@@ -40,17 +40,14 @@ on how many takes):
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
-
-import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from pca_align import rmse_over_filled, validation_takes  # noqa: E402
+from rigid_weights import run  # noqa: E402
 
 from mocapfill.fill.rigid import RigidFill  # noqa: E402
 
@@ -60,28 +57,7 @@ CASES = ("l3", "l30", "N(60,30)")
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--seeds", type=int, default=2)
-    args = ap.parse_args()
-    scores: dict[tuple[str, str], list[float]] = {}
-    for name, take in validation_takes():
-        line = f"{name:<26}"
-        for case in CASES:
-            for variant, width in VARIANTS.items():
-                errors = [rmse_over_filled(RigidFill(shape_kernel=width), take, case, seed) for seed in range(args.seeds)]
-                scores.setdefault((case, variant), []).append(float(np.nanmean(errors)) if np.isfinite(errors).any()
-                                                             else np.nan)
-                line += f" {case} {variant} {scores[(case, variant)][-1]:.2f}"
-        print(line, flush=True)
-    print()
-    print(f"{'case':<10}{'place':<14}{'mean':>8}{'median':>8}{'better':>8}{'worse':>8}")
-    for case in CASES:
-        before = np.array(scores[(case, "interpolated")])
-        for variant in VARIANTS:
-            v = np.array(scores[(case, variant)])
-            print(f"{case:<10}{variant:<14}{np.nanmean(v):>8.3f}{np.nanmedian(v):>8.3f}"
-                  f"{int((v < before - 1e-9).sum()):>8}{int((v > before + 1e-9).sum()):>8}")
-    return 0
+    return run(VARIANTS, lambda width: RigidFill(shape_kernel=width), CASES, "place")
 
 
 if __name__ == "__main__":

@@ -36,29 +36,41 @@ VARIANTS = {"equal": None, "0.1 mm": 0.1, "0.5 mm": 0.5, "1 mm": 1.0, "2 mm": 2.
 CASES = ("l3", "l30", "r20", "N(60,30)")
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--seeds", type=int, default=2)
-    args = ap.parse_args()
+def compare(variants: dict, make, cases, seeds: int, label: str) -> None:
+    """Per validation take, the rigid fill ``make(setting)`` for each variant (name -> setting)
+    on each case; then per case the mean, the median and on how many takes each variant beats
+    or loses to the first one."""
     scores: dict[tuple[str, str], list[float]] = {}
     for name, take in validation_takes():
         line = f"{name:<26}"
-        for case in CASES:
-            for variant, steady in VARIANTS.items():
-                errors = [rmse_over_filled(RigidFill(steady_mm=steady), take, case, seed) for seed in range(args.seeds)]
+        for case in cases:
+            for variant, setting in variants.items():
+                errors = [rmse_over_filled(make(setting), take, case, seed) for seed in range(seeds)]
                 scores.setdefault((case, variant), []).append(float(np.nanmean(errors)) if np.isfinite(errors).any()
                                                              else np.nan)
                 line += f" {case} {variant} {scores[(case, variant)][-1]:.2f}"
         print(line, flush=True)
     print()
-    print(f"{'case':<10}{'weights':<10}{'mean':>8}{'median':>8}{'better':>8}{'worse':>8}")
-    for case in CASES:
-        equal = np.array(scores[(case, "equal")])
-        for variant in VARIANTS:
+    print(f"{'case':<10}{label:<14}{'mean':>8}{'median':>8}{'better':>8}{'worse':>8}")
+    first = next(iter(variants))
+    for case in cases:
+        before = np.array(scores[(case, first)])
+        for variant in variants:
             v = np.array(scores[(case, variant)])
-            print(f"{case:<10}{variant:<10}{np.nanmean(v):>8.3f}{np.nanmedian(v):>8.3f}"
-                  f"{int((v < equal - 1e-9).sum()):>8}{int((v > equal + 1e-9).sum()):>8}")
+            print(f"{case:<10}{variant:<14}{np.nanmean(v):>8.3f}{np.nanmedian(v):>8.3f}"
+                  f"{int((v < before - 1e-9).sum()):>8}{int((v > before + 1e-9).sum()):>8}")
+
+
+def run(variants: dict, make, cases, label: str) -> int:
+    """The command line of a rigid-fill comparison (``--seeds``), then ``compare``."""
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seeds", type=int, default=2)
+    compare(variants, make, cases, ap.parse_args().seeds, label)
     return 0
+
+
+def main() -> int:
+    return run(VARIANTS, lambda steady: RigidFill(steady_mm=steady), CASES, "weights")
 
 
 if __name__ == "__main__":

@@ -538,13 +538,20 @@ def score(fills: dict, take, mask: np.ndarray, take_name: str, case: str, overal
     gappy = take.with_positions(apply_mask(take.positions, mask))
     peers = {p: get_method(p).fit([gappy]).transform(gappy).motion.in_units("mm").positions for p in PEERS}
     for variant, fill in fills.items():
-        est = fill(gappy).motion.in_units("mm").positions
-        overall.setdefault(variant, {}).setdefault(case, []).append(rmse(est, truth, mask))
-        for peer, peer_est in peers.items():
-            done = mask & np.isfinite(peer_est).all(axis=2)
-            if done.any():
-                paired.setdefault((variant, take_name, case, peer), []).append(
-                    (rmse(peer_est, truth, done), rmse(est, truth, done)))
+        record(variant, fill(gappy).motion.in_units("mm").positions, peers, truth, mask, take_name, case,
+               overall, paired)
+
+
+def record(variant: str, est: np.ndarray, peers: dict, truth: np.ndarray, mask: np.ndarray, take_name: str,
+           case: str, overall: dict, paired: dict) -> None:
+    """``variant``'s RMSE (cm) over ``mask`` into ``overall[variant][case]`` and, per peer (name
+    -> estimate, mm), the peer's and the variant's over the samples the peer filled into ``paired``."""
+    overall.setdefault(variant, {}).setdefault(case, []).append(rmse(est, truth, mask))
+    for peer, peer_est in peers.items():
+        done = mask & np.isfinite(peer_est).all(axis=2)
+        if done.any():
+            paired.setdefault((variant, take_name, case, peer), []).append(
+                (rmse(peer_est, truth, done), rmse(est, truth, done)))
 
 
 def report(title: str, cases, overall: dict, paired: dict) -> None:

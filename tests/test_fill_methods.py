@@ -109,27 +109,37 @@ def test_rigid_needs_three_rigid_donors():
     assert r.filled.sum() == 0 and r.left
 
 
+def _turning(body: np.ndarray, n_frames: int, turns: float, drift: float = 500.0) -> np.ndarray:
+    """(frames, points, 3): ``body`` (points, 3), or (frames, points, 3), turning about z by
+    ``turns`` radians and drifting by ``drift`` mm along every axis."""
+    angles = np.linspace(0, turns, n_frames)
+    rot = np.stack([np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]]) for a in angles])
+    local = np.broadcast_to(body, (n_frames,) + body.shape[-2:])
+    return np.einsum("fij,fpj->fpi", rot, local) + np.linspace(0, drift, n_frames)[:, None, None]
+
+
+def _rigid_gap_errors(pos: np.ndarray, p: int, a: int, b: int, **settings: dict) -> dict[str, float]:
+    """RMSE (mm) over frames [a, b) of point p, cut from ``pos`` (a 100 Hz take of points A, B,
+    ...), of the rigid fill with each of ``settings`` (name -> RigidFill keywords)."""
+    from mocapfill.fill.rigid import RigidFill
+    from mocapfill.motion import Motion
+
+    gappy = pos.copy()
+    gappy[a:b, p] = np.nan
+    take = Motion(gappy, tuple("ABCDEFGH"[:pos.shape[1]]), rate=100)
+    return {name: float(np.sqrt(np.mean((RigidFill(**kw).fit_transform(take).motion.positions[a:b, p] - pos[a:b, p]) ** 2)))
+            for name, kw in settings.items()}
+
+
 def test_rigid_is_exact_on_a_rigid_body():
     from mocapfill.geometry import best_fit_transform  # noqa: F401  (the method's own helper)
     from mocapfill.motion import Motion
 
-    rng = np.random.default_rng(0)
-    body = rng.normal(size=(5, 3)) * 100
-    angles = np.linspace(0, 2, 80)
-    rot = np.stack([np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]]) for a in angles])
-    pos = np.einsum("fij,pj->fpi", rot, body) + np.linspace(0, 500, 80)[:, None, None]
+    pos = _turning(np.random.default_rng(0).normal(size=(5, 3)) * 100, 80, 2)
     gappy = pos.copy()
     gappy[30:50, 2] = np.nan
     r = get_method("rigid").fit_transform(Motion(gappy, tuple("ABCDE"), rate=100))
     np.testing.assert_allclose(r.motion.positions, pos, atol=1e-6)
-
-
-def _turning(body: np.ndarray, n_frames: int, turns: float) -> np.ndarray:
-    """(frames, points, 3): ``body`` (points, 3), or (frames, points, 3), turning about z and drifting."""
-    angles = np.linspace(0, turns, n_frames)
-    rot = np.stack([np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]]) for a in angles])
-    local = np.broadcast_to(body, (n_frames,) + body.shape[-2:])
-    return np.einsum("fij,fpj->fpi", rot, local) + np.linspace(0, 500, n_frames)[:, None, None]
 
 
 def test_rigid_fill_is_exact_on_a_rigid_body_over_a_long_gap():
@@ -149,24 +159,14 @@ def test_rigid_fill_places_the_marker_where_its_donors_were_shaped_alike():
     """A marker and one donor slide on the skin with the same rhythm (8 mm): over a gap of one
     full cycle, the place interpolated between the gap's ends misses the slide, the place
     taken from the seen frames with the same donor shape follows it."""
-    from mocapfill.fill.rigid import RigidFill
-    from mocapfill.motion import Motion
-
     n = 600
     slide = 8.0 * np.sin(2 * np.pi * np.arange(n) / 100.0)[:, None]
     body = np.tile(np.array([[0, 0, 0], [120, 0, 0], [0, 110, 0], [60, 60, 90], [80, 40, 40.0]]), (n, 1, 1))
     body[:, 3] += slide * np.array([1.0, 0, 0])  # the sliding donor
     body[:, 4] += slide * np.array([0, 0.6, 0.8])  # the marker, sliding another way
-    pos = _turning(body, n, 2)
-    gappy = pos.copy()
-    gappy[250:350, 4] = np.nan
-    take = Motion(gappy, tuple("ABCDE"), rate=100)
-    errors = {}
-    for width in (None, 0.5):
-        est = RigidFill(shape_kernel=width).fit_transform(take).motion.positions
-        errors[width] = np.sqrt(np.mean((est[250:350, 4] - pos[250:350, 4]) ** 2))
-    assert errors[None] > 3.0  # mm: the slide is there to miss
-    assert errors[0.5] < errors[None] / 5
+    errors = _rigid_gap_errors(_turning(body, n, 2), 4, 250, 350, interpolated={"shape_kernel": None}, shaped={})
+    assert errors["interpolated"] > 3.0  # mm: the slide is there to miss
+    assert errors["shaped"] < errors["interpolated"] / 5
 
 
 def test_joining_all_gaps_at_once_equals_joining_each(data):
@@ -281,20 +281,8 @@ def test_pca_fills_a_long_gap_through_a_turn_in_the_donors_frame(walk):
 def test_rigid_fill_trusts_steady_donors_most():
     """Four donors ride with the marker; one of them jitters by 10 mm (a marker on skin): the
     fill that weighs donors by the steadiness of their distance errs less than equal weights."""
-    from mocapfill.fill.rigid import RigidFill
-    from mocapfill.motion import Motion
-
     rng = np.random.default_rng(1)
-    body = rng.normal(size=(5, 3)) * 100
-    angles = np.linspace(0, 3, 200)
-    rot = np.stack([np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]]) for a in angles])
-    pos = np.einsum("fij,pj->fpi", rot, body) + np.linspace(0, 800, 200)[:, None, None]
+    pos = _turning(rng.normal(size=(5, 3)) * 100, 200, 3, drift=800.0)
     pos[:, 1] += rng.normal(0, 10, size=(200, 3))  # the unsteady donor
-    gappy = pos.copy()
-    gappy[60:160, 0] = np.nan
-    take = Motion(gappy, tuple("ABCDE"), rate=100)
-    errors = {}
-    for steady in (None, 0.5):
-        est = RigidFill(steady_mm=steady).fit_transform(take).motion.positions
-        errors[steady] = np.sqrt(np.mean((est[60:160, 0] - pos[60:160, 0]) ** 2))
-    assert errors[0.5] < errors[None] / 2
+    errors = _rigid_gap_errors(pos, 0, 60, 160, equal={"steady_mm": None}, steady={"steady_mm": 0.5})
+    assert errors["steady"] < errors["equal"] / 2
