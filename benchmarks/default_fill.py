@@ -10,7 +10,9 @@ long as the take and a random recorded marker for each of the take's markers,
 another lab, 41 CMU markers at 30 fps, 100 frames), which none saw either and which the
 network cannot fill (trained at 120 Hz); the network's validation takes (02_01, HDM_dg: the network early-stopped on
 them and the blend weights were measured on them); rendered motions held out of the
-network's training (the blend weights were measured on them).
+network's training (the blend weights were measured on them). Besides every fill as it ships, the two
+closest to the published methods they extend (``AS_PUBLISHED``), and per take the fills ahead of
+the default one.
 """
 
 from __future__ import annotations
@@ -31,12 +33,19 @@ from mocapfill.evaluation.runner import fill_and_score  # noqa: E402
 from mocapfill.fill import get_method  # noqa: E402
 from mocapfill.fill.auto import AutoFill, shipped_model_path  # noqa: E402
 from mocapfill.fill.network import NetworkFill  # noqa: E402
+from mocapfill.fill.pca import PCAFill  # noqa: E402
+from mocapfill.fill.rigid import RigidFill  # noqa: E402
 from mocapfill.nn.modelfile import load_model  # noqa: E402
 from mocapfill.synth.corpus import render_corpus  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
 CASES = ("r20", "l3", "l30", "rec")
-METHODS = ("auto", "lstm", "lstm online", "spline", "rigid", "kalman", "pca", "pattern", "linear")
+METHODS = ("auto", "lstm", "lstm online", "spline", "rigid", "kalman", "pca", "pattern", "linear",
+           "rigid, ends", "pca, lab frame")
+# The two fills closest to the published methods they extend: the rigid fill with the marker's
+# place interpolated between the gap's ends (gapfill's rigid body) and PCA in the lab frame
+# (Gløersen & Federolf's R2 with its published defaults).
+AS_PUBLISHED = {"rigid, ends": lambda: RigidFill(shape_kernel=None), "pca, lab frame": lambda: PCAFill(align_from=None)}
 TARGETS = {"r20": 0.85, "l3": 1.6, "l30": 15.0}
 BEST_PUBLISHED = {"r20": "0.88 (Tits 2018, observed-marker centre); spline 1.07", "l3": "1.64 (rigid body)",
                   "l30": "31 (Burke)"}
@@ -56,6 +65,8 @@ def main() -> int:
             return AutoFill(model=model)
         if name.startswith("lstm"):
             return NetworkFill(model, online=name.endswith("online"))
+        if name in AS_PUBLISHED:
+            return AS_PUBLISHED[name]()
         return get_method(name)
 
     rows, paired = [], []  # paired: (take, case, method, its RMSE, auto's RMSE) over the samples it filled
@@ -121,6 +132,13 @@ def main() -> int:
                       "samples (the ones that method filled), mean of the 3 seeds:", "",
                       "| case | method | that method | default fill |", "|---|---|---|---|"]
             lines += [f"| {c} | {m} | {a:.2f} | {b:.2f} |" for _, c, m, a, b in pairs]
+        ahead = [(c, m, a, b) for _, c, m, a, b in pairs if a < b]
+        for case in CASES:
+            auto = next(r for r in rows if r[:3] == (take_name, case, "auto"))[3]
+            ahead += [(case, r[2], r[3], auto) for r in rows if r[0] == take_name and r[1] == case and r[2] != "auto"
+                      and r[5] >= 0.995 and r[3] < auto]
+        lines += ["", "Ahead of the default fill (over the samples each fills): " +
+                  ("; ".join(f"{c} {m} {a:.2f} against {b:.2f}" for c, m, a, b in ahead) if ahead else "none") + "."]
         lines.append("")
     (ROOT / "docs/default-fill.md").write_text("\n".join(lines) + "\n")
     print("wrote docs/default-fill.md")
