@@ -156,7 +156,7 @@ def main() -> int:
                 if mask is None:
                     continue
                 gappy = take.with_positions(apply_mask(take.positions, mask))
-                fill = AutoFill(model=model, use_network=with_network)
+                fill = AutoFill(model=model, use_network=with_network, edges="fill")
                 fill.transform(gappy)
                 peers = {p: fill._estimates[p] for p in PEERS if p in fill._estimates}
                 for variant, change in VARIANTS.items():

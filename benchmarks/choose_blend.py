@@ -139,7 +139,7 @@ def main() -> int:
             for seed in range(10, 10 + args.seeds):
                 mask = mask_for(take, case, seed)
                 gappy = take.with_positions(apply_mask(take.positions, mask))
-                fill = _Cached(model=model, weights=weights, rigidity=args.rigidity, use_network=with_network)
+                fill = _Cached(model=model, weights=weights, rigidity=args.rigidity, use_network=with_network, edges="fill")
                 for combo in combos:
                     fill.blend_within, fill.rigidity_scale = combo[:3], combo[3]
                     out = fill.transform(gappy).motion.in_units("mm").positions

@@ -99,10 +99,10 @@ def main() -> int:
                     c0, c1 = rest[0]
                     take, mask = truth.frames(c0, c1), mask[c0:c1]
                 corrupted = take.with_positions(apply_mask(take.positions, mask))
-                methods = {m: get_method(m) for m in CLASSICAL if not args.only or m in args.only}
+                methods = {m: get_method(m, edges="fill") for m in CLASSICAL if not args.only or m in args.only}
                 if model is not None and (rel in VALIDATION_NETWORK or rel in rendered) and \
                         (not args.only or "lstm" in args.only):
-                    methods["lstm"] = NetworkFill(model)
+                    methods["lstm"] = NetworkFill(model, edges="fill")
                 for m, method in methods.items():
                     est = method.fit([corrupted]).transform(corrupted).motion.positions
                     for p in np.flatnonzero(mask.any(axis=0)):

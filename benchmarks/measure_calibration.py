@@ -75,7 +75,7 @@ def gap_rows(set_name: str, take_list, seeds=(0, 1)) -> list[dict]:
                 gappy = take.with_positions(apply_mask(take.positions, mask)).in_units("mm")
                 fitted = {}
                 for name, (cls, _) in MEASURES.items():
-                    method = cls()
+                    method = cls(edges="fill")
                     fitted[name] = (method, method.fit([gappy]).transform(gappy).motion.positions)
                 for p in range(take.n_points):
                     for a, b in runs(mask[:, p]):

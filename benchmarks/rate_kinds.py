@@ -68,7 +68,7 @@ def main() -> int:
         for step in (2, 4):
             take = read_motion(DATA / rel).every(step)
             name = f"{Path(rel).stem}@{take.rate:g}Hz"
-            fills = {v: (lambda m, t=in_time: AutoFill(use_network=False, kinds_in_time=t).transform(m))
+            fills = {v: (lambda m, t=in_time: AutoFill(use_network=False, kinds_in_time=t, edges="fill").transform(m))
                      for v, in_time in VARIANTS.items()}
             for case in CASES:
                 for seed in range(args.seeds):

@@ -536,7 +536,7 @@ def score(fills: dict, take, mask: np.ndarray, take_name: str, case: str, overal
     ``paired``."""
     truth = take.in_units("mm").positions
     gappy = take.with_positions(apply_mask(take.positions, mask))
-    peers = {p: get_method(p).fit([gappy]).transform(gappy).motion.in_units("mm").positions for p in PEERS}
+    peers = {p: get_method(p, edges="fill").fit([gappy]).transform(gappy).motion.in_units("mm").positions for p in PEERS}
     for variant, fill in fills.items():
         record(variant, fill(gappy).motion.in_units("mm").positions, peers, truth, mask, take_name, case,
                overall, paired)
@@ -599,7 +599,7 @@ def main() -> int:
                 mask = case_mask(take, case, seed)
                 if mask is None:
                     continue
-                fills = {v: (lambda m, make=make: make(model=model, use_network=with_network).transform(m))
+                fills = {v: (lambda m, make=make: make(model=model, use_network=with_network, edges="fill").transform(m))
                          for v, make in VARIANTS.items()}
                 score(fills, take, mask, take_name, case, overall, paired)
         print(f"filled {take_name}", flush=True)

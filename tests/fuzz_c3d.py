@@ -12,17 +12,13 @@ In the suite it runs a few hundred cases (tests/test_fuzz.py); standalone, as ma
 
 from __future__ import annotations
 
-import argparse
-import os
-import signal
 import sys
 import tempfile
-import time
-import traceback
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from fuzzing import Report, record, time_limit
+from fuzzing import main as run_main
 
 SEED_FILES = (
     "c3d/cmu41/02_01.c3d",  # Intel float, 41 markers
@@ -31,18 +27,6 @@ SEED_FILES = (
     "c3d/samples/btk_others/Analysis.c3d",  # DEC, model outputs
     "c3d/samples/c3d.org/sample18/bad_parameter_section.c3d",  # already damaged
 )
-
-
-@dataclass
-class Report:
-    cases: int = 0
-    read: int = 0
-    refused: int = 0
-    failures: list[str] = field(default_factory=list)
-
-
-class CaseTimeout(Exception):
-    pass
 
 
 def _region(blob: bytes, rng: np.random.Generator) -> tuple[int, int]:
@@ -87,10 +71,6 @@ def mutate(blob: bytes, rng: np.random.Generator) -> bytes:
     return bytes(b)
 
 
-def _on_alarm(signum, frame):
-    raise CaseTimeout()
-
-
 def check_case(blob: bytes, workdir: Path, time_limit_s: float) -> str:
     """'read', 'refused', or raises with the failure."""
     from mocapfill import MotionFileError, read_motion, write_motion
@@ -101,9 +81,7 @@ def check_case(blob: bytes, workdir: Path, time_limit_s: float) -> str:
     src.write_bytes(blob)
     if out.exists():
         out.unlink()
-    old = signal.signal(signal.SIGALRM, _on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, time_limit_s)
-    try:
+    with time_limit(time_limit_s):
         try:
             motion = read_motion(src)
         except MotionFileError:
@@ -119,9 +97,6 @@ def check_case(blob: bytes, workdir: Path, time_limit_s: float) -> str:
         observed = ~motion.missing
         assert np.array_equal(back.positions[observed], motion.positions[observed]), "observed samples changed"
         return "read"
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
 
 
 def fuzz(data_dir: Path, cases: int, seed: int, time_limit_s: float = 20.0, progress: bool = False) -> Report:
@@ -135,40 +110,14 @@ def fuzz(data_dir: Path, cases: int, seed: int, time_limit_s: float = 20.0, prog
             blob = base
             for _ in range(int(rng.integers(1, 4))):
                 blob = mutate(blob, rng) if len(blob) > 4 else blob
-            report.cases += 1
-            try:
-                outcome = check_case(blob, workdir, time_limit_s)
-            except CaseTimeout:
-                report.failures.append(f"case {case} (seed {seed}): no answer within {time_limit_s} s")
-                (workdir.parent / f"mocapfill-fuzz-hang-{seed}-{case}.c3d").write_bytes(blob)
-                continue
-            except Exception:  # noqa: BLE001 - every other exception is what we hunt
-                detail = traceback.format_exc(limit=3).strip().splitlines()[-1]
-                report.failures.append(f"case {case} (seed {seed}): {detail}")
-                (workdir.parent / f"mocapfill-fuzz-fail-{seed}-{case}.c3d").write_bytes(blob)
-                continue
-            setattr(report, outcome, getattr(report, outcome) + 1)
-            if progress and (case + 1) % 500 == 0:
-                print(f"{case + 1} cases: {report.read} read, {report.refused} refused, "
-                      f"{len(report.failures)} failures", flush=True)
+            record(report, f"case {case} (seed {seed})", lambda: check_case(blob, workdir, time_limit_s),
+                   lambda kind: (workdir.parent / f"mocapfill-fuzz-{kind}-{seed}-{case}.c3d").write_bytes(blob),
+                   time_limit_s, progress)
     return report
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--cases", type=int, default=10000)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--data", default=os.environ.get("MOCAPFILL_DATA", str(Path(__file__).resolve().parents[1].parent
-                                                                            / "shared" / "data")))
-    ap.add_argument("--time-limit", type=float, default=20.0, help="seconds a case may take")
-    args = ap.parse_args(argv)
-    t0 = time.perf_counter()
-    report = fuzz(Path(args.data), args.cases, args.seed, args.time_limit, progress=True)
-    print(f"{report.cases} cases in {time.perf_counter() - t0:.0f} s: {report.read} read and written back, "
-          f"{report.refused} refused cleanly, {len(report.failures)} failures")
-    for f in report.failures[:20]:
-        print("  " + f)
-    return 1 if report.failures else 0
+    return run_main(argv, __doc__, fuzz, 10000, "read and written back")
 
 
 if __name__ == "__main__":

@@ -46,10 +46,10 @@ def test_blend_weights_by_inverse_variance(walk):
     gappy = walk.with_positions(apply_mask(walk.positions, case_mask(walk, "r20", 0)))
     sigma = {"spline": {ALL_GAPS: 1.0}, "pca": {ALL_GAPS: 2.0}}
     auto = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=float("inf"),
-                    predictability=None)  # PCA's own measure of a long gap: tested apart
+                    predictability=None, edges="fill")  # PCA's own measure of a long gap: tested apart
     result = auto.fit_transform(gappy)
     spline = get_method("spline").fit_transform(gappy).motion.positions
-    pca = get_method("pca").fit_transform(gappy).motion.positions
+    pca = get_method("pca", edges="fill").fit_transform(gappy).motion.positions
     both = result.filled & np.isfinite(spline).all(axis=2) & np.isfinite(pca).all(axis=2)
     expected = (spline * 1.0 + pca * 0.25) / 1.25
     np.testing.assert_allclose(result.motion.positions[both], expected[both], rtol=1e-9, atol=1e-9)
@@ -59,7 +59,7 @@ def test_blend_weights_by_inverse_variance(walk):
     assert not result.left
     # a candidate beyond blend_within x the best σ is dropped, not blended
     near = AutoFill(weights=Weights(sigma), use_network=False, probes=0, blend_within=1.5,
-                    predictability=None).fit_transform(gappy)
+                    predictability=None, edges="fill").fit_transform(gappy)
     np.testing.assert_allclose(near.motion.positions[both], spline[both])
 
 
@@ -320,7 +320,7 @@ def test_shipped_default_fill_fills_everything_and_says_how(walk, tmp_path, caps
     from mocapfill import write_motion
 
     write_motion(gappy, src)
-    assert main(["fill", str(src), "-o", str(tmp_path / "out.c3d")]) == 0
+    assert main(["fill", str(src), "-o", str(tmp_path / "out.c3d"), "--edges", "fill"]) == 0
     out, err_text = capsys.readouterr()
     assert "auto filled" in out and "network: used" in out and "blend:" in out
     assert "filling" not in err_text  # the progress bar is for a terminal, not a log

@@ -1,4 +1,5 @@
-"""The fuzzer at a small size: damaged C3D files are read or refused, never worse."""
+"""The fuzzers at a small size: damaged C3D and text files are read (keeping every value) or
+refused, never worse."""
 
 import subprocess
 import sys
@@ -41,5 +42,28 @@ def test_damaged_files_through_the_command_line(data, tmp_path):
 
 def test_standalone_fuzzer_runs(data):
     r = subprocess.run([sys.executable, "tests/fuzz_c3d.py", "--cases", "40", "--data", str(data)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0 and "0 failures" in r.stdout, r.stdout + r.stderr
+
+
+def test_mutated_text_files_keep_every_value_or_are_refused(data):
+    from fuzz_text import fuzz as fuzz_text
+
+    report = fuzz_text(data, cases=800, seed=2026, time_limit_s=20.0)
+    assert report.failures == []
+    assert report.read > 100 and report.refused > 100  # both paths were exercised
+
+
+def test_text_mutations_change_the_file(data):
+    from fuzz_text import mutate as mutate_text
+    from fuzz_text import seed_cases
+
+    rng = np.random.default_rng(0)
+    texts = [next(iter(files.values())) for _, files in seed_cases(data)]
+    assert sum(mutate_text(t, rng) != t for t in texts * 10) >= 0.8 * len(texts) * 10
+
+
+def test_standalone_text_fuzzer_runs(data):
+    r = subprocess.run([sys.executable, "tests/fuzz_text.py", "--cases", "40", "--data", str(data)],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0 and "0 failures" in r.stdout, r.stdout + r.stderr

@@ -136,7 +136,7 @@ def test_duplicated_labels(walk, tmp_path, capsys):
     src = tmp_path / "dup.c3d"
     write_motion(gappy, src)
     assert read_motion(src).labels == tuple(labels)
-    code, out, _ = fill_cli(capsys, src, tmp_path / "o.c3d", "--method", "pca")
+    code, out, _ = fill_cli(capsys, src, tmp_path / "o.c3d", "--method", "pca", "--edges", "fill")
     assert code == 0 and not read_motion(tmp_path / "o.c3d").missing.any()
     from mocapfill.nn.training import match_markers
 

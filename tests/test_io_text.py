@@ -31,7 +31,8 @@ def test_trc_header_survives(data, tmp_path):
     lines = out.read_text().splitlines()
     assert lines[0].startswith("PathFileType\t4\t(X/Y/Z)\tg.trc")
     assert lines[1].split("\t")[:5] == ["DataRate", "CameraRate", "NumFrames", "NumMarkers", "Units"]
-    assert lines[2].split("\t")[:5] == ["100.00", "100.00", "487", "66", "mm"]
+    # the header counts the markers written: all the 105 the rows hold, not the 66 it declared
+    assert lines[2].split("\t")[:5] == ["100.00", "100.00", "487", "105", "mm"]
     orig = (data / "trc/other/Gait.trc").read_text().splitlines()
     assert [r.split("\t")[:2] for r in lines[6:9]] == [r.split("\t")[:2] for r in orig[6:9]]
 
@@ -50,7 +51,7 @@ def test_headerless_csv(data):
 
 def test_csv_rate_from_comment_or_time(tmp_path):
     p = tmp_path / "a.csv"
-    p.write_text("frame,time,A_X,A_Y,A_Z\n1,0.00,1,2,3\n2,0.01,1,2,\n3,0.02,4,5,6\n")
+    p.write_text("frame,time,A_X,A_Y,A_Z\n1,0.00,1,2,3\n2,0.01,,,\n3,0.02,4,5,6\n")
     m = read_motion(p)
     assert m.rate == 100 and m.missing.tolist() == [[False], [True], [False]]
     p.write_text("# units=cm rate=50\nA_X,A_Y,A_Z\n1,2,3\n")

@@ -142,9 +142,9 @@ def test_fill_cli_method_and_online_equals_the_api(which, lstm, window, takes):
     pelvis = take.index_of(["LFWT", "RFWT", "LBWT", "RBWT"])
     mask |= long_gap(take.n_frames, take.n_points, pelvis, 150, 30)  # pelvis gone: frames still filled
     gappy = take.with_positions(apply_mask(take.positions, mask))
-    offline = NetworkFill(model).fit_transform(gappy)
+    offline = NetworkFill(model, edges="fill").fit_transform(gappy)
     assert offline.filled.sum() == mask.sum()
-    online = NetworkFill(model, online=True).fit_transform(gappy)
+    online = NetworkFill(model, online=True, edges="fill").fit_transform(gappy)
     filler = OnlineFiller(model)
     idx = match_markers(gappy, model.labels)
     api = np.stack([filler.step(f) for f in gappy.positions[:, idx]])

@@ -8,6 +8,7 @@ import platform
 from pathlib import Path
 
 import numpy as np
+from .errors import UsageError
 
 
 def add_parser(sub) -> None:
@@ -46,7 +47,6 @@ def run(args) -> int:
     from ..nn.modelfile import load_model
     from ..nn.training import match_markers
     from .demo import sample_path
-    from .main import UsageError
 
     set_single_thread()
     model_path = args.model or shipped_model_path()

@@ -10,6 +10,7 @@ from ..evaluation.protocols import PROTOCOLS
 from ..evaluation.report import write_report
 from ..fill import METHODS, get_method
 from ..io import read_motion
+from .errors import UsageError
 
 
 def add_parser(sub) -> None:
@@ -53,7 +54,6 @@ def subject_of(path: str | Path) -> str:
 
 
 def _contenders(args) -> list[Contender]:
-    from .main import UsageError
 
     names = list(METHODS) if args.methods is None else args.methods
     unknown = [n for n in names if n not in METHODS and n != "auto"]
@@ -89,7 +89,6 @@ def _generalization_models(args, test_takes: list[str], out_dir: Path) -> tuple[
     from ..nn.config import NetworkConfig
     from ..nn.modelfile import save_model
     from ..nn.training import Trainer
-    from .main import UsageError
 
     if not args.train or not args.val:
         raise UsageError("--protocol generalization needs --train and --val takes")
@@ -126,7 +125,6 @@ def _generalization_models(args, test_takes: list[str], out_dir: Path) -> tuple[
 
 
 def run(args) -> int:
-    from .main import UsageError
 
     out_dir = Path(args.output)
     if out_dir.exists() and not out_dir.is_dir():

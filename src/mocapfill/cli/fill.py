@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections import Counter
 from pathlib import Path
 
 from ..fill import METHODS, FillResult, get_method
 from ..gaps import runs
-from ..io import read_motion, write_motion
+from ..fill.base import EDGES
+from ..io import WRITE_SUFFIXES, read_motion, write_motion
 from ..io.atomic import check_output_path
+from .errors import UsageError
 
 NETWORKS = ("lstm", "window")
 
@@ -37,9 +40,12 @@ def add_parser(sub) -> None:
                    help="trained model file, for --method lstm or window (auto: instead of the shipped one)")
     p.add_argument("--no-network", action="store_true", help="auto: use the classical fills only")
     p.add_argument("--online", action="store_true", help="network fills: use no future frame (frame by frame)")
-    p.add_argument("--max-gap", type=float, metavar="SECONDS", help="leave gaps longer than this unfilled")
-    p.add_argument("--edges", choices=["leave", "hold"], default="leave",
-                   help="gaps at the take's start or end: leave them (default) or hold the nearest sample")
+    p.add_argument("--max-gap", type=seconds_limit, metavar="SECONDS",
+                   help="leave gaps longer than this unfilled (seconds: 0.5, 0.5s or 500ms; none for no limit)")
+    p.add_argument("--edges", choices=EDGES, default="leave",
+                   help="gaps at the take's start or end, with one observed side: leave them (default, as Vicon "
+                        "and QTM do), hold the nearest observed sample, or fill them with the method where it can "
+                        "(from other markers; linear and spline cannot)")
     p.add_argument("--force", action="store_true", help="overwrite OUTPUT if it exists")
     p.add_argument("--skeleton", metavar="ASF", help="ASF skeleton for an AMC input")
     p.add_argument("--units", choices=["mm", "cm", "m", "in"], help="length unit of a BVH input (default cm)")
@@ -47,12 +53,32 @@ def add_parser(sub) -> None:
     p.set_defaults(run=run)
 
 
-def run(args) -> int:
-    from .main import UsageError
+_NO_LIMIT = ("none", "off", "inf", "infinity", "unlimited")
 
-    if args.max_gap is not None and not args.max_gap > 0:
-        raise UsageError("--max-gap must be a positive number of seconds")
-    check_output_path(Path(args.output), (Path(args.input),), args.force)  # fail before the work
+
+def seconds_limit(text: str) -> float | None:
+    """--max-gap: seconds (``0.5``, ``0.5s``, ``500ms``), or no limit (``none``, ``inf``)."""
+    t = text.strip().lower()
+    if t in _NO_LIMIT:
+        return None
+    factor = 1.0
+    for suffix, f in (("ms", 1e-3), ("s", 1.0)):
+        if t.endswith(suffix):
+            t, factor = t[: -len(suffix)].strip(), f
+            break
+    try:
+        value = float(t) * factor
+    except ValueError:
+        value = float("nan")
+    if t in ("inf", "+inf", "infinity"):
+        return None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a positive number of seconds (or none for no limit)")
+    return value
+
+
+def run(args) -> int:
+    check_output_path(Path(args.output), (Path(args.input),), args.force, WRITE_SUFFIXES)  # fail before the work
     motion = read_motion(args.input, skeleton=args.skeleton, units=args.units)
     method = build_method(args)
     try:
@@ -73,14 +99,13 @@ def run(args) -> int:
 
 
 def build_method(args):
-    from .main import UsageError
 
     if args.method in NETWORKS:
         from ..fill.network import NetworkFill
 
         if not args.model:
             raise UsageError(f"--method {args.method} needs --model MODEL (train one with mocapfill train)")
-        method = NetworkFill(args.model, max_gap=args.max_gap, online=args.online)
+        method = NetworkFill(args.model, max_gap=args.max_gap, edges=args.edges, online=args.online)
         if method.model.config.model != args.method:
             raise UsageError(f"{args.model} is a {method.model.config.model} model, not {args.method}")
         return method
@@ -90,16 +115,13 @@ def build_method(args):
         from ..fill.auto import AutoFill
 
         try:
-            return AutoFill(max_gap=args.max_gap, model=args.model, use_network=not args.no_network,
+            return AutoFill(max_gap=args.max_gap, edges=args.edges, model=args.model, use_network=not args.no_network,
                             progress=not args.quiet and sys.stderr.isatty())
         except ValueError as exc:
             raise UsageError(str(exc)) from None
     if args.model or args.online or args.no_network:
         raise UsageError("--model, --online and --no-network apply to --method auto, lstm or window")
-    params = {"max_gap": args.max_gap}
-    if args.method == "linear":
-        params["edges"] = args.edges
-    return get_method(args.method, **params)
+    return get_method(args.method, max_gap=args.max_gap, edges=args.edges)
 
 
 def describe_auto(method) -> list[str]:

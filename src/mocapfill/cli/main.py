@@ -1,7 +1,10 @@
 """Entry point: parse the command line, run one command, turn failures into one line.
 
 Exit codes: 0 success, 2 bad input (a file that cannot be read or written, a bad option),
-1 an internal error (set MOCAPFILL_DEBUG=1 for the traceback).
+1 an internal error (set MOCAPFILL_DEBUG=1 for the traceback), 130 interrupted (SIGINT),
+143 terminated (SIGTERM, what ``timeout`` and job schedulers send). An interrupted or
+terminated command leaves its output as it was and no temporary file behind: the signal
+unwinds the write like any other failure (:func:`mocapfill.io.atomic.atomic_path`).
 """
 
 from __future__ import annotations
@@ -10,17 +13,29 @@ import argparse
 import os
 import signal
 import sys
+import threading
 import warnings
 
 from .. import __version__
 from ..io import MotionFileError
 from . import bench, demo, evaluate, fill, info, synth, train
+from .errors import UsageError
 
 COMMANDS = (demo, info, fill, train, evaluate, synth, bench)
 
 
-class UsageError(Exception):
-    """A bad combination of options, reported like argparse's own errors."""
+class Terminated(BaseException):
+    """SIGTERM, raised where the program is so that every ``with`` and ``finally`` unwinds
+    (a BaseException: no ``except Exception`` on the way swallows it)."""
+
+
+def _on_signal(signum, frame) -> None:
+    # one signal starts the unwinding; more of them must not interrupt its clean-up
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    if signum == signal.SIGTERM:
+        raise Terminated()
+    raise KeyboardInterrupt()
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -43,6 +58,9 @@ def main(argv: list[str] | None = None) -> int:
         warnings.simplefilter("ignore")  # numerical warnings on damaged data would break the one-line promise
     parser = build_parser()
     args = parser.parse_args(argv)
+    handlers = None
+    if threading.current_thread() is threading.main_thread():  # only there can signals be caught
+        handlers = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         return int(args.run(args) or 0)
     except MotionFileError as exc:
@@ -54,12 +72,18 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("mocapfill: interrupted", file=sys.stderr)
         return 130
+    except Terminated:
+        print("mocapfill: terminated", file=sys.stderr)
+        return 143
     except Exception as exc:  # noqa: BLE001 - the promise is one line, never a traceback
         if os.environ.get("MOCAPFILL_DEBUG"):
             raise
         print(f"mocapfill: internal error: {type(exc).__name__}: {exc} (MOCAPFILL_DEBUG=1 shows details)",
               file=sys.stderr)
         return 1
+    finally:
+        for s, handler in (handlers or {}).items():  # a caller's own handlers, back as they were
+            signal.signal(s, handler)
 
 
 if __name__ == "__main__":

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from .errors import UsageError
 
 
 def add_parser(sub) -> None:
@@ -46,7 +47,6 @@ def _skeleton_args(p) -> None:
 def load_pose(args):
     from ..io import MotionFileError
     from ..synth.pose import pose_from_amc, pose_from_bvh
-    from .main import UsageError
 
     if args.bvh and (args.asf or args.amc):
         raise UsageError("give --bvh or --asf with --amc, not both")
@@ -65,7 +65,6 @@ def run_fit(args) -> int:
     from ..io.atomic import atomic_path, check_output_path
     from ..synth.layout import fit_layout, save_layout
     from ..synth.render import render
-    from .main import UsageError
 
     out = Path(args.output)
     check_output_path(out, (Path(args.c3d),), args.force)
@@ -79,7 +78,7 @@ def run_fit(args) -> int:
         layout = fit_layout(markers, pose, frames=slice(args.skip, cut))
     except ValueError as exc:
         raise UsageError(f"{args.c3d}: {exc}") from None
-    with atomic_path(out) as tmp:
+    with atomic_path(out, overwrite=args.force) as tmp:
         save_layout(layout, tmp)
     res = layout.residual_mm
     print(f"{out}: {len(layout.labels)} markers on {len(set(layout.segments))} segments; skeleton scale "
@@ -118,7 +117,6 @@ def run_render(args) -> int:
     from ..synth.augment import Augmentation, augment
     from ..synth.layout import load_layout
     from ..synth.render import render
-    from .main import UsageError
 
     check_output_path(Path(args.output), (), args.force)
     path = Path(args.layout)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..io import READ_SUFFIXES, read_motion
+from .errors import UsageError
 
 
 def add_parser(sub) -> None:
@@ -55,7 +56,6 @@ def run(args) -> int:
     from ..nn.config import NetworkConfig
     from ..nn.modelfile import save_model
     from ..nn.training import Trainer
-    from .main import UsageError
 
     out = Path(args.output)
     check_output_path(out, (), args.force)
@@ -87,7 +87,7 @@ def run(args) -> int:
           f"({trainer.summary_takes['train_frames']} frames), validating on {len(val)} "
           f"({trainer.summary_takes['val_frames']} frames), {len(trainer.labels)} markers, device {trainer.device}")
     model = trainer.fit(checkpoint=ckpt)
-    save_model(model, out)
+    save_model(model, out, overwrite=args.force)
     print(f"wrote {out}: best validation RMSE {model.summary['best_val_rmse_cm']:.2f} cm after {model.summary['epochs']} epochs")
     return 0
 

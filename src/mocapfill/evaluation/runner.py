@@ -23,7 +23,13 @@ class Score:
 
 def fill_and_score(method: FillMethod, truth: Motion, mask: np.ndarray) -> tuple[Score, np.ndarray]:
     """Remove ``mask`` from ``truth``, fill (fitting on the corrupted take itself, as a user
-    would), and score; also returns the filled positions in mm."""
+    would), and score; also returns the filled positions in mm.
+
+    Gaps at the take's ends are filled as the method can (``edges="fill"``), whatever the
+    method was given: the paper scores every removed sample, and a method must not score
+    better by leaving its hardest gaps.
+    """
+    method = method.with_params(edges="fill")
     corrupted = truth.with_positions(apply_mask(truth.positions, mask))
     t0 = time.perf_counter()
     result = method.fit([corrupted]).transform(corrupted)

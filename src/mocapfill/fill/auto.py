@@ -167,7 +167,7 @@ class AutoFill(FillMethod):
     name = "auto"
     summary = "the default: each gap filled by every method that can, blended by their measured accuracy"
 
-    def __init__(self, max_gap: float | None = None, model=None, weights: Weights | None = None,
+    def __init__(self, max_gap: float | None = None, edges: str = "leave", model=None, weights: Weights | None = None,
                  use_network: bool = True, probes: int = 2, prior_samples: float = 300.0, seed: int = 0,
                  blend_within: float | tuple[float, ...] = BLEND_WITHIN, rigidity: bool = True,
                  rigidity_scale: float = RIGIDITY_SCALE, probe_share: float = PROBE_SHARE,
@@ -178,7 +178,7 @@ class AutoFill(FillMethod):
                  extra_probe_frames: int = EXTRA_PROBE_FRAMES, progress: bool = False,
                  predictability: float | None = PREDICTABILITY_SCALE,
                  consensus_evidenced: bool = True, measure_slopes: dict[str, float] | None = None) -> None:
-        super().__init__(max_gap)
+        super().__init__(max_gap, edges)
         # a long gap's rigid estimate is weighed by how rigid its marker and donors are in
         # this take (RigidFill.rigidity_), not by the σ of rigid fills of that kind of gap
         # elsewhere: whether a marker has a rigid body to ride on is a property of the
@@ -233,7 +233,7 @@ class AutoFill(FillMethod):
 
             src = self.model_source
             self._model = src if isinstance(src, TrainedModel) else load_model(src)
-        method = NetworkFill(self._model)
+        method = NetworkFill(self._model, edges="fill")
         if abs(motion.rate - self._model.rate) > 1e-6:
             return None, f"the network was trained at {self._model.rate:g} Hz, the take is {motion.rate:g} Hz"
         try:
@@ -248,7 +248,8 @@ class AutoFill(FillMethod):
         from . import get_method
 
         self.used, self.why = {}, []
-        candidates: dict[str, FillMethod] = {m: get_method(m) for m in CLASSICAL if m in self.weights.sigma}
+        # members fill gaps at the take's ends too: probes copy them, and edges="fill" blends them
+        candidates: dict[str, FillMethod] = {m: get_method(m, edges="fill") for m in CLASSICAL if m in self.weights.sigma}
         network, why = self._network(motion)
         self.why.append(f"network: {'used' if network else 'not used'} ({why})")
         if network is not None:

@@ -8,12 +8,18 @@ fillable points; this class guarantees the invariants users rely on:
 * observed samples come back bit for bit, and only requested gaps change;
 * a gap is filled whole or left whole, with a reason (longer than ``max_gap``, marker never
   observed, no observation on one side, or the method could not fill it);
+* a gap touching the take's first or last frame is treated as ``edges`` says, whatever the
+  method: left (the default, as Vicon and QTM do), held at the nearest observed sample, or
+  filled by the method like any other gap where it can (what evaluations do, to score every
+  removed sample);
 * points that are not markers (angles, forces, unlabelled trajectories) are never filled
   and never used as predictors.
 """
 
 from __future__ import annotations
 
+import copy
+import math
 from abc import ABC
 from dataclasses import dataclass, replace
 from typing import ClassVar, Sequence
@@ -28,6 +34,30 @@ REASON_TOO_LONG = "longer than --max-gap"
 REASON_NEVER_OBSERVED = "marker never observed in the take"
 REASON_EDGE = "at the take's start or end (no observation on one side)"
 REASON_METHOD = "the method could not fill it"
+
+#: What a fill does with a gap at the take's first or last frame (one observed side only).
+EDGES = ("leave", "hold", "fill")
+
+
+def check_max_gap(max_gap: float | None) -> float | None:
+    """``max_gap`` as a limit in seconds (None: no limit); ValueError for anything else."""
+    if max_gap is None:
+        return None
+    try:
+        value = float(max_gap)
+    except (TypeError, ValueError):
+        raise ValueError(f"max_gap must be a number of seconds or None, not {max_gap!r}") from None
+    if math.isinf(value) and value > 0:
+        return None
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"max_gap must be a positive number of seconds or None, not {max_gap!r}")
+    return value
+
+
+def check_edges(edges: str) -> str:
+    if edges not in EDGES:
+        raise ValueError(f"edges must be one of {', '.join(EDGES)}, not {edges!r}")
+    return edges
 
 
 @dataclass(frozen=True)
@@ -57,9 +87,22 @@ class FillMethod(ABC):
     name: ClassVar[str] = ""
     summary: ClassVar[str] = ""
 
-    def __init__(self, max_gap: float | None = None) -> None:
-        self.max_gap = max_gap  # seconds; None fills gaps of any length
+    def __init__(self, max_gap: float | None = None, edges: str = "leave") -> None:
+        self.max_gap = check_max_gap(max_gap)  # seconds; None fills gaps of any length
+        self.edges = check_edges(edges)
         self.training_: list[Motion] = []
+
+    def with_params(self, **params) -> "FillMethod":
+        """A copy with the given shared parameters (``max_gap``, ``edges``) changed, for
+        callers that must run a method they were handed under their own rules."""
+        checks = {"max_gap": check_max_gap, "edges": check_edges}
+        unknown = set(params) - set(checks)
+        if unknown:
+            raise ValueError(f"with_params takes {', '.join(checks)}, not {', '.join(sorted(unknown))}")
+        other = copy.copy(self)
+        for key, value in params.items():
+            setattr(other, key, checks[key](value))
+        return other
 
     def fit(self, motions: Sequence[Motion] = ()) -> "FillMethod":
         """Remember extra takes to learn from (methods that use them say so)."""
@@ -101,15 +144,29 @@ class FillMethod(ABC):
         keep = fillable[points]
         points, starts, stops = points[keep], starts[keep], stops[keep]
         never = missing.all(axis=0) & (motion.n_frames > 0)
-        limit = None if self.max_gap is None else int(np.floor(self.max_gap * motion.rate + 1e-9))
+        n_frames = motion.n_frames
+        limit = None if self.max_gap is None or self.max_gap * motion.rate >= n_frames else \
+            int(np.floor(self.max_gap * motion.rate + 1e-9))
         too_long = (stops - starts > limit) if limit is not None else np.zeros(points.shape, bool)
         wanted = ~never[points] & ~too_long
         left = [LeftGap(Gap(int(p), int(a), int(b)), REASON_NEVER_OBSERVED if never[p] else REASON_TOO_LONG)
                 for p, a, b in zip(points[~wanted], starts[~wanted], stops[~wanted])]
         points, starts, stops = points[wanted], starts[wanted], stops[wanted]
-        want = runs_mask(missing.shape, points, starts, stops)
         out = motion.positions
-        filled = np.zeros_like(missing)
+        held = np.zeros_like(missing)
+        if self.edges != "fill":
+            edge = (starts == 0) | (stops == n_frames)
+            if self.edges == "leave":
+                left += [LeftGap(Gap(int(p), int(a), int(b)), REASON_EDGE)
+                         for p, a, b in zip(points[edge], starts[edge], stops[edge])]
+            elif edge.any():
+                out = out.copy()
+                for p, a, b in zip(points[edge], starts[edge], stops[edge]):
+                    out[a:b, p] = out[b if a == 0 else a - 1, p]
+                held = runs_mask(missing.shape, points[edge], starts[edge], stops[edge])
+            points, starts, stops = points[~edge], starts[~edge], stops[~edge]
+        want = runs_mask(missing.shape, points, starts, stops)
+        filled = held
         if points.size:
             scale = motion.scale_to_mm()
             if scale == 1 and idx.size == motion.n_points and motion.positions.flags.c_contiguous:
@@ -123,14 +180,14 @@ class FillMethod(ABC):
             ok = np.zeros(missing.shape, bool)
             ok[:, idx] = np.isfinite(result).all(axis=2)
             whole = run_sums(~ok, points, starts, stops) == 0  # a gap is filled whole or left whole
-            filled = runs_mask(missing.shape, points[whole], starts[whole], stops[whole])
+            done = runs_mask(missing.shape, points[whole], starts[whole], stops[whole])
+            filled = done | held
             values = result / scale if scale != 1 else result
             if idx.size == motion.n_points:
-                out = np.where(filled[..., None], values, motion.positions)
+                out = np.where(done[..., None], values, out)
             else:
-                out = out.copy()
-                out[:, idx] = np.where(filled[:, idx, None], values, out[:, idx])
-            n_frames = motion.n_frames
+                out = out.copy() if out is motion.positions else out
+                out[:, idx] = np.where(done[:, idx, None], values, out[:, idx])
             left += [LeftGap(Gap(int(p), int(a), int(b)), REASON_EDGE if a == 0 or b == n_frames else REASON_METHOD)
                      for p, a, b in zip(points[~whole], starts[~whole], stops[~whole])]
         left.sort(key=lambda lg: (lg.gap.point, lg.gap.start))

@@ -30,10 +30,10 @@ class KalmanFill(FillMethod):
     name = "kalman"
     summary = "PCA + Kalman smoothing in the low-dimensional space (Burke & Lasenby 2016)"
 
-    def __init__(self, max_gap: float | None = None, min_cum_var: float = 0.995, max_components: int = 30,
+    def __init__(self, max_gap: float | None = None, edges: str = "leave", min_cum_var: float = 0.995, max_components: int = 30,
                  iterations: int = 15, min_complete_frames: int = 100, window_s: float | None = 60.0,
                  margin_s: float = 5.0) -> None:
-        super().__init__(max_gap)
+        super().__init__(max_gap, edges)
         # Takes longer than 1.5 window_s are filled window by window (each gap in the window
         # where it starts, with margin_s of context either side and the gap's whole length):
         # the smoother keeps a covariance per frame, so memory and the subspace's reach stay

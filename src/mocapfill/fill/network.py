@@ -19,9 +19,9 @@ class NetworkFill(FillMethod):
 
     summary = "the paper's network (needs --model; --online for the causal, frame-by-frame mode)"
 
-    def __init__(self, model, max_gap: float | None = None, online: bool = False, sequential: bool = False,
+    def __init__(self, model, max_gap: float | None = None, edges: str = "leave", online: bool = False, sequential: bool = False,
                  join_ends: bool = True, join_tau_s: float | None = None) -> None:
-        super().__init__(max_gap)
+        super().__init__(max_gap, edges)
         from ..nn.modelfile import TrainedModel, load_model
 
         self.model: TrainedModel = model if isinstance(model, TrainedModel) else load_model(model)

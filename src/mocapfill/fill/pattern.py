@@ -25,8 +25,8 @@ class PatternFill(FillMethod):
     name = "pattern"
     summary = "the gap follows a correlated donor marker's trajectory (Vicon's pattern fill)"
 
-    def __init__(self, max_gap: float | None = None, donor: str | None = None) -> None:
-        super().__init__(max_gap)
+    def __init__(self, max_gap: float | None = None, edges: str = "leave", donor: str | None = None) -> None:
+        super().__init__(max_gap, edges)
         self.donor = donor
         self._donor_index: int | None = None
 

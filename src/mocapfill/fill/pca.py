@@ -46,10 +46,10 @@ class PCAFill(FillMethod):
     name = "pca"
     summary = "distance-weighted PCA of inter-marker correlations (Gløersen & Federolf 2016, R2)"
 
-    def __init__(self, max_gap: float | None = None, weight_scale: float = 200.0, mm_weight: float = 0.02,
+    def __init__(self, max_gap: float | None = None, edges: str = "leave", weight_scale: float = 200.0, mm_weight: float = 0.02,
                  distal_threshold: float = 0.5, min_cum_sv: float = 0.99, min_train_frames: int = 30,
                  context_s: float | None = 10.0, align_from: int | None = 41) -> None:
-        super().__init__(max_gap)
+        super().__init__(max_gap, edges)
         # Gaps of align_from frames or more are learned and filled in the frame that moves
         # with the donors, so that the PCA models the body's shape, not where it faces: a
         # long gap may span a turn that the frames around it, facing other ways, cannot

@@ -49,10 +49,10 @@ class RigidFill(FillMethod):
     name = "rigid"
     summary = "rigid-body fill from 3+ donor markers at near-constant distance (best-fit rotation per frame)"
 
-    def __init__(self, max_gap: float | None = None, n_donors: int = 4, max_distance_sd: float = 15.0,
+    def __init__(self, max_gap: float | None = None, edges: str = "leave", n_donors: int = 4, max_distance_sd: float = 15.0,
                  check_from: int = 41, steady_mm: float | None = STEADY_MM,
                  shape_kernel: float | None = SHAPE_KERNEL) -> None:
-        super().__init__(max_gap)
+        super().__init__(max_gap, edges)
         # Markers ride on skin and cross joints: a wrist marker sits elsewhere among its
         # donors when the wrist bends. Over a long gap the place at its ends says little about
         # the middle, and the frames where the donors were shaped as they are now say more.

@@ -21,8 +21,8 @@ class SplineFill(FillMethod):
     name = "spline"
     summary = "cubic spline through the marker's own samples around each gap (needs 2+ frames each side)"
 
-    def __init__(self, max_gap: float | None = None, support: int = 10, min_support: int = 2) -> None:
-        super().__init__(max_gap)
+    def __init__(self, max_gap: float | None = None, edges: str = "leave", support: int = 10, min_support: int = 2) -> None:
+        super().__init__(max_gap, edges)
         if min_support < 1 or support < min_support:
             raise ValueError("need support >= min_support >= 1")
         self.support = support

@@ -74,15 +74,13 @@ def write_motion(motion: Motion, path: str | os.PathLike[str], force: bool = Fal
                  inputs: tuple[str | os.PathLike[str], ...] = ()) -> list[str]:
     """Write ``motion`` atomically in the format ``path``'s suffix names.
 
-    Refuses to overwrite an existing file without ``force`` and never writes over an input.
+    Refuses to overwrite an existing file without ``force`` (also one that appears while
+    writing) and never writes over an input.
     Returns notes about anything that could not be kept exactly (empty when all was kept).
     """
     path = Path(path)
     suffix = path.suffix.lower()
-    if suffix not in WRITE_SUFFIXES:
-        raise MotionFileError(path, f"cannot write {path.suffix or '(no suffix)'!r} files; "
-                                    f"mocapfill writes {', '.join(WRITE_SUFFIXES)}")
-    check_output_path(path, tuple(Path(p) for p in inputs), force)
+    check_output_path(path, tuple(Path(p) for p in inputs), force, WRITE_SUFFIXES)
     notes: list[str] = []
     if motion.source is not None and suffix != f".{motion.info.get('format', '')}":
         fmt = motion.info.get("format", "?").upper()
@@ -90,7 +88,7 @@ def write_motion(motion: Motion, path: str | os.PathLike[str], force: bool = Fal
             notes.append("C3D analog channels, events and parameters have no place in "
                          f"{suffix[1:].upper()} and are not written")
     try:
-        with atomic_path(path) as tmp:
+        with atomic_path(path, overwrite=force) as tmp:
             notes += _writer(suffix)(motion, tmp, path)
     except MotionFileError as exc:
         if exc.path == str(path) or Path(exc.path).parent != path.parent:

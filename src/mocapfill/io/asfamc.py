@@ -23,6 +23,7 @@ from .errors import MotionFileError
 from .text import read_text_lines
 
 CMU_RATE = 120.0
+_ROOT_CHANNELS = ("TX", "TY", "TZ", "RX", "RY", "RZ")
 
 
 @dataclass
@@ -94,6 +95,8 @@ def read_asf(path: str | os.PathLike[str]) -> Skeleton:
                 elif key == "end":
                     if current is None or "name" not in current:
                         raise ValueError("bone without a name")
+                    if current["name"] in bones or current["name"] == "root":
+                        raise ValueError(f"bone {current['name']!r} defined twice")
                     bones[current["name"]] = Bone(
                         name=current["name"],
                         direction=np.asarray(current.get("direction", np.zeros(3))),
@@ -123,6 +126,24 @@ def read_asf(path: str | os.PathLike[str]) -> Skeleton:
         raise MotionFileError(path, f"malformed ASF ({exc})") from None
     if not seen_header or not bones:
         raise MotionFileError(path, "not an ASF skeleton (no :bonedata)")
+    if not (np.isfinite(length_unit) and length_unit > 0):
+        raise MotionFileError(path, f"ASF :units length {length_unit:g} is not a positive number")
+    if not (angle_unit.startswith("deg") or angle_unit.startswith("rad")):
+        raise MotionFileError(path, f"ASF :units angle {angle_unit!r} is neither deg nor rad")
+    bad_root = [ch for ch in root_order if ch not in _ROOT_CHANNELS]
+    if bad_root:
+        raise MotionFileError(path, f"ASF root order names {bad_root[0]!r}; mocapfill reads TX TY TZ RX RY RZ")
+    for bone in bones.values():
+        odd = [d for d in bone.dof if d not in ("rx", "ry", "rz")]
+        if odd:
+            raise MotionFileError(path, f"ASF bone {bone.name!r} has dof {odd[0]!r}; mocapfill reads rotations "
+                                        "(rx ry rz) only, so its values would be lost")
+        numbers = np.concatenate([bone.direction, bone.axis, [bone.length]])
+        if numbers.shape != (7,) or not np.isfinite(numbers).all():
+            raise MotionFileError(path, f"ASF bone {bone.name!r} has a direction, axis or length that is not "
+                                        "three finite numbers")
+    if not (np.isfinite(root_position).all() and np.isfinite(root_orientation).all()):
+        raise MotionFileError(path, "ASF root position or orientation is not finite")
     for parent, children in hierarchy:
         for child in children:
             if child not in bones:
@@ -162,10 +183,18 @@ def read_amc_frames(path: Path, skeleton: Skeleton) -> dict[str, np.ndarray]:
             continue
         if current is None:
             raise MotionFileError(path, "not an AMC file (data before the first frame number)")
+        name = words[0]
+        if name != "root" and name not in skeleton.bones:
+            raise MotionFileError(path, f"AMC frame {len(frames)} names bone {name!r}, which the ASF skeleton lacks")
+        if name in current:
+            raise MotionFileError(path, f"AMC frame {len(frames)} gives bone {name!r} twice")
         try:
-            current[words[0]] = [float(x) for x in words[1:]]
+            vals = [float(x) for x in words[1:]]
         except ValueError:
-            raise MotionFileError(path, f"AMC frame {len(frames)} holds a value that is not a number") from None
+            vals = [float("nan")]
+        if not np.isfinite(vals).all():
+            raise MotionFileError(path, f"AMC frame {len(frames)}: {name!r} holds a value that is not a finite number")
+        current[name] = vals
     if not frames:
         raise MotionFileError(path, "AMC file holds no frames")
     out: dict[str, np.ndarray] = {}
@@ -180,7 +209,7 @@ def read_amc_frames(path: Path, skeleton: Skeleton) -> dict[str, np.ndarray]:
             if vals is None:
                 if f == len(frames) - 1:
                     raise MotionFileError(path, f"truncated AMC: last frame lacks {name!r}")
-                continue
+                raise MotionFileError(path, f"AMC frame {f + 1} lacks bone {name!r}")
             if len(vals) != want:
                 raise MotionFileError(path, f"AMC frame {f + 1}: {name!r} has {len(vals)} values, ASF says {want}")
             arr[f] = vals
@@ -251,10 +280,12 @@ def read_amc(path: str | os.PathLike[str], skeleton: str | os.PathLike[str] | No
         skeleton = found
     skel = read_asf(skeleton)
     data = read_amc_frames(path, skel)
-    _, global_pos = amc_transforms(skel, data)
+    with np.errstate(all="ignore"):
+        _, global_pos = amc_transforms(skel, data)
     names = ["root"] + skel.order
     positions = np.stack([global_pos[n] for n in names], axis=1)
-    positions[~np.isfinite(positions).all(axis=2)] = np.nan
+    if not np.isfinite(positions).all():
+        raise MotionFileError(path, "AMC values or ASF lengths are so large that joint positions overflow")
     return Motion(
         positions=positions,
         labels=tuple(names),

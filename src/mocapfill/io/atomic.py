@@ -1,12 +1,16 @@
 """Atomic output: a file appears whole under its name or not at all.
 
-Writers produce into a temporary file beside the target and rename it into place, so an
-interrupted or failed write leaves neither a partial output nor a changed input.
+Writers produce into a temporary file beside the target and move it into place, so an
+interrupted or failed write leaves neither a partial output nor a changed input. Without
+``overwrite`` the move is a hard link, which the file system refuses when the name exists:
+of two fills racing for the same new output, one writes it and the other is refused, and
+nothing is overwritten that appeared after the first check.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import tempfile
 from pathlib import Path
@@ -15,40 +19,78 @@ from typing import Iterator
 from .errors import MotionFileError
 
 
-def check_output_path(output: Path, inputs: tuple[Path, ...] = (), force: bool = False) -> None:
-    """Refuse to overwrite an input, or an existing output without ``force``."""
+def _folder(output: Path) -> Path:
+    return output.parent if str(output.parent) else Path(".")
+
+
+def check_output_path(output: Path, inputs: tuple[Path, ...] = (), force: bool = False,
+                      suffixes: tuple[str, ...] = ()) -> None:
+    """Refuse, before any work, an output that could not be written: an input, an existing
+    file without ``force``, a directory, a suffix not in ``suffixes`` (when given), a folder
+    that is missing or that this process cannot create files in."""
+    if suffixes and output.suffix.lower() not in suffixes:
+        raise MotionFileError(output, f"cannot write {output.suffix or '(no suffix)'!r} files; "
+                                      f"mocapfill writes {', '.join(suffixes)}")
     for src in inputs:
         if output.exists() and src.exists() and os.path.samefile(output, src):
             raise MotionFileError(output, "output is the input file; choose another output name")
-    if output.exists() and not force:
-        raise MotionFileError(output, "output exists; pass --force to overwrite it")
     if output.exists() and output.is_dir():
         raise MotionFileError(output, "output is a directory")
-    parent = output.parent if str(output.parent) else Path(".")
+    if output.exists() and not force:
+        raise MotionFileError(output, "output exists; pass --force to overwrite it")
+    parent = _folder(output)
     if not parent.is_dir():
         raise MotionFileError(output, f"folder {parent} does not exist")
+    try:  # the one sure test of writability (permissions, read-only mounts, quotas)
+        fd, probe = tempfile.mkstemp(prefix=f".{output.stem}.", suffix=".probe", dir=parent)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise MotionFileError(output, f"cannot write in folder {parent} ({exc.strerror or exc})") from None
+
+
+def _place(tmp: Path, target: Path, overwrite: bool) -> None:
+    if overwrite:
+        os.replace(tmp, target)
+        return
+    try:
+        os.link(tmp, target)
+    except FileExistsError:
+        raise MotionFileError(target, "output exists (written meanwhile by another process); "
+                                      "pass --force to overwrite it") from None
+    except OSError as exc:
+        if exc.errno not in (errno.EPERM, errno.EOPNOTSUPP, errno.ENOTSUP, errno.EXDEV, errno.EMLINK):
+            raise
+        # a file system without hard links: the check and the move are as close as they can be
+        if target.exists():
+            raise MotionFileError(target, "output exists; pass --force to overwrite it") from None
+        os.replace(tmp, target)
+        return
+    os.unlink(tmp)
 
 
 @contextlib.contextmanager
-def atomic_path(target: str | os.PathLike[str]) -> Iterator[Path]:
-    """Yield a temporary path beside ``target``; on success rename it onto ``target``.
+def atomic_path(target: str | os.PathLike[str], overwrite: bool = True) -> Iterator[Path]:
+    """Yield a temporary path beside ``target``; on success move it onto ``target``
+    (refusing, without ``overwrite``, if ``target`` exists by then).
 
-    On any exception the temporary file is removed and ``target`` is left as it was.
+    On any exception, an interrupt or a termination signal included (the command line turns
+    SIGTERM into one), the temporary file is removed and ``target`` is left as it was.
     """
     target = Path(target)
-    # The temporary name keeps the target's suffix: ezc3d appends ".c3d" to any other name.
+    # The temporary name keeps the target's suffix: some writers append their own otherwise.
     fd, tmp_name = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=f".part{target.suffix}",
-                                    dir=target.parent if str(target.parent) else ".")
+                                    dir=_folder(target))
     os.close(fd)
     tmp = Path(tmp_name)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
     try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         yield tmp
         with open(tmp, "rb+") as fh:
             os.fsync(fh.fileno())
-        os.replace(tmp, target)
+        _place(tmp, target, overwrite)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()

@@ -16,7 +16,7 @@ import numpy as np
 from ..motion import Motion, normalise_units
 from ..skeleton import euler_matrix
 from .errors import MotionFileError
-from .text import read_text_lines
+from .text import cell_problem, read_text_lines
 
 
 @dataclass
@@ -60,6 +60,8 @@ def parse_hierarchy(path: Path, tokens: list[str]) -> list[BVHJoint]:
                 vals = np.array([float(x) for x in tokens[i + 1 : i + 4]])
                 if len(vals) != 3:
                     raise ValueError("short OFFSET")
+                if not np.isfinite(vals).all():
+                    raise ValueError("OFFSET is not finite")
                 if stack and stack[-1] >= 0:
                     joints[stack[-1]].offset = vals
                 elif len(stack) >= 2 and stack[-1] == -2 and stack[-2] >= 0:
@@ -129,8 +131,8 @@ def _rate_from_frame_time(frame_time: float) -> float:
     return float(round(rate)) if abs(rate - round(rate)) < 0.01 else rate
 
 
-def read_bvh_channels(path: Path) -> tuple[list[BVHJoint], np.ndarray, float]:
-    """The hierarchy, channel values (frames, channels) and frame rate of a BVH file."""
+def read_bvh_channels(path: Path) -> tuple[list[BVHJoint], np.ndarray, float, tuple[str, ...]]:
+    """The hierarchy, channel values (frames, channels), frame rate and notes of a BVH file."""
     lines = read_text_lines(path)
     if not lines or lines[0].strip() != "HIERARCHY":
         raise MotionFileError(path, "not a BVH file (no HIERARCHY line)")
@@ -146,25 +148,49 @@ def read_bvh_channels(path: Path) -> tuple[list[BVHJoint], np.ndarray, float]:
         raise MotionFileError(path, "malformed BVH MOTION header (Frames / Frame Time)") from None
     if not np.isfinite(frame_time) or frame_time <= 0:
         raise MotionFileError(path, f"BVH Frame Time {frame_time} is not positive")
+    if n_frames < 0:
+        raise MotionFileError(path, f"BVH Frames {n_frames} is negative")
     n_channels = sum(len(j.channels) for j in joints)
     rows = [line.split() for line in lines[motion_at + 3 :] if line.strip()]
     if len(rows) < n_frames:
         raise MotionFileError(path, f"truncated BVH: {len(rows)} of {n_frames} frames present")
-    rows = rows[:n_frames]
+    notes = []
+    if len(rows) > n_frames:
+        notes.append(f"BVH declares {n_frames} frames and holds {len(rows)}; all are read")
+    for f, row in enumerate(rows):
+        if len(row) != n_channels:
+            where = "the last frame is cut short" if f == len(rows) - 1 and len(row) < n_channels else \
+                f"frame {f + 1} holds {len(row)} values"
+            raise MotionFileError(path, f"BVH frames hold {n_channels} channel values each; {where}")
     try:
-        values = np.array([[float(x) for x in r] for r in rows], dtype=np.float64) if rows else np.zeros((0, n_channels))
+        values = np.array(rows, dtype=np.float64).reshape(len(rows), n_channels)
     except ValueError:
-        raise MotionFileError(path, "BVH motion data holds a value that is not a number") from None
-    if values.ndim != 2 or values.shape[1] != n_channels:
-        raise MotionFileError(path, f"BVH frames do not hold {n_channels} channel values each")
-    return joints, values, _rate_from_frame_time(frame_time)
+        values = None
+    if values is None or not np.isfinite(values).all():
+        f, c = _first_bad_cell(rows)
+        raise cell_problem(path, f"BVH frame {f + 1}, channel {c + 1}", rows[f][c])
+    return joints, values, _rate_from_frame_time(frame_time), tuple(notes)
+
+
+def _first_bad_cell(rows: list[list[str]]) -> tuple[int, int]:
+    for f, row in enumerate(rows):
+        for c, token in enumerate(row):
+            try:
+                if np.isfinite(float(token)):
+                    continue
+            except ValueError:
+                pass
+            return f, c
+    raise AssertionError("no bad cell")  # only called when one exists
 
 
 def read_bvh(path: str | os.PathLike[str], units: str = "cm") -> Motion:
     path = Path(path)
-    joints, values, rate = read_bvh_channels(path)
-    positions = forward_kinematics(joints, values)
-    positions[~np.isfinite(positions).all(axis=2)] = np.nan
+    joints, values, rate, notes = read_bvh_channels(path)
+    with np.errstate(all="ignore"):
+        positions = forward_kinematics(joints, values)
+    if not np.isfinite(positions).all():
+        raise MotionFileError(path, "BVH offsets or channel values are so large that joint positions overflow")
     u = normalise_units(units)
     if u is None:
         raise MotionFileError(path, f"unknown units {units!r}")
@@ -174,5 +200,5 @@ def read_bvh(path: str | os.PathLike[str], units: str = "cm") -> Motion:
         rate=rate,
         units=u,
         kinds=("joint",) * len(joints),
-        info={"format": "bvh", "note": f"BVH has no length unit; read as {u}"},
+        info={"format": "bvh", "note": "; ".join((f"BVH has no length unit; read as {u}",) + notes)},
     )

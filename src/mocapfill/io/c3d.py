@@ -6,14 +6,14 @@ ezc3d crashes, churns or misreads (see that module). Writing back over a C3D sou
 source file's bytes and changes only the point samples whose value differs: filled samples get
 the new position and residual 0, so the parameter section, analog channels, events,
 unlabelled points, point order and labels stay byte for byte as they were. A C3D made from
-another format is written by ezc3d.
+another format is built here too (:func:`.c3d_format.build_c3d`): ezc3d 1.7 writes a take of
+more than 65 535 frames with a frame count that it and other readers take as 65 535.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,6 +23,7 @@ from ..motion import Motion, normalise_units
 from .c3d_format import (
     C3DFormatError,
     Layout,
+    build_c3d,
     first_number,
     patch_points,
     read_layout,
@@ -114,16 +115,6 @@ def read_c3d(path: str | os.PathLike[str]) -> Motion:
     )
 
 
-def _new_c3d(motion: Motion):
-    import ezc3d
-
-    c = ezc3d.c3d()
-    c["parameters"]["POINT"]["RATE"]["value"] = [float(motion.rate)]
-    c["parameters"]["POINT"]["LABELS"]["value"] = list(motion.labels)
-    c.add_parameter("POINT", "UNITS", [motion.units])
-    return c
-
-
 def write_c3d(motion: Motion, target: Path, final: Path) -> list[str]:
     """Write ``motion`` to ``target`` (a temporary path; the caller renames it into place).
 
@@ -132,20 +123,11 @@ def write_c3d(motion: Motion, target: Path, final: Path) -> list[str]:
     src = motion.source if isinstance(motion.source, C3DSource) else None
     if src is not None:
         return _write_back(motion, src, target)
-    if motion.n_frames == 0:
-        raise MotionFileError(target, "a C3D file needs at least one frame; this take has none")
-    c = _new_c3d(motion)
-    pts = np.ones((4, motion.n_points, motion.n_frames))
-    pts[:3] = np.transpose(motion.positions, (2, 1, 0))
-    c["data"]["points"] = pts
-    c["data"]["meta_points"]["residuals"] = np.where(motion.missing.T, -1.0, 0.0)[None]
-    c["data"]["meta_points"]["camera_masks"] = np.zeros((7, motion.n_points, motion.n_frames), dtype=bool)
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            c.write(str(target))
-    except Exception as exc:
-        raise MotionFileError(target, f"C3D writer (ezc3d) cannot write this file: {exc}") from None
+        blob = build_c3d(motion.positions, list(motion.labels), motion.rate, motion.units, motion.first_frame)
+    except C3DFormatError as exc:
+        raise MotionFileError(final, str(exc)) from None
+    target.write_bytes(blob)
     return []
 
 

@@ -188,13 +188,20 @@ def read_parameters(blob: bytes) -> tuple[dict[tuple[str, str], Parameter], str,
     return params, processor, tuple(notes)
 
 
+def _text(raw: bytes) -> str:
+    """UTF-8 where the bytes are (mocapfill writes labels so), else Latin-1 (older writers)."""
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError:
+        return raw.decode("latin-1")
+
+
 def _decode_value(raw: bytes, ptype: int, dims: tuple[int, ...], processor: str) -> object:
     if ptype == -1:
-        text = raw.decode("latin-1")
         if len(dims) <= 1:
-            return text.rstrip(" \x00")
+            return _text(raw).rstrip(" \x00")
         width = dims[0]
-        return [text[i:i + width].rstrip(" \x00") for i in range(0, len(text), width)] if width else []
+        return [_text(raw[i:i + width]).rstrip(" \x00") for i in range(0, len(raw), width)] if width else []
     if ptype == 1:
         return np.frombuffer(raw, dtype=np.int8).astype(np.int64)
     if ptype == 2:
@@ -217,6 +224,17 @@ def strings(params: dict, group: str, name: str) -> list[str]:
     return [p.value] if isinstance(p.value, str) else list(p.value) if isinstance(p.value, list) else []
 
 
+def _words(param: Parameter | None) -> np.ndarray | None:
+    """A parameter's numbers as unsigned 16-bit words, whatever type its writer stored them
+    in (Vicon: integers; ezc3d's Python writer: floats), or None when it holds no numbers."""
+    if param is None or isinstance(param.value, (str, list)):
+        return None
+    values = np.asarray(param.value, dtype=np.float64)
+    if not np.isfinite(values).all():
+        return None
+    return np.round(values).astype(np.int64) & 0xFFFF
+
+
 def _frame_count(blob: bytes, params: dict, header_frames: int) -> int:
     """Files over 65 535 frames cannot say so in the 16-bit header: the long forms win."""
     long_frames = first_number(params, "POINT", "LONG_FRAMES")
@@ -224,8 +242,8 @@ def _frame_count(blob: bytes, params: dict, header_frames: int) -> int:
         return int(long_frames)
     start_field = params.get(("TRIAL", "ACTUAL_START_FIELD"))
     end_field = params.get(("TRIAL", "ACTUAL_END_FIELD"))
-    if start_field is not None and end_field is not None and not isinstance(end_field.value, (str, list)):
-        s, e = np.asarray(start_field.value) & 0xFFFF, np.asarray(end_field.value) & 0xFFFF
+    s, e = _words(start_field), _words(end_field)
+    if s is not None and e is not None:
         if len(s) >= 2 and len(e) >= 2:
             first, last = int(s[0] + (s[1] << 16)), int(e[0] + (e[1] << 16))
             if last >= first > 0 and last - first + 1 > header_frames:
@@ -249,7 +267,9 @@ def read_layout(blob: bytes) -> C3DContents:
     h_rate = _scalar_float(blob[20:24], processor)
 
     used = first_number(params, "POINT", "USED")
-    n_points = int(used) + 65536 if used is not None and used < 0 else int(used) if used is not None else h_points
+    if used is not None and used < 0:  # a count past the signed range of the word (or byte) it is in
+        used += 256 if params[("POINT", "USED")].type == 1 else 65536
+    n_points = int(used) if used is not None else h_points
     if notes and ("POINT", "USED") not in params:
         raise C3DFormatError(f"corrupt parameter section ({notes[0]})")
     scale = first_number(params, "POINT", "SCALE")
@@ -366,3 +386,122 @@ def patch_points(blob: bytes, layout: Layout, filled: np.ndarray, positions: np.
         words[d_f, d_p, :3] = encode(np.zeros((len(d_f), 3)))
         words[d_f, d_p, 3] = encode(-np.ones(len(d_f)))
     return bytes(buf), unrepresentable
+
+
+# --- a new file ------------------------------------------------------------------------------
+
+#: Frames a 16-bit header word can count; longer takes use the parameter conventions below.
+HEADER_FRAME_LIMIT = 65535
+#: Entries one LABELS-like parameter holds (its dimension is a byte); more go to LABELS2, ...
+_MAX_ENTRIES = 255
+#: Bytes of one parameter's data: the record's link to the next is a signed 16-bit offset.
+_MAX_PARAMETER_BYTES = 32000
+
+
+def _group_record(gid: int, name: str) -> bytes:
+    nb = name.encode("ascii")
+    return struct.pack("<bb", len(nb), -gid) + nb + struct.pack("<h", 3) + b"\x00"
+
+
+def _parameter_record(gid: int, name: str, ptype: int, dims: tuple[int, ...], data: bytes) -> bytes:
+    nb = name.encode("ascii")
+    body = struct.pack("<bB", ptype, len(dims)) + bytes(dims) + data + b"\x00"  # no description
+    return struct.pack("<bb", len(nb), gid) + nb + struct.pack("<h", 2 + len(body)) + body
+
+
+def _number_parameter(gid: int, name: str, values, ptype: int) -> bytes:
+    arr = np.atleast_1d(np.asarray(values))
+    data = arr.astype("<i2").tobytes() if ptype == 2 else arr.astype("<f4").tobytes()
+    dims = () if arr.size == 1 and np.ndim(values) == 0 else (arr.size,)
+    return _parameter_record(gid, name, ptype, dims, data)
+
+
+def _string_parameters(gid: int, name: str, texts: list[bytes]) -> list[bytes]:
+    """``name``, ``name2``, ``name3``... of at most 255 strings each, as other writers split
+    POINT:LABELS past 255 points; always at least ``name`` itself."""
+    width = max([1] + [len(t) for t in texts])
+    per = max(1, min(_MAX_ENTRIES, _MAX_PARAMETER_BYTES // width))
+    records = []
+    for k, start in enumerate(range(0, max(len(texts), 1), per)):
+        chunk = texts[start:start + per]
+        data = b"".join(t.ljust(width, b" ") for t in chunk)
+        records.append(_parameter_record(gid, name if k == 0 else f"{name}{k + 1}", -1, (width, len(chunk)), data))
+    return records
+
+
+def build_c3d(positions: np.ndarray, labels: list[str], rate: float, units: str, first_frame: int = 1) -> bytes:
+    """A new C3D file (Intel, float storage) holding ``positions`` (frames, points, 3) in
+    ``units``, NaN where missing (written as residual -1, all coordinates 0).
+
+    Takes of more than 65 535 frames follow the conventions the C3D.ORG documentation gives
+    for them: the header and POINT:FRAMES say 65 535 (an integer POINT:FRAMES of 65 535 tells
+    readers to look further; a float one, the documentation's other choice, makes ezc3d 1.7
+    refuse the file), POINT:LONG_FRAMES holds the count as a float, and
+    TRIAL:ACTUAL_START_FIELD / ACTUAL_END_FIELD hold the first and last frame as two 16-bit
+    words each (what Vicon writes). More than 255 points spill POINT:LABELS into LABELS2,
+    LABELS3, ... (and DESCRIPTIONS likewise).
+    """
+    n_frames, n_points = positions.shape[:2]
+    if n_frames < 1:
+        raise C3DFormatError("a C3D file needs at least one frame; this take has none")
+    if n_points > 32767:
+        raise C3DFormatError(f"a C3D file holds at most 32 767 points; this take has {n_points}")
+    texts = [lab.encode("utf-8") for lab in labels]
+    long_label = next((lab for lab, t in zip(labels, texts) if len(t) > 255), None)
+    if long_label is not None:
+        raise C3DFormatError(f"label {long_label[:20]!r}... is longer than the 255 bytes a C3D label can hold")
+    first_frame = int(min(max(first_frame, 1), HEADER_FRAME_LIMIT))
+    last_frame = first_frame + n_frames - 1
+    long_take = last_frame > HEADER_FRAME_LIMIT
+    point, analog, trial = 1, 2, 3
+    records = [_group_record(point, "POINT")]
+    records.append(_number_parameter(point, "USED", n_points, 2))
+    # An unsigned 16-bit count in a signed word, as every writer stores it; 65 535 says "more".
+    frames_word = np.array(min(n_frames, HEADER_FRAME_LIMIT), np.uint16).view(np.int16)
+    records.append(_number_parameter(point, "FRAMES", frames_word, 2))
+    if long_take:
+        records.append(_number_parameter(point, "LONG_FRAMES", float(n_frames), 4))
+    data_start_at = sum(len(r) for r in records)
+    records.append(_number_parameter(point, "DATA_START", 0, 2))  # patched below
+    records.append(_number_parameter(point, "SCALE", -1.0, 4))
+    records.append(_number_parameter(point, "RATE", float(rate), 4))
+    records += _string_parameters(point, "UNITS", [units.encode("ascii")])
+    records += _string_parameters(point, "LABELS", texts)
+    records += _string_parameters(point, "DESCRIPTIONS", [b""] * n_points)
+    records.append(_group_record(analog, "ANALOG"))
+    records.append(_number_parameter(analog, "USED", 0, 2))
+    records.append(_number_parameter(analog, "RATE", float(rate), 4))
+    if long_take:
+        records.append(_group_record(trial, "TRIAL"))
+        words = lambda n: [n & 0xFFFF, n >> 16]  # noqa: E731 - least significant word first
+        records.append(_number_parameter(trial, "ACTUAL_START_FIELD", np.array(words(first_frame), np.uint16)
+                                         .view(np.int16), 2))
+        records.append(_number_parameter(trial, "ACTUAL_END_FIELD", np.array(words(last_frame), np.uint16)
+                                         .view(np.int16), 2))
+    last = bytearray(records[-1])
+    name_len = last[0]
+    last[2 + name_len:4 + name_len] = struct.pack("<h", 0)  # the last record links nowhere
+    records[-1] = bytes(last)
+    section = b"".join(records)
+    n_blocks = -(-(4 + len(section)) // BLOCK)
+    if n_blocks > 255:
+        raise C3DFormatError("the labels do not fit in a C3D parameter section")
+    data_block = 2 + n_blocks  # 1-based: the header is block 1, the parameters follow from block 2
+    section = bytearray(section)
+    start = data_start_at + 2 + len("DATA_START") + 2 + 2  # name length, id, name, link, type and ndims
+    section[start:start + 2] = struct.pack("<h", data_block)
+    params = (struct.pack("<BBBB", 1, 0x50, n_blocks, 84) + bytes(section)).ljust(n_blocks * BLOCK, b"\x00")
+
+    header = bytearray(BLOCK)
+    struct.pack_into("<BBHHHHHf", header, 0, 2, 0x50, n_points, 0, first_frame,
+                     min(last_frame, HEADER_FRAME_LIMIT), 0, -1.0)
+    struct.pack_into("<HHf", header, 16, data_block, 0, float(rate))
+
+    missing = np.isnan(positions).any(axis=2)
+    biggest = float(np.abs(positions[~missing]).max()) if (~missing).any() else 0.0
+    if biggest >= np.finfo(np.float32).max:
+        raise C3DFormatError(f"a coordinate of {biggest:.3g} is too large for a C3D file (float storage)")
+    words = np.zeros((n_frames, n_points, 4), dtype="<f4")
+    words[..., :3] = np.where(missing[..., None], 0.0, positions)
+    words[..., 3] = np.where(missing, -1.0, 0.0)
+    return bytes(header) + params + words.tobytes()

@@ -3,7 +3,8 @@
 Read: an optional ``# units=mm rate=120`` comment line; a header row whose coordinate
 columns are named ``<label>_X``, ``<label>_Y``, ``<label>_Z`` (also ``:X`` or `` X``), with
 optional ``frame`` and ``time`` columns; or no header at all, 3·n numeric columns (labels
-M1..Mn). Empty, ``NaN`` or non-numeric cells are missing. The frame rate comes from the
+M1..Mn). Empty or ``NaN`` cells are missing; any other cell that is not a finite number
+refuses the file. The frame rate comes from the
 comment, else from the time column, else is assumed to be 120 Hz (CMU's rate) and reported
 as assumed. Write: the comment line, ``frame,time,<label>_X,...`` and one row per frame
 (a point without a label is written as ``*<index>``).
@@ -21,7 +22,7 @@ import numpy as np
 
 from ..motion import Motion, normalise_units
 from .errors import MotionFileError
-from .text import format_number, format_row, parse_float, read_text_lines
+from .text import MISSING_TOKENS, CellError, cell_problem, check_whole_samples, format_number, format_row, parse_float, read_text_lines
 
 DEFAULT_RATE = 120.0
 _AXIS = re.compile(r"^(?P<label>.*?)[ _:.\-]?(?P<axis>[XYZxyz])$")
@@ -32,6 +33,13 @@ def _parse_comment(line: str) -> dict[str, str]:
 
 
 def read_csv(path: str | os.PathLike[str]) -> Motion:
+    """Read a CSV marker table, keeping every value it holds or refusing it.
+
+    Refused: a header naming a column twice (which copy is the marker?), a row with cells
+    beyond the header's columns, a headerless table whose widest row is not 3 cells per
+    marker, and a cell that is neither empty, ``NaN`` nor a finite number. A ``;``-separated
+    table may use decimal commas (``1,5``), as spreadsheets in many locales write them.
+    """
     path = Path(path)
     lines = read_text_lines(path)
     meta: dict[str, str] = {}
@@ -43,34 +51,45 @@ def read_csv(path: str | os.PathLike[str]) -> Motion:
             body.append(line)
     if not body:
         raise MotionFileError(path, "CSV file holds no rows")
-    dialect_delim = ";" if body[0].count(";") > body[0].count(",") else ","
-    rows = list(csv.reader(io.StringIO("\n".join(body)), delimiter=dialect_delim))
+    delimiter = ";" if body[0].count(";") > body[0].count(",") else ","
+    decimal_comma = delimiter == ";"
+    rows = list(csv.reader(io.StringIO("\n".join(body)), delimiter=delimiter))
     first = [c.strip() for c in rows[0]]
-    while first and first[-1] == "":
-        first.pop()
-    numeric_header = all(c == "" or _is_number(c) for c in first)
+    numeric_header = all(c == "" or _is_number(c, decimal_comma) for c in first)
     if numeric_header:
-        n_cols = len(first)
+        n_cols = max(_width(row) for row in rows)
         if n_cols == 0 or n_cols % 3:
-            raise MotionFileError(path, f"headerless CSV needs 3 columns per marker, found {n_cols}")
+            raise MotionFileError(path, f"headerless CSV needs 3 columns per marker, its widest row has {n_cols}")
         labels = [f"M{i + 1}" for i in range(n_cols // 3)]
         coord_cols = list(range(n_cols))
         time_col = None
         data_rows = rows
+        first_row = 1
     else:
+        while first and first[-1] == "":
+            first.pop()
         labels, coord_cols, time_col = _columns_from_header(path, first)
         data_rows = rows[1:]
+        first_row = 2
+        for r, row in enumerate(data_rows):
+            if _width(row) > len(first):
+                raise MotionFileError(path, f"row {r + first_row} has {_width(row)} cells, the header names "
+                                            f"{len(first)} columns")
     n = len(labels)
     values = np.full((len(data_rows), 3 * n), np.nan)
     times = []
     for r, row in enumerate(data_rows):
-        for j, c in enumerate(coord_cols):
-            if c < len(row):
-                values[r, j] = parse_float(row[c])
-        if time_col is not None and time_col < len(row):
-            times.append(parse_float(row[time_col]))
+        try:
+            for j, c in enumerate(coord_cols):
+                if c < len(row):
+                    values[r, j] = parse_float(row[c], decimal_comma)
+            if time_col is not None and time_col < len(row):
+                c = time_col
+                times.append(parse_float(row[time_col], decimal_comma))
+        except CellError as exc:
+            raise cell_problem(path, f"row {r + first_row}, column {c + 1}", exc.token) from None
     pos = values.reshape(len(data_rows), n, 3)
-    pos[~np.isfinite(pos).all(axis=2)] = np.nan
+    check_whole_samples(path, pos, labels, lambda r: f"row {r + first_row}")
     notes = []
     rate = _rate(meta, times)
     if rate is None:
@@ -84,12 +103,20 @@ def read_csv(path: str | os.PathLike[str]) -> Motion:
     return Motion(positions=pos, labels=tuple(labels), rate=rate, units=units, info=info)
 
 
-def _is_number(text: str) -> bool:
+def _width(row: list[str]) -> int:
+    """Cells up to the last non-empty one: trailing empty cells hold no value."""
+    n = len(row)
+    while n and not row[n - 1].strip():
+        n -= 1
+    return n
+
+
+def _is_number(text: str, decimal_comma: bool = False) -> bool:
     try:
-        float(text)
+        float(text.replace(",", ".") if decimal_comma else text)
         return True
     except ValueError:
-        return text.lower() in ("nan", "inf", "-inf")
+        return text.lower() in MISSING_TOKENS
 
 
 def _columns_from_header(path: Path, header: list[str]) -> tuple[list[str], list[int], int | None]:
@@ -103,6 +130,8 @@ def _columns_from_header(path: Path, header: list[str]) -> tuple[list[str], list
         if low in ("frame", "frame#", "frames", "index", ""):
             continue
         if low in ("time", "t", "time (s)", "time_s", "seconds"):
+            if time_col is not None:
+                raise MotionFileError(path, f"CSV header names a time column twice (columns {time_col + 1} and {j + 1})")
             time_col = j
             continue
         m = _AXIS.match(name)
@@ -112,7 +141,11 @@ def _columns_from_header(path: Path, header: list[str]) -> tuple[list[str], list
         if lab not in pending:
             pending[lab] = {}
             order.append(lab)
-        pending[lab][m.group("axis").upper()] = j
+        axis = m.group("axis").upper()
+        if axis in pending[lab]:
+            raise MotionFileError(path, f"CSV header names {lab!r} {axis} twice (columns {pending[lab][axis] + 1} "
+                                        f"and {j + 1}); which one is the marker is not known")
+        pending[lab][axis] = j
     for lab in order:
         axes = pending[lab]
         if set(axes) != {"X", "Y", "Z"}:

@@ -1,4 +1,11 @@
-"""Helpers shared by the text formats (TRC, CSV): reading lines safely, writing numbers."""
+"""Helpers shared by the text formats (TRC, CSV, BVH, ASF/AMC): reading lines safely,
+reading number cells strictly, writing numbers.
+
+Strict because a cell that cannot be read is not a gap: a garbled number, a decimal comma
+read as a separator or an overflowing exponent would otherwise become a missing sample
+that a fill then invents. Only an empty cell or an explicit ``NaN`` is missing; anything
+else that is not a finite number refuses the file, naming the row and column.
+"""
 
 from __future__ import annotations
 
@@ -10,6 +17,8 @@ import numpy as np
 from .errors import MotionFileError
 
 _MAX_TEXT_BYTES = 2 << 30
+#: Cells that writers use for a missing sample (besides an empty cell).
+MISSING_TOKENS = frozenset({"nan", "-nan", "+nan"})
 
 
 def read_text_lines(path: Path) -> list[str]:
@@ -20,7 +29,7 @@ def read_text_lines(path: Path) -> list[str]:
     if size > _MAX_TEXT_BYTES:
         raise MotionFileError(path, f"file is too large for a text motion file ({size} bytes)")
     data = path.read_bytes()
-    if b"\x00" in data[:65536]:
+    if b"\x00" in data:
         raise MotionFileError(path, "not a text file (binary content)")
     try:
         text = data.decode("utf-8-sig")
@@ -29,15 +38,57 @@ def read_text_lines(path: Path) -> list[str]:
     return text.splitlines()
 
 
-def parse_float(token: str) -> float:
-    """A number cell; empty or non-numeric cells are missing (NaN)."""
-    token = token.strip()
-    if not token:
+def ends_with_newline(path: Path) -> bool:
+    """Whether the file's last byte ends a line: a text file cut short mid-row does not."""
+    with open(path, "rb") as fh:
+        fh.seek(0, 2)
+        if fh.tell() == 0:
+            return False
+        fh.seek(-1, 2)
+        return fh.read(1) in (b"\n", b"\r")
+
+
+class CellError(ValueError):
+    """A cell that is neither empty, ``NaN`` nor a finite number."""
+
+    def __init__(self, token: str) -> None:
+        self.token = token
+        super().__init__(token)
+
+
+def parse_float(token: str, decimal_comma: bool = False) -> float:
+    """A number cell: NaN for an empty or ``NaN`` cell (a missing sample), the value for a
+    finite number; :class:`CellError` for anything else (text, ``inf``, an overflow)."""
+    text = token.strip()
+    if not text or text.lower() in MISSING_TOKENS:
         return math.nan
+    if decimal_comma:
+        text = text.replace(",", ".")
     try:
-        return float(token)
+        value = float(text)
     except ValueError:
-        return math.nan
+        raise CellError(token.strip()) from None
+    if not math.isfinite(value):
+        raise CellError(token.strip())
+    return value
+
+
+def cell_problem(path: Path, where: str, token: str) -> MotionFileError:
+    """The one-line refusal for an unreadable cell."""
+    shown = token if len(token) <= 40 else token[:37] + "..."
+    return MotionFileError(path, f"{where} holds {shown!r}, which is not a finite number "
+                                 "(only an empty cell or NaN marks a missing sample)")
+
+
+def check_whole_samples(path: Path, pos: np.ndarray, labels: list[str], row_name) -> None:
+    """Refuse a sample with some coordinates but not all (frames, points, 3): a position
+    needs all three, and dropping the others would lose values the file holds."""
+    finite = np.isfinite(pos)
+    partial = finite.any(axis=2) & ~finite.all(axis=2)
+    if partial.any():
+        f, p = (int(i[0]) for i in np.nonzero(partial))
+        raise MotionFileError(path, f"{row_name(f)}: marker {labels[p]!r} has {int(finite[f, p].sum())} of its "
+                                    "3 coordinates (a missing sample leaves all three empty)")
 
 
 def format_number(value: float) -> str:

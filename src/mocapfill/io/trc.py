@@ -16,7 +16,7 @@ import numpy as np
 
 from ..motion import Motion, normalise_units
 from .errors import MotionFileError
-from .text import format_number, format_row, parse_float, read_text_lines
+from .text import CellError, cell_problem, check_whole_samples, ends_with_newline, format_number, format_row, parse_float, read_text_lines
 
 
 @dataclass(frozen=True)
@@ -32,7 +32,30 @@ _HEADER_KEYS = (
 )
 
 
+def _count(path: Path, header: dict[str, str], key: str) -> int | None:
+    """A declared count (NumFrames, NumMarkers): None when absent, a refusal when garbled."""
+    text = header.get(key, "").strip()
+    if not text:
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise MotionFileError(path, f"TRC header {key} is {text!r}, not a count") from None
+    if not (np.isfinite(value) and value >= 0 and value == int(value)):
+        raise MotionFileError(path, f"TRC header {key} is {text!r}, not a count")
+    return int(value)
+
+
 def read_trc(path: str | os.PathLike[str]) -> Motion:
+    """Read a TRC file, keeping every value it holds or refusing it.
+
+    The marker count is the widest of what the header declares (NumMarkers), what the label
+    line names and what the data rows hold: Motion Analysis writers leave trailing empty
+    cells off a row, and some files hold more markers than they declare or name (markers
+    without a name are kept as unlabelled points ``*<n>``, and a note says so). A file
+    holding fewer frames than NumFrames, or whose last row is cut short, is refused as
+    truncated; a cell that is not a number refuses the file rather than becoming a gap.
+    """
     path = Path(path)
     lines = read_text_lines(path)
     if len(lines) < 5 or not lines[0].startswith("PathFileType"):
@@ -46,45 +69,71 @@ def read_trc(path: str | os.PathLike[str]) -> Motion:
         rate = float("nan")
     if not np.isfinite(rate) or rate <= 0:
         raise MotionFileError(path, "TRC header gives no valid DataRate")
-    try:
-        n_markers = int(float(header.get("NumMarkers", "0")))
-    except ValueError:
-        raise MotionFileError(path, "TRC header has no valid NumMarkers") from None
+    declared_markers = _count(path, header, "NumMarkers")
+    declared_frames = _count(path, header, "NumFrames")
     label_cells = lines[3].rstrip("\r\n").split("\t")
     if len(label_cells) < 2 or not label_cells[0].strip().lower().startswith("frame"):
         raise MotionFileError(path, "not a TRC file (no Frame#/Time label line)")
-    labels = [c.strip() for c in label_cells[2::3]]
-    labels = [lab for lab in labels if lab] if n_markers == 0 else labels[:n_markers]
-    if n_markers and len(labels) < n_markers:
-        labels += [f"*{i}" for i in range(len(labels), n_markers)]
-    n = len(labels)
-    rows: list[list[float]] = []
+    named = [c.strip() for c in label_cells[2::3]]
+    while named and not named[-1]:
+        named.pop()
     frames: list[str] = []
     times: list[str] = []
+    cells_per_row: list[list[str]] = []
+    width = 0  # markers the widest row holds (trailing empty cells do not count)
     for line in lines[5:]:
         if not line.strip():
             continue
         cells = line.rstrip("\r\n").split("\t")
         if len(cells) < 2:
-            raise MotionFileError(path, f"truncated data row {len(rows) + 1}")
+            raise MotionFileError(path, f"truncated data row {len(cells_per_row) + 1} (no frame and time cells)")
+        coords = cells[2:]
+        while coords and not coords[-1].strip():
+            coords.pop()
+        width = max(width, -(-len(coords) // 3))
         frames.append(cells[0].strip())
         times.append(cells[1].strip())
-        coords = [parse_float(c) for c in cells[2 : 2 + 3 * n]]
-        coords += [float("nan")] * (3 * n - len(coords))
-        rows.append(coords)
-    if not rows and n == 0:
+        cells_per_row.append(coords)
+    n = max(width, len(named))  # declared markers that are neither named nor held have no values
+    notes = []
+    if declared_markers is not None and declared_markers != n:
+        notes.append(f"header declares {declared_markers} markers (NumMarkers), the file names "
+                     f"{len(named)} and its rows hold {width}; all {n} are read")
+    if n > len(named):
+        notes.append(f"markers {len(named) + 1}-{n} have no name in the label line and are read as "
+                     "unlabelled points")
+    if declared_frames is not None and len(frames) < declared_frames:
+        raise MotionFileError(path, f"truncated: the file holds {len(frames)} of the {declared_frames} "
+                                    "frames its header declares (NumFrames)")
+    if declared_frames is not None and len(frames) > declared_frames:
+        notes.append(f"header declares {declared_frames} frames (NumFrames), the file holds "
+                     f"{len(frames)}; all are read")
+    if cells_per_row and not ends_with_newline(path) and len(cells_per_row[-1]) < 3 * width:
+        raise MotionFileError(path, f"truncated: the last row (frame {frames[-1] or len(frames)}) "
+                                    "is cut short")
+    if not cells_per_row and n == 0:
         raise MotionFileError(path, "TRC file holds no markers and no frames")
-    pos = np.array(rows, dtype=np.float64).reshape(len(rows), n, 3) if rows else np.zeros((0, n, 3))
-    pos[~np.isfinite(pos).all(axis=2)] = np.nan
+    pos = np.full((len(cells_per_row), 3 * n), np.nan)
+    for r, coords in enumerate(cells_per_row):
+        for c, token in enumerate(coords):
+            try:
+                pos[r, c] = parse_float(token)
+            except CellError as exc:
+                raise cell_problem(path, f"row {r + 1} (frame {frames[r]}), column {c + 3}", exc.token) from None
+    pos = pos.reshape(len(cells_per_row), n, 3)
+    labels = named + [f"*{i + 1}" for i in range(len(named), n)]
+    check_whole_samples(path, pos, labels, lambda r: f"row {r + 1} (frame {frames[r]})")
     unit_text = header.get("Units", "mm")
     units = normalise_units(unit_text)
     info: dict = {"format": "trc"}
     if units is None:
-        info["note"] = f"Units {unit_text!r} is not a length unit; assumed mm"
+        notes.append(f"Units {unit_text!r} is not a length unit; assumed mm")
         units = "mm"
+    if notes:
+        info["note"] = "; ".join(notes)
     try:
         first = int(float(frames[0])) if frames else 1
-    except ValueError:
+    except (ValueError, OverflowError):
         first = 1
     return Motion(
         positions=pos, labels=tuple(labels), rate=rate, units=units, first_frame=first,

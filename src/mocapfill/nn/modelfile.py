@@ -6,10 +6,12 @@ onto the CPU whatever device trained it, so a file from a GPU runs anywhere.
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from ..io.errors import MotionFileError
@@ -41,7 +43,7 @@ def build_net(config: NetworkConfig, n_markers: int) -> torch.nn.Module:
     return WindowNet(3 * n_markers, config.sequence_length, config.width, config.depth, config.dropout)
 
 
-def save_model(model: TrainedModel, path: str | os.PathLike[str]) -> None:
+def save_model(model: TrainedModel, path: str | os.PathLike[str], overwrite: bool = True) -> None:
     from ..io.atomic import atomic_path
 
     payload = {
@@ -54,7 +56,7 @@ def save_model(model: TrainedModel, path: str | os.PathLike[str]) -> None:
         "state_dict": {k: v.detach().cpu() for k, v in model.net.state_dict().items()},
         "summary": model.summary,
     }
-    with atomic_path(path) as tmp:
+    with atomic_path(path, overwrite=overwrite) as tmp:
         torch.save(payload, tmp)
 
 
@@ -70,10 +72,23 @@ def load_model(path: str | os.PathLike[str]) -> TrainedModel:
         raise MotionFileError(path, "not a mocapfill model file")
     if payload.get("version", 0) > VERSION:
         raise MotionFileError(path, f"model file version {payload['version']} is newer than this mocapfill reads")
-    config = NetworkConfig.from_dict(payload["config"])
-    labels = tuple(payload["labels"])
-    net = build_net(config, len(labels))
-    net.load_state_dict(payload["state_dict"])
+    try:
+        config = NetworkConfig.from_dict(payload["config"])
+        labels = payload["labels"]
+        if not isinstance(labels, (list, tuple)) or not labels or not all(isinstance(x, str) for x in labels):
+            raise ValueError("labels must be a list of marker names")
+        rate = float(payload["rate"])
+        if not (math.isfinite(rate) and rate > 0):
+            raise ValueError(f"rate {rate} is not a positive frame rate")
+        normaliser = Normaliser.from_dict(payload["normaliser"])
+        if normaliser.mean_pose.shape != (3 * len(labels),) or not np.isfinite(normaliser.mean_pose).all() \
+                or not (math.isfinite(normaliser.scale) and normaliser.scale > 0):
+            raise ValueError(f"normaliser does not fit {len(labels)} markers")
+        net = build_net(config, len(labels))
+        net.load_state_dict(payload["state_dict"])  # refuses missing, extra or wrong-shaped weights
+        summary = payload.get("summary", {})
+    except Exception as exc:  # noqa: BLE001 - whatever field is damaged, the user's problem is the same
+        problem = str(exc).splitlines()[0][:160] if str(exc) else type(exc).__name__
+        raise MotionFileError(path, f"damaged mocapfill model file ({type(exc).__name__}: {problem})") from None
     net.eval()
-    return TrainedModel(config, labels, payload["rate"], Normaliser.from_dict(payload["normaliser"]), net,
-                        payload.get("summary", {}))
+    return TrainedModel(config, tuple(labels), rate, normaliser, net, summary if isinstance(summary, dict) else {})

@@ -89,7 +89,7 @@ def _kalman_pelvis(motion: Motion, pelvis: list[int], helpers: list[int], centre
     scale = motion.scale_to_mm()
     for lo, hi in windows:
         local = motion.select(pelvis + helpers).frames(lo, hi)
-        filled = get_method("kalman").fit_transform(local).motion.positions[:, :len(pelvis)] * scale
+        filled = get_method("kalman", edges="fill").fit_transform(local).motion.positions[:, :len(pelvis)] * scale
         with np.errstate(invalid="ignore"):
             est = np.nanmean(filled, axis=1) if np.isfinite(filled).any() else None
         if est is None:

@@ -118,7 +118,7 @@ def _rest_frames(values: np.ndarray, joints) -> int:
 
 
 def pose_from_bvh(path: str | os.PathLike[str], units: str = "cm", drop_rest_frames: bool = True) -> SkeletonPose:
-    joints, values, rate = read_bvh_channels(Path(path))
+    joints, values, rate, _ = read_bvh_channels(Path(path))
     if drop_rest_frames:
         values = values[_rest_frames(values, joints):]
     rot, pos = global_transforms(joints, values)
