@@ -78,7 +78,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from take_probes import PEERS, case_mask, long_takes, record, report, short_takes, takes  # noqa: E402
 
-from mocapfill.evaluation.corruption import apply_mask  # noqa: E402
+from mocapfill.corruption import apply_mask  # noqa: E402
 from mocapfill.fill.auto import AutoFill, shipped_model_path  # noqa: E402
 from mocapfill.fill.base import FillMethod  # noqa: E402
 from mocapfill.nn.modelfile import load_model  # noqa: E402

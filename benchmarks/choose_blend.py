@@ -60,7 +60,7 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from mocapfill import read_motion  # noqa: E402
 from mocapfill.evaluation.cases import case_mask  # noqa: E402
-from mocapfill.evaluation.corruption import apply_mask, random_gaps, recorded_gaps  # noqa: E402
+from mocapfill.corruption import apply_mask, random_gaps, recorded_gaps  # noqa: E402
 from mocapfill.fill.auto import BLEND_WITHIN, RIGIDITY_SCALE, AutoFill, Weights  # noqa: E402
 from mocapfill.nn.modelfile import load_model  # noqa: E402
 
@@ -100,7 +100,7 @@ def mask_for(take, case: str, seed: int) -> np.ndarray:
     """The evaluation cases (``evaluation.cases``), r3 (random N(10, 5)-frame gaps over 3 % of
     the samples) and rec: the gaps of a recording with real occlusions, a window as long as
     the take and a random recorded marker for each of its markers
-    (``evaluation.corruption.recorded_gaps``), a marker missing throughout left whole."""
+    (``corruption.recorded_gaps``), a marker missing throughout left whole."""
     elig = ~take.missing & take.fillable[None, :]
     if case == "r3":
         return random_gaps(take.n_frames, take.n_points, 0.03, np.random.default_rng(seed), eligible=elig)

@@ -5,7 +5,7 @@
 Cases r20, l3, l30 (evaluation.cases) and rec: the gaps of a real recording with occlusions
 (c3d/real-gaps/numediart_03_rolling, 68 markers at 175 Hz, 23 % missing; a random window as
 long as the take and a random recorded marker for each of the take's markers,
-``evaluation.corruption.recorded_gaps``; a marker the window misses throughout is left whole);
+``corruption.recorded_gaps``; a marker the window misses throughout is left whole);
 3 seeds. Takes: 85_02, which no model, weight or setting saw; the MOTEK ballet clip (trc/other,
 another lab, 41 CMU markers at 30 fps, 100 frames), which none saw either and which the
 network cannot fill (trained at 120 Hz); the network's validation takes (02_01, HDM_dg: the network early-stopped on
@@ -107,7 +107,7 @@ def main() -> int:
              "(`evaluation.cases`): r20 random N(10, 5)-frame gaps over 20 % of the samples; l3, l30 one mid-take "
              "gap of 5 s (the take's length less 1 s if shorter) on 3 or 30 markers; rec the gaps of a recording with real occlusions "
              "(numediart_03_rolling, 23 % missing: a window as long as the take, a random recorded marker per marker, "
-             "`evaluation.corruption.recorded_gaps`; one missing throughout left whole). RMSE per coordinate (cm) over "
+             "`corruption.recorded_gaps`; one missing throughout left whole). RMSE per coordinate (cm) over "
              "the removed samples, mean ± s.d. of 3 seeds; the share filled where below 100 %; – where the "
              "method cannot fill the take (the network at another frame rate).", ""]
     for take_name, _ in takes:

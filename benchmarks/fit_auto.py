@@ -23,7 +23,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 from mocapfill import read_motion  # noqa: E402
-from mocapfill.evaluation.corruption import apply_mask, long_gap, random_gaps  # noqa: E402
+from mocapfill.corruption import apply_mask, long_gap, random_gaps  # noqa: E402
 from mocapfill.fill import get_method  # noqa: E402
 from mocapfill.fill.auto import (  # noqa: E402
     ALL_GAPS,

@@ -25,7 +25,7 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from mocapfill import read_motion  # noqa: E402
 from mocapfill.evaluation.cases import case_mask  # noqa: E402
-from mocapfill.evaluation.corruption import apply_mask, random_gaps  # noqa: E402
+from mocapfill.corruption import apply_mask, random_gaps  # noqa: E402
 from mocapfill.fill import get_method  # noqa: E402
 from mocapfill.fill.auto import shipped_model_path  # noqa: E402
 from mocapfill.fill.network import NetworkFill  # noqa: E402
@@ -88,7 +88,7 @@ def main() -> int:
             e = np.concatenate(errs)
             print(f"{pattern:<8}{label:<32}{e.mean():>14.2f}{np.percentile(e, 95):>8.2f}{np.mean(rmses):>14.3f}"
                   f"{seconds:>9.2f}")
-    from mocapfill.cli.demo import sample_path
+    from mocapfill import sample_path
     from mocapfill.evaluation.speed import bench_take
 
     _, long_take = bench_take(read_motion(sample_path()), 72000, seed=1)

@@ -20,7 +20,7 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from mocapfill import read_motion  # noqa: E402
 from mocapfill.evaluation.cases import case_mask  # noqa: E402
-from mocapfill.evaluation.corruption import apply_mask  # noqa: E402
+from mocapfill.corruption import apply_mask  # noqa: E402
 from mocapfill.fill.auto import shipped_model_path  # noqa: E402
 from mocapfill.nn.inference import reconstruct, segment_plan  # noqa: E402
 from mocapfill.nn.modelfile import load_model  # noqa: E402

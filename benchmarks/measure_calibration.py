@@ -51,7 +51,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from take_probes import case_mask, long_takes, takes  # noqa: E402
 
-from mocapfill.evaluation.corruption import apply_mask  # noqa: E402
+from mocapfill.corruption import apply_mask  # noqa: E402
 from mocapfill.fill.pca import PCAFill  # noqa: E402
 from mocapfill.fill.rigid import RigidFill  # noqa: E402
 from mocapfill.gaps import runs  # noqa: E402

@@ -21,7 +21,7 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from mocapfill import read_motion  # noqa: E402
 from mocapfill.evaluation.cases import case_mask  # noqa: E402
-from mocapfill.evaluation.corruption import apply_mask  # noqa: E402
+from mocapfill.corruption import apply_mask  # noqa: E402
 from mocapfill.fill.rigid import RigidFill  # noqa: E402
 from mocapfill.gaps import runs  # noqa: E402
 from mocapfill.synth.corpus import render_corpus  # noqa: E402

@@ -387,7 +387,7 @@ sys.path.insert(0, str(ROOT / "src"))
 from choose_blend import mask_for  # noqa: E402  (r3, rec and the evaluation cases)
 
 from mocapfill import read_motion  # noqa: E402
-from mocapfill.evaluation.corruption import apply_mask  # noqa: E402
+from mocapfill.corruption import apply_mask  # noqa: E402
 from mocapfill.evaluation.protocols import gap_duration  # noqa: E402
 from mocapfill.fill import get_method  # noqa: E402
 from mocapfill.fill.auto import AutoFill, gap_kind, shipped_model_path  # noqa: E402

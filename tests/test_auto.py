@@ -8,7 +8,7 @@ import pytest
 from mocapfill import read_motion
 from mocapfill.cli.main import main
 from mocapfill.evaluation.cases import case_mask
-from mocapfill.evaluation.corruption import apply_mask
+from mocapfill.corruption import apply_mask
 from mocapfill.fill import get_method
 from mocapfill.fill.auto import (
     ALL_GAPS,

@@ -31,7 +31,7 @@ def test_bench_small(tmp_path, capsys):
 
 def test_bench_take_and_flops():
     from mocapfill import read_motion
-    from mocapfill.cli.demo import sample_path
+    from mocapfill import sample_path
     from mocapfill.nn.config import NetworkConfig
 
     truth, take = bench_take(read_motion(sample_path()), 1234)

@@ -11,7 +11,7 @@ import pytest
 
 from mocapfill import read_motion
 from mocapfill.cli.main import main
-from mocapfill.evaluation.corruption import apply_mask, random_gaps
+from mocapfill.corruption import apply_mask, random_gaps
 from mocapfill.io import write_motion
 
 

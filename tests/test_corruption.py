@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from mocapfill.evaluation.corruption import long_gap, random_gaps
+from mocapfill.corruption import long_gap, random_gaps
 from mocapfill.evaluation.metrics import rmse_euclidean, rmse_per_coordinate
 from mocapfill.gaps import runs
 

@@ -139,7 +139,7 @@ def test_generalization_trains_three_models(data, tmp_path, capsys):
 
 
 def test_recorded_gaps_lay_a_real_takes_occlusions_onto_a_complete_take(data):
-    from mocapfill.evaluation.corruption import recorded_gaps
+    from mocapfill.corruption import recorded_gaps
 
     rng = np.random.default_rng(0)
     pattern = rng.random((240, 6)) < 0.3

@@ -5,7 +5,7 @@ import pytest
 
 from mocapfill import read_motion
 from mocapfill.evaluation.cases import case_mask
-from mocapfill.evaluation.corruption import apply_mask, long_gap, random_gaps
+from mocapfill.corruption import apply_mask, long_gap, random_gaps
 from mocapfill.evaluation.runner import score_fill
 from mocapfill.fill import METHODS, get_method
 

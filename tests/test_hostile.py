@@ -7,7 +7,7 @@ import pytest
 
 from mocapfill import read_motion, write_motion
 from mocapfill.cli.main import main
-from mocapfill.evaluation.corruption import apply_mask, random_gaps
+from mocapfill.corruption import apply_mask, random_gaps
 from mocapfill.fill import METHODS, get_method
 from mocapfill.io.c3d_format import _point_words
 from mocapfill.motion import Motion

@@ -49,7 +49,7 @@ def assert_same_except_points(src, dst):
 
 
 def cut_gaps(motion, seed=0, rate=0.1):
-    from mocapfill.evaluation.corruption import apply_mask, random_gaps
+    from mocapfill.corruption import apply_mask, random_gaps
 
     rng = np.random.default_rng(seed)
     eligible = ~motion.missing & motion.fillable[None, :]

@@ -8,7 +8,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from mocapfill import read_motion
-from mocapfill.evaluation.corruption import apply_mask, random_gaps
+from mocapfill.corruption import apply_mask, random_gaps
 from mocapfill.fill import METHODS, get_method
 
 TAKES = ("c3d/cmu41/02_01.c3d", "c3d/hdm05/HDM_dg_06-03_03_120.c3d", "c3d/real-gaps/PiG_Motion3_FF.c3d")

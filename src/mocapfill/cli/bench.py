@@ -46,7 +46,7 @@ def run(args) -> int:
     from ..nn.inference import BATCH, OnlineFiller
     from ..nn.modelfile import load_model
     from ..nn.training import match_markers
-    from .demo import sample_path
+    from ..samples import sample_path
 
     set_single_thread()
     model_path = args.model or shipped_model_path()

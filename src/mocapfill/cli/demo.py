@@ -7,22 +7,18 @@ against linear interpolation, and prints the error of each.
 
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from ..evaluation.corruption import apply_mask, long_gap, random_gaps
+from ..corruption import apply_mask, long_gap, random_gaps
 from ..evaluation.metrics import filled_fraction, rmse_per_coordinate
 from ..fill import METHODS, get_method
 from ..io import read_motion, write_motion
+from ..samples import sample_path
 
-SAMPLE = "sample_jumpturn.c3d"
 LONG_GAP_MARKERS = ("RELB", "RWRA", "RWRB")
 
-
-def sample_path() -> Path:
-    return Path(str(resources.files("mocapfill") / "data" / SAMPLE))
 
 
 def add_parser(sub) -> None:

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from ..fill import METHODS, FillResult, get_method
 from ..gaps import runs
+from ..errors import TakeError
 from ..fill.base import EDGES
 from ..io import WRITE_SUFFIXES, read_motion, write_motion
 from ..io.atomic import check_output_path
@@ -83,7 +84,7 @@ def run(args) -> int:
     method = build_method(args)
     try:
         result = method.fit_transform(motion)
-    except ValueError as exc:  # a take the method cannot work on (markers, rate)
+    except TakeError as exc:  # a take the method cannot work on (markers, rate)
         raise UsageError(f"{args.input}: {exc}") from None
     notes = write_motion(result.motion, args.output, force=args.force, inputs=(args.input,))
     if "note" in motion.info:

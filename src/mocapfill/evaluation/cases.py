@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..motion import Motion
-from .corruption import long_gap, random_gaps
+from ..corruption import long_gap, random_gaps
 
 CASES = ("r10", "r20", "r30", "l3", "l30")
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..motion import Motion
-from .corruption import long_gap, random_gaps
+from ..corruption import long_gap, random_gaps
 
 PROTOCOLS = ("table2", "gap-duration", "long-gaps", "generalization")
 TABLE2_RATES = (10, 20, 30)

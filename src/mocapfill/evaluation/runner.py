@@ -9,7 +9,7 @@ import numpy as np
 
 from ..fill import FillMethod
 from ..motion import Motion
-from .corruption import apply_mask
+from ..corruption import apply_mask
 from .metrics import filled_fraction, rmse_euclidean, rmse_per_coordinate
 
 

@@ -17,7 +17,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..evaluation.corruption import apply_mask, random_gaps
+from ..corruption import apply_mask, random_gaps
 from ..motion import Motion
 
 

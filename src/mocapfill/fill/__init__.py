@@ -16,10 +16,25 @@ METHODS: dict[str, type[FillMethod]] = {
 
 
 def get_method(name: str, **params) -> FillMethod:
+    """The fill method called ``name`` (``"auto"``, the default fill, or one of ``METHODS``),
+    built with ``params``.
+
+    Examples
+    --------
+    >>> from mocapfill.fill import get_method
+    >>> get_method("spline", max_gap=0.5).max_gap
+    0.5
+    >>> get_method("auto", use_network=False).name
+    'auto'
+    """
+    if name == "auto":
+        from .auto import AutoFill  # auto builds its members through this function
+
+        return AutoFill(**params)
     try:
         cls = METHODS[name]
     except KeyError:
-        raise ValueError(f"unknown fill method {name!r}; choose from {', '.join(METHODS)}") from None
+        raise ValueError(f"unknown fill method {name!r}; choose from auto, {', '.join(METHODS)}") from None
     return cls(**params)
 
 

@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import MarkerSetMismatch
 from ..gaps import runs
 from ..motion import Motion
 from .base import FillMethod, FillResult
@@ -240,8 +241,8 @@ class AutoFill(FillMethod):
             from ..nn.training import match_markers
 
             match_markers(motion, self._model.labels)
-        except ValueError as exc:
-            return None, f"the network's markers do not match the take ({str(exc).split(': ', 1)[-1][:120]})"
+        except MarkerSetMismatch as exc:
+            return None, f"the network's markers do not match the take ({exc.detail[:120]})"
         return method, "the take holds the network's markers"
 
     def transform(self, motion: Motion) -> FillResult:

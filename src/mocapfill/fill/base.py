@@ -136,6 +136,24 @@ class FillMethod(ABC):
         raise NotImplementedError
 
     def transform(self, motion: Motion) -> FillResult:
+        """Fill ``motion``'s gaps: a :class:`FillResult` with the filled take (a copy), which
+        samples were filled, and the gaps left with the reason for each.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from mocapfill import read_motion, sample_path
+        >>> from mocapfill.fill import get_method
+        >>> take = read_motion(sample_path())
+        >>> pos = take.positions.copy()
+        >>> pos[100:110, 3] = np.nan   # a 10-frame gap inside the take
+        >>> pos[:5, 4] = np.nan        # one at its start
+        >>> result = get_method("spline").fit_transform(take.with_positions(pos))
+        >>> result.n_filled, [lg.reason for lg in result.left]
+        (10, ["at the take's start or end (no observation on one side)"])
+        >>> get_method("spline", edges="hold").fit_transform(take.with_positions(pos)).n_filled
+        15
+        """
         # gaps as arrays, not Gap objects: an hour-long take has hundreds of thousands
         fillable = motion.fillable
         idx = np.flatnonzero(fillable)

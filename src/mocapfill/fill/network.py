@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import RateMismatch
 from ..motion import Motion
 from .base import FillMethod
 
@@ -44,8 +45,7 @@ class NetworkFill(FillMethod):
         from ..nn.training import match_markers
 
         if abs(motion.rate - self.model.rate) > 1e-6:
-            raise ValueError(f"take is {motion.rate:g} Hz but the model was trained at {self.model.rate:g} Hz; "
-                             "resample the take first")
+            raise RateMismatch(motion.rate, self.model.rate)
         fillable = list(np.flatnonzero(motion.fillable))
         idx = match_markers(motion, self.model.labels)
         self._columns = [fillable.index(i) for i in idx]

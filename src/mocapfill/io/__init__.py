@@ -50,6 +50,19 @@ def read_motion(path: str | os.PathLike[str], **options) -> Motion:
     """Read a C3D, TRC, CSV, BVH or AMC file (``skeleton=`` names an AMC's ASF file).
 
     Options a format does not take are ignored, so callers can pass the same ones to all.
+    Every value the file holds is kept, or the file is refused with a :class:`MotionFileError`
+    whose one line names the file and the problem.
+
+    Examples
+    --------
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path())
+    >>> take.labels[:3], take.units
+    (('Male:LFWT', 'Male:RFWT', 'Male:LBWT'), 'mm')
+    >>> read_motion("no-such-take.c3d")
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.MotionFileError: no-such-take.c3d: no such file
     """
     path = Path(path)
     suffix = path.suffix.lower()
@@ -77,6 +90,21 @@ def write_motion(motion: Motion, path: str | os.PathLike[str], force: bool = Fal
     Refuses to overwrite an existing file without ``force`` (also one that appears while
     writing) and never writes over an input.
     Returns notes about anything that could not be kept exactly (empty when all was kept).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from mocapfill import read_motion, sample_path, write_motion
+    >>> take = read_motion(sample_path())
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "take.trc"
+    >>> write_motion(take, out)
+    ['C3D analog channels, events and parameters have no place in TRC and are not written']
+    >>> read_motion(out).n_frames
+    480
+    >>> write_motion(take, out)
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.MotionFileError: ...take.trc: output exists; pass --force to overwrite it
     """
     path = Path(path)
     suffix = path.suffix.lower()

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..evaluation.corruption import random_gaps
+from ..corruption import random_gaps
 
 
 def training_mask(n_frames: int, n_markers: int, rng: np.random.Generator, missing_rate: float,

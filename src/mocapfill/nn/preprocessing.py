@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..motion import Motion
+from ..errors import TakeError
 
 PELVIS = ("LFWT", "RFWT", "LBWT", "RBWT")
 # Markers that move with the pelvis, which the kalman fill of the pelvis learns from (a
@@ -45,7 +46,7 @@ def hip_centre(motion: Motion) -> np.ndarray:
     if not pelvis:
         roots = [names.index(r.upper()) for r in ROOT_JOINTS if r.upper() in names]
         if not roots:
-            raise ValueError("no pelvis markers (LFWT, RFWT, LBWT, RBWT) or root joint to centre on")
+            raise TakeError("no pelvis markers (LFWT, RFWT, LBWT, RBWT) or root joint to centre on")
         return _fill_by_nearest(motion.positions[:, roots[0]] * scale)
     pos = motion.positions[:, pelvis] * scale
     seen = np.isfinite(pos).all(axis=2)

@@ -24,6 +24,7 @@ from .config import NetworkConfig
 from .masks import training_mask
 from .modelfile import TrainedModel, build_net
 from .preprocessing import Normaliser, centred_positions
+from ..errors import MarkerSetMismatch
 
 
 def model_markers(motion: Motion) -> list[str]:
@@ -32,24 +33,19 @@ def model_markers(motion: Motion) -> list[str]:
 
 
 def match_markers(motion: Motion, labels: Sequence[str], what: str = "model") -> list[int]:
-    """Point indices of ``labels`` in a take; a clear error listing missing or extra markers."""
+    """Point indices of ``labels`` in a take; :class:`MarkerSetMismatch` names the markers
+    missing, extra or twice there."""
     have: dict[str, int] = {}
     for i in np.flatnonzero(motion.fillable):
         name = motion.names[i].upper()
         if name in have:
-            raise ValueError(f"marker label {motion.names[i]} appears twice (points {have[name] + 1} and {i + 1}); "
-                             f"the {what} cannot tell them apart")
+            raise MarkerSetMismatch(what, duplicated=(f"{motion.names[i]} (points {have[name] + 1} and {i + 1})",))
         have[name] = int(i)
     want = [lab.upper() for lab in labels]
     missing = [lab for lab in labels if lab.upper() not in have]
     extra = [motion.names[i] for k, i in have.items() if k not in set(want)]
     if missing or extra:
-        parts = []
-        if missing:
-            parts.append(f"missing {len(missing)} of the {what}'s markers: {', '.join(missing)}")
-        if extra:
-            parts.append(f"{len(extra)} markers the {what} does not know: {', '.join(extra)}")
-        raise ValueError("markers do not match the " + what + ": " + "; ".join(parts))
+        raise MarkerSetMismatch(what, missing=missing, extra=extra)
     return [have[w] for w in want]
 
 

@@ -1,4 +1,5 @@
-"""Simulated gaps cut into complete takes, as in Section 6 of the paper.
+"""Simulated gaps cut into complete takes, as in Section 6 of the paper: used to train the
+networks (nn.masks) and to evaluate every fill (evaluation), so it lies below both.
 
 Every generator returns a (frames, points) bool mask of samples to remove and takes a
 ``numpy.random.Generator``, so that every experiment is repeatable from its seed.

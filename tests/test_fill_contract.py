@@ -1,0 +1,170 @@
+"""The contract every fill method keeps, checked on every method alike (in the spirit of
+scikit-learn's estimator checks), on small synthetic takes: no recording needed.
+
+Observed samples come back bit for bit and only gaps change; a gap is filled whole or left
+whole with a reason; the input is never modified; the same call gives the same output;
+``edges`` and ``max_gap`` mean the same for every method; and a method is exact where its
+model of motion holds exactly (the rigid fill on a rigid body, the linear fill on uniform
+motion, the spline on a cubic path).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mocapfill.fill import METHODS, get_method
+from mocapfill.fill.base import REASON_EDGE, REASON_TOO_LONG
+from mocapfill.motion import Motion
+
+RATE = 100.0
+N = 400
+NAMES = ("LFWT", "RFWT", "LBWT", "RBWT", "A", "B", "C", "D")
+
+
+def rotation(angle: np.ndarray, axis: int) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    r = np.zeros(angle.shape + (3, 3))
+    i, j = [k for k in range(3) if k != axis]
+    r[..., axis, axis] = 1
+    r[..., i, i], r[..., i, j], r[..., j, i], r[..., j, j] = c, -s, s, c
+    return r
+
+
+def rigid_take() -> Motion:
+    """Eight markers on one rigid body turning and travelling, plus an unlabelled trajectory."""
+    t = np.arange(N) / RATE
+    rng = np.random.default_rng(0)
+    body = rng.uniform(-150, 150, (len(NAMES), 3))
+    rot = rotation(0.8 * np.sin(1.3 * t), 2) @ rotation(0.3 * np.sin(0.7 * t + 1), 0)
+    centre = np.stack([400 * np.sin(0.5 * t), 300 * t, 900 + 50 * np.cos(2 * t)], axis=1)
+    pos = np.einsum("fij,pj->fpi", rot, body) + centre[:, None]
+    stray = centre[:, None] + np.array([0, 0, 400.0])
+    pos = np.concatenate([pos, stray], axis=1)
+    return Motion(pos, NAMES + ("*9",), rate=RATE)
+
+
+def with_gaps(take: Motion) -> tuple[Motion, np.ndarray]:
+    pos = take.positions.copy()
+    gaps = np.zeros(pos.shape[:2], bool)
+    for p, a, b in ((4, 100, 112), (5, 200, 260), (6, 0, 15), (7, N - 9, N), (1, 300, 304), (8, 50, 60)):
+        gaps[a:b, p] = True
+    pos[gaps] = np.nan
+    return take.with_positions(pos), gaps
+
+
+@pytest.fixture(scope="module")
+def network_model():
+    from mocapfill.nn.config import NetworkConfig
+    from mocapfill.nn.training import Trainer
+
+    take = rigid_take()
+    cfg = NetworkConfig(model="lstm", width=8, depth=1, epochs=1, max_batches_per_epoch=1, batch_size=4, stride=32)
+    return Trainer(cfg, [take], [take], device="cpu", log=lambda s: None, progress=False).fit()
+
+
+NAMES_OF_METHODS = ["auto", *METHODS, "lstm"]
+
+
+@pytest.fixture(params=NAMES_OF_METHODS)
+def make(request, network_model):
+    name = request.param
+
+    def build(**params):
+        if name == "lstm":
+            from mocapfill.fill.network import NetworkFill
+
+            return NetworkFill(network_model, **params)
+        if name == "auto":
+            params.setdefault("use_network", False)
+        return get_method(name, **params)
+
+    build.method_name = name
+    return build
+
+
+def explained(result) -> np.ndarray:
+    mask = np.zeros(result.filled.shape, bool)
+    for lg in result.left:
+        mask[lg.gap.start:lg.gap.stop, lg.gap.point] = True
+    return mask
+
+
+def test_observed_samples_come_back_bit_for_bit_and_only_gaps_change(make):
+    gappy, gaps = with_gaps(rigid_take())
+    before = gappy.positions.copy()
+    result = make().fit_transform(gappy)
+    np.testing.assert_array_equal(gappy.positions, before)  # the input is not modified
+    observed = ~gaps
+    assert np.array_equal(result.motion.positions[observed], before[observed])
+    assert not (result.filled & observed).any()
+    assert not result.filled[:, 8].any()  # the unlabelled trajectory is never filled
+    assert result.motion.positions is not gappy.positions
+
+
+def test_a_gap_is_filled_whole_or_left_whole_with_a_reason(make):
+    gappy, gaps = with_gaps(rigid_take())
+    result = make(edges="fill").fit_transform(gappy)
+    still = result.motion.missing & gappy.fillable[None, :]
+    assert not (still & ~explained(result)).any()
+    for lg in result.left:
+        assert not result.filled[lg.gap.start:lg.gap.stop, lg.gap.point].any() and lg.reason
+    assert np.isfinite(result.motion.positions[result.filled]).all()
+
+
+def test_the_same_call_gives_the_same_output(make):
+    gappy, _ = with_gaps(rigid_take())
+    first = make().fit_transform(gappy)
+    again = make().fit_transform(gappy)
+    np.testing.assert_array_equal(first.motion.positions, again.motion.positions)
+    assert first.left == again.left
+
+
+def test_edges_mean_the_same_for_every_method(make):
+    gappy, gaps = with_gaps(rigid_take())
+    left = make().fit_transform(gappy)
+    edge_gaps = {(6, 0), (7, N - 9)}
+    assert {(lg.gap.point, lg.gap.start) for lg in left.left if lg.reason == REASON_EDGE} == edge_gaps
+    held = make(edges="hold").fit_transform(gappy)
+    np.testing.assert_array_equal(held.motion.positions[:15, 6], np.repeat(gappy.positions[15:16, 6], 15, axis=0))
+    np.testing.assert_array_equal(held.motion.positions[N - 9:, 7], np.repeat(gappy.positions[N - 10:N - 9, 7], 9, 0))
+    inside = gaps.copy()
+    inside[:, 6:8] = False
+    np.testing.assert_array_equal(held.motion.positions[inside], left.motion.positions[inside])
+
+
+def test_max_gap_means_the_same_for_every_method(make):
+    gappy, _ = with_gaps(rigid_take())
+    result = make(max_gap=0.2).fit_transform(gappy)  # 20 frames: the 60-frame gap is too long
+    too_long = [lg for lg in result.left if lg.reason == REASON_TOO_LONG]
+    assert [(lg.gap.point, lg.gap.start) for lg in too_long] == [(5, 200)]
+    assert result.motion.missing[200:260, 5].all()
+
+
+def test_units_do_not_change_what_is_filled(make):
+    gappy, _ = with_gaps(rigid_take())
+    mm = make().fit_transform(gappy)
+    metres = make().fit_transform(gappy.in_units("m"))
+    np.testing.assert_array_equal(mm.filled, metres.filled)
+    np.testing.assert_allclose(metres.motion.positions[mm.filled] * 1000, mm.motion.positions[mm.filled],
+                               rtol=1e-6, atol=1e-4)
+
+
+def test_the_rigid_fill_is_exact_on_a_rigid_body():
+    truth = rigid_take()
+    gappy, gaps = with_gaps(truth)
+    result = get_method("rigid").fit_transform(gappy)
+    inner = gaps & result.filled
+    assert result.filled[100:112, 4].all() and result.filled[200:260, 5].all()
+    np.testing.assert_allclose(result.motion.positions[inner], truth.positions[inner], atol=1e-6)
+
+
+@pytest.mark.parametrize("name,path", [("linear", lambda t: 3 * t + 5), ("spline", lambda t: 0.01 * t**3 - t**2 + 2 * t)])
+def test_interpolation_is_exact_on_the_path_it_assumes(name, path):
+    t = np.arange(120.0)
+    pos = np.stack([path(t), 2 * path(t), -path(t)], axis=1)[:, None, :]
+    truth = Motion(pos, ("M",), rate=RATE)
+    gappy = truth.with_positions(np.where((t >= 40) & (t < 47), np.nan, 1.0)[:, None, None] * pos)
+    result = get_method(name).fit_transform(gappy)
+    assert result.filled[40:47, 0].all()
+    np.testing.assert_allclose(result.motion.positions[40:47], truth.positions[40:47], rtol=1e-9, atol=1e-9)
