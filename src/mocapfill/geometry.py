@@ -42,13 +42,13 @@ def pair_distance_stats(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
     sd = np.full((n, n), np.nan)
     count = obs.T.astype(np.int64) @ obs.astype(np.int64)
     filled = np.where(obs[..., None], positions, 0.0)
-    for i in range(n):
-        d = np.linalg.norm(filled[:, i:i + 1] - filled, axis=2)  # (frames, n)
-        both = obs[:, i:i + 1] & obs
+    for i in range(n):  # the pairs (i, j >= i); the distance is symmetric, so is each statistic
+        d = np.linalg.norm(filled[:, i:i + 1] - filled[:, i:], axis=2)  # (frames, n - i)
+        both = obs[:, i:i + 1] & obs[:, i:]
         c = both.sum(axis=0)
         with np.errstate(invalid="ignore", divide="ignore"):
             m = np.where(both, d, 0).sum(axis=0) / c
             v = np.where(both, (d - m) ** 2, 0).sum(axis=0) / c
-        mean[i] = np.where(c > 0, m, np.nan)
-        sd[i] = np.where(c > 1, np.sqrt(v), np.nan)
+        mean[i, i:] = mean[i:, i] = np.where(c > 0, m, np.nan)
+        sd[i, i:] = sd[i:, i] = np.where(c > 1, np.sqrt(v), np.nan)
     return mean, sd, count

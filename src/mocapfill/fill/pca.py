@@ -120,7 +120,8 @@ class PCAFill(FillMethod):
         aligned = aligned and spans_plane(positions[frames[0], donors])
         if aligned:
             weights = self._weights(donors, dist_p)
-            positions, back = _donor_frame(positions, donors, frames[np.argmin(np.abs(frames - a))], weights[:-1])
+            positions, back = _donor_frame(positions, donors, [p], frames[np.argmin(np.abs(frames - a))],
+                                           weights[:-1])
             self._measured = self._held_out(positions, donors, frames, dist_p, p)
         # the gap and the frame either side, so the ends can be matched
         span = np.arange(max(0, a - 1), min(positions.shape[0], b + 1))
@@ -177,17 +178,20 @@ class PCAFill(FillMethod):
         return float(np.sqrt(np.mean((d - d.mean(axis=0)) ** 2))), len(d)
 
 
-def _donor_frame(positions: np.ndarray, donors: list[int], template: int, weights: np.ndarray):
-    """The window's positions in the frame that moves with the donors (their weighted best-fit
-    rotation and translation from their pose at ``template``), and the map of a (frames, 3)
-    trajectory back to the lab frame."""
+def _donor_frame(positions: np.ndarray, donors: list[int], others: list[int], template: int, weights: np.ndarray):
+    """The positions of ``donors`` and ``others`` in the frame that moves with the donors (their
+    weighted best-fit rotation and translation from their pose at ``template``; every other
+    point NaN: transforming the whole take's points for each gap was most of PCA's time), and
+    the map of a (frames, 3) trajectory back to the lab frame."""
     shape = positions[template, donors]
     seen = np.isfinite(positions[:, donors]).all(axis=(1, 2))
     target = positions[seen][:, donors]
     r = np.full((positions.shape[0], 3, 3), np.nan)
     t = np.full((positions.shape[0], 3), np.nan)
     r[seen], t[seen] = best_fit_transform(np.broadcast_to(shape, target.shape), target, weights)
-    local = np.einsum("fji,fpj->fpi", r, positions - t[:, None, :])
+    cols = list(donors) + list(others)
+    local = np.full(positions.shape, np.nan)
+    local[:, cols] = np.einsum("fji,fpj->fpi", r, positions[:, cols] - t[:, None, :])
 
     def back(traj: np.ndarray) -> np.ndarray:
         return np.einsum("fij,fj->fi", r, traj) + t
