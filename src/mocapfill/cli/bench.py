@@ -26,6 +26,9 @@ def add_parser(sub) -> None:
                    help="also fill a take this long with the default fill and report its time and peak memory")
     p.add_argument("--model", metavar="MODEL", help="network to measure (default: the shipped one)")
     p.add_argument("--methods", nargs="*", default=None, help="fill methods to time (default all)")
+    p.add_argument("--takes", nargs="*", default=(), metavar="TAKE",
+                   help="also time the default fill of these takes as they are (real takes with real gaps, "
+                        "e.g. ../shared/data/c3d/real-gaps/*.c3d)")
     p.set_defaults(run=run)
 
 
@@ -149,6 +152,17 @@ def run(args) -> int:
         out["auto_long_take"] = {"frames": n_auto, "seconds": round(m.seconds, 1), "peak_rss_mb": round(m.peak_rss_mb, 1)}
         print(f"default fill, {args.auto_minutes:g} min take ({n_auto} frames, 20 % missing): {m.seconds:.0f} s, "
               f"peak RSS {m.peak_rss_mb:.0f} MB")
+    if args.takes:
+        out["real_takes"] = []
+        for path in args.takes:
+            real = read_motion(path)
+            m = measure(lambda real=real: AutoFill(model=model).fit_transform(real).n_filled, timeout_s=3600)
+            row = {"take": Path(path).name, "frames": real.n_frames, "markers": int(real.fillable.sum()),
+                   "rate": real.rate, "missing": round(float(real.missing[:, real.fillable].mean()), 4),
+                   "seconds": round(m.seconds, 1), "peak_rss_mb": round(m.peak_rss_mb, 1)}
+            out["real_takes"].append(row)
+            print(f"default fill, {row['take']} ({row['frames']} frames, {row['markers']} markers, {row['rate']:g} Hz, "
+                  f"{100 * row['missing']:.0f} % missing): {m.seconds:.1f} s, peak RSS {m.peak_rss_mb:.0f} MB")
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
         print(f"wrote {args.json}")

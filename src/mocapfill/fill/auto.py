@@ -245,7 +245,7 @@ class AutoFill(FillMethod):
             return None, f"the network's markers do not match the take ({exc.detail[:120]})"
         return method, "the take holds the network's markers"
 
-    def transform(self, motion: Motion) -> FillResult:
+    def transform(self, motion: Motion, only: np.ndarray | None = None) -> FillResult:
         from . import get_method
 
         self.used, self.why = {}, []
@@ -278,12 +278,12 @@ class AutoFill(FillMethod):
             self._kind_rate = motion.rate if self.kinds_in_time else WEIGHTS_RATE
             self._sigma = self._take_sigma(motion, candidates, probes, bar.update)
         self._fillable_columns = np.flatnonzero(motion.fillable)
-        result = super().transform(motion)
+        result = super().transform(motion, only)
         return FillResult(result.motion, result.filled, result.left, self.name)
 
     @staticmethod
-    def _run(method: FillMethod, motion: Motion) -> np.ndarray:
-        return method.fit([motion]).transform(motion).motion.in_units("mm").positions
+    def _run(method: FillMethod, motion: Motion, only: np.ndarray | None = None) -> np.ndarray:
+        return method.fit([motion]).transform(motion, only).motion.in_units("mm").positions
 
     def probe_masks(self, motion: Motion) -> list[np.ndarray]:
         """The samples each probe cuts (``probe_copies``), as (frames, points) masks."""
@@ -402,7 +402,7 @@ class AutoFill(FillMethod):
             kinds = [self._copy_kind(real, cut, (column[p], a, b), (column[p0], a0, b0), self._kind_rate)
                      + self._edge_key(a0, b0, motion.n_frames) for p, a, b, p0, a0, b0 in copies]
             for name, method in candidates.items():
-                est = self._run(method, corrupted)
+                est = self._run(method, corrupted, only=probe)  # the copies: the real gaps were filled once
                 done()
                 for (p, a, b, p0, a0, _), kind in zip(copies, kinds):
                     e = (est[a:b, p] - truth[a:b, p]) / 10.0
@@ -546,5 +546,5 @@ class AutoFill(FillMethod):
             return False
         return self._gap_evidence.get(name, {}).get(gap, (0.0, 0))[1] >= self.gap_prior
 
-    def fit_transform(self, motion: Motion) -> FillResult:
-        return self.transform(motion)
+    def fit_transform(self, motion: Motion, only: np.ndarray | None = None) -> FillResult:
+        return self.transform(motion, only)

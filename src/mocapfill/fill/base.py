@@ -34,6 +34,7 @@ REASON_TOO_LONG = "longer than --max-gap"
 REASON_NEVER_OBSERVED = "marker never observed in the take"
 REASON_EDGE = "at the take's start or end (no observation on one side)"
 REASON_METHOD = "the method could not fill it"
+REASON_NOT_ASKED = "not among the gaps asked for"
 
 #: What a fill does with a gap at the take's first or last frame (one observed side only).
 EDGES = ("leave", "hold", "fill")
@@ -135,9 +136,13 @@ class FillMethod(ABC):
         """(b - a, 3) mm for frames [a, b) of point p, or None when this gap cannot be filled."""
         raise NotImplementedError
 
-    def transform(self, motion: Motion) -> FillResult:
+    def transform(self, motion: Motion, only: np.ndarray | None = None) -> FillResult:
         """Fill ``motion``'s gaps: a :class:`FillResult` with the filled take (a copy), which
         samples were filled, and the gaps left with the reason for each.
+
+        ``only`` ((frames, points) bool) asks for the gaps that overlap it alone; the others
+        are left as they are (what a caller scoring a few gaps needs: a gap's fill never rests
+        on another gap's).
 
         Examples
         --------
@@ -161,14 +166,20 @@ class FillMethod(ABC):
         points, starts, stops = gap_arrays(missing)
         keep = fillable[points]
         points, starts, stops = points[keep], starts[keep], stops[keep]
+        not_asked: list[LeftGap] = []
+        if only is not None:
+            asked = run_sums(np.asarray(only, bool), points, starts, stops) > 0
+            not_asked = [LeftGap(Gap(int(p), int(a), int(b)), REASON_NOT_ASKED)
+                         for p, a, b in zip(points[~asked], starts[~asked], stops[~asked])]
+            points, starts, stops = points[asked], starts[asked], stops[asked]
         never = missing.all(axis=0) & (motion.n_frames > 0)
         n_frames = motion.n_frames
         limit = None if self.max_gap is None or self.max_gap * motion.rate >= n_frames else \
             int(np.floor(self.max_gap * motion.rate + 1e-9))
         too_long = (stops - starts > limit) if limit is not None else np.zeros(points.shape, bool)
         wanted = ~never[points] & ~too_long
-        left = [LeftGap(Gap(int(p), int(a), int(b)), REASON_NEVER_OBSERVED if never[p] else REASON_TOO_LONG)
-                for p, a, b in zip(points[~wanted], starts[~wanted], stops[~wanted])]
+        left = not_asked + [LeftGap(Gap(int(p), int(a), int(b)), REASON_NEVER_OBSERVED if never[p] else REASON_TOO_LONG)
+                            for p, a, b in zip(points[~wanted], starts[~wanted], stops[~wanted])]
         points, starts, stops = points[wanted], starts[wanted], stops[wanted]
         out = motion.positions
         held = np.zeros_like(missing)
@@ -213,5 +224,5 @@ class FillMethod(ABC):
         filled_motion = motion.with_positions(out) if out is motion.positions else replace(motion, positions=out)
         return FillResult(filled_motion, filled, tuple(left), self.name)
 
-    def fit_transform(self, motion: Motion) -> FillResult:
-        return self.fit([motion]).transform(motion)
+    def fit_transform(self, motion: Motion, only: np.ndarray | None = None) -> FillResult:
+        return self.fit([motion]).transform(motion, only)

@@ -41,7 +41,7 @@ class NetworkFill(FillMethod):
         self._columns: list[int] = []
         self._labels: tuple[str, ...] = ()
 
-    def transform(self, motion: Motion):
+    def transform(self, motion: Motion, only: np.ndarray | None = None):
         from ..nn.training import match_markers
 
         if abs(motion.rate - self.model.rate) > 1e-6:
@@ -50,7 +50,7 @@ class NetworkFill(FillMethod):
         idx = match_markers(motion, self.model.labels)
         self._columns = [fillable.index(i) for i in idx]
         self._labels = tuple(motion.labels[i] for i in fillable)
-        return super().transform(motion)
+        return super().transform(motion, only)
 
     def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float) -> np.ndarray:
         from ..nn.inference import OnlineFiller, reconstruct

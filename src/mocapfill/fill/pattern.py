@@ -30,12 +30,12 @@ class PatternFill(FillMethod):
         self.donor = donor
         self._donor_index: int | None = None
 
-    def transform(self, motion):
+    def transform(self, motion, only=None):
         self._donor_index = None
         if self.donor is not None:
             idx = list(np.flatnonzero(motion.fillable))
             self._donor_index = idx.index(motion.index_of([self.donor])[0])
-        return super().transform(motion)
+        return super().transform(motion, only)
 
     def _prepare(self, positions, rate):
         _, sd, count = pair_distance_stats(positions)
