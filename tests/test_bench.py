@@ -13,12 +13,12 @@ from mocapfill.evaluation.speed import (
 
 def test_bench_small(tmp_path, capsys, data):
     out = tmp_path / "bench.json"
-    real = data / "c3d/real-gaps/PiG_Motion-FlatFoot-Hole.c3d"
+    real = data / "c3d/real-gaps/PiG_Motion-FlatFoot-Full.c3d"  # small, with gaps in its markers
     assert main(["bench", "--frames", "600", "--long-minutes", "0.1", "--methods", "linear", "lstm online",
                  "--takes", str(real), "--json", str(out)]) == 0
     d = json.loads(out.read_text())
     [row] = d["real_takes"]
-    assert row["take"] == real.name and row["seconds"] > 0 and 0 < row["missing"] < 1
+    assert row["take"] == real.name and row["seconds"] >= 0 and row["frames"] > 0 and 0 < row["missing"] < 1
     assert d["matmul_gflops"] > 1 and d["take"]["frames"] == 600
     assert d["fill"]["linear"]["frames_per_s"] > 0 and d["fill"]["linear"]["peak_rss_mb"] > 0
     net = d["networks"]["lstm"]

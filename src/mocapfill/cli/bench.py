@@ -159,7 +159,7 @@ def run(args) -> int:
             m = measure(lambda real=real: AutoFill(model=model).fit_transform(real).n_filled, timeout_s=3600)
             row = {"take": Path(path).name, "frames": real.n_frames, "markers": int(real.fillable.sum()),
                    "rate": real.rate, "missing": round(float(real.missing[:, real.fillable].mean()), 4),
-                   "seconds": round(m.seconds, 1), "peak_rss_mb": round(m.peak_rss_mb, 1)}
+                   "seconds": round(m.seconds, 2), "peak_rss_mb": round(m.peak_rss_mb, 1)}
             out["real_takes"].append(row)
             print(f"default fill, {row['take']} ({row['frames']} frames, {row['markers']} markers, {row['rate']:g} Hz, "
                   f"{100 * row['missing']:.0f} % missing): {m.seconds:.1f} s, peak RSS {m.peak_rss_mb:.0f} MB")
