@@ -120,6 +120,16 @@ def test_the_same_call_gives_the_same_output(make):
     assert first.left == again.left
 
 
+def test_the_default_fill_gives_the_same_output_with_any_number_of_jobs():
+    from mocapfill.fill.auto import AutoFill
+
+    gappy, _ = with_gaps(rigid_take())
+    one = AutoFill(use_network=False, jobs=1).fit_transform(gappy)
+    two = AutoFill(use_network=False, jobs=2).fit_transform(gappy)
+    np.testing.assert_array_equal(one.motion.positions, two.motion.positions)
+    assert one.left == two.left
+
+
 def test_edges_mean_the_same_for_every_method(make):
     gappy, gaps = with_gaps(rigid_take())
     left = make().fit_transform(gappy)

@@ -26,6 +26,9 @@ def add_parser(sub) -> None:
                    help="also fill a take this long with the default fill and report its time and peak memory")
     p.add_argument("--model", metavar="MODEL", help="network to measure (default: the shipped one)")
     p.add_argument("--methods", nargs="*", default=None, help="fill methods to time (default all)")
+    p.add_argument("--jobs", type=int, default=None, metavar="N",
+                   help="processes the default fill uses on the --auto-minutes take and the --takes (default: every "
+                        "core; the table's rows run on one thread)")
     p.add_argument("--takes", nargs="*", default=(), metavar="TAKE",
                    help="also time the default fill of these takes as they are (real takes with real gaps, "
                         "e.g. ../shared/data/c3d/real-gaps/*.c3d)")
@@ -44,6 +47,7 @@ def run(args) -> int:
     )
     from ..fill import METHODS, get_method
     from ..fill.auto import AutoFill, shipped_model_path
+    from ..fill.parallel import available_cores
     from ..fill.network import NetworkFill
     from ..io import read_motion
     from ..nn.inference import BATCH, OnlineFiller
@@ -71,7 +75,7 @@ def run(args) -> int:
     for name in names:
         if name == "auto":
             def make():
-                return AutoFill(model=model)
+                return AutoFill(model=model, jobs=1)  # one thread, as every row of the table
         elif name in METHODS:
             def make(name=name):
                 return get_method(name)
@@ -145,23 +149,27 @@ def run(args) -> int:
                   f"{100 * lt['network_pass_share_of_matmul_limit']:.0f} % of the square-matmul rate, "
                   f"{100 * lt['network_pass_share_of_network_shape_limit']:.0f} % of the rate at the network's shapes")
         out["networks"]["lstm"] = net
+    jobs = args.jobs if args.jobs is not None else available_cores()
     if args.auto_minutes > 0:
         n_auto = int(args.auto_minutes * 60 * take.rate)
         _, auto_take = bench_take(sample, n_auto, seed=2)
-        m = measure(lambda: AutoFill(model=model).fit_transform(auto_take).n_filled, timeout_s=3600)
-        out["auto_long_take"] = {"frames": n_auto, "seconds": round(m.seconds, 1), "peak_rss_mb": round(m.peak_rss_mb, 1)}
-        print(f"default fill, {args.auto_minutes:g} min take ({n_auto} frames, 20 % missing): {m.seconds:.0f} s, "
-              f"peak RSS {m.peak_rss_mb:.0f} MB")
+        m = measure(lambda: AutoFill(model=model, jobs=args.jobs).fit_transform(auto_take).n_filled, timeout_s=3600)
+        out["auto_long_take"] = {"frames": n_auto, "seconds": round(m.seconds, 1), "peak_rss_mb": round(m.peak_rss_mb, 1),
+                                 "jobs": jobs}
+        print(f"default fill, {args.auto_minutes:g} min take ({n_auto} frames, 20 % missing), {jobs} jobs: "
+              f"{m.seconds:.0f} s, peak RSS {m.peak_rss_mb:.0f} MB")
     if args.takes:
         out["real_takes"] = []
         for path in args.takes:
             real = read_motion(path)
-            m = measure(lambda real=real: AutoFill(model=model).fit_transform(real).n_filled, timeout_s=3600)
+            m = measure(lambda real=real: AutoFill(model=model, jobs=args.jobs).fit_transform(real).n_filled,
+                        timeout_s=3600)
             row = {"take": Path(path).name, "frames": real.n_frames, "markers": int(real.fillable.sum()),
                    "rate": real.rate, "missing": round(float(real.missing[:, real.fillable].mean()), 4),
                    "seconds": round(m.seconds, 2), "peak_rss_mb": round(m.peak_rss_mb, 1)}
             out["real_takes"].append(row)
-            print(f"default fill, {row['take']} ({row['frames']} frames, {row['markers']} markers, {row['rate']:g} Hz, "
+            row["jobs"] = jobs
+            print(f"default fill ({jobs} jobs), {row['take']} ({row['frames']} frames, {row['markers']} markers, {row['rate']:g} Hz, "
                   f"{100 * row['missing']:.0f} % missing): {m.seconds:.1f} s, peak RSS {m.peak_rss_mb:.0f} MB")
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2) + "\n")

@@ -47,6 +47,8 @@ def add_parser(sub) -> None:
                    help="gaps at the take's start or end, with one observed side: leave them (default, as Vicon "
                         "and QTM do), hold the nearest observed sample, or fill them with the method where it can "
                         "(from other markers; linear and spline cannot)")
+    p.add_argument("--jobs", type=int, metavar="N",
+                   help="auto: processes for its members' fills (default: every core; 1: none)")
     p.add_argument("--force", action="store_true", help="overwrite OUTPUT if it exists")
     p.add_argument("--skeleton", metavar="ASF", help="ASF skeleton for an AMC input")
     p.add_argument("--units", choices=["mm", "cm", "m", "in"], help="length unit of a BVH input (default cm)")
@@ -79,6 +81,8 @@ def seconds_limit(text: str) -> float | None:
 
 
 def run(args) -> int:
+    if args.jobs is not None and args.jobs < 1:
+        raise UsageError("--jobs must be 1 or more")
     check_output_path(Path(args.output), (Path(args.input),), args.force, WRITE_SUFFIXES)  # fail before the work
     motion = read_motion(args.input, skeleton=args.skeleton, units=args.units)
     method = build_method(args)
@@ -116,7 +120,7 @@ def build_method(args):
         from ..fill.auto import AutoFill
 
         try:
-            return AutoFill(max_gap=args.max_gap, edges=args.edges, model=args.model, use_network=not args.no_network,
+            return AutoFill(max_gap=args.max_gap, edges=args.edges, jobs=args.jobs, model=args.model, use_network=not args.no_network,
                             progress=not args.quiet and sys.stderr.isatty())
         except ValueError as exc:
             raise UsageError(str(exc)) from None

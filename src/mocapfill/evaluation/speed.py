@@ -129,7 +129,10 @@ def _child(fn, conn) -> None:
                 t0 = time.perf_counter()
                 fn()
                 seconds = min(seconds, time.perf_counter() - t0)
-        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB on Linux
+        # KiB on Linux; a step that runs worker processes (the default fill's --jobs) counts
+        # the largest of them beside its own, as they run at the same time
+        peak = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+                + resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss) / 1024.0
         conn.send(("ok", seconds, peak, value))
     except BaseException as exc:  # noqa: BLE001 - reported to the parent
         conn.send(("error", 0.0, 0.0, f"{type(exc).__name__}: {exc}"))

@@ -28,8 +28,10 @@ beyond what their σ allow, its σ is raised to what explains it (``AutoFill._co
 
 from __future__ import annotations
 
+import copy
 import json
 from dataclasses import dataclass
+from functools import partial
 from importlib.resources import files
 from pathlib import Path
 
@@ -39,6 +41,7 @@ from ..errors import MarkerSetMismatch
 from ..gaps import runs
 from ..motion import Motion
 from .base import FillMethod, FillResult
+from .parallel import run_all
 
 LENGTH_BINS = (1, 6, 16, 41, 101, 301, 10**9)  # frames at 120 Hz: [1,6), [6,16), ... (to 50 ms, 125 ms, ...)
 # The rate the weights were measured at: a gap's length bin is of its duration in frames at
@@ -97,6 +100,19 @@ OTHER_MARKER_WEIGHT = 0.5
 # EXTRA_PROBE_FRAMES frames in all (None: all in one probe, the earlier behaviour).
 OTHER_MARKER_SHARE: float | None = 0.1
 EXTRA_PROBE_FRAMES = 20_000
+
+
+#: What a member's fill of the take leaves on it for the blend to read (fill.rigid, fill.pca).
+_MEASURE_ATTRIBUTES = ("rigidity_", "rigidity_frames_", "predictability_", "predictability_frames_")
+
+
+def _member_fill(method: FillMethod, motion: Motion, only: np.ndarray | None, copies):
+    """One member's fill (mm): of the whole take, with the measures it took there (a copy, as
+    the fill may run in another process), or of a probe's ``copies`` alone, one array each."""
+    est = AutoFill._run(method, motion, only)
+    if copies is None:
+        return est, {a: copy.deepcopy(getattr(method, a)) for a in _MEASURE_ATTRIBUTES if hasattr(method, a)}
+    return [est[a:b, p].copy() for p, a, b, *_ in copies]
 
 
 def _mask_of(shape: tuple[int, int], copies) -> np.ndarray:
@@ -178,7 +194,8 @@ class AutoFill(FillMethod):
                  other_marker_share: float | None = OTHER_MARKER_SHARE,
                  extra_probe_frames: int = EXTRA_PROBE_FRAMES, progress: bool = False,
                  predictability: float | None = PREDICTABILITY_SCALE,
-                 consensus_evidenced: bool = True, measure_slopes: dict[str, float] | None = None) -> None:
+                 consensus_evidenced: bool = True, measure_slopes: dict[str, float] | None = None,
+                 jobs: int | None = None) -> None:
         super().__init__(max_gap, edges)
         # a long gap's rigid estimate is weighed by how rigid its marker and donors are in
         # this take (RigidFill.rigidity_), not by the σ of rigid fills of that kind of gap
@@ -220,6 +237,7 @@ class AutoFill(FillMethod):
         self.model_source = model if model is not None else (shipped_model_path() if use_network else None)
         self._model = None
         self.use_network = use_network
+        self.jobs = jobs  # processes for the members' fills (None: every core; fill.parallel)
         self.used: dict[str, float] = {}  # method -> share of filled samples it contributed to (by weight)
         self.why: list[str] = []
 
@@ -261,10 +279,23 @@ class AutoFill(FillMethod):
         # every method fills the take and each probe of it: minutes for a long take
         with tqdm(total=len(candidates) * (1 + len(probes)), desc="filling", unit="fill", leave=False,
                   disable=not self.progress) as bar:
+            # every member on the take, then on each probe (only the probe's copies): independent
+            # fills, run in worker processes (fill.parallel), in a fixed order so that the
+            # result does not depend on how many
+            names = list(candidates)
+            corrupted = [motion.with_positions(np.where(_mask_of(motion.missing.shape, c)[..., None], np.nan,
+                                                        motion.positions)) for c in probes]
+            tasks = [partial(_member_fill, candidates[n], motion, None, None) for n in names]
+            tasks += [partial(_member_fill, candidates[n], corrupted[k], _mask_of(motion.missing.shape, copies), copies)
+                      for k, copies in enumerate(probes) for n in names]
+            results = run_all(tasks, self.jobs, bar.update)
             self._estimates = {}
-            for name, method in candidates.items():
-                self._estimates[name] = self._run(method, motion)
-                bar.update()
+            for n, (est, measures) in zip(names, results[:len(names)]):
+                self._estimates[n] = est
+                for attr, value in measures.items():  # set in the worker that ran the fill
+                    setattr(candidates[n], attr, value)
+            probe_fills = [dict(zip(names, results[len(names) * (k + 1):len(names) * (k + 2)]))
+                           for k in range(len(probes))]
             # per method, a measure of each long gap taken on the take (mm) and the frames it saw,
             # with the scale that makes it a σ: how rigid the marker and its donors are, how
             # well the donors predict the marker (fill.rigid, fill.pca)
@@ -276,7 +307,7 @@ class AutoFill(FillMethod):
                 pca = candidates["pca"]
                 self._measures["pca"] = (self.predictability, dict(pca.predictability_), dict(pca.predictability_frames_))
             self._kind_rate = motion.rate if self.kinds_in_time else WEIGHTS_RATE
-            self._sigma = self._take_sigma(motion, candidates, probes, bar.update)
+            self._sigma = self._take_sigma(motion, candidates, probes, probe_fills)
         self._fillable_columns = np.flatnonzero(motion.fillable)
         result = super().transform(motion, only)
         return FillResult(result.motion, result.filled, result.left, self.name)
@@ -374,7 +405,7 @@ class AutoFill(FillMethod):
         return out
 
     @staticmethod
-    def _copy_kind(real: np.ndarray, corrupted: np.ndarray, copy: tuple[int, int, int], source: tuple[int, int, int],
+    def _copy_kind(real: np.ndarray, corrupted: np.ndarray | None, copy: tuple[int, int, int], source: tuple[int, int, int],
                    rate: float = WEIGHTS_RATE):
         """The kind a copy's errors count for: its source gap's, in the take's own gaps. The
         copy's own kind in the probed take is another: its marker is missing for longer, so
@@ -384,10 +415,10 @@ class AutoFill(FillMethod):
         return gap_kind(real, *source, rate=rate)
 
     def _take_sigma(self, motion: Motion, candidates: dict[str, FillMethod], probes: list[list[tuple]],
-                    done=lambda: None) -> dict[str, dict[tuple[int, ...], float]]:
+                    probe_fills: list[dict[str, list[np.ndarray]]]) -> dict[str, dict[tuple[int, ...], float]]:
         """Each method's σ per kind of gap on this take: the validation σ updated by the
         squared errors of its fills of ``probes`` (``probe_copies``, empty ones left out);
-        ``done`` is called after each fill."""
+        ``probe_fills[k][method]`` holds its estimate (mm) of each copy of probe k."""
         prior = self.weights.sigma
         acc: dict[str, dict[tuple[int, ...], list[float]]] = {}
         truth = motion.in_units("mm").positions
@@ -395,17 +426,12 @@ class AutoFill(FillMethod):
         column = {int(p): j for j, p in enumerate(cols)}
         real = motion.missing[:, cols]
         self._gap_evidence = {}
-        for copies in probes:
-            probe = _mask_of(motion.missing.shape, copies)
-            corrupted = motion.with_positions(np.where(probe[..., None], np.nan, motion.positions))
-            cut = corrupted.missing[:, cols]
-            kinds = [self._copy_kind(real, cut, (column[p], a, b), (column[p0], a0, b0), self._kind_rate)
+        for copies, fills in zip(probes, probe_fills):
+            kinds = [self._copy_kind(real, None, (column[p], a, b), (column[p0], a0, b0), self._kind_rate)
                      + self._edge_key(a0, b0, motion.n_frames) for p, a, b, p0, a0, b0 in copies]
-            for name, method in candidates.items():
-                est = self._run(method, corrupted, only=probe)  # the copies: the real gaps were filled once
-                done()
-                for (p, a, b, p0, a0, _), kind in zip(copies, kinds):
-                    e = (est[a:b, p] - truth[a:b, p]) / 10.0
+            for name in candidates:
+                for (p, a, b, p0, a0, _), kind, est in zip(copies, kinds, fills[name]):
+                    e = (est - truth[a:b, p]) / 10.0
                     if np.isfinite(e).all():
                         w = 1.0 if p == p0 else self.other_marker_weight
                         for key in (kind, ALL_GAPS):

@@ -1,0 +1,86 @@
+"""Run independent fills in worker processes, each held to its share of the cores.
+
+The default fill runs every member on the take and on each probe of it: dozens of fills that
+share nothing but their inputs. Forked workers inherit those inputs (the take, the fitted
+methods, the network) without copying them, and send back only what the caller keeps. Each
+worker limits the numerical libraries (BLAS, OpenMP, PyTorch) to its share of the cores:
+left alone, every worker's libraries start a thread per core, and two fills on two cores then
+ran many times slower than one. Results do not depend on ``jobs``: each task runs the same
+computation, on one thread, in whichever process (a numerical library's result can differ
+in its last bits with its thread count).
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import signal
+from typing import Callable, Sequence
+
+_TASKS: Sequence[Callable[[], object]] = ()
+
+
+def available_cores() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _limit_threads(n: int) -> None:
+    import torch
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(n)
+    torch.set_num_threads(n)
+
+
+def _run_task(i: int):
+    return _TASKS[i]()
+
+
+def _start_worker(threads: int) -> None:
+    # Ctrl-C reaches the whole process group: the parent unwinds and ends the workers, which
+    # must not print tracebacks of their own; a termination ends them at once
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _limit_threads(threads)
+
+
+def run_all(tasks: Sequence[Callable[[], object]], jobs: int | None = None,
+            done: Callable[[], None] = lambda: None) -> list:
+    """``[task() for task in tasks]``, in up to ``jobs`` processes (None: every core); ``done``
+    is called as each task finishes. Serial where one job is asked for or fork is unavailable."""
+    global _TASKS
+    jobs = available_cores() if jobs is None else max(1, int(jobs))
+    jobs = min(jobs, len(tasks))
+    if jobs <= 1 or "fork" not in mp.get_all_start_methods():
+        import torch
+        from threadpoolctl import threadpool_limits
+
+        out = []
+        before = torch.get_num_threads()
+        try:
+            with threadpool_limits(1):
+                torch.set_num_threads(1)
+                for task in tasks:
+                    out.append(task())
+                    done()
+        finally:
+            torch.set_num_threads(before)
+        return out
+    _TASKS = tasks
+    threads = 1  # as in the serial case, so that the result is the same
+    try:
+        with mp.get_context("fork").Pool(jobs, initializer=_start_worker, initargs=(threads,)) as pool:
+            results: list = [None] * len(tasks)
+            for i, value in pool.imap_unordered(_indexed, range(len(tasks))):
+                results[i] = value
+                done()
+            return results
+    finally:
+        _TASKS = ()
+
+
+def _indexed(i: int):
+    return i, _run_task(i)
