@@ -53,7 +53,7 @@ BEST_PUBLISHED = {"r20": "0.88 (Tits 2018, observed-marker centre); spline 1.07"
 
 def main() -> int:
     model = load_model(shipped_model_path())
-    takes = [("85_02 (unseen)", read_motion(DATA / "c3d/cmu41/85_02.c3d")),
+    takes = [("85_02 (development take: its subject trained the network and tuned the fill)", read_motion(DATA / "c3d/cmu41/85_02.c3d")),
              ("02_01 (validation)", read_motion(DATA / "c3d/cmu41/02_01.c3d")),
              ("HDM_dg (validation)", read_motion(DATA / "c3d/hdm05/HDM_dg_06-03_03_120.c3d"))]
     takes.insert(1, ("MOTEK ballet, 30 fps (unseen)", read_motion(DATA / "trc/other/MOTEK_ballet_reduced.trc")))

@@ -1,5 +1,6 @@
 """Write the model card of a trained model: data and split, settings, schedule, time and
-hardware, validation and test figures (the test take 85_02 is in no training set).
+hardware, validation and test figures (85_02, the paper's test take, is in no training set; it is a
+development take all the same: its subject's 85_12 is).
 
     .venv/bin/python scripts/model_card.py src/mocapfill/data/models/lstm-cmu41.pt
 """
@@ -55,8 +56,10 @@ without `--method`), which blends it with the classical fills gap by gap; alone 
 - Training data: {"; ".join(map(str, s.get("train", [])))} ({s.get("train_frames", "?")} frames).
 - Validation (early stopping, patience {c.patience}): {", ".join(map(str, s.get("val", [])))}
   ({s.get("val_frames", "?")} frames).
-- Never seen: 85_02 (jump turn), the paper's test take, and the rendered motions held out in
-  `scripts/train_shipped_model.py` for the default fill's weights.
+- Never trained on: 85_02 (jump turn), the paper's test take, and the rendered motions held out in
+  `scripts/train_shipped_model.py` for the default fill's weights. 85_02 is a development take,
+  not an unseen one: 85_12, the same subject doing the same motion, is in the training data, and
+  the default fill was tuned with 85_02's results in view.
 - Settings: sequence {c.sequence_length}, batch {c.batch_size}, Adam lr {c.learning_rate}, input noise α {c.noise},
   masks: {100 * c.missing_rate:.0f} % of samples in N({c.gap_mean:g}, {c.gap_sd:g})-frame gaps, and in
   {100 * c.long_gap_probability:.0f} % of sequences 1-{c.long_gap_markers} markers missing throughout; seed {c.seed}.
