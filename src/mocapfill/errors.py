@@ -21,20 +21,17 @@ class MarkerSetMismatch(TakeError):
                  duplicated: Sequence[str] = ()) -> None:
         self.what, self.missing, self.extra, self.duplicated = what, tuple(missing), tuple(extra), tuple(duplicated)
         if duplicated:
-            message = (f"marker label {duplicated[0]} appears twice; the {what} cannot tell them apart")
-        else:
-            parts = []
-            if missing:
-                parts.append(f"missing {len(missing)} of the {what}'s markers: {', '.join(missing)}")
-            if extra:
-                parts.append(f"{len(extra)} markers the {what} does not know: {', '.join(extra)}")
-            message = f"markers do not match the {what}: " + "; ".join(parts)
-        super().__init__(message)
-
-    @property
-    def detail(self) -> str:
-        """The mismatch without the leading 'markers do not match the model: '."""
-        return str(self).split(": ", 1)[-1]
+            #: the mismatch alone, for callers that say what it stopped
+            self.detail = f"marker label {duplicated[0]} appears twice; the {what} cannot tell them apart"
+            super().__init__(self.detail)
+            return
+        parts = []
+        if missing:
+            parts.append(f"missing {len(missing)} of the {what}'s markers: {', '.join(missing)}")
+        if extra:
+            parts.append(f"{len(extra)} markers the {what} does not know: {', '.join(extra)}")
+        self.detail = "; ".join(parts)
+        super().__init__(f"markers do not match the {what}: {self.detail}")
 
 
 class RateMismatch(TakeError):

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from collections import Counter
 from pathlib import Path
@@ -11,7 +10,7 @@ from pathlib import Path
 from ..fill import METHODS, FillResult, get_method
 from ..gaps import runs
 from ..errors import TakeError
-from ..fill.base import EDGES
+from ..fill.base import EDGES, check_max_gap
 from ..io import WRITE_SUFFIXES, read_motion, write_motion
 from ..io.atomic import check_output_path
 from .errors import UsageError
@@ -56,28 +55,17 @@ def add_parser(sub) -> None:
     p.set_defaults(run=run)
 
 
-_NO_LIMIT = ("none", "off", "inf", "infinity", "unlimited")
-
-
 def seconds_limit(text: str) -> float | None:
-    """--max-gap: seconds (``0.5``, ``0.5s``, ``500ms``), or no limit (``none``, ``inf``)."""
+    """--max-gap: seconds (``0.5``, ``0.5s``, ``500ms``), or no limit (``none``, ``off``, ``inf``)."""
     t = text.strip().lower()
-    if t in _NO_LIMIT:
+    if t in ("none", "off", "unlimited"):
         return None
-    factor = 1.0
-    for suffix, f in (("ms", 1e-3), ("s", 1.0)):
-        if t.endswith(suffix):
-            t, factor = t[: -len(suffix)].strip(), f
-            break
+    number, factor = (t[:-2], 1e-3) if t.endswith("ms") else (t[:-1], 1.0) if t.endswith("s") else (t, 1.0)
     try:
-        value = float(t) * factor
+        return check_max_gap(float(number) * factor)  # the one rule every method applies: inf means no limit
     except ValueError:
-        value = float("nan")
-    if t in ("inf", "+inf", "infinity"):
-        return None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a positive number of seconds (or none for no limit)")
-    return value
+        raise argparse.ArgumentTypeError(f"{text!r} is not a positive number of seconds (or none for no limit)") \
+            from None
 
 
 def run(args) -> int:

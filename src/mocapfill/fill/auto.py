@@ -283,10 +283,10 @@ class AutoFill(FillMethod):
             # fills, run in worker processes (fill.parallel), in a fixed order so that the
             # result does not depend on how many
             names = list(candidates)
-            corrupted = [motion.with_positions(np.where(_mask_of(motion.missing.shape, c)[..., None], np.nan,
-                                                        motion.positions)) for c in probes]
+            masks = [_mask_of(motion.missing.shape, copies) for copies in probes]
+            corrupted = [motion.with_positions(np.where(mask[..., None], np.nan, motion.positions)) for mask in masks]
             tasks = [partial(_member_fill, candidates[n], motion, None, None) for n in names]
-            tasks += [partial(_member_fill, candidates[n], corrupted[k], _mask_of(motion.missing.shape, copies), copies)
+            tasks += [partial(_member_fill, candidates[n], corrupted[k], masks[k], copies)
                       for k, copies in enumerate(probes) for n in names]
             results = run_all(tasks, self.jobs, bar.update)
             self._estimates = {}
@@ -307,7 +307,7 @@ class AutoFill(FillMethod):
                 pca = candidates["pca"]
                 self._measures["pca"] = (self.predictability, dict(pca.predictability_), dict(pca.predictability_frames_))
             self._kind_rate = motion.rate if self.kinds_in_time else WEIGHTS_RATE
-            self._sigma = self._take_sigma(motion, candidates, probes, probe_fills)
+            self._sigma = self._take_sigma(motion, candidates, probes, masks, probe_fills)
         self._fillable_columns = np.flatnonzero(motion.fillable)
         result = super().transform(motion, only)
         return FillResult(result.motion, result.filled, result.left, self.name)
@@ -405,7 +405,7 @@ class AutoFill(FillMethod):
         return out
 
     @staticmethod
-    def _copy_kind(real: np.ndarray, corrupted: np.ndarray | None, copy: tuple[int, int, int], source: tuple[int, int, int],
+    def _copy_kind(real: np.ndarray, corrupted: np.ndarray, copy: tuple[int, int, int], source: tuple[int, int, int],
                    rate: float = WEIGHTS_RATE):
         """The kind a copy's errors count for: its source gap's, in the take's own gaps. The
         copy's own kind in the probed take is another: its marker is missing for longer, so
@@ -415,10 +415,12 @@ class AutoFill(FillMethod):
         return gap_kind(real, *source, rate=rate)
 
     def _take_sigma(self, motion: Motion, candidates: dict[str, FillMethod], probes: list[list[tuple]],
-                    probe_fills: list[dict[str, list[np.ndarray]]]) -> dict[str, dict[tuple[int, ...], float]]:
+                    masks: list[np.ndarray], probe_fills: list[dict[str, list[np.ndarray]]]
+                    ) -> dict[str, dict[tuple[int, ...], float]]:
         """Each method's σ per kind of gap on this take: the validation σ updated by the
-        squared errors of its fills of ``probes`` (``probe_copies``, empty ones left out);
-        ``probe_fills[k][method]`` holds its estimate (mm) of each copy of probe k."""
+        squared errors of its fills of ``probes`` (``probe_copies``, empty ones left out; ``masks``
+        the samples each cuts); ``probe_fills[k][method]`` holds its estimate (mm) of each copy
+        of probe k."""
         prior = self.weights.sigma
         acc: dict[str, dict[tuple[int, ...], list[float]]] = {}
         truth = motion.in_units("mm").positions
@@ -426,8 +428,9 @@ class AutoFill(FillMethod):
         column = {int(p): j for j, p in enumerate(cols)}
         real = motion.missing[:, cols]
         self._gap_evidence = {}
-        for copies, fills in zip(probes, probe_fills):
-            kinds = [self._copy_kind(real, None, (column[p], a, b), (column[p0], a0, b0), self._kind_rate)
+        for copies, mask, fills in zip(probes, masks, probe_fills):
+            cut = (motion.missing | mask)[:, cols]
+            kinds = [self._copy_kind(real, cut, (column[p], a, b), (column[p0], a0, b0), self._kind_rate)
                      + self._edge_key(a0, b0, motion.n_frames) for p, a, b, p0, a0, b0 in copies]
             for name in candidates:
                 for (p, a, b, p0, a0, _), kind, est in zip(copies, kinds, fills[name]):

@@ -27,24 +27,20 @@ def available_cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _limit_threads(n: int) -> None:
-    import torch
-    from threadpoolctl import threadpool_limits
-
-    threadpool_limits(n)
-    torch.set_num_threads(n)
-
-
-def _run_task(i: int):
-    return _TASKS[i]()
-
-
-def _start_worker(threads: int) -> None:
+def _start_worker() -> None:
     # Ctrl-C reaches the whole process group: the parent unwinds and ends the workers, which
     # must not print tracebacks of their own; a termination ends them at once
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    _limit_threads(threads)
+    import torch
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1)  # one thread, as in the serial case, so that the result is the same
+    torch.set_num_threads(1)
+
+
+def _indexed(i: int):
+    return i, _TASKS[i]()
 
 
 def run_all(tasks: Sequence[Callable[[], object]], jobs: int | None = None,
@@ -70,9 +66,8 @@ def run_all(tasks: Sequence[Callable[[], object]], jobs: int | None = None,
             torch.set_num_threads(before)
         return out
     _TASKS = tasks
-    threads = 1  # as in the serial case, so that the result is the same
     try:
-        with mp.get_context("fork").Pool(jobs, initializer=_start_worker, initargs=(threads,)) as pool:
+        with mp.get_context("fork").Pool(jobs, initializer=_start_worker) as pool:
             results: list = [None] * len(tasks)
             for i, value in pool.imap_unordered(_indexed, range(len(tasks))):
                 results[i] = value
@@ -80,7 +75,3 @@ def run_all(tasks: Sequence[Callable[[], object]], jobs: int | None = None,
             return results
     finally:
         _TASKS = ()
-
-
-def _indexed(i: int):
-    return i, _run_task(i)

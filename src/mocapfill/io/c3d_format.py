@@ -18,6 +18,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 BLOCK = 512
+#: The format's own limits: an unsigned 16-bit word (header frame counts, POINT:FRAMES) and a
+#: byte (a parameter's dimensions, the parameter section's block count).
+WORD_MAX = 0xFFFF
+BYTE_MAX = 0xFF
 PROCESSORS = {84: "Intel", 85: "DEC", 86: "MIPS"}
 _MAX_RECORDS = 20000
 
@@ -232,7 +236,7 @@ def _words(param: Parameter | None) -> np.ndarray | None:
     values = np.asarray(param.value, dtype=np.float64)
     if not np.isfinite(values).all():
         return None
-    return np.round(values).astype(np.int64) & 0xFFFF
+    return np.round(values).astype(np.int64) & WORD_MAX
 
 
 def _frame_count(blob: bytes, params: dict, header_frames: int) -> int:
@@ -250,7 +254,7 @@ def _frame_count(blob: bytes, params: dict, header_frames: int) -> int:
                 return last - first + 1
     frames = first_number(params, "POINT", "FRAMES")
     if frames is not None:
-        n = int(frames) + 65536 if frames < 0 else int(frames)
+        n = int(frames) + WORD_MAX + 1 if frames < 0 else int(frames)
         if n > header_frames:
             return n
     return header_frames
@@ -268,7 +272,7 @@ def read_layout(blob: bytes) -> C3DContents:
 
     used = first_number(params, "POINT", "USED")
     if used is not None and used < 0:  # a count past the signed range of the word (or byte) it is in
-        used += 256 if params[("POINT", "USED")].type == 1 else 65536
+        used += (BYTE_MAX if params[("POINT", "USED")].type == 1 else WORD_MAX) + 1
     n_points = int(used) if used is not None else h_points
     if notes and ("POINT", "USED") not in params:
         raise C3DFormatError(f"corrupt parameter section ({notes[0]})")
@@ -390,13 +394,6 @@ def patch_points(blob: bytes, layout: Layout, filled: np.ndarray, positions: np.
 
 # --- a new file ------------------------------------------------------------------------------
 
-#: Frames a 16-bit header word can count; longer takes use the parameter conventions below.
-HEADER_FRAME_LIMIT = 65535
-#: Entries one LABELS-like parameter holds (its dimension is a byte); more go to LABELS2, ...
-_MAX_ENTRIES = 255
-#: Bytes of one parameter's data: the record's link to the next is a signed 16-bit offset.
-_MAX_PARAMETER_BYTES = 32000
-
 
 def _group_record(gid: int, name: str) -> bytes:
     nb = name.encode("ascii")
@@ -420,13 +417,19 @@ def _string_parameters(gid: int, name: str, texts: list[bytes]) -> list[bytes]:
     """``name``, ``name2``, ``name3``... of at most 255 strings each, as other writers split
     POINT:LABELS past 255 points; always at least ``name`` itself."""
     width = max([1] + [len(t) for t in texts])
-    per = max(1, min(_MAX_ENTRIES, _MAX_PARAMETER_BYTES // width))
+    # the record's link to the next is a signed 16-bit offset over its type, dims, data and description
+    per = max(1, min(BYTE_MAX, (np.iinfo(np.int16).max - 8) // width))
     records = []
     for k, start in enumerate(range(0, max(len(texts), 1), per)):
         chunk = texts[start:start + per]
         data = b"".join(t.ljust(width, b" ") for t in chunk)
         records.append(_parameter_record(gid, name if k == 0 else f"{name}{k + 1}", -1, (width, len(chunk)), data))
     return records
+
+
+def _as_words(n: int) -> np.ndarray:
+    """A 32-bit count as two 16-bit words, least significant first, in signed storage."""
+    return np.array([n & WORD_MAX, n >> 16], np.uint16).view(np.int16)
 
 
 def build_c3d(positions: np.ndarray, labels: list[str], rate: float, units: str, first_frame: int = 1) -> bytes:
@@ -447,17 +450,17 @@ def build_c3d(positions: np.ndarray, labels: list[str], rate: float, units: str,
     if n_points > 32767:
         raise C3DFormatError(f"a C3D file holds at most 32 767 points; this take has {n_points}")
     texts = [lab.encode("utf-8") for lab in labels]
-    long_label = next((lab for lab, t in zip(labels, texts) if len(t) > 255), None)
+    long_label = next((lab for lab, t in zip(labels, texts) if len(t) > BYTE_MAX), None)
     if long_label is not None:
         raise C3DFormatError(f"label {long_label[:20]!r}... is longer than the 255 bytes a C3D label can hold")
-    first_frame = int(min(max(first_frame, 1), HEADER_FRAME_LIMIT))
+    first_frame = int(min(max(first_frame, 1), WORD_MAX))
     last_frame = first_frame + n_frames - 1
-    long_take = last_frame > HEADER_FRAME_LIMIT
+    long_take = last_frame > WORD_MAX
     point, analog, trial = 1, 2, 3
     records = [_group_record(point, "POINT")]
     records.append(_number_parameter(point, "USED", n_points, 2))
     # An unsigned 16-bit count in a signed word, as every writer stores it; 65 535 says "more".
-    frames_word = np.array(min(n_frames, HEADER_FRAME_LIMIT), np.uint16).view(np.int16)
+    frames_word = np.array(min(n_frames, WORD_MAX), np.uint16).view(np.int16)
     records.append(_number_parameter(point, "FRAMES", frames_word, 2))
     if long_take:
         records.append(_number_parameter(point, "LONG_FRAMES", float(n_frames), 4))
@@ -473,18 +476,15 @@ def build_c3d(positions: np.ndarray, labels: list[str], rate: float, units: str,
     records.append(_number_parameter(analog, "RATE", float(rate), 4))
     if long_take:
         records.append(_group_record(trial, "TRIAL"))
-        words = lambda n: [n & 0xFFFF, n >> 16]  # noqa: E731 - least significant word first
-        records.append(_number_parameter(trial, "ACTUAL_START_FIELD", np.array(words(first_frame), np.uint16)
-                                         .view(np.int16), 2))
-        records.append(_number_parameter(trial, "ACTUAL_END_FIELD", np.array(words(last_frame), np.uint16)
-                                         .view(np.int16), 2))
+        records.append(_number_parameter(trial, "ACTUAL_START_FIELD", _as_words(first_frame), 2))
+        records.append(_number_parameter(trial, "ACTUAL_END_FIELD", _as_words(last_frame), 2))
     last = bytearray(records[-1])
     name_len = last[0]
     last[2 + name_len:4 + name_len] = struct.pack("<h", 0)  # the last record links nowhere
     records[-1] = bytes(last)
     section = b"".join(records)
     n_blocks = -(-(4 + len(section)) // BLOCK)
-    if n_blocks > 255:
+    if n_blocks > BYTE_MAX:
         raise C3DFormatError("the labels do not fit in a C3D parameter section")
     data_block = 2 + n_blocks  # 1-based: the header is block 1, the parameters follow from block 2
     section = bytearray(section)
@@ -494,7 +494,7 @@ def build_c3d(positions: np.ndarray, labels: list[str], rate: float, units: str,
 
     header = bytearray(BLOCK)
     struct.pack_into("<BBHHHHHf", header, 0, 2, 0x50, n_points, 0, first_frame,
-                     min(last_frame, HEADER_FRAME_LIMIT), 0, -1.0)
+                     min(last_frame, WORD_MAX), 0, -1.0)
     struct.pack_into("<HHf", header, 16, data_block, 0, float(rate))
 
     missing = np.isnan(positions).any(axis=2)
