@@ -1,51 +1,47 @@
 """The default fill against every other fill, on the classical-fill issue's protocol.
 
-    .venv/bin/python benchmarks/default_fill.py          # writes docs/default-fill.md and .csv
+    .venv/bin/python -m benchmarks.default_fill          # writes docs/default-fill.md and .csv
 
 Cases r20, l3, l30 (evaluation.cases) and rec: the gaps of a real recording with occlusions
 (c3d/real-gaps/numediart_03_rolling, 68 markers at 175 Hz, 23 % missing; a random window as
 long as the take and a random recorded marker for each of the take's markers,
 ``corruption.recorded_gaps``; a marker the window misses throughout is left whole);
-3 seeds. Takes: 85_02, which no model, weight or setting saw; the MOTEK ballet clip (trc/other,
-another lab, 41 CMU markers at 30 fps, 100 frames), which none saw either and which the
-network cannot fill (trained at 120 Hz); the network's validation takes (02_01, HDM_dg: the network early-stopped on
-them and the blend weights were measured on them); rendered motions held out of the
-network's training (the blend weights were measured on them). Besides every fill as it ships, the two
-closest to the published methods they extend (``AS_PUBLISHED``), and per take the fills ahead of
-the default one.
+3 seeds. The default fill of a take of one of the blend's six subjects uses the blend fitted
+without that subject (``benchmarks.blend_cv --write``: ``docs/results/blend-folds``), so its
+figures are cross-validated; the rendered motions (subjects 13 and 14, held out of the
+network's training) use the shipped blend, which never saw them. Takes: 85_02, a development
+take (its subject's 85_12 trained the network); the MOTEK ballet clip (trc/other, another lab,
+41 CMU markers at 30 fps, 100 frames), which the network cannot fill (trained at 120 Hz); the
+network's validation takes (02_01, HDM_dg: it early-stopped on them); rendered motions held out
+of the network's training. Besides every fill as it ships, the two closest to the published
+methods they extend (``AS_PUBLISHED``), and per take the fills ahead of the default one.
 """
 
 from __future__ import annotations
 
 import csv
-import sys
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
+from mocapfill import read_motion
+from mocapfill.evaluation.runner import fill_and_score
+from mocapfill.fill import get_method
+from mocapfill.fill.auto import AutoFill, shipped_model_path
+from mocapfill.fill.network import NetworkFill
+from mocapfill.fill.pca import PCAFill
+from mocapfill.fill.rigid import RigidFill
+from mocapfill.nn.modelfile import load_model
+from mocapfill.synth.corpus import render_corpus
 
-from choose_blend import mask_for  # noqa: E402  (the evaluation cases and rec)
-
-from mocapfill import read_motion  # noqa: E402
-from mocapfill.evaluation.runner import fill_and_score  # noqa: E402
-from mocapfill.fill import get_method  # noqa: E402
-from mocapfill.fill.auto import AutoFill, shipped_model_path  # noqa: E402
-from mocapfill.fill.network import NetworkFill  # noqa: E402
-from mocapfill.fill.pca import PCAFill  # noqa: E402
-from mocapfill.fill.rigid import RigidFill  # noqa: E402
-from mocapfill.nn.modelfile import load_model  # noqa: E402
-from mocapfill.synth.corpus import render_corpus  # noqa: E402
-
-DATA = ROOT.parent / "shared" / "data"
-CASES = ("r20", "l3", "l30", "rec")
+from .blend_cv import fold_path
+from .harness import DATA, ROOT, EVAL_CASES as CASES
+from .harness import eval_mask as mask_for
 METHODS = ("auto", "lstm", "lstm online", "spline", "rigid", "kalman", "pca", "pattern", "linear",
            "rigid, ends", "pca, lab frame")
 # The two fills closest to the published methods they extend: the rigid fill with the marker's
 # place interpolated between the gap's ends (gapfill's rigid body) and PCA in the lab frame
 # (Gløersen & Federolf's R2 with its published defaults).
-AS_PUBLISHED = {"rigid, ends": lambda: RigidFill(shape_kernel=None), "pca, lab frame": lambda: PCAFill(align_from=None)}
+AS_PUBLISHED = {"rigid, ends": lambda: RigidFill(shape_kernel=None), "pca, lab frame": lambda: PCAFill(aligned=False)}
 TARGETS = {"r20": 0.85, "l3": 1.6, "l30": 15.0}
 BEST_PUBLISHED = {"r20": "0.88 (Tits 2018, observed-marker centre); spline 1.07", "l3": "1.64 (rigid body)",
                   "l30": "31 (Burke)"}
@@ -53,16 +49,22 @@ BEST_PUBLISHED = {"r20": "0.88 (Tits 2018, observed-marker centre); spline 1.07"
 
 def main() -> int:
     model = load_model(shipped_model_path())
-    takes = [("85_02 (development take: its subject trained the network and tuned the fill)", read_motion(DATA / "c3d/cmu41/85_02.c3d")),
-             ("02_01 (validation)", read_motion(DATA / "c3d/cmu41/02_01.c3d")),
-             ("HDM_dg (validation)", read_motion(DATA / "c3d/hdm05/HDM_dg_06-03_03_120.c3d"))]
-    takes.insert(1, ("MOTEK ballet, 30 fps (unseen)", read_motion(DATA / "trc/other/MOTEK_ballet_reduced.trc")))
-    takes += [(f"rendered {n.split(':')[1]}", m.frames(0, 1200)) for n, m in render_corpus(DATA)
+    # (name, take, the blend's subject: the blend for it was fitted without it; None: never saw it)
+    takes = [("85_02 (development take: its subject trained the network)", read_motion(DATA / "c3d/cmu41/85_02.c3d"), "85"),
+             ("MOTEK ballet, 30 fps (blend cross-validated)", read_motion(DATA / "trc/other/MOTEK_ballet_reduced.trc"),
+              "MOTEK ballet"),
+             ("02_01 (network validation; blend cross-validated)", read_motion(DATA / "c3d/cmu41/02_01.c3d"), "02"),
+             ("HDM_dg (network validation; blend cross-validated)", read_motion(DATA / "c3d/hdm05/HDM_dg_06-03_03_120.c3d"),
+              "HDM dg")]
+    takes += [(f"rendered {n.split(':')[1]} (unseen)", m.frames(0, 1200), None) for n, m in render_corpus(DATA)
               if n in ("daz:13_11", "daz:14_04", "daz:14_37")]
+    blend_of = {name: (fold_path(subject) if subject else None) for name, _, subject in takes}
+    takes = [(name, take) for name, take, _ in takes]
+    take_name = ""
 
     def make(name):
         if name == "auto":
-            return AutoFill(model=model)
+            return AutoFill(network=model, blend=blend_of[take_name])
         if name.startswith("lstm"):
             return NetworkFill(model, online=name.endswith("online"))
         if name in AS_PUBLISHED:
@@ -103,7 +105,7 @@ def main() -> int:
         w.writerow(["take", "case", "method", "rmse_cm_mean", "rmse_cm_sd", "filled"])
         w.writerows([(t, c, m, f"{a:.3f}", f"{b:.3f}", f"{f:.4f}") for t, c, m, a, b, f in rows])
     lines = ["# The default fill against the others", "",
-             "Generated by `.venv/bin/python benchmarks/default_fill.py`. Cases of the classical-fill issue "
+             "Generated by `.venv/bin/python -m benchmarks.default_fill`. Cases of the classical-fill issue "
              "(`evaluation.cases`): r20 random N(10, 5)-frame gaps over 20 % of the samples; l3, l30 one mid-take "
              "gap of 5 s (the take's length less 1 s if shorter) on 3 or 30 markers; rec the gaps of a recording with real occlusions "
              "(numediart_03_rolling, 23 % missing: a window as long as the take, a random recorded marker per marker, "

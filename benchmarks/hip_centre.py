@@ -1,6 +1,6 @@
 """How the network's hip centre is found for frames whose pelvis markers are missing.
 
-    .venv/bin/python benchmarks/hip_centre.py
+    .venv/bin/python -m benchmarks.hip_centre
 
 Compares ``nn.preprocessing.hip_centre`` (rigid pelvis, offsets, a windowed Kalman fill
 only for runs of 0.5 s or more without a pelvis marker) with what it replaced: the
@@ -14,27 +14,23 @@ and the centre's time; then the time of each on a 72 000-frame take (bench_take,
 
 from __future__ import annotations
 
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
+from mocapfill import read_motion
+from mocapfill.evaluation.cases import case_mask
+from mocapfill.corruption import apply_mask, random_gaps
+from mocapfill.fill import get_method
+from mocapfill.fill.auto import shipped_model_path
+from mocapfill.fill.network import NetworkFill
+from mocapfill.motion import Motion
+from mocapfill.nn import preprocessing
+from mocapfill.nn.modelfile import load_model
+from mocapfill.synth.corpus import render_corpus
 
-from mocapfill import read_motion  # noqa: E402
-from mocapfill.evaluation.cases import case_mask  # noqa: E402
-from mocapfill.corruption import apply_mask, random_gaps  # noqa: E402
-from mocapfill.fill import get_method  # noqa: E402
-from mocapfill.fill.auto import shipped_model_path  # noqa: E402
-from mocapfill.fill.network import NetworkFill  # noqa: E402
-from mocapfill.motion import Motion  # noqa: E402
-from mocapfill.nn import preprocessing  # noqa: E402
-from mocapfill.nn.modelfile import load_model  # noqa: E402
-from mocapfill.synth.corpus import render_corpus  # noqa: E402
+from .harness import DATA, recorded
 
-DATA = ROOT.parent / "shared" / "data"
 VALIDATION = ["c3d/cmu41/02_01.c3d", "c3d/hdm05/HDM_dg_06-03_03_120.c3d"]
 RENDERED = ("13_11", "13_13", "14_04", "14_21", "14_37")
 CURRENT = preprocessing.hip_centre
@@ -100,4 +96,6 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    with recorded("hip_centre"):
+        status = main()
+    raise SystemExit(status)

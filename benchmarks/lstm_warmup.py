@@ -1,6 +1,6 @@
 """How long a warm-up the batched offline LSTM pass needs (``nn.inference.WARMUP``).
 
-    .venv/bin/python benchmarks/lstm_warmup.py
+    .venv/bin/python -m benchmarks.lstm_warmup
 
 On validation takes (02_01, HDM_dg, and 135_02, which the shipped network trained on but
 whose 5202 frames make many segments), cases r20, l3, l30 (evaluation.cases, seed 0): the
@@ -10,24 +10,21 @@ and the batched pass with each warm-up.
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
+from mocapfill import read_motion
+from mocapfill.evaluation.cases import case_mask
+from mocapfill.corruption import apply_mask
+from mocapfill.fill.auto import shipped_model_path
+from mocapfill.nn.inference import reconstruct, segment_plan
+from mocapfill.nn.modelfile import load_model
+from mocapfill.nn.preprocessing import hip_centre
+from mocapfill.nn.training import match_markers
 
-from mocapfill import read_motion  # noqa: E402
-from mocapfill.evaluation.cases import case_mask  # noqa: E402
-from mocapfill.corruption import apply_mask  # noqa: E402
-from mocapfill.fill.auto import shipped_model_path  # noqa: E402
-from mocapfill.nn.inference import reconstruct, segment_plan  # noqa: E402
-from mocapfill.nn.modelfile import load_model  # noqa: E402
-from mocapfill.nn.preprocessing import hip_centre  # noqa: E402
-from mocapfill.nn.training import match_markers  # noqa: E402
+from .harness import DATA, recorded
 
-DATA = ROOT.parent / "shared" / "data"
 TAKES = ["c3d/cmu41/02_01.c3d", "c3d/hdm05/HDM_dg_06-03_03_120.c3d", "c3d/cmu41/135_02.c3d"]
 
 
@@ -50,4 +47,6 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    with recorded("lstm_warmup"):
+        status = main()
+    raise SystemExit(status)

@@ -1,7 +1,7 @@
 """How the online (causal) network fill joins a gap to where its marker was last seen
 (``nn.inference.JOIN_TAU_S``).
 
-    .venv/bin/python benchmarks/online_join.py
+    .venv/bin/python -m benchmarks.online_join
 
 On the shipped network's validation takes (02_01, HDM_dg) and the rendered motions held out
 of its training (never 85_02), cases r20, l3, l30 (evaluation.cases), 2 seeds: the online
@@ -11,23 +11,19 @@ start fading with each time constant.
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
+from mocapfill import read_motion
+from mocapfill.evaluation.cases import case_mask
+from mocapfill.evaluation.runner import score_fill
+from mocapfill.fill.auto import shipped_model_path
+from mocapfill.fill.network import NetworkFill
+from mocapfill.nn.modelfile import load_model
+from mocapfill.synth.corpus import render_corpus
 
-from mocapfill import read_motion  # noqa: E402
-from mocapfill.evaluation.cases import case_mask  # noqa: E402
-from mocapfill.evaluation.runner import score_fill  # noqa: E402
-from mocapfill.fill.auto import shipped_model_path  # noqa: E402
-from mocapfill.fill.network import NetworkFill  # noqa: E402
-from mocapfill.nn.modelfile import load_model  # noqa: E402
-from mocapfill.synth.corpus import render_corpus  # noqa: E402
+from .harness import DATA, recorded
 
-DATA = ROOT.parent / "shared" / "data"
 VALIDATION = ["c3d/cmu41/02_01.c3d", "c3d/hdm05/HDM_dg_06-03_03_120.c3d"]
 RENDERED = ("13_11", "13_13", "14_04", "14_21", "14_37")
 TAUS = (None, 0.25, 1.0, 4.0, float("inf"))
@@ -50,4 +46,6 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    with recorded("online_join"):
+        status = main()
+    raise SystemExit(status)

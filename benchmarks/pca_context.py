@@ -1,6 +1,6 @@
 """How much of a long take each gap's PCA should learn from (the pca fill's ``context_s``).
 
-    .venv/bin/python benchmarks/pca_context.py
+    .venv/bin/python -m benchmarks.pca_context
 
 On the long validation takes (85_12, 135_02, HDM_bd: 24-43 s; never the test take 85_02),
 cases r20, l3 and l30 (evaluation.cases), 2 seeds: RMSE (cm) over the removed samples and
@@ -10,21 +10,17 @@ the fill's time, for each gap learning from the whole take or from the frames wi
 
 from __future__ import annotations
 
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
+from mocapfill import read_motion
+from mocapfill.evaluation.cases import case_mask
+from mocapfill.evaluation.runner import score_fill
+from mocapfill.fill.pca import PCAFill
 
-from mocapfill import read_motion  # noqa: E402
-from mocapfill.evaluation.cases import case_mask  # noqa: E402
-from mocapfill.evaluation.runner import score_fill  # noqa: E402
-from mocapfill.fill.pca import PCAFill  # noqa: E402
+from .harness import DATA, recorded
 
-DATA = ROOT.parent / "shared" / "data"
 TAKES = ["c3d/cmu41/85_12.c3d", "c3d/cmu41/135_02.c3d", "c3d/hdm05/HDM_bd_01-02_01_120.c3d"]
 
 
@@ -47,4 +43,6 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    with recorded("pca_context"):
+        status = main()
+    raise SystemExit(status)

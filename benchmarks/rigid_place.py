@@ -1,6 +1,6 @@
 """On a long gap, where among its donors should the rigid fill put the marker?
 
-    .venv/bin/python benchmarks/rigid_place.py [--seeds 2]
+    .venv/bin/python -m benchmarks.rigid_place [--seeds 2]
 
 Before, the rigid fill carried the marker's place in its donors' frame from the frames just
 before and after the gap, interpolated in time. Markers ride on skin and sit across joints, so
@@ -17,39 +17,15 @@ random N(60, 30)-frame gaps over 10 %. RMSE per coordinate (cm) over the removed
 rigid fill filled (the kernel does not change which), mean over seeds, per take; then the
 mean, the median, and on how many takes each setting beats the interpolated place.
 
-Measured (2 seeds), mean over the 16 takes (median; better / worse than the interpolated place
-on how many takes):
-
-| place | l3 | l30 | N(60,30) | mean ratio |
-|---|---|---|---|---|
-| interpolated (before) | 1.713 (1.407) | 3.117 (2.907) | 0.934 (0.900) | 1 |
-| 0.1 | 1.232 (1.025; 15 / 1) | 2.470 (2.221; 14 / 2) | 0.698 (0.742; 13 / 3) | 0.753 |
-| 0.15 | 1.227 (1.012; 15 / 1) | 2.444 (2.216; 15 / 1) | 0.681 (0.708; 14 / 2) | 0.743 |
-| **0.25** | 1.259 (1.028; 14 / 2) | 2.413 (2.193; 15 / 1) | 0.670 (0.707; 14 / 2) | **0.742** |
-| 0.35 | 1.280 (1.028; 13 / 3) | 2.407 (2.176; 15 / 1) | 0.668 (0.699; 14 / 2) | 0.745 |
-| 0.5 | 1.304 (0.982; 13 / 3) | 2.423 (2.152; 15 / 1) | 0.670 (0.694; 14 / 2) | 0.752 |
-| 0.75 | 1.372 (0.993; 13 / 3) | 2.486 (2.129; 15 / 1) | 0.686 (0.717; 14 / 2) | 0.774 |
-| 1 | 1.434 (1.080; 13 / 3) | 2.581 (2.208; 15 / 1) | 0.717 (0.749; 15 / 1) | 0.805 |
-
-``SHAPE_KERNEL`` = 0.25, the lowest mean ratio to the interpolated place over the three cases
-(0.15-0.35 are within 0.5 % of it). Its losses: 85_12@1300 l3 1.24 -> 1.25, daz:14_04 l3
-0.96 -> 0.97 and N(60,30) 0.12 -> 0.16, 135_02@3900 l30 1.95 -> 1.97, daz:13_13 N(60,30) 1.01 ->
-1.21; its biggest gains where the marker's place among its donors moves most (135_02@1300 l3
-1.88 -> 0.77, 135_02@2600 l3 2.89 -> 1.34, HDM_dg l30 3.61 -> 1.18).
+Its figures: ``docs/experiments/rigid_place.md``.
 """
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
+from mocapfill.fill.rigid import RigidFill
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
-sys.path.insert(0, str(ROOT / "benchmarks"))
-
-from rigid_weights import run  # noqa: E402
-
-from mocapfill.fill.rigid import RigidFill  # noqa: E402
+from .harness import recorded
+from .rigid_weights import run
 
 VARIANTS = {"interpolated": None, "0.1": 0.1, "0.15": 0.15, "0.25": 0.25, "0.35": 0.35, "0.5": 0.5, "0.75": 0.75,
             "1": 1.0}
@@ -61,4 +37,6 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    with recorded("rigid_place"):
+        status = main()
+    raise SystemExit(status)

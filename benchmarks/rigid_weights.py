@@ -1,6 +1,6 @@
 """Should the rigid fill weigh its donors by how steady their distance to the marker is?
 
-    .venv/bin/python benchmarks/rigid_weights.py [--seeds 2]
+    .venv/bin/python -m benchmarks.rigid_weights [--seeds 2]
 
 ``RigidFill(steady_mm=e)`` weighs each donor in the best-fit rotation by 1 / (sd² + e²), sd (mm)
 the spread of its distance to the marker over the take; None weighs them equally, as before.
@@ -10,27 +10,19 @@ random N(60, 30)-frame gaps over 10 %. RMSE per coordinate (cm) over the removed
 rigid fill filled (the weights do not change which ones), mean over seeds, per take; then the
 mean, the median, and on how many takes each setting beats equal weights.
 
-Measured (2 seeds), equal / e = 0.1 / 0.5 / 1 / 2 mm, mean over the 16 takes (better than equal
-weights on how many): l3 1.91 / 1.69 / 1.71 / 1.74 / 1.77 (15 of 16 at every e); l30 3.37 / 3.12 /
-3.12 / 3.14 / 3.17 (10 better, 6 worse); r20 0.315 / 0.300 / 0.300 / 0.300 / 0.301 (15 of 16);
-N(60,30) 1.07 / 0.93 / 0.93 / 0.94 / 0.96 (14-15 of 16). STEADY_MM = 0.5.
+Its figures: ``docs/experiments/rigid_weights.md``.
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
-sys.path.insert(0, str(ROOT / "benchmarks"))
+from mocapfill.fill.rigid import RigidFill
 
-from pca_align import rmse_over_filled, validation_takes  # noqa: E402
-
-from mocapfill.fill.rigid import RigidFill  # noqa: E402
+from .pca_align import rmse_over_filled, validation_takes
+from .harness import recorded
 
 VARIANTS = {"equal": None, "0.1 mm": 0.1, "0.5 mm": 0.5, "1 mm": 1.0, "2 mm": 2.0}
 CASES = ("l3", "l30", "r20", "N(60,30)")
@@ -74,4 +66,6 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    with recorded("rigid_weights"):
+        status = main()
+    raise SystemExit(status)

@@ -1,7 +1,7 @@
 """Does training on rendered (and augmented) markers help? The same network trained three
 ways, then evaluated on a real take that none of them saw, with simulated gaps.
 
-    .venv/bin/python benchmarks/synth_effect.py            # writes docs/synth.md and docs/synth.csv
+    .venv/bin/python -m benchmarks.synth_effect            # writes docs/synth.md and docs/synth.csv
 
 Training sets: real = the cmu41/hdm05 takes other than the test and validation takes;
 rendered = every AMC (cmu41-asf layout) and Daz BVH (cmu41-daz layout) motion in
@@ -20,19 +20,17 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
+from mocapfill import read_motion
+from mocapfill.evaluation.cases import case_mask
+from mocapfill.evaluation.runner import score_fill
+from mocapfill.fill.network import NetworkFill
+from mocapfill.nn.config import NetworkConfig
+from mocapfill.nn.training import Trainer
+from mocapfill.synth import Augmentation, augmented_copies
+from mocapfill.synth.corpus import render_corpus
 
-from mocapfill import read_motion  # noqa: E402
-from mocapfill.evaluation.cases import case_mask  # noqa: E402
-from mocapfill.evaluation.runner import score_fill  # noqa: E402
-from mocapfill.fill.network import NetworkFill  # noqa: E402
-from mocapfill.nn.config import NetworkConfig  # noqa: E402
-from mocapfill.nn.training import Trainer  # noqa: E402
-from mocapfill.synth import Augmentation, augmented_copies  # noqa: E402
-from mocapfill.synth.corpus import render_corpus  # noqa: E402
+from .harness import DATA, ROOT
 
-DATA = ROOT.parent / "shared" / "data"
 REAL_TRAIN = ["c3d/cmu41/85_12.c3d", "c3d/cmu41/135_02.c3d", "c3d/hdm05/HDM_bd_01-02_01_120.c3d"]
 VAL = ["c3d/cmu41/02_01.c3d", "c3d/hdm05/HDM_dg_06-03_03_120.c3d"]
 TEST = "c3d/cmu41/85_02.c3d"

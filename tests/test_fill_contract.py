@@ -76,7 +76,7 @@ def make(request, network_model):
 
             return NetworkFill(network_model, **params)
         if name == "auto":
-            params.setdefault("use_network", False)
+            params.setdefault("network", None)
         return get_method(name, **params)
 
     build.method_name = name
@@ -124,8 +124,8 @@ def test_the_default_fill_gives_the_same_output_with_any_number_of_jobs():
     from mocapfill.fill.auto import AutoFill
 
     gappy, _ = with_gaps(rigid_take())
-    one = AutoFill(use_network=False, jobs=1).fit_transform(gappy)
-    two = AutoFill(use_network=False, jobs=2).fit_transform(gappy)
+    one = AutoFill(network=None, jobs=1).fit_transform(gappy)
+    two = AutoFill(network=None, jobs=2).fit_transform(gappy)
     np.testing.assert_array_equal(one.motion.positions, two.motion.positions)
     assert one.left == two.left
 

@@ -204,17 +204,15 @@ def test_rigidity_error_tells_a_rigid_body_from_markers_across_joints(data):
     mask = np.zeros(take.missing.shape, bool)
     mask[100:200, idx["LFHD"]] = True  # long enough to be checked
     mask[100:110, idx["RFHD"]] = True  # too short to be
-    fill = RigidFill()
-    fill.fit_transform(take.with_positions(apply_mask(take.positions, mask)))
-    assert set(fill.rigidity_) == {(idx["LFHD"], 100)} and fill.rigidity_[(idx["LFHD"], 100)] < 10
+    measures = RigidFill().fit_transform(take.with_positions(apply_mask(take.positions, mask))).measures
+    assert set(measures) == {(idx["LFHD"], 100)} and measures[(idx["LFHD"], 100)]["rigidity_mm"] < 10
     # as long in time at any rate: at 30 Hz a 12-frame gap lasts as long as 48 frames at 120
     slow = take.every(4)
     mask = np.zeros(slow.missing.shape, bool)
     mask[30:42, idx["LFHD"]] = True
     mask[30:38, idx["RFHD"]] = True  # 32 frames at 120 Hz: too short
-    fill = RigidFill()
-    fill.fit_transform(slow.with_positions(apply_mask(slow.positions, mask)))
-    assert set(fill.rigidity_) == {(idx["LFHD"], 30)}
+    measures = RigidFill().fit_transform(slow.with_positions(apply_mask(slow.positions, mask))).measures
+    assert set(measures) == {(idx["LFHD"], 30)}
 
 
 def test_kalman_fills_a_long_take_window_by_window(data):
@@ -253,14 +251,12 @@ def test_pca_predictability_is_how_well_the_donors_predict_the_marker(walk):
         pos = walk.positions.copy()
         pos[:, p] = pos[:, q] + 40.0 + np.random.default_rng(0).normal(0.0, noise, pos[:, q].shape)
         gappy = walk.with_positions(apply_mask(pos, mask))
-        fill = PCAFill()
-        fill.fit_transform(gappy)
-        assert set(fill.predictability_) == {(p, 100)}
-        assert low <= fill.predictability_[(p, 100)] <= high
-        assert fill.predictability_frames_[(p, 100)] > 100
-    short = PCAFill()
-    short.fit_transform(walk.with_positions(apply_mask(walk.positions, long_gap(*walk.missing.shape, [p], 100, 30))))
-    assert not short.predictability_  # gaps shorter than align_from are filled in the lab frame, unmeasured
+        measures = PCAFill().fit_transform(gappy).measures
+        assert set(measures) == {(p, 100)}
+        assert low <= measures[(p, 100)]["predictability_mm"] <= high
+        assert measures[(p, 100)]["predictability_frames"] > 100
+    short = walk.with_positions(apply_mask(walk.positions, long_gap(*walk.missing.shape, [p], 100, 30)))
+    assert not PCAFill().fit_transform(short).measures  # short gaps are filled in the lab frame, unmeasured
 
 
 def test_pca_fills_a_long_gap_through_a_turn_in_the_donors_frame(walk):
@@ -271,9 +267,9 @@ def test_pca_fills_a_long_gap_through_a_turn_in_the_donors_frame(walk):
 
     turned = _turned(walk, 80, 260, 180.0)
     mask = long_gap(walk.n_frames, walk.n_points, walk.index_of(["LELB", "RKNE", "LFHD"]), 60, 240)
-    lab = score_fill(PCAFill(align_from=None), turned, mask).rmse_cm
-    aligned = score_fill(PCAFill(align_from=41), turned, mask).rmse_cm
-    straight = score_fill(PCAFill(align_from=41), walk, mask).rmse_cm
+    lab = score_fill(PCAFill(aligned=False), turned, mask).rmse_cm
+    aligned = score_fill(PCAFill(), turned, mask).rmse_cm
+    straight = score_fill(PCAFill(), walk, mask).rmse_cm
     assert aligned < lab / 2
     assert aligned < 1.1 * straight + 0.1  # the turn makes no difference in the donors' frame
 
@@ -286,3 +282,21 @@ def test_rigid_fill_trusts_steady_donors_most():
     pos[:, 1] += rng.normal(0, 10, size=(200, 3))  # the unsteady donor
     errors = _rigid_gap_errors(pos, 0, 60, 160, equal={"steady_mm": None}, steady={"steady_mm": 0.5})
     assert errors["steady"] < errors["equal"] / 2
+
+
+def test_the_spline_bridge_is_scipys_not_a_knot_cubic_spline():
+    """fill.spline.bridge solves the spline itself, for speed; it must be CubicSpline's."""
+    from scipy.interpolate import CubicSpline
+
+    from mocapfill.fill.spline import bridge
+
+    rng = np.random.default_rng(0)
+    for n_before in range(2, 11):
+        for n_after in range(2, 11):
+            before = np.sort(rng.choice(40, n_before, replace=False))
+            after = np.sort(rng.choice(np.arange(60, 100), n_after, replace=False))
+            x = np.concatenate([before, after]).astype(float)
+            y = rng.normal(size=(x.size, 3)) * 100
+            query = np.arange(before[-1] + 1, after[0], dtype=float)
+            np.testing.assert_allclose(bridge(x, y, n_before - 1, query), CubicSpline(x, y, axis=0)(query),
+                                       rtol=0, atol=1e-9)

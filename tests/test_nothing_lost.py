@@ -261,7 +261,7 @@ def edge_take(walk: Motion) -> Motion:
 
 
 def build(name: str, **params):
-    return AutoFill(use_network=False, **params) if name == "auto" else get_method(name, **params)
+    return AutoFill(network=None, **params) if name == "auto" else get_method(name, **params)
 
 
 @pytest.mark.parametrize("name", list(METHODS) + ["auto"])

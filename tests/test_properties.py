@@ -45,7 +45,7 @@ def make(method):
     if method == "auto":
         from mocapfill.fill.auto import AutoFill
 
-        return AutoFill(use_network=False)
+        return AutoFill(network=None)
     return get_method(method)
 
 
@@ -85,22 +85,22 @@ def test_probe_copies_lie_on_observed_samples_and_spare_the_markers_seen(takes, 
     marker with an observed frame either side, never two on one marker's frames, and the
     copies on other markers take at most the share of the markers seen at any frame (with
     room for as many extra probes as it takes)."""
-    from mocapfill.fill.auto import OTHER_MARKER_SHARE, AutoFill, Weights
+    from mocapfill.fill.probes import ProbeSettings, probe_copies
 
     m = build(takes, case)
-    auto = AutoFill(weights=Weights({"spline": {(-1, -1, -1): 1.0}}), use_network=False, seed=case["seed"] % 1000,
-                    other_marker_from=10, extra_probe_frames=10**9)
-    probes = auto.probe_copies(m)
+    settings = ProbeSettings(seed=case["seed"] % 1000, extra_probe_frames=10**9)
+    probes = probe_copies(m, settings)
     observed = ~m.missing & m.fillable[None, :]
-    cap = np.maximum(1, np.floor(OTHER_MARKER_SHARE * observed.sum(axis=1)))
+    cap = np.maximum(1, np.floor(settings.other_marker_share * observed.sum(axis=1)))
     for copies in probes:
         taken = np.zeros(m.missing.shape, dtype=int)
         crowd = np.zeros(m.n_frames, dtype=int)
-        for q, a, b, p, a0, b0 in copies:
+        for c in copies:
+            (p, a0, b0), q, a, b = c.source, c.point, c.start, c.stop
             assert 0 <= a < b <= m.n_frames and b - a == b0 - a0 and m.missing[a0:b0, p].all()
             assert observed[max(0, a - 1):min(m.n_frames, b + 1), q].all()
             taken[a:b, q] += 1
             crowd[a:b] += q != p
         assert taken.max(initial=0) <= 1 and (crowd <= cap).all()
-    n_other = sum(q != p for copies in probes for q, _, _, p, *_ in copies)
-    assert len(probes) <= auto.probes + n_other  # an extra probe only for copies that need one
+    n_other = sum(not c.on_own_marker for copies in probes for c in copies)
+    assert len(probes) <= settings.probes + n_other  # an extra probe only for copies that need one

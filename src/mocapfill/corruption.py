@@ -90,3 +90,68 @@ def recorded_gaps(pattern: np.ndarray, pattern_rate: float, n_frames: int, n_poi
     mask = np.zeros((n_frames, n_points), bool)
     mask[:, points] = pattern[np.ix_(frames, columns)]
     return mask
+
+
+#: The gap patterns the default fill's blend is fitted on (``training_masks``): random gaps of
+#: N(10, 5) and N(60, 30) frames at 120 Hz (as long in time at any rate) over 10-30 % of the
+#: samples, and one gap of 0.5-5 s on 3, 10 or 30 markers. None is an evaluation case.
+#: ``bursts`` (occlusions of 0.2-2 s of a marker and its nearest neighbours, a body part turned
+#: away, until 10-30 % is missing) is drawn on request: fitting on it too was worse on
+#: leave-one-subject-out cross-validation (benchmarks.blend_cv, "with bursts").
+TRAINING_PATTERNS = ("random10", "random60", "long3", "long10", "long30")
+PATTERNS = TRAINING_PATTERNS + ("bursts",)
+
+
+def training_masks(take, seeds: tuple[int, ...] = (0,), patterns: tuple[str, ...] = TRAINING_PATTERNS
+                   ) -> list[tuple[str, np.ndarray]]:
+    """(pattern, mask) for each of ``patterns`` (of PATTERNS) and seed, on a complete ``take`` (a
+    ``Motion``): only observed samples of its marker points are removed, and each side of a long
+    gap keeps half a second."""
+    out = []
+    eligible = ~take.missing & take.fillable[None, :]
+    markers = np.flatnonzero(take.fillable)
+    for seed in seeds:
+        for pattern in patterns:
+            k = PATTERNS.index(pattern)
+            rng = np.random.default_rng([seed, k])
+            if pattern.startswith("random"):
+                length = int(pattern[6:]) * take.rate / 120.0
+                mask = random_gaps(take.n_frames, take.n_points, float(rng.uniform(0.1, 0.3)), rng, length,
+                                   length / 2, eligible=eligible)
+            elif pattern == "bursts":
+                mask = _bursts(take, eligible, markers, rng)
+            else:
+                margin = int(round(0.5 * take.rate))
+                room = take.n_frames - 2 * margin
+                if room < 2 or markers.size == 0:
+                    continue
+                chosen = rng.choice(markers, size=min(int(pattern[4:]), markers.size), replace=False)
+                length = min(int(round(rng.uniform(0.5, 5.0) * take.rate)), room - 1)
+                start = int(rng.integers(margin, take.n_frames - margin - length + 1))
+                mask = long_gap(take.n_frames, take.n_points, chosen, start, length) & eligible
+            out.append((pattern, mask))
+    return out
+
+
+def _bursts(take, eligible: np.ndarray, markers: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Occlusions of 0.2-2 s, each of a random marker and its 1-40 % nearest markers (by their
+    mean distance in the take), at random times, until 10-30 % of the eligible samples are gone."""
+    mask = np.zeros(eligible.shape, bool)
+    if markers.size == 0 or take.n_frames < 2:
+        return mask
+    with np.errstate(invalid="ignore"):
+        centre = np.nanmean(take.positions[:, markers], axis=0)  # (markers, 3)
+    distance = np.linalg.norm(centre[:, None] - centre[None], axis=2)
+    distance = np.where(np.isfinite(distance), distance, np.inf)
+    target = float(rng.uniform(0.1, 0.3)) * eligible.sum()
+    for _ in range(10_000):
+        if mask.sum() >= target:
+            break
+        seed = int(rng.integers(markers.size))
+        size = max(1, int(round(rng.uniform(0.01, 0.4) * markers.size)))
+        group = markers[np.argsort(distance[seed])[:size]]
+        length = max(1, int(round(rng.uniform(0.2, 2.0) * take.rate)))
+        start = int(rng.integers(0, max(1, take.n_frames - length)))
+        mask[start:start + length, group] = True
+        mask &= eligible
+    return mask

@@ -52,3 +52,16 @@ def pair_distance_stats(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
         mean[i, i:] = mean[i:, i] = np.where(c > 0, m, np.nan)
         sd[i, i:] = sd[i:, i] = np.where(c > 1, np.sqrt(v), np.nan)
     return mean, sd, count
+
+
+def principal_axes(centred: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(variances, axes) of the rows of a centred (n, d) array: the squared singular values in
+    decreasing order and the right singular vectors as columns (d, d). From the d x d Gram
+    matrix rather than an SVD of the whole array, which also builds the n x d left factor that
+    the fills never use: several times faster for the fills' tall arrays (thousands of frames,
+    tens to hundreds of coordinates). The smallest variances lose relative precision, which
+    the fills, keeping the axes that explain 99 % or more, do not read."""
+    gram = centred.T @ centred
+    var, axes = np.linalg.eigh(gram)
+    order = np.argsort(var)[::-1]
+    return np.maximum(var[order], 0.0), axes[:, order]

@@ -75,7 +75,7 @@ def run(args) -> int:
     for name in names:
         if name == "auto":
             def make():
-                return AutoFill(model=model, jobs=1)  # one thread, as every row of the table
+                return AutoFill(network=model, jobs=1)  # one thread, as every row of the table
         elif name in METHODS:
             def make(name=name):
                 return get_method(name)
@@ -150,10 +150,16 @@ def run(args) -> int:
                   f"{100 * lt['network_pass_share_of_network_shape_limit']:.0f} % of the rate at the network's shapes")
         out["networks"]["lstm"] = net
     jobs = args.jobs if args.jobs is not None else available_cores()
+    if "auto" in names:  # as a user runs it: on every core unless told
+        m = measure(lambda: AutoFill(network=model, jobs=args.jobs).fit_transform(take).n_filled)
+        out["auto_all_cores"] = {"frames": take.n_frames, "jobs": jobs, "frames_per_s": round(take.n_frames / m.seconds, 1),
+                                 "seconds": round(m.seconds, 2), "peak_rss_mb": round(m.peak_rss_mb, 1)}
+        print(f"default fill, {take.n_frames}-frame take, {jobs} jobs: {take.n_frames / m.seconds:.0f} frames/s, "
+              f"{m.seconds:.2f} s, peak RSS {m.peak_rss_mb:.0f} MB")
     if args.auto_minutes > 0:
         n_auto = int(args.auto_minutes * 60 * take.rate)
         _, auto_take = bench_take(sample, n_auto, seed=2)
-        m = measure(lambda: AutoFill(model=model, jobs=args.jobs).fit_transform(auto_take).n_filled, timeout_s=3600)
+        m = measure(lambda: AutoFill(network=model, jobs=args.jobs).fit_transform(auto_take).n_filled, timeout_s=3600)
         out["auto_long_take"] = {"frames": n_auto, "seconds": round(m.seconds, 1), "peak_rss_mb": round(m.peak_rss_mb, 1),
                                  "jobs": jobs}
         print(f"default fill, {args.auto_minutes:g} min take ({n_auto} frames, 20 % missing), {jobs} jobs: "
@@ -162,7 +168,7 @@ def run(args) -> int:
         out["real_takes"] = []
         for path in args.takes:
             real = read_motion(path)
-            m = measure(lambda real=real: AutoFill(model=model, jobs=args.jobs).fit_transform(real).n_filled,
+            m = measure(lambda real=real: AutoFill(network=model, jobs=args.jobs).fit_transform(real).n_filled,
                         timeout_s=3600)
             row = {"take": Path(path).name, "frames": real.n_frames, "markers": int(real.fillable.sum()),
                    "rate": real.rate, "missing": round(float(real.missing[:, real.fillable].mean()), 4),

@@ -45,12 +45,7 @@ def run(args) -> int:
     mask |= long_gap(truth.n_frames, truth.n_points, long_idx, start, int(truth.rate)) & eligible
     corrupted = truth.with_positions(apply_mask(truth.positions, mask))
 
-    if args.method == "auto":
-        from ..fill.auto import AutoFill
-
-        method = AutoFill()
-    else:
-        method = get_method(args.method)
+    method = get_method(args.method)
     result = method.fit_transform(corrupted)
     baseline = get_method("linear").fit_transform(corrupted)
     filled_path = out_dir / "filled.c3d"
@@ -73,11 +68,8 @@ def run(args) -> int:
               f"{rmse_per_coordinate(t_mm, est, long_mask):>9.2f} cm{rmse_per_coordinate(t_mm, est, mask):>7.2f} cm"
               f"   {100 * filled_fraction(est, mask):5.1f} %")
     print("  (RMSE per coordinate over the removed samples that were filled)")
-    if args.method == "auto":
-        from .fill import describe_auto
-
-        for line in describe_auto(method):
-            print(f"  {line}")
+    for line in result.notes:
+        print(f"  {line}")
     print(f"wrote {filled_path} and {figure}")
     return 0
 

@@ -64,7 +64,8 @@ def _contenders(args) -> list[Contender]:
         if n == "auto":
             from ..fill.auto import AutoFill
 
-            out.append(Contender("auto (default)", AutoFill, "the default fill: measured blend, shipped network"))
+            out.append(Contender("auto (default)", AutoFill,
+                                 "the default fill: the shipped fitted blend (data/models/blend.md), shipped network"))
         else:
             out.append(Contender(n, (lambda n=n: get_method(n))))
     for path in args.models:

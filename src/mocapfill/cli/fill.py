@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from collections import Counter
 from pathlib import Path
 
@@ -11,7 +10,7 @@ from ..fill import METHODS, FillResult, get_method
 from ..gaps import runs
 from ..errors import TakeError
 from ..fill.base import EDGES, check_max_gap
-from ..io import WRITE_SUFFIXES, read_motion, write_motion
+from ..io import WRITE_SUFFIXES, MotionFileError, read_motion, write_motion
 from ..io.atomic import check_output_path
 from .errors import UsageError
 
@@ -39,6 +38,8 @@ def add_parser(sub) -> None:
     p.add_argument("--model", metavar="MODEL",
                    help="trained model file, for --method lstm or window (auto: instead of the shipped one)")
     p.add_argument("--no-network", action="store_true", help="auto: use the classical fills only")
+    p.add_argument("--blend", metavar="FILE",
+                   help="auto: a blend fitted on your own takes (mocapfill fit-blend) instead of the shipped one")
     p.add_argument("--online", action="store_true", help="network fills: use no future frame (frame by frame)")
     p.add_argument("--max-gap", type=seconds_limit, metavar="SECONDS",
                    help="leave gaps longer than this unfilled (seconds: 0.5, 0.5s or 500ms; none for no limit)")
@@ -83,9 +84,8 @@ def run(args) -> int:
         notes.insert(0, f"input: {motion.info['note']}")
     if not args.quiet:
         print(summarise(result, args.input, args.output))
-        if args.method == "auto":
-            for line in describe_auto(method):
-                print(f"  {line}")
+        for line in result.notes:
+            print(f"  {line}")
         for note in notes:
             print(f"  note: {note}")
     return 0
@@ -106,25 +106,20 @@ def build_method(args):
         if args.online:
             raise UsageError("--online applies to --method lstm or window")
         from ..fill.auto import AutoFill
+        from ..fill.blend import BlendModel
 
+        if args.model and args.no_network:
+            raise UsageError("--model and --no-network exclude each other")
         try:
-            return AutoFill(max_gap=args.max_gap, edges=args.edges, jobs=args.jobs, model=args.model, use_network=not args.no_network,
-                            progress=not args.quiet and sys.stderr.isatty())
+            blend = BlendModel.load(args.blend) if args.blend else None
         except ValueError as exc:
-            raise UsageError(str(exc)) from None
-    if args.model or args.online or args.no_network:
-        raise UsageError("--model, --online and --no-network apply to --method auto, lstm or window")
+            raise MotionFileError(args.blend, str(exc).removeprefix(f"{args.blend}: ")) from None
+        network = None if args.no_network else (args.model or "shipped")
+        return AutoFill(max_gap=args.max_gap, edges=args.edges, jobs=args.jobs, network=network, blend=blend)
+    if args.model or args.online or args.no_network or args.blend:
+        raise UsageError("--model, --online, --no-network and --blend apply to --method auto (--model, --online: "
+                         "also lstm or window)")
     return get_method(args.method, max_gap=args.max_gap, edges=args.edges)
-
-
-def describe_auto(method) -> list[str]:
-    """What the default fill used, and why (its weights come from the validation takes)."""
-    lines = list(method.why)
-    if method.used:
-        lines.append("blend: " + ", ".join(f"{name} {100 * share:.0f} %" for name, share in method.used.items())
-                     + " of the filled samples' weight (1/σ² of each method's error for that kind of gap: "
-                     "measured on validation takes, docs/auto-weights.md, and on this take's own samples)")
-    return lines
 
 
 def summarise(result: FillResult, source: str, output: str) -> str:

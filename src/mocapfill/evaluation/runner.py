@@ -32,7 +32,7 @@ def fill_and_score(method: FillMethod, truth: Motion, mask: np.ndarray) -> tuple
     method = method.with_params(edges="fill")
     corrupted = truth.with_positions(apply_mask(truth.positions, mask))
     t0 = time.perf_counter()
-    result = method.fit([corrupted]).transform(corrupted)
+    result = method.fit_transform(corrupted)
     seconds = time.perf_counter() - t0
     scale = truth.scale_to_mm()
     t_mm, e_mm = truth.positions * scale, result.motion.positions * scale

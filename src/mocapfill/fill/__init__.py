@@ -24,7 +24,7 @@ def get_method(name: str, **params) -> FillMethod:
     >>> from mocapfill.fill import get_method
     >>> get_method("spline", max_gap=0.5).max_gap
     0.5
-    >>> get_method("auto", use_network=False).name
+    >>> get_method("auto", network=None).name
     'auto'
     """
     if name == "auto":

@@ -21,12 +21,13 @@ from __future__ import annotations
 import copy
 import math
 from abc import ABC
-from dataclasses import dataclass, replace
-from typing import ClassVar, Sequence
+from dataclasses import dataclass, field, replace
+from typing import ClassVar, Mapping, Sequence
 
 import numpy as np
 
 from ..gaps import Gap, gap_arrays, run_sums, runs, runs_mask
+from ..geometry import pair_distance_stats
 from ..motion import Motion
 
 #: Reasons a gap is left unfilled, as the summary prints them.
@@ -67,14 +68,26 @@ class LeftGap:
     reason: str
 
 
+#: What a method measured of a gap while filling it, by (point, start): name -> value.
+GapMeasures = Mapping[tuple[int, int], Mapping[str, float]]
+
+
 @dataclass(frozen=True)
 class FillResult:
-    """A filled take, which samples were filled, and which gaps were left and why."""
+    """A filled take, which samples were filled, and which gaps were left and why.
+
+    ``measures`` holds what the method measured of each gap on the take while filling it (the
+    rigid fill: how rigid the marker and its donors are; PCA: how well the donors predict the
+    marker), keyed by the take's (point, start): the default fill weighs estimates by them.
+    ``notes`` are lines a user may want to read (which members the default fill used and why).
+    """
 
     motion: Motion
     filled: np.ndarray  # (frames, points) bool
     left: tuple[LeftGap, ...]
     method: str
+    measures: GapMeasures = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
 
     @property
     def n_filled(self) -> int:
@@ -87,6 +100,8 @@ class FillMethod(ABC):
 
     name: ClassVar[str] = ""
     summary: ClassVar[str] = ""
+    #: whether the method learns the markers' pairwise distance statistics in ``fit``
+    learns_distances: ClassVar[bool] = False
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave") -> None:
         self.max_gap = check_max_gap(max_gap)  # seconds; None fills gaps of any length
@@ -106,21 +121,45 @@ class FillMethod(ABC):
         return other
 
     def fit(self, motions: Sequence[Motion] = ()) -> "FillMethod":
-        """Remember extra takes to learn from (methods that use them say so)."""
+        """Learn from takes: methods that choose donors by how steadily markers keep their
+        distance (``learns_distances``) learn those statistics here, over the takes with the
+        first one's markers; ``transform`` uses them for a take with those markers, and the
+        take's own otherwise. Fitting a take and then filling copies of its gaps cut into it
+        (the default fill's probes) thus chooses the donors its real gaps get, once."""
         self.training_ = list(motions)
+        self.distances_ = None
+        if self.learns_distances and self.training_:
+            first = self.training_[0]
+            labels = [first.labels[i] for i in np.flatnonzero(first.fillable)]
+            same = [m for m in self.training_ if [m.labels[i] for i in np.flatnonzero(m.fillable)] == labels]
+            positions = np.concatenate([np.multiply(m.positions[:, m.fillable], m.scale_to_mm(), order="C") for m in same])
+            self.distances_ = (tuple(labels), pair_distance_stats(positions))
         return self
 
-    def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float) -> np.ndarray:
+    def _fitted_distances(self, motion: Motion):
+        """The (mean, sd, count) pairwise distance statistics ``fit`` learned for ``motion``'s
+        fillable markers, or None (the method then takes them from the take it fills)."""
+        fitted = getattr(self, "distances_", None)
+        labels = tuple(motion.labels[i] for i in np.flatnonzero(motion.fillable))
+        return fitted[1] if fitted is not None and fitted[0] == labels else None
+
+    def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float, distances=None
+              ) -> np.ndarray | tuple[np.ndarray, GapMeasures]:
         """Return positions (frames, points, 3) in mm with values for the samples of
-        ``fill_mask`` (frames, points) that the method can fill, NaN where it cannot.
+        ``fill_mask`` (frames, points) that the method can fill, NaN where it cannot; or that
+        and what it measured of the gaps (keyed by (column of ``positions``, start)).
 
         ``positions`` holds NaN for every missing sample, including ones not to fill.
         Values outside ``fill_mask`` are ignored. The default fills gap by gap through
         :meth:`_prepare` (once per take) and :meth:`_fill_gap`; methods that model the whole
-        take at once override this instead.
+        take at once override this instead. ``distances`` (methods that ``learns_distances``
+        only): the pairwise distance statistics ``fit`` learned, or None.
         """
+        return self._fill_gaps(positions, fill_mask, self._prepare(positions, rate, distances))
+
+    def _fill_gaps(self, positions: np.ndarray, fill_mask: np.ndarray, context) -> np.ndarray:
+        """Each gap of ``fill_mask`` through :meth:`_fill_gap`, with ``context`` from :meth:`_prepare`."""
         out = np.full_like(positions, np.nan)
-        context = self._prepare(positions, rate)
         for p in np.flatnonzero(fill_mask.any(axis=0)):
             for a, b in runs(fill_mask[:, p]):
                 estimate = self._fill_gap(positions, context, p, a, b)
@@ -128,7 +167,7 @@ class FillMethod(ABC):
                     out[a:b, p] = estimate
         return out
 
-    def _prepare(self, positions: np.ndarray, rate: float):
+    def _prepare(self, positions: np.ndarray, rate: float, distances=None):
         """What every gap of the take needs (statistics, masks), computed once."""
         return np.isfinite(positions).all(axis=2)
 
@@ -196,6 +235,7 @@ class FillMethod(ABC):
             points, starts, stops = points[~edge], starts[~edge], stops[~edge]
         want = runs_mask(missing.shape, points, starts, stops)
         filled = held
+        measures: GapMeasures = {}
         if points.size:
             scale = motion.scale_to_mm()
             if scale == 1 and idx.size == motion.n_points and motion.positions.flags.c_contiguous:
@@ -205,7 +245,12 @@ class FillMethod(ABC):
                 # C order: a fancy index over the points leaves another memory layout, which
                 # every later step of a whole-take method (reshapes, encodings) would copy
                 sub = np.multiply(motion.positions[:, idx], scale, order="C")
-            result = np.asarray(self._fill(sub, want[:, idx], motion.rate), np.float64)
+            extra = {"distances": self._fitted_distances(motion)} if self.learns_distances else {}
+            result = self._fill(sub, want[:, idx], motion.rate, **extra)
+            if isinstance(result, tuple):
+                result, column_measures = result
+                measures = {(int(idx[p]), int(a)): dict(v) for (p, a), v in column_measures.items()}
+            result = np.asarray(result, np.float64)
             ok = np.zeros(missing.shape, bool)
             ok[:, idx] = np.isfinite(result).all(axis=2)
             whole = run_sums(~ok, points, starts, stops) == 0  # a gap is filled whole or left whole
@@ -222,7 +267,7 @@ class FillMethod(ABC):
         left.sort(key=lambda lg: (lg.gap.point, lg.gap.start))
         # out is either the input's own array (copied) or a new one made here (kept)
         filled_motion = motion.with_positions(out) if out is motion.positions else replace(motion, positions=out)
-        return FillResult(filled_motion, filled, tuple(left), self.name)
+        return FillResult(filled_motion, filled, tuple(left), self.name, measures)
 
     def fit_transform(self, motion: Motion, only: np.ndarray | None = None) -> FillResult:
         return self.fit([motion]).transform(motion, only)

@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..gaps import gap_arrays, runs_mask
+from ..geometry import principal_axes
 from .base import FillMethod
 from .continuity import join_gap_ends
 
@@ -91,15 +92,14 @@ class KalmanFill(FillMethod):
             obs_fit, x_fit = obs, x
         for _ in range(self.iterations if not complete.sum() >= self.min_complete_frames else 1):
             mean = filled.mean(axis=0)
-            u, s, vt = np.linalg.svd(filled - mean, full_matrices=False)
-            var = s**2
+            var, v = principal_axes(filled - mean)
             k = int(np.searchsorted(np.cumsum(var) / var.sum(), self.min_cum_var) + 1) if var.sum() > 0 else 1
-            k = max(1, min(k, self.max_components, len(s)))
-            recon = mean + (u[:, :k] * s[:k]) @ vt[:k]
+            k = max(1, min(k, self.max_components, len(var)))
+            recon = mean + ((filled - mean) @ v[:, :k]) @ v[:, :k].T
             filled = np.where(obs_fit, x_fit, recon)
         mean = filled.mean(axis=0)
-        u, s, vt = np.linalg.svd(filled - mean, full_matrices=False)
-        basis = vt[:k].T  # (dims, k)
+        _, v = principal_axes(filled - mean)
+        basis = v[:, :k]  # (dims, k)
         scores = (_interpolate_columns(x, obs) - mean) @ basis
         resid = (x - mean - scores @ basis.T)[obs]
         noise = max(float(np.mean(resid**2)), 1.0)  # mm², floor at 1 mm²
@@ -140,30 +140,35 @@ def _rts_smooth(x, obs, mean, basis, scores, noise):
     m = np.zeros(2 * k)
     m[:k] = scores[0]
     P = np.eye(2 * k) * (scores.var(axis=0).max() + 1.0)
-    ms, Ps, mp_list, Pp_list = [], [], [], []
+    ms, Ps, mp_list, Pp_list, Pp_inv = [], [], [], [], []
     for t in range(n):
         if t > 0:
             m = f @ m
             P = f @ P @ f.T + qm
         mp_list.append(m)
         Pp_list.append(P)
+        inv = np.linalg.inv(P)  # once per frame: the update and the smoother's gain both need it
+        Pp_inv.append(inv)
         o = obs[t]
         if o.any():
-            h = np.zeros((int(o.sum()), 2 * k))
-            h[:, :k] = basis[o]
+            bo = basis[o]
             y = x[t, o] - mean[o]
-            # information form: cheap when observations outnumber the state
-            Pi = np.linalg.inv(P) + h.T @ h / noise
+            # information form: cheap when observations outnumber the state (the observation
+            # matrix is [basis | 0]: only the position block of the information grows)
+            Pi = inv.copy()
+            Pi[:k, :k] += bo.T @ bo / noise
             P = np.linalg.inv(Pi)
             P = (P + P.T) / 2
-            m = P @ (np.linalg.solve(Pp_list[-1], mp_list[-1]) + h.T @ y / noise)
+            info = inv @ m
+            info[:k] += bo.T @ y / noise
+            m = P @ info
         ms.append(m)
         Ps.append(P)
     zs = np.empty((n, k))
     m_s, P_s = ms[-1], Ps[-1]
     zs[-1] = m_s[:k]
     for t in range(n - 2, -1, -1):
-        g = Ps[t] @ f.T @ np.linalg.inv(Pp_list[t + 1])
+        g = Ps[t] @ f.T @ Pp_inv[t + 1]
         m_s = ms[t] + g @ (m_s - mp_list[t + 1])
         P_s = Ps[t] + g @ (P_s - Pp_list[t + 1]) @ g.T
         zs[t] = m_s[:k]

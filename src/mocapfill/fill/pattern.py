@@ -23,6 +23,7 @@ class PatternFill(FillMethod):
     """
 
     name = "pattern"
+    learns_distances = True
     summary = "the gap follows a correlated donor marker's trajectory (Vicon's pattern fill)"
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave", donor: str | None = None) -> None:
@@ -37,8 +38,8 @@ class PatternFill(FillMethod):
             self._donor_index = idx.index(motion.index_of([self.donor])[0])
         return super().transform(motion, only)
 
-    def _prepare(self, positions, rate):
-        _, sd, count = pair_distance_stats(positions)
+    def _prepare(self, positions, rate, distances=None):
+        _, sd, count = distances or pair_distance_stats(positions)
         return np.isfinite(positions).all(axis=2), sd, count
 
     def _fill_gap(self, positions, context, p, a, b):

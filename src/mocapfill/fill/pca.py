@@ -18,13 +18,14 @@ Departures, each so that the method works where the published code fills nothing
   the mean of all markers), and the fill is joined to the observed samples at the gap's
   ends (``continuity.match_gap_ends``).
 
-One departure for accuracy: for gaps of ``align_from`` frames or more the donors' weighted
+One departure for accuracy: for long gaps (``fill.kinds``: 0.34 s or more) the donors' weighted
 best-fit rotation is removed too, so that a turn during a long gap is not asked of a linear
 model learned from frames that face other ways (validation takes, benchmarks/pca_align.py:
 mean RMSE l3 2.63 -> 1.59 cm, l30 9.27 -> 7.16, N(60, 30)-frame gaps 1.02 -> 0.91; it loses
 on a few takes, the straight walk 02_01 most; short gaps stay in the lab frame). Such a gap
-also gets a measure of how well its donors predict the marker in the take, held out
-(``predictability_``), which the default fill weighs PCA's estimate by.
+also gets a measure of how well its donors predict the marker in the take, held out (the
+result's ``measures``: ``predictability_mm`` and the frames it saw, ``predictability_frames``),
+which the default fill weighs PCA's estimate by.
 
 Assumes the take's markers move in a few correlated patterns, so that a marker is a linear
 function of its neighbours; learns only from the take itself plus any takes given to
@@ -35,26 +36,29 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry import best_fit_transform, pair_distance_stats, spans_plane
+from ..geometry import best_fit_transform, pair_distance_stats, principal_axes, spans_plane
 from .base import FillMethod
 from .continuity import match_gap_ends
+from .kinds import GAP_KINDS
 
 HELD_OUT_BLOCKS = 4  # runs of a long gap's training frames, each predicted from the others (_held_out)
 
 
 class PCAFill(FillMethod):
     name = "pca"
+    learns_distances = True
     summary = "distance-weighted PCA of inter-marker correlations (Gløersen & Federolf 2016, R2)"
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave", weight_scale: float = 200.0, mm_weight: float = 0.02,
                  distal_threshold: float = 0.5, min_cum_sv: float = 0.99, min_train_frames: int = 30,
-                 context_s: float | None = 10.0, align_from: int | None = 41) -> None:
+                 context_s: float | None = 10.0, aligned: bool = True) -> None:
         super().__init__(max_gap, edges)
-        # Gaps of align_from frames or more are learned and filled in the frame that moves
-        # with the donors, so that the PCA models the body's shape, not where it faces: a
-        # long gap may span a turn that the frames around it, facing other ways, cannot
-        # express as a linear mix (benchmarks/pca_align.py, validation takes).
-        self.align_from = align_from
+        # Long gaps are learned and filled in the frame that moves with the donors (aligned),
+        # so that the PCA models the body's shape, not where it faces: a long gap may span a
+        # turn that the frames around it, facing other ways, cannot express as a linear mix
+        # (benchmarks/pca_align.py, validation takes). False: every gap in the lab frame, as
+        # published (the evaluation's "pca, lab frame").
+        self.aligned = aligned
         self.weight_scale = weight_scale
         self.mm_weight = mm_weight
         self.distal_threshold = distal_threshold
@@ -64,27 +68,27 @@ class PCAFill(FillMethod):
         # take): poses far away in a long take tell little about this gap, and learning from
         # all of them made the fill's time grow with the square of the take's length.
         self.context_s = context_s
-        # predictability_[(point, start)]: of a long gap's marker from its donors in this take
-        # (mm, _held_out), with the frames it saw: the default fill weighs PCA's estimate by it
-        self.predictability_: dict[tuple[int, int], float] = {}
-        self.predictability_frames_: dict[tuple[int, int], int] = {}
-        self._measured: tuple[float, int] | None = None
 
-    def _prepare(self, positions, rate):
-        self.predictability_, self.predictability_frames_ = {}, {}
-        mean_d, _, _ = pair_distance_stats(positions)
+    def _fill(self, positions, fill_mask, rate, distances=None):
+        context = self._prepare(positions, rate, distances)
+        return self._fill_gaps(positions, fill_mask, context), context[5]
+
+    def _prepare(self, positions, rate, distances=None):
+        mean_d, _, _ = distances or pair_distance_stats(positions)
         off_diagonal = mean_d[~np.eye(len(mean_d), dtype=bool)]
         avg = np.nanmean(off_diagonal) if np.isfinite(off_diagonal).any() else np.nan
         context = positions.shape[0] if self.context_s is None else int(round(self.context_s * rate))
-        return np.isfinite(positions).all(axis=2), mean_d, self.distal_threshold * avg, context
+        align_from = GAP_KINDS.long_frames(rate) if self.aligned else None
+        measures: dict[tuple[int, int], dict[str, float]] = {}  # filled in by _fill_gap
+        return np.isfinite(positions).all(axis=2), mean_d, self.distal_threshold * avg, context, align_from, measures
 
     def _fill_gap(self, positions, context, p, a, b):
-        observed, mean_d, cutoff, frames = context
+        observed, mean_d, cutoff, frames, align_from, measures = context
         lo, hi = max(0, a - frames), min(positions.shape[0], b + frames)
-        self._measured = None
-        est = self._estimate(positions[lo:hi], observed[lo:hi], mean_d[p], cutoff, p, a - lo, b - lo)
-        if self._measured is not None:
-            self.predictability_[(int(p), int(a))], self.predictability_frames_[(int(p), int(a))] = self._measured
+        est, measured = self._estimate(positions[lo:hi], observed[lo:hi], mean_d[p], cutoff, p, a - lo, b - lo,
+                                       align_from)
+        if measured is not None:
+            measures[(int(p), int(a))] = {"predictability_mm": measured[0], "predictability_frames": measured[1]}
         return est
 
     def _donors(self, observed, dist_p, cutoff, p, a, b):
@@ -106,30 +110,32 @@ class PCAFill(FillMethod):
             return None, None
         return donors, train
 
-    def _estimate(self, positions, observed, dist_p, cutoff, p, a, b):
+    def _estimate(self, positions, observed, dist_p, cutoff, p, a, b, align_from: int | None):
+        """(estimate of the gap or None, (predictability mm, frames) or None)."""
         donors, train = self._donors(observed, dist_p, cutoff, p, a, b)
         if donors is None:
-            return None
-        aligned = self.align_from is not None and b - a >= self.align_from and len(donors) >= 3
+            return None, None
+        aligned = align_from is not None and b - a >= align_from and len(donors) >= 3
         return self._reconstruct(positions, donors, np.flatnonzero(train), dist_p, p, a, b, aligned)
 
     def _reconstruct(self, positions, donors, frames, dist_p, p, a, b, aligned: bool):
         """Marker p over the gap [a, b) from ``donors``, learned on ``frames``, in the lab frame
-        or the donors' own."""
+        or the donors' own; with the predictability measured in the latter."""
         lab = positions
         aligned = aligned and spans_plane(positions[frames[0], donors])
+        measured = None
         if aligned:
             weights = self._weights(donors, dist_p)
             positions, back = _donor_frame(positions, donors, [p], frames[np.argmin(np.abs(frames - a))],
                                            weights[:-1])
-            self._measured = self._held_out(positions, donors, frames, dist_p, p)
+            measured = self._held_out(positions, donors, frames, dist_p, p)
         # the gap and the frame either side, so the ends can be matched
         span = np.arange(max(0, a - 1), min(positions.shape[0], b + 1))
         est = np.full((positions.shape[0], 3), np.nan)
         est[span] = self._predict(positions, donors, self._fit(positions, donors, frames, dist_p, p), span)
         if aligned:
             est = back(est)
-        return match_gap_ends(est, lab[:, p], a, b)
+        return match_gap_ends(est, lab[:, p], a, b), measured
 
     def _weights(self, donors, dist_p):
         weights = np.append(np.exp(-dist_p[donors] ** 2 / (2 * self.weight_scale**2)), self.mm_weight)
@@ -137,14 +143,14 @@ class PCAFill(FillMethod):
 
     def _fit(self, positions, donors, frames, dist_p, p):
         """(per-coordinate weights, mean, basis) of the weighted PCA of the donors and p over ``frames``."""
-        cols = donors + [p]
         w = np.repeat(self._weights(donors, dist_p), 3)
-        centroid = positions[frames][:, donors].mean(axis=1, keepdims=True)
-        x = (positions[frames][:, cols] - centroid).reshape(len(frames), -1)
+        sub = positions[np.ix_(frames, donors + [p])]  # (frames, donors and p, 3): only what is used
+        x = (sub - sub[:, :-1].mean(axis=1, keepdims=True)).reshape(len(frames), -1)
         mu = x.mean(axis=0)
-        _, s, vt = np.linalg.svd((x - mu) * w, full_matrices=False)
+        var, v = principal_axes((x - mu) * w)
+        s = np.sqrt(var)  # singular values
         k = 0 if s.sum() <= 0 else int(np.searchsorted(np.cumsum(s) / s.sum(), self.min_cum_sv) + 1)
-        return w, mu, vt[:min(k, 3 * len(donors), vt.shape[0])]
+        return w, mu, v[:, :min(k, 3 * len(donors), v.shape[1])].T
 
     @staticmethod
     def _predict(positions, donors, model, rows):
@@ -163,8 +169,8 @@ class PCAFill(FillMethod):
         predicted by the PCA learned on the others. PCA fills frame by frame, so this asks at
         the frames p is seen what the fill asks over the gap (the constant part of the error
         is what joining the fill to the gap's ends removes; on validation takes' long gaps its
-        log correlates 0.90 with that of PCA's error there). AutoFill weighs PCA's estimate of
-        the gap by it (benchmarks/take_probes.py)."""
+        log correlates 0.90 with that of PCA's error there, measured before the fitted blend).
+        The default fill's blend has it among PCA's features (fill.blend.FEATURES)."""
         errors = []
         blocks = np.array_split(frames, HELD_OUT_BLOCKS)
         for i, test in enumerate(blocks):

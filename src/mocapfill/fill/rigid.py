@@ -7,6 +7,7 @@ import numpy as np
 from ..geometry import best_fit_transform, pair_distance_stats, spans_plane
 from .base import FillMethod
 from .continuity import match_gap_ends
+from .kinds import GAP_KINDS
 
 # A donor's weight in the best fit is 1 / (sd² + STEADY_MM²), sd (mm) the spread of its distance
 # to the marker over the take: the steadier a donor, the more it says where the marker is; the
@@ -24,11 +25,6 @@ SHAPE_SAMPLE = 300
 SHAPE_BLOCK = 512
 
 
-# check_from counts frames at this rate, the rate the default fill's gap kinds are counted at
-# (fill.auto.WEIGHTS_RATE), so that the check asks for the same duration at any rate.
-CHECK_RATE = 120.0
-
-
 class RigidFill(FillMethod):
     """Per gap, choose ``n_donors`` (at least 3) markers that are observed throughout the gap
     and whose distance to the missing marker varies least over the take (standard deviation
@@ -36,10 +32,13 @@ class RigidFill(FillMethod):
     donors (each weighted by 1 / (sd² + ``steady_mm``²), sd that spread) carries the marker's
     position in the donors' frame, taken at the frames just before and after the gap and
     interpolated linearly between them (so the fill meets both ends). A gap at the take's
-    edge uses its one side. On a gap of ``check_from`` frames or more (at 120 Hz) that
+    edge uses its one side. On a long gap (``fill.kinds``: 0.34 s or more) that
     position is instead, at each gap frame, the kernel-weighted mean of its positions in the
     donors' frame at the frames within 10 s where it is seen, weighted by how alike the
-    donors' shape is there (``shape_kernel``, ``placed_by_shape``), joined to both ends.
+    donors' shape is there (``shape_kernel``, ``placed_by_shape``), joined to both ends, and
+    the result's ``measures`` say how far the marker and its donors are from a rigid body in
+    this take (``rigidity_mm``, over the frames within 10 s of the gap, and ``rigidity_frames``,
+    how many frames that saw): what the default fill weighs the estimate by.
 
     Assumes the marker and its donors form a rigid body (one segment); skin motion and joint
     crossings break that, which the distance spread measures. Gaps with fewer than three
@@ -47,10 +46,11 @@ class RigidFill(FillMethod):
     """
 
     name = "rigid"
+    learns_distances = True
     summary = "rigid-body fill from 3+ donor markers at near-constant distance (best-fit rotation per frame)"
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave", n_donors: int = 4, max_distance_sd: float = 15.0,
-                 check_from: int = 41, steady_mm: float | None = STEADY_MM,
+                 steady_mm: float | None = STEADY_MM,
                  shape_kernel: float | None = SHAPE_KERNEL) -> None:
         super().__init__(max_gap, edges)
         # Markers ride on skin and cross joints: a wrist marker sits elsewhere among its
@@ -58,24 +58,19 @@ class RigidFill(FillMethod):
         # the middle, and the frames where the donors were shaped as they are now say more.
         self.shape_kernel = shape_kernel
         self.steady_mm = steady_mm  # None: every donor weighs the same in the best fit
-        # For gaps of check_from frames or more (at 120 Hz: as long in time at any rate, as the
-        # default fill's gap kinds; benchmarks/rate_kinds.py, take_probes.py --short-set),
-        # rigidity_[(point, start)] is how far the marker and its donors are from a rigid body
-        # in this take (mm, rigidity_error over the frames within 10 s of the gap): the default
-        # fill weighs the rigid estimate by it.
-        self.check_from = check_from
-        self.rigidity_: dict[tuple[int, int], float] = {}
-        self.rigidity_frames_: dict[tuple[int, int], int] = {}  # how many frames that measure saw
         if n_donors < 3:
             raise ValueError("a rigid body needs at least 3 donors")
         self.n_donors = n_donors
         self.max_distance_sd = max_distance_sd
 
-    def _prepare(self, positions, rate):
-        self.rigidity_, self.rigidity_frames_ = {}, {}
-        _, sd, count = pair_distance_stats(positions)
-        check = max(1, int(round(self.check_from * rate / CHECK_RATE)))
-        return np.isfinite(positions).all(axis=2), sd, count, int(round(10 * rate)), check
+    def _fill(self, positions, fill_mask, rate, distances=None):
+        context = self._prepare(positions, rate, distances)
+        return self._fill_gaps(positions, fill_mask, context), context[5]
+
+    def _prepare(self, positions, rate, distances=None):
+        _, sd, count = distances or pair_distance_stats(positions)
+        measures: dict[tuple[int, int], dict[str, float]] = {}  # filled in by _fill_gap
+        return np.isfinite(positions).all(axis=2), sd, count, int(round(10 * rate)), GAP_KINDS.long_frames(rate), measures
 
     def _fill_gap(self, positions, context, p, a, b):
         plan = self._plan(positions, context, p, a, b)
@@ -86,8 +81,9 @@ class RigidFill(FillMethod):
             frames = np.arange(max(0, a - window), min(positions.shape[0], b + window))
             step = max(1, frames.size // 600)  # a few hundred frames tell the spread well enough
             donors, refs, weights = plan
-            self.rigidity_[(int(p), int(a))] = rigidity_error(positions, p, donors, refs[0], frames[::step], weights)
-            self.rigidity_frames_[(int(p), int(a))] = int(context[0][frames][:, donors + [p]].all(axis=1).sum())
+            context[5][(int(p), int(a))] = {
+                "rigidity_mm": rigidity_error(positions, p, donors, refs[0], frames[::step], weights),
+                "rigidity_frames": int(context[0][frames][:, donors + [p]].all(axis=1).sum())}
             if self.shape_kernel is not None:
                 donors, refs, weights = plan
                 est = placed_by_shape(positions, p, donors, refs[0], a, b, weights, context[3], self.shape_kernel)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from .base import FillMethod
 
@@ -38,4 +37,34 @@ class SplineFill(FillMethod):
         if before.size < self.min_support or after.size < self.min_support:
             return None
         t = np.concatenate([before, after])
-        return CubicSpline(t, positions[t, p], axis=0)(np.arange(a, b))
+        return bridge(t.astype(np.float64), positions[t, p], before.size - 1, np.arange(a, b, dtype=np.float64))
+
+
+def bridge(x: np.ndarray, y: np.ndarray, j: int, query: np.ndarray) -> np.ndarray:
+    """The not-a-knot cubic spline through (x, y) (``scipy.interpolate.CubicSpline``'s default,
+    4 or more knots, y of shape (knots, 3)) at ``query``, which all lie between knots j and
+    j + 1 (a gap between the samples either side). Solved here as CubicSpline does, for the
+    knots' slopes, but without its per-call checks: a take has thousands of gaps, and those
+    checks were most of the spline fill's time."""
+    n = x.size
+    dx = np.diff(x)
+    slope = np.diff(y, axis=0) / dx[:, None]
+    a = np.zeros((n, n))
+    rhs = np.empty((n, y.shape[1]))
+    i = np.arange(1, n - 1)
+    a[i, i - 1] = dx[1:]
+    a[i, i] = 2.0 * (dx[:-1] + dx[1:])
+    a[i, i + 1] = dx[:-1]
+    rhs[1:-1] = 3.0 * (dx[1:, None] * slope[:-1] + dx[:-1, None] * slope[1:])
+    d = x[2] - x[0]  # not-a-knot: the third derivative is continuous at the second knot
+    a[0, 0], a[0, 1] = dx[1], d
+    rhs[0] = ((dx[0] + 2.0 * d) * dx[1] * slope[0] + dx[0] ** 2 * slope[1]) / d
+    d = x[-1] - x[-3]  # and at the last but one
+    a[-1, -1], a[-1, -2] = dx[-2], d
+    rhs[-1] = (dx[-1] ** 2 * slope[-2] + (2.0 * d + dx[-1]) * dx[-2] * slope[-1]) / d
+    s = np.linalg.solve(a, rhs)
+    # the cubic Hermite piece between knots j and j + 1
+    h = dx[j]
+    u = ((query - x[j]) / h)[:, None]
+    h00, h10, h01, h11 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u, -2 * u**3 + 3 * u**2, u**3 - u**2
+    return h00 * y[j] + h10 * h * s[j] + h01 * y[j + 1] + h11 * h * s[j + 1]

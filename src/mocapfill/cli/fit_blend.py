@@ -1,0 +1,62 @@
+"""``mocapfill fit-blend TAKES... -o blend.json``: fit the default fill's blend on a lab's own takes."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..io import read_motion
+from ..io.atomic import check_output_path
+from ..io.errors import MotionFileError
+from .errors import UsageError
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        "fit-blend", help="fit the default fill's blend on your own complete takes",
+        description="Cut simulated gaps into complete takes (few or no gaps of their own), have every member of "
+                    "the default fill fill them, and fit the model of each member's error that the default fill "
+                    "blends by. Use the result with `mocapfill fill --blend FILE`. Give takes of several "
+                    "subjects and motions: each take is held out in turn to choose the model's regularisation.")
+    p.add_argument("takes", nargs="+", help="complete takes (C3D, TRC, CSV, BVH, AMC), two or more")
+    p.add_argument("-o", "--output", required=True, help="blend file to write (.json)")
+    p.add_argument("--model", metavar="MODEL", help="the network member's model (default: the shipped one)")
+    p.add_argument("--no-network", action="store_true", help="classical members only")
+    p.add_argument("--jobs", type=int, metavar="N", help="processes for the members' fills (default: every core)")
+    p.add_argument("--force", action="store_true", help="overwrite OUTPUT if it exists")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from ..fill.auto import AutoFill
+
+    if len(args.takes) < 2:
+        raise UsageError("give two or more takes: each is held out in turn to fit the blend")
+    if args.jobs is not None and args.jobs < 1:
+        raise UsageError("--jobs must be 1 or more")
+    if args.model and args.no_network:
+        raise UsageError("--model and --no-network exclude each other")
+    output = Path(args.output)
+    check_output_path(output, tuple(Path(t) for t in args.takes), args.force, (".json",))
+    takes = []
+    for path in args.takes:
+        take = read_motion(path)
+        markers = take.missing[:, take.fillable]
+        if not markers.size or markers.all(axis=0).any():
+            raise MotionFileError(path, "a marker is never observed; fit-blend needs complete takes")
+        if markers.mean() > 0.05:
+            raise MotionFileError(path, f"{100 * markers.mean():.0f} % of its marker samples are missing; "
+                                        "fit-blend needs complete takes (fill them first)")
+        takes.append(take)
+    rates = {t.rate for t in takes}
+    network = None if args.no_network else (args.model or "shipped")
+    auto = AutoFill(network=network, jobs=args.jobs).fit(takes, progress=not args.quiet)
+    model = auto.blend_model()
+    model = type(model)(model.coefficients, model.sharpness,
+                        {**model.card, "takes": [str(Path(t).name) for t in args.takes],
+                         "rates_hz": sorted(rates), "fitted_by": "mocapfill fit-blend"})
+    model.save(output, overwrite=args.force)
+    if not args.quiet:
+        print(f"{output}: blend of {', '.join(model.members)} fitted on {len(takes)} takes "
+              f"({model.card.get('training_gaps')} simulated gaps), sharpness {model.sharpness:g}")
+    return 0

@@ -1,0 +1,450 @@
+"""The default fill's second stage: each gap's member estimates blended by a fitted model of
+each member's error on that gap.
+
+The first stage (:meth:`mocapfill.fill.auto.AutoFill.estimate`) has every member fill every gap
+and describes each gap by features a blend may use (:data:`FEATURES`): its length, how many other
+markers are missing with it, how much of the take its marker is seen in, whether it is at an end
+of the take; how well the member filled copies of this take's gaps of the same kind and of this
+very gap (the probes, where the truth is known); what the member measured of the gap (how rigid
+the marker and its donors are, how well the donors predict the marker); and how far the member's
+estimate strays from the others'. The :class:`BlendModel` predicts each member's log RMSE on the
+gap from these, and :func:`blend` weighs the members by exp(-2 β log σ̂): β = 1 is the
+inverse-variance blend, larger β trusts the best-predicted member more; β is fitted too.
+
+The model is a ridge regression of log RMSE on the features (:func:`design`), one coefficient
+vector per member drawn towards one shared by all members (so that a member with few training
+gaps, the network, borrows the others' trends), fitted on gaps simulated in complete takes
+(:func:`fit_blend`, from :func:`training_gaps`). The ridge strength and β are chosen by
+leave-one-group-out cross-validation over the groups the caller gives (subjects, or takes).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from importlib.resources import files
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from ..gaps import runs_mask
+from ..motion import Motion
+from .base import FillMethod, FillResult
+from .kinds import GAP_KINDS
+
+FORMAT = "mocapfill-blend"
+VERSION = 1
+
+#: What the first stage says of each gap for each member (NaN where it has nothing to say).
+FEATURES = (
+    "log_seconds",  # log of the gap's duration (s)
+    "crowd",  # share of the other markers missing during the gap
+    "seen",  # share of the take's frames in which the gap's marker is observed
+    "edge",  # 1 for a gap at one end of the take (extrapolated), else 0
+    "log_kind_probe_cm",  # log RMSE of the member on the probes' copies of this kind of gap (else of any gap)
+    "kind_probe_weight",  # how much evidence that is: n / (n + ProbeSettings.evidence_half), n coordinates
+    "log_own_probe_cm",  # log RMSE on the copies of this gap on its own marker
+    "own_probe_weight",
+    "log_measure_cm",  # the member's own measure of the gap (rigid: rigidity; pca: predictability)
+    "log_length_over_seen",  # log of the gap's length over the frames the measure saw
+    "log_disagreement_cm",  # log RMS distance of the estimate from the median of the others'
+    "log_spread_cm",  # log RMS distance of all estimates from their median
+)
+_F = {name: i for i, name in enumerate(FEATURES)}
+#: Floor of an RMSE (cm) before its log: a hundredth of a millimetre is exact for any use.
+LOG_FLOOR_CM = 1e-3
+
+
+def design(features: np.ndarray) -> np.ndarray:
+    """The regression's columns from (gaps, FEATURES): a missing feature is 0 with an indicator,
+    and the probes' RMSE enters in proportion to the evidence behind it."""
+    f = np.asarray(features, np.float64)
+    known = np.isfinite(f)
+    z = np.where(known, f, 0.0)
+    col = lambda name: z[:, _F[name]]  # noqa: E731
+    has = lambda name: known[:, _F[name]].astype(np.float64)  # noqa: E731
+    s = col("log_seconds")
+    return np.column_stack([
+        np.ones(len(f)), s, s**2, col("crowd"), col("seen"), col("edge"), s * col("crowd"),
+        col("log_kind_probe_cm"), col("log_kind_probe_cm") * col("kind_probe_weight"), has("log_kind_probe_cm"),
+        col("log_own_probe_cm") * col("own_probe_weight"), col("own_probe_weight"),
+        col("log_measure_cm"), col("log_length_over_seen") * has("log_measure_cm"), has("log_measure_cm"),
+        col("log_disagreement_cm"), has("log_disagreement_cm"), col("log_spread_cm"),
+    ])
+
+
+@dataclass(frozen=True)
+class GapTable:
+    """The gaps of a take that the default fill fills, ordered by point then start: point,
+    start, stop, each one's kind (``GapKinds.kind``), the share of the other markers missing
+    during it and the share of the take's frames its marker is seen in."""
+
+    points: np.ndarray
+    starts: np.ndarray
+    stops: np.ndarray
+    kinds: np.ndarray  # (gaps, 4) int
+    crowd: np.ndarray
+    seen: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.points.size)
+
+
+@dataclass(frozen=True)
+class Estimates:
+    """The first stage's output: every member's estimate of the take's gaps (mm, the whole take,
+    NaN where the member could not fill), the gaps, and per member its (gaps, FEATURES) features."""
+
+    motion: Motion
+    positions: Mapping[str, np.ndarray]
+    gaps: GapTable
+    features: Mapping[str, np.ndarray]
+    notes: tuple[str, ...] = ()
+
+    @property
+    def members(self) -> tuple[str, ...]:
+        return tuple(self.positions)
+
+
+@dataclass(frozen=True)
+class BlendModel:
+    """Per member, coefficients of :func:`design` predicting its log RMSE (cm) on a gap; the
+    blend's sharpness β; and a card saying what it was fitted on and how it scored."""
+
+    coefficients: Mapping[str, np.ndarray]
+    sharpness: float
+    card: Mapping = field(default_factory=dict)
+
+    @property
+    def members(self) -> tuple[str, ...]:
+        return tuple(self.coefficients)
+
+    def predict(self, member: str, features: np.ndarray) -> np.ndarray:
+        """Predicted log RMSE (cm) of ``member`` on each gap of (gaps, FEATURES)."""
+        return design(features) @ self.coefficients[member]
+
+    def to_dict(self) -> dict:
+        return {"format": FORMAT, "version": VERSION, "features": list(FEATURES),
+                "kinds": {"reference_rate": GAP_KINDS.reference_rate, "long_from": GAP_KINDS.long_from,
+                          "length_bins": list(GAP_KINDS.length_bins), "crowd_bins": list(GAP_KINDS.crowd_bins),
+                          "seen_bins": list(GAP_KINDS.seen_bins)},
+                "sharpness": self.sharpness,
+                "coefficients": {m: [float(v) for v in c] for m, c in self.coefficients.items()},
+                "card": dict(self.card)}
+
+    @classmethod
+    def from_dict(cls, d: Mapping, source: str = "blend file") -> "BlendModel":
+        if not isinstance(d, Mapping) or d.get("format") != FORMAT:
+            raise ValueError(f"{source}: not a mocapfill blend file")
+        if d.get("version") != VERSION:
+            raise ValueError(f"{source}: blend file version {d.get('version')!r}; this mocapfill reads version {VERSION}")
+        if tuple(d.get("features", ())) != FEATURES:
+            raise ValueError(f"{source}: fitted on other gap features than this mocapfill computes")
+        width = design(np.zeros((1, len(FEATURES)))).shape[1]
+        try:
+            coefficients = {str(m): np.asarray(c, np.float64) for m, c in d["coefficients"].items()}
+            sharpness = float(d["sharpness"])
+        except (KeyError, TypeError, ValueError, AttributeError):
+            raise ValueError(f"{source}: damaged blend file (coefficients or sharpness)") from None
+        if not coefficients or any(c.shape != (width,) or not np.isfinite(c).all() for c in coefficients.values()) \
+                or not (np.isfinite(sharpness) and sharpness > 0):
+            raise ValueError(f"{source}: damaged blend file (coefficients or sharpness)")
+        return cls(coefficients, sharpness, dict(d.get("card", {})))
+
+    def save(self, path: str | Path, overwrite: bool = True) -> None:
+        from ..io.atomic import atomic_path
+
+        with atomic_path(path, overwrite=overwrite) as tmp:
+            Path(tmp).write_text(json.dumps(self.to_dict(), indent=1) + "\n")
+
+    @classmethod
+    def load(cls, path: str | Path) -> "BlendModel":
+        try:
+            d = json.loads(Path(path).read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise ValueError(f"{path}: cannot read blend file ({exc.__class__.__name__})") from None
+        return cls.from_dict(d, str(path))
+
+
+def shipped_blend_path() -> Path:
+    return Path(str(files("mocapfill") / "data" / "models" / "blend.json"))
+
+
+def shipped_blend() -> BlendModel:
+    return BlendModel.load(shipped_blend_path())
+
+
+def member_weights(model: BlendModel, estimates: Estimates) -> dict[str, np.ndarray]:
+    """Per member, its weight in each gap's blend (0 where it has no estimate or no model)."""
+    n = len(estimates.gaps)
+    logs = {}
+    for m in estimates.members:
+        if m not in model.coefficients:
+            continue
+        est = estimates.positions[m]
+        ok = _gap_finite(est, estimates.gaps)
+        if ok.any():
+            mu = np.full(n, np.inf)
+            mu[ok] = model.predict(m, estimates.features[m][ok])
+            logs[m] = mu
+    if not logs:
+        return {}
+    stack = np.stack(list(logs.values()))  # (members, gaps) predicted log σ, inf where absent
+    best = stack.min(axis=0)
+    w = np.where(np.isfinite(stack), np.exp(-2.0 * model.sharpness * (stack - np.where(np.isfinite(best), best, 0.0))), 0.0)
+    total = w.sum(axis=0)
+    w = np.divide(w, total, out=np.zeros_like(w), where=total > 0)
+    return dict(zip(logs, w))
+
+
+def gap_samples(shape: tuple[int, int], points: np.ndarray, starts: np.ndarray, stops: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(points, frames) of every sample of the gaps, gap after gap (gaps ordered by point, then
+    start, as ``gaps.gap_arrays`` gives them), and where each gap's samples begin: for sums
+    per gap with ``np.add.reduceat``."""
+    pt, fr = np.nonzero(runs_mask(shape, points, starts, stops).T)
+    offsets = np.concatenate(([0], np.cumsum(stops - starts)[:-1])).astype(np.int64)
+    return pt, fr, offsets
+
+
+def _gap_finite(positions: np.ndarray, gaps: GapTable) -> np.ndarray:
+    """Whether an estimate covers each gap whole."""
+    bad = ~np.isfinite(positions).all(axis=2)
+    cum = np.zeros((bad.shape[0] + 1, bad.shape[1]), np.int64)
+    np.cumsum(bad, axis=0, out=cum[1:])
+    return (cum[gaps.stops, gaps.points] - cum[gaps.starts, gaps.points]) == 0
+
+
+class _Blended(FillMethod):
+    """Hands precomputed blended positions to FillMethod.transform, which applies max_gap and
+    edges and keeps every observed sample as it is."""
+
+    name = "auto"
+
+    def __init__(self, values_mm: np.ndarray, max_gap, edges, notes: tuple[str, ...]) -> None:
+        super().__init__(max_gap, edges)
+        self._values_mm = values_mm
+        self.notes = notes
+
+    def _fill(self, positions, fill_mask, rate):
+        return self._values_mm  # the fillable points' columns, as transform asks
+
+
+def blend(estimates: Estimates, model: BlendModel, max_gap: float | None = None, edges: str = "leave",
+          only: np.ndarray | None = None) -> FillResult:
+    """The filled take: each gap the weighted mean of its members' estimates (weights from
+    ``model``), with ``max_gap``, ``edges`` and ``only`` as every fill method applies them.
+    Pure: the same estimates and model give the same result."""
+    motion = estimates.motion
+    weights = member_weights(model, estimates)
+    gaps = estimates.gaps
+    out = np.zeros(motion.positions.shape, np.float64)
+    total = np.zeros(motion.missing.shape, np.float64)
+    contribution = {}
+    lengths = gaps.stops - gaps.starts
+    for m, w in weights.items():
+        mask_w = np.zeros(motion.missing.shape, np.float64)
+        use = w > 0
+        if not use.any():
+            continue
+        # each gap's samples get its weight; gaps of one point never overlap
+        marks = np.zeros((motion.n_frames + 1, motion.n_points), np.float64)
+        np.add.at(marks, (gaps.starts[use], gaps.points[use]), w[use])
+        np.add.at(marks, (gaps.stops[use], gaps.points[use]), -w[use])
+        mask_w = np.cumsum(marks, axis=0)[:-1]
+        mask_w[np.abs(mask_w) < 1e-15] = 0.0
+        est = np.nan_to_num(estimates.positions[m], nan=0.0)
+        out += mask_w[..., None] * est
+        total += mask_w
+        contribution[m] = float((w * lengths).sum())
+    gap_samples = runs_mask(motion.missing.shape, gaps.points, gaps.starts, gaps.stops)
+    values = np.where((gap_samples & (total > 0))[..., None], out / np.where(total > 0, total, 1.0)[..., None], np.nan)
+    norm = sum(contribution.values())
+    notes = list(estimates.notes)
+    if norm:
+        shares = sorted(contribution.items(), key=lambda kv: -kv[1])
+        notes.append("blend: " + ", ".join(f"{m} {100 * v / norm:.0f} %" for m, v in shares))
+    cols = np.flatnonzero(motion.fillable)
+    fill = _Blended(np.ascontiguousarray(values[:, cols]), max_gap, edges, tuple(notes))
+    result = fill.transform(motion, only)
+    return FillResult(result.motion, result.filled, result.left, "auto", notes=tuple(notes))
+
+
+# --- fitting -----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TrainingGaps:
+    """What fitting needs of one corrupted take's gaps, whose truth is known: per member its
+    features, and the Gram matrix of the members' errors per gap (Σ over the gap's samples of
+    eᵢ·eⱼ, cm²; a blend's squared error is wᵀGw), with which members had an estimate."""
+
+    members: tuple[str, ...]
+    features: np.ndarray  # (members, gaps, FEATURES)
+    available: np.ndarray  # (members, gaps) bool
+    gram: np.ndarray  # (gaps, members, members)
+    lengths: np.ndarray  # (gaps,) samples
+
+    @property
+    def log_rmse(self) -> np.ndarray:
+        """(members, gaps) log RMSE per coordinate (cm), NaN where not available."""
+        diag = np.einsum("gmm->mg", self.gram)
+        rmse = np.sqrt(np.maximum(diag, 0.0) / (3.0 * self.lengths))
+        return np.where(self.available, np.log(np.maximum(rmse, LOG_FLOOR_CM)), np.nan)
+
+    def save(self, path: Path) -> None:
+        np.savez_compressed(path, members=np.array(self.members), features=self.features,
+                            available=self.available, gram=self.gram, lengths=self.lengths)
+
+    @classmethod
+    def load(cls, path: Path) -> "TrainingGaps":
+        d = np.load(path)
+        return cls(tuple(str(m) for m in d["members"]), d["features"], d["available"], d["gram"], d["lengths"])
+
+
+def training_gaps(estimates: Estimates, truth: Motion, mask: np.ndarray | None = None) -> TrainingGaps:
+    """The gaps of ``estimates`` (of ``truth`` corrupted) that overlap ``mask`` (None: all),
+    with every member's errors against ``truth``."""
+    gaps = estimates.gaps
+    keep = np.ones(len(gaps), bool)
+    if mask is not None:
+        cum = np.zeros((mask.shape[0] + 1, mask.shape[1]), np.int64)
+        np.cumsum(mask, axis=0, out=cum[1:])
+        keep = (cum[gaps.stops, gaps.points] - cum[gaps.starts, gaps.points]) > 0
+    points, starts, stops = gaps.points[keep], gaps.starts[keep], gaps.stops[keep]
+    members = estimates.members
+    truth_mm = truth.positions * truth.scale_to_mm()
+    pt, fr, offsets = gap_samples(truth.missing.shape, points, starts, stops)
+    errors = np.stack([(estimates.positions[m][fr, pt] - truth_mm[fr, pt]) / 10.0 for m in members])  # (M, S, 3)
+    finite = np.isfinite(errors).all(axis=2)
+    lengths = (stops - starts).astype(np.int64)
+    n_bad = np.add.reduceat((~finite).astype(np.int64), offsets, axis=1) if offsets.size else np.zeros((len(members), 0), int)
+    available = n_bad == 0
+    e = np.where(finite[..., None], errors, 0.0)
+    gram = np.zeros((len(lengths), len(members), len(members)))
+    if offsets.size:
+        for i in range(len(members)):
+            for j in range(i, len(members)):
+                g = np.add.reduceat((e[i] * e[j]).sum(axis=1), offsets)
+                gram[:, i, j] = gram[:, j, i] = g
+    features = np.stack([estimates.features[m][keep] for m in members])
+    return TrainingGaps(members, features, available, gram, lengths)
+
+
+def _ridge(x: np.ndarray, y: np.ndarray, w: np.ndarray, member: np.ndarray, n_members: int, strength: float
+           ) -> np.ndarray:
+    """(members, columns) coefficients: shared + per member, the per-member part penalised by
+    ``strength`` (times the weighted row count), the shared part barely."""
+    n, k = x.shape
+    big = np.zeros((n, k * (1 + n_members)))
+    big[:, :k] = x
+    for m in range(n_members):
+        rows = member == m
+        big[rows, k * (1 + m):k * (2 + m)] = x[rows]
+    sw = np.sqrt(w)
+    scale = w.sum()
+    penalty = np.full(big.shape[1], strength * scale)
+    penalty[:k] = 1e-6 * scale
+    a = (big * sw[:, None]).T @ (big * sw[:, None]) + np.diag(penalty)
+    b = (big * sw[:, None]).T @ (y * sw)
+    beta = np.linalg.solve(a, b)
+    return np.stack([beta[:k] + beta[k * (1 + m):k * (2 + m)] for m in range(n_members)])
+
+
+def _rows(data: Sequence[TrainingGaps], members: tuple[str, ...], excluded: Mapping[str, set[int]]):
+    xs, ys, ws, ms, gs = [], [], [], [], []
+    for gi, d in enumerate(data):
+        y = d.log_rmse
+        for mi, m in enumerate(members):
+            if m not in d.members or gi in excluded.get(m, set()):
+                continue
+            k = d.members.index(m)
+            ok = d.available[k]
+            xs.append(design(d.features[k][ok]))
+            ys.append(y[k][ok])
+            ws.append(d.lengths[ok].astype(np.float64))
+            ms.append(np.full(int(ok.sum()), mi))
+            gs.append(np.full(int(ok.sum()), gi))
+    return (np.concatenate(xs), np.concatenate(ys), np.concatenate(ws), np.concatenate(ms), np.concatenate(gs))
+
+
+#: Ridge strengths and sharpnesses fit_blend chooses among (by cross-validation).
+STRENGTHS = (0.01, 0.1, 1.0, 10.0)
+SHARPNESSES = (0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0)
+
+
+def blended_sse(data: Sequence[TrainingGaps], predicted: Sequence[Mapping[str, np.ndarray]], sharpness: float
+                ) -> tuple[float, int]:
+    """(Σ squared error cm², coordinates) of the blend by ``predicted`` log σ (per dataset, member ->
+    (gaps,)) at ``sharpness``, over the gaps some member filled."""
+    sse, n = 0.0, 0
+    for d, pred in zip(data, predicted):
+        mu = np.full((len(d.members), len(d.lengths)), np.inf)
+        for k, m in enumerate(d.members):
+            if m in pred:
+                mu[k] = np.where(d.available[k], pred[m], np.inf)
+        best = mu.min(axis=0)
+        ok = np.isfinite(best)
+        w = np.where(np.isfinite(mu), np.exp(-2.0 * sharpness * (mu - np.where(ok, best, 0.0))), 0.0)
+        w = w / np.where(ok, w.sum(axis=0), 1.0)
+        sse += float(np.einsum("mg,gmn,ng->", w[:, ok], d.gram[ok], w[:, ok]))
+        n += int(3 * d.lengths[ok].sum())
+    return sse, n
+
+
+def _predict_all(coef: np.ndarray, members: tuple[str, ...], d: TrainingGaps) -> dict[str, np.ndarray]:
+    out = {}
+    for mi, m in enumerate(members):
+        if m in d.members:
+            out[m] = design(d.features[d.members.index(m)]) @ coef[mi]
+    return out
+
+
+def fit_blend(data: Sequence[TrainingGaps], groups: Sequence[int], members: Sequence[str] | None = None,
+              excluded: Mapping[str, set[int]] | None = None, card: Mapping | None = None) -> BlendModel:
+    """Fit the blend on ``data`` (one TrainingGaps per corrupted take), choosing the ridge strength
+    and then the sharpness by leave-one-group-out cross-validation over ``groups`` (one label per
+    dataset: its subject or take). ``excluded[member]``: datasets whose gaps that member's error
+    model must not learn from (the network's own training takes)."""
+    if not data:
+        raise ValueError("no training gaps to fit the blend on")
+    members = tuple(members or sorted({m for d in data for m in d.members}))
+    excluded = {m: set(v) for m, v in (excluded or {}).items()}
+    groups = np.asarray(groups)
+    labels = sorted(set(groups.tolist()))
+    x, y, w, mem, gi = _rows(data, members, excluded)
+    row_group = groups[gi]
+    scores = {}
+    oof: dict[float, list[dict[str, np.ndarray]]] = {}
+    for strength in STRENGTHS:
+        err, preds = 0.0, [dict() for _ in data]
+        for label in labels if len(labels) > 1 else []:
+            train = row_group != label
+            coef = _ridge(x[train], y[train], w[train], mem[train], len(members), strength)
+            for k in np.flatnonzero(groups == label):
+                preds[k] = _predict_all(coef, members, data[k])
+        if len(labels) > 1:
+            held = [p for p in preds]
+            # weighted squared error of the held-out log σ predictions
+            for k, d in enumerate(data):
+                lr = d.log_rmse
+                for m, mu in held[k].items():
+                    j = d.members.index(m)
+                    ok = d.available[j]
+                    if k not in excluded.get(m, set()):
+                        err += float((d.lengths[ok] * (mu[ok] - lr[j][ok]) ** 2).sum())
+        scores[strength] = err
+        oof[strength] = preds
+    strength = min(STRENGTHS, key=lambda s: scores[s]) if len(labels) > 1 else 1.0
+    coef = _ridge(x, y, w, mem, len(members), strength)
+    predicted = oof[strength] if len(labels) > 1 else [_predict_all(coef, members, d) for d in data]
+    sharp_scores = {s: blended_sse(data, predicted, s) for s in SHARPNESSES}
+    sharpness = min(SHARPNESSES, key=lambda s: sharp_scores[s][0])
+    card = dict(card or {})
+    card.update({"ridge_strength": strength, "sharpness_chosen_from": list(SHARPNESSES),
+                 "strength_chosen_from": list(STRENGTHS),
+                 "cv_rmse_cm_by_sharpness": {str(s): round(float(np.sqrt(v[0] / max(v[1], 1))), 4)
+                                             for s, v in sharp_scores.items()},
+                 "training_gaps": int(sum(len(d.lengths) for d in data))})
+    return BlendModel(dict(zip(members, coef)), float(sharpness), card)

@@ -1,0 +1,125 @@
+"""Probes: copies of a take's own gaps cut into observed samples of it, so that every member of
+the default fill can be scored on this take's kind of motion and gaps, where the truth is known.
+
+One shift in time per probe for every gap keeps the pattern's structure: an occlusion of 30
+markers stays one of the same 30 markers, and each copy asks a method to fill the same marker,
+with the same donors, that the real gap does. A copy is kept only whole and with an observed
+frame on either side: one that ran into a real gap would have the method fill a longer gap than
+it is scored for. A gap at one end of the take is copied to the other end: filling it is
+extrapolation, which a copy inside the take, bridged from both sides, would rate too kindly.
+
+A long gap in a short take often has no room on its own marker; it is then copied onto another
+marker (a random pairing per probe), which asks a less similar question but keeps a method that
+fails on this take from looking as good as elsewhere. Such copies take at most a share of the
+markers seen at any frame, the rest going to extra probes: placed together, the copies of a long
+occlusion land at its own frames and leave next to nothing seen there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..gaps import runs
+from ..motion import Motion
+from .kinds import GAP_KINDS
+
+
+@dataclass(frozen=True)
+class ProbeSettings:
+    """How probes are drawn. Frozen: these came from the hand-tuned fill this one replaced
+    (benchmarks of 2026-11, on validation takes), and the fitted blend learns how much to trust
+    what they measure rather than these being tuned further."""
+
+    probes: int = 2
+    seed: int = 0
+    #: a copy on another marker takes at most this share of the markers seen at any frame
+    other_marker_share: float = 0.1
+    #: frames that the extra probes of such copies may fill in all: each is a whole fill of the
+    #: take by every member, for a few copies (20 000 in the hand-set fill; 5 000 keeps them for
+    #: takes under 2.5 s per probe, where a long occlusion leaves no room, and spares long takes)
+    extra_probe_frames: int = 5_000
+
+
+@dataclass(frozen=True)
+class Copy:
+    """A probe's copy of a gap: frames [start, stop) of ``point`` cut, copying ``source``'s gap
+    (point, start, stop) of the take."""
+
+    point: int
+    start: int
+    stop: int
+    source: tuple[int, int, int]
+
+    @property
+    def on_own_marker(self) -> bool:
+        return self.point == self.source[0]
+
+
+def probe_copies(motion: Motion, settings: ProbeSettings = ProbeSettings()) -> list[list[Copy]]:
+    """Per probe, the copies it cuts (empty probes left out)."""
+    rng = np.random.default_rng(settings.seed)
+    missing = motion.missing
+    n_frames = motion.n_frames
+    cols = np.flatnonzero(motion.fillable)
+    observed = ~missing & motion.fillable[None, :]
+    gaps = [(int(p), a, b) for p in cols for a, b in runs(missing[:, p])]
+    cap = np.maximum(1, np.floor(settings.other_marker_share * observed.sum(axis=1))).astype(int)
+    limit = 1 + settings.extra_probe_frames // max(1, settings.probes * n_frames)
+    long_from = GAP_KINDS.long_frames(motion.rate)
+    out: list[list[Copy]] = []
+    for _ in range(settings.probes):
+        shift = int(rng.integers(0, max(1, n_frames)))
+        other = dict(zip(cols.tolist(), rng.permutation(cols).tolist()))
+        taken = np.zeros_like(missing)
+        copies: list[Copy] = []
+
+        def fits(q: int, a: int, b: int, taken: np.ndarray = taken) -> bool:
+            lo, hi = max(0, a - 1), min(n_frames, b + 1)
+            return b <= n_frames and bool(observed[lo:hi, q].all()) and not taken[lo:hi, q].any()
+
+        unplaced = []
+        for p, a, b in gaps:
+            a2, b2 = (a + shift, b + shift) if a + shift < n_frames else (a + shift - n_frames, b + shift - n_frames)
+            if (a == 0) != (b == n_frames):  # at the other end: extrapolated too
+                a2, b2 = (n_frames - (b - a), n_frames) if a == 0 else (0, b - a)
+            if fits(p, a2, b2):
+                taken[a2:b2, p] = True
+                copies.append(Copy(p, a2, b2, (p, a, b)))
+            elif b - a >= long_from:
+                unplaced.append((p, a, b, a2, b2))
+        # no room on its own marker: another marker, in this probe while the share allows,
+        # else in extra probes; the last one allowed takes what is left
+        rounds = [(copies, taken, np.zeros(n_frames, dtype=int))]  # (copies, cut, other-marker copies per frame)
+
+        def place_elsewhere(q: int, spans, source: tuple[int, int, int]) -> None:
+            for r in range(limit):
+                if r == len(rounds):  # a fresh probe, of other-marker copies only
+                    rounds.append(([], np.zeros_like(missing), np.zeros(n_frames, dtype=int)))
+                copies_r, taken_r, crowd = rounds[r]
+                for c, d in spans:
+                    room = r == limit - 1 or bool((crowd[c:d] < cap[c:d]).all())
+                    if room and fits(q, c, d, taken_r):
+                        taken_r[c:d, q] = True
+                        crowd[c:d] += 1
+                        copies_r.append(Copy(q, c, d, source))
+                        return
+                if r > 0 and not copies_r:  # a fresh probe had no room either: q is not seen there
+                    rounds.pop()
+                    return
+
+        for p, a, b, a2, b2 in unplaced:
+            q = other[p]
+            if q != p:
+                place_elsewhere(int(q), ((a2, b2), (a, b)), (p, a, b))
+        out.extend(r[0] for r in rounds if r[0])
+    return out
+
+
+def probe_mask(shape: tuple[int, int], copies: list[Copy]) -> np.ndarray:
+    """The (frames, points) samples a probe cuts."""
+    mask = np.zeros(shape, dtype=bool)
+    for c in copies:
+        mask[c.start:c.stop, c.point] = True
+    return mask

@@ -1,0 +1,34 @@
+"""What ships is what the experiments say they fitted."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mocapfill.fill.auto import CONFIG
+from mocapfill.fill.blend import FEATURES, shipped_blend, shipped_blend_path
+
+
+def test_the_shipped_blend_was_fitted_on_the_first_stage_as_it_is():
+    """The shipped blend's card holds the first stage's features on the shipped sample, as
+    benchmarks.blend_cv computed them when it fitted the blend: a change to a member, the
+    probes or the features since then must refit it (``python -m benchmarks.blend_cv --write``)."""
+    from benchmarks.blend_cv import fingerprint
+
+    model = shipped_blend()
+    assert set(model.members) == set(CONFIG.members)
+    stored = model.card["fingerprint"]
+    now = fingerprint()
+    assert set(stored) == set(now)
+    for member in now:
+        a = np.array(stored[member], dtype=float)
+        b = np.array(now[member], dtype=float)
+        assert a.shape == b.shape == (a.shape[0], len(FEATURES))
+        np.testing.assert_array_equal(np.isnan(a), np.isnan(b), err_msg=member)
+        np.testing.assert_allclose(a[np.isfinite(a)], b[np.isfinite(b)], atol=1e-4, err_msg=member)
+
+
+def test_the_shipped_blend_has_its_card():
+    card = shipped_blend_path().with_suffix(".md").read_text()
+    model = shipped_blend()
+    assert model.card["commit"] in card and "leave-one-subject-out" in card.lower()
+    assert model.card["subjects"] == ["02", "85", "135", "HDM bd", "HDM dg", "MOTEK ballet"]
