@@ -14,8 +14,10 @@ learns from their gaps. ``--write`` fits the shipped blend on all six subjects a
 
 ``--baseline FILE`` (from ``benchmarks.score_default``, e.g. an older version of the fill run
 on the same gaps) adds that fill's figures for comparison. Blends compared (``--variants``):
-the fitted ridge model with every feature; fitted on the bursts pattern too; without the
-probes' features; without the disagreement features; without the members' own measures; and a kind table (each member's mean
+the fitted ridge model with every feature; fitted on the bursts pattern too; on a second draw
+of the random patterns too; without the probes' features; with them for the members that fill
+gap by gap only (spline, PCA, rigid: the others' probes are whole fills of the take); without
+the disagreement features; without the members' own measures; and a kind table (each member's mean
 log error per kind of gap in the training gaps, the hand-set fill's kind of model, with no
 evidence from the take). Each member alone is shown too, over the gaps it filled.
 """
@@ -99,20 +101,28 @@ def gaps_for(take, label: str, seed: int, mask: np.ndarray, key: str) -> Trainin
 
 
 def drop(data: TrainingGaps, names: tuple[str, ...]) -> TrainingGaps:
-    """The same gaps with the named features unknown (NaN), for the ablations."""
+    """The same gaps with the named features unknown (NaN), for the ablations; ``member:feature``
+    for one member's only."""
     f = data.features.copy()
     for name in names:
-        f[:, :, FEATURES.index(name)] = np.nan
+        member, _, feature = name.rpartition(":")
+        rows = [k for k, m in enumerate(data.members) if not member or m == member]
+        f[rows, :, FEATURES.index(feature)] = np.nan
     return replace(data, features=f)
 
 
+PROBE_FEATURES = ("log_kind_probe_cm", "kind_probe_weight", "log_own_probe_cm", "own_probe_weight")
+SECOND_DRAWS = ("random10@1", "random60@1")
 #: name -> (features left out, training patterns left out)
 VARIANTS = {
-    "fitted": ((), ("bursts",)),
-    "with bursts": ((), ()),
-    "no probes": (("log_kind_probe_cm", "kind_probe_weight", "log_own_probe_cm", "own_probe_weight"), ("bursts",)),
-    "no disagreement": (("log_disagreement_cm", "log_spread_cm"), ("bursts",)),
-    "no measures": (("log_measure_cm", "log_length_over_seen"), ("bursts",)),
+    "fitted": ((), ("bursts",) + SECOND_DRAWS),
+    "with bursts": ((), SECOND_DRAWS),
+    "two draws of random gaps": ((), ("bursts",)),
+    "no probes": (PROBE_FEATURES, ("bursts",) + SECOND_DRAWS),
+    "probes of per-gap members": (tuple(f"{m}:{f}" for m in ("kalman", "pattern", "lstm") for f in PROBE_FEATURES),
+                                  ("bursts",) + SECOND_DRAWS),
+    "no disagreement": (("log_disagreement_cm", "log_spread_cm"), ("bursts",) + SECOND_DRAWS),
+    "no measures": (("log_measure_cm", "log_length_over_seen"), ("bursts",) + SECOND_DRAWS),
 }
 
 
@@ -128,12 +138,14 @@ def main() -> int:
     train, train_groups, train_patterns, train_excluded = [], [], [], set()
     evals = []  # (take, case, seed, data)
     for take in all_takes:
-        for pattern, mask in training_masks(take.motion, patterns=PATTERNS):
+        draws = [(0, pattern, mask) for pattern, mask in training_masks(take.motion, patterns=PATTERNS)]
+        draws += [(1, pattern, mask) for pattern, mask in training_masks(take.motion, (1,), ("random10", "random60"))]
+        for seed, pattern, mask in draws:
             if take.subject in NETWORK_SUBJECTS:
                 train_excluded.add(len(train))
-            train.append(gaps_for(take, pattern, 0, mask, key))
+            train.append(gaps_for(take, pattern, seed, mask, key))
             train_groups.append(take.subject)
-            train_patterns.append(pattern)
+            train_patterns.append(pattern if seed == 0 else f"{pattern}@{seed}")
         for case in EVAL_CASES:
             for seed in EVAL_SEEDS:
                 evals.append((take, case, seed, gaps_for(take, case, seed, eval_mask(take.motion, case, seed), key)))
@@ -194,12 +206,9 @@ def main() -> int:
 def kinds_of(data: TrainingGaps) -> np.ndarray:
     """(gaps, 4) GapKinds.kind of each gap, from its features."""
     f = data.features[0]
-    frames = np.exp(f[:, FEATURES.index("log_seconds")]) * GAP_KINDS.reference_rate
-    return np.column_stack([
-        np.searchsorted(GAP_KINDS.length_bins, np.maximum(1, np.round(frames)), side="right") - 1,
-        np.searchsorted(GAP_KINDS.crowd_bins, f[:, FEATURES.index("crowd")], side="right") - 1,
-        np.searchsorted(GAP_KINDS.seen_bins, f[:, FEATURES.index("seen")], side="right") - 1,
-        f[:, FEATURES.index("edge")]]).astype(int)
+    seconds = np.exp(f[:, FEATURES.index("log_seconds")])
+    return GAP_KINDS.kinds(seconds * GAP_KINDS.reference_rate, GAP_KINDS.reference_rate, f[:, FEATURES.index("crowd")],
+                           f[:, FEATURES.index("seen")], f[:, FEATURES.index("edge")] > 0)
 
 
 def kind_table(train: list[TrainingGaps], excluded: set[int]):
@@ -308,12 +317,13 @@ def doc(table: str) -> str:
 
 Generated by `.venv/bin/python -m benchmarks.blend_cv --write` (see its docstring). RMSE per
 coordinate (cm) over the removed samples, mean over the subject's takes (cut to their first
-12 s) and seeds 0-2. Cases: r20 random N(10, 5)-frame gaps over 20 % of the samples; l3, l30 one
+12 s) and seeds 0-2. Cases: r20, r30 random N(10, 5)-frame gaps over 20 or 30 % of the samples; l3, l30 one
 5 s gap mid-take on 3 or 30 markers; rec the gaps of a recording with real occlusions
 (numediart_03_rolling). Columns: the fitted blend and its ablations, each fitted without the
 subject it scores (the kind table: each member's mean log error per kind of gap, the hand-set
 fill's kind of model); baselines from `benchmarks.score_default` where given
-(`baseline-a18cae8`: the hand-set default fill this one replaced, commit a18cae8, on the same
+(`default-fill-a18cae8`, `docs/results/default-fill-a18cae8.json`: the hand-set default fill this
+one replaced, commit a18cae8, on the same
 gaps; its σ tables and settings were chosen on these takes, so its figures are not
 cross-validated); each member alone, over the gaps it filled (the rigid fill fills few of the
 long gaps: its column is not comparable).

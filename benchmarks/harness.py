@@ -35,9 +35,10 @@ SUBJECTS: dict[str, tuple[str, ...]] = {
     "HDM dg": ("c3d/hdm05/HDM_dg_06-03_03_120.c3d",),
     "MOTEK ballet": ("trc/other/MOTEK_ballet_reduced.trc",),
 }
-#: The cases every report gives: r20 random N(10, 5)-frame gaps over 20 % of the samples; l3,
-#: l30 one mid-take gap of 5 s on 3 or 30 markers (evaluation.cases); rec the gaps of RECORDED.
-EVAL_CASES = ("r20", "l3", "l30", "rec")
+#: The cases every report gives: r20, r30 random N(10, 5)-frame gaps over 20 or 30 % of the
+#: samples; l3, l30 one mid-take gap of 5 s on 3 or 30 markers (evaluation.cases); rec the gaps
+#: of RECORDED.
+EVAL_CASES = ("r20", "r30", "l3", "l30", "rec")
 EVAL_SEEDS = (0, 1, 2)
 
 

@@ -24,11 +24,12 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--method", default="auto")
     ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--cases", nargs="*", default=list(EVAL_CASES))
     args = ap.parse_args()
     method = get_method(args.method, edges="fill")
     rows = []
     for take in takes():
-        for case in EVAL_CASES:
+        for case in args.cases:
             for seed in EVAL_SEEDS:
                 mask = eval_mask(take.motion, case, seed)
                 t0 = time.perf_counter()

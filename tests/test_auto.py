@@ -235,3 +235,17 @@ def test_the_networks_error_model_does_not_learn_from_its_own_training_takes():
     honest = fit_blend(data, [0, 1, 2, 3], excluded={"lstm": {0, 1}})
     flattered = fit_blend(data, [0, 1, 2, 3])
     assert honest.predict("lstm", x)[0] > flattered.predict("lstm", x)[0] + 0.5
+
+
+def test_a_take_without_simulated_gaps_gives_no_training_gaps(walk):
+    estimates = AutoFill(network=None, jobs=1).estimate(walk)  # complete: nothing to fill
+    assert len(estimates.gaps) == 0
+    data = training_gaps(estimates, walk)
+    assert data.gram.shape == (0, 5, 5) and data.lengths.size == 0
+    assert blend(estimates, shipped_blend()).n_filled == 0
+
+
+def test_fit_refuses_takes_that_are_not_complete(walk):
+    gappy = _cut(walk, case_mask(walk, "r10", 0))
+    with pytest.raises(ValueError, match="take 1 has 10 % of its marker samples missing"):
+        AutoFill(network=None).fit([walk, gappy])

@@ -178,3 +178,33 @@ def test_interpolation_is_exact_on_the_path_it_assumes(name, path):
     result = get_method(name).fit_transform(gappy)
     assert result.filled[40:47, 0].all()
     np.testing.assert_allclose(result.motion.positions[40:47], truth.positions[40:47], rtol=1e-9, atol=1e-9)
+
+
+def test_only_fills_the_gaps_asked_for_as_a_full_fill_does(make):
+    """``only``: the gaps that overlap it, filled as a fill of every gap fills them (a gap's fill
+    rests on no other gap's), the rest left as not asked for."""
+    gappy, mask = with_gaps(rigid_take())
+    asked = np.zeros_like(mask)
+    p = int(np.flatnonzero(mask.any(axis=0))[0])
+    a = int(np.flatnonzero(mask[:, p])[0])
+    asked[a, p] = True
+    part = make(edges="fill").transform(gappy, only=asked)
+    full = make(edges="fill").transform(gappy)
+    assert part.filled.any() and not part.filled[:, np.arange(gappy.n_points) != p].any()
+    np.testing.assert_allclose(part.motion.positions[part.filled], full.motion.positions[part.filled], rtol=0, atol=1e-9)
+    assert {lg.reason for lg in part.left} >= {"not among the gaps asked for"}
+    observed = ~gappy.missing
+    np.testing.assert_array_equal(part.motion.positions[observed], gappy.positions[observed])
+
+
+def test_a_take_without_gaps_or_with_a_marker_never_seen(make):
+    take = rigid_take()
+    whole = make().fit_transform(take)
+    assert whole.n_filled == 0 and not whole.left
+    np.testing.assert_array_equal(whole.motion.positions, take.positions)
+    gappy, _ = with_gaps(take)
+    pos = gappy.positions.copy()
+    pos[:, 0] = np.nan  # never observed
+    result = make(edges="fill").fit_transform(gappy.with_positions(pos))
+    assert not result.filled[:, 0].any()
+    assert any(lg.gap.point == 0 and lg.reason == "marker never observed in the take" for lg in result.left)

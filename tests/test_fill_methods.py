@@ -300,3 +300,10 @@ def test_the_spline_bridge_is_scipys_not_a_knot_cubic_spline():
             query = np.arange(before[-1] + 1, after[0], dtype=float)
             np.testing.assert_allclose(bridge(x, y, n_before - 1, query), CubicSpline(x, y, axis=0)(query),
                                        rtol=0, atol=1e-9)
+
+
+def test_the_spline_needs_two_samples_each_side():
+    from mocapfill.fill.spline import SplineFill
+
+    with pytest.raises(ValueError, match="min_support >= 2"):
+        SplineFill(min_support=1)

@@ -96,6 +96,36 @@ def run(args) -> int:
               + (f"   {100 * entry['share_of_matmul_limit']:.0f} % of the matmul limit, "
                  f"{100 * entry['share_of_network_shape_limit']:.0f} % at the network's shapes"
                  if "share_of_matmul_limit" in entry else ""))
+    # the default fill as users run it, before the network's hour-long take: each step runs in a
+    # child forked from this process, whose pages count in the child's peak memory
+    jobs = args.jobs if args.jobs is not None else available_cores()
+    if "auto" in names:  # as a user runs it: on every core unless told
+        m = measure(lambda: AutoFill(network=model, jobs=args.jobs).fit_transform(take).n_filled)
+        out["auto_all_cores"] = {"frames": take.n_frames, "jobs": jobs, "frames_per_s": round(take.n_frames / m.seconds, 1),
+                                 "seconds": round(m.seconds, 2), "peak_rss_mb": round(m.peak_rss_mb, 1)}
+        print(f"default fill, {take.n_frames}-frame take, {jobs} jobs: {take.n_frames / m.seconds:.0f} frames/s, "
+              f"{m.seconds:.2f} s, peak RSS {m.peak_rss_mb:.0f} MB")
+    if args.auto_minutes > 0:
+        n_auto = int(args.auto_minutes * 60 * take.rate)
+        _, auto_take = bench_take(sample, n_auto, seed=2)
+        m = measure(lambda: AutoFill(network=model, jobs=args.jobs).fit_transform(auto_take).n_filled, timeout_s=3600)
+        out["auto_long_take"] = {"frames": n_auto, "seconds": round(m.seconds, 1), "peak_rss_mb": round(m.peak_rss_mb, 1),
+                                 "jobs": jobs}
+        print(f"default fill, {args.auto_minutes:g} min take ({n_auto} frames, 20 % missing), {jobs} jobs: "
+              f"{m.seconds:.0f} s, peak RSS {m.peak_rss_mb:.0f} MB")
+    if args.takes:
+        out["real_takes"] = []
+        for path in args.takes:
+            real = read_motion(path)
+            m = measure(lambda real=real: AutoFill(network=model, jobs=args.jobs).fit_transform(real).n_filled,
+                        timeout_s=3600)
+            row = {"take": Path(path).name, "frames": real.n_frames, "markers": int(real.fillable.sum()),
+                   "rate": real.rate, "missing": round(float(real.missing[:, real.fillable].mean()), 4),
+                   "seconds": round(m.seconds, 2), "peak_rss_mb": round(m.peak_rss_mb, 1)}
+            out["real_takes"].append(row)
+            row["jobs"] = jobs
+            print(f"default fill ({jobs} jobs), {row['take']} ({row['frames']} frames, {row['markers']} markers, {row['rate']:g} Hz, "
+                  f"{100 * row['missing']:.0f} % missing): {m.seconds:.1f} s, peak RSS {m.peak_rss_mb:.0f} MB")
     if model is not None:
         flops = network_flops_per_frame(model)
         net = {"model": Path(str(model_path)).name, "architecture": f"{model.config.model} {model.config.width}x"
@@ -149,34 +179,6 @@ def run(args) -> int:
                   f"{100 * lt['network_pass_share_of_matmul_limit']:.0f} % of the square-matmul rate, "
                   f"{100 * lt['network_pass_share_of_network_shape_limit']:.0f} % of the rate at the network's shapes")
         out["networks"]["lstm"] = net
-    jobs = args.jobs if args.jobs is not None else available_cores()
-    if "auto" in names:  # as a user runs it: on every core unless told
-        m = measure(lambda: AutoFill(network=model, jobs=args.jobs).fit_transform(take).n_filled)
-        out["auto_all_cores"] = {"frames": take.n_frames, "jobs": jobs, "frames_per_s": round(take.n_frames / m.seconds, 1),
-                                 "seconds": round(m.seconds, 2), "peak_rss_mb": round(m.peak_rss_mb, 1)}
-        print(f"default fill, {take.n_frames}-frame take, {jobs} jobs: {take.n_frames / m.seconds:.0f} frames/s, "
-              f"{m.seconds:.2f} s, peak RSS {m.peak_rss_mb:.0f} MB")
-    if args.auto_minutes > 0:
-        n_auto = int(args.auto_minutes * 60 * take.rate)
-        _, auto_take = bench_take(sample, n_auto, seed=2)
-        m = measure(lambda: AutoFill(network=model, jobs=args.jobs).fit_transform(auto_take).n_filled, timeout_s=3600)
-        out["auto_long_take"] = {"frames": n_auto, "seconds": round(m.seconds, 1), "peak_rss_mb": round(m.peak_rss_mb, 1),
-                                 "jobs": jobs}
-        print(f"default fill, {args.auto_minutes:g} min take ({n_auto} frames, 20 % missing), {jobs} jobs: "
-              f"{m.seconds:.0f} s, peak RSS {m.peak_rss_mb:.0f} MB")
-    if args.takes:
-        out["real_takes"] = []
-        for path in args.takes:
-            real = read_motion(path)
-            m = measure(lambda real=real: AutoFill(network=model, jobs=args.jobs).fit_transform(real).n_filled,
-                        timeout_s=3600)
-            row = {"take": Path(path).name, "frames": real.n_frames, "markers": int(real.fillable.sum()),
-                   "rate": real.rate, "missing": round(float(real.missing[:, real.fillable].mean()), 4),
-                   "seconds": round(m.seconds, 2), "peak_rss_mb": round(m.peak_rss_mb, 1)}
-            out["real_takes"].append(row)
-            row["jobs"] = jobs
-            print(f"default fill ({jobs} jobs), {row['take']} ({row['frames']} frames, {row['markers']} markers, {row['rate']:g} Hz, "
-                  f"{100 * row['missing']:.0f} % missing): {m.seconds:.1f} s, peak RSS {m.peak_rss_mb:.0f} MB")
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
         print(f"wrote {args.json}")

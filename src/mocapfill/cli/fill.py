@@ -10,6 +10,7 @@ from ..fill import METHODS, FillResult, get_method
 from ..gaps import runs
 from ..errors import TakeError
 from ..fill.base import EDGES, check_max_gap
+from ..fill.parallel import progress_bars
 from ..io import WRITE_SUFFIXES, MotionFileError, read_motion, write_motion
 from ..io.atomic import check_output_path
 from .errors import UsageError
@@ -76,7 +77,8 @@ def run(args) -> int:
     motion = read_motion(args.input, skeleton=args.skeleton, units=args.units)
     method = build_method(args)
     try:
-        result = method.fit_transform(motion)
+        with progress_bars(False if args.quiet else None):
+            result = method.fit_transform(motion)
     except TakeError as exc:  # a take the method cannot work on (markers, rate)
         raise UsageError(f"{args.input}: {exc}") from None
     notes = write_motion(result.motion, args.output, force=args.force, inputs=(args.input,))

@@ -28,7 +28,8 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from ..fill.auto import AutoFill
+    from ..fill.auto import AutoFill, incomplete
+    from ..fill.parallel import progress_bars
 
     if len(args.takes) < 2:
         raise UsageError("give two or more takes: each is held out in turn to fit the blend")
@@ -41,16 +42,14 @@ def run(args) -> int:
     takes = []
     for path in args.takes:
         take = read_motion(path)
-        markers = take.missing[:, take.fillable]
-        if not markers.size or markers.all(axis=0).any():
-            raise MotionFileError(path, "a marker is never observed; fit-blend needs complete takes")
-        if markers.mean() > 0.05:
-            raise MotionFileError(path, f"{100 * markers.mean():.0f} % of its marker samples are missing; "
-                                        "fit-blend needs complete takes (fill them first)")
+        problem = incomplete(take)
+        if problem:
+            raise MotionFileError(path, f"{problem}; fit-blend needs complete takes (fill them first)")
         takes.append(take)
     rates = {t.rate for t in takes}
     network = None if args.no_network else (args.model or "shipped")
-    auto = AutoFill(network=network, jobs=args.jobs).fit(takes, progress=not args.quiet)
+    with progress_bars(False if args.quiet else None):
+        auto = AutoFill(network=network, jobs=args.jobs).fit(takes)
     model = auto.blend_model()
     model = type(model)(model.coefficients, model.sharpness,
                         {**model.card, "takes": [str(Path(t).name) for t in args.takes],

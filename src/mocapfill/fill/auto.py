@@ -31,10 +31,10 @@ from ..errors import MarkerSetMismatch
 from ..gaps import gap_arrays
 from ..motion import Motion
 from .base import FillMethod, FillResult
-from .blend import (FEATURES, LOG_FLOOR_CM, BlendModel, Estimates, GapTable, TrainingGaps, blend, fit_blend,
-                    gap_samples, shipped_blend, training_gaps)
+from .blend import (FEATURES, LOG_FLOOR_CM, BlendModel, Estimates, GapTable, blend, fit_blend, gap_samples,
+                    shipped_blend, training_gaps)
 from .kinds import GAP_KINDS
-from .parallel import run_all
+from .parallel import progress_disabled, run_all
 from .probes import Copy, ProbeSettings, probe_copies, probe_mask
 
 #: The classical members, in the order they run.
@@ -143,10 +143,10 @@ class AutoFill(FillMethod):
         from . import get_method
 
         out: dict[str, FillMethod] = {m: get_method(m, edges="fill") for m in CONFIG.members if m in CLASSICAL}
-        network, why = self._network(motion)
+        network, why = self._network(motion) if "lstm" in CONFIG.members else (None, "not a member")
         if network is not None:
             out["lstm"] = network
-        return out, [f"network: {'used' if network else 'not used'} ({why})"]
+        return out, [f"network: {'used' if network is not None else 'not used'} ({why})"]
 
     def _network(self, motion: Motion):
         """The network fill if the take suits the model (markers, rate), with the reason if not."""
@@ -170,12 +170,15 @@ class AutoFill(FillMethod):
         return NetworkFill(self._model, edges="fill"), "the take holds the network's markers"
 
     def estimate(self, motion: Motion, only: np.ndarray | None = None) -> Estimates:
-        """Stage one: every member's estimate of the take's gaps (of those overlapping ``only``
-        where given) and, per gap, the features the blend uses."""
+        """Stage one: every member's estimate of the take's gaps (where ``only`` is given, of the
+        gaps overlapping it; the others' estimates are NaN) and, per gap (every gap of the
+        take's fillable markers), the features the blend uses."""
         from tqdm import tqdm
 
         members, notes = self.members(motion)
         for method in members.values():  # once, on the take: what it learns serves the probes too
+            # (rigid, PCA and pattern choose donors by distance statistics that include the
+            # samples a probe cuts: its copies get the donors the real gaps get)
             method.fit([motion])
         probes = probe_copies(motion, CONFIG.probes)
         names = list(members)
@@ -185,10 +188,10 @@ class AutoFill(FillMethod):
         # does not depend on how many
         truth = motion.in_units("mm").positions
         tasks = [partial(_member_fill, members[n], motion, only) for n in names]
-        tasks += [partial(_member_fill, members[n], motion.with_positions(np.where(mask[..., None], np.nan,
-                                                                                  motion.positions)), mask, copies, truth)
-                  for mask, copies in zip(masks, probes) for n in names]
-        with tqdm(total=len(tasks), desc="filling", unit="fill", leave=False, disable=None) as bar:
+        for mask, copies in zip(masks, probes):  # one probed take, shared by the members
+            probed = motion.with_positions(np.where(mask[..., None], np.nan, motion.positions))
+            tasks += [partial(_member_fill, members[n], probed, mask, copies, truth) for n in names]
+        with tqdm(total=len(tasks), desc="filling", unit="fill", leave=False, disable=progress_disabled()) as bar:
             results = run_all(tasks, self.jobs, bar.update)
         positions = {n: results[i][0] for i, n in enumerate(names)}
         measures = {n: results[i][1] for i, n in enumerate(names)}
@@ -205,15 +208,21 @@ class AutoFill(FillMethod):
         return self.transform(motion, only)
 
     def fit(self, motions: Sequence[Motion] = (), groups: Sequence | None = None,
-            seen_by_network: Sequence[bool] = (), progress: bool = False) -> "AutoFill":
-        """Fit the blend on complete takes (``motions``, no gaps in their markers): gaps are
-        simulated in each (``corruption.training_masks``), every member fills them, and each
-        member's error is modelled from the gaps' features (``fill.blend.fit_blend``).
+            seen_by_network: Sequence[bool] = ()) -> "AutoFill":
+        """Fit the blend on complete takes (``motions``: every marker seen, at most
+        ``MAX_MISSING`` of their samples missing; ValueError otherwise): gaps are simulated in
+        each (``corruption.training_masks``), every member fills them, and each member's error
+        is modelled from the gaps' features (``fill.blend.fit_blend``). Unlike other methods'
+        ``fit``, this learns nothing of the take to fill: it replaces the blend.
         ``groups`` labels the takes for the cross-validation that chooses the model's
         regularisation (default: each take its own group; give subjects where a subject has
         several takes). ``seen_by_network[i]``: the network trained on take i (or its subject),
         so its errors there are not learned from.
         """
+        for i, take in enumerate(motions):
+            problem = incomplete(take)
+            if problem:
+                raise ValueError(f"fit: take {i} {problem}; the blend is fitted on complete takes")
         data, data_groups, excluded = [], [], set()
         groups = list(range(len(motions))) if groups is None else list(groups)
         if len(groups) != len(motions):
@@ -222,7 +231,7 @@ class AutoFill(FillMethod):
         from tqdm import tqdm
 
         jobs = [(i, pattern, mask) for i, take in enumerate(motions) for pattern, mask in training_masks(take)]
-        for i, _, mask in tqdm(jobs, desc="fitting the blend", unit="take", disable=not progress):
+        for i, _, mask in tqdm(jobs, desc="fitting the blend", unit="take", disable=progress_disabled()):
             take = motions[i]
             corrupted = take.with_positions(np.where(mask[..., None], np.nan, take.positions))
             if seen[i]:
@@ -232,6 +241,23 @@ class AutoFill(FillMethod):
         self.blend = fit_blend(data, data_groups, excluded={"lstm": excluded},
                                card={"takes": len(motions), "simulated_takes": len(data)})
         return self
+
+
+#: The most of a take's marker samples that may be missing for it to count as complete (fit).
+MAX_MISSING = 0.05
+
+
+def incomplete(take: Motion) -> str | None:
+    """Why ``take`` cannot serve to fit the blend (no markers, a marker never seen, too much
+    missing), or None."""
+    markers = take.missing[:, take.fillable]
+    if markers.size == 0:
+        return "has no marker samples"
+    if markers.all(axis=0).any():
+        return "has a marker that is never observed"
+    if markers.mean() > MAX_MISSING:
+        return f"has {100 * markers.mean():.0f} % of its marker samples missing (at most {100 * MAX_MISSING:.0f} %)"
+    return None
 
 
 def _gap_table(motion: Motion) -> GapTable:
@@ -249,13 +275,7 @@ def _gap_table(motion: Motion) -> GapTable:
     others = row[stops] - row[starts] - length  # the point itself is missing throughout its gap
     crowd = others / np.maximum(1, length * (k - 1)) if k > 1 else np.ones(length.shape)
     seen = 1.0 - missing.mean(axis=0)[points] if n else np.zeros(points.shape)
-    ref = np.maximum(1, np.round(length * GAP_KINDS.reference_rate / motion.rate)).astype(int)
-    kinds = np.column_stack([
-        np.searchsorted(GAP_KINDS.length_bins, ref, side="right") - 1,
-        np.searchsorted(GAP_KINDS.crowd_bins, crowd, side="right") - 1,
-        np.searchsorted(GAP_KINDS.seen_bins, seen, side="right") - 1,
-        (starts == 0) != (stops == n),
-    ]).astype(int).reshape(-1, 4)
+    kinds = GAP_KINDS.kinds(length, motion.rate, crowd, seen, (starts == 0) != (stops == n))
     return GapTable(points, starts, stops, kinds, crowd, seen)
 
 

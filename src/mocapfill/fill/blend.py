@@ -28,7 +28,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from ..gaps import runs_mask
+from ..gaps import run_sums, runs_mask
 from ..motion import Motion
 from .base import FillMethod, FillResult
 from .kinds import GAP_KINDS
@@ -43,7 +43,7 @@ FEATURES = (
     "seen",  # share of the take's frames in which the gap's marker is observed
     "edge",  # 1 for a gap at one end of the take (extrapolated), else 0
     "log_kind_probe_cm",  # log RMSE of the member on the probes' copies of this kind of gap (else of any gap)
-    "kind_probe_weight",  # how much evidence that is: n / (n + ProbeSettings.evidence_half), n coordinates
+    "kind_probe_weight",  # how much evidence that is: n / (n + AutoConfig.evidence_half), n coordinates
     "log_own_probe_cm",  # log RMSE on the copies of this gap on its own marker
     "own_probe_weight",
     "log_measure_cm",  # the member's own measure of the gap (rigid: rigidity; pca: predictability)
@@ -58,7 +58,10 @@ LOG_FLOOR_CM = 1e-3
 
 def design(features: np.ndarray) -> np.ndarray:
     """The regression's columns from (gaps, FEATURES): a missing feature is 0 with an indicator,
-    and the probes' RMSE enters in proportion to the evidence behind it."""
+    the probes' RMSE enters in proportion to the evidence behind it, and a few products let a
+    feature's weight depend on how crowded and how long the gap is (on leave-one-subject-out
+    cross-validation, benchmarks.blend_cv, they took r20 from 0.606 to 0.594 cm, r30 1.611 to
+    1.578, l3 0.779 to 0.774, l30 5.898 to 5.881, and rec from 7.148 to 7.229)."""
     f = np.asarray(features, np.float64)
     known = np.isfinite(f)
     z = np.where(known, f, 0.0)
@@ -71,6 +74,8 @@ def design(features: np.ndarray) -> np.ndarray:
         col("log_own_probe_cm") * col("own_probe_weight"), col("own_probe_weight"),
         col("log_measure_cm"), col("log_length_over_seen") * has("log_measure_cm"), has("log_measure_cm"),
         col("log_disagreement_cm"), has("log_disagreement_cm"), col("log_spread_cm"),
+        col("crowd") ** 2, col("crowd") * col("log_disagreement_cm"), col("crowd") * col("log_kind_probe_cm"),
+        s * col("log_disagreement_cm"), s * col("seen"), col("crowd") * col("log_spread_cm"),
     ])
 
 
@@ -107,7 +112,7 @@ class Estimates:
         return tuple(self.positions)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class BlendModel:
     """Per member, coefficients of :func:`design` predicting its log RMSE (cm) on a gap; the
     blend's sharpness β; and a card saying what it was fitted on and how it scored."""
@@ -176,7 +181,8 @@ def shipped_blend() -> BlendModel:
 
 
 def member_weights(model: BlendModel, estimates: Estimates) -> dict[str, np.ndarray]:
-    """Per member, its weight in each gap's blend (0 where it has no estimate or no model)."""
+    """Per member that the model knows, its weight in each gap's blend (0 where it has no
+    estimate of the gap); members the model does not know are left out."""
     n = len(estimates.gaps)
     logs = {}
     for m in estimates.members:
@@ -190,30 +196,33 @@ def member_weights(model: BlendModel, estimates: Estimates) -> dict[str, np.ndar
             logs[m] = mu
     if not logs:
         return {}
-    stack = np.stack(list(logs.values()))  # (members, gaps) predicted log σ, inf where absent
-    best = stack.min(axis=0)
-    w = np.where(np.isfinite(stack), np.exp(-2.0 * model.sharpness * (stack - np.where(np.isfinite(best), best, 0.0))), 0.0)
+    return dict(zip(logs, _weights(np.stack(list(logs.values())), model.sharpness)))
+
+
+def _weights(log_sigma: np.ndarray, sharpness: float) -> np.ndarray:
+    """(members, gaps) blend weights from predicted log σ (inf where a member has no estimate):
+    exp(-2β log σ̂), normalised per gap; all 0 on a gap no member filled."""
+    best = log_sigma.min(axis=0)
+    ok = np.isfinite(best)
+    w = np.where(np.isfinite(log_sigma), np.exp(-2.0 * sharpness * (log_sigma - np.where(ok, best, 0.0))), 0.0)
     total = w.sum(axis=0)
-    w = np.divide(w, total, out=np.zeros_like(w), where=total > 0)
-    return dict(zip(logs, w))
+    return np.divide(w, total, out=np.zeros_like(w), where=total > 0)
 
 
 def gap_samples(shape: tuple[int, int], points: np.ndarray, starts: np.ndarray, stops: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(points, frames) of every sample of the gaps, gap after gap (gaps ordered by point, then
-    start, as ``gaps.gap_arrays`` gives them), and where each gap's samples begin: for sums
-    per gap with ``np.add.reduceat``."""
+    start, as ``gaps.gap_arrays`` gives them), and where each gap's samples begin (empty
+    without gaps): for sums per gap with ``np.add.reduceat``."""
     pt, fr = np.nonzero(runs_mask(shape, points, starts, stops).T)
-    offsets = np.concatenate(([0], np.cumsum(stops - starts)[:-1])).astype(np.int64)
+    offsets = np.concatenate(([0], np.cumsum(stops - starts)[:-1])).astype(np.int64) if points.size else \
+        np.zeros(0, np.int64)
     return pt, fr, offsets
 
 
 def _gap_finite(positions: np.ndarray, gaps: GapTable) -> np.ndarray:
     """Whether an estimate covers each gap whole."""
-    bad = ~np.isfinite(positions).all(axis=2)
-    cum = np.zeros((bad.shape[0] + 1, bad.shape[1]), np.int64)
-    np.cumsum(bad, axis=0, out=cum[1:])
-    return (cum[gaps.stops, gaps.points] - cum[gaps.starts, gaps.points]) == 0
+    return run_sums(~np.isfinite(positions).all(axis=2), gaps.points, gaps.starts, gaps.stops) == 0
 
 
 class _Blended(FillMethod):
@@ -222,10 +231,9 @@ class _Blended(FillMethod):
 
     name = "auto"
 
-    def __init__(self, values_mm: np.ndarray, max_gap, edges, notes: tuple[str, ...]) -> None:
+    def __init__(self, values_mm: np.ndarray, max_gap, edges) -> None:
         super().__init__(max_gap, edges)
         self._values_mm = values_mm
-        self.notes = notes
 
     def _fill(self, positions, fill_mask, rate):
         return self._values_mm  # the fillable points' columns, as transform asks
@@ -239,35 +247,28 @@ def blend(estimates: Estimates, model: BlendModel, max_gap: float | None = None,
     motion = estimates.motion
     weights = member_weights(model, estimates)
     gaps = estimates.gaps
-    out = np.zeros(motion.positions.shape, np.float64)
-    total = np.zeros(motion.missing.shape, np.float64)
-    contribution = {}
+    pt, fr, _ = gap_samples(motion.missing.shape, gaps.points, gaps.starts, gaps.stops)
     lengths = gaps.stops - gaps.starts
+    total = np.zeros(pt.size)
+    summed = np.zeros((pt.size, 3))
     for m, w in weights.items():
-        mask_w = np.zeros(motion.missing.shape, np.float64)
-        use = w > 0
-        if not use.any():
-            continue
-        # each gap's samples get its weight; gaps of one point never overlap
-        marks = np.zeros((motion.n_frames + 1, motion.n_points), np.float64)
-        np.add.at(marks, (gaps.starts[use], gaps.points[use]), w[use])
-        np.add.at(marks, (gaps.stops[use], gaps.points[use]), -w[use])
-        mask_w = np.cumsum(marks, axis=0)[:-1]
-        mask_w[np.abs(mask_w) < 1e-15] = 0.0
-        est = np.nan_to_num(estimates.positions[m], nan=0.0)
-        out += mask_w[..., None] * est
-        total += mask_w
-        contribution[m] = float((w * lengths).sum())
-    gap_samples = runs_mask(motion.missing.shape, gaps.points, gaps.starts, gaps.stops)
-    values = np.where((gap_samples & (total > 0))[..., None], out / np.where(total > 0, total, 1.0)[..., None], np.nan)
-    norm = sum(contribution.values())
+        w_samples = np.repeat(w, lengths)  # each gap's samples get its weight
+        use = w_samples > 0
+        summed[use] += w_samples[use, None] * estimates.positions[m][fr[use], pt[use]]
+        total += w_samples
+    values = np.full(motion.positions.shape, np.nan)
+    ok = total > 0
+    values[fr[ok], pt[ok]] = summed[ok] / total[ok, None]
+    cols = np.flatnonzero(motion.fillable)
+    result = _Blended(np.ascontiguousarray(values[:, cols]), max_gap, edges).transform(motion, only)
+    # which members the filled samples' weight came from
+    filled = run_sums(result.filled, gaps.points, gaps.starts, gaps.stops) > 0
+    shares = {m: float((w * lengths)[filled].sum()) for m, w in weights.items()}
+    norm = sum(shares.values())
     notes = list(estimates.notes)
     if norm:
-        shares = sorted(contribution.items(), key=lambda kv: -kv[1])
-        notes.append("blend: " + ", ".join(f"{m} {100 * v / norm:.0f} %" for m, v in shares))
-    cols = np.flatnonzero(motion.fillable)
-    fill = _Blended(np.ascontiguousarray(values[:, cols]), max_gap, edges, tuple(notes))
-    result = fill.transform(motion, only)
+        ordered = sorted(((m, v) for m, v in shares.items() if v > 0), key=lambda kv: -kv[1])
+        notes.append("blend: " + ", ".join(f"{m} {100 * v / norm:.0f} %" for m, v in ordered))
     return FillResult(result.motion, result.filled, result.left, "auto", notes=tuple(notes))
 
 
@@ -307,11 +308,7 @@ def training_gaps(estimates: Estimates, truth: Motion, mask: np.ndarray | None =
     """The gaps of ``estimates`` (of ``truth`` corrupted) that overlap ``mask`` (None: all),
     with every member's errors against ``truth``."""
     gaps = estimates.gaps
-    keep = np.ones(len(gaps), bool)
-    if mask is not None:
-        cum = np.zeros((mask.shape[0] + 1, mask.shape[1]), np.int64)
-        np.cumsum(mask, axis=0, out=cum[1:])
-        keep = (cum[gaps.stops, gaps.points] - cum[gaps.starts, gaps.points]) > 0
+    keep = np.ones(len(gaps), bool) if mask is None else run_sums(mask, gaps.points, gaps.starts, gaps.stops) > 0
     points, starts, stops = gaps.points[keep], gaps.starts[keep], gaps.stops[keep]
     members = estimates.members
     truth_mm = truth.positions * truth.scale_to_mm()
@@ -319,7 +316,8 @@ def training_gaps(estimates: Estimates, truth: Motion, mask: np.ndarray | None =
     errors = np.stack([(estimates.positions[m][fr, pt] - truth_mm[fr, pt]) / 10.0 for m in members])  # (M, S, 3)
     finite = np.isfinite(errors).all(axis=2)
     lengths = (stops - starts).astype(np.int64)
-    n_bad = np.add.reduceat((~finite).astype(np.int64), offsets, axis=1) if offsets.size else np.zeros((len(members), 0), int)
+    n_bad = np.add.reduceat((~finite).astype(np.int64), offsets, axis=1) if offsets.size else \
+        np.zeros((len(members), 0), int)
     available = n_bad == 0
     e = np.where(finite[..., None], errors, 0.0)
     gram = np.zeros((len(lengths), len(members), len(members)))
@@ -384,10 +382,8 @@ def blended_sse(data: Sequence[TrainingGaps], predicted: Sequence[Mapping[str, n
         for k, m in enumerate(d.members):
             if m in pred:
                 mu[k] = np.where(d.available[k], pred[m], np.inf)
-        best = mu.min(axis=0)
-        ok = np.isfinite(best)
-        w = np.where(np.isfinite(mu), np.exp(-2.0 * sharpness * (mu - np.where(ok, best, 0.0))), 0.0)
-        w = w / np.where(ok, w.sum(axis=0), 1.0)
+        w = _weights(mu, sharpness)
+        ok = w.sum(axis=0) > 0
         sse += float(np.einsum("mg,gmn,ng->", w[:, ok], d.gram[ok], w[:, ok]))
         n += int(3 * d.lengths[ok].sum())
     return sse, n
@@ -419,17 +415,16 @@ def fit_blend(data: Sequence[TrainingGaps], groups: Sequence[int], members: Sequ
     oof: dict[float, list[dict[str, np.ndarray]]] = {}
     for strength in STRENGTHS:
         err, preds = 0.0, [dict() for _ in data]
-        for label in labels if len(labels) > 1 else []:
+        for label in labels if len(labels) > 1 else ():
             train = row_group != label
             coef = _ridge(x[train], y[train], w[train], mem[train], len(members), strength)
             for k in np.flatnonzero(groups == label):
                 preds[k] = _predict_all(coef, members, data[k])
         if len(labels) > 1:
-            held = [p for p in preds]
             # weighted squared error of the held-out log σ predictions
             for k, d in enumerate(data):
                 lr = d.log_rmse
-                for m, mu in held[k].items():
+                for m, mu in preds[k].items():
                     j = d.members.index(m)
                     ok = d.available[j]
                     if k not in excluded.get(m, set()):

@@ -40,20 +40,31 @@ class GapKinds:
     def length_bin(self, frames: int, rate: float) -> int:
         return int(np.searchsorted(self.length_bins, self.reference_frames(frames, rate), side="right") - 1)
 
+    def kinds(self, lengths: np.ndarray, rate: float, crowd: np.ndarray, seen: np.ndarray, at_edge: np.ndarray
+              ) -> np.ndarray:
+        """(gaps, 4) int: length bin, crowd bin, seen bin, at an end (0 or 1), of gaps of
+        ``lengths`` frames at ``rate`` Hz with those shares."""
+        ref = np.maximum(1, np.round(np.asarray(lengths) * self.reference_rate / rate)).astype(int)
+        return np.column_stack([
+            np.searchsorted(self.length_bins, ref, side="right") - 1,
+            np.searchsorted(self.crowd_bins, crowd, side="right") - 1,
+            np.searchsorted(self.seen_bins, seen, side="right") - 1,
+            np.asarray(at_edge, bool),
+        ]).astype(int).reshape(-1, 4)
+
     def kind(self, missing: np.ndarray, p: int, a: int, b: int, rate: float) -> tuple[int, int, int, int]:
-        """(length bin, crowd bin, seen bin, at an end) of the gap [a, b) of point p in a
-        (frames, points) mask of a take at ``rate`` Hz. The seen bin says how much of the take
-        a per-take model (PCA, Kalman, pattern) has to learn the marker from: a 5 s gap in a 7 s
+        """(length bin, crowd bin, seen bin, at an end) of the gap [a, b) of column p in a
+        (frames, markers) mask of a take's fillable markers at ``rate`` Hz. The crowd is the share
+        of the other markers missing during the gap; the seen bin says how much of the take a
+        per-take model (PCA, Kalman, pattern) has to learn the marker from: a 5 s gap in a 7 s
         take is another problem than in a 40 s one. A gap at one end of the take (not both) is
         extrapolated, not bridged."""
         others = np.delete(missing[a:b], p, axis=1)
         crowd = float(others.mean()) if others.size else 1.0
         seen = 1.0 - float(missing[:, p].mean())
         n = missing.shape[0]
-        return (self.length_bin(b - a, rate),
-                int(np.searchsorted(self.crowd_bins, crowd, side="right") - 1),
-                int(np.searchsorted(self.seen_bins, seen, side="right") - 1),
-                int((a == 0) != (b == n)))
+        return tuple(int(v) for v in self.kinds(np.array([b - a]), rate, np.array([crowd]), np.array([seen]),
+                                                  np.array([(a == 0) != (b == n)]))[0])
 
 
 #: The kinds every fill uses.

@@ -15,9 +15,29 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import signal
-from typing import Callable, Sequence
+from contextlib import contextmanager
+from contextvars import ContextVar
+from typing import Callable, Iterator, Sequence
 
 _TASKS: Sequence[Callable[[], object]] = ()
+_PROGRESS: ContextVar[bool | None] = ContextVar("mocapfill_progress", default=None)
+
+
+@contextmanager
+def progress_bars(enabled: bool | None) -> Iterator[None]:
+    """Within the block, the fills' progress bars are shown (True), hidden (False), or shown
+    on a terminal only (None, the default): ``mocapfill fill -q`` hides them."""
+    token = _PROGRESS.set(enabled)
+    try:
+        yield
+    finally:
+        _PROGRESS.reset(token)
+
+
+def progress_disabled() -> bool | None:
+    """tqdm's ``disable`` for the current setting (None: tqdm hides the bar off a terminal)."""
+    enabled = _PROGRESS.get()
+    return None if enabled is None else not enabled
 
 
 def available_cores() -> int:

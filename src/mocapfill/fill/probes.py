@@ -10,9 +10,10 @@ extrapolation, which a copy inside the take, bridged from both sides, would rate
 
 A long gap in a short take often has no room on its own marker; it is then copied onto another
 marker (a random pairing per probe), which asks a less similar question but keeps a method that
-fails on this take from looking as good as elsewhere. Such copies take at most a share of the
-markers seen at any frame, the rest going to extra probes: placed together, the copies of a long
-occlusion land at its own frames and leave next to nothing seen there.
+fails on this take from looking as good as elsewhere. In a short take such copies take at most a
+share of the markers seen at any frame, the rest going to extra probes: placed together, the
+copies of a long occlusion land at its own frames and leave next to nothing seen there
+(``ProbeSettings.extra_probe_frames`` says how short).
 """
 
 from __future__ import annotations
@@ -37,8 +38,9 @@ class ProbeSettings:
     #: a copy on another marker takes at most this share of the markers seen at any frame
     other_marker_share: float = 0.1
     #: frames that the extra probes of such copies may fill in all: each is a whole fill of the
-    #: take by every member, for a few copies (20 000 in the hand-set fill; 5 000 keeps them for
-    #: takes under 2.5 s per probe, where a long occlusion leaves no room, and spares long takes)
+    #: take by every member, for a few copies (20 000 in the hand-set fill; 5 000 keeps extra
+    #: probes for takes under 2 500 frames, where a long occlusion leaves no room, and spares long
+    #: takes, whose other-marker copies all go into the probe itself, without the share's cap)
     extra_probe_frames: int = 5_000
 
 
@@ -64,7 +66,8 @@ def probe_copies(motion: Motion, settings: ProbeSettings = ProbeSettings()) -> l
     n_frames = motion.n_frames
     cols = np.flatnonzero(motion.fillable)
     observed = ~missing & motion.fillable[None, :]
-    gaps = [(int(p), a, b) for p in cols for a, b in runs(missing[:, p])]
+    # a marker never seen has nothing to copy: its one gap is the take (and it is not filled)
+    gaps = [(int(p), a, b) for p in cols if not missing[:, p].all() for a, b in runs(missing[:, p])]
     cap = np.maximum(1, np.floor(settings.other_marker_share * observed.sum(axis=1))).astype(int)
     limit = 1 + settings.extra_probe_frames // max(1, settings.probes * n_frames)
     long_from = GAP_KINDS.long_frames(motion.rate)

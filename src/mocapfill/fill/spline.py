@@ -22,8 +22,8 @@ class SplineFill(FillMethod):
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave", support: int = 10, min_support: int = 2) -> None:
         super().__init__(max_gap, edges)
-        if min_support < 1 or support < min_support:
-            raise ValueError("need support >= min_support >= 1")
+        if min_support < 2 or support < min_support:
+            raise ValueError("need support >= min_support >= 2 (a cubic spline needs 4 knots)")
         self.support = support
         self.min_support = min_support
 
