@@ -26,7 +26,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..corruption import training_masks
+from ..corruption import apply_mask, training_masks
 from ..errors import MarkerSetMismatch
 from ..gaps import gap_arrays
 from ..motion import Motion
@@ -127,15 +127,17 @@ class AutoFill(FillMethod):
         self.blend = blend
         self.jobs = jobs
         self._model = None  # the loaded network, once
+        self._loaded: tuple | None = None  # (blend source, the model read from it)
 
     # -- the two stages ---------------------------------------------------------------------
 
     def blend_model(self) -> BlendModel:
+        """The blend this fill uses (a file is read once per file and fill object)."""
         if isinstance(self.blend, BlendModel):
             return self.blend
-        if self.blend is None:
-            return shipped_blend()
-        return BlendModel.load(self.blend)
+        if self._loaded is None or self._loaded[0] != self.blend:
+            self._loaded = (self.blend, shipped_blend() if self.blend is None else BlendModel.load(self.blend))
+        return self._loaded[1]
 
     def members(self, motion: Motion) -> tuple[dict[str, FillMethod], list[str]]:
         """The members that can fill ``motion`` (each filling gaps at the take's ends too: the
@@ -189,7 +191,7 @@ class AutoFill(FillMethod):
         truth = motion.in_units("mm").positions
         tasks = [partial(_member_fill, members[n], motion, only) for n in names]
         for mask, copies in zip(masks, probes):  # one probed take, shared by the members
-            probed = motion.with_positions(np.where(mask[..., None], np.nan, motion.positions))
+            probed = motion.with_positions(apply_mask(motion.positions, mask))
             tasks += [partial(_member_fill, members[n], probed, mask, copies, truth) for n in names]
         with tqdm(total=len(tasks), desc="filling", unit="fill", leave=False, disable=progress_disabled()) as bar:
             results = run_all(tasks, self.jobs, bar.update)
@@ -233,7 +235,7 @@ class AutoFill(FillMethod):
         jobs = [(i, pattern, mask) for i, take in enumerate(motions) for pattern, mask in training_masks(take)]
         for i, _, mask in tqdm(jobs, desc="fitting the blend", unit="take", disable=progress_disabled()):
             take = motions[i]
-            corrupted = take.with_positions(np.where(mask[..., None], np.nan, take.positions))
+            corrupted = take.with_positions(apply_mask(take.positions, mask))
             if seen[i]:
                 excluded.add(len(data))
             data.append(training_gaps(self.estimate(corrupted), take, mask))

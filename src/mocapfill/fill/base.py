@@ -62,6 +62,18 @@ def check_edges(edges: str) -> str:
     return edges
 
 
+def fillable_mm(motion: Motion) -> np.ndarray:
+    """(frames, fillable points, 3) positions in mm, C order: what ``_fill`` sees. Read only;
+    no copy where the take is all markers in mm (an hour-long take), else a C-ordered copy (a
+    fancy index over the points leaves another memory layout, which every later step of a
+    whole-take method, reshapes and encodings, would copy)."""
+    if motion.scale_to_mm() == 1 and motion.fillable.all() and motion.positions.flags.c_contiguous:
+        view = motion.positions.view()
+        view.flags.writeable = False
+        return view
+    return np.multiply(motion.positions[:, motion.fillable], motion.scale_to_mm(), order="C")
+
+
 @dataclass(frozen=True)
 class LeftGap:
     gap: Gap
@@ -132,7 +144,7 @@ class FillMethod(ABC):
             first = self.training_[0]
             labels = [first.labels[i] for i in np.flatnonzero(first.fillable)]
             same = [m for m in self.training_ if [m.labels[i] for i in np.flatnonzero(m.fillable)] == labels]
-            positions = np.concatenate([np.multiply(m.positions[:, m.fillable], m.scale_to_mm(), order="C") for m in same])
+            positions = np.concatenate([fillable_mm(m) for m in same])
             self.distances_ = (tuple(labels), pair_distance_stats(positions))
         return self
 
@@ -238,13 +250,7 @@ class FillMethod(ABC):
         measures: GapMeasures = {}
         if points.size:
             scale = motion.scale_to_mm()
-            if scale == 1 and idx.size == motion.n_points and motion.positions.flags.c_contiguous:
-                sub = motion.positions.view()  # no copy of an hour-long take; methods only read it
-                sub.flags.writeable = False
-            else:
-                # C order: a fancy index over the points leaves another memory layout, which
-                # every later step of a whole-take method (reshapes, encodings) would copy
-                sub = np.multiply(motion.positions[:, idx], scale, order="C")
+            sub = fillable_mm(motion)
             extra = {"distances": self._fitted_distances(motion)} if self.learns_distances else {}
             result = self._fill(sub, want[:, idx], motion.rate, **extra)
             if isinstance(result, tuple):
