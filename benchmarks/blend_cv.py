@@ -111,7 +111,7 @@ def drop(data: TrainingGaps, names: tuple[str, ...]) -> TrainingGaps:
     return replace(data, features=f)
 
 
-PROBE_FEATURES = ("log_kind_probe_cm", "kind_probe_weight", "log_own_probe_cm", "own_probe_weight")
+PROBE_FEATURES = ("log_kind_probe_cm", "kind_probe_weight")
 SECOND_DRAWS = ("random10@1", "random60@1")
 #: name -> (features left out, training patterns left out)
 VARIANTS = {
@@ -165,7 +165,7 @@ def main() -> int:
                 if take.subject != subject:
                     continue
                 d = drop(data, names)
-                pred = {m: model.predict(m, d.features[k]) for k, m in enumerate(d.members) if m in model.coefficients}
+                pred = {m: model.expected_log_rms(m, d.features[k]) for k, m in enumerate(d.members) if m in model.coefficients}
                 results[variant][(take.name, case, seed)] = blended_sse([d], [pred], model.sharpness)
         print(variant, {s: round(models[(variant, s)].sharpness, 2) for s in subjects}, flush=True)
     results["kind table"] = {}  # the hand-set fill's kind of model: a member's mean log error per kind of gap
@@ -290,8 +290,10 @@ def model_card(model, table: str) -> str:
 Fitted by `{c.get('fitted_by')}` at commit {c.get('commit')} (fill code {c.get('code_key')}).
 
 - **What it is.** Per member of the default fill, a ridge regression of its log RMSE (cm) on a
-  gap from the gap's features (`mocapfill.fill.blend.FEATURES`, columns `design`), and the
-  blend's sharpness β = {model.sharpness:g} (weights ∝ exp(-2β log σ̂)); ridge strength
+  gap from the gap's features (`mocapfill.fill.blend.FEATURES`, columns `design`), the variance
+  s² of its log RMSE about that prediction (out of fold: {', '.join(f'{m} {v:.2f}' for m, v in model.variance.items())}),
+  and the blend's sharpness β = {model.sharpness:g} (weights ∝ exp(-2β (μ + s²)), μ + s² the
+  log of the RMS error to expect); ridge strength
   {c.get('ridge_strength')} (chosen from {c.get('strength_chosen_from')} by leave-one-subject-out
   cross-validation, as β from {c.get('sharpness_chosen_from')}).
 - **Data.** Gaps simulated ({c.get('training_patterns')}) in the complete takes of six subjects:

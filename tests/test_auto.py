@@ -63,6 +63,32 @@ def test_probes_copy_the_takes_own_gaps_onto_observed_samples_of_the_same_marker
                    for c in edge)
 
 
+def test_a_long_take_is_probed_in_one_window_holding_its_kinds_of_gap(walk):
+    """A take longer than ProbeSettings.window_s is probed in a window of that length, the one
+    holding whole gaps of the most kinds; a shorter take whole. A gap the window cuts short is
+    not copied: a copy of it would be of a gap the take does not have."""
+    from mocapfill.fill.auto import _gap_table
+    from mocapfill.fill.probes import probe_window
+
+    settings = ProbeSettings(window_s=1.5)
+    width = int(round(1.5 * walk.rate))
+    mask = case_mask(walk, "r10", 0)
+    mask[200:260, :20] = walk.fillable[:20] & ~walk.missing[200:260, :20]  # the only crowded long gap
+    gappy = _cut(walk, mask)
+    gaps = _gap_table(gappy)
+    lo, hi = probe_window(gaps.starts, gaps.stops, gaps.kinds, gappy.n_frames, gappy.rate, settings)
+    assert hi - lo == width and lo <= 200 and 260 <= hi  # the window holds the long occlusion
+    assert probe_window(gaps.starts, gaps.stops, gaps.kinds, gappy.n_frames, gappy.rate) == (0, gappy.n_frames)
+    window = gappy.frames(lo, hi)
+    for copies in probe_copies(window, settings, (lo == 0, hi == gappy.n_frames)):
+        for c in copies:
+            p, a, b = c.source
+            assert (0 < a or lo == 0) and (b < width or hi == gappy.n_frames)
+            assert gappy.missing[lo + a:lo + b, p].all()  # a whole gap of the take
+            assert not gappy.missing[lo + a - 1, p] if lo + a > 0 else True
+            assert not gappy.missing[lo + b, p] if lo + b < gappy.n_frames else True
+
+
 def test_a_long_occlusion_without_room_is_copied_onto_other_markers_that_stay_seen(walk):
     """A 1.9 s occlusion of 30 markers in the 2.9 s walk: no copy has room on its own marker.
     Copied onto the 11 markers left, each probe takes at most a tenth of the markers seen at a
@@ -104,8 +130,9 @@ def test_the_first_stage_says_what_the_blend_needs_of_each_gap(walk):
     assert estimates.features["pca"][edge, col["edge"]] == 1
 
 
-def _synthetic(rng, n_gaps, bias: dict[str, float]) -> TrainingGaps:
-    """Gaps whose members err by exp(log_own_probe + bias): the probes tell the truth."""
+def _synthetic(rng, n_gaps, bias: dict[str, float], scatter: dict[str, float] | None = None) -> TrainingGaps:
+    """Gaps whose members err by exp(log_kind_probe + bias + N(0, scatter)): the probes tell the
+    truth, up to the scatter (0.2 unless given)."""
     members = tuple(bias)
     features = np.full((len(members), n_gaps, len(FEATURES)), np.nan)
     lengths = rng.integers(5, 60, n_gaps)
@@ -113,9 +140,9 @@ def _synthetic(rng, n_gaps, bias: dict[str, float]) -> TrainingGaps:
     for k, m in enumerate(members):
         probe = rng.normal(0.0, 1.0, n_gaps)
         features[k, :, FEATURES.index("log_seconds")] = np.log(lengths / 120)
-        features[k, :, FEATURES.index("log_own_probe_cm")] = probe + bias[m]
-        features[k, :, FEATURES.index("own_probe_weight")] = 0.9
-        rmse = np.exp(probe + bias[m] + rng.normal(0, 0.2, n_gaps))
+        features[k, :, FEATURES.index("log_kind_probe_cm")] = probe + bias[m]
+        features[k, :, FEATURES.index("kind_probe_weight")] = 0.9
+        rmse = np.exp(probe + bias[m] + rng.normal(0, (scatter or {}).get(m, 0.2), n_gaps))
         gram[:, k, k] = rmse**2 * 3 * lengths
     return TrainingGaps(members, features, np.ones((len(members), n_gaps), bool), gram, lengths)
 
@@ -125,7 +152,7 @@ def test_a_member_that_errs_more_loses_weight_and_the_blend_beats_each_member():
     data = [_synthetic(rng, 400, {"good": 0.0, "poor": 1.0}) for _ in range(4)]
     model = fit_blend(data, [0, 1, 2, 3])
     test = _synthetic(np.random.default_rng(9), 400, {"good": 0.0, "poor": 1.0})
-    pred = {m: model.predict(m, test.features[k]) for k, m in enumerate(test.members)}
+    pred = {m: model.expected_log_rms(m, test.features[k]) for k, m in enumerate(test.members)}
     assert (pred["poor"] > pred["good"]).mean() > 0.6  # same features, a worse member
     sse, n = blended_sse([test], [pred], model.sharpness)
     for k in range(2):
@@ -134,10 +161,22 @@ def test_a_member_that_errs_more_loses_weight_and_the_blend_beats_each_member():
     # predicted log error follows the probes' evidence
     x = np.full((2, len(FEATURES)), np.nan)
     x[:, FEATURES.index("log_seconds")] = np.log(0.2)
-    x[:, FEATURES.index("own_probe_weight")] = 0.9
-    x[:, FEATURES.index("log_own_probe_cm")] = [-1.0, 1.0]
+    x[:, FEATURES.index("kind_probe_weight")] = 0.9
+    x[:, FEATURES.index("log_kind_probe_cm")] = [-1.0, 1.0]
     low, high = model.predict("good", x)
     assert high - low > 1.0
+
+
+def test_a_member_whose_errors_scatter_more_is_trusted_less_for_the_same_median():
+    """Two members as good in the median, one of them now and then far off: the squared error a
+    blend pays is the mean, so the scattered one gets less weight (its residual variance)."""
+    rng = np.random.default_rng(1)
+    bias, scatter = {"steady": 0.0, "erratic": 0.0}, {"steady": 0.1, "erratic": 1.0}
+    data = [_synthetic(rng, 400, bias, scatter) for _ in range(4)]
+    model = fit_blend(data, [0, 1, 2, 3])
+    assert model.variance["erratic"] > 0.5 > 0.1 > model.variance["steady"]
+    x = data[0].features[0]
+    assert (model.expected_log_rms("erratic", x) > model.expected_log_rms("steady", x) + 0.4).all()
 
 
 def test_the_blend_is_pure_and_within_a_margin_of_its_best_member_on_held_out_gaps(walk):
@@ -225,8 +264,8 @@ def test_the_networks_error_model_does_not_learn_from_its_own_training_takes():
     def takes(bias_lstm):
         data = _synthetic(rng, 300, {"spline": 0.0, "lstm": bias_lstm})
         f = data.features.copy()
-        f[:, :, FEATURES.index("log_own_probe_cm")] = np.nan  # nothing on the gap tells them apart
-        f[:, :, FEATURES.index("own_probe_weight")] = np.nan
+        f[:, :, FEATURES.index("log_kind_probe_cm")] = np.nan  # nothing on the gap tells them apart
+        f[:, :, FEATURES.index("kind_probe_weight")] = np.nan
         return TrainingGaps(data.members, f, data.available, data.gram, data.lengths)
 
     data = [takes(-2.0), takes(-2.0), takes(1.0), takes(1.0)]  # the first two: where it trained

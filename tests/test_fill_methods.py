@@ -302,6 +302,40 @@ def test_the_spline_bridge_is_scipys_not_a_knot_cubic_spline():
                                        rtol=0, atol=1e-9)
 
 
+def test_the_spline_fill_of_a_take_is_scipys_spline_gap_by_gap():
+    """SplineFill solves all its gaps' splines as stacks (gaps with as many knots and knots
+    before the gap together): each gap must still be CubicSpline through its own knots."""
+    from scipy.interpolate import CubicSpline
+
+    from mocapfill.fill.spline import SplineFill
+    from mocapfill.gaps import runs
+    from mocapfill.motion import Motion
+
+    rng = np.random.default_rng(2)
+    t = np.arange(400)[:, None, None]
+    pos = 100 * np.sin(t / 17.0 + rng.normal(size=(1, 4, 3))) + rng.normal(size=(400, 4, 3))
+    gappy = pos.copy()
+    for p in range(4):
+        for a in rng.choice(np.arange(5, 380, 12), 12, replace=False):
+            gappy[a:a + rng.integers(1, 9), p] = np.nan
+    take = Motion(gappy, ("A", "B", "C", "D"), rate=100)
+    filled = SplineFill().fit_transform(take).motion.positions
+    fill = SplineFill()
+    checked = 0
+    for p in range(4):
+        seen = np.isfinite(gappy[:, p]).all(axis=1)
+        for a, b in runs(~seen):
+            before = np.flatnonzero(seen[max(0, a - 40):a])[-fill.support:] + max(0, a - 40)
+            after = np.flatnonzero(seen[b:b + 40])[:fill.support] + b
+            if a == 0 or b == 400 or before.size < 2 or after.size < 2:
+                continue
+            knots = np.concatenate([before, after])
+            want = CubicSpline(knots.astype(float), gappy[knots, p], axis=0)(np.arange(a, b, dtype=float))
+            np.testing.assert_allclose(filled[a:b, p], want, rtol=0, atol=1e-6)
+            checked += 1
+    assert checked > 30
+
+
 def test_the_spline_needs_two_samples_each_side():
     from mocapfill.fill.spline import SplineFill
 

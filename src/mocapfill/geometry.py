@@ -35,22 +35,29 @@ def spans_plane(points: np.ndarray) -> bool:
 
 def pair_distance_stats(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mean and standard deviation of the distance between every pair of points over the
-    frames where both are observed, and how many such frames there are: (points, points) each."""
+    frames where both are observed, and how many such frames there are: (points, points) each.
+    One pass over the frames per point (sums of d and d², each coordinate contiguous): the
+    default fill's members need these for every take they fill."""
     n = positions.shape[1]
     obs = np.isfinite(positions).all(axis=2)
-    mean = np.full((n, n), np.nan)
-    sd = np.full((n, n), np.nan)
     count = obs.T.astype(np.int64) @ obs.astype(np.int64)
     filled = np.where(obs[..., None], positions, 0.0)
-    for i in range(n):  # the pairs (i, j >= i); the distance is symmetric, so is each statistic
-        d = np.linalg.norm(filled[:, i:i + 1] - filled[:, i:], axis=2)  # (frames, n - i)
-        both = obs[:, i:i + 1] & obs[:, i:]
-        c = both.sum(axis=0)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            m = np.where(both, d, 0).sum(axis=0) / c
-            v = np.where(both, (d - m) ** 2, 0).sum(axis=0) / c
-        mean[i, i:] = mean[i:, i] = np.where(c > 0, m, np.nan)
-        sd[i, i:] = sd[i:, i] = np.where(c > 1, np.sqrt(v), np.nan)
+    axes = [np.ascontiguousarray(filled[:, :, a]) for a in range(3)]
+    seen = obs.astype(np.float64)
+    s1 = np.zeros((n, n))
+    s2 = np.zeros((n, n))
+    for i in range(n - 1):  # the pairs (i, j > i); the distance is symmetric, so is each statistic
+        d2 = (axes[0][:, i + 1:] - axes[0][:, i:i + 1]) ** 2
+        d2 += (axes[1][:, i + 1:] - axes[1][:, i:i + 1]) ** 2
+        d2 += (axes[2][:, i + 1:] - axes[2][:, i:i + 1]) ** 2
+        d2 *= seen[:, i:i + 1] * seen[:, i + 1:]
+        s2[i, i + 1:] = d2.sum(axis=0)
+        s1[i, i + 1:] = np.sqrt(d2, out=d2).sum(axis=0)
+    s1 += s1.T
+    s2 += s2.T
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.where(count > 0, s1 / count, np.nan)
+        sd = np.where(count > 1, np.sqrt(np.maximum(s2 / count - mean**2, 0.0)), np.nan)
     return mean, sd, count
 
 
@@ -61,7 +68,12 @@ def principal_axes(centred: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     the fills never use: several times faster for the fills' tall arrays (thousands of frames,
     tens to hundreds of coordinates). The smallest variances lose relative precision, which
     the fills, keeping the axes that explain 99 % or more, do not read."""
-    gram = centred.T @ centred
+    return gram_axes(centred.T @ centred)
+
+
+def gram_axes(gram: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`principal_axes` from the Gram matrix XᵀX of the centred rows, where the caller
+    has it without the rows."""
     var, axes = np.linalg.eigh(gram)
     order = np.argsort(var)[::-1]
     return np.maximum(var[order], 0.0), axes[:, order]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 from ..io import read_motion
@@ -51,9 +52,8 @@ def run(args) -> int:
     with progress_bars(False if args.quiet else None):
         auto = AutoFill(network=network, jobs=args.jobs).fit(takes)
     model = auto.blend_model()
-    model = type(model)(model.coefficients, model.sharpness,
-                        {**model.card, "takes": [str(Path(t).name) for t in args.takes],
-                         "rates_hz": sorted(rates), "fitted_by": "mocapfill fit-blend"})
+    model = replace(model, card={**model.card, "takes": [str(Path(t).name) for t in args.takes],
+                                 "rates_hz": sorted(rates), "fitted_by": "mocapfill fit-blend"})
     model.save(output, overwrite=args.force)
     if not args.quiet:
         print(f"{output}: blend of {', '.join(model.members)} fitted on {len(takes)} takes "

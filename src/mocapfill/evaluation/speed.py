@@ -22,9 +22,13 @@ from ..motion import Motion
 
 
 def set_single_thread() -> None:
+    """One thread for torch and for the BLAS and OpenMP pools already loaded (threadpoolctl:
+    the environment variables alone are read only when a library loads, too late here)."""
     import torch
+    from threadpoolctl import threadpool_limits
 
     torch.set_num_threads(1)
+    threadpool_limits(1)
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
 

@@ -30,12 +30,12 @@ from ..corruption import apply_mask, training_masks
 from ..errors import MarkerSetMismatch
 from ..gaps import gap_arrays
 from ..motion import Motion
-from .base import FillMethod, FillResult
-from .blend import (FEATURES, LOG_FLOOR_CM, BlendModel, Estimates, GapTable, blend, fit_blend, gap_samples,
+from .base import FillMethod, FillResult, learn_distances
+from .blend import (FEATURES, LOG_FLOOR_CM, BlendModel, Estimates, GapTable, blend, fit_blend,
                     shipped_blend, training_gaps)
 from .kinds import GAP_KINDS
-from .parallel import progress_disabled, run_all
-from .probes import Copy, ProbeSettings, probe_copies, probe_mask
+from .parallel import one_thread, progress_disabled, run_all
+from .probes import Copy, ProbeSettings, probe_copies, probe_mask, probe_window
 
 #: The classical members, in the order they run.
 CLASSICAL = ("spline", "pca", "kalman", "rigid", "pattern")
@@ -67,15 +67,15 @@ def shipped_model_path() -> Path | None:
 
 
 def _member_fill(method: FillMethod, motion: Motion, only: np.ndarray | None, copies: list[Copy] | None = None,
-                 truth_mm: np.ndarray | None = None):
-    """One member's fill (``method`` fitted on the take): of the whole take, its estimate (mm)
-    with what it measured there; or of a probe, per copy its squared error against ``truth_mm``
-    (Σ cm², coordinates; NaN where the copy was not filled whole). Only these go back from the
-    worker process the fill ran in."""
+                 truth_mm: np.ndarray | None = None, samples: tuple[np.ndarray, np.ndarray] | None = None):
+    """One member's fill (``method`` fitted on the take): of the whole take, its estimate (mm) of
+    the gaps' ``samples`` (points, frames) with what it measured there; or of a probe, per copy
+    its squared error against ``truth_mm`` (Σ cm², coordinates; NaN where the copy was not filled
+    whole). Only these go back from the worker process the fill ran in."""
     result = method.transform(motion, only)
     est = result.motion.in_units("mm").positions
     if copies is None:
-        return est, result.measures
+        return est[samples[1], samples[0]], result.measures
     scores = np.empty((len(copies), 2))
     for j, c in enumerate(copies):
         e = (est[c.start:c.stop, c.point] - truth_mm[c.start:c.stop, c.point]) / 10.0
@@ -175,35 +175,44 @@ class AutoFill(FillMethod):
         """Stage one: every member's estimate of the take's gaps (where ``only`` is given, of the
         gaps overlapping it; the others' estimates are NaN) and, per gap (every gap of the
         take's fillable markers), the features the blend uses."""
+        with one_thread():  # as the members' fills run: the result does not depend on the cores
+            return self._estimate(motion, only)
+
+    def _estimate(self, motion: Motion, only: np.ndarray | None) -> Estimates:
         from tqdm import tqdm
 
         members, notes = self.members(motion)
+        distances = learn_distances([motion])
         for method in members.values():  # once, on the take: what it learns serves the probes too
             # (rigid, PCA and pattern choose donors by distance statistics that include the
             # samples a probe cuts: its copies get the donors the real gaps get)
-            method.fit([motion])
-        probes = probe_copies(motion, CONFIG.probes)
+            method.fit([motion], distances)
+        gaps = _gap_table(motion)
+        lo, hi = probe_window(gaps.starts, gaps.stops, gaps.kinds, motion.n_frames, motion.rate, CONFIG.probes)
+        window = motion if (lo, hi) == (0, motion.n_frames) else motion.frames(lo, hi)
+        probes = probe_copies(window, CONFIG.probes, (lo == 0, hi == motion.n_frames))
         names = list(members)
-        masks = [probe_mask(motion.missing.shape, copies) for copies in probes]
+        masks = [probe_mask(window.missing.shape, copies) for copies in probes]
         # every member on the take, then on each probe (only the probe's copies): independent
         # fills, run in worker processes (fill.parallel), in a fixed order so that the result
         # does not depend on how many
-        truth = motion.in_units("mm").positions
-        tasks = [partial(_member_fill, members[n], motion, only) for n in names]
-        for mask, copies in zip(masks, probes):  # one probed take, shared by the members
-            probed = motion.with_positions(apply_mask(motion.positions, mask))
+        truth = window.in_units("mm").positions
+        pt, fr, _ = gaps.samples(motion.missing.shape)
+        tasks = [partial(_member_fill, members[n], motion, only, samples=(pt, fr)) for n in names]
+        for mask, copies in zip(masks, probes):  # one probed window, shared by the members
+            probed = window.with_positions(apply_mask(window.positions, mask))
             tasks += [partial(_member_fill, members[n], probed, mask, copies, truth) for n in names]
         with tqdm(total=len(tasks), desc="filling", unit="fill", leave=False, disable=progress_disabled()) as bar:
             results = run_all(tasks, self.jobs, bar.update)
-        positions = {n: results[i][0] for i, n in enumerate(names)}
+        values = {n: results[i][0] for i, n in enumerate(names)}
         measures = {n: results[i][1] for i, n in enumerate(names)}
         probe_scores = [dict(zip(names, results[len(names) * (k + 1):len(names) * (k + 2)])) for k in range(len(probes))]
-        gaps = _gap_table(motion)
-        features = _features(motion, gaps, positions, measures, probes, probe_scores)
-        return Estimates(motion, positions, gaps, features, tuple(notes))
+        features = _features(motion, gaps, values, measures, probes, probe_scores, lo)
+        return Estimates(motion, values, gaps, features, tuple(notes))
 
     def transform(self, motion: Motion, only: np.ndarray | None = None) -> FillResult:
-        return blend(self.estimate(motion, only), self.blend_model(), self.max_gap, self.edges, only)
+        with one_thread():  # as the members' fills run: the result does not depend on the cores
+            return blend(self.estimate(motion, only), self.blend_model(), self.max_gap, self.edges, only)
 
     def fit_transform(self, motion: Motion, only: np.ndarray | None = None) -> FillResult:
         """As ``transform``: the blend is fitted on complete takes (``fit``), not on the take to fill."""
@@ -285,11 +294,13 @@ def _log(cm: np.ndarray | float) -> np.ndarray:
     return np.log(np.maximum(cm, LOG_FLOOR_CM))
 
 
-def _features(motion: Motion, gaps: GapTable, positions: dict[str, np.ndarray], measures: dict,
-              probes: list[list[Copy]], probe_scores: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
-    """Per member, the (gaps, FEATURES) the blend uses (see fill.blend.FEATURES)."""
+def _features(motion: Motion, gaps: GapTable, values: dict[str, np.ndarray], measures: dict,
+              probes: list[list[Copy]], probe_scores: list[dict[str, np.ndarray]], offset: int = 0
+              ) -> dict[str, np.ndarray]:
+    """Per member, the (gaps, FEATURES) the blend uses (see fill.blend.FEATURES); the probes'
+    copies are of the window of the take that starts at frame ``offset``."""
     n = len(gaps)
-    names = list(positions)
+    names = list(values)
     col = {k: i for i, k in enumerate(FEATURES)}
     f0 = np.full((n, len(FEATURES)), np.nan)
     length = gaps.stops - gaps.starts
@@ -299,12 +310,11 @@ def _features(motion: Motion, gaps: GapTable, positions: dict[str, np.ndarray], 
     f0[:, col["edge"]] = gaps.kinds[:, 3]
     half = CONFIG.evidence_half
 
-    # the probes' evidence, per member: squared errors by the kind of gap each copy copies, and
-    # by the gap itself (its copies on its own marker)
+    # the probes' evidence, per member: squared errors by the kind of gap each copy copies
     row = {(int(p), int(a)): i for i, (p, a) in enumerate(zip(gaps.points, gaps.starts))}
     kind_ids, kind_of = np.unique(gaps.kinds, axis=0, return_inverse=True) if n else (np.zeros((0, 4)), np.zeros(0, int))
     kind_of = np.asarray(kind_of).reshape(-1)
-    source = np.array([row.get((c.source[0], c.source[1]), -1) for copies in probes for c in copies], int)
+    source = np.array([row.get((c.source[0], c.source[1] + offset), -1) for copies in probes for c in copies], int)
     own_marker = np.array([c.on_own_marker for copies in probes for c in copies], bool)
     known = source >= 0
     weight = np.where(own_marker, 1.0, CONFIG.other_marker_weight)
@@ -315,17 +325,12 @@ def _features(motion: Motion, gaps: GapTable, positions: dict[str, np.ndarray], 
         sse, cnt, src = scores[ok, 0] * weight[ok], scores[ok, 1] * weight[ok], source[ok]
         kind_sse = np.bincount(kind_of[src], sse, len(kind_ids))
         kind_cnt = np.bincount(kind_of[src], cnt, len(kind_ids))
-        own = own_marker[ok]
-        own_sse = np.bincount(src[own], sse[own], n)
-        own_cnt = np.bincount(src[own], cnt[own], n)
         f = f0.copy()
         k_sse, k_cnt = kind_sse[kind_of], kind_cnt[kind_of]
         with np.errstate(divide="ignore", invalid="ignore"):
             overall = np.sqrt(sse.sum() / cnt.sum()) if cnt.sum() > 0 else np.nan
             f[:, col["log_kind_probe_cm"]] = _log(np.where(k_cnt > 0, np.sqrt(k_sse / k_cnt), overall))
             f[:, col["kind_probe_weight"]] = k_cnt / (k_cnt + half)
-            f[:, col["log_own_probe_cm"]] = np.where(own_cnt > 0, _log(np.sqrt(own_sse / own_cnt)), np.nan)
-        f[:, col["own_probe_weight"]] = own_cnt / (own_cnt + half)
         key = {"rigid": "rigidity", "pca": "predictability"}.get(m)
         if key is not None:
             for (p, a), v in measures[m].items():
@@ -335,29 +340,64 @@ def _features(motion: Motion, gaps: GapTable, positions: dict[str, np.ndarray], 
                     f[g, col["log_length_over_seen"]] = np.log(length[g] / max(1.0, v[f"{key}_frames"]))
         features[m] = f
     if n:
-        _agreement(features, positions, gaps, names, col)
+        _agreement(features, values, gaps, names, col)
     return features
 
 
-def _agreement(features: dict[str, np.ndarray], positions: dict[str, np.ndarray], gaps: GapTable,
+#: Gap samples the agreement features are computed on at once (a long take's gaps go in blocks
+#: of about this many, so that the members' stacked estimates stay tens of megabytes).
+AGREEMENT_BLOCK = 1 << 16
+
+
+def _agreement(features: dict[str, np.ndarray], values: dict[str, np.ndarray], gaps: GapTable,
                names: list[str], col: dict[str, int]) -> None:
     """Into each member's features: how far its estimate of each gap is from the median of the
-    others' (RMS, cm; with two others or more), and how far all are from their median."""
-    pt, fr, offsets = gap_samples(positions[names[0]].shape[:2], gaps.points, gaps.starts, gaps.stops)
+    others' (RMS, cm; with two others or more), and how far all are from their median. Gap by
+    gap, so computed on blocks of whole gaps."""
     length = gaps.stops - gaps.starts
-    stack = np.stack([positions[m][fr, pt] for m in names]) / 10.0  # (members, samples, 3) cm
+    first = np.concatenate(([0], np.cumsum(length)))  # each gap's first sample, and the end
+    g0 = 0
+    while g0 < len(length):
+        g1 = max(g0 + 1, int(np.searchsorted(first, first[g0] + AGREEMENT_BLOCK, side="right")) - 1)
+        g1 = min(g1, len(length))
+        block = slice(int(first[g0]), int(first[g1]))
+        dis, spread = _agreement_block({m: values[m][block] for m in names}, length[g0:g1], names)
+        for i, m in enumerate(names):
+            features[m][g0:g1, col["log_disagreement_cm"]] = dis[i]
+            features[m][g0:g1, col["log_spread_cm"]] = spread
+        g0 = g1
+
+
+def _agreement_block(values: dict[str, np.ndarray], length: np.ndarray, names: list[str]
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """(members, gaps) log disagreement and (gaps,) log spread of consecutive gaps of ``length``."""
+    offsets = np.concatenate(([0], np.cumsum(length)[:-1]))
+    stack = np.stack([values[m] for m in names]) / 10.0  # (members, samples, 3) cm
     finite = np.isfinite(stack).all(axis=2)
     whole = np.stack([np.minimum.reduceat(finite[i].astype(np.int8), offsets) > 0 for i in range(len(names))])
     masked = np.where(np.repeat(whole, length, axis=1)[..., None], stack, np.nan)  # a member counts on gaps it filled whole
     n_ok = whole.sum(axis=0)
+    out = np.full((len(names), len(length)), np.nan)
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN slices: gaps no member filled
-        median = np.nanmedian(masked, axis=0)
+        median = _nanmedian_first(masked)
         d2 = np.nanmean(((masked - median[None]) ** 2).sum(axis=2), axis=0)
         spread = np.where(n_ok >= 2, _log(np.sqrt(np.add.reduceat(np.nan_to_num(d2), offsets) / (3 * length))), np.nan)
-        for i, m in enumerate(names):
-            others = np.nanmedian(np.delete(masked, i, axis=0), axis=0) if len(names) > 1 else np.full_like(stack[i], np.nan)
+        for i in range(len(names)):
+            others = _nanmedian_first(np.delete(masked, i, axis=0)) if len(names) > 1 else np.full_like(stack[i], np.nan)
             d2 = np.nan_to_num(((stack[i] - others) ** 2).sum(axis=1))
             dis = np.sqrt(np.add.reduceat(d2, offsets) / (3 * length))
-            features[m][:, col["log_disagreement_cm"]] = np.where((n_ok - whole[i] >= 2) & whole[i], _log(dis), np.nan)
-            features[m][:, col["log_spread_cm"]] = spread
+            out[i] = np.where((n_ok - whole[i] >= 2) & whole[i], _log(dis), np.nan)
+    return out, spread
+
+
+def _nanmedian_first(values: np.ndarray) -> np.ndarray:
+    """``np.nanmedian(values, axis=0)`` (NaN where all are), for the few members of a stack: one
+    sort along a contiguous last axis, where nanmedian's masked sort took most of the features'
+    time."""
+    last = np.moveaxis(values, 0, -1)
+    ordered = np.sort(last, axis=-1)  # NaN last
+    n = np.isfinite(last).sum(axis=-1)
+    lo = np.take_along_axis(ordered, np.maximum((n - 1) // 2, 0)[..., None], axis=-1)[..., 0]
+    hi = np.take_along_axis(ordered, np.maximum(n // 2, 0)[..., None], axis=-1)[..., 0]
+    return np.where(n > 0, (lo + hi) / 2, np.nan)

@@ -106,6 +106,22 @@ class FillResult:
         return int(self.filled.sum())
 
 
+#: Pairwise distance statistics learned from takes: their fillable markers' labels, and
+#: ``geometry.pair_distance_stats`` over the frames of those takes that have these markers.
+Distances = tuple[tuple[str, ...], tuple[np.ndarray, np.ndarray, np.ndarray]]
+
+
+def learn_distances(motions: Sequence[Motion]) -> Distances | None:
+    """The distance statistics ``FillMethod.fit`` learns, over the takes with the first one's
+    fillable markers (None without takes)."""
+    if not motions:
+        return None
+    first = motions[0]
+    labels = [first.labels[i] for i in np.flatnonzero(first.fillable)]
+    same = [m for m in motions if [m.labels[i] for i in np.flatnonzero(m.fillable)] == labels]
+    return tuple(labels), pair_distance_stats(np.concatenate([fillable_mm(m) for m in same]))
+
+
 class FillMethod(ABC):
     """Base class of fill methods. Parameters are constructor arguments; no state but what
     ``fit`` learns, so the same method object gives the same output for the same input."""
@@ -132,20 +148,18 @@ class FillMethod(ABC):
             setattr(other, key, checks[key](value))
         return other
 
-    def fit(self, motions: Sequence[Motion] = ()) -> "FillMethod":
+    def fit(self, motions: Sequence[Motion] = (), distances: Distances | None = None) -> "FillMethod":
         """Learn from takes: methods that choose donors by how steadily markers keep their
         distance (``learns_distances``) learn those statistics here, over the takes with the
         first one's markers; ``transform`` uses them for a take with those markers, and the
         take's own otherwise. Fitting a take and then filling copies of its gaps cut into it
-        (the default fill's probes) thus chooses the donors its real gaps get, once."""
+        (the default fill's probes) thus chooses the donors its real gaps get, once.
+        ``distances``: :func:`learn_distances` of these same takes, where the caller fits
+        several methods on them (it is the costly part)."""
         self.training_ = list(motions)
         self.distances_ = None
         if self.learns_distances and self.training_:
-            first = self.training_[0]
-            labels = [first.labels[i] for i in np.flatnonzero(first.fillable)]
-            same = [m for m in self.training_ if [m.labels[i] for i in np.flatnonzero(m.fillable)] == labels]
-            positions = np.concatenate([fillable_mm(m) for m in same])
-            self.distances_ = (tuple(labels), pair_distance_stats(positions))
+            self.distances_ = distances if distances is not None else learn_distances(self.training_)
         return self
 
     def _fitted_distances(self, motion: Motion):

@@ -4,18 +4,28 @@ each member's error on that gap.
 The first stage (:meth:`mocapfill.fill.auto.AutoFill.estimate`) has every member fill every gap
 and describes each gap by features a blend may use (:data:`FEATURES`): its length, how many other
 markers are missing with it, how much of the take its marker is seen in, whether it is at an end
-of the take; how well the member filled copies of this take's gaps of the same kind and of this
-very gap (the probes, where the truth is known); what the member measured of the gap (how rigid
+of the take; how well the member filled copies of this take's gaps of the same kind (the
+probes, where the truth is known); what the member measured of the gap (how rigid
 the marker and its donors are, how well the donors predict the marker); and how far the member's
 estimate strays from the others'. The :class:`BlendModel` predicts each member's log RMSE on the
-gap from these, and :func:`blend` weighs the members by exp(-2 β log σ̂): β = 1 is the
-inverse-variance blend, larger β trusts the best-predicted member more; β is fitted too.
+gap from these, and :func:`blend` weighs the members by exp(-2 β log σ̂), where σ̂ is the RMS
+error to expect (:meth:`BlendModel.expected_log_rms`): β = 1 is the inverse-variance blend,
+larger β trusts the best-predicted member more; β is fitted too.
 
 The model is a ridge regression of log RMSE on the features (:func:`design`), one coefficient
 vector per member drawn towards one shared by all members (so that a member with few training
 gaps, the network, borrows the others' trends), fitted on gaps simulated in complete takes
 (:func:`fit_blend`, from :func:`training_gaps`). The ridge strength and β are chosen by
 leave-one-group-out cross-validation over the groups the caller gives (subjects, or takes).
+
+A member's errors scatter about the regression's prediction, and more for some members (PCA
+now and then fails badly) than for others: the squared error a blend pays is the mean of that
+scatter, not its median. With the log RMSE normal about the prediction μ with variance s² (the
+member's out-of-fold residual variance), the expected squared error is exp(2μ + 2s²), so the
+blend weighs each member by μ + s². On leave-one-subject-out cross-validation
+(``benchmarks.blend_cv``) this took r30 from 1.578 to 1.553 cm and rec from 7.229 to 7.052,
+the other cases within 0.3 %, where a variance modelled from the gap's features instead of one
+per member did worse (r30 1.58-1.60).
 """
 
 from __future__ import annotations
@@ -34,7 +44,7 @@ from .base import FillMethod, FillResult
 from .kinds import GAP_KINDS
 
 FORMAT = "mocapfill-blend"
-VERSION = 1
+VERSION = 2
 
 #: What the first stage says of each gap for each member (NaN where it has nothing to say).
 FEATURES = (
@@ -44,8 +54,6 @@ FEATURES = (
     "edge",  # 1 for a gap at one end of the take (extrapolated), else 0
     "log_kind_probe_cm",  # log RMSE of the member on the probes' copies of this kind of gap (else of any gap)
     "kind_probe_weight",  # how much evidence that is: n / (n + AutoConfig.evidence_half), n coordinates
-    "log_own_probe_cm",  # log RMSE on the copies of this gap on its own marker
-    "own_probe_weight",
     "log_measure_cm",  # the member's own measure of the gap (rigid: rigidity; pca: predictability)
     "log_length_over_seen",  # log of the gap's length over the frames the measure saw
     "log_disagreement_cm",  # log RMS distance of the estimate from the median of the others'
@@ -71,7 +79,6 @@ def design(features: np.ndarray) -> np.ndarray:
     return np.column_stack([
         np.ones(len(f)), s, s**2, col("crowd"), col("seen"), col("edge"), s * col("crowd"),
         col("log_kind_probe_cm"), col("log_kind_probe_cm") * col("kind_probe_weight"), has("log_kind_probe_cm"),
-        col("log_own_probe_cm") * col("own_probe_weight"), col("own_probe_weight"),
         col("log_measure_cm"), col("log_length_over_seen") * has("log_measure_cm"), has("log_measure_cm"),
         col("log_disagreement_cm"), has("log_disagreement_cm"), col("log_spread_cm"),
         col("crowd") ** 2, col("crowd") * col("log_disagreement_cm"), col("crowd") * col("log_kind_probe_cm"),
@@ -95,30 +102,46 @@ class GapTable:
     def __len__(self) -> int:
         return int(self.points.size)
 
+    def samples(self, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:func:`gap_samples` of these gaps in a take of ``shape`` (frames, points)."""
+        return gap_samples(shape, self.points, self.starts, self.stops)
+
 
 @dataclass(frozen=True)
 class Estimates:
-    """The first stage's output: every member's estimate of the take's gaps (mm, the whole take,
-    NaN where the member could not fill), the gaps, and per member its (gaps, FEATURES) features."""
+    """The first stage's output: every member's estimate of the take's gap samples (mm, (samples,
+    3), gap after gap in the order of ``gaps.samples``; NaN where the member could not fill), the
+    gaps, and per member its (gaps, FEATURES) features. Only the gaps' samples are kept: a
+    member's whole take, six times over, was most of a long take's memory."""
 
     motion: Motion
-    positions: Mapping[str, np.ndarray]
+    values: Mapping[str, np.ndarray]
     gaps: GapTable
     features: Mapping[str, np.ndarray]
     notes: tuple[str, ...] = ()
 
     @property
     def members(self) -> tuple[str, ...]:
-        return tuple(self.positions)
+        return tuple(self.values)
+
+    def positions(self, member: str) -> np.ndarray:
+        """``member``'s estimate as a take: (frames, points, 3) mm, NaN off the gaps and where it
+        could not fill."""
+        pt, fr, _ = self.gaps.samples(self.motion.missing.shape)
+        out = np.full(self.motion.positions.shape, np.nan)
+        out[fr, pt] = self.values[member]
+        return out
 
 
 @dataclass(frozen=True, eq=False)
 class BlendModel:
-    """Per member, coefficients of :func:`design` predicting its log RMSE (cm) on a gap; the
-    blend's sharpness β; and a card saying what it was fitted on and how it scored."""
+    """Per member, coefficients of :func:`design` predicting its log RMSE (cm) on a gap and the
+    variance of the log RMSE about that prediction; the blend's sharpness β; and a card saying
+    what it was fitted on and how it scored."""
 
     coefficients: Mapping[str, np.ndarray]
     sharpness: float
+    variance: Mapping[str, float]
     card: Mapping = field(default_factory=dict)
 
     @property
@@ -129,6 +152,11 @@ class BlendModel:
         """Predicted log RMSE (cm) of ``member`` on each gap of (gaps, FEATURES)."""
         return design(features) @ self.coefficients[member]
 
+    def expected_log_rms(self, member: str, features: np.ndarray) -> np.ndarray:
+        """The log of the RMS error (cm) to expect of ``member`` on each gap: the log RMSE being
+        normal about its prediction μ with the member's variance s², E[σ²] = exp(2μ + 2s²)."""
+        return self.predict(member, features) + self.variance[member]
+
     def to_dict(self) -> dict:
         return {"format": FORMAT, "version": VERSION, "features": list(FEATURES),
                 "kinds": {"reference_rate": GAP_KINDS.reference_rate, "long_from": GAP_KINDS.long_from,
@@ -136,6 +164,7 @@ class BlendModel:
                           "seen_bins": list(GAP_KINDS.seen_bins)},
                 "sharpness": self.sharpness,
                 "coefficients": {m: [float(v) for v in c] for m, c in self.coefficients.items()},
+                "variance": {m: float(v) for m, v in self.variance.items()},
                 "card": dict(self.card)}
 
     @classmethod
@@ -149,13 +178,15 @@ class BlendModel:
         width = design(np.zeros((1, len(FEATURES)))).shape[1]
         try:
             coefficients = {str(m): np.asarray(c, np.float64) for m, c in d["coefficients"].items()}
+            variance = {str(m): float(d["variance"][m]) for m in coefficients}
             sharpness = float(d["sharpness"])
         except (KeyError, TypeError, ValueError, AttributeError):
-            raise ValueError(f"{source}: damaged blend file (coefficients or sharpness)") from None
+            raise ValueError(f"{source}: damaged blend file (coefficients, variance or sharpness)") from None
         if not coefficients or any(c.shape != (width,) or not np.isfinite(c).all() for c in coefficients.values()) \
+                or not all(np.isfinite(v) and v >= 0 for v in variance.values()) \
                 or not (np.isfinite(sharpness) and sharpness > 0):
-            raise ValueError(f"{source}: damaged blend file (coefficients or sharpness)")
-        return cls(coefficients, sharpness, dict(d.get("card", {})))
+            raise ValueError(f"{source}: damaged blend file (coefficients, variance or sharpness)")
+        return cls(coefficients, sharpness, variance, dict(d.get("card", {})))
 
     def save(self, path: str | Path, overwrite: bool = True) -> None:
         from ..io.atomic import atomic_path
@@ -188,11 +219,10 @@ def member_weights(model: BlendModel, estimates: Estimates) -> dict[str, np.ndar
     for m in estimates.members:
         if m not in model.coefficients:
             continue
-        est = estimates.positions[m]
-        ok = _gap_finite(est, estimates.gaps)
+        ok = _gap_finite(estimates.values[m], estimates.gaps)
         if ok.any():
             mu = np.full(n, np.inf)
-            mu[ok] = model.predict(m, estimates.features[m][ok])
+            mu[ok] = model.expected_log_rms(m, estimates.features[m][ok])
             logs[m] = mu
     if not logs:
         return {}
@@ -220,9 +250,12 @@ def gap_samples(shape: tuple[int, int], points: np.ndarray, starts: np.ndarray, 
     return pt, fr, offsets
 
 
-def _gap_finite(positions: np.ndarray, gaps: GapTable) -> np.ndarray:
-    """Whether an estimate covers each gap whole."""
-    return run_sums(~np.isfinite(positions).all(axis=2), gaps.points, gaps.starts, gaps.stops) == 0
+def _gap_finite(values: np.ndarray, gaps: GapTable) -> np.ndarray:
+    """Whether an estimate (of the gaps' samples) covers each gap whole."""
+    if not len(gaps):
+        return np.zeros(0, bool)
+    offsets = np.concatenate(([0], np.cumsum(gaps.stops - gaps.starts)[:-1]))
+    return np.add.reduceat((~np.isfinite(values).all(axis=1)).astype(np.int64), offsets) == 0
 
 
 class _Blended(FillMethod):
@@ -254,7 +287,7 @@ def blend(estimates: Estimates, model: BlendModel, max_gap: float | None = None,
     for m, w in weights.items():
         w_samples = np.repeat(w, lengths)  # each gap's samples get its weight
         use = w_samples > 0
-        summed[use] += w_samples[use, None] * estimates.positions[m][fr[use], pt[use]]
+        summed[use] += w_samples[use, None] * estimates.values[m][use]
         total += w_samples
     values = np.full(motion.positions.shape, np.nan)
     ok = total > 0
@@ -313,7 +346,8 @@ def training_gaps(estimates: Estimates, truth: Motion, mask: np.ndarray | None =
     members = estimates.members
     truth_mm = truth.positions * truth.scale_to_mm()
     pt, fr, offsets = gap_samples(truth.missing.shape, points, starts, stops)
-    errors = np.stack([(estimates.positions[m][fr, pt] - truth_mm[fr, pt]) / 10.0 for m in members])  # (M, S, 3)
+    kept = np.repeat(keep, gaps.stops - gaps.starts)  # the kept gaps' samples, in the estimates' order
+    errors = np.stack([(estimates.values[m][kept] - truth_mm[fr, pt]) / 10.0 for m in members])  # (M, S, 3)
     finite = np.isfinite(errors).all(axis=2)
     lengths = (stops - starts).astype(np.int64)
     n_bad = np.add.reduceat((~finite).astype(np.int64), offsets, axis=1) if offsets.size else \
@@ -350,6 +384,17 @@ def _ridge(x: np.ndarray, y: np.ndarray, w: np.ndarray, member: np.ndarray, n_me
     return np.stack([beta[:k] + beta[k * (1 + m):k * (2 + m)] for m in range(n_members)])
 
 
+def gap_weight(samples: np.ndarray) -> np.ndarray:
+    """How much a training gap of ``samples`` counts in the error model: the square root of its
+    samples, between one vote per gap (short gaps, thousands of them, then drown the long
+    ones) and one per sample (a single 5 s gap of 30 markers then outweighs a take's random
+    gaps). On leave-one-subject-out cross-validation (benchmarks.blend_cv, of 2026-12-17) per
+    sample gave r20 0.594, r30 1.554, l3 0.774, l30 5.884, rec 7.054 cm; the square root
+    0.592, 1.536, 0.797, 5.906, 7.134; one per gap 0.602, 1.514, 0.924, 5.922, 7.122: the
+    square root is the one within 2 % of the hand-set blend this one replaced on every case."""
+    return np.sqrt(np.asarray(samples, np.float64))
+
+
 def _rows(data: Sequence[TrainingGaps], members: tuple[str, ...], excluded: Mapping[str, set[int]]):
     xs, ys, ws, ms, gs = [], [], [], [], []
     for gi, d in enumerate(data):
@@ -361,7 +406,7 @@ def _rows(data: Sequence[TrainingGaps], members: tuple[str, ...], excluded: Mapp
             ok = d.available[k]
             xs.append(design(d.features[k][ok]))
             ys.append(y[k][ok])
-            ws.append(d.lengths[ok].astype(np.float64))
+            ws.append(gap_weight(d.lengths[ok]))
             ms.append(np.full(int(ok.sum()), mi))
             gs.append(np.full(int(ok.sum()), gi))
     return (np.concatenate(xs), np.concatenate(ys), np.concatenate(ws), np.concatenate(ms), np.concatenate(gs))
@@ -375,7 +420,7 @@ SHARPNESSES = (0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0)
 def blended_sse(data: Sequence[TrainingGaps], predicted: Sequence[Mapping[str, np.ndarray]], sharpness: float
                 ) -> tuple[float, int]:
     """(Σ squared error cm², coordinates) of the blend by ``predicted`` log σ (per dataset, member ->
-    (gaps,)) at ``sharpness``, over the gaps some member filled."""
+    (gaps,); ``BlendModel.expected_log_rms``) at ``sharpness``, over the gaps some member filled."""
     sse, n = 0.0, 0
     for d, pred in zip(data, predicted):
         mu = np.full((len(d.members), len(d.lengths)), np.inf)
@@ -428,12 +473,14 @@ def fit_blend(data: Sequence[TrainingGaps], groups: Sequence[int], members: Sequ
                     j = d.members.index(m)
                     ok = d.available[j]
                     if k not in excluded.get(m, set()):
-                        err += float((d.lengths[ok] * (mu[ok] - lr[j][ok]) ** 2).sum())
+                        err += float((gap_weight(d.lengths[ok]) * (mu[ok] - lr[j][ok]) ** 2).sum())
         scores[strength] = err
         oof[strength] = preds
     strength = min(STRENGTHS, key=lambda s: scores[s]) if len(labels) > 1 else 1.0
     coef = _ridge(x, y, w, mem, len(members), strength)
     predicted = oof[strength] if len(labels) > 1 else [_predict_all(coef, members, d) for d in data]
+    variance = _residual_variance(data, predicted, members, excluded)
+    predicted = [{m: mu + variance[m] for m, mu in pred.items()} for pred in predicted]
     sharp_scores = {s: blended_sse(data, predicted, s) for s in SHARPNESSES}
     sharpness = min(SHARPNESSES, key=lambda s: sharp_scores[s][0])
     card = dict(card or {})
@@ -442,4 +489,23 @@ def fit_blend(data: Sequence[TrainingGaps], groups: Sequence[int], members: Sequ
                  "cv_rmse_cm_by_sharpness": {str(s): round(float(np.sqrt(v[0] / max(v[1], 1))), 4)
                                              for s, v in sharp_scores.items()},
                  "training_gaps": int(sum(len(d.lengths) for d in data))})
-    return BlendModel(dict(zip(members, coef)), float(sharpness), card)
+    return BlendModel(dict(zip(members, coef)), float(sharpness), variance, card)
+
+
+def _residual_variance(data: Sequence[TrainingGaps], predicted: Sequence[Mapping[str, np.ndarray]],
+                       members: tuple[str, ...], excluded: Mapping[str, set[int]]) -> dict[str, float]:
+    """Per member, the variance of its log RMSE about the predictions (out of fold where there
+    are groups), per sample (each gap weighted by its samples): the squared error a blend pays
+    is summed over samples. (Weighted as the regression is, by :func:`gap_weight`, it took r30
+    from 1.536 to 1.563 cm on leave-one-subject-out cross-validation.)"""
+    sums = {m: [0.0, 0.0] for m in members}
+    for k, (d, pred) in enumerate(zip(data, predicted)):
+        lr = d.log_rmse
+        for m, mu in pred.items():
+            if k in excluded.get(m, set()):
+                continue
+            j = d.members.index(m)
+            ok = d.available[j]
+            sums[m][0] += float((d.lengths[ok] * (mu[ok] - lr[j][ok]) ** 2).sum())
+            sums[m][1] += float(d.lengths[ok].sum())
+    return {m: s / n if n > 0 else 0.0 for m, (s, n) in sums.items()}

@@ -131,45 +131,53 @@ def _interpolate_columns(x, obs):
 
 
 def _rts_smooth(x, obs, mean, basis, scores, noise):
-    """Constant-velocity Kalman filter and RTS smoother on the PC scores."""
+    """Constant-velocity Kalman filter and RTS smoother on the PC scores.
+
+    The observation matrix is [basis | 0], so each frame's update only adds BᵀB / noise to
+    the position block of the information matrix: the per-frame terms are computed for all
+    frames at once, and the loop is left with the recursion itself. The smoother needs only
+    the means (its covariances are never read), so each frame keeps its gain and means, not
+    three covariance matrices."""
     n, k = scores.shape
     acc = np.diff(scores, n=2, axis=0)
     q = np.maximum(acc.var(axis=0), 1e-6) if len(acc) else np.ones(k)
     f = np.block([[np.eye(k), np.eye(k)], [np.zeros((k, k)), np.eye(k)]])
     qm = np.block([[np.diag(q / 4), np.diag(q / 2)], [np.diag(q / 2), np.diag(q)]])
+    seen = obs.any(axis=1)
+    # per frame: Bₒᵀ Bₒ / noise and Bₒᵀ yₒ / noise over its observed coordinates
+    centred = np.where(obs, x - mean, 0.0)
+    info_y = centred @ basis / noise  # (n, k)
+    outer = (basis[:, :, None] * basis[:, None, :]).reshape(len(basis), k * k)
+    info_b = (obs.astype(np.float64) @ outer).reshape(n, k, k) / noise
+    ms = np.empty((n, 2 * k))
+    mp = np.empty((n, 2 * k))
+    gains = np.empty((max(n - 1, 0), 2 * k, 2 * k))
     m = np.zeros(2 * k)
     m[:k] = scores[0]
     P = np.eye(2 * k) * (scores.var(axis=0).max() + 1.0)
-    ms, Ps, mp_list, Pp_list, Pp_inv = [], [], [], [], []
+    filtered = P  # P(t-1|t-1), for the smoother's gain
+    eye = np.eye(k)
     for t in range(n):
         if t > 0:
             m = f @ m
             P = f @ P @ f.T + qm
-        mp_list.append(m)
-        Pp_list.append(P)
-        inv = np.linalg.inv(P)  # once per frame: the update and the smoother's gain both need it
-        Pp_inv.append(inv)
-        o = obs[t]
-        if o.any():
-            bo = basis[o]
-            y = x[t, o] - mean[o]
-            # information form: cheap when observations outnumber the state (the observation
-            # matrix is [basis | 0]: only the position block of the information grows)
-            Pi = inv.copy()
-            Pi[:k, :k] += bo.T @ bo / noise
-            P = np.linalg.inv(Pi)
+            # the smoother's gain of frame t - 1: P(t-1|t-1) Fᵀ P(t|t-1)⁻¹ (P symmetric)
+            gains[t - 1] = np.linalg.solve(P, f @ filtered).T
+        mp[t] = m
+        if seen[t]:
+            # the information update P⁻¹ + [BᵀB/noise in the position block], by Woodbury on
+            # that k x k block: no 2k x 2k inverse
+            b = info_b[t]
+            pk = P[:, :k]
+            P = P - pk @ np.linalg.solve(eye + b @ P[:k, :k], b @ P[:k, :])
             P = (P + P.T) / 2
-            info = inv @ m
-            info[:k] += bo.T @ y / noise
-            m = P @ info
-        ms.append(m)
-        Ps.append(P)
+            m = m + P[:, :k] @ (info_y[t] - b @ m[:k])
+        ms[t] = m
+        filtered = P
     zs = np.empty((n, k))
-    m_s, P_s = ms[-1], Ps[-1]
+    m_s = ms[-1]
     zs[-1] = m_s[:k]
     for t in range(n - 2, -1, -1):
-        g = Ps[t] @ f.T @ Pp_inv[t + 1]
-        m_s = ms[t] + g @ (m_s - mp_list[t + 1])
-        P_s = Ps[t] + g @ (P_s - Pp_list[t + 1]) @ g.T
+        m_s = ms[t] + gains[t] @ (m_s - mp[t + 1])
         zs[t] = m_s[:k]
     return zs

@@ -63,6 +63,24 @@ def _indexed(i: int):
     return i, _TASKS[i]()
 
 
+@contextmanager
+def one_thread() -> Iterator[None]:
+    """Within the block the numerical libraries (BLAS, OpenMP, PyTorch) run on one thread, as
+    each worker does: the default fill's own work between its workers' fills then computes
+    what it computes with any number of jobs, and an idle library pool of the parent cannot
+    spin on the cores the workers need (on 2 cores that slowed the fill by a third)."""
+    import torch
+    from threadpoolctl import threadpool_limits
+
+    before = torch.get_num_threads()
+    try:
+        with threadpool_limits(1):
+            torch.set_num_threads(1)
+            yield
+    finally:
+        torch.set_num_threads(before)
+
+
 def run_all(tasks: Sequence[Callable[[], object]], jobs: int | None = None,
             done: Callable[[], None] = lambda: None) -> list:
     """``[task() for task in tasks]``, in up to ``jobs`` processes (None: every core); ``done``
@@ -70,28 +88,20 @@ def run_all(tasks: Sequence[Callable[[], object]], jobs: int | None = None,
     global _TASKS
     jobs = available_cores() if jobs is None else max(1, int(jobs))
     jobs = min(jobs, len(tasks))
-    if jobs <= 1 or "fork" not in mp.get_all_start_methods():
-        import torch
-        from threadpoolctl import threadpool_limits
-
-        out = []
-        before = torch.get_num_threads()
-        try:
-            with threadpool_limits(1):
-                torch.set_num_threads(1)
-                for task in tasks:
-                    out.append(task())
-                    done()
-        finally:
-            torch.set_num_threads(before)
-        return out
-    _TASKS = tasks
-    try:
-        with mp.get_context("fork").Pool(jobs, initializer=_start_worker) as pool:
-            results: list = [None] * len(tasks)
-            for i, value in pool.imap_unordered(_indexed, range(len(tasks))):
-                results[i] = value
+    with one_thread():
+        if jobs <= 1 or "fork" not in mp.get_all_start_methods():
+            out = []
+            for task in tasks:
+                out.append(task())
                 done()
-            return results
-    finally:
-        _TASKS = ()
+            return out
+        _TASKS = tasks
+        try:
+            with mp.get_context("fork").Pool(jobs, initializer=_start_worker) as pool:
+                results: list = [None] * len(tasks)
+                for i, value in pool.imap_unordered(_indexed, range(len(tasks))):
+                    results[i] = value
+                    done()
+                return results
+        finally:
+            _TASKS = ()

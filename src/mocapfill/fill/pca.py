@@ -34,9 +34,11 @@ function of its neighbours; learns only from the take itself plus any takes give
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
-from ..geometry import best_fit_transform, pair_distance_stats, principal_axes, spans_plane
+from ..geometry import best_fit_transform, gram_axes, pair_distance_stats, spans_plane
 from .base import FillMethod
 from .continuity import match_gap_ends
 from .kinds import GAP_KINDS
@@ -92,11 +94,11 @@ class PCAFill(FillMethod):
         return est
 
     def _donors(self, observed, dist_p, cutoff, p, a, b):
-        through = observed[a:b].all(axis=0)
+        through = observed[a:b].all(axis=0) & np.isfinite(dist_p)
         through[p] = False
-        cand = [int(j) for j in np.argsort(np.where(through, dist_p, np.inf)) if through[j] and np.isfinite(dist_p[j])]
-        near = [j for j in cand if dist_p[j] <= cutoff]
-        donors = near if len(near) >= 3 else cand[:3]
+        cand = np.argsort(np.where(through, dist_p, np.inf))[:int(through.sum())]
+        near = cand[dist_p[cand] <= cutoff]
+        donors = (near if len(near) >= 3 else cand[:3]).tolist()
         if len(donors) < 1:
             return None, None
         # drop the donors seen least until enough frames show all of them with p
@@ -144,10 +146,16 @@ class PCAFill(FillMethod):
     def _fit(self, positions, donors, frames, dist_p, p):
         """(per-coordinate weights, mean, basis) of the weighted PCA of the donors and p over ``frames``."""
         w = np.repeat(self._weights(donors, dist_p), 3)
-        sub = positions[np.ix_(frames, donors + [p])]  # (frames, donors and p, 3): only what is used
-        x = (sub - sub[:, :-1].mean(axis=1, keepdims=True)).reshape(len(frames), -1)
-        mu = x.mean(axis=0)
-        var, v = principal_axes((x - mu) * w)
+        raw = positions[np.ix_(frames, donors + [p])].reshape(len(frames), -1)  # only what is used
+        raw_mean = raw.mean(axis=0)
+        raw -= raw_mean
+        # x = raw @ centre (each marker less the donors' centroid, a linear map), so the weighted
+        # Gram matrix of x about its mean is that of raw mapped: one product of the gathered
+        # frames, the rest on matrices of the donors' size
+        centre = _centring(len(donors))
+        mu = raw_mean @ centre
+        mapped = centre * w
+        var, v = gram_axes(mapped.T @ (raw.T @ raw) @ mapped)
         s = np.sqrt(var)  # singular values
         k = 0 if s.sum() <= 0 else int(np.searchsorted(np.cumsum(s) / s.sum(), self.min_cum_sv) + 1)
         return w, mu, v[:, :min(k, 3 * len(donors), v.shape[1])].T
@@ -182,6 +190,17 @@ class PCAFill(FillMethod):
             return None
         d = np.concatenate(errors)
         return float(np.sqrt(np.mean((d - d.mean(axis=0)) ** 2))), len(d)
+
+
+@lru_cache(maxsize=256)
+def _centring(n_donors: int) -> np.ndarray:
+    """The (3(n + 1), 3(n + 1)) map from n donors' and the marker's coordinates, (marker, axis)
+    flattened, to the same less the donors' centroid (row vectors: x = raw @ map)."""
+    donor = np.append(np.ones(n_donors), 0.0)
+    m = np.eye(n_donors + 1) - np.outer(donor, np.ones(n_donors + 1)) / n_donors
+    out = np.kron(m, np.eye(3))
+    out.flags.writeable = False
+    return out
 
 
 def _donor_frame(positions: np.ndarray, donors: list[int], others: list[int], template: int, weights: np.ndarray):

@@ -14,6 +14,10 @@ fails on this take from looking as good as elsewhere. In a short take such copie
 share of the markers seen at any frame, the rest going to extra probes: placed together, the
 copies of a long occlusion land at its own frames and leave next to nothing seen there
 (``ProbeSettings.extra_probe_frames`` says how short).
+
+A long take is probed in one window of it (:func:`probe_window`, ``ProbeSettings.window_s``):
+the probes then cost what they cost on a short take, and carry the amount of evidence the
+fitted blend learned to weigh.
 """
 
 from __future__ import annotations
@@ -38,10 +42,16 @@ class ProbeSettings:
     #: a copy on another marker takes at most this share of the markers seen at any frame
     other_marker_share: float = 0.1
     #: frames that the extra probes of such copies may fill in all: each is a whole fill of the
-    #: take by every member, for a few copies (20 000 in the hand-set fill; 5 000 keeps extra
-    #: probes for takes under 2 500 frames, where a long occlusion leaves no room, and spares long
-    #: takes, whose other-marker copies all go into the probe itself, without the share's cap)
+    #: probed take (or window) by every member, for a few copies (20 000 in the hand-set fill;
+    #: 5 000 keeps extra probes for probed spans under 2 500 frames, a 12 s window at 120 Hz
+    #: among them, where a long occlusion leaves no room; a longer span's other-marker copies
+    #: all go into the probe itself, without the share's cap)
     extra_probe_frames: int = 5_000
+    #: the probes copy the gaps of at most this much of the take (s): the takes the shipped
+    #: blend is fitted and cross-validated on are 12 s long (benchmarks.harness), so a longer
+    #: take's probes hold as much evidence as the blend's training probes did, and cost what
+    #: they cost there rather than growing with the take (each probe is a fill by every member)
+    window_s: float = 12.0
 
 
 @dataclass(frozen=True)
@@ -59,15 +69,42 @@ class Copy:
         return self.point == self.source[0]
 
 
-def probe_copies(motion: Motion, settings: ProbeSettings = ProbeSettings()) -> list[list[Copy]]:
-    """Per probe, the copies it cuts (empty probes left out)."""
+def probe_window(starts: np.ndarray, stops: np.ndarray, kinds: np.ndarray, n_frames: int, rate: float,
+                 settings: ProbeSettings = ProbeSettings()) -> tuple[int, int]:
+    """Frames [lo, hi) of the take to probe, given its gaps (start, stop, ``GapKinds`` kind): the
+    whole take if it is no longer than ``settings.window_s``; else the window, starting on a
+    whole second, that holds whole gaps of the most kinds (then the most gap samples, then the
+    earliest), so that the kinds of gap the take has are probed."""
+    width = max(1, int(round(settings.window_s * rate)))
+    if n_frames <= width:
+        return 0, n_frames
+    step = max(1, int(round(rate)))
+    candidates = np.unique(np.append(np.arange(0, n_frames - width, step), n_frames - width))
+    _, kind_ids = np.unique(kinds, axis=0, return_inverse=True) if len(starts) else (None, np.zeros(0, int))
+    kind_ids = np.asarray(kind_ids).reshape(-1)
+    best, best_score = 0, (-1, -1)
+    for lo in candidates:
+        inside = (starts >= lo) & (stops <= lo + width)
+        score = (int(np.unique(kind_ids[inside]).size), int((stops - starts)[inside].sum()))
+        if score > best_score:
+            best, best_score = int(lo), score
+    return best, best + width
+
+
+def probe_copies(motion: Motion, settings: ProbeSettings = ProbeSettings(),
+                 take_ends: tuple[bool, bool] = (True, True)) -> list[list[Copy]]:
+    """Per probe, the copies it cuts (empty probes left out). ``motion`` may be a window of a
+    take (:func:`probe_window`): ``take_ends`` says whether its first and last frames are the
+    take's; a gap running into a window's end that is not the take's is cut short by it and is
+    not copied."""
     rng = np.random.default_rng(settings.seed)
     missing = motion.missing
     n_frames = motion.n_frames
     cols = np.flatnonzero(motion.fillable)
     observed = ~missing & motion.fillable[None, :]
     # a marker never seen has nothing to copy: its one gap is the take (and it is not filled)
-    gaps = [(int(p), a, b) for p in cols if not missing[:, p].all() for a, b in runs(missing[:, p])]
+    gaps = [(int(p), a, b) for p in cols if not missing[:, p].all() for a, b in runs(missing[:, p])
+            if (a > 0 or take_ends[0]) and (b < n_frames or take_ends[1])]
     cap = np.maximum(1, np.floor(settings.other_marker_share * observed.sum(axis=1))).astype(int)
     limit = 1 + settings.extra_probe_frames // max(1, settings.probes * n_frames)
     long_from = GAP_KINDS.long_frames(motion.rate)

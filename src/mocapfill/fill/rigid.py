@@ -70,7 +70,9 @@ class RigidFill(FillMethod):
     def _prepare(self, positions, rate, distances=None):
         _, sd, count = distances or pair_distance_stats(positions)
         measures: dict[tuple[int, int], dict[str, float]] = {}  # filled in by _fill_gap
-        return np.isfinite(positions).all(axis=2), sd, count, int(round(10 * rate)), GAP_KINDS.long_frames(rate), measures
+        observed = np.isfinite(positions).all(axis=2)
+        return (observed, sd, count, int(round(10 * rate)), GAP_KINDS.long_frames(rate), measures,
+                _nearest_observed(observed))
 
     def _fill_gap(self, positions, context, p, a, b):
         plan = self._plan(positions, context, p, a, b)
@@ -94,12 +96,13 @@ class RigidFill(FillMethod):
     def _plan(self, positions, context, p, a, b):
         """(donors, reference frames, donor weights) for the gap, or None."""
         observed, sd, count = context[:3]
+        last_seen, next_seen = context[6]
         sd_p, count_p = sd[p], count[p]
         through = observed[a:b].all(axis=0)
         # reference frames: nearest frames on each side where p is observed
-        before = np.flatnonzero(observed[:a, p])
-        after = np.flatnonzero(observed[b:, p]) + b
-        refs = ([before[-1]] if before.size else []) + ([after[0]] if after.size else [])
+        before = last_seen[a - 1, p] if a > 0 else -1
+        after = next_seen[b, p] if b < observed.shape[0] else -1
+        refs = ([int(before)] if before >= 0 else []) + ([int(after)] if after >= 0 else [])
         if not refs:
             return None
         ok = through & observed[refs].all(axis=0) & (count_p > 10) & (sd_p <= self.max_distance_sd)
@@ -126,6 +129,18 @@ class RigidFill(FillMethod):
         lo, hi = refs
         w = ((frames - lo) / (hi - lo))[:, None]
         return (1 - w) * estimates[0] + w * estimates[1]
+
+
+def _nearest_observed(observed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per (frame, point), the last frame at or before it and the first at or after it where
+    the point is observed (-1 where none): a gap's reference frames in constant time, where
+    searching the whole column for each gap made long takes' fills quadratic."""
+    n = observed.shape[0]
+    frames = np.arange(n)[:, None]
+    last = np.maximum.accumulate(np.where(observed, frames, -1), axis=0)
+    following = np.where(observed, frames, n)[::-1]
+    first = np.minimum.accumulate(following, axis=0)[::-1]
+    return last, np.where(first < n, first, -1)
 
 
 def carried(positions: np.ndarray, p: int, donors: list[int], template: int, refs: list[int],

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..gaps import gap_arrays
 from .base import FillMethod
 
 
@@ -27,44 +28,81 @@ class SplineFill(FillMethod):
         self.support = support
         self.min_support = min_support
 
-    def _fill_gap(self, positions, observed, p, a, b):
-        n = positions.shape[0]
-        if a == 0 or b == n:
+    def _knots(self, observed: np.ndarray, p: int, a: int, b: int) -> np.ndarray | None:
+        """The frames of the samples the spline of gap [a, b) of point p passes through, or None."""
+        if a == 0 or b == observed.shape[0]:
             return None
         lo = max(0, a - 4 * self.support)
         before = np.flatnonzero(observed[lo:a, p])[-self.support:] + lo
         after = np.flatnonzero(observed[b:b + 4 * self.support, p])[: self.support] + b
         if before.size < self.min_support or after.size < self.min_support:
             return None
-        t = np.concatenate([before, after])
-        return bridge(t.astype(np.float64), positions[t, p], before.size - 1, np.arange(a, b, dtype=np.float64))
+        return np.concatenate([before, after])
+
+    def _fill(self, positions, fill_mask, rate):
+        """Every gap's spline at once: gaps whose splines have as many knots, with as many
+        before the gap, are solved as one stack (thousands of small solves were most of the
+        fill's time)."""
+        observed = np.isfinite(positions).all(axis=2)
+        out = np.full_like(positions, np.nan)
+        groups: dict[tuple[int, int], list] = {}
+        for p, a, b in zip(*gap_arrays(fill_mask)):
+            t = self._knots(observed, int(p), int(a), int(b))
+            if t is not None:
+                groups.setdefault((t.size, int(np.searchsorted(t, a)) - 1), []).append((int(p), int(a), int(b), t))
+        for (_, j), gaps in groups.items():
+            x = np.stack([g[3] for g in gaps]).astype(np.float64)
+            y = np.stack([positions[g[3], g[0]] for g in gaps])
+            slopes = knot_slopes(x, y)
+            lengths = np.array([b - a for _, a, b, _ in gaps])
+            row = np.repeat(np.arange(len(gaps)), lengths)
+            frames = np.concatenate([np.arange(a, b) for _, a, b, _ in gaps])
+            points = np.repeat([g[0] for g in gaps], lengths)
+            ends = [j, j + 1]  # each query needs only its piece's two knots
+            out[frames, points] = _hermite(x[:, ends][row], y[:, ends][row], slopes[:, ends][row],
+                                           frames.astype(np.float64))
+        return out
+
+
+def knot_slopes(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(splines, knots, 3) slopes at the knots of not-a-knot cubic splines through (x, y), x
+    (splines, knots) increasing, 4 or more knots, y (splines, knots, 3): solved as
+    ``scipy.interpolate.CubicSpline`` does, stacked and without its per-call checks."""
+    g, n = x.shape
+    dx = np.diff(x, axis=1)
+    slope = np.diff(y, axis=1) / dx[..., None]
+    a = np.zeros((g, n, n))
+    rhs = np.empty((g, n, y.shape[2]))
+    i = np.arange(1, n - 1)
+    a[:, i, i - 1] = dx[:, 1:]
+    a[:, i, i] = 2.0 * (dx[:, :-1] + dx[:, 1:])
+    a[:, i, i + 1] = dx[:, :-1]
+    rhs[:, 1:-1] = 3.0 * (dx[:, 1:, None] * slope[:, :-1] + dx[:, :-1, None] * slope[:, 1:])
+    d = x[:, 2] - x[:, 0]  # not-a-knot: the third derivative is continuous at the second knot
+    a[:, 0, 0], a[:, 0, 1] = dx[:, 1], d
+    rhs[:, 0] = ((dx[:, 0] + 2.0 * d)[:, None] * dx[:, 1, None] * slope[:, 0]
+                 + (dx[:, 0] ** 2)[:, None] * slope[:, 1]) / d[:, None]
+    d = x[:, -1] - x[:, -3]  # and at the last but one
+    a[:, -1, -1], a[:, -1, -2] = dx[:, -2], d
+    rhs[:, -1] = ((dx[:, -1] ** 2)[:, None] * slope[:, -2]
+                  + (2.0 * d + dx[:, -1])[:, None] * dx[:, -2, None] * slope[:, -1]) / d[:, None]
+    return np.linalg.solve(a, rhs)
+
+
+def _hermite(x: np.ndarray, y: np.ndarray, slopes: np.ndarray, query: np.ndarray) -> np.ndarray:
+    """Per row, the cubic Hermite piece between two knots (x (rows, 2), y and slopes (rows, 2,
+    3)) at ``query`` (one per row)."""
+    h = x[:, 1] - x[:, 0]
+    u = ((query - x[:, 0]) / h)[:, None]
+    h00, h10, h01, h11 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u, -2 * u**3 + 3 * u**2, u**3 - u**2
+    return h00 * y[:, 0] + h10 * h[:, None] * slopes[:, 0] + h01 * y[:, 1] + h11 * h[:, None] * slopes[:, 1]
 
 
 def bridge(x: np.ndarray, y: np.ndarray, j: int, query: np.ndarray) -> np.ndarray:
     """The not-a-knot cubic spline through (x, y) (``scipy.interpolate.CubicSpline``'s default,
     4 or more knots, y of shape (knots, 3)) at ``query``, which all lie between knots j and
-    j + 1 (a gap between the samples either side). Solved here as CubicSpline does, for the
-    knots' slopes, but without its per-call checks: a take has thousands of gaps, and those
-    checks were most of the spline fill's time."""
-    n = x.size
-    dx = np.diff(x)
-    slope = np.diff(y, axis=0) / dx[:, None]
-    a = np.zeros((n, n))
-    rhs = np.empty((n, y.shape[1]))
-    i = np.arange(1, n - 1)
-    a[i, i - 1] = dx[1:]
-    a[i, i] = 2.0 * (dx[:-1] + dx[1:])
-    a[i, i + 1] = dx[:-1]
-    rhs[1:-1] = 3.0 * (dx[1:, None] * slope[:-1] + dx[:-1, None] * slope[1:])
-    d = x[2] - x[0]  # not-a-knot: the third derivative is continuous at the second knot
-    a[0, 0], a[0, 1] = dx[1], d
-    rhs[0] = ((dx[0] + 2.0 * d) * dx[1] * slope[0] + dx[0] ** 2 * slope[1]) / d
-    d = x[-1] - x[-3]  # and at the last but one
-    a[-1, -1], a[-1, -2] = dx[-2], d
-    rhs[-1] = (dx[-1] ** 2 * slope[-2] + (2.0 * d + dx[-1]) * dx[-2] * slope[-1]) / d
-    s = np.linalg.solve(a, rhs)
-    # the cubic Hermite piece between knots j and j + 1
-    h = dx[j]
-    u = ((query - x[j]) / h)[:, None]
-    h00, h10, h01, h11 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u, -2 * u**3 + 3 * u**2, u**3 - u**2
-    return h00 * y[j] + h10 * h * s[j] + h01 * y[j + 1] + h11 * h * s[j + 1]
+    j + 1 (a gap between the samples either side): :func:`knot_slopes` for one spline."""
+    slopes = knot_slopes(x[None], y[None])[0]
+    k, ends = len(query), [j, j + 1]
+    return _hermite(np.repeat(x[None, ends], k, 0), np.repeat(y[None, ends], k, 0), np.repeat(slopes[None, ends], k, 0),
+                    query)
