@@ -56,6 +56,30 @@ def test_fill_gaps_cut_into_a_cmu41_take(data, tmp_path, capsys):
     assert ("take's start or end" in summary) == edge
 
 
+def test_fill_online_is_the_causal_fill_and_beats_the_networks_online_mode(data, tmp_path, capsys):
+    """``fill --online`` uses no future frame (tests/test_fill_contract.py checks that); on the
+    walk's short random gaps it is closer than the shipped LSTM run online, the paper's method."""
+    from mocapfill.fill.auto import shipped_model_path
+
+    truth = read_motion(data / "c3d/cmu41/02_01.c3d")
+    mask = random_gaps(truth.n_frames, truth.n_points, 0.2, np.random.default_rng(3), mean_length=10, sd_length=5)
+    src = tmp_path / "gappy.c3d"
+    write_motion(truth.with_positions(apply_mask(truth.positions, mask)), src)
+    errors = {}
+    for name, extra in (("causal", ["--online"]),
+                        ("lstm", ["--online", "--method", "lstm", "--model", str(shipped_model_path())])):
+        out = tmp_path / f"{name}.c3d"
+        assert main(["fill", str(src), "-o", str(out), "--edges", "fill", *extra]) == 0
+        filled = read_motion(out)
+        inner = mask & ~filled.missing
+        assert inner.sum() > 0.9 * mask.sum()
+        errors[name] = np.sqrt(np.mean((filled.positions[inner] - truth.positions[inner]) ** 2))
+        np.testing.assert_array_equal(filled.positions[~mask], truth.positions[~mask].astype(np.float32))
+    assert "causal filled" in capsys.readouterr().out
+    assert errors["causal"] < 0.8 * errors["lstm"], errors
+    assert main(["fill", str(src), "-o", str(tmp_path / "x.c3d"), "--online", "--no-network"]) == 2
+
+
 def test_fill_to_other_formats(data, tmp_path):
     src = data / "trc/other/Gait.trc"
     for suffix in (".csv", ".trc", ".c3d"):

@@ -160,13 +160,31 @@ def test_units_do_not_change_what_is_filled(make):
                                rtol=1e-6, atol=1e-4)
 
 
-def test_the_rigid_fill_is_exact_on_a_rigid_body():
+@pytest.mark.parametrize("name", ["rigid", "causal"])
+def test_the_rigid_and_causal_fills_are_exact_on_a_rigid_body(name):
     truth = rigid_take()
     gappy, gaps = with_gaps(truth)
-    result = get_method("rigid").fit_transform(gappy)
+    result = get_method(name).fit_transform(gappy)
     inner = gaps & result.filled
     assert result.filled[100:112, 4].all() and result.filled[200:260, 5].all()
     np.testing.assert_allclose(result.motion.positions[inner], truth.positions[inner], atol=1e-6)
+
+
+def test_the_causal_fill_reads_no_frame_after_the_one_it_fills():
+    """What --online promises: changing every frame after t (moving markers, cutting or
+    restoring samples) leaves the fill of frames up to t as it was (gaps at the take's end
+    filled, and no max_gap: those rules, gap by gap, would read how a gap ends)."""
+    truth = rigid_take()
+    gappy, _ = with_gaps(truth)
+    rng = np.random.default_rng(5)
+    for t in (105, 230):
+        other = gappy.positions.copy()
+        later = other[t + 1:]
+        later += rng.normal(0, 30, later.shape)
+        later[rng.random(later.shape[:2]) < 0.3] = np.nan
+        a = get_method("causal", edges="fill").fit_transform(gappy).motion.positions[:t + 1]
+        b = get_method("causal", edges="fill").fit_transform(gappy.with_positions(other)).motion.positions[:t + 1]
+        np.testing.assert_array_equal(a, b)
 
 
 @pytest.mark.parametrize("name,path", [("linear", lambda t: 3 * t + 5), ("spline", lambda t: 0.01 * t**3 - t**2 + 2 * t)])

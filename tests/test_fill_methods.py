@@ -341,3 +341,21 @@ def test_the_spline_needs_two_samples_each_side():
 
     with pytest.raises(ValueError, match="min_support >= 2"):
         SplineFill(min_support=1)
+
+
+def test_the_causal_stream_fills_as_the_causal_fill(data):
+    """CausalFiller.step, frame by frame, gives CausalFill's numbers (edges="fill"): one fill, two
+    interfaces; a marker not yet seen stays missing in both."""
+    from mocapfill import read_motion
+    from mocapfill.corruption import apply_mask
+    from mocapfill.evaluation.cases import case_mask
+    from mocapfill.fill.causal import CausalFiller
+
+    take = read_motion(data / "c3d/cmu41/02_01.c3d")
+    gappy = take.with_positions(apply_mask(take.positions, case_mask(take, "r20", 4)))
+    batch = get_method("causal", edges="fill").fit_transform(gappy).motion.positions * take.scale_to_mm()
+    stream = CausalFiller(take.n_points, take.rate)
+    out = np.stack([stream.step(frame) for frame in gappy.positions * take.scale_to_mm()])
+    np.testing.assert_array_equal(np.isnan(out), np.isnan(batch))
+    np.testing.assert_allclose(out, batch, rtol=0, atol=1e-6)
+    assert np.isnan(out).sum() < 0.2 * np.isnan(gappy.positions).sum()  # left: what no past frame shows

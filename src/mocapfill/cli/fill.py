@@ -41,7 +41,8 @@ def add_parser(sub) -> None:
     p.add_argument("--no-network", action="store_true", help="auto: use the classical fills only")
     p.add_argument("--blend", metavar="FILE",
                    help="auto: a blend fitted on your own takes (mocapfill fit-blend) instead of the shipped one")
-    p.add_argument("--online", action="store_true", help="network fills: use no future frame (frame by frame)")
+    p.add_argument("--online", action="store_true",
+                   help="use no future frame (frame by frame): the causal fill by default, or a network's online mode")
     p.add_argument("--max-gap", type=seconds_limit, metavar="SECONDS",
                    help="leave gaps longer than this unfilled (seconds: 0.5, 0.5s or 500ms; none for no limit)")
     p.add_argument("--edges", choices=EDGES, default="leave",
@@ -105,8 +106,10 @@ def build_method(args):
             raise UsageError(f"{args.model} is a {method.model.config.model} model, not {args.method}")
         return method
     if args.method == "auto":
-        if args.online:
-            raise UsageError("--online applies to --method lstm or window")
+        if args.online:  # the causal default: frame by frame from the past only
+            if args.model or args.no_network or args.blend:
+                raise UsageError("--online fills with the causal fill: --model, --no-network and --blend do not apply")
+            return get_method("causal", max_gap=args.max_gap, edges=args.edges)
         from ..fill.auto import AutoFill
         from ..fill.blend import BlendModel
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from .base import FillMethod, FillResult, LeftGap
+from .causal import CausalFill
 from .interpolation import LinearFill
 from .kalman import KalmanFill
 from .pattern import PatternFill
@@ -11,7 +12,7 @@ from .rigid import RigidFill
 from .spline import SplineFill
 
 METHODS: dict[str, type[FillMethod]] = {
-    cls.name: cls for cls in (LinearFill, SplineFill, PCAFill, KalmanFill, RigidFill, PatternFill)
+    cls.name: cls for cls in (LinearFill, SplineFill, PCAFill, KalmanFill, RigidFill, PatternFill, CausalFill)
 }
 
 

@@ -1,0 +1,207 @@
+"""A causal fill: every missing sample from the frames up to it alone, as a live stream allows.
+
+Per frame of a gap of marker p, the markers seen both there and in the gap's last frame before
+it (frame r, where p was seen) carry p from r: the best-fit rotation and translation of the
+``n_donors`` steadiest of them (their distance to p varying least in the frames before the gap;
+weights 1 / (sd² + ``rigid.STEADY_MM``²), as the rigid fill weighs them), else, with fewer than
+three that span a plane, the mean displacement of the nearest ones, else p held where it was
+last seen. Unlike the rigid fill no donor is refused for being unsteady: the weights already
+say how much each counts, and carrying by the steadiest markers there are beat translating with
+the nearest (20 % random gaps, 3 seeds: 02_01 1.65 -> 1.12 cm, the first 12 s of 135_02 2.00
+-> 1.14; 5 s gaps of 3 markers 1.54 -> 1.78 and 1.86 -> 1.86, against a 15 mm cap on the
+distance's spread). Nothing after the frame
+is read: not the gap's other end, not which markers stay seen later in the gap, not distance
+statistics of later frames (they are taken from whole seconds before the gap starts).
+
+Assumes, as the rigid fill does, that a marker keeps its place among its steadiest neighbours;
+over a long gap skin motion and joint bends break that, which no causal fill can see coming.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..gaps import gap_arrays
+from ..geometry import best_fit_transform, pair_distance_stats, spans_plane
+from .base import FillMethod
+from .rigid import STEADY_MM
+
+
+class CausalFill(FillMethod):
+    """Fills each gap frame by frame from the past only (see the module's docstring): what
+    ``fill --online`` does. ``n_donors`` (at least 3) as the rigid fill's; ``near`` markers at
+    most for the displacement fallback. Gaps at the take's start have no past and are left."""
+
+    name = "causal"
+    summary = "frame by frame from the past only: carried by the steadiest seen markers (what --online runs)"
+
+    def __init__(self, max_gap: float | None = None, edges: str = "leave", n_donors: int = 4, near: int = 3) -> None:
+        super().__init__(max_gap, edges)
+        if n_donors < 3:
+            raise ValueError("a rigid body needs at least 3 donors")
+        self.n_donors = n_donors
+        self.near = near
+
+    def _fill(self, positions, fill_mask, rate):
+        observed = np.isfinite(positions).all(axis=2)
+        step = max(1, int(round(rate)))
+        stats = _past_distance_stats(positions, step)
+        out = np.full_like(positions, np.nan)
+        for p, a, b in zip(*gap_arrays(fill_mask)):
+            p, a, b = int(p), int(a), int(b)
+            if a == 0:
+                continue  # nothing seen before it
+            r = a - 1
+            k = a // step  # whole steps seen before the gap, or the frames before it in the first
+            mean_d, sd = stats[k - 1] if k > 0 else pair_distance_stats(positions[:a])[:2]
+            seen = observed[a:b] & observed[r][None, :]
+            seen[:, p] = False
+            # runs of frames that see the same markers: one plan each, the steadiest donors seen
+            change = np.flatnonzero((seen[1:] != seen[:-1]).any(axis=1)) + 1
+            for lo, hi in zip(np.concatenate(([0], change)), np.concatenate((change, [b - a]))):
+                plan = choose_donors(positions[r], seen[lo], mean_d[p], sd[p], self.n_donors, self.near)
+                out[a + lo:a + hi, p] = carry_with(plan, positions[r], positions[a + lo:a + hi], p)
+        return out
+
+
+def choose_donors(ref: np.ndarray, seen: np.ndarray, mean_p: np.ndarray, sd_p: np.ndarray, n_donors: int = 4,
+                  near: int = 3) -> tuple[str, np.ndarray, np.ndarray | None]:
+    """How p is carried with the markers ``seen``: ("rigid", the steadiest that span
+    a plane, their weights), ("near", the nearest, None) or ("hold", none, None)."""
+    steady = np.flatnonzero(seen & np.isfinite(sd_p))
+    steady = steady[np.argsort(sd_p[steady], kind="stable")]
+    donors: list[int] = []
+    for j in steady.tolist():
+        trial = donors + [j]
+        if len(trial) >= 3 and not spans_plane(ref[trial]):
+            continue
+        donors = trial
+        if len(donors) == n_donors:
+            break
+    if len(donors) >= 3:
+        return "rigid", np.array(donors), 1.0 / (sd_p[donors] ** 2 + STEADY_MM**2)
+    nearest = np.flatnonzero(seen & np.isfinite(mean_p))
+    if nearest.size == 0:
+        return "hold", nearest, None
+    return "near", nearest[np.argsort(mean_p[nearest], kind="stable")][:near], None
+
+
+def carry_with(plan: tuple[str, np.ndarray, np.ndarray | None], ref: np.ndarray, frames: np.ndarray, p: int
+               ) -> np.ndarray:
+    """p at ``frames`` by a :func:`choose_donors` plan: the donors' best-fit motion from ``ref``
+    carries p's place among them there (in ``ref``'s own frame, so its place is ref[p])."""
+    how, donors, weights = plan
+    if how == "rigid":
+        shape = ref[donors]
+        rot, t = best_fit_transform(np.broadcast_to(shape, (len(frames),) + shape.shape), frames[:, donors], weights)
+        return np.einsum("fij,j->fi", rot, ref[p]) + t
+    if how == "near":
+        return ref[p] + (frames[:, donors] - ref[donors]).mean(axis=1)
+    return np.broadcast_to(ref[p], (len(frames), 3)).copy()
+
+
+class CausalFiller:
+    """The causal fill as a stream: ``step(frame)`` takes one frame ((points, 3) mm, NaN where
+    a marker is missing) and returns it with every missing marker that was seen before filled
+    (observed markers passed through unchanged; a marker not yet seen stays NaN), as
+    :class:`CausalFill` fills a whole take with ``edges="fill"``. Keeps the distance sums of the
+    frames so far and, per missing marker, the frame where it was last seen.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill.fill.causal import CausalFiller
+    >>> rng = np.random.default_rng(0)
+    >>> body = rng.normal(size=(5, 3)) * 100
+    >>> stream = CausalFiller(n_points=5, rate=100)
+    >>> for t in range(150):
+    ...     frame = body + [t, 0.0, 0.0]
+    ...     if t >= 120:
+    ...         frame[2] = np.nan          # marker 2 occluded
+    ...     out = stream.step(frame)
+    >>> bool(np.allclose(out[2], body[2] + [149, 0, 0]))
+    True
+    """
+
+    def __init__(self, n_points: int, rate: float, n_donors: int = 4, near: int = 3) -> None:
+        self.n_points = n_points
+        self.step_frames = max(1, int(round(rate)))
+        self.n_donors = n_donors
+        self.near = near
+        self.reset()
+
+    def reset(self) -> None:
+        k = self.n_points
+        self.frames_seen = 0
+        self.sums = [np.zeros((k, k)) for _ in range(3)]  # Σd, Σd², count over the frames so far
+        self.at_step = [np.zeros((k, k)) for _ in range(3)]  # the same at the last whole step
+        self.previous: np.ndarray | None = None
+        # per missing marker: [its last seen frame, mean and sd of its distances then, the markers
+        # seen with it last frame, the plan that carried it there]
+        self.gaps: dict[int, list] = {}
+
+    def step(self, frame: np.ndarray) -> np.ndarray:
+        frame = np.asarray(frame, np.float64)
+        seen = np.isfinite(frame).all(axis=1)
+        out = frame.copy()
+        missing = np.flatnonzero(~seen)
+        if missing.size:
+            mean, sd = self._stats()
+            for p in missing.tolist():
+                if p not in self.gaps:
+                    if self.previous is None or not np.isfinite(self.previous[p]).all():
+                        continue  # not seen yet: nothing to carry
+                    self.gaps[p] = [self.previous, mean[p], sd[p], None, None]
+                gap = self.gaps[p]
+                ref = gap[0]
+                both = seen & np.isfinite(ref).all(axis=1)
+                both[p] = False
+                if gap[3] is None or not np.array_equal(both, gap[3]):  # the same markers seen: the same plan
+                    gap[3], gap[4] = both, choose_donors(ref, both, gap[1], gap[2], self.n_donors, self.near)
+                out[p] = carry_with(gap[4], ref, frame[None], p)[0]
+        for p in [q for q in self.gaps if seen[q]]:
+            del self.gaps[p]
+        self._add(frame, seen)
+        self.previous = frame
+        return out
+
+    def _stats(self) -> tuple[np.ndarray, np.ndarray]:
+        """(mean, sd) of the pairwise distances as the batch fill takes them at a gap's start:
+        over the whole steps so far, or over the frames so far within the first step."""
+        s1, s2, c = self.at_step if self.frames_seen >= self.step_frames else self.sums
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = np.where(c > 0, s1 / c, np.nan)
+            sd = np.where(c > 1, np.sqrt(np.maximum(s2 / c - mean**2, 0.0)), np.nan)
+        return mean, sd
+
+    def _add(self, frame: np.ndarray, seen: np.ndarray) -> None:
+        filled = np.where(seen[:, None], frame, 0.0)
+        d = np.sqrt(((filled[:, None, :] - filled[None, :, :]) ** 2).sum(axis=2))
+        both = (seen[:, None] & seen[None, :]).astype(np.float64)
+        self.sums[0] += d * both
+        self.sums[1] += d * d * both
+        self.sums[2] += both
+        self.frames_seen += 1
+        if self.frames_seen % self.step_frames == 0:
+            self.at_step = [s.copy() for s in self.sums]
+
+
+def _past_distance_stats(positions: np.ndarray, step: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(mean, sd) of every pair's distance over frames [0, (k + 1)·step), for k = 0, 1, ...:
+    what a stream knows at each whole step."""
+    k = positions.shape[1]
+    s1 = np.zeros((k, k))
+    s2 = np.zeros((k, k))
+    count = np.zeros((k, k))
+    out = []
+    for start in range(0, positions.shape[0], step):
+        mean_b, sd_b, count_b = pair_distance_stats(positions[start:start + step])
+        c = count_b.astype(np.float64)
+        s1 += np.nan_to_num(mean_b) * c
+        s2 += (np.nan_to_num(sd_b) ** 2 + np.nan_to_num(mean_b) ** 2) * c
+        count += c
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = np.where(count > 0, s1 / count, np.nan)
+            sd = np.where(count > 1, np.sqrt(np.maximum(s2 / count - mean**2, 0.0)), np.nan)
+        out.append((mean, sd))
+    return out
