@@ -137,28 +137,35 @@ class CausalFiller:
         self.at_step = [np.zeros((k, k)) for _ in range(3)]  # the same at the last whole step
         self.previous: np.ndarray | None = None
         # per missing marker: [its last seen frame, mean and sd of its distances then, the markers
-        # seen with it last frame, the plan that carried it there]
+        # seen with it last frame, the plan that carried it there, that plan's fixed terms]
         self.gaps: dict[int, list] = {}
 
     def step(self, frame: np.ndarray) -> np.ndarray:
         frame = np.asarray(frame, np.float64)
         seen = np.isfinite(frame).all(axis=1)
         out = frame.copy()
-        missing = np.flatnonzero(~seen)
-        if missing.size:
-            mean, sd = self._stats()
-            for p in missing.tolist():
-                if p not in self.gaps:
-                    if self.previous is None or not np.isfinite(self.previous[p]).all():
-                        continue  # not seen yet: nothing to carry
-                    self.gaps[p] = [self.previous, mean[p], sd[p], None, None]
-                gap = self.gaps[p]
-                ref = gap[0]
-                both = seen & np.isfinite(ref).all(axis=1)
-                both[p] = False
-                if gap[3] is None or not np.array_equal(both, gap[3]):  # the same markers seen: the same plan
-                    gap[3], gap[4] = both, choose_donors(ref, both, gap[1], gap[2], self.n_donors, self.near)
+        stats = None
+        rigid = []  # the gaps carried by a rigid plan this frame: one batched best fit for all
+        for p in np.flatnonzero(~seen).tolist():
+            if p not in self.gaps:
+                if self.previous is None or not np.isfinite(self.previous[p]).all():
+                    continue  # not seen yet: nothing to carry
+                stats = self._stats() if stats is None else stats
+                self.gaps[p] = [self.previous, stats[0][p], stats[1][p], None, None, None]
+            gap = self.gaps[p]
+            ref = gap[0]
+            both = seen & np.isfinite(ref).all(axis=1)
+            both[p] = False
+            if gap[3] is None or not _same_plan(gap[4], gap[2], gap[3], both, self.n_donors):
+                gap[4] = choose_donors(ref, both, gap[1], gap[2], self.n_donors, self.near)
+                gap[5] = _rigid_terms(gap[4], ref, p, self.n_donors) if gap[4][0] == "rigid" else None
+            gap[3] = both
+            if gap[5] is not None:
+                rigid.append((p, gap[5]))
+            else:
                 out[p] = carry_with(gap[4], ref, frame[None], p)[0]
+        if rigid:
+            out[[p for p, _ in rigid]] = _carry_rigid(frame, [terms for _, terms in rigid])
         for p in [q for q in self.gaps if seen[q]]:
             del self.gaps[p]
         self._add(frame, seen)
@@ -184,6 +191,46 @@ class CausalFiller:
         self.frames_seen += 1
         if self.frames_seen % self.step_frames == 0:
             self.at_step = [s.copy() for s in self.sums]
+
+
+def _same_plan(plan, sd_p: np.ndarray, before: np.ndarray, now: np.ndarray, width: int) -> bool:
+    """Whether ``choose_donors`` would choose ``plan`` (chosen when ``before`` was seen) again
+    when ``now`` is: a rigid plan of its full count of donors rests only on the markers at
+    least as steady as its last donor, so it holds while their being seen does not change;
+    another, while nothing does."""
+    how, donors, _ = plan
+    if how != "rigid" or len(donors) < width:
+        return bool(np.array_equal(before, now))
+    ahead = np.isfinite(sd_p) & (sd_p <= sd_p[donors].max())
+    return bool(np.array_equal(before[ahead], now[ahead]))
+
+
+def _rigid_terms(plan, ref: np.ndarray, p: int, width: int):
+    """What a rigid plan's best fit needs that does not change while it holds: the donors
+    (padded to ``width`` with weight 0), their normalised weights, their weighted centroid in
+    ``ref``, the weighted centred shape (3, width) and p's place about that centroid."""
+    _, donors, weights = plan
+    pad = width - len(donors)
+    index = np.concatenate([donors, np.repeat(donors[:1], pad)])
+    w = np.concatenate([weights, np.zeros(pad)]) / weights.sum()
+    shape = ref[index]
+    centroid = w @ shape
+    return index, w, centroid, ((shape - centroid) * w[:, None]).T, ref[p] - centroid
+
+
+def _carry_rigid(frame: np.ndarray, terms: list) -> np.ndarray:
+    """``carry_with`` of rigid plans for one frame, all gaps at once: the weighted Kabsch fit
+    (as ``geometry.best_fit_transform``) batched over the gaps, (gaps, 3)."""
+    index = np.stack([t[0] for t in terms])
+    w = np.stack([t[1] for t in terms])
+    target = frame[index]  # (gaps, width, 3)
+    centroid = np.einsum("gk,gkj->gj", w, target)
+    h = np.stack([t[3] for t in terms]) @ (target - centroid[:, None, :])
+    u, _, vt = np.linalg.svd(h)
+    d = np.sign(np.linalg.det(np.swapaxes(vt, -1, -2) @ np.swapaxes(u, -1, -2)))
+    vt[:, 2, :] *= d[:, None]  # diag(1, 1, d) between them: no reflection
+    rot = np.swapaxes(vt, -1, -2) @ np.swapaxes(u, -1, -2)
+    return np.einsum("gij,gj->gi", rot, np.stack([t[4] for t in terms])) + centroid
 
 
 def _past_distance_stats(positions: np.ndarray, step: int) -> list[tuple[np.ndarray, np.ndarray]]:
