@@ -359,3 +359,21 @@ def test_the_causal_stream_fills_as_the_causal_fill(data):
     np.testing.assert_array_equal(np.isnan(out), np.isnan(batch))
     np.testing.assert_allclose(out, batch, rtol=0, atol=1e-6)
     assert np.isnan(out).sum() < 0.2 * np.isnan(gappy.positions).sum()  # left: what no past frame shows
+
+
+def test_the_causal_stream_keeps_its_own_copy_of_each_frame_and_checks_its_shape():
+    """A live source reuses one buffer for every frame: the stream must not carry a marker from a
+    reference frame the caller has since overwritten."""
+    from mocapfill.fill.causal import CausalFiller
+
+    rng = np.random.default_rng(1)
+    body = rng.normal(size=(5, 3)) * 100
+    stream, buffer = CausalFiller(5, rate=100), np.empty((5, 3))
+    for t in range(140):
+        buffer[:] = body + [t, 0.0, 0.0]
+        if t >= 120:
+            buffer[2] = np.nan
+        out = stream.step(buffer)
+    np.testing.assert_allclose(out[2], body[2] + [139, 0, 0], atol=1e-9)
+    with pytest.raises(ValueError, match=r"\(5, 3\) mm"):
+        stream.step(np.zeros((4, 3)))

@@ -141,7 +141,9 @@ class CausalFiller:
         self.gaps: dict[int, list] = {}
 
     def step(self, frame: np.ndarray) -> np.ndarray:
-        frame = np.asarray(frame, np.float64)
+        frame = np.array(frame, np.float64)  # a copy: it is kept as a reference frame, and callers reuse buffers
+        if frame.shape != (self.n_points, 3):
+            raise ValueError(f"a frame of this stream is ({self.n_points}, 3) mm, not {frame.shape}")
         seen = np.isfinite(frame).all(axis=1)
         out = frame.copy()
         stats = None
