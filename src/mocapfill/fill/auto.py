@@ -39,6 +39,9 @@ from .probes import Copy, ProbeSettings, probe_copies, probe_mask, probe_window
 
 #: The classical members, in the order they run.
 CLASSICAL = ("spline", "pca", "kalman", "rigid", "pattern")
+#: The members by how long their fill of a take takes (docs/bench.md), the order their fills of
+#: the take start in: the order of the results, and so the fill, does not depend on it.
+SLOWEST_FIRST = ("pca", "kalman", "rigid", "lstm", "pattern", "spline")
 
 
 @dataclass(frozen=True)
@@ -202,8 +205,11 @@ class AutoFill(FillMethod):
         for mask, copies in zip(masks, probes):  # one probed window, shared by the members
             probed = window.with_positions(apply_mask(window.positions, mask))
             tasks += [partial(_member_fill, members[n], probed, mask, copies, truth) for n in names]
+        # the members' fills of the take first, then the probes', each the slowest member first
+        rank = {m: i for i, m in enumerate(SLOWEST_FIRST)}
+        order = sorted(range(len(tasks)), key=lambda i: (i >= len(names), rank.get(names[i % len(names)], len(rank)), i))
         with tqdm(total=len(tasks), desc="filling", unit="fill", leave=False, disable=progress_disabled()) as bar:
-            results = run_all(tasks, self.jobs, bar.update)
+            results = run_all(tasks, self.jobs, bar.update, first=order)
         values = {n: results[i][0] for i, n in enumerate(names)}
         measures = {n: results[i][1] for i, n in enumerate(names)}
         probe_scores = [dict(zip(names, results[len(names) * (k + 1):len(names) * (k + 2)])) for k in range(len(probes))]

@@ -82,9 +82,11 @@ def one_thread() -> Iterator[None]:
 
 
 def run_all(tasks: Sequence[Callable[[], object]], jobs: int | None = None,
-            done: Callable[[], None] = lambda: None) -> list:
+            done: Callable[[], None] = lambda: None, first: Sequence[int] = ()) -> list:
     """``[task() for task in tasks]``, in up to ``jobs`` processes (None: every core); ``done``
-    is called as each task finishes. Serial where one job is asked for or fork is unavailable."""
+    is called as each task finishes. Serial where one job is asked for or fork is unavailable.
+    ``first``: tasks to start before the others (the longest, so that no worker is left with a
+    long task at the end while the others idle); the results keep the tasks' order."""
     global _TASKS
     jobs = available_cores() if jobs is None else max(1, int(jobs))
     jobs = min(jobs, len(tasks))
@@ -99,7 +101,8 @@ def run_all(tasks: Sequence[Callable[[], object]], jobs: int | None = None,
         try:
             with mp.get_context("fork").Pool(jobs, initializer=_start_worker) as pool:
                 results: list = [None] * len(tasks)
-                for i, value in pool.imap_unordered(_indexed, range(len(tasks))):
+                order = list(dict.fromkeys([*first, *range(len(tasks))]))
+                for i, value in pool.imap_unordered(_indexed, order):
                     results[i] = value
                     done()
                 return results
