@@ -55,10 +55,16 @@ def pair_distance_stats(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
         s1[i, i + 1:] = np.sqrt(d2, out=d2).sum(axis=0)
     s1 += s1.T
     s2 += s2.T
+    return (*distance_moments(s1, s2, count), count)
+
+
+def distance_moments(s1: np.ndarray, s2: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(mean, sd) from sums of distances, of their squares and counts (NaN where too few): what
+    ``pair_distance_stats`` and the causal fill's running sums both end in."""
     with np.errstate(invalid="ignore", divide="ignore"):
         mean = np.where(count > 0, s1 / count, np.nan)
         sd = np.where(count > 1, np.sqrt(np.maximum(s2 / count - mean**2, 0.0)), np.nan)
-    return mean, sd, count
+    return mean, sd
 
 
 def principal_axes(centred: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..gaps import gap_arrays
-from ..geometry import best_fit_transform, pair_distance_stats, spans_plane
+from ..geometry import best_fit_transform, distance_moments, pair_distance_stats, spans_plane
 from .base import FillMethod
 from .rigid import STEADY_MM
 
@@ -177,11 +177,7 @@ class CausalFiller:
     def _stats(self) -> tuple[np.ndarray, np.ndarray]:
         """(mean, sd) of the pairwise distances as the batch fill takes them at a gap's start:
         over the whole steps so far, or over the frames so far within the first step."""
-        s1, s2, c = self.at_step if self.frames_seen >= self.step_frames else self.sums
-        with np.errstate(invalid="ignore", divide="ignore"):
-            mean = np.where(c > 0, s1 / c, np.nan)
-            sd = np.where(c > 1, np.sqrt(np.maximum(s2 / c - mean**2, 0.0)), np.nan)
-        return mean, sd
+        return distance_moments(*(self.at_step if self.frames_seen >= self.step_frames else self.sums))
 
     def _add(self, frame: np.ndarray, seen: np.ndarray) -> None:
         filled = np.where(seen[:, None], frame, 0.0)
@@ -249,8 +245,5 @@ def _past_distance_stats(positions: np.ndarray, step: int) -> list[tuple[np.ndar
         s1 += np.nan_to_num(mean_b) * c
         s2 += (np.nan_to_num(sd_b) ** 2 + np.nan_to_num(mean_b) ** 2) * c
         count += c
-        with np.errstate(invalid="ignore", divide="ignore"):
-            mean = np.where(count > 0, s1 / count, np.nan)
-            sd = np.where(count > 1, np.sqrt(np.maximum(s2 / count - mean**2, 0.0)), np.nan)
-        out.append((mean, sd))
+        out.append(distance_moments(s1, s2, count))
     return out
