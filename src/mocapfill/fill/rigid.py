@@ -149,13 +149,12 @@ def carried(positions: np.ndarray, p: int, donors: list[int], template: int, ref
     ``donors`` (weighted by ``weights``, equal if None) from their pose at frame ``template``,
     once for each reference frame in ``refs`` (the marker's place among the donors as seen there)."""
     shape = positions[template, donors]
-    r, t = best_fit_transform(np.broadcast_to(shape, (frames.size,) + shape.shape), positions[frames][:, donors],
-                              weights)
+    at = np.concatenate([frames, refs])  # the gap's frames and the references: one batched fit
+    r, t = best_fit_transform(np.broadcast_to(shape, (at.size,) + shape.shape), positions[at][:, donors], weights)
     out = []
-    for f in refs:
-        r_f, t_f = best_fit_transform(shape, positions[f, donors], weights)
-        local = r_f.T @ (positions[f, p] - t_f)  # the marker in the template's frame
-        out.append(np.einsum("fij,j->fi", r, local) + t)
+    for k, f in enumerate(refs, start=frames.size):
+        local = r[k].T @ (positions[f, p] - t[k])  # the marker in the template's frame
+        out.append(np.einsum("fij,j->fi", r[:frames.size], local) + t[:frames.size])
     return out
 
 
