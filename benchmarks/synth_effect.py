@@ -69,7 +69,7 @@ def main() -> int:
         cfg = NetworkConfig(model="lstm", width=args.width, depth=2, epochs=1, patience=10**6,
                             max_batches_per_epoch=args.batches, long_gap_probability=0.5, long_gap_markers=30)
         trainer = Trainer(cfg, takes, val, device="cpu", log=lambda s: None, progress=False)
-        per_epoch = min(args.batches, -(-len(trainer.train_windows) // cfg.batch_size))
+        per_epoch = min(args.batches, -(-trainer.n_train_windows // cfg.batch_size))
         trainer.config.epochs = -(-args.steps // per_epoch)  # the same number of steps for every set
         t1 = time.perf_counter()
         model = trainer.fit()

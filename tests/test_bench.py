@@ -15,7 +15,8 @@ def test_bench_small(tmp_path, capsys, data):
     out = tmp_path / "bench.json"
     real = data / "c3d/real-gaps/PiG_Motion-FlatFoot-Full.c3d"  # small, with gaps in its markers
     assert main(["bench", "--frames", "600", "--long-minutes", "0.1", "--methods", "linear", "lstm online",
-                 "--takes", str(real), "--json", str(out)]) == 0
+                 "--takes", str(real), "--json", str(out), "--batch-takes", "2", "--batch-frames", "300",
+                 "--train-processes", "1", "2", "--train-steps", "2"]) == 0
     d = json.loads(out.read_text())
     [row] = d["real_takes"]
     assert row["take"] == real.name and row["seconds"] >= 0 and row["frames"] > 0 and 0 < row["missing"] < 1
@@ -29,6 +30,11 @@ def test_bench_small(tmp_path, capsys, data):
     assert 0 < net["long_take"]["network_pass_share_of_network_shape_limit"] < 2
     assert 0 < net["long_take"]["fill_share_of_network_shape_limit"] < 2
     assert 0 < d["fill"]["lstm online"]["share_of_network_shape_limit"] < 2
+    assert [(b["jobs"], b["takes"], b["failed"]) for b in d["batch"]] == [(1, 2, 0), (2, 2, 0)]
+    assert all(b["takes_per_minute"] > 0 for b in d["batch"] + d["batch_real_takes"])
+    one, two = net["training_processes"]  # a 600-frame take: one batch an epoch in each process
+    assert (one["processes"], one["steps_per_process"], two["processes"], two["steps_per_process"]) == (1, [1], 2, [1, 1])
+    assert all(t["frames_per_s"] > 0 for t in net["training_processes"])
     assert "GFLOP/s" in capsys.readouterr().out
 
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 import platform
+import shutil
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +34,13 @@ def add_parser(sub) -> None:
     p.add_argument("--takes", nargs="*", default=(), metavar="TAKE",
                    help="also time the default fill of these takes as they are (real takes with real gaps, "
                         "e.g. ../shared/data/c3d/real-gaps/*.c3d)")
+    p.add_argument("--batch-takes", type=int, default=8, metavar="N",
+                   help="also time a batch of N takes (--batch-frames each, 20 %% missing) filled with --jobs 1 and "
+                        "--jobs 2, and the --takes as one batch likewise (0: skip)")
+    p.add_argument("--batch-frames", type=int, default=1200, metavar="N")
+    p.add_argument("--train-processes", type=int, nargs="*", default=[1, 2], metavar="N",
+                   help="also time training under torchrun with each of these numbers of processes (default 1 2)")
+    p.add_argument("--train-steps", type=int, default=8, metavar="N", help="steps of each such training (default 8)")
     p.set_defaults(run=run)
 
 
@@ -50,7 +59,8 @@ def run(args) -> int:
     from ..fill.causal import CausalFiller
     from ..fill.parallel import available_cores
     from ..fill.network import NetworkFill
-    from ..io import read_motion
+    from ..evaluation.scaling import batch_throughput
+    from ..io import read_motion, write_motion
     from ..nn.inference import BATCH, OnlineFiller
     from ..nn.modelfile import load_model
     from ..nn.training import match_markers
@@ -127,6 +137,25 @@ def run(args) -> int:
             row["jobs"] = jobs
             print(f"default fill ({jobs} jobs), {row['take']} ({row['frames']} frames, {row['markers']} markers, {row['rate']:g} Hz, "
                   f"{100 * row['missing']:.0f} % missing): {m.seconds:.1f} s, peak RSS {m.peak_rss_mb:.0f} MB")
+    if args.batch_takes > 0:  # whole batches, as `mocapfill fill DIR -o OUT --jobs N` runs them
+        scratch = Path(tempfile.mkdtemp(prefix="mocapfill-bench-"))
+        try:
+            files = []
+            for i in range(args.batch_takes):
+                _, piece = bench_take(sample, args.batch_frames, seed=10 + i)
+                files.append(scratch / f"take{i:02d}.c3d")
+                write_motion(piece, files[-1])
+            out["batch"] = [batch_throughput(files, j) for j in (1, 2)]
+            for b in out["batch"]:
+                print(f"batch of {b['takes']} takes ({args.batch_frames} frames, 20 % missing), --jobs {b['jobs']}: "
+                      f"{b['takes_per_minute']:.1f} takes/min ({b['seconds']:.1f} s, {b['failed']} failed)")
+            if args.takes:
+                out["batch_real_takes"] = [batch_throughput([Path(t) for t in args.takes], j) for j in (1, 2)]
+                for b in out["batch_real_takes"]:
+                    print(f"batch of the {b['takes']} real takes, --jobs {b['jobs']}: {b['takes_per_minute']:.1f} "
+                          f"takes/min ({b['seconds']:.1f} s, {b['failed']} failed)")
+        finally:
+            shutil.rmtree(scratch, ignore_errors=True)
     # the causal stream (fill --online) frame by frame, one thread, on the first 2000 frames
     cols = np.flatnonzero(take.fillable)
     stream_frames = take.positions[:2000, cols] * take.scale_to_mm()
@@ -168,6 +197,12 @@ def run(args) -> int:
         t = net["training"]
         print(f"training: {t['frames_per_s']:.0f} frames/s ({t['share_of_matmul_limit'] * 100:.0f} % of the matmul "
               f"limit at 3x the forward FLOPs), peak RSS {t['peak_rss_mb']:.0f} MB")
+        if args.train_processes:
+            net["training_processes"] = _distributed_training(model, truth, args.train_processes, args.train_steps)
+            for t in net["training_processes"]:
+                print(f"training under torchrun, {t['processes']} process{'es' if t['processes'] > 1 else ''} of one "
+                      f"thread: {t['frames_per_s']:.0f} frames/s ({t['steps_per_process'][0]} steps of a batch in "
+                      f"each, {t['seconds']:.1f} s)")
         if args.long_minutes > 0:
             n_long = int(args.long_minutes * 60 * take.rate)
             _, long_take = bench_take(sample, n_long, seed=1)
@@ -198,6 +233,24 @@ def run(args) -> int:
         Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
         print(f"wrote {args.json}")
     return 0
+
+
+def _distributed_training(model, truth, processes: list[int], steps: int) -> list[dict]:
+    """The network's training throughput under torchrun, for each number of processes, on the
+    bench take (complete) with its first 500 frames to validate on."""
+    from ..evaluation.scaling import training_throughput
+    from ..io import write_motion
+
+    c = model.config
+    model_args = ["--model", c.model, "--width", str(c.width), "--depth", str(c.depth),
+                  "--sequence-length", str(c.sequence_length), "--batch-size", str(c.batch_size)]
+    scratch = Path(tempfile.mkdtemp(prefix="mocapfill-bench-"))
+    try:
+        write_motion(truth, scratch / "train.c3d")
+        write_motion(truth.frames(0, 500), scratch / "val.c3d")
+        return [training_throughput(scratch / "train.c3d", scratch / "val.c3d", model_args, n, steps) for n in processes]
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
 
 
 def _training_throughput(model, truth, gflops: float, measure) -> dict:

@@ -1,21 +1,24 @@
-"""``mocapfill fill IN -o OUT``: fill the gaps of a take and write it."""
+"""``mocapfill fill IN -o OUT``: fill the gaps of a take and write it; ``mocapfill fill IN... -o DIR``:
+a batch of takes (``tasks.batch``)."""
 
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 from collections import Counter
+from dataclasses import asdict
 from pathlib import Path
 
-from ..fill import METHODS, FillResult, get_method
-from ..gaps import runs
 from ..errors import TakeError
+from ..fill import METHODS, FillResult
 from ..fill.base import EDGES, check_max_gap
 from ..fill.parallel import progress_bars
-from ..io import WRITE_SUFFIXES, MotionFileError, read_motion, write_motion
+from ..io import WRITE_SUFFIXES, read_motion, write_motion
 from ..io.atomic import check_output_path
+from ..tasks.batch import FORMATS, plan, run_batch, write_summary
+from ..tasks.fill_file import NETWORKS, FillSettings, SettingsError
 from .errors import UsageError
-
-NETWORKS = ("lstm", "window")
 
 
 def add_parser(sub) -> None:
@@ -26,14 +29,19 @@ def add_parser(sub) -> None:
     methods += "\n".join(f"  {name:<8} {cls.summary}" for name, cls in METHODS.items())
     methods += "".join(f"\n  {name:<8} {NetworkFill.summary}" for name in NETWORKS)
     p = sub.add_parser(
-        "fill", help="fill the gaps of a take and write the result",
+        "fill", help="fill the gaps of a take, or of whole folders of takes, and write the results",
         description="Fill missing samples and write the format OUTPUT's suffix names (.c3d, .trc, .csv). "
-                    "Observed samples and everything else in a C3D input are kept as they were.",
+                    "Observed samples and everything else in a C3D input are kept as they were. "
+                    "Given several inputs or a folder, OUTPUT is a folder: the tree under each input folder is "
+                    "kept there, outputs that exist are skipped (a stopped batch resumes; --force redoes them), "
+                    "a file that fails is recorded and the others go on, and mocapfill-summary.csv and .json "
+                    "are written beside the outputs; the exit code is 3 if any file failed.",
         epilog="methods:\n" + methods,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("input", help="C3D, TRC, CSV, BVH or AMC file")
-    p.add_argument("-o", "--output", required=True, help="output file (.c3d, .trc or .csv)")
+    p.add_argument("inputs", nargs="+", metavar="INPUT", help="C3D, TRC, CSV, BVH or AMC file, or a folder of them")
+    p.add_argument("-o", "--output", required=True,
+                   help="output file (.c3d, .trc or .csv), or folder for several inputs or a folder")
     p.add_argument("--method", default="auto", choices=["auto"] + list(METHODS) + list(NETWORKS),
                    help="fill method (default auto: the best blend for each gap)")
     p.add_argument("--model", metavar="MODEL",
@@ -50,8 +58,13 @@ def add_parser(sub) -> None:
                         "and QTM do), hold the nearest observed sample, or fill them with the method where it can "
                         "(from other markers; linear and spline cannot)")
     p.add_argument("--jobs", type=int, metavar="N",
-                   help="auto: processes for its members' fills (default: every core; 1: none)")
-    p.add_argument("--force", action="store_true", help="overwrite OUTPUT if it exists")
+                   help="one take: processes for auto's members' fills; a batch: takes filled at once, each in "
+                        "its own process with its share of the cores (default: every core; 1: one at a time)")
+    p.add_argument("--format", choices=FORMATS, help="a batch's output format (default: each input's own)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="a batch on a Dask cluster: its scheduler's address (tcp://HOST:PORT); the workers need "
+                        "mocapfill and the files at the same paths")
+    p.add_argument("--force", action="store_true", help="overwrite OUTPUT (a batch: its outputs) if it exists")
     p.add_argument("--skeleton", metavar="ASF", help="ASF skeleton for an AMC input")
     p.add_argument("--units", choices=["mm", "cm", "m", "in"], help="length unit of a BVH input (default cm)")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
@@ -71,22 +84,49 @@ def seconds_limit(text: str) -> float | None:
             from None
 
 
-def run(args) -> int:
+def settings_of(args, batch: bool = False) -> FillSettings:
+    """The fill settings the options name (UsageError if they do not go together)."""
     if args.jobs is not None and args.jobs < 1:
         raise UsageError("--jobs must be 1 or more")
-    check_output_path(Path(args.output), (Path(args.input),), args.force, WRITE_SUFFIXES)  # fail before the work
-    motion = read_motion(args.input, skeleton=args.skeleton, units=args.units)
-    method = build_method(args)
+    settings = FillSettings(method=args.method, model=args.model, network=not args.no_network, blend=args.blend,
+                            online=args.online, max_gap=args.max_gap, edges=args.edges,
+                            jobs=None if batch else args.jobs, skeleton=args.skeleton, units=args.units)
+    try:
+        settings.check()
+    except SettingsError as exc:
+        raise UsageError(str(exc)) from None
+    return settings
+
+
+def is_batch(args) -> bool:
+    """Several inputs, a folder, or an output folder (one that exists, or a name ending in /)."""
+    return len(args.inputs) > 1 or any(Path(i).is_dir() for i in args.inputs) or Path(args.output).is_dir() \
+        or args.output.endswith(("/", os.sep))
+
+
+def run(args) -> int:
+    if is_batch(args):
+        return run_batch_command(args)
+    if args.format or args.scheduler:
+        raise UsageError("--format and --scheduler apply to a batch (several inputs, a folder, or an output folder)")
+    source = args.inputs[0]
+    settings = settings_of(args)
+    check_output_path(Path(args.output), (Path(source),), args.force, WRITE_SUFFIXES)  # fail before the work
+    motion = read_motion(source, skeleton=args.skeleton, units=args.units)
+    try:
+        method = settings.build()
+    except SettingsError as exc:
+        raise UsageError(str(exc)) from None
     try:
         with progress_bars(False if args.quiet else None):
             result = method.fit_transform(motion)
     except TakeError as exc:  # a take the method cannot work on (markers, rate)
-        raise UsageError(f"{args.input}: {exc}") from None
-    notes = write_motion(result.motion, args.output, force=args.force, inputs=(args.input,))
+        raise UsageError(f"{source}: {exc}") from None
+    notes = write_motion(result.motion, args.output, force=args.force, inputs=(source,))
     if "note" in motion.info:
         notes.insert(0, f"input: {motion.info['note']}")
     if not args.quiet:
-        print(summarise(result, args.input, args.output))
+        print(summarise(result, source, args.output))
         for line in result.notes:
             print(f"  {line}")
         for note in notes:
@@ -94,50 +134,48 @@ def run(args) -> int:
     return 0
 
 
-def build_method(args):
+def run_batch_command(args) -> int:
+    from tqdm import tqdm
 
-    if args.method in NETWORKS:
-        from ..fill.network import NetworkFill
+    outdir = Path(args.output)
+    if outdir.exists() and not outdir.is_dir():
+        raise UsageError(f"{outdir}: a batch writes into a folder, and this is a file")
+    settings = settings_of(args, batch=True)
+    try:
+        jobs = plan(args.inputs, outdir, args.format)
+    except SettingsError as exc:
+        raise UsageError(str(exc)) from None
+    if not jobs:
+        raise UsageError(f"no motion files in {', '.join(args.inputs)}")
+    outdir.mkdir(parents=True, exist_ok=True)
+    bar = tqdm(total=len(jobs), desc="takes", unit="take", disable=True if args.quiet else None)
+    failed: list[str] = []
 
-        if not args.model:
-            raise UsageError(f"--method {args.method} needs --model MODEL (train one with mocapfill train)")
-        method = NetworkFill(args.model, max_gap=args.max_gap, edges=args.edges, online=args.online)
-        if method.model.config.model != args.method:
-            raise UsageError(f"{args.model} is a {method.model.config.model} model, not {args.method}")
-        return method
-    if args.method == "auto":
-        if args.online:  # the causal default: frame by frame from the past only
-            if args.model or args.no_network or args.blend:
-                raise UsageError("--online fills with the causal fill: --model, --no-network and --blend do not apply")
-            return get_method("causal", max_gap=args.max_gap, edges=args.edges)
-        from ..fill.auto import AutoFill
-        from ..fill.blend import BlendModel
+    def done(record) -> None:
+        bar.update()
+        if record.status == "failed":
+            failed.append(record.file)
+            bar.write(f"mocapfill fill: failed: {record.error}", file=sys.stderr)
 
-        if args.model and args.no_network:
-            raise UsageError("--model and --no-network exclude each other")
-        try:
-            blend = BlendModel.load(args.blend) if args.blend else None
-        except ValueError as exc:
-            raise MotionFileError(args.blend, str(exc).removeprefix(f"{args.blend}: ")) from None
-        network = None if args.no_network else (args.model or "shipped")
-        return AutoFill(max_gap=args.max_gap, edges=args.edges, jobs=args.jobs, network=network, blend=blend)
-    if args.model or args.online or args.no_network or args.blend:
-        raise UsageError("--model, --online, --no-network and --blend apply to --method auto (--model, --online: "
-                         "also lstm or window)")
-    return get_method(args.method, max_gap=args.max_gap, edges=args.edges)
+    try:
+        records = run_batch(jobs, settings, args.jobs, args.force, args.scheduler, done, outdir)
+    except OSError as exc:  # the cluster could not be reached
+        raise UsageError(str(exc)) from None
+    finally:
+        bar.close()
+    csv_path, _ = write_summary(records, outdir, {"settings": asdict(settings), "jobs": args.jobs,
+                                                  "scheduler": args.scheduler})
+    if not args.quiet:
+        counts = Counter(r.status for r in records)
+        print(f"{len(records)} takes -> {outdir}: {counts['filled']} filled, {counts['skipped']} skipped "
+              f"(output existed), {counts['failed']} failed; summary {csv_path}")
+    return 3 if failed else 0
 
 
 def summarise(result: FillResult, source: str, output: str) -> str:
     m = result.motion
-    n_gaps_filled = 0
-    points = set()
-    for p in range(m.n_points):
-        r = runs(result.filled[:, p])
-        n_gaps_filled += len(r)
-        if r:
-            points.add(p)
-    lines = [f"{source} -> {output}: {result.method} filled {result.n_filled} samples in {n_gaps_filled} gaps "
-             f"of {len(points)} points"]
+    lines = [f"{source} -> {output}: {result.method} filled {result.n_filled} samples in {result.n_gaps_filled} gaps "
+             f"of {int(result.filled.any(axis=0).sum())} points"]
     skipped = [p for p in range(m.n_points) if not m.fillable[p] and result.motion.missing[:, p].any()]
     if skipped:
         kinds = Counter(m.kinds[p] for p in skipped)

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..io import READ_SUFFIXES, read_motion
+from ..io import find_takes, read_motion
+from ..nn.corpus import MEMORY_FRAMES
 from .errors import UsageError
 
 
@@ -12,7 +13,9 @@ def add_parser(sub) -> None:
     p = sub.add_parser("train", help="train the paper's LSTM or window network",
                        description="Train a denoising network on takes (files or folders of them) with the same "
                                    "markers. Defaults are the paper's (Table 1). A checkpoint MODEL.ckpt is "
-                                   "written after every epoch; --resume continues from it.")
+                                   "written after every epoch; --resume continues from it. Under torchrun (torchrun --nproc-per-node N "
+                                   "$(which mocapfill) train ...) the processes train one model together "
+                                   "(DistributedDataParallel: gloo on CPUs, NCCL on GPUs).")
     p.add_argument("--model", choices=["lstm", "window"], required=True)
     p.add_argument("--train", nargs="+", required=True, metavar="PATH", help="training takes or folders")
     p.add_argument("--val", nargs="+", required=True, metavar="PATH", help="validation takes or folders")
@@ -36,59 +39,68 @@ def add_parser(sub) -> None:
     p.add_argument("--max-batches", type=int, default=0, help="batches per epoch (0: all windows)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--device", help="cpu or cuda (default: cuda when available)")
+    p.add_argument("--memory-frames", type=int, default=MEMORY_FRAMES, metavar="N",
+                   help=f"frames of training takes held in memory at once; a larger corpus is streamed from its "
+                        f"files, a chunk at a time (default {MEMORY_FRAMES})")
     p.add_argument("--resume", action="store_true", help="continue from MODEL.ckpt")
     p.add_argument("--force", action="store_true", help="overwrite MODEL if it exists")
     p.set_defaults(run=run)
 
 
 def expand(paths: list[str]) -> list[Path]:
-    out: list[Path] = []
-    for p in map(Path, paths):
-        if p.is_dir():
-            out += sorted(f for f in p.rglob("*") if f.suffix.lower() in READ_SUFFIXES and f.is_file())
-        else:
-            out.append(p)
-    return out
+    return [f for p in paths for f in find_takes(p)]
 
 
 def run(args) -> int:
     from ..io.atomic import check_output_path
+    from ..nn import distributed
     from ..nn.config import NetworkConfig
     from ..nn.modelfile import save_model
     from ..nn.training import Trainer
 
     out = Path(args.output)
-    check_output_path(out, (), args.force)
-    config = NetworkConfig(
-        model=args.model, width=args.width or 0, depth=args.depth or 0,
-        dropout=args.dropout if args.dropout is not None else -1.0, learning_rate=args.lr or 0.0,
-        sequence_length=args.sequence_length or 0, batch_size=args.batch_size, noise=args.noise,
-        missing_rate=args.missing_rate, gap_mean=args.gap_mean, gap_sd=args.gap_sd,
-        long_gap_probability=args.long_gap_probability,
-        long_gap_markers=args.long_gap_markers, epochs=args.epochs, patience=args.patience,
-        max_batches_per_epoch=args.max_batches, seed=args.seed,
-    )
-    train_files, val_files = expand(args.train), expand(args.val)
-    if not train_files or not val_files:
-        raise UsageError("no takes found in --train or --val")
-    train = [_read(f) for f in train_files]
-    val = [_read(f) for f in val_files]
+    group, device = distributed.start(args.device)  # one process, or this one's place under torchrun
     try:
-        trainer = Trainer(config, train, val, device=args.device)
-    except ValueError as exc:
-        raise UsageError(str(exc)) from None
-    ckpt = out.with_name(out.name + ".ckpt")
-    if args.resume:
-        if not ckpt.exists():
-            raise UsageError(f"--resume: no checkpoint {ckpt}")
-        trainer.load_checkpoint(ckpt)
-        print(f"resumed from {ckpt} after epoch {trainer.epoch}")
-    print(f"training {config.model} ({config.width}x{config.depth}) on {len(train)} takes "
-          f"({trainer.summary_takes['train_frames']} frames), validating on {len(val)} "
-          f"({trainer.summary_takes['val_frames']} frames), {len(trainer.labels)} markers, device {trainer.device}")
-    model = trainer.fit(checkpoint=ckpt)
-    save_model(model, out, overwrite=args.force)
-    print(f"wrote {out}: best validation RMSE {model.summary['best_val_rmse_cm']:.2f} cm after {model.summary['epochs']} epochs")
+        if group.is_main:
+            check_output_path(out, (), args.force)
+        config = NetworkConfig(
+            model=args.model, width=args.width or 0, depth=args.depth or 0,
+            dropout=args.dropout if args.dropout is not None else -1.0, learning_rate=args.lr or 0.0,
+            sequence_length=args.sequence_length or 0, batch_size=args.batch_size, noise=args.noise,
+            missing_rate=args.missing_rate, gap_mean=args.gap_mean, gap_sd=args.gap_sd,
+            long_gap_probability=args.long_gap_probability,
+            long_gap_markers=args.long_gap_markers, epochs=args.epochs, patience=args.patience,
+            max_batches_per_epoch=args.max_batches, seed=args.seed,
+        )
+        train_files, val_files = expand(args.train), expand(args.val)
+        if not train_files or not val_files:
+            raise UsageError("no takes found in --train or --val")
+        val = [_read(f) for f in val_files]  # the training takes are read as the corpus streams them
+        try:
+            trainer = Trainer(config, train_files, val, device=device, group=group, read=_read,
+                              memory_frames=args.memory_frames)
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
+        ckpt = out.with_name(out.name + ".ckpt")
+        say = print if group.is_main else (lambda *a: None)
+        if args.resume:
+            if not ckpt.exists():
+                raise UsageError(f"--resume: no checkpoint {ckpt}")
+            trainer.load_checkpoint(ckpt)
+            say(f"resumed from {ckpt} after epoch {trainer.epoch}")
+        corpus = trainer.corpus
+        say(f"training {config.model} ({config.width}x{config.depth}) on {len(train_files)} takes "
+            f"({corpus.frames} frames, {'in memory' if corpus.in_memory else 'streamed'}), validating on "
+            f"{len(val)} ({trainer.summary_takes['val_frames']} frames), {len(trainer.labels)} markers, "
+            f"device {trainer.device}" + (f", {group.world} processes" if group.world > 1 else ""))
+        model = trainer.fit(checkpoint=ckpt)
+        if group.is_main:
+            save_model(model, out, overwrite=args.force)
+            say(f"wrote {out}: best validation RMSE {model.summary['best_val_rmse_cm']:.2f} cm after "
+                f"{model.summary['epochs']} epochs")
+        group.barrier()
+    finally:
+        distributed.stop()
     return 0
 
 

@@ -92,6 +92,8 @@ class FillResult:
     rigid fill: how rigid the marker and its donors are; PCA: how well the donors predict the
     marker), keyed by the take's (point, start): the default fill weighs estimates by them.
     ``notes`` are lines a user may want to read (which members the default fill used and why).
+    ``shares``: the methods the filled samples came from, each one's share of their weight (the
+    default fill's members; empty for a single method, whose share is all of it).
     """
 
     motion: Motion
@@ -100,10 +102,17 @@ class FillResult:
     method: str
     measures: GapMeasures = field(default_factory=dict)
     notes: tuple[str, ...] = ()
+    shares: dict[str, float] = field(default_factory=dict)
 
     @property
     def n_filled(self) -> int:
         return int(self.filled.sum())
+
+    @property
+    def n_gaps_filled(self) -> int:
+        """Runs of filled samples, counted per point."""
+        f = self.filled.astype(np.int8)
+        return int((np.diff(f, axis=0, prepend=0) == 1).sum())
 
 
 #: Pairwise distance statistics learned from takes: their fillable markers' labels, and

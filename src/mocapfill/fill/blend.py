@@ -299,10 +299,10 @@ def blend(estimates: Estimates, model: BlendModel, max_gap: float | None = None,
     shares = {m: float((w * lengths)[filled].sum()) for m, w in weights.items()}
     norm = sum(shares.values())
     notes = list(estimates.notes)
-    if norm:
-        ordered = sorted(((m, v) for m, v in shares.items() if v > 0), key=lambda kv: -kv[1])
-        notes.append("blend: " + ", ".join(f"{m} {100 * v / norm:.0f} %" for m, v in ordered))
-    return FillResult(result.motion, result.filled, result.left, "auto", notes=tuple(notes))
+    shares = {m: v / norm for m, v in sorted(shares.items(), key=lambda kv: -kv[1]) if v > 0} if norm else {}
+    if shares:
+        notes.append("blend: " + ", ".join(f"{m} {100 * v:.0f} %" for m, v in shares.items()))
+    return FillResult(result.motion, result.filled, result.left, "auto", notes=tuple(notes), shares=shares)
 
 
 # --- fitting -----------------------------------------------------------------------------

@@ -69,13 +69,21 @@ def one_thread() -> Iterator[None]:
     each worker does: the default fill's own work between its workers' fills then computes
     what it computes with any number of jobs, and an idle library pool of the parent cannot
     spin on the cores the workers need (on 2 cores that slowed the fill by a third)."""
+    with thread_limit(1):
+        yield
+
+
+@contextmanager
+def thread_limit(threads: int) -> Iterator[None]:
+    """Within the block the numerical libraries run on at most ``threads`` threads (a batch's
+    processes each take their share of the cores: ``tasks.batch``)."""
     import torch
     from threadpoolctl import threadpool_limits
 
     before = torch.get_num_threads()
     try:
-        with threadpool_limits(1):
-            torch.set_num_threads(1)
+        with threadpool_limits(threads):
+            torch.set_num_threads(threads)
             yield
     finally:
         torch.set_num_threads(before)

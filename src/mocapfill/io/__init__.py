@@ -46,6 +46,17 @@ def _writer(suffix: str):
     return writer
 
 
+def find_takes(path: str | os.PathLike[str]) -> list[Path]:
+    """The motion files a path names: itself if it is a file, else every file under the folder
+    whose suffix mocapfill reads (``READ_SUFFIXES``, any case), in sorted order, hidden files
+    (an atomic write's temporary ``.name.part`` among them) left out."""
+    path = Path(path)
+    if not path.is_dir():
+        return [path]
+    return sorted(f for f in path.rglob("*") if f.suffix.lower() in READ_SUFFIXES and f.is_file()
+                  and not any(part.startswith(".") for part in f.relative_to(path).parts))
+
+
 def read_motion(path: str | os.PathLike[str], **options) -> Motion:
     """Read a C3D, TRC, CSV, BVH or AMC file (``skeleton=`` names an AMC's ASF file).
 
@@ -127,4 +138,4 @@ def write_motion(motion: Motion, path: str | os.PathLike[str], force: bool = Fal
     return notes
 
 
-__all__ = ["MotionFileError", "read_motion", "write_motion", "READ_SUFFIXES", "WRITE_SUFFIXES"]
+__all__ = ["MotionFileError", "find_takes", "read_motion", "write_motion", "READ_SUFFIXES", "WRITE_SUFFIXES"]

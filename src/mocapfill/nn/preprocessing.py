@@ -19,6 +19,7 @@ a gap's ends takes most of such an error out again.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Iterable
 
 import numpy as np
 
@@ -190,14 +191,12 @@ class Normaliser:
     std: float  # σ(X) of the normalised training data, for the denoising noise
 
     @classmethod
-    def fit(cls, centred: list[np.ndarray]) -> "Normaliser":
-        flat = np.concatenate([c.reshape(c.shape[0], -1) for c in centred])
-        mean = np.nanmean(flat, axis=0)
-        dev = flat - mean
-        scale = float(np.nanmax(np.abs(dev)))
-        if not np.isfinite(scale) or scale <= 0:
-            raise ValueError("training data has no variation")
-        return cls(mean, scale, float(np.nanstd(dev / scale)))
+    def fit(cls, centred: Iterable[np.ndarray]) -> "Normaliser":
+        """From hips-centred takes (frames, points, 3), NaN where missing: one pass, none kept."""
+        sums = NormaliserSums()
+        for c in centred:
+            sums.add(c)
+        return sums.normaliser()
 
     def encode(self, centred: np.ndarray) -> np.ndarray:
         """(frames, points, 3) hips-centred mm with NaN -> (frames, points*3) float32, 0 where missing."""
@@ -217,6 +216,38 @@ class Normaliser:
     @classmethod
     def from_dict(cls, d: dict) -> "Normaliser":
         return cls(np.asarray(d["mean_pose"], dtype=np.float64), float(d["scale"]), float(d["std"]))
+
+
+class NormaliserSums:
+    """The normaliser's statistics as running sums over takes, so that a streamed corpus needs
+    no take kept (``nn.corpus``): per coordinate the count, sum, sum of squares, least and
+    greatest value, in hips-centred mm. The scale is the largest deviation from the mean pose."""
+
+    def __init__(self) -> None:
+        self.n = self.s1 = self.s2 = self.lo = self.hi = None
+
+    def add(self, centred: np.ndarray) -> None:
+        flat = centred.reshape(centred.shape[0], -1).astype(np.float64)
+        seen = np.isfinite(flat)
+        zeroed = np.where(seen, flat, 0.0)
+        parts = (seen.sum(axis=0), zeroed.sum(axis=0), (zeroed**2).sum(axis=0),
+                 np.where(seen, flat, np.inf).min(axis=0), np.where(seen, flat, -np.inf).max(axis=0))
+        if self.n is None:
+            self.n, self.s1, self.s2, self.lo, self.hi = parts
+        else:
+            self.n, self.s1, self.s2 = self.n + parts[0], self.s1 + parts[1], self.s2 + parts[2]
+            self.lo, self.hi = np.minimum(self.lo, parts[3]), np.maximum(self.hi, parts[4])
+
+    def normaliser(self) -> Normaliser:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = np.where(self.n > 0, self.s1 / self.n, np.nan)
+            dev = np.where(self.n > 0, np.maximum(self.hi - mean, mean - self.lo), np.nan)
+        scale = float(np.nanmax(dev)) if np.isfinite(dev).any() else np.nan
+        if not np.isfinite(scale) or scale <= 0:
+            raise ValueError("training data has no variation")
+        ok = self.n > 0
+        centred_sq = (self.s2[ok] - self.n[ok] * mean[ok] ** 2).sum()  # Σ (x - mean)² over every sample
+        return Normaliser(mean, scale, float(np.sqrt(max(centred_sq, 0.0) / self.n[ok].sum()) / scale))
 
 
 def centred_positions(motion: Motion, indices: list[int]) -> tuple[np.ndarray, np.ndarray]:

@@ -1,9 +1,10 @@
 """Denoising-autoencoder training of the paper's networks (Sections 3 and 5).
 
-Sliding-window sequences from the training takes, shuffled every epoch; Adam; batch 32;
+Sliding-window sequences from the training takes (in memory, or streamed from their files a
+chunk at a time: ``nn.corpus``), shuffled every epoch; Adam; batch 32;
 input noise N(0, σ(X)·α) added before masking; masks drawn afresh for every batch; early
 stopping on the validation takes with fixed, seeded masks; a checkpoint after every epoch
-from which training resumes exactly.
+from which training resumes exactly; under torchrun, DistributedDataParallel (``nn.distributed``).
 """
 
 from __future__ import annotations
@@ -23,8 +24,18 @@ from ..motion import Motion
 from .config import NetworkConfig
 from .masks import training_mask
 from .modelfile import TrainedModel, build_net
-from .preprocessing import Normaliser, centred_positions
+from .corpus import MEMORY_FRAMES, Corpus
+from .distributed import Group
+from .preprocessing import centred_positions
 from ..errors import MarkerSetMismatch
+
+
+def _reader(read: Callable[[Path], Motion] | None) -> Callable[[Path], Motion]:
+    if read is not None:
+        return read
+    from ..io import read_motion
+
+    return read_motion
 
 
 def model_markers(motion: Motion) -> list[str]:
@@ -68,28 +79,42 @@ class EpochLog:
 
 
 class Trainer:
-    def __init__(self, config: NetworkConfig, train: Sequence[Motion], val: Sequence[Motion],
-                 device: str | None = None, log: Callable[[str], None] = print, progress: bool = True) -> None:
+    """Trains one network on ``train`` takes (loaded takes or files, streamed where they exceed
+    ``memory_frames``: ``nn.corpus``), early-stopped on ``val``. Under torchrun (``group``:
+    ``nn.distributed.start``) each process trains on its share of every epoch's batches in
+    DistributedDataParallel; only the main process logs and writes checkpoints."""
+
+    def __init__(self, config: NetworkConfig, train: Sequence[Motion | str | os.PathLike], val: Sequence[Motion],
+                 device: str | None = None, log: Callable[[str], None] = print, progress: bool = True,
+                 group: Group = Group(), memory_frames: int = MEMORY_FRAMES,
+                 read: Callable[[Path], Motion] | None = None) -> None:
         if not train or not val:
             raise ValueError("training needs at least one training and one validation take")
         self.config = config
-        self.labels = tuple(model_markers(train[0]))
-        self.rate = train[0].rate
-        for m in list(train) + list(val):
+        self.group = group
+        first = train[0] if isinstance(train[0], Motion) else _reader(read)(Path(train[0]))
+        self.labels = tuple(model_markers(first))
+        self.corpus = Corpus(train, lambda m: match_markers(m, self.labels, "first training take"), _reader(read),
+                             memory_frames)
+        self.rate = self.corpus.rate
+        for m in val:
             if abs(m.rate - self.rate) > 1e-6:
                 raise ValueError(f"all takes must share one frame rate ({self.rate:g} Hz); one is {m.rate:g} Hz")
-        self.train_pos = [centred_positions(m, match_markers(m, self.labels, "first training take"))[0] for m in train]
-        self.val_pos = [centred_positions(m, match_markers(m, self.labels, "first training take"))[0] for m in val]
-        self.normaliser = Normaliser.fit(self.train_pos)
-        self.train_x = [self.normaliser.encode(p) for p in self.train_pos]
-        self.train_ok = [~np.isnan(p).any(axis=2) for p in self.train_pos]
-        self.val_x = [self.normaliser.encode(p) for p in self.val_pos]
-        self.val_ok = [~np.isnan(p).any(axis=2) for p in self.val_pos]
+        self.normaliser = self.corpus.normaliser
+        val_pos = [centred_positions(m, match_markers(m, self.labels, "first training take"))[0] for m in val]
+        self.val_x = [self.normaliser.encode(p) for p in val_pos]
+        self.val_ok = [~np.isnan(p).any(axis=2) for p in val_pos]
         self.device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
-        self.log = log
-        self.progress = progress
+        self.log = log if group.is_main else (lambda line: None)
+        self.progress = progress and group.is_main
         torch.manual_seed(config.seed)
         self.net = build_net(config, len(self.labels)).to(self.device)
+        self.trained_net = self.net  # what the training steps run: the net, or its DDP wrapper
+        if group.world > 1:
+            from torch.nn.parallel import DistributedDataParallel
+
+            self.trained_net = DistributedDataParallel(
+                self.net, device_ids=[self.device.index] if self.device.type == "cuda" else None)
         self.opt = torch.optim.Adam(self.net.parameters(), lr=config.learning_rate)
         self.epoch = 0
         self.best = float("inf")
@@ -97,16 +122,17 @@ class Trainer:
         self.stale = 0
         self.history: list[EpochLog] = []
         self.seconds = 0.0
+        self.steps = 0  # training steps this process has taken
         self.summary_takes = {
-            "train": [m.info.get("path", m.info.get("format", "?")) for m in train],
+            "train": self.corpus.names,
             "val": [m.info.get("path", m.info.get("format", "?")) for m in val],
-            "train_frames": int(sum(len(p) for p in self.train_pos)),
-            "val_frames": int(sum(len(p) for p in self.val_pos)),
+            "train_frames": self.corpus.frames,
+            "val_frames": int(sum(len(p) for p in val_pos)),
         }
         T = config.sequence_length
-        self.train_windows = _windows([len(x) for x in self.train_x], T, config.stride)
+        self.n_train_windows = len(_windows(self.corpus.lengths, T, config.stride))
         self.val_windows = _windows([len(x) for x in self.val_x], T, T)
-        if not self.train_windows or not self.val_windows:
+        if not self.n_train_windows or not self.val_windows:
             raise ValueError(f"takes are shorter than the sequence length ({T} frames)")
         rng = np.random.default_rng(10_000 + config.seed)
         self.val_masks = [self._mask(rng) for _ in self.val_windows]
@@ -131,47 +157,69 @@ class Trainer:
         to = lambda a: torch.from_numpy(np.ascontiguousarray(a)).to(self.device)  # noqa: E731
         return to(inp.astype(np.float32)), to(truth), to(weight), to(scored)
 
-    def _forward(self, inp):
-        out = self.net(inp)
+    @staticmethod
+    def _forward(net, inp):
+        out = net(inp)
         return out[0] if isinstance(out, tuple) else out
 
     def _rmse_cm(self, sq_err_sum: float, n: int) -> float:
         return float(np.sqrt(sq_err_sum / max(n, 1)) * self.normaliser.scale / 10.0)
 
+    def batches_per_epoch(self) -> int:
+        """Training steps of an epoch in each process (a step: one batch in each process)."""
+        c = self.config
+        n = -(-self.n_train_windows // (c.batch_size * self.group.world))
+        return max(1, min(n, c.max_batches_per_epoch) if c.max_batches_per_epoch else n)
+
     # --- epochs ---------------------------------------------------------------------
     def run_epoch(self) -> EpochLog:
+        """One pass over the training windows, each chunk of the corpus in an order drawn for
+        the epoch; batch b of a chunk is trained by process b mod N, with masks and noise drawn
+        from a generator of its own (seed, epoch, chunk, batch), so that which process trains a
+        batch does not change it."""
         from tqdm import tqdm
 
-        c = self.config
+        c, g = self.config, self.group
         t0 = time.perf_counter()
         rng = np.random.default_rng([c.seed, self.epoch])
-        order = rng.permutation(len(self.train_windows))
-        n_batches = int(np.ceil(len(order) / c.batch_size))
-        if c.max_batches_per_epoch:
-            n_batches = min(n_batches, c.max_batches_per_epoch)
-        torch.manual_seed(c.seed * 100_003 + self.epoch)
+        torch.manual_seed(c.seed * 100_003 + self.epoch + 7_919 * g.rank)  # dropout
         self.net.train()
-        sq, cnt = 0.0, 0
-        bar = tqdm(range(n_batches), desc=f"epoch {self.epoch + 1}", unit="batch", leave=False,
-                   disable=not self.progress)
-        for b in bar:
-            idx = order[b * c.batch_size:(b + 1) * c.batch_size]
-            windows = [self.train_windows[i] for i in idx]
-            masks = [self._mask(rng) for _ in windows]
-            inp, truth, weight, scored = self._batch(self.train_x, self.train_ok, windows, masks, rng)
-            pred = self._forward(inp)
-            loss = ((pred - truth) ** 2 * weight).sum() / weight.sum().clamp(min=1)
-            self.opt.zero_grad()
-            loss.backward()
-            self.opt.step()
-            with torch.no_grad():
-                sq += float((((pred - truth) ** 2) * scored).sum())
-                cnt += int(scored.sum())
+        sq, cnt, steps = 0.0, 0, 0
+        limit = self.batches_per_epoch()
+        bar = tqdm(total=limit, desc=f"epoch {self.epoch + 1}", unit="batch", leave=False, disable=not self.progress)
+        for k, chunk in enumerate(self.corpus.chunks(rng)):
+            xs, oks = [e.x for e in chunk], [e.ok for e in chunk]
+            windows = _windows([len(x) for x in xs], c.sequence_length, c.stride)
+            order = rng.permutation(len(windows))
+            n_batches = -(-len(order) // c.batch_size)
+            for s in range(-(-n_batches // g.world)):
+                if steps >= limit:
+                    break
+                # the last step of a chunk that does not split evenly: a process left without a
+                # batch takes one from the chunk's start again (every process must step)
+                b = (s * g.world + g.rank) % n_batches
+                batch_rng = np.random.default_rng([c.seed, self.epoch, k, b])
+                picked = [windows[i] for i in order[b * c.batch_size:(b + 1) * c.batch_size]]
+                masks = [self._mask(batch_rng) for _ in picked]
+                inp, truth, weight, scored = self._batch(xs, oks, picked, masks, batch_rng)
+                pred = self._forward(self.trained_net, inp)
+                loss = ((pred - truth) ** 2 * weight).sum() / weight.sum().clamp(min=1)
+                self.opt.zero_grad()
+                loss.backward()
+                self.opt.step()
+                with torch.no_grad():
+                    sq += float((((pred - truth) ** 2) * scored).sum())
+                    cnt += int(scored.sum())
+                steps += 1
+                bar.update()
+        bar.close()
+        self.steps += steps
+        sq, cnt = g.sum(sq, cnt)
         val = self.validate()
         self.epoch += 1
         seconds = time.perf_counter() - t0
         self.seconds += seconds
-        entry = EpochLog(self.epoch, self._rmse_cm(sq, cnt), val, seconds)
+        entry = EpochLog(self.epoch, self._rmse_cm(sq, int(cnt)), val, seconds)
         self.history.append(entry)
         if val < self.best:
             self.best, self.stale = val, 0
@@ -182,17 +230,20 @@ class Trainer:
 
     @torch.no_grad()
     def validate(self) -> float:
-        """RMSE per coordinate (cm) over the masked, observed samples of the validation takes."""
+        """RMSE per coordinate (cm) over the masked, observed samples of the validation takes
+        (each process its share of the batches, the sums shared)."""
         self.net.eval()
         sq, cnt = 0.0, 0
         bs = 64
-        for b in range(0, len(self.val_windows), bs):
+        g = self.group
+        for b in range(g.rank * bs, len(self.val_windows), bs * g.world):
             windows = self.val_windows[b:b + bs]
             inp, truth, _, scored = self._batch(self.val_x, self.val_ok, windows, self.val_masks[b:b + bs])
-            pred = self._forward(inp)
+            pred = self._forward(self.net, inp)
             sq += float((((pred - truth) ** 2) * scored).sum())
             cnt += int(scored.sum())
-        return self._rmse_cm(sq, cnt)
+        sq, cnt = g.sum(sq, cnt)
+        return self._rmse_cm(sq, int(cnt))
 
     def fit(self, checkpoint: str | os.PathLike[str] | None = None) -> TrainedModel:
         while self.epoch < self.config.epochs and self.stale < self.config.patience:
@@ -215,6 +266,8 @@ class Trainer:
             "best_val_rmse_cm": self.best,
             "history": [e.__dict__ for e in self.history],
             "training_seconds": round(self.seconds, 1),
+            "processes": self.group.world,
+            "steps_per_process": [int(n) for n in self.group.gather(self.steps)],
             "device": str(self.device) + (f" ({torch.cuda.get_device_name(0)})" if self.device.type == "cuda" else
                                           f" ({platform.processor() or platform.machine()}, {torch.get_num_threads()} threads)"),
             "torch": str(torch.__version__),
@@ -223,14 +276,20 @@ class Trainer:
 
     # --- checkpoints ----------------------------------------------------------------
     def save_checkpoint(self, path: str | os.PathLike[str]) -> None:
+        """Written by the main process (the others wait for it), atomically."""
         from ..io.atomic import atomic_path
 
+        if not self.group.is_main:
+            self.group.barrier()
+            return
         state = {"epoch": self.epoch, "best": self.best, "stale": self.stale, "seconds": self.seconds,
+                 "steps": self.steps,
                  "net": self.net.state_dict(), "opt": self.opt.state_dict(), "best_state": self.best_state,
                  "history": [e.__dict__ for e in self.history], "config": self.config.to_dict(),
                  "labels": list(self.labels)}
         with atomic_path(Path(path)) as tmp:
             torch.save(state, tmp)
+        self.group.barrier()
 
     def load_checkpoint(self, path: str | os.PathLike[str]) -> None:
         state = torch.load(path, map_location=self.device, weights_only=True)
@@ -240,6 +299,7 @@ class Trainer:
         if not same or tuple(state["labels"]) != self.labels:
             raise ValueError(f"{path}: checkpoint was made with other settings or markers")
         self.epoch, self.best, self.stale, self.seconds = state["epoch"], state["best"], state["stale"], state["seconds"]
+        self.steps = int(state.get("steps", 0))
         self.net.load_state_dict(state["net"])
         self.opt.load_state_dict(state["opt"])
         self.best_state = state["best_state"]

@@ -1,0 +1,54 @@
+"""Throughput of the parts that scale out, for ``mocapfill bench``: a batch of takes filled
+with ``--jobs N`` (takes per minute), and training in one or more torchrun processes (frames
+per second), each run as users run them."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Sequence
+
+from ..tasks.batch import plan, run_batch
+from ..tasks.fill_file import FillSettings
+
+
+def batch_throughput(takes: Sequence[Path], jobs: int, settings: FillSettings = FillSettings()) -> dict:
+    """Fill ``takes`` as one batch into a fresh folder with ``jobs`` processes: wall seconds,
+    takes per minute, and how many failed."""
+    with tempfile.TemporaryDirectory() as out:
+        batch = plan(list(takes), Path(out) / "filled")
+        t0 = time.perf_counter()
+        records = run_batch(batch, settings, n_jobs=jobs)
+        seconds = time.perf_counter() - t0
+    return {"takes": len(batch), "jobs": jobs, "seconds": round(seconds, 2),
+            "takes_per_minute": round(60.0 * len(batch) / seconds, 1),
+            "failed": sum(r.status == "failed" for r in records)}
+
+
+def training_throughput(train: Path, val: Path, model_args: Sequence[str], processes: int,
+                        steps: int = 8, timeout_s: float = 1200.0) -> dict:
+    """``mocapfill train`` for one epoch of ``steps`` steps under ``torchrun`` with ``processes``
+    processes of one thread each: frames trained per second over the epoch (each step trains a
+    batch in every process), from the model's own record of its training time."""
+    bin_dir = Path(sys.executable).parent
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "model.pt"
+        command = [str(bin_dir / "torchrun"), "--standalone", f"--nproc-per-node={processes}",
+                   str(bin_dir / "mocapfill"), "train", *model_args, "--train", str(train), "--val", str(val),
+                   "-o", str(out), "--epochs", "1", "--max-batches", str(steps)]
+        done = subprocess.run(command, capture_output=True, text=True, timeout=timeout_s,
+                              env={**os.environ, "OMP_NUM_THREADS": "1"})
+        if done.returncode != 0:
+            raise RuntimeError(f"training under torchrun failed: {done.stderr.strip().splitlines()[-1:]}")
+        from ..nn.modelfile import load_model
+
+        model = load_model(out)
+    summary = model.summary
+    frames = sum(summary["steps_per_process"]) * model.config.batch_size * model.config.sequence_length
+    seconds = float(summary["history"][0]["seconds"])
+    return {"processes": processes, "steps_per_process": summary["steps_per_process"],
+            "frames": int(frames), "seconds": round(seconds, 2), "frames_per_s": round(frames / seconds, 1)}

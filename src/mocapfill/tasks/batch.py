@@ -1,0 +1,252 @@
+"""Batch fills: many takes (files and whole folders) into one output folder.
+
+The tree under each input folder is kept under the output folder; each output's format is the
+one asked for or the input's. Finished outputs are skipped unless forced, so a batch that was
+stopped resumes where it was. Each file is filled in a process of its own (at most ``jobs`` at
+once, each with its share of the cores' threads): a file that fails, even one whose process
+dies, is recorded and the others go on. A summary (CSV and JSON) is written beside the outputs.
+"""
+
+from __future__ import annotations
+
+import csv
+import importlib
+import io
+import json
+import multiprocessing as mp
+import os
+import signal
+from dataclasses import dataclass
+from multiprocessing.connection import wait
+from pathlib import Path
+from typing import Callable, Sequence
+
+from ..fill.parallel import available_cores
+from ..io import READ_SUFFIXES, WRITE_SUFFIXES, find_takes
+from ..io.atomic import atomic_path
+from .fill_file import FileRecord, FillSettings, SettingsError, fill_file
+
+SUMMARY = "mocapfill-summary"  # the summary's name in the output folder (.csv, .json)
+FORMATS = tuple(s.lstrip(".") for s in WRITE_SUFFIXES)
+
+
+@dataclass(frozen=True)
+class Job:
+    """One input file and the output it is filled to."""
+
+    source: Path
+    output: Path
+
+
+def plan(inputs: Sequence[str | os.PathLike[str]], outdir: str | os.PathLike[str], fmt: str | None = None) -> list[Job]:
+    """The jobs of a batch: every take under each input folder (its tree kept under ``outdir``)
+    and each input file (at ``outdir``'s top), written as ``fmt`` (``c3d``, ``trc``, ``csv``) or
+    in the input's own format. SettingsError for an input that does not exist, a format that
+    cannot be written, or two inputs that would write one output."""
+    outdir = Path(outdir)
+    if fmt is not None and fmt.lower().lstrip(".") not in FORMATS:
+        raise SettingsError(f"--format {fmt!r}: mocapfill writes {', '.join(FORMATS)}")
+    jobs: list[Job] = []
+    out_root = outdir.resolve()
+    for given in map(Path, inputs):
+        if not given.exists():
+            raise SettingsError(f"{given}: no such file or folder")
+        # an output folder inside an input folder holds outputs, not more inputs
+        files = [f for f in find_takes(given) if not given.is_dir() or out_root not in f.resolve().parents]
+        if given.is_file() and given.suffix.lower() not in READ_SUFFIXES:
+            raise SettingsError(f"{given}: not a motion file mocapfill reads ({', '.join(READ_SUFFIXES)})")
+        for f in files:
+            relative = f.relative_to(given) if given.is_dir() else Path(f.name)
+            suffix = f".{fmt.lower().lstrip('.')}" if fmt else f.suffix.lower()
+            if suffix not in WRITE_SUFFIXES:
+                raise SettingsError(f"{f}: {f.suffix.lstrip('.').upper()} is read but not written; "
+                                    f"pass --format ({', '.join(FORMATS)})")
+            jobs.append(Job(f, outdir / relative.with_suffix(suffix)))
+    seen: dict[Path, Path] = {}
+    for job in jobs:
+        key = job.output.resolve()
+        if key in seen:
+            raise SettingsError(f"{seen[key]} and {job.source} would both be written to {job.output}")
+        seen[key] = job.source
+    inside = [j.source for j in jobs if j.source.resolve() == j.output.resolve()]
+    if inside:
+        raise SettingsError(f"{inside[0]}: the output folder would overwrite the input; choose another -o")
+    return jobs
+
+
+def run_local(jobs: Sequence[Job], settings: FillSettings = FillSettings(), n_jobs: int | None = None,
+              force: bool = False, done: Callable[[FileRecord], None] = lambda r: None) -> list[FileRecord]:
+    """Fill every job's file, at most ``n_jobs`` (None: every core) in processes at once, each
+    with its share of the cores: the default fill's member processes where it is one, else
+    threads of the numerical libraries. Returns the records in the jobs' order; ``done`` is
+    called with each as it comes. A process that dies (killed, out of memory) is its file's
+    failure; an interrupt or termination ends every running fill, which leaves no output."""
+    cores = available_cores()
+    n = max(1, min(n_jobs or cores, len(jobs) or 1))
+    share = max(1, cores // n)
+    if settings.method == "auto" and settings.jobs is None:  # auto spreads over its share itself
+        settings, threads = _replace(settings, jobs=share), 1
+    else:
+        threads = share
+    records: list[FileRecord | None] = [None] * len(jobs)
+    pending = list(range(len(jobs)))[::-1]
+    running: dict[int, tuple[mp.Process, object]] = {}  # job index: (process, its end of the pipe)
+    ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+    try:
+        while pending or running:
+            while pending and len(running) < n:
+                i = pending.pop()
+                reader, writer = ctx.Pipe(duplex=False)
+                proc = ctx.Process(target=_child, args=(jobs[i], settings, force, threads, writer), daemon=False)
+                proc.start()
+                writer.close()
+                running[i] = (proc, reader)
+            ready = wait([r for _, r in running.values()] + [p.sentinel for p, _ in running.values()])
+            for i, (proc, reader) in list(running.items()):
+                if reader not in ready and proc.sentinel not in ready:
+                    continue
+                try:
+                    record = reader.recv()
+                except (EOFError, OSError):  # the process died before it could report
+                    proc.join()
+                    record = FileRecord(str(jobs[i].source), str(jobs[i].output), "failed",
+                                        error=f"{jobs[i].source}: the fill's process ended without a result "
+                                              f"({_exit_reason(proc.exitcode)})")
+                proc.join()
+                reader.close()
+                del running[i]
+                records[i] = record
+                done(record)
+    finally:
+        for proc, reader in running.values():  # interrupted: end the fills, which unwind their writes
+            if proc.is_alive():
+                proc.terminate()
+        for proc, reader in running.values():
+            proc.join()
+            reader.close()
+    return [r for r in records if r is not None]
+
+
+def _child(job: Job, settings: FillSettings, force: bool, threads: int, conn) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent ends its fills on Ctrl-C
+    # SIGTERM: the command line's handler (inherited over fork) unwinds the write; elsewhere
+    # the default ends the process, and atomic writes leave no output either way
+    from ..fill.parallel import progress_bars
+
+    try:
+        with progress_bars(False):  # one bar, the batch's
+            record = fill_file(job.source, job.output, settings, force, threads)
+    except BaseException:  # terminated: the write has unwound; end without a traceback
+        raise SystemExit(143) from None
+    conn.send(record)
+    conn.close()
+
+
+def _exit_reason(code: int | None) -> str:
+    if code is not None and code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit code {code}"
+
+
+def _replace(settings: FillSettings, **changes) -> FillSettings:
+    from dataclasses import replace
+
+    return replace(settings, **changes)
+
+
+def skipped(job: Job, earlier: dict[str, dict]) -> FileRecord:
+    """The record of a job whose output exists: the earlier run's figures where its summary has
+    them."""
+    before = earlier.get(str(job.source))
+    if before and before.get("status") == "filled" and before.get("output") == str(job.output):
+        record = FileRecord(**{**before, "status": "skipped"})
+        record.notes = [*record.notes, "output existed: filled by an earlier run"]
+        return record
+    return FileRecord(str(job.source), str(job.output), "skipped", notes=["output existed"])
+
+
+def earlier_records(outdir: str | os.PathLike[str]) -> dict[str, dict]:
+    """The records of an earlier run's summary in ``outdir``, by input file (empty if none or
+    unreadable)."""
+    path = Path(outdir) / f"{SUMMARY}.json"
+    try:
+        return {r["file"]: r for r in json.loads(path.read_text())["files"]}
+    except (OSError, ValueError, KeyError, TypeError):
+        return {}
+
+
+def run_batch(jobs: Sequence[Job], settings: FillSettings = FillSettings(), n_jobs: int | None = None,
+              force: bool = False, scheduler: str | None = None,
+              done: Callable[[FileRecord], None] = lambda r: None, outdir: str | os.PathLike[str] | None = None
+              ) -> list[FileRecord]:
+    """Every job's record: outputs that exist are skipped (unless ``force``), the rest filled
+    here (:func:`run_local`) or on the Dask cluster at ``scheduler`` (``tasks.cluster``). With
+    ``outdir``, temporary files that a killed fill left beside its output are removed."""
+    earlier = earlier_records(outdir) if outdir is not None else {}
+    todo = [j for j in jobs if force or not j.output.exists()]
+    if todo and not scheduler:
+        # once here, before any file: settings that do not go together, or a model or blend
+        # file that cannot be read, stop the batch (SettingsError, MotionFileError) rather than
+        # fail every file; and the forked processes inherit what it imported and loaded
+        settings.build()
+        importlib.import_module("torch")  # every fill imports it (one_thread): once, before the forks
+    records = {j: skipped(j, earlier) for j in jobs if j not in set(todo)}
+    for r in records.values():
+        done(r)
+    if scheduler:
+        from .cluster import run_on_cluster
+
+        filled = run_on_cluster(todo, scheduler, settings, force, done)
+    else:
+        filled = run_local(todo, settings, n_jobs, force, done)
+    records.update(zip(todo, filled))
+    for job in todo:
+        sweep_partial(job.output)
+    return [records[j] for j in jobs]
+
+
+def sweep_partial(output: Path) -> None:
+    """Remove what a fill killed mid-write leaves beside ``output``: its atomic write's hidden
+    temporary file (``.name.XXXX.partSUFFIX``, which no finished write leaves behind)."""
+    folder = output.parent
+    if not folder.is_dir():
+        return
+    for tmp in folder.glob(f".{output.stem}.*.part{output.suffix}"):
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+
+
+COLUMNS = ("file", "output", "status", "frames", "markers", "samples_filled", "gaps_filled", "gaps_left",
+           "left_reasons", "shares", "seconds", "error")
+
+
+def write_summary(records: Sequence[FileRecord], outdir: str | os.PathLike[str], extra: dict | None = None
+                  ) -> tuple[Path, Path]:
+    """``mocapfill-summary.csv`` and ``.json`` in ``outdir`` (written atomically): one row per
+    file; the JSON also holds the totals and ``extra`` (the run's settings)."""
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    rows = [r.to_dict() for r in records]
+    text = io.StringIO()
+    w = csv.DictWriter(text, fieldnames=COLUMNS, extrasaction="ignore", lineterminator="\n")
+    w.writeheader()
+    for row in rows:
+        flat = dict(row)
+        flat["left_reasons"] = "; ".join(f"{n} {k}" for k, n in row["left_reasons"].items())
+        flat["shares"] = "; ".join(f"{k} {100 * v:.0f} %" for k, v in row["shares"].items())
+        w.writerow(flat)
+    totals = {s: sum(r.status == s for r in records) for s in ("filled", "skipped", "failed")}
+    payload = {"totals": {"files": len(records), **totals,
+                          "samples_filled": sum(r.samples_filled or 0 for r in records if r.status == "filled"),
+                          "seconds": round(sum(r.seconds for r in records if r.status == "filled"), 3)},
+               **(extra or {}), "files": rows}
+    paths = outdir / f"{SUMMARY}.csv", outdir / f"{SUMMARY}.json"
+    for path, content in zip(paths, (text.getvalue(), json.dumps(payload, indent=1) + "\n")):
+        with atomic_path(path) as tmp:
+            tmp.write_text(content)
+    return paths

@@ -1,0 +1,161 @@
+"""One take filled from its file to its output file, as ``mocapfill fill`` does it, whether for
+one file on the command line, a batch's worker process or a Dask worker.
+
+The settings are one picklable value (:class:`FillSettings`) so that a batch can send them to
+any process; the outcome is one :class:`FileRecord`, whatever happened: a batch records a
+file's failure and goes on with the others.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from contextlib import nullcontext
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from ..errors import TakeError
+from ..fill import METHODS, FillMethod, FillResult, get_method
+from ..fill.parallel import thread_limit
+from ..io import WRITE_SUFFIXES, MotionFileError, read_motion, write_motion
+from ..io.atomic import check_output_path
+
+#: the paper's networks, filled with a trained model file (``model``)
+NETWORKS = ("lstm", "window")
+
+
+class SettingsError(ValueError):
+    """Fill settings that do not go together (the command line reports it as a usage error)."""
+
+
+@dataclass(frozen=True)
+class FillSettings:
+    """How to fill: the method and its options, as ``mocapfill fill`` takes them.
+
+    ``method``: ``"auto"`` (the default fill), one of ``fill.METHODS``, or a network
+    (``"lstm"``, ``"window"``, with ``model``). ``model``: a trained model file (networks; auto:
+    instead of the shipped one); ``network``: auto uses a network at all; ``blend``: auto's
+    blend file; ``online``: no future frame (auto: the causal fill; networks: their online mode);
+    ``jobs``: auto's processes for its members' fills (None: every core); ``skeleton``, ``units``:
+    for AMC and BVH inputs.
+    """
+
+    method: str = "auto"
+    model: str | None = None
+    network: bool = True
+    blend: str | None = None
+    online: bool = False
+    max_gap: float | None = None
+    edges: str = "leave"
+    jobs: int | None = None
+    skeleton: str | None = None
+    units: str | None = None
+
+    def check(self) -> None:
+        """SettingsError if the options do not go together (before any file is read)."""
+        if self.jobs is not None and self.jobs < 1:
+            raise SettingsError("--jobs must be 1 or more")
+        if self.method in NETWORKS:
+            if not self.model:
+                raise SettingsError(f"--method {self.method} needs --model MODEL (train one with mocapfill train)")
+            if not self.network or self.blend:
+                raise SettingsError("--no-network and --blend apply to --method auto")
+        elif self.method == "auto":
+            if self.online and (self.model or not self.network or self.blend):
+                raise SettingsError("--online fills with the causal fill: --model, --no-network and --blend do not apply")
+            if self.model and not self.network:
+                raise SettingsError("--model and --no-network exclude each other")
+        elif self.method in METHODS:
+            if self.model or self.online or not self.network or self.blend:
+                raise SettingsError("--model, --online, --no-network and --blend apply to --method auto "
+                                    "(--model, --online: also lstm or window)")
+        else:
+            raise SettingsError(f"unknown method {self.method!r}")
+
+    def build(self) -> FillMethod:
+        """The fill method these settings name (SettingsError, MotionFileError for a model or
+        blend file that cannot be read)."""
+        self.check()
+        if self.method in NETWORKS:
+            from ..fill.network import NetworkFill
+
+            method = NetworkFill(self.model, max_gap=self.max_gap, edges=self.edges, online=self.online)
+            if method.model.config.model != self.method:
+                raise SettingsError(f"{self.model} is a {method.model.config.model} model, not {self.method}")
+            return method
+        if self.method == "auto" and self.online:  # the causal default: frame by frame from the past only
+            return get_method("causal", max_gap=self.max_gap, edges=self.edges)
+        if self.method == "auto":
+            from ..fill.auto import AutoFill
+            from ..fill.blend import BlendModel
+
+            try:
+                blend = BlendModel.load(self.blend) if self.blend else None
+            except ValueError as exc:
+                raise MotionFileError(self.blend, str(exc).removeprefix(f"{self.blend}: ")) from None
+            network = (self.model or "shipped") if self.network else None
+            return AutoFill(max_gap=self.max_gap, edges=self.edges, jobs=self.jobs, network=network, blend=blend)
+        return get_method(self.method, max_gap=self.max_gap, edges=self.edges)
+
+
+@dataclass
+class FileRecord:
+    """What became of one input file: ``status`` is ``"filled"``, ``"skipped"`` (its output
+    existed: a resumed batch) or ``"failed"`` (``error`` says why, in one line)."""
+
+    file: str
+    output: str
+    status: str
+    frames: int | None = None
+    markers: int | None = None
+    samples_filled: int | None = None
+    gaps_filled: int | None = None
+    gaps_left: int | None = None
+    #: why gaps were left, with how many gaps each
+    left_reasons: dict[str, int] = field(default_factory=dict)
+    #: the methods the filled samples came from, each one's share
+    shares: dict[str, float] = field(default_factory=dict)
+    seconds: float = 0.0
+    error: str | None = None
+    #: what the output could not keep of the input, and other lines worth reading
+    notes: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def record_of(result: FillResult, source: str, output: str, seconds: float, notes: list[str]) -> FileRecord:
+    """The record of a finished fill."""
+    reasons = Counter(lg.reason for lg in result.left)
+    return FileRecord(source, output, "filled", result.motion.n_frames, int(result.motion.fillable.sum()),
+                      result.n_filled, result.n_gaps_filled, len(result.left), dict(reasons),
+                      {k: round(v, 4) for k, v in (result.shares or {result.method: 1.0}).items()} if result.n_filled else {},
+                      round(seconds, 3), None, notes)
+
+
+def fill_file(source: str | Path, output: str | Path, settings: FillSettings = FillSettings(), force: bool = False,
+              threads: int | None = None) -> FileRecord:
+    """Fill the take in ``source`` and write it atomically to ``output`` (its folder made if
+    missing). Never raises for the file's own problems (unreadable, a take the method cannot
+    fill, an output that exists without ``force``, a bug met on this take): they come back as a
+    failed record, so that one file never stops a batch. An interrupt or termination does
+    propagate, leaving no output behind."""
+    source, output = Path(source), Path(output)
+    t0 = time.perf_counter()
+    try:
+        output.parent.mkdir(parents=True, exist_ok=True)
+        check_output_path(output, (source,), force, WRITE_SUFFIXES)  # before the work
+        motion = read_motion(source, skeleton=settings.skeleton, units=settings.units)
+        method = settings.build()
+        with thread_limit(threads) if threads else nullcontext():
+            result = method.fit_transform(motion)
+        notes = write_motion(result.motion, output, force=force, inputs=(source,))
+        if "note" in motion.info:
+            notes.insert(0, f"input: {motion.info['note']}")
+        return record_of(result, str(source), str(output), time.perf_counter() - t0, list(result.notes) + notes)
+    except (MotionFileError, TakeError, SettingsError) as exc:
+        return FileRecord(str(source), str(output), "failed", seconds=round(time.perf_counter() - t0, 3),
+                          error=str(exc) if str(source) in str(exc) else f"{source}: {exc}")
+    except Exception as exc:  # noqa: BLE001 - a bug met on one take must not stop a batch
+        return FileRecord(str(source), str(output), "failed", seconds=round(time.perf_counter() - t0, 3),
+                          error=f"{source}: internal error: {type(exc).__name__}: {exc}")
