@@ -32,8 +32,8 @@ def test_bench_small(tmp_path, capsys, data):
     assert 0 < d["fill"]["lstm online"]["share_of_network_shape_limit"] < 2
     assert [(b["jobs"], b["takes"], b["failed"]) for b in d["batch"]] == [(1, 2, 0), (2, 2, 0)]
     assert all(b["takes_per_minute"] > 0 for b in d["batch"] + d["batch_real_takes"])
-    one, two = net["training_processes"]  # a 600-frame take: one batch an epoch in each process
-    assert (one["processes"], one["steps_per_process"], two["processes"], two["steps_per_process"]) == (1, [1], 2, [1, 1])
+    one, two = net["training_processes"]  # every process takes every step asked for
+    assert (one["processes"], one["steps_per_process"], two["processes"], two["steps_per_process"]) == (1, [2], 2, [2, 2])
     assert all(t["frames_per_s"] > 0 for t in net["training_processes"])
     assert "GFLOP/s" in capsys.readouterr().out
 

@@ -173,6 +173,8 @@ def test_demo_runs_and_writes_its_outputs(tmp_path):
     r = run_cli("demo", "-o", tmp_path / "demo")
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "demo" / "filled.c3d").exists() and (tmp_path / "demo" / "trajectory.png").exists()
+    report = (tmp_path / "demo" / "report.html").read_text()
+    assert "mocapfill-data" in report and "report.html" in r.stdout
     assert "linear interpolation" in r.stdout and " cm" in r.stdout
     again = run_cli("demo", "-o", tmp_path / "demo")
     assert again.stdout == r.stdout  # deterministic

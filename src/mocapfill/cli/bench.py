@@ -198,7 +198,13 @@ def run(args) -> int:
         print(f"training: {t['frames_per_s']:.0f} frames/s ({t['share_of_matmul_limit'] * 100:.0f} % of the matmul "
               f"limit at 3x the forward FLOPs), peak RSS {t['peak_rss_mb']:.0f} MB")
         if args.train_processes:
-            net["training_processes"] = _distributed_training(model, truth, args.train_processes, args.train_steps)
+            # a complete take long enough that every process takes every step (a batch of
+            # windows half a sequence apart per step and process)
+            c = model.config
+            n_train = 2 * max(args.train_processes) * args.train_steps * c.batch_size * c.stride + c.sequence_length
+            long_truth, _ = bench_take(sample, max(n_train, 1000), seed=3)
+            net["training_processes"] = _distributed_training(model, long_truth, args.train_processes,
+                                                              args.train_steps)
             for t in net["training_processes"]:
                 print(f"training under torchrun, {t['processes']} process{'es' if t['processes'] > 1 else ''} of one "
                       f"thread: {t['frames_per_s']:.0f} frames/s ({t['steps_per_process'][0]} steps of a batch in "
@@ -236,8 +242,8 @@ def run(args) -> int:
 
 
 def _distributed_training(model, truth, processes: list[int], steps: int) -> list[dict]:
-    """The network's training throughput under torchrun, for each number of processes, on the
-    bench take (complete) with its first 500 frames to validate on."""
+    """The network's training throughput under torchrun, for each number of processes, on a
+    complete take with its first 500 frames to validate on."""
     from ..evaluation.scaling import training_throughput
     from ..io import write_motion
 

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..corruption import apply_mask, long_gap, random_gaps
+from ..report import report_input, write_report
 from ..evaluation.metrics import filled_fraction, rmse_per_coordinate
 from ..fill import METHODS, get_method
 from ..io import read_motion, write_motion
@@ -36,31 +37,27 @@ def run(args) -> int:
     out_dir = Path(args.output_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     truth = read_motion(sample_path())
-    rng = np.random.default_rng(args.seed)
-    markers = truth.fillable
-    eligible = ~truth.missing & markers[None, :]
-    mask = random_gaps(truth.n_frames, truth.n_points, 0.10, rng, eligible=eligible)
+    corrupted, mask, long_mask = demo_gaps(truth, args.seed)
     long_idx = truth.index_of(LONG_GAP_MARKERS)
-    start = truth.n_frames // 2 - int(truth.rate // 2)
-    mask |= long_gap(truth.n_frames, truth.n_points, long_idx, start, int(truth.rate)) & eligible
-    corrupted = truth.with_positions(apply_mask(truth.positions, mask))
 
     method = get_method(args.method)
     result = method.fit_transform(corrupted)
     baseline = get_method("linear").fit_transform(corrupted)
     filled_path = out_dir / "filled.c3d"
     write_motion(result.motion, filled_path, force=True, inputs=(sample_path(),))
+    report_path = out_dir / "report.html"
+    write_report(report_input(corrupted, result, f"{sample_path().name} with the demo's gaps"), report_path,
+                 force=True)
 
     scale = truth.scale_to_mm()
     t_mm, f_mm, b_mm = truth.positions * scale, result.motion.positions * scale, baseline.motion.positions * scale
-    long_mask = long_gap(truth.n_frames, truth.n_points, long_idx, start, int(truth.rate)) & eligible
     short_mask = mask & ~long_mask
     figure = out_dir / "trajectory.png"
     plot_trajectory(truth, corrupted, result.motion, baseline.motion, long_idx[-1], figure, args.method)
 
     print(f"sample: {sample_path().name} ({truth.n_frames} frames, {truth.n_points} markers, {truth.rate:g} Hz)")
     print(f"simulated gaps (seed {args.seed}): {int(mask.sum())} samples removed = "
-          f"{100 * mask.sum() / eligible.sum():.1f} %: random N(10, 5)-frame gaps over 10 % of samples, "
+          f"{100 * mask.sum() / (~truth.missing & truth.fillable[None, :]).sum():.1f} %: random N(10, 5)-frame gaps over 10 % of samples, "
           f"plus 1 s of {', '.join(LONG_GAP_MARKERS)}")
     print(f"{'':24}{'short gaps':>14}{'1 s gap':>12}{'all':>10}   filled")
     for name, est in ((args.method, f_mm), ("linear interpolation", b_mm)):
@@ -70,8 +67,21 @@ def run(args) -> int:
     print("  (RMSE per coordinate over the removed samples that were filled)")
     for line in result.notes:
         print(f"  {line}")
-    print(f"wrote {filled_path} and {figure}")
+    print(f"wrote {filled_path}, {figure} and {report_path} (open it in a browser)")
     return 0
+
+
+def demo_gaps(truth, seed: int = 0):
+    """(the take with the demo's gaps, the samples cut, those of its 1 s gap): random N(10, 5)-frame
+    gaps over 10 % of the samples and 1 s of LONG_GAP_MARKERS, seeded."""
+    rng = np.random.default_rng(seed)
+    eligible = ~truth.missing & truth.fillable[None, :]
+    mask = random_gaps(truth.n_frames, truth.n_points, 0.10, rng, eligible=eligible)
+    start = truth.n_frames // 2 - int(truth.rate // 2)
+    long_mask = long_gap(truth.n_frames, truth.n_points, truth.index_of(LONG_GAP_MARKERS), start,
+                         int(truth.rate)) & eligible
+    mask |= long_mask
+    return truth.with_positions(apply_mask(truth.positions, mask)), mask, long_mask
 
 
 def plot_trajectory(truth, corrupted, filled, baseline, point: int, path: Path, method: str) -> None:

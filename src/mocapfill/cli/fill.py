@@ -64,6 +64,10 @@ def add_parser(sub) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="a batch on a Dask cluster: its scheduler's address (tcp://HOST:PORT); the workers need "
                         "mocapfill and the files at the same paths")
+    p.add_argument("--report", metavar="HTML", help="also write the fill's report (mocapfill report): a 3D player "
+                                                    "and the gap timeline in one self-contained HTML file")
+    p.add_argument("--uncertainty", metavar="CSV", help="also write σ, the scale of each filled sample's 3D error "
+                                                        "(frame, marker, sigma_mm, method; the default fill)")
     p.add_argument("--force", action="store_true", help="overwrite OUTPUT (a batch: its outputs) if it exists")
     p.add_argument("--skeleton", metavar="ASF", help="ASF skeleton for an AMC input")
     p.add_argument("--units", choices=["mm", "cm", "m", "in"], help="length unit of a BVH input (default cm)")
@@ -111,7 +115,15 @@ def run(args) -> int:
         raise UsageError("--format and --scheduler apply to a batch (several inputs, a folder, or an output folder)")
     source = args.inputs[0]
     settings = settings_of(args)
-    check_output_path(Path(args.output), (Path(source),), args.force, WRITE_SUFFIXES)  # fail before the work
+    if args.uncertainty and (settings.method != "auto" or settings.online):
+        raise UsageError("--uncertainty comes from the default fill's error model: use it with --method auto "
+                         "(not --online)")
+    # every output checked before the work
+    check_output_path(Path(args.output), (Path(source),), args.force, WRITE_SUFFIXES)
+    if args.report:
+        check_output_path(Path(args.report), (Path(source),), args.force, (".html", ".htm"))
+    if args.uncertainty:
+        check_output_path(Path(args.uncertainty), (Path(source),), args.force, (".csv",))
     motion = read_motion(source, skeleton=args.skeleton, units=args.units)
     try:
         method = settings.build()
@@ -125,6 +137,19 @@ def run(args) -> int:
     notes = write_motion(result.motion, args.output, force=args.force, inputs=(source,))
     if "note" in motion.info:
         notes.insert(0, f"input: {motion.info['note']}")
+    if args.uncertainty:
+        from ..io.sigma_csv import write_sigma_csv
+
+        names = list(result.source_names)
+        rows = write_sigma_csv(args.uncertainty, list(motion.labels), motion.first_frame, result.filled, result.sigma,
+                               lambda fr, pt: [names[i] for i in result.source[fr, pt]] if result.source is not None
+                               else [result.method] * len(fr), force=args.force)
+        notes.append(f"σ of {rows} filled samples in {args.uncertainty}")
+    if args.report:
+        from ..report import report_input, write_report
+
+        write_report(report_input(motion, result, Path(source).name), args.report, force=args.force)
+        notes.append(f"report in {args.report}")
     if not args.quiet:
         print(summarise(result, source, args.output))
         for line in result.notes:
@@ -137,6 +162,8 @@ def run(args) -> int:
 def run_batch_command(args) -> int:
     from tqdm import tqdm
 
+    if args.report or args.uncertainty:
+        raise UsageError("--report and --uncertainty apply to one take (mocapfill report makes a batch's reports)")
     outdir = Path(args.output)
     if outdir.exists() and not outdir.is_dir():
         raise UsageError(f"{outdir}: a batch writes into a folder, and this is a file")

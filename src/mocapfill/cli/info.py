@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 from ..gaps import gap_report
 from ..io import read_motion
@@ -16,12 +17,24 @@ def add_parser(sub) -> None:
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.add_argument("--skeleton", metavar="ASF", help="ASF skeleton for an AMC file (default: found beside it)")
     p.add_argument("--units", choices=["mm", "cm", "m", "in"], help="length unit of a BVH file (default cm)")
+    p.add_argument("--plot", metavar="IMAGE", help="also draw the gap timeline (a row per marker) to IMAGE "
+                                                   "(.png, .pdf or .svg)")
+    p.add_argument("--force", action="store_true", help="overwrite IMAGE if it exists")
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
+    if args.plot:
+        from ..io.atomic import check_output_path
+        from ..report.timeline import SUFFIXES
+
+        check_output_path(Path(args.plot), (Path(args.file),), args.force, SUFFIXES)  # before the work
     motion = read_motion(args.file, skeleton=args.skeleton, units=args.units)
     report = gap_report(motion)
+    if args.plot:
+        from ..report.timeline import plot_gaps
+
+        plot_gaps(motion, args.plot, force=args.force, title=Path(args.file).name)
     if args.json:
         d = report.to_dict()
         d["file"] = args.file

@@ -18,10 +18,10 @@ import warnings
 
 from .. import __version__
 from ..io import MotionFileError
-from . import bench, demo, evaluate, fill, fit_blend, info, synth, train
+from . import bench, demo, evaluate, fill, fit_blend, info, report, synth, train
 from .errors import UsageError
 
-COMMANDS = (demo, info, fill, fit_blend, train, evaluate, synth, bench)
+COMMANDS = (demo, info, fill, report, fit_blend, train, evaluate, synth, bench)
 
 
 class Terminated(BaseException):

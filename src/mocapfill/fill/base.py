@@ -93,7 +93,8 @@ class FillResult:
     marker), keyed by the take's (point, start): the default fill weighs estimates by them.
     ``notes`` are lines a user may want to read (which members the default fill used and why).
     ``shares``: the methods the filled samples came from, each one's share of their weight (the
-    default fill's members; empty for a single method, whose share is all of it).
+    default fill's members; empty for a single method, whose share is all of it). ``sigma``: the
+    uncertainty of every filled sample, where the method knows it.
     """
 
     motion: Motion
@@ -103,6 +104,20 @@ class FillResult:
     measures: GapMeasures = field(default_factory=dict)
     notes: tuple[str, ...] = ()
     shares: dict[str, float] = field(default_factory=dict)
+    #: σ of each filled sample's 3D error (mm; NaN elsewhere), where the method models its own
+    #: error (the default fill: ``fill.uncertainty``); None where it does not
+    sigma: np.ndarray | None = None
+    #: which method each filled sample came from (frames, points): an index into
+    #: ``source_names`` (the default fill: the member of most weight in the sample's gap), -1
+    #: elsewhere; None: all from ``method``
+    source: np.ndarray | None = None
+    source_names: tuple[str, ...] = ()
+
+    def source_of(self, frame: int, point: int) -> str | None:
+        """The method that filled the sample, None if it was not filled."""
+        if not self.filled[frame, point]:
+            return None
+        return self.method if self.source is None else self.source_names[self.source[frame, point]]
 
     @property
     def n_filled(self) -> int:

@@ -42,6 +42,7 @@ from ..gaps import run_sums, runs_mask
 from ..motion import Motion
 from .base import FillMethod, FillResult
 from .kinds import GAP_KINDS
+from .uncertainty import UncertaintyModel, gap_rms_mm, sample_sigma, shipped_uncertainty
 
 FORMAT = "mocapfill-blend"
 VERSION = 2
@@ -211,9 +212,9 @@ def shipped_blend() -> BlendModel:
     return BlendModel.load(shipped_blend_path())
 
 
-def member_weights(model: BlendModel, estimates: Estimates) -> dict[str, np.ndarray]:
-    """Per member that the model knows, its weight in each gap's blend (0 where it has no
-    estimate of the gap); members the model does not know are left out."""
+def member_log_rms(model: BlendModel, estimates: Estimates) -> dict[str, np.ndarray]:
+    """Per member that the model knows and that filled a gap whole, the log RMS error (cm, per
+    coordinate) to expect on each gap (inf where it has no estimate of the gap)."""
     n = len(estimates.gaps)
     logs = {}
     for m in estimates.members:
@@ -224,9 +225,27 @@ def member_weights(model: BlendModel, estimates: Estimates) -> dict[str, np.ndar
             mu = np.full(n, np.inf)
             mu[ok] = model.expected_log_rms(m, estimates.features[m][ok])
             logs[m] = mu
+    return logs
+
+
+def member_weights(model: BlendModel, estimates: Estimates) -> dict[str, np.ndarray]:
+    """Per member that the model knows, its weight in each gap's blend (0 where it has no
+    estimate of the gap); members the model does not know are left out."""
+    logs = member_log_rms(model, estimates)
     if not logs:
         return {}
     return dict(zip(logs, _weights(np.stack(list(logs.values())), model.sharpness)))
+
+
+def sample_sigmas(estimates: Estimates, model: BlendModel, uncertainty: UncertaintyModel) -> dict[str, np.ndarray]:
+    """Per member and for the blend (``"auto"``), σ (mm) of each of the gaps' samples (in the
+    order of ``estimates.values``; NaN where the method has no estimate): ``fill.uncertainty``."""
+    logs = member_log_rms(model, estimates)
+    gaps = estimates.gaps
+    per_gap = gap_rms_mm(logs, member_weights(model, estimates)) if logs else {}
+    n = estimates.motion.n_frames
+    return {m: sample_sigma(g, gaps.starts, gaps.stops, n, uncertainty.profile, uncertainty.scale.get(m, np.nan))
+            for m, g in per_gap.items()}
 
 
 def _weights(log_sigma: np.ndarray, sharpness: float) -> np.ndarray:
@@ -273,10 +292,12 @@ class _Blended(FillMethod):
 
 
 def blend(estimates: Estimates, model: BlendModel, max_gap: float | None = None, edges: str = "leave",
-          only: np.ndarray | None = None) -> FillResult:
+          only: np.ndarray | None = None, uncertainty: UncertaintyModel | None = None) -> FillResult:
     """The filled take: each gap the weighted mean of its members' estimates (weights from
-    ``model``), with ``max_gap``, ``edges`` and ``only`` as every fill method applies them.
-    Pure: the same estimates and model give the same result."""
+    ``model``), with ``max_gap``, ``edges`` and ``only`` as every fill method applies them, and
+    the σ of every filled sample (``FillResult.sigma``; ``uncertainty``: the calibration, None:
+    the shipped one; NaN for samples held by ``edges="hold"``, which no member estimated).
+    Pure: the same estimates and models give the same result."""
     motion = estimates.motion
     weights = member_weights(model, estimates)
     gaps = estimates.gaps
@@ -302,7 +323,28 @@ def blend(estimates: Estimates, model: BlendModel, max_gap: float | None = None,
     shares = {m: v / norm for m, v in sorted(shares.items(), key=lambda kv: -kv[1]) if v > 0} if norm else {}
     if shares:
         notes.append("blend: " + ", ".join(f"{m} {100 * v:.0f} %" for m, v in shares.items()))
-    return FillResult(result.motion, result.filled, result.left, "auto", notes=tuple(notes), shares=shares)
+    sigma = np.full(motion.missing.shape, np.nan)
+    if len(gaps):
+        per_sample = sample_sigmas(estimates, model, uncertainty or shipped_uncertainty()).get("auto")
+        if per_sample is not None:
+            sigma[fr, pt] = per_sample
+        if edges == "hold":  # held, not estimated: the members' error model says nothing of them
+            sigma[_edge_gap_samples(motion, gaps)] = np.nan
+    sigma[~result.filled] = np.nan
+    names = tuple(weights)
+    source = np.full(motion.missing.shape, -1, dtype=np.int8)
+    if names and len(gaps):
+        top = np.stack([weights[m] for m in names]).argmax(axis=0).astype(np.int8)
+        source[fr, pt] = np.repeat(top, lengths)
+        source[~result.filled] = -1
+    return FillResult(result.motion, result.filled, result.left, "auto", notes=tuple(notes), shares=shares,
+                      sigma=sigma, source=source, source_names=names)
+
+
+def _edge_gap_samples(motion: Motion, gaps: GapTable) -> np.ndarray:
+    """(frames, points) samples of the gaps at either end of the take."""
+    edge = (gaps.starts == 0) | (gaps.stops == motion.n_frames)
+    return runs_mask(motion.missing.shape, gaps.points[edge], gaps.starts[edge], gaps.stops[edge])
 
 
 # --- fitting -----------------------------------------------------------------------------

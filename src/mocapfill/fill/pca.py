@@ -132,12 +132,14 @@ class PCAFill(FillMethod):
                                            weights[:-1])
             measured = self._held_out(positions, donors, frames, dist_p, p)
         # the gap and the frame either side, so the ends can be matched
-        span = np.arange(max(0, a - 1), min(positions.shape[0], b + 1))
-        est = np.full((positions.shape[0], 3), np.nan)
-        est[span] = self._predict(positions, donors, self._fit(positions, donors, frames, dist_p, p), span)
+        lo, hi = max(0, a - 1), min(positions.shape[0], b + 1)
+        span = np.arange(lo, hi)
+        est = self._predict(positions, donors, self._fit(positions, donors, frames, dist_p, p), span)
         if aligned:
-            est = back(est)
-        return match_gap_ends(est, lab[:, p], a, b), measured
+            whole = np.full((positions.shape[0], 3), np.nan)
+            whole[span] = est
+            est = back(whole)[lo:hi]
+        return match_gap_ends(est, lab[lo:hi, p], a - lo, b - lo), measured
 
     def _weights(self, donors, dist_p):
         weights = np.append(np.exp(-dist_p[donors] ** 2 / (2 * self.weight_scale**2)), self.mm_weight)
@@ -146,7 +148,7 @@ class PCAFill(FillMethod):
     def _fit(self, positions, donors, frames, dist_p, p):
         """(per-coordinate weights, mean, basis) of the weighted PCA of the donors and p over ``frames``."""
         w = np.repeat(self._weights(donors, dist_p), 3)
-        raw = positions[np.ix_(frames, donors + [p])].reshape(len(frames), -1)  # only what is used
+        raw = _gather(positions, frames, donors + [p])  # only what is used
         raw_mean = raw.mean(axis=0)
         raw -= raw_mean
         # x = raw @ centre (each marker less the donors' centroid, a linear map), so the weighted
@@ -164,8 +166,9 @@ class PCAFill(FillMethod):
     def _predict(positions, donors, model, rows):
         """p at ``rows`` from the donors there."""
         w, mu, basis = model
-        c = positions[rows][:, donors].mean(axis=1, keepdims=True)
-        xd = ((positions[rows][:, donors] - c).reshape(len(rows), -1) - mu[:-3]) * w[:-3]
+        at = positions[rows][:, donors]
+        c = at.mean(axis=1, keepdims=True)
+        xd = ((at - c).reshape(len(rows), -1) - mu[:-3]) * w[:-3]
         # as published: project with the missing marker's coordinates at their mean (an
         # exact least-squares fit to the donors overfits when k nears the donors' dims)
         rec = np.zeros((len(rows), 3)) if len(basis) == 0 else (xd @ basis[:, :-3].T @ basis[:, -3:]) / w[-3:]
@@ -190,6 +193,13 @@ class PCAFill(FillMethod):
             return None
         d = np.concatenate(errors)
         return float(np.sqrt(np.mean((d - d.mean(axis=0)) ** 2))), len(d)
+
+
+def _gather(positions: np.ndarray, frames: np.ndarray, points: list[int]) -> np.ndarray:
+    """positions[frames][:, points] as (frames, 3 * points), (point, axis) flattened: the rows,
+    then the columns of the flattened rows (a third of the time of one fancy index of both)."""
+    cols = (np.asarray(points)[:, None] * 3 + np.arange(3)).ravel()
+    return positions.reshape(positions.shape[0], -1)[frames][:, cols]
 
 
 @lru_cache(maxsize=256)

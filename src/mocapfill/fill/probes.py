@@ -35,15 +35,19 @@ from .kinds import GAP_KINDS
 class ProbeSettings:
     """How probes are drawn. Frozen: these came from the hand-tuned fill this one replaced
     (benchmarks of 2026-11, on validation takes), and the fitted blend learns how much to trust
-    what they measure rather than these being tuned further."""
+    what they measure rather than these being tuned further; but one probe, not that fill's two:
+    with the blend refitted on one, leave-one-subject-out RMSE moved by 0.4 % at most on every
+    case (r20 0.592 -> 0.595 cm, r30 1.536 -> 1.539, l3 0.797 -> 0.796, l30 5.906 -> 5.928, rec
+    7.134 -> 7.121; benchmarks.blend_cv, 2026-12-17) for half the probes' fills, about a seventh
+    of the default fill's CPU time on the bench's 5000-frame take."""
 
-    probes: int = 2
+    probes: int = 1
     seed: int = 0
     #: a copy on another marker takes at most this share of the markers seen at any frame
     other_marker_share: float = 0.1
     #: frames that the extra probes of such copies may fill in all: each is a whole fill of the
     #: probed take (or window) by every member, for a few copies (20 000 in the hand-set fill;
-    #: 5 000 keeps extra probes for probed spans under 2 500 frames, a 12 s window at 120 Hz
+    #: 5 000 keeps extra probes for probed spans under 5 000 frames, a 12 s window at 120 Hz
     #: among them, where a long occlusion leaves no room; a longer span's other-marker copies
     #: all go into the probe itself, without the share's cap)
     extra_probe_frames: int = 5_000

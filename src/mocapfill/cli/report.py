@@ -1,0 +1,64 @@
+"""``mocapfill report ORIGINAL FILLED -o report.html``: look at a fill in a browser."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .errors import UsageError
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("report", help="write a self-contained HTML report of a fill: 3D player, gap timeline",
+                       description="Write one HTML file (no network, nothing to install) that plays the filled "
+                                   "take in 3D, observed and filled markers told apart, with a timeline of every "
+                                   "gap (what filled it, or why it was left); clicking a gap shows that marker's "
+                                   "trajectory. With --uncertainty (the file fill --uncertainty wrote), filled "
+                                   "markers are coloured by σ and the trajectory has its ±2σ band. "
+                                   "fill --report writes the same page as it fills.")
+    p.add_argument("original", help="the take before the fill (C3D, TRC, CSV, BVH or AMC)")
+    p.add_argument("filled", help="the filled take")
+    p.add_argument("-o", "--output", required=True, help="report file (.html)")
+    p.add_argument("--uncertainty", metavar="CSV", help="the σ file of the fill (fill --uncertainty)")
+    p.add_argument("--force", action="store_true", help="overwrite the report if it exists")
+    p.add_argument("--skeleton", metavar="ASF", help="ASF skeleton for AMC inputs")
+    p.add_argument("--units", choices=["mm", "cm", "m", "in"], help="length unit of BVH inputs (default cm)")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    import numpy as np
+
+    from ..io import MotionFileError, read_motion
+    from ..io.atomic import check_output_path
+    from ..io.sigma_csv import read_sigma_csv
+    from ..report import ReportInput, write_report
+
+    out = Path(args.output)
+    check_output_path(out, (Path(args.original), Path(args.filled)), args.force, (".html", ".htm"))
+    original = read_motion(args.original, skeleton=args.skeleton, units=args.units)
+    filled = read_motion(args.filled, skeleton=args.skeleton, units=args.units)
+    if filled.n_frames != original.n_frames or list(filled.labels) != list(original.labels):
+        raise UsageError(f"{args.filled} is not a fill of {args.original}: "
+                         f"{filled.n_frames} frames and {filled.n_points} points against "
+                         f"{original.n_frames} and {original.n_points}")
+    seen = ~original.missing
+    a = original.positions[seen] * original.scale_to_mm()
+    b = filled.positions[seen] * filled.scale_to_mm()
+    if not np.allclose(a, b, atol=0.01, rtol=1e-5, equal_nan=True):
+        raise UsageError(f"{args.filled} is not a fill of {args.original}: its observed samples differ")
+    sigma = source = None
+    names: tuple[str, ...] = ()
+    if args.uncertainty:
+        s = read_sigma_csv(args.uncertainty, list(original.labels), original.first_frame, original.missing.shape)
+        sigma, source, names = s.sigma, s.source, s.methods
+        if (source >= 0).any() and not (~filled.missing[source >= 0]).all():
+            raise MotionFileError(args.uncertainty, f"names samples that {args.filled} does not hold")
+    method = names[0] if len(names) == 1 else ("auto" if names else "the fill")
+    shares = None
+    if names:
+        counts = np.bincount(source[source >= 0], minlength=len(names))
+        shares = {m: float(c / counts.sum()) for m, c in zip(names, counts) if c}
+    write_report(ReportInput(original, filled, method, sigma, source, names, (), (), shares,
+                             f"{Path(args.filled).name}"), out, force=args.force)
+    print(f"wrote {out}")
+    return 0

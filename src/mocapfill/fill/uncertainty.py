@@ -1,0 +1,122 @@
+"""The uncertainty of every filled sample: σ, the scale of its 3D error (mm).
+
+The default fill's blend already models each member's error on each gap from the gap's
+features (:meth:`BlendModel.expected_log_rms`: the RMS error to expect, per coordinate). A gap's
+σ is built from it in two steps, both fitted on gaps simulated in complete takes:
+
+- **the gap:** a member's expected 3D RMS error is √3 times its expected RMS per coordinate;
+  the blend's is the weighted mean of its members' (the RMS of a weighted mean of errors is at
+  most that, whatever their correlation);
+- **the sample:** error grows away from the observed samples a fill is joined to, so the gap's
+  σ is shared out along it by ``(4u(1 - u))^γ`` for a gap seen on both sides (u the sample's
+  place in the gap, 0 to 1) or ``u^γ`` from the one side seen, normalised to keep the gap's
+  RMS; γ is fitted.
+
+Then one calibration factor per method (``UncertaintyModel.scale``), fitted so that 2σ bounds
+95 % of the validation samples' 3D errors (σ then bounds about two thirds, as for a normal
+error). ``benchmarks.uncertainty_cv`` fits γ and the factors and measures the coverage by
+leave-one-subject-out cross-validation (``docs/uncertainty.md``); ``--write`` refits the shipped
+``data/models/uncertainty.json``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from importlib.resources import files
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+
+FORMAT = "mocapfill-uncertainty"
+VERSION = 1
+#: the share of samples that 2σ is calibrated to bound
+COVERAGE = 0.95
+
+
+@dataclass(frozen=True, eq=False)
+class UncertaintyModel:
+    """Per method (``"auto"`` and the members), the factor on its error model's σ; the
+    within-gap exponent γ; a card saying what it was fitted on and how it scored."""
+
+    scale: Mapping[str, float]
+    profile: float
+    card: Mapping = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return {"format": FORMAT, "version": VERSION, "scale": dict(self.scale), "profile": self.profile,
+                "card": dict(self.card)}
+
+    @classmethod
+    def from_dict(cls, d: Mapping, source: str = "uncertainty file") -> "UncertaintyModel":
+        if d.get("format") != FORMAT or d.get("version") != VERSION:
+            raise ValueError(f"{source}: not a {FORMAT} file of version {VERSION}")
+        return cls({k: float(v) for k, v in d["scale"].items()}, float(d["profile"]), d.get("card", {}))
+
+    def save(self, path: str | Path) -> None:
+        from ..io.atomic import atomic_path
+
+        with atomic_path(Path(path)) as tmp:
+            tmp.write_text(json.dumps(self.to_dict(), indent=1) + "\n")
+
+    @classmethod
+    def load(cls, path: str | Path) -> "UncertaintyModel":
+        try:
+            return cls.from_dict(json.loads(Path(path).read_text()), str(path))
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise ValueError(f"{path}: cannot read the uncertainty model ({exc})") from None
+
+
+def shipped_uncertainty_path() -> Path:
+    return Path(str(files("mocapfill") / "data" / "models" / "uncertainty.json"))
+
+
+def shipped_uncertainty() -> UncertaintyModel:
+    return UncertaintyModel.load(shipped_uncertainty_path())
+
+
+def gap_rms_mm(log_rms_cm: Mapping[str, np.ndarray], weights: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Per member and for the blend (``"auto"``), the 3D RMS error (mm) its error model
+    expects on each gap, from the members' expected log RMS per coordinate (cm; inf where a
+    member has no estimate) and their blend weights (NaN where nothing filled)."""
+    out = {m: np.where(np.isfinite(v), 10.0 * np.sqrt(3.0) * np.exp(np.minimum(v, 50.0)), np.nan)
+           for m, v in log_rms_cm.items()}
+    total = np.zeros(len(next(iter(weights.values())))) if weights else np.zeros(0)
+    blended = np.zeros_like(total)
+    for m, w in weights.items():
+        use = w > 0
+        blended[use] += w[use] * out[m][use]
+        total += w
+    out["auto"] = np.where(total > 0, blended / np.where(total > 0, total, 1.0), np.nan)
+    return out
+
+
+def place_in_gap(starts: np.ndarray, stops: np.ndarray, n_frames: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per sample of the gaps (gap after gap): its place u in (0, 1) and whether the gap is
+    seen on both sides (else u runs from the side seen; a gap seen on neither has u = 0.5)."""
+    lengths = stops - starts
+    k = np.arange(int(lengths.sum())) - np.repeat(np.cumsum(lengths) - lengths, lengths)
+    length = np.repeat(lengths, lengths).astype(float)
+    before = np.repeat(starts > 0, lengths)
+    after = np.repeat(stops < n_frames, lengths)
+    both = before & after
+    u = np.where(both, (k + 1) / (length + 1), np.where(before, (k + 1) / length, (length - k) / length))
+    return np.where(before | after, u, 0.5), both
+
+
+def profile(u: np.ndarray, both: np.ndarray, gamma: float, lengths: np.ndarray) -> np.ndarray:
+    """The within-gap shape at each sample, normalised so that its mean square over each gap
+    (``lengths``: the gaps' samples, in order) is 1."""
+    shape = np.where(both, 4.0 * u * (1.0 - u), u) ** gamma
+    offsets = np.concatenate(([0], np.cumsum(lengths)[:-1])).astype(np.int64) if lengths.size else np.zeros(0, int)
+    mean_sq = np.add.reduceat(shape**2, offsets) / np.maximum(lengths, 1) if lengths.size else np.zeros(0)
+    return shape / np.sqrt(np.repeat(np.maximum(mean_sq, 1e-12), lengths))
+
+
+def sample_sigma(gap_sigma_mm: np.ndarray, starts: np.ndarray, stops: np.ndarray, n_frames: int,
+                 gamma: float, scale: float) -> np.ndarray:
+    """σ (mm) of each sample of the gaps (gap after gap) from each gap's expected 3D RMS error."""
+    lengths = stops - starts
+    u, both = place_in_gap(starts, stops, n_frames)
+    return scale * np.repeat(gap_sigma_mm, lengths) * profile(u, both, gamma, lengths)

@@ -1,0 +1,19 @@
+"""Seeing a fill: the self-contained HTML report (``html``, ``data``, ``segments``) and the gap
+timeline as an image (``timeline``)."""
+
+from __future__ import annotations
+
+from ..fill.base import FillResult
+from ..motion import Motion
+from .data import ReportInput
+from .html import render, write_report
+
+
+def report_input(original: Motion, result: FillResult, title: str = "") -> ReportInput:
+    """What a report shows of a fill done here."""
+    left = tuple((lg.gap.point, lg.gap.start, lg.gap.stop, lg.reason) for lg in result.left)
+    return ReportInput(original, result.motion, result.method, result.sigma, result.source, result.source_names,
+                       left, result.notes, result.shares or None, title)
+
+
+__all__ = ["ReportInput", "render", "report_input", "write_report"]

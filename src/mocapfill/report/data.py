@@ -1,0 +1,136 @@
+"""What a report shows, packed for the page: the take's markers frame by frame (decimated so that
+an hour-long take stays a file of a few tens of MB at most), each sample's state (observed,
+filled, left missing) and σ, the gaps with what filled them or why they were left, and the
+segments to draw.
+
+Positions travel as 16-bit integers in steps of at most 1 mm about the take's own box (the
+player draws at screen resolution; the file's own values are untouched), σ in 0.1 mm steps,
+all base64 in one JSON object.
+"""
+
+from __future__ import annotations
+
+import base64
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..gaps import gap_arrays, runs_mask
+from ..motion import Motion
+from .segments import segments
+
+#: the packed arrays' budget (bytes): decimation keeps a take within it
+MAX_BYTES = 16_000_000
+OBSERVED, FILLED, MISSING = 0, 1, 2
+OFFSET = 32767  # a stored position is origin + (value + OFFSET) * quantum
+
+
+def positions_of(packed: dict) -> np.ndarray:
+    """The (shown frames, markers, 3) mm positions a packed report holds (NaN where missing):
+    what the page's script decodes."""
+    q = np.frombuffer(base64.b64decode(packed["positions"]), np.int16).reshape(packed["shown"], -1, 3)
+    out = np.asarray(packed["origin"]) + (q.astype(float) + OFFSET) * packed["quantum"]
+    return np.where((q == -32768).all(axis=2, keepdims=True), np.nan, out)
+
+
+@dataclass(frozen=True)
+class ReportInput:
+    """A take before and after its fill, and what the fill says of it. ``sigma`` (frames,
+    points) mm, NaN where unknown; ``source`` (frames, points) index into ``source_names``, -1
+    where not filled (None: every filled sample by ``method``); ``left``: (point, start, stop,
+    reason) of the gaps left; ``notes``: lines of the fill's own summary."""
+
+    original: Motion
+    filled: Motion
+    method: str
+    sigma: np.ndarray | None = None
+    source: np.ndarray | None = None
+    source_names: tuple[str, ...] = ()
+    left: tuple[tuple[int, int, int, str], ...] = ()
+    notes: tuple[str, ...] = ()
+    shares: dict | None = None
+    title: str = ""
+
+
+def _b64(a: np.ndarray) -> str:
+    return base64.b64encode(np.ascontiguousarray(a).tobytes()).decode("ascii")
+
+
+def up_axis(motion: Motion, positions_mm: np.ndarray) -> int:
+    """The vertical axis: y for skeletal formats (BVH, ASF/AMC are y-up), else z (as C3D and TRC
+    takes from Vicon, Qualisys and CMU are) unless y spans the body clearly more within frames."""
+    if motion.info.get("format") in ("bvh", "amc"):
+        return 1
+    with np.errstate(invalid="ignore"):
+        extent = np.nanmedian(np.nanmax(positions_mm, axis=1) - np.nanmin(positions_mm, axis=1), axis=0)
+    return 1 if np.isfinite(extent).all() and extent[1] > 1.5 * extent[2] else 2
+
+
+def pack(report: ReportInput, max_bytes: int = MAX_BYTES) -> dict:
+    """The page's data object."""
+    original, filled = report.original, report.filled
+    cols = np.flatnonzero(original.fillable)
+    labels = [original.labels[i] for i in cols]
+    n, p = original.n_frames, cols.size
+    pos = filled.positions[:, cols] * filled.scale_to_mm()
+    missing0 = original.missing[:, cols]
+    missing1 = filled.missing[:, cols]
+    state = np.where(~missing0, OBSERVED, np.where(missing1, MISSING, FILLED)).astype(np.uint8)
+    # the gaps, at full resolution: point, start, stop, what filled it (-1: left, with a reason)
+    points, starts, stops = gap_arrays(missing0)
+    filled_gap = ~missing1[starts, points] if points.size else np.zeros(0, bool)
+    reasons = {(int(np.searchsorted(cols, pt)), int(a)): reason for pt, a, b, reason in report.left
+               if pt in set(cols.tolist())}
+    reason_names = sorted(set(reasons.values()) | {"not filled"})
+    reason_of = np.array([reason_names.index(reasons.get((int(k), int(a)), "not filled"))
+                          for k, a, ok in zip(points, starts, filled_gap) if not ok], dtype=np.uint8)
+    g_reason = np.zeros(points.size, np.uint8)
+    g_reason[~filled_gap] = reason_of
+    if report.source is None:
+        g_method = np.where(filled_gap, 0, -1).astype(np.int8)
+    else:
+        g_method = np.where(filled_gap, report.source[:, cols][starts, points], -1).astype(np.int8)
+    sigma = np.full((n, p), np.nan) if report.sigma is None else report.sigma[:, cols]
+    if points.size:
+        pt_s, fr_s = np.nonzero(runs_mask((n, p), points, starts, stops).T)
+        offsets = np.concatenate(([0], np.cumsum(stops - starts)[:-1]))
+        with np.errstate(invalid="ignore"):
+            g_sigma = np.fmax.reduceat(sigma[fr_s, pt_s], offsets)
+    else:
+        g_sigma = np.zeros(0)
+    g_sigma = np.where(np.isfinite(g_sigma), np.clip(np.round(g_sigma * 10.0), 0, 65534), 65535).astype(np.uint16)
+    # the frames: decimated to the budget the gaps leave
+    per_frame = p * (3 * 2 + 1 + 2)
+    budget = max(max_bytes // 4, max_bytes - 15 * points.size)
+    step = max(1, int(np.ceil(n * per_frame / budget)))
+    shown = np.arange(0, n, step)
+    finite = np.isfinite(pos)
+    lo = np.nanmin(np.where(finite, pos, np.nan), axis=(0, 1)) if finite.any() else np.zeros(3)
+    hi = np.nanmax(np.where(finite, pos, np.nan), axis=(0, 1)) if finite.any() else np.ones(3)
+    quantum = float(max(0.05, np.max(hi - lo) / 65000.0))
+    # 0 ... 65 000 steps about the box, stored from -32 767 (-32 768 marks a missing sample)
+    q = np.where(np.isfinite(pos[shown]), np.round((pos[shown] - lo) / quantum) - OFFSET, -32768).astype(np.int16)
+    sig_q = np.where(np.isfinite(sigma[shown]), np.clip(np.round(sigma[shown] * 10.0), 0, 65534), 65535)
+    up = up_axis(original, pos[shown])
+    lines_of, pairs = segments(labels, pos[shown])
+    names = list(report.source_names) if report.source is not None else [report.method]
+    left_counts = Counter(reason_names[i] for i in g_reason[g_method < 0].tolist())
+    return {
+        "title": report.title, "labels": labels, "rate": original.rate, "frames": n, "first_frame": original.first_frame,
+        "step": step, "shown": int(shown.size), "origin": lo.tolist(), "quantum": quantum, "offset": OFFSET, "up": up,
+        "positions": _b64(q), "state": _b64(state[shown]), "sigma": _b64(sig_q.astype(np.uint16)),
+        "segments": pairs, "segments_from": lines_of, "methods": names, "reasons": reason_names,
+        "gaps": {"point": _b64(points.astype(np.uint16)), "start": _b64(starts.astype(np.int32)),
+                 "stop": _b64(stops.astype(np.int32)), "method": _b64(g_method), "reason": _b64(g_reason),
+                 "sigma": _b64(g_sigma), "count": int(points.size)},
+        "summary": {
+            "method": report.method,
+            "shares": report.shares or ({report.method: 1.0} if (state == FILLED).any() else {}),
+            "filled_samples": int((state == FILLED).sum()), "missing_samples": int(missing0.sum()),
+            "gaps": int(points.size), "gaps_left": int((g_method < 0).sum()), "left_reasons": dict(left_counts),
+            "markers": p, "marker_set": lines_of, "notes": list(report.notes),
+            "sigma_median_mm": round(float(np.nanmedian(sigma)), 2) if np.isfinite(sigma).any() else None,
+            "decimated": step > 1,
+        },
+    }
