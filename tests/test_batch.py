@@ -106,6 +106,18 @@ def test_plan_refuses_what_it_cannot_write(tmp_path):
     (tmp_path / "a" / "out").mkdir()
     (tmp_path / "a" / "out" / "take.c3d").write_bytes(b"")
     assert [j.source.name for j in plan([tmp_path / "a"], tmp_path / "a" / "out")] == ["take.c3d"]
+    # nor is an earlier batch's output folder there (it holds a summary), nor a summary itself
+    (tmp_path / "a" / "out" / "mocapfill-summary.json").write_text("{}")
+    (tmp_path / "a" / "mocapfill-summary.csv").write_text("file\n")
+    assert [str(j.source.relative_to(tmp_path)) for j in plan([tmp_path / "a"], tmp_path / "a" / "v2")] == \
+        ["a/take.c3d"]
+    # an output that is another input of the batch
+    (tmp_path / "d" / "sub").mkdir(parents=True)
+    (tmp_path / "d" / "sub" / "walk.c3d").write_bytes(b"")
+    (tmp_path / "o" / "sub").mkdir(parents=True)
+    (tmp_path / "o" / "sub" / "walk.trc").write_text("")
+    with pytest.raises(ValueError, match="is an input of this batch"):
+        plan([tmp_path / "d", tmp_path / "o" / "sub" / "walk.trc"], tmp_path / "o", "trc")
 
 
 def test_bad_batch_options_are_usage_errors(data, tmp_path, capsys):
@@ -114,9 +126,11 @@ def test_bad_batch_options_are_usage_errors(data, tmp_path, capsys):
     assert main(["fill", str(tmp_path / "in"), "-o", str(tmp_path / "o"), "--jobs", "0"]) == 2
     assert main(["fill", str(tmp_path / "in"), "-o", str(tmp_path / "o"), "--method", "lstm"]) == 2
     assert main(["fill", str(tmp_path / "in" / "t.c3d"), "-o", str(tmp_path / "x.c3d"), "--format", "trc"]) == 2
+    assert main(["fill", str(tmp_path / "in"), "-o", str(tmp_path / "o"), "--model", str(tmp_path / "no.pt")]) == 2
     err = capsys.readouterr().err
     assert "--jobs must be 1 or more" in err and "needs --model" in err and "apply to a batch" in err
-    assert not (tmp_path / "x.c3d").exists()
+    assert "no such model file" in err
+    assert not (tmp_path / "x.c3d").exists() and not list((tmp_path / "o").glob("*.c3d"))
 
 
 def kill_when_started(find_pid, delay_s=0.5, timeout_s=60.0):
@@ -151,6 +165,31 @@ def test_a_fill_whose_process_dies_is_that_files_failure_only(data, tmp_path):
     assert records[0].status == "failed" and "SIGKILL" in records[0].error and "rolling.c3d" in records[0].error
     assert records[1].status == "filled" and observed_kept(quick, jobs[1].output)
     assert not jobs[0].output.exists()
+
+
+def test_a_killed_worker_of_the_default_fill_is_an_error_not_a_hang(data):
+    """A member's worker process killed mid-fill (the out-of-memory killer, kill -9): the fill
+    raises WorkerDied, which a batch records as that file's failure."""
+    from mocapfill.fill.auto import AutoFill
+    from mocapfill.fill.parallel import WorkerDied
+
+    take = read_motion(data / "c3d/real-gaps/numediart_03_rolling.c3d")
+    outcome = {}
+
+    def fill():
+        try:
+            AutoFill(jobs=2).fit_transform(take)
+            outcome["done"] = True
+        except WorkerDied as exc:
+            outcome["error"] = exc
+
+    worker = threading.Thread(target=fill, daemon=True)
+    watcher, killed = kill_when_started(lambda: next((p.pid for p in mp.active_children()), None), delay_s=1.0)
+    worker.start()
+    worker.join(timeout=120)
+    watcher.join()
+    assert killed and not worker.is_alive(), "the fill hung after its worker was killed"
+    assert "error" in outcome and "killed" in str(outcome["error"])
 
 
 def test_a_dask_cluster_fills_the_batch_and_survives_a_worker_killed_mid_file(data, tmp_path):

@@ -55,6 +55,27 @@ def test_uncertainty_needs_the_default_fill(data, tmp_path, capsys):
                  "--uncertainty", str(tmp_path / "s.csv")]) == 2
     assert "default fill" in capsys.readouterr().err
     assert not (tmp_path / "f.c3d").exists() and not (tmp_path / "s.csv").exists()
+    # the σ file cannot be the filled take
+    assert main(["fill", str(src), "-o", str(tmp_path / "f.csv"), "--uncertainty", str(tmp_path / "f.csv")]) == 2
+    assert "different files" in capsys.readouterr().err and not (tmp_path / "f.csv").exists()
+
+
+def test_held_edges_have_no_sigma_and_say_so(data, tmp_path):
+    truth = read_motion(data / "c3d/cmu41/02_01.c3d")
+    mask = np.zeros(truth.missing.shape, bool)
+    mask[:20, 3] = True  # a gap at the start: held by edges=hold
+    mask[100:110, 4] = True
+    src = tmp_path / "t.c3d"
+    write_motion(truth.with_positions(apply_mask(truth.positions, mask)), src)
+    sig = tmp_path / "s.csv"
+    assert main(["fill", str(src), "-o", str(tmp_path / "f.c3d"), "--edges", "hold", "--uncertainty", str(sig),
+                 "-q"]) == 0
+    take = read_motion(src)
+    s = read_sigma_csv(sig, list(take.labels), take.first_frame, take.missing.shape)
+    assert "hold" in s.methods
+    held = s.source == s.methods.index("hold")
+    assert held[:20, 3].all() and held.sum() == 20 and np.isnan(s.sigma[held]).all()
+    assert np.isfinite(s.sigma[100:110, 4]).all()
 
 
 def test_report_data_keeps_every_gap_and_decimates_to_its_budget(data, tmp_path):

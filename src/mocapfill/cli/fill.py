@@ -118,7 +118,10 @@ def run(args) -> int:
     if args.uncertainty and (settings.method != "auto" or settings.online):
         raise UsageError("--uncertainty comes from the default fill's error model: use it with --method auto "
                          "(not --online)")
-    # every output checked before the work
+    # every output checked before the work, and no two of them one file
+    outputs = [Path(p) for p in (args.output, args.report, args.uncertainty) if p]
+    if len({p.resolve() for p in outputs}) < len(outputs):
+        raise UsageError("-o, --report and --uncertainty must name different files")
     check_output_path(Path(args.output), (Path(source),), args.force, WRITE_SUFFIXES)
     if args.report:
         check_output_path(Path(args.report), (Path(source),), args.force, (".html", ".htm"))
@@ -178,20 +181,29 @@ def run_batch_command(args) -> int:
     bar = tqdm(total=len(jobs), desc="takes", unit="take", disable=True if args.quiet else None)
     failed: list[str] = []
 
+    seen: dict[str, object] = {}  # input file: its record, as they come
+
     def done(record) -> None:
+        seen[record.file] = record
         bar.update()
         if record.status == "failed":
             failed.append(record.file)
             bar.write(f"mocapfill fill: failed: {record.error}", file=sys.stderr)
 
+    extra = {"settings": asdict(settings), "jobs": args.jobs, "scheduler": args.scheduler}
     try:
         records = run_batch(jobs, settings, args.jobs, args.force, args.scheduler, done, outdir)
+    except SettingsError as exc:
+        raise UsageError(str(exc)) from None
     except OSError as exc:  # the cluster could not be reached
         raise UsageError(str(exc)) from None
+    except BaseException:  # interrupted: what was done so far, so that a rerun keeps its figures
+        if seen:
+            write_summary(list(seen.values()), outdir, {**extra, "interrupted": True})
+        raise
     finally:
         bar.close()
-    csv_path, _ = write_summary(records, outdir, {"settings": asdict(settings), "jobs": args.jobs,
-                                                  "scheduler": args.scheduler})
+    csv_path, _ = write_summary(records, outdir, extra)
     if not args.quiet:
         counts = Counter(r.status for r in records)
         print(f"{len(records)} takes -> {outdir}: {counts['filled']} filled, {counts['skipped']} skipped "

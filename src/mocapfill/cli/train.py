@@ -61,8 +61,7 @@ def run(args) -> int:
     out = Path(args.output)
     group, device = distributed.start(args.device)  # one process, or this one's place under torchrun
     try:
-        if group.is_main:
-            check_output_path(out, (), args.force)
+        check_output_path(out, (), args.force)  # on every rank: none may go on alone
         config = NetworkConfig(
             model=args.model, width=args.width or 0, depth=args.depth or 0,
             dropout=args.dropout if args.dropout is not None else -1.0, learning_rate=args.lr or 0.0,

@@ -317,7 +317,9 @@ def blend(estimates: Estimates, model: BlendModel, max_gap: float | None = None,
     result = _Blended(np.ascontiguousarray(values[:, cols]), max_gap, edges).transform(motion, only)
     # which members the filled samples' weight came from
     filled = run_sums(result.filled, gaps.points, gaps.starts, gaps.stops) > 0
-    shares = {m: float((w * lengths)[filled].sum()) for m, w in weights.items()}
+    held_gaps = ((gaps.starts == 0) | (gaps.stops == motion.n_frames)) & filled if edges == "hold" else \
+        np.zeros(len(gaps), bool)  # held by edges="hold", not blended
+    shares = {m: float((w * lengths)[filled & ~held_gaps].sum()) for m, w in weights.items()}
     norm = sum(shares.values())
     notes = list(estimates.notes)
     shares = {m: v / norm for m, v in sorted(shares.items(), key=lambda kv: -kv[1]) if v > 0} if norm else {}
@@ -328,23 +330,19 @@ def blend(estimates: Estimates, model: BlendModel, max_gap: float | None = None,
         per_sample = sample_sigmas(estimates, model, uncertainty or shipped_uncertainty()).get("auto")
         if per_sample is not None:
             sigma[fr, pt] = per_sample
-        if edges == "hold":  # held, not estimated: the members' error model says nothing of them
-            sigma[_edge_gap_samples(motion, gaps)] = np.nan
+    held = runs_mask(motion.missing.shape, gaps.points[held_gaps], gaps.starts[held_gaps], gaps.stops[held_gaps])
+    sigma[held] = np.nan  # held, not estimated: the members' error model says nothing of them
     sigma[~result.filled] = np.nan
-    names = tuple(weights)
+    names = tuple(weights) + (("hold",) if held.any() else ())
     source = np.full(motion.missing.shape, -1, dtype=np.int8)
-    if names and len(gaps):
-        top = np.stack([weights[m] for m in names]).argmax(axis=0).astype(np.int8)
+    if weights and len(gaps):
+        top = np.stack([weights[m] for m in weights]).argmax(axis=0).astype(np.int8)
         source[fr, pt] = np.repeat(top, lengths)
-        source[~result.filled] = -1
+    source[held] = len(names) - 1
+    source[~result.filled] = -1
     return FillResult(result.motion, result.filled, result.left, "auto", notes=tuple(notes), shares=shares,
                       sigma=sigma, source=source, source_names=names)
 
-
-def _edge_gap_samples(motion: Motion, gaps: GapTable) -> np.ndarray:
-    """(frames, points) samples of the gaps at either end of the take."""
-    edge = (gaps.starts == 0) | (gaps.stops == motion.n_frames)
-    return runs_mask(motion.missing.shape, gaps.points[edge], gaps.starts[edge], gaps.stops[edge])
 
 
 # --- fitting -----------------------------------------------------------------------------

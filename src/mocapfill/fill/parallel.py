@@ -15,11 +15,18 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import signal
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from contextvars import ContextVar
 from typing import Callable, Iterator, Sequence
 
 _TASKS: Sequence[Callable[[], object]] = ()
+
+
+class WorkerDied(RuntimeError):
+    """A worker process ended without returning its task's result (killed, out of memory)."""
+
 _PROGRESS: ContextVar[bool | None] = ContextVar("mocapfill_progress", default=None)
 
 
@@ -106,13 +113,28 @@ def run_all(tasks: Sequence[Callable[[], object]], jobs: int | None = None,
                 done()
             return out
         _TASKS = tasks
+        # a process pool that says when a worker died (killed, out of memory): a pool that
+        # replaced it silently would wait for its task for ever
+        pool = ProcessPoolExecutor(jobs, mp_context=mp.get_context("fork"), initializer=_start_worker)
         try:
-            with mp.get_context("fork").Pool(jobs, initializer=_start_worker) as pool:
-                results: list = [None] * len(tasks)
-                order = list(dict.fromkeys([*first, *range(len(tasks))]))
-                for i, value in pool.imap_unordered(_indexed, order):
-                    results[i] = value
-                    done()
-                return results
+            results: list = [None] * len(tasks)
+            order = list(dict.fromkeys([*first, *range(len(tasks))]))
+            for future in as_completed([pool.submit(_indexed, i) for i in order]):
+                i, value = future.result()
+                results[i] = value
+                done()
+            pool.shutdown(wait=True)
+            return results
+        except BaseException as exc:
+            # interrupted or failed: end the workers now rather than after their current fills
+            # (the executor has no public call for it before Python 3.14)
+            pool.shutdown(wait=False, cancel_futures=True)
+            for process in list((getattr(pool, "_processes", None) or {}).values()):
+                if process.is_alive():
+                    process.terminate()
+            if isinstance(exc, BrokenProcessPool):
+                raise WorkerDied("a worker process of the fill ended without its result (killed, or out of "
+                                 "memory)") from None
+            raise
         finally:
             _TASKS = ()

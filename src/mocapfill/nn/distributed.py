@@ -70,7 +70,8 @@ def start(device: str | None = None) -> tuple[Group, str]:
     else:
         device = "cpu"
     if not dist.is_initialized():
-        dist.init_process_group("nccl" if wants_cuda else "gloo")
+        # NCCL for the gradients on GPUs; gloo for the few sums of figures kept on the CPU
+        dist.init_process_group("cpu:gloo,cuda:nccl" if wants_cuda else "gloo")
     return Group(dist.get_rank(), dist.get_world_size(), local_rank), device
 
 

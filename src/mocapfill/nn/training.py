@@ -166,7 +166,8 @@ class Trainer:
         return float(np.sqrt(sq_err_sum / max(n, 1)) * self.normaliser.scale / 10.0)
 
     def batches_per_epoch(self) -> int:
-        """Training steps of an epoch in each process (a step: one batch in each process)."""
+        """Training steps of an epoch in each process (a step: one batch in each process), for
+        the progress bar: a streamed corpus's chunks may each round up once more."""
         c = self.config
         n = -(-self.n_train_windows // (c.batch_size * self.group.world))
         return max(1, min(n, c.max_batches_per_epoch) if c.max_batches_per_epoch else n)
@@ -185,8 +186,9 @@ class Trainer:
         torch.manual_seed(c.seed * 100_003 + self.epoch + 7_919 * g.rank)  # dropout
         self.net.train()
         sq, cnt, steps = 0.0, 0, 0
-        limit = self.batches_per_epoch()
-        bar = tqdm(total=limit, desc=f"epoch {self.epoch + 1}", unit="batch", leave=False, disable=not self.progress)
+        limit = c.max_batches_per_epoch or float("inf")  # every window, unless told
+        bar = tqdm(total=self.batches_per_epoch(), desc=f"epoch {self.epoch + 1}", unit="batch", leave=False,
+                   disable=not self.progress)
         for k, chunk in enumerate(self.corpus.chunks(rng)):
             xs, oks = [e.x for e in chunk], [e.ok for e in chunk]
             windows = _windows([len(x) for x in xs], c.sequence_length, c.stride)
@@ -212,6 +214,8 @@ class Trainer:
                     cnt += int(scored.sum())
                 steps += 1
                 bar.update()
+            if steps >= limit:  # before the next chunk is read
+                break
         bar.close()
         self.steps += steps
         sq, cnt = g.sum(sq, cnt)

@@ -20,8 +20,8 @@ from ..gaps import gap_arrays, runs_mask
 from ..motion import Motion
 from .segments import segments
 
-#: the packed arrays' budget (bytes): decimation keeps a take within it
-MAX_BYTES = 16_000_000
+#: the packed arrays' budget (bytes; base64 makes it 16 MB in the page): decimation keeps a take within it
+MAX_BYTES = 12_000_000
 OBSERVED, FILLED, MISSING = 0, 1, 2
 OFFSET = 32767  # a stored position is origin + (value + OFFSET) * quantum
 

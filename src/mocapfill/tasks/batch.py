@@ -10,6 +10,7 @@ dies, is recorded and the others go on. A summary (CSV and JSON) is written besi
 from __future__ import annotations
 
 import csv
+import glob
 import importlib
 import io
 import json
@@ -52,7 +53,8 @@ def plan(inputs: Sequence[str | os.PathLike[str]], outdir: str | os.PathLike[str
         if not given.exists():
             raise SettingsError(f"{given}: no such file or folder")
         # an output folder inside an input folder holds outputs, not more inputs
-        files = [f for f in find_takes(given) if not given.is_dir() or out_root not in f.resolve().parents]
+        files = [f for f in find_takes(given) if not given.is_dir() or
+                 (out_root not in f.resolve().parents and not _earlier_output(f, given))]
         if given.is_file() and given.suffix.lower() not in READ_SUFFIXES:
             raise SettingsError(f"{given}: not a motion file mocapfill reads ({', '.join(READ_SUFFIXES)})")
         for f in files:
@@ -68,10 +70,21 @@ def plan(inputs: Sequence[str | os.PathLike[str]], outdir: str | os.PathLike[str
         if key in seen:
             raise SettingsError(f"{seen[key]} and {job.source} would both be written to {job.output}")
         seen[key] = job.source
-    inside = [j.source for j in jobs if j.source.resolve() == j.output.resolve()]
+    sources = {j.source.resolve() for j in jobs}
+    inside = [j for j in jobs if j.output.resolve() in sources]
     if inside:
-        raise SettingsError(f"{inside[0]}: the output folder would overwrite the input; choose another -o")
+        raise SettingsError(f"{inside[0].output} is an input of this batch and would be overwritten; choose "
+                            "another -o")
     return jobs
+
+
+def _earlier_output(path: Path, root: Path) -> bool:
+    """Whether ``path`` (under input folder ``root``) is a batch's summary or lies in a folder an
+    earlier batch wrote (one holding its summary): outputs, not takes to fill again."""
+    if path.name.startswith(SUMMARY):
+        return True
+    return any((folder / f"{SUMMARY}.json").is_file() for folder in path.parents
+               if folder == root or root in folder.parents)
 
 
 def run_local(jobs: Sequence[Job], settings: FillSettings = FillSettings(), n_jobs: int | None = None,
@@ -105,10 +118,17 @@ def run_local(jobs: Sequence[Job], settings: FillSettings = FillSettings(), n_jo
             for i, (proc, reader) in list(running.items()):
                 if reader not in ready and proc.sentinel not in ready:
                     continue
-                try:
-                    record = reader.recv()
-                except (EOFError, OSError):  # the process died before it could report
+                record = None
+                if reader.poll(0):  # a result, or the end of the pipe
+                    try:
+                        record = reader.recv()
+                    except (EOFError, OSError):
+                        record = None
+                if record is None and proc.sentinel not in ready:
+                    continue  # the pipe ended before the process: wait for its exit
+                if record is None:  # the process died before it could report
                     proc.join()
+                    _end_group(proc, signal.SIGKILL)  # and its own workers with it
                     record = FileRecord(str(jobs[i].source), str(jobs[i].output), "failed",
                                         error=f"{jobs[i].source}: the fill's process ended without a result "
                                               f"({_exit_reason(proc.exitcode)})")
@@ -120,15 +140,26 @@ def run_local(jobs: Sequence[Job], settings: FillSettings = FillSettings(), n_jo
     finally:
         for proc, reader in running.values():  # interrupted: end the fills, which unwind their writes
             if proc.is_alive():
-                proc.terminate()
+                _end_group(proc, signal.SIGTERM)
         for proc, reader in running.values():
             proc.join()
+            _end_group(proc, signal.SIGKILL)
             reader.close()
     return [r for r in records if r is not None]
 
 
+def _end_group(proc, sig: int) -> None:
+    """Send ``sig`` to a fill's process and the workers it started (its own process group)."""
+    try:
+        os.killpg(proc.pid, sig)
+    except (ProcessLookupError, PermissionError, OSError):
+        if sig == signal.SIGTERM and proc.is_alive():
+            proc.terminate()
+
+
 def _child(job: Job, settings: FillSettings, force: bool, threads: int, conn) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent ends its fills on Ctrl-C
+    os.setpgid(0, 0)  # a group of its own, its workers in it: the parent can end them together
     # SIGTERM: the command line's handler (inherited over fork) unwinds the write; elsewhere
     # the default ends the process, and atomic writes leave no output either way
     from ..fill.parallel import progress_bars
@@ -161,9 +192,11 @@ def skipped(job: Job, earlier: dict[str, dict]) -> FileRecord:
     """The record of a job whose output exists: the earlier run's figures where its summary has
     them."""
     before = earlier.get(str(job.source))
-    if before and before.get("status") == "filled" and before.get("output") == str(job.output):
+    if before and before.get("status") in ("filled", "skipped") and before.get("frames") is not None \
+            and before.get("output") == str(job.output):
         record = FileRecord(**{**before, "status": "skipped"})
-        record.notes = [*record.notes, "output existed: filled by an earlier run"]
+        note = "output existed: filled by an earlier run"
+        record.notes = [n for n in record.notes if n != note] + [note]
         return record
     return FileRecord(str(job.source), str(job.output), "skipped", notes=["output existed"])
 
@@ -187,10 +220,10 @@ def run_batch(jobs: Sequence[Job], settings: FillSettings = FillSettings(), n_jo
     ``outdir``, temporary files that a killed fill left beside its output are removed."""
     earlier = earlier_records(outdir) if outdir is not None else {}
     todo = [j for j in jobs if force or not j.output.exists()]
-    if todo and not scheduler:
+    if todo:
         # once here, before any file: settings that do not go together, or a model or blend
         # file that cannot be read, stop the batch (SettingsError, MotionFileError) rather than
-        # fail every file; and the forked processes inherit what it imported and loaded
+        # fail every file; and the forked processes inherit what it imported
         settings.build()
         importlib.import_module("torch")  # every fill imports it (one_thread): once, before the forks
     records = {j: skipped(j, earlier) for j in jobs if j not in set(todo)}
@@ -214,7 +247,7 @@ def sweep_partial(output: Path) -> None:
     folder = output.parent
     if not folder.is_dir():
         return
-    for tmp in folder.glob(f".{output.stem}.*.part{output.suffix}"):
+    for tmp in folder.glob(f".{glob.escape(output.stem)}.*.part{glob.escape(output.suffix)}"):
         try:
             tmp.unlink()
         except OSError:

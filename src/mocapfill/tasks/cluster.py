@@ -11,6 +11,7 @@ the parallelism (start them with ``--nthreads 1``, one per core).
 
 from __future__ import annotations
 
+import uuid
 from typing import Callable, Sequence
 
 from .fill_file import FileRecord, FillSettings, fill_file
@@ -42,8 +43,9 @@ def run_on_cluster(jobs: Sequence, scheduler: str, settings: FillSettings = Fill
         raise OSError(f"cannot reach the Dask scheduler at {scheduler} ({exc})") from None
     records: list[FileRecord | None] = [None] * len(jobs)
     with client:
+        batch = uuid.uuid4().hex[:12]  # Dask takes equal keys for one task: two batches' must differ
         futures = [client.submit(_fill_on_worker, str(j.source), str(j.output), settings, force, pure=False,
-                                 key=f"mocapfill-fill-{i}-{j.source.name}") for i, j in enumerate(jobs)]
+                                 key=f"mocapfill-fill-{batch}-{i}-{j.source.name}") for i, j in enumerate(jobs)]
         index = {f.key: i for i, f in enumerate(futures)}
         for future in as_completed(futures, loop=client.loop):
             i = index[future.key]

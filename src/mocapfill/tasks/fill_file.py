@@ -93,7 +93,11 @@ class FillSettings:
                 blend = BlendModel.load(self.blend) if self.blend else None
             except ValueError as exc:
                 raise MotionFileError(self.blend, str(exc).removeprefix(f"{self.blend}: ")) from None
-            network = (self.model or "shipped") if self.network else None
+            network = "shipped" if self.network else None
+            if self.model:  # read now: a file that cannot be read stops a batch before its takes
+                from ..nn.modelfile import load_model
+
+                network = load_model(self.model)
             return AutoFill(max_gap=self.max_gap, edges=self.edges, jobs=self.jobs, network=network, blend=blend)
         return get_method(self.method, max_gap=self.max_gap, edges=self.edges)
 

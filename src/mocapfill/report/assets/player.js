@@ -263,10 +263,16 @@
     const s = G.sigma[i] === 65535 ? '' : `, σ up to ${(G.sigma[i] / 10).toFixed(1)} mm`;
     return `${label}: frames ${a}-${b} (${n} frames, ${(n / RATE).toFixed(2)} s) filled by ${D.methods[G.method[i]]}${s}`;
   }
+  // the first shown frame inside gap i (a decimated take shows every STEP-th frame; a gap
+  // shorter than that may hold none, and then the one before it)
+  function gapFrame(i) {
+    const f = Math.ceil(G.start[i] / STEP);
+    return f * STEP < G.stop[i] ? f : Math.floor(G.start[i] / STEP);
+  }
   function selectGap(i) {
     setPlaying(false);
     selectedGap = i; selected = G.point[i];
-    setFrame(Math.floor(G.start[i] / STEP));
+    setFrame(gapFrame(i));
     document.getElementById('trajectory-panel').hidden = false;
     document.getElementById('trajectory-title').textContent = gapText(i);
   }
@@ -363,7 +369,7 @@
   window.mocapfillReport = {
     frame: () => cur, frames: () => F, step: () => STEP, playing: () => playing, setFrame,
     selectedGap: () => selectedGap, gapCount: () => G.n, select: selectGap,
-    gapStartFrame: (i) => Math.floor(G.start[i] / STEP),
+    gapStartFrame: (i) => gapFrame(i),
     gapPoint: (i) => {  // the client coordinates of a point on gap i's bar
       const r = cursorCanvas.getBoundingClientRect(), g = timelineGeometry();
       const mid = (G.start[i] + G.stop[i]) / 2 / D.frames * g.width + g.left;
