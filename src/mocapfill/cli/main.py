@@ -1,7 +1,8 @@
 """Entry point: parse the command line, run one command, turn failures into one line.
 
 Exit codes: 0 success, 2 bad input (a file that cannot be read or written, a bad option),
-1 an internal error (set MOCAPFILL_DEBUG=1 for the traceback), 130 interrupted (SIGINT),
+3 a batch in which some file failed (its summary says which and why), 1 an internal error
+(set MOCAPFILL_DEBUG=1 for the traceback), 130 interrupted (SIGINT),
 143 terminated (SIGTERM, what ``timeout`` and job schedulers send). An interrupted or
 terminated command leaves its output as it was and no temporary file behind: the signal
 unwinds the write like any other failure (:func:`mocapfill.io.atomic.atomic_path`).
