@@ -44,14 +44,31 @@
     return `rgb(${r},${g},70)`;
   }
 
+  // the floor, and the body's size (the median over frames of its largest extent) that the
+  // camera and the grid scale to: takes come in mm, in cm read as mm, in a skeleton's units
   let floorY = Infinity;
+  const extents = [];
   for (let f = 0; f < F; f += Math.max(1, Math.floor(F / 200))) {
-    for (let p = 0; p < P; p++) { const w = world(f, p); if (w && w[1] < floorY) floorY = w[1]; }
+    const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
+    for (let p = 0; p < P; p++) {
+      const w = world(f, p);
+      if (!w) continue;
+      if (w[1] < floorY) floorY = w[1];
+      for (let a = 0; a < 3; a++) { lo[a] = Math.min(lo[a], w[a]); hi[a] = Math.max(hi[a], w[a]); }
+    }
+    const e = Math.max(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]);
+    if (isFinite(e) && e > 0) extents.push(e);
   }
   if (!isFinite(floorY)) floorY = 0;
+  extents.sort((a, b) => a - b);
+  const SIZE = extents.length ? extents[Math.floor(extents.length / 2)] : 1700;
+  const GRID = (() => {  // a round spacing near a third of the body's size
+    const raw = SIZE / 3, ten = Math.pow(10, Math.floor(Math.log10(raw)));
+    return [1, 2, 5, 10].map((k) => k * ten).reduce((a, b) => Math.abs(b - raw) < Math.abs(a - raw) ? b : a);
+  })();
 
   // ---- state ---------------------------------------------------------------------------
-  const view = { az: 0.6, el: 0.3, dist: 3200, follow: true, target: [0, 900, 0] };
+  const view = { az: 0.6, el: 0.3, dist: 1.9 * SIZE, follow: true, target: [0, 900, 0] };
   let cur = 0, playing = false, speed = 1, selected = -1, selectedGap = -1, lastTime = null;
 
   const canvas = document.getElementById('player');
@@ -83,7 +100,7 @@
     return (w) => {
       const r = [w[0] - eye[0], w[1] - eye[1], w[2] - eye[2]];
       const z = dot(r, fw);
-      if (z < 10) return null;
+      if (z < 0.005 * SIZE) return null;
       return [width / 2 + focal * dot(r, right) / z, height / 2 - focal * dot(r, up) / z, z];
     };
   }
@@ -108,12 +125,12 @@
       if (c) view.target = [c[0], c[1], c[2]];
     }
     const project = camera(W, H);
-    // the floor: a grid of half metres about the target
+    // the floor: a grid about the target, spaced to the body's size
     ctx.strokeStyle = '#2c313b'; ctx.lineWidth = 1;
-    const gx = Math.round(view.target[0] / 500) * 500, gz = Math.round(view.target[2] / 500) * 500;
+    const gx = Math.round(view.target[0] / GRID) * GRID, gz = Math.round(view.target[2] / GRID) * GRID;
     for (let i = -6; i <= 6; i++) {
-      line(project([gx + i * 500, floorY, gz - 3000]), project([gx + i * 500, floorY, gz + 3000]));
-      line(project([gx - 3000, floorY, gz + i * 500]), project([gx + 3000, floorY, gz + i * 500]));
+      line(project([gx + i * GRID, floorY, gz - 6 * GRID]), project([gx + i * GRID, floorY, gz + 6 * GRID]));
+      line(project([gx - 6 * GRID, floorY, gz + i * GRID]), project([gx + 6 * GRID, floorY, gz + i * GRID]));
     }
     const screen = new Array(P);
     for (let p = 0; p < P; p++) { const w = world(cur, p); screen[p] = w ? project(w) : null; }
@@ -178,7 +195,7 @@
     view.el = Math.max(-1.4, Math.min(1.4, drag[3] + (e.clientY - drag[1]) * 0.01));
   });
   canvas.addEventListener('wheel', (e) => {
-    view.dist = Math.max(300, Math.min(40000, view.dist * Math.exp(e.deltaY * 0.001)));
+    view.dist = Math.max(0.2 * SIZE, Math.min(40 * SIZE, view.dist * Math.exp(e.deltaY * 0.001)));
     e.preventDefault();
   }, { passive: false });
 
