@@ -50,7 +50,8 @@ def samples_for(take, case: str, seed: int, key: str) -> dict[str, np.ndarray]:
     truth = take.motion.positions[fr, pt] * take.motion.scale_to_mm()
     blended = result.motion.positions[fr, pt] * result.motion.scale_to_mm()
     lengths = gaps.stops - gaps.starts
-    per_gap = gap_rms_mm(member_log_rms(model, estimates), member_weights(model, estimates))
+    logs = member_log_rms(model, estimates)
+    per_gap = gap_rms_mm(logs, member_weights(model, estimates, logs))
     u, both = place_in_gap(gaps.starts, gaps.stops, take.motion.n_frames)
     out = {"u": u, "both": both, "lengths": lengths, "scored": mask[fr, pt] & result.filled[fr, pt]}
     for m in METHODS:

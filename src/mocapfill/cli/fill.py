@@ -14,10 +14,9 @@ from ..errors import TakeError
 from ..fill import METHODS, FillResult
 from ..fill.base import EDGES, check_max_gap
 from ..fill.parallel import progress_bars
-from ..io import WRITE_SUFFIXES, read_motion, write_motion
 from ..io.atomic import check_output_path
 from ..tasks.batch import FORMATS, plan, run_batch, write_summary
-from ..tasks.fill_file import NETWORKS, FillSettings, SettingsError
+from ..tasks.fill_file import NETWORKS, FillSettings, SettingsError, fill_and_write
 from .errors import UsageError
 
 
@@ -122,31 +121,21 @@ def run(args) -> int:
     outputs = [Path(p) for p in (args.output, args.report, args.uncertainty) if p]
     if len({p.resolve() for p in outputs}) < len(outputs):
         raise UsageError("-o, --report and --uncertainty must name different files")
-    check_output_path(Path(args.output), (Path(source),), args.force, WRITE_SUFFIXES)
     if args.report:
         check_output_path(Path(args.report), (Path(source),), args.force, (".html", ".htm"))
     if args.uncertainty:
         check_output_path(Path(args.uncertainty), (Path(source),), args.force, (".csv",))
-    motion = read_motion(source, skeleton=args.skeleton, units=args.units)
-    try:
-        method = settings.build()
-    except SettingsError as exc:
-        raise UsageError(str(exc)) from None
     try:
         with progress_bars(False if args.quiet else None):
-            result = method.fit_transform(motion)
+            motion, result, notes = fill_and_write(source, args.output, settings, args.force)
+    except SettingsError as exc:
+        raise UsageError(str(exc)) from None
     except TakeError as exc:  # a take the method cannot work on (markers, rate)
         raise UsageError(f"{source}: {exc}") from None
-    notes = write_motion(result.motion, args.output, force=args.force, inputs=(source,))
-    if "note" in motion.info:
-        notes.insert(0, f"input: {motion.info['note']}")
     if args.uncertainty:
         from ..io.sigma_csv import write_sigma_csv
 
-        names = list(result.source_names)
-        rows = write_sigma_csv(args.uncertainty, list(motion.labels), motion.first_frame, result.filled, result.sigma,
-                               lambda fr, pt: [names[i] for i in result.source[fr, pt]] if result.source is not None
-                               else [result.method] * len(fr), force=args.force)
+        rows = write_sigma_csv(args.uncertainty, list(motion.labels), motion.first_frame, result, force=args.force)
         notes.append(f"σ of {rows} filled samples in {args.uncertainty}")
     if args.report:
         from ..report import report_input, write_report

@@ -113,12 +113,6 @@ class FillResult:
     source: np.ndarray | None = None
     source_names: tuple[str, ...] = ()
 
-    def source_of(self, frame: int, point: int) -> str | None:
-        """The method that filled the sample, None if it was not filled."""
-        if not self.filled[frame, point]:
-            return None
-        return self.method if self.source is None else self.source_names[self.source[frame, point]]
-
     @property
     def n_filled(self) -> int:
         return int(self.filled.sum())

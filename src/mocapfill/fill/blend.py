@@ -228,21 +228,24 @@ def member_log_rms(model: BlendModel, estimates: Estimates) -> dict[str, np.ndar
     return logs
 
 
-def member_weights(model: BlendModel, estimates: Estimates) -> dict[str, np.ndarray]:
+def member_weights(model: BlendModel, estimates: Estimates,
+                   logs: Mapping[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
     """Per member that the model knows, its weight in each gap's blend (0 where it has no
-    estimate of the gap); members the model does not know are left out."""
-    logs = member_log_rms(model, estimates)
+    estimate of the gap); members the model does not know are left out. ``logs``: the
+    members' :func:`member_log_rms`, where the caller has them."""
+    logs = member_log_rms(model, estimates) if logs is None else logs
     if not logs:
         return {}
     return dict(zip(logs, _weights(np.stack(list(logs.values())), model.sharpness)))
 
 
-def sample_sigmas(estimates: Estimates, model: BlendModel, uncertainty: UncertaintyModel) -> dict[str, np.ndarray]:
+def sample_sigmas(estimates: Estimates, logs: Mapping[str, np.ndarray], weights: Mapping[str, np.ndarray],
+                  uncertainty: UncertaintyModel) -> dict[str, np.ndarray]:
     """Per member and for the blend (``"auto"``), σ (mm) of each of the gaps' samples (in the
-    order of ``estimates.values``; NaN where the method has no estimate): ``fill.uncertainty``."""
-    logs = member_log_rms(model, estimates)
+    order of ``estimates.values``; NaN where the method has no estimate), from the members'
+    :func:`member_log_rms` and blend weights: ``fill.uncertainty``."""
     gaps = estimates.gaps
-    per_gap = gap_rms_mm(logs, member_weights(model, estimates)) if logs else {}
+    per_gap = gap_rms_mm(logs, weights) if logs else {}
     n = estimates.motion.n_frames
     return {m: sample_sigma(g, gaps.starts, gaps.stops, n, uncertainty.profile, uncertainty.scale.get(m, np.nan))
             for m, g in per_gap.items()}
@@ -299,7 +302,8 @@ def blend(estimates: Estimates, model: BlendModel, max_gap: float | None = None,
     the shipped one; NaN for samples held by ``edges="hold"``, which no member estimated).
     Pure: the same estimates and models give the same result."""
     motion = estimates.motion
-    weights = member_weights(model, estimates)
+    logs = member_log_rms(model, estimates)
+    weights = member_weights(model, estimates, logs)
     gaps = estimates.gaps
     pt, fr, _ = gap_samples(motion.missing.shape, gaps.points, gaps.starts, gaps.stops)
     lengths = gaps.stops - gaps.starts
@@ -327,7 +331,7 @@ def blend(estimates: Estimates, model: BlendModel, max_gap: float | None = None,
         notes.append("blend: " + ", ".join(f"{m} {100 * v:.0f} %" for m, v in shares.items()))
     sigma = np.full(motion.missing.shape, np.nan)
     if len(gaps):
-        per_sample = sample_sigmas(estimates, model, uncertainty or shipped_uncertainty()).get("auto")
+        per_sample = sample_sigmas(estimates, logs, weights, uncertainty or shipped_uncertainty()).get("auto")
         if per_sample is not None:
             sigma[fr, pt] = per_sample
     held = runs_mask(motion.missing.shape, gaps.points[held_gaps], gaps.starts[held_gaps], gaps.stops[held_gaps])

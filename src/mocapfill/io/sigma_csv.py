@@ -30,16 +30,16 @@ class SampleSigmas:
     methods: tuple[str, ...]
 
 
-def write_sigma_csv(path: str | os.PathLike[str], labels: list[str], first_frame: int, filled: np.ndarray,
-                    sigma: np.ndarray | None, methods_at, force: bool = False) -> int:
-    """Write a row per filled sample (``filled``: frames x points); ``methods_at(frames,
-    points)`` names each one's method. σ is left empty where the method gives none. Returns the
-    rows written."""
+def write_sigma_csv(path: str | os.PathLike[str], labels: list[str], first_frame: int, result,
+                    force: bool = False) -> int:
+    """Write a row per sample a fill (``FillResult``) filled, with its σ (empty where the method
+    gives none) and the method it came from. Returns the rows written."""
     path = Path(path)
     check_output_path(path, (), force, (".csv",))
-    fr, pt = np.nonzero(filled)
-    names = methods_at(fr, pt)
-    values = np.full(fr.size, np.nan) if sigma is None else sigma[fr, pt]
+    fr, pt = np.nonzero(result.filled)
+    names = [result.method] * fr.size if result.source is None else \
+        [result.source_names[i] for i in result.source[fr, pt]]
+    values = np.full(fr.size, np.nan) if result.sigma is None else result.sigma[fr, pt]
     text = io.StringIO()
     w = csv.writer(text, lineterminator="\n")
     w.writerow(HEADER)

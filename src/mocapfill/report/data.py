@@ -16,7 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..gaps import gap_arrays, runs_mask
+from ..fill.blend import gap_samples
+from ..gaps import gap_arrays
 from ..motion import Motion
 from .segments import segments
 
@@ -93,8 +94,7 @@ def pack(report: ReportInput, max_bytes: int = MAX_BYTES) -> dict:
         g_method = np.where(filled_gap, report.source[:, cols][starts, points], -1).astype(np.int8)
     sigma = np.full((n, p), np.nan) if report.sigma is None else report.sigma[:, cols]
     if points.size:
-        pt_s, fr_s = np.nonzero(runs_mask((n, p), points, starts, stops).T)
-        offsets = np.concatenate(([0], np.cumsum(stops - starts)[:-1]))
+        pt_s, fr_s, offsets = gap_samples((n, p), points, starts, stops)
         with np.errstate(invalid="ignore"):
             g_sigma = np.fmax.reduceat(sigma[fr_s, pt_s], offsets)
     else:

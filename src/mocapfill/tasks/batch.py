@@ -17,7 +17,7 @@ import json
 import multiprocessing as mp
 import os
 import signal
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from multiprocessing.connection import wait
 from pathlib import Path
 from typing import Callable, Sequence
@@ -98,7 +98,7 @@ def run_local(jobs: Sequence[Job], settings: FillSettings = FillSettings(), n_jo
     n = max(1, min(n_jobs or cores, len(jobs) or 1))
     share = max(1, cores // n)
     if settings.method == "auto" and settings.jobs is None:  # auto spreads over its share itself
-        settings, threads = _replace(settings, jobs=share), 1
+        settings, threads = replace(settings, jobs=share), 1
     else:
         threads = share
     records: list[FileRecord | None] = [None] * len(jobs)
@@ -180,12 +180,6 @@ def _exit_reason(code: int | None) -> str:
         except ValueError:
             return f"killed by signal {-code}"
     return f"exit code {code}"
-
-
-def _replace(settings: FillSettings, **changes) -> FillSettings:
-    from dataclasses import replace
-
-    return replace(settings, **changes)
 
 
 def skipped(job: Job, earlier: dict[str, dict]) -> FileRecord:

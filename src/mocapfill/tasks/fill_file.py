@@ -19,6 +19,7 @@ from ..fill import METHODS, FillMethod, FillResult, get_method
 from ..fill.parallel import thread_limit
 from ..io import WRITE_SUFFIXES, MotionFileError, read_motion, write_motion
 from ..io.atomic import check_output_path
+from ..motion import Motion
 
 #: the paper's networks, filled with a trained model file (``model``)
 NETWORKS = ("lstm", "window")
@@ -137,25 +138,35 @@ def record_of(result: FillResult, source: str, output: str, seconds: float, note
                       round(seconds, 3), None, notes)
 
 
+def fill_and_write(source: str | Path, output: str | Path, settings: FillSettings = FillSettings(),
+                   force: bool = False, threads: int | None = None) -> tuple[Motion, FillResult, list[str]]:
+    """Fill the take in ``source`` and write it atomically to ``output``, its folder existing:
+    (the take read, the fill's result, notes on what the output could not keep). The output is
+    checked before the work; every problem raises (MotionFileError, SettingsError, TakeError)."""
+    source, output = Path(source), Path(output)
+    check_output_path(output, (source,), force, WRITE_SUFFIXES)  # before the work
+    motion = read_motion(source, skeleton=settings.skeleton, units=settings.units)
+    method = settings.build()
+    with thread_limit(threads) if threads else nullcontext():
+        result = method.fit_transform(motion)
+    notes = write_motion(result.motion, output, force=force, inputs=(source,))
+    if "note" in motion.info:
+        notes.insert(0, f"input: {motion.info['note']}")
+    return motion, result, notes
+
+
 def fill_file(source: str | Path, output: str | Path, settings: FillSettings = FillSettings(), force: bool = False,
               threads: int | None = None) -> FileRecord:
-    """Fill the take in ``source`` and write it atomically to ``output`` (its folder made if
-    missing). Never raises for the file's own problems (unreadable, a take the method cannot
-    fill, an output that exists without ``force``, a bug met on this take): they come back as a
-    failed record, so that one file never stops a batch. An interrupt or termination does
-    propagate, leaving no output behind."""
+    """:func:`fill_and_write`, the output's folder made if missing, as a record. Never raises
+    for the file's own problems (unreadable, a take the method cannot fill, an output that
+    exists without ``force``, a bug met on this take): they come back as a failed record, so
+    that one file never stops a batch. An interrupt or termination does propagate, leaving no
+    output behind."""
     source, output = Path(source), Path(output)
     t0 = time.perf_counter()
     try:
         output.parent.mkdir(parents=True, exist_ok=True)
-        check_output_path(output, (source,), force, WRITE_SUFFIXES)  # before the work
-        motion = read_motion(source, skeleton=settings.skeleton, units=settings.units)
-        method = settings.build()
-        with thread_limit(threads) if threads else nullcontext():
-            result = method.fit_transform(motion)
-        notes = write_motion(result.motion, output, force=force, inputs=(source,))
-        if "note" in motion.info:
-            notes.insert(0, f"input: {motion.info['note']}")
+        _, result, notes = fill_and_write(source, output, settings, force, threads)
         return record_of(result, str(source), str(output), time.perf_counter() - t0, list(result.notes) + notes)
     except (MotionFileError, TakeError, SettingsError) as exc:
         return FileRecord(str(source), str(output), "failed", seconds=round(time.perf_counter() - t0, 3),
