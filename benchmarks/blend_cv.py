@@ -14,7 +14,7 @@ learns from their gaps. ``--write`` fits the shipped blend on all six subjects a
 
 ``--baseline FILE`` (from ``benchmarks.score_default``, e.g. an older version of the fill run
 on the same gaps) adds that fill's figures for comparison. Blends compared (``--variants``):
-the fitted ridge model with every feature; fitted on the bursts pattern too; on a second draw
+the fitted ridge model with every feature; fitted without the bursts pattern; on a second draw
 of the random patterns too; without the probes' features; with them for the members that fill
 gap by gap only (spline, PCA, rigid: the others' probes are whole fills of the take); without
 the disagreement features; without the members' own measures; and a kind table (each member's mean
@@ -115,14 +115,14 @@ PROBE_FEATURES = ("log_kind_probe_cm", "kind_probe_weight")
 SECOND_DRAWS = ("random10@1", "random60@1")
 #: name -> (features left out, training patterns left out)
 VARIANTS = {
-    "fitted": ((), ("bursts",) + SECOND_DRAWS),
-    "with bursts": ((), SECOND_DRAWS),
-    "two draws of random gaps": ((), ("bursts",)),
-    "no probes": (PROBE_FEATURES, ("bursts",) + SECOND_DRAWS),
+    "fitted": ((), SECOND_DRAWS),
+    "without bursts": ((), ("bursts",) + SECOND_DRAWS),
+    "two draws of random gaps": ((), ()),
+    "no probes": (PROBE_FEATURES, SECOND_DRAWS),
     "probes of per-gap members": (tuple(f"{m}:{f}" for m in ("kalman", "pattern", "lstm") for f in PROBE_FEATURES),
-                                  ("bursts",) + SECOND_DRAWS),
-    "no disagreement": (("log_disagreement_cm", "log_spread_cm"), ("bursts",) + SECOND_DRAWS),
-    "no measures": (("log_measure_cm", "log_length_over_seen"), ("bursts",) + SECOND_DRAWS),
+                                  SECOND_DRAWS),
+    "no disagreement": (("log_disagreement_cm", "log_spread_cm"), SECOND_DRAWS),
+    "no measures": (("log_measure_cm", "log_length_over_seen"), SECOND_DRAWS),
 }
 
 

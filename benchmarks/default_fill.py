@@ -36,7 +36,7 @@ from mocapfill.synth.corpus import render_corpus
 from .blend_cv import fold_path
 from .harness import DATA, ROOT, EVAL_CASES as CASES
 from .harness import eval_mask as mask_for
-METHODS = ("auto", "lstm", "lstm online", "spline", "rigid", "kalman", "pca", "pattern", "linear",
+METHODS = ("auto", "lstm", "lstm online", "spline", "rigid", "kalman", "pca", "pattern", "similar", "linear",
            "rigid, ends", "pca, lab frame")
 # The two fills closest to the published methods they extend: the rigid fill with the marker's
 # place interpolated between the gap's ends (gapfill's rigid body) and PCA in the lab frame

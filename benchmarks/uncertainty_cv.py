@@ -23,7 +23,7 @@ import sys
 
 import numpy as np
 
-from mocapfill.fill.auto import AutoFill
+from mocapfill.fill.auto import CONFIG, AutoFill
 from mocapfill.fill.blend import BlendModel, blend, member_log_rms, member_weights
 from mocapfill.fill.uncertainty import (COVERAGE, UncertaintyModel, gap_rms_mm, place_in_gap, profile,
                                         shipped_uncertainty_path)
@@ -32,7 +32,8 @@ from .blend_cv import code_key, fold_path
 from .harness import DOCS, EVAL_CASES, EVAL_SEEDS, ROOT, corrupt, eval_mask, takes
 
 CACHE = ROOT / ".cache" / "uncertainty"
-METHODS = ("auto", "spline", "pca", "kalman", "rigid", "pattern", "lstm")
+#: the default fill and its members
+METHODS = ("auto",) + CONFIG.members
 
 
 def samples_for(take, case: str, seed: int, key: str) -> dict[str, np.ndarray]:

@@ -203,7 +203,7 @@ def test_only_fills_the_gaps_asked_for_as_a_full_fill_does(make):
     rests on no other gap's), the rest left as not asked for."""
     gappy, mask = with_gaps(rigid_take())
     asked = np.zeros_like(mask)
-    p = int(np.flatnonzero(mask.any(axis=0))[0])
+    p = int(np.argmax(mask.sum(axis=0)))  # the longest gap: every method fills it (similar: long gaps only)
     a = int(np.flatnonzero(mask[:, p])[0])
     asked[a, p] = True
     part = make(edges="fill").transform(gappy, only=asked)

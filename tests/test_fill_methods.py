@@ -49,7 +49,20 @@ def test_invariants_on_a_real_take(walk, name):
         assert whole.all() or (not whole.any() and (g.point, g.start) in left)
     again = get_method(name).fit_transform(corrupted)
     np.testing.assert_array_equal(again.motion.positions, result.motion.positions)
-    assert result.filled.sum() > 0.4 * mask.sum()
+    assert result.filled.sum() > 0.4 * meant_for(name, corrupted.missing, walk.rate).sum()
+
+
+def meant_for(name, missing, rate):
+    """The samples of ``missing`` a method sets out to fill: the self-similarity fill fills long
+    gaps only (fill.kinds), the others every gap."""
+    if name != "similar":
+        return missing
+    from mocapfill.fill.kinds import GAP_KINDS
+    from mocapfill.gaps import gap_arrays, runs_mask
+
+    p, a, b = gap_arrays(missing)
+    long = b - a >= GAP_KINDS.long_frames(rate)
+    return runs_mask(missing.shape, p[long], a[long], b[long])
 
 
 @pytest.mark.parametrize("name", list(METHODS))

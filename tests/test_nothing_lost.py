@@ -268,14 +268,16 @@ def build(name: str, **params):
 def test_every_method_leaves_gaps_at_the_takes_ends_unless_told(data, name):
     take = edge_take(read_motion(data / "c3d/cmu41/02_01.c3d"))
     left = build(name).fit_transform(take)
-    assert {(lg.gap.point, lg.gap.start) for lg in left.left} == {(5, 0), (7, take.n_frames - 20)}
-    assert all("start or end" in lg.reason for lg in left.left)
+    # the self-similarity fill fills long gaps only: the short one in mid-take it leaves, saying so
+    short = {(9, 100)} if name == "similar" else set()
+    assert {(lg.gap.point, lg.gap.start) for lg in left.left} == {(5, 0), (7, take.n_frames - 20)} | short
+    assert all(("start or end" in lg.reason) != ((lg.gap.point, lg.gap.start) in short) for lg in left.left)
     assert left.motion.missing[:30, 5].all() and left.motion.missing[-20:, 7].all()
     held = build(name, edges="hold").fit_transform(take)
     np.testing.assert_array_equal(held.motion.positions[:30, 5], np.repeat(take.positions[30:31, 5], 30, axis=0))
     np.testing.assert_array_equal(held.motion.positions[-20:, 7], np.repeat(take.positions[-21:-20, 7], 20, axis=0))
     np.testing.assert_array_equal(held.motion.positions[100:110, 9], left.motion.positions[100:110, 9])
-    assert held.filled[:30, 5].all() and not held.left
+    assert held.filled[:30, 5].all() and {(lg.gap.point, lg.gap.start) for lg in held.left} == short
 
 
 def test_edges_reach_the_default_fill_through_the_command_line(data, tmp_path):

@@ -15,6 +15,7 @@ from mocapfill.cli.main import main
 from mocapfill.corruption import apply_mask, random_gaps
 from mocapfill.evaluation.speed import bench_take
 from mocapfill.fill import get_method
+from mocapfill.fill.auto import CONFIG
 from mocapfill.io import write_motion
 from mocapfill.io.sigma_csv import read_sigma_csv
 from mocapfill.report import render, report_input
@@ -40,7 +41,7 @@ def test_fill_writes_sigma_for_every_filled_sample_and_long_gaps_get_more(data, 
     was_filled = take.missing & ~filled.missing
     assert ((s.source >= 0) == was_filled).all()
     assert np.isfinite(s.sigma[was_filled]).all() and (s.sigma[was_filled] > 0).all()
-    assert set(s.methods) <= {"spline", "pca", "kalman", "rigid", "pattern", "lstm"}
+    assert set(s.methods) <= set(CONFIG.members)
     long_gap = s.sigma[450:650, 5]
     short = s.sigma[was_filled & ~np.isin(np.arange(take.n_points), [5])[None, :]]
     assert np.median(long_gap) > 2 * np.median(short)

@@ -32,3 +32,13 @@ def test_the_shipped_blend_has_its_card():
     model = shipped_blend()
     assert model.card["commit"] in card and "leave-one-subject-out" in card.lower()
     assert model.card["subjects"] == ["02", "85", "135", "HDM bd", "HDM dg", "MOTEK ballet"]
+
+
+def test_the_shipped_uncertainty_calibrates_every_member_of_the_default_fill():
+    """σ is scaled per method (fill.uncertainty): a member added without refitting the
+    uncertainty model (``python -m benchmarks.uncertainty_cv --write``) would have none."""
+    from mocapfill.fill.uncertainty import shipped_uncertainty
+
+    scale = shipped_uncertainty().scale
+    assert set(scale) == {"auto", *CONFIG.members}
+    assert all(0.3 < v < 3.0 for v in scale.values())

@@ -94,12 +94,13 @@ def recorded_gaps(pattern: np.ndarray, pattern_rate: float, n_frames: int, n_poi
 
 #: The gap patterns the default fill's blend is fitted on (``training_masks``): random gaps of
 #: N(10, 5) and N(60, 30) frames at 120 Hz (as long in time at any rate) over 10-30 % of the
-#: samples, and one gap of 0.5-5 s on 3, 10 or 30 markers. None is an evaluation case.
-#: ``bursts`` (occlusions of 0.2-2 s of a marker and its nearest neighbours, a body part turned
-#: away, until 10-30 % is missing) is drawn on request: fitting on it too was worse on
-#: leave-one-subject-out cross-validation (benchmarks.blend_cv, "with bursts").
-TRAINING_PATTERNS = ("random10", "random60", "long3", "long10", "long30")
-PATTERNS = TRAINING_PATTERNS + ("bursts",)
+#: samples; one gap of 0.5-5 s on 3, 10 or 30 markers; and ``bursts``, occlusions of 0.2-2 s of
+#: a marker and its nearest neighbours (a body part turned away) until 10-30 % is missing. None
+#: is an evaluation case. Bursts joined when the self-similarity member did: with it, fitting on
+#: bursts too was ahead on every case of leave-one-subject-out cross-validation
+#: (benchmarks.blend_cv, "without bursts"); before it, behind.
+TRAINING_PATTERNS = ("random10", "random60", "long3", "long10", "long30", "bursts")
+PATTERNS = TRAINING_PATTERNS
 
 
 def training_masks(take, seeds: tuple[int, ...] = (0,), patterns: tuple[str, ...] = TRAINING_PATTERNS

@@ -58,3 +58,23 @@ def format_figure(value: tuple[float, float | None] | None) -> str:
         return "n.a."
     mean, sd = value
     return f"{mean:g}" if sd is None else f"{mean:g} ± {sd:g}"
+
+
+# Issue #22's table: the published long-gap methods on the long complete takes of ../shared/data,
+# one 5 s gap in mid-take on 30 or 3 markers (evaluation.cases ``l30``, ``l3``), seeds 11-13, RMSE
+# per coordinate over the removed samples (cm, mean ± s.d. over the seeds), each run from its
+# authors' published code as they ship it (measured when the issue was filed, not by this
+# package's benchmarks): Gløersen & Federolf 2016 R2 (pyCGM2's port, fixed) and Tits, Tilmanne &
+# Dutoit 2018 (PMA, under Octave). benchmarks/long_takes.py sets mocapfill's figures beside them.
+LONG_TAKE_PEERS: dict[str, dict[str, dict[str, tuple[float, float]]]] = {
+    "Gløersen R2": {
+        "HDM_bd_01-02_01_120": {"l30": (4.51, 1.10), "l3": (0.76, 0.28)},
+        "135_02": {"l30": (6.28, 2.58), "l3": (0.86, 0.33)},
+        "85_12": {"l30": (6.80, 2.84), "l3": (0.91, 0.16)},
+    },
+    "Tits 2018": {
+        "HDM_bd_01-02_01_120": {"l30": (3.81, 0.39), "l3": (0.50, 0.16)},
+        "135_02": {"l30": (4.48, 1.63), "l3": (0.60, 0.11)},
+        "85_12": {"l30": (5.26, 2.17), "l3": (1.94, 1.46)},
+    },
+}

@@ -9,10 +9,11 @@ from .kalman import KalmanFill
 from .pattern import PatternFill
 from .pca import PCAFill
 from .rigid import RigidFill
+from .similar import SimilarFill
 from .spline import SplineFill
 
 METHODS: dict[str, type[FillMethod]] = {
-    cls.name: cls for cls in (LinearFill, SplineFill, PCAFill, KalmanFill, RigidFill, PatternFill, CausalFill)
+    cls.name: cls for cls in (LinearFill, SplineFill, PCAFill, KalmanFill, RigidFill, PatternFill, SimilarFill, CausalFill)
 }
 
 

@@ -38,10 +38,10 @@ from .parallel import one_thread, progress_disabled, run_all
 from .probes import Copy, ProbeSettings, probe_copies, probe_mask, probe_window
 
 #: The classical members, in the order they run.
-CLASSICAL = ("spline", "pca", "kalman", "rigid", "pattern")
+CLASSICAL = ("spline", "pca", "kalman", "rigid", "pattern", "similar")
 #: The members by how long their fill of a take takes (docs/bench.md), the order their fills of
 #: the take start in: the order of the results, and so the fill, does not depend on it.
-SLOWEST_FIRST = ("pca", "kalman", "rigid", "lstm", "pattern", "spline")
+SLOWEST_FIRST = ("pca", "kalman", "rigid", "similar", "lstm", "pattern", "spline")
 
 
 @dataclass(frozen=True)
@@ -114,7 +114,7 @@ class AutoFill(FillMethod):
     >>> auto = AutoFill(network=None, jobs=1)
     >>> estimates = auto.estimate(take.with_positions(pos))
     >>> estimates.members, len(estimates.gaps)
-    (('spline', 'pca', 'kalman', 'rigid', 'pattern'), 2)
+    (('spline', 'pca', 'kalman', 'rigid', 'pattern', 'similar'), 2)
     >>> result = auto.transform(take.with_positions(pos))
     >>> result.n_filled
     120
@@ -337,7 +337,7 @@ def _features(motion: Motion, gaps: GapTable, values: dict[str, np.ndarray], mea
             overall = np.sqrt(sse.sum() / cnt.sum()) if cnt.sum() > 0 else np.nan
             f[:, col["log_kind_probe_cm"]] = _log(np.where(k_cnt > 0, np.sqrt(k_sse / k_cnt), overall))
             f[:, col["kind_probe_weight"]] = k_cnt / (k_cnt + half)
-        key = {"rigid": "rigidity", "pca": "predictability"}.get(m)
+        key = MEASURES.get(m)
         if key is not None:
             for (p, a), v in measures[m].items():
                 g = row.get((p, a))
@@ -348,6 +348,12 @@ def _features(motion: Motion, gaps: GapTable, values: dict[str, np.ndarray], mea
     if n:
         _agreement(features, values, gaps, names, col)
     return features
+
+
+#: The member's own measure of a gap that the blend reads (``<name>_mm`` and ``<name>_frames`` in
+#: its result's measures): how rigid the marker and its donors are, how well the donors predict it,
+#: how near the take comes elsewhere to the gap's visible pose.
+MEASURES = {"rigid": "rigidity", "pca": "predictability", "similar": "match"}
 
 
 #: Gap samples the agreement features are computed on at once (a long take's gaps go in blocks

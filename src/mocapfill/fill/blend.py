@@ -55,7 +55,7 @@ FEATURES = (
     "edge",  # 1 for a gap at one end of the take (extrapolated), else 0
     "log_kind_probe_cm",  # log RMSE of the member on the probes' copies of this kind of gap (else of any gap)
     "kind_probe_weight",  # how much evidence that is: n / (n + AutoConfig.evidence_half), n coordinates
-    "log_measure_cm",  # the member's own measure of the gap (rigid: rigidity; pca: predictability)
+    "log_measure_cm",  # the member's own measure of the gap (auto.MEASURES: rigidity, predictability, match)
     "log_length_over_seen",  # log of the gap's length over the frames the measure saw
     "log_disagreement_cm",  # log RMS distance of the estimate from the median of the others'
     "log_spread_cm",  # log RMS distance of all estimates from their median

@@ -1,0 +1,90 @@
+"""Long gaps on whole long takes, beside the published methods that learn from the whole take.
+
+    .venv/bin/python -m benchmarks.long_takes [--quick]
+
+Issue #22's protocol: each long complete take of ../shared/data (85_12, 135_02, HDM bd: 24-43 s),
+whole, not cut to the blend's 12 s windows; one 5 s gap in mid-take on 30 or 3 markers
+(``evaluation.cases`` l30, l3), seeds 11-13; RMSE per coordinate over the removed samples (cm,
+mean ± s.d. over the seeds). Beside them the peers' figures from the issue
+(``evaluation.published.LONG_TAKE_PEERS``, their published code).
+
+mocapfill's rows: the members PCA and self-similarity alone, and the default fill with the blend
+fitted without the take's subject (``docs/results/blend-folds``, from ``benchmarks.blend_cv
+--write``), once without the network ("unseen": neither the blend nor any member saw the
+subject) and once with the shipped network, which trained on these three subjects (its card), so
+that row is not unseen. ``--quick``: the first seed only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from mocapfill import read_motion
+from mocapfill.evaluation.cases import case_mask
+from mocapfill.evaluation.published import LONG_TAKE_PEERS
+from mocapfill.evaluation.runner import score_fill
+from mocapfill.fill import get_method
+
+from .blend_cv import fold_path
+from .harness import DATA, recorded
+
+#: take -> its subject (harness.SUBJECTS)
+TAKES = {"c3d/hdm05/HDM_bd_01-02_01_120.c3d": "HDM bd", "c3d/cmu41/135_02.c3d": "135", "c3d/cmu41/85_12.c3d": "85"}
+CASES = ("l30", "l3")
+SEEDS = (11, 12, 13)
+
+
+def fills(subject: str) -> dict[str, object]:
+    blend = fold_path(subject)
+    return {
+        "pca": get_method("pca"),
+        "similar": get_method("similar"),
+        "default, unseen (no network)": get_method("auto", network=None, blend=blend),
+        "default (network saw the subject)": get_method("auto", blend=blend),
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args()
+    seeds = SEEDS[:1] if args.quick else SEEDS
+    rows, seconds = {}, {}
+    for rel, subject in TAKES.items():
+        take = read_motion(DATA / rel)
+        name = rel.rsplit("/", 1)[1].rsplit(".", 1)[0]
+        for case in CASES:
+            for label, method in fills(subject).items():
+                t0 = time.perf_counter()
+                vals = [score_fill(method, take, case_mask(take, case, seed)).rmse_cm for seed in seeds]
+                rows[(name, case, label)] = (float(np.mean(vals)), float(np.std(vals)))
+                seconds[(name, case, label)] = (time.perf_counter() - t0) / len(seeds)
+    names = [rel.rsplit("/", 1)[1].rsplit(".", 1)[0] for rel in TAKES]
+    labels = list(LONG_TAKE_PEERS) + list(fills("85"))
+    print(f"RMSE (cm per coordinate, mean ± s.d. over seeds {', '.join(map(str, seeds))}); best of each row in bold.\n")
+    print("| take (frames) | case | " + " | ".join(labels) + " |")
+    print("|---|---|" + "---|" * len(labels))
+    for name in names:
+        for case in CASES:
+            cells = [LONG_TAKE_PEERS[p][name][case] for p in LONG_TAKE_PEERS] + [rows[(name, case, m)] for m in labels[2:]]
+            best = int(np.argmin([c[0] for c in cells]))
+            text = [f"{m:.2f} ± {s:.2f}" for m, s in cells]
+            text[best] = f"**{text[best]}**"
+            print(f"| {name} | {case} | " + " | ".join(text) + " |")
+    print("\nmocapfill's seconds per fill (this machine, 2 cores):")
+    for name in names:
+        for case in CASES:
+            print(f"  {name} {case}: " + ", ".join(f"{m} {seconds[(name, case, m)]:.1f}" for m in labels[2:]))
+    print("\nratio of the unseen default to the best published figure, l30: "
+          + ", ".join(f"{name} {rows[(name, 'l30', labels[4])][0] / min(LONG_TAKE_PEERS[p][name]['l30'][0] for p in LONG_TAKE_PEERS):.2f}"
+                      for name in names))
+    return 0
+
+
+if __name__ == "__main__":
+    with recorded("long_takes"):
+        status = main()
+    raise SystemExit(status)

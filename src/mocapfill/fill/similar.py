@@ -1,0 +1,164 @@
+"""Self-similarity fill: a long gap's missing markers from the moments of the take whose visible
+pose matches the gap's frames best.
+
+After Aristidou, Cohen-Or, Hodgins and Shamir (2018), *Self-similarity analysis for motion
+capture cleaning* (Computer Graphics Forum 37(2)): people repeat themselves, so a take holds,
+away from the gap, stretches where the markers seen through the gap moved as they move now;
+those stretches show where the missing marker was. Per gap of marker p:
+
+* the pose is that of the markers seen throughout the gap (the visible markers), in the frame
+  that moves with them: each frame's weighted best-fit rotation and translation onto their
+  shape at the gap's first frame is removed, so that where the body stands and faces does not
+  count; each visible marker weighs exp(-d²/(2σ²)), d its mean distance to p (σ = 200 mm, as
+  PCA's), in that fit and in the pose, since the near markers say most of where p is;
+* each gap frame takes the ``neighbours`` frames of the take nearest in that pose (among the
+  frames where p and the visible markers are seen, at most ``max_candidates`` of them spread
+  evenly over the take, so that an hour-long take costs what a few minutes do; the pose reduced
+  to its ``components`` principal components for a k-d tree), and p's place among the visible
+  markers there, weighted by a Gaussian kernel of the distance, back in the lab frame;
+* the estimate is smoothed over ``smooth_s`` (the neighbours change from frame to frame) and
+  joined to the observed samples at the gap's ends (``continuity.match_gap_ends``).
+
+Only long gaps (``fill.kinds``) are filled: over a short gap the gap's ends say more than any
+other moment of the take. Nor is a gap filled where the take holds fewer frames to match
+against than the gap lasts (a 2 s gap in a 3 s take): there the blend trusted the poor matches
+too far (leave-one-subject-out with the rule against without it, benchmarks.blend_cv: l3 0.847
+against 0.868 cm, r20 0.598 against 0.600, r30 1.489 against 1.491, but l30 5.473 against 5.367
+and rec 7.027 against 6.962; the 2.9 s walk's 3-marker gap 26 % behind the rigid fill alone,
+tests/test_auto.py). The result's ``measures`` hold how far the gap's poses are from their
+nearest matches (``match_mm``, mm per unit of marker weight, and ``match_frames``, the frames
+searched): a gap whose motion the take never repeats is filled from poor matches, and the default
+fill weighs the estimate by it. (A held-out measure instead, how well the take's other moments
+more than half the gap's length away give the marker where it is seen, tracked the fill's error
+more closely gap by gap but did worse in the blend: leave-one-subject-out r30 1.500 against
+1.491 cm, l3 0.881 against 0.868, rec 7.060 against 6.962; on the whole long takes' 30-marker gaps
+3.45 / 4.46 / 5.24 against 3.30 / 4.13 / 5.25.)
+
+Assumes the take repeats its motions (gait, cycles, a routine); a motion done once has no match,
+and the fill then is the mean of the nearest, unlike, poses.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+from scipy.spatial import cKDTree
+
+from ..geometry import best_fit_transform, gram_axes, pair_distance_stats, spans_plane
+from .base import FillMethod
+from .continuity import match_gap_ends
+from .kinds import GAP_KINDS
+
+# Chosen on the long validation takes (85_12, 135_02, HDM bd; 5 s gaps of 30 markers, seeds 11-13,
+# benchmarks/similar_settings.py), never the development take 85_02: the Gaussian weight of a
+# visible marker by its mean distance to the missing one (mm; PCA's 200 mm as published for R2;
+# 120 or 300 worse, no weights far worse), the neighbours averaged (4-16 alike), and the
+# smoothing's s.d. (s; none to 0.08 s compared). An exploratory version that described a frame
+# by the pose 0.05-0.5 s before and after it too (the motion, not only the posture) did worse
+# at every span (mean over the three takes 4.70 cm at 0.05 s to 5.79 at 0.5 s, against 4.48).
+SIMILAR_WEIGHT_MM = 200.0
+SIMILAR_NEIGHBOURS = 8
+SIMILAR_SMOOTH_S = 0.05
+
+
+class SimilarFill(FillMethod):
+    name = "similar"
+    learns_distances = True
+    summary = "long gaps from the moments of the take whose visible pose matches best (self-similarity)"
+
+    def __init__(self, max_gap: float | None = None, edges: str = "leave", neighbours: int = SIMILAR_NEIGHBOURS,
+                 weight_scale: float = SIMILAR_WEIGHT_MM, smooth_s: float = SIMILAR_SMOOTH_S,
+                 components: int = 16, max_candidates: int = 20000, min_candidates: int = 60) -> None:
+        super().__init__(max_gap, edges)
+        self.neighbours = neighbours
+        self.weight_scale = weight_scale
+        self.smooth_s = smooth_s
+        self.components = components
+        self.max_candidates = max_candidates
+        self.min_candidates = min_candidates
+
+    def _fill(self, positions, fill_mask, rate, distances=None):
+        observed = np.isfinite(positions).all(axis=2)
+        mean_d = (distances or pair_distance_stats(positions))[0]
+        context = observed, mean_d, GAP_KINDS.long_frames(rate), self.smooth_s * rate, {}
+        return self._fill_gaps(positions, fill_mask, context), context[4]
+
+    def _fill_gap(self, positions, context, p, a, b):
+        observed, mean_d, long_from, smooth, measures = context
+        if b - a < long_from:
+            return None
+        visible = np.flatnonzero(observed[a:b].all(axis=0))
+        visible = visible[visible != p]
+        if len(visible) < 3:
+            return None
+        # the near markers say most of where p is: in the alignment and in the pose's description
+        d = np.nan_to_num(mean_d[p, visible], nan=np.nanmax(mean_d))
+        weights = np.maximum(np.exp(-d**2 / (2 * self.weight_scale**2)), 1e-3)
+        found = self._match(positions, observed, visible, weights, p, a, b)
+        if found is None:
+            return None
+        est, match_mm, frames = found
+        if smooth > 0 and b - a > 3:
+            est = gaussian_filter1d(est, smooth, axis=0, mode="nearest")
+        measures[(int(p), int(a))] = {"match_mm": match_mm, "match_frames": float(frames)}
+        whole = np.full((positions.shape[0], 3), np.nan)
+        whole[a:b] = est
+        return match_gap_ends(whole, positions[:, p], a, b)
+
+    def _enough_seen(self, observed, visible, weights, p):
+        """The visible markers (and their weights) less those most often unseen for their weight,
+        dropped one at a time,
+        until at least half the frames that see p see all of them too (a take with scattered
+        gaps rarely sees every marker at once); (None, None) if three remain with fewer than
+        ``min_candidates`` such frames."""
+        at_p = observed[observed[:, p]][:, visible]
+        keep = np.ones(len(visible), bool)
+        while True:
+            n_both = int(at_p[:, keep].all(axis=1).sum())
+            if n_both >= max(self.min_candidates, 0.5 * len(at_p)) or keep.sum() <= 3:
+                break
+            # the marker missing most where p is seen for the weight it carries: far markers
+            # first, which say least of where p is
+            cost = np.where(keep, (~at_p).sum(axis=0) / weights, -np.inf)
+            keep[int(np.argmax(cost))] = False
+        if n_both < self.min_candidates:
+            return None, None
+        return visible[keep], weights[keep]
+
+    def _match(self, positions, observed, visible, weights, p, a, b):
+        """p over the gap [a, b) as the kernel-weighted mean of its place among ``visible`` at
+        each gap frame's nearest frames in pose, the mean distance (mm per unit of marker weight)
+        of the gap's poses from their nearest match, and the frames searched; None without
+        enough candidates."""
+        visible, weights = self._enough_seen(observed, visible, weights, p)
+        if visible is None:
+            return None
+        shape = positions[a, visible]
+        candidates = np.flatnonzero(observed[:, visible].all(axis=1) & observed[:, p])
+        if len(candidates) < b - a:  # the take must hold more of other moments than the gap lasts
+            return None
+        if len(candidates) > self.max_candidates:  # evenly over the take: bounded cost
+            candidates = candidates[np.linspace(0, len(candidates) - 1, self.max_candidates).round().astype(int)]
+        if not spans_plane(shape):
+            return None
+        rows = np.concatenate([candidates, np.arange(a, b)])
+        target = positions[rows][:, visible]
+        r, t = best_fit_transform(np.broadcast_to(shape, target.shape), target, weights)
+        # each frame in the visible markers' own frame, weighted: where the body stands and
+        # faces does not count, and the markers near p count most
+        pose = np.einsum("fji,fpj->fpi", r, target - t[:, None, :]) * np.sqrt(weights)[None, :, None]
+        pose = pose.reshape(len(rows), -1)
+        m = len(candidates)
+        pool = pose[:m]
+        mean = pool.mean(axis=0)
+        _, axes = gram_axes((pool - mean).T @ (pool - mean))
+        basis = axes[:, :min(self.components, axes.shape[1])]
+        k = min(self.neighbours, m)
+        dist, idx = cKDTree((pool - mean) @ basis).query((pose[m:] - mean) @ basis, k=k)
+        dist, idx = dist.reshape(b - a, k), idx.reshape(b - a, k)
+        # a Gaussian kernel as wide as each frame's mean neighbour distance: the nearest weigh most
+        kernel = np.exp(-0.5 * (dist / np.maximum(dist.mean(axis=1, keepdims=True), 1e-6)) ** 2)
+        local = np.einsum("fji,fj->fi", r[:m], positions[candidates, p] - t[:m])  # p among them
+        mean_local = (local[idx] * kernel[..., None]).sum(axis=1) / kernel.sum(axis=1, keepdims=True)
+        est = np.einsum("gij,gj->gi", r[m:], mean_local) + t[m:]
+        return est, float(dist[:, 0].mean() / np.sqrt(weights.sum())), m

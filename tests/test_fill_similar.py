@@ -1,0 +1,66 @@
+"""The self-similarity fill: a take that repeats its motion gives back a long gap of most markers."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from mocapfill import read_motion
+from mocapfill.corruption import apply_mask, long_gap
+from mocapfill.evaluation.runner import score_fill
+from mocapfill.fill import get_method
+
+
+def _turned(positions, radians, shift):
+    c, s = np.cos(radians), np.sin(radians)
+    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return positions @ rot.T + shift
+
+
+@pytest.fixture(scope="module")
+def repeated(data):
+    """Four seconds of a real take, then the same four seconds again facing another way and
+    standing elsewhere: every pose of the second half is in the first."""
+    clip = read_motion(data / "c3d/cmu41/85_12.c3d").frames(0, 480)
+    twice = np.concatenate([clip.positions, _turned(clip.positions, 1.2, np.array([800.0, -300.0, 0.0]))])
+    return replace(clip, positions=twice)
+
+
+def test_a_repeated_motion_fills_a_long_gap_of_most_markers(repeated):
+    rng = np.random.default_rng(3)
+    markers = rng.choice(np.flatnonzero(repeated.fillable), size=30, replace=False)
+    mask = long_gap(repeated.n_frames, repeated.n_points, markers, 600, 240)  # 2 s in the second half
+    similar = score_fill(get_method("similar"), repeated, mask)
+    pca = score_fill(get_method("pca"), repeated, mask)
+    assert similar.filled == 1.0
+    assert similar.rmse_cm < 1.0 and similar.rmse_cm < pca.rmse_cm / 2
+
+
+def test_it_leaves_short_gaps_and_says_how_near_the_match_was(repeated):
+    mask = long_gap(repeated.n_frames, repeated.n_points, [3], 100, 10)
+    mask |= long_gap(repeated.n_frames, repeated.n_points, [4, 5], 700, 120)
+    take = repeated.with_positions(apply_mask(repeated.positions, mask))
+    result = get_method("similar").fit_transform(take)
+    assert not result.filled[:, 3].any()
+    assert result.filled[700:820, [4, 5]].all()
+    assert set(result.measures) == {(4, 700), (5, 700)}
+    for measure in result.measures.values():
+        assert 0 <= measure["match_mm"] < 5 and measure["match_frames"] >= 480
+
+
+def test_a_take_whose_markers_are_rarely_seen_together_still_fills(data):
+    """Scattered short gaps on every marker away from a long gap: few frames see all the
+    markers visible through it at once, so the fill matches on fewer (the far ones dropped
+    first) and still fills it."""
+    from mocapfill.evaluation.cases import case_mask
+
+    truth = read_motion(data / "c3d/cmu41/135_02.c3d").frames(0, 1440)
+    scattered = case_mask(truth, "r20", 0)
+    scattered[500:940] = False
+    assert scattered[:, truth.fillable].any(axis=1).mean() > 0.6  # most frames miss some marker
+    long = long_gap(truth.n_frames, truth.n_points, [10, 20, 30], 620, 240)
+    take = truth.with_positions(apply_mask(truth.positions, scattered | long))
+    result = get_method("similar").fit_transform(take)
+    assert result.filled[620:860, [10, 20, 30]].all()
+    err = result.motion.positions[620:860, [10, 20, 30]] - truth.positions[620:860, [10, 20, 30]]
+    assert np.sqrt(np.mean(err**2)) < 30.0  # mm; 3 cm per coordinate over a 2 s gap
