@@ -62,6 +62,10 @@ SIMILAR_SMOOTH_S = 0.05
 
 
 class SimilarFill(FillMethod):
+    """Fills long gaps from the take's other moments of the same visible pose (the module's
+    docstring says how); the default fill's member for long gaps of many markers in takes that
+    repeat their motion. Short gaps, and gaps in takes too short to match against, are left."""
+
     name = "similar"
     learns_distances = True
     summary = "long gaps from the moments of the take whose visible pose matches best (self-similarity)"
@@ -107,10 +111,9 @@ class SimilarFill(FillMethod):
 
     def _enough_seen(self, observed, visible, weights, p):
         """The visible markers (and their weights) less those most often unseen for their weight,
-        dropped one at a time,
-        until at least half the frames that see p see all of them too (a take with scattered
-        gaps rarely sees every marker at once); (None, None) if three remain with fewer than
-        ``min_candidates`` such frames."""
+        dropped one at a time until at least half the frames that see p see all of them too (a
+        take with scattered gaps rarely sees every marker at once); (None, None) if three remain
+        with fewer than ``min_candidates`` such frames."""
         at_p = observed[observed[:, p]][:, visible]
         keep = np.ones(len(visible), bool)
         while True:
