@@ -35,6 +35,10 @@ SUBJECTS: dict[str, tuple[str, ...]] = {
     "HDM dg": ("c3d/hdm05/HDM_dg_06-03_03_120.c3d",),
     "MOTEK ballet": ("trc/other/MOTEK_ballet_reduced.trc",),
 }
+#: The long complete takes (24-43 s), by subject: the validation takes of the long-gap experiments,
+#: used whole (not cut to WINDOW_S); never the development take 85_02.
+LONG_TAKES: dict[str, str] = {"c3d/cmu41/85_12.c3d": "85", "c3d/cmu41/135_02.c3d": "135",
+                              "c3d/hdm05/HDM_bd_01-02_01_120.c3d": "HDM bd"}
 #: The cases every report gives: r20, r30 random N(10, 5)-frame gaps over 20 or 30 % of the
 #: samples; l3, l30 one mid-take gap of 5 s on 3 or 30 markers (evaluation.cases); rec the gaps
 #: of RECORDED.

@@ -29,10 +29,8 @@ from mocapfill.evaluation.runner import score_fill
 from mocapfill.fill import get_method
 
 from .blend_cv import fold_path
-from .harness import DATA, recorded
+from .harness import DATA, LONG_TAKES, recorded
 
-#: take -> its subject (harness.SUBJECTS)
-TAKES = {"c3d/hdm05/HDM_bd_01-02_01_120.c3d": "HDM bd", "c3d/cmu41/135_02.c3d": "135", "c3d/cmu41/85_12.c3d": "85"}
 CASES = ("l30", "l3")
 SEEDS = (11, 12, 13)
 
@@ -53,7 +51,7 @@ def main() -> int:
     args = ap.parse_args()
     seeds = SEEDS[:1] if args.quick else SEEDS
     rows, seconds = {}, {}
-    for rel, subject in TAKES.items():
+    for rel, subject in LONG_TAKES.items():
         take = read_motion(DATA / rel)
         name = rel.rsplit("/", 1)[1].rsplit(".", 1)[0]
         for case in CASES:
@@ -62,7 +60,7 @@ def main() -> int:
                 vals = [score_fill(method, take, case_mask(take, case, seed)).rmse_cm for seed in seeds]
                 rows[(name, case, label)] = (float(np.mean(vals)), float(np.std(vals)))
                 seconds[(name, case, label)] = (time.perf_counter() - t0) / len(seeds)
-    names = [rel.rsplit("/", 1)[1].rsplit(".", 1)[0] for rel in TAKES]
+    names = [rel.rsplit("/", 1)[1].rsplit(".", 1)[0] for rel in LONG_TAKES]
     labels = list(LONG_TAKE_PEERS) + list(fills("85"))
     print(f"RMSE (cm per coordinate, mean ± s.d. over seeds {', '.join(map(str, seeds))}); best of each row in bold.\n")
     print("| take (frames) | case | " + " | ".join(labels) + " |")

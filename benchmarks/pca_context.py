@@ -19,13 +19,12 @@ from mocapfill.evaluation.cases import case_mask
 from mocapfill.evaluation.runner import score_fill
 from mocapfill.fill.pca import PCAFill
 
-from .harness import DATA, recorded
+from .harness import DATA, LONG_TAKES, recorded
 
-TAKES = ["c3d/cmu41/85_12.c3d", "c3d/cmu41/135_02.c3d", "c3d/hdm05/HDM_bd_01-02_01_120.c3d"]
 
 
 def main() -> int:
-    takes = [read_motion(DATA / rel) for rel in TAKES]
+    takes = [read_motion(DATA / rel) for rel in LONG_TAKES]
     print(f"{'context':<12}" + "".join(f"{c:>8}" for c in ("r20", "l3", "l30")) + f"{'seconds':>10}")
     for context in (None, 10.0, 5.0):
         row, seconds = [], 0.0

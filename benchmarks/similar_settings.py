@@ -19,9 +19,8 @@ from mocapfill.evaluation.cases import case_mask
 from mocapfill.evaluation.runner import score_fill
 from mocapfill.fill import get_method
 
-from .harness import DATA, recorded
+from .harness import DATA, LONG_TAKES, recorded
 
-TAKES = ["c3d/cmu41/85_12.c3d", "c3d/cmu41/135_02.c3d", "c3d/hdm05/HDM_bd_01-02_01_120.c3d"]
 SEEDS = (11, 12, 13)
 VARIANTS = {
     "shipped": {},
@@ -37,8 +36,8 @@ VARIANTS = {
 
 
 def main() -> int:
-    takes = [read_motion(DATA / rel) for rel in TAKES]
-    names = [rel.rsplit("/", 1)[1].rsplit(".", 1)[0] for rel in TAKES]
+    takes = [read_motion(DATA / rel) for rel in LONG_TAKES]
+    names = [rel.rsplit("/", 1)[1].rsplit(".", 1)[0] for rel in LONG_TAKES]
     print("| settings | " + " | ".join(names) + " | mean | s per fill |")
     print("|---|" + "---|" * (len(names) + 2))
     for label, params in VARIANTS.items():
