@@ -21,6 +21,8 @@ def test_bench_small(tmp_path, capsys, data):
     [row] = d["real_takes"]
     assert row["take"] == real.name and row["seconds"] >= 0 and row["frames"] > 0 and 0 < row["missing"] < 1
     assert d["matmul_gflops"] > 1 and d["take"]["frames"] == 600
+    for key in ("online_stream", "causal_stream"):
+        assert d[key]["p99_ms"] > 0 and d[key]["filled"] > 0.9 and 0 < d[key]["rmse_cm"] < 10
     assert d["fill"]["linear"]["frames_per_s"] > 0 and d["fill"]["linear"]["peak_rss_mb"] > 0
     net = d["networks"]["lstm"]
     for key in ("online_fused_p50_ms", "online_fused_p99_ms", "online_plain_p99_ms", "flops_per_frame"):

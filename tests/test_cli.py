@@ -56,7 +56,7 @@ def test_fill_gaps_cut_into_a_cmu41_take(data, tmp_path, capsys):
     assert ("take's start or end" in summary) == edge
 
 
-def test_fill_online_is_the_causal_fill_and_beats_the_networks_online_mode(data, tmp_path, capsys):
+def test_fill_online_is_the_online_default_and_beats_the_networks_online_mode(data, tmp_path, capsys):
     """``fill --online`` uses no future frame (tests/test_fill_contract.py checks that); on the
     walk's short random gaps it is closer than the shipped LSTM run online, the paper's method."""
     from mocapfill.fill.auto import shipped_model_path
@@ -66,7 +66,7 @@ def test_fill_online_is_the_causal_fill_and_beats_the_networks_online_mode(data,
     src = tmp_path / "gappy.c3d"
     write_motion(truth.with_positions(apply_mask(truth.positions, mask)), src)
     errors = {}
-    for name, extra in (("causal", ["--online"]),
+    for name, extra in (("online", ["--online"]),
                         ("lstm", ["--online", "--method", "lstm", "--model", str(shipped_model_path())])):
         out = tmp_path / f"{name}.c3d"
         assert main(["fill", str(src), "-o", str(out), "--edges", "fill", *extra]) == 0
@@ -75,9 +75,9 @@ def test_fill_online_is_the_causal_fill_and_beats_the_networks_online_mode(data,
         assert inner.sum() > 0.9 * mask.sum()
         errors[name] = np.sqrt(np.mean((filled.positions[inner] - truth.positions[inner]) ** 2))
         np.testing.assert_array_equal(filled.positions[~mask], truth.positions[~mask].astype(np.float32))
-    assert "causal filled" in capsys.readouterr().out
-    assert errors["causal"] < 0.8 * errors["lstm"], errors
-    assert main(["fill", str(src), "-o", str(tmp_path / "x.c3d"), "--online", "--no-network"]) == 2
+    assert "online filled" in capsys.readouterr().out
+    assert errors["online"] < 0.8 * errors["lstm"], errors
+    assert main(["fill", str(src), "-o", str(tmp_path / "x.c3d"), "--online", "--blend", str(src)]) == 2
 
 
 def test_fill_to_other_formats(data, tmp_path):

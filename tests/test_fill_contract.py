@@ -170,7 +170,14 @@ def test_the_rigid_and_causal_fills_are_exact_on_a_rigid_body(name):
     np.testing.assert_allclose(result.motion.positions[inner], truth.positions[inner], atol=1e-6)
 
 
-def test_the_causal_fill_reads_no_frame_after_the_one_it_fills():
+def _online(name: str):
+    from mocapfill.fill.online import OnlineBlendFill
+
+    return OnlineBlendFill(edges="fill") if name == "online" else get_method(name, edges="fill")
+
+
+@pytest.mark.parametrize("name", ["causal", "online"])
+def test_the_online_fills_read_no_frame_after_the_one_they_fill(name):
     """What --online promises: changing every frame after t (moving markers, cutting or
     restoring samples) leaves the fill of frames up to t as it was (gaps at the take's end
     filled, and no max_gap: those rules, gap by gap, would read how a gap ends)."""
@@ -182,8 +189,8 @@ def test_the_causal_fill_reads_no_frame_after_the_one_it_fills():
         later = other[t + 1:]
         later += rng.normal(0, 30, later.shape)
         later[rng.random(later.shape[:2]) < 0.3] = np.nan
-        a = get_method("causal", edges="fill").fit_transform(gappy).motion.positions[:t + 1]
-        b = get_method("causal", edges="fill").fit_transform(gappy.with_positions(other)).motion.positions[:t + 1]
+        a = _online(name).fit_transform(gappy).motion.positions[:t + 1]
+        b = _online(name).fit_transform(gappy.with_positions(other)).motion.positions[:t + 1]
         np.testing.assert_array_equal(a, b)
 
 

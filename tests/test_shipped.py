@@ -42,3 +42,21 @@ def test_the_shipped_uncertainty_calibrates_every_member_of_the_default_fill():
     scale = shipped_uncertainty().scale
     assert set(scale) == {"auto", *CONFIG.members}
     assert all(0.3 < v < 3.0 for v in scale.values())
+
+
+def test_the_shipped_online_blend_was_fitted_on_the_stream_as_it_is():
+    """The online blend's card holds the stream's features on the shipped sample as
+    benchmarks.online_blend computed them when it fitted the weights: a change to the stream
+    (either member, a feature) since then must refit it (``python -m benchmarks.online_blend
+    --write``)."""
+    from benchmarks.online_blend import fingerprint
+    from mocapfill.fill.online import shipped_online_blend, shipped_online_blend_path
+
+    model = shipped_online_blend()
+    a = np.array(model.card["fingerprint"], dtype=float)
+    b = np.array(fingerprint(), dtype=float)
+    assert a.shape == b.shape and len(a) == 100
+    np.testing.assert_array_equal(np.isnan(a), np.isnan(b))
+    np.testing.assert_allclose(a[np.isfinite(a)], b[np.isfinite(b)], atol=1e-4)
+    card = shipped_online_blend_path().with_suffix(".md").read_text()
+    assert model.card["commit"] in card and "leave-one-subject-out" in card.lower()

@@ -57,6 +57,7 @@ def run(args) -> int:
     from ..fill import METHODS, get_method
     from ..fill.auto import AutoFill, shipped_model_path
     from ..fill.causal import CausalFiller
+    from ..fill.online import OnlineBlend
     from ..fill.parallel import available_cores
     from ..fill.network import NetworkFill
     from ..evaluation.scaling import batch_throughput
@@ -156,20 +157,23 @@ def run(args) -> int:
                           f"takes/min ({b['seconds']:.1f} s, {b['failed']} failed)")
         finally:
             shutil.rmtree(scratch, ignore_errors=True)
-    # the causal stream (fill --online) frame by frame, one thread, on the first 2000 frames
+    # the online default (fill --online) and its causal member alone, frame by frame, one thread,
+    # on the first 2000 frames
     cols = np.flatnonzero(take.fillable)
     stream_frames = take.positions[:2000, cols] * take.scale_to_mm()
-    lat, rec = latencies_ms(CausalFiller(cols.size, take.rate).step, stream_frames)
     gaps = np.isnan(stream_frames).any(axis=2)
-    done = gaps & np.isfinite(rec).all(axis=2)
-    err = (rec[done] - truth.positions[:2000, cols][done] * truth.scale_to_mm()) / 10.0
-    out["causal_stream"] = {"p50_ms": round(float(np.percentile(lat, 50)), 3),
-                            "p99_ms": round(float(np.percentile(lat, 99)), 3),
-                            "rmse_cm": round(float(np.sqrt(np.mean(err**2))), 4),
-                            "filled": round(float(done.sum() / max(1, gaps.sum())), 4)}
-    c = out["causal_stream"]
-    print(f"causal stream (fill --online), per frame: p50 {c['p50_ms']:.2f} ms, p99 {c['p99_ms']:.2f} ms; RMSE over "
-          f"the gaps of these frames it filled ({100 * c['filled']:.0f} %): {c['rmse_cm']:.4f} cm")
+    online = OnlineBlend(tuple(take.labels[i] for i in cols), take.rate)
+    for key, stream, what in (("online_stream", online, f"online stream (fill --online; {online.note})"),
+                              ("causal_stream", CausalFiller(cols.size, take.rate), "causal member alone")):
+        lat, rec = latencies_ms(stream.step, stream_frames)
+        done = gaps & np.isfinite(rec).all(axis=2)
+        err = (rec[done] - truth.positions[:2000, cols][done] * truth.scale_to_mm()) / 10.0
+        out[key] = {"p50_ms": round(float(np.percentile(lat, 50)), 3), "p99_ms": round(float(np.percentile(lat, 99)), 3),
+                    "rmse_cm": round(float(np.sqrt(np.mean(err**2))), 4),
+                    "filled": round(float(done.sum() / max(1, gaps.sum())), 4)}
+        c = out[key]
+        print(f"{what}, per frame: p50 {c['p50_ms']:.2f} ms, p99 {c['p99_ms']:.2f} ms; RMSE over "
+              f"the gaps of these frames it filled ({100 * c['filled']:.0f} %): {c['rmse_cm']:.4f} cm")
     if model is not None:
         flops = network_flops_per_frame(model)
         net = {"model": Path(str(model_path)).name, "architecture": f"{model.config.model} {model.config.width}x"

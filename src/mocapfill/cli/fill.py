@@ -49,7 +49,8 @@ def add_parser(sub) -> None:
     p.add_argument("--blend", metavar="FILE",
                    help="auto: a blend fitted on your own takes (mocapfill fit-blend) instead of the shipped one")
     p.add_argument("--online", action="store_true",
-                   help="use no future frame (frame by frame): the causal fill by default, or a network's online mode")
+                   help="use no future frame (frame by frame): the online default (the causal fill and the online "
+                        "network, blended by their fitted errors), or a network's online mode")
     p.add_argument("--max-gap", type=seconds_limit, metavar="SECONDS",
                    help="leave gaps longer than this unfilled (seconds: 0.5, 0.5s or 500ms; none for no limit)")
     p.add_argument("--edges", choices=EDGES, default="leave",

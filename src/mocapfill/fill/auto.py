@@ -27,7 +27,6 @@ from typing import Sequence
 import numpy as np
 
 from ..corruption import apply_mask, training_masks
-from ..errors import MarkerSetMismatch
 from ..gaps import gap_arrays
 from ..motion import Motion
 from .base import FillMethod, FillResult, learn_distances
@@ -155,7 +154,7 @@ class AutoFill(FillMethod):
 
     def _network(self, motion: Motion):
         """The network fill if the take suits the model (markers, rate), with the reason if not."""
-        from .network import NetworkFill
+        from .network import NetworkFill, network_mismatch
 
         source = shipped_model_path() if isinstance(self.network, str) and self.network == "shipped" else self.network
         if source is None or source is False:
@@ -164,14 +163,9 @@ class AutoFill(FillMethod):
             from ..nn.modelfile import TrainedModel, load_model
 
             self._model = source if isinstance(source, TrainedModel) else load_model(source)
-        if abs(motion.rate - self._model.rate) > 1e-6:
-            return None, f"the network was trained at {self._model.rate:g} Hz, the take is {motion.rate:g} Hz"
-        try:
-            from ..nn.training import match_markers
-
-            match_markers(motion, self._model.labels)
-        except MarkerSetMismatch as exc:
-            return None, f"the network's markers do not match the take ({exc.detail[:120]})"
+        why = network_mismatch(self._model, motion)
+        if why is not None:
+            return None, why
         return NetworkFill(self._model, edges="fill"), "the take holds the network's markers"
 
     def estimate(self, motion: Motion, only: np.ndarray | None = None) -> Estimates:

@@ -86,6 +86,17 @@ def choose_donors(ref: np.ndarray, seen: np.ndarray, mean_p: np.ndarray, sd_p: n
     return "near", nearest[np.argsort(mean_p[nearest], kind="stable")][:near], None
 
 
+def plan_steadiness(plan: tuple[str, np.ndarray, np.ndarray | None], sd_p: np.ndarray) -> float:
+    """The spread (mm) of p's distance to the donors of a :func:`choose_donors` plan in the
+    frames before the gap, RMS over the donors (a rigid plan: with its weights): the less it
+    varied, the better the donors carry p. NaN for a plan that holds p."""
+    how, donors, weights = plan
+    if how == "hold":
+        return np.nan
+    sd2 = sd_p[donors] ** 2
+    return float(np.sqrt(sd2.mean() if weights is None else (weights * sd2).sum() / weights.sum()))
+
+
 def carry_with(plan: tuple[str, np.ndarray, np.ndarray | None], ref: np.ndarray, frames: np.ndarray, p: int
                ) -> np.ndarray:
     """p at ``frames`` by a :func:`choose_donors` plan: the donors' best-fit motion from ``ref``
@@ -137,7 +148,8 @@ class CausalFiller:
         self.at_step = [np.zeros((k, k)) for _ in range(3)]  # the same at the last whole step
         self.previous: np.ndarray | None = None
         # per missing marker: [its last seen frame, mean and sd of its distances then, the markers
-        # seen with it last frame, the plan that carried it there, that plan's fixed terms]
+        # seen with it last frame, the plan that carried it there, that plan's fixed terms, the
+        # plan's steadiness]
         self.gaps: dict[int, list] = {}
 
     def step(self, frame: np.ndarray) -> np.ndarray:
@@ -153,7 +165,7 @@ class CausalFiller:
                 if self.previous is None or not np.isfinite(self.previous[p]).all():
                     continue  # not seen yet: nothing to carry
                 stats = self._stats() if stats is None else stats
-                self.gaps[p] = [self.previous, stats[0][p], stats[1][p], None, None, None]
+                self.gaps[p] = [self.previous, stats[0][p], stats[1][p], None, None, None, np.nan]
             gap = self.gaps[p]
             ref = gap[0]
             both = seen & np.isfinite(ref).all(axis=1)
@@ -161,6 +173,7 @@ class CausalFiller:
             if gap[3] is None or not _same_plan(gap[4], gap[2], gap[3], both, self.n_donors):
                 gap[4] = choose_donors(ref, both, gap[1], gap[2], self.n_donors, self.near)
                 gap[5] = _rigid_terms(gap[4], ref, p, self.n_donors) if gap[4][0] == "rigid" else None
+                gap[6] = plan_steadiness(gap[4], gap[2])
             gap[3] = both
             if gap[5] is not None:
                 rigid.append((p, gap[5]))
@@ -173,6 +186,12 @@ class CausalFiller:
         self._add(frame, seen)
         self.previous = frame
         return out
+
+    def steadiness(self, p: int) -> float:
+        """How steady (mm) the donors carrying missing marker ``p`` this frame have been
+        (:func:`plan_steadiness`); NaN where ``p`` is seen, not yet seen, or held."""
+        gap = self.gaps.get(p)
+        return np.nan if gap is None else gap[6]
 
     def _stats(self) -> tuple[np.ndarray, np.ndarray]:
         """(mean, sd) of the pairwise distances as the batch fill takes them at a gap's start:

@@ -9,6 +9,21 @@ from ..motion import Motion
 from .base import FillMethod
 
 
+def network_mismatch(model, motion: Motion) -> str | None:
+    """Why ``model`` (a ``TrainedModel``) cannot fill ``motion`` (its rate, its markers), or None:
+    what the default fill and the online default say when they leave the network out."""
+    from ..errors import MarkerSetMismatch
+    from ..nn.training import match_markers
+
+    if abs(motion.rate - model.rate) > 1e-6:
+        return f"the network was trained at {model.rate:g} Hz, the take is {motion.rate:g} Hz"
+    try:
+        match_markers(motion, model.labels)
+    except MarkerSetMismatch as exc:
+        return f"the network's markers do not match the take ({exc.detail[:120]})"
+    return None
+
+
 class NetworkFill(FillMethod):
     """Reconstruct missing markers through a denoising network trained on human motion.
 

@@ -36,7 +36,8 @@ class FillSettings:
     ``method``: ``"auto"`` (the default fill), one of ``fill.METHODS``, or a network
     (``"lstm"``, ``"window"``, with ``model``). ``model``: a trained model file (networks; auto:
     instead of the shipped one); ``network``: auto uses a network at all; ``blend``: auto's
-    blend file; ``online``: no future frame (auto: the causal fill; networks: their online mode);
+    blend file; ``online``: no future frame (auto: the online default, ``fill.online``; networks:
+    their online mode);
     ``jobs``: auto's processes for its members' fills (None: every core); ``skeleton``, ``units``:
     for AMC and BVH inputs.
     """
@@ -62,8 +63,8 @@ class FillSettings:
             if not self.network or self.blend:
                 raise SettingsError("--no-network and --blend apply to --method auto")
         elif self.method == "auto":
-            if self.online and (self.model or not self.network or self.blend):
-                raise SettingsError("--online fills with the causal fill: --model, --no-network and --blend do not apply")
+            if self.online and self.blend:
+                raise SettingsError("--blend is the offline default's blend; --online blends by the shipped online blend")
             if self.model and not self.network:
                 raise SettingsError("--model and --no-network exclude each other")
         elif self.method in METHODS:
@@ -84,8 +85,11 @@ class FillSettings:
             if method.model.config.model != self.method:
                 raise SettingsError(f"{self.model} is a {method.model.config.model} model, not {self.method}")
             return method
-        if self.method == "auto" and self.online:  # the causal default: frame by frame from the past only
-            return get_method("causal", max_gap=self.max_gap, edges=self.edges)
+        if self.method == "auto" and self.online:  # frame by frame from the past only
+            from ..fill.online import OnlineBlendFill
+
+            network = (self._network_model() if self.model else "shipped") if self.network else None
+            return OnlineBlendFill(max_gap=self.max_gap, edges=self.edges, network=network)
         if self.method == "auto":
             from ..fill.auto import AutoFill
             from ..fill.blend import BlendModel
@@ -95,12 +99,16 @@ class FillSettings:
             except ValueError as exc:
                 raise MotionFileError(self.blend, str(exc).removeprefix(f"{self.blend}: ")) from None
             network = "shipped" if self.network else None
-            if self.model:  # read now: a file that cannot be read stops a batch before its takes
-                from ..nn.modelfile import load_model
-
-                network = load_model(self.model)
+            if self.model:
+                network = self._network_model()
             return AutoFill(max_gap=self.max_gap, edges=self.edges, jobs=self.jobs, network=network, blend=blend)
         return get_method(self.method, max_gap=self.max_gap, edges=self.edges)
+
+    def _network_model(self):
+        """``model`` read now: a file that cannot be read stops a batch before its takes."""
+        from ..nn.modelfile import load_model
+
+        return load_model(self.model)
 
 
 @dataclass

@@ -1,0 +1,404 @@
+"""The online default (``fill --online``): the members that can run causally, blended sample by
+sample with weights fitted to minimise the blend's error.
+
+The members: ``causal`` (:class:`~mocapfill.fill.causal.CausalFiller`: the marker carried from
+where it was last seen by the steadiest markers seen then and now) and ``lstm`` (the shipped
+network run online, :class:`~mocapfill.nn.inference.OnlineFiller`, joined to where the marker was
+last seen; only where the take holds the network's markers at its rate). They fail in different
+places: carrying drifts as an occlusion goes on and joints bend; the network errs by what it
+does not know of this performer, which it shows on the markers it can see.
+
+Per missing sample, everything the weights read is known at that frame (:data:`FEATURES`): how
+long the marker has been missing, how many others are missing with it, how steady the causal
+member's donors' distances to it were, how far the network's reconstruction was from the
+marker where it was last seen and, over every frame so far that saw the marker, how far it
+usually is (a take the network knows badly shows there), how far it is from the markers seen in
+this frame (with most markers gone it can lose the pose entirely, and shows it there too), and
+how far the two estimates are apart. The samples fall into kinds by the time missing and the crowd (the gap kinds' bins,
+``fill.kinds``); within a kind the network's weight is a linear function of the measures,
+clipped to [0, 1], fitted by least squares on the blend's own error over simulated gaps in
+complete takes (stacking, Breiman 1996: the weights that minimise the blend's squared error,
+the members' correlation included, rather than a model of each member's error).
+
+Chosen leaving one subject out (``benchmarks.online_blend``, six subjects, cm): one linear
+weight over all samples with the features' products (as the offline blend's design) took the
+5 s gaps of 3 markers from 2.70 (the causal member alone) to 4.25; per kind, 2.66. Each
+member's log error modelled and the members weighed by their expected squared error did worse
+still (l3 5.23; r20 1.41 against 1.28). The network's miss of the markers seen now took 5 s
+gaps of 30 markers from 8.49 to 7.94 and the recorded occlusions from 4.79 to 4.47 (l3 2.66 ->
+2.68, r20 1.244 -> 1.243). Fitting on every subject was ahead of fitting only on those the
+network did not train on (r20 1.243 against 1.286, l3 2.68 against 2.86, l30 7.94 against 9.98,
+rec 4.47 against 5.60): the stacked weights need both members' errors, and without those
+subjects only two short takes are left. With one member available (a marker the network does not know, or
+one never seen, which only the network can place), that member's estimate is taken as it is.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field, replace
+from importlib.resources import files
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from ..motion import Motion
+from .base import FillMethod
+from .causal import CausalFiller
+from .kinds import GAP_KINDS
+
+FORMAT = "mocapfill-online-blend"
+VERSION = 1
+MEMBERS = ("causal", "lstm")
+#: What the weights read of each missing sample (NaN where it is not known).
+FEATURES = (
+    "log_seconds",  # log of the time (s) since the marker was last seen (since the stream began: never seen)
+    "crowd",  # share of the other markers missing in the frame
+    "log_steadiness_mm",  # the causal member's donors' distance spread (CausalFiller.steadiness)
+    "log_offset_mm",  # the network's miss where the marker was last seen (what its join corrects)
+    "log_history_mm",  # the network's RMS miss of the marker over the frames so far that saw it
+    "log_now_mm",  # the network's RMS miss of the markers seen in this frame (how lost it is now)
+    "log_disagreement_mm",  # the distance between the two members' estimates
+)
+
+
+def kind_index(features: np.ndarray) -> np.ndarray:
+    """Each sample's kind (samples,): its time missing in ``GAP_KINDS.length_bins`` (as if the gap
+    ended now) by the crowd in ``GAP_KINDS.crowd_bins``, the bins the offline blend's probes use."""
+    f = np.asarray(features, np.float64)
+    frames = np.maximum(1, np.round(np.exp(f[:, 0]) * GAP_KINDS.reference_rate))
+    length = np.clip(np.searchsorted(GAP_KINDS.length_bins, frames, side="right") - 1, 0, N_LENGTHS - 1)
+    crowd = np.clip(np.searchsorted(GAP_KINDS.crowd_bins, f[:, 1], side="right") - 1, 0, N_CROWDS - 1)
+    return length * N_CROWDS + crowd
+
+
+def design(features: np.ndarray) -> np.ndarray:
+    """The weight's columns within a kind, from (samples, FEATURES): a constant and the measures
+    (a measure not known counts as 0, log1p of 0 mm)."""
+    z = np.nan_to_num(np.asarray(features, np.float64), nan=0.0)
+    return np.column_stack([np.ones(len(z)), z[:, 2:]])
+
+
+def _log_mm(x) -> np.ndarray:
+    """log(1 + x/mm): finite at 0, about log x for the distances that matter."""
+    return np.log1p(np.asarray(x, np.float64))
+
+
+N_LENGTHS = len(GAP_KINDS.length_bins) - 1
+N_CROWDS = len(GAP_KINDS.crowd_bins) - 1
+SHAPE = (N_LENGTHS * N_CROWDS, len(FEATURES) - 1)  # the coefficients: per kind, per column of design
+
+
+@dataclass(frozen=True, eq=False)
+class OnlineBlendModel:
+    """The network's weight, per kind of sample (:func:`kind_index`), as ``design(features) @
+    coefficients[kind]`` clipped to [0, 1] (the causal member has the rest); a kind with no
+    training samples has coefficients 0, all to the causal member. A card says what it was fitted
+    on."""
+
+    coefficients: np.ndarray
+    card: Mapping = field(default_factory=dict)
+
+    def network_weight(self, features: np.ndarray) -> np.ndarray:
+        """The network's share of each sample of (samples, FEATURES) where both members have an
+        estimate."""
+        kinds = kind_index(features)
+        return np.clip(np.einsum("sc,sc->s", design(features), self.coefficients[kinds]), 0.0, 1.0)
+
+    def to_dict(self) -> dict:
+        return {"format": FORMAT, "version": VERSION, "features": list(FEATURES),
+                "length_bins": list(GAP_KINDS.length_bins), "crowd_bins": list(GAP_KINDS.crowd_bins),
+                "coefficients": self.coefficients.tolist(), "card": dict(self.card)}
+
+    @classmethod
+    def from_dict(cls, d: Mapping, source: str = "online blend file") -> "OnlineBlendModel":
+        if not isinstance(d, Mapping) or d.get("format") != FORMAT:
+            raise ValueError(f"{source}: not a mocapfill online blend file")
+        if d.get("version") != VERSION or tuple(d.get("features", ())) != FEATURES \
+                or tuple(d.get("length_bins", ())) != GAP_KINDS.length_bins \
+                or tuple(d.get("crowd_bins", ())) != GAP_KINDS.crowd_bins:
+            raise ValueError(f"{source}: an online blend of another version than this mocapfill reads")
+        try:
+            coefficients = np.asarray(d["coefficients"], np.float64)
+        except (KeyError, TypeError, ValueError):
+            raise ValueError(f"{source}: damaged online blend file") from None
+        if coefficients.shape != SHAPE or not np.isfinite(coefficients).all():
+            raise ValueError(f"{source}: damaged online blend file")
+        return cls(coefficients, dict(d.get("card", {})))
+
+    def save(self, path: str | Path, overwrite: bool = True) -> None:
+        from ..io.atomic import atomic_path
+
+        with atomic_path(path, overwrite=overwrite) as tmp:
+            Path(tmp).write_text(json.dumps(self.to_dict(), indent=1) + "\n")
+
+    @classmethod
+    def load(cls, path: str | Path) -> "OnlineBlendModel":
+        try:
+            d = json.loads(Path(path).read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise ValueError(f"{path}: cannot read online blend file ({exc.__class__.__name__})") from None
+        return cls.from_dict(d, str(path))
+
+
+def shipped_online_blend_path() -> Path:
+    return Path(str(files("mocapfill") / "data" / "models" / "online-blend.json"))
+
+
+def shipped_online_blend() -> OnlineBlendModel:
+    return OnlineBlendModel.load(shipped_online_blend_path())
+
+
+def blend_estimates(model: OnlineBlendModel, values: Mapping[str, np.ndarray], features: np.ndarray
+                    ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """(the blend (samples, 3), each member's weight (samples,)) from the members' estimates
+    (samples, 3) (NaN where a member has none) and the samples' (samples, FEATURES): where both
+    have one, the model's weights; where one has, that one; where none has, NaN."""
+    has = {m: np.isfinite(v).all(axis=1) for m, v in values.items()}
+    causal = has["causal"]
+    if "lstm" not in values:
+        return np.where(causal[:, None], values["causal"], np.nan), {"causal": causal.astype(np.float64)}
+    lstm = has["lstm"]
+    w = np.where(causal & lstm, model.network_weight(features), lstm.astype(np.float64))
+    out = (1 - w)[:, None] * np.nan_to_num(values["causal"]) + w[:, None] * np.nan_to_num(values["lstm"])
+    out[~(causal | lstm)] = np.nan
+    return out, {"causal": np.where(causal, 1 - w, 0.0), "lstm": w}
+
+
+def online_network(labels: Sequence[str], rate: float, network="shipped"):
+    """(model, the stream's point of each of its markers) where ``network`` (``"shipped"``, a
+    model file, a ``TrainedModel``, None) suits points ``labels`` at ``rate``, else (None, why)."""
+    if network is None:
+        return None, "no network"
+    if isinstance(network, str) and network == "shipped":
+        from .auto import shipped_model_path
+
+        network = shipped_model_path()
+        if network is None:
+            return None, "no shipped network"
+    from ..nn.modelfile import TrainedModel, load_model
+    from ..nn.training import match_markers
+    from .network import network_mismatch
+
+    model = network if isinstance(network, TrainedModel) else load_model(network)
+    points = Motion(np.zeros((1, len(labels), 3)), tuple(labels), rate=rate, units="mm")
+    why = network_mismatch(model, points)
+    if why is not None:
+        return None, why
+    return (model, match_markers(points, model.labels)), "the take holds the network's markers"
+
+
+class OnlineBlend:
+    """The online default as a stream: ``step(frame)`` takes one frame ((points, 3) mm in the
+    order of ``labels``, NaN where a marker is missing) and returns it with the missing markers
+    filled from this frame and the frames before it (observed markers unchanged; a marker that no
+    member can place yet stays NaN). :class:`OnlineBlendFill` runs it over a take.
+
+    ``network``: the network member (``"shipped"``, a model file, a ``TrainedModel``, or None for
+    the causal member alone); it joins only where ``labels`` are its markers at its rate
+    (``note`` says). ``model``: the blend (default: the shipped one).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill.fill.online import OnlineBlend
+    >>> rng = np.random.default_rng(0)
+    >>> body = rng.normal(size=(5, 3)) * 100
+    >>> stream = OnlineBlend(["a", "b", "c", "d", "e"], rate=100)
+    >>> stream.note
+    'network: not used (the network was trained at 120 Hz, the take is 100 Hz)'
+    >>> for t in range(150):
+    ...     frame = body + [t, 0.0, 0.0]
+    ...     if t >= 120:
+    ...         frame[2] = np.nan          # marker 2 occluded
+    ...     out = stream.step(frame)
+    >>> bool(np.allclose(out[2], body[2] + [149, 0, 0]))
+    True
+    """
+
+    def __init__(self, labels: Sequence[str], rate: float, network="shipped",
+                 model: OnlineBlendModel | None = None) -> None:
+        from ..nn.inference import OnlineFiller
+
+        self.n_points = len(labels)
+        self.rate = float(rate)
+        self.model = model if model is not None else shipped_online_blend()
+        self.causal = CausalFiller(self.n_points, rate)
+        found, why = online_network(labels, rate, network)
+        self.network = None
+        if found is not None:
+            self.network = OnlineFiller(found[0])
+            self.columns = np.asarray(found[1])  # the stream's point of each of the network's markers
+        self.note = f"network: {'used' if found is not None else 'not used'} ({why})"
+        self.reset()
+
+    @property
+    def members(self) -> tuple[str, ...]:
+        return MEMBERS if self.network is not None else ("causal",)
+
+    def reset(self) -> None:
+        self.causal.reset()
+        if self.network is not None:
+            self.network.reset()
+        k = self.n_points
+        self.missing_for = np.zeros(k, np.int64)  # frames missing, this one included
+        self.ever_seen = np.zeros(k, bool)
+        self.frames = 0
+        self.offset = np.full(k, np.nan)  # the network's miss where the marker was last seen
+        self.miss_sum = np.zeros(k)  # Σ the network's squared miss of the marker where seen
+        self.miss_count = np.zeros(k)
+        self.last_miss2 = np.zeros(k)  # the network's squared miss of each marker seen last frame
+        self.weights: dict[str, np.ndarray] = {}
+
+    def estimates(self, frame: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+        """Advance the stream by ``frame``: (the missing markers' indices, each member's estimate
+        of them (missing, 3) mm, NaN where it has none, their (missing, FEATURES))."""
+        frame = np.asarray(frame, np.float64)
+        if frame.shape != (self.n_points, 3):
+            raise ValueError(f"a frame of this stream is ({self.n_points}, 3) mm, not {frame.shape}")
+        seen = np.isfinite(frame).all(axis=1)
+        self.frames += 1
+        self.missing_for = np.where(seen, 0, self.missing_for + 1)
+        missing = np.flatnonzero(~seen)
+        values = {"causal": self.causal.step(frame)[missing]}
+        features = np.full((missing.size, len(FEATURES)), np.nan)
+        if self.network is not None:
+            full = np.empty((self.n_points, 3))
+            full[self.columns] = self.network.step(frame[self.columns])
+            own = np.empty((self.n_points, 3))
+            own[self.columns] = self.network.reconstruction  # before the join
+            miss2 = ((own[seen] - frame[seen]) ** 2).sum(axis=1)
+            self.miss_sum[seen] += miss2
+            self.miss_count[seen] += 1
+            begun = missing[(self.missing_for[missing] == 1) & self.ever_seen[missing]]
+            # where it was last seen: the previous frame's miss (the join's offset, one frame faded)
+            self.offset[begun] = np.sqrt(self.last_miss2[begun])
+            self.last_miss2[:] = 0.0
+            self.last_miss2[seen] = miss2
+            values["lstm"] = full[missing]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                features[:, 3] = _log_mm(np.where(self.ever_seen[missing], self.offset[missing], np.nan))
+                features[:, 4] = _log_mm(np.sqrt(self.miss_sum[missing] / self.miss_count[missing]))
+            features[:, 5] = _log_mm(np.sqrt(miss2.mean())) if miss2.size else np.nan
+            features[:, 6] = _log_mm(np.linalg.norm(values["causal"] - values["lstm"], axis=1))
+        self.ever_seen |= seen
+        elapsed = np.where(self.ever_seen[missing], self.missing_for[missing], self.frames) / self.rate
+        features[:, 0] = np.log(elapsed)
+        features[:, 1] = (missing.size - 1) / max(self.n_points - 1, 1)
+        features[:, 2] = _log_mm([self.causal.steadiness(p) for p in missing.tolist()])
+        return missing, values, features
+
+    def step(self, frame: np.ndarray) -> np.ndarray:
+        frame = np.array(frame, np.float64)  # a copy: callers reuse buffers
+        missing, values, features = self.estimates(frame)
+        self.weights = {}  # each member's share of each missing marker this frame
+        if missing.size:
+            frame[missing], self.weights = blend_estimates(self.model, values, features)
+        return frame
+
+
+class OnlineBlendFill(FillMethod):
+    """The online default over a whole take: :class:`OnlineBlend` frame by frame, what
+    ``fill --online`` runs; the same numbers as the stream. Gaps at the take's start are filled
+    only with ``edges="fill"`` and only where the network knows the marker."""
+
+    name = "online"
+    summary = "frame by frame from the past only: the causal fill and the online network, blended"
+
+    def __init__(self, max_gap: float | None = None, edges: str = "leave", network="shipped",
+                 model: OnlineBlendModel | None = None) -> None:
+        super().__init__(max_gap, edges)
+        self.network = network
+        self.model = model
+        self._labels: tuple[str, ...] = ()
+        self.note = ""
+
+    def transform(self, motion: Motion, only: np.ndarray | None = None):
+        self._labels = tuple(motion.labels[i] for i in np.flatnonzero(motion.fillable))
+        result = super().transform(motion, only)
+        total = sum(self._shares.values())
+        shares = {m: round(v / total, 4) for m, v in self._shares.items()} if total > 0 else {}
+        return replace(result, notes=(self.note,) + result.notes, shares=shares)
+
+    def _fill(self, positions, fill_mask, rate):
+        stream = OnlineBlend(self._labels, rate, self.network, self.model)
+        self.note = stream.note
+        self._shares = dict.fromkeys(stream.members, 0.0)
+        out = np.empty_like(positions)
+        for t, frame in enumerate(positions):
+            out[t] = stream.step(frame)
+            if stream.weights:  # the members' weight over the samples asked for
+                asked = fill_mask[t, ~np.isfinite(frame).all(axis=1)]
+                for m, w in stream.weights.items():
+                    self._shares[m] += float(w[asked].sum())
+        return out
+
+
+@dataclass(frozen=True)
+class OnlineSamples:
+    """What fitting the online blend needs of one corrupted take, over its removed samples: their
+    (samples, FEATURES) and each member's errors (samples, 3) mm (NaN where it had no estimate),
+    as vectors, so that a blend's error, the weighted sum, can be scored."""
+
+    features: np.ndarray
+    errors: Mapping[str, np.ndarray]
+
+
+def online_samples(truth: Motion, mask: np.ndarray, network="shipped") -> OnlineSamples:
+    """Stream ``truth`` with ``mask``'s samples removed through :class:`OnlineBlend` (its fillable
+    points, mm) and keep, for every removed sample, its features and each member's error."""
+    points = np.flatnonzero(truth.fillable)
+    true_mm = truth.positions[:, points] * truth.scale_to_mm()
+    removed = mask[:, points]
+    gappy = np.where(removed[..., None], np.nan, true_mm)
+    stream = OnlineBlend(tuple(truth.labels[i] for i in points), truth.rate, network,
+                         OnlineBlendModel(np.zeros(SHAPE)))
+    feats: list[np.ndarray] = []
+    errors: dict[str, list] = {m: [] for m in stream.members}
+    for t, frame in enumerate(gappy):
+        missing, values, features = stream.estimates(frame)
+        keep = removed[t, missing]
+        if keep.any():
+            feats.append(features[keep])
+            for m in stream.members:
+                errors[m].append(values[m][keep] - true_mm[t, missing[keep]])
+    return OnlineSamples(np.concatenate(feats) if feats else np.zeros((0, len(FEATURES))),
+                         {m: np.concatenate(v) if v else np.zeros((0, 3)) for m, v in errors.items()})
+
+
+def blended_errors(model: OnlineBlendModel, d: OnlineSamples) -> np.ndarray:
+    """The blend's error (samples, 3) mm on ``d``'s samples (NaN where no member had an estimate)."""
+    truth = {m: e for m, e in d.errors.items()}  # errors are estimates less a truth of 0
+    return blend_estimates(model, truth, d.features)[0]
+
+
+def fit_online_blend(data: Sequence[OnlineSamples], card: Mapping | None = None) -> OnlineBlendModel:
+    """The network's weight fitted by least squares on the blend's error over ``data``'s samples
+    (:func:`online_samples` of complete takes) where both members have an estimate, kind by kind:
+    the error is e_causal + w (e_lstm - e_causal) per coordinate, linear in the coefficients of
+    w = design(features) @ θ. ValueError when too few such samples."""
+    width = SHAPE[1]
+    gram = np.zeros((SHAPE[0], width, width))
+    rhs = np.zeros(SHAPE)
+    n = 0
+    for d in data:
+        if "lstm" not in d.errors:
+            continue
+        both = np.isfinite(d.errors["causal"]).all(axis=1) & np.isfinite(d.errors["lstm"]).all(axis=1)
+        x, kinds = design(d.features[both]), kind_index(d.features[both])
+        base, delta = d.errors["causal"][both], d.errors["lstm"][both] - d.errors["causal"][both]
+        for k in range(3):  # Σ (base + (x θ) delta)² over the coordinates, per kind
+            a = x * delta[:, k:k + 1]
+            np.add.at(gram, kinds, a[:, :, None] * a[:, None, :])
+            np.add.at(rhs, kinds, -a * base[:, k:k + 1])
+        n += int(both.sum())
+    if n < 10 * width:
+        raise ValueError(f"fit_online_blend: {n} samples where both members have an estimate; "
+                         "give complete takes of the network's markers at its rate")
+    theta = np.zeros(SHAPE)
+    for j in range(SHAPE[0]):
+        scale = np.trace(gram[j])
+        if scale > 0:  # a vanishing ridge: a kind whose measures never vary is still solvable
+            theta[j] = np.linalg.solve(gram[j] + 1e-6 * scale * np.eye(width), rhs[j])
+    return OnlineBlendModel(theta, {**dict(card or {}), "samples": n})

@@ -1,0 +1,120 @@
+"""The online default: frame by frame from the past only, the causal members blended by a fitted
+model of their errors; the stream and the whole-take fill give the same numbers."""
+
+import numpy as np
+import pytest
+
+from mocapfill import read_motion
+from mocapfill.corruption import apply_mask, long_gap, training_masks
+from mocapfill.evaluation.cases import case_mask
+from mocapfill.evaluation.runner import score_fill
+from mocapfill.fill import get_method
+from mocapfill.fill.auto import shipped_model_path
+from mocapfill.fill.network import NetworkFill
+from mocapfill.fill.online import (OnlineBlend, OnlineBlendFill, OnlineBlendModel, blended_errors, fit_online_blend,
+                                   online_samples, shipped_online_blend, shipped_online_blend_path)
+
+
+@pytest.fixture(scope="module")
+def walk(data):
+    return read_motion(data / "c3d/cmu41/02_01.c3d")
+
+
+@pytest.fixture(scope="module")
+def gappy(walk):
+    mask = case_mask(walk, "r20", 1) | case_mask(walk, "l3", 1)
+    return mask, walk.with_positions(apply_mask(walk.positions, mask))
+
+
+def test_the_stream_gives_the_whole_take_fill_and_reads_no_future_frame(walk, gappy):
+    mask, take = gappy
+    batch = OnlineBlendFill(edges="fill").fit_transform(take)
+    assert "network: used" in batch.notes[0] and set(batch.shares) == {"causal", "lstm"}
+    observed = ~take.missing
+    np.testing.assert_array_equal(batch.motion.positions[observed], take.positions[observed])
+    stream = OnlineBlend(take.labels, take.rate)
+    positions = take.positions * take.scale_to_mm()
+    for t in range(take.n_frames):
+        out = stream.step(positions[t])
+        if t == 150:  # what a later frame holds cannot change an earlier one
+            cut = OnlineBlendFill(edges="fill").fit_transform(take.frames(0, t + 1))
+            np.testing.assert_allclose(cut.motion.positions[t], out / take.scale_to_mm(), atol=1e-9)
+        filled = batch.filled[t]
+        np.testing.assert_allclose(out[filled], batch.motion.positions[t, filled] * take.scale_to_mm(), atol=1e-9)
+
+
+def test_without_the_network_it_is_the_causal_fill(gappy):
+    _, take = gappy
+    alone = OnlineBlendFill(edges="fill", network=None).fit_transform(take)
+    causal = get_method("causal", edges="fill").fit_transform(take)
+    assert "network: not used (no network)" in alone.notes
+    np.testing.assert_array_equal(alone.filled, causal.filled)
+    np.testing.assert_allclose(alone.motion.positions, causal.motion.positions, atol=1e-9, equal_nan=True)
+
+
+def test_the_shipped_blend_is_near_the_better_member_on_a_real_take(walk):
+    # the walk is one of the blend's training subjects; what is measured here is that the
+    # weights work as a blend (never far behind the member that happens to be better), not
+    # accuracy on unseen takes, which benchmarks.online_blend measures leaving it out
+    network = NetworkFill(shipped_model_path(), edges="fill", online=True)
+    for case in ("r20", "l3", "l30"):
+        for seed in (3, 4):
+            mask = case_mask(walk, case, seed)
+            blend = score_fill(OnlineBlendFill(edges="fill"), walk, mask)
+            causal = score_fill(get_method("causal", edges="fill"), walk, mask)
+            lstm = score_fill(network, walk, mask)
+            assert blend.rmse_cm <= 1.15 * min(causal.rmse_cm, lstm.rmse_cm), (case, seed)
+
+
+def test_the_fit_weighs_the_network_by_how_well_it_knows_the_take(walk, data):
+    """Fitted on two real takes, the weights score on their own training data at least as well
+    as either member alone, and give the network less weight where it has been missing the
+    marker by more while the marker was seen."""
+    other = read_motion(data / "c3d/hdm05/HDM_dg_06-03_03_120.c3d")
+    samples = [online_samples(take, mask) for take in (walk, other) for _, mask in training_masks(take)]
+    model = fit_online_blend(samples)
+
+    def rms(errors):
+        e = np.concatenate(errors)
+        return np.sqrt(np.nanmean(e ** 2))
+
+    both = [np.isfinite(d.errors["causal"]).all(axis=1) for d in samples]
+    blend = rms([blended_errors(model, d)[b] for d, b in zip(samples, both)])
+    for member in ("causal", "lstm"):
+        assert blend <= rms([d.errors[member][b] for d, b in zip(samples, both)])
+    row = np.array([np.log(0.5), 0.1, np.log1p(3.0), np.log1p(20.0), np.log1p(20.0), np.log1p(20.0), np.log1p(30.0)])
+    worse = row.copy()
+    worse[4] = np.log1p(150.0)
+    assert model.network_weight(worse[None])[0] < model.network_weight(row[None])[0]
+
+
+def test_the_model_file_round_trips_and_a_damaged_one_is_refused(tmp_path):
+    model = shipped_online_blend()
+    path = tmp_path / "online.json"
+    model.save(path)
+    again = OnlineBlendModel.load(path)
+    np.testing.assert_array_equal(again.coefficients, model.coefficients)
+    text = shipped_online_blend_path().read_text().replace('"coefficients"', '"coefs"')
+    path.write_text(text)
+    with pytest.raises(ValueError, match="damaged online blend file"):
+        OnlineBlendModel.load(path)
+    path.write_text("{")
+    with pytest.raises(ValueError, match="cannot read online blend file"):
+        OnlineBlendModel.load(path)
+
+
+def test_a_marker_never_seen_is_placed_by_the_network_alone(walk):
+    mask = long_gap(walk.n_frames, walk.n_points, [5], 0, 60)
+    take = walk.with_positions(apply_mask(walk.positions, mask))
+    result = OnlineBlendFill(edges="fill").fit_transform(take)
+    assert result.filled[:60, 5].all()
+    causal = get_method("causal", edges="fill").fit_transform(take)
+    assert not causal.filled[:60, 5].any()
+
+
+def test_a_take_the_network_does_not_know_is_filled_by_the_causal_member(data):
+    take = read_motion(data / "trc/other/MOTEK_ballet_reduced.trc")
+    mask = case_mask(take, "r20", 0)
+    result = OnlineBlendFill(edges="fill").fit_transform(take.with_positions(apply_mask(take.positions, mask)))
+    assert any(note.startswith("network: not used (the network") for note in result.notes), result.notes
+    assert set(result.shares) == {"causal"} and result.filled[mask].mean() > 0.9
