@@ -55,14 +55,16 @@ def fold_path(subject: str) -> Path:
 NETWORK_SUBJECTS = {"85", "135", "HDM bd"}
 
 
-NOT_FIRST_STAGE = ("blend.py", "causal.py", "online.py")
+NOT_FIRST_STAGE = ("blend.py", "constraints.py", "causal.py", "online.py")
 
 
 def code_key() -> str:
     """A hash of the first stage's code (the members, the probes, the features) and the network:
     what the cached estimates came from. ``fill/blend.py`` is left out, so that refitting
-    the second stage reuses them (clear the cache after changing its ``training_gaps``), and so
-    are the online fills (``fill/causal.py``, ``fill/online.py``), which the first stage never runs."""
+    the second stage reuses them (clear the cache after changing its ``training_gaps``), with
+    the second stage's distance constraints (``fill/constraints.py``), which the fitted gaps'
+    errors do not include, and the online fills (``fill/causal.py``, ``fill/online.py``), which
+    the first stage never runs."""
     h = hashlib.sha256()
     src = ROOT / "src" / "mocapfill"
     paths = [p for p in sorted(src.rglob("*.py")) if p.parent.name in ("fill", "nn") and p.name not in NOT_FIRST_STAGE]

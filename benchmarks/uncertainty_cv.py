@@ -36,6 +36,15 @@ CACHE = ROOT / ".cache" / "uncertainty"
 METHODS = ("auto",) + CONFIG.members
 
 
+def second_stage_key() -> str:
+    """A hash of the second stage's code (the blend and its distance constraints), which the
+    cached samples' errors come from too."""
+    import hashlib
+
+    src = ROOT / "src" / "mocapfill" / "fill"
+    return hashlib.sha256(b"".join((src / n).read_bytes() for n in ("blend.py", "constraints.py"))).hexdigest()[:8]
+
+
 def samples_for(take, case: str, seed: int, key: str) -> dict[str, np.ndarray]:
     """Per method: the filled samples' 3D errors (mm), their gaps' expected RMS (mm), their
     place u in the gap and whether the gap is seen on both sides; and the gap lengths."""
@@ -111,9 +120,10 @@ def sigma_of(model: UncertaintyModel, method: str, rows) -> tuple[np.ndarray, ..
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--write", action="store_true")
-    ap.add_argument("--key", help="the first stage's cache key (default: code_key() of this checkout)")
+    ap.add_argument("--key", help="the first stage's cache key (default: code_key() of this checkout; the "
+                                  "second stage's is added)")
     args = ap.parse_args()
-    key = args.key or code_key()
+    key = (args.key or code_key()) + "-" + second_stage_key()
     rows = [(t.subject, case, samples_for(t, case, seed, key)) for t in takes() for case in EVAL_CASES
             for seed in EVAL_SEEDS]
     subjects = list(dict.fromkeys(t.subject for t in takes()))

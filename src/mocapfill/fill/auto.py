@@ -212,7 +212,8 @@ class AutoFill(FillMethod):
 
     def transform(self, motion: Motion, only: np.ndarray | None = None) -> FillResult:
         with one_thread():  # as the members' fills run: the result does not depend on the cores
-            return blend(self.estimate(motion, only), self.blend_model(), self.max_gap, self.edges, only)
+            return blend(self.estimate(motion, only), self.blend_model(), self.max_gap, self.edges, only,
+                         jobs=self.jobs)
 
     def fit_transform(self, motion: Motion, only: np.ndarray | None = None) -> FillResult:
         """As ``transform``: the blend is fitted on complete takes (``fit``), not on the take to fill."""

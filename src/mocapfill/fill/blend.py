@@ -41,6 +41,7 @@ import numpy as np
 from ..gaps import run_sums, runs_mask
 from ..motion import Motion
 from .base import FillMethod, FillResult
+from .constraints import constrain
 from .kinds import GAP_KINDS
 from .uncertainty import UncertaintyModel, gap_rms_mm, sample_sigma, shipped_uncertainty
 
@@ -251,6 +252,21 @@ def sample_sigmas(estimates: Estimates, logs: Mapping[str, np.ndarray], weights:
             for m, g in per_gap.items()}
 
 
+def _prior_sigma(estimates: Estimates, logs: Mapping[str, np.ndarray], weights: Mapping[str, np.ndarray]
+                 ) -> np.ndarray:
+    """(frames, points) σ (mm) of the blend's estimates as the distance constraints take them
+    (``fill.constraints``): the blend's expected RMS error per gap, shaped along the gap by the
+    shipped uncertainty model's profile, not scaled by its calibration, which is fitted on the
+    constrained fill's errors (``benchmarks.uncertainty_cv``)."""
+    shape = UncertaintyModel({"auto": 1.0}, shipped_uncertainty().profile)
+    out = np.full(estimates.motion.missing.shape, np.nan)
+    per_sample = sample_sigmas(estimates, logs, weights, shape).get("auto")
+    if per_sample is not None:
+        pt, fr, _ = estimates.gaps.samples(out.shape)
+        out[fr, pt] = per_sample
+    return out
+
+
 def _weights(log_sigma: np.ndarray, sharpness: float) -> np.ndarray:
     """(members, gaps) blend weights from predicted log σ (inf where a member has no estimate):
     exp(-2β log σ̂), normalised per gap; all 0 on a gap no member filled."""
@@ -295,12 +311,16 @@ class _Blended(FillMethod):
 
 
 def blend(estimates: Estimates, model: BlendModel, max_gap: float | None = None, edges: str = "leave",
-          only: np.ndarray | None = None, uncertainty: UncertaintyModel | None = None) -> FillResult:
+          only: np.ndarray | None = None, uncertainty: UncertaintyModel | None = None,
+          constrained: bool = True, jobs: int | None = 1) -> FillResult:
     """The filled take: each gap the weighted mean of its members' estimates (weights from
-    ``model``), with ``max_gap``, ``edges`` and ``only`` as every fill method applies them, and
-    the σ of every filled sample (``FillResult.sigma``; ``uncertainty``: the calibration, None:
-    the shipped one; NaN for samples held by ``edges="hold"``, which no member estimated).
-    Pure: the same estimates and models give the same result."""
+    ``model``), moved towards where the seen markers' distances put it (``fill.constraints``;
+    ``constrained=False``: not, for benchmarks.constraints), with ``max_gap``, ``edges`` and
+    ``only`` as every fill method applies them, and the σ of every filled sample
+    (``FillResult.sigma``; ``uncertainty``: the calibration, None: the shipped one; NaN for
+    samples held by ``edges="hold"``, which no member estimated). ``jobs``: processes for the
+    constraints of a long take (None: every core). Pure: the same estimates and models give the
+    same result, whatever ``jobs``."""
     motion = estimates.motion
     logs = member_log_rms(model, estimates)
     weights = member_weights(model, estimates, logs)
@@ -318,6 +338,9 @@ def blend(estimates: Estimates, model: BlendModel, max_gap: float | None = None,
     ok = total > 0
     values[fr[ok], pt[ok]] = summed[ok] / total[ok, None]
     cols = np.flatnonzero(motion.fillable)
+    if len(gaps) and constrained:  # moved towards where the seen markers' distances put each sample
+        values[:, cols] = constrain(motion.positions[:, cols] * motion.scale_to_mm(), values[:, cols],
+                                    _prior_sigma(estimates, logs, weights)[:, cols], jobs=jobs)
     result = _Blended(np.ascontiguousarray(values[:, cols]), max_gap, edges).transform(motion, only)
     # which members the filled samples' weight came from
     filled = run_sums(result.filled, gaps.points, gaps.starts, gaps.stops) > 0

@@ -1,0 +1,133 @@
+"""Soft distance constraints on filled samples, after the soft skeleton constraints of Tits,
+Tilmanne and Dutoit (2018, PLoS ONE 13(7): e0199744): markers on one body segment keep their
+distances, so a filled marker should sit where its steadiest seen neighbours' distances put it,
+as far as the fill's own uncertainty allows.
+
+Each filled sample x of marker p, with the fill's estimate b and its σ (the scale of its 3D
+error the blend expects, shaped along the gap as ``fill.uncertainty`` shapes it), minimises
+
+    3 |x - b|² / σ²  +  (1/k) Σ_j w_j (|x - y_j| - d_j)²
+
+over the k markers j seen in that frame (positions y_j; d_j the mean of the pair's distance over
+the take's frames that see both, w_j = 1 / (sd_j² + STEADY_MM²) as the rigid fill weighs its
+donors, so that the markers on the same segment count and the others hardly): the fill as a
+prior of variance σ²/3 per coordinate, and the distances as one averaged constraint (they are
+not independent: they bend with the same skin and joints, so k of them say about as much as
+one). Gauss-Newton from b, a 3x3 solve per sample and iteration. Only seen partners count, so
+every sample is its own small problem (no filled marker leans on another filled one) and the
+iterations converge.
+
+Part of the default fill's second stage (``fill.blend.blend``). Measured leaving one subject
+out (``benchmarks.constraints``: the six subjects' takes cut to 12 s, the five cases, seeds
+0-2, and the long validation takes whole, l3 and l30, seeds 11-13; each filled by the default
+fill with the blend fitted without its subject; mean RMSE per coordinate, cm, before -> after):
+r20 0.598 -> 0.484, r30 1.489 -> 0.780, l3 0.847 -> 0.762, l30 5.473 -> 5.240, rec 7.027 ->
+3.258; long l3 0.917 -> 0.902, long l30 4.171 -> 4.096. Behind on a few: subject 85's 3-marker
+gaps (1.045 -> 1.068), 135_02's long 3-marker gap (1.196 -> 1.229), HDM bd's long 30-marker gap
+(3.202 -> 3.278). The form was chosen on the same takes without the network, in an
+exploration not kept as a benchmark (and before the halving below): only the 4, 6 or 8
+steadiest seen markers as partners gave r20 about 0.415 but rec 8.0-9.1 against 5.1 with all;
+a σ flat along the gap instead of the uncertainty model's profile was 1-3 % behind on
+every case; constraints to filled markers too (solved jointly) diverged on 30-marker gaps; and
+plain Gauss-Newton steps, without halving those that raise the energy, now and then ran off far
+from the estimate on recorded occlusions (rec 5.40 instead of 3.26).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..geometry import pair_distance_stats
+from .rigid import STEADY_MM
+
+#: Gauss-Newton iterations (seed 0 of the six subjects' takes: r30 1.09 cm after 3, 0.87 after 5, 0.79 after
+#: 10 and 20; the other cases within 1 % from 3 on)
+ITERATIONS = 10
+#: samples solved at once: bounds memory at about CHUNK x markers x 3 x 8 bytes per array
+CHUNK = 8192
+#: times a step that does not lower the energy is halved before it is given up
+HALVINGS = 4
+
+
+def constrain(positions: np.ndarray, estimates: np.ndarray, sigma: np.ndarray, distances=None,
+              iterations: int = ITERATIONS, jobs: int | None = 1) -> np.ndarray:
+    """The estimates moved by the distance constraints (see the module's docstring).
+
+    ``positions``: the take's (frames, markers, 3) mm, NaN where missing; ``estimates``: the same
+    shape, the fill's estimate where it filled (NaN elsewhere: left as it is); ``sigma``:
+    (frames, markers) mm, each estimate's σ (NaN: left as it is); ``distances``: the take's
+    ``pair_distance_stats`` if already computed; ``jobs``: processes for
+    the samples of a long take (None: every core; the result is the same for any). Returns a
+    copy of ``estimates``.
+    """
+    from functools import partial
+
+    from .parallel import run_all
+
+    out = np.array(estimates, np.float64)
+    seen = np.isfinite(positions).all(axis=2)
+    use = np.isfinite(out).all(axis=2) & ~seen & np.isfinite(sigma) & (sigma > 0)
+    t, p = np.nonzero(use)
+    if t.size == 0:
+        return out
+    mean_d, sd_d, _ = distances if distances is not None else pair_distance_stats(positions)
+    weight = 1.0 / (np.where(np.isfinite(sd_d), sd_d, np.inf) ** 2 + STEADY_MM**2)
+    weight[~np.isfinite(mean_d)] = 0.0
+    np.fill_diagonal(weight, 0.0)
+    mean_d = np.nan_to_num(mean_d)
+
+    def chunk(lo: int) -> np.ndarray:
+        tt, pp = t[lo:lo + CHUNK], p[lo:lo + CHUNK]
+        return _solve(positions[tt], out[tt, pp], sigma[tt, pp], np.where(seen[tt], weight[pp], 0.0), mean_d[pp],
+                      iterations)
+
+    starts = range(0, t.size, CHUNK)
+    moved = run_all([partial(chunk, lo) for lo in starts], jobs) if len(starts) > 1 else [chunk(0)]
+    out[t, p] = np.concatenate(moved)
+    return out
+
+
+def _solve(frames: np.ndarray, prior: np.ndarray, sigma: np.ndarray, weight: np.ndarray, target: np.ndarray,
+           iterations: int) -> np.ndarray:
+    """Samples (S,): their frames (S, markers, 3), estimates (S, 3), σ (S,), each partner's
+    weight (S, markers; 0 where not seen) and target distance (S, markers)."""
+    count = (weight > 0).sum(axis=1, keepdims=True)
+    # in float32 about the estimate: millimetres to a micrometre, half the memory traffic of float64
+    weight = (weight / np.maximum(count, 1)).astype(np.float32)
+    target = target.astype(np.float32)
+    partner = (np.nan_to_num(frames) - prior[:, None, :]).astype(np.float32)
+    precision = (3.0 / sigma**2).astype(np.float32)
+    eye = np.eye(3, dtype=np.float32)
+    x = np.zeros(prior.shape, np.float32)  # the move from the estimate
+
+    def energy(move: np.ndarray, rows) -> np.ndarray:
+        diff = move[:, None, :] - partner[rows]
+        dist = np.sqrt(np.einsum("ski,ski->sk", diff, diff))
+        return precision[rows] * np.einsum("si,si->s", move, move) + \
+            np.einsum("sk,sk->s", weight[rows], (dist - target[rows]) ** 2)
+
+    now = energy(x, slice(None))
+    for _ in range(iterations):
+        diff = x[:, None, :] - partner  # (S, markers, 3)
+        dist = np.sqrt(np.einsum("ski,ski->sk", diff, diff))
+        w = np.where(dist > 1e-6, weight, 0.0)
+        unit = diff / np.maximum(dist, 1e-6)[..., None]
+        weighted = unit * w[..., None]
+        grad = x * precision[:, None] + np.einsum("sk,ski->si", dist - target, weighted)
+        hess = precision[:, None, None] * eye + np.matmul(weighted.transpose(0, 2, 1), unit)
+        step = np.linalg.solve(hess, grad[..., None])[..., 0]
+        # a Gauss-Newton step that does not lower a sample's energy is halved, up to HALVINGS
+        # times, then not taken: far from the estimate the distances alone have many minima
+        todo = np.ones(len(x), bool)
+        for _ in range(HALVINGS + 1):
+            trial = x[todo] - step[todo]
+            lower = energy(trial, todo)
+            better = lower < now[todo]
+            idx = np.flatnonzero(todo)[better]
+            x[idx] = trial[better]
+            now[idx] = lower[better]
+            todo[idx] = False
+            step *= 0.5
+            if not todo.any():
+                break
+    return prior + x

@@ -1,0 +1,67 @@
+"""The default fill's distance constraints: a filled marker is drawn to where its seen
+neighbours' distances put it, as far as its σ allows, and nothing else moves."""
+
+import numpy as np
+import pytest
+
+from mocapfill import read_motion
+from mocapfill.corruption import apply_mask, long_gap
+from mocapfill.evaluation.cases import case_mask
+from mocapfill.fill.auto import AutoFill
+from mocapfill.fill.blend import blend
+from mocapfill.fill.constraints import constrain
+
+
+@pytest.fixture(scope="module")
+def walk(data):
+    return read_motion(data / "c3d/cmu41/02_01.c3d")
+
+
+def test_a_displaced_estimate_is_drawn_back_by_its_seen_neighbours(walk):
+    truth = walk.positions * walk.scale_to_mm()
+    p = walk.labels.index("LFHD") if "LFHD" in walk.labels else 23  # a head marker: a rigid segment
+    mask = long_gap(walk.n_frames, walk.n_points, [p], 100, 130)
+    gappy = apply_mask(truth, mask)
+    estimate = np.full_like(truth, np.nan)
+    estimate[100:130, p] = truth[100:130, p] + [30.0, -20.0, 10.0]  # 38 mm off
+    sigma = np.full(mask.shape, np.nan)
+    sigma[100:130, p] = 60.0
+    out = constrain(gappy, estimate, sigma)
+    before = np.linalg.norm(estimate[100:130, p] - truth[100:130, p], axis=1).mean()
+    after = np.linalg.norm(out[100:130, p] - truth[100:130, p], axis=1).mean()
+    assert after < before / 3
+    untouched = ~mask
+    np.testing.assert_array_equal(np.isnan(out[untouched]), np.isnan(estimate[untouched]))
+    assert out is not estimate and np.isfinite(estimate[100:130, p]).all()
+    sure = constrain(gappy, estimate, np.where(np.isfinite(sigma), 0.1, np.nan))  # a σ of 0.1 mm: kept
+    np.testing.assert_allclose(sure[100:130, p], estimate[100:130, p], atol=1.0)
+
+
+def test_samples_without_a_sigma_or_observed_are_left_as_they_are(walk):
+    truth = walk.positions * walk.scale_to_mm()
+    mask = long_gap(walk.n_frames, walk.n_points, [3], 50, 60)
+    gappy = apply_mask(truth, mask)
+    estimate = np.where(mask[..., None], truth + 25.0, np.nan)
+    out = constrain(gappy, estimate, np.full(mask.shape, np.nan))
+    np.testing.assert_array_equal(out, estimate)
+
+
+def test_the_constraints_take_the_default_fill_closer_on_real_random_gaps(walk):
+    mask = case_mask(walk, "r30", 2)
+    estimates = AutoFill(network=None).estimate(walk.with_positions(apply_mask(walk.positions, mask)))
+    errors = {}
+    for on in (False, True):
+        filled = blend(estimates, AutoFill().blend_model(), edges="fill", constrained=on).motion
+        errors[on] = np.sqrt(np.nanmean((filled.positions[mask] - walk.positions[mask]) ** 2))
+    assert errors[True] < 0.9 * errors[False], errors
+
+
+def test_the_result_is_the_same_on_one_process_or_several(data):
+    take = read_motion(data / "c3d/cmu41/85_12.c3d").frames(0, 2400)
+    truth = take.positions * take.scale_to_mm()
+    mask = case_mask(take, "r20", 0)
+    assert mask.sum() > 2 * 8192  # several chunks
+    estimate = np.where(mask[..., None], truth + np.random.default_rng(1).normal(0, 15, truth.shape), np.nan)
+    sigma = np.where(mask, 20.0, np.nan)
+    gappy = apply_mask(truth, mask)
+    np.testing.assert_array_equal(constrain(gappy, estimate, sigma, jobs=1), constrain(gappy, estimate, sigma, jobs=2))
