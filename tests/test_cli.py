@@ -178,3 +178,18 @@ def test_demo_runs_and_writes_its_outputs(tmp_path):
     assert "linear interpolation" in r.stdout and " cm" in r.stdout
     again = run_cli("demo", "-o", tmp_path / "demo")
     assert again.stdout == r.stdout  # deterministic
+
+
+def test_a_reader_that_leaves_ends_the_command_quietly_and_main_leaves_sigpipe_alone(data):
+    """`mocapfill info take | head -1` ends without a traceback; and SIGPIPE stays ignored (as
+    Python leaves it): at its default, a write to the pipe of a worker that died (a batch's
+    file process, a fill's worker) would kill the whole command instead of reporting it."""
+    import signal
+
+    take = str(data / "c3d/real-gaps/numediart_03_rolling.c3d")
+    before = signal.getsignal(signal.SIGPIPE)
+    assert main(["info", take]) == 0
+    assert signal.getsignal(signal.SIGPIPE) == before
+    run = subprocess.run(f"'{sys.executable}' -m mocapfill.cli.main info '{take}' | head -c 10", shell=True,
+                         capture_output=True, text=True, timeout=120)
+    assert len(run.stdout) == 10 and run.stderr == ""

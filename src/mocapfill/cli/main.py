@@ -53,8 +53,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    if hasattr(signal, "SIGPIPE"):  # `mocapfill info x | head` ends quietly, as other tools do
-        signal.signal(signal.SIGPIPE, signal.SIG_DFL)
     if not os.environ.get("MOCAPFILL_DEBUG"):
         warnings.simplefilter("ignore")  # numerical warnings on damaged data would break the one-line promise
     parser = build_parser()
@@ -70,6 +68,13 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as exc:
         print(f"mocapfill {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        if not _stdout_closed():  # a pipe of our own (a worker's) broke: say so
+            return _internal_error(BrokenPipeError("a worker's pipe closed"))
+        # `mocapfill info x | head`: the reader left; end quietly, as other tools do (SIGPIPE is
+        # not left at its default for that: a worker that dies would then kill a whole batch)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except KeyboardInterrupt:
         print("mocapfill: interrupted", file=sys.stderr)
         return 130
@@ -77,14 +82,31 @@ def main(argv: list[str] | None = None) -> int:
         print("mocapfill: terminated", file=sys.stderr)
         return 143
     except Exception as exc:  # noqa: BLE001 - the promise is one line, never a traceback
-        if os.environ.get("MOCAPFILL_DEBUG"):
-            raise
-        print(f"mocapfill: internal error: {type(exc).__name__}: {exc} (MOCAPFILL_DEBUG=1 shows details)",
-              file=sys.stderr)
-        return 1
+        return _internal_error(exc)
     finally:
         for s, handler in (handlers or {}).items():  # a caller's own handlers, back as they were
             signal.signal(s, handler)
+
+
+def _internal_error(exc: BaseException) -> int:
+    if os.environ.get("MOCAPFILL_DEBUG"):
+        raise exc
+    print(f"mocapfill: internal error: {type(exc).__name__}: {exc} (MOCAPFILL_DEBUG=1 shows details)",
+          file=sys.stderr)
+    return 1
+
+
+def _stdout_closed() -> bool:
+    """Whether standard output is a pipe whose reader has gone (poll says so of its write end)."""
+    import select
+
+    try:
+        fd = sys.stdout.fileno()
+        poller = select.poll()
+        poller.register(fd, select.POLLOUT)
+        return any(event & select.POLLERR for _, event in poller.poll(0))
+    except (AttributeError, OSError, ValueError):
+        return False
 
 
 if __name__ == "__main__":

@@ -208,7 +208,7 @@ class AutoFill(FillMethod):
         measures = {n: results[i][1] for i, n in enumerate(names)}
         probe_scores = [dict(zip(names, results[len(names) * (k + 1):len(names) * (k + 2)])) for k in range(len(probes))]
         features = _features(motion, gaps, values, measures, probes, probe_scores, lo)
-        return Estimates(motion, values, gaps, features, tuple(notes))
+        return Estimates(motion, values, gaps, features, tuple(notes), distances[1] if distances else None)
 
     def transform(self, motion: Motion, only: np.ndarray | None = None) -> FillResult:
         with one_thread():  # as the members' fills run: the result does not depend on the cores

@@ -121,6 +121,9 @@ class Estimates:
     gaps: GapTable
     features: Mapping[str, np.ndarray]
     notes: tuple[str, ...] = ()
+    #: the take's ``pair_distance_stats`` over its fillable markers, where the first stage
+    #: computed them (the distance constraints need them too; None: computed again)
+    distances: tuple | None = None
 
     @property
     def members(self) -> tuple[str, ...]:
@@ -340,7 +343,7 @@ def blend(estimates: Estimates, model: BlendModel, max_gap: float | None = None,
     cols = np.flatnonzero(motion.fillable)
     if len(gaps) and constrained:  # moved towards where the seen markers' distances put each sample
         values[:, cols] = constrain(motion.positions[:, cols] * motion.scale_to_mm(), values[:, cols],
-                                    _prior_sigma(estimates, logs, weights)[:, cols], jobs=jobs)
+                                    _prior_sigma(estimates, logs, weights)[:, cols], estimates.distances, jobs=jobs)
     result = _Blended(np.ascontiguousarray(values[:, cols]), max_gap, edges).transform(motion, only)
     # which members the filled samples' weight came from
     filled = run_sums(result.filled, gaps.points, gaps.starts, gaps.stops) > 0
