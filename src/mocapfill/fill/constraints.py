@@ -95,8 +95,13 @@ def _solve(frames: np.ndarray, prior: np.ndarray, sigma: np.ndarray, weight: np.
     # in float32 about the estimate: millimetres to a micrometre, half the memory traffic of float64
     weight = (weight / np.maximum(count, 1)).astype(np.float32)
     target = target.astype(np.float32)
-    partner = (np.nan_to_num(frames) - prior[:, None, :]).astype(np.float32)
-    precision = (3.0 / sigma**2).astype(np.float32)
+    with np.errstate(all="ignore"):
+        partner = (np.nan_to_num(frames) - prior[:, None, :]).astype(np.float32)
+    far = ~np.isfinite(partner).all(axis=2)  # beyond float32 (a damaged take): not a partner
+    partner[far] = 0.0
+    weight[far] = 0.0
+    # floored so that every 3x3 system is positive definite, whatever σ a damaged take gives
+    precision = np.clip(3.0 / sigma**2, 1e-12, 1e12).astype(np.float32)
     eye = np.eye(3, dtype=np.float32)
     x = np.zeros(prior.shape, np.float32)  # the move from the estimate
 
@@ -115,7 +120,12 @@ def _solve(frames: np.ndarray, prior: np.ndarray, sigma: np.ndarray, weight: np.
         weighted = unit * w[..., None]
         grad = x * precision[:, None] + np.einsum("sk,ski->si", dist - target, weighted)
         hess = precision[:, None, None] * eye + np.matmul(weighted.transpose(0, 2, 1), unit)
-        step = np.linalg.solve(hess, grad[..., None])[..., 0]
+        with np.errstate(all="ignore"):
+            try:
+                step = np.linalg.solve(hess, grad[..., None])[..., 0]
+            except np.linalg.LinAlgError:  # only where a damaged take left a system singular
+                step = np.zeros_like(x)
+        step[~np.isfinite(step)] = 0.0
         # a Gauss-Newton step that does not lower a sample's energy is halved, up to HALVINGS
         # times, then not taken: far from the estimate the distances alone have many minima
         todo = np.ones(len(x), bool)
@@ -130,4 +140,7 @@ def _solve(frames: np.ndarray, prior: np.ndarray, sigma: np.ndarray, weight: np.
             step *= 0.5
             if not todo.any():
                 break
-    return prior + x
+    moved = prior + x
+    bad = ~np.isfinite(moved).all(axis=1)  # coordinates beyond float32 (a damaged take): the estimate kept
+    moved[bad] = prior[bad]
+    return moved
