@@ -20,17 +20,20 @@ clipped to [0, 1], fitted by least squares on the blend's own error over simulat
 complete takes (stacking, Breiman 1996: the weights that minimise the blend's squared error,
 the members' correlation included, rather than a model of each member's error).
 
-Chosen leaving one subject out (``benchmarks.online_blend``, six subjects, cm): one linear
-weight over all samples with the features' products (as the offline blend's design) took the
-5 s gaps of 3 markers from 2.70 (the causal member alone) to 4.25; per kind, 2.66. Each
-member's log error modelled and the members weighed by their expected squared error did worse
-still (l3 5.23; r20 1.41 against 1.28). The network's miss of the markers seen now took 5 s
-gaps of 30 markers from 8.49 to 7.94 and the recorded occlusions from 4.79 to 4.47 (l3 2.66 ->
-2.68, r20 1.244 -> 1.243). Fitting on every subject was ahead of fitting only on those the
-network did not train on (r20 1.243 against 1.286, l3 2.68 against 2.86, l30 7.94 against 9.98,
-rec 4.47 against 5.60): the stacked weights need both members' errors, and without those
-subjects only two short takes are left. With one member available (a marker the network does not know, or
-one never seen, which only the network can place), that member's estimate is taken as it is.
+Chosen leaving one subject out over the six subjects (cm), in an exploration on the streams
+``benchmarks.online_blend`` caches, not kept as a benchmark: one linear weight over all samples
+with the features' products (as the offline blend's design) took the 5 s gaps of 3 markers from
+2.70 (the causal member alone) to 4.25; per kind, 2.66. Each member's log error modelled and
+the members weighed by their expected squared error did worse still (r20 1.41 against the
+causal member's 1.28, l3 4.34; all three fitted on every subject). The network's miss of the
+markers seen now took 5 s gaps of 30 markers from 8.49 to 7.94 and the recorded occlusions
+from 4.79 to 4.47 (l3 2.66 -> 2.68, r20 1.244 -> 1.243). The benchmark itself compares
+fitting on every subject (shipped) with fitting only on those the network did not train on:
+ahead on every case (r20 1.243 against 1.286, l3 2.68 against 2.86, l30 7.94 against 9.98, rec
+4.47 against 5.60); the stacked weights need both members' errors, and without those subjects
+only two short takes are left. With one member available (a marker the network does not know,
+or one never seen, which only the network can place), that member's estimate is taken as it
+is.
 """
 
 from __future__ import annotations
