@@ -30,7 +30,6 @@ per member did worse (r30 1.58-1.60).
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from importlib.resources import files
 from pathlib import Path
@@ -39,6 +38,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..gaps import run_sums, runs_mask
+from ..io.jsonfile import read_json, write_json
 from ..motion import Motion
 from .base import FillMethod, FillResult
 from .constraints import constrain
@@ -194,18 +194,11 @@ class BlendModel:
         return cls(coefficients, sharpness, variance, dict(d.get("card", {})))
 
     def save(self, path: str | Path, overwrite: bool = True) -> None:
-        from ..io.atomic import atomic_path
-
-        with atomic_path(path, overwrite=overwrite) as tmp:
-            Path(tmp).write_text(json.dumps(self.to_dict(), indent=1) + "\n")
+        write_json(path, self.to_dict(), overwrite)
 
     @classmethod
     def load(cls, path: str | Path) -> "BlendModel":
-        try:
-            d = json.loads(Path(path).read_text())
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise ValueError(f"{path}: cannot read blend file ({exc.__class__.__name__})") from None
-        return cls.from_dict(d, str(path))
+        return cls.from_dict(read_json(path, "blend file"), str(path))
 
 
 def shipped_blend_path() -> Path:

@@ -38,7 +38,6 @@ is.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field, replace
 from importlib.resources import files
 from pathlib import Path
@@ -46,6 +45,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from ..io.jsonfile import read_json, write_json
 from ..motion import Motion
 from .base import FillMethod
 from .causal import CausalFiller
@@ -131,18 +131,11 @@ class OnlineBlendModel:
         return cls(coefficients, dict(d.get("card", {})))
 
     def save(self, path: str | Path, overwrite: bool = True) -> None:
-        from ..io.atomic import atomic_path
-
-        with atomic_path(path, overwrite=overwrite) as tmp:
-            Path(tmp).write_text(json.dumps(self.to_dict(), indent=1) + "\n")
+        write_json(path, self.to_dict(), overwrite)
 
     @classmethod
     def load(cls, path: str | Path) -> "OnlineBlendModel":
-        try:
-            d = json.loads(Path(path).read_text())
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise ValueError(f"{path}: cannot read online blend file ({exc.__class__.__name__})") from None
-        return cls.from_dict(d, str(path))
+        return cls.from_dict(read_json(path, "online blend file"), str(path))
 
 
 def shipped_online_blend_path() -> Path:

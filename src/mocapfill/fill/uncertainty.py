@@ -55,10 +55,9 @@ class UncertaintyModel:
         return cls({k: float(v) for k, v in d["scale"].items()}, float(d["profile"]), d.get("card", {}))
 
     def save(self, path: str | Path) -> None:
-        from ..io.atomic import atomic_path
+        from ..io.jsonfile import write_json
 
-        with atomic_path(Path(path)) as tmp:
-            tmp.write_text(json.dumps(self.to_dict(), indent=1) + "\n")
+        write_json(path, self.to_dict())
 
     @classmethod
     def load(cls, path: str | Path) -> "UncertaintyModel":
