@@ -12,6 +12,14 @@ from mocapfill.fill.blend import blend
 from mocapfill.fill.constraints import constrain
 
 
+def constrain_take(gappy, estimate, sigma, **kw):
+    """``constrain`` on a take's arrays: the estimate's finite samples moved, the rest NaN."""
+    t, p = np.nonzero(np.isfinite(estimate).all(axis=2))
+    out = np.full_like(estimate, np.nan)
+    out[t, p] = constrain(gappy, t, p, estimate[t, p], sigma[t, p], **kw)
+    return out
+
+
 @pytest.fixture(scope="module")
 def walk(data):
     return read_motion(data / "c3d/cmu41/02_01.c3d")
@@ -26,14 +34,14 @@ def test_a_displaced_estimate_is_drawn_back_by_its_seen_neighbours(walk):
     estimate[100:130, p] = truth[100:130, p] + [30.0, -20.0, 10.0]  # 38 mm off
     sigma = np.full(mask.shape, np.nan)
     sigma[100:130, p] = 60.0
-    out = constrain(gappy, estimate, sigma)
+    out = constrain_take(gappy, estimate, sigma)
     before = np.linalg.norm(estimate[100:130, p] - truth[100:130, p], axis=1).mean()
     after = np.linalg.norm(out[100:130, p] - truth[100:130, p], axis=1).mean()
     assert after < before / 3
     untouched = ~mask
     np.testing.assert_array_equal(np.isnan(out[untouched]), np.isnan(estimate[untouched]))
     assert out is not estimate and np.isfinite(estimate[100:130, p]).all()
-    sure = constrain(gappy, estimate, np.where(np.isfinite(sigma), 0.1, np.nan))  # a σ of 0.1 mm: kept
+    sure = constrain_take(gappy, estimate, np.where(np.isfinite(sigma), 0.1, np.nan))  # a σ of 0.1 mm: kept
     np.testing.assert_allclose(sure[100:130, p], estimate[100:130, p], atol=1.0)
 
 
@@ -42,7 +50,7 @@ def test_samples_without_a_sigma_or_observed_are_left_as_they_are(walk):
     mask = long_gap(walk.n_frames, walk.n_points, [3], 50, 60)
     gappy = apply_mask(truth, mask)
     estimate = np.where(mask[..., None], truth + 25.0, np.nan)
-    out = constrain(gappy, estimate, np.full(mask.shape, np.nan))
+    out = constrain_take(gappy, estimate, np.full(mask.shape, np.nan))
     np.testing.assert_array_equal(out, estimate)
 
 
@@ -64,4 +72,17 @@ def test_the_result_is_the_same_on_one_process_or_several(data):
     estimate = np.where(mask[..., None], truth + np.random.default_rng(1).normal(0, 15, truth.shape), np.nan)
     sigma = np.where(mask, 20.0, np.nan)
     gappy = apply_mask(truth, mask)
-    np.testing.assert_array_equal(constrain(gappy, estimate, sigma, jobs=1), constrain(gappy, estimate, sigma, jobs=2))
+    np.testing.assert_array_equal(constrain_take(gappy, estimate, sigma, jobs=1),
+                                  constrain_take(gappy, estimate, sigma, jobs=2))
+
+
+def test_positions_in_metres_are_taken_to_mm_by_the_scale(walk):
+    truth = walk.positions * walk.scale_to_mm()
+    mask = long_gap(walk.n_frames, walk.n_points, [5], 100, 130)
+    gappy = apply_mask(truth, mask)
+    t, p = np.nonzero(mask)
+    estimate = truth[t, p] + [20.0, 0.0, -15.0]
+    sigma = np.full(t.size, 40.0)
+    in_mm = constrain(gappy, t, p, estimate, sigma)
+    np.testing.assert_allclose(constrain(gappy / 1000.0, t, p, estimate, sigma, scale=1000.0), in_mm, atol=1e-3)
+    assert np.abs(in_mm - estimate).max() > 1.0  # it did move them

@@ -250,17 +250,15 @@ def sample_sigmas(estimates: Estimates, logs: Mapping[str, np.ndarray], weights:
 
 def _prior_sigma(estimates: Estimates, logs: Mapping[str, np.ndarray], weights: Mapping[str, np.ndarray]
                  ) -> np.ndarray:
-    """(frames, points) σ (mm) of the blend's estimates as the distance constraints take them
+    """σ (mm) of the blend's estimate of each of the gaps' samples (in the order of
+    ``estimates.values``; NaN where none) as the distance constraints take it
     (``fill.constraints``): the blend's expected RMS error per gap, shaped along the gap by the
     shipped uncertainty model's profile, not scaled by its calibration, which is fitted on the
     constrained fill's errors (``benchmarks.uncertainty_cv``)."""
     shape = UncertaintyModel({"auto": 1.0}, shipped_uncertainty().profile)
-    out = np.full(estimates.motion.missing.shape, np.nan)
     per_sample = sample_sigmas(estimates, logs, weights, shape).get("auto")
-    if per_sample is not None:
-        pt, fr, _ = estimates.gaps.samples(out.shape)
-        out[fr, pt] = per_sample
-    return out
+    return per_sample if per_sample is not None else np.full(len(estimates.gaps.samples(
+        estimates.motion.missing.shape)[0]), np.nan)
 
 
 def _weights(log_sigma: np.ndarray, sharpness: float) -> np.ndarray:
@@ -330,14 +328,18 @@ def blend(estimates: Estimates, model: BlendModel, max_gap: float | None = None,
         use = w_samples > 0
         summed[use] += w_samples[use, None] * estimates.values[m][use]
         total += w_samples
-    values = np.full(motion.positions.shape, np.nan)
     ok = total > 0
-    values[fr[ok], pt[ok]] = summed[ok] / total[ok, None]
+    summed[ok] /= total[ok, None]
+    summed[~ok] = np.nan
     cols = np.flatnonzero(motion.fillable)
+    col = np.searchsorted(cols, pt)  # each sample's column among the fillable markers
     if len(gaps) and constrained:  # moved towards where the seen markers' distances put each sample
-        values[:, cols] = constrain(motion.positions[:, cols] * motion.scale_to_mm(), values[:, cols],
-                                    _prior_sigma(estimates, logs, weights)[:, cols], estimates.distances, jobs=jobs)
-    result = _Blended(np.ascontiguousarray(values[:, cols]), max_gap, edges).transform(motion, only)
+        on_fillable = motion.positions if cols.size == motion.n_points else motion.positions[:, cols]
+        summed = constrain(on_fillable, fr, col, summed, _prior_sigma(estimates, logs, weights), estimates.distances,
+                           motion.scale_to_mm(), jobs=jobs)
+    values = np.full((motion.n_frames, cols.size, 3), np.nan)
+    values[fr[ok], col[ok]] = summed[ok]
+    result = _Blended(values, max_gap, edges).transform(motion, only)
     # which members the filled samples' weight came from
     filled = run_sums(result.filled, gaps.points, gaps.starts, gaps.stops) > 0
     held_gaps = ((gaps.starts == 0) | (gaps.stops == motion.n_frames)) & filled if edges == "hold" else \

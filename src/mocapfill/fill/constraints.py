@@ -47,43 +47,52 @@ ITERATIONS = 10
 CHUNK = 8192
 #: times a step that does not lower the energy is halved before it is given up
 HALVINGS = 4
+#: a sample whose step is shorter than this (mm) has settled and is not iterated again: a
+#: micrometre, the precision of float32 about the estimate
+SETTLED_MM = 1e-3
 
 
-def constrain(positions: np.ndarray, estimates: np.ndarray, sigma: np.ndarray, distances=None,
-              iterations: int = ITERATIONS, jobs: int | None = 1) -> np.ndarray:
-    """The estimates moved by the distance constraints (see the module's docstring).
+def constrain(positions: np.ndarray, frames: np.ndarray, markers: np.ndarray, estimates: np.ndarray,
+              sigma: np.ndarray, distances=None, scale: float = 1.0, iterations: int = ITERATIONS,
+              jobs: int | None = 1) -> np.ndarray:
+    """The filled samples' estimates moved by the distance constraints (see the module's
+    docstring).
 
-    ``positions``: the take's (frames, markers, 3) mm, NaN where missing; ``estimates``: the same
-    shape, the fill's estimate where it filled (NaN elsewhere: left as it is); ``sigma``:
-    (frames, markers) mm, each estimate's σ (NaN: left as it is); ``distances``: the take's
-    ``pair_distance_stats`` if already computed; ``jobs``: processes for
-    the samples of a long take (None: every core; the result is the same for any). Returns a
-    copy of ``estimates``.
-    """
+    ``positions``: the take's (frames, markers, 3), NaN where missing, in units that ``scale``
+    takes to mm (passed as it is rather than converted: a long take's copy was a large share of
+    the fill's memory); ``frames``, ``markers``: the filled samples' indices (S,); ``estimates``:
+    their (S, 3) estimates, mm; ``sigma``: their (S,) σ, mm. A sample without a finite estimate
+    or σ, or one observed, is left as it is. ``distances``: the take's ``pair_distance_stats``
+    (mm) if already computed; ``jobs``: processes for the samples of a long take (None: every
+    core; the result is the same for any). Returns a new (S, 3) array."""
     from functools import partial
 
     from .parallel import run_all
 
     out = np.array(estimates, np.float64)
     seen = np.isfinite(positions).all(axis=2)
-    use = np.isfinite(out).all(axis=2) & ~seen & np.isfinite(sigma) & (sigma > 0)
-    t, p = np.nonzero(use)
-    if t.size == 0:
+    sigma = np.asarray(sigma, np.float64)
+    with np.errstate(invalid="ignore"):
+        use = np.flatnonzero(np.isfinite(out).all(axis=1) & ~seen[frames, markers] & np.isfinite(sigma) & (sigma > 0))
+    if use.size == 0:
         return out
-    mean_d, sd_d, _ = distances if distances is not None else pair_distance_stats(positions)
+    if distances is None:
+        distances = pair_distance_stats(positions * scale)
+    mean_d, sd_d, _ = distances
     weight = 1.0 / (np.where(np.isfinite(sd_d), sd_d, np.inf) ** 2 + STEADY_MM**2)
     weight[~np.isfinite(mean_d)] = 0.0
     np.fill_diagonal(weight, 0.0)
     mean_d = np.nan_to_num(mean_d)
 
     def chunk(lo: int) -> np.ndarray:
-        tt, pp = t[lo:lo + CHUNK], p[lo:lo + CHUNK]
-        return _solve(positions[tt], out[tt, pp], sigma[tt, pp], np.where(seen[tt], weight[pp], 0.0), mean_d[pp],
+        rows = use[lo:lo + CHUNK]
+        tt, pp = frames[rows], markers[rows]
+        return _solve(positions[tt] * scale, out[rows], sigma[rows], np.where(seen[tt], weight[pp], 0.0), mean_d[pp],
                       iterations)
 
-    starts = range(0, t.size, CHUNK)
+    starts = range(0, use.size, CHUNK)
     moved = run_all([partial(chunk, lo) for lo in starts], jobs) if len(starts) > 1 else [chunk(0)]
-    out[t, p] = np.concatenate(moved)
+    out[use] = np.concatenate(moved)
     return out
 
 
@@ -104,42 +113,47 @@ def _solve(frames: np.ndarray, prior: np.ndarray, sigma: np.ndarray, weight: np.
     precision = np.clip(3.0 / sigma**2, 1e-12, 1e12).astype(np.float32)
     eye = np.eye(3, dtype=np.float32)
     x = np.zeros(prior.shape, np.float32)  # the move from the estimate
-
-    def energy(move: np.ndarray, rows) -> np.ndarray:
-        diff = move[:, None, :] - partner[rows]
-        dist = np.sqrt(np.einsum("ski,ski->sk", diff, diff))
-        return precision[rows] * np.einsum("si,si->s", move, move) + \
-            np.einsum("sk,sk->s", weight[rows], (dist - target[rows]) ** 2)
-
-    now = energy(x, slice(None))
+    diff = -partner  # x - partner, (S, markers, 3): kept from the step that was taken
+    dist = np.sqrt(np.einsum("ski,ski->sk", diff, diff))
+    now = np.einsum("sk,sk->s", weight, (dist - target) ** 2)
+    # a sample leaves once it stops moving: its next steps would be as small or, where a step
+    # found no lower energy, the same step again
+    active = np.arange(len(x))
     for _ in range(iterations):
-        diff = x[:, None, :] - partner  # (S, markers, 3)
-        dist = np.sqrt(np.einsum("ski,ski->sk", diff, diff))
-        w = np.where(dist > 1e-6, weight, 0.0)
-        unit = diff / np.maximum(dist, 1e-6)[..., None]
+        if not active.size:
+            break
+        d, r, w_all, prec = diff[active], dist[active], weight[active], precision[active]
+        w = np.where(r > 1e-6, w_all, 0.0)
+        unit = d / np.maximum(r, 1e-6)[..., None]
         weighted = unit * w[..., None]
-        grad = x * precision[:, None] + np.einsum("sk,ski->si", dist - target, weighted)
-        hess = precision[:, None, None] * eye + np.matmul(weighted.transpose(0, 2, 1), unit)
+        grad = x[active] * prec[:, None] + np.einsum("sk,ski->si", r - target[active], weighted)
+        hess = prec[:, None, None] * eye + np.matmul(weighted.transpose(0, 2, 1), unit)
         with np.errstate(all="ignore"):
             try:
                 step = np.linalg.solve(hess, grad[..., None])[..., 0]
             except np.linalg.LinAlgError:  # only where a damaged take left a system singular
-                step = np.zeros_like(x)
+                step = np.zeros_like(grad)
         step[~np.isfinite(step)] = 0.0
         # a Gauss-Newton step that does not lower a sample's energy is halved, up to HALVINGS
         # times, then not taken: far from the estimate the distances alone have many minima
-        todo = np.ones(len(x), bool)
+        taken = np.zeros(len(active), np.float32)  # the length of the step each sample took
+        todo = np.arange(len(active))
         for _ in range(HALVINGS + 1):
-            trial = x[todo] - step[todo]
-            lower = energy(trial, todo)
-            better = lower < now[todo]
-            idx = np.flatnonzero(todo)[better]
-            x[idx] = trial[better]
-            now[idx] = lower[better]
-            todo[idx] = False
+            rows = active[todo]
+            trial = x[rows] - step[todo]
+            trial_diff = trial[:, None, :] - partner[rows]
+            trial_dist = np.sqrt(np.einsum("ski,ski->sk", trial_diff, trial_diff))
+            lower = precision[rows] * np.einsum("si,si->s", trial, trial) + \
+                np.einsum("sk,sk->s", weight[rows], (trial_dist - target[rows]) ** 2)
+            better = lower < now[rows]
+            go = rows[better]
+            x[go], diff[go], dist[go], now[go] = trial[better], trial_diff[better], trial_dist[better], lower[better]
+            taken[todo[better]] = np.sqrt(np.einsum("si,si->s", step[todo[better]], step[todo[better]]))
+            todo = todo[~better]
             step *= 0.5
-            if not todo.any():
+            if not todo.size:
                 break
+        active = active[taken > SETTLED_MM]
     moved = prior + x
     bad = ~np.isfinite(moved).all(axis=1)  # coordinates beyond float32 (a damaged take): the estimate kept
     moved[bad] = prior[bad]
