@@ -9,7 +9,7 @@ from mocapfill.corruption import apply_mask, long_gap
 from mocapfill.evaluation.cases import case_mask
 from mocapfill.fill.auto import AutoFill
 from mocapfill.fill.blend import blend
-from mocapfill.fill.constraints import ConstraintModel, constrain
+from mocapfill.fill.constraints import constrain
 
 
 def constrain_take(gappy, estimate, sigma, **kw):
@@ -59,8 +59,7 @@ def test_the_constraints_take_the_default_fill_closer_on_real_random_gaps(walk):
     estimates = AutoFill(network=None).estimate(walk.with_positions(apply_mask(walk.positions, mask)))
     errors = {}
     for on in (False, True):
-        filled = blend(estimates, AutoFill().blend_model(), edges="fill",
-                       constraints=ConstraintModel.uniform(float(on))).motion
+        filled = blend(estimates, AutoFill().blend_model(), edges="fill", constrained=on).motion
         errors[on] = np.sqrt(np.nanmean((filled.positions[mask] - walk.positions[mask]) ** 2))
     assert errors[True] < 0.9 * errors[False], errors
 
@@ -87,55 +86,3 @@ def test_positions_in_metres_are_taken_to_mm_by_the_scale(walk):
     in_mm = constrain(gappy, t, p, estimate, sigma)
     np.testing.assert_allclose(constrain(gappy / 1000.0, t, p, estimate, sigma, scale=1000.0), in_mm, atol=1e-3)
     assert np.abs(in_mm - estimate).max() > 1.0  # it did move them
-
-
-def test_a_kind_moves_from_strength_1_only_to_one_as_good_on_every_group():
-    from mocapfill.fill.constraints import SHAPE, STRENGTHS, fit_constraints
-
-    sse = np.zeros((2,) + SHAPE + (len(STRENGTHS),))
-    sse[0, 4, 2] = [9.0, 8.0, 7.0, 8.0, 9.0, 10.0]  # both groups: least at 0.5, and 0.25, 0.5 beat 1
-    sse[1, 4, 2] = [9.0, 7.5, 7.8, 8.0, 9.0, 10.0]
-    sse[0, 1, 0] = [5.0, 4.0, 3.0, 2.0, 1.0, 0.5]  # group 0: 4 is best by far ...
-    sse[1, 1, 0] = [5.0, 4.0, 3.0, 2.0, 1.0, 2.5]  # ... but group 1 is worse at 4 than at 1: 2 is taken
-    sse[0, 2, 1] = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]  # a tie: 1 stays
-    model = fit_constraints(sse)
-    assert model.strength[4, 2] == 0.5  # the least pooled error of those as good as 1 on both (14.8)
-    assert model.strength[1, 0] == 2.0
-    assert model.strength[2, 1] == 1.0
-    assert model.strength[0, 0] == 1.0  # no samples of the kind
-
-
-def test_a_constraints_file_round_trips_and_a_bad_one_is_named(tmp_path):
-    from mocapfill.fill.constraints import SHAPE
-
-    model = ConstraintModel(np.arange(np.prod(SHAPE), dtype=float).reshape(SHAPE) / 4, {"fitted_on": ["x"]})
-    model.save(tmp_path / "c.json")
-    back = ConstraintModel.load(tmp_path / "c.json")
-    np.testing.assert_array_equal(back.strength, model.strength)
-    assert back.card == {"fitted_on": ["x"]}
-    (tmp_path / "bad.json").write_text('{"format": "mocapfill-constraints", "version": 1, "strength": [[1, 2]]}')
-    with pytest.raises(ValueError, match="bad.json"):
-        ConstraintModel.load(tmp_path / "bad.json")
-    with pytest.raises(ValueError):
-        ConstraintModel(-np.ones(SHAPE))
-
-
-def test_a_kind_at_strength_zero_is_left_as_the_blend_put_it(walk):
-    from mocapfill.fill.constraints import SHAPE
-
-    mask = case_mask(walk, "r30", 1)
-    estimates = AutoFill(network=None).estimate(walk.with_positions(apply_mask(walk.positions, mask)))
-    model = AutoFill().blend_model()
-    plain = blend(estimates, model, edges="fill", constraints=ConstraintModel.uniform(0.0)).motion.positions
-    kinds = estimates.gaps.kinds
-    off = kinds[np.argmax(np.bincount(kinds[:, 0]))]  # the commonest length bin: off for every crowd
-    strength = np.ones(SHAPE)
-    strength[off[0]] = 0.0
-    some = blend(estimates, model, edges="fill", constraints=ConstraintModel(strength)).motion.positions
-    gaps = estimates.gaps
-    left = np.zeros(mask.shape, bool)
-    for p, a, b, k in zip(gaps.points, gaps.starts, gaps.stops, kinds[:, 0]):
-        left[a:b, p] |= k == off[0]
-    np.testing.assert_array_equal(some[left], plain[left])
-    moved = mask & ~left
-    assert moved.any() and np.abs(some[moved] - plain[moved]).max() > 0.1

@@ -32,7 +32,6 @@ from ..motion import Motion
 from .base import FillMethod, FillResult, learn_distances
 from .blend import (FEATURES, LOG_FLOOR_CM, BlendModel, Estimates, GapTable, blend, fit_blend,
                     shipped_blend, training_gaps)
-from .constraints import ConstraintModel, shipped_constraints
 from .kinds import GAP_KINDS
 from .parallel import one_thread, progress_disabled, run_all
 from .probes import Copy, ProbeSettings, probe_copies, probe_mask, probe_window
@@ -100,9 +99,6 @@ class AutoFill(FillMethod):
     blend
         A fitted :class:`BlendModel` or a blend file (``mocapfill fit-blend``); None: the
         shipped one.
-    constraints
-        A fitted :class:`~mocapfill.fill.constraints.ConstraintModel` (how strongly the seen
-        markers' distances pull each kind of gap) or its file; None: the shipped one.
     jobs
         Processes for the members' fills (None: every core). The output is the same for any.
 
@@ -127,16 +123,13 @@ class AutoFill(FillMethod):
     summary = "the default: each gap filled by every method that can, blended by a fitted model of their errors"
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave", network="shipped",
-                 blend: BlendModel | str | Path | None = None, jobs: int | None = None,
-                 constraints: ConstraintModel | str | Path | None = None) -> None:
+                 blend: BlendModel | str | Path | None = None, jobs: int | None = None) -> None:
         super().__init__(max_gap, edges)
         self.network = network
         self.blend = blend
-        self.constraints = constraints
         self.jobs = jobs
         self._model = None  # the loaded network, once
         self._loaded: tuple | None = None  # (blend source, the model read from it)
-        self._loaded_constraints: tuple | None = None  # (source, the model read from it)
 
     # -- the two stages ---------------------------------------------------------------------
 
@@ -147,15 +140,6 @@ class AutoFill(FillMethod):
         if self._loaded is None or self._loaded[0] != self.blend:
             self._loaded = (self.blend, shipped_blend() if self.blend is None else BlendModel.load(self.blend))
         return self._loaded[1]
-
-    def constraint_model(self) -> ConstraintModel:
-        """The distance constraints' strengths this fill uses (a file is read once)."""
-        if isinstance(self.constraints, ConstraintModel):
-            return self.constraints
-        if self._loaded_constraints is None or self._loaded_constraints[0] != self.constraints:
-            model = shipped_constraints() if self.constraints is None else ConstraintModel.load(self.constraints)
-            self._loaded_constraints = (self.constraints, model)
-        return self._loaded_constraints[1]
 
     def members(self, motion: Motion) -> tuple[dict[str, FillMethod], list[str]]:
         """The members that can fill ``motion`` (each filling gaps at the take's ends too: the
@@ -229,7 +213,7 @@ class AutoFill(FillMethod):
     def transform(self, motion: Motion, only: np.ndarray | None = None) -> FillResult:
         with one_thread():  # as the members' fills run: the result does not depend on the cores
             return blend(self.estimate(motion, only), self.blend_model(), self.max_gap, self.edges, only,
-                         constraints=self.constraint_model(), jobs=self.jobs)
+                         jobs=self.jobs)
 
     def fit_transform(self, motion: Motion, only: np.ndarray | None = None) -> FillResult:
         """As ``transform``: the blend is fitted on complete takes (``fit``), not on the take to fill."""

@@ -41,7 +41,7 @@ from ..gaps import run_sums, runs_mask
 from ..io.jsonfile import read_json, write_json
 from ..motion import Motion
 from .base import FillMethod, FillResult
-from .constraints import ConstraintModel, constrain, shipped_constraints
+from .constraints import constrain
 from .kinds import GAP_KINDS
 from .uncertainty import UncertaintyModel, gap_rms_mm, sample_sigma, shipped_uncertainty
 
@@ -306,11 +306,10 @@ class _Blended(FillMethod):
 
 def blend(estimates: Estimates, model: BlendModel, max_gap: float | None = None, edges: str = "leave",
           only: np.ndarray | None = None, uncertainty: UncertaintyModel | None = None,
-          constraints: ConstraintModel | None = None, jobs: int | None = 1) -> FillResult:
+          constrained: bool = True, jobs: int | None = 1) -> FillResult:
     """The filled take: each gap the weighted mean of its members' estimates (weights from
-    ``model``), moved towards where the seen markers' distances put it as strongly as
-    ``constraints`` says for its kind (``fill.constraints``; None: the shipped strengths), with
-    ``max_gap``, ``edges`` and
+    ``model``), moved towards where the seen markers' distances put it (``fill.constraints``;
+    ``constrained=False``: not, for benchmarks.constraints), with ``max_gap``, ``edges`` and
     ``only`` as every fill method applies them, and the σ of every filled sample
     (``FillResult.sigma``; ``uncertainty``: the calibration, None: the shipped one; NaN for
     samples held by ``edges="hold"``, which no member estimated). ``jobs``: processes for the
@@ -334,11 +333,10 @@ def blend(estimates: Estimates, model: BlendModel, max_gap: float | None = None,
     summed[~ok] = np.nan
     cols = np.flatnonzero(motion.fillable)
     col = np.searchsorted(cols, pt)  # each sample's column among the fillable markers
-    strength = np.repeat((constraints or shipped_constraints()).of_gaps(gaps.kinds), lengths)
-    if (strength > 0).any():  # moved towards where the seen markers' distances put each sample
+    if len(gaps) and constrained:  # moved towards where the seen markers' distances put each sample
         on_fillable = motion.positions if cols.size == motion.n_points else motion.positions[:, cols]
         summed = constrain(on_fillable, fr, col, summed, _prior_sigma(estimates, logs, weights), estimates.distances,
-                           motion.scale_to_mm(), strength, jobs=jobs)
+                           motion.scale_to_mm(), jobs=jobs)
     values = np.full((motion.n_frames, cols.size, 3), np.nan)
     values[fr[ok], col[ok]] = summed[ok]
     result = _Blended(values, max_gap, edges).transform(motion, only)

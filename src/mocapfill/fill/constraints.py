@@ -35,25 +35,10 @@ from the estimate on recorded occlusions (rec 5.40 instead of 3.26).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from importlib.resources import files
-from pathlib import Path
-from typing import Mapping
-
 import numpy as np
 
 from ..geometry import pair_distance_stats
-from ..io.jsonfile import read_json, write_json
-from .kinds import GAP_KINDS
 from .rigid import STEADY_MM
-
-FORMAT = "mocapfill-constraints"
-VERSION = 1
-#: the strengths a fit chooses among for each kind of gap: factors on the distance term, from
-#: 0 (not constrained) to 4 times what an unweighted sum of the two terms gives
-STRENGTHS = (0.0, 0.25, 0.5, 1.0, 2.0, 4.0)
-#: the kinds a strength is fitted for: GAP_KINDS' length bins x crowd bins
-SHAPE = (GAP_KINDS.n_lengths, GAP_KINDS.n_crowds)
 
 #: Gauss-Newton iterations (seed 0 of the six subjects' takes: r30 1.09 cm after 3, 0.87 after 5, 0.79 after
 #: 10 and 20; the other cases within 1 % from 3 on)
@@ -67,98 +52,17 @@ HALVINGS = 4
 SETTLED_MM = 1e-3
 
 
-@dataclass(frozen=True, eq=False)
-class ConstraintModel:
-    """How strongly the distances pull, per kind of gap (:data:`SHAPE`): the factor on the
-    distance term of the energy, fitted from data (:func:`fit_constraints`) because how well a
-    marker's mean distances hold depends on the gap: over a long gap of most markers the seen
-    ones sit mostly on other segments, and their mean distances hold only for the average pose.
-    A card says what it was fitted on."""
-
-    strength: np.ndarray
-    card: Mapping = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        s = np.asarray(self.strength, np.float64)
-        if s.shape != SHAPE or not np.isfinite(s).all() or (s < 0).any():
-            raise ValueError(f"constraint strengths must be {SHAPE} finite values at least 0")
-        object.__setattr__(self, "strength", s)
-
-    @classmethod
-    def uniform(cls, strength: float) -> "ConstraintModel":
-        """One strength for every kind (0: the blend unconstrained)."""
-        return cls(np.full(SHAPE, float(strength)), {"uniform": float(strength)})
-
-    def of_gaps(self, kinds: np.ndarray) -> np.ndarray:
-        """The strength for each gap of (gaps, 4) ``GapKinds.kinds``."""
-        k = np.asarray(kinds, int).reshape(-1, 4)
-        return self.strength[k[:, 0], k[:, 1]]
-
-    def to_dict(self) -> dict:
-        return {"format": FORMAT, "version": VERSION, "strength": self.strength.tolist(), "card": dict(self.card)}
-
-    @classmethod
-    def from_dict(cls, d: Mapping, source: str = "constraints file") -> "ConstraintModel":
-        try:
-            if d.get("format") != FORMAT or d.get("version") != VERSION:
-                raise ValueError(f"not a {FORMAT} file of version {VERSION}")
-            return cls(np.asarray(d["strength"], np.float64), d.get("card", {}))
-        except (ValueError, KeyError, TypeError, AttributeError) as exc:
-            raise ValueError(f"{source}: cannot read the constraint strengths ({exc})") from None
-
-    def save(self, path: str | Path) -> None:
-        write_json(path, self.to_dict())
-
-    @classmethod
-    def load(cls, path: str | Path) -> "ConstraintModel":
-        return cls.from_dict(read_json(path, "the constraint strengths"), str(path))
-
-
-def shipped_constraints_path() -> Path:
-    return Path(str(files("mocapfill") / "data" / "models" / "constraints.json"))
-
-
-def shipped_constraints() -> ConstraintModel:
-    return ConstraintModel.load(shipped_constraints_path())
-
-
-def fit_constraints(sse: np.ndarray, card: Mapping | None = None) -> ConstraintModel:
-    """The strengths from training gaps whose truth is known: ``sse`` is (groups, *SHAPE,
-    len(STRENGTHS)), per group of gaps (a subject's gaps of one case) the squared error summed
-    over the samples of each kind when filled with each strength.
-
-    A kind keeps strength 1 (the blend's σ and the distances as they come) unless another did at
-    least as well on every group with samples of that kind; among those, it takes the one with
-    the least error over all groups. Chosen leaving one subject out on the fitting gaps of
-    ``benchmarks.constraints``, against each kind's least pooled error alone: about as far
-    ahead of strength 1 on average over the cases, and without the cases a few subjects' gaps
-    decided for the others (the pooled choice took one held-out subject's 5 s gaps of 3 markers
-    33 % behind strength 1, this rule 10 %)."""
-    sse = np.asarray(sse, np.float64)
-    if sse.ndim != 4 or sse.shape[1:] != SHAPE + (len(STRENGTHS),):
-        raise ValueError(f"sse must be (groups, {SHAPE[0]}, {SHAPE[1]}, {len(STRENGTHS)})")
-    one = STRENGTHS.index(1.0)
-    has = sse[..., one] > 0  # (groups, *SHAPE)
-    as_good = np.where(has[..., None], sse <= sse[..., one:one + 1], True).all(axis=0)  # (*SHAPE, strengths)
-    pooled = np.where(as_good, sse.sum(axis=0), np.inf)
-    best = np.argmin(pooled, axis=-1)
-    # 1 where it ties for least error, and where no group has samples of the kind
-    best[(pooled[..., one] <= pooled.min(axis=-1)) | ~has.any(axis=0)] = one
-    return ConstraintModel(np.asarray(STRENGTHS)[best], card or {})
-
-
 def constrain(positions: np.ndarray, frames: np.ndarray, markers: np.ndarray, estimates: np.ndarray,
-              sigma: np.ndarray, distances=None, scale: float = 1.0, strength: np.ndarray | float = 1.0,
-              iterations: int = ITERATIONS, jobs: int | None = 1) -> np.ndarray:
+              sigma: np.ndarray, distances=None, scale: float = 1.0, iterations: int = ITERATIONS,
+              jobs: int | None = 1) -> np.ndarray:
     """The filled samples' estimates moved by the distance constraints (see the module's
     docstring).
 
     ``positions``: the take's (frames, markers, 3), NaN where missing, in units that ``scale``
     takes to mm (passed as it is rather than converted: a long take's copy was a large share of
     the fill's memory); ``frames``, ``markers``: the filled samples' indices (S,); ``estimates``:
-    their (S, 3) estimates, mm; ``sigma``: their (S,) σ, mm; ``strength``: the factor on each
-    sample's distance term (a :class:`ConstraintModel`'s, per sample or one for all). A sample
-    without a finite estimate or σ, with strength 0, or one observed, is left as it is. ``distances``: the take's ``pair_distance_stats``
+    their (S, 3) estimates, mm; ``sigma``: their (S,) σ, mm. A sample without a finite estimate
+    or σ, or one observed, is left as it is. ``distances``: the take's ``pair_distance_stats``
     (mm) if already computed; ``jobs``: processes for the samples of a long take (None: every
     core; the result is the same for any). Returns a new (S, 3) array."""
     from functools import partial
@@ -168,10 +72,8 @@ def constrain(positions: np.ndarray, frames: np.ndarray, markers: np.ndarray, es
     out = np.array(estimates, np.float64)
     seen = np.isfinite(positions).all(axis=2)
     sigma = np.asarray(sigma, np.float64)
-    strength = np.broadcast_to(np.asarray(strength, np.float64), sigma.shape)
     with np.errstate(invalid="ignore"):
-        use = np.flatnonzero(np.isfinite(out).all(axis=1) & ~seen[frames, markers] & np.isfinite(sigma) & (sigma > 0)
-                             & (strength > 0))
+        use = np.flatnonzero(np.isfinite(out).all(axis=1) & ~seen[frames, markers] & np.isfinite(sigma) & (sigma > 0))
     if use.size == 0:
         return out
     if distances is None:
@@ -185,8 +87,8 @@ def constrain(positions: np.ndarray, frames: np.ndarray, markers: np.ndarray, es
     def chunk(lo: int) -> np.ndarray:
         rows = use[lo:lo + CHUNK]
         tt, pp = frames[rows], markers[rows]
-        pull = np.where(seen[tt], weight[pp], 0.0) * strength[rows, None]
-        return _solve(positions[tt] * scale, out[rows], sigma[rows], pull, mean_d[pp], iterations)
+        return _solve(positions[tt] * scale, out[rows], sigma[rows], np.where(seen[tt], weight[pp], 0.0), mean_d[pp],
+                      iterations)
 
     starts = range(0, use.size, CHUNK)
     moved = run_all([partial(chunk, lo) for lo in starts], jobs) if len(starts) > 1 else [chunk(0)]

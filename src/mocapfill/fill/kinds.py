@@ -26,14 +26,6 @@ class GapKinds:
     seen_bins: tuple[float, ...] = (0.0, 0.6, 0.9, 1.01)
     long_from: int = 41
 
-    @property
-    def n_lengths(self) -> int:
-        return len(self.length_bins) - 1
-
-    @property
-    def n_crowds(self) -> int:
-        return len(self.crowd_bins) - 1
-
     def reference_frames(self, frames: int, rate: float) -> int:
         """A gap of ``frames`` at ``rate`` Hz, in frames at the reference rate (at least 1)."""
         return max(1, int(round(frames * self.reference_rate / rate)))

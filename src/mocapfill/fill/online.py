@@ -88,8 +88,8 @@ def _log_mm(x) -> np.ndarray:
     return np.log1p(np.asarray(x, np.float64))
 
 
-N_LENGTHS = GAP_KINDS.n_lengths
-N_CROWDS = GAP_KINDS.n_crowds
+N_LENGTHS = len(GAP_KINDS.length_bins) - 1
+N_CROWDS = len(GAP_KINDS.crowd_bins) - 1
 SHAPE = (N_LENGTHS * N_CROWDS, len(FEATURES) - 1)  # the coefficients: per kind, per column of design
 
 
