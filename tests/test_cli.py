@@ -193,3 +193,27 @@ def test_a_reader_that_leaves_ends_the_command_quietly_and_main_leaves_sigpipe_a
     run = subprocess.run(f"'{sys.executable}' -m mocapfill.cli.main info '{take}' | head -c 10", shell=True,
                          capture_output=True, text=True, timeout=120)
     assert len(run.stdout) == 10 and run.stderr == ""
+
+
+def test_fill_with_a_corpus_and_its_usage_errors(data, tmp_path):
+    whole = read_motion(data / "c3d/cmu41/135_02.c3d")
+    take = whole.frames(0, 1200)
+    corpus = tmp_path / "corpus"
+    corpus.mkdir()
+    write_motion(whole.frames(1200, whole.n_frames), corpus / "rest.c3d")
+    mask = np.zeros(take.missing.shape, bool)
+    mask[600:960, :20] = True
+    src = tmp_path / "gappy.c3d"
+    write_motion(take.with_positions(apply_mask(take.positions, mask)), src)
+    out = tmp_path / "filled.c3d"
+    r = run_cli("fill", src, "-o", out, "--method", "similar", "--corpus", corpus, "-q")
+    assert r.returncode == 0, r.stderr
+    assert not read_motion(out).missing[mask].any()
+    for extra, says in ((("--online",), "--corpus"), (("--method", "pca"), "--corpus")):
+        r = run_cli("fill", src, "-o", tmp_path / "x.c3d", "--corpus", corpus, *extra)
+        assert r.returncode == 2 and says in r.stderr and "Traceback" not in r.stderr, r.stderr
+    missing = tmp_path / "nowhere.c3d"
+    r = run_cli("fill", src, "-o", tmp_path / "y.c3d", "--method", "similar", "--corpus", missing)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and str(missing) in lines[0], r.stderr
+    assert not (tmp_path / "y.c3d").exists() and not (tmp_path / "x.c3d").exists()

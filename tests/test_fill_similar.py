@@ -64,3 +64,35 @@ def test_a_take_whose_markers_are_rarely_seen_together_still_fills(data):
     assert result.filled[620:860, [10, 20, 30]].all()
     err = result.motion.positions[620:860, [10, 20, 30]] - truth.positions[620:860, [10, 20, 30]]
     assert np.sqrt(np.mean(err**2)) < 30.0  # mm; 3 cm per coordinate over a 2 s gap
+
+
+def test_a_corpus_take_holding_the_poses_fills_a_gap_the_take_alone_cannot(data):
+    """Four seconds of 85_12's jump turns with a 2 s gap on 30 markers, and the same four seconds
+    turned and moved as the corpus: its poses are found whatever way it faces (the take alone
+    has only the other two seconds, unlike poses). A corpus take of another marker set is
+    passed over."""
+    take = read_motion(data / "c3d/cmu41/85_12.c3d").frames(1200, 1680)
+    other = replace(take, positions=_turned(take.positions, 1.2, np.array([800.0, -300.0, 0.0])))
+    rng = np.random.default_rng(3)
+    markers = rng.choice(np.flatnonzero(take.fillable), size=30, replace=False)
+    mask = long_gap(take.n_frames, take.n_points, markers, 120, 240)
+    alone = score_fill(get_method("similar"), take, mask)
+    with_corpus = score_fill(get_method("similar", corpus=[other]), take, mask)
+    assert with_corpus.filled == 1.0 and with_corpus.rmse_cm < 2.5
+    assert alone.rmse_cm > 2 * with_corpus.rmse_cm, (alone.rmse_cm, with_corpus.rmse_cm)
+    renamed = replace(other, labels=tuple(f"X{i}" for i in range(other.n_points)))
+    ignored = score_fill(get_method("similar", corpus=[renamed]), take, mask)
+    assert (ignored.filled, ignored.rmse_cm) == (alone.filled, alone.rmse_cm)
+
+
+def test_a_real_corpus_of_the_performers_other_moments_brings_a_short_takes_fill_closer(data):
+    """Ten seconds of 135_02 with a 3 s gap on 20 markers, and the performer's other 33 s as
+    the corpus."""
+    whole = read_motion(data / "c3d/cmu41/135_02.c3d")
+    take, other = whole.frames(0, 1200), whole.frames(1200, whole.n_frames)
+    rng = np.random.default_rng(5)
+    markers = rng.choice(np.flatnonzero(take.fillable), size=20, replace=False)
+    mask = long_gap(take.n_frames, take.n_points, markers, 600, 360)
+    alone = score_fill(get_method("similar"), take, mask)
+    with_corpus = score_fill(get_method("similar", corpus=[other]), take, mask)
+    assert with_corpus.filled == 1.0 and with_corpus.rmse_cm < alone.rmse_cm

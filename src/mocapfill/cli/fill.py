@@ -48,6 +48,10 @@ def add_parser(sub) -> None:
     p.add_argument("--no-network", action="store_true", help="auto: use the classical fills only")
     p.add_argument("--blend", metavar="FILE",
                    help="auto: a blend fitted on your own takes (mocapfill fit-blend) instead of the shipped one")
+    p.add_argument("--corpus", action="append", default=[], metavar="PATH",
+                   help="auto, similar: other takes of the same marker set (files or folders; repeatable), whose "
+                        "poses the self-similarity fill searches beside the take's own, for long gaps in takes that "
+                        "do not repeat their motion")
     p.add_argument("--online", action="store_true",
                    help="use no future frame (frame by frame): the online default (the causal fill and the online "
                         "network, blended by their fitted errors), or a network's online mode")
@@ -94,7 +98,8 @@ def settings_of(args, batch: bool = False) -> FillSettings:
         raise UsageError("--jobs must be 1 or more")
     settings = FillSettings(method=args.method, model=args.model, network=not args.no_network, blend=args.blend,
                             online=args.online, max_gap=args.max_gap, edges=args.edges,
-                            jobs=None if batch else args.jobs, skeleton=args.skeleton, units=args.units)
+                            jobs=None if batch else args.jobs, skeleton=args.skeleton, units=args.units,
+                            corpus=tuple(args.corpus))
     try:
         settings.check()
     except SettingsError as exc:

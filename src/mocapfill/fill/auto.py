@@ -101,6 +101,9 @@ class AutoFill(FillMethod):
         shipped one.
     jobs
         Processes for the members' fills (None: every core). The output is the same for any.
+    corpus
+        Other takes of the same marker set, whose frames the self-similarity member searches
+        beside the take's own (:class:`~mocapfill.fill.similar.SimilarFill`).
 
     Examples
     --------
@@ -123,8 +126,10 @@ class AutoFill(FillMethod):
     summary = "the default: each gap filled by every method that can, blended by a fitted model of their errors"
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave", network="shipped",
-                 blend: BlendModel | str | Path | None = None, jobs: int | None = None) -> None:
+                 blend: BlendModel | str | Path | None = None, jobs: int | None = None,
+                 corpus: Sequence[Motion] = ()) -> None:
         super().__init__(max_gap, edges)
+        self.corpus = tuple(corpus)
         self.network = network
         self.blend = blend
         self.jobs = jobs
@@ -146,7 +151,8 @@ class AutoFill(FillMethod):
         probes copy them), and notes on the network."""
         from . import get_method
 
-        out: dict[str, FillMethod] = {m: get_method(m, edges="fill") for m in CONFIG.members if m in CLASSICAL}
+        out: dict[str, FillMethod] = {m: get_method(m, edges="fill", **({"corpus": self.corpus} if m == "similar" else {}))
+                                      for m in CONFIG.members if m in CLASSICAL}
         network, why = self._network(motion) if "lstm" in CONFIG.members else (None, "not a member")
         if network is not None:
             out["lstm"] = network

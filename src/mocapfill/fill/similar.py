@@ -35,16 +35,21 @@ more closely gap by gap but did worse in the blend: leave-one-subject-out r30 1.
 3.45 / 4.46 / 5.24 against 3.30 / 4.13 / 5.25.)
 
 Assumes the take repeats its motions (gait, cycles, a routine); a motion done once has no match,
-and the fill then is the mean of the nearest, unlike, poses.
+and the fill then is the mean of the nearest, unlike, poses. A ``corpus`` of other takes with
+the same markers (a lab's earlier takes of the same marker set) adds their frames to the ones
+searched: the gap's poses may be found there when the take never repeats them.
 """
 
 from __future__ import annotations
+
+from typing import Sequence
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 from scipy.spatial import cKDTree
 
 from ..geometry import best_fit_transform, gram_axes, pair_distance_stats, spans_plane
+from ..motion import Motion
 from .base import FillMethod
 from .continuity import match_gap_ends
 from .kinds import GAP_KINDS
@@ -72,8 +77,11 @@ class SimilarFill(FillMethod):
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave", neighbours: int = SIMILAR_NEIGHBOURS,
                  weight_scale: float = SIMILAR_WEIGHT_MM, smooth_s: float = SIMILAR_SMOOTH_S,
-                 components: int = 16, max_candidates: int = 20000, min_candidates: int = 60) -> None:
+                 components: int = 16, max_candidates: int = 20000, min_candidates: int = 60,
+                 corpus: Sequence[Motion] = ()) -> None:
         super().__init__(max_gap, edges)
+        self.corpus = tuple(corpus)
+        self._corpus_mm = np.zeros((0, 0, 3))  # the corpus on the markers of the take being filled
         self.neighbours = neighbours
         self.weight_scale = weight_scale
         self.smooth_s = smooth_s
@@ -81,14 +89,24 @@ class SimilarFill(FillMethod):
         self.max_candidates = max_candidates
         self.min_candidates = min_candidates
 
+    def transform(self, motion: Motion, only: np.ndarray | None = None):
+        self._corpus_mm = corpus_frames(self.corpus, [motion.names[i] for i in np.flatnonzero(motion.fillable)])
+        try:
+            return super().transform(motion, only)
+        finally:
+            self._corpus_mm = np.zeros((0, 0, 3))
+
     def _fill(self, positions, fill_mask, rate, distances=None):
         observed = np.isfinite(positions).all(axis=2)
         mean_d = (distances or pair_distance_stats(positions))[0]
-        context = observed, mean_d, GAP_KINDS.long_frames(rate), self.smooth_s * rate, {}
+        # the frames searched: the take's, then the corpus's (the gap's own rows keep their index)
+        pool = np.concatenate([positions, self._corpus_mm]) if len(self._corpus_mm) else positions
+        searched = (pool, np.isfinite(pool).all(axis=2)) if len(self._corpus_mm) else (positions, observed)
+        context = observed, mean_d, GAP_KINDS.long_frames(rate), self.smooth_s * rate, {}, searched
         return self._fill_gaps(positions, fill_mask, context), context[4]
 
     def _fill_gap(self, positions, context, p, a, b):
-        observed, mean_d, long_from, smooth, measures = context
+        observed, mean_d, long_from, smooth, measures, (pool, pool_observed) = context
         if b - a < long_from:
             return None
         visible = np.flatnonzero(observed[a:b].all(axis=0))
@@ -98,7 +116,7 @@ class SimilarFill(FillMethod):
         # the near markers say most of where p is: in the alignment and in the pose's description
         d = np.nan_to_num(mean_d[p, visible], nan=np.nanmax(mean_d))
         weights = np.maximum(np.exp(-d**2 / (2 * self.weight_scale**2)), 1e-3)
-        found = self._match(positions, observed, visible, weights, p, a, b)
+        found = self._match(pool, pool_observed, visible, weights, p, a, b)
         if found is None:
             return None
         est, match_mm, frames = found
@@ -165,3 +183,20 @@ class SimilarFill(FillMethod):
         mean_local = (local[idx] * kernel[..., None]).sum(axis=1) / kernel.sum(axis=1, keepdims=True)
         est = np.einsum("gij,gj->gi", r[m:], mean_local) + t[m:]
         return est, float(dist[:, 0].mean() / np.sqrt(weights.sum())), m
+
+
+def corpus_frames(corpus: Sequence[Motion], names: Sequence[str]) -> np.ndarray:
+    """(frames, len(names), 3) mm: the frames of every take of ``corpus`` that holds all the
+    markers ``names`` (``Motion.names``: labels without a subject's prefix, any case), one take
+    after another (NaN where a take misses a sample); takes of another marker set are passed over.
+    (Each take scaled to the size of the take being filled, by the median ratio of their markers'
+    mean distances, was compared on benchmarks.similar_corpus's whole takes with other performers'
+    takes as the corpus: the member's 5 s gaps of 30 markers 4.535 cm against 4.549 unscaled, 4.477
+    without the corpus; not kept.)"""
+    parts = []
+    want = [n.upper() for n in names]
+    for take in corpus:
+        index = {n.upper(): i for i, n in enumerate(take.names)}
+        if all(n in index for n in want):
+            parts.append(take.positions[:, [index[n] for n in want]] * take.scale_to_mm())
+    return np.concatenate(parts) if parts else np.zeros((0, len(names), 3))

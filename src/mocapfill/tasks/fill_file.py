@@ -12,6 +12,7 @@ import time
 from collections import Counter
 from contextlib import nullcontext
 from dataclasses import asdict, dataclass, field
+from functools import lru_cache
 from pathlib import Path
 
 from ..errors import TakeError
@@ -38,8 +39,9 @@ class FillSettings:
     instead of the shipped one); ``network``: auto uses a network at all; ``blend``: auto's
     blend file; ``online``: no future frame (auto: the online default, ``fill.online``; networks:
     their online mode);
-    ``jobs``: auto's processes for its members' fills (None: every core); ``skeleton``, ``units``:
-    for AMC and BVH inputs.
+    ``jobs``: auto's processes for its members' fills (None: every core); ``corpus``: files or
+    folders of other takes of the same marker set, searched by the self-similarity fill (auto,
+    similar); ``skeleton``, ``units``: for AMC and BVH inputs.
     """
 
     method: str = "auto"
@@ -52,6 +54,7 @@ class FillSettings:
     jobs: int | None = None
     skeleton: str | None = None
     units: str | None = None
+    corpus: tuple[str, ...] = ()
 
     def check(self) -> None:
         """SettingsError if the options do not go together (before any file is read)."""
@@ -73,6 +76,9 @@ class FillSettings:
                                     "(--model, --online: also lstm or window)")
         else:
             raise SettingsError(f"unknown method {self.method!r}")
+        if self.corpus and (self.online or self.method not in ("auto", "similar")):
+            raise SettingsError("--corpus is searched by the self-similarity fill: use it with --method auto "
+                                "(not --online) or similar")
 
     def build(self) -> FillMethod:
         """The fill method these settings name (SettingsError, MotionFileError for a model or
@@ -101,7 +107,10 @@ class FillSettings:
             network = "shipped" if self.network else None
             if self.model:
                 network = self._network_model()
-            return AutoFill(max_gap=self.max_gap, edges=self.edges, jobs=self.jobs, network=network, blend=blend)
+            return AutoFill(max_gap=self.max_gap, edges=self.edges, jobs=self.jobs, network=network, blend=blend,
+                            corpus=read_corpus(self.corpus))
+        if self.corpus:  # the self-similarity fill (check allows no other)
+            return get_method(self.method, max_gap=self.max_gap, edges=self.edges, corpus=read_corpus(self.corpus))
         return get_method(self.method, max_gap=self.max_gap, edges=self.edges)
 
     def _network_model(self):
@@ -109,6 +118,22 @@ class FillSettings:
         from ..nn.modelfile import load_model
 
         return load_model(self.model)
+
+
+@lru_cache(maxsize=1)
+def read_corpus(paths: tuple[str, ...]) -> tuple[Motion, ...]:
+    """The takes of ``--corpus`` (files, or folders searched as a batch's are), read once per
+    process: a batch's worker fills many takes with the same corpus. A file that cannot be read
+    stops the fill with its MotionFileError, before any take is filled."""
+    from ..io import find_takes
+
+    takes = []
+    for path in paths:
+        files = find_takes(path)
+        if not files:
+            raise MotionFileError(path, "no takes there for the corpus (.c3d, .trc, .csv, .bvh, .amc)")
+        takes += [read_motion(f) for f in files]
+    return tuple(takes)
 
 
 @dataclass
