@@ -31,6 +31,17 @@ a σ flat along the gap instead of the uncertainty model's profile was 1-3 % beh
 every case; constraints to filled markers too (solved jointly) diverged on 30-marker gaps; and
 plain Gauss-Newton steps, without halving those that raise the energy, now and then ran off far
 from the estimate on recorded occlusions (rec 5.40 instead of 3.26).
+
+Where they cost: a short take whose gap covers most of it, seen only while the performer
+stands still (the rendered motions of benchmarks.default_fill start and end at rest: in
+13_11, 120 frames see the shin marker beside its heel, with a distance s.d. of 0.5 mm there
+and 8.8 mm through the gap), so the steadiness that weighs a partner is measured where it
+holds best. Compared on the same leave-one-subject-out benchmark and not kept (the figures as
+above, after): each pair's s.d. pooled with its spread along the estimates over the filled
+frames (r20 0.541, r30 1.359, rec 6.759: the estimates' own error took the weight of the truly
+steady pairs too); a partner only where the pair was seen together for at least as many frames
+as the gap lasts (r30 0.817, l3 0.830, l30 5.469, rec 6.538); the strength of the distance term
+fitted per kind of gap (commit 772f6f4, reverted: r20 0.467, r30 0.763, l3 0.784).
 """
 
 from __future__ import annotations
