@@ -40,8 +40,11 @@ holds best. Compared on the same leave-one-subject-out benchmark and not kept (t
 above, after): each pair's s.d. pooled with its spread along the estimates over the filled
 frames (r20 0.541, r30 1.359, rec 6.759: the estimates' own error took the weight of the truly
 steady pairs too); a partner only where the pair was seen together for at least as many frames
-as the gap lasts (r30 0.817, l3 0.830, l30 5.469, rec 6.538); the strength of the distance term
-fitted per kind of gap (commit 772f6f4, reverted: r20 0.467, r30 0.763, l3 0.784).
+as the gap lasts (r30 0.817, l3 0.830, l30 5.469, rec 6.538); each pair's s.d. at least its
+spread through the gap as the marker's steadiest partner seen throughout the gap shows it
+(r20 0.519, r30 0.975, l3 0.773, l30 5.180, rec 6.448: 13_11's 3-marker gaps 0.36 -> 0.17 cm,
+but most cases behind); the strength of the distance term fitted per kind of gap (commit
+772f6f4, reverted: r20 0.467, r30 0.763, l3 0.784).
 """
 
 from __future__ import annotations
