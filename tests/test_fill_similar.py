@@ -96,3 +96,14 @@ def test_a_real_corpus_of_the_performers_other_moments_brings_a_short_takes_fill
     alone = score_fill(get_method("similar"), take, mask)
     with_corpus = score_fill(get_method("similar", corpus=[other]), take, mask)
     assert with_corpus.filled == 1.0 and with_corpus.rmse_cm < alone.rmse_cm
+
+
+def test_the_default_fill_passes_its_corpus_to_the_self_similarity_member(data):
+    take = read_motion(data / "c3d/cmu41/85_12.c3d").frames(1200, 1680)
+    other = replace(take, positions=_turned(take.positions, 1.2, np.array([800.0, -300.0, 0.0])))
+    rng = np.random.default_rng(3)
+    markers = rng.choice(np.flatnonzero(take.fillable), size=30, replace=False)
+    mask = long_gap(take.n_frames, take.n_points, markers, 120, 240)
+    alone = score_fill(get_method("auto", network=None, jobs=1), take, mask)
+    with_corpus = score_fill(get_method("auto", network=None, jobs=1, corpus=[other]), take, mask)
+    assert with_corpus.rmse_cm < 0.8 * alone.rmse_cm, (with_corpus.rmse_cm, alone.rmse_cm)
