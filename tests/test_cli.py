@@ -206,9 +206,10 @@ def test_fill_with_a_corpus_and_its_usage_errors(data, tmp_path):
     src = tmp_path / "gappy.c3d"
     write_motion(take.with_positions(apply_mask(take.positions, mask)), src)
     out = tmp_path / "filled.c3d"
-    r = run_cli("fill", src, "-o", out, "--method", "similar", "--corpus", corpus, "-q")
+    r = run_cli("fill", src, "-o", out, "--method", "similar", "--corpus", corpus)
     assert r.returncode == 0, r.stderr
     assert not read_motion(out).missing[mask].any()
+    assert f"corpus: 1 of 1 takes searched ({whole.n_frames - 1200} frames)" in r.stdout, r.stdout
     for extra, says in ((("--online",), "--corpus"), (("--method", "pca"), "--corpus")):
         r = run_cli("fill", src, "-o", tmp_path / "x.c3d", "--corpus", corpus, *extra)
         assert r.returncode == 2 and says in r.stderr and "Traceback" not in r.stderr, r.stderr

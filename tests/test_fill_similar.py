@@ -83,6 +83,8 @@ def test_a_corpus_take_holding_the_poses_fills_a_gap_the_take_alone_cannot(data)
     renamed = replace(other, labels=tuple(f"X{i}" for i in range(other.n_points)))
     ignored = score_fill(get_method("similar", corpus=[renamed]), take, mask)
     assert (ignored.filled, ignored.rmse_cm) == (alone.filled, alone.rmse_cm)
+    notes = get_method("similar", corpus=[other, renamed]).fit_transform(take).notes
+    assert notes[-1] == "corpus: 1 of 2 takes searched (480 frames); 1 without this take's markers passed over"
 
 
 def test_a_real_corpus_of_the_performers_other_moments_brings_a_short_takes_fill_closer(data):

@@ -156,7 +156,12 @@ class AutoFill(FillMethod):
         network, why = self._network(motion) if "lstm" in CONFIG.members else (None, "not a member")
         if network is not None:
             out["lstm"] = network
-        return out, [f"network: {'used' if network is not None else 'not used'} ({why})"]
+        notes = [f"network: {'used' if network is not None else 'not used'} ({why})"]
+        if self.corpus and "similar" in out:
+            from .similar import corpus_note
+
+            notes.append(corpus_note(self.corpus, motion))
+        return out, notes
 
     def _network(self, motion: Motion):
         """The network fill if the take suits the model (markers, rate), with the reason if not."""

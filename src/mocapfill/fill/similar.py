@@ -42,6 +42,7 @@ searched: the gap's poses may be found there when the take never repeats them.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Sequence
 
 import numpy as np
@@ -92,9 +93,10 @@ class SimilarFill(FillMethod):
     def transform(self, motion: Motion, only: np.ndarray | None = None):
         self._corpus_mm = corpus_frames(self.corpus, [motion.names[i] for i in np.flatnonzero(motion.fillable)])
         try:
-            return super().transform(motion, only)
+            result = super().transform(motion, only)
         finally:
             self._corpus_mm = np.zeros((0, 0, 3))
+        return replace(result, notes=result.notes + (corpus_note(self.corpus, motion),)) if self.corpus else result
 
     def _fill(self, positions, fill_mask, rate, distances=None):
         observed = np.isfinite(positions).all(axis=2)
@@ -200,3 +202,14 @@ def corpus_frames(corpus: Sequence[Motion], names: Sequence[str]) -> np.ndarray:
         if all(n in index for n in want):
             parts.append(take.positions[:, [index[n] for n in want]] * take.scale_to_mm())
     return np.concatenate(parts) if parts else np.zeros((0, len(names), 3))
+
+
+def corpus_note(corpus: Sequence[Motion], motion: Motion) -> str:
+    """What a fill says of its corpus: how many of its takes hold ``motion``'s markers and so
+    are searched (a take of another marker set is passed over without an error)."""
+    names = [motion.names[i].upper() for i in np.flatnonzero(motion.fillable)]
+    used = [t for t in corpus if set(names) <= {n.upper() for n in t.names}]
+    frames = sum(t.n_frames for t in used)
+    left = len(corpus) - len(used)
+    return (f"corpus: {len(used)} of {len(corpus)} takes searched ({frames} frames)"
+            + (f"; {left} without this take's markers passed over" if left else ""))
