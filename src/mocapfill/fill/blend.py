@@ -257,8 +257,8 @@ def _prior_sigma(estimates: Estimates, logs: Mapping[str, np.ndarray], weights: 
     constrained fill's errors (``benchmarks.uncertainty_cv``)."""
     shape = UncertaintyModel({"auto": 1.0}, shipped_uncertainty().profile)
     per_sample = sample_sigmas(estimates, logs, weights, shape).get("auto")
-    return per_sample if per_sample is not None else np.full(len(estimates.gaps.samples(
-        estimates.motion.missing.shape)[0]), np.nan)
+    gaps = estimates.gaps
+    return per_sample if per_sample is not None else np.full(int((gaps.stops - gaps.starts).sum()), np.nan)
 
 
 def _weights(log_sigma: np.ndarray, sharpness: float) -> np.ndarray:

@@ -82,7 +82,7 @@ class SimilarFill(FillMethod):
                  corpus: Sequence[Motion] = ()) -> None:
         super().__init__(max_gap, edges)
         self.corpus = tuple(corpus)
-        self._corpus_mm = np.zeros((0, 0, 3))  # the corpus on the markers of the take being filled
+        self._corpus_on: tuple = ((), np.zeros((0, 0, 3)))  # (markers, the corpus on them): built once
         self.neighbours = neighbours
         self.weight_scale = weight_scale
         self.smooth_s = smooth_s
@@ -91,19 +91,21 @@ class SimilarFill(FillMethod):
         self.min_candidates = min_candidates
 
     def transform(self, motion: Motion, only: np.ndarray | None = None):
-        self._corpus_mm = corpus_frames(self.corpus, [motion.names[i] for i in np.flatnonzero(motion.fillable)])
-        try:
-            result = super().transform(motion, only)
-        finally:
-            self._corpus_mm = np.zeros((0, 0, 3))
-        return replace(result, notes=result.notes + (corpus_note(self.corpus, motion),)) if self.corpus else result
+        if not self.corpus:
+            return super().transform(motion, only)
+        names = tuple(motion.names[i] for i in np.flatnonzero(motion.fillable))
+        if self._corpus_on[0] != names:  # the take and its probes (the default fill's) share it
+            self._corpus_on = (names, corpus_frames(self.corpus, names))
+        result = super().transform(motion, only)
+        return replace(result, notes=result.notes + (corpus_note(self.corpus, motion),))
 
     def _fill(self, positions, fill_mask, rate, distances=None):
         observed = np.isfinite(positions).all(axis=2)
         mean_d = (distances or pair_distance_stats(positions))[0]
         # the frames searched: the take's, then the corpus's (the gap's own rows keep their index)
-        pool = np.concatenate([positions, self._corpus_mm]) if len(self._corpus_mm) else positions
-        searched = (pool, np.isfinite(pool).all(axis=2)) if len(self._corpus_mm) else (positions, observed)
+        extra = self._corpus_on[1] if self.corpus else np.zeros((0, 0, 3))
+        pool = np.concatenate([positions, extra]) if len(extra) else positions
+        searched = (pool, np.isfinite(pool).all(axis=2)) if len(extra) else (positions, observed)
         context = observed, mean_d, GAP_KINDS.long_frames(rate), self.smooth_s * rate, {}, searched
         return self._fill_gaps(positions, fill_mask, context), context[4]
 
@@ -187,29 +189,32 @@ class SimilarFill(FillMethod):
         return est, float(dist[:, 0].mean() / np.sqrt(weights.sum())), m
 
 
+def _columns(take: Motion, names: Sequence[str]) -> list[int] | None:
+    """``take``'s column of each of the markers ``names`` (``Motion.names``: labels without a
+    subject's prefix, any case), or None if it lacks one."""
+    index = {n.upper(): i for i, n in enumerate(take.names)}
+    want = [n.upper() for n in names]
+    return [index[n] for n in want] if all(n in index for n in want) else None
+
+
 def corpus_frames(corpus: Sequence[Motion], names: Sequence[str]) -> np.ndarray:
     """(frames, len(names), 3) mm: the frames of every take of ``corpus`` that holds all the
-    markers ``names`` (``Motion.names``: labels without a subject's prefix, any case), one take
-    after another (NaN where a take misses a sample); takes of another marker set are passed over.
-    (Each take scaled to the size of the take being filled, by the median ratio of their markers'
-    mean distances, was compared on benchmarks.similar_corpus's whole takes with other performers'
-    takes as the corpus: the member's 5 s gaps of 30 markers 4.535 cm against 4.549 unscaled, 4.477
-    without the corpus; not kept.)"""
-    parts = []
-    want = [n.upper() for n in names]
-    for take in corpus:
-        index = {n.upper(): i for i, n in enumerate(take.names)}
-        if all(n in index for n in want):
-            parts.append(take.positions[:, [index[n] for n in want]] * take.scale_to_mm())
+    markers ``names``, one take after another (NaN where a take misses a sample); takes of
+    another marker set are passed over. (Each take scaled to the size of the take being filled,
+    by the median ratio of their markers' mean distances, was compared on
+    benchmarks.similar_corpus's whole takes with other performers' takes as the corpus: the
+    member's 5 s gaps of 30 markers 4.535 cm against 4.549 unscaled, 4.477 without the corpus;
+    not kept.)"""
+    parts = [take.positions[:, cols] * take.scale_to_mm() for take in corpus
+             if (cols := _columns(take, names)) is not None]
     return np.concatenate(parts) if parts else np.zeros((0, len(names), 3))
 
 
 def corpus_note(corpus: Sequence[Motion], motion: Motion) -> str:
     """What a fill says of its corpus: how many of its takes hold ``motion``'s markers and so
     are searched (a take of another marker set is passed over without an error)."""
-    names = [motion.names[i].upper() for i in np.flatnonzero(motion.fillable)]
-    used = [t for t in corpus if set(names) <= {n.upper() for n in t.names}]
-    frames = sum(t.n_frames for t in used)
+    names = [motion.names[i] for i in np.flatnonzero(motion.fillable)]
+    used = [t for t in corpus if _columns(t, names) is not None]
     left = len(corpus) - len(used)
-    return (f"corpus: {len(used)} of {len(corpus)} takes searched ({frames} frames)"
+    return (f"corpus: {len(used)} of {len(corpus)} takes searched ({sum(t.n_frames for t in used)} frames)"
             + (f"; {left} without this take's markers passed over" if left else ""))

@@ -21,13 +21,14 @@ leave-one-subject-out cross-validation (``docs/uncertainty.md``); ``--write`` re
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from importlib.resources import files
 from pathlib import Path
 from typing import Mapping
 
 import numpy as np
+
+from ..io.jsonfile import read_json, write_json
 
 FORMAT = "mocapfill-uncertainty"
 VERSION = 1
@@ -55,15 +56,14 @@ class UncertaintyModel:
         return cls({k: float(v) for k, v in d["scale"].items()}, float(d["profile"]), d.get("card", {}))
 
     def save(self, path: str | Path) -> None:
-        from ..io.jsonfile import write_json
-
         write_json(path, self.to_dict())
 
     @classmethod
     def load(cls, path: str | Path) -> "UncertaintyModel":
+        data = read_json(path, "the uncertainty model")
         try:
-            return cls.from_dict(json.loads(Path(path).read_text()), str(path))
-        except (OSError, ValueError, KeyError, TypeError) as exc:
+            return cls.from_dict(data, str(path))
+        except (ValueError, KeyError, TypeError, AttributeError) as exc:
             raise ValueError(f"{path}: cannot read the uncertainty model ({exc})") from None
 
 
