@@ -55,7 +55,7 @@ def fold_path(subject: str) -> Path:
 NETWORK_SUBJECTS = {"85", "135", "HDM bd"}
 
 
-NOT_FIRST_STAGE = ("blend.py", "constraints.py", "causal.py", "online.py")
+NOT_FIRST_STAGE = ("blend.py", "constraints.py", "causal.py", "online.py", "bidir.py", "bidir_training.py")
 
 
 def code_key() -> str:
@@ -64,7 +64,8 @@ def code_key() -> str:
     the second stage reuses them (clear the cache after changing its ``training_gaps``), with
     the second stage's distance constraints (``fill/constraints.py``), which the fitted gaps'
     errors do not include, and the online fills (``fill/causal.py``, ``fill/online.py``), which
-    the first stage never runs."""
+    the first stage never runs, and the offline gap network (``fill/bidir.py``, ``nn/bidir.py``,
+    ``nn/bidir_training.py``), not a member yet (drop them from here when it becomes one)."""
     h = hashlib.sha256()
     src = ROOT / "src" / "mocapfill"
     paths = [p for p in sorted(src.rglob("*.py")) if p.parent.name in ("fill", "nn") and p.name not in NOT_FIRST_STAGE]

@@ -218,3 +218,28 @@ def test_fill_with_a_corpus_and_its_usage_errors(data, tmp_path):
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1 and str(missing) in lines[0], r.stderr
     assert not (tmp_path / "y.c3d").exists() and not (tmp_path / "x.c3d").exists()
+
+
+def test_fill_with_the_gap_network_and_its_usage_errors(data, tmp_path):
+    take = read_motion(data / "c3d/cmu41/02_01.c3d")
+    mask = np.zeros(take.missing.shape, bool)
+    mask[100:220, 5:25] = True
+    src = tmp_path / "gappy.c3d"
+    write_motion(take.with_positions(apply_mask(take.positions, mask)), src)
+    out = tmp_path / "filled.c3d"
+    r = run_cli("fill", src, "-o", out, "--method", "bidir")  # the shipped gap network
+    assert r.returncode == 0, r.stderr
+    filled = read_motion(out)
+    assert not filled.missing[mask].any()
+    err = (filled.positions[mask] - take.positions[mask]) * take.scale_to_mm()
+    linear = run_cli("fill", src, "-o", tmp_path / "linear.c3d", "--method", "linear")
+    assert linear.returncode == 0
+    lin = (read_motion(tmp_path / "linear.c3d").positions[mask] - take.positions[mask]) * take.scale_to_mm()
+    assert np.sqrt(np.mean(err**2)) < 0.8 * np.sqrt(np.mean(lin**2))  # a 1 s gap of 20 markers of a walk (5.0 vs 7.8 cm)
+    for extra in (("--online",), ("--blend", src), ("--no-network",)):
+        r = run_cli("fill", src, "-o", tmp_path / "x.c3d", "--method", "bidir", *extra)
+        assert r.returncode == 2 and "bidir" in r.stderr and "Traceback" not in r.stderr, r.stderr
+    r = run_cli("fill", src, "-o", tmp_path / "x.c3d", "--method", "bidir", "--model", src)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode != 0 and len(lines) == 1 and str(src) in lines[0] and "gap network" in lines[0], r.stderr
+    assert not (tmp_path / "x.c3d").exists()

@@ -109,9 +109,14 @@ def test_evaluate_end_to_end(data, tmp_path, capsys):
     assert len(rows) == 6 and {r["method"] for r in rows} == {"linear", "pca"}
     assert all(float(r["rmse3d_cm"]) >= float(r["rmse_cm"]) for r in rows)
     assert (out / "table2-85_02.png").stat().st_size > 10000
-    assert main(["evaluate", "-q", "--protocol", "long-gaps", "--takes", str(take), "--methods", "linear",
+    assert main(["evaluate", "-q", "--protocol", "long-gaps", "--takes", str(take), "--methods", "linear", "bidir",
                  "--seeds", "0", "-o", str(out)]) == 0
-    assert "| 30 markers |" in (out / "long-gaps.md").read_text()
+    md = (out / "long-gaps.md").read_text()
+    assert "| 30 markers |" in md and "bidir (gap network)" in md
+    rows = list(csv.DictReader(open(out / "long-gaps.csv")))
+    linear = {r["condition"]: float(r["rmse_cm"]) for r in rows if r["method"] == "linear"}
+    gapnet = {r["condition"]: float(r["rmse_cm"]) for r in rows if r["method"] == "bidir (gap network)"}
+    assert set(gapnet) == set(linear) and all(gapnet[c] < linear[c] for c in linear)  # Figure 5's gaps
 
 
 def test_evaluate_refuses_takes_with_gaps_and_short_takes(data, tmp_path, capsys):

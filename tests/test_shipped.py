@@ -60,3 +60,20 @@ def test_the_shipped_online_blend_was_fitted_on_the_stream_as_it_is():
     np.testing.assert_allclose(a[np.isfinite(a)], b[np.isfinite(b)], atol=1e-4)
     card = shipped_online_blend_path().with_suffix(".md").read_text()
     assert model.card["commit"] in card and "leave-one-subject-out" in card.lower()
+
+
+def test_the_shipped_gap_network_never_saw_the_scored_subjects_and_the_models_fit_in_30_mb():
+    """The gap network's figures on the six subjects' takes are called unseen
+    (benchmarks.bidir_net): its card must say it trained on none of them; and everything the
+    package ships as a model stays within the issue's 30 MB."""
+    from mocapfill.fill.bidir import shipped_bidir_path
+    from mocapfill.nn.bidir import load_bidir
+    from mocapfill.nn.bidir_training import HELD_OUT
+
+    path = shipped_bidir_path()
+    model = load_bidir(path)
+    assert "02" in model.card["held_out"] and set(HELD_OUT) <= set(model.card["held_out"])
+    assert "no marker take at all" in path.with_suffix(".md").read_text()
+    assert len(model.labels) == 41
+    total = sum(p.stat().st_size for p in path.parent.iterdir() if p.suffix in (".pt", ".json"))
+    assert total <= 30e6

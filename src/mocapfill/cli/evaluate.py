@@ -25,8 +25,8 @@ def add_parser(sub) -> None:
     p.add_argument("--protocol", required=True, choices=PROTOCOLS)
     p.add_argument("--takes", nargs="+", required=True, metavar="TAKE", help="complete takes to cut gaps into")
     p.add_argument("--methods", nargs="*", default=None, metavar="NAME",
-                   help=f"fills: auto (the default fill), online (the online default) and the classical "
-                        f"{', '.join(METHODS)} (default: the classical ones)")
+                   help=f"fills: auto (the default fill), online (the online default), bidir (the shipped "
+                        f"gap network) and the classical {', '.join(METHODS)} (default: the classical ones)")
     p.add_argument("--models", nargs="*", default=[], metavar="MODEL", help="trained network models (.pt)")
     p.add_argument("--online", action="store_true", help="also run each model online (causal, frame by frame)")
     p.add_argument("--seeds", type=int, nargs="+", metavar="SEED", help="seeds (default: the protocol's repeats)")
@@ -56,9 +56,9 @@ def subject_of(path: str | Path) -> str:
 def _contenders(args) -> list[Contender]:
 
     names = list(METHODS) if args.methods is None else args.methods
-    unknown = [n for n in names if n not in METHODS and n not in ("auto", "online")]
+    unknown = [n for n in names if n not in METHODS and n not in ("auto", "online", "bidir")]
     if unknown:
-        raise UsageError(f"unknown method {', '.join(unknown)}; choose from auto, online, {', '.join(METHODS)}")
+        raise UsageError(f"unknown method {', '.join(unknown)}; choose from auto, online, bidir, {', '.join(METHODS)}")
     out = []
     for n in names:
         if n == "auto":
@@ -72,6 +72,11 @@ def _contenders(args) -> list[Contender]:
             out.append(Contender("online (default)", OnlineBlendFill,
                                  "the online default (fill --online): the causal fill and the shipped network "
                                  "online, blended by data/models/online-blend.md"))
+        elif n == "bidir":
+            from ..fill.bidir import BidirFill
+
+            out.append(Contender("bidir (gap network)", BidirFill,
+                                 "the shipped offline gap network (data/models/bidir-cmu41.md)"))
         else:
             out.append(Contender(n, (lambda n=n: get_method(n))))
     for path in args.models:

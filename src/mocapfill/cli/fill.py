@@ -16,17 +16,19 @@ from ..fill.base import EDGES, check_max_gap
 from ..fill.parallel import progress_bars
 from ..io.atomic import check_output_path
 from ..tasks.batch import FORMATS, plan, run_batch, write_summary
-from ..tasks.fill_file import NETWORKS, FillSettings, SettingsError, fill_and_write
+from ..tasks.fill_file import GAP_NETWORK, NETWORKS, FillSettings, SettingsError, fill_and_write
 from .errors import UsageError
 
 
 def add_parser(sub) -> None:
     from ..fill.auto import AutoFill
+    from ..fill.bidir import BidirFill
     from ..fill.network import NetworkFill
 
     methods = f"  {'auto':<8} {AutoFill.summary} (default)\n"
     methods += "\n".join(f"  {name:<8} {cls.summary}" for name, cls in METHODS.items())
     methods += "".join(f"\n  {name:<8} {NetworkFill.summary}" for name in NETWORKS)
+    methods += f"\n  {GAP_NETWORK:<8} {BidirFill.summary}"
     p = sub.add_parser(
         "fill", help="fill the gaps of a take, or of whole folders of takes, and write the results",
         description="Fill missing samples and write the format OUTPUT's suffix names (.c3d, .trc, .csv). "
@@ -41,10 +43,11 @@ def add_parser(sub) -> None:
     p.add_argument("inputs", nargs="+", metavar="INPUT", help="C3D, TRC, CSV, BVH or AMC file, or a folder of them")
     p.add_argument("-o", "--output", required=True,
                    help="output file (.c3d, .trc or .csv), or folder for several inputs or a folder")
-    p.add_argument("--method", default="auto", choices=["auto"] + list(METHODS) + list(NETWORKS),
+    p.add_argument("--method", default="auto", choices=["auto"] + list(METHODS) + list(NETWORKS) + [GAP_NETWORK],
                    help="fill method (default auto: the best blend for each gap)")
     p.add_argument("--model", metavar="MODEL",
-                   help="trained model file, for --method lstm or window (auto: instead of the shipped one)")
+                   help="trained model file, for --method lstm or window (auto: instead of the shipped network; "
+                        "bidir: instead of the shipped gap network)")
     p.add_argument("--no-network", action="store_true", help="auto: use the classical fills only")
     p.add_argument("--blend", metavar="FILE",
                    help="auto: a blend fitted on your own takes (mocapfill fit-blend) instead of the shipped one")

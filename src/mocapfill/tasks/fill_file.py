@@ -24,6 +24,8 @@ from ..motion import Motion
 
 #: the paper's networks, filled with a trained model file (``model``)
 NETWORKS = ("lstm", "window")
+#: The offline gap network (fill.bidir): shipped, or another one with ``model``.
+GAP_NETWORK = "bidir"
 
 
 class SettingsError(ValueError):
@@ -34,8 +36,9 @@ class SettingsError(ValueError):
 class FillSettings:
     """How to fill: the method and its options, as ``mocapfill fill`` takes them.
 
-    ``method``: ``"auto"`` (the default fill), one of ``fill.METHODS``, or a network
-    (``"lstm"``, ``"window"``, with ``model``). ``model``: a trained model file (networks; auto:
+    ``method``: ``"auto"`` (the default fill), one of ``fill.METHODS``, a network
+    (``"lstm"``, ``"window"``, with ``model``), or ``"bidir"``, the offline gap network (the
+    shipped one, or ``model``). ``model``: a trained model file (networks; auto:
     instead of the shipped one); ``network``: auto uses a network at all; ``blend``: auto's
     blend file; ``online``: no future frame (auto: the online default, ``fill.online``; networks:
     their online mode);
@@ -70,6 +73,14 @@ class FillSettings:
                 raise SettingsError("--blend is the offline default's blend; --online blends by the shipped online blend")
             if self.model and not self.network:
                 raise SettingsError("--model and --no-network exclude each other")
+        elif self.method == GAP_NETWORK:
+            if self.online or not self.network or self.blend:
+                raise SettingsError("--method bidir fills offline, from both sides of each gap; --online, "
+                                    "--no-network and --blend do not apply")
+            from ..fill.bidir import shipped_bidir_path
+
+            if not self.model and shipped_bidir_path() is None:
+                raise SettingsError("this mocapfill has no shipped gap network: pass --model MODEL")
         elif self.method in METHODS:
             if self.model or self.online or not self.network or self.blend:
                 raise SettingsError("--model, --online, --no-network and --blend apply to --method auto "
@@ -91,6 +102,10 @@ class FillSettings:
             if method.model.config.model != self.method:
                 raise SettingsError(f"{self.model} is a {method.model.config.model} model, not {self.method}")
             return method
+        if self.method == GAP_NETWORK:
+            from ..fill.bidir import BidirFill
+
+            return BidirFill(max_gap=self.max_gap, edges=self.edges, model=self.model or "shipped")
         if self.method == "auto" and self.online:  # frame by frame from the past only
             from ..fill.online import OnlineBlendFill
 

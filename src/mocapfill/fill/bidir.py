@@ -1,0 +1,62 @@
+"""Fill with the offline gap network (:mod:`mocapfill.nn.bidir`): a bidirectional GRU that sees
+both sides of each gap and is told which markers are missing, at any frame rate."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..motion import Motion
+from .base import FillMethod
+
+
+def shipped_bidir_path() -> Path | None:
+    from importlib.resources import files
+
+    path = files("mocapfill") / "data" / "models" / "bidir-cmu41.pt"
+    return Path(str(path)) if path.is_file() else None
+
+
+class BidirFill(FillMethod):
+    """Reconstructs missing markers with the offline gap network and joins each gap to the
+    observed samples at its ends (``continuity``). Assumes the take holds the network's markers
+    (the CMU 41-marker set for the shipped one; other points are ignored) and human motion like
+    the rendered CMU motion it trained on; any frame rate."""
+
+    name = "bidir"
+    summary = "the offline gap network: a bidirectional GRU that sees both sides of a gap (41 CMU markers)"
+
+    def __init__(self, max_gap: float | None = None, edges: str = "leave", model="shipped",
+                 fine_tune_steps: int = 0) -> None:
+        super().__init__(max_gap, edges)
+        self.fine_tune_steps = fine_tune_steps
+        from ..nn.bidir import BidirModel, load_bidir
+
+        if isinstance(model, str) and model == "shipped":
+            model = shipped_bidir_path()
+            if model is None:
+                raise FileNotFoundError("this mocapfill has no shipped gap network (data/models/bidir-cmu41.pt)")
+        self.model: BidirModel = model if isinstance(model, BidirModel) else load_bidir(model)
+        self._columns: list[int] = []
+
+    def transform(self, motion: Motion, only: np.ndarray | None = None):
+        from ..nn.training import match_markers
+
+        fillable = list(np.flatnonzero(motion.fillable))
+        self._columns = [fillable.index(i) for i in match_markers(motion, self.model.labels, "gap network")]
+        return super().transform(motion, only)
+
+    def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float) -> np.ndarray:
+        from ..nn.bidir import reconstruct
+        from .continuity import join_gap_ends
+
+        pos = positions[:, self._columns]
+        model = self.model
+        if self.fine_tune_steps > 0:
+            from ..nn.bidir_training import fine_tune
+
+            model = fine_tune(model, pos, rate, self.fine_tune_steps)
+        out = np.full(positions.shape, np.nan)
+        out[:, self._columns] = reconstruct(model, pos, rate)
+        return join_gap_ends(out, positions, fill_mask, in_place=True)

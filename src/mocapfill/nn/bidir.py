@@ -1,0 +1,250 @@
+"""The offline gap network: a bidirectional GRU that sees both sides of a gap and is told which
+markers are missing.
+
+The paper's networks see only the past (the LSTM) or a short window (the window net), and are
+given zeros for a missing marker without being told it is missing. Over a seconds-long gap of
+most markers the frames after the gap say as much as those before it, and "this marker is not
+seen" is different from "this marker is at the origin". So this network reads, at every frame,
+each marker's coordinates (0 where missing) and a flag per marker (1 where seen), in both time
+directions, and writes every marker's coordinates.
+
+It runs at one internal rate (:data:`RATE`): a take of any rate is resampled to it and the
+output back to the take's frames, so one network serves 30, 120 and 175 Hz takes alike (a 5 s
+gap is 150 of its frames), and training draws motion speed as an augmentation. The take is
+turned so that the body's up axis (from the markers highest and lowest on the body in the
+training motion, stored in the model) is +Z; the network reads each frame's markers about the
+frame's body centre (:func:`frame_centres`), divided by :data:`SCALE_MM`, and the centre's
+velocity: the pose, not where in the room it is, which a walk across the room changes by metres
+within a window. Windows of :data:`WINDOW` frames overlap by half and are blended with a
+triangular weight. Training: :mod:`mocapfill.nn.bidir_training`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from scipy.interpolate import CubicSpline
+
+from ..io.errors import MotionFileError
+
+FORMAT = "mocapfill-bidir"
+VERSION = 1
+#: The network's frame rate (Hz): a 5 s gap is 150 frames, a 10 s window holds one with context.
+RATE = 30.0
+#: Frames per window at RATE (8.5 s) and the hop between windows (half of it).
+WINDOW = 256
+HOP = WINDOW // 2
+#: Coordinates are divided by this (mm): a body and its travel in a window are a few units.
+SCALE_MM = 1000.0
+#: Windows run through the network at once (memory, not results: each window is its own sequence).
+BATCH_WINDOWS = 64
+
+
+class BidirNet(torch.nn.Module):
+    """(batch, frames, markers, 3) coordinates about each frame's centre (0 where missing),
+    (batch, frames, markers) seen flags and (batch, frames, 3) the centre's velocity ->
+    (batch, frames, markers, 3) coordinates about the centre. ``lengths``: each sequence's frames
+    where a batch pads them (the backward direction then starts at each one's own end)."""
+
+    def __init__(self, n_markers: int, width: int = 256, depth: int = 2, dropout: float = 0.1) -> None:
+        super().__init__()
+        self.n_markers = n_markers
+        self.gru = torch.nn.GRU(4 * n_markers + 3, width, depth, batch_first=True, bidirectional=True,
+                                dropout=dropout if depth > 1 else 0.0)
+        self.out = torch.nn.Linear(2 * width, 3 * n_markers)
+
+    def forward(self, coords: torch.Tensor, seen: torch.Tensor, velocity: torch.Tensor,
+                lengths: torch.Tensor | None = None) -> torch.Tensor:
+        b, t, k, _ = coords.shape
+        x = torch.cat([coords.reshape(b, t, 3 * k), seen.reshape(b, t, k), velocity], dim=-1)
+        if lengths is not None and int(lengths.min()) < t:
+            packed = torch.nn.utils.rnn.pack_padded_sequence(x, lengths.cpu(), batch_first=True, enforce_sorted=False)
+            h, _ = self.gru(packed)
+            h, _ = torch.nn.utils.rnn.pad_packed_sequence(h, batch_first=True, total_length=t)
+        else:
+            h, _ = self.gru(x)
+        return self.out(h).reshape(b, t, k, 3)
+
+
+@dataclass
+class BidirModel:
+    """A trained gap network: its markers (in order), the indices of the markers highest and
+    lowest on the body (the up axis), each marker's mean offset from the body's centroid (the
+    frame centres), its architecture and a card of how it was trained."""
+
+    labels: tuple[str, ...]
+    top: tuple[int, ...]
+    bottom: tuple[int, ...]
+    offsets: np.ndarray  # (markers, 3) mm: each marker's mean place about the body's centroid, upright
+    width: int
+    depth: int
+    net: BidirNet
+    card: dict = field(default_factory=dict)
+
+
+def new_model(labels, top, bottom, offsets=None, width: int = 256, depth: int = 2, dropout: float = 0.1
+              ) -> BidirModel:
+    offsets = np.zeros((len(labels), 3)) if offsets is None else np.asarray(offsets, np.float64)
+    return BidirModel(tuple(labels), tuple(int(i) for i in top), tuple(int(i) for i in bottom), offsets, width,
+                      depth, BidirNet(len(labels), width, depth, dropout))
+
+
+def save_bidir(model: BidirModel, path: str | os.PathLike[str], overwrite: bool = True) -> None:
+    from ..io.atomic import atomic_path
+
+    payload = {"format": FORMAT, "version": VERSION, "labels": list(model.labels), "top": list(model.top),
+               "bottom": list(model.bottom),
+               "offsets": model.offsets.tolist(), "width": model.width, "depth": model.depth,
+               "state_dict": {k: v.detach().cpu() for k, v in model.net.state_dict().items()}, "card": model.card}
+    with atomic_path(path, overwrite=overwrite) as tmp:
+        torch.save(payload, tmp)
+
+
+def load_bidir(path: str | os.PathLike[str]) -> BidirModel:
+    path = Path(path)
+    if not path.exists():
+        raise MotionFileError(path, "no such model file")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is the same problem to the user
+        raise MotionFileError(path, f"not a mocapfill gap network file ({type(exc).__name__})") from None
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+        raise MotionFileError(path, "not a mocapfill gap network file")
+    if payload.get("version", 0) > VERSION:
+        raise MotionFileError(path, f"gap network file version {payload['version']} is newer than this mocapfill reads")
+    try:
+        labels = payload["labels"]
+        if not isinstance(labels, list) or not labels or not all(isinstance(x, str) for x in labels):
+            raise ValueError("labels must be a list of marker names")
+        top, bottom = list(payload["top"]), list(payload["bottom"])
+        if not top or not bottom or not all(isinstance(i, int) and 0 <= i < len(labels) for i in top + bottom):
+            raise ValueError("top and bottom must be marker indices")
+        offsets = np.asarray(payload["offsets"], np.float64)
+        if offsets.shape != (len(labels), 3) or not np.isfinite(offsets).all():
+            raise ValueError(f"offsets do not fit {len(labels)} markers")
+        width, depth = int(payload["width"]), int(payload["depth"])
+        model = new_model(labels, top, bottom, offsets, width, depth)
+        model.net.load_state_dict(payload["state_dict"])  # refuses missing, extra or wrong-shaped weights
+        card = payload.get("card", {})
+        model.card = card if isinstance(card, dict) else {}
+    except Exception as exc:  # noqa: BLE001 - whatever field is damaged, the user's problem is the same
+        problem = str(exc).splitlines()[0][:160] if str(exc) else type(exc).__name__
+        raise MotionFileError(path, f"damaged mocapfill gap network file ({type(exc).__name__}: {problem})") from None
+    model.net.eval()
+    return model
+
+
+def up_rotation(positions: np.ndarray, top, bottom) -> np.ndarray:
+    """The rotation (3, 3) taking the take's mean bottom-to-top direction (markers ``bottom`` to
+    ``top``, where seen) to +Z by the shortest turn; identity where nothing is seen."""
+    with warnings.catch_warnings():  # frames without any of them are passed over
+        warnings.simplefilter("ignore", RuntimeWarning)
+        v = np.nanmean(np.nanmean(positions[:, list(top)], axis=1) - np.nanmean(positions[:, list(bottom)], axis=1),
+                       axis=0)
+    n = np.linalg.norm(v)
+    if not np.isfinite(n) or n == 0:
+        return np.eye(3)
+    u = v / n
+    z = np.array([0.0, 0.0, 1.0])
+    axis = np.cross(u, z)
+    s, c = np.linalg.norm(axis), float(u @ z)
+    if s < 1e-9:
+        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    k = axis / s
+    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + s * kx + (1 - c) * kx @ kx
+
+
+def resample(positions: np.ndarray, rate: float, to_rate: float = RATE) -> np.ndarray:
+    """(frames, markers, 3) at ``rate`` -> (n, markers, 3) at ``to_rate`` by linear interpolation
+    between the two nearest frames; a sample is missing (NaN) where either of them is."""
+    n_in = positions.shape[0]
+    n_out = max(1, int(math.floor((n_in - 1) * to_rate / rate + 1e-9)) + 1)
+    s = np.arange(n_out) * (rate / to_rate)
+    i0 = np.minimum(np.floor(s).astype(int), n_in - 1)
+    i1 = np.minimum(i0 + 1, n_in - 1)
+    frac = (s - i0)[:, None, None]
+    a, b = positions[i0], positions[i1]
+    out = (1 - frac) * a + frac * b
+    exact = frac[:, 0, 0] < 1e-9
+    out[exact] = a[exact]  # on a source frame: that frame alone
+    return out
+
+
+def window_starts(n: int, window: int = WINDOW, hop: int = HOP) -> list[int]:
+    if n <= window:
+        return [0]
+    starts = list(range(0, n - window + 1, hop))
+    if starts[-1] != n - window:
+        starts.append(n - window)
+    return starts
+
+
+def frame_centres(positions: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """(frames, 3) mm: each frame's body centre from its seen markers, each less its mean offset
+    from the centroid (so that which markers are seen moves it little); interpolated over frames
+    that see none."""
+    seen = np.isfinite(positions).all(axis=2)
+    n = seen.sum(axis=1)
+    centre = np.full((positions.shape[0], 3), np.nan)
+    has = n > 0
+    rel = np.where(seen[..., None], positions - offsets[None], 0.0)
+    centre[has] = rel[has].sum(axis=1) / n[has, None]
+    if not has.any():
+        return np.zeros((positions.shape[0], 3))
+    frames = np.arange(positions.shape[0])
+    for axis in range(3):
+        centre[~has, axis] = np.interp(frames[~has], frames[has], centre[has, axis])
+    return centre
+
+
+def encode_window(positions: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(frames, markers, 3) mm with NaN -> (coordinates about each frame's centre, scaled, 0
+    where missing; seen flags; the centre's velocity, scaled per frame; the centres (mm))."""
+    seen = np.isfinite(positions).all(axis=2)
+    centres = frame_centres(positions, offsets)
+    coords = np.where(seen[..., None], (positions - centres[:, None]) / SCALE_MM, 0.0)
+    velocity = np.diff(centres, axis=0, prepend=centres[:1]) * RATE / SCALE_MM  # m/s
+    return coords.astype(np.float32), seen.astype(np.float32), velocity.astype(np.float32), centres
+
+
+def reconstruct_at_rate(model: BidirModel, positions: np.ndarray) -> np.ndarray:
+    """(n, markers, 3) mm at :data:`RATE`, upright, NaN where missing -> the network's estimate
+    of every sample, windows overlapping by half and blended by a triangular weight."""
+    n = positions.shape[0]
+    starts = window_starts(n)
+    total = np.zeros(positions.shape)
+    weight = np.zeros(n)
+    width = min(n, WINDOW)
+    ramp = np.minimum(np.arange(1, width + 1), np.arange(width, 0, -1)).astype(np.float64)
+    w = ramp if len(starts) > 1 else np.ones(width)
+    for first in range(0, len(starts), BATCH_WINDOWS):  # an hour-long take in bounded memory
+        chunk = starts[first:first + BATCH_WINDOWS]
+        batch = [encode_window(positions[s:s + width], model.offsets) for s in chunk]
+        with torch.no_grad():
+            coords, seen, velocity = (torch.from_numpy(np.stack([b[i] for b in batch])) for i in range(3))
+            out = model.net(coords, seen, velocity).numpy().astype(np.float64)
+        for k, s in enumerate(chunk):
+            total[s:s + width] += w[:, None, None] * (out[k] * SCALE_MM + batch[k][3][:, None])
+            weight[s:s + width] += w
+    return total / weight[:, None, None]
+
+
+def reconstruct(model: BidirModel, positions: np.ndarray, rate: float) -> np.ndarray:
+    """The network's estimate of every sample of a take: (frames, markers, 3) mm in the model's
+    marker order at ``rate``, NaN where missing -> (frames, markers, 3) mm."""
+    low = resample(positions, rate)  # all the network sees, at its rate
+    turn = up_rotation(low, model.top, model.bottom)
+    est = reconstruct_at_rate(model, low @ turn.T)
+    if len(est) > 1:
+        t = np.arange(positions.shape[0]) / rate * RATE
+        est = CubicSpline(np.arange(len(est)), est, axis=0)(np.minimum(t, len(est) - 1))
+    else:
+        est = np.broadcast_to(est, positions.shape).copy()
+    return est @ turn

@@ -1,0 +1,316 @@
+"""Training the offline gap network (:mod:`mocapfill.nn.bidir`) on rendered skeletal motion.
+
+    python -m mocapfill.nn.bidir_training --data ../shared/data --out gapnet.pt [--epochs N]
+
+The motion is every skeletal take in the data folder rendered to the 41 CMU markers
+(``synth.corpus.render_corpus``) less the subjects held out: subject 02's motions (``02_01`` is
+also a complete marker take, one of the six subjects the fills are scored on) and the
+validation subject's. Each training window is a stretch of a take resampled at a random speed
+(0.8-1.25x) to the network's rate, augmented as ``synth.augment`` does (heading, mirror, body
+size, marker placement), with a fresh mask of one of three kinds: random short gaps (5-40 % of
+the samples), one 1-5 s occlusion of 1-38 markers (a random set or the markers nearest one,
+like a body part turned away), or a few shorter occlusions over random gaps. The loss is the
+squared error over the missing samples, and a tenth of it over the seen ones. The network
+kept is the one with the least error on the validation subject's windows (fixed, seeded);
+a checkpoint after every epoch lets training resume where it stopped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..corruption import random_gaps
+from ..motion import Motion
+from ..synth.augment import Augmentation, augment
+from .bidir import RATE, SCALE_MM, WINDOW, BidirModel, encode_window, load_bidir, new_model, resample, save_bidir, \
+    up_rotation
+
+#: Subjects never trained on: 02 is scored as a held-out subject (its 02_01 is a marker take).
+HELD_OUT = ("02",)
+VALIDATION = ("14",)
+AUGMENT = Augmentation(copies=1)
+#: A take fine-tuned on is learnt as it is: its heading, side and size are the ones to fill.
+AS_IT_IS = Augmentation(rotate=False, mirror=0.0, scale=0.0, jitter_mm=0.0)
+SPEED = (0.8, 1.25)
+SEEN_WEIGHT = 0.1
+BATCH = 16
+
+
+def subject_of(name: str) -> str:
+    """'amc:02_01' -> '02'."""
+    return name.split(":")[-1].split("_")[0]
+
+
+def mask_window(n: int, k: int, rng: np.random.Generator, near: np.ndarray) -> np.ndarray:
+    """(n, k) bool: the missing samples of one training window at RATE (``near``: each marker's
+    others by mean distance, nearest first)."""
+    kind = rng.choice(3, p=[0.3, 0.4, 0.3])
+    if kind == 0:
+        return random_gaps(n, k, float(rng.uniform(0.05, 0.4)), rng, 2.5, 1.25)
+    mask = random_gaps(n, k, float(rng.uniform(0.0, 0.15)), rng, 2.5, 1.25) if kind == 2 else np.zeros((n, k), bool)
+    for _ in range(1 if kind == 1 else int(rng.integers(1, 5))):
+        count = int(rng.integers(1, k - 2)) if kind == 1 else int(rng.integers(1, 11))
+        markers = near[int(rng.integers(k))][:count] if rng.random() < 0.5 else rng.choice(k, count, replace=False)
+        length = int(min(rng.uniform(1.0 if kind == 1 else 0.5, 5.0) * RATE, 0.8 * n))
+        start = int(rng.integers(0, max(1, n - length + 1)))
+        mask[start:start + length, markers] = True
+    return mask
+
+
+class Windows:
+    """Draws training windows from the rendered takes (upright, mm, the model's marker order)."""
+
+    def __init__(self, takes: list[Motion], how: Augmentation = AUGMENT) -> None:
+        self.takes, self.how = takes, how
+        self.lengths = np.array([t.n_frames for t in takes], np.float64)
+        pos = np.concatenate([t.positions[::10] for t in takes])
+        d = np.nanmean(np.linalg.norm(pos[:, :, None] - pos[:, None], axis=-1), axis=0)
+        self.near = np.argsort(np.nan_to_num(d, nan=np.inf), axis=1)
+
+    def draw(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """(complete window (n, k, 3) mm, its mask (n, k))."""
+        take = self.takes[int(rng.choice(len(self.takes), p=self.lengths / self.lengths.sum()))]
+        speed = float(np.exp(rng.uniform(np.log(SPEED[0]), np.log(SPEED[1]))))
+        step = take.rate * speed / RATE  # source frames per window frame
+        span = int(np.ceil((WINDOW - 1) * step)) + 2
+        start = int(rng.integers(0, take.n_frames - span + 1)) if take.n_frames > span else 0
+        piece = take.frames(start, min(take.n_frames, start + span))
+        piece = augment(piece, rng, self.how)
+        window = resample(piece.positions, take.rate, RATE / speed)[:WINDOW]
+        return window, mask_window(len(window), window.shape[1], rng, self.near)
+
+
+def batch_tensors(windows: list[tuple[np.ndarray, np.ndarray]], offsets: np.ndarray):
+    """Padded (coords, seen, velocity, target, weight, lengths) for a list of (window, mask)."""
+    n = max(len(w) for w, _ in windows)
+    k = windows[0][0].shape[1]
+    coords = np.zeros((len(windows), n, k, 3), np.float32)
+    seen = np.zeros((len(windows), n, k), np.float32)
+    velocity = np.zeros((len(windows), n, 3), np.float32)
+    target = np.zeros((len(windows), n, k, 3), np.float32)
+    weight = np.zeros((len(windows), n, k), np.float32)
+    for i, (w, m) in enumerate(windows):
+        c, s, v, centres = encode_window(np.where(m[..., None], np.nan, w), offsets)
+        coords[i, :len(w)], seen[i, :len(w)], velocity[i, :len(w)] = c, s, v
+        known = np.isfinite(w).all(axis=2)  # a take's own gaps (fine-tuning) teach nothing
+        target[i, :len(w)] = np.where(known[..., None], (w - centres[:, None]) / SCALE_MM, 0.0)
+        weight[i, :len(w)] = np.where(known, np.where(m, 1.0, SEEN_WEIGHT), 0.0)
+    lengths = torch.tensor([len(w) for w, _ in windows])
+    return tuple(torch.from_numpy(a) for a in (coords, seen, velocity, target, weight)) + (lengths,)
+
+
+def step_loss(model: BidirModel, batch) -> torch.Tensor:
+    coords, seen, velocity, target, weight, lengths = batch
+    out = model.net(coords, seen, velocity, lengths)
+    return (weight.unsqueeze(-1) * (out - target) ** 2).sum() / (3 * weight.sum())
+
+
+def upright(take: Motion, top, bottom) -> Motion:
+    turn = up_rotation(take.positions, top, bottom)
+    return Motion(take.positions @ turn.T, take.labels, take.rate, take.units, take.kinds, take.first_frame)
+
+
+@lru_cache(maxsize=2)  # rendering every motion takes seconds; a process trains on one folder
+def rendered_takes(data: Path) -> tuple[list[Motion], list[Motion], tuple[str, ...], list[int], list[int], np.ndarray]:
+    """(training takes, validation takes, labels, top, bottom, offsets), upright, in mm."""
+    from ..synth.corpus import render_corpus
+
+    rendered = render_corpus(data)
+    labels = rendered[0][1].labels
+    ref = np.concatenate([m.positions for _, m in rendered])
+    height = ref[..., 2].mean(axis=0)  # the rendered motion is Z-up
+    order = np.argsort(height)
+    bottom, top = [int(i) for i in order[:4]], [int(i) for i in order[-4:]]
+    train, val = [], []
+    for name, motion in rendered:
+        subject = subject_of(name)
+        if subject in HELD_OUT:
+            continue
+        assert motion.labels == labels
+        (val if subject in VALIDATION else train).append(upright(motion.in_units("mm"), top, bottom))
+    pos = np.concatenate([t.positions for t in train])
+    offsets = (pos - pos.mean(axis=1, keepdims=True)).mean(axis=0)
+    offsets[:, :2] = 0.0  # the height alone: the heading is drawn at random, so only it is a body's own
+    return train, val, labels, top, bottom, offsets
+
+
+def validation_set(val: list[Motion], count: int = 64, seed: int = 1234):
+    windows = Windows(val)
+    rng = np.random.default_rng(seed)
+    return [windows.draw(rng) for _ in range(count)]
+
+
+def evaluate(model: BidirModel, batches) -> float:
+    """RMSE per coordinate (cm) over the missing samples of the validation windows."""
+    model.net.eval()
+    sse, n = 0.0, 0
+    with torch.no_grad():
+        for coords, seen, velocity, target, weight, lengths in batches:
+            out = model.net(coords, seen, velocity, lengths)
+            missing = (weight == 1.0).unsqueeze(-1).expand_as(out)
+            sse += float(((out - target)[missing] ** 2).sum())
+            n += int(missing.sum())
+    return float(np.sqrt(sse / max(n, 1))) * SCALE_MM / 10.0
+
+
+def train(data: Path, out: Path, epochs: int = 30, batches_per_epoch: int = 150, seed: int = 0, width: int = 256,
+          depth: int = 2, lr: float = 1e-3, threads: int | None = None, log=print) -> BidirModel:
+    if threads:
+        torch.set_num_threads(threads)
+    torch.manual_seed(seed)
+    train_takes, val_takes, labels, top, bottom, offsets = rendered_takes(data)
+    val = validation_set(val_takes)
+    val_batches = [batch_tensors(val[i:i + BATCH], offsets) for i in range(0, len(val), BATCH)]
+    model = new_model(labels, top, bottom, offsets, width, depth)
+    opt = torch.optim.Adam(model.net.parameters(), lr=lr)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=epochs, eta_min=lr / 20)
+    windows = Windows(train_takes)
+    ckpt = out.with_suffix(".checkpoint.pt")
+    start, best, history = 0, float("inf"), []
+    rng = np.random.default_rng(seed)
+    if ckpt.exists():
+        state = torch.load(ckpt, weights_only=False)
+        model.net.load_state_dict(state["net"])
+        opt.load_state_dict(state["opt"])
+        sched.load_state_dict(state["sched"])
+        start, best, history = state["epoch"], state["best"], state["history"]
+        rng.bit_generator.state = state["rng"]
+        torch.set_rng_state(state["torch_rng"])
+        log(f"resumed at epoch {start} (best validation {best:.3f} cm)")
+    frames = sum(t.n_frames for t in train_takes)
+    card = {"trained_on": f"{len(train_takes)} rendered takes ({frames} frames at 120 Hz, "
+                          f"{frames / 120 / 60:.1f} min) of CMU subjects other than {', '.join(HELD_OUT + VALIDATION)}",
+            "validation": f"{len(val_takes)} rendered takes of subject {', '.join(VALIDATION)}",
+            "held_out": list(HELD_OUT), "width": width, "depth": depth, "rate": RATE, "window": WINDOW,
+            "seed": seed, "epochs": epochs, "batches_per_epoch": batches_per_epoch, "batch": BATCH, "lr": lr,
+            "torch": str(torch.__version__), "threads": torch.get_num_threads()}
+    for epoch in range(start, epochs):
+        t0 = time.time()
+        model.net.train()
+        total = 0.0
+        for _ in range(batches_per_epoch):
+            loss = step_loss(model, batch_tensors([windows.draw(rng) for _ in range(BATCH)], offsets))
+            opt.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(model.net.parameters(), 1.0)
+            opt.step()
+            total += float(loss.detach())
+        sched.step()
+        score = evaluate(model, val_batches)
+        history.append({"epoch": epoch + 1, "train_loss": total / batches_per_epoch, "val_rmse_cm": score,
+                        "seconds": time.time() - t0})
+        if score < best:
+            best = score
+            model.card = dict(card, best_epoch=epoch + 1, val_rmse_cm=round(score, 4), history=history)
+            save_bidir(model, out)
+        torch.save({"net": model.net.state_dict(), "opt": opt.state_dict(), "sched": sched.state_dict(),
+                    "epoch": epoch + 1, "best": best, "history": history, "rng": rng.bit_generator.state,
+                    "torch_rng": torch.get_rng_state()}, ckpt)
+        log(f"epoch {epoch + 1}/{epochs}: train loss {total / batches_per_epoch:.5f}, validation {score:.3f} cm, "
+            f"{time.time() - t0:.0f} s")
+    best_model = load_bidir(out)
+    best_model.card = dict(best_model.card, history=history)
+    save_bidir(best_model, out)
+    return best_model
+
+
+def fine_tune(model: BidirModel, positions: np.ndarray, rate: float, steps: int, seed: int = 0,
+              lr: float = 3e-4, batch: int = 8) -> BidirModel:
+    """A copy of ``model`` trained further on one take's own observed samples ((frames,
+    markers, 3) mm in the model's marker order, NaN where missing), with the training masks cut
+    into them: self-supervised, it learns the take's performer, marker placement and motion
+    before filling it."""
+    import copy
+
+    tuned = copy.deepcopy(model)
+    turn = up_rotation(resample(positions, rate), model.top, model.bottom)
+    take = Motion(positions @ turn.T, model.labels, rate, "mm")
+    windows = Windows([take], AS_IT_IS)
+    rng = np.random.default_rng(seed)
+    generator_state = torch.get_rng_state()
+    torch.manual_seed(seed)
+    opt = torch.optim.Adam(tuned.net.parameters(), lr=lr)
+    tuned.net.train()
+    for _ in range(steps):
+        tensors = batch_tensors([windows.draw(rng) for _ in range(batch)], model.offsets)
+        if float(tensors[4].sum()) == 0:
+            continue
+        loss = step_loss(tuned, tensors)
+        opt.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(tuned.net.parameters(), 1.0)
+        opt.step()
+    tuned.net.eval()
+    torch.set_rng_state(generator_state)
+    return tuned
+
+
+def card_text(model: BidirModel, path: Path) -> str:
+    """The model card (markdown) for the model file at ``path``."""
+    c = model.card
+    params = sum(p.numel() for p in model.net.parameters())
+    history = c.get("history", [])
+    seconds = sum(h["seconds"] for h in history)
+    return f"""# Model card: {path.name}
+
+The offline gap network (`mocapfill.nn.bidir`, `fill.bidir`): a bidirectional GRU that reads
+every frame of a window of the take from both ends, with each marker's coordinates about the
+frame's body centre and a flag of whether it is seen, and writes every marker. It fills the
+gaps of a take with the 41 CMU markers at any frame rate (`mocapfill fill --method bidir`);
+each gap is joined to the observed samples at its ends.
+
+- Markers ({len(model.labels)}): {", ".join(model.labels)}.
+- Architecture: GRU {model.width} x {model.depth}, both directions, linear read-out; {params} weights
+  ({params * 4 / 1e6:.1f} MB, float32); runs at {c.get("rate", 30):g} Hz in windows of {c.get("window")} frames.
+- Training data: {c.get("trained_on")}: the motions of `synth.corpus.render_corpus`, each window
+  resampled at a random speed ({SPEED[0]}-{SPEED[1]}x) and augmented (heading, mirror, body size ±5 %,
+  5 mm marker placement), with masks of random gaps, one 1-5 s occlusion of 1-38 markers, or a few
+  shorter ones.
+- Never trained on: subject {", ".join(c.get("held_out", []))}'s motions, nor any marker take (no marker take at all is in
+  its training data), so on none of the six
+  subjects of the complete marker takes in `../shared/data` (02, 85, 135, HDM bd, HDM dg, MOTEK
+  ballet) has it trained: its figures on them are unseen (`benchmarks/bidir_net.py`, `docs/experiments/bidir_net.md`).
+- Validation (the epoch kept): {c.get("validation")}, 64 windows with fixed masks.
+- Settings: batch {c.get("batch")}, Adam lr {c.get("lr")} on a cosine schedule, {c.get("batches_per_epoch")} batches an
+  epoch, seed {c.get("seed")}.
+- Schedule: {len(history)} epochs; the weights are epoch {c.get("best_epoch")}'s, validation RMSE
+  {c.get("val_rmse_cm")} cm per coordinate over the masked samples; {seconds / 60:.0f} min of training
+  on this project's 2-core CPU machine ({c.get("threads")} threads, torch {c.get("torch")}; no GPU was lent).
+- Reproduce: `.venv/bin/python -m mocapfill.nn.bidir_training --out {path} --epochs {c.get("epochs")}
+  --batches {c.get("batches_per_epoch")} --threads {c.get("threads")}` (seeded; it resumes from its checkpoint
+  if stopped; it writes the model and this card).
+
+| epoch | training loss | validation RMSE (cm) | seconds |
+|---|---|---|---|
+""" + "".join(f"| {h['epoch']} | {h['train_loss']:.5f} | {h['val_rmse_cm']:.3f} | {h['seconds']:.0f} |\n"
+              for h in history)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", type=Path, default=Path("../shared/data"))
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--epochs", type=int, default=30)
+    ap.add_argument("--batches", type=int, default=150, help="batches per epoch")
+    ap.add_argument("--width", type=int, default=256)
+    ap.add_argument("--depth", type=int, default=2)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--threads", type=int, default=None)
+    args = ap.parse_args(argv)
+    model = train(args.data, args.out, args.epochs, args.batches, args.seed, args.width, args.depth,
+                  threads=args.threads, log=lambda s: print(s, file=sys.stderr, flush=True))
+    args.out.with_suffix(".md").write_text(card_text(model, args.out))
+    print(json.dumps({k: v for k, v in model.card.items() if k != "history"}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
