@@ -22,7 +22,11 @@ class BidirFill(FillMethod):
     """Reconstructs missing markers with the offline gap network and joins each gap to the
     observed samples at its ends (``continuity``). Assumes the take holds the network's markers
     (the CMU 41-marker set for the shipped one; other points are ignored) and human motion like
-    the rendered CMU motion it trained on; any frame rate."""
+    the rendered CMU motion it trained on; any frame rate. ``fine_tune_steps`` > 0 first trains
+    a copy of the network that many steps on the take's own observed samples
+    (``nn.bidir_training.fine_tune``): on 5 s gaps of 30 markers it took the unseen mean over six
+    subjects from 7.94 to 6.52 cm at 30 steps, about 15 s a fill on two cores
+    (``benchmarks.bidir_net``)."""
 
     name = "bidir"
     summary = "the offline gap network: a bidirectional GRU that sees both sides of a gap (41 CMU markers)"

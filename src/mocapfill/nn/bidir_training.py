@@ -107,8 +107,8 @@ def batch_tensors(windows: list[tuple[np.ndarray, np.ndarray]], offsets: np.ndar
     return tuple(torch.from_numpy(a) for a in (coords, seen, velocity, target, weight)) + (lengths,)
 
 
-def step_loss(model: BidirModel, batch) -> torch.Tensor:
-    coords, seen, velocity, target, weight, lengths = batch
+def step_loss(model: BidirModel, batch, device: str = "cpu") -> torch.Tensor:
+    coords, seen, velocity, target, weight, lengths = (t.to(device) if i < 5 else t for i, t in enumerate(batch))
     out = model.net(coords, seen, velocity, lengths)
     return (weight.unsqueeze(-1) * (out - target) ** 2).sum() / (3 * weight.sum())
 
@@ -123,19 +123,17 @@ def rendered_takes(data: Path) -> tuple[list[Motion], list[Motion], tuple[str, .
     """(training takes, validation takes, labels, top, bottom, offsets), upright, in mm."""
     from ..synth.corpus import render_corpus
 
-    rendered = render_corpus(data)
+    rendered = [(name, m) for name, m in render_corpus(data) if subject_of(name) not in HELD_OUT]
     labels = rendered[0][1].labels
+    if any(m.labels != labels for _, m in rendered):
+        raise ValueError("the rendered takes do not share one marker set")
     ref = np.concatenate([m.positions for _, m in rendered])
     height = ref[..., 2].mean(axis=0)  # the rendered motion is Z-up
     order = np.argsort(height)
     bottom, top = [int(i) for i in order[:4]], [int(i) for i in order[-4:]]
     train, val = [], []
     for name, motion in rendered:
-        subject = subject_of(name)
-        if subject in HELD_OUT:
-            continue
-        assert motion.labels == labels
-        (val if subject in VALIDATION else train).append(upright(motion.in_units("mm"), top, bottom))
+        (val if subject_of(name) in VALIDATION else train).append(upright(motion.in_units("mm"), top, bottom))
     pos = np.concatenate([t.positions for t in train])
     offsets = (pos - pos.mean(axis=1, keepdims=True)).mean(axis=0)
     offsets[:, :2] = 0.0  # the height alone: the heading is drawn at random, so only it is a body's own
@@ -148,21 +146,26 @@ def validation_set(val: list[Motion], count: int = 64, seed: int = 1234):
     return [windows.draw(rng) for _ in range(count)]
 
 
-def evaluate(model: BidirModel, batches) -> float:
+def evaluate(model: BidirModel, batches, device: str = "cpu") -> float:
     """RMSE per coordinate (cm) over the missing samples of the validation windows."""
     model.net.eval()
     sse, n = 0.0, 0
     with torch.no_grad():
-        for coords, seen, velocity, target, weight, lengths in batches:
-            out = model.net(coords, seen, velocity, lengths)
+        for batch in batches:
+            coords, seen, velocity, target, weight = (t.to(device) for t in batch[:5])
+            out = model.net(coords, seen, velocity, batch[5])
             missing = (weight == 1.0).unsqueeze(-1).expand_as(out)
             sse += float(((out - target)[missing] ** 2).sum())
             n += int(missing.sum())
     return float(np.sqrt(sse / max(n, 1))) * SCALE_MM / 10.0
 
 
-def train(data: Path, out: Path, epochs: int = 30, batches_per_epoch: int = 150, seed: int = 0, width: int = 256,
-          depth: int = 2, lr: float = 1e-3, threads: int | None = None, log=print) -> BidirModel:
+def train(data: Path, out: Path, epochs: int = 20, batches_per_epoch: int = 120, seed: int = 0, width: int = 256,
+          depth: int = 2, lr: float = 1e-3, threads: int | None = None, log=print, device: str = "cpu"
+          ) -> BidirModel:
+    """Train a gap network on ``data``'s rendered motion and write the best epoch's to ``out``
+    (the defaults are the shipped network's run: 68 minutes on two CPU cores); a checkpoint
+    beside ``out`` resumes a stopped run exactly."""
     if threads:
         torch.set_num_threads(threads)
     torch.manual_seed(seed)
@@ -170,6 +173,7 @@ def train(data: Path, out: Path, epochs: int = 30, batches_per_epoch: int = 150,
     val = validation_set(val_takes)
     val_batches = [batch_tensors(val[i:i + BATCH], offsets) for i in range(0, len(val), BATCH)]
     model = new_model(labels, top, bottom, offsets, width, depth)
+    model.net.to(device)
     opt = torch.optim.Adam(model.net.parameters(), lr=lr)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=epochs, eta_min=lr / 20)
     windows = Windows(train_takes)
@@ -177,13 +181,13 @@ def train(data: Path, out: Path, epochs: int = 30, batches_per_epoch: int = 150,
     start, best, history = 0, float("inf"), []
     rng = np.random.default_rng(seed)
     if ckpt.exists():
-        state = torch.load(ckpt, weights_only=False)
+        state = torch.load(ckpt, weights_only=False, map_location=device)
         model.net.load_state_dict(state["net"])
         opt.load_state_dict(state["opt"])
         sched.load_state_dict(state["sched"])
         start, best, history = state["epoch"], state["best"], state["history"]
         rng.bit_generator.state = state["rng"]
-        torch.set_rng_state(state["torch_rng"])
+        torch.set_rng_state(state["torch_rng"].cpu())
         log(f"resumed at epoch {start} (best validation {best:.3f} cm)")
     frames = sum(t.n_frames for t in train_takes)
     card = {"trained_on": f"{len(train_takes)} rendered takes ({frames} frames at 120 Hz, "
@@ -197,14 +201,14 @@ def train(data: Path, out: Path, epochs: int = 30, batches_per_epoch: int = 150,
         model.net.train()
         total = 0.0
         for _ in range(batches_per_epoch):
-            loss = step_loss(model, batch_tensors([windows.draw(rng) for _ in range(BATCH)], offsets))
+            loss = step_loss(model, batch_tensors([windows.draw(rng) for _ in range(BATCH)], offsets), device)
             opt.zero_grad()
             loss.backward()
             torch.nn.utils.clip_grad_norm_(model.net.parameters(), 1.0)
             opt.step()
             total += float(loss.detach())
         sched.step()
-        score = evaluate(model, val_batches)
+        score = evaluate(model, val_batches, device)
         history.append({"epoch": epoch + 1, "train_loss": total / batches_per_epoch, "val_rmse_cm": score,
                         "seconds": time.time() - t0})
         if score < best:
@@ -298,15 +302,16 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", type=Path, default=Path("../shared/data"))
     ap.add_argument("--out", type=Path, required=True)
-    ap.add_argument("--epochs", type=int, default=30)
-    ap.add_argument("--batches", type=int, default=150, help="batches per epoch")
+    ap.add_argument("--epochs", type=int, default=20)
+    ap.add_argument("--batches", type=int, default=120, help="batches per epoch")
     ap.add_argument("--width", type=int, default=256)
     ap.add_argument("--depth", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument("--device", default="cpu", help="cpu, or cuda where a GPU is (the model file is the same)")
     args = ap.parse_args(argv)
     model = train(args.data, args.out, args.epochs, args.batches, args.seed, args.width, args.depth,
-                  threads=args.threads, log=lambda s: print(s, file=sys.stderr, flush=True))
+                  threads=args.threads, log=lambda s: print(s, file=sys.stderr, flush=True), device=args.device)
     args.out.with_suffix(".md").write_text(card_text(model, args.out))
     print(json.dumps({k: v for k, v in model.card.items() if k != "history"}, indent=1))
     return 0
