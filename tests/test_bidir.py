@@ -137,3 +137,23 @@ def test_fine_tuning_on_the_take_learns_it_and_leaves_the_model_as_it_was(walk):
     np.testing.assert_array_equal(reconstruct(tuned, gappy, walk.rate), reconstruct(again, gappy, walk.rate))
     for k, v in model.net.state_dict().items():
         assert torch.equal(v, before[k]), k
+
+
+def test_degenerate_takes_do_not_break_the_shipped_gap_network(walk):
+    pos = walk.positions.copy()
+    pos[:, 3] = np.nan  # never observed
+    pos[40:60, 5] = np.nan
+    cases = {"zero frames": walk.frames(0, 0), "one frame": walk.frames(0, 1), "two frames": walk.frames(0, 2),
+             "all missing": walk.with_positions(np.full_like(walk.positions, np.nan)),
+             "one marker never observed": walk.with_positions(pos)}
+    for name, take in cases.items():
+        for edges in ("leave", "fill"):
+            result = BidirFill(edges=edges).fit_transform(take)
+            assert result.motion.positions.shape == take.positions.shape, name
+            assert np.isfinite(result.motion.positions[result.filled]).all(), name
+            still = result.motion.missing & take.fillable[None, :]
+            explained = np.zeros_like(still)
+            for lg in result.left:
+                explained[lg.gap.start:lg.gap.stop, lg.gap.point] = True
+            assert not (still & ~explained).any(), f"{name}: NaN left without a reason"
+    assert BidirFill().fit_transform(cases["one marker never observed"]).filled[40:60, 5].all()
