@@ -107,17 +107,10 @@ def save_bidir(model: BidirModel, path: str | os.PathLike[str], overwrite: bool 
 
 
 def load_bidir(path: str | os.PathLike[str]) -> BidirModel:
+    from .modelfile import read_payload
+
     path = Path(path)
-    if not path.exists():
-        raise MotionFileError(path, "no such model file")
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # noqa: BLE001 - any unreadable file is the same problem to the user
-        raise MotionFileError(path, f"not a mocapfill gap network file ({type(exc).__name__})") from None
-    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
-        raise MotionFileError(path, "not a mocapfill gap network file")
-    if payload.get("version", 0) > VERSION:
-        raise MotionFileError(path, f"gap network file version {payload['version']} is newer than this mocapfill reads")
+    payload = read_payload(path, FORMAT, VERSION, "gap network")
     try:
         labels = payload["labels"]
         if not isinstance(labels, list) or not labels or not all(isinstance(x, str) for x in labels):

@@ -60,18 +60,26 @@ def save_model(model: TrainedModel, path: str | os.PathLike[str], overwrite: boo
         torch.save(payload, tmp)
 
 
-def load_model(path: str | os.PathLike[str]) -> TrainedModel:
-    path = Path(path)
+def read_payload(path: Path, form: str, version: int, what: str) -> dict:
+    """The ``torch.save`` dictionary of a model file of format ``form`` (weights only, onto the
+    CPU), or MotionFileError naming the file: missing, unreadable, another format (``what``
+    names the kind of file in the message), or a version newer than ``version``."""
     if not path.exists():
         raise MotionFileError(path, "no such model file")
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # noqa: BLE001 - any unreadable file is the same problem to the user
-        raise MotionFileError(path, f"not a mocapfill model file ({type(exc).__name__})") from None
-    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
-        raise MotionFileError(path, "not a mocapfill model file")
-    if payload.get("version", 0) > VERSION:
-        raise MotionFileError(path, f"model file version {payload['version']} is newer than this mocapfill reads")
+        raise MotionFileError(path, f"not a mocapfill {what} file ({type(exc).__name__})") from None
+    if not isinstance(payload, dict) or payload.get("format") != form:
+        raise MotionFileError(path, f"not a mocapfill {what} file")
+    if payload.get("version", 0) > version:
+        raise MotionFileError(path, f"{what} file version {payload['version']} is newer than this mocapfill reads")
+    return payload
+
+
+def load_model(path: str | os.PathLike[str]) -> TrainedModel:
+    path = Path(path)
+    payload = read_payload(path, FORMAT, VERSION, "model")
     try:
         config = NetworkConfig.from_dict(payload["config"])
         labels = payload["labels"]
