@@ -8,8 +8,9 @@ the first stage's output is cached under ``.cache/blend-cv`` (keyed by the packa
 code), the second stage is cheap. For each subject, the blend is fitted on the other five
 subjects' training gaps (its ridge strength and sharpness chosen by cross-validation among
 those five) and scores that subject's evaluation cases: those figures are the cross-validated
-ones. The network trained on subjects 85, 135 and HDM bd (its card): its error model never
-learns from their gaps. ``--write`` fits the shipped blend on all six subjects and writes
+ones. The paper's network trained on subjects 85, 135 and HDM bd (its card): its error model
+never learns from their gaps. The gap network (``bidir``) trained on rendered CMU motion of none
+of the six subjects: its errors are learned from all. ``--write`` fits the shipped blend on all six subjects and writes
 ``src/mocapfill/data/models/blend.json``, its card ``blend.md`` and ``docs/default-fill-cv.md``.
 
 ``--baseline FILE`` (from ``benchmarks.score_default``, e.g. an older version of the fill run
@@ -55,7 +56,7 @@ def fold_path(subject: str) -> Path:
 NETWORK_SUBJECTS = {"85", "135", "HDM bd"}
 
 
-NOT_FIRST_STAGE = ("blend.py", "constraints.py", "causal.py", "online.py", "bidir.py", "bidir_training.py")
+NOT_FIRST_STAGE = ("blend.py", "constraints.py", "causal.py", "online.py", "bidir_training.py")
 
 
 def code_key() -> str:
@@ -63,9 +64,9 @@ def code_key() -> str:
     what the cached estimates came from. ``fill/blend.py`` is left out, so that refitting
     the second stage reuses them (clear the cache after changing its ``training_gaps``), with
     the second stage's distance constraints (``fill/constraints.py``), which the fitted gaps'
-    errors do not include, and the online fills (``fill/causal.py``, ``fill/online.py``), which
-    the first stage never runs, and the offline gap network (``fill/bidir.py``, ``nn/bidir.py``,
-    ``nn/bidir_training.py``), not a member yet (drop them from here when it becomes one)."""
+    errors do not include, the online fills (``fill/causal.py``, ``fill/online.py``), which
+    the first stage never runs, and the gap network's training (``nn/bidir_training.py``): the
+    first stage reads the shipped weights, hashed with the paper's network's."""
     h = hashlib.sha256()
     src = ROOT / "src" / "mocapfill"
     paths = [p for p in sorted(src.rglob("*.py")) if p.parent.name in ("fill", "nn") and p.name not in NOT_FIRST_STAGE]
@@ -78,7 +79,8 @@ def code_key() -> str:
                     and isinstance(body[0].value, ast.Constant) and isinstance(body[0].value.value, str):
                 node.body = body[1:] or [ast.Pass()]
         h.update(ast.dump(tree).encode())
-    h.update((ROOT / "src/mocapfill/data/models/lstm-cmu41.pt").read_bytes())
+    for model in ("lstm-cmu41.pt", "bidir-cmu41.pt"):
+        h.update((ROOT / "src/mocapfill/data/models" / model).read_bytes())
     return h.hexdigest()[:12]
 
 

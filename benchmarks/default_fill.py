@@ -9,11 +9,12 @@ long as the take and a random recorded marker for each of the take's markers,
 3 seeds. The default fill of a take of one of the blend's six subjects uses the blend fitted
 without that subject (``benchmarks.blend_cv --write``: ``docs/results/blend-folds``), so its
 figures are cross-validated; the rendered motions (subjects 13 and 14, held out of the
-network's training) use the shipped blend, which never saw them. Takes: 85_02, a development
+paper's network's training, but not of the gap network's: it trained on 13 and chose its weights
+on 14) use the shipped blend, which never saw them. Takes: 85_02, a development
 take (its subject's 85_12 trained the network); the MOTEK ballet clip (trc/other, another lab,
 41 CMU markers at 30 fps, 100 frames), which the network cannot fill (trained at 120 Hz); the
 network's validation takes (02_01, HDM_dg: it early-stopped on them); rendered motions held out
-of the network's training. Besides every fill as it ships, the two closest to the published
+of the paper's network's training. Besides every fill as it ships, the two closest to the published
 methods they extend (``AS_PUBLISHED``), and per take the fills ahead of the default one.
 """
 
@@ -36,6 +37,11 @@ from mocapfill.synth.corpus import render_corpus
 from .blend_cv import fold_path
 from .harness import DATA, ROOT, EVAL_CASES as CASES
 from .harness import eval_mask as mask_for
+
+#: What saw the rendered motions' subjects: neither the paper's network nor the blend; the gap
+#: network (nn.bidir_training) trained on subject 13's motion and chose its weights on 14's.
+RENDERED_SEEN_BY = {"13": "the gap network trained on its subject", "14": "the gap network's validation subject"}
+
 METHODS = ("auto", "lstm", "lstm online", "spline", "rigid", "kalman", "pca", "pattern", "similar", "linear",
            "rigid, ends", "pca, lab frame")
 # The two fills closest to the published methods they extend: the rigid fill with the marker's
@@ -56,8 +62,8 @@ def main() -> int:
              ("02_01 (network validation; blend cross-validated)", read_motion(DATA / "c3d/cmu41/02_01.c3d"), "02"),
              ("HDM_dg (network validation; blend cross-validated)", read_motion(DATA / "c3d/hdm05/HDM_dg_06-03_03_120.c3d"),
               "HDM dg")]
-    takes += [(f"rendered {n.split(':')[1]} (unseen)", m.frames(0, 1200), None) for n, m in render_corpus(DATA)
-              if n in ("daz:13_11", "daz:14_04", "daz:14_37")]
+    takes += [(f"rendered {n.split(':')[1]} ({RENDERED_SEEN_BY[n.split(':')[1][:2]]})", m.frames(0, 1200), None)
+              for n, m in render_corpus(DATA) if n in ("daz:13_11", "daz:14_04", "daz:14_37")]
     blend_of = {name: (fold_path(subject) if subject else None) for name, _, subject in takes}
     takes = [(name, take) for name, take, _ in takes]
     take_name = ""

@@ -10,8 +10,9 @@ mean ± s.d. over the seeds). Beside them the peers' figures from the issue
 
 mocapfill's rows: the members PCA and self-similarity alone, and the default fill with the blend
 fitted without the take's subject (``docs/results/blend-folds``, from ``benchmarks.blend_cv
---write``), once without the network and once with the shipped network, which trained on these
-three subjects (its card). Neither row is unseen: the self-similarity member's settings were
+--write``), once with the gap network (``fill.bidir``, trained on none of these subjects) and
+not the paper's network, and once with both, the paper's network having trained on these three
+subjects (its card). Neither row is unseen: the self-similarity member's settings were
 chosen on these three takes (``benchmarks.similar_settings``), and PCA's context on them too
 (``benchmarks.pca_context``); they are validation figures. ``--quick``: the first seed only.
 """
@@ -41,9 +42,15 @@ def fills(subject: str) -> dict[str, object]:
     return {
         "pca": get_method("pca"),
         "similar": get_method("similar"),
-        "default, blend without the subject, no network": get_method("auto", network=None, blend=blend),
-        "default (network saw the subject)": get_method("auto", blend=blend),
+        UNSEEN: get_method("auto", network=None, blend=blend),
+        "default (the paper's network saw the subject)": get_method("auto", blend=blend),
     }
+
+
+#: The default fill that saw nothing of the take's subject but in choosing settings: the blend
+#: fitted without it and the gap network (trained on none of these subjects), without the
+#: paper's network.
+UNSEEN = "default, blend without the subject, gap network, no LSTM"
 
 
 def main() -> int:
@@ -77,8 +84,8 @@ def main() -> int:
     for name in names:
         for case in CASES:
             print(f"  {name} {case}: " + ", ".join(f"{m} {seconds[(name, case, m)]:.1f}" for m in labels[2:]))
-    print("\nratio of the default (blend without the subject, no network) to the best published figure, l30: "
-          + ", ".join(f"{name} {rows[(name, 'l30', labels[4])][0] / min(LONG_TAKE_PEERS[p][name]['l30'][0] for p in LONG_TAKE_PEERS):.2f}"
+    print(f"\nratio of the {UNSEEN} to the best published figure, l30: "
+          + ", ".join(f"{name} {rows[(name, 'l30', UNSEEN)][0] / min(LONG_TAKE_PEERS[p][name]['l30'][0] for p in LONG_TAKE_PEERS):.2f}"
                       for name in names))
     return 0
 

@@ -113,8 +113,18 @@ def test_the_first_stage_says_what_the_blend_needs_of_each_gap(walk):
     mask[50:58, 7] = True
     mask[:20, 9] = True  # at the start
     estimates = AutoFill(network=None, jobs=1).estimate(_cut(walk, mask))
-    assert estimates.members == ("spline", "pca", "kalman", "rigid", "pattern", "similar")
-    assert len(estimates.gaps) == 3 and any("network: not used" in n for n in estimates.notes)
+    assert estimates.members == ("spline", "pca", "kalman", "rigid", "pattern", "similar", "bidir")
+    assert len(estimates.gaps) == 3 and any(n.startswith("network: not used") for n in estimates.notes)
+    assert any(n.startswith("gap network: used") for n in estimates.notes)
+    # the gap network fills the long gaps only (fill.kinds): the head marker's, not the 8 frames
+    pt, fr, _ = estimates.gaps.samples(walk.missing.shape)
+    head_samples = pt == walk.index_of(["LFHD"])[0]
+    assert np.isfinite(estimates.values["bidir"][head_samples]).all()
+    assert np.isnan(estimates.values["bidir"][(pt == 7)]).all()
+    classical = AutoFill(network=None, gap_network=None, jobs=1).estimate(_cut(walk, mask))
+    assert classical.members == ("spline", "pca", "kalman", "rigid", "pattern", "similar")
+    other_markers = AutoFill(network=None, jobs=1).members(walk.select(list(range(30))))
+    assert "bidir" not in other_markers[0] and any("gap network's markers do not match" in n for n in other_markers[1])
     col = {name: i for i, name in enumerate(FEATURES)}
     head = int(np.flatnonzero(estimates.gaps.points == walk.index_of(["LFHD"])[0])[0])
     for name, f in estimates.features.items():
@@ -260,7 +270,8 @@ def test_shipped_default_fill_fills_everything_and_says_how(walk, tmp_path, caps
     err = np.sqrt(np.mean((filled.positions[mask] - walk.positions[mask]) ** 2)) / 10
     assert err < 1.5  # cm; r10 on the walk (the linear fill gives about 2)
     assert main(["fill", str(src), "-o", str(tmp_path / "out2.c3d"), "--no-network"]) == 0
-    assert "network: not used" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "network: not used" in out and "gap network: not used" in out and "bidir" not in out.split("blend:")[1]
 
 
 def test_the_networks_error_model_does_not_learn_from_its_own_training_takes():
@@ -287,7 +298,7 @@ def test_a_take_without_simulated_gaps_gives_no_training_gaps(walk):
     estimates = AutoFill(network=None, jobs=1).estimate(walk)  # complete: nothing to fill
     assert len(estimates.gaps) == 0
     data = training_gaps(estimates, walk)
-    n = len(CLASSICAL)  # no network
+    n = len(CLASSICAL) + 1  # and the gap network, not the paper's
     assert data.gram.shape == (0, n, n) and data.lengths.size == 0
     assert blend(estimates, shipped_blend()).n_filled == 0
 

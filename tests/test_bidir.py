@@ -79,6 +79,27 @@ def test_the_fill_keeps_observed_samples_fills_every_gap_and_is_deterministic(wa
     np.testing.assert_array_equal(again.motion.positions, result.motion.positions)
 
 
+def test_long_gaps_only_leaves_the_short_gaps_as_they_were(walk):
+    """As the default fill's member: the long gaps filled as the plain fill fills them, the short
+    ones (fill.kinds) left missing."""
+    from mocapfill.fill.kinds import GAP_KINDS
+    from mocapfill.gaps import gap_arrays
+
+    model = _eval(tiny_model(walk.names))
+    mask = case_mask(walk, "r20", 0) | case_mask(walk, "l3", 0)
+    gappy = walk.with_positions(apply_mask(walk.positions, mask))
+    every = BidirFill(model=model, edges="fill").fit_transform(gappy)
+    long_only = BidirFill(model=model, edges="fill", long_gaps_only=True).fit_transform(gappy)
+    points, starts, stops = gap_arrays(mask)
+    is_long = stops - starts >= GAP_KINDS.long_frames(walk.rate)
+    assert is_long.any() and (~is_long).any()
+    for p, a, b, long in zip(points, starts, stops, is_long):
+        if long:
+            np.testing.assert_array_equal(long_only.motion.positions[a:b, p], every.motion.positions[a:b, p])
+        else:
+            assert not long_only.filled[a:b, p].any() and np.isnan(long_only.motion.positions[a:b, p]).all()
+
+
 def test_the_network_follows_the_takes_rate(walk):
     """The network runs at its own rate: a 120 Hz take and every fourth frame of it (30 Hz) give
     the same estimate at the frames they share."""

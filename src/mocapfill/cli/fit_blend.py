@@ -50,7 +50,7 @@ def run(args) -> int:
     rates = {t.rate for t in takes}
     network = None if args.no_network else (args.model or "shipped")
     with progress_bars(False if args.quiet else None):
-        auto = AutoFill(network=network, jobs=args.jobs).fit(takes)
+        auto = AutoFill(network=network, jobs=args.jobs, gap_network=None if args.no_network else "shipped").fit(takes)
     model = auto.blend_model()
     model = replace(model, card={**model.card, "takes": [str(Path(t).name) for t in args.takes],
                                  "rates_hz": sorted(rates), "fitted_by": "mocapfill fit-blend"})

@@ -40,7 +40,7 @@ from .probes import Copy, ProbeSettings, probe_copies, probe_mask, probe_window
 CLASSICAL = ("spline", "pca", "kalman", "rigid", "pattern", "similar")
 #: The members by how long their fill of a take takes (docs/bench.md), the order their fills of
 #: the take start in: the order of the results, and so the fill, does not depend on it.
-SLOWEST_FIRST = ("pca", "kalman", "rigid", "similar", "lstm", "pattern", "spline")
+SLOWEST_FIRST = ("pca", "kalman", "rigid", "similar", "bidir", "lstm", "pattern", "spline")
 
 
 @dataclass(frozen=True)
@@ -55,7 +55,7 @@ class AutoConfig:
     #: coordinates of probe evidence at which its weight feature is one half: n / (n + this)
     evidence_half: float = 300.0
     #: the members, where they can fill the take (the network also needs its markers and rate)
-    members: tuple[str, ...] = CLASSICAL + ("lstm",)
+    members: tuple[str, ...] = CLASSICAL + ("lstm", "bidir")
 
 
 CONFIG = AutoConfig()
@@ -93,9 +93,14 @@ class AutoFill(FillMethod):
     max_gap, edges
         As every fill method (:class:`FillMethod`).
     network
-        The members' network: ``"shipped"`` (the packaged model), a model file, a loaded
-        ``TrainedModel``, or None for the classical members alone. It joins only where the take
-        holds the model's markers at its rate.
+        The paper's network as a member: ``"shipped"`` (the packaged model), a model file, a
+        loaded ``TrainedModel``, or None. It joins only where the take holds the model's markers
+        at its rate.
+    gap_network
+        The offline gap network as a member (:class:`~mocapfill.fill.bidir.BidirFill`, on the
+        long gaps only): ``"shipped"``, a gap network file, a loaded ``BidirModel``, or None. It
+        joins where the take holds its markers, at any rate. With both None the members are the
+        classical fills alone.
     blend
         A fitted :class:`BlendModel` or a blend file (``mocapfill fit-blend``); None: the
         shipped one.
@@ -113,10 +118,10 @@ class AutoFill(FillMethod):
     >>> take = read_motion(sample_path())
     >>> pos = take.positions.copy()
     >>> pos[200:260, [5, 6]] = np.nan     # half a second of two markers
-    >>> auto = AutoFill(network=None, jobs=1)
+    >>> auto = AutoFill(network=None, jobs=1)        # the gap network, not the paper's LSTM
     >>> estimates = auto.estimate(take.with_positions(pos))
     >>> estimates.members, len(estimates.gaps)
-    (('spline', 'pca', 'kalman', 'rigid', 'pattern', 'similar'), 2)
+    (('spline', 'pca', 'kalman', 'rigid', 'pattern', 'similar', 'bidir'), 2)
     >>> result = auto.transform(take.with_positions(pos))
     >>> result.n_filled
     120
@@ -127,13 +132,15 @@ class AutoFill(FillMethod):
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave", network="shipped",
                  blend: BlendModel | str | Path | None = None, jobs: int | None = None,
-                 corpus: Sequence[Motion] = ()) -> None:
+                 corpus: Sequence[Motion] = (), gap_network="shipped") -> None:
         super().__init__(max_gap, edges)
         self.corpus = tuple(corpus)
         self.network = network
+        self.gap_network = gap_network
         self.blend = blend
         self.jobs = jobs
         self._model = None  # the loaded network, once
+        self._gap_model = None  # the loaded gap network, once
         self._loaded: tuple | None = None  # (blend source, the model read from it)
 
     # -- the two stages ---------------------------------------------------------------------
@@ -157,11 +164,37 @@ class AutoFill(FillMethod):
         if network is not None:
             out["lstm"] = network
         notes = [f"network: {'used' if network is not None else 'not used'} ({why})"]
+        if "bidir" in CONFIG.members:
+            gap_network, why = self._gap_network(motion)
+            if gap_network is not None:
+                out["bidir"] = gap_network
+            notes.append(f"gap network: {'used' if gap_network is not None else 'not used'} ({why})")
         if self.corpus and "similar" in out:
             from .similar import corpus_note
 
             notes.append(corpus_note(self.corpus, motion))
         return out, notes
+
+    def _gap_network(self, motion: Motion):
+        """The offline gap network's fill of the long gaps if the take holds its markers (any
+        rate), with the reason if not."""
+        from ..errors import MarkerSetMismatch
+        from ..nn.bidir import BidirModel, load_bidir
+        from ..nn.training import match_markers
+        from .bidir import BidirFill, shipped_bidir_path
+
+        source = shipped_bidir_path() if isinstance(self.gap_network, str) and self.gap_network == "shipped" \
+            else self.gap_network
+        if source is None or source is False:
+            return None, "no gap network"
+        if self._gap_model is None:
+            self._gap_model = source if isinstance(source, BidirModel) else load_bidir(source)
+        try:
+            match_markers(motion, self._gap_model.labels, "gap network")
+        except MarkerSetMismatch as exc:
+            return None, f"the gap network's markers do not match the take ({exc.detail[:120]})"
+        return BidirFill(model=self._gap_model, edges="fill", long_gaps_only=True), \
+            "the take holds the gap network's markers"
 
     def _network(self, motion: Motion):
         """The network fill if the take suits the model (markers, rate), with the reason if not."""

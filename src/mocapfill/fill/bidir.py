@@ -26,15 +26,18 @@ class BidirFill(FillMethod):
     a copy of the network that many steps on the take's own observed samples
     (``nn.bidir_training.fine_tune``): on 5 s gaps of 30 markers it took the unseen mean over six
     subjects from 7.94 to 6.52 cm at 30 steps, about 15 s a fill on two cores
-    (``benchmarks.bidir_net``)."""
+    (``benchmarks.bidir_net``). ``long_gaps_only``: leave the gaps shorter than
+    ``fill.kinds``' long ones unfilled, as the default fill's member does (over a short gap its
+    ends say more than the network)."""
 
     name = "bidir"
     summary = "the offline gap network: a bidirectional GRU that sees both sides of a gap (41 CMU markers)"
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave", model="shipped",
-                 fine_tune_steps: int = 0) -> None:
+                 fine_tune_steps: int = 0, long_gaps_only: bool = False) -> None:
         super().__init__(max_gap, edges)
         self.fine_tune_steps = fine_tune_steps
+        self.long_gaps_only = long_gaps_only
         from ..nn.bidir import BidirModel, load_bidir
 
         if isinstance(model, str) and model == "shipped":
@@ -55,6 +58,16 @@ class BidirFill(FillMethod):
         from ..nn.bidir import reconstruct
         from .continuity import join_gap_ends
 
+        short = None
+        if self.long_gaps_only:  # and where there is no long gap, nothing for the network to do
+            from ..gaps import gap_arrays, runs_mask
+            from .kinds import GAP_KINDS
+
+            points, starts, stops = gap_arrays(fill_mask)
+            is_short = stops - starts < GAP_KINDS.long_frames(rate)
+            if is_short.all():
+                return np.full(positions.shape, np.nan)
+            short = runs_mask(fill_mask.shape, points[is_short], starts[is_short], stops[is_short])
         pos = positions[:, self._columns]
         model = self.model
         if self.fine_tune_steps > 0:
@@ -63,4 +76,7 @@ class BidirFill(FillMethod):
             model = fine_tune(model, pos, rate, self.fine_tune_steps)
         out = np.full(positions.shape, np.nan)
         out[:, self._columns] = reconstruct(model, pos, rate)
-        return join_gap_ends(out, positions, fill_mask, in_place=True)
+        out = join_gap_ends(out, positions, fill_mask, in_place=True)
+        if short is not None:
+            out[short] = np.nan
+        return out

@@ -71,7 +71,21 @@ def design(features: np.ndarray) -> np.ndarray:
     the probes' RMSE enters in proportion to the evidence behind it, and a few products let a
     feature's weight depend on how crowded and how long the gap is (on leave-one-subject-out
     cross-validation, benchmarks.blend_cv, they took r20 from 0.606 to 0.594 cm, r30 1.611 to
-    1.578, l3 0.779 to 0.774, l30 5.898 to 5.881, and rec from 7.148 to 7.229)."""
+    1.578, l3 0.779 to 0.774, l30 5.898 to 5.881, and rec from 7.148 to 7.229).
+
+    Compared and not kept (2026-12-19): the evidence Tits et al. 2018 weigh their averaged
+    members by, how far a member's estimate breaks the take's steady distances to the markers
+    seen with it (per sample the mean of (|x - y_j| - d_j)² over the seen markers j, weighted as
+    the distance constraints weigh them; RMS over the gap, log cm), as a feature with an
+    indicator and its product with crowd. Leaving one subject out, the blend alone went from r20
+    0.598, r30 1.489, l3 0.847, l30 5.473, rec 7.027 (these features) to 0.576, 1.417, 0.853,
+    5.418, 6.689 beside them, and 0.514, 0.924, 0.808, 5.124, 3.697 in place of the two agreement
+    features; but the distance constraints that follow use the same evidence, and after them
+    (benchmarks.constraints) the first gave 0.478, 0.762, 0.769, 5.249, 3.094 against 0.484,
+    0.780, 0.762, 5.240, 3.258, with the whole long takes' l3 0.916 against 0.902 and l30 4.129
+    against 4.096; in place of the agreement features the whole long takes went from 3.89 to 4.37
+    cm on 135_02's 30-marker gap and from 1.23 to 1.70 on its 3-marker gap (the self-similarity
+    member's estimates are real poses, coherent whether right or not, and it gained the weight)."""
     f = np.asarray(features, np.float64)
     known = np.isfinite(f)
     z = np.where(known, f, 0.0)

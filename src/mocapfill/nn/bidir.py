@@ -42,8 +42,10 @@ WINDOW = 256
 HOP = WINDOW // 2
 #: Coordinates are divided by this (mm): a body and its travel in a window are a few units.
 SCALE_MM = 1000.0
-#: Windows run through the network at once (memory, not results: each window is its own sequence).
-BATCH_WINDOWS = 64
+#: Windows run through the network at once (memory, not results: each window is its own sequence;
+#: the GRU's gate inputs for a batch are 6 x 256 floats a frame per layer: 64 took the 5-minute
+#: bench take's worker to a 614 MB peak, 16 to 525 MB, and ran 36 000 frames in 1.7 s, not 2.1).
+BATCH_WINDOWS = 16
 
 
 class BidirNet(torch.nn.Module):

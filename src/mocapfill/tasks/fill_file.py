@@ -39,7 +39,7 @@ class FillSettings:
     ``method``: ``"auto"`` (the default fill), one of ``fill.METHODS``, a network
     (``"lstm"``, ``"window"``, with ``model``), or ``"bidir"``, the offline gap network (the
     shipped one, or ``model``). ``model``: a trained model file (networks; auto:
-    instead of the shipped one); ``network``: auto uses a network at all; ``blend``: auto's
+    instead of the shipped one); ``network``: auto uses the networks at all; ``blend``: auto's
     blend file; ``online``: no future frame (auto: the online default, ``fill.online``; networks:
     their online mode);
     ``jobs``: auto's processes for its members' fills (None: every core); ``corpus``: files or
@@ -123,7 +123,7 @@ class FillSettings:
             if self.model:
                 network = self._network_model()
             return AutoFill(max_gap=self.max_gap, edges=self.edges, jobs=self.jobs, network=network, blend=blend,
-                            corpus=read_corpus(self.corpus))
+                            corpus=read_corpus(self.corpus), gap_network="shipped" if self.network else None)
         if self.corpus:  # the self-similarity fill (check allows no other)
             return get_method(self.method, max_gap=self.max_gap, edges=self.edges, corpus=read_corpus(self.corpus))
         return get_method(self.method, max_gap=self.max_gap, edges=self.edges)
