@@ -178,10 +178,9 @@ class AutoFill(FillMethod):
     def _gap_network(self, motion: Motion):
         """The offline gap network's fill of the long gaps if the take holds its markers (any
         rate), with the reason if not."""
-        from ..errors import MarkerSetMismatch
         from ..nn.bidir import BidirModel, load_bidir
-        from ..nn.training import match_markers
         from .bidir import BidirFill, shipped_bidir_path
+        from .network import markers_mismatch
 
         source = shipped_bidir_path() if isinstance(self.gap_network, str) and self.gap_network == "shipped" \
             else self.gap_network
@@ -189,10 +188,9 @@ class AutoFill(FillMethod):
             return None, "no gap network"
         if self._gap_model is None:
             self._gap_model = source if isinstance(source, BidirModel) else load_bidir(source)
-        try:
-            match_markers(motion, self._gap_model.labels, "gap network")
-        except MarkerSetMismatch as exc:
-            return None, f"the gap network's markers do not match the take ({exc.detail[:120]})"
+        why = markers_mismatch(self._gap_model.labels, motion, "gap network")
+        if why is not None:
+            return None, why
         return BidirFill(model=self._gap_model, edges="fill", long_gaps_only=True), \
             "the take holds the gap network's markers"
 

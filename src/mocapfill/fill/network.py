@@ -12,15 +12,21 @@ from .base import FillMethod
 def network_mismatch(model, motion: Motion) -> str | None:
     """Why ``model`` (a ``TrainedModel``) cannot fill ``motion`` (its rate, its markers), or None:
     what the default fill and the online default say when they leave the network out."""
+    if abs(motion.rate - model.rate) > 1e-6:
+        return f"the network was trained at {model.rate:g} Hz, the take is {motion.rate:g} Hz"
+    return markers_mismatch(model.labels, motion, "network")
+
+
+def markers_mismatch(labels, motion: Motion, what: str) -> str | None:
+    """Why a model of ``labels`` cannot fill ``motion`` for want of its markers, or None: the
+    default fill's note when it leaves that model (``what``: "network", "gap network") out."""
     from ..errors import MarkerSetMismatch
     from ..nn.training import match_markers
 
-    if abs(motion.rate - model.rate) > 1e-6:
-        return f"the network was trained at {model.rate:g} Hz, the take is {motion.rate:g} Hz"
     try:
-        match_markers(motion, model.labels)
+        match_markers(motion, labels, what)
     except MarkerSetMismatch as exc:
-        return f"the network's markers do not match the take ({exc.detail[:120]})"
+        return f"the {what}'s markers do not match the take ({exc.detail[:120]})"
     return None
 
 
