@@ -71,8 +71,8 @@ def kind_index(features: np.ndarray) -> np.ndarray:
     ended now) by the crowd in ``GAP_KINDS.crowd_bins``, the bins the offline blend's probes use."""
     f = np.asarray(features, np.float64)
     frames = np.maximum(1, np.round(np.exp(f[:, 0]) * GAP_KINDS.reference_rate))
-    length = np.clip(np.searchsorted(GAP_KINDS.length_bins, frames, side="right") - 1, 0, N_LENGTHS - 1)
-    crowd = np.clip(np.searchsorted(GAP_KINDS.crowd_bins, f[:, 1], side="right") - 1, 0, N_CROWDS - 1)
+    length = np.clip(np.searchsorted(_LENGTH_BINS, frames, side="right") - 1, 0, N_LENGTHS - 1)
+    crowd = np.clip(np.searchsorted(_CROWD_BINS, f[:, 1], side="right") - 1, 0, N_CROWDS - 1)
     return length * N_CROWDS + crowd
 
 
@@ -88,6 +88,8 @@ def _log_mm(x) -> np.ndarray:
     return np.log1p(np.asarray(x, np.float64))
 
 
+_LENGTH_BINS = np.asarray(GAP_KINDS.length_bins, np.float64)  # as arrays once: a stream bins every frame
+_CROWD_BINS = np.asarray(GAP_KINDS.crowd_bins, np.float64)
 N_LENGTHS = len(GAP_KINDS.length_bins) - 1
 N_CROWDS = len(GAP_KINDS.crowd_bins) - 1
 SHAPE = (N_LENGTHS * N_CROWDS, len(FEATURES) - 1)  # the coefficients: per kind, per column of design

@@ -164,22 +164,14 @@ class OnlineFiller:
         self.centre = c
         return c
 
-    @torch.no_grad()
     def step(self, frame: np.ndarray) -> np.ndarray:
         frame = np.asarray(frame, dtype=np.float64)
         c = self._centre(frame)
         x = self.model.normaliser.encode((frame - c)[None])
         if self.fused is not None:
-            rec = self.fused.step(torch.from_numpy(x[0])).numpy()[None]
-        elif self.model.config.model == "lstm":
-            y, self.state = self.model.net(torch.from_numpy(x[None]), self.state)
-            rec = y[0].numpy()
+            rec = self.fused.step(x[0])[None]
         else:
-            T = self.model.config.sequence_length
-            self.window = (self.window + [x[0]])[-T:]
-            win = np.zeros((T, x.shape[1]), np.float32)
-            win[T - len(self.window):] = np.stack(self.window)
-            rec = self.model.net(torch.from_numpy(win[None])).numpy()[0, -1:]
+            rec = self._net_step(x)
         out = self.model.normaliser.decode(rec)[0] + c
         missing = ~np.isfinite(frame).all(axis=1)
         self.reconstruction = out  # the network's own, before the join
@@ -190,6 +182,18 @@ class OnlineFiller:
             self.join[~missing] = frame[~missing] - out[~missing]
             out = out + self.join
         return np.where(missing[:, None], out, frame)
+
+    @torch.no_grad()
+    def _net_step(self, x: np.ndarray) -> np.ndarray:
+        """The network's reconstruction of encoded frame x (1, pose) through torch itself."""
+        if self.model.config.model == "lstm":
+            y, self.state = self.model.net(torch.from_numpy(x[None]), self.state)
+            return y[0].numpy()
+        T = self.model.config.sequence_length
+        self.window = (self.window + [x[0]])[-T:]
+        win = np.zeros((T, x.shape[1]), np.float32)
+        win[T - len(self.window):] = np.stack(self.window)
+        return self.model.net(torch.from_numpy(win[None])).numpy()[0, -1:]
 
 
 def causal_centres(model: TrainedModel, positions: np.ndarray) -> np.ndarray:

@@ -4,59 +4,79 @@
 (argument checks, workspace set-up, a separate product for the input and the recurrent
 weights); for online filling that is most of the time per frame. Here each layer's input
 and recurrent weights are concatenated once, [W_ih | W_hh] (4H x (I + H)), the biases
-summed, and a step is one ``addmv`` into a preallocated buffer plus the gate arithmetic in
-place. The numbers are those of ``nn.LSTM`` in float32 (tests compare them).
+summed, the gates' rows reordered so that the three sigmoid gates are one block, and a step is
+one matrix-vector product into a preallocated buffer plus the gate arithmetic in place.
+
+In numpy, not torch: on this project's CPU machine (one thread, 2026-12-20) the three products
+of the shipped 512 x 2 network took p50 0.24-0.28 ms through numpy's BLAS (``np.dot`` with
+``out``) against 1.09 ms through ``torch.addmv(..., out=...)`` and 0.33 ms without ``out``;
+the products are most of a step, and a stream's latency is its budget. The numbers are those
+of ``nn.LSTM`` in float32 (tests compare them).
 """
 
 from __future__ import annotations
 
-import torch
+import numpy as np
 
 from .models import LSTMNet
+
+
+def _sigmoid_(x: np.ndarray) -> None:
+    """σ(x) = (1 + tanh(x / 2)) / 2 in place: no overflow for any float32 x, three ufunc calls."""
+    x *= 0.5
+    np.tanh(x, out=x)
+    x += 1.0
+    x *= 0.5
 
 
 class FusedLSTMStep:
     def __init__(self, net: LSTMNet) -> None:
         lstm = net.lstm
-        self.hidden = lstm.hidden_size
+        h = self.hidden = lstm.hidden_size
+        # torch's gate order is i, f, g, o; here i, f, o, g: the sigmoid gates side by side
+        order = np.concatenate([np.arange(0, 2 * h), np.arange(3 * h, 4 * h), np.arange(2 * h, 3 * h)])
         self.layers = []
-        with torch.no_grad():
-            for k in range(lstm.num_layers):
-                w = torch.cat([getattr(lstm, f"weight_ih_l{k}"), getattr(lstm, f"weight_hh_l{k}")], dim=1)
-                b = getattr(lstm, f"bias_ih_l{k}") + getattr(lstm, f"bias_hh_l{k}")
-                n_in = w.shape[1] - self.hidden
-                self.layers.append((w.contiguous().float(), b.contiguous().float(), n_in))
-            self.w_out = net.out.weight.detach().contiguous().float()
-            self.b_out = net.out.bias.detach().contiguous().float()
+        for k in range(lstm.num_layers):
+            w = np.concatenate([getattr(lstm, f"weight_ih_l{k}").detach().numpy(),
+                                getattr(lstm, f"weight_hh_l{k}").detach().numpy()], axis=1)
+            b = (getattr(lstm, f"bias_ih_l{k}") + getattr(lstm, f"bias_hh_l{k}")).detach().numpy()
+            n_in = w.shape[1] - h
+            self.layers.append((np.ascontiguousarray(w[order], np.float32),
+                                np.ascontiguousarray(b[order], np.float32), n_in))
+        self.w_out = np.ascontiguousarray(net.out.weight.detach().numpy(), np.float32)
+        self.b_out = np.ascontiguousarray(net.out.bias.detach().numpy(), np.float32)
         self.reset()
 
     def reset(self) -> None:
         h = self.hidden
-        self.buffers = [torch.zeros(n_in + h) for _, _, n_in in self.layers]  # [input; h] per layer
-        self.c = [torch.zeros(h) for _ in self.layers]
-        self.z = torch.zeros(4 * h)
-        self.y = torch.zeros(self.w_out.shape[0])
+        self.buffers = [np.zeros(n_in + h, np.float32) for _, _, n_in in self.layers]  # [input; h] per layer
+        self.c = [np.zeros(h, np.float32) for _ in self.layers]
+        self.z = np.zeros(4 * h, np.float32)
+        self.ig = np.zeros(h, np.float32)
+        self.y = np.zeros(self.w_out.shape[0], np.float32)
 
-    @torch.no_grad()
-    def step(self, x: torch.Tensor) -> torch.Tensor:
-        """x: (pose_dim,) float32, encoded -> (pose_dim,) encoded reconstruction."""
+    def step(self, x: np.ndarray) -> np.ndarray:
+        """x: (pose_dim,) encoded -> (pose_dim,) float32 encoded reconstruction (a buffer the
+        next step overwrites)."""
         h = self.hidden
+        z, ig = self.z, self.ig
         inp = x
         for k, (w, b, n_in) in enumerate(self.layers):
             buf = self.buffers[k]
-            buf[:n_in].copy_(inp)
-            torch.addmv(b, w, buf, out=self.z)
-            gates = self.z
-            i, f, g, o = gates[:h], gates[h:2 * h], gates[2 * h:3 * h], gates[3 * h:]
-            i.sigmoid_()
-            f.sigmoid_()
-            g.tanh_()
-            o.sigmoid_()
+            buf[:n_in] = inp
+            np.dot(w, buf, out=z)
+            z += b
+            _sigmoid_(z[:3 * h])
+            np.tanh(z[3 * h:], out=z[3 * h:])
+            i, f, o, g = z[:h], z[h:2 * h], z[2 * h:3 * h], z[3 * h:]
             c = self.c[k]
-            c.mul_(f).addcmul_(i, g)
+            c *= f
+            np.multiply(i, g, out=ig)
+            c += ig
             out = buf[n_in:]  # the new h goes where the next step reads it
-            torch.tanh(c, out=out)
-            out.mul_(o)
+            np.tanh(c, out=out)
+            out *= o
             inp = out
-        torch.addmv(self.b_out, self.w_out, inp, out=self.y)
+        np.dot(self.w_out, inp, out=self.y)
+        self.y += self.b_out
         return self.y
