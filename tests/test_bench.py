@@ -55,3 +55,38 @@ def test_bench_take_and_flops():
 
     assert network_flops_per_frame(M) == 2 * 4 * 512 * (123 + 512) + 2 * 4 * 512 * 1024 + 2 * 512 * 123
     assert measure(lambda: 41).value == 41 and matmul_gflops(n=128, seconds=0.05) > 0
+
+
+def _hold(mb: int, seconds: float = 0.4) -> int:
+    """Touch ``mb`` MB of fresh memory and keep it for a while (long enough to be sampled)."""
+    import time
+
+    import numpy as np
+
+    block = np.ones(mb * 2**20 // 8)
+    time.sleep(seconds)
+    return int(block[-1])
+
+
+def _hold_in_worker(mb: int) -> int:
+    import multiprocessing as mp
+
+    with mp.get_context("fork").Pool(1) as pool:
+        return pool.apply(_hold, (mb,))
+
+
+def test_memory_held_at_once_counts_a_workers_own_pages_once():
+    """Memory a step's worker allocates counts in the tree's figure; the pages the worker shares
+    with its parent (all it inherited) count once, where the upper bound adds both peaks."""
+    import sys
+
+    import pytest
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("the tree's memory is read from /proc")
+    own = measure(lambda: _hold(150))
+    assert own.peak_tree_mb > 150
+    base = own.peak_tree_mb - 150  # the process without the block: what a worker inherits
+    held = measure(lambda: _hold_in_worker(150))
+    assert held.peak_tree_mb > 150 + 0.5 * base  # the parent's pages and the worker's block
+    assert held.peak_tree_mb < held.peak_rss_mb - 0.5 * base  # the inherited pages once, not twice

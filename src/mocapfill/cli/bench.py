@@ -114,17 +114,18 @@ def run(args) -> int:
     if "auto" in names:  # as a user runs it: on every core unless told
         m = measure(lambda: AutoFill(network=model, jobs=args.jobs).fit_transform(take).n_filled)
         out["auto_all_cores"] = {"frames": take.n_frames, "jobs": jobs, "frames_per_s": round(take.n_frames / m.seconds, 1),
-                                 "seconds": round(m.seconds, 2), "peak_rss_mb": round(m.peak_rss_mb, 1)}
+                                 "seconds": round(m.seconds, 2), "peak_rss_mb": round(m.peak_rss_mb, 1),
+                                 "peak_tree_mb": round(m.peak_tree_mb, 1)}
         print(f"default fill, {take.n_frames}-frame take, {jobs} jobs: {take.n_frames / m.seconds:.0f} frames/s, "
-              f"{m.seconds:.2f} s, peak RSS {m.peak_rss_mb:.0f} MB")
+              f"{m.seconds:.2f} s, {_peaks(m)}")
     if args.auto_minutes > 0:
         n_auto = int(args.auto_minutes * 60 * take.rate)
         _, auto_take = bench_take(sample, n_auto, seed=2)
         m = measure(lambda: AutoFill(network=model, jobs=args.jobs).fit_transform(auto_take).n_filled, timeout_s=3600)
         out["auto_long_take"] = {"frames": n_auto, "seconds": round(m.seconds, 1), "peak_rss_mb": round(m.peak_rss_mb, 1),
-                                 "jobs": jobs}
+                                 "peak_tree_mb": round(m.peak_tree_mb, 1), "jobs": jobs}
         print(f"default fill, {args.auto_minutes:g} min take ({n_auto} frames, 20 % missing), {jobs} jobs: "
-              f"{m.seconds:.0f} s, peak RSS {m.peak_rss_mb:.0f} MB")
+              f"{m.seconds:.0f} s, {_peaks(m)}")
     if args.takes:
         out["real_takes"] = []
         for path in args.takes:
@@ -133,11 +134,12 @@ def run(args) -> int:
                         timeout_s=3600)
             row = {"take": Path(path).name, "frames": real.n_frames, "markers": int(real.fillable.sum()),
                    "rate": real.rate, "missing": round(float(real.missing[:, real.fillable].mean()), 4),
-                   "seconds": round(m.seconds, 2), "peak_rss_mb": round(m.peak_rss_mb, 1)}
+                   "seconds": round(m.seconds, 2), "peak_rss_mb": round(m.peak_rss_mb, 1),
+                   "peak_tree_mb": round(m.peak_tree_mb, 1)}
             out["real_takes"].append(row)
             row["jobs"] = jobs
             print(f"default fill ({jobs} jobs), {row['take']} ({row['frames']} frames, {row['markers']} markers, {row['rate']:g} Hz, "
-                  f"{100 * row['missing']:.0f} % missing): {m.seconds:.1f} s, peak RSS {m.peak_rss_mb:.0f} MB")
+                  f"{100 * row['missing']:.0f} % missing): {m.seconds:.1f} s, {_peaks(m)}")
     if args.batch_takes > 0:  # whole batches, as `mocapfill fill DIR -o OUT --jobs N` runs them
         scratch = Path(tempfile.mkdtemp(prefix="mocapfill-bench-"))
         try:
@@ -243,6 +245,12 @@ def run(args) -> int:
         Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
         print(f"wrote {args.json}")
     return 0
+
+
+def _peaks(m) -> str:
+    """A step's memory both ways (``evaluation.speed.Measured``)."""
+    return (f"peak RSS {m.peak_rss_mb:.0f} MB (process + largest worker), held at once "
+            f"{m.peak_tree_mb:.0f} MB (process + workers' own pages)")
 
 
 def _distributed_training(model, truth, processes: list[int], steps: int) -> list[dict]:

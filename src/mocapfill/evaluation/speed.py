@@ -114,9 +114,63 @@ def network_flops_per_frame(model) -> float:
 
 @dataclass(frozen=True)
 class Measured:
+    """``peak_rss_mb``: the process's peak resident set plus its largest child's, pages shared
+    after a fork counted in both, the two peaks perhaps at different times: an upper bound.
+    ``peak_tree_mb``: the largest, over samples taken every ``TREE_EVERY_S``, of the process's
+    resident set plus its descendants' private pages (:func:`tree_memory_mb`): the memory the
+    machine held for the step at once (NaN off Linux). It can miss a peak shorter than its
+    sampling, which the first cannot."""
+
     seconds: float
     peak_rss_mb: float
     value: object = None
+    peak_tree_mb: float = float("nan")
+
+
+TREE_EVERY_S = 0.05
+
+
+def _descendants(pid: int) -> list[int]:
+    """Every process below ``pid`` (Linux /proc; none found elsewhere)."""
+    children: dict[int, list[int]] = {}
+    try:
+        entries = [e for e in os.listdir("/proc") if e.isdigit()]
+    except OSError:
+        return []
+    for e in entries:
+        try:
+            with open(f"/proc/{e}/stat") as f:
+                ppid = int(f.read().rsplit(")", 1)[1].split()[1])
+        except (OSError, ValueError, IndexError):
+            continue  # ended meanwhile
+        children.setdefault(ppid, []).append(int(e))
+    out, todo = [], list(children.get(pid, []))
+    while todo:
+        p = todo.pop()
+        out.append(p)
+        todo += children.get(p, [])
+    return out
+
+
+def _rollup_mb(pid: int, fields: tuple[str, ...]) -> float:
+    """The sum of ``fields`` of /proc/<pid>/smaps_rollup in MB; NaN where it cannot be read."""
+    try:
+        with open(f"/proc/{pid}/smaps_rollup") as f:
+            return sum(float(line.split()[1]) for line in f if line.split(":")[0] in fields) / 1024.0
+    except (OSError, ValueError, IndexError):
+        return float("nan")
+
+
+def tree_memory_mb(pid: int) -> float:
+    """The memory (MB) ``pid`` and its descendants hold now: its resident set, and of each
+    descendant the pages no other process maps (what a forked worker shares with ``pid`` is
+    in ``pid``'s resident set already; PSS would halve what ``pid`` shares with the process
+    that started it, which a user's run holds whole). NaN where ``pid``'s cannot be read."""
+    total = _rollup_mb(pid, ("Rss",))
+    for p in _descendants(pid):
+        private = _rollup_mb(p, ("Private_Clean", "Private_Dirty"))
+        total += 0.0 if np.isnan(private) else private  # a worker that ended meanwhile
+    return total
 
 
 REPEAT_BELOW_S = 5.0  # a step shorter than this runs three times and reports its fastest run
@@ -146,22 +200,27 @@ def _child(fn, conn) -> None:
 
 def measure(fn: Callable[[], object], timeout_s: float = 600.0) -> Measured:
     """Run ``fn`` in a fresh forked process: its time (the fastest of three runs when one
-    takes under ``REPEAT_BELOW_S``), its peak resident memory (which includes what the parent
-    had at the fork), and its return value."""
+    takes under ``REPEAT_BELOW_S``), its peak memory both ways :class:`Measured` counts it
+    (which includes what the parent had at the fork), and its return value."""
     ctx = mp.get_context("fork")
     parent, child = ctx.Pipe(duplex=False)
     proc = ctx.Process(target=_child, args=(fn, child))
     proc.start()
     child.close()
-    if not parent.poll(timeout_s):
-        proc.kill()
-        proc.join()
-        raise RuntimeError(f"benchmark step ran past {timeout_s:.0f} s")
+    deadline = time.monotonic() + timeout_s
+    tree = float("nan")
+    while not parent.poll(TREE_EVERY_S):
+        if time.monotonic() > deadline:
+            proc.kill()
+            proc.join()
+            raise RuntimeError(f"benchmark step ran past {timeout_s:.0f} s")
+        now = tree_memory_mb(proc.pid)
+        tree = now if np.isnan(tree) or now > tree else tree
     status, seconds, peak, value = parent.recv()
     proc.join()
     if status != "ok":
         raise RuntimeError(value)
-    return Measured(seconds, peak, value)
+    return Measured(seconds, peak, value, float(tree))
 
 
 def latencies_ms(step: Callable[[np.ndarray], np.ndarray], frames: np.ndarray,
