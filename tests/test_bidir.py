@@ -62,6 +62,27 @@ def test_a_model_file_round_trips_and_a_damaged_one_is_refused(tmp_path, walk):
         load_bidir(tmp_path / "none.pt")
 
 
+def test_a_model_file_keeps_the_rate_and_window_the_network_reads(tmp_path, walk):
+    """A network trained at another rate and window is run at those after a save and load: a
+    40 Hz take and every third frame of a 120 Hz take (its 40 Hz frames) give the same estimate,
+    windows of 32 frames make a 12 s take many windows. A version 1 file, which stored none,
+    reads as the defaults it was written with."""
+    torch.manual_seed(0)
+    model = _eval(new_model(walk.names, top=[0, 1], bottom=[2, 3], width=8, depth=1, rate=40.0, window=32,
+                            scale_mm=500.0))
+    save_bidir(model, tmp_path / "net.pt")
+    again = load_bidir(tmp_path / "net.pt")
+    assert (again.rate, again.window, again.scale_mm, again.hop) == (40.0, 32, 500.0, 16)
+    x = apply_mask(walk.positions, case_mask(walk, "l30", 0)) * walk.scale_to_mm()
+    np.testing.assert_allclose(reconstruct(again, x, walk.rate)[::3], reconstruct(again, x[::3], 40.0), atol=1e-6)
+    payload = torch.load(tmp_path / "net.pt", weights_only=True)
+    for key in ("rate", "window", "scale_mm"):
+        del payload[key]
+    torch.save(dict(payload, version=1), tmp_path / "old.pt")
+    old = load_bidir(tmp_path / "old.pt")
+    assert (old.rate, old.window, old.scale_mm) == (RATE, 256, 1000.0)
+
+
 def _eval(model):
     model.net.eval()
     return model

@@ -8,14 +8,14 @@ seen" is different from "this marker is at the origin". So this network reads, a
 each marker's coordinates (0 where missing) and a flag per marker (1 where seen), in both time
 directions, and writes every marker's coordinates.
 
-It runs at one internal rate (:data:`RATE`): a take of any rate is resampled to it and the
+It runs at one internal rate (the model's ``rate``, :data:`RATE` for a new one): a take of any rate is resampled to it and the
 output back to the take's frames, so one network serves 30, 120 and 175 Hz takes alike (a 5 s
 gap is 150 of its frames), and training draws motion speed as an augmentation. The take is
 turned so that the body's up axis (from the markers highest and lowest on the body in the
 training motion, stored in the model) is +Z; the network reads each frame's markers about the
-frame's body centre (:func:`frame_centres`), divided by :data:`SCALE_MM`, and the centre's
+frame's body centre (:func:`frame_centres`), divided by ``scale_mm``, and the centre's
 velocity: the pose, not where in the room it is, which a walk across the room changes by metres
-within a window. Windows of :data:`WINDOW` frames overlap by half and are blended with a
+within a window. Windows of ``window`` frames overlap by half and are blended with a
 triangular weight. Training: :mod:`mocapfill.nn.bidir_training`.
 """
 
@@ -34,13 +34,15 @@ from scipy.interpolate import CubicSpline
 from ..io.errors import MotionFileError
 
 FORMAT = "mocapfill-bidir"
-VERSION = 1
-#: The network's frame rate (Hz): a 5 s gap is 150 frames, a 10 s window holds one with context.
+#: 2: the file stores the rate, window and scale the network was trained with (version 1 files
+#: were all written with the defaults below and are read with them).
+VERSION = 2
+# A new network's settings (each model file stores its own; what runs it reads the model's):
+#: its frame rate (Hz): a 5 s gap is 150 frames, a 10 s window holds one with context;
 RATE = 30.0
-#: Frames per window at RATE (8.5 s) and the hop between windows (half of it).
+#: frames per window at that rate (8.5 s; windows overlap by half);
 WINDOW = 256
-HOP = WINDOW // 2
-#: Coordinates are divided by this (mm): a body and its travel in a window are a few units.
+#: and the unit of its coordinates (mm): a body and its travel in a window are a few units.
 SCALE_MM = 1000.0
 #: Windows run through the network at once (memory, not results: each window is its own sequence;
 #: the GRU's gate inputs for a batch are 6 x 256 floats a frame per layer: 64 took the 5-minute
@@ -78,7 +80,8 @@ class BidirNet(torch.nn.Module):
 class BidirModel:
     """A trained gap network: its markers (in order), the indices of the markers highest and
     lowest on the body (the up axis), each marker's mean offset from the body's centroid (the
-    frame centres), its architecture and a card of how it was trained."""
+    frame centres), its architecture, a card of how it was trained, and the frame rate, window
+    and coordinate unit it reads."""
 
     labels: tuple[str, ...]
     top: tuple[int, ...]
@@ -88,13 +91,22 @@ class BidirModel:
     depth: int
     net: BidirNet
     card: dict = field(default_factory=dict)
+    rate: float = RATE
+    window: int = WINDOW
+    scale_mm: float = SCALE_MM
+
+    @property
+    def hop(self) -> int:
+        """Frames between windows' starts: half a window."""
+        return self.window // 2
 
 
-def new_model(labels, top, bottom, offsets=None, width: int = 256, depth: int = 2, dropout: float = 0.1
-              ) -> BidirModel:
+def new_model(labels, top, bottom, offsets=None, width: int = 256, depth: int = 2, dropout: float = 0.1,
+              rate: float = RATE, window: int = WINDOW, scale_mm: float = SCALE_MM) -> BidirModel:
     offsets = np.zeros((len(labels), 3)) if offsets is None else np.asarray(offsets, np.float64)
     return BidirModel(tuple(labels), tuple(int(i) for i in top), tuple(int(i) for i in bottom), offsets, width,
-                      depth, BidirNet(len(labels), width, depth, dropout))
+                      depth, BidirNet(len(labels), width, depth, dropout), rate=float(rate), window=int(window),
+                      scale_mm=float(scale_mm))
 
 
 def save_bidir(model: BidirModel, path: str | os.PathLike[str], overwrite: bool = True) -> None:
@@ -103,6 +115,7 @@ def save_bidir(model: BidirModel, path: str | os.PathLike[str], overwrite: bool 
     payload = {"format": FORMAT, "version": VERSION, "labels": list(model.labels), "top": list(model.top),
                "bottom": list(model.bottom),
                "offsets": model.offsets.tolist(), "width": model.width, "depth": model.depth,
+               "rate": model.rate, "window": model.window, "scale_mm": model.scale_mm,
                "state_dict": {k: v.detach().cpu() for k, v in model.net.state_dict().items()}, "card": model.card}
     with atomic_path(path, overwrite=overwrite) as tmp:
         torch.save(payload, tmp)
@@ -124,7 +137,11 @@ def load_bidir(path: str | os.PathLike[str]) -> BidirModel:
         if offsets.shape != (len(labels), 3) or not np.isfinite(offsets).all():
             raise ValueError(f"offsets do not fit {len(labels)} markers")
         width, depth = int(payload["width"]), int(payload["depth"])
-        model = new_model(labels, top, bottom, offsets, width, depth)
+        rate, window, scale_mm = ((RATE, WINDOW, SCALE_MM) if payload.get("version") == 1 else
+                                  (float(payload["rate"]), int(payload["window"]), float(payload["scale_mm"])))
+        if not (math.isfinite(rate) and rate > 0 and window >= 2 and math.isfinite(scale_mm) and scale_mm > 0):
+            raise ValueError(f"rate {rate}, window {window}, scale {scale_mm}: not a network's settings")
+        model = new_model(labels, top, bottom, offsets, width, depth, rate=rate, window=window, scale_mm=scale_mm)
         model.net.load_state_dict(payload["state_dict"])  # refuses missing, extra or wrong-shaped weights
         card = payload.get("card", {})
         model.card = card if isinstance(card, dict) else {}
@@ -156,7 +173,7 @@ def up_rotation(positions: np.ndarray, top, bottom) -> np.ndarray:
     return np.eye(3) + s * kx + (1 - c) * kx @ kx
 
 
-def resample(positions: np.ndarray, rate: float, to_rate: float = RATE) -> np.ndarray:
+def resample(positions: np.ndarray, rate: float, to_rate: float) -> np.ndarray:
     """(frames, markers, 3) at ``rate`` -> (n, markers, 3) at ``to_rate`` by linear interpolation
     between the two nearest frames; a sample is missing (NaN) where either of them is."""
     n_in = positions.shape[0]
@@ -172,7 +189,7 @@ def resample(positions: np.ndarray, rate: float, to_rate: float = RATE) -> np.nd
     return out
 
 
-def window_starts(n: int, window: int = WINDOW, hop: int = HOP) -> list[int]:
+def window_starts(n: int, window: int, hop: int) -> list[int]:
     if n <= window:
         return [0]
     starts = list(range(0, n - window + 1, hop))
@@ -199,34 +216,35 @@ def frame_centres(positions: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     return centre
 
 
-def encode_window(positions: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(frames, markers, 3) mm with NaN -> (coordinates about each frame's centre, scaled, 0
-    where missing; seen flags; the centre's velocity, scaled per frame; the centres (mm))."""
+def encode_window(model: BidirModel, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(frames, markers, 3) mm at the model's rate with NaN -> what the network reads:
+    (coordinates about each frame's centre, scaled, 0 where missing; seen flags; the centre's
+    velocity, scaled per second; the centres (mm))."""
     seen = np.isfinite(positions).all(axis=2)
-    centres = frame_centres(positions, offsets)
-    coords = np.where(seen[..., None], (positions - centres[:, None]) / SCALE_MM, 0.0)
-    velocity = np.diff(centres, axis=0, prepend=centres[:1]) * RATE / SCALE_MM  # m/s
+    centres = frame_centres(positions, model.offsets)
+    coords = np.where(seen[..., None], (positions - centres[:, None]) / model.scale_mm, 0.0)
+    velocity = np.diff(centres, axis=0, prepend=centres[:1]) * model.rate / model.scale_mm  # m/s at 1000 mm
     return coords.astype(np.float32), seen.astype(np.float32), velocity.astype(np.float32), centres
 
 
 def reconstruct_at_rate(model: BidirModel, positions: np.ndarray) -> np.ndarray:
-    """(n, markers, 3) mm at :data:`RATE`, upright, NaN where missing -> the network's estimate
-    of every sample, windows overlapping by half and blended by a triangular weight."""
+    """(n, markers, 3) mm at the model's rate, upright, NaN where missing -> the network's
+    estimate of every sample, windows overlapping by half and blended by a triangular weight."""
     n = positions.shape[0]
-    starts = window_starts(n)
+    starts = window_starts(n, model.window, model.hop)
     total = np.zeros(positions.shape)
     weight = np.zeros(n)
-    width = min(n, WINDOW)
+    width = min(n, model.window)
     ramp = np.minimum(np.arange(1, width + 1), np.arange(width, 0, -1)).astype(np.float64)
     w = ramp if len(starts) > 1 else np.ones(width)
     for first in range(0, len(starts), BATCH_WINDOWS):  # an hour-long take in bounded memory
         chunk = starts[first:first + BATCH_WINDOWS]
-        batch = [encode_window(positions[s:s + width], model.offsets) for s in chunk]
+        batch = [encode_window(model, positions[s:s + width]) for s in chunk]
         with torch.no_grad():
             coords, seen, velocity = (torch.from_numpy(np.stack([b[i] for b in batch])) for i in range(3))
             out = model.net(coords, seen, velocity).numpy().astype(np.float64)
         for k, s in enumerate(chunk):
-            total[s:s + width] += w[:, None, None] * (out[k] * SCALE_MM + batch[k][3][:, None])
+            total[s:s + width] += w[:, None, None] * (out[k] * model.scale_mm + batch[k][3][:, None])
             weight[s:s + width] += w
     return total / weight[:, None, None]
 
@@ -234,11 +252,11 @@ def reconstruct_at_rate(model: BidirModel, positions: np.ndarray) -> np.ndarray:
 def reconstruct(model: BidirModel, positions: np.ndarray, rate: float) -> np.ndarray:
     """The network's estimate of every sample of a take: (frames, markers, 3) mm in the model's
     marker order at ``rate``, NaN where missing -> (frames, markers, 3) mm."""
-    low = resample(positions, rate)  # all the network sees, at its rate
+    low = resample(positions, rate, model.rate)  # all the network sees, at its rate
     turn = up_rotation(low, model.top, model.bottom)
     est = reconstruct_at_rate(model, low @ turn.T)
     if len(est) > 1:
-        t = np.arange(positions.shape[0]) / rate * RATE
+        t = np.arange(positions.shape[0]) / rate * model.rate
         est = CubicSpline(np.arange(len(est)), est, axis=0)(np.minimum(t, len(est) - 1))
     else:
         est = np.broadcast_to(est, positions.shape).copy()

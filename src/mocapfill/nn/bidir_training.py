@@ -30,7 +30,7 @@ import torch
 from ..corruption import random_gaps
 from ..motion import Motion
 from ..synth.augment import Augmentation, augment
-from .bidir import RATE, SCALE_MM, WINDOW, BidirModel, encode_window, load_bidir, new_model, resample, save_bidir, \
+from .bidir import RATE, WINDOW, BidirModel, encode_window, load_bidir, new_model, resample, save_bidir, \
     up_rotation
 
 #: Subjects never trained on: 02 is scored as a held-out subject (its 02_01 is a marker take).
@@ -49,9 +49,9 @@ def subject_of(name: str) -> str:
     return name.split(":")[-1].split("_")[0]
 
 
-def mask_window(n: int, k: int, rng: np.random.Generator, near: np.ndarray) -> np.ndarray:
-    """(n, k) bool: the missing samples of one training window at RATE (``near``: each marker's
-    others by mean distance, nearest first)."""
+def mask_window(n: int, k: int, rng: np.random.Generator, near: np.ndarray, rate: float = RATE) -> np.ndarray:
+    """(n, k) bool: the missing samples of one training window at ``rate`` (``near``: each
+    marker's others by mean distance, nearest first)."""
     kind = rng.choice(3, p=[0.3, 0.4, 0.3])
     if kind == 0:
         return random_gaps(n, k, float(rng.uniform(0.05, 0.4)), rng, 2.5, 1.25)
@@ -59,7 +59,7 @@ def mask_window(n: int, k: int, rng: np.random.Generator, near: np.ndarray) -> n
     for _ in range(1 if kind == 1 else int(rng.integers(1, 5))):
         count = int(rng.integers(1, k - 2)) if kind == 1 else int(rng.integers(1, 11))
         markers = near[int(rng.integers(k))][:count] if rng.random() < 0.5 else rng.choice(k, count, replace=False)
-        length = int(min(rng.uniform(1.0 if kind == 1 else 0.5, 5.0) * RATE, 0.8 * n))
+        length = int(min(rng.uniform(1.0 if kind == 1 else 0.5, 5.0) * rate, 0.8 * n))
         start = int(rng.integers(0, max(1, n - length + 1)))
         mask[start:start + length, markers] = True
     return mask
@@ -68,8 +68,9 @@ def mask_window(n: int, k: int, rng: np.random.Generator, near: np.ndarray) -> n
 class Windows:
     """Draws training windows from the rendered takes (upright, mm, the model's marker order)."""
 
-    def __init__(self, takes: list[Motion], how: Augmentation = AUGMENT) -> None:
-        self.takes, self.how = takes, how
+    def __init__(self, takes: list[Motion], how: Augmentation = AUGMENT, rate: float = RATE,
+                 window: int = WINDOW) -> None:
+        self.takes, self.how, self.rate, self.window = takes, how, rate, window
         self.lengths = np.array([t.n_frames for t in takes], np.float64)
         pos = np.concatenate([t.positions[::10] for t in takes])
         d = np.nanmean(np.linalg.norm(pos[:, :, None] - pos[:, None], axis=-1), axis=0)
@@ -79,17 +80,18 @@ class Windows:
         """(complete window (n, k, 3) mm, its mask (n, k))."""
         take = self.takes[int(rng.choice(len(self.takes), p=self.lengths / self.lengths.sum()))]
         speed = float(np.exp(rng.uniform(np.log(SPEED[0]), np.log(SPEED[1]))))
-        step = take.rate * speed / RATE  # source frames per window frame
-        span = int(np.ceil((WINDOW - 1) * step)) + 2
+        step = take.rate * speed / self.rate  # source frames per window frame
+        span = int(np.ceil((self.window - 1) * step)) + 2
         start = int(rng.integers(0, take.n_frames - span + 1)) if take.n_frames > span else 0
         piece = take.frames(start, min(take.n_frames, start + span))
         piece = augment(piece, rng, self.how)
-        window = resample(piece.positions, take.rate, RATE / speed)[:WINDOW]
-        return window, mask_window(len(window), window.shape[1], rng, self.near)
+        window = resample(piece.positions, take.rate, self.rate / speed)[:self.window]
+        return window, mask_window(len(window), window.shape[1], rng, self.near, self.rate)
 
 
-def batch_tensors(windows: list[tuple[np.ndarray, np.ndarray]], offsets: np.ndarray):
-    """Padded (coords, seen, velocity, target, weight, lengths) for a list of (window, mask)."""
+def batch_tensors(windows: list[tuple[np.ndarray, np.ndarray]], model: BidirModel):
+    """Padded (coords, seen, velocity, target, weight, lengths) for a list of (window, mask), as
+    ``model`` reads them."""
     n = max(len(w) for w, _ in windows)
     k = windows[0][0].shape[1]
     coords = np.zeros((len(windows), n, k, 3), np.float32)
@@ -98,10 +100,10 @@ def batch_tensors(windows: list[tuple[np.ndarray, np.ndarray]], offsets: np.ndar
     target = np.zeros((len(windows), n, k, 3), np.float32)
     weight = np.zeros((len(windows), n, k), np.float32)
     for i, (w, m) in enumerate(windows):
-        c, s, v, centres = encode_window(np.where(m[..., None], np.nan, w), offsets)
+        c, s, v, centres = encode_window(model, np.where(m[..., None], np.nan, w))
         coords[i, :len(w)], seen[i, :len(w)], velocity[i, :len(w)] = c, s, v
         known = np.isfinite(w).all(axis=2)  # a take's own gaps (fine-tuning) teach nothing
-        target[i, :len(w)] = np.where(known[..., None], (w - centres[:, None]) / SCALE_MM, 0.0)
+        target[i, :len(w)] = np.where(known[..., None], (w - centres[:, None]) / model.scale_mm, 0.0)
         weight[i, :len(w)] = np.where(known, np.where(m, 1.0, SEEN_WEIGHT), 0.0)
     lengths = torch.tensor([len(w) for w, _ in windows])
     return tuple(torch.from_numpy(a) for a in (coords, seen, velocity, target, weight)) + (lengths,)
@@ -157,7 +159,7 @@ def evaluate(model: BidirModel, batches, device: str = "cpu") -> float:
             missing = (weight == 1.0).unsqueeze(-1).expand_as(out)
             sse += float(((out - target)[missing] ** 2).sum())
             n += int(missing.sum())
-    return float(np.sqrt(sse / max(n, 1))) * SCALE_MM / 10.0
+    return float(np.sqrt(sse / max(n, 1))) * model.scale_mm / 10.0
 
 
 def train(data: Path, out: Path, epochs: int = 20, batches_per_epoch: int = 120, seed: int = 0, width: int = 256,
@@ -171,8 +173,8 @@ def train(data: Path, out: Path, epochs: int = 20, batches_per_epoch: int = 120,
     torch.manual_seed(seed)
     train_takes, val_takes, labels, top, bottom, offsets = rendered_takes(data)
     val = validation_set(val_takes)
-    val_batches = [batch_tensors(val[i:i + BATCH], offsets) for i in range(0, len(val), BATCH)]
     model = new_model(labels, top, bottom, offsets, width, depth)
+    val_batches = [batch_tensors(val[i:i + BATCH], model) for i in range(0, len(val), BATCH)]
     model.net.to(device)
     opt = torch.optim.Adam(model.net.parameters(), lr=lr)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=epochs, eta_min=lr / 20)
@@ -193,7 +195,7 @@ def train(data: Path, out: Path, epochs: int = 20, batches_per_epoch: int = 120,
     card = {"trained_on": f"{len(train_takes)} rendered takes ({frames} frames at 120 Hz, "
                           f"{frames / 120 / 60:.1f} min) of CMU subjects other than {', '.join(HELD_OUT + VALIDATION)}",
             "validation": f"{len(val_takes)} rendered takes of subject {', '.join(VALIDATION)}",
-            "held_out": list(HELD_OUT), "width": width, "depth": depth, "rate": RATE, "window": WINDOW,
+            "held_out": list(HELD_OUT), "width": width, "depth": depth, "rate": model.rate, "window": model.window,
             "seed": seed, "epochs": epochs, "batches_per_epoch": batches_per_epoch, "batch": BATCH, "lr": lr,
             "torch": str(torch.__version__), "threads": torch.get_num_threads()}
     for epoch in range(start, epochs):
@@ -201,7 +203,7 @@ def train(data: Path, out: Path, epochs: int = 20, batches_per_epoch: int = 120,
         model.net.train()
         total = 0.0
         for _ in range(batches_per_epoch):
-            loss = step_loss(model, batch_tensors([windows.draw(rng) for _ in range(BATCH)], offsets), device)
+            loss = step_loss(model, batch_tensors([windows.draw(rng) for _ in range(BATCH)], model), device)
             opt.zero_grad()
             loss.backward()
             torch.nn.utils.clip_grad_norm_(model.net.parameters(), 1.0)
@@ -235,16 +237,16 @@ def fine_tune(model: BidirModel, positions: np.ndarray, rate: float, steps: int,
     import copy
 
     tuned = copy.deepcopy(model)
-    turn = up_rotation(resample(positions, rate), model.top, model.bottom)
+    turn = up_rotation(resample(positions, rate, model.rate), model.top, model.bottom)
     take = Motion(positions @ turn.T, model.labels, rate, "mm")
-    windows = Windows([take], AS_IT_IS)
+    windows = Windows([take], AS_IT_IS, model.rate, model.window)
     rng = np.random.default_rng(seed)
     generator_state = torch.get_rng_state()
     torch.manual_seed(seed)
     opt = torch.optim.Adam(tuned.net.parameters(), lr=lr)
     tuned.net.train()
     for _ in range(steps):
-        tensors = batch_tensors([windows.draw(rng) for _ in range(batch)], model.offsets)
+        tensors = batch_tensors([windows.draw(rng) for _ in range(batch)], tuned)
         if float(tensors[4].sum()) == 0:
             continue
         loss = step_loss(tuned, tensors)
@@ -273,7 +275,7 @@ each gap is joined to the observed samples at its ends.
 
 - Markers ({len(model.labels)}): {", ".join(model.labels)}.
 - Architecture: GRU {model.width} x {model.depth}, both directions, linear read-out; {params} weights
-  ({params * 4 / 1e6:.1f} MB, float32); runs at {c.get("rate", 30):g} Hz in windows of {c.get("window")} frames.
+  ({params * 4 / 1e6:.1f} MB, float32); runs at {model.rate:g} Hz in windows of {model.window} frames.
 - Training data: {c.get("trained_on")}: the motions of `synth.corpus.render_corpus`, each window
   resampled at a random speed ({SPEED[0]}-{SPEED[1]}x) and augmented (heading, mirror, body size ±5 %,
   5 mm marker placement), with masks of random gaps, one 1-5 s occlusion of 1-38 markers, or a few
