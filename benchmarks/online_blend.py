@@ -1,5 +1,6 @@
 """The online default (``fill --online``, ``fill.online``): its blend fitted and scored leaving
-one subject out, against its members alone; ``--write`` refits the shipped blend on all six.
+one subject out, against its members alone and against the blend without the causal PCA;
+``--write`` refits the shipped blend on all six.
 
     .venv/bin/python -m benchmarks.online_blend [--write]
 
@@ -27,7 +28,7 @@ import time
 import numpy as np
 
 from mocapfill.corruption import training_masks
-from mocapfill.fill.online import (OnlineBlend, OnlineSamples, blended_errors, fit_online_blend, online_samples,
+from mocapfill.fill.online import (FEATURES, OnlineBlend, OnlineSamples, blended_errors, fit_online_blend, online_samples,
                                    shipped_online_blend_path)
 
 from .blend_cv import NETWORK_SUBJECTS
@@ -54,10 +55,21 @@ def code_key() -> str:
         h.update(inspect.getsource(part).encode())
     h.update(repr(online.FEATURES).encode())
     src = ROOT / "src" / "mocapfill"
-    for name in ("fill/causal.py", "fill/rigid.py", "nn/inference.py", "nn/streaming.py", "nn/preprocessing.py",
+    for name in ("fill/causal.py", "fill/causal_pca.py", "fill/rigid.py", "nn/inference.py", "nn/streaming.py", "nn/preprocessing.py",
                  "geometry.py", "corruption.py", "data/models/lstm-cmu41.pt"):
         h.update((src / name).read_bytes())
     return h.hexdigest()[:12]
+
+
+NO_PCA = "every subject, without the causal PCA"
+
+
+def without_pca(d: OnlineSamples) -> OnlineSamples:
+    """``d`` as if the causal PCA had not been in the stream: its estimates and its
+    disagreement with the causal member gone."""
+    features = d.features.copy()
+    features[:, FEATURES.index("log_pca_disagreement_mm")] = np.nan
+    return OnlineSamples(features, {m: e for m, e in d.errors.items() if m != "pca"})
 
 
 def streamed(name: str, make) -> OnlineSamples:
@@ -87,15 +99,17 @@ def write_card(model, table: list[str]) -> None:
     c = model.card
     shipped_online_blend_path().with_suffix(".md").write_text(f"""# Card: online-blend.json
 
-The online default's weights (`mocapfill fill --online`, `fill.online`): per kind of missing sample
-(time missing by crowd, the gap kinds' bins), the shipped network's share as a linear function of
-what is known at that frame (the causal member's donors' steadiness, the network's miss where the
-marker was last seen and over the frames that saw it, the members' disagreement), fitted by least
+The online default's weights (`mocapfill fill --online`, `fill.online`): per set of members that
+estimated a sample (the causal fill with the causal PCA, the shipped network, or both) and per kind
+of missing sample (time missing by crowd, the gap kinds' bins), each member's share beside the
+causal fill's as a linear function of what is known at that frame (the causal member's donors'
+steadiness, the network's miss where the marker was last seen, over the frames that saw it and
+of the markers seen now, the members' disagreement with the causal fill), fitted by least
 squares on the blend's own error (stacking).
 
 Fitted by `{c['fitted_by']}` at commit {c['commit']} on {len(c['takes'])} complete takes of six subjects
 ({', '.join(c['takes'])}), cut to 12 s, with the training gaps of `{c['patterns']}`:
-{c['samples']} removed samples that both members estimated. The subjects the network trained on
+removed samples per set of members that estimated them: {', '.join(f'{k} {v}' for k, v in c['samples'].items())}. The subjects the network trained on
 (85, 135, HDM bd) are among them: leaving them out was behind on every case (below).
 
 Leave-one-subject-out (each subject scored by weights fitted on the five others; RMSE per
@@ -143,31 +157,36 @@ def main() -> None:
     subjects = list(dict.fromkeys(t.subject for t in takes()))
     folds = {(v, s): fit_online_blend([d for d, g in zip(data, groups) if g != s and use(g)])
              for v, use in VARIANTS.items() for s in subjects}
-    columns = ("causal", "lstm", *VARIANTS)
+    # the blend as it was before the causal PCA joined: its members' samples alone
+    folds.update({(NO_PCA, s): fit_online_blend([without_pca(d) for d, g in zip(data, groups) if g != s])
+                  for s in subjects})
+    blends = (*VARIANTS, NO_PCA)
+    columns = ("causal", "pca", "lstm", *blends)
     pooled = {(case, c): np.zeros(3) for case in CASES for c in (*columns, "all")}
     print("Leave one subject out: the blend fitted without the take's subject. RMSE per coordinate (cm) over the "
           "removed samples the causal member fills (share of the removed samples)\n")
-    print(f"| take | case | causal | lstm online | {' | '.join(f'blend, fitted on {v}' for v in VARIANTS)} "
-          f"| blend ({next(iter(VARIANTS))}), all it fills |\n|---|---|---|---|{'---|' * len(VARIANTS)}---|")
+    print(f"| take | case | causal | causal PCA | lstm online | {' | '.join(f'blend, fitted on {v}' for v in blends)} "
+          f"| blend ({next(iter(VARIANTS))}), all it fills |\n|---|---|---|---|---|{'---|' * len(blends)}---|")
     for take in takes():
         for case in CASES:
             totals = {c: np.zeros(3) for c in (*columns, "all")}
             for seed in SEEDS:
                 d = evaluation[(take.name, case, seed)]
                 scored = np.isfinite(d.errors["causal"]).all(axis=1)
-                for m in ("causal", "lstm"):
+                for m in ("causal", "pca", "lstm"):
                     totals[m] += sums(d.errors[m], scored) if m in d.errors else np.array([0, 0, scored.sum()])
-                for v in VARIANTS:
-                    error = blended_errors(folds[(v, take.subject)], d)
+                for v in blends:
+                    error = blended_errors(folds[(v, take.subject)], without_pca(d) if v == NO_PCA else d)
                     totals[v] += sums(error, scored)
                     if v == next(iter(VARIANTS)):
                         totals["all"] += sums(error, np.ones(len(error), bool))
             for c, t in totals.items():
                 pooled[(case, c)] += t
             print(f"| {take.name} | {case} | {' | '.join(cell(totals[c]) for c in (*columns, 'all'))} |", flush=True)
-    print("\nPooled over the six subjects (RMSE, cm; the lstm column over the samples it can fill):\n")
-    table = [f"| case | causal | lstm online | {' | '.join(f'fitted on {v}' for v in VARIANTS)} | all it fills |",
-             f"|---|---|---|{'---|' * len(VARIANTS)}---|"]
+    print("\nPooled over the six subjects (RMSE, cm; the lstm column over the samples it can fill, the causal "
+          "PCA's over those it can, from its 30th frame):\n")
+    table = [f"| case | causal | causal PCA | lstm online | {' | '.join(f'fitted on {v}' for v in blends)} | all it fills |",
+             f"|---|---|---|---|{'---|' * len(blends)}---|"]
     for case in CASES:
         table.append(f"| {case} | {' | '.join(f'{np.sqrt(pooled[(case, c)][0] / pooled[(case, c)][1]):.3f}' for c in (*columns, 'all'))} |")
     print("\n".join(table))

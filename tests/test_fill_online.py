@@ -29,7 +29,7 @@ def gappy(walk):
 def test_the_stream_gives_the_whole_take_fill_and_reads_no_future_frame(walk, gappy):
     mask, take = gappy
     batch = OnlineBlendFill(edges="fill").fit_transform(take)
-    assert "network: used" in batch.notes[0] and set(batch.shares) == {"causal", "lstm"}
+    assert "network: used" in batch.notes[0] and set(batch.shares) == {"causal", "pca", "lstm"}
     observed = ~take.missing
     np.testing.assert_array_equal(batch.motion.positions[observed], take.positions[observed])
     stream = OnlineBlend(take.labels, take.rate)
@@ -43,13 +43,37 @@ def test_the_stream_gives_the_whole_take_fill_and_reads_no_future_frame(walk, ga
         np.testing.assert_allclose(out[filled], batch.motion.positions[t, filled] * take.scale_to_mm(), atol=1e-9)
 
 
-def test_without_the_network_it_is_the_causal_fill(gappy):
+def test_without_the_network_it_blends_the_causal_fill_and_the_pca(gappy):
     _, take = gappy
     alone = OnlineBlendFill(edges="fill", network=None).fit_transform(take)
     causal = get_method("causal", edges="fill").fit_transform(take)
-    assert "network: not used (no network)" in alone.notes
-    np.testing.assert_array_equal(alone.filled, causal.filled)
-    np.testing.assert_allclose(alone.motion.positions, causal.motion.positions, atol=1e-9, equal_nan=True)
+    assert "network: not used (no network)" in alone.notes and set(alone.shares) == {"causal", "pca"}
+    np.testing.assert_array_equal(alone.filled, causal.filled)  # the PCA places no marker the causal fill cannot
+    assert 0 < alone.shares["pca"] < 1
+    observed = ~take.missing
+    np.testing.assert_array_equal(alone.motion.positions[observed], take.positions[observed])
+
+
+def test_the_causal_pca_places_a_marker_the_others_determine(walk):
+    """A marker that is a fixed mix of two others (their midpoint, offset), hidden in every third
+    frame, is read from the markers seen then by the frames before it alone: less than half as
+    far off as holding it where it was a frame before (on this walk 3.9 mm against 10.7, median;
+    the ridge, which keeps the weak components from amplifying noise, keeps it from exact)."""
+    from mocapfill.fill.causal_pca import CausalPCA
+
+    pos = walk.positions * walk.scale_to_mm()
+    extra = 0.5 * (pos[:, 3] + pos[:, 9]) + [20.0, -10.0, 5.0]
+    frames = np.concatenate([pos, extra[:, None]], axis=1)
+    model = CausalPCA(frames.shape[1], walk.rate)
+    errors, held = [], []
+    for t, frame in enumerate(frames):
+        gappy = frame.copy()
+        if t >= 100 and t % 3 == 0:
+            gappy[-1] = np.nan
+            errors.append(np.linalg.norm(model.estimate(gappy)[-1] - frame[-1]))
+            held.append(np.linalg.norm(frames[t - 1, -1] - frame[-1]))
+        model.add(frame)
+    assert len(errors) > 50 and np.median(errors) < np.median(held) / 2
 
 
 def test_the_shipped_blend_is_near_the_better_member_on_a_real_take(walk):
@@ -80,9 +104,10 @@ def test_the_fit_weighs_the_network_by_how_well_it_knows_the_take(walk, data):
 
     both = [np.isfinite(d.errors["causal"]).all(axis=1) for d in samples]
     blend = rms([blended_errors(model, d)[b] for d, b in zip(samples, both)])
-    for member in ("causal", "lstm"):
+    for member in ("causal", "pca", "lstm"):
         assert blend <= rms([d.errors[member][b] for d, b in zip(samples, both)])
-    row = np.array([np.log(0.5), 0.1, np.log1p(3.0), np.log1p(20.0), np.log1p(20.0), np.log1p(20.0), np.log1p(30.0)])
+    row = np.array([np.log(0.5), 0.1, np.log1p(3.0), np.log1p(20.0), np.log1p(20.0), np.log1p(20.0), np.log1p(30.0),
+                    np.log1p(10.0)])
     worse = row.copy()
     worse[4] = np.log1p(150.0)
     assert model.network_weight(worse[None])[0] < model.network_weight(row[None])[0]
@@ -93,7 +118,9 @@ def test_the_model_file_round_trips_and_a_damaged_one_is_refused(tmp_path):
     path = tmp_path / "online.json"
     model.save(path)
     again = OnlineBlendModel.load(path)
-    np.testing.assert_array_equal(again.coefficients, model.coefficients)
+    assert set(again.coefficients) == set(model.coefficients) == {"causal+pca", "causal+lstm", "causal+pca+lstm"}
+    for key, theta in model.coefficients.items():
+        np.testing.assert_array_equal(again.coefficients[key], theta)
     text = shipped_online_blend_path().read_text().replace('"coefficients"', '"coefs"')
     path.write_text(text)
     with pytest.raises(ValueError, match="damaged online blend file"):
@@ -117,4 +144,4 @@ def test_a_take_the_network_does_not_know_is_filled_by_the_causal_member(data):
     mask = case_mask(take, "r20", 0)
     result = OnlineBlendFill(edges="fill").fit_transform(take.with_positions(apply_mask(take.positions, mask)))
     assert any(note.startswith("network: not used (the network") for note in result.notes), result.notes
-    assert set(result.shares) == {"causal"} and result.filled[mask].mean() > 0.9
+    assert set(result.shares) == {"causal", "pca"} and result.filled[mask].mean() > 0.9

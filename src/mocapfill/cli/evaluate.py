@@ -70,8 +70,8 @@ def _contenders(args) -> list[Contender]:
             from ..fill.online import OnlineBlendFill
 
             out.append(Contender("online (default)", OnlineBlendFill,
-                                 "the online default (fill --online): the causal fill and the shipped network "
-                                 "online, blended by data/models/online-blend.md"))
+                                 "the online default (fill --online): the causal fill, a causal PCA and the shipped "
+                                 "network online, blended by data/models/online-blend.md"))
         elif n == "bidir":
             from ..fill.bidir import BidirFill
 

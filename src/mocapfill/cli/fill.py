@@ -48,7 +48,8 @@ def add_parser(sub) -> None:
     p.add_argument("--model", metavar="MODEL",
                    help="trained model file, for --method lstm or window (auto: instead of the shipped network; "
                         "bidir: instead of the shipped gap network)")
-    p.add_argument("--no-network", action="store_true", help="auto: use the classical fills only")
+    p.add_argument("--no-network", action="store_true",
+                   help="auto: use the classical fills only; with --online: the causal fill and the causal PCA")
     p.add_argument("--blend", metavar="FILE",
                    help="auto: a blend fitted on your own takes (mocapfill fit-blend) instead of the shipped one")
     p.add_argument("--corpus", action="append", default=[], metavar="PATH",
@@ -56,8 +57,8 @@ def add_parser(sub) -> None:
                         "poses the self-similarity fill searches beside the take's own, for long gaps in takes that "
                         "do not repeat their motion")
     p.add_argument("--online", action="store_true",
-                   help="use no future frame (frame by frame): the online default (the causal fill and the online "
-                        "network, blended by their fitted errors), or a network's online mode")
+                   help="use no future frame (frame by frame): the online default (the causal fill, a causal PCA "
+                        "and the online network, blended by weights fitted to their errors), or a network's online mode")
     p.add_argument("--max-gap", type=seconds_limit, metavar="SECONDS",
                    help="leave gaps longer than this unfilled (seconds: 0.5, 0.5s or 500ms; none for no limit)")
     p.add_argument("--edges", choices=EDGES, default="leave",

@@ -2,11 +2,14 @@
 sample with weights fitted to minimise the blend's error.
 
 The members: ``causal`` (:class:`~mocapfill.fill.causal.CausalFiller`: the marker carried from
-where it was last seen by the steadiest markers seen then and now) and ``lstm`` (the shipped
-network run online, :class:`~mocapfill.nn.inference.OnlineFiller`, joined to where the marker was
-last seen; only where the take holds the network's markers at its rate). They fail in different
-places: carrying drifts as an occlusion goes on and joints bend; the network errs by what it
-does not know of this performer, which it shows on the markers it can see.
+where it was last seen by the steadiest markers seen then and now), ``pca`` (:class:`~mocapfill.
+fill.causal_pca.CausalPCA`: the frame's missing markers from all it sees, by the correlations of
+the frames just before it) and ``lstm`` (the shipped network run online,
+:class:`~mocapfill.nn.inference.OnlineFiller`, joined to where the marker was last seen; only
+where the take holds the network's markers at its rate). They fail in different places:
+carrying drifts as an occlusion goes on and joints bend; the recent correlations know only the
+last seconds' motion; the network errs by what it does not know of this performer, which it
+shows on the markers it can see.
 
 Per missing sample, everything the weights read is known at that frame (:data:`FEATURES`): how
 long the marker has been missing, how many others are missing with it, how steady the causal
@@ -14,26 +17,28 @@ member's donors' distances to it were, how far the network's reconstruction was 
 marker where it was last seen and, over every frame so far that saw the marker, how far it
 usually is (a take the network knows badly shows there), how far it is from the markers seen in
 this frame (with most markers gone it can lose the pose entirely, and shows it there too), and
-how far the two estimates are apart. The samples fall into kinds by the time missing and the crowd (the gap kinds' bins,
-``fill.kinds``); within a kind the network's weight is a linear function of the measures,
-clipped to [0, 1], fitted by least squares on the blend's own error over simulated gaps in
-complete takes (stacking, Breiman 1996: the weights that minimise the blend's squared error,
-the members' correlation included, rather than a model of each member's error).
+how far the other members' estimates are from the causal one. The samples fall into kinds by
+the time missing and the crowd (the gap kinds' bins, ``fill.kinds``); within a kind each other
+member's weight is a linear function of the measures, clipped to [0, 1] (scaled down together
+where they sum past 1; the causal member has the rest), fitted by least squares on the blend's
+own error over simulated gaps in complete takes (stacking, Breiman 1996: the weights that
+minimise the blend's squared error, the members' correlation included, rather than a model of
+each member's error). A set of members has weights of its own, fitted on every sample all of
+them estimated: a sample takes those of the members that have an estimate of it (the network
+is absent from takes it does not know, the PCA from a stream's first frames).
 
 Chosen leaving one subject out over the six subjects (cm), in an exploration on the streams
-``benchmarks.online_blend`` caches, not kept as a benchmark: one linear weight over all samples
-with the features' products (as the offline blend's design) took the 5 s gaps of 3 markers from
-2.70 (the causal member alone) to 4.25; per kind, 2.66. Each member's log error modelled and
-the members weighed by their expected squared error did worse still (r20 1.41 against the
-causal member's 1.28, l3 4.34; all three fitted on every subject). The network's miss of the
-markers seen now took 5 s gaps of 30 markers from 8.49 to 7.94 and the recorded occlusions
-from 4.79 to 4.47 (l3 2.66 -> 2.68, r20 1.244 -> 1.243). The benchmark itself compares
-fitting on every subject (shipped) with fitting only on those the network did not train on:
-ahead on every case (r20 1.243 against 1.286, l3 2.68 against 2.86, l30 7.94 against 9.98, rec
-4.47 against 5.60); the stacked weights need both members' errors, and without those subjects
-only two short takes are left. With one member available (a marker the network does not know,
-or one never seen, which only the network can place), that member's estimate is taken as it
-is.
+``benchmarks.online_blend`` caches, not kept as a benchmark (the causal member and the network
+alone, before the PCA joined): one linear weight over all samples with the features' products
+(as the offline blend's design) took the 5 s gaps of 3 markers from 2.70 (the causal member
+alone) to 4.25; per kind, 2.66. Each member's log error modelled and the members weighed by
+their expected squared error did worse still (r20 1.41 against the causal member's 1.28, l3
+4.34; all three fitted on every subject). The network's miss of the markers seen now took 5 s
+gaps of 30 markers from 8.49 to 7.94 and the recorded occlusions from 4.79 to 4.47 (l3 2.66 ->
+2.68, r20 1.244 -> 1.243). The benchmark itself compares fitting on every subject (shipped) with
+fitting only on those the network did not train on. With one member available (a marker the
+network does not know, or one never seen, which only the network can place), that member's
+estimate is taken as it is.
 """
 
 from __future__ import annotations
@@ -49,11 +54,14 @@ from ..io.jsonfile import read_json, write_json
 from ..motion import Motion
 from .base import FillMethod
 from .causal import CausalFiller
+from .causal_pca import CausalPCA
 from .kinds import GAP_KINDS
 
 FORMAT = "mocapfill-online-blend"
-VERSION = 1
-MEMBERS = ("causal", "lstm")
+#: 2: weights per set of members (the PCA joined); version 1 weighed the network alone.
+VERSION = 2
+#: The members, the causal one (the base the others' weights are taken from) first.
+MEMBERS = ("causal", "pca", "lstm")
 #: What the weights read of each missing sample (NaN where it is not known).
 FEATURES = (
     "log_seconds",  # log of the time (s) since the marker was last seen (since the stream began: never seen)
@@ -62,7 +70,8 @@ FEATURES = (
     "log_offset_mm",  # the network's miss where the marker was last seen (what its join corrects)
     "log_history_mm",  # the network's RMS miss of the marker over the frames so far that saw it
     "log_now_mm",  # the network's RMS miss of the markers seen in this frame (how lost it is now)
-    "log_disagreement_mm",  # the distance between the two members' estimates
+    "log_disagreement_mm",  # the distance between the network's estimate and the causal member's
+    "log_pca_disagreement_mm",  # the distance between the PCA's estimate and the causal member's
 )
 
 
@@ -95,26 +104,43 @@ N_CROWDS = len(GAP_KINDS.crowd_bins) - 1
 SHAPE = (N_LENGTHS * N_CROWDS, len(FEATURES) - 1)  # the coefficients: per kind, per column of design
 
 
+def member_set(members) -> str:
+    """The key of a set of members: their names in :data:`MEMBERS` order, joined by '+'."""
+    return "+".join(m for m in MEMBERS if m in members)
+
+
 @dataclass(frozen=True, eq=False)
 class OnlineBlendModel:
-    """The network's weight, per kind of sample (:func:`kind_index`), as ``design(features) @
-    coefficients[kind]`` clipped to [0, 1] (the causal member has the rest); a kind with no
-    training samples has coefficients 0, all to the causal member. A card says what it was fitted
-    on."""
+    """Per set of members (:func:`member_set`, the causal one and at least one other), the other
+    members' weights per kind of sample (:func:`kind_index`): member k's is ``design(features) @
+    coefficients[set][k, kind]``, clipped to [0, 1] and scaled down with the others' where they
+    sum past 1; the causal member has the rest. A kind with no training samples has
+    coefficients 0: all to the causal member. A set not fitted gives its samples to the causal
+    member. A card says what it was fitted on."""
 
-    coefficients: np.ndarray
+    coefficients: Mapping[str, np.ndarray]  # set -> (others in the set, kinds, design columns)
     card: Mapping = field(default_factory=dict)
 
+    def weights(self, members: Sequence[str], features: np.ndarray) -> np.ndarray:
+        """(samples, len(members) - 1): the shares of the members after the causal one, for
+        samples of (samples, FEATURES) that all of ``members`` estimated."""
+        others = [m for m in MEMBERS if m in members and m != "causal"]
+        theta = self.coefficients.get(member_set(["causal", *others]))
+        if theta is None:
+            return np.zeros((len(features), len(others)))
+        kinds, x = kind_index(features), design(features)
+        w = np.clip(np.einsum("sc,ksc->sk", x, theta[:, kinds]), 0.0, 1.0)
+        total = w.sum(axis=1, keepdims=True)
+        return np.where(total > 1.0, w / np.maximum(total, 1e-12), w)
+
     def network_weight(self, features: np.ndarray) -> np.ndarray:
-        """The network's share of each sample of (samples, FEATURES) where both members have an
-        estimate."""
-        kinds = kind_index(features)
-        return np.clip(np.einsum("sc,sc->s", design(features), self.coefficients[kinds]), 0.0, 1.0)
+        """The network's share of each sample of (samples, FEATURES) that every member estimated."""
+        return self.weights(MEMBERS, features)[:, MEMBERS.index("lstm") - 1]
 
     def to_dict(self) -> dict:
         return {"format": FORMAT, "version": VERSION, "features": list(FEATURES),
                 "length_bins": list(GAP_KINDS.length_bins), "crowd_bins": list(GAP_KINDS.crowd_bins),
-                "coefficients": self.coefficients.tolist(), "card": dict(self.card)}
+                "coefficients": {k: v.tolist() for k, v in self.coefficients.items()}, "card": dict(self.card)}
 
     @classmethod
     def from_dict(cls, d: Mapping, source: str = "online blend file") -> "OnlineBlendModel":
@@ -125,11 +151,14 @@ class OnlineBlendModel:
                 or tuple(d.get("crowd_bins", ())) != GAP_KINDS.crowd_bins:
             raise ValueError(f"{source}: an online blend of another version than this mocapfill reads")
         try:
-            coefficients = np.asarray(d["coefficients"], np.float64)
-        except (KeyError, TypeError, ValueError):
+            coefficients = {str(k): np.asarray(v, np.float64) for k, v in d["coefficients"].items()}
+        except (AttributeError, KeyError, TypeError, ValueError):
             raise ValueError(f"{source}: damaged online blend file") from None
-        if coefficients.shape != SHAPE or not np.isfinite(coefficients).all():
-            raise ValueError(f"{source}: damaged online blend file")
+        for key, theta in coefficients.items():
+            names = key.split("+")
+            if key != member_set(names) or names[0] != "causal" or len(names) < 2 \
+                    or theta.shape != (len(names) - 1,) + SHAPE or not np.isfinite(theta).all():
+                raise ValueError(f"{source}: damaged online blend file")
         return cls(coefficients, dict(d.get("card", {})))
 
     def save(self, path: str | Path, overwrite: bool = True) -> None:
@@ -151,17 +180,30 @@ def shipped_online_blend() -> OnlineBlendModel:
 def blend_estimates(model: OnlineBlendModel, values: Mapping[str, np.ndarray], features: np.ndarray
                     ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """(the blend (samples, 3), each member's weight (samples,)) from the members' estimates
-    (samples, 3) (NaN where a member has none) and the samples' (samples, FEATURES): where both
-    have one, the model's weights; where one has, that one; where none has, NaN."""
-    has = {m: np.isfinite(v).all(axis=1) for m, v in values.items()}
-    causal = has["causal"]
-    if "lstm" not in values:
-        return np.where(causal[:, None], values["causal"], np.nan), {"causal": causal.astype(np.float64)}
-    lstm = has["lstm"]
-    w = np.where(causal & lstm, model.network_weight(features), lstm.astype(np.float64))
-    out = (1 - w)[:, None] * np.nan_to_num(values["causal"]) + w[:, None] * np.nan_to_num(values["lstm"])
-    out[~(causal | lstm)] = np.nan
-    return out, {"causal": np.where(causal, 1 - w, 0.0), "lstm": w}
+    (samples, 3) (NaN where a member has none) and the samples' (samples, FEATURES): where the
+    causal member and others have one, the model's weights for that set; where one member has,
+    that one; where none has, NaN."""
+    names = [m for m in MEMBERS if m in values]
+    n = len(features)
+    has = np.stack([np.isfinite(values[m]).all(axis=1) for m in names], axis=1) if names else np.zeros((n, 0), bool)
+    share = np.zeros((n, len(names)))
+    alone = has.sum(axis=1) == 1
+    share[alone] = has[alone]
+    if "causal" in names:
+        code = has @ (1 << np.arange(len(names)))  # which members estimated each sample
+        for c in np.unique(code[has[:, 0] & ~alone]):
+            rows = np.flatnonzero(code == c)
+            cols = [k for k in range(len(names)) if c >> k & 1]
+            w = model.weights([names[k] for k in cols], features[rows])
+            share[rows, 0] = 1.0 - w.sum(axis=1)
+            share[np.ix_(rows, cols[1:])] = w
+    rest = np.flatnonzero(has.any(axis=1) & (share.sum(axis=1) == 0))  # others without the causal one
+    share[rest, np.argmax(has[rest], axis=1)] = 1.0  # the first of them, as with one
+    out = np.zeros((n, 3))
+    for k, m in enumerate(names):
+        out += share[:, k:k + 1] * np.nan_to_num(values[m])
+    out[~has.any(axis=1)] = np.nan
+    return out, {m: share[:, k] for k, m in enumerate(names)}
 
 
 def online_network(labels: Sequence[str], rate: float, network="shipped"):
@@ -194,8 +236,8 @@ class OnlineBlend:
     member can place yet stays NaN). :class:`OnlineBlendFill` runs it over a take.
 
     ``network``: the network member (``"shipped"``, a model file, a ``TrainedModel``, or None for
-    the causal member alone); it joins only where ``labels`` are its markers at its rate
-    (``note`` says). ``model``: the blend (default: the shipped one).
+    the causal fill and the PCA alone); it joins only where ``labels`` are its markers at its
+    rate (``note`` says). ``model``: the blend (default: the shipped one).
 
     Examples
     --------
@@ -223,6 +265,7 @@ class OnlineBlend:
         self.rate = float(rate)
         self.model = model if model is not None else shipped_online_blend()
         self.causal = CausalFiller(self.n_points, rate)
+        self.pca = CausalPCA(self.n_points, rate)
         found, why = online_network(labels, rate, network)
         self.network = None
         if found is not None:
@@ -233,10 +276,11 @@ class OnlineBlend:
 
     @property
     def members(self) -> tuple[str, ...]:
-        return MEMBERS if self.network is not None else ("causal",)
+        return MEMBERS if self.network is not None else ("causal", "pca")
 
     def reset(self) -> None:
         self.causal.reset()
+        self.pca.reset()
         if self.network is not None:
             self.network.reset()
         k = self.n_points
@@ -259,7 +303,11 @@ class OnlineBlend:
         self.frames += 1
         self.missing_for = np.where(seen, 0, self.missing_for + 1)
         missing = np.flatnonzero(~seen)
-        values = {"causal": self.causal.step(frame)[missing]}
+        carried = self.causal.step(frame)
+        pca = self.pca.estimate(frame)
+        # the PCA's history: the frame as seen, else as carried, else its own estimate
+        self.pca.add(np.where(np.isfinite(carried), carried, pca))
+        values = {"causal": carried[missing], "pca": pca[missing]}
         features = np.full((missing.size, len(FEATURES)), np.nan)
         if self.network is not None:
             full = np.empty((self.n_points, 3))
@@ -285,6 +333,8 @@ class OnlineBlend:
         features[:, 0] = np.log(elapsed)
         features[:, 1] = (missing.size - 1) / max(self.n_points - 1, 1)
         features[:, 2] = _log_mm([self.causal.steadiness(p) for p in missing.tolist()])
+        with np.errstate(invalid="ignore"):
+            features[:, 7] = _log_mm(np.linalg.norm(values["causal"] - values["pca"], axis=1))
         return missing, values, features
 
     def step(self, frame: np.ndarray) -> np.ndarray:
@@ -302,7 +352,7 @@ class OnlineBlendFill(FillMethod):
     only with ``edges="fill"`` and only where the network knows the marker."""
 
     name = "online"
-    summary = "frame by frame from the past only: the causal fill and the online network, blended"
+    summary = "frame by frame from the past only: the causal fill, a causal PCA and the online network, blended"
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave", network="shipped",
                  model: OnlineBlendModel | None = None) -> None:
@@ -350,8 +400,7 @@ def online_samples(truth: Motion, mask: np.ndarray, network="shipped") -> Online
     true_mm = truth.positions[:, points] * truth.scale_to_mm()
     removed = mask[:, points]
     gappy = np.where(removed[..., None], np.nan, true_mm)
-    stream = OnlineBlend(tuple(truth.labels[i] for i in points), truth.rate, network,
-                         OnlineBlendModel(np.zeros(SHAPE)))
+    stream = OnlineBlend(tuple(truth.labels[i] for i in points), truth.rate, network, OnlineBlendModel({}))
     feats: list[np.ndarray] = []
     errors: dict[str, list] = {m: [] for m in stream.members}
     for t, frame in enumerate(gappy):
@@ -371,32 +420,48 @@ def blended_errors(model: OnlineBlendModel, d: OnlineSamples) -> np.ndarray:
     return blend_estimates(model, truth, d.features)[0]
 
 
+#: The sets of members a blend has weights for: the causal one and one or more others.
+MEMBER_SETS = tuple(member_set(("causal",) + others) for others in (("pca",), ("lstm",), ("pca", "lstm")))
+
+
 def fit_online_blend(data: Sequence[OnlineSamples], card: Mapping | None = None) -> OnlineBlendModel:
-    """The network's weight fitted by least squares on the blend's error over ``data``'s samples
-    (:func:`online_samples` of complete takes) where both members have an estimate, kind by kind:
-    the error is e_causal + w (e_lstm - e_causal) per coordinate, linear in the coefficients of
-    w = design(features) @ θ. ValueError when too few such samples."""
+    """Each set of members' weights (:data:`MEMBER_SETS`) fitted by least squares on the blend's
+    error over the samples of ``data`` (:func:`online_samples` of complete takes) that all its
+    members estimated, kind by kind: the error is e_causal + Σ_m w_m (e_m - e_causal) per
+    coordinate, linear in the coefficients of w_m = design(features) @ θ_m. A set with fewer
+    than ten samples per coefficient is left out (its samples go to the causal member);
+    ValueError when every set is."""
     width = SHAPE[1]
-    gram = np.zeros((SHAPE[0], width, width))
-    rhs = np.zeros(SHAPE)
-    n = 0
-    for d in data:
-        if "lstm" not in d.errors:
+    coefficients, counts = {}, {}
+    for key in MEMBER_SETS:
+        others = key.split("+")[1:]
+        q = len(others)
+        gram = np.zeros((SHAPE[0], q * width, q * width))
+        rhs = np.zeros((SHAPE[0], q * width))
+        n = 0
+        for d in data:
+            if not all(m in d.errors for m in others):
+                continue
+            ok = np.isfinite(d.errors["causal"]).all(axis=1)
+            for m in others:
+                ok &= np.isfinite(d.errors[m]).all(axis=1)
+            x, kinds = design(d.features[ok]), kind_index(d.features[ok])
+            base = d.errors["causal"][ok]
+            for k in range(3):  # Σ (base + Σ_m (x θ_m) delta_m)² over the coordinates, per kind
+                a = np.concatenate([x * (d.errors[m][ok, k:k + 1] - base[:, k:k + 1]) for m in others], axis=1)
+                np.add.at(gram, kinds, a[:, :, None] * a[:, None, :])
+                np.add.at(rhs, kinds, -a * base[:, k:k + 1])
+            n += int(ok.sum())
+        if n < 10 * q * width:
             continue
-        both = np.isfinite(d.errors["causal"]).all(axis=1) & np.isfinite(d.errors["lstm"]).all(axis=1)
-        x, kinds = design(d.features[both]), kind_index(d.features[both])
-        base, delta = d.errors["causal"][both], d.errors["lstm"][both] - d.errors["causal"][both]
-        for k in range(3):  # Σ (base + (x θ) delta)² over the coordinates, per kind
-            a = x * delta[:, k:k + 1]
-            np.add.at(gram, kinds, a[:, :, None] * a[:, None, :])
-            np.add.at(rhs, kinds, -a * base[:, k:k + 1])
-        n += int(both.sum())
-    if n < 10 * width:
-        raise ValueError(f"fit_online_blend: {n} samples where both members have an estimate; "
-                         "give complete takes of the network's markers at its rate")
-    theta = np.zeros(SHAPE)
-    for j in range(SHAPE[0]):
-        scale = np.trace(gram[j])
-        if scale > 0:  # a vanishing ridge: a kind whose measures never vary is still solvable
-            theta[j] = np.linalg.solve(gram[j] + 1e-6 * scale * np.eye(width), rhs[j])
-    return OnlineBlendModel(theta, {**dict(card or {}), "samples": n})
+        theta = np.zeros((SHAPE[0], q * width))
+        for j in range(SHAPE[0]):
+            scale = np.trace(gram[j])
+            if scale > 0:  # a vanishing ridge: a kind whose measures never vary is still solvable
+                theta[j] = np.linalg.solve(gram[j] + 1e-6 * scale * np.eye(q * width), rhs[j])
+        coefficients[key] = theta.reshape(SHAPE[0], q, width).transpose(1, 0, 2).copy()
+        counts[key] = n
+    if not coefficients:
+        raise ValueError("fit_online_blend: too few samples that the causal member and another estimated; "
+                         "give complete takes")
+    return OnlineBlendModel(coefficients, {**dict(card or {}), "samples": counts})
