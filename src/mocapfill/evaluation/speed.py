@@ -127,28 +127,31 @@ class Measured:
     peak_tree_mb: float = float("nan")
 
 
-TREE_EVERY_S = 0.05
+#: Seconds between samples of the tree's memory: reading a process's pages takes its memory map's
+#: lock, and sampling every 0.05 s (scanning all of /proc for the workers) slowed the default fill
+#: of the 5000-frame bench take from 3.5-3.7 s to 4.4-5.6 s; every 0.25 s (the workers from their
+#: parent's children lists) it took 3.2 and 3.6 s against 3.2 and 3.2 unsampled (2026-12-20).
+TREE_EVERY_S = 0.25
 
 
 def _descendants(pid: int) -> list[int]:
-    """Every process below ``pid`` (Linux /proc; none found elsewhere)."""
-    children: dict[int, list[int]] = {}
-    try:
-        entries = [e for e in os.listdir("/proc") if e.isdigit()]
-    except OSError:
-        return []
-    for e in entries:
-        try:
-            with open(f"/proc/{e}/stat") as f:
-                ppid = int(f.read().rsplit(")", 1)[1].split()[1])
-        except (OSError, ValueError, IndexError):
-            continue  # ended meanwhile
-        children.setdefault(ppid, []).append(int(e))
-    out, todo = [], list(children.get(pid, []))
+    """Every process below ``pid`` (Linux's /proc/<pid>/task/<tid>/children; none found
+    elsewhere)."""
+    out, todo = [], [pid]
     while todo:
         p = todo.pop()
-        out.append(p)
-        todo += children.get(p, [])
+        try:
+            tasks = os.listdir(f"/proc/{p}/task")
+        except OSError:
+            continue  # ended meanwhile, or no /proc
+        for tid in tasks:
+            try:
+                with open(f"/proc/{p}/task/{tid}/children") as f:
+                    kids = [int(c) for c in f.read().split()]
+            except (OSError, ValueError):
+                continue
+            out += kids
+            todo += kids
     return out
 
 
