@@ -145,3 +145,9 @@ def test_a_take_the_network_does_not_know_is_filled_by_the_causal_member(data):
     result = OnlineBlendFill(edges="fill").fit_transform(take.with_positions(apply_mask(take.positions, mask)))
     assert any(note.startswith("network: not used (the network") for note in result.notes), result.notes
     assert set(result.shares) == {"causal", "pca"} and result.filled[mask].mean() > 0.9
+
+
+def test_a_take_with_nothing_to_fill_comes_back_as_it_is(walk):
+    result = OnlineBlendFill(edges="fill").fit_transform(walk)
+    np.testing.assert_array_equal(result.motion.positions, walk.positions)
+    assert result.n_filled == 0 and result.shares == {}

@@ -364,10 +364,11 @@ class OnlineBlendFill(FillMethod):
 
     def transform(self, motion: Motion, only: np.ndarray | None = None):
         self._labels = tuple(motion.labels[i] for i in np.flatnonzero(motion.fillable))
+        self._shares, self.note = {}, ""  # a take with nothing to fill runs no stream
         result = super().transform(motion, only)
         total = sum(self._shares.values())
         shares = {m: round(v / total, 4) for m, v in self._shares.items()} if total > 0 else {}
-        return replace(result, notes=(self.note,) + result.notes, shares=shares)
+        return replace(result, notes=((self.note,) if self.note else ()) + result.notes, shares=shares)
 
     def _fill(self, positions, fill_mask, rate):
         stream = OnlineBlend(self._labels, rate, self.network, self.model)
