@@ -1,6 +1,7 @@
 """The online default (``fill --online``, ``fill.online``): its blend fitted and scored leaving
-one subject out, against its members alone and against the blend without the causal PCA;
-``--write`` refits the shipped blend on all six.
+one subject out, against its members alone, against the blend without the causal PCA and the
+shipped blend as it runs where the network does not join; ``--write`` refits the shipped blend on
+all six.
 
     .venv/bin/python -m benchmarks.online_blend [--write]
 
@@ -28,7 +29,7 @@ import time
 import numpy as np
 
 from mocapfill.corruption import training_masks
-from mocapfill.fill.online import (FEATURES, OnlineBlend, OnlineSamples, blended_errors, fit_online_blend, online_samples,
+from mocapfill.fill.online import (OnlineBlend, OnlineSamples, blended_errors, fit_online_blend, for_members, online_samples,
                                    shipped_online_blend_path)
 
 from .blend_cv import NETWORK_SUBJECTS
@@ -62,14 +63,15 @@ def code_key() -> str:
 
 
 NO_PCA = "every subject, without the causal PCA"
+#: the shipped blend where the network does not join (fill --online --no-network, another marker set)
+NO_NETWORK = "every subject, run without the network"
 
 
-def without_pca(d: OnlineSamples) -> OnlineSamples:
-    """``d`` as if the causal PCA had not been in the stream: its estimates and its
-    disagreement with the causal member gone."""
-    features = d.features.copy()
-    features[:, FEATURES.index("log_pca_disagreement_mm")] = np.nan
-    return OnlineSamples(features, {m: e for m, e in d.errors.items() if m != "pca"})
+def without(d: OnlineSamples, member: str) -> OnlineSamples:
+    """``d`` as if ``member`` had not been in the stream: its estimates and the features only it
+    gives gone."""
+    kept = [m for m in d.errors if m != member]
+    return OnlineSamples(for_members(kept, d.features), {m: d.errors[m] for m in kept})
 
 
 def streamed(name: str, make) -> OnlineSamples:
@@ -158,9 +160,11 @@ def main() -> None:
     folds = {(v, s): fit_online_blend([d for d, g in zip(data, groups) if g != s and use(g)])
              for v, use in VARIANTS.items() for s in subjects}
     # the blend as it was before the causal PCA joined: its members' samples alone
-    folds.update({(NO_PCA, s): fit_online_blend([without_pca(d) for d, g in zip(data, groups) if g != s])
+    folds.update({(NO_PCA, s): fit_online_blend([without(d, "pca") for d, g in zip(data, groups) if g != s])
                   for s in subjects})
-    blends = (*VARIANTS, NO_PCA)
+    folds.update({(NO_NETWORK, s): folds[(next(iter(VARIANTS)), s)] for s in subjects})
+    blends = (*VARIANTS, NO_PCA, NO_NETWORK)
+    ablated = {NO_PCA: "pca", NO_NETWORK: "lstm"}
     columns = ("causal", "pca", "lstm", *blends)
     pooled = {(case, c): np.zeros(3) for case in CASES for c in (*columns, "all")}
     print("Leave one subject out: the blend fitted without the take's subject. RMSE per coordinate (cm) over the "
@@ -176,7 +180,7 @@ def main() -> None:
                 for m in ("causal", "pca", "lstm"):
                     totals[m] += sums(d.errors[m], scored) if m in d.errors else np.array([0, 0, scored.sum()])
                 for v in blends:
-                    error = blended_errors(folds[(v, take.subject)], without_pca(d) if v == NO_PCA else d)
+                    error = blended_errors(folds[(v, take.subject)], without(d, ablated[v]) if v in ablated else d)
                     totals[v] += sums(error, scored)
                     if v == next(iter(VARIANTS)):
                         totals["all"] += sums(error, np.ones(len(error), bool))

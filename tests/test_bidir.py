@@ -81,6 +81,10 @@ def test_a_model_file_keeps_the_rate_and_window_the_network_reads(tmp_path, walk
     torch.save(dict(payload, version=1), tmp_path / "old.pt")
     old = load_bidir(tmp_path / "old.pt")
     assert (old.rate, old.window, old.scale_mm) == (RATE, 256, 1000.0)
+    for bad in (32.5, True, "32", 1):  # a window is a whole number of frames, at least 2
+        torch.save(dict(payload, version=2, rate=40.0, window=bad, scale_mm=500.0), tmp_path / "bad.pt")
+        with pytest.raises(MotionFileError, match="damaged"):
+            load_bidir(tmp_path / "bad.pt")
 
 
 def _eval(model):

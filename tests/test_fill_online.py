@@ -125,6 +125,9 @@ def test_the_model_file_round_trips_and_a_damaged_one_is_refused(tmp_path):
     path.write_text(text)
     with pytest.raises(ValueError, match="damaged online blend file"):
         OnlineBlendModel.load(path)
+    OnlineBlendModel({}).save(path)  # no weights at all: not a blend
+    with pytest.raises(ValueError, match="damaged online blend file"):
+        OnlineBlendModel.load(path)
     path.write_text("{")
     with pytest.raises(ValueError, match="cannot read online blend file"):
         OnlineBlendModel.load(path)
@@ -151,3 +154,23 @@ def test_a_take_with_nothing_to_fill_comes_back_as_it_is(walk):
     result = OnlineBlendFill(edges="fill").fit_transform(walk)
     np.testing.assert_array_equal(result.motion.positions, walk.positions)
     assert result.n_filled == 0 and result.shares == {}
+
+
+def test_a_set_of_members_weighs_only_what_its_members_give():
+    """Where the network does not join, the weights of the causal fill and the PCA do not read the
+    network's features (fitted without them, as they are used without them); where the PCA has
+    no estimate yet (a stream's first frames), the network's does not read the PCA's."""
+    from mocapfill.fill.online import FEATURES
+
+    model = shipped_online_blend()
+    rng = np.random.default_rng(0)
+    rows = np.column_stack([np.log(rng.uniform(0.01, 5, 50)), rng.uniform(0, 0.8, 50),
+                            rng.uniform(0, 5, (50, len(FEATURES) - 2))])
+    other = rows.copy()
+    other[:, 3:7] = rng.uniform(0, 5, (50, 4))  # the network's features, changed
+    np.testing.assert_array_equal(model.weights(["causal", "pca"], rows), model.weights(["causal", "pca"], other))
+    other = rows.copy()
+    other[:, 7] = rng.uniform(0, 5, 50)  # the PCA's disagreement, changed
+    np.testing.assert_array_equal(model.weights(["causal", "lstm"], rows), model.weights(["causal", "lstm"], other))
+    assert not np.array_equal(model.weights(["causal", "pca", "lstm"], rows),
+                              model.weights(["causal", "pca", "lstm"], other))

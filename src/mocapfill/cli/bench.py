@@ -115,7 +115,7 @@ def run(args) -> int:
         m = measure(lambda: AutoFill(network=model, jobs=args.jobs).fit_transform(take).n_filled)
         out["auto_all_cores"] = {"frames": take.n_frames, "jobs": jobs, "frames_per_s": round(take.n_frames / m.seconds, 1),
                                  "seconds": round(m.seconds, 2), "peak_rss_mb": round(m.peak_rss_mb, 1),
-                                 "peak_tree_mb": round(m.peak_tree_mb, 1)}
+                                 "peak_tree_mb": _mb(m.peak_tree_mb)}
         print(f"default fill, {take.n_frames}-frame take, {jobs} jobs: {take.n_frames / m.seconds:.0f} frames/s, "
               f"{m.seconds:.2f} s, {_peaks(m)}")
     if args.auto_minutes > 0:
@@ -123,7 +123,7 @@ def run(args) -> int:
         _, auto_take = bench_take(sample, n_auto, seed=2)
         m = measure(lambda: AutoFill(network=model, jobs=args.jobs).fit_transform(auto_take).n_filled, timeout_s=3600)
         out["auto_long_take"] = {"frames": n_auto, "seconds": round(m.seconds, 1), "peak_rss_mb": round(m.peak_rss_mb, 1),
-                                 "peak_tree_mb": round(m.peak_tree_mb, 1), "jobs": jobs}
+                                 "peak_tree_mb": _mb(m.peak_tree_mb), "jobs": jobs}
         print(f"default fill, {args.auto_minutes:g} min take ({n_auto} frames, 20 % missing), {jobs} jobs: "
               f"{m.seconds:.0f} s, {_peaks(m)}")
     if args.takes:
@@ -135,7 +135,7 @@ def run(args) -> int:
             row = {"take": Path(path).name, "frames": real.n_frames, "markers": int(real.fillable.sum()),
                    "rate": real.rate, "missing": round(float(real.missing[:, real.fillable].mean()), 4),
                    "seconds": round(m.seconds, 2), "peak_rss_mb": round(m.peak_rss_mb, 1),
-                   "peak_tree_mb": round(m.peak_tree_mb, 1)}
+                   "peak_tree_mb": _mb(m.peak_tree_mb)}
             out["real_takes"].append(row)
             row["jobs"] = jobs
             print(f"default fill ({jobs} jobs), {row['take']} ({row['frames']} frames, {row['markers']} markers, {row['rate']:g} Hz, "
@@ -245,6 +245,11 @@ def run(args) -> int:
         Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
         print(f"wrote {args.json}")
     return 0
+
+
+def _mb(value: float) -> float | None:
+    """MB to one decimal for the JSON file, None where not measured (JSON has no NaN)."""
+    return None if np.isnan(value) else round(value, 1)
 
 
 def _peaks(m) -> str:

@@ -116,10 +116,10 @@ def network_flops_per_frame(model) -> float:
 class Measured:
     """``peak_rss_mb``: the process's peak resident set plus its largest child's, pages shared
     after a fork counted in both, the two peaks perhaps at different times: an upper bound.
-    ``peak_tree_mb``: the largest, over samples taken every ``TREE_EVERY_S``, of the process's
-    resident set plus its descendants' private pages (:func:`tree_memory_mb`): the memory the
-    machine held for the step at once (NaN off Linux). It can miss a peak shorter than its
-    sampling, which the first cannot."""
+    ``peak_tree_mb``: the largest, over samples taken at the start and every ``TREE_EVERY_S``,
+    of the process's resident set plus its descendants' private pages (:func:`tree_memory_mb`):
+    the memory the machine held for the step at once (NaN off Linux). It can miss a peak
+    shorter than its sampling, which the first cannot."""
 
     seconds: float
     peak_rss_mb: float
@@ -168,7 +168,11 @@ def tree_memory_mb(pid: int) -> float:
     """The memory (MB) ``pid`` and its descendants hold now: its resident set, and of each
     descendant the pages no other process maps (what a forked worker shares with ``pid`` is
     in ``pid``'s resident set already; PSS would halve what ``pid`` shares with the process
-    that started it, which a user's run holds whole). NaN where ``pid``'s cannot be read."""
+    that started it, which a user's run holds whole). Pages that workers share with one another
+    but not with ``pid`` (a library each loads after the fork) are missed: with its networks the
+    default fill's parent has imported torch before its workers start, but without them each
+    worker imports it itself (``fill.parallel``), and this figure then leaves those pages out.
+    NaN where ``pid``'s cannot be read."""
     total = _rollup_mb(pid, ("Rss",))
     for p in _descendants(pid):
         private = _rollup_mb(p, ("Private_Clean", "Private_Dirty"))
@@ -211,7 +215,7 @@ def measure(fn: Callable[[], object], timeout_s: float = 600.0) -> Measured:
     proc.start()
     child.close()
     deadline = time.monotonic() + timeout_s
-    tree = float("nan")
+    tree = tree_memory_mb(proc.pid)  # a step shorter than the sampling gets this one at least
     while not parent.poll(TREE_EVERY_S):
         if time.monotonic() > deadline:
             proc.kill()

@@ -40,7 +40,8 @@ class CausalPCA:
     """The stream: ``estimate(frame)`` gives the missing markers of ``frame`` ((points, 3) mm, NaN
     where missing) from the frames added so far (NaN where it cannot: too little history, or a
     marker never seen), ``add(frame)`` adds a frame whose every marker is known to the history
-    (a NaN marker is left out of that frame's update).
+    (a marker still NaN, one never seen, adds nothing: its mean stays unset and its variances 0,
+    decaying as every entry does; the frame counts towards :data:`MIN_FRAMES` all the same).
 
     Examples
     --------

@@ -75,6 +75,23 @@ FEATURES = (
 )
 
 
+#: The features that only a member's estimate gives: blanked (NaN, read as 0) for a set of members
+#: without it, in fitting as in use, so that a set's weights never lean on a member it lacks.
+MEMBER_FEATURES = {"lstm": ("log_offset_mm", "log_history_mm", "log_now_mm", "log_disagreement_mm"),
+                   "pca": ("log_pca_disagreement_mm",)}
+
+
+def for_members(members: Sequence[str], features: np.ndarray) -> np.ndarray:
+    """``features`` (samples, FEATURES) as a set of ``members`` sees them: the features of every
+    other member NaN."""
+    absent = [FEATURES.index(f) for m, names in MEMBER_FEATURES.items() if m not in members for f in names]
+    if not absent:
+        return features
+    out = np.array(features, np.float64)
+    out[:, absent] = np.nan
+    return out
+
+
 def kind_index(features: np.ndarray) -> np.ndarray:
     """Each sample's kind (samples,): its time missing in ``GAP_KINDS.length_bins`` (as if the gap
     ended now) by the crowd in ``GAP_KINDS.crowd_bins``, the bins the offline blend's probes use."""
@@ -128,7 +145,7 @@ class OnlineBlendModel:
         theta = self.coefficients.get(member_set(["causal", *others]))
         if theta is None:
             return np.zeros((len(features), len(others)))
-        kinds, x = kind_index(features), design(features)
+        kinds, x = kind_index(features), design(for_members(["causal", *others], features))
         w = np.clip(np.einsum("sc,ksc->sk", x, theta[:, kinds]), 0.0, 1.0)
         total = w.sum(axis=1, keepdims=True)
         return np.where(total > 1.0, w / np.maximum(total, 1e-12), w)
@@ -154,6 +171,8 @@ class OnlineBlendModel:
             coefficients = {str(k): np.asarray(v, np.float64) for k, v in d["coefficients"].items()}
         except (AttributeError, KeyError, TypeError, ValueError):
             raise ValueError(f"{source}: damaged online blend file") from None
+        if not coefficients or not isinstance(d.get("card", {}), Mapping):
+            raise ValueError(f"{source}: damaged online blend file")
         for key, theta in coefficients.items():
             names = key.split("+")
             if key != member_set(names) or names[0] != "causal" or len(names) < 2 \
@@ -197,8 +216,10 @@ def blend_estimates(model: OnlineBlendModel, values: Mapping[str, np.ndarray], f
             w = model.weights([names[k] for k in cols], features[rows])
             share[rows, 0] = 1.0 - w.sum(axis=1)
             share[np.ix_(rows, cols[1:])] = w
-    rest = np.flatnonzero(has.any(axis=1) & (share.sum(axis=1) == 0))  # others without the causal one
-    share[rest, np.argmax(has[rest], axis=1)] = 1.0  # the first of them, as with one
+    # several others without the causal member (not met: the PCA needs the causal fill's history):
+    # the last of them in MEMBERS order, the network where it has one
+    rest = np.flatnonzero(has.any(axis=1) & (share.sum(axis=1) == 0))
+    share[rest, len(names) - 1 - np.argmax(has[rest, ::-1], axis=1)] = 1.0
     out = np.zeros((n, 3))
     for k, m in enumerate(names):
         out += share[:, k:k + 1] * np.nan_to_num(values[m])
@@ -253,7 +274,7 @@ class OnlineBlend:
     ...     if t >= 120:
     ...         frame[2] = np.nan          # marker 2 occluded
     ...     out = stream.step(frame)
-    >>> bool(np.allclose(out[2], body[2] + [149, 0, 0]))
+    >>> bool(np.abs(out[2] - (body[2] + [149, 0, 0])).max() < 0.1)   # mm
     True
     """
 
@@ -429,7 +450,8 @@ def fit_online_blend(data: Sequence[OnlineSamples], card: Mapping | None = None)
     """Each set of members' weights (:data:`MEMBER_SETS`) fitted by least squares on the blend's
     error over the samples of ``data`` (:func:`online_samples` of complete takes) that all its
     members estimated, kind by kind: the error is e_causal + Σ_m w_m (e_m - e_causal) per
-    coordinate, linear in the coefficients of w_m = design(features) @ θ_m. A set with fewer
+    coordinate, linear in the coefficients of w_m = design(features) @ θ_m, the features of
+    members outside the set blanked (:func:`for_members`) as they are where the set is used. A set with fewer
     than ten samples per coefficient is left out (its samples go to the causal member);
     ValueError when every set is."""
     width = SHAPE[1]
@@ -446,7 +468,7 @@ def fit_online_blend(data: Sequence[OnlineSamples], card: Mapping | None = None)
             ok = np.isfinite(d.errors["causal"]).all(axis=1)
             for m in others:
                 ok &= np.isfinite(d.errors[m]).all(axis=1)
-            x, kinds = design(d.features[ok]), kind_index(d.features[ok])
+            x, kinds = design(for_members(["causal", *others], d.features[ok])), kind_index(d.features[ok])
             base = d.errors["causal"][ok]
             for k in range(3):  # Σ (base + Σ_m (x θ_m) delta_m)² over the coordinates, per kind
                 a = np.concatenate([x * (d.errors[m][ok, k:k + 1] - base[:, k:k + 1]) for m in others], axis=1)

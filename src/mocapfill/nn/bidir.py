@@ -138,8 +138,11 @@ def load_bidir(path: str | os.PathLike[str]) -> BidirModel:
             raise ValueError(f"offsets do not fit {len(labels)} markers")
         width, depth = int(payload["width"]), int(payload["depth"])
         rate, window, scale_mm = ((RATE, WINDOW, SCALE_MM) if payload.get("version") == 1 else
-                                  (float(payload["rate"]), int(payload["window"]), float(payload["scale_mm"])))
-        if not (math.isfinite(rate) and rate > 0 and window >= 2 and math.isfinite(scale_mm) and scale_mm > 0):
+                                  (payload["rate"], payload["window"], payload["scale_mm"]))
+        numbers = (rate, window, scale_mm)
+        if any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in numbers) or not isinstance(window, int) \
+                or not (math.isfinite(rate) and rate > 0 and 2 <= window <= 100_000
+                        and math.isfinite(scale_mm) and scale_mm > 0):
             raise ValueError(f"rate {rate}, window {window}, scale {scale_mm}: not a network's settings")
         model = new_model(labels, top, bottom, offsets, width, depth, rate=rate, window=window, scale_mm=scale_mm)
         model.net.load_state_dict(payload["state_dict"])  # refuses missing, extra or wrong-shaped weights

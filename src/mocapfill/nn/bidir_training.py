@@ -142,8 +142,8 @@ def rendered_takes(data: Path) -> tuple[list[Motion], list[Motion], tuple[str, .
     return train, val, labels, top, bottom, offsets
 
 
-def validation_set(val: list[Motion], count: int = 64, seed: int = 1234):
-    windows = Windows(val)
+def validation_set(val: list[Motion], model: BidirModel, count: int = 64, seed: int = 1234):
+    windows = Windows(val, AUGMENT, model.rate, model.window)
     rng = np.random.default_rng(seed)
     return [windows.draw(rng) for _ in range(count)]
 
@@ -172,13 +172,13 @@ def train(data: Path, out: Path, epochs: int = 20, batches_per_epoch: int = 120,
         torch.set_num_threads(threads)
     torch.manual_seed(seed)
     train_takes, val_takes, labels, top, bottom, offsets = rendered_takes(data)
-    val = validation_set(val_takes)
     model = new_model(labels, top, bottom, offsets, width, depth)
+    val = validation_set(val_takes, model)
     val_batches = [batch_tensors(val[i:i + BATCH], model) for i in range(0, len(val), BATCH)]
     model.net.to(device)
     opt = torch.optim.Adam(model.net.parameters(), lr=lr)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=epochs, eta_min=lr / 20)
-    windows = Windows(train_takes)
+    windows = Windows(train_takes, AUGMENT, model.rate, model.window)
     ckpt = out.with_suffix(".checkpoint.pt")
     start, best, history = 0, float("inf"), []
     rng = np.random.default_rng(seed)
