@@ -12,8 +12,9 @@ markers (``evaluation.cases`` l30, l3), seeds 11-13, in two settings:
   ``harness.WINDOW_S`` seconds; the corpus the rest of the same take (as a lab's other takes of
   the same performer and marker set would be).
 
-Rows: the member alone and the default fill (the blend fitted without the subject, no
-network), each without and with the corpus. RMSE per coordinate over the removed samples (cm,
+Rows: the member alone and the default fill (the blend fitted without the subject, the gap
+network, which trained on no marker take, and not the paper's LSTM, which trained on these
+subjects), each without and with the corpus. RMSE per coordinate over the removed samples (cm,
 mean ± s.d. over the seeds), and the seconds per fill. ``--quick``: the first seed only.
 Figures: ``docs/experiments/similar_corpus.md``.
 """
