@@ -11,7 +11,7 @@ from mocapfill.evaluation.runner import score_fill
 from mocapfill.fill import get_method
 from mocapfill.fill.auto import shipped_model_path
 from mocapfill.fill.network import NetworkFill
-from mocapfill.fill.online import (OnlineBlend, OnlineBlendFill, OnlineBlendModel, blended_errors, fit_online_blend,
+from mocapfill.fill.online import (MEMBERS, OnlineBlend, OnlineBlendFill, OnlineBlendModel, blended_errors, fit_online_blend,
                                    online_samples, shipped_online_blend, shipped_online_blend_path)
 
 
@@ -110,7 +110,8 @@ def test_the_fit_weighs_the_network_by_how_well_it_knows_the_take(walk, data):
                     np.log1p(10.0)])
     worse = row.copy()
     worse[4] = np.log1p(150.0)
-    assert model.network_weight(worse[None])[0] < model.network_weight(row[None])[0]
+    network = MEMBERS.index("lstm") - 1  # its column among the members after the causal one
+    assert model.weights(MEMBERS, worse[None])[0, network] < model.weights(MEMBERS, row[None])[0, network]
 
 
 def test_the_model_file_round_trips_and_a_damaged_one_is_refused(tmp_path):

@@ -45,6 +45,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from importlib.resources import files
+from itertools import combinations
 from pathlib import Path
 from typing import Mapping, Sequence
 
@@ -149,10 +150,6 @@ class OnlineBlendModel:
         w = np.clip(np.einsum("sc,ksc->sk", x, theta[:, kinds]), 0.0, 1.0)
         total = w.sum(axis=1, keepdims=True)
         return np.where(total > 1.0, w / np.maximum(total, 1e-12), w)
-
-    def network_weight(self, features: np.ndarray) -> np.ndarray:
-        """The network's share of each sample of (samples, FEATURES) that every member estimated."""
-        return self.weights(MEMBERS, features)[:, MEMBERS.index("lstm") - 1]
 
     def to_dict(self) -> dict:
         return {"format": FORMAT, "version": VERSION, "features": list(FEATURES),
@@ -443,7 +440,8 @@ def blended_errors(model: OnlineBlendModel, d: OnlineSamples) -> np.ndarray:
 
 
 #: The sets of members a blend has weights for: the causal one and one or more others.
-MEMBER_SETS = tuple(member_set(("causal",) + others) for others in (("pca",), ("lstm",), ("pca", "lstm")))
+MEMBER_SETS = tuple(member_set(("causal",) + others)
+                    for k in range(1, len(MEMBERS)) for others in combinations(MEMBERS[1:], k))
 
 
 def fit_online_blend(data: Sequence[OnlineSamples], card: Mapping | None = None) -> OnlineBlendModel:
