@@ -103,3 +103,12 @@ def test_as_the_default_fills_member_it_fills_the_long_gaps_only(data):
     assert long_only.filled[100:100 + long_frames, 5].all() and not long_only.filled[:, 9].any()
     np.testing.assert_array_equal(long_only.motion.positions[:, 5], every.motion.positions[:, 5])
     assert [lg.gap.point for lg in long_only.left] == [9]
+
+
+def test_its_regressions_do_not_extrapolate_beyond_the_shapes_seen(data):
+    """85_02's 5 s gap of 30 markers covers most of its 810 frames: many markers' references are
+    far from them, and the gap's shapes lie outside those seen. Read beyond them, the quadratic
+    regression had put the fill 86 cm off (mean of seeds 0-2); clipped to them, 9.65."""
+    truth = read_motion(data / "c3d/cmu41/85_02.c3d")
+    err = [score_fill(get_method("pma"), truth, case_mask(truth, "l30", seed)).rmse_cm for seed in (0, 1, 2)]
+    assert np.mean(err) < 15.0

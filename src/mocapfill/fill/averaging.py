@@ -50,20 +50,26 @@ seeds 11-13, cm; 135_02 l3 / 85_12 l30 / HDM bd l3 / 135_02 l30):
   through each differ), most of the cost of a take with many short gaps, where the gap's ends
   say more (not measured for accuracy).
 
-Gaps without three usable references are left. Where a marker's references are far from it and
-the gap's shapes lie outside those the take shows elsewhere, the quadratic regression extrapolates
-far (85_02, one 5 s gap of 30 markers over most of its 810 frames, seed 0: per marker the quadratic
-model 5-584 cm off where the kernel regression is 1-17 cm; ``benchmarks.default_fill``: the fill
-86 cm); the default fill's blend weighs the member by its fit and its disagreement with the others.
+Gaps without three usable references are left. The quadratic regression reads the references'
+shape within the range of the shapes it learned from (each coordinate clipped to it): where a
+marker's references are far from it and the gap's shapes lie outside those the take shows
+elsewhere, it had extrapolated far (85_02, one 5 s gap of 30 markers over most of its 810
+frames, seed 0: per marker 5-584 cm off where the kernel regression was 1-17 cm; this member
+alone 86.3 cm, mean of seeds 0-2, and 4.69 on 3-marker gaps), and now does not (9.65 and 2.28;
+the long validation takes within 0.03 cm). Clipping the linear regression's input as well
+moved these by under 0.1 cm either way (9.60 / 2.19; 02_01's 3-marker gaps 0.430 against
+0.417): a linear model's extrapolation grows only as far as the shape strays, so it is left
+to extrapolate.
 ``long_gaps_only``: leave the gaps shorter than
 ``fill.kinds``' long ones unfilled, as the default fill's member does. Its models are learned per
 marker and set of references, and short gaps, many and each with other references missing, made
 it the default fill's slowest member (a 5000-frame take with 20 % missing in short gaps: 3.3 s
 alone; the default fill 3.5 -> 6.0 s on two jobs, where its target is 5 s). Leaving one subject
-out (``benchmarks.constraints``), the member on every gap (with the global model on short gaps
-too) against on the long gaps only: r20 0.428 against 0.477 cm, r30 0.711 / 0.738, l3 0.724 /
-0.737, l30 4.815 / 4.823, rec 2.820 / 2.820 (without the member: 0.480, 0.762, 0.766, 5.131,
-2.981). The settings are the paper's code's defaults (1000 training frames, kernel spread 0.3,
+out (``benchmarks.constraints``), before the quadratic regression was bounded, the member on
+every gap (with the global model on short gaps too) against on the long gaps only: r20 0.428
+against 0.477 cm, r30 0.711 / 0.738, l3 0.724 / 0.737, l30 4.815 / 4.823, rec 2.820 / 2.820
+(without the member: 0.480, 0.762, 0.766, 5.131, 2.981); bounded, on the long gaps only, 0.474,
+0.737, 0.745, 4.752, 2.802. The settings are the paper's code's defaults (1000 training frames, kernel spread 0.3,
 500 frames and 50 mm for the global model); none was tuned here.
 """
 
@@ -222,8 +228,10 @@ class ModelAveragingFill(FillMethod):
             def kernel(shape):
                 return kernel_mean((shape - mu) / sigma, z, y, h2)
 
+            lo, hi = z.min(axis=0), z.max(axis=0)  # squares say nothing beyond the shapes seen
+
             models = (lambda s: _linear_terms((s - mu) / sigma) @ lin,
-                      lambda s: _quadratic_terms((s - mu) / sigma) @ quad, kernel)
+                      lambda s: _quadratic_terms(np.clip((s - mu) / sigma, lo, hi)) @ quad, kernel)
         context["local"][key] = models
         return models
 
