@@ -17,6 +17,12 @@ frame's body centre (:func:`frame_centres`), divided by ``scale_mm``, and the ce
 velocity: the pose, not where in the room it is, which a walk across the room changes by metres
 within a window. Windows of ``window`` frames overlap by half and are blended with a
 triangular weight. Training: :mod:`mocapfill.nn.bidir_training`.
+
+Recurrent rather than attention over time: trained alike for the same 1000 batches on this
+project's CPU machine, a transformer encoder over the window's frames of about this network's
+size did worse on the validation subject (10.50 cm against 7.92) and on every subject and case
+of the complete marker takes (``benchmarks.gap_net_arch``, ``docs/experiments/gap_net_arch.md``);
+a ranking at that budget, not at full size.
 """
 
 from __future__ import annotations
