@@ -24,8 +24,10 @@ RMSE per coordinate (cm) over the masked samples of the validation subject's 64 
 (``nn.bidir_training.validation_set``), and on the six subjects' complete marker takes cut to
 12 s (``harness.takes``; in neither network's training), cases r20, l3 and l30, seed 0, through
 ``fill.bidir.BidirFill``. The budget is far below the shipped network's (2400 steps): it
-compares the architectures at equal cost on this machine, not their ceilings. Figures:
-``docs/experiments/gap_net_arch.md``.
+compares the architectures at equal cost on this machine, not their ceilings, and the
+transformer's settings (lr, warm-up, dropout 0.1 in every sub-layer) are one untuned choice
+(its last batches' loss about twice the GRU's: under-trained, or ill-set, or both); one seed,
+the final weights scored. Figures: ``docs/experiments/gap_net_arch.md``.
 """
 
 from __future__ import annotations

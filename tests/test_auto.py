@@ -216,6 +216,8 @@ def test_the_blend_is_pure_and_within_a_margin_of_its_best_member_on_held_out_ga
             sse += float(((one.motion.positions[mask] - walk.positions[mask]) ** 2).sum()) / 100.0  # cm²
             n += 3 * int(mask.sum())
         members = {m: np.sqrt(member_sse[m] / n) for m in member_sse if member_whole[m]}
+        # the members that fill every gap of the pattern, whatever the draws: the comparison holds them
+        assert {"kalman", "pca"} <= set(members) and (case != "l3" or {"rigid", "pma"} <= set(members)), members
         got = np.sqrt(sse / n)
         assert got <= 1.1 * min(members.values()), (case, got, members)
 

@@ -105,7 +105,7 @@ def test_as_the_default_fills_member_it_fills_the_long_gaps_only(data):
     assert [lg.gap.point for lg in long_only.left] == [9]
 
 
-def test_its_regressions_do_not_extrapolate_beyond_the_shapes_seen(data):
+def test_its_quadratic_regression_does_not_extrapolate_beyond_the_shapes_seen(data):
     """85_02's 5 s gap of 30 markers covers most of its 810 frames: many markers' references are
     far from them, and the gap's shapes lie outside those seen. Read beyond them, the quadratic
     regression had put the fill 86 cm off (mean of seeds 0-2); clipped to them, 9.65."""

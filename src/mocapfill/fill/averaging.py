@@ -56,9 +56,10 @@ marker's references are far from it and the gap's shapes lie outside those the t
 elsewhere, it had extrapolated far (85_02, one 5 s gap of 30 markers over most of its 810
 frames, seed 0: per marker 5-584 cm off where the kernel regression was 1-17 cm; this member
 alone 86.3 cm, mean of seeds 0-2, and 4.69 on 3-marker gaps), and now does not (9.65 and 2.28;
-the long validation takes within 0.03 cm). Clipping the linear regression's input as well
-moved these by under 0.1 cm either way (9.60 / 2.19; 02_01's 3-marker gaps 0.430 against
-0.417): a linear model's extrapolation grows only as far as the shape strays, so it is left
+the long validation takes' 5 s gaps of 3 and 30 markers within 0.03 cm; ``evaluation.cases``
+masks, this member alone, seeds 0-2 on 85_02, 11-13 on the long takes). Clipping the linear
+regression's input as well moved these by under 0.1 cm either way (9.60 / 2.19; 02_01's 3-marker
+gaps, seeds 5-7, 0.430 against 0.417): a linear model's extrapolation grows only as far as the shape strays, so it is left
 to extrapolate.
 ``long_gaps_only``: leave the gaps shorter than
 ``fill.kinds``' long ones unfilled, as the default fill's member does. Its models are learned per
@@ -228,10 +229,10 @@ class ModelAveragingFill(FillMethod):
             def kernel(shape):
                 return kernel_mean((shape - mu) / sigma, z, y, h2)
 
-            lo, hi = z.min(axis=0), z.max(axis=0)  # squares say nothing beyond the shapes seen
+            z_min, z_max = z.min(axis=0), z.max(axis=0)  # squares say nothing beyond the shapes seen
 
             models = (lambda s: _linear_terms((s - mu) / sigma) @ lin,
-                      lambda s: _quadratic_terms(np.clip((s - mu) / sigma, lo, hi)) @ quad, kernel)
+                      lambda s: _quadratic_terms(np.clip((s - mu) / sigma, z_min, z_max)) @ quad, kernel)
         context["local"][key] = models
         return models
 

@@ -22,7 +22,7 @@ Recurrent rather than attention over time: trained alike for the same 1000 batch
 project's CPU machine, a transformer encoder over the window's frames of about this network's
 size did worse on the validation subject (10.50 cm against 7.92) and on every subject and case
 of the complete marker takes (``benchmarks.gap_net_arch``, ``docs/experiments/gap_net_arch.md``);
-a ranking at that budget, not at full size.
+a ranking at that budget (one seed, one untuned setting for the transformer), not at full size.
 """
 
 from __future__ import annotations
