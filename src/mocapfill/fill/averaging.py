@@ -84,13 +84,11 @@ from .base import FillMethod
 from .continuity import join_gap_ends
 from .kernel import kernel_mean
 from .kinds import GAP_KINDS
+from .similar import MAX_TAKE_FRAMES
 
 #: a ridge on the regressions' normal equations, relative to their mean diagonal: keeps a
 #: quadratic fit on a few hundred frames of nearly constant inputs solvable (not tuned)
 RIDGE = 1e-6
-#: frames, evenly spaced over the take, that the models' training frames are drawn from: an
-#: hour-long take costs what a few minutes do (as the self-similarity fill's search)
-POOL_FRAMES = 20000
 
 
 class ModelAveragingFill(FillMethod):
@@ -131,7 +129,7 @@ class ModelAveragingFill(FillMethod):
         observed = np.isfinite(positions).all(axis=2)
         usable = np.where((count > 10) & np.isfinite(sd), sd, np.inf)
         np.fill_diagonal(usable, np.inf)
-        pool = np.linspace(0, n - 1, min(n, POOL_FRAMES)).astype(int)
+        pool = np.linspace(0, n - 1, min(n, MAX_TAKE_FRAMES)).astype(int)
         return {"observed": observed, "sd": usable, "order": np.argsort(usable, axis=1, kind="stable"),
                 "pool": pool, "pool_observed": np.asfortranarray(observed[pool]), "long": GAP_KINDS.long_frames(rate),
                 "local": {}, "measures": {}}
@@ -204,7 +202,7 @@ class ModelAveragingFill(FillMethod):
     def _local_models(self, positions, context, p, refs):
         """The regressions of p's place among ``refs`` on their triangle's shape, learned once per
         (marker, references) from the frames of the take where they are all seen (among
-        ``POOL_FRAMES`` evenly spaced, ``train_frames`` of them): predictors of (frames, 3)
+        ``similar.MAX_TAKE_FRAMES`` evenly spaced, ``train_frames`` of them): predictors of (frames, 3)
         shapes, or None with too few frames."""
         key = (p, *refs)
         if key in context["local"]:

@@ -65,6 +65,9 @@ from .kinds import GAP_KINDS
 SIMILAR_WEIGHT_MM = 200.0
 SIMILAR_NEIGHBOURS = 8
 SIMILAR_SMOOTH_S = 0.05
+#: Frames of a take, evenly spaced, that a whole-take search or fit reads at most: an hour-long
+#: take costs what a few minutes do (this fill's candidates, the model averaging's training pool).
+MAX_TAKE_FRAMES = 20000
 
 
 class SimilarFill(FillMethod):
@@ -78,7 +81,7 @@ class SimilarFill(FillMethod):
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave", neighbours: int = SIMILAR_NEIGHBOURS,
                  weight_scale: float = SIMILAR_WEIGHT_MM, smooth_s: float = SIMILAR_SMOOTH_S,
-                 components: int = 16, max_candidates: int = 20000, min_candidates: int = 60,
+                 components: int = 16, max_candidates: int = MAX_TAKE_FRAMES, min_candidates: int = 60,
                  corpus: Sequence[Motion] = ()) -> None:
         super().__init__(max_gap, edges)
         self.corpus = tuple(corpus)
