@@ -147,10 +147,7 @@ class CausalFiller:
         self.sums = [np.zeros((k, k)) for _ in range(3)]  # Σd, Σd², count over the frames so far
         self.at_step = [np.zeros((k, k)) for _ in range(3)]  # the same at the last whole step
         self.previous: np.ndarray | None = None
-        # per missing marker: [its last seen frame, mean and sd of its distances then, the markers
-        # seen with it last frame, the plan that carried it there, that plan's fixed terms, the
-        # plan's steadiness]
-        self.gaps: dict[int, list] = {}
+        self.gaps: dict[int, _Carry] = {}  # per missing marker that was seen before
 
     def step(self, frame: np.ndarray) -> np.ndarray:
         frame = np.array(frame, np.float64)  # a copy: it is kept as a reference frame, and callers reuse buffers
@@ -161,26 +158,23 @@ class CausalFiller:
         stats = None
         rigid = []  # the gaps carried by a rigid plan this frame: one batched best fit for all
         for p in np.flatnonzero(~seen).tolist():
-            if p not in self.gaps:
+            gap = self.gaps.get(p)
+            if gap is None:
                 if self.previous is None or not np.isfinite(self.previous[p]).all():
                     continue  # not seen yet: nothing to carry
                 stats = self._stats() if stats is None else stats
-                self.gaps[p] = [self.previous, stats[0][p], stats[1][p], None, None, None, np.nan]
-            gap = self.gaps[p]
-            ref = gap[0]
-            both = seen & np.isfinite(ref).all(axis=1)
+                gap = self.gaps[p] = _Carry(self.previous, stats[0][p], stats[1][p])
+            both = seen & gap.ref_seen
             both[p] = False
-            if gap[3] is None or not _same_plan(gap[4], gap[2], gap[3], both, self.n_donors):
-                gap[4] = choose_donors(ref, both, gap[1], gap[2], self.n_donors, self.near)
-                gap[5] = _rigid_terms(gap[4], ref, p, self.n_donors) if gap[4][0] == "rigid" else None
-                gap[6] = plan_steadiness(gap[4], gap[2])
-            gap[3] = both
-            if gap[5] is not None:
-                rigid.append((p, gap[5]))
+            if gap.before is None or not np.array_equal(gap.before[gap.decides], both[gap.decides]):
+                gap.choose(both, p, self.n_donors, self.near)
+            gap.before = both
+            if gap.terms is not None:
+                rigid.append(gap.terms)
             else:
-                out[p] = carry_with(gap[4], ref, frame[None], p)[0]
+                out[p] = carry_with(gap.plan, gap.ref, frame[None], p)[0]
         if rigid:
-            out[[p for p, _ in rigid]] = _carry_rigid(frame, [terms for _, terms in rigid])
+            out[[terms[5] for terms in rigid]] = _carry_rigid(frame, rigid)
         for p in [q for q in self.gaps if seen[q]]:
             del self.gaps[p]
         self._add(frame, seen)
@@ -191,7 +185,7 @@ class CausalFiller:
         """How steady (mm) the donors carrying missing marker ``p`` this frame have been
         (:func:`plan_steadiness`); NaN where ``p`` is seen, not yet seen, or held."""
         gap = self.gaps.get(p)
-        return np.nan if gap is None else gap[6]
+        return np.nan if gap is None else gap.steadiness
 
     def _stats(self) -> tuple[np.ndarray, np.ndarray]:
         """(mean, sd) of the pairwise distances as the batch fill takes them at a gap's start:
@@ -210,29 +204,46 @@ class CausalFiller:
             self.at_step = [s.copy() for s in self.sums]
 
 
-def _same_plan(plan, sd_p: np.ndarray, before: np.ndarray, now: np.ndarray, width: int) -> bool:
-    """Whether ``choose_donors`` would choose ``plan`` (chosen when ``before`` was seen) again
-    when ``now`` is: a rigid plan of its full count of donors rests only on the markers at
-    least as steady as its last donor, so it holds while their being seen does not change;
-    another, while nothing does."""
-    how, donors, _ = plan
-    if how != "rigid" or len(donors) < width:
-        return bool(np.array_equal(before, now))
-    ahead = np.isfinite(sd_p) & (sd_p <= sd_p[donors].max())
-    return bool(np.array_equal(before[ahead], now[ahead]))
+class _Carry:
+    """A missing marker's carry in the stream: its reference frame (where it was last seen) and
+    its distance statistics then, and the plan that carries it with what the plan rests on."""
+
+    __slots__ = ("ref", "ref_seen", "mean_p", "sd_p", "before", "decides", "plan", "terms", "steadiness")
+
+    def __init__(self, ref: np.ndarray, mean_p: np.ndarray, sd_p: np.ndarray) -> None:
+        self.ref, self.mean_p, self.sd_p = ref, mean_p, sd_p
+        self.ref_seen = np.isfinite(ref).all(axis=1)
+        self.before: np.ndarray | None = None  # the markers seen with it when the plan was last checked
+        self.decides = np.zeros(len(ref), bool)
+        self.plan = None
+        self.terms = None  # a rigid plan's fixed terms (_rigid_terms)
+        self.steadiness = np.nan
+
+    def choose(self, both: np.ndarray, p: int, n_donors: int, near: int) -> None:
+        """A new plan from the markers ``both`` seen now and in the reference frame, and the
+        markers whose being seen decides it: a rigid plan of its full count of donors rests only
+        on the markers at least as steady as its last donor, so it holds while their being seen
+        does not change; another, while nothing does."""
+        self.plan = how, donors, _ = choose_donors(self.ref, both, self.mean_p, self.sd_p, n_donors, near)
+        self.terms = _rigid_terms(self.plan, self.ref, p, n_donors) if how == "rigid" else None
+        self.steadiness = plan_steadiness(self.plan, self.sd_p)
+        if how == "rigid" and len(donors) == n_donors:
+            self.decides = np.isfinite(self.sd_p) & (self.sd_p <= self.sd_p[donors].max())
+        else:
+            self.decides = np.ones(len(both), bool)
 
 
 def _rigid_terms(plan, ref: np.ndarray, p: int, width: int):
     """What a rigid plan's best fit needs that does not change while it holds: the donors
     (padded to ``width`` with weight 0), their normalised weights, their weighted centroid in
-    ``ref``, the weighted centred shape (3, width) and p's place about that centroid."""
+    ``ref``, the weighted centred shape (3, width), p's place about that centroid, and p."""
     _, donors, weights = plan
     pad = width - len(donors)
     index = np.concatenate([donors, np.repeat(donors[:1], pad)])
     w = np.concatenate([weights, np.zeros(pad)]) / weights.sum()
     shape = ref[index]
     centroid = w @ shape
-    return index, w, centroid, ((shape - centroid) * w[:, None]).T, ref[p] - centroid
+    return index, w, centroid, ((shape - centroid) * w[:, None]).T, ref[p] - centroid, p
 
 
 def _carry_rigid(frame: np.ndarray, terms: list) -> np.ndarray:

@@ -27,6 +27,7 @@ and 5 s gave r20 1.560, 1.555, 1.579 with ridge 1e-3; ridge 1e-2 and 1e-4 (2 s) 
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg.lapack import dposv
 
 #: Time constant (s) of the history's exponential weights (module docstring: 1-5 s alike).
 MEMORY_S = 2.0
@@ -82,14 +83,14 @@ class CausalPCA:
             return out
         o = (3 * observed[:, None] + np.arange(3)).ravel()
         m = (3 * missing[:, None] + np.arange(3)).ravel()
-        c_oo = self.cov[np.ix_(o, o)]
+        c_oo = self.cov.take(o, axis=0).take(o, axis=1)
         ridge = RIDGE * max(float(np.trace(c_oo)) / o.size, 1e-12)
-        c_oo[np.diag_indices_from(c_oo)] += ridge
-        try:
-            coef = np.linalg.solve(c_oo, frame[observed].ravel() - self.mean[o])
-        except np.linalg.LinAlgError:
+        c_oo.flat[::o.size + 1] += ridge
+        # a covariance plus a ridge is positive definite: Cholesky (LAPACK's posv), half an LU's work
+        _, coef, info = dposv(c_oo, frame[observed].ravel() - self.mean[o], overwrite_a=True, overwrite_b=True)
+        if info != 0:
             return out
-        out[missing] = (self.mean[m] + self.cov[np.ix_(m, o)] @ coef).reshape(-1, 3)
+        out[missing] = (self.mean[m] + self.cov.take(m, axis=0).take(o, axis=1) @ coef).reshape(-1, 3)
         return out
 
     def add(self, frame: np.ndarray) -> None:

@@ -201,14 +201,21 @@ def blend_estimates(model: OnlineBlendModel, values: Mapping[str, np.ndarray], f
     that one; where none has, NaN."""
     names = [m for m in MEMBERS if m in values]
     n = len(features)
-    has = np.stack([np.isfinite(values[m]).all(axis=1) for m in names], axis=1) if names else np.zeros((n, 0), bool)
+    if not names:
+        return np.full((n, 3), np.nan), {}
+    stacked = np.stack([values[m] for m in names], axis=1)  # (samples, members, 3)
+    has = np.isfinite(stacked).all(axis=2)
     share = np.zeros((n, len(names)))
     alone = has.sum(axis=1) == 1
     share[alone] = has[alone]
-    if "causal" in names:
+    if "causal" in names and n:
         code = has @ (1 << np.arange(len(names)))  # which members estimated each sample
-        for c in np.unique(code[has[:, 0] & ~alone]):
-            rows = np.flatnonzero(code == c)
+        blended = has[:, 0] & ~alone
+        if blended.all() and (code == code[0]).all():  # a stream's usual frame: one set for all
+            groups = [(int(code[0]), np.arange(n))]
+        else:
+            groups = [(c, np.flatnonzero(code == c)) for c in np.unique(code[blended]).tolist()]
+        for c, rows in groups:
             cols = [k for k in range(len(names)) if c >> k & 1]
             w = model.weights([names[k] for k in cols], features[rows])
             share[rows, 0] = 1.0 - w.sum(axis=1)
@@ -217,9 +224,7 @@ def blend_estimates(model: OnlineBlendModel, values: Mapping[str, np.ndarray], f
     # the last of them in MEMBERS order, the network where it has one
     rest = np.flatnonzero(has.any(axis=1) & (share.sum(axis=1) == 0))
     share[rest, len(names) - 1 - np.argmax(has[rest, ::-1], axis=1)] = 1.0
-    out = np.zeros((n, 3))
-    for k, m in enumerate(names):
-        out += share[:, k:k + 1] * np.nan_to_num(values[m])
+    out = np.einsum("sk,skj->sj", share, np.where(has[..., None], stacked, 0.0))
     out[~has.any(axis=1)] = np.nan
     return out, {m: share[:, k] for k, m in enumerate(names)}
 
