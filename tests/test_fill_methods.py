@@ -145,7 +145,6 @@ def _rigid_gap_errors(pos: np.ndarray, p: int, a: int, b: int, **settings: dict)
 
 
 def test_rigid_is_exact_on_a_rigid_body():
-    from mocapfill.geometry import best_fit_transform  # noqa: F401  (the method's own helper)
     from mocapfill.motion import Motion
 
     pos = _turning(np.random.default_rng(0).normal(size=(5, 3)) * 100, 80, 2)
