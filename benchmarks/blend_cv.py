@@ -56,7 +56,8 @@ def fold_path(subject: str) -> Path:
 NETWORK_SUBJECTS = {"85", "135", "HDM bd"}
 
 
-NOT_FIRST_STAGE = ("blend.py", "constraints.py", "causal.py", "online.py", "streaming.py", "bidir_training.py")
+NOT_FIRST_STAGE = ("blend.py", "constraints.py", "causal.py", "causal_pca.py", "online.py", "streaming.py",
+                   "bidir_training.py")
 
 
 def code_key() -> str:
@@ -64,7 +65,8 @@ def code_key() -> str:
     what the cached estimates came from. ``fill/blend.py`` is left out, so that refitting
     the second stage reuses them (clear the cache after changing its ``training_gaps``), with
     the second stage's distance constraints (``fill/constraints.py``), which the fitted gaps'
-    errors do not include, the online fills (``fill/causal.py``, ``fill/online.py``) and the
+    errors do not include, the online fills (``fill/causal.py``, ``fill/causal_pca.py``,
+    ``fill/online.py``) and the
     LSTM's streaming step (``nn/streaming.py``), which the first stage never runs, and the gap
     network's training (``nn/bidir_training.py``): the first stage reads the shipped weights,
     hashed with the paper's network's."""

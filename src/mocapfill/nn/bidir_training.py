@@ -115,6 +115,19 @@ def step_loss(model: BidirModel, batch, device: str = "cpu") -> torch.Tensor:
     return (weight.unsqueeze(-1) * (out - target) ** 2).sum() / (3 * weight.sum())
 
 
+def optimise_step(model: BidirModel, opt: torch.optim.Optimizer, batch, device: str = "cpu") -> float:
+    """One optimiser step on ``batch`` (:func:`batch_tensors`), its loss: the step every training
+    of a gap network takes (the full run, fine-tuning on a take, the architecture comparison), so
+    that they differ only in what they train on and for how long; gradients clipped to norm 1, as
+    the shipped network was trained."""
+    loss = step_loss(model, batch, device)
+    opt.zero_grad()
+    loss.backward()
+    torch.nn.utils.clip_grad_norm_(model.net.parameters(), 1.0)
+    opt.step()
+    return float(loss.detach())
+
+
 def upright(take: Motion, top, bottom) -> Motion:
     turn = up_rotation(take.positions, top, bottom)
     return Motion(take.positions @ turn.T, take.labels, take.rate, take.units, take.kinds, take.first_frame)
@@ -203,12 +216,7 @@ def train(data: Path, out: Path, epochs: int = 20, batches_per_epoch: int = 120,
         model.net.train()
         total = 0.0
         for _ in range(batches_per_epoch):
-            loss = step_loss(model, batch_tensors([windows.draw(rng) for _ in range(BATCH)], model), device)
-            opt.zero_grad()
-            loss.backward()
-            torch.nn.utils.clip_grad_norm_(model.net.parameters(), 1.0)
-            opt.step()
-            total += float(loss.detach())
+            total += optimise_step(model, opt, batch_tensors([windows.draw(rng) for _ in range(BATCH)], model), device)
         sched.step()
         score = evaluate(model, val_batches, device)
         history.append({"epoch": epoch + 1, "train_loss": total / batches_per_epoch, "val_rmse_cm": score,
@@ -249,11 +257,7 @@ def fine_tune(model: BidirModel, positions: np.ndarray, rate: float, steps: int,
         tensors = batch_tensors([windows.draw(rng) for _ in range(batch)], tuned)
         if float(tensors[4].sum()) == 0:
             continue
-        loss = step_loss(tuned, tensors)
-        opt.zero_grad()
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(tuned.net.parameters(), 1.0)
-        opt.step()
+        optimise_step(tuned, opt, tensors)
     tuned.net.eval()
     torch.set_rng_state(generator_state)
     return tuned
