@@ -389,3 +389,31 @@ def test_the_causal_stream_keeps_its_own_copy_of_each_frame_and_checks_its_shape
     np.testing.assert_allclose(out[2], body[2] + [139, 0, 0], atol=1e-9)
     with pytest.raises(ValueError, match=r"\(5, 3\) mm"):
         stream.step(np.zeros((4, 3)))
+
+
+def test_the_causal_fill_carries_a_marker_by_its_own_segment_after_a_still_start():
+    """A take that starts still makes every pair of markers steady: by the distances' spread
+    alone a foot's marker was carried by the other foot's, which stays behind when the foot
+    moves. The distance prior (fill.causal.expected_spread) prefers the nearest while nothing has
+    moved: carried by its own foot, the marker follows it."""
+    from mocapfill.motion import Motion
+
+    rng = np.random.default_rng(5)
+    foot = rng.normal(size=(5, 3)) * 40  # marker 0 and four others, within about 10 cm
+    other = rng.normal(size=(4, 3)) * 40 + [400.0, 0.0, 0.0]  # the other foot, 40 cm away
+    still, moving = 200, 100
+    frames = np.concatenate([np.broadcast_to(np.concatenate([foot, other]), (still, 9, 3)),
+                             np.concatenate([_turning(foot, moving, 1.0, drift=300.0),
+                                             np.broadcast_to(other, (moving, 4, 3))], axis=1)])
+    noise = np.zeros_like(frames)
+    noise[:still, :5] = rng.normal(size=(still, 5, 3)) * 0.3  # the moving foot's markers jitter more
+    noise[:still, 5:] = rng.normal(size=(still, 4, 3)) * 0.02
+    truth = frames + noise
+    gappy = truth.copy()
+    gap = slice(still + 10, still + moving - 1)
+    gappy[gap, 0] = np.nan
+    take = Motion(gappy, tuple("ABCDEFGHI"), rate=100)
+    filled = get_method("causal").fit_transform(take).motion.positions
+    assert np.linalg.norm(filled[gap, 0] - truth[gap, 0], axis=1).max() < 5.0  # mm
+    by_spread_alone = get_method("causal", spread_per_mm=0.0).fit_transform(take).motion.positions
+    assert np.linalg.norm(by_spread_alone[gap, 0] - truth[gap, 0], axis=1).max() > 100.0  # left behind

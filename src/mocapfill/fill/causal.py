@@ -2,8 +2,9 @@
 
 Per frame of a gap of marker p, the markers seen both there and in the gap's last frame before
 it (frame r, where p was seen) carry p from r: the best-fit rotation and translation of the
-``n_donors`` steadiest of them (their distance to p varying least in the frames before the gap;
-weights 1 / (sd² + ``rigid.STEADY_MM``²), as the rigid fill weighs them), else, with fewer than
+``n_donors`` steadiest of them (their distance to p varying least in the frames before the gap,
+with a prior that grows with the distance, :func:`expected_spread`; weights 1 / (spread² +
+``rigid.STEADY_MM``²), as the rigid fill weighs them by their spread), else, with fewer than
 three that span a plane, the mean displacement of the nearest ones, else p held where it was
 last seen. Unlike the rigid fill no donor is refused for being unsteady: the weights already
 say how much each counts, and carrying by the steadiest markers there are beat translating with
@@ -13,8 +14,13 @@ distance's spread). Nothing after the frame
 is read: not the gap's other end, not which markers stay seen later in the gap, not distance
 statistics of later frames (they are taken from whole seconds before the gap starts).
 
-Assumes, as the rigid fill does, that a marker keeps its place among its steadiest neighbours;
-over a long gap skin motion and joint bends break that, which no causal fill can see coming.
+The prior: a take that starts still (a performer standing before the move, as many do) makes
+every pair's distance steady, and by the spread alone a toe was carried by the other foot's
+markers, up to a metre off once the legs moved (85_12's first 12 s, a 5 s gap from 3.5 s).
+``benchmarks.causal_prior`` (the six subjects' 12 s takes, seeds 0-9, 2026-12-24) chose 0.01 mm
+per mm of distance on all six and on five of the six leave-one-out folds (0.03 without subject
+85); held out, pooled RMSE per coordinate r20 / l3 / l30 / rec 1.452 / 4.671 / 9.703 / 4.982 ->
+1.347 / 1.971 / 9.408 / 4.438 cm.
 """
 
 from __future__ import annotations
@@ -26,21 +32,28 @@ from ..geometry import best_fit_transform, distance_moments, pair_distance_stats
 from .base import FillMethod
 from .rigid import STEADY_MM
 
+#: The spread (mm) of a pair's distance expected per mm of distance before the take has shown it
+#: (:func:`expected_spread`): chosen leaving one subject out, ``benchmarks.causal_prior``.
+SPREAD_PER_MM = 0.01
+
 
 class CausalFill(FillMethod):
     """Fills each gap frame by frame from the past only (see the module's docstring): what
     ``fill --online`` does. ``n_donors`` (at least 3) as the rigid fill's; ``near`` markers at
-    most for the displacement fallback. Gaps at the take's start have no past and are left."""
+    most for the displacement fallback; ``spread_per_mm`` the donors' prior (:func:`expected_spread`).
+    Gaps at the take's start have no past and are left."""
 
     name = "causal"
     summary = "frame by frame from the past only: carried by the steadiest seen markers (what --online runs)"
 
-    def __init__(self, max_gap: float | None = None, edges: str = "leave", n_donors: int = 4, near: int = 3) -> None:
+    def __init__(self, max_gap: float | None = None, edges: str = "leave", n_donors: int = 4, near: int = 3,
+                 spread_per_mm: float = SPREAD_PER_MM) -> None:
         super().__init__(max_gap, edges)
         if n_donors < 3:
             raise ValueError("a rigid body needs at least 3 donors")
         self.n_donors = n_donors
         self.near = near
+        self.spread_per_mm = spread_per_mm
 
     def _fill(self, positions, fill_mask, rate):
         observed = np.isfinite(positions).all(axis=2)
@@ -59,17 +72,29 @@ class CausalFill(FillMethod):
             # runs of frames that see the same markers: one plan each, the steadiest donors seen
             change = np.flatnonzero((seen[1:] != seen[:-1]).any(axis=1)) + 1
             for lo, hi in zip(np.concatenate(([0], change)), np.concatenate((change, [b - a]))):
-                plan = choose_donors(positions[r], seen[lo], mean_d[p], sd[p], self.n_donors, self.near)
+                plan = choose_donors(positions[r], seen[lo], mean_d[p], sd[p], self.n_donors, self.near,
+                                     self.spread_per_mm)
                 out[a + lo:a + hi, p] = carry_with(plan, positions[r], positions[a + lo:a + hi], p)
         return out
 
 
+def expected_spread(mean_p: np.ndarray, sd_p: np.ndarray, per_mm: float = SPREAD_PER_MM) -> np.ndarray:
+    """How much (mm) each marker's distance to p can be expected to vary: the spread seen so far
+    and a prior of ``per_mm`` (:data:`SPREAD_PER_MM`) per mm of distance, added in quadrature. While the body
+    has held still every pair has been steady, a marker on the other foot as much as one on the
+    same; the prior then prefers the nearest, the likeliest on p's segment, and once the body has
+    moved, the spreads seen across its joints (tens of mm) outweigh it."""
+    return np.sqrt(sd_p**2 + (per_mm * mean_p) ** 2)
+
+
 def choose_donors(ref: np.ndarray, seen: np.ndarray, mean_p: np.ndarray, sd_p: np.ndarray, n_donors: int = 4,
-                  near: int = 3) -> tuple[str, np.ndarray, np.ndarray | None]:
-    """How p is carried with the markers ``seen``: ("rigid", the steadiest that span
-    a plane, their weights), ("near", the nearest, None) or ("hold", none, None)."""
-    steady = np.flatnonzero(seen & np.isfinite(sd_p))
-    steady = steady[np.argsort(sd_p[steady], kind="stable")]
+                  near: int = 3, spread_per_mm: float = SPREAD_PER_MM) -> tuple[str, np.ndarray, np.ndarray | None]:
+    """How p is carried with the markers ``seen``: ("rigid", the steadiest that span a plane by
+    their :func:`expected_spread`, their weights), ("near", the nearest, None) or ("hold", none,
+    None)."""
+    spread = expected_spread(mean_p, sd_p, spread_per_mm)
+    steady = np.flatnonzero(seen & np.isfinite(spread))
+    steady = steady[np.argsort(spread[steady], kind="stable")]
     donors: list[int] = []
     for j in steady.tolist():
         trial = donors + [j]
@@ -79,21 +104,22 @@ def choose_donors(ref: np.ndarray, seen: np.ndarray, mean_p: np.ndarray, sd_p: n
         if len(donors) == n_donors:
             break
     if len(donors) >= 3:
-        return "rigid", np.array(donors), 1.0 / (sd_p[donors] ** 2 + STEADY_MM**2)
+        return "rigid", np.array(donors), 1.0 / (spread[donors] ** 2 + STEADY_MM**2)
     nearest = np.flatnonzero(seen & np.isfinite(mean_p))
     if nearest.size == 0:
         return "hold", nearest, None
     return "near", nearest[np.argsort(mean_p[nearest], kind="stable")][:near], None
 
 
-def plan_steadiness(plan: tuple[str, np.ndarray, np.ndarray | None], sd_p: np.ndarray) -> float:
-    """The spread (mm) of p's distance to the donors of a :func:`choose_donors` plan in the
-    frames before the gap, RMS over the donors (a rigid plan: with its weights): the less it
-    varied, the better the donors carry p. NaN for a plan that holds p."""
+def plan_steadiness(plan: tuple[str, np.ndarray, np.ndarray | None], mean_p: np.ndarray, sd_p: np.ndarray,
+                    spread_per_mm: float = SPREAD_PER_MM) -> float:
+    """The :func:`expected_spread` (mm) of p's distance to the donors of a :func:`choose_donors`
+    plan, RMS over the donors (a rigid plan: with its weights): the less it varies, the better
+    the donors carry p. NaN for a plan that holds p."""
     how, donors, weights = plan
     if how == "hold":
         return np.nan
-    sd2 = sd_p[donors] ** 2
+    sd2 = expected_spread(mean_p[donors], sd_p[donors], spread_per_mm) ** 2
     return float(np.sqrt(sd2.mean() if weights is None else (weights * sd2).sum() / weights.sum()))
 
 
@@ -134,11 +160,13 @@ class CausalFiller:
     True
     """
 
-    def __init__(self, n_points: int, rate: float, n_donors: int = 4, near: int = 3) -> None:
+    def __init__(self, n_points: int, rate: float, n_donors: int = 4, near: int = 3,
+                 spread_per_mm: float = SPREAD_PER_MM) -> None:
         self.n_points = n_points
         self.step_frames = max(1, int(round(rate)))
         self.n_donors = n_donors
         self.near = near
+        self.spread_per_mm = spread_per_mm
         self.reset()
 
     def reset(self) -> None:
@@ -163,7 +191,7 @@ class CausalFiller:
                 if self.previous is None or not np.isfinite(self.previous[p]).all():
                     continue  # not seen yet: nothing to carry
                 stats = self._stats() if stats is None else stats
-                gap = self.gaps[p] = _Carry(self.previous, stats[0][p], stats[1][p])
+                gap = self.gaps[p] = _Carry(self.previous, stats[0][p], stats[1][p], self.spread_per_mm)
             both = seen & gap.ref_seen
             both[p] = False
             if gap.before is None or not np.array_equal(gap.before[gap.decides], both[gap.decides]):
@@ -208,10 +236,10 @@ class _Carry:
     """A missing marker's carry in the stream: its reference frame (where it was last seen) and
     its distance statistics then, and the plan that carries it with what the plan rests on."""
 
-    __slots__ = ("ref", "ref_seen", "mean_p", "sd_p", "before", "decides", "plan", "terms", "steadiness")
+    __slots__ = ("ref", "ref_seen", "mean_p", "sd_p", "per_mm", "before", "decides", "plan", "terms", "steadiness")
 
-    def __init__(self, ref: np.ndarray, mean_p: np.ndarray, sd_p: np.ndarray) -> None:
-        self.ref, self.mean_p, self.sd_p = ref, mean_p, sd_p
+    def __init__(self, ref: np.ndarray, mean_p: np.ndarray, sd_p: np.ndarray, per_mm: float) -> None:
+        self.ref, self.mean_p, self.sd_p, self.per_mm = ref, mean_p, sd_p, per_mm
         self.ref_seen = np.isfinite(ref).all(axis=1)
         self.before: np.ndarray | None = None  # the markers seen with it when the plan was last checked
         self.decides = np.zeros(len(ref), bool)
@@ -224,11 +252,12 @@ class _Carry:
         markers whose being seen decides it: a rigid plan of its full count of donors rests only
         on the markers at least as steady as its last donor, so it holds while their being seen
         does not change; another, while nothing does."""
-        self.plan = how, donors, _ = choose_donors(self.ref, both, self.mean_p, self.sd_p, n_donors, near)
+        self.plan = how, donors, _ = choose_donors(self.ref, both, self.mean_p, self.sd_p, n_donors, near, self.per_mm)
         self.terms = _rigid_terms(self.plan, self.ref, p, n_donors) if how == "rigid" else None
-        self.steadiness = plan_steadiness(self.plan, self.sd_p)
+        self.steadiness = plan_steadiness(self.plan, self.mean_p, self.sd_p, self.per_mm)
         if how == "rigid" and len(donors) == n_donors:
-            self.decides = np.isfinite(self.sd_p) & (self.sd_p <= self.sd_p[donors].max())
+            spread = expected_spread(self.mean_p, self.sd_p, self.per_mm)
+            self.decides = np.isfinite(spread) & (spread <= spread[donors].max())
         else:
             self.decides = np.ones(len(both), bool)
 

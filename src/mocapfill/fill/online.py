@@ -61,6 +61,13 @@ from .kinds import GAP_KINDS
 FORMAT = "mocapfill-online-blend"
 #: 2: weights per set of members (the PCA joined); version 1 weighed the network alone.
 VERSION = 2
+#: Steps the network takes through the stream's first frame before the stream (``OnlineFiller.prime``).
+#: From a zero state it placed the markers not yet seen at 20 % random gaps (the six subjects'
+#: 12 s takes less the ballet, which it does not know, seeds 0-2, 2026-12-24) 3.88 / 5.04 / 5.82 /
+#: 3.95 / 5.72 / 9.83 cm off (02_01, 85_02, 85_12, 135_02, HDM bd, HDM dg; RMSE per coordinate),
+#: primed with 30 steps 3.20 / 4.76 / 4.95 / 3.74 / 3.98 / 9.25, and with 120 the same to 0.01 cm:
+#: its state has settled by then. 30 steps of the shipped network take about 6 ms, once.
+PRIME_FRAMES = 30
 #: The members, the causal one (the base the others' weights are taken from) first.
 MEMBERS = ("causal", "pca", "lstm")
 #: What the weights read of each missing sample (NaN where it is not known).
@@ -333,6 +340,8 @@ class OnlineBlend:
         values = {"causal": carried[missing], "pca": pca[missing]}
         features = np.full((missing.size, len(FEATURES)), np.nan)
         if self.network is not None:
+            if self.frames == 1:
+                self.network.prime(frame[self.columns], PRIME_FRAMES)
             full = np.empty((self.n_points, 3))
             full[self.columns] = self.network.step(frame[self.columns])
             own = np.empty((self.n_points, 3))

@@ -148,6 +148,13 @@ class OnlineFiller:
         self.offsets: np.ndarray | None = None  # pelvis marker - centre, last frame all seen
         self.join: np.ndarray | None = None  # per marker: observed - reconstruction, faded since seen
 
+    def prime(self, frame: np.ndarray, steps: int) -> None:
+        """Step through ``frame`` held still ``steps`` times before the stream's first frame, so
+        that the network starts from the state of a body that stood there rather than from zero
+        (a cold state places the markers it has never seen far off: ``fill.online``)."""
+        for _ in range(steps):
+            self.step(frame)
+
     def _centre(self, frame: np.ndarray) -> np.ndarray:
         pel = frame[self.pelvis]
         seen = np.isfinite(pel).all(axis=1)
