@@ -25,9 +25,10 @@ RMSE per coordinate (cm) over the masked samples of the validation subject's 64 
 12 s (``harness.takes``; in neither network's training), cases r20, l3 and l30, seed 0, through
 ``fill.bidir.BidirFill``. The budget is far below the shipped network's (2400 steps): it
 compares the architectures at equal cost on this machine, not their ceilings, and the
-transformer's settings (lr, warm-up, dropout 0.1 in every sub-layer) are one untuned choice
-(its last batches' loss about twice the GRU's: under-trained, or ill-set, or both); one seed,
-the final weights scored. Figures: ``docs/experiments/gap_net_arch.md``.
+transformer's settings (warm-up, dropout 0.1 in every sub-layer) one choice; its peak
+learning rate is swept in ``benchmarks.gap_net_lr`` (validation 11.70 / 10.50 / 9.96 / 9.43 cm
+at 2e-4 / 5e-4 / 1e-3 / 2e-3, still behind the GRU's 7.92); one seed, the final weights scored.
+Figures: ``docs/experiments/gap_net_arch.md``.
 """
 
 from __future__ import annotations
@@ -42,13 +43,16 @@ import torch
 from mocapfill.evaluation.runner import score_fill
 from mocapfill.fill.bidir import BidirFill
 from mocapfill.nn.bidir import new_model
-from mocapfill.nn.bidir_training import (AUGMENT, BATCH, Windows, batch_tensors, evaluate, rendered_takes,
-                                         step_loss, validation_set)
+from mocapfill.nn.bidir_training import (AUGMENT, BATCH, Windows, batch_tensors, evaluate, optimise_step,
+                                         rendered_takes, validation_set)
 
 from .harness import DATA, eval_mask, recorded, takes
 
 CASES = ("r20", "l3", "l30")
 SEED = 0
+#: The peak learning rates of the comparison (the GRU's as shipped) and the warm-up steps.
+LEARNING_RATES = {"gru": 1e-3, "attention": 5e-4}
+WARMUP_STEPS = {"gru": 0, "attention": 50}
 
 
 class AttentionNet(torch.nn.Module):
@@ -90,14 +94,16 @@ def build(arch: str, labels, top, bottom, offsets):
     return model
 
 
-def train(arch: str, steps: int, log=print):
-    """The network ``arch`` after ``steps`` batches, its seconds of training and its weights."""
+def train(arch: str, steps: int, log=print, lr: float | None = None):
+    """The network ``arch`` after ``steps`` batches (``lr``: the peak learning rate, default
+    :data:`LEARNING_RATES`'s), its seconds of training, validation RMSE and weights."""
     torch.manual_seed(SEED)
     train_takes, val_takes, labels, top, bottom, offsets = rendered_takes(DATA)
     model = build(arch, labels, top, bottom, offsets)
     val = validation_set(val_takes, model)
     val_batches = [batch_tensors(val[i:i + BATCH], model) for i in range(0, len(val), BATCH)]
-    lr, warmup = (1e-3, 0) if arch == "gru" else (5e-4, 50)
+    lr = LEARNING_RATES[arch] if lr is None else lr
+    warmup = WARMUP_STEPS[arch]
     opt = torch.optim.Adam(model.net.parameters(), lr=lr)
     sched = torch.optim.lr_scheduler.LambdaLR(
         opt, lambda s: min(1.0, (s + 1) / warmup) if s < warmup else
@@ -107,14 +113,10 @@ def train(arch: str, steps: int, log=print):
     t0 = time.time()
     model.net.train()
     for step in range(steps):
-        loss = step_loss(model, batch_tensors([windows.draw(rng) for _ in range(BATCH)], model))
-        opt.zero_grad()
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(model.net.parameters(), 1.0)
-        opt.step()
+        loss = optimise_step(model, opt, batch_tensors([windows.draw(rng) for _ in range(BATCH)], model))
         sched.step()
         if (step + 1) % 100 == 0:
-            log(f"  {arch} step {step + 1}/{steps}: loss {float(loss.detach()):.5f}, {time.time() - t0:.0f} s")
+            log(f"  {arch} step {step + 1}/{steps}: loss {loss:.5f}, {time.time() - t0:.0f} s")
     seconds = time.time() - t0
     score = evaluate(model, val_batches)
     model.net.eval()

@@ -22,7 +22,8 @@ Recurrent rather than attention over time: trained alike for the same 1000 batch
 project's CPU machine, a transformer encoder over the window's frames of about this network's
 size did worse on the validation subject (10.50 cm against 7.92) and on every subject and case
 of the complete marker takes (``benchmarks.gap_net_arch``, ``docs/experiments/gap_net_arch.md``);
-a ranking at that budget (one seed, one untuned setting for the transformer), not at full size.
+at peak learning rates 2e-4 to 2e-3 (``benchmarks.gap_net_lr``) 11.70 to 9.43 cm, still behind;
+a ranking at that budget and one seed, not at full size.
 """
 
 from __future__ import annotations
