@@ -67,13 +67,13 @@ class CausalFill(FillMethod):
             r = a - 1
             k = a // step  # whole steps seen before the gap, or the frames before it in the first
             mean_d, sd = stats[k - 1] if k > 0 else pair_distance_stats(positions[:a])[:2]
+            spread = expected_spread(mean_d[p], sd[p], self.spread_per_mm)
             seen = observed[a:b] & observed[r][None, :]
             seen[:, p] = False
             # runs of frames that see the same markers: one plan each, the steadiest donors seen
             change = np.flatnonzero((seen[1:] != seen[:-1]).any(axis=1)) + 1
             for lo, hi in zip(np.concatenate(([0], change)), np.concatenate((change, [b - a]))):
-                plan = choose_donors(positions[r], seen[lo], mean_d[p], sd[p], self.n_donors, self.near,
-                                     self.spread_per_mm)
+                plan = choose_donors(positions[r], seen[lo], mean_d[p], spread, self.n_donors, self.near)
                 out[a + lo:a + hi, p] = carry_with(plan, positions[r], positions[a + lo:a + hi], p)
         return out
 
@@ -87,12 +87,11 @@ def expected_spread(mean_p: np.ndarray, sd_p: np.ndarray, per_mm: float = SPREAD
     return np.sqrt(sd_p**2 + (per_mm * mean_p) ** 2)
 
 
-def choose_donors(ref: np.ndarray, seen: np.ndarray, mean_p: np.ndarray, sd_p: np.ndarray, n_donors: int = 4,
-                  near: int = 3, spread_per_mm: float = SPREAD_PER_MM) -> tuple[str, np.ndarray, np.ndarray | None]:
-    """How p is carried with the markers ``seen``: ("rigid", the steadiest that span a plane by
-    their :func:`expected_spread`, their weights), ("near", the nearest, None) or ("hold", none,
-    None)."""
-    spread = expected_spread(mean_p, sd_p, spread_per_mm)
+def choose_donors(ref: np.ndarray, seen: np.ndarray, mean_p: np.ndarray, spread: np.ndarray, n_donors: int = 4,
+                  near: int = 3) -> tuple[str, np.ndarray, np.ndarray | None]:
+    """How p is carried with the markers ``seen``, from every marker's mean distance to p and its
+    :func:`expected_spread`: ("rigid", the steadiest that span a plane, their weights), ("near",
+    the nearest, None) or ("hold", none, None)."""
     steady = np.flatnonzero(seen & np.isfinite(spread))
     steady = steady[np.argsort(spread[steady], kind="stable")]
     donors: list[int] = []
@@ -111,15 +110,14 @@ def choose_donors(ref: np.ndarray, seen: np.ndarray, mean_p: np.ndarray, sd_p: n
     return "near", nearest[np.argsort(mean_p[nearest], kind="stable")][:near], None
 
 
-def plan_steadiness(plan: tuple[str, np.ndarray, np.ndarray | None], mean_p: np.ndarray, sd_p: np.ndarray,
-                    spread_per_mm: float = SPREAD_PER_MM) -> float:
+def plan_steadiness(plan: tuple[str, np.ndarray, np.ndarray | None], spread: np.ndarray) -> float:
     """The :func:`expected_spread` (mm) of p's distance to the donors of a :func:`choose_donors`
-    plan, RMS over the donors (a rigid plan: with its weights): the less it varies, the better
+    plan (``spread``: every marker's), RMS over the donors (a rigid plan: with its weights): the less it varies, the better
     the donors carry p. NaN for a plan that holds p."""
     how, donors, weights = plan
     if how == "hold":
         return np.nan
-    sd2 = expected_spread(mean_p[donors], sd_p[donors], spread_per_mm) ** 2
+    sd2 = spread[donors] ** 2
     return float(np.sqrt(sd2.mean() if weights is None else (weights * sd2).sum() / weights.sum()))
 
 
@@ -191,7 +189,8 @@ class CausalFiller:
                 if self.previous is None or not np.isfinite(self.previous[p]).all():
                     continue  # not seen yet: nothing to carry
                 stats = self._stats() if stats is None else stats
-                gap = self.gaps[p] = _Carry(self.previous, stats[0][p], stats[1][p], self.spread_per_mm)
+                gap = self.gaps[p] = _Carry(self.previous, stats[0][p],
+                                            expected_spread(stats[0][p], stats[1][p], self.spread_per_mm))
             both = seen & gap.ref_seen
             both[p] = False
             if gap.before is None or not np.array_equal(gap.before[gap.decides], both[gap.decides]):
@@ -233,13 +232,14 @@ class CausalFiller:
 
 
 class _Carry:
-    """A missing marker's carry in the stream: its reference frame (where it was last seen) and
-    its distance statistics then, and the plan that carries it with what the plan rests on."""
+    """A missing marker's carry in the stream: its reference frame (where it was last seen), its
+    mean distances and their expected spread then, and the plan that carries it with what the
+    plan rests on."""
 
-    __slots__ = ("ref", "ref_seen", "mean_p", "sd_p", "per_mm", "before", "decides", "plan", "terms", "steadiness")
+    __slots__ = ("ref", "ref_seen", "mean_p", "spread", "before", "decides", "plan", "terms", "steadiness")
 
-    def __init__(self, ref: np.ndarray, mean_p: np.ndarray, sd_p: np.ndarray, per_mm: float) -> None:
-        self.ref, self.mean_p, self.sd_p, self.per_mm = ref, mean_p, sd_p, per_mm
+    def __init__(self, ref: np.ndarray, mean_p: np.ndarray, spread: np.ndarray) -> None:
+        self.ref, self.mean_p, self.spread = ref, mean_p, spread
         self.ref_seen = np.isfinite(ref).all(axis=1)
         self.before: np.ndarray | None = None  # the markers seen with it when the plan was last checked
         self.decides = np.zeros(len(ref), bool)
@@ -252,12 +252,11 @@ class _Carry:
         markers whose being seen decides it: a rigid plan of its full count of donors rests only
         on the markers at least as steady as its last donor, so it holds while their being seen
         does not change; another, while nothing does."""
-        self.plan = how, donors, _ = choose_donors(self.ref, both, self.mean_p, self.sd_p, n_donors, near, self.per_mm)
+        self.plan = how, donors, _ = choose_donors(self.ref, both, self.mean_p, self.spread, n_donors, near)
         self.terms = _rigid_terms(self.plan, self.ref, p, n_donors) if how == "rigid" else None
-        self.steadiness = plan_steadiness(self.plan, self.mean_p, self.sd_p, self.per_mm)
+        self.steadiness = plan_steadiness(self.plan, self.spread)
         if how == "rigid" and len(donors) == n_donors:
-            spread = expected_spread(self.mean_p, self.sd_p, self.per_mm)
-            self.decides = np.isfinite(spread) & (spread <= spread[donors].max())
+            self.decides = np.isfinite(self.spread) & (self.spread <= self.spread[donors].max())
         else:
             self.decides = np.ones(len(both), bool)
 

@@ -66,7 +66,9 @@ VERSION = 2
 #: 12 s takes less the ballet, which it does not know, seeds 0-2, 2026-12-24) 3.88 / 5.04 / 5.82 /
 #: 3.95 / 5.72 / 9.83 cm off (02_01, 85_02, 85_12, 135_02, HDM bd, HDM dg; RMSE per coordinate),
 #: primed with 30 steps 3.20 / 4.76 / 4.95 / 3.74 / 3.98 / 9.25, and with 120 the same to 0.01 cm:
-#: its state has settled by then. 30 steps of the shipped network take about 6 ms, once.
+#: its state has settled by then. 30 steps of the shipped network take about 6 ms, once; the
+#: offline pass's warm-up (``nn.inference.WARMUP``, 120 frames) would hold a live stream's first
+#: frame about 20 ms, over two 120 Hz frames, for no measured gain.
 PRIME_FRAMES = 30
 #: The members, the causal one (the base the others' weights are taken from) first.
 MEMBERS = ("causal", "pca", "lstm")
