@@ -14,8 +14,11 @@ from ..errors import TakeError
 from ..fill import METHODS, FillResult
 from ..fill.base import EDGES, check_max_gap
 from ..fill.parallel import progress_bars
+from ..interrupt import Terminated
 from ..io.atomic import check_output_path
-from ..tasks.batch import FORMATS, plan, run_batch, write_summary
+from ..io.errors import printable
+from ..tasks.batch import FORMATS, earlier_records, plan, run_batch, write_summary
+from ..tasks.cluster import parse_scheduler
 from ..tasks.fill_file import GAP_NETWORK, NETWORKS, FillSettings, SettingsError, fill_and_write
 from .errors import UsageError
 
@@ -71,7 +74,9 @@ def add_parser(sub) -> None:
     p.add_argument("--format", choices=FORMATS, help="a batch's output format (default: each input's own)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="a batch on a Dask cluster: its scheduler's address (tcp://HOST:PORT); the workers need "
-                        "mocapfill and the files at the same paths")
+                        "mocapfill and the files at the same paths (checked before any task runs). A scheduler "
+                        "that does not answer, or has no worker, fails after Dask's connect timeout "
+                        "(distributed.comm.timeouts.connect, 30 s by default)")
     p.add_argument("--report", metavar="HTML", help="also write the fill's report (mocapfill report): a 3D player "
                                                     "and the gap timeline in one self-contained HTML file")
     p.add_argument("--uncertainty", metavar="CSV", help="also write σ, the scale of each filled sample's 3D error "
@@ -120,7 +125,7 @@ def is_batch(args) -> bool:
 def run(args) -> int:
     if is_batch(args):
         return run_batch_command(args)
-    if args.format or args.scheduler:
+    if args.format is not None or args.scheduler is not None:
         raise UsageError("--format and --scheduler apply to a batch (several inputs, a folder, or an output folder)")
     source = args.inputs[0]
     settings = settings_of(args)
@@ -171,12 +176,14 @@ def run_batch_command(args) -> int:
         raise UsageError(f"{outdir}: a batch writes into a folder, and this is a file")
     settings = settings_of(args, batch=True)
     try:
+        if args.scheduler is not None:
+            parse_scheduler(args.scheduler)
         jobs = plan(args.inputs, outdir, args.format)
     except SettingsError as exc:
         raise UsageError(str(exc)) from None
     if not jobs:
-        raise UsageError(f"no motion files in {', '.join(args.inputs)}")
-    outdir.mkdir(parents=True, exist_ok=True)
+        raise UsageError(f"no motion files in {', '.join(map(printable, args.inputs))}")
+    earlier_records(outdir)  # an earlier summary that this version cannot resume from: refused before any work
     bar = tqdm(total=len(jobs), desc="takes", unit="take", disable=True if args.quiet else None)
     failed: list[str] = []
 
@@ -196,23 +203,22 @@ def run_batch_command(args) -> int:
         raise UsageError(str(exc)) from None
     except OSError as exc:  # the cluster could not be reached
         raise UsageError(str(exc)) from None
-    except BaseException:  # interrupted: what was done so far, so that a rerun keeps its figures
-        if seen:
-            write_summary(list(seen.values()), outdir, {**extra, "interrupted": True})
+    except (KeyboardInterrupt, Terminated):  # interrupted: what was done so far, so that a rerun keeps its figures
+        write_summary(list(seen.values()), outdir, {**extra, "interrupted": True, "not_done": len(jobs) - len(seen)})
         raise
     finally:
         bar.close()
     csv_path, _ = write_summary(records, outdir, extra)
     if not args.quiet:
         counts = Counter(r.status for r in records)
-        print(f"{len(records)} takes -> {outdir}: {counts['filled']} filled, {counts['skipped']} skipped "
-              f"(output existed), {counts['failed']} failed; summary {csv_path}")
+        print(f"{len(records)} takes -> {printable(str(outdir))}: {counts['filled']} filled, {counts['skipped']} "
+              f"skipped (output existed), {counts['failed']} failed; summary {printable(str(csv_path))}")
     return 3 if failed else 0
 
 
 def summarise(result: FillResult, source: str, output: str) -> str:
     m = result.motion
-    lines = [f"{source} -> {output}: {result.method} filled {result.n_filled} samples in {result.n_gaps_filled} gaps "
+    lines = [f"{printable(str(source))} -> {printable(str(output))}: {result.method} filled {result.n_filled} samples in {result.n_gaps_filled} gaps "
              f"of {int(result.filled.any(axis=0).sum())} points"]
     skipped = [p for p in range(m.n_points) if not m.fillable[p] and result.motion.missing[:, p].any()]
     if skipped:

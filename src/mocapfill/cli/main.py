@@ -18,25 +18,12 @@ import threading
 import warnings
 
 from .. import __version__
+from ..interrupt import Terminated, forget, on_signal
 from ..io import MotionFileError
 from . import bench, demo, evaluate, fill, fit_blend, info, report, synth, train
 from .errors import UsageError
 
 COMMANDS = (demo, info, fill, report, fit_blend, train, evaluate, synth, bench)
-
-
-class Terminated(BaseException):
-    """SIGTERM, raised where the program is so that every ``with`` and ``finally`` unwinds
-    (a BaseException: no ``except Exception`` on the way swallows it)."""
-
-
-def _on_signal(signum, frame) -> None:
-    # one signal starts the unwinding; more of them must not interrupt its clean-up
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    if signum == signal.SIGTERM:
-        raise Terminated()
-    raise KeyboardInterrupt()
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -58,8 +45,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     handlers = None
+    forget()  # a request that an earlier call in this process received is not this call's
     if threading.current_thread() is threading.main_thread():  # only there can signals be caught
-        handlers = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+        handlers = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         return int(args.run(args) or 0)
     except MotionFileError as exc:

@@ -13,6 +13,7 @@ from typing import Callable
 from ..motion import Motion
 from .atomic import atomic_path, check_output_path
 from .errors import MotionFileError
+from .labels import check_labels
 
 READ_SUFFIXES = (".c3d", ".trc", ".csv", ".bvh", ".amc")
 WRITE_SUFFIXES = (".c3d", ".trc", ".csv")
@@ -120,6 +121,7 @@ def write_motion(motion: Motion, path: str | os.PathLike[str], force: bool = Fal
     path = Path(path)
     suffix = path.suffix.lower()
     check_output_path(path, tuple(Path(p) for p in inputs), force, WRITE_SUFFIXES)
+    check_labels(motion, path)
     notes: list[str] = []
     if motion.source is not None and suffix != f".{motion.info.get('format', '')}":
         fmt = motion.info.get("format", "?").upper()
@@ -138,4 +140,4 @@ def write_motion(motion: Motion, path: str | os.PathLike[str], force: bool = Fal
     return notes
 
 
-__all__ = ["MotionFileError", "find_takes", "read_motion", "write_motion", "READ_SUFFIXES", "WRITE_SUFFIXES"]
+__all__ = ["MotionFileError", "check_labels", "find_takes", "read_motion", "write_motion", "READ_SUFFIXES", "WRITE_SUFFIXES"]

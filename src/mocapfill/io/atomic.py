@@ -16,7 +16,7 @@ import tempfile
 from pathlib import Path
 from typing import Iterator
 
-from .errors import MotionFileError
+from .errors import MotionFileError, OutputExists
 
 
 def _folder(output: Path) -> Path:
@@ -37,7 +37,7 @@ def check_output_path(output: Path, inputs: tuple[Path, ...] = (), force: bool =
     if output.exists() and output.is_dir():
         raise MotionFileError(output, "output is a directory")
     if output.exists() and not force:
-        raise MotionFileError(output, "output exists; pass --force to overwrite it")
+        raise OutputExists(output, "output exists; pass --force to overwrite it")
     parent = _folder(output)
     if not parent.is_dir():
         raise MotionFileError(output, f"folder {parent} does not exist")
@@ -56,14 +56,14 @@ def _place(tmp: Path, target: Path, overwrite: bool) -> None:
     try:
         os.link(tmp, target)
     except FileExistsError:
-        raise MotionFileError(target, "output exists (written meanwhile by another process); "
-                                      "pass --force to overwrite it") from None
+        raise OutputExists(target, "output exists (written meanwhile by another process); "
+                                   "pass --force to overwrite it") from None
     except OSError as exc:
         if exc.errno not in (errno.EPERM, errno.EOPNOTSUPP, errno.ENOTSUP, errno.EXDEV, errno.EMLINK):
             raise
         # a file system without hard links: the check and the move are as close as they can be
         if target.exists():
-            raise MotionFileError(target, "output exists; pass --force to overwrite it") from None
+            raise OutputExists(target, "output exists; pass --force to overwrite it") from None
         os.replace(tmp, target)
         return
     os.unlink(tmp)

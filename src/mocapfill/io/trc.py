@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..motion import Motion, normalise_units
-from .errors import MotionFileError
+from .errors import MotionFileError, printable
 from .text import CellError, cell_problem, check_whole_samples, ends_with_newline, format_number, format_row, parse_float, read_text_lines
 
 
@@ -153,7 +153,7 @@ def write_trc(motion: Motion, target: Path, final: Path) -> list[str]:
                        "OrigDataStartFrame": str(motion.first_frame), "OrigNumFrames": str(motion.n_frames)})
     keep_index = src is not None and len(src.frame_numbers) == motion.n_frames
     with open(target, "w", newline="\n", encoding="utf-8") as fh:
-        fh.write(f"PathFileType\t4\t(X/Y/Z)\t{final.name}\n")
+        fh.write(f"PathFileType\t4\t(X/Y/Z)\t{printable(final.name)}\n")
         fh.write("\t".join(header) + "\n")
         fh.write("\t".join(header[k] for k in header) + "\n")
         fh.write("Frame#\tTime\t" + "\t".join(f"{lab}\t\t" for lab in motion.labels) + "\n")

@@ -9,7 +9,9 @@ dies, is recorded and the others go on. A summary (CSV and JSON) is written besi
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import fcntl
 import glob
 import importlib
 import io
@@ -17,17 +19,29 @@ import json
 import multiprocessing as mp
 import os
 import signal
+import time
 from dataclasses import dataclass, replace
 from multiprocessing.connection import wait
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable, Iterator, Sequence
 
 from ..fill.parallel import available_cores
-from ..io import READ_SUFFIXES, WRITE_SUFFIXES, find_takes
+from ..interrupt import raise_if_stopped
+from ..io import READ_SUFFIXES, WRITE_SUFFIXES, MotionFileError, find_takes
 from ..io.atomic import atomic_path
+from ..io.errors import printable
+from ..io.jsonfile import read_json
+from .cluster import parse_scheduler, run_on_cluster
 from .fill_file import FileRecord, FillSettings, SettingsError, fill_file
 
 SUMMARY = "mocapfill-summary"  # the summary's name in the output folder (.csv, .json)
+STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+#: seconds between a waiting batch's looks for a stop request whose exception was discarded
+#: where it landed (:mod:`mocapfill.interrupt`): the issue asks for a stop within a few seconds
+POLL_S = 0.5
+#: seconds a fill told to stop has to unwind its write before it is killed; its own atomic write
+#: takes milliseconds to unwind, the rest is a numerical library finishing the call it is in
+END_GRACE_S = 3.0
 FORMATS = tuple(s.lstrip(".") for s in WRITE_SUFFIXES)
 
 
@@ -51,29 +65,34 @@ def plan(inputs: Sequence[str | os.PathLike[str]], outdir: str | os.PathLike[str
     out_root = outdir.resolve()
     for given in map(Path, inputs):
         if not given.exists():
-            raise SettingsError(f"{given}: no such file or folder")
+            raise SettingsError(f"{printable(str(given))}: no such file or folder")
+        if given.is_dir() and (given.resolve() == out_root or out_root in given.resolve().parents):
+            raise SettingsError(f"{printable(str(given))} is inside the output folder {printable(str(outdir))}: its "
+                                "takes would be mixed with the outputs (and taken for outputs on a rerun); "
+                                "choose an -o outside it")
         # an output folder inside an input folder holds outputs, not more inputs
         files = [f for f in find_takes(given) if not given.is_dir() or
                  (out_root not in f.resolve().parents and not _earlier_output(f, given))]
         if given.is_file() and given.suffix.lower() not in READ_SUFFIXES:
-            raise SettingsError(f"{given}: not a motion file mocapfill reads ({', '.join(READ_SUFFIXES)})")
+            raise SettingsError(f"{printable(str(given))}: not a motion file mocapfill reads ({', '.join(READ_SUFFIXES)})")
         for f in files:
             relative = f.relative_to(given) if given.is_dir() else Path(f.name)
             suffix = f".{fmt.lower().lstrip('.')}" if fmt else f.suffix.lower()
             if suffix not in WRITE_SUFFIXES:
-                raise SettingsError(f"{f}: {f.suffix.lstrip('.').upper()} is read but not written; "
+                raise SettingsError(f"{printable(str(f))}: {f.suffix.lstrip('.').upper()} is read but not written; "
                                     f"pass --format ({', '.join(FORMATS)})")
             jobs.append(Job(f, outdir / relative.with_suffix(suffix)))
     seen: dict[Path, Path] = {}
     for job in jobs:
         key = job.output.resolve()
         if key in seen:
-            raise SettingsError(f"{seen[key]} and {job.source} would both be written to {job.output}")
+            raise SettingsError(f"{printable(str(seen[key]))} and {printable(str(job.source))} would both be "
+                                f"written to {printable(str(job.output))}")
         seen[key] = job.source
     sources = {j.source.resolve() for j in jobs}
     inside = [j for j in jobs if j.output.resolve() in sources]
     if inside:
-        raise SettingsError(f"{inside[0].output} is an input of this batch and would be overwritten; choose "
+        raise SettingsError(f"{printable(str(inside[0].output))} is an input of this batch and would be overwritten; choose "
                             "another -o")
     return jobs
 
@@ -108,13 +127,22 @@ def run_local(jobs: Sequence[Job], settings: FillSettings = FillSettings(), n_jo
     try:
         while pending or running:
             while pending and len(running) < n:
+                raise_if_stopped()
                 i = pending.pop()
                 reader, writer = ctx.Pipe(duplex=False)
                 proc = ctx.Process(target=_child, args=(jobs[i], settings, force, threads, writer), daemon=False)
-                proc.start()
+                # no signal between the fork and the bookkeeping: a child started but not yet
+                # recorded would be left filling after the batch stopped (it unblocks its own)
+                signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+                try:
+                    proc.start()
+                    running[i] = (proc, reader)
+                finally:
+                    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
                 writer.close()
-                running[i] = (proc, reader)
-            ready = wait([r for _, r in running.values()] + [p.sentinel for p, _ in running.values()])
+            ready = wait([r for _, r in running.values()] + [p.sentinel for p, _ in running.values()],
+                         timeout=POLL_S)
+            raise_if_stopped()
             for i, (proc, reader) in list(running.items()):
                 if reader not in ready and proc.sentinel not in ready:
                     continue
@@ -130,36 +158,46 @@ def run_local(jobs: Sequence[Job], settings: FillSettings = FillSettings(), n_jo
                     proc.join()
                     _end_group(proc, signal.SIGKILL)  # and its own workers with it
                     record = FileRecord(str(jobs[i].source), str(jobs[i].output), "failed",
-                                        error=f"{jobs[i].source}: the fill's process ended without a result "
-                                              f"({_exit_reason(proc.exitcode)})")
+                                        error=f"{printable(str(jobs[i].source))}: the fill's process ended "
+                                              f"without a result ({_exit_reason(proc.exitcode)})")
                 proc.join()
                 reader.close()
                 del running[i]
                 records[i] = record
                 done(record)
     finally:
-        for proc, reader in running.values():  # interrupted: end the fills, which unwind their writes
+        # interrupted: end the fills, which unwind their writes; one that has not ended when its
+        # grace is over is killed, and what its write left beside the output is removed
+        for proc, reader in running.values():
             if proc.is_alive():
                 _end_group(proc, signal.SIGTERM)
-        for proc, reader in running.values():
-            proc.join()
+        deadline = time.monotonic() + END_GRACE_S
+        for i, (proc, reader) in running.items():
+            proc.join(max(0.0, deadline - time.monotonic()))
             _end_group(proc, signal.SIGKILL)
+            proc.join()
             reader.close()
+            sweep_partial(jobs[i].output)
     return [r for r in records if r is not None]
 
 
 def _end_group(proc, sig: int) -> None:
-    """Send ``sig`` to a fill's process and the workers it started (its own process group)."""
+    """Send ``sig`` to a fill's process and the workers it started (its own process group, or
+    the process alone if it has not made its group yet)."""
     try:
         os.killpg(proc.pid, sig)
     except (ProcessLookupError, PermissionError, OSError):
-        if sig == signal.SIGTERM and proc.is_alive():
-            proc.terminate()
+        if proc.is_alive():
+            try:
+                os.kill(proc.pid, sig)
+            except OSError:
+                pass
 
 
 def _child(job: Job, settings: FillSettings, force: bool, threads: int, conn) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent ends its fills on Ctrl-C
     os.setpgid(0, 0)  # a group of its own, its workers in it: the parent can end them together
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)  # blocked by the parent over the fork
     # SIGTERM: the command line's handler (inherited over fork) unwinds the write; elsewhere
     # the default ends the process, and atomic writes leave no output either way
     from ..fill.parallel import progress_bars
@@ -182,9 +220,9 @@ def _exit_reason(code: int | None) -> str:
     return f"exit code {code}"
 
 
-def skipped(job: Job, earlier: dict[str, dict]) -> FileRecord:
-    """The record of a job whose output exists: the earlier run's figures where its summary has
-    them."""
+def skipped(job: Job, earlier: dict[str, dict], notes: Sequence[str] = ("output existed",)) -> FileRecord:
+    """The record of a job whose output exists: the figures of the run that filled it where a
+    summary (``earlier``, by input file) has them, else ``notes``."""
     before = earlier.get(str(job.source))
     if before and before.get("status") in ("filled", "skipped") and before.get("frames") is not None \
             and before.get("output") == str(job.output):
@@ -192,17 +230,34 @@ def skipped(job: Job, earlier: dict[str, dict]) -> FileRecord:
         note = "output existed: filled by an earlier run"
         record.notes = [n for n in record.notes if n != note] + [note]
         return record
-    return FileRecord(str(job.source), str(job.output), "skipped", notes=["output existed"])
+    return FileRecord(str(job.source), str(job.output), "skipped", notes=list(notes))
 
 
 def earlier_records(outdir: str | os.PathLike[str]) -> dict[str, dict]:
-    """The records of an earlier run's summary in ``outdir``, by input file (empty if none or
-    unreadable)."""
+    """The records of an earlier run's summary in ``outdir``, by input file (empty if there is
+    none). A summary this mocapfill did not write (damaged, of fields it does not know, nested
+    beyond what a summary holds) is a MotionFileError naming it: the batch would otherwise
+    write over it."""
     path = Path(outdir) / f"{SUMMARY}.json"
-    try:
-        return {r["file"]: r for r in json.loads(path.read_text())["files"]}
-    except (OSError, ValueError, KeyError, TypeError):
+    if not path.exists():
         return {}
+    try:
+        data = read_json(path, "batch summary")
+    except (ValueError, RecursionError) as exc:
+        raise MotionFileError(path, str(exc).removeprefix(f"{path}: ") if isinstance(exc, ValueError)
+                              else "cannot read batch summary (nested too deeply)") from None
+    files = data.get("files") if isinstance(data, dict) else None
+    if not isinstance(files, list):
+        raise MotionFileError(path, "not a mocapfill batch summary (no list of files); move it away to start afresh")
+    records = {}
+    for n, entry in enumerate(files, start=1):
+        try:
+            record = FileRecord.from_dict(entry)
+        except ValueError as exc:
+            raise MotionFileError(path, f"file {n} of the summary: {exc}; move the summary away to start "
+                                        "afresh") from None
+        records[record.file] = record.to_dict()
+    return records
 
 
 def run_batch(jobs: Sequence[Job], settings: FillSettings = FillSettings(), n_jobs: int | None = None,
@@ -212,6 +267,8 @@ def run_batch(jobs: Sequence[Job], settings: FillSettings = FillSettings(), n_jo
     """Every job's record: outputs that exist are skipped (unless ``force``), the rest filled
     here (:func:`run_local`) or on the Dask cluster at ``scheduler`` (``tasks.cluster``). With
     ``outdir``, temporary files that a killed fill left beside its output are removed."""
+    if scheduler is not None:
+        parse_scheduler(scheduler)  # a malformed address: refused before anything is read
     earlier = earlier_records(outdir) if outdir is not None else {}
     todo = [j for j in jobs if force or not j.output.exists()]
     if todo:
@@ -223,9 +280,7 @@ def run_batch(jobs: Sequence[Job], settings: FillSettings = FillSettings(), n_jo
     records = {j: skipped(j, earlier) for j in jobs if j not in set(todo)}
     for r in records.values():
         done(r)
-    if scheduler:
-        from .cluster import run_on_cluster
-
+    if scheduler is not None:
         filled = run_on_cluster(todo, scheduler, settings, force, done)
     else:
         filled = run_local(todo, settings, n_jobs, force, done)
@@ -258,6 +313,28 @@ def write_summary(records: Sequence[FileRecord], outdir: str | os.PathLike[str],
     file; the JSON also holds the totals and ``extra`` (the run's settings)."""
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
+    with _folder_lock(outdir):  # two batches into one folder: one summary written at a time
+        try:  # a file another batch into this folder filled meanwhile: its figures, from its summary
+            fresh = earlier_records(outdir)
+        except MotionFileError:
+            fresh = {}
+        records = [skipped(Job(Path(r.file), Path(r.output)), fresh, r.notes)
+                   if r.status == "skipped" and r.frames is None else r for r in records]
+        return _write_summary_files(records, outdir, extra)
+
+
+@contextlib.contextmanager
+def _folder_lock(folder: Path) -> Iterator[None]:
+    """An exclusive lock on ``folder`` itself (flock on its descriptor: no lock file is left)."""
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # closing releases the lock
+
+
+def _write_summary_files(records: Sequence[FileRecord], outdir: Path, extra: dict | None) -> tuple[Path, Path]:
     rows = [r.to_dict() for r in records]
     text = io.StringIO()
     w = csv.DictWriter(text, fieldnames=COLUMNS, extrasaction="ignore", lineterminator="\n")
@@ -273,7 +350,9 @@ def write_summary(records: Sequence[FileRecord], outdir: str | os.PathLike[str],
                           "seconds": round(sum(r.seconds for r in records if r.status == "filled"), 3)},
                **(extra or {}), "files": rows}
     paths = outdir / f"{SUMMARY}.csv", outdir / f"{SUMMARY}.json"
+    # a file name that is not UTF-8 is kept as its bytes in the CSV (what the file system holds)
+    # and as \\udcXX escapes in the JSON (ASCII); both read back to the same name
     for path, content in zip(paths, (text.getvalue(), json.dumps(payload, indent=1) + "\n")):
         with atomic_path(path) as tmp:
-            tmp.write_text(content)
+            tmp.write_text(content, encoding="utf-8", errors="surrogateescape")
     return paths

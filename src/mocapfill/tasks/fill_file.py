@@ -18,8 +18,9 @@ from pathlib import Path
 from ..errors import TakeError
 from ..fill import METHODS, FillMethod, FillResult, get_method
 from ..fill.parallel import thread_limit
-from ..io import WRITE_SUFFIXES, MotionFileError, read_motion, write_motion
+from ..io import WRITE_SUFFIXES, MotionFileError, check_labels, read_motion, write_motion
 from ..io.atomic import check_output_path
+from ..io.errors import OutputExists, printable
 from ..motion import Motion
 
 #: the paper's networks, filled with a trained model file (``model``)
@@ -151,6 +152,34 @@ def read_corpus(paths: tuple[str, ...]) -> tuple[Motion, ...]:
     return tuple(takes)
 
 
+#: what became of a file: filled, skipped (its output existed), failed
+STATUSES = ("filled", "skipped", "failed")
+
+
+def _count(v: object) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and v >= 0
+
+
+def _counts(v: object) -> bool:
+    return isinstance(v, dict) and all(isinstance(k, str) and _count(n) for k, n in v.items())
+
+
+def _shares(v: object) -> bool:
+    return isinstance(v, dict) and all(isinstance(k, str) and isinstance(x, (int, float)) and not isinstance(x, bool)
+                                       and 0 <= x <= 1 for k, x in v.items())
+
+
+#: each field of a record and the check a value read back from a summary must pass
+_RECORD_FIELDS = {
+    "file": lambda v: isinstance(v, str), "output": lambda v: isinstance(v, str),
+    "status": lambda v: isinstance(v, str), "frames": _count, "markers": _count, "samples_filled": _count,
+    "gaps_filled": _count, "gaps_left": _count, "left_reasons": _counts, "shares": _shares,
+    "seconds": lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and v >= 0,
+    "error": lambda v: isinstance(v, str),
+    "notes": lambda v: isinstance(v, list) and all(isinstance(n, str) for n in v),
+}
+
+
 @dataclass
 class FileRecord:
     """What became of one input file: ``status`` is ``"filled"``, ``"skipped"`` (its output
@@ -176,6 +205,31 @@ class FileRecord:
     def to_dict(self) -> dict:
         return asdict(self)
 
+    @classmethod
+    def from_dict(cls, d: object) -> "FileRecord":
+        """The record a summary holds (:meth:`to_dict`'s), checked field by field: ValueError
+        saying what is wrong, for a field this version does not know or a value of the wrong
+        kind (a resumed batch reads its earlier summary back through this)."""
+        if not isinstance(d, dict):
+            raise ValueError("not a record (a JSON object)")
+        unknown = sorted(set(d) - set(_RECORD_FIELDS))
+        if unknown:
+            raise ValueError(f"field {printable(str(unknown[0]))!r} is not one this mocapfill writes")
+        for name in ("file", "output", "status"):
+            if not isinstance(d.get(name), str):
+                raise ValueError(f"{name} is not a string")
+        if d["status"] not in STATUSES:
+            raise ValueError(f"status {printable(d['status'])!r} is not one of {', '.join(STATUSES)}")
+        for name, kind in _RECORD_FIELDS.items():
+            value = d.get(name)
+            if value is None and name in ("frames", "markers", "samples_filled", "gaps_filled", "gaps_left",
+                                          "error"):
+                continue
+            if name in d and not kind(value):
+                raise ValueError(f"{name} holds {type(value).__name__} {printable(repr(value))[:40]}, not what a "
+                                 "summary holds there")
+        return cls(**d)
+
 
 def record_of(result: FillResult, source: str, output: str, seconds: float, notes: list[str]) -> FileRecord:
     """The record of a finished fill."""
@@ -194,6 +248,7 @@ def fill_and_write(source: str | Path, output: str | Path, settings: FillSetting
     source, output = Path(source), Path(output)
     check_output_path(output, (source,), force, WRITE_SUFFIXES)  # before the work
     motion = read_motion(source, skeleton=settings.skeleton, units=settings.units)
+    check_labels(motion, output)  # a label the output's format cannot hold: refused before the work
     method = settings.build()
     with thread_limit(threads) if threads else nullcontext():
         result = method.fit_transform(motion)
@@ -212,13 +267,25 @@ def fill_file(source: str | Path, output: str | Path, settings: FillSettings = F
     output behind."""
     source, output = Path(source), Path(output)
     t0 = time.perf_counter()
+
+    def failed(problem: str) -> FileRecord:
+        return FileRecord(str(source), str(output), "failed", seconds=round(time.perf_counter() - t0, 3),
+                          error=problem)
+
     try:
-        output.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            output.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:  # a file where a folder must be, a folder that takes no new entry
+            raise MotionFileError(output, f"cannot make its folder {output.parent} "
+                                          f"({exc.strerror or type(exc).__name__})") from None
         _, result, notes = fill_and_write(source, output, settings, force, threads)
         return record_of(result, str(source), str(output), time.perf_counter() - t0, list(result.notes) + notes)
-    except (MotionFileError, TakeError, SettingsError) as exc:
-        return FileRecord(str(source), str(output), "failed", seconds=round(time.perf_counter() - t0, 3),
-                          error=str(exc) if str(source) in str(exc) else f"{source}: {exc}")
+    except OutputExists as exc:  # another process (a second batch into the folder) wrote it first
+        return FileRecord(str(source), str(output), "skipped", seconds=round(time.perf_counter() - t0, 3),
+                          notes=[exc.problem])
+    except MotionFileError as exc:
+        return failed(str(exc) if exc.path == str(source) else f"{printable(str(source))}: {exc}")
+    except (TakeError, SettingsError) as exc:
+        return failed(f"{printable(str(source))}: {' '.join(str(exc).split())}")
     except Exception as exc:  # noqa: BLE001 - a bug met on one take must not stop a batch
-        return FileRecord(str(source), str(output), "failed", seconds=round(time.perf_counter() - t0, 3),
-                          error=f"{source}: internal error: {type(exc).__name__}: {exc}")
+        return failed(f"{printable(str(source))}: internal error: {type(exc).__name__}: {' '.join(str(exc).split())}")
