@@ -21,7 +21,6 @@ True
 from __future__ import annotations
 
 import os
-import unicodedata
 from collections import Counter
 from pathlib import Path
 
@@ -30,13 +29,16 @@ from .c3d_format import BYTE_MAX
 from .errors import MotionFileError
 
 _FORMAT = {".c3d": "C3D", ".trc": "TRC", ".csv": "CSV"}
+#: what ends a line for the text readers (``str.splitlines``), and NUL, which marks a binary file
+_LINE_BREAKS = frozenset("\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029\x00")
 
 
 def label_problem(label: str, suffix: str) -> str | None:
     """Why ``label`` cannot be written to a file of ``suffix`` (``.c3d``, ``.trc``, ``.csv``) and
     read back the same, or None where it can."""
     fmt = _FORMAT.get(suffix.lower(), suffix.lstrip(".").upper())
-    bad = next((c for c in label if unicodedata.category(c) in ("Cc", "Zl", "Zp")), None)
+    breaks = _LINE_BREAKS | ({"\t"} if suffix.lower() == ".trc" else set())
+    bad = next((c for c in label if c in breaks), None)
     if bad is not None and suffix.lower() != ".c3d":  # a C3D label is a counted string
         return f"label {label!r} holds a control character ({bad!r}), which {fmt} cannot store"
     if label != label.strip():
