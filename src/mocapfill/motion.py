@@ -9,6 +9,8 @@ events, residuals) lives in ``source``, an opaque object owned by the reader of 
 
 from __future__ import annotations
 
+import hashlib
+import json
 from dataclasses import dataclass, field, replace
 from typing import Any, Iterable, Mapping, Sequence
 
@@ -131,6 +133,39 @@ class Motion:
     def fillable(self) -> np.ndarray:
         """(points,) bool: points whose gaps fill methods may fill."""
         return np.array([k in FILLABLE_KINDS for k in self.kinds], dtype=bool)
+
+    # --- identity ----------------------------------------------------------------------
+    def fingerprint(self) -> str:
+        """A SHA-256 (64 hex digits) of what makes this take this take: its labels, rate, units,
+        first frame, frame count, which samples are missing and the observed samples' values.
+
+        Files that describe a take sample by sample (``fill --uncertainty``'s σ file, and later
+        per-gap decision files) record it, so that a file of another take with the same labels
+        and length is refused instead of being read as if it were this one's. It is taken of the
+        take as read, before any fill: a fill changes only missing samples, so the original
+        file, read again, gives the same fingerprint. Kinds and ``source``/``info`` are left
+        out: they are how a reader labelled the file, not the recording.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> take = Motion(np.arange(12.0).reshape(2, 2, 3), ("A", "B"), 100.0)
+        >>> take.fingerprint()[:16]
+        '45217237718237ad'
+        >>> take.with_positions(take.positions).fingerprint() == take.fingerprint()
+        True
+        >>> gappy = take.positions.copy(); gappy[1, 0] = np.nan
+        >>> take.with_positions(gappy).fingerprint() == take.fingerprint()
+        False
+        """
+        digest = hashlib.sha256(b"mocapfill take v1\0")
+        head = {"labels": list(self.labels), "rate": float(self.rate).hex(), "units": self.units,
+                "first_frame": int(self.first_frame), "shape": list(self.positions.shape)}
+        digest.update(json.dumps(head, ensure_ascii=True, separators=(",", ":")).encode("ascii") + b"\0")
+        missing = self.missing
+        digest.update(np.packbits(missing).tobytes())
+        digest.update(np.ascontiguousarray(self.positions[~missing], dtype="<f8").tobytes())
+        return digest.hexdigest()
 
     # --- derived motions (copies, never views of self) ---------------------------------
     def with_positions(self, positions: np.ndarray) -> "Motion":
