@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from .averaging import ModelAveragingFill
-from .base import FillMethod, FillResult, LeftGap
+from .base import HELD, FillMethod, FillResult, LeftGap
 from .causal import CausalFill
 from .interpolation import LinearFill
 from .kalman import KalmanFill
@@ -16,6 +16,15 @@ from .spline import SplineFill
 METHODS: dict[str, type[FillMethod]] = {
     cls.name: cls for cls in (LinearFill, SplineFill, PCAFill, KalmanFill, RigidFill, PatternFill, SimilarFill, ModelAveragingFill, CausalFill)
 }
+#: The paper's networks, filled with a trained model file (``fill --method lstm --model MODEL``).
+NETWORKS = ("lstm", "window")
+#: The offline gap network (``fill.bidir``): shipped, or another one with ``--model``.
+GAP_NETWORK = "bidir"
+#: Every name a fill's result can give as the method of a filled sample (``FillResult.method``
+#: and ``source_names``): the default fill and the online default, each method, the networks
+#: (the default fill's members among them) and the samples ``edges="hold"`` held. A file that
+#: names each sample's method (the σ file) is read against it, so that it names only these.
+METHOD_NAMES: frozenset[str] = frozenset({"auto", "online", *METHODS, *NETWORKS, GAP_NETWORK, HELD})
 
 
 def get_method(name: str, **params) -> FillMethod:
@@ -41,4 +50,5 @@ def get_method(name: str, **params) -> FillMethod:
     return cls(**params)
 
 
-__all__ = ["FillMethod", "FillResult", "LeftGap", "METHODS", "get_method"]
+__all__ = ["GAP_NETWORK", "METHOD_NAMES", "METHODS", "NETWORKS", "FillMethod", "FillResult", "LeftGap",
+           "get_method"]

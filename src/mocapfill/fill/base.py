@@ -39,6 +39,8 @@ REASON_NOT_ASKED = "not among the gaps asked for"
 
 #: What a fill does with a gap at the take's first or last frame (one observed side only).
 EDGES = ("leave", "hold", "fill")
+#: The method a result names for the samples ``edges="hold"`` held (not estimated by any method).
+HELD = "hold"
 
 
 def check_max_gap(max_gap: float | None) -> float | None:

@@ -40,7 +40,7 @@ import numpy as np
 from ..gaps import run_sums, runs_mask
 from ..io.jsonfile import read_json, write_json
 from ..motion import Motion
-from .base import FillMethod, FillResult
+from .base import HELD, FillMethod, FillResult
 from .constraints import constrain
 from .kinds import GAP_KINDS
 from .uncertainty import UncertaintyModel, gap_rms_mm, sample_sigma, shipped_uncertainty
@@ -372,7 +372,7 @@ def blend(estimates: Estimates, model: BlendModel, max_gap: float | None = None,
     held = runs_mask(motion.missing.shape, gaps.points[held_gaps], gaps.starts[held_gaps], gaps.stops[held_gaps])
     sigma[held] = np.nan  # held, not estimated: the members' error model says nothing of them
     sigma[~result.filled] = np.nan
-    names = tuple(weights) + (("hold",) if held.any() else ())
+    names = tuple(weights) + ((HELD,) if held.any() else ())
     source = np.full(motion.missing.shape, -1, dtype=np.int8)
     if weights and len(gaps):
         top = np.stack([weights[m] for m in weights]).argmax(axis=0).astype(np.int8)

@@ -16,16 +16,11 @@ from functools import lru_cache
 from pathlib import Path
 
 from ..errors import TakeError
-from ..fill import METHODS, FillMethod, FillResult, get_method
+from ..fill import GAP_NETWORK, METHODS, NETWORKS, FillMethod, FillResult, get_method
 from ..fill.parallel import thread_limit
 from ..io import WRITE_SUFFIXES, MotionFileError, read_motion, write_motion
 from ..io.atomic import check_output_path
 from ..motion import Motion
-
-#: the paper's networks, filled with a trained model file (``model``)
-NETWORKS = ("lstm", "window")
-#: The offline gap network (fill.bidir): shipped, or another one with ``model``.
-GAP_NETWORK = "bidir"
 
 
 class SettingsError(ValueError):
