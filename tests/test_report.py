@@ -37,7 +37,7 @@ def test_fill_writes_sigma_for_every_filled_sample_and_long_gaps_get_more(data, 
     out, sig = tmp_path / "filled.c3d", tmp_path / "sigma.csv"
     assert main(["fill", str(src), "-o", str(out), "--uncertainty", str(sig), "-q"]) == 0
     take, filled = read_motion(src), read_motion(out)
-    s = read_sigma_csv(sig, list(take.labels), take.first_frame, take.missing.shape)
+    s = read_sigma_csv(sig, take)
     was_filled = take.missing & ~filled.missing
     assert ((s.source >= 0) == was_filled).all()
     assert np.isfinite(s.sigma[was_filled]).all() and (s.sigma[was_filled] > 0).all()
@@ -72,7 +72,7 @@ def test_held_edges_have_no_sigma_and_say_so(data, tmp_path):
     assert main(["fill", str(src), "-o", str(tmp_path / "f.c3d"), "--edges", "hold", "--uncertainty", str(sig),
                  "-q"]) == 0
     take = read_motion(src)
-    s = read_sigma_csv(sig, list(take.labels), take.first_frame, take.missing.shape)
+    s = read_sigma_csv(sig, take)
     assert "hold" in s.methods
     held = s.source == s.methods.index("hold")
     assert held[:20, 3].all() and held.sum() == 20 and np.isnan(s.sigma[held]).all()

@@ -14,9 +14,12 @@ from ..errors import TakeError
 from ..fill import METHODS, FillResult
 from ..fill.base import EDGES, check_max_gap
 from ..fill.parallel import progress_bars
-from ..io.atomic import check_output_path
+from ..io import WRITE_SUFFIXES
+from ..io.atomic import all_or_none, check_output_path, write_text
+from ..io.sigma_csv import sigma_csv_text
+from ..report import render, report_input
 from ..tasks.batch import FORMATS, plan, run_batch, write_summary
-from ..tasks.fill_file import GAP_NETWORK, NETWORKS, FillSettings, SettingsError, fill_and_write
+from ..tasks.fill_file import GAP_NETWORK, NETWORKS, FillSettings, SettingsError, fill_take, write_filled
 from .errors import UsageError
 
 
@@ -131,27 +134,33 @@ def run(args) -> int:
     outputs = [Path(p) for p in (args.output, args.report, args.uncertainty) if p]
     if len({p.resolve() for p in outputs}) < len(outputs):
         raise UsageError("-o, --report and --uncertainty must name different files")
+    check_output_path(Path(args.output), (Path(source),), args.force, WRITE_SUFFIXES)
     if args.report:
         check_output_path(Path(args.report), (Path(source),), args.force, (".html", ".htm"))
     if args.uncertainty:
         check_output_path(Path(args.uncertainty), (Path(source),), args.force, (".csv",))
+    # every output is made before any is written, and then they are written all or none: a
+    # report that cannot be made (a take with no markers) must not leave the filled take behind
     try:
         with progress_bars(False if args.quiet else None):
-            motion, result, notes = fill_and_write(source, args.output, settings, args.force)
+            motion, result = fill_take(source, settings)
+        sigma_text, rows = sigma_csv_text(motion, result) if args.uncertainty else (None, 0)
+        page = render(report_input(motion, result, Path(source).name)) if args.report else None
     except SettingsError as exc:
         raise UsageError(str(exc)) from None
-    except TakeError as exc:  # a take the method cannot work on (markers, rate)
+    except TakeError as exc:  # a take the method (or the report) cannot work on (markers, rate)
         raise UsageError(f"{source}: {exc}") from None
-    if args.uncertainty:
-        from ..io.sigma_csv import write_sigma_csv
-
-        rows = write_sigma_csv(args.uncertainty, list(motion.labels), motion.first_frame, result, force=args.force)
-        notes.append(f"σ of {rows} filled samples in {args.uncertainty}")
-    if args.report:
-        from ..report import report_input, write_report
-
-        write_report(report_input(motion, result, Path(source).name), args.report, force=args.force)
-        notes.append(f"report in {args.report}")
+    with all_or_none() as placed:
+        notes = write_filled(motion, result, source, args.output, args.force)
+        placed.append(Path(args.output))
+        if sigma_text is not None:
+            write_text(args.uncertainty, sigma_text, overwrite=args.force)
+            placed.append(Path(args.uncertainty))
+            notes.append(f"σ of {rows} filled samples in {args.uncertainty}")
+        if page is not None:
+            write_text(args.report, page, overwrite=args.force)
+            placed.append(Path(args.report))
+            notes.append(f"report in {args.report}")
     if not args.quiet:
         print(summarise(result, source, args.output))
         for line in result.notes:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..errors import TakeError
 from .errors import UsageError
 
 
@@ -49,7 +50,7 @@ def run(args) -> int:
     sigma = source = None
     names: tuple[str, ...] = ()
     if args.uncertainty:
-        s = read_sigma_csv(args.uncertainty, list(original.labels), original.first_frame, original.missing.shape)
+        s = read_sigma_csv(args.uncertainty, original, take_name=args.original)
         sigma, source, names = s.sigma, s.source, s.methods
         if (source >= 0).any() and not (~filled.missing[source >= 0]).all():
             raise MotionFileError(args.uncertainty, f"names samples that {args.filled} does not hold")
@@ -58,7 +59,10 @@ def run(args) -> int:
     if names:
         counts = np.bincount(source[source >= 0], minlength=len(names))
         shares = {m: float(c / counts.sum()) for m, c in zip(names, counts) if c}
-    write_report(ReportInput(original, filled, method, sigma, source, names, (), (), shares,
-                             f"{Path(args.filled).name}"), out, force=args.force)
+    try:
+        write_report(ReportInput(original, filled, method, sigma, source, names, (), (), shares,
+                                 f"{Path(args.filled).name}"), out, force=args.force)
+    except TakeError as exc:  # nothing to show (no markers)
+        raise UsageError(f"{args.original}: {exc}") from None
     print(f"wrote {out}")
     return 0

@@ -95,3 +95,30 @@ def atomic_path(target: str | os.PathLike[str], overwrite: bool = True) -> Itera
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
         raise
+
+
+def write_text(target: str | os.PathLike[str], text: str, overwrite: bool = True) -> None:
+    """``text`` to ``target`` as UTF-8 (a take's labels may be any text), atomically; a
+    MotionFileError naming ``target`` if it cannot be written."""
+    try:
+        with atomic_path(target, overwrite=overwrite) as tmp:
+            tmp.write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise MotionFileError(target, f"cannot write ({exc.strerror or exc})") from None
+
+
+@contextlib.contextmanager
+def all_or_none() -> Iterator[list[Path]]:
+    """Several outputs of one command as one: the caller makes every output's content first,
+    then writes each atomically and adds its path to the yielded list once it is in place. If
+    anything fails before the last is written (a write refused, a full disk, an interrupt), the
+    ones already in place are removed, so that the command leaves all its outputs or none (one
+    that replaced a file, with --force, leaves that file gone rather than half a set)."""
+    placed: list[Path] = []
+    try:
+        yield placed
+    except BaseException:
+        for path in placed:
+            with contextlib.suppress(FileNotFoundError):
+                path.unlink()
+        raise

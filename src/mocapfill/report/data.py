@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import TakeError
 from ..fill.blend import gap_samples
 from ..gaps import gap_arrays
 from ..motion import Motion
@@ -69,9 +70,14 @@ def up_axis(motion: Motion, positions_mm: np.ndarray) -> int:
 
 
 def pack(report: ReportInput, max_bytes: int = MAX_BYTES) -> dict:
-    """The page's data object."""
+    """The page's data object. TakeError for a take with no markers (only unlabelled points, or
+    a model's outputs): the page shows markers and their gaps, and would be empty."""
     original, filled = report.original, report.filled
     cols = np.flatnonzero(original.fillable)
+    if not cols.size:
+        kinds = Counter(original.kinds)
+        raise TakeError("no markers to report on: its points are " +
+                        (", ".join(f"{n} {k}" for k, n in kinds.items()) or "none"))
     labels = [original.labels[i] for i in cols]
     n, p = original.n_frames, cols.size
     pos = filled.positions[:, cols] * filled.scale_to_mm()

@@ -181,6 +181,28 @@ def record_of(result: FillResult, source: str, output: str, seconds: float, note
                       round(seconds, 3), None, notes)
 
 
+def fill_take(source: str | Path, settings: FillSettings = FillSettings(), threads: int | None = None
+              ) -> tuple[Motion, FillResult]:
+    """Read the take in ``source`` and fill it: (the take read, the fill's result), nothing
+    written, so that a caller can make every output of the fill before it writes any. Every
+    problem raises (MotionFileError, SettingsError, TakeError)."""
+    motion = read_motion(source, skeleton=settings.skeleton, units=settings.units)
+    method = settings.build()
+    with thread_limit(threads) if threads else nullcontext():
+        result = method.fit_transform(motion)
+    return motion, result
+
+
+def write_filled(motion: Motion, result: FillResult, source: str | Path, output: str | Path,
+                 force: bool = False) -> list[str]:
+    """Write ``result``'s take (a fill of ``motion``, read from ``source``) to ``output``,
+    atomically: the notes on what the output could not keep (and the input's own note)."""
+    notes = write_motion(result.motion, output, force=force, inputs=(source,))
+    if "note" in motion.info:
+        notes.insert(0, f"input: {motion.info['note']}")
+    return notes
+
+
 def fill_and_write(source: str | Path, output: str | Path, settings: FillSettings = FillSettings(),
                    force: bool = False, threads: int | None = None) -> tuple[Motion, FillResult, list[str]]:
     """Fill the take in ``source`` and write it atomically to ``output``, its folder existing:
@@ -188,14 +210,8 @@ def fill_and_write(source: str | Path, output: str | Path, settings: FillSetting
     checked before the work; every problem raises (MotionFileError, SettingsError, TakeError)."""
     source, output = Path(source), Path(output)
     check_output_path(output, (source,), force, WRITE_SUFFIXES)  # before the work
-    motion = read_motion(source, skeleton=settings.skeleton, units=settings.units)
-    method = settings.build()
-    with thread_limit(threads) if threads else nullcontext():
-        result = method.fit_transform(motion)
-    notes = write_motion(result.motion, output, force=force, inputs=(source,))
-    if "note" in motion.info:
-        notes.insert(0, f"input: {motion.info['note']}")
-    return motion, result, notes
+    motion, result = fill_take(source, settings, threads)
+    return motion, result, write_filled(motion, result, source, output, force)
 
 
 def fill_file(source: str | Path, output: str | Path, settings: FillSettings = FillSettings(), force: bool = False,

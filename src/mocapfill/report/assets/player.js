@@ -362,13 +362,30 @@
   });
 
   // ---- summary -------------------------------------------------------------------------
+  // Every string here may come from a file (labels, method names, notes): the DOM is built
+  // with createElement and text nodes only, never from markup, so that none of it is read as HTML.
+  function swatch(colour, hatched) {
+    const span = document.createElement('span');
+    span.className = hatched ? 'swatch hatched' : 'swatch';
+    span.style.background = colour;
+    return span;
+  }
+  // a list of (swatch, text) items separated by wide spaces, as nodes
+  function swatches(items) {
+    const out = [];
+    items.forEach(([colour, text, hatched], k) => {
+      if (k) out.push(document.createTextNode(' \u00a0 '));
+      out.push(swatch(colour, hatched), document.createTextNode(text));
+    });
+    return out;
+  }
   function summary() {
     const s = D.summary, rows = [];
-    const shares = Object.entries(s.shares).map(([m, v]) => {
+    const shares = swatches(Object.entries(s.shares).map(([m, v]) => {
       const k = D.methods.indexOf(m);
-      return `<span class="swatch" style="background:${methodColour(k < 0 ? 0 : k)}"></span>${m} ${(100 * v).toFixed(0)} %`;
-    }).join(' &nbsp; ');
-    rows.push(['filled by', `${s.method}${shares ? ': ' + shares : ''}`]);
+      return [methodColour(k < 0 ? 0 : k), `${m} ${(100 * v).toFixed(0)} %`];
+    }));
+    rows.push(['filled by', [document.createTextNode(`${s.method}${shares.length ? ': ' : ''}`), ...shares]]);
     rows.push(['samples filled', `${s.filled_samples} of ${s.missing_samples} missing`]);
     rows.push(['gaps', `${s.gaps} in ${s.markers} markers; ${s.gaps_left} left` +
       (s.gaps_left ? ' (' + Object.entries(s.left_reasons).map(([r, n]) => `${n} ${r}`).join('; ') + ')' : '')]);
@@ -377,10 +394,16 @@
     for (const note of s.notes) rows.push(['', note]);
     if (s.decimated) rows.push(['display', `every ${STEP}th frame (the gaps and the file are whole)`]);
     const table = document.getElementById('summary');
-    table.innerHTML = rows.map(([k, v]) => `<tr><th>${k}</th><td>${v}</td></tr>`).join('');
-    const legend = D.methods.map((m, k) => `<span class="swatch" style="background:${methodColour(k)}"></span>${m}`);
-    legend.push(`<span class="swatch hatched" style="background:${LEFT_COLOUR}"></span>left`);
-    document.getElementById('legend').innerHTML = legend.join(' &nbsp; ');
+    table.replaceChildren(...rows.map(([k, v]) => {
+      const tr = document.createElement('tr'), th = document.createElement('th'), td = document.createElement('td');
+      th.textContent = k;
+      if (typeof v === 'string') td.textContent = v; else td.replaceChildren(...v);
+      tr.append(th, td);
+      return tr;
+    }));
+    const legend = D.methods.map((m, k) => [methodColour(k), m]);
+    legend.push([LEFT_COLOUR, 'left', true]);
+    document.getElementById('legend').replaceChildren(...swatches(legend));
   }
 
   window.mocapfillReport = {
