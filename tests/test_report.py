@@ -6,10 +6,12 @@ from __future__ import annotations
 import base64
 import json
 import re
+from html.parser import HTMLParser
 
 import numpy as np
 import pytest
 
+import mocapfill.cli.fill as fill_command
 from mocapfill import read_motion, sample_path
 from mocapfill.cli.main import main
 from mocapfill.corruption import apply_mask, random_gaps
@@ -18,7 +20,8 @@ from mocapfill.fill import get_method
 from mocapfill.fill.auto import CONFIG
 from mocapfill.io import write_motion
 from mocapfill.io.sigma_csv import read_sigma_csv
-from mocapfill.report import render, report_input
+from mocapfill.motion import Motion
+from mocapfill.report import ReportInput, render, report_input
 from mocapfill.report.data import pack, positions_of
 from mocapfill.report.segments import segments
 
@@ -140,3 +143,84 @@ def test_report_refuses_a_bad_uncertainty_file(data, tmp_path, bad, capsys):
         sig.write_text("a,b\n1,2\n")
     assert main(["report", str(src), str(filled), "-o", str(tmp_path / "r.html"), "--uncertainty", str(sig)]) == 2
     assert str(sig) in capsys.readouterr().err and not (tmp_path / "r.html").exists()
+
+
+def unlabelled_take(data, path):
+    """A real take's trajectories as unlabelled points (``*0``, ``*1``, ...: what a C3D holds
+    before labelling), with a gap: nothing in it is a marker to fill or to show."""
+    take = read_motion(data / "c3d/cmu41/02_01.c3d").frames(0, 300)
+    mask = np.zeros(take.missing.shape, bool)
+    mask[50:80, 2] = True
+    write_motion(Motion(apply_mask(take.positions, mask), tuple(f"*{i}" for i in range(take.n_points)), take.rate),
+                 path)
+    assert not read_motion(path).fillable.any()
+    return path
+
+
+def test_fill_of_a_take_without_markers_with_a_report_writes_nothing(data, tmp_path, capsys):
+    src = unlabelled_take(data, tmp_path / "unlabelled.c3d")
+    outputs = [tmp_path / "f.c3d", tmp_path / "r.html", tmp_path / "s.csv"]
+    assert main(["fill", str(src), "-o", str(outputs[0]), "--report", str(outputs[1]),
+                 "--uncertainty", str(outputs[2])]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(src) in err and "no markers" in err
+    assert not any(p.exists() for p in outputs)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["unlabelled.c3d"]  # no temporary file either
+    assert main(["report", str(src), str(src), "-o", str(outputs[1])]) == 2
+    assert "no markers" in capsys.readouterr().err and not outputs[1].exists()
+    # without --report the take itself is filled (there is nothing to fill) and written
+    assert main(["fill", str(src), "-o", str(outputs[0]), "-q"]) == 0 and outputs[0].exists()
+
+
+def test_fill_writes_its_outputs_all_or_none(data, tmp_path, monkeypatch, capsys):
+    """A report that appears meanwhile (another process) stops the last write: the take and the
+    σ file written before it are taken back."""
+    _, _, src = gappy(data, tmp_path)
+    out, page, sig = tmp_path / "f.c3d", tmp_path / "r.html", tmp_path / "s.csv"
+    real_render = fill_command.render
+
+    def render_while_another_writes(report):
+        page.write_text("another process's report")
+        return real_render(report)
+
+    monkeypatch.setattr(fill_command, "render", render_while_another_writes)
+    assert main(["fill", str(src), "-o", str(out), "--report", str(page), "--uncertainty", str(sig), "-q"]) == 2
+    assert "output exists" in capsys.readouterr().err
+    assert not out.exists() and not sig.exists() and page.read_text() == "another process's report"
+
+
+def test_the_page_holds_hostile_strings_as_text(data):
+    """Without a browser: labels, methods, notes and a title that are markup leave the page's
+    elements as they are (two scripts, no comment, no other element) and come back whole from
+    the embedded JSON (tests/test_report_browser.py loads such pages)."""
+    hostile = ("<!--<script>", "</script><script>window.x=1</script>", "<img src=x onerror=alert(1)>",
+               "\"'><svg onload=alert(1)>", "a\u2028b\u2029c", "&lt;&amp;")
+    take = read_motion(data / "c3d/cmu41/02_01.c3d").frames(0, 200)
+    take = take.with_positions(apply_mask(take.positions, np.eye(200, take.n_points, dtype=bool)))
+    take = Motion(take.positions, hostile + take.labels[len(hostile):], take.rate)
+    result = get_method("linear").fit_transform(take)
+    page = render(ReportInput(take, result.motion, hostile[1], notes=hostile, title=hostile[0]))
+
+    class Elements(HTMLParser):
+        def __init__(self):
+            super().__init__()
+            self.tags, self.comments = [], 0
+
+        def handle_starttag(self, tag, attrs):
+            self.tags.append(tag)
+
+        def handle_comment(self, data):
+            self.comments += 1
+
+    parsed = Elements()
+    parsed.feed(page)
+    assert parsed.tags.count("script") == 2 and parsed.comments == 0
+    assert not {"img", "svg", "iframe"} & set(parsed.tags)
+    payload = re.search(r'id="mocapfill-data" type="application/json">(.*?)</script>', page, re.S).group(1)
+    assert not set("<>&\u2028\u2029") & set(payload)
+    packed = json.loads(payload)
+    assert tuple(packed["labels"][:len(hostile)]) == hostile and tuple(packed["summary"]["notes"]) == hostile
+    assert packed["summary"]["method"] == hostile[1] and packed["title"] == hostile[0]
+    # the page's own script and style cannot end their elements or open a comment either
+    script = page.split('<script>\n', 1)[1].rsplit("\n</script>", 1)[0]
+    assert "</script" not in script.lower() and "<!--" not in script and "innerHTML" not in script
