@@ -161,11 +161,11 @@ def run(args) -> int:
         if sigma_text is not None:
             write_text(args.uncertainty, sigma_text, overwrite=args.force)
             placed.append(Path(args.uncertainty))
-            notes.append(f"σ of {rows} filled samples in {args.uncertainty}")
+            notes.append(f"σ of {rows} filled samples in {printable(args.uncertainty)}")
         if page is not None:
             write_text(args.report, page, overwrite=args.force)
             placed.append(Path(args.report))
-            notes.append(f"report in {args.report}")
+            notes.append(f"report in {printable(args.report)}")
     if not args.quiet:
         print(summarise(result, source, args.output))
         for line in result.notes:

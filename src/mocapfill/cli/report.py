@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import TakeError
+from ..io.errors import printable
 from .errors import UsageError
 
 
@@ -64,5 +65,5 @@ def run(args) -> int:
                                  f"{Path(args.filled).name}"), out, force=args.force)
     except TakeError as exc:  # nothing to show (no markers)
         raise UsageError(f"{args.original}: {exc}") from None
-    print(f"wrote {out}")
+    print(f"wrote {printable(str(out))}")
     return 0

@@ -19,6 +19,7 @@ import numpy as np
 from ..errors import TakeError
 from ..fill.blend import gap_samples
 from ..gaps import gap_arrays
+from ..io.errors import printable
 from ..motion import Motion
 from .segments import segments
 
@@ -123,7 +124,7 @@ def pack(report: ReportInput, max_bytes: int = MAX_BYTES) -> dict:
     names = list(report.source_names) if report.source is not None else [report.method]
     left_counts = Counter(reason_names[i] for i in g_reason[g_method < 0].tolist())
     return {
-        "title": report.title, "labels": labels, "rate": original.rate, "frames": n, "first_frame": original.first_frame,
+        "title": printable(report.title), "labels": labels, "rate": original.rate, "frames": n, "first_frame": original.first_frame,
         "step": step, "shown": int(shown.size), "origin": lo.tolist(), "quantum": quantum, "offset": OFFSET, "up": up,
         "positions": _b64(q), "state": _b64(state[shown]), "sigma": _b64(sig_q.astype(np.uint16)),
         "segments": pairs, "segments_from": lines_of, "methods": names, "reasons": reason_names,

@@ -17,6 +17,7 @@ from pathlib import Path
 from string import Template
 
 from .. import __version__
+from ..io.errors import printable
 from ..io.atomic import check_output_path, write_text
 from .data import ReportInput, pack
 
@@ -52,7 +53,7 @@ def render(report: ReportInput) -> str:
                 f"{s['markers']} markers; {s['filled_samples']} samples filled by {s['method']}, "
                 f"{s['gaps_left']} of {s['gaps']} gaps left")
     return Template(_asset("report.html")).substitute(
-        title=html.escape(f"mocapfill report: {report.title}" if report.title else "mocapfill report"),
+        title=html.escape(f"mocapfill report: {printable(report.title)}" if report.title else "mocapfill report"),
         subtitle=html.escape(subtitle),
         version=html.escape(__version__), style=_asset("report.css"), data=payload, script=_asset("player.js"))
 
