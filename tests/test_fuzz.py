@@ -67,3 +67,12 @@ def test_standalone_text_fuzzer_runs(data):
     r = subprocess.run([sys.executable, "tests/fuzz_text.py", "--cases", "40", "--data", str(data)],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0 and "0 failures" in r.stdout, r.stdout + r.stderr
+
+
+def test_mutated_sigma_model_and_summary_files_are_read_and_work_or_are_refused(data):
+    """The σ file, the fitted models' JSON and a batch's summary (tests/fuzz_files.py)."""
+    from fuzz_files import fuzz as fuzz_files
+
+    report = fuzz_files(data, cases=300, seed=2026, time_limit_s=20.0)
+    assert report.failures == []
+    assert report.read > 30 and report.refused > 30  # both paths were exercised
