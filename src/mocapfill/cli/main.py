@@ -39,8 +39,17 @@ def _on_signal(signum, frame) -> None:
     raise KeyboardInterrupt()
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse's parser, its refusals in one line as every other refusal is (argparse's own
+    prints the usage first, many lines for a command of many options); the usage is a
+    ``--help`` away. Subcommands' parsers are of this class too (argparse makes them so)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="mocapfill",
         description="Reconstruct missing markers in motion capture (C3D, TRC, CSV; BVH and ASF/AMC in).",
     )

@@ -7,6 +7,7 @@ from pathlib import Path
 from ..io import find_takes, read_motion
 from ..nn.corpus import MEMORY_FRAMES
 from .errors import UsageError
+from .options import check_device, network_config, positive_int
 
 
 def add_parser(sub) -> None:
@@ -39,7 +40,7 @@ def add_parser(sub) -> None:
     p.add_argument("--max-batches", type=int, default=0, help="batches per epoch (0: all windows)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--device", help="cpu or cuda (default: cuda when available)")
-    p.add_argument("--memory-frames", type=int, default=MEMORY_FRAMES, metavar="N",
+    p.add_argument("--memory-frames", type=positive_int, default=MEMORY_FRAMES, metavar="N",
                    help=f"frames of training takes held in memory at once; a larger corpus is streamed from its "
                         f"files, a chunk at a time (default {MEMORY_FRAMES})")
     p.add_argument("--resume", action="store_true", help="continue from MODEL.ckpt")
@@ -54,23 +55,24 @@ def expand(paths: list[str]) -> list[Path]:
 def run(args) -> int:
     from ..io.atomic import check_output_path
     from ..nn import distributed
-    from ..nn.config import NetworkConfig
     from ..nn.modelfile import save_model
     from ..nn.training import Trainer
 
     out = Path(args.output)
+    # the settings first, before any process group, file or checkpoint (None: Table 1's value)
+    config = network_config(
+        model=args.model, width=args.width, depth=args.depth, dropout=args.dropout, learning_rate=args.lr,
+        sequence_length=args.sequence_length, batch_size=args.batch_size, noise=args.noise,
+        missing_rate=args.missing_rate, gap_mean=args.gap_mean, gap_sd=args.gap_sd,
+        long_gap_probability=args.long_gap_probability,
+        long_gap_markers=args.long_gap_markers, epochs=args.epochs, patience=args.patience,
+        max_batches_per_epoch=args.max_batches, seed=args.seed,
+    )
+    if args.device is not None:
+        check_device("--device", args.device)
     group, device = distributed.start(args.device)  # one process, or this one's place under torchrun
     try:
         check_output_path(out, (), args.force)  # on every rank: none may go on alone
-        config = NetworkConfig(
-            model=args.model, width=args.width or 0, depth=args.depth or 0,
-            dropout=args.dropout if args.dropout is not None else -1.0, learning_rate=args.lr or 0.0,
-            sequence_length=args.sequence_length or 0, batch_size=args.batch_size, noise=args.noise,
-            missing_rate=args.missing_rate, gap_mean=args.gap_mean, gap_sd=args.gap_sd,
-            long_gap_probability=args.long_gap_probability,
-            long_gap_markers=args.long_gap_markers, epochs=args.epochs, patience=args.patience,
-            max_batches_per_epoch=args.max_batches, seed=args.seed,
-        )
         train_files, val_files = expand(args.train), expand(args.val)
         if not train_files or not val_files:
             raise UsageError("no takes found in --train or --val")
