@@ -40,6 +40,11 @@ def run(args) -> int:
         raise UsageError("--model and --no-network exclude each other")
     output = Path(args.output)
     check_output_path(output, tuple(Path(t) for t in args.takes), args.force, (".json",))
+    network = None if args.no_network else "shipped"
+    if args.model:  # read now: a damaged model stops the fit before any take is read or filled
+        from ..nn.modelfile import load_model
+
+        network = load_model(args.model)
     takes = []
     for path in args.takes:
         take = read_motion(path)
@@ -48,7 +53,6 @@ def run(args) -> int:
             raise MotionFileError(path, f"{problem}; fit-blend needs complete takes (fill them first)")
         takes.append(take)
     rates = {t.rate for t in takes}
-    network = None if args.no_network else (args.model or "shipped")
     with progress_bars(False if args.quiet else None):
         auto = AutoFill(network=network, jobs=args.jobs, gap_network=None if args.no_network else "shipped").fit(takes)
     model = auto.blend_model()

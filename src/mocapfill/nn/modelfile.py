@@ -60,20 +60,43 @@ def save_model(model: TrainedModel, path: str | os.PathLike[str], overwrite: boo
         torch.save(payload, tmp)
 
 
+def load_torch_file(path: Path, what: str, map_location: str | torch.device = "cpu") -> object:
+    """What ``torch.save`` wrote to ``path``, read with ``weights_only=True`` (plain types and
+    tensors: a crafted pickle cannot run code), or MotionFileError naming the file: missing,
+    unreadable, or not one torch can read (truncated, another kind of file, a pickle of other
+    objects). PyTorch's own message is not passed on: for a pickle it refuses, it advises
+    ``weights_only=False``, which is the one thing not to do with a file of unknown origin."""
+    if not path.exists():
+        raise MotionFileError(path, f"no such {what} file")
+    if path.is_dir():
+        raise MotionFileError(path, f"is a folder, not a {what} file")
+    try:
+        fh = open(path, "rb")
+    except OSError as exc:
+        raise MotionFileError(path, f"cannot read the {what} file ({exc.strerror or type(exc).__name__})") from None
+    with fh:
+        try:
+            return torch.load(fh, map_location=map_location, weights_only=True)
+        except Exception:  # noqa: BLE001 - truncated (torch says OSError then), not torch's, a refused pickle
+            raise MotionFileError(path, f"damaged or not a mocapfill {what} file") from None
+
+
 def read_payload(path: Path, form: str, version: int, what: str) -> dict:
     """The ``torch.save`` dictionary of a model file of format ``form`` (weights only, onto the
-    CPU), or MotionFileError naming the file: missing, unreadable, another format (``what``
-    names the kind of file in the message), or a version newer than ``version``."""
-    if not path.exists():
-        raise MotionFileError(path, "no such model file")
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # noqa: BLE001 - any unreadable file is the same problem to the user
-        raise MotionFileError(path, f"not a mocapfill {what} file ({type(exc).__name__})") from None
-    if not isinstance(payload, dict) or payload.get("format") != form:
+    CPU: :func:`load_torch_file`), or MotionFileError naming the file: missing, unreadable,
+    another format (``what`` names the kind of file in the message; another mocapfill file is
+    named by its own format), or a version newer than ``version``."""
+    payload = load_torch_file(path, what)
+    found = payload.get("format") if isinstance(payload, dict) else None
+    if found != form:
+        if isinstance(found, str) and found.startswith("mocapfill-"):
+            raise MotionFileError(path, f"a {found} file, not a mocapfill {what} file")
         raise MotionFileError(path, f"not a mocapfill {what} file")
-    if payload.get("version", 0) > version:
-        raise MotionFileError(path, f"{what} file version {payload['version']} is newer than this mocapfill reads")
+    version_found = payload.get("version", 0)
+    if isinstance(version_found, bool) or not isinstance(version_found, int):
+        raise MotionFileError(path, f"damaged mocapfill {what} file (version {version_found!r})")
+    if version_found > version:
+        raise MotionFileError(path, f"{what} file version {version_found} is newer than this mocapfill reads")
     return payload
 
 

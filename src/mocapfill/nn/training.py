@@ -23,11 +23,18 @@ import torch
 from ..motion import Motion
 from .config import NetworkConfig
 from .masks import training_mask
-from .modelfile import TrainedModel, build_net
+from ..io.errors import MotionFileError
+from .modelfile import TrainedModel, build_net, load_torch_file
 from .corpus import MEMORY_FRAMES, Corpus
 from .distributed import Group
 from .preprocessing import centred_positions
 from ..errors import MarkerSetMismatch
+
+
+#: What a checkpoint says it is (checkpoints written before it was stored are read as well).
+CHECKPOINT_FORMAT = "mocapfill-checkpoint"
+#: The settings a resumed run may change: the schedule. Any other must be the checkpoint's.
+RESCHEDULABLE = ("epochs", "patience")
 
 
 def _reader(read: Callable[[Path], Motion] | None) -> Callable[[Path], Motion]:
@@ -286,7 +293,7 @@ class Trainer:
         if not self.group.is_main:
             self.group.barrier()
             return
-        state = {"epoch": self.epoch, "best": self.best, "stale": self.stale, "seconds": self.seconds,
+        state = {"format": CHECKPOINT_FORMAT, "epoch": self.epoch, "best": self.best, "stale": self.stale, "seconds": self.seconds,
                  "steps": self.steps,
                  "net": self.net.state_dict(), "opt": self.opt.state_dict(), "best_state": self.best_state,
                  "history": [e.__dict__ for e in self.history], "config": self.config.to_dict(),
@@ -296,15 +303,48 @@ class Trainer:
         self.group.barrier()
 
     def load_checkpoint(self, path: str | os.PathLike[str]) -> None:
-        state = torch.load(path, map_location=self.device, weights_only=True)
-        # the schedule (epochs, patience) may change on resume; nothing else may
-        same = {k: v for k, v in state["config"].items() if k not in ("epochs", "patience")} == \
-            {k: v for k, v in self.config.to_dict().items() if k not in ("epochs", "patience")}
-        if not same or tuple(state["labels"]) != self.labels:
-            raise ValueError(f"{path}: checkpoint was made with other settings or markers")
-        self.epoch, self.best, self.stale, self.seconds = state["epoch"], state["best"], state["stale"], state["seconds"]
-        self.steps = int(state.get("steps", 0))
+        """Continue from a checkpoint of this run's settings (the schedule, :data:`RESCHEDULABLE`,
+        may change) and markers. MotionFileError naming the file, before the trainer changes,
+        if it is damaged (truncated, not a checkpoint, a crafted pickle: read weights only) or
+        was made with other settings or markers: each part is tried on copies first."""
+        path = Path(path)
+        state = load_torch_file(path, "checkpoint", self.device)
+        if not isinstance(state, dict) or state.get("format", CHECKPOINT_FORMAT) != CHECKPOINT_FORMAT:
+            found = state.get("format") if isinstance(state, dict) else None
+            raise MotionFileError(path, f"a {found} file, not a checkpoint" if isinstance(found, str)
+                                  else "damaged checkpoint (not one mocapfill train wrote)")
+        try:
+            theirs, labels = state["config"], state["labels"]
+            if not isinstance(theirs, dict) or not isinstance(labels, (list, tuple)):
+                raise TypeError("config or labels")
+            ours = self.config.to_dict()
+            for key in ours:
+                if key not in RESCHEDULABLE and theirs.get(key) != ours[key]:
+                    raise MotionFileError(path, f"checkpoint made with other settings: {key} {theirs.get(key)!r} "
+                                                f"against {ours[key]!r} in this run")
+            if tuple(labels) != self.labels:
+                differ = next((f"{a} against {b}" for a, b in zip(labels, self.labels) if a != b),
+                              f"{len(labels)} markers against {len(self.labels)}")
+                raise MotionFileError(path, f"checkpoint made with other markers: {differ} in this run")
+            counts = [state["epoch"], state["stale"], int(state.get("steps", 0))]
+            if any(isinstance(n, bool) or not isinstance(n, int) or n < 0 for n in counts):
+                raise ValueError("epoch counts")
+            best, seconds = float(state["best"]), float(state["seconds"])
+            history = [EpochLog(**e) for e in state["history"]]
+            net = copy.deepcopy(self.net)  # tried on copies: a damaged part changes nothing
+            net.load_state_dict(state["best_state"])  # refuses missing, extra or wrong-shaped weights
+            net.load_state_dict(state["net"])
+            opt = torch.optim.Adam(net.parameters(), lr=self.config.learning_rate)
+            opt.load_state_dict(state["opt"])
+            for p in net.parameters():  # Adam's moments are checked only at its next step
+                if any(torch.is_tensor(v) and v.dim() and v.shape != p.shape for v in opt.state[p].values()):
+                    raise ValueError("optimiser state does not fit the network")
+        except MotionFileError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - whichever part is damaged, the user's problem is the same
+            raise MotionFileError(path, f"damaged checkpoint ({type(exc).__name__})") from None
+        self.epoch, self.best, self.stale, self.seconds, self.steps = counts[0], best, counts[1], seconds, counts[2]
         self.net.load_state_dict(state["net"])
         self.opt.load_state_dict(state["opt"])
         self.best_state = state["best_state"]
-        self.history = [EpochLog(**e) for e in state["history"]]
+        self.history = history
