@@ -176,6 +176,10 @@ def run_batch_command(args) -> int:
         raise UsageError(str(exc)) from None
     if not jobs:
         raise UsageError(f"no motion files in {', '.join(args.inputs)}")
+    try:
+        settings.build()  # a model or blend file that cannot serve: refused before the folder is made
+    except SettingsError as exc:
+        raise UsageError(str(exc)) from None
     outdir.mkdir(parents=True, exist_ok=True)
     bar = tqdm(total=len(jobs), desc="takes", unit="take", disable=True if args.quiet else None)
     failed: list[str] = []

@@ -145,16 +145,41 @@ class AutoFill(FillMethod):
         self._model = None  # the loaded network, once
         self._gap_model = None  # the loaded gap network, once
         self._loaded: tuple | None = None  # (blend source, the model read from it)
+        if isinstance(blend, BlendModel):  # a file is checked as it is read (blend_model)
+            self.check_blend(blend)
 
     # -- the two stages ---------------------------------------------------------------------
 
     def blend_model(self) -> BlendModel:
-        """The blend this fill uses (a file is read once per file and fill object)."""
+        """The blend this fill uses (a file is read, and checked, once per file and fill object)."""
         if isinstance(self.blend, BlendModel):
             return self.blend
         if self._loaded is None or self._loaded[0] != self.blend:
-            self._loaded = (self.blend, shipped_blend() if self.blend is None else BlendModel.load(self.blend))
+            model = shipped_blend() if self.blend is None else BlendModel.load(self.blend)
+            try:
+                self.check_blend(model)
+            except ValueError as exc:
+                raise ValueError(f"{self.blend or 'the shipped blend'}: {exc}") from None
+            self._loaded = (self.blend, model)
         return self._loaded[1]
+
+    def runnable(self) -> tuple[str, ...]:
+        """The members this fill may run (``CONFIG.members``, less a network it was made
+        without); which of them join a take depends on the take."""
+        return tuple(m for m in CONFIG.members if not (m == "lstm" and self.network is None)
+                     and not (m == "bidir" and self.gap_network is None))
+
+    def check_blend(self, model: BlendModel) -> tuple[str, ...]:
+        """The members of ``model`` that this mocapfill does not have (left out of the blend:
+        each member's error model is its own, so the others' weights stand without it, and a
+        blend fitted by a later version with a member more stays usable); ValueError if it
+        names none that this fill may run (:meth:`runnable`): such a blend weighs nothing, and
+        the fill filled nothing without a word."""
+        runnable = self.runnable()
+        if not any(m in runnable for m in model.members):
+            raise ValueError(f"the blend names no member this fill uses (it has {', '.join(model.members)}; "
+                             f"this fill's are {', '.join(runnable)})")
+        return tuple(m for m in model.members if m not in CONFIG.members)
 
     def members(self, motion: Motion) -> tuple[dict[str, FillMethod], list[str]]:
         """The members that can fill ``motion`` (each filling gaps at the take's ends too: the
@@ -168,6 +193,9 @@ class AutoFill(FillMethod):
         if network is not None:
             out["lstm"] = network
         notes = [f"network: {'used' if network is not None else 'not used'} ({why})"]
+        unknown = self.check_blend(self.blend_model())
+        if unknown:
+            notes.append(f"blend: left out {', '.join(unknown)}, members this mocapfill does not have")
         if "bidir" in CONFIG.members:
             gap_network, why = self._gap_network(motion)
             if gap_network is not None:

@@ -64,6 +64,21 @@ FEATURES = (
 _F = {name: i for i, name in enumerate(FEATURES)}
 #: Floor of an RMSE (cm) before its log: a hundredth of a millimetre is exact for any use.
 LOG_FLOOR_CM = 1e-3
+#: The largest numbers a blend file may hold: a fit of log errors has coefficients about 1 (the
+#: shipped blend's at most 1.06), variances of the log error under 1 (at most 0.44) and a
+#: sharpness from SHARPNESSES (at most 6). Far past these the weights exp(-2β log σ̂) overflow:
+#: a member drops out, or every one, and nothing is filled without a word.
+MAX_COEFFICIENT = 1e6
+MAX_VARIANCE = 100.0
+MAX_SHARPNESS = 1e3
+
+
+def _kinds() -> dict:
+    """The gap kinds (``fill.kinds.GAP_KINDS``) as a blend file states them: the blend's
+    features are measured per kind, so a blend is of one set of kinds."""
+    return {"reference_rate": GAP_KINDS.reference_rate, "long_from": GAP_KINDS.long_from,
+            "length_bins": list(GAP_KINDS.length_bins), "crowd_bins": list(GAP_KINDS.crowd_bins),
+            "seen_bins": list(GAP_KINDS.seen_bins)}
 
 
 def design(features: np.ndarray) -> np.ndarray:
@@ -177,10 +192,7 @@ class BlendModel:
         return self.predict(member, features) + self.variance[member]
 
     def to_dict(self) -> dict:
-        return {"format": FORMAT, "version": VERSION, "features": list(FEATURES),
-                "kinds": {"reference_rate": GAP_KINDS.reference_rate, "long_from": GAP_KINDS.long_from,
-                          "length_bins": list(GAP_KINDS.length_bins), "crowd_bins": list(GAP_KINDS.crowd_bins),
-                          "seen_bins": list(GAP_KINDS.seen_bins)},
+        return {"format": FORMAT, "version": VERSION, "features": list(FEATURES), "kinds": _kinds(),
                 "sharpness": self.sharpness,
                 "coefficients": {m: [float(v) for v in c] for m, c in self.coefficients.items()},
                 "variance": {m: float(v) for m, v in self.variance.items()},
@@ -188,24 +200,36 @@ class BlendModel:
 
     @classmethod
     def from_dict(cls, d: Mapping, source: str = "blend file") -> "BlendModel":
+        """The blend a file's JSON holds; ValueError naming ``source`` if it is not one this
+        version can use: another format or version, other features or gap kinds (the features
+        are computed per kind: a blend fitted on other kinds reads them wrongly), numbers that
+        are not a fit (not finite, or past :data:`MAX_COEFFICIENT` and the like, which overflow
+        the weights), or a card that is not an object. Which members it names is for the fill
+        that uses it to judge (``fill.auto.AutoFill.check_blend``)."""
         if not isinstance(d, Mapping) or d.get("format") != FORMAT:
             raise ValueError(f"{source}: not a mocapfill blend file")
         if d.get("version") != VERSION:
             raise ValueError(f"{source}: blend file version {d.get('version')!r}; this mocapfill reads version {VERSION}")
-        if tuple(d.get("features", ())) != FEATURES:
+        if not isinstance(d.get("features"), list) or tuple(d["features"]) != FEATURES:
             raise ValueError(f"{source}: fitted on other gap features than this mocapfill computes")
+        if d.get("kinds") != _kinds():
+            raise ValueError(f"{source}: fitted on other kinds of gap than this mocapfill tells apart (its 'kinds')")
+        card = d.get("card", {})
+        if not isinstance(card, Mapping):
+            raise ValueError(f"{source}: damaged blend file (its card is not an object)")
         width = design(np.zeros((1, len(FEATURES)))).shape[1]
         try:
             coefficients = {str(m): np.asarray(c, np.float64) for m, c in d["coefficients"].items()}
             variance = {str(m): float(d["variance"][m]) for m in coefficients}
             sharpness = float(d["sharpness"])
-        except (KeyError, TypeError, ValueError, AttributeError):
+        except (KeyError, TypeError, ValueError, AttributeError, OverflowError):
             raise ValueError(f"{source}: damaged blend file (coefficients, variance or sharpness)") from None
-        if not coefficients or any(c.shape != (width,) or not np.isfinite(c).all() for c in coefficients.values()) \
-                or not all(np.isfinite(v) and v >= 0 for v in variance.values()) \
-                or not (np.isfinite(sharpness) and sharpness > 0):
+        if not coefficients or any(c.shape != (width,) or not (np.abs(c) <= MAX_COEFFICIENT).all()
+                                   for c in coefficients.values()) \
+                or not all(0 <= v <= MAX_VARIANCE for v in variance.values()) \
+                or not 0 < sharpness <= MAX_SHARPNESS:
             raise ValueError(f"{source}: damaged blend file (coefficients, variance or sharpness)")
-        return cls(coefficients, sharpness, variance, dict(d.get("card", {})))
+        return cls(coefficients, sharpness, variance, dict(card))
 
     def save(self, path: str | Path, overwrite: bool = True) -> None:
         write_json(path, self.to_dict(), overwrite)

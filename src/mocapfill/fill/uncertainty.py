@@ -51,9 +51,17 @@ class UncertaintyModel:
 
     @classmethod
     def from_dict(cls, d: Mapping, source: str = "uncertainty file") -> "UncertaintyModel":
-        if d.get("format") != FORMAT or d.get("version") != VERSION:
+        """The model a file's JSON holds; ValueError naming ``source`` unless it is one: its
+        factors finite and positive (a σ of 0, negative or NaN would be a claim, not a lack of
+        one), its exponent finite and non-negative, its card an object."""
+        if not isinstance(d, Mapping) or d.get("format") != FORMAT or d.get("version") != VERSION:
             raise ValueError(f"{source}: not a {FORMAT} file of version {VERSION}")
-        return cls({k: float(v) for k, v in d["scale"].items()}, float(d["profile"]), d.get("card", {}))
+        scale = {str(k): float(v) for k, v in d["scale"].items()}
+        profile, card = float(d["profile"]), d.get("card", {})
+        if not all(np.isfinite(v) and v > 0 for v in scale.values()) or not (np.isfinite(profile) and profile >= 0) \
+                or not isinstance(card, Mapping):
+            raise ValueError(f"{source}: damaged uncertainty model (scale, profile or card)")
+        return cls(scale, profile, card)
 
     def save(self, path: str | Path) -> None:
         write_json(path, self.to_dict())
@@ -63,8 +71,8 @@ class UncertaintyModel:
         data = read_json(path, "the uncertainty model")
         try:
             return cls.from_dict(data, str(path))
-        except (ValueError, KeyError, TypeError, AttributeError) as exc:
-            raise ValueError(f"{path}: cannot read the uncertainty model ({exc})") from None
+        except (KeyError, TypeError, AttributeError, OverflowError) as exc:  # from_dict's ValueError names the file
+            raise ValueError(f"{path}: cannot read the uncertainty model ({type(exc).__name__}: {exc})") from None
 
 
 def shipped_uncertainty_path() -> Path:

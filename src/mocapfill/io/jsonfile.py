@@ -9,6 +9,10 @@ from typing import Any
 
 from .atomic import atomic_path
 
+#: The largest JSON file read (bytes): the shipped blend is 245 kB, most of it its card; a file
+#: past this is not a fitted model, and reading it whole would hold it in memory several times.
+MAX_JSON_BYTES = 16 * 2**20
+
 
 def write_json(path: str | Path, data: Any, overwrite: bool = True) -> None:
     with atomic_path(path, overwrite=overwrite) as tmp:
@@ -16,8 +20,22 @@ def write_json(path: str | Path, data: Any, overwrite: bool = True) -> None:
 
 
 def read_json(path: str | Path, what: str) -> Any:
-    """The file's JSON; ValueError "PATH: cannot read WHAT (the error's kind)" if it cannot be."""
+    """The file's JSON; ValueError "PATH: cannot read WHAT (the problem)" if it cannot be: missing
+    or unreadable, past :data:`MAX_JSON_BYTES`, not JSON, nested deeper than Python's parser
+    recurses (``[`` * 100000 raised RecursionError), or a number past Python's digit limit."""
+    path = Path(path)
     try:
-        return json.loads(Path(path).read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        size = path.stat().st_size
+        if size > MAX_JSON_BYTES:
+            raise ValueError(f"{path}: cannot read {what} ({size} bytes; at most {MAX_JSON_BYTES} are read)")
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
         raise ValueError(f"{path}: cannot read {what} ({exc.__class__.__name__})") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: cannot read {what} (not JSON: {exc.msg} at line {exc.lineno})") from None
+    except RecursionError:
+        raise ValueError(f"{path}: cannot read {what} (nested too deeply)") from None
+    except ValueError:  # e.g. an integer of more digits than Python converts
+        raise ValueError(f"{path}: cannot read {what} (a number out of range)") from None

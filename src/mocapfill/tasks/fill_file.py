@@ -115,18 +115,24 @@ class FillSettings:
             from ..fill.auto import AutoFill
             from ..fill.blend import BlendModel
 
-            try:
-                blend = BlendModel.load(self.blend) if self.blend else None
-            except ValueError as exc:
-                raise MotionFileError(self.blend, str(exc).removeprefix(f"{self.blend}: ")) from None
             network = "shipped" if self.network else None
             if self.model:
                 network = self._network_model()
-            return AutoFill(max_gap=self.max_gap, edges=self.edges, jobs=self.jobs, network=network, blend=blend,
-                            corpus=read_corpus(self.corpus), gap_network="shipped" if self.network else None)
+            blend = self._blend_file(BlendModel.load) if self.blend else None
+            corpus = read_corpus(self.corpus)
+            return self._blend_file(lambda _: AutoFill(  # which checks that the blend names a member it runs
+                max_gap=self.max_gap, edges=self.edges, jobs=self.jobs, network=network, blend=blend,
+                corpus=corpus, gap_network="shipped" if self.network else None))
         if self.corpus:  # the self-similarity fill (check allows no other)
             return get_method(self.method, max_gap=self.max_gap, edges=self.edges, corpus=read_corpus(self.corpus))
         return get_method(self.method, max_gap=self.max_gap, edges=self.edges)
+
+    def _blend_file(self, use):
+        """``use(blend)``, its ValueError about the blend file as MotionFileError naming it."""
+        try:
+            return use(self.blend)
+        except ValueError as exc:
+            raise MotionFileError(self.blend, str(exc).removeprefix(f"{self.blend}: ")) from None
 
     def _network_model(self):
         """``model`` read now: a file that cannot be read stops a batch before its takes."""
