@@ -103,6 +103,16 @@ TRAINING_PATTERNS = ("random10", "random60", "long3", "long10", "long30", "burst
 PATTERNS = TRAINING_PATTERNS
 
 
+#: Seconds of a take kept seen on each side of a training long gap (``training_masks``).
+LONG_GAP_MARGIN_S = 0.5
+
+
+def long_gap_frames(rate: float) -> int:
+    """The fewest frames in which ``training_masks`` can cut its long gaps at ``rate`` Hz: the
+    margin kept on each side and two frames between (a take shorter gets none of them)."""
+    return 2 * int(round(LONG_GAP_MARGIN_S * rate)) + 2
+
+
 def training_masks(take, seeds: tuple[int, ...] = (0,), patterns: tuple[str, ...] = TRAINING_PATTERNS
                    ) -> list[tuple[str, np.ndarray]]:
     """(pattern, mask) for each of ``patterns`` (of PATTERNS) and seed, on a complete ``take`` (a
@@ -122,9 +132,9 @@ def training_masks(take, seeds: tuple[int, ...] = (0,), patterns: tuple[str, ...
             elif pattern == "bursts":
                 mask = _bursts(take, eligible, markers, rng)
             else:
-                margin = int(round(0.5 * take.rate))
+                margin = int(round(LONG_GAP_MARGIN_S * take.rate))
                 room = take.n_frames - 2 * margin
-                if room < 2 or markers.size == 0:
+                if take.n_frames < long_gap_frames(take.rate) or markers.size == 0:
                     continue
                 chosen = rng.choice(markers, size=min(int(pattern[4:]), markers.size), replace=False)
                 length = min(int(round(rng.uniform(0.5, 5.0) * take.rate)), room - 1)

@@ -50,11 +50,15 @@ def run(args) -> int:
         take = read_motion(path)
         problem = incomplete(take)
         if problem:
-            raise MotionFileError(path, f"{problem}; fit-blend needs complete takes (fill them first)")
+            raise MotionFileError(path, f"{problem}; fit-blend needs complete takes")
         takes.append(take)
     rates = {t.rate for t in takes}
-    with progress_bars(False if args.quiet else None):
-        auto = AutoFill(network=network, jobs=args.jobs, gap_network=None if args.no_network else "shipped").fit(takes)
+    try:
+        with progress_bars(False if args.quiet else None):
+            auto = AutoFill(network=network, jobs=args.jobs,
+                            gap_network=None if args.no_network else "shipped").fit(takes)
+    except ValueError as exc:  # the takes held no gap a member could fill (fit_blend says so)
+        raise UsageError(f"{', '.join(args.takes)}: {exc}") from None
     model = auto.blend_model()
     model = replace(model, card={**model.card, "takes": [str(Path(t).name) for t in args.takes],
                                  "rates_hz": sorted(rates), "fitted_by": "mocapfill fit-blend"})

@@ -26,7 +26,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..corruption import apply_mask, training_masks
+from ..corruption import LONG_GAP_MARGIN_S, apply_mask, long_gap_frames, training_masks
 from ..gaps import gap_arrays
 from ..motion import Motion
 from .base import FillMethod, FillResult, learn_distances
@@ -339,6 +339,9 @@ def incomplete(take: Motion) -> str | None:
     markers = take.missing[:, take.fillable]
     if markers.size == 0:
         return "has no marker samples"
+    if take.n_frames < long_gap_frames(take.rate):  # and its few random gaps are filled from one side or none
+        return (f"has {take.n_frames} frames, too short to simulate the fit's gaps in (at least "
+                f"{long_gap_frames(take.rate)} at {take.rate:g} Hz: {LONG_GAP_MARGIN_S:g} s each side of a long gap)")
     if markers.all(axis=0).any():
         return "has a marker that is never observed"
     if markers.mean() > MAX_MISSING:

@@ -557,6 +557,8 @@ def fit_blend(data: Sequence[TrainingGaps], groups: Sequence[int], members: Sequ
     excluded = {m: set(v) for m, v in (excluded or {}).items()}
     groups = np.asarray(groups)
     labels = sorted(set(groups.tolist()))
+    if not any(d.available.any() for d in data):
+        raise ValueError("no member filled a simulated gap whole: nothing to fit the blend on")
     x, y, w, mem, gi = _rows(data, members, excluded)
     row_group = groups[gi]
     scores = {}
@@ -565,6 +567,8 @@ def fit_blend(data: Sequence[TrainingGaps], groups: Sequence[int], members: Sequ
         err, preds = 0.0, [dict() for _ in data]
         for label in labels if len(labels) > 1 else ():
             train = row_group != label
+            if not train.any():  # the other groups' gaps all unfilled: nothing to predict this one from
+                continue
             coef = _ridge(x[train], y[train], w[train], mem[train], len(members), strength)
             for k in np.flatnonzero(groups == label):
                 preds[k] = _predict_all(coef, members, data[k])
