@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 from .errors import UsageError
+from .options import non_negative_float, non_negative_int, positive_int
 
 
 def add_parser(sub) -> None:
@@ -21,26 +22,26 @@ def add_parser(sub) -> None:
                                    "memory, the matrix-multiply GFLOP/s of this machine and each network's FLOPs per "
                                    "frame and share of that limit; also a --long-minutes take filled by the network.")
     p.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
-    p.add_argument("--frames", type=int, default=5000)
-    p.add_argument("--long-minutes", type=float, default=10.0,
-                   help="length of the long take the network fills (default 10; 60 for the one-hour check)")
-    p.add_argument("--auto-minutes", type=float, default=0.0,
+    p.add_argument("--frames", type=positive_int, default=5000)
+    p.add_argument("--long-minutes", type=non_negative_float, default=10.0,
+                   help="length of the long take the network fills (default 10; 60 for the one-hour check; 0: skip)")
+    p.add_argument("--auto-minutes", type=non_negative_float, default=0.0,
                    help="also fill a take this long with the default fill and report its time and peak memory")
     p.add_argument("--model", metavar="MODEL", help="network to measure (default: the shipped one)")
     p.add_argument("--methods", nargs="*", default=None, help="fill methods to time (default all)")
-    p.add_argument("--jobs", type=int, default=None, metavar="N",
+    p.add_argument("--jobs", type=positive_int, default=None, metavar="N",
                    help="processes the default fill uses on the --auto-minutes take and the --takes (default: every "
                         "core; the table's rows run on one thread)")
     p.add_argument("--takes", nargs="*", default=(), metavar="TAKE",
                    help="also time the default fill of these takes as they are (real takes with real gaps, "
                         "e.g. ../shared/data/c3d/real-gaps/*.c3d)")
-    p.add_argument("--batch-takes", type=int, default=8, metavar="N",
+    p.add_argument("--batch-takes", type=non_negative_int, default=8, metavar="N",
                    help="also time a batch of N takes (--batch-frames each, 20 %% missing) filled with --jobs 1 and "
                         "--jobs 2, and the --takes as one batch likewise (0: skip)")
-    p.add_argument("--batch-frames", type=int, default=1200, metavar="N")
-    p.add_argument("--train-processes", type=int, nargs="*", default=[1, 2], metavar="N",
+    p.add_argument("--batch-frames", type=positive_int, default=1200, metavar="N")
+    p.add_argument("--train-processes", type=positive_int, nargs="*", default=[1, 2], metavar="N",
                    help="also time training under torchrun with each of these numbers of processes (default 1 2)")
-    p.add_argument("--train-steps", type=int, default=8, metavar="N", help="steps of each such training (default 8)")
+    p.add_argument("--train-steps", type=positive_int, default=8, metavar="N", help="steps of each such training (default 8)")
     p.set_defaults(run=run)
 
 
@@ -79,8 +80,12 @@ def run(args) -> int:
                  "matmul_gflops": round(gflops, 1),
                  "take": {"frames": take.n_frames, "markers": take.n_points, "missing": 0.2, "rate": take.rate},
                  "fill": {}, "networks": {}}
-    names = args.methods if args.methods is not None else ["auto"] + list(METHODS) + (
-        ["lstm offline", "lstm offline sequential", "lstm online"] if model else [])
+    networks = ["lstm offline", "lstm offline sequential", "lstm online"] if model else []
+    names = args.methods if args.methods is not None else ["auto"] + list(METHODS) + networks
+    unknown = [n for n in names if n not in ["auto", *METHODS, *networks]]
+    if unknown:  # before any row is timed
+        raise UsageError(f"--methods: unknown {', '.join(map(repr, unknown))}; choose from auto, "
+                         f"{', '.join(METHODS)}" + (f", {', '.join(networks)}" if networks else ""))
     print(f"matrix multiply, 1 thread: {gflops:.1f} GFLOP/s; take: {take.n_frames} frames, {take.n_points} markers, "
           "20 % missing")
     print(f"  {'method':<26}{'frames/s':>12}{'seconds':>10}{'peak RSS':>12}")

@@ -17,6 +17,8 @@ from ..evaluation.metrics import filled_fraction, rmse_per_coordinate
 from ..fill import METHODS, get_method
 from ..io import read_motion, write_motion
 from ..samples import sample_path
+from .errors import UsageError
+from .options import non_negative_int
 
 LONG_GAP_MARKERS = ("RELB", "RWRA", "RWRB")
 
@@ -29,12 +31,14 @@ def add_parser(sub) -> None:
     p.add_argument("-o", "--output-dir", default="mocapfill-demo", help="folder for the outputs (default mocapfill-demo)")
     p.add_argument("--method", default="auto", choices=["auto"] + list(METHODS),
                    help="fill method to show (default auto, the default of mocapfill fill)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the simulated gaps")
+    p.add_argument("--seed", type=non_negative_int, default=0, help="seed of the simulated gaps")
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
     out_dir = Path(args.output_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UsageError(f"--output-dir {out_dir}: a file, not a folder")
     out_dir.mkdir(parents=True, exist_ok=True)
     truth = read_motion(sample_path())
     corrupted, mask, long_mask = demo_gaps(truth, args.seed)

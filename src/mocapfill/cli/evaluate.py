@@ -11,6 +11,7 @@ from ..evaluation.report import write_report
 from ..fill import METHODS, get_method
 from ..io import read_motion
 from .errors import UsageError
+from .options import check_device, network_config, non_negative_int
 
 
 def add_parser(sub) -> None:
@@ -29,7 +30,7 @@ def add_parser(sub) -> None:
                         f"gap network) and the classical {', '.join(METHODS)} (default: the classical ones)")
     p.add_argument("--models", nargs="*", default=[], metavar="MODEL", help="trained network models (.pt)")
     p.add_argument("--online", action="store_true", help="also run each model online (causal, frame by frame)")
-    p.add_argument("--seeds", type=int, nargs="+", metavar="SEED", help="seeds (default: the protocol's repeats)")
+    p.add_argument("--seeds", type=non_negative_int, nargs="+", metavar="SEED", help="seeds (default: the protocol's repeats)")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="folder for the report")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     g = p.add_argument_group("generalization", "what the generalization protocol trains on")
@@ -97,8 +98,13 @@ def _model_contenders(path, online: bool, label: str | None = None) -> list[Cont
     return out
 
 
+def _generalization_config(args):
+    """The settings the generalization protocol trains with (UsageError naming the option)."""
+    return network_config(model=args.network, width=args.width, depth=args.depth, epochs=args.epochs,
+                          max_batches_per_epoch=args.max_batches)
+
+
 def _generalization_models(args, test_takes: list[str], out_dir: Path) -> tuple[list[Contender], str]:
-    from ..nn.config import NetworkConfig
     from ..nn.modelfile import save_model
     from ..nn.training import Trainer
 
@@ -120,8 +126,7 @@ def _generalization_models(args, test_takes: list[str], out_dir: Path) -> tuple[
     models_dir = out_dir / "models"
     models_dir.mkdir(parents=True, exist_ok=True)
     for name, takes in sets.items():
-        cfg = NetworkConfig(model=args.network, width=args.width, depth=args.depth, epochs=args.epochs,
-                            max_batches_per_epoch=args.max_batches)
+        cfg = _generalization_config(args)
         trainer = Trainer(cfg, [read_motion(t) for t in takes], val, device=args.device,
                           log=(lambda s: None), progress=not args.quiet)
         model = trainer.fit()
@@ -141,6 +146,9 @@ def run(args) -> int:
     out_dir = Path(args.output)
     if out_dir.exists() and not out_dir.is_dir():
         raise UsageError(f"{out_dir} exists and is not a folder")
+    if args.protocol == "generalization":  # its settings before any take is read or model trained
+        _generalization_config(args)
+        check_device("--device", args.device)
     takes = [(t, read_motion(t)) for t in args.takes]
     for name, truth in takes:
         if args.protocol != "generalization" and truth.missing[:, truth.fillable].mean() > 0.05:

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 from .errors import UsageError
+from .options import non_negative_int, share
 
 
 def add_parser(sub) -> None:
@@ -18,9 +19,9 @@ def add_parser(sub) -> None:
                                  "over the take), with the fit's residual per marker.")
     f.add_argument("--c3d", required=True, metavar="TAKE", help="the marker take (C3D, TRC or CSV)")
     _skeleton_args(f)
-    f.add_argument("--skip", type=int, default=0, metavar="FRAMES",
+    f.add_argument("--skip", type=non_negative_int, default=0, metavar="FRAMES",
                    help="leave the first frames out of the fit (a skeleton release's blend-in from its rest pose)")
-    f.add_argument("--first", type=float, default=1.0, metavar="SHARE",
+    f.add_argument("--first", type=share, default=1.0, metavar="SHARE",
                    help="fit on this first share of the frames and report the error on the rest (default: all)")
     f.add_argument("-o", "--output", required=True, metavar="LAYOUT", help="layout file to write (.json)")
     f.add_argument("--force", action="store_true")
@@ -32,7 +33,7 @@ def add_parser(sub) -> None:
     _skeleton_args(r)
     r.add_argument("-o", "--output", required=True, metavar="OUT", help="marker take to write (.c3d, .trc, .csv)")
     r.add_argument("--augment", action="store_true", help="rotate, mirror, scale and jitter (see --seed)")
-    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--seed", type=non_negative_int, default=0)
     r.add_argument("--force", action="store_true")
     r.set_defaults(run=run_render)
 
@@ -72,7 +73,7 @@ def run_fit(args) -> int:
     pose = load_pose(args)
     n = min(markers.n_frames, pose.n_frames)
     cut = int(round(args.first * n))
-    if not 0 < args.first <= 1 or cut - args.skip < 10:
+    if cut - args.skip < 10:
         raise UsageError("--first and --skip leave fewer than 10 frames to fit on")
     try:
         layout = fit_layout(markers, pose, frames=slice(args.skip, cut))
