@@ -193,6 +193,10 @@ def run_batch_command(args) -> int:
     if not jobs:
         raise UsageError(f"no motion files in {', '.join(map(printable, args.inputs))}")
     earlier_records(outdir)  # an earlier summary that this version cannot resume from: refused before any work
+    try:
+        settings.build()  # a model or blend file that cannot serve: refused before anything is written
+    except SettingsError as exc:
+        raise UsageError(str(exc)) from None
     bar = tqdm(total=len(jobs), desc="takes", unit="take", disable=True if args.quiet else None)
     failed: list[str] = []
 
