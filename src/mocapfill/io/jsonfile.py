@@ -19,6 +19,12 @@ def write_json(path: str | Path, data: Any, overwrite: bool = True) -> None:
         Path(tmp).write_text(json.dumps(data, indent=1) + "\n")
 
 
+def _int(text: str) -> int | float:
+    """A JSON integer; one past 64 bits as the float it stands for (inf past the float range),
+    so that every reader's finiteness check sees it, not an OverflowError where it is used."""
+    return int(text) if len(text) <= 18 else float(text)
+
+
 def read_json(path: str | Path, what: str) -> Any:
     """The file's JSON; ValueError "PATH: cannot read WHAT (the problem)" if it cannot be: missing
     or unreadable, past :data:`MAX_JSON_BYTES`, not JSON, nested deeper than Python's parser
@@ -32,7 +38,7 @@ def read_json(path: str | Path, what: str) -> Any:
     except (OSError, UnicodeDecodeError) as exc:
         raise ValueError(f"{path}: cannot read {what} ({exc.__class__.__name__})") from None
     try:
-        return json.loads(text)
+        return json.loads(text, parse_int=_int)
     except json.JSONDecodeError as exc:
         raise ValueError(f"{path}: cannot read {what} (not JSON: {exc.msg} at line {exc.lineno})") from None
     except RecursionError:

@@ -133,6 +133,9 @@ def read_sigma_csv(path: str | os.PathLike[str], take: Motion, take_name: str = 
                 if not 0 <= f < shape[0]:
                     raise MotionFileError(path, f"line {n}: frame {frame} is outside {take_name}")
                 p = index[marker]
+                if not take.missing[f, p]:
+                    raise MotionFileError(path, f"line {n}: frame {frame} of marker {_shown(marker)} was observed "
+                                                f"in {take_name}; a σ file names filled samples only")
                 if source[f, p] >= 0:
                     raise MotionFileError(path, f"line {n}: frame {frame} of marker {_shown(marker)} is given twice")
                 sigma[f, p] = float(value) if value else np.nan
