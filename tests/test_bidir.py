@@ -58,7 +58,7 @@ def test_a_model_file_round_trips_and_a_damaged_one_is_refused(tmp_path, walk):
     path.write_bytes(path.read_bytes()[:1000])
     with pytest.raises(MotionFileError, match="net.pt"):
         load_bidir(path)
-    with pytest.raises(MotionFileError, match="no such model file"):
+    with pytest.raises(MotionFileError, match="no such gap network file"):
         load_bidir(tmp_path / "none.pt")
 
 
