@@ -116,7 +116,7 @@ def write_motion(motion: Motion, path: str | os.PathLike[str], force: bool = Fal
     >>> write_motion(take, out)
     Traceback (most recent call last):
     ...
-    mocapfill.io.errors.MotionFileError: ...take.trc: output exists; pass --force to overwrite it
+    mocapfill.io.errors.OutputExists: ...take.trc: output exists; pass --force to overwrite it
     """
     path = Path(path)
     suffix = path.suffix.lower()
