@@ -36,6 +36,19 @@ RENDERED = ("13_11", "13_13", "14_04", "14_21", "14_37")
 CURRENT = preprocessing.hip_centre
 
 
+def fill_by_nearest(centre: np.ndarray) -> np.ndarray:
+    """Rows still NaN take the nearest finite row (the take's edges), as ``hip_centre`` does."""
+    ok = np.isfinite(centre).all(axis=1)
+    if not ok.any() or ok.all():
+        return centre
+    idx = np.flatnonzero(ok)
+    t = np.arange(len(ok))
+    k = np.clip(np.searchsorted(idx, t), 0, len(idx) - 1)
+    prev = idx[np.clip(np.searchsorted(idx, t) - 1, 0, len(idx) - 1)]
+    use = np.where(np.abs(prev - t) < np.abs(idx[k] - t), prev, idx[k])
+    return centre[use]
+
+
 def kalman_centre(motion: Motion) -> np.ndarray:
     """The earlier centre: the kalman fill of pelvis and helpers over the whole take."""
     names = [n.upper() for n in motion.names]
@@ -45,7 +58,7 @@ def kalman_centre(motion: Motion) -> np.ndarray:
     pos = np.where(motion.missing[:, pelvis, None], filled.positions[:, :4], motion.positions[:, pelvis])
     with np.errstate(invalid="ignore"):
         centre = np.nanmean(pos * motion.scale_to_mm(), axis=1)
-    return preprocessing._fill_by_nearest(centre)
+    return fill_by_nearest(centre)
 
 
 def mask_for(truth: Motion, pattern: str, seed: int) -> np.ndarray:
@@ -74,11 +87,7 @@ def main() -> int:
                     seconds += time.perf_counter() - t0
                     hit = take.missing[:, :4].any(axis=1)
                     errs.append(np.linalg.norm(centre - true_centre, axis=1)[hit])
-                    preprocessing.hip_centre = fn
-                    try:
-                        filled = NetworkFill(model).fit_transform(take).motion.positions
-                    finally:
-                        preprocessing.hip_centre = CURRENT
+                    filled = NetworkFill(model, centre=fn).fit_transform(take).motion.positions
                     err = (filled[mask] - truth.positions[mask]) * truth.scale_to_mm() / 10
                     rmses.append(np.sqrt(np.mean(err**2)))
             e = np.concatenate(errs)

@@ -36,19 +36,23 @@ class NetworkFill(FillMethod):
     Assumes the take holds exactly the model's markers (labelled markers; unlabelled points
     and model outputs are ignored) at the model's frame rate, and motion like the training
     data's. ``online=True`` uses no future frame: it runs :class:`OnlineFiller` over the
-    take, frame by frame, and gives exactly what that API gives.
+    take, frame by frame, and gives exactly what that API gives. ``centre``: offline, the
+    function that gives the hip centre the network's input is centred on, (frames, 3) mm from
+    the take's model markers as a Motion (default ``nn.preprocessing.hip_centre``; other
+    centres are for comparing, ``benchmarks/hip_centre.py``).
     """
 
     summary = "the paper's network (needs --model; --online for the causal, frame-by-frame mode)"
 
     def __init__(self, model, max_gap: float | None = None, edges: str = "leave", online: bool = False, sequential: bool = False,
-                 join_ends: bool = True, join_tau_s: float | None = None) -> None:
+                 join_ends: bool = True, join_tau_s: float | None = None, centre=None) -> None:
         super().__init__(max_gap, edges)
         from ..nn.modelfile import TrainedModel, load_model
 
         self.model: TrainedModel = model if isinstance(model, TrainedModel) else load_model(model)
         self.name = self.model.config.model
         self.online = online
+        self.centre = centre  # None: nn.preprocessing.hip_centre
         self.sequential = sequential  # offline LSTM in one pass instead of batched segments (nn.inference)
         # The reconstruction misses the observed samples next to a gap by a little; joined to
         # them (fill.continuity, as the pca and pattern fills are), the fill has no jump at
@@ -84,7 +88,7 @@ class NetworkFill(FillMethod):
             rec = np.stack([filler.step(frame) for frame in pos])
         else:
             sub = Motion(pos, tuple(self.model.labels), rate=rate, units="mm")
-            centre = hip_centre(sub)
+            centre = (self.centre or hip_centre)(sub)
             rec = reconstruct(self.model, pos - centre[:, None], sequential=self.sequential)
             rec += centre[:, None]
         if every:
