@@ -42,6 +42,9 @@ from mocapfill.fill.blend import (FEATURES, SHARPNESSES, TrainingGaps, blended_s
 from mocapfill.fill.kinds import GAP_KINDS
 from mocapfill.corruption import PATTERNS, TRAINING_PATTERNS, training_masks
 
+# the fingerprint stored in the card, which tests/test_shipped.py recomputes from the package
+from mocapfill.evaluation.fingerprints import blend_fingerprint as fingerprint
+
 from .harness import DOCS, EVAL_CASES, EVAL_SEEDS, ROOT, corrupt, eval_mask, takes
 
 CACHE = ROOT / ".cache" / "blend-cv"
@@ -85,19 +88,6 @@ def code_key() -> str:
     for model in ("lstm-cmu41.pt", "bidir-cmu41.pt"):
         h.update((ROOT / "src/mocapfill/data/models" / model).read_bytes())
     return h.hexdigest()[:12]
-
-
-def fingerprint() -> dict[str, list]:
-    """The first stage's features on the shipped sample with fixed gaps (NaN as None): stored in
-    the shipped blend's card, so that a test can tell when the members or the features have
-    changed since the blend was fitted (tests/test_shipped.py)."""
-    from mocapfill import read_motion, sample_path
-    from mocapfill.evaluation.cases import case_mask
-
-    take = read_motion(sample_path())
-    estimates = AutoFill(jobs=1).estimate(corrupt(take, case_mask(take, "r10", 0) | case_mask(take, "l3", 0)))
-    return {m: [[None if not np.isfinite(v) else round(float(v), 6) for v in row] for row in f]
-            for m, f in estimates.features.items()}
 
 
 def gaps_for(take, label: str, seed: int, mask: np.ndarray, key: str) -> TrainingGaps:

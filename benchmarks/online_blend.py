@@ -32,6 +32,9 @@ from mocapfill.corruption import training_masks
 from mocapfill.fill.online import (OnlineBlend, OnlineSamples, blended_errors, fit_online_blend, for_members, online_samples,
                                    shipped_online_blend_path)
 
+# the fingerprint stored in the card, which tests/test_shipped.py recomputes from the package
+from mocapfill.evaluation.fingerprints import online_blend_fingerprint as fingerprint
+
 from .blend_cv import NETWORK_SUBJECTS
 from .harness import ROOT, corrupt, eval_mask, recorded, takes
 
@@ -82,18 +85,6 @@ def streamed(name: str, make) -> OnlineSamples:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_bytes(pickle.dumps(out))
     return out
-
-
-def fingerprint() -> list:
-    """The stream's features of the first 100 removed samples of the shipped sample with fixed
-    gaps (NaN as None): stored in the shipped blend's card, so that a test can tell when the
-    stream or its features have changed since the blend was fitted (tests/test_shipped.py)."""
-    from mocapfill import read_motion, sample_path
-    from mocapfill.evaluation.cases import case_mask
-
-    take = read_motion(sample_path())
-    d = online_samples(take, case_mask(take, "r10", 0) | case_mask(take, "l3", 0))
-    return [[None if not np.isfinite(v) else round(float(v), 6) for v in row] for row in d.features[:100]]
 
 
 def write_card(model, table: list[str]) -> None:

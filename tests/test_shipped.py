@@ -10,9 +10,10 @@ from mocapfill.fill.blend import FEATURES, shipped_blend, shipped_blend_path
 
 def test_the_shipped_blend_was_fitted_on_the_first_stage_as_it_is():
     """The shipped blend's card holds the first stage's features on the shipped sample, as
-    benchmarks.blend_cv computed them when it fitted the blend: a change to a member, the
-    probes or the features since then must refit it (``python -m benchmarks.blend_cv --write``)."""
-    from benchmarks.blend_cv import fingerprint
+    benchmarks.blend_cv computed them (``evaluation.fingerprints``) when it fitted the blend: a
+    change to a member, the probes or the features since then must refit it (``python -m
+    benchmarks.blend_cv --write``)."""
+    from mocapfill.evaluation.fingerprints import blend_fingerprint as fingerprint
 
     model = shipped_blend()
     assert set(model.members) == set(CONFIG.members)
@@ -46,10 +47,10 @@ def test_the_shipped_uncertainty_calibrates_every_member_of_the_default_fill():
 
 def test_the_shipped_online_blend_was_fitted_on_the_stream_as_it_is():
     """The online blend's card holds the stream's features on the shipped sample as
-    benchmarks.online_blend computed them when it fitted the weights: a change to the stream
-    (either member, a feature) since then must refit it (``python -m benchmarks.online_blend
-    --write``)."""
-    from benchmarks.online_blend import fingerprint
+    benchmarks.online_blend computed them (``evaluation.fingerprints``) when it fitted the
+    weights: a change to the stream (either member, a feature) since then must refit it
+    (``python -m benchmarks.online_blend --write``)."""
+    from mocapfill.evaluation.fingerprints import online_blend_fingerprint as fingerprint
     from mocapfill.fill.online import shipped_online_blend, shipped_online_blend_path
 
     model = shipped_online_blend()
