@@ -4,11 +4,22 @@ import json
 
 from mocapfill.cli.main import main
 from mocapfill.evaluation.speed import (
+    Product,
     bench_take,
+    fused_step_products,
+    limit,
+    lstm_products,
+    lstm_training_products,
     matmul_gflops,
     measure,
     network_flops_per_frame,
 )
+
+SHARES = ("share_of_matmul_limit", "fill_share_of_matmul_limit", "network_pass_share_of_matmul_limit")
+
+
+def _shares(record: dict) -> list[float]:
+    return [v for k, v in record.items() if k in SHARES]
 
 
 def test_bench_small(tmp_path, capsys, data):
@@ -27,11 +38,9 @@ def test_bench_small(tmp_path, capsys, data):
     net = d["networks"]["lstm"]
     for key in ("online_fused_p50_ms", "online_fused_p99_ms", "online_plain_p99_ms", "flops_per_frame"):
         assert net[key] > 0
-    assert 0 < d["fill"]["lstm online"]["share_of_matmul_limit"] < 1.5
     assert net["long_take"]["frames"] == 720 and net["training"]["frames_per_s"] > 0
-    assert 0 < net["long_take"]["network_pass_share_of_network_shape_limit"] < 2
-    assert 0 < net["long_take"]["fill_share_of_network_shape_limit"] < 2
-    assert 0 < d["fill"]["lstm online"]["share_of_network_shape_limit"] < 2
+    shares = _shares(d["fill"]["lstm online"]) + _shares(net["long_take"]) + _shares(net["training"])
+    assert len(shares) == 4 and all(0 < v <= 1 for v in shares)  # a limit is not beaten: by construction
     assert [(b["jobs"], b["takes"], b["failed"]) for b in d["batch"]] == [(1, 2, 0), (2, 2, 0)]
     assert all(b["takes_per_minute"] > 0 for b in d["batch"] + d["batch_real_takes"])
     one, two = net["training_processes"]  # every process takes every step asked for
@@ -55,6 +64,33 @@ def test_bench_take_and_flops():
 
     assert network_flops_per_frame(M) == 2 * 4 * 512 * (123 + 512) + 2 * 4 * 512 * 1024 + 2 * 512 * 123
     assert measure(lambda: 41).value == 41 and matmul_gflops(n=128, seconds=0.05) > 0
+    # the products the limit is timed at do exactly the FLOPs the work is counted at
+    f = network_flops_per_frame(M)
+    for batch, steps, chunk in ((19, 377, 128), (1, 600, 128), (3, 64, None)):
+        assert sum(p.flops for p in lstm_products(M, batch, steps, chunk)) == batch * steps * f
+    assert sum(p.flops for p in fused_step_products(M, 10)) == 10 * f
+    assert sum(p.flops for p in lstm_training_products(M, 32, 64)) == 32 * 64 * (3 * f - 2 * 4 * 512 * 123)
+
+
+def test_the_limit_is_never_beaten_by_construction():
+    """The limit is the faster of the products' best timings and the work's own rate: a work
+    timed faster than its products says they can go that fast, and is the limit."""
+    products = [Product(10, 20, 30, 4)]
+    slow, fast = limit(products, [{(10, 20, 30): 1e-3}, {(10, 20, 30): 2e-3}], 8e-3), limit(products, [{(10, 20, 30): 1e-3}], 1e-3)
+    assert slow.flops == 2 * 10 * 20 * 30 * 4 and abs(slow.share - 0.5) < 1e-12 and not slow.beaten
+    assert fast.share == 1.0 and fast.beaten and fast.gflops == fast.work_gflops
+
+
+def test_network_shares_are_at_most_one_on_a_tiny_run():
+    """Every network row and the in-process training at the smallest settings: each share of
+    the limit measured at its own shapes, in its own process, is in (0, 1] (a property of how
+    the limit is measured, not a speed)."""
+    from mocapfill.evaluation.bench import NETWORK_ROWS, Bench, BenchSettings, fill_row, training_in_process
+
+    b = Bench.prepare(BenchSettings(frames=300, methods=NETWORK_ROWS, train_steps=1))
+    records = [fill_row(b, name) for name in NETWORK_ROWS] + [training_in_process(b)]
+    for r in records:
+        assert 0 < r["share_of_matmul_limit"] <= 1 and r["limit_gflops"] >= r["products_gflops"] > 0, r
 
 
 def _hold(mb: int, seconds: float = 0.4) -> int:

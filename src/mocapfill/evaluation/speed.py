@@ -1,9 +1,17 @@
 """Speed and memory of the fills, measured: what ``mocapfill bench`` reports.
 
-Every figure is measured in the run that reports it, on one thread (torch and BLAS), so
-that throughputs can be set against the machine's matrix-multiply rate measured in the
-same run: a network's throughput times its FLOPs per frame, over that rate, is the share
-of the hardware limit it reaches.
+Every figure is measured in the run that reports it, on one thread (torch and BLAS). A
+network's share of the matrix-multiply limit is set against a limit measured the way the work
+runs: in the same forked process, on the same thread, through the same library (torch for
+``nn.LSTM`` and training, numpy's BLAS for the fused online step), at the same shapes (the
+network's own gate products at the batch, time chunk and sequence length the work uses:
+:func:`lstm_products`, :func:`lstm_training_products`, :func:`fused_step_products`), timed
+before the work and after each of its runs (:func:`measure` with ``between``). The limit is
+the time those products alone take at the best rate measured for each shape (:func:`limit`);
+the work does all of them and more, so it cannot be faster, and where a timing of the products
+missed the machine's fastest moment the work's own rate is the better measurement of what
+they can do, and is the limit: the share is at most 1 by construction, and ``beaten`` says
+when the products' timing was the slower one.
 """
 
 from __future__ import annotations
@@ -13,7 +21,7 @@ import os
 import resource
 import time
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
@@ -62,38 +70,6 @@ def matmul_gflops(n: int = 1024, seconds: float = 1.0) -> float:
     return 2 * n**3 / best / 1e9
 
 
-def network_matmul_gflops(model, batch: int, seconds: float = 1.0) -> float:
-    """The matrix-multiply rate (GFLOP/s, one thread) at the network's own shapes: for an
-    LSTM, per layer (batch x (inputs + width)) @ ((inputs + width) x 4 width), and the
-    read-out; for the window net, its layers at that batch. The limit a batched pass of the
-    network could reach, were it nothing but its matrix products."""
-    import torch
-
-    cfg, d = model.config, model.pose_dim
-    if cfg.model == "lstm":
-        shapes, n_in = [], d
-        for _ in range(cfg.depth):
-            shapes.append((n_in + cfg.width, 4 * cfg.width))
-            n_in = cfg.width
-        shapes.append((cfg.width, d))
-    else:
-        shapes, n_in = [], d * cfg.sequence_length
-        for _ in range(cfg.depth):
-            shapes.append((n_in, cfg.width))
-            n_in = cfg.width
-        shapes.append((n_in, d * cfg.sequence_length))
-    mats = [(torch.randn(batch, k), torch.randn(k, m), torch.empty(batch, m)) for k, m in shapes]
-    flops = sum(2 * batch * k * m for k, m in shapes)
-    best = float("inf")
-    t_end = time.perf_counter() + seconds
-    while time.perf_counter() < t_end:
-        t0 = time.perf_counter()
-        for a, b, c in mats:
-            torch.mm(a, b, out=c)
-        best = min(best, time.perf_counter() - t0)
-    return flops / best / 1e9
-
-
 def network_flops_per_frame(model) -> float:
     """Multiply-adds x 2 of one frame through the network (gate and activation arithmetic,
     a few per unit, left out)."""
@@ -113,6 +89,171 @@ def network_flops_per_frame(model) -> float:
 
 
 @dataclass(frozen=True)
+class Product:
+    """``count`` matrix products (m x k) @ (k x n) of one shape, 2 m k n FLOPs each; n = 1 is a
+    matrix-vector product (the fused online step's)."""
+
+    m: int
+    k: int
+    n: int
+    count: int = 1
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return (self.m, self.k, self.n)
+
+    @property
+    def flops(self) -> float:
+        return 2.0 * self.m * self.k * self.n * self.count
+
+
+def _merged(products: Iterable[Product]) -> list[Product]:
+    counts: dict[tuple[int, int, int], int] = {}
+    for p in products:
+        if p.count:
+            counts[p.shape] = counts.get(p.shape, 0) + p.count
+    return [Product(*shape, count) for shape, count in counts.items()]
+
+
+def lstm_products(model, batch: int, steps: int, chunk: int | None = None) -> list[Product]:
+    """The products of ``batch`` sequences of ``steps`` frames through the LSTM network (its
+    forward pass), fed ``chunk`` frames a call (None: all at once), as torch's CPU LSTM does
+    them: per call and layer, the input weights of every frame of the call at once, (batch x
+    chunk, inputs) @ (inputs, 4 width), then per frame the recurrent weights, (batch, width) @
+    (width, 4 width); the read-out of the call at once, (batch x chunk, width) @ (width, pose).
+    Their FLOPs sum to ``batch x steps x network_flops_per_frame(model)`` exactly."""
+    cfg, d, w = model.config, model.pose_dim, model.config.width
+    chunk = min(chunk or steps, steps)
+    full, rest = divmod(steps, chunk)
+    out = []
+    for t, calls in ((chunk, full), (rest, 1 if rest else 0)):
+        n_in = d
+        for _ in range(cfg.depth):
+            out += [Product(batch * t, n_in, 4 * w, calls), Product(batch, w, 4 * w, calls * t)]
+            n_in = w
+        out.append(Product(batch * t, w, d, calls))
+    return _merged(out)
+
+
+def lstm_training_products(model, batch: int, steps: int) -> list[Product]:
+    """The products of one training step of ``batch`` sequences of ``steps`` frames: the
+    forward pass (:func:`lstm_products`, one call) and its backward, which for each forward
+    product C = A B needs dB = A^T dC (the weights' gradient) and dA = dC B^T (the gradient
+    passed back), each as many FLOPs as the product; the recurrent weights' gradient summed over
+    the sequence in one product, (width, batch x steps) @ (batch x steps, 4 width); the first
+    layer's input takes no gradient. Their FLOPs: ``batch x steps x (3 F - 2 x 4 width x pose)``
+    with F = ``network_flops_per_frame(model)`` (the step's elementwise arithmetic and Adam's
+    update left out)."""
+    cfg, d, w = model.config, model.pose_dim, model.config.width
+    rows = batch * steps
+    out = lstm_products(model, batch, steps)
+    n_in = d
+    for layer in range(cfg.depth):
+        out += [Product(n_in, rows, 4 * w)]  # input weights' gradient
+        if layer:
+            out += [Product(rows, 4 * w, n_in)]  # to the layer below
+        out += [Product(w, rows, 4 * w), Product(batch, 4 * w, w, steps)]  # recurrent: weights, state
+        n_in = w
+    out += [Product(w, rows, d), Product(rows, d, w)]  # the read-out's weights and input
+    return _merged(out)
+
+
+def fused_step_products(model, frames: int) -> list[Product]:
+    """The products of ``frames`` steps of the fused online step (``nn.streaming``): per frame
+    and layer one matrix-vector product (4 width, inputs + width) @ (inputs + width), then the
+    read-out's (pose, width) @ (width); FLOPs ``frames x network_flops_per_frame(model)``."""
+    cfg, d, w = model.config, model.pose_dim, model.config.width
+    out, n_in = [], d
+    for _ in range(cfg.depth):
+        out.append(Product(4 * w, n_in + w, 1, frames))
+        n_in = w
+    out.append(Product(d, w, 1, frames))
+    return _merged(out)
+
+
+def time_products(products: Sequence[Product], library: str = "torch", seconds: float = 0.05,
+                  repeats: int = 2) -> dict[tuple[int, int, int], float]:
+    """The fastest time (s) of one product of each shape in ``products`` (float32, random
+    operands, into a preallocated result), through ``library`` ("torch": ``torch.mm``;
+    "numpy": ``np.dot``, numpy's BLAS) on this process's threads: each shape called again and
+    again for ``seconds``, at least ``repeats`` times (the first call counted)."""
+    import torch
+
+    rng = np.random.default_rng(0)
+    best = {}
+    for shape in dict.fromkeys(p.shape for p in products):
+        m, k, n = shape
+        a = rng.standard_normal((m, k), dtype=np.float32)
+        b = rng.standard_normal((k, n) if n > 1 else (k,), dtype=np.float32)
+        c = np.empty((m, n) if n > 1 else (m,), np.float32)
+        if library == "torch":
+            ta, tb, tc = torch.from_numpy(a), torch.from_numpy(b), torch.from_numpy(c)
+            if n == 1:
+                def call(ta=ta, tb=tb, tc=tc):
+                    torch.mv(ta, tb, out=tc)
+            else:
+                def call(ta=ta, tb=tb, tc=tc):
+                    torch.mm(ta, tb, out=tc)
+        elif library == "numpy":
+            def call(a=a, b=b, c=c):
+                np.dot(a, b, out=c)
+        else:
+            raise ValueError(f"library must be torch or numpy, not {library!r}")
+        t_end, fastest, calls = time.perf_counter() + seconds, float("inf"), 0
+        while calls < repeats or time.perf_counter() < t_end:
+            t0 = time.perf_counter()
+            call()
+            fastest = min(fastest, time.perf_counter() - t0)
+            calls += 1
+        best[shape] = fastest
+    return best
+
+
+@dataclass(frozen=True)
+class Limit:
+    """A piece of work's rate against the limit of its own products (see the module's note).
+
+    ``flops``: the work's products' FLOPs (:class:`Product`, counted exactly; what it computes
+    besides them, gates and copies, left out); ``work_gflops``: those over the work's time;
+    ``products_gflops``: those over the time the products take at the fastest rate measured
+    for each shape; ``gflops``: the limit, the larger of the two; ``share``: work over limit,
+    at most 1; ``beaten``: the work was faster than the products' timings (the machine's
+    speed changed between them: the limit is then the work's own rate)."""
+
+    flops: float
+    work_gflops: float
+    products_gflops: float
+    gflops: float
+    share: float
+    beaten: bool
+
+
+def limit(products: Sequence[Product], timings: Iterable[dict], work_seconds: float) -> Limit:
+    """The :class:`Limit` of work that did ``products`` in ``work_seconds``, from timings of
+    its shapes (:func:`time_products`, as many as were taken: the fastest of each counts)."""
+    best: dict = {}
+    for t in timings:
+        for shape, s in t.items():
+            best[shape] = min(s, best.get(shape, float("inf")))
+    flops = sum(p.flops for p in products)
+    products_s = sum(p.count * best[p.shape] for p in products)
+    work, products_rate = flops / work_seconds / 1e9, flops / products_s / 1e9
+    top = max(work, products_rate)
+    return Limit(flops, work, products_rate, top, work / top, work > products_rate)
+
+
+def measure_against_limit(fn: Callable[[], object], products: Sequence[Product], library: str = "torch",
+                          timeout_s: float = 600.0, work_seconds: Callable[[Measured], float] | None = None,
+                          seconds: float = 0.05) -> tuple[Measured, Limit]:
+    """:func:`measure` ``fn``, the products' shapes timed in the same process before its first
+    run and after each (:func:`time_products`), and the work's :class:`Limit`; the work's time
+    is ``Measured.seconds`` unless ``work_seconds`` says otherwise (from the measurement, e.g.
+    a training epoch's own record)."""
+    m = measure(fn, timeout_s, between=lambda: time_products(products, library, seconds))
+    return m, limit(products, m.between, work_seconds(m) if work_seconds else m.seconds)
+
+
+@dataclass(frozen=True)
 class Measured:
     """``peak_rss_mb``: the process's peak resident set plus its largest child's, pages shared
     after a fork counted in both, the two peaks perhaps at different times: an upper bound.
@@ -125,6 +266,7 @@ class Measured:
     peak_rss_mb: float
     value: object = None
     peak_tree_mb: float = float("nan")
+    between: tuple = ()  # what ``measure``'s ``between`` returned, before the first run and after each
 
 
 #: Seconds between samples of the tree's memory: reading a process's pages takes its memory map's
@@ -183,35 +325,44 @@ def tree_memory_mb(pid: int) -> float:
 REPEAT_BELOW_S = 5.0  # a step shorter than this runs three times and reports its fastest run
 
 
-def _child(fn, conn) -> None:
+def _child(fn, conn, between) -> None:
     try:
         set_single_thread()
+        beside = [between()] if between is not None else []
         t0 = time.perf_counter()
         value = fn()
         seconds = time.perf_counter() - t0
+        beside += [between()] if between is not None else []
         if seconds < REPEAT_BELOW_S:  # one short run is at the mercy of first-call costs and the machine
             for _ in range(2):
                 t0 = time.perf_counter()
-                fn()
-                seconds = min(seconds, time.perf_counter() - t0)
+                again = fn()
+                took = time.perf_counter() - t0
+                if took < seconds:  # the fastest run's value (a run that times itself returns its own)
+                    seconds, value = took, again
+                beside += [between()] if between is not None else []
         # KiB on Linux; a step that runs worker processes (the default fill's --jobs) counts
         # the largest of them beside its own, as they run at the same time
         peak = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
                 + resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss) / 1024.0
-        conn.send(("ok", seconds, peak, value))
+        conn.send(("ok", seconds, peak, (value, tuple(beside))))
     except BaseException as exc:  # noqa: BLE001 - reported to the parent
         conn.send(("error", 0.0, 0.0, f"{type(exc).__name__}: {exc}"))
     finally:
         conn.close()
 
 
-def measure(fn: Callable[[], object], timeout_s: float = 600.0) -> Measured:
+def measure(fn: Callable[[], object], timeout_s: float = 600.0,
+            between: Callable[[], object] | None = None) -> Measured:
     """Run ``fn`` in a fresh forked process: its time (the fastest of three runs when one
     takes under ``REPEAT_BELOW_S``), its peak memory both ways :class:`Measured` counts it
-    (which includes what the parent had at the fork), and its return value."""
+    (which includes what the parent had at the fork), and its return value (the fastest
+    run's). ``between``, if given, runs in the same process before the first run and after
+    each (not timed with them): what it returns is ``Measured.between``, e.g. the limit's
+    timings (:func:`time_products`) on the work's thread at the moments around it."""
     ctx = mp.get_context("fork")
     parent, child = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_child, args=(fn, child))
+    proc = ctx.Process(target=_child, args=(fn, child, between))
     proc.start()
     child.close()
     deadline = time.monotonic() + timeout_s
@@ -227,7 +378,8 @@ def measure(fn: Callable[[], object], timeout_s: float = 600.0) -> Measured:
     proc.join()
     if status != "ok":
         raise RuntimeError(value)
-    return Measured(seconds, peak, value, float(tree))
+    value, beside = value
+    return Measured(seconds, peak, value, float(tree), beside)
 
 
 def latencies_ms(step: Callable[[np.ndarray], np.ndarray], frames: np.ndarray,
