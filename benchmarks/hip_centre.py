@@ -34,19 +34,7 @@ from .harness import DATA, recorded
 VALIDATION = ["c3d/cmu41/02_01.c3d", "c3d/hdm05/HDM_dg_06-03_03_120.c3d"]
 RENDERED = ("13_11", "13_13", "14_04", "14_21", "14_37")
 CURRENT = preprocessing.hip_centre
-
-
-def fill_by_nearest(centre: np.ndarray) -> np.ndarray:
-    """Rows still NaN take the nearest finite row (the take's edges), as ``hip_centre`` does."""
-    ok = np.isfinite(centre).all(axis=1)
-    if not ok.any() or ok.all():
-        return centre
-    idx = np.flatnonzero(ok)
-    t = np.arange(len(ok))
-    k = np.clip(np.searchsorted(idx, t), 0, len(idx) - 1)
-    prev = idx[np.clip(np.searchsorted(idx, t) - 1, 0, len(idx) - 1)]
-    use = np.where(np.abs(prev - t) < np.abs(idx[k] - t), prev, idx[k])
-    return centre[use]
+fill_by_nearest = preprocessing.fill_by_nearest
 
 
 def kalman_centre(motion: Motion) -> np.ndarray:

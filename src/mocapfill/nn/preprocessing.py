@@ -48,7 +48,7 @@ def hip_centre(motion: Motion) -> np.ndarray:
         roots = [names.index(r.upper()) for r in ROOT_JOINTS if r.upper() in names]
         if not roots:
             raise TakeError("no pelvis markers (LFWT, RFWT, LBWT, RBWT) or root joint to centre on")
-        return _fill_by_nearest(motion.positions[:, roots[0]] * scale)
+        return fill_by_nearest(motion.positions[:, roots[0]] * scale)
     pos = motion.positions[:, pelvis] * scale
     seen = np.isfinite(pos).all(axis=2)
     centre = np.full((motion.n_frames, 3), np.nan)
@@ -56,7 +56,7 @@ def hip_centre(motion: Motion) -> np.ndarray:
     if not full.any():
         with np.errstate(invalid="ignore"):
             centre = np.nanmean(np.where(seen[..., None], pos, np.nan), axis=1)
-        return _fill_by_nearest(centre)
+        return fill_by_nearest(centre)
     centre[full] = pos[full].mean(axis=1)
     if len(pelvis) == 4:
         _rigid_pelvis(pos, seen, centre)
@@ -64,7 +64,7 @@ def hip_centre(motion: Motion) -> np.ndarray:
     _kalman_pelvis(motion, pelvis, helpers, centre)
     _from_offsets(pos, centre)
     _from_offsets(motion.positions[:, helpers] * scale, centre)
-    return _fill_by_nearest(_interpolate_rows(centre))
+    return fill_by_nearest(_interpolate_rows(centre))
 
 
 def _kalman_pelvis(motion: Motion, pelvis: list[int], helpers: list[int], centre: np.ndarray) -> None:
@@ -169,8 +169,12 @@ def _interpolate_rows(values: np.ndarray) -> np.ndarray:
     return out
 
 
-def _fill_by_nearest(centre: np.ndarray) -> np.ndarray:
-    """Rows still NaN take the nearest finite row (the take's edges)."""
+def fill_by_nearest(centre: np.ndarray) -> np.ndarray:
+    """Rows still NaN take the nearest finite row (the take's edges).
+
+    >>> fill_by_nearest(np.array([[np.nan], [1.0], [np.nan], [np.nan], [4.0], [np.nan]])).ravel().tolist()
+    [1.0, 1.0, 1.0, 4.0, 4.0, 4.0]
+    """
     ok = np.isfinite(centre).all(axis=1)
     if not ok.any() or ok.all():
         return centre
