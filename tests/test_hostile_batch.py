@@ -27,7 +27,8 @@ from mocapfill.corruption import apply_mask, random_gaps
 from mocapfill.io import write_motion
 from mocapfill.motion import Motion
 
-CLI = [sys.executable, "-m", "mocapfill.cli.main"]
+#: the installed console script (its signal handlers are in place before the imports)
+CLI = [shutil.which("mocapfill", path=os.path.dirname(sys.executable)) or "mocapfill"]
 
 
 def gappy(data, path, frames=300, seed=0, take="02_01"):

@@ -15,12 +15,13 @@ from ..fill import METHODS, FillResult
 from ..fill.base import EDGES, check_max_gap
 from ..fill.parallel import progress_bars
 from ..interrupt import Terminated
-from ..io import WRITE_SUFFIXES
+from ..io import WRITE_SUFFIXES, find_takes
 from ..io.atomic import all_or_none, check_output_path, write_text
 from ..io.errors import printable
+from ..io.inputs import check_input_file
 from ..io.sigma_csv import sigma_csv_text
 from ..report import render, report_input
-from ..tasks.batch import FORMATS, earlier_records, plan, run_batch, write_summary
+from ..tasks.batch import FORMATS, check_output_folder, earlier_records, plan, run_batch, write_summary
 from ..tasks.cluster import parse_scheduler
 from ..tasks.fill_file import GAP_NETWORK, NETWORKS, FillSettings, SettingsError, fill_take, write_filled
 from .errors import UsageError
@@ -119,9 +120,31 @@ def settings_of(args, batch: bool = False) -> FillSettings:
     return settings
 
 
+def named_inputs(args) -> tuple[Path, ...]:
+    """The files the options name for reading (a blend, a model, a skeleton, the corpus's
+    takes): no output may be one of them, ``--force`` or not."""
+    named = [Path(p) for p in (args.blend, args.model, args.skeleton) if p]
+    for corpus in args.corpus:
+        if Path(corpus).exists():
+            named += find_takes(corpus)
+    return tuple(named)
+
+
+def check_kind_options(args, inputs: list[Path]) -> None:
+    """--skeleton applies to AMC inputs and --units to BVH ones: given without such an input, or
+    naming a skeleton that is not there, they are a usage error rather than ignored."""
+    suffixes = {p.suffix.lower() for p in inputs}
+    if args.skeleton is not None:
+        if ".amc" not in suffixes:
+            raise UsageError("--skeleton names the ASF skeleton of AMC inputs, and no input is an AMC file")
+        check_input_file(Path(args.skeleton), "skeleton (ASF) file")
+    if args.units is not None and ".bvh" not in suffixes:
+        raise UsageError("--units is the length unit of BVH inputs, and no input is a BVH file")
+
+
 def is_batch(args) -> bool:
     """Several inputs, a folder, or an output folder (one that exists, or a name ending in /)."""
-    return len(args.inputs) > 1 or any(Path(i).is_dir() for i in args.inputs) or Path(args.output).is_dir() \
+    return len(args.inputs) > 1 or any(os.path.isdir(i) for i in args.inputs) or os.path.isdir(args.output) \
         or args.output.endswith(("/", os.sep))
 
 
@@ -131,19 +154,21 @@ def run(args) -> int:
     if args.format is not None or args.scheduler is not None:
         raise UsageError("--format and --scheduler apply to a batch (several inputs, a folder, or an output folder)")
     source = args.inputs[0]
+    check_kind_options(args, [Path(source)])
     settings = settings_of(args)
     if args.uncertainty and (settings.method != "auto" or settings.online):
         raise UsageError("--uncertainty comes from the default fill's error model: use it with --method auto "
                          "(not --online)")
     # every output checked before the work, and no two of them one file
     outputs = [Path(p) for p in (args.output, args.report, args.uncertainty) if p]
-    if len({p.resolve() for p in outputs}) < len(outputs):
+    if len({os.path.realpath(p) for p in outputs}) < len(outputs):
         raise UsageError("-o, --report and --uncertainty must name different files")
-    check_output_path(Path(args.output), (Path(source),), args.force, WRITE_SUFFIXES)
+    inputs = (Path(source),) + named_inputs(args)
+    check_output_path(Path(args.output), inputs, args.force, WRITE_SUFFIXES)
     if args.report:
-        check_output_path(Path(args.report), (Path(source),), args.force, (".html", ".htm"))
+        check_output_path(Path(args.report), inputs, args.force, (".html", ".htm"))
     if args.uncertainty:
-        check_output_path(Path(args.uncertainty), (Path(source),), args.force, (".csv",))
+        check_output_path(Path(args.uncertainty), inputs, args.force, (".csv",))
     # every output is made before any is written, and then they are written all or none: a
     # report that cannot be made (a take with no markers) must not leave the filled take behind
     try:
@@ -192,6 +217,13 @@ def run_batch_command(args) -> int:
         raise UsageError(str(exc)) from None
     if not jobs:
         raise UsageError(f"no motion files in {', '.join(map(printable, args.inputs))}")
+    check_kind_options(args, [j.source for j in jobs])
+    named = {os.path.realpath(p) for p in named_inputs(args)}
+    clash = next((j for j in jobs if os.path.realpath(j.output) in named), None)
+    if clash is not None:
+        raise UsageError(f"{printable(str(clash.output))} is a file an option names for reading (--blend, --model, "
+                         "--skeleton, --corpus) and would be overwritten; choose another -o")
+    check_output_folder(outdir)  # a folder the batch could not write in, or its summary not: before any work
     earlier_records(outdir)  # an earlier summary that this version cannot resume from: refused before any work
     try:
         settings.build()  # a model or blend file that cannot serve: refused before anything is written

@@ -39,7 +39,8 @@ def run(args) -> int:
     if args.model and args.no_network:
         raise UsageError("--model and --no-network exclude each other")
     output = Path(args.output)
-    check_output_path(output, tuple(Path(t) for t in args.takes), args.force, (".json",))
+    check_output_path(output, tuple(Path(t) for t in args.takes) + ((Path(args.model),) if args.model else ()),
+                      args.force, (".json",))
     network = None if args.no_network else "shipped"
     if args.model:  # read now: a damaged model stops the fit before any take is read or filled
         from ..nn.modelfile import load_model

@@ -18,7 +18,7 @@ import threading
 import warnings
 
 from .. import __version__
-from ..interrupt import Terminated, forget, on_signal
+from ..interrupt import Terminated, forget, on_signal, raise_if_stopped
 from ..io import MotionFileError
 from . import bench, demo, evaluate, fill, fit_blend, info, report, synth, train
 from .errors import UsageError
@@ -48,22 +48,27 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, keep_request: bool = False) -> int:
+    """Run one command; ``keep_request``: a stop requested before this call (the console
+    script's handlers caught it during start-up) is this call's too."""
     if not os.environ.get("MOCAPFILL_DEBUG"):
         warnings.simplefilter("ignore")  # numerical warnings on damaged data would break the one-line promise
-    parser = build_parser()
-    args = parser.parse_args(argv)
     handlers = None
-    forget()  # a request that an earlier call in this process received is not this call's
+    if not keep_request:
+        forget()  # a request that an earlier call in this process received is not this call's
     if threading.current_thread() is threading.main_thread():  # only there can signals be caught
         handlers = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    command = "?"
     try:
+        raise_if_stopped()  # a signal during start-up whose exception was discarded where it landed
+        args = build_parser().parse_args(argv)
+        command = args.command
         return int(args.run(args) or 0)
     except MotionFileError as exc:
         print(f"mocapfill: error: {exc}", file=sys.stderr)
         return 2
     except UsageError as exc:
-        print(f"mocapfill {args.command}: error: {exc}", file=sys.stderr)
+        print(f"mocapfill {command}: error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:
         if not _stdout_closed():  # a pipe of our own (a worker's) broke: say so

@@ -82,8 +82,12 @@ def network_config(**settings) -> NetworkConfig:
     try:
         return NetworkConfig(**settings)
     except ConfigError as exc:
-        option = CONFIG_OPTIONS.get(exc.name, exc.name)
-        raise UsageError(f"{option} must be {exc.rule} (got {exc.value!r})") from None
+        raise option_error(exc) from None
+
+
+def option_error(exc: ConfigError) -> UsageError:
+    """A setting's refusal as the command line's, naming its option."""
+    return UsageError(f"{CONFIG_OPTIONS.get(exc.name, exc.name)} must be {exc.rule} (got {exc.value!r})")
 
 
 def check_device(option: str, text: str) -> None:

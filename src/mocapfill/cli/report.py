@@ -36,7 +36,9 @@ def run(args) -> int:
     from ..report import ReportInput, write_report
 
     out = Path(args.output)
-    check_output_path(out, (Path(args.original), Path(args.filled)), args.force, (".html", ".htm"))
+    inputs = (Path(args.original), Path(args.filled)) + ((Path(args.uncertainty),) if args.uncertainty else ()) \
+        + ((Path(args.skeleton),) if args.skeleton else ())
+    check_output_path(out, inputs, args.force, (".html", ".htm"))
     original = read_motion(args.original, skeleton=args.skeleton, units=args.units)
     filled = read_motion(args.filled, skeleton=args.skeleton, units=args.units)
     if filled.n_frames != original.n_frames or list(filled.labels) != list(original.labels):

@@ -5,9 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..io import find_takes, read_motion
+from ..nn.config import ConfigError
 from ..nn.corpus import MEMORY_FRAMES
 from .errors import UsageError
-from .options import check_device, network_config, positive_int
+from .options import check_device, network_config, option_error, positive_int
 
 
 def add_parser(sub) -> None:
@@ -72,16 +73,24 @@ def run(args) -> int:
         check_device("--device", args.device)
     group, device = distributed.start(args.device)  # one process, or this one's place under torchrun
     try:
-        check_output_path(out, (), args.force)  # on every rank: none may go on alone
         train_files, val_files = expand(args.train), expand(args.val)
+        # on every rank: none may go on alone; the model's file and its checkpoint, neither an input
+        check_output_path(out, tuple(train_files + val_files), args.force, (".pt",))
         if not train_files or not val_files:
             raise UsageError("no takes found in --train or --val")
         val = [_read(f) for f in val_files]  # the training takes are read as the corpus streams them
         try:
             trainer = Trainer(config, train_files, val, device=device, group=group, read=_read,
                               memory_frames=args.memory_frames)
+        except ConfigError as exc:
+            raise option_error(exc) from None
         except ValueError as exc:
             raise UsageError(str(exc)) from None
+        except (MemoryError, RuntimeError) as exc:  # torch's allocator says so in a RuntimeError
+            if not isinstance(exc, MemoryError) and "allocate" not in str(exc):
+                raise
+            raise UsageError(f"the network does not fit in memory (--width {config.width}, --depth {config.depth})") \
+                from None
         ckpt = out.with_name(out.name + ".ckpt")
         say = print if group.is_main else (lambda *a: None)
         if args.resume:

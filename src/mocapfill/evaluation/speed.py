@@ -384,7 +384,9 @@ def measure(fn: Callable[[], object], timeout_s: float = 600.0,
 
 def latencies_ms(step: Callable[[np.ndarray], np.ndarray], frames: np.ndarray,
                  warmup: int = 50) -> tuple[np.ndarray, np.ndarray]:
-    """Per-frame latency (ms, after ``warmup`` frames) of a streaming step, and its outputs."""
+    """Per-frame latency (ms, after ``warmup`` frames, or half the frames of a shorter stream)
+    of a streaming step, and its outputs."""
+    warmup = min(warmup, len(frames) // 2)
     lat = np.empty(len(frames))
     outputs = []
     for i, frame in enumerate(frames):

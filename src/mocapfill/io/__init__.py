@@ -13,6 +13,7 @@ from typing import Callable
 from ..motion import Motion
 from .atomic import atomic_path, check_output_path
 from .errors import MotionFileError
+from .inputs import check_input_file
 from .labels import check_labels
 
 READ_SUFFIXES = (".c3d", ".trc", ".csv", ".bvh", ".amc")
@@ -81,10 +82,7 @@ def read_motion(path: str | os.PathLike[str], **options) -> Motion:
     if suffix not in READ_SUFFIXES:
         raise MotionFileError(path, f"unknown file type {path.suffix or '(no suffix)'!r}; "
                                     f"mocapfill reads {', '.join(READ_SUFFIXES)}")
-    if not path.exists():
-        raise MotionFileError(path, "no such file")
-    if path.is_dir():
-        raise MotionFileError(path, "is a directory, not a motion file")
+    check_input_file(path, "motion file")
     accepted = {".bvh": ("units",), ".amc": ("skeleton", "rate")}.get(suffix, ())
     kwargs = {k: v for k, v in options.items() if k in accepted and v is not None}
     try:

@@ -16,37 +16,67 @@ import tempfile
 from pathlib import Path
 from typing import Iterator
 
-from .errors import MotionFileError, OutputExists
+from .errors import MotionFileError, OutputExists, printable
 
 
 def _folder(output: Path) -> Path:
     return output.parent if str(output.parent) else Path(".")
 
 
+#: the bytes of a target's name kept in its temporary file's name: with the random part and the
+#: ``.part`` suffix, a temporary name stays within the 255 bytes file systems allow a name
+STEM_BYTES = 200
+
+
+def temporary_prefix(target: Path) -> str:
+    """The start of the hidden temporary names of ``target``'s atomic write (``.STEM.``, the
+    stem cut to :data:`STEM_BYTES` bytes), which :func:`atomic_path` makes and a batch sweeps
+    up after a killed fill.
+
+    >>> temporary_prefix(Path("out/walk.c3d"))
+    '.walk.'
+    >>> len(os.fsencode(temporary_prefix(Path("x" * 250 + ".c3d"))))
+    202
+    """
+    stem = os.fsencode(target.stem)[:STEM_BYTES]
+    return "." + os.fsdecode(stem) + "."
+
+
 def check_output_path(output: Path, inputs: tuple[Path, ...] = (), force: bool = False,
                       suffixes: tuple[str, ...] = ()) -> None:
     """Refuse, before any work, an output that could not be written: an input, an existing
-    file without ``force``, a directory, a suffix not in ``suffixes`` (when given), a folder
-    that is missing or that this process cannot create files in."""
+    file without ``force``, a directory, a symbolic link to nothing, a suffix not in
+    ``suffixes`` (when given), a name too long for the file system, a folder that is missing
+    or that this process cannot create files in."""
     if suffixes and output.suffix.lower() not in suffixes:
         raise MotionFileError(output, f"cannot write {output.suffix or '(no suffix)'!r} files; "
                                       f"mocapfill writes {', '.join(suffixes)}")
-    for src in inputs:
-        if output.exists() and src.exists() and os.path.samefile(output, src):
-            raise MotionFileError(output, "output is the input file; choose another output name")
-    if output.exists() and output.is_dir():
-        raise MotionFileError(output, "output is a directory")
-    if output.exists() and not force:
-        raise OutputExists(output, "output exists; pass --force to overwrite it")
-    parent = _folder(output)
-    if not parent.is_dir():
-        raise MotionFileError(output, f"folder {parent} does not exist")
+    try:
+        exists = output.exists()
+        for src in inputs:
+            if exists and src.exists() and os.path.samefile(output, src):
+                raise MotionFileError(output, "output is an input file of this command; choose another output name")
+        if exists and output.is_dir():
+            raise MotionFileError(output, "output is a directory")
+        if not exists and output.is_symlink():
+            raise MotionFileError(output, f"output is a symbolic link to {os.readlink(output)}, which does not "
+                                          "exist; remove the link or choose another name")
+        if exists and not force:
+            raise OutputExists(output, "output exists; pass --force to overwrite it")
+        parent = _folder(output)
+        if not parent.is_dir():
+            raise MotionFileError(output, f"folder {printable(str(parent))} does not exist")
+        if len(os.fsencode(output.name)) > 255:
+            raise OSError(errno.ENAMETOOLONG, os.strerror(errno.ENAMETOOLONG))
+    except OSError as exc:
+        raise MotionFileError(output, f"cannot be written ({exc.strerror or exc})") from None
     try:  # the one sure test of writability (permissions, read-only mounts, quotas)
-        fd, probe = tempfile.mkstemp(prefix=f".{output.stem}.", suffix=".probe", dir=parent)
+        fd, probe = tempfile.mkstemp(prefix=temporary_prefix(output), suffix=f".part{output.suffix}", dir=parent)
         os.close(fd)
         os.unlink(probe)
     except OSError as exc:
-        raise MotionFileError(output, f"cannot write in folder {parent} ({exc.strerror or exc})") from None
+        raise MotionFileError(output, f"cannot write in folder {printable(str(parent))} "
+                                      f"({exc.strerror or exc})") from None
 
 
 def _place(tmp: Path, target: Path, overwrite: bool) -> None:
@@ -79,7 +109,7 @@ def atomic_path(target: str | os.PathLike[str], overwrite: bool = True) -> Itera
     """
     target = Path(target)
     # The temporary name keeps the target's suffix: some writers append their own otherwise.
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=f".part{target.suffix}",
+    fd, tmp_name = tempfile.mkstemp(prefix=temporary_prefix(target), suffix=f".part{target.suffix}",
                                     dir=_folder(target))
     os.close(fd)
     tmp = Path(tmp_name)

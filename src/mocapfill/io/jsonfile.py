@@ -8,6 +8,8 @@ from pathlib import Path
 from typing import Any
 
 from .atomic import atomic_path
+from .errors import MotionFileError
+from .inputs import check_input_file
 
 #: The largest JSON file read (bytes): the shipped blend is 245 kB, most of it its card; a file
 #: past this is not a fitted model, and reading it whole would hold it in memory several times.
@@ -30,6 +32,10 @@ def read_json(path: str | Path, what: str) -> Any:
     or unreadable, past :data:`MAX_JSON_BYTES`, not JSON, nested deeper than Python's parser
     recurses (``[`` * 100000 raised RecursionError), or a number past Python's digit limit."""
     path = Path(path)
+    try:
+        check_input_file(path, what)  # a FIFO or a device would block or never end
+    except MotionFileError as exc:
+        raise ValueError(str(exc)) from None
     try:
         size = path.stat().st_size
         if size > MAX_JSON_BYTES:

@@ -41,6 +41,8 @@ def label_problem(label: str, suffix: str) -> str | None:
     bad = next((c for c in label if c in breaks), None)
     if bad is not None and suffix.lower() != ".c3d":  # a C3D label is a counted string
         return f"label {label!r} holds a control character ({bad!r}), which {fmt} cannot store"
+    if not label and suffix.lower() in (".trc", ".csv"):
+        return f"a marker has no label, which {fmt} cannot store (its reader names such a column *N)"
     if label != label.strip():
         return f"label {label!r} starts or ends with a blank, which {fmt} readers strip"
     if suffix.lower() == ".c3d" and len(label.encode("utf-8")) > BYTE_MAX:

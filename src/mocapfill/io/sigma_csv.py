@@ -36,6 +36,7 @@ from ..fill import METHOD_NAMES
 from ..motion import Motion
 from .atomic import check_output_path, write_text
 from .errors import MotionFileError
+from .inputs import check_input_file
 
 HEADER = ("frame", "marker", "sigma_mm", "method")
 #: the first line's start; the take's fingerprint follows it
@@ -100,6 +101,7 @@ def read_sigma_csv(path: str | os.PathLike[str], take: Motion, take_name: str = 
     sigma = np.full(shape, np.nan)
     source = np.full(shape, -1, dtype=np.int8)
     methods: dict[str, int] = {}
+    check_input_file(path, "uncertainty file")  # a FIFO or a device would block or never end
     try:
         with open(path, newline="", encoding="utf-8") as fh:
             first = fh.readline(len(MAGIC) + 66).rstrip("\r\n")

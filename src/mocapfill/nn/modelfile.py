@@ -15,6 +15,7 @@ import numpy as np
 import torch
 
 from ..io.errors import MotionFileError
+from ..io.inputs import check_input_file
 from .config import NetworkConfig
 from .models import LSTMNet, WindowNet
 from .preprocessing import Normaliser
@@ -68,8 +69,7 @@ def load_torch_file(path: Path, what: str, map_location: str | torch.device = "c
     ``weights_only=False``, which is the one thing not to do with a file of unknown origin."""
     if not path.exists():
         raise MotionFileError(path, f"no such {what} file")
-    if path.is_dir():
-        raise MotionFileError(path, f"is a folder, not a {what} file")
+    check_input_file(path, f"{what} file")  # a FIFO or a device would block or never end
     try:
         fh = open(path, "rb")
     except OSError as exc:

@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from ..motion import Motion
-from .config import NetworkConfig
+from .config import ConfigError, NetworkConfig
 from .masks import training_mask
 from ..io.errors import MotionFileError
 from .modelfile import TrainedModel, build_net, load_torch_file
@@ -101,6 +101,9 @@ class Trainer:
         self.group = group
         first = train[0] if isinstance(train[0], Motion) else _reader(read)(Path(train[0]))
         self.labels = tuple(model_markers(first))
+        if config.long_gap_markers > len(self.labels):
+            raise ConfigError("long_gap_markers", config.long_gap_markers,
+                              f"at most the {len(self.labels)} markers of the training takes")
         self.corpus = Corpus(train, lambda m: match_markers(m, self.labels, "first training take"), _reader(read),
                              memory_frames)
         self.rate = self.corpus.rate

@@ -19,6 +19,7 @@ import json
 import multiprocessing as mp
 import os
 import signal
+import tempfile
 import time
 from dataclasses import dataclass, replace
 from multiprocessing.connection import wait
@@ -28,7 +29,7 @@ from typing import Callable, Iterator, Sequence
 from ..fill.parallel import available_cores
 from ..interrupt import raise_if_stopped
 from ..io import READ_SUFFIXES, WRITE_SUFFIXES, MotionFileError, find_takes
-from ..io.atomic import atomic_path
+from ..io.atomic import atomic_path, temporary_prefix
 from ..io.errors import printable
 from ..io.jsonfile import read_json
 from .cluster import parse_scheduler, run_on_cluster
@@ -62,17 +63,17 @@ def plan(inputs: Sequence[str | os.PathLike[str]], outdir: str | os.PathLike[str
     if fmt is not None and fmt.lower().lstrip(".") not in FORMATS:
         raise SettingsError(f"--format {fmt!r}: mocapfill writes {', '.join(FORMATS)}")
     jobs: list[Job] = []
-    out_root = outdir.resolve()
+    out_root = _real(outdir)
     for given in map(Path, inputs):
         if not given.exists():
             raise SettingsError(f"{printable(str(given))}: no such file or folder")
-        if given.is_dir() and (given.resolve() == out_root or out_root in given.resolve().parents):
+        if given.is_dir() and (_real(given) == out_root or out_root in _real(given).parents):
             raise SettingsError(f"{printable(str(given))} is inside the output folder {printable(str(outdir))}: its "
                                 "takes would be mixed with the outputs (and taken for outputs on a rerun); "
                                 "choose an -o outside it")
         # an output folder inside an input folder holds outputs, not more inputs
         files = [f for f in find_takes(given) if not given.is_dir() or
-                 (out_root not in f.resolve().parents and not _earlier_output(f, given))]
+                 (out_root not in _real(f).parents and not _earlier_output(f, given))]
         if given.is_file() and given.suffix.lower() not in READ_SUFFIXES:
             raise SettingsError(f"{printable(str(given))}: not a motion file mocapfill reads ({', '.join(READ_SUFFIXES)})")
         for f in files:
@@ -84,17 +85,22 @@ def plan(inputs: Sequence[str | os.PathLike[str]], outdir: str | os.PathLike[str
             jobs.append(Job(f, outdir / relative.with_suffix(suffix)))
     seen: dict[Path, Path] = {}
     for job in jobs:
-        key = job.output.resolve()
+        key = _real(job.output)
         if key in seen:
             raise SettingsError(f"{printable(str(seen[key]))} and {printable(str(job.source))} would both be "
                                 f"written to {printable(str(job.output))}")
         seen[key] = job.source
-    sources = {j.source.resolve() for j in jobs}
-    inside = [j for j in jobs if j.output.resolve() in sources]
+    sources = {_real(j.source) for j in jobs}
+    inside = [j for j in jobs if _real(j.output) in sources]
     if inside:
         raise SettingsError(f"{printable(str(inside[0].output))} is an input of this batch and would be overwritten; choose "
                             "another -o")
     return jobs
+
+
+def _real(path: Path) -> Path:
+    """The path with every link followed (``Path.resolve`` raises on a loop of links)."""
+    return Path(os.path.realpath(path))
 
 
 def _earlier_output(path: Path, root: Path) -> bool:
@@ -233,6 +239,35 @@ def skipped(job: Job, earlier: dict[str, dict], notes: Sequence[str] = ("output 
     return FileRecord(str(job.source), str(job.output), "skipped", notes=list(notes))
 
 
+def check_output_folder(outdir: str | os.PathLike[str]) -> None:
+    """MotionFileError, before any work, for an output folder a batch could not fill: one
+    under a file, one it cannot create or write in, or one whose summary's place holds a
+    folder (every fill would be done and its summary lost)."""
+    outdir = Path(outdir)
+    try:
+        folder = outdir
+        while not folder.exists() and folder != folder.parent:
+            if folder.is_symlink():
+                raise MotionFileError(outdir, f"{printable(str(folder))} is a symbolic link to nothing")
+            folder = folder.parent
+        if not folder.is_dir():
+            raise MotionFileError(outdir, f"{printable(str(folder))} is a file, not a folder: the batch cannot make "
+                                          "its output folder there")
+        for suffix in (".csv", ".json"):
+            summary = outdir / f"{SUMMARY}{suffix}"
+            if summary.is_dir():
+                raise MotionFileError(summary, "the batch's summary goes here, and this is a folder")
+    except OSError as exc:  # a name too long, a loop of links
+        raise MotionFileError(outdir, f"cannot be a batch's output folder ({exc.strerror or exc})") from None
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{SUMMARY}.", suffix=".probe", dir=folder)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise MotionFileError(outdir, f"cannot write in folder {printable(str(folder))} ({exc.strerror or exc})") \
+            from None
+
+
 def earlier_records(outdir: str | os.PathLike[str]) -> dict[str, dict]:
     """The records of an earlier run's summary in ``outdir``, by input file (empty if there is
     none). A summary this mocapfill did not write (damaged, of fields it does not know, nested
@@ -296,7 +331,7 @@ def sweep_partial(output: Path) -> None:
     folder = output.parent
     if not folder.is_dir():
         return
-    for tmp in folder.glob(f".{glob.escape(output.stem)}.*.part{glob.escape(output.suffix)}"):
+    for tmp in folder.glob(f"{glob.escape(temporary_prefix(output))}*.part{glob.escape(output.suffix)}"):
         try:
             tmp.unlink()
         except OSError:
@@ -352,7 +387,10 @@ def _write_summary_files(records: Sequence[FileRecord], outdir: Path, extra: dic
     paths = outdir / f"{SUMMARY}.csv", outdir / f"{SUMMARY}.json"
     # a file name that is not UTF-8 is kept as its bytes in the CSV (what the file system holds)
     # and as \\udcXX escapes in the JSON (ASCII); both read back to the same name
-    for path, content in zip(paths, (text.getvalue(), json.dumps(payload, indent=1) + "\n")):
-        with atomic_path(path) as tmp:
-            tmp.write_text(content, encoding="utf-8", errors="surrogateescape")
+    for path, content in zip(paths, (text.getvalue(), json.dumps(payload, indent=1, allow_nan=False) + "\n")):
+        try:
+            with atomic_path(path) as tmp:
+                tmp.write_text(content, encoding="utf-8", errors="surrogateescape")
+        except OSError as exc:
+            raise MotionFileError(path, f"cannot write the batch's summary ({exc.strerror or exc})") from None
     return paths

@@ -8,6 +8,7 @@ file's failure and goes on with the others.
 
 from __future__ import annotations
 
+import math
 import time
 from collections import Counter
 from contextlib import nullcontext
@@ -166,16 +167,19 @@ def _counts(v: object) -> bool:
 
 
 def _shares(v: object) -> bool:
-    return isinstance(v, dict) and all(isinstance(k, str) and isinstance(x, (int, float)) and not isinstance(x, bool)
-                                       and 0 <= x <= 1 for k, x in v.items())
+    return isinstance(v, dict) and all(isinstance(k, str) and _number(x) and 0 <= x <= 1 for k, x in v.items())
 
 
 #: each field of a record and the check a value read back from a summary must pass
+def _number(v: object) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
 _RECORD_FIELDS = {
     "file": lambda v: isinstance(v, str), "output": lambda v: isinstance(v, str),
     "status": lambda v: isinstance(v, str), "frames": _count, "markers": _count, "samples_filled": _count,
     "gaps_filled": _count, "gaps_left": _count, "left_reasons": _counts, "shares": _shares,
-    "seconds": lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and v >= 0,
+    "seconds": lambda v: _number(v) and v >= 0,
     "error": lambda v: isinstance(v, str),
     "notes": lambda v: isinstance(v, list) and all(isinstance(n, str) for n in v),
 }

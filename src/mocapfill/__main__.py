@@ -1,0 +1,5 @@
+"""``python -m mocapfill``: the command line."""
+
+from .cli.entry import run
+
+run()
