@@ -2,7 +2,7 @@
 
     .venv/bin/python -m benchmarks.bidir_net [--model FILE] [--quick]
 
-The gap network (``fill.bidir``, trained by ``python -m mocapfill.nn.bidir_training``) learns
+The gap network (``nn.bidir_fill``, trained by ``python -m mocapfill.nn.bidir_training``) learns
 from rendered CMU skeletal motion only, with subject 02 held out (its card): none of the six
 subjects scored here (``harness.SUBJECTS``) is in its training motion, so each figure of it is
 unseen, and nothing of it was chosen on these takes. Two protocols:
@@ -30,8 +30,8 @@ import numpy as np
 from mocapfill import read_motion
 from mocapfill.evaluation.cases import case_mask
 from mocapfill.evaluation.runner import score_fill
-from mocapfill.fill import get_method
-from mocapfill.fill.bidir import BidirFill
+from mocapfill.methods import get_method
+from mocapfill.nn.bidir_fill import BidirFill
 
 from .harness import DATA, EVAL_CASES, EVAL_SEEDS, LONG_TAKES, eval_mask, recorded, takes
 

@@ -36,8 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mocapfill.fill.auto import AutoFill
-from mocapfill.fill.blend import (FEATURES, SHARPNESSES, TrainingGaps, blended_sse, fit_blend, shipped_blend_path,
+from mocapfill.ensemble.auto import AutoFill
+from mocapfill.ensemble.blend import (FEATURES, SHARPNESSES, TrainingGaps, blended_sse, fit_blend, shipped_blend_path,
                                   training_gaps)
 from mocapfill.fill.kinds import GAP_KINDS
 from mocapfill.corruption import PATTERNS, TRAINING_PATTERNS, training_masks
@@ -62,11 +62,11 @@ NOT_FIRST_STAGE = ("blend.py", "constraints.py", "causal.py", "causal_pca.py", "
 
 def code_key() -> str:
     """A hash of the first stage's code (the members, the probes, the features) and the network:
-    what the cached estimates came from. ``fill/blend.py`` is left out, so that refitting
+    what the cached estimates came from. ``ensemble/blend.py`` is left out, so that refitting
     the second stage reuses them (clear the cache after changing its ``training_gaps``), with
-    the second stage's distance constraints (``fill/constraints.py``), which the fitted gaps'
+    the second stage's distance constraints (``ensemble/constraints.py``), which the fitted gaps'
     errors do not include, the online fills (``fill/causal.py``, ``fill/causal_pca.py``,
-    ``fill/online.py``) and the
+    ``ensemble/online.py``) and the
     LSTM's streaming step (``nn/streaming.py``), which the first stage never runs, and the gap
     network's training (``nn/bidir_training.py``): the first stage reads the shipped weights,
     hashed with the paper's network's."""
@@ -302,7 +302,7 @@ def model_card(model, table: str) -> str:
 Fitted by `{c.get('fitted_by')}` at commit {c.get('commit')} (fill code {c.get('code_key')}).
 
 - **What it is.** Per member of the default fill, a ridge regression of its log RMSE (cm) on a
-  gap from the gap's features (`mocapfill.fill.blend.FEATURES`, columns `design`), the variance
+  gap from the gap's features (`mocapfill.ensemble.blend.FEATURES`, columns `design`), the variance
   s² of its log RMSE about that prediction (out of fold: {', '.join(f'{m} {v:.2f}' for m, v in model.variance.items())}),
   and the blend's sharpness β = {model.sharpness:g} (weights ∝ exp(-2β (μ + s²)), μ + s² the
   log of the RMS error to expect); ridge strength

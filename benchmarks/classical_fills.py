@@ -21,7 +21,7 @@ from tqdm import tqdm
 from mocapfill import __version__, read_motion
 from mocapfill.evaluation.cases import CASES, case_mask
 from mocapfill.evaluation.runner import score_fill
-from mocapfill.fill import METHODS, get_method
+from mocapfill.methods import METHODS, get_method
 
 TAKES = ["c3d/cmu41/85_02.c3d", "c3d/cmu41/02_01.c3d", "c3d/cmu41/85_12.c3d", "c3d/cmu41/135_02.c3d",
          "c3d/hdm05/HDM_dg_06-03_03_120.c3d", "c3d/hdm05/HDM_bd_01-02_01_120.c3d"]

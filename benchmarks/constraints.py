@@ -1,4 +1,4 @@
-"""The default fill's distance constraints (``fill.constraints``): the blend with and without them.
+"""The default fill's distance constraints (``ensemble.constraints``): the blend with and without them.
 
     .venv/bin/python -m benchmarks.constraints
 
@@ -22,8 +22,8 @@ import numpy as np
 
 from mocapfill import read_motion
 from mocapfill.evaluation.cases import case_mask
-from mocapfill.fill.auto import AutoFill
-from mocapfill.fill.blend import BlendModel, blend
+from mocapfill.ensemble.auto import AutoFill
+from mocapfill.ensemble.blend import BlendModel, blend
 
 from .blend_cv import fold_path
 from .harness import DATA, EVAL_CASES, EVAL_SEEDS, LONG_TAKES, corrupt, eval_mask, recorded, squared_error, takes

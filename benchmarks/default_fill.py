@@ -26,9 +26,10 @@ import numpy as np
 
 from mocapfill import read_motion
 from mocapfill.evaluation.runner import fill_and_score
-from mocapfill.fill import get_method
-from mocapfill.fill.auto import AutoFill, shipped_model_path
-from mocapfill.fill.network import NetworkFill
+from mocapfill.methods import get_method
+from mocapfill.ensemble.auto import AutoFill
+from mocapfill.nn.network_fill import shipped_model_path
+from mocapfill.nn.network_fill import NetworkFill
 from mocapfill.fill.pca import PCAFill
 from mocapfill.fill.rigid import RigidFill
 from mocapfill.nn.modelfile import load_model

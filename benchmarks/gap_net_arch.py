@@ -23,7 +23,7 @@ attention net, the usual setting for a transformer, which diverges more easily),
 RMSE per coordinate (cm) over the masked samples of the validation subject's 64 fixed windows
 (``nn.bidir_training.validation_set``), and on the six subjects' complete marker takes cut to
 12 s (``harness.takes``; in neither network's training), cases r20, l3 and l30, seed 0, through
-``fill.bidir.BidirFill``. The budget is far below the shipped network's (2400 steps): it
+``nn.bidir_fill.BidirFill``. The budget is far below the shipped network's (2400 steps): it
 compares the architectures at equal cost on this machine, not their ceilings, and the
 transformer's settings (warm-up, dropout 0.1 in every sub-layer) one choice; its peak
 learning rate is swept in ``benchmarks.gap_net_lr`` (validation 11.70 / 10.50 / 9.96 / 9.43 cm
@@ -41,7 +41,7 @@ import numpy as np
 import torch
 
 from mocapfill.evaluation.runner import score_fill
-from mocapfill.fill.bidir import BidirFill
+from mocapfill.nn.bidir_fill import BidirFill
 from mocapfill.nn.bidir import new_model
 from mocapfill.nn.bidir_training import (AUGMENT, BATCH, Windows, batch_tensors, evaluate, optimise_step,
                                          rendered_takes, validation_set)

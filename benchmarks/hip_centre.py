@@ -21,9 +21,9 @@ import numpy as np
 from mocapfill import read_motion
 from mocapfill.evaluation.cases import case_mask
 from mocapfill.corruption import apply_mask, random_gaps
-from mocapfill.fill import get_method
-from mocapfill.fill.auto import shipped_model_path
-from mocapfill.fill.network import NetworkFill
+from mocapfill.methods import get_method
+from mocapfill.nn.network_fill import shipped_model_path
+from mocapfill.nn.network_fill import NetworkFill
 from mocapfill.motion import Motion
 from mocapfill.nn import preprocessing
 from mocapfill.nn.modelfile import load_model

@@ -11,7 +11,7 @@ mean ± s.d. over the seeds). Beside them the peers' figures from the issue
 mocapfill's rows: the members PCA, self-similarity and model averaging (``fill.averaging``,
 after Tits et al.) alone, and the default fill with the blend fitted without the take's subject
 (``docs/results/blend-folds``, from ``benchmarks.blend_cv --write``), once with the gap network
-(``fill.bidir``, trained on none of these subjects) and not the paper's network, and once with
+(``nn.bidir_fill``, trained on none of these subjects) and not the paper's network, and once with
 both, the paper's network having trained on these three subjects (its card). Neither row is
 unseen: the self-similarity member's settings were chosen on these three takes
 (``benchmarks.similar_settings``), PCA's context on them too (``benchmarks.pca_context``), and
@@ -30,7 +30,7 @@ from mocapfill import read_motion
 from mocapfill.evaluation.cases import case_mask
 from mocapfill.evaluation.published import LONG_TAKE_PEERS
 from mocapfill.evaluation.runner import score_fill
-from mocapfill.fill import get_method
+from mocapfill.methods import get_method
 
 from .blend_cv import fold_path
 from .harness import DATA, LONG_TAKES, recorded

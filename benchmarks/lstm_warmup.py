@@ -17,7 +17,7 @@ import numpy as np
 from mocapfill import read_motion
 from mocapfill.evaluation.cases import case_mask
 from mocapfill.corruption import apply_mask
-from mocapfill.fill.auto import shipped_model_path
+from mocapfill.nn.network_fill import shipped_model_path
 from mocapfill.nn.inference import reconstruct, segment_plan
 from mocapfill.nn.modelfile import load_model
 from mocapfill.nn.preprocessing import hip_centre

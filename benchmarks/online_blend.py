@@ -1,4 +1,4 @@
-"""The online default (``fill --online``, ``fill.online``): its blend fitted and scored leaving
+"""The online default (``fill --online``, ``ensemble.online``): its blend fitted and scored leaving
 one subject out, against its members alone, against the blend without the causal PCA and the
 shipped blend as it runs where the network does not join; ``--write`` refits the shipped blend on
 all six.
@@ -7,7 +7,7 @@ all six.
 
 Training: every complete take of the six subjects (``harness.takes``, cut to 12 s) with the
 blend's training gaps (``corruption.training_masks``, seed 0), streamed through
-``fill.online.OnlineBlend``. Two ways to fit are compared: on every subject, and only on the
+``ensemble.online.OnlineBlend``. Two ways to fit are compared: on every subject, and only on the
 subjects the network did not train on (``blend_cv.NETWORK_SUBJECTS`` left out, as the offline
 blend leaves out the network's errors there; the stacked weights need both members' errors, so
 those subjects' samples go entirely). Scoring: for each subject, the blend fitted without it on
@@ -29,7 +29,7 @@ import time
 import numpy as np
 
 from mocapfill.corruption import training_masks
-from mocapfill.fill.online import (OnlineBlend, OnlineSamples, blended_errors, fit_online_blend, for_members, online_samples,
+from mocapfill.ensemble.online import (OnlineBlend, OnlineSamples, blended_errors, fit_online_blend, for_members, online_samples,
                                    shipped_online_blend_path)
 
 from .blend_cv import NETWORK_SUBJECTS
@@ -101,7 +101,7 @@ def write_card(model, table: list[str]) -> None:
     c = model.card
     shipped_online_blend_path().with_suffix(".md").write_text(f"""# Card: online-blend.json
 
-The online default's weights (`mocapfill fill --online`, `fill.online`): per set of members that
+The online default's weights (`mocapfill fill --online`, `ensemble.online`): per set of members that
 estimated a sample (the causal fill with the causal PCA, the shipped network, or both) and per kind
 of missing sample (time missing by crowd, the gap kinds' bins), each member's share beside the
 causal fill's as a linear function of what is known at that frame (the causal member's donors'

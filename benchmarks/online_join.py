@@ -17,8 +17,8 @@ import numpy as np
 from mocapfill import read_motion
 from mocapfill.evaluation.cases import case_mask
 from mocapfill.evaluation.runner import score_fill
-from mocapfill.fill.auto import shipped_model_path
-from mocapfill.fill.network import NetworkFill
+from mocapfill.nn.network_fill import shipped_model_path
+from mocapfill.nn.network_fill import NetworkFill
 from mocapfill.nn.modelfile import load_model
 from mocapfill.synth.corpus import render_corpus
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from mocapfill import read_motion, sample_path
 from mocapfill.cli.demo import demo_gaps
-from mocapfill.fill import get_method
+from mocapfill.methods import get_method
 from mocapfill.report import report_input, write_report
 
 from .harness import DOCS

@@ -15,7 +15,7 @@ import json
 import time
 from pathlib import Path
 
-from mocapfill.fill import get_method
+from mocapfill.methods import get_method
 
 from .harness import EVAL_CASES, EVAL_SEEDS, corrupt, eval_mask, squared_error, takes
 

@@ -23,7 +23,7 @@ import numpy as np
 from mocapfill import read_motion
 from mocapfill.evaluation.cases import case_mask
 from mocapfill.evaluation.runner import score_fill
-from mocapfill.fill.network import NetworkFill
+from mocapfill.nn.network_fill import NetworkFill
 from mocapfill.nn.config import NetworkConfig
 from mocapfill.nn.training import Trainer
 from mocapfill.synth import Augmentation, augmented_copies

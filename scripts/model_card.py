@@ -18,7 +18,7 @@ sys.path.insert(0, str(ROOT / "src"))
 from mocapfill import read_motion  # noqa: E402
 from mocapfill.evaluation.cases import case_mask  # noqa: E402
 from mocapfill.evaluation.runner import score_fill  # noqa: E402
-from mocapfill.fill.network import NetworkFill  # noqa: E402
+from mocapfill.nn.network_fill import NetworkFill  # noqa: E402
 from mocapfill.nn.modelfile import load_model  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"

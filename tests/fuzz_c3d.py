@@ -74,7 +74,7 @@ def mutate(blob: bytes, rng: np.random.Generator) -> bytes:
 def check_case(blob: bytes, workdir: Path, time_limit_s: float) -> str:
     """'read', 'refused', or raises with the failure."""
     from mocapfill import MotionFileError, read_motion, write_motion
-    from mocapfill.fill import get_method
+    from mocapfill.methods import get_method
 
     src = workdir / "case.c3d"
     out = workdir / "out.c3d"

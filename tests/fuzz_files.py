@@ -32,11 +32,11 @@ from fuzzing import main as run_main
 
 from mocapfill import MotionFileError, read_motion, write_motion
 from mocapfill.corruption import apply_mask, random_gaps
-from mocapfill.fill.auto import AutoFill
-from mocapfill.fill.blend import BlendModel, blend, shipped_blend_path
-from mocapfill.fill.online import OnlineBlendModel, shipped_online_blend_path
-from mocapfill.fill.uncertainty import UncertaintyModel, shipped_uncertainty_path
-from mocapfill.io.sigma_csv import read_sigma_csv, sigma_csv_text
+from mocapfill.ensemble.auto import AutoFill
+from mocapfill.ensemble.blend import BlendModel, blend, shipped_blend_path
+from mocapfill.ensemble.online import OnlineBlendModel, shipped_online_blend_path
+from mocapfill.ensemble.uncertainty import UncertaintyModel, shipped_uncertainty_path
+from mocapfill.report.sigma_csv import read_sigma_csv, sigma_csv_text
 from mocapfill.tasks.batch import earlier_records, write_summary
 from mocapfill.tasks.fill_file import FillSettings, fill_file
 

@@ -11,11 +11,11 @@ from mocapfill import read_motion, write_motion
 from mocapfill.cli.main import main
 from mocapfill.corruption import apply_mask
 from mocapfill.evaluation.cases import case_mask
-from mocapfill.fill.auto import CLASSICAL, AutoFill
-from mocapfill.fill.blend import (FEATURES, BlendModel, TrainingGaps, blend, blended_sse, design, fit_blend,
+from mocapfill.ensemble.auto import CLASSICAL, AutoFill
+from mocapfill.ensemble.blend import (FEATURES, BlendModel, TrainingGaps, blend, blended_sse, design, fit_blend,
                                   shipped_blend, training_gaps)
 from mocapfill.fill.kinds import GAP_KINDS
-from mocapfill.fill.probes import ProbeSettings, probe_copies, probe_mask
+from mocapfill.ensemble.probes import ProbeSettings, probe_copies, probe_mask
 from mocapfill.gaps import runs
 
 
@@ -67,8 +67,8 @@ def test_a_long_take_is_probed_in_one_window_holding_its_kinds_of_gap(walk):
     """A take longer than ProbeSettings.window_s is probed in a window of that length, the one
     holding whole gaps of the most kinds; a shorter take whole. A gap the window cuts short is
     not copied: a copy of it would be of a gap the take does not have."""
-    from mocapfill.fill.auto import _gap_table
-    from mocapfill.fill.probes import probe_window
+    from mocapfill.ensemble.auto import _gap_table
+    from mocapfill.ensemble.probes import probe_window
 
     settings = ProbeSettings(window_s=1.5)
     width = int(round(1.5 * walk.rate))

@@ -10,7 +10,7 @@ import torch
 from mocapfill import read_motion
 from mocapfill.evaluation.cases import case_mask
 from mocapfill.corruption import apply_mask
-from mocapfill.fill.bidir import BidirFill
+from mocapfill.nn.bidir_fill import BidirFill
 from mocapfill.io.errors import MotionFileError
 from mocapfill.nn.bidir import RATE, load_bidir, new_model, reconstruct, resample, save_bidir, up_rotation
 

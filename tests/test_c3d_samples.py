@@ -8,7 +8,7 @@ import pytest
 
 from mocapfill import read_motion, write_motion
 from mocapfill.cli.main import main
-from mocapfill.fill import get_method
+from mocapfill.methods import get_method
 
 # The two refusals, and why: both files hold fewer frames than their header announces.
 REFUSED = {

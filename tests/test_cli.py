@@ -59,7 +59,7 @@ def test_fill_gaps_cut_into_a_cmu41_take(data, tmp_path, capsys):
 def test_fill_online_is_the_online_default_and_beats_the_networks_online_mode(data, tmp_path, capsys):
     """``fill --online`` uses no future frame (tests/test_fill_contract.py checks that); on the
     walk's short random gaps it is closer than the shipped LSTM run online, the paper's method."""
-    from mocapfill.fill.auto import shipped_model_path
+    from mocapfill.nn.network_fill import shipped_model_path
 
     truth = read_motion(data / "c3d/cmu41/02_01.c3d")
     mask = random_gaps(truth.n_frames, truth.n_points, 0.2, np.random.default_rng(3), mean_length=10, sd_length=5)

@@ -6,7 +6,7 @@ import numpy as np
 from mocapfill import read_motion
 from mocapfill.evaluation.cases import case_mask
 from mocapfill.evaluation.runner import score_fill
-from mocapfill.fill import get_method
+from mocapfill.methods import get_method
 from mocapfill.motion import Motion
 
 

@@ -7,9 +7,9 @@ import pytest
 from mocapfill import read_motion
 from mocapfill.corruption import apply_mask, long_gap
 from mocapfill.evaluation.cases import case_mask
-from mocapfill.fill.auto import AutoFill
-from mocapfill.fill.blend import blend
-from mocapfill.fill.constraints import constrain
+from mocapfill.ensemble.auto import AutoFill
+from mocapfill.ensemble.blend import blend
+from mocapfill.ensemble.constraints import constrain
 
 
 def constrain_take(gappy, estimate, sigma, **kw):

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mocapfill.fill import METHODS, get_method
+from mocapfill.methods import METHODS, get_method
 from mocapfill.fill.base import REASON_EDGE, REASON_TOO_LONG
 from mocapfill.motion import Motion
 
@@ -72,7 +72,7 @@ def make(request, network_model):
 
     def build(**params):
         if name == "lstm":
-            from mocapfill.fill.network import NetworkFill
+            from mocapfill.nn.network_fill import NetworkFill
 
             return NetworkFill(network_model, **params)
         if name == "auto":
@@ -121,7 +121,7 @@ def test_the_same_call_gives_the_same_output(make):
 
 
 def test_the_default_fill_gives_the_same_output_with_any_number_of_jobs():
-    from mocapfill.fill.auto import AutoFill
+    from mocapfill.ensemble.auto import AutoFill
 
     gappy, _ = with_gaps(rigid_take())
     one = AutoFill(network=None, jobs=1).fit_transform(gappy)
@@ -171,7 +171,7 @@ def test_the_rigid_and_causal_fills_are_exact_on_a_rigid_body(name):
 
 
 def _online(name: str):
-    from mocapfill.fill.online import OnlineBlendFill
+    from mocapfill.ensemble.online import OnlineBlendFill
 
     return OnlineBlendFill(edges="fill") if name == "online" else get_method(name, edges="fill")
 

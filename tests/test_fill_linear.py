@@ -1,7 +1,7 @@
 import numpy as np
 
 from mocapfill import read_motion
-from mocapfill.fill import get_method
+from mocapfill.methods import get_method
 from mocapfill.fill.base import REASON_EDGE, REASON_NEVER_OBSERVED, REASON_TOO_LONG
 from mocapfill.motion import Motion
 

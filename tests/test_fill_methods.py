@@ -7,7 +7,7 @@ from mocapfill import read_motion
 from mocapfill.evaluation.cases import case_mask
 from mocapfill.corruption import apply_mask, long_gap, random_gaps
 from mocapfill.evaluation.runner import score_fill
-from mocapfill.fill import METHODS, get_method
+from mocapfill.methods import METHODS, get_method
 
 
 @pytest.fixture(scope="module")

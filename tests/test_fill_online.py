@@ -8,10 +8,10 @@ from mocapfill import read_motion
 from mocapfill.corruption import apply_mask, long_gap, training_masks
 from mocapfill.evaluation.cases import case_mask
 from mocapfill.evaluation.runner import score_fill
-from mocapfill.fill import get_method
-from mocapfill.fill.auto import shipped_model_path
-from mocapfill.fill.network import NetworkFill
-from mocapfill.fill.online import (MEMBERS, OnlineBlend, OnlineBlendFill, OnlineBlendModel, blended_errors, fit_online_blend,
+from mocapfill.methods import get_method
+from mocapfill.nn.network_fill import shipped_model_path
+from mocapfill.nn.network_fill import NetworkFill
+from mocapfill.ensemble.online import (MEMBERS, OnlineBlend, OnlineBlendFill, OnlineBlendModel, blended_errors, fit_online_blend,
                                    online_samples, shipped_online_blend, shipped_online_blend_path)
 
 
@@ -115,7 +115,7 @@ def test_the_fit_weighs_the_network_by_how_well_it_knows_the_take():
     its estimate will be, the fitted weights give it less the more it missed: samples whose
     network error grows with that feature, the causal member's and the PCA's not. (On two real
     takes this direction held in some kinds and not others: too few samples per kind.)"""
-    from mocapfill.fill.online import FEATURES, OnlineSamples
+    from mocapfill.ensemble.online import FEATURES, OnlineSamples
 
     rng = np.random.default_rng(0)
     n = 60000
@@ -207,7 +207,7 @@ def test_a_set_of_members_weighs_only_what_its_members_give():
     """Where the network does not join, the weights of the causal fill and the PCA do not read the
     network's features (fitted without them, as they are used without them); where the PCA has
     no estimate yet (a stream's first frames), the network's does not read the PCA's."""
-    from mocapfill.fill.online import FEATURES
+    from mocapfill.ensemble.online import FEATURES
 
     model = shipped_online_blend()
     rng = np.random.default_rng(0)

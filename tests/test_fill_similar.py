@@ -8,7 +8,7 @@ import pytest
 from mocapfill import read_motion
 from mocapfill.corruption import apply_mask, long_gap
 from mocapfill.evaluation.runner import score_fill
-from mocapfill.fill import get_method
+from mocapfill.methods import get_method
 
 
 def _turned(positions, radians, shift):

@@ -8,7 +8,7 @@ import pytest
 from mocapfill import read_motion, write_motion
 from mocapfill.cli.main import main
 from mocapfill.corruption import apply_mask, random_gaps
-from mocapfill.fill import METHODS, get_method
+from mocapfill.methods import METHODS, get_method
 from mocapfill.io.c3d_format import _point_words
 from mocapfill.motion import Motion
 
@@ -31,7 +31,7 @@ def fill_cli(capsys, src, out, *extra):
 
 def make(method):
     if method == "auto":
-        from mocapfill.fill.auto import AutoFill
+        from mocapfill.ensemble.auto import AutoFill
 
         return AutoFill()
     return get_method(method)

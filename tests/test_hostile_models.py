@@ -15,7 +15,7 @@ import torch
 from mocapfill import read_motion, write_motion
 from mocapfill.cli.main import main
 from mocapfill.corruption import apply_mask, random_gaps
-from mocapfill.fill.blend import shipped_blend_path
+from mocapfill.ensemble.blend import shipped_blend_path
 from mocapfill.io.jsonfile import read_json
 from mocapfill.nn.config import TABLE1, ConfigError, NetworkConfig
 from mocapfill.nn.modelfile import load_model
@@ -110,7 +110,7 @@ def test_every_network_setting_is_checked_in_one_place():
 
 
 def test_shipped_models_still_load(data):
-    from mocapfill.fill.auto import shipped_model_path
+    from mocapfill.nn.network_fill import shipped_model_path
 
     assert load_model(shipped_model_path()).config.width == 512
 
@@ -199,7 +199,7 @@ def test_resume_with_another_schedule_goes_on(takes, checkpoint, tmp_path, capsy
 @pytest.mark.parametrize("method", ["lstm", "auto", "bidir"])
 def test_fill_refuses_a_model_file_of_the_wrong_kind_or_damaged(takes, checkpoint, tmp_path, capsys, damage,
                                                                method):
-    from mocapfill.fill.bidir import shipped_bidir_path
+    from mocapfill.nn.bidir_fill import shipped_bidir_path
 
     path = tmp_path / "bad.pt"
     if damage == "truncated":
@@ -305,7 +305,7 @@ def test_read_json_bounds_the_file(tmp_path, monkeypatch):
 
 
 def test_an_uncertainty_model_of_negative_factors_is_refused(tmp_path):
-    from mocapfill.fill.uncertainty import UncertaintyModel, shipped_uncertainty_path
+    from mocapfill.ensemble.uncertainty import UncertaintyModel, shipped_uncertainty_path
 
     d = json.loads(shipped_uncertainty_path().read_text())
     for change in ({"scale": {"auto": -1.0}}, {"profile": float("nan")}, {"card": 3}):

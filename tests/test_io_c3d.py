@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from mocapfill import MotionFileError, read_motion, write_motion
-from mocapfill.fill import get_method
+from mocapfill.methods import get_method
 
 # Parameters that ezc3d rewrites as bookkeeping of the file layout, or adds of its own.
 LAYOUT = {("POINT", "DATA_START")}

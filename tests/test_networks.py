@@ -7,7 +7,7 @@ import torch
 from mocapfill import read_motion
 from mocapfill.evaluation.cases import case_mask
 from mocapfill.corruption import apply_mask, long_gap
-from mocapfill.fill.network import NetworkFill
+from mocapfill.nn.network_fill import NetworkFill
 from mocapfill.gaps import runs
 from mocapfill.nn.config import NetworkConfig
 from mocapfill.nn.inference import (

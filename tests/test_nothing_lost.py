@@ -18,8 +18,8 @@ import torch
 from test_cli import run_cli
 
 from mocapfill import MotionFileError, read_motion, write_motion
-from mocapfill.fill import METHODS, get_method
-from mocapfill.fill.auto import AutoFill
+from mocapfill.methods import METHODS, get_method
+from mocapfill.ensemble.auto import AutoFill
 from mocapfill.motion import Motion
 
 

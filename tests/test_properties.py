@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from mocapfill import read_motion
 from mocapfill.corruption import apply_mask, random_gaps
-from mocapfill.fill import METHODS, get_method
+from mocapfill.methods import METHODS, get_method
 
 TAKES = ("c3d/cmu41/02_01.c3d", "c3d/hdm05/HDM_dg_06-03_03_120.c3d", "c3d/real-gaps/PiG_Motion3_FF.c3d")
 
@@ -43,7 +43,7 @@ def build(takes, case):
 
 def make(method):
     if method == "auto":
-        from mocapfill.fill.auto import AutoFill
+        from mocapfill.ensemble.auto import AutoFill
 
         return AutoFill(network=None)
     return get_method(method)
@@ -85,7 +85,7 @@ def test_probe_copies_lie_on_observed_samples_and_spare_the_markers_seen(takes, 
     marker with an observed frame either side, never two on one marker's frames, and the
     copies on other markers take at most the share of the markers seen at any frame (with
     room for as many extra probes as it takes)."""
-    from mocapfill.fill.probes import ProbeSettings, probe_copies
+    from mocapfill.ensemble.probes import ProbeSettings, probe_copies
 
     m = build(takes, case)
     settings = ProbeSettings(seed=case["seed"] % 1000, extra_probe_frames=10**9)

@@ -16,10 +16,10 @@ from mocapfill import read_motion, sample_path
 from mocapfill.cli.main import main
 from mocapfill.corruption import apply_mask, random_gaps
 from mocapfill.evaluation.speed import bench_take
-from mocapfill.fill import get_method
-from mocapfill.fill.auto import CONFIG
+from mocapfill.methods import get_method
+from mocapfill.ensemble.auto import CONFIG
 from mocapfill.io import write_motion
-from mocapfill.io.sigma_csv import read_sigma_csv
+from mocapfill.report.sigma_csv import read_sigma_csv
 from mocapfill.motion import Motion
 from mocapfill.report import ReportInput, render, report_input
 from mocapfill.report.data import pack, positions_of

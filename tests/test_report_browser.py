@@ -23,7 +23,7 @@ import pytest
 from mocapfill import read_motion
 from mocapfill.cli.main import main
 from mocapfill.corruption import apply_mask
-from mocapfill.fill import get_method
+from mocapfill.methods import get_method
 from mocapfill.io import write_motion
 from mocapfill.report import ReportInput, write_report
 

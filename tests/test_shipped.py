@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mocapfill.fill.auto import CONFIG
-from mocapfill.fill.blend import FEATURES, shipped_blend, shipped_blend_path
+from mocapfill.ensemble.auto import CONFIG
+from mocapfill.ensemble.blend import FEATURES, shipped_blend, shipped_blend_path
 
 
 def test_the_shipped_blend_was_fitted_on_the_first_stage_as_it_is():
@@ -35,9 +35,9 @@ def test_the_shipped_blend_has_its_card():
 
 
 def test_the_shipped_uncertainty_calibrates_every_member_of_the_default_fill():
-    """σ is scaled per method (fill.uncertainty): a member added without refitting the
+    """σ is scaled per method (ensemble.uncertainty): a member added without refitting the
     uncertainty model (``python -m benchmarks.uncertainty_cv --write``) would have none."""
-    from mocapfill.fill.uncertainty import shipped_uncertainty
+    from mocapfill.ensemble.uncertainty import shipped_uncertainty
 
     scale = shipped_uncertainty().scale
     assert set(scale) == {"auto", *CONFIG.members}
@@ -50,7 +50,7 @@ def test_the_shipped_online_blend_was_fitted_on_the_stream_as_it_is():
     (either member, a feature) since then must refit it (``python -m benchmarks.online_blend
     --write``)."""
     from benchmarks.online_blend import fingerprint
-    from mocapfill.fill.online import shipped_online_blend, shipped_online_blend_path
+    from mocapfill.ensemble.online import shipped_online_blend, shipped_online_blend_path
 
     model = shipped_online_blend()
     a = np.array(model.card["fingerprint"], dtype=float)
@@ -66,7 +66,7 @@ def test_the_shipped_gap_network_never_saw_the_scored_subjects_and_the_models_fi
     """The gap network's figures on the six subjects' takes are called unseen
     (benchmarks.bidir_net): its card must say it trained on none of them; and everything the
     package ships as a model stays within the issue's 30 MB."""
-    from mocapfill.fill.bidir import shipped_bidir_path
+    from mocapfill.nn.bidir_fill import shipped_bidir_path
     from mocapfill.nn.bidir import load_bidir
     from mocapfill.nn.bidir_training import HELD_OUT
 

@@ -10,11 +10,11 @@ import pytest
 from mocapfill import read_motion
 from mocapfill.cli.main import main
 from mocapfill.corruption import apply_mask
-from mocapfill.fill import METHOD_NAMES
-from mocapfill.fill.auto import CONFIG
-from mocapfill.fill.online import MEMBERS
+from mocapfill.methods import METHOD_NAMES
+from mocapfill.ensemble.auto import CONFIG
+from mocapfill.ensemble.online import MEMBERS
 from mocapfill.io import write_motion
-from mocapfill.io.sigma_csv import MAGIC, read_sigma_csv
+from mocapfill.report.sigma_csv import MAGIC, read_sigma_csv
 
 
 def gappy_take(data, path, seed: int):

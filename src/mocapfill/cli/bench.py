@@ -55,12 +55,13 @@ def run(args) -> int:
         network_matmul_gflops,
         set_single_thread,
     )
-    from ..fill import METHODS, get_method
-    from ..fill.auto import AutoFill, shipped_model_path
+    from ..methods import METHODS, get_method
+    from ..ensemble.auto import AutoFill
+    from ..nn.network_fill import shipped_model_path
     from ..fill.causal import CausalFiller
-    from ..fill.online import OnlineBlend
+    from ..ensemble.online import OnlineBlend
     from ..fill.parallel import available_cores
-    from ..fill.network import NetworkFill
+    from ..nn.network_fill import NetworkFill
     from ..evaluation.scaling import batch_throughput
     from ..io import read_motion, write_motion
     from ..nn.inference import BATCH, OnlineFiller

@@ -14,7 +14,7 @@ import numpy as np
 from ..corruption import apply_mask, long_gap, random_gaps
 from ..report import report_input, write_report
 from ..evaluation.metrics import filled_fraction, rmse_per_coordinate
-from ..fill import METHODS, get_method
+from ..methods import METHODS, get_method
 from ..io import read_motion, write_motion
 from ..samples import sample_path
 from .errors import UsageError

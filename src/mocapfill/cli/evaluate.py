@@ -5,11 +5,15 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+from ..ensemble.auto import AutoFill
+from ..ensemble.online import OnlineBlendFill
 from ..evaluation.experiment import Contender, run_protocol
 from ..evaluation.protocols import PROTOCOLS
 from ..evaluation.report import write_report
-from ..fill import METHODS, get_method
 from ..io import read_motion
+from ..methods import METHODS, get_method
+from ..nn.bidir_fill import BidirFill
+from ..nn.network_fill import NetworkFill
 from .errors import UsageError
 from .options import check_device, network_config, non_negative_int
 
@@ -63,19 +67,13 @@ def _contenders(args) -> list[Contender]:
     out = []
     for n in names:
         if n == "auto":
-            from ..fill.auto import AutoFill
-
             out.append(Contender("auto (default)", AutoFill,
                                  "the default fill: the shipped fitted blend (data/models/blend.md), shipped network"))
         elif n == "online":
-            from ..fill.online import OnlineBlendFill
-
             out.append(Contender("online (default)", OnlineBlendFill,
                                  "the online default (fill --online): the causal fill, a causal PCA and the shipped "
                                  "network online, blended by data/models/online-blend.md"))
         elif n == "bidir":
-            from ..fill.bidir import BidirFill
-
             out.append(Contender("bidir (gap network)", BidirFill,
                                  "the shipped offline gap network (data/models/bidir-cmu41.md)"))
         else:
@@ -86,7 +84,6 @@ def _contenders(args) -> list[Contender]:
 
 
 def _model_contenders(path, online: bool, label: str | None = None) -> list[Contender]:
-    from ..fill.network import NetworkFill
     from ..nn.modelfile import load_model
 
     model = load_model(path)

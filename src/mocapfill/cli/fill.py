@@ -10,6 +10,7 @@ from collections import Counter
 from dataclasses import asdict
 from pathlib import Path
 
+from ..ensemble.auto import AutoFill
 from ..errors import TakeError
 from ..fill import METHODS, FillResult
 from ..fill.base import EDGES, check_max_gap
@@ -18,19 +19,18 @@ from ..interrupt import Terminated
 from ..io import WRITE_SUFFIXES
 from ..io.atomic import all_or_none, check_output_path, write_text
 from ..io.errors import printable
-from ..io.sigma_csv import sigma_csv_text
+from ..methods import GAP_NETWORK, NETWORKS
+from ..nn.bidir_fill import BidirFill
+from ..nn.network_fill import NetworkFill
+from ..report.sigma_csv import sigma_csv_text
 from ..report import render, report_input
 from ..tasks.batch import FORMATS, earlier_records, plan, run_batch, write_summary
 from ..tasks.cluster import parse_scheduler
-from ..tasks.fill_file import GAP_NETWORK, NETWORKS, FillSettings, SettingsError, fill_take, write_filled
+from ..tasks.fill_file import FillSettings, SettingsError, fill_take, write_filled
 from .errors import UsageError
 
 
 def add_parser(sub) -> None:
-    from ..fill.auto import AutoFill
-    from ..fill.bidir import BidirFill
-    from ..fill.network import NetworkFill
-
     methods = f"  {'auto':<8} {AutoFill.summary} (default)\n"
     methods += "\n".join(f"  {name:<8} {cls.summary}" for name, cls in METHODS.items())
     methods += "".join(f"\n  {name:<8} {NetworkFill.summary}" for name in NETWORKS)

@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
+from ..ensemble.auto import AutoFill, incomplete
+from ..fill.parallel import progress_bars
 from ..io import read_motion
 from ..io.atomic import check_output_path
 from ..io.errors import MotionFileError
@@ -29,9 +31,6 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from ..fill.auto import AutoFill, incomplete
-    from ..fill.parallel import progress_bars
-
     if len(args.takes) < 2:
         raise UsageError("give two or more takes: each is held out in turn to fit the blend")
     if args.jobs is not None and args.jobs < 1:

@@ -32,7 +32,7 @@ def run(args) -> int:
 
     from ..io import MotionFileError, read_motion
     from ..io.atomic import check_output_path
-    from ..io.sigma_csv import read_sigma_csv
+    from ..report.sigma_csv import read_sigma_csv
     from ..report import ReportInput, write_report
 
     out = Path(args.output)

@@ -9,6 +9,7 @@ from typing import Callable
 
 import numpy as np
 
+from .. import __version__
 from ..fill import FillMethod
 from ..motion import Motion
 from .protocols import error_over_time, trials_for
@@ -66,8 +67,6 @@ class Evaluation:
 def versions() -> dict[str, str]:
     import numpy
     import scipy
-
-    from .. import __version__
 
     out = {"mocapfill": __version__, "python": sys.version.split()[0], "numpy": numpy.__version__,
            "scipy": scipy.__version__, "machine": f"{platform.machine()} {platform.system()}"}

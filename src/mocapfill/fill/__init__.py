@@ -1,4 +1,9 @@
-"""Fill methods, by name. ``get_method(name, **params)`` builds one."""
+"""The fill contract (``base``), the gap kinds and the classical and causal fills.
+
+``METHODS`` holds the fills of this package by name; the registry of every fill, the default
+one and the networks among them, is :mod:`mocapfill.methods` (``get_method``), a layer above
+this package, :mod:`mocapfill.nn` and :mod:`mocapfill.ensemble`.
+"""
 
 from __future__ import annotations
 
@@ -13,42 +18,9 @@ from .rigid import RigidFill
 from .similar import SimilarFill
 from .spline import SplineFill
 
+#: The classical and causal fills, by name (``fill --method NAME``).
 METHODS: dict[str, type[FillMethod]] = {
     cls.name: cls for cls in (LinearFill, SplineFill, PCAFill, KalmanFill, RigidFill, PatternFill, SimilarFill, ModelAveragingFill, CausalFill)
 }
-#: The paper's networks, filled with a trained model file (``fill --method lstm --model MODEL``).
-NETWORKS = ("lstm", "window")
-#: The offline gap network (``fill.bidir``): shipped, or another one with ``--model``.
-GAP_NETWORK = "bidir"
-#: Every name a fill's result can give as the method of a filled sample (``FillResult.method``
-#: and ``source_names``): the default fill and the online default, each method, the networks
-#: (the default fill's members among them) and the samples ``edges="hold"`` held. A file that
-#: names each sample's method (the σ file) is read against it, so that it names only these.
-METHOD_NAMES: frozenset[str] = frozenset({"auto", "online", *METHODS, *NETWORKS, GAP_NETWORK, HELD})
 
-
-def get_method(name: str, **params) -> FillMethod:
-    """The fill method called ``name`` (``"auto"``, the default fill, or one of ``METHODS``),
-    built with ``params``.
-
-    Examples
-    --------
-    >>> from mocapfill.fill import get_method
-    >>> get_method("spline", max_gap=0.5).max_gap
-    0.5
-    >>> get_method("auto", network=None).name
-    'auto'
-    """
-    if name == "auto":
-        from .auto import AutoFill  # auto builds its members through this function
-
-        return AutoFill(**params)
-    try:
-        cls = METHODS[name]
-    except KeyError:
-        raise ValueError(f"unknown fill method {name!r}; choose from auto, {', '.join(METHODS)}") from None
-    return cls(**params)
-
-
-__all__ = ["GAP_NETWORK", "METHOD_NAMES", "METHODS", "NETWORKS", "FillMethod", "FillResult", "LeftGap",
-           "get_method"]
+__all__ = ["HELD", "METHODS", "FillMethod", "FillResult", "LeftGap"]

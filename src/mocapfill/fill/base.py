@@ -107,7 +107,7 @@ class FillResult:
     notes: tuple[str, ...] = ()
     shares: dict[str, float] = field(default_factory=dict)
     #: σ of each filled sample's 3D error (mm; NaN elsewhere), where the method models its own
-    #: error (the default fill: ``fill.uncertainty``); None where it does not
+    #: error (the default fill: ``ensemble.uncertainty``); None where it does not
     sigma: np.ndarray | None = None
     #: which method each filled sample came from (frames, points): an index into
     #: ``source_names`` (the default fill: the member of most weight in the sample's gap), -1
@@ -233,7 +233,7 @@ class FillMethod(ABC):
         --------
         >>> import numpy as np
         >>> from mocapfill import read_motion, sample_path
-        >>> from mocapfill.fill import get_method
+        >>> from mocapfill.methods import get_method
         >>> take = read_motion(sample_path())
         >>> pos = take.positions.copy()
         >>> pos[100:110, 3] = np.nan   # a 10-frame gap inside the take

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..gaps import gap_arrays
+
 
 def match_gap_ends(estimate: np.ndarray, observed: np.ndarray, a: int, b: int) -> np.ndarray:
     """estimate: (frames, 3) model trajectory of one marker over the whole take; observed:
@@ -38,8 +40,6 @@ def join_gap_ends(estimate: np.ndarray, observed: np.ndarray, fill_mask: np.ndar
     are the estimate's. Vectorised: a whole-take model (network, Kalman) of an hour-long take
     has hundreds of thousands of gaps.
     """
-    from ..gaps import gap_arrays
-
     n = observed.shape[0]
     out = estimate if in_place and estimate.dtype == np.float64 else np.array(estimate, dtype=np.float64, copy=True)
     points, starts, stops = gap_arrays(fill_mask)

@@ -38,7 +38,9 @@ import numpy as np
 import torch
 from scipy.interpolate import CubicSpline
 
+from ..io.atomic import atomic_path
 from ..io.errors import MotionFileError
+from .modelfile import read_payload
 
 FORMAT = "mocapfill-bidir"
 #: 2: the file stores the rate, window and scale the network was trained with (version 1 files
@@ -117,8 +119,6 @@ def new_model(labels, top, bottom, offsets=None, width: int = 256, depth: int = 
 
 
 def save_bidir(model: BidirModel, path: str | os.PathLike[str], overwrite: bool = True) -> None:
-    from ..io.atomic import atomic_path
-
     payload = {"format": FORMAT, "version": VERSION, "labels": list(model.labels), "top": list(model.top),
                "bottom": list(model.bottom),
                "offsets": model.offsets.tolist(), "width": model.width, "depth": model.depth,
@@ -129,8 +129,6 @@ def save_bidir(model: BidirModel, path: str | os.PathLike[str], overwrite: bool 
 
 
 def load_bidir(path: str | os.PathLike[str]) -> BidirModel:
-    from .modelfile import read_payload
-
     path = Path(path)
     payload = read_payload(path, FORMAT, VERSION, "gap network")
     try:

@@ -30,6 +30,7 @@ import torch
 from ..corruption import random_gaps
 from ..motion import Motion
 from ..synth.augment import Augmentation, augment
+from ..synth.corpus import render_corpus
 from .bidir import RATE, WINDOW, BidirModel, encode_window, load_bidir, new_model, resample, save_bidir, \
     up_rotation
 
@@ -136,8 +137,6 @@ def upright(take: Motion, top, bottom) -> Motion:
 @lru_cache(maxsize=2)  # rendering every motion takes seconds; a process trains on one folder
 def rendered_takes(data: Path) -> tuple[list[Motion], list[Motion], tuple[str, ...], list[int], list[int], np.ndarray]:
     """(training takes, validation takes, labels, top, bottom, offsets), upright, in mm."""
-    from ..synth.corpus import render_corpus
-
     rendered = [(name, m) for name, m in render_corpus(data) if subject_of(name) not in HELD_OUT]
     labels = rendered[0][1].labels
     if any(m.labels != labels for _, m in rendered):
@@ -271,7 +270,7 @@ def card_text(model: BidirModel, path: Path) -> str:
     seconds = sum(h["seconds"] for h in history)
     return f"""# Model card: {path.name}
 
-The offline gap network (`mocapfill.nn.bidir`, `fill.bidir`): a bidirectional GRU that reads
+The offline gap network (`mocapfill.nn.bidir`, `nn.bidir_fill`): a bidirectional GRU that reads
 every frame of a window of the take from both ends, with each marker's coordinates about the
 frame's body centre and a flag of whether it is seen, and writes every marker. It fills the
 gaps of a take with the 41 CMU markers at any frame rate (`mocapfill fill --method bidir`);

@@ -32,6 +32,7 @@ import torch
 
 from .modelfile import TrainedModel
 from .preprocessing import PELVIS
+from .streaming import FusedLSTMStep
 
 CHUNK = 4096  # frames per call of the window net
 WARMUP = 120  # frames a later LSTM segment reads before its own, to build up its state (1 s at 120 Hz)
@@ -134,8 +135,6 @@ class OnlineFiller:
         self.pelvis = _pelvis_columns(model)
         self.fused = None
         if fused and model.config.model == "lstm":
-            from .streaming import FusedLSTMStep
-
             self.fused = FusedLSTMStep(model.net)
         self.reset()
 
@@ -151,7 +150,7 @@ class OnlineFiller:
     def prime(self, frame: np.ndarray, steps: int) -> None:
         """Step through ``frame`` held still ``steps`` times before the stream's first frame, so
         that the network starts from the state of a body that stood there rather than from zero
-        (a cold state places the markers it has never seen far off: ``fill.online``)."""
+        (a cold state places the markers it has never seen far off: ``ensemble.online``)."""
         for _ in range(steps):
             self.step(frame)
 

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from ..io.atomic import atomic_path
 from ..io.errors import MotionFileError
 from .config import NetworkConfig
 from .models import LSTMNet, WindowNet
@@ -44,8 +45,6 @@ def build_net(config: NetworkConfig, n_markers: int) -> torch.nn.Module:
 
 
 def save_model(model: TrainedModel, path: str | os.PathLike[str], overwrite: bool = True) -> None:
-    from ..io.atomic import atomic_path
-
     payload = {
         "format": FORMAT,
         "version": VERSION,

@@ -23,8 +23,11 @@ from typing import Iterable
 
 import numpy as np
 
-from ..motion import Motion
 from ..errors import TakeError
+from ..fill.kalman import KalmanFill
+from ..gaps import runs
+from ..geometry import best_fit_transform
+from ..motion import Motion
 
 PELVIS = ("LFWT", "RFWT", "LBWT", "RBWT")
 # Markers that move with the pelvis, which the kalman fill of the pelvis learns from (a
@@ -73,9 +76,6 @@ def _kalman_pelvis(motion: Motion, pelvis: list[int], helpers: list[int], centre
     a window of ``KALMAN_MARGIN_S`` around each run: over a long run the offsets of the
     trunk and thighs drift as the body bends, which the fill's model of the pose follows
     (validation takes: centre error 7 mm against 21 mm for 5 s gaps on 30 markers)."""
-    from ..fill import get_method
-    from ..gaps import runs
-
     unknown = ~np.isfinite(centre).all(axis=1)
     min_run = max(1, int(round(KALMAN_RUN_S * motion.rate)))
     margin = int(round(KALMAN_MARGIN_S * motion.rate))
@@ -91,7 +91,7 @@ def _kalman_pelvis(motion: Motion, pelvis: list[int], helpers: list[int], centre
     scale = motion.scale_to_mm()
     for lo, hi in windows:
         local = motion.select(pelvis + helpers).frames(lo, hi)
-        filled = get_method("kalman", edges="fill").fit_transform(local).motion.positions[:, :len(pelvis)] * scale
+        filled = KalmanFill(edges="fill").fit_transform(local).motion.positions[:, :len(pelvis)] * scale
         with np.errstate(invalid="ignore"):
             est = np.nanmean(filled, axis=1) if np.isfinite(filled).any() else None
         if est is None:
@@ -120,8 +120,6 @@ def _blend(lo: np.ndarray, hi: np.ndarray, frames: np.ndarray, at_lo: np.ndarray
 
 def _rigid_pelvis(pos: np.ndarray, seen: np.ndarray, centre: np.ndarray) -> None:
     """Centre of frames with three pelvis markers seen, from the pelvis as a rigid body."""
-    from ..geometry import best_fit_transform
-
     full = seen.all(axis=1)
     for j in range(4):
         frames = np.flatnonzero(~seen[:, j] & (seen.sum(axis=1) == 3))

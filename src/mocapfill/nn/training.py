@@ -20,15 +20,17 @@ from typing import Callable, Sequence
 import numpy as np
 import torch
 
+from ..errors import MarkerSetMismatch
+from ..io import read_motion
+from ..io.atomic import atomic_path
+from ..io.errors import MotionFileError
 from ..motion import Motion
 from .config import NetworkConfig
-from .masks import training_mask
-from ..io.errors import MotionFileError
-from .modelfile import TrainedModel, build_net, load_torch_file
 from .corpus import MEMORY_FRAMES, Corpus
 from .distributed import Group
+from .masks import training_mask
+from .modelfile import TrainedModel, build_net, load_torch_file
 from .preprocessing import centred_positions
-from ..errors import MarkerSetMismatch
 
 
 #: What a checkpoint says it is (checkpoints written before it was stored are read as well).
@@ -38,11 +40,7 @@ RESCHEDULABLE = ("epochs", "patience")
 
 
 def _reader(read: Callable[[Path], Motion] | None) -> Callable[[Path], Motion]:
-    if read is not None:
-        return read
-    from ..io import read_motion
-
-    return read_motion
+    return read if read is not None else read_motion
 
 
 def model_markers(motion: Motion) -> list[str]:
@@ -288,8 +286,6 @@ class Trainer:
     # --- checkpoints ----------------------------------------------------------------
     def save_checkpoint(self, path: str | os.PathLike[str]) -> None:
         """Written by the main process (the others wait for it), atomically."""
-        from ..io.atomic import atomic_path
-
         if not self.group.is_main:
             self.group.barrier()
             return

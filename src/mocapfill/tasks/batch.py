@@ -25,7 +25,7 @@ from multiprocessing.connection import wait
 from pathlib import Path
 from typing import Callable, Iterator, Sequence
 
-from ..fill.parallel import available_cores
+from ..fill.parallel import available_cores, progress_bars
 from ..interrupt import raise_if_stopped
 from ..io import READ_SUFFIXES, WRITE_SUFFIXES, MotionFileError, find_takes
 from ..io.atomic import atomic_path
@@ -200,8 +200,6 @@ def _child(job: Job, settings: FillSettings, force: bool, threads: int, conn) ->
     signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)  # blocked by the parent over the fork
     # SIGTERM: the command line's handler (inherited over fork) unwinds the write; elsewhere
     # the default ends the process, and atomic writes leave no output either way
-    from ..fill.parallel import progress_bars
-
     try:
         with progress_bars(False):  # one bar, the batch's
             record = fill_file(job.source, job.output, settings, force, threads)

@@ -15,13 +15,19 @@ from dataclasses import asdict, dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
+from ..ensemble.auto import AutoFill
+from ..ensemble.blend import BlendModel
+from ..ensemble.online import OnlineBlendFill
 from ..errors import TakeError
-from ..fill import GAP_NETWORK, METHODS, NETWORKS, FillMethod, FillResult, get_method
+from ..fill import FillMethod, FillResult
 from ..fill.parallel import thread_limit
-from ..io import WRITE_SUFFIXES, MotionFileError, check_labels, read_motion, write_motion
+from ..io import WRITE_SUFFIXES, MotionFileError, check_labels, find_takes, read_motion, write_motion
 from ..io.atomic import check_output_path
 from ..io.errors import OutputExists, printable
+from ..methods import GAP_NETWORK, METHODS, NETWORKS, get_method
 from ..motion import Motion
+from ..nn.bidir_fill import BidirFill, shipped_bidir_path
+from ..nn.network_fill import NetworkFill
 
 
 class SettingsError(ValueError):
@@ -36,7 +42,7 @@ class FillSettings:
     (``"lstm"``, ``"window"``, with ``model``), or ``"bidir"``, the offline gap network (the
     shipped one, or ``model``). ``model``: a trained model file (networks; auto:
     instead of the shipped one); ``network``: auto uses the networks at all; ``blend``: auto's
-    blend file; ``online``: no future frame (auto: the online default, ``fill.online``; networks:
+    blend file; ``online``: no future frame (auto: the online default, ``ensemble.online``; networks:
     their online mode);
     ``jobs``: auto's processes for its members' fills (None: every core); ``corpus``: files or
     folders of other takes of the same marker set, searched by the self-similarity fill (auto,
@@ -73,8 +79,6 @@ class FillSettings:
             if self.online or not self.network or self.blend:
                 raise SettingsError("--method bidir fills offline, from both sides of each gap; --online, "
                                     "--no-network and --blend do not apply")
-            from ..fill.bidir import shipped_bidir_path
-
             if not self.model and shipped_bidir_path() is None:
                 raise SettingsError("this mocapfill has no shipped gap network: pass --model MODEL")
         elif self.method in METHODS:
@@ -92,25 +96,16 @@ class FillSettings:
         blend file that cannot be read)."""
         self.check()
         if self.method in NETWORKS:
-            from ..fill.network import NetworkFill
-
             method = NetworkFill(self.model, max_gap=self.max_gap, edges=self.edges, online=self.online)
             if method.model.config.model != self.method:
                 raise SettingsError(f"{self.model} is a {method.model.config.model} model, not {self.method}")
             return method
         if self.method == GAP_NETWORK:
-            from ..fill.bidir import BidirFill
-
             return BidirFill(max_gap=self.max_gap, edges=self.edges, model=self.model or "shipped")
         if self.method == "auto" and self.online:  # frame by frame from the past only
-            from ..fill.online import OnlineBlendFill
-
             network = (self._network_model() if self.model else "shipped") if self.network else None
             return OnlineBlendFill(max_gap=self.max_gap, edges=self.edges, network=network)
         if self.method == "auto":
-            from ..fill.auto import AutoFill
-            from ..fill.blend import BlendModel
-
             network = "shipped" if self.network else None
             if self.model:
                 network = self._network_model()
@@ -142,8 +137,6 @@ def read_corpus(paths: tuple[str, ...]) -> tuple[Motion, ...]:
     """The takes of ``--corpus`` (files, or folders searched as a batch's are), read once per
     process: a batch's worker fills many takes with the same corpus. A file that cannot be read
     stops the fill with its MotionFileError, before any take is filled."""
-    from ..io import find_takes
-
     takes = []
     for path in paths:
         files = find_takes(path)

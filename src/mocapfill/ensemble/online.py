@@ -53,10 +53,11 @@ import numpy as np
 
 from ..io.jsonfile import read_json, write_json
 from ..motion import Motion
-from .base import FillMethod
-from .causal import CausalFiller
-from .causal_pca import CausalPCA
-from .kinds import GAP_KINDS
+from ..fill.base import FillMethod
+from ..fill.causal import CausalFiller
+from ..fill.causal_pca import CausalPCA
+from ..fill.kinds import GAP_KINDS
+from ..nn.network_fill import network_mismatch, shipped_model_path
 
 FORMAT = "mocapfill-online-blend"
 #: 2: weights per set of members (the PCA joined); version 1 weighed the network alone.
@@ -244,14 +245,11 @@ def online_network(labels: Sequence[str], rate: float, network="shipped"):
     if network is None:
         return None, "no network"
     if isinstance(network, str) and network == "shipped":
-        from .auto import shipped_model_path
-
         network = shipped_model_path()
         if network is None:
             return None, "no shipped network"
     from ..nn.modelfile import TrainedModel, load_model
     from ..nn.training import match_markers
-    from .network import network_mismatch
 
     model = network if isinstance(network, TrainedModel) else load_model(network)
     points = Motion(np.zeros((1, len(labels), 3)), tuple(labels), rate=rate, units="mm")
@@ -274,7 +272,7 @@ class OnlineBlend:
     Examples
     --------
     >>> import numpy as np
-    >>> from mocapfill.fill.online import OnlineBlend
+    >>> from mocapfill.ensemble.online import OnlineBlend
     >>> rng = np.random.default_rng(0)
     >>> body = rng.normal(size=(5, 3)) * 100
     >>> stream = OnlineBlend(["a", "b", "c", "d", "e"], rate=100)

@@ -28,7 +28,7 @@ import numpy as np
 
 from ..gaps import runs
 from ..motion import Motion
-from .kinds import GAP_KINDS
+from ..fill.kinds import GAP_KINDS
 
 
 @dataclass(frozen=True)

@@ -32,10 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..fill import METHOD_NAMES
+from ..io.atomic import check_output_path, write_text
+from ..io.errors import MotionFileError
+from ..methods import METHOD_NAMES
 from ..motion import Motion
-from .atomic import check_output_path, write_text
-from .errors import MotionFileError
 
 HEADER = ("frame", "marker", "sigma_mm", "method")
 #: the first line's start; the take's fingerprint follows it

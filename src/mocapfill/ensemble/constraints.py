@@ -4,7 +4,7 @@ distances, so a filled marker should sit where its steadiest seen neighbours' di
 as far as the fill's own uncertainty allows.
 
 Each filled sample x of marker p, with the fill's estimate b and its σ (the scale of its 3D
-error the blend expects, shaped along the gap as ``fill.uncertainty`` shapes it), minimises
+error the blend expects, shaped along the gap as ``ensemble.uncertainty`` shapes it), minimises
 
     3 |x - b|² / σ²  +  (1/k) Σ_j w_j (|x - y_j| - d_j)²
 
@@ -17,7 +17,7 @@ one). Gauss-Newton from b, a 3x3 solve per sample and iteration. Only seen partn
 every sample is its own small problem (no filled marker leans on another filled one) and the
 iterations converge.
 
-Part of the default fill's second stage (``fill.blend.blend``). Measured leaving one subject
+Part of the default fill's second stage (``ensemble.blend.blend``). Measured leaving one subject
 out (``benchmarks.constraints``: the six subjects' takes cut to 12 s, the five cases, seeds
 0-2, and the long validation takes whole, l3 and l30, seeds 11-13; each filled by the default
 fill with the blend fitted without its subject; mean RMSE per coordinate, cm, before -> after):
@@ -52,7 +52,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..geometry import pair_distance_stats
-from .rigid import STEADY_MM
+from ..fill.parallel import run_all
+from ..fill.rigid import STEADY_MM
 
 #: Gauss-Newton iterations (seed 0 of the six subjects' takes: r30 1.09 cm after 3, 0.87 after 5, 0.79 after
 #: 10 and 20; the other cases within 1 % from 3 on)
@@ -80,8 +81,6 @@ def constrain(positions: np.ndarray, frames: np.ndarray, markers: np.ndarray, es
     (mm) if already computed; ``jobs``: processes for the samples of a long take (None: every
     core; the result is the same for any). Returns a new (S, 3) array."""
     from functools import partial
-
-    from .parallel import run_all
 
     out = np.array(estimates, np.float64)
     seen = np.isfinite(positions).all(axis=2)

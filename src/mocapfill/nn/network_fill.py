@@ -1,12 +1,28 @@
-"""Fill with one of the paper's trained networks (a model file from ``mocapfill train``)."""
+"""Fill with one of the paper's trained networks (a model file from ``mocapfill train``).
+
+The modules that run the network (``inference``, ``modelfile``, ``training``) import torch:
+they are imported when a fill is made or runs, not with this module, so that a command that
+fills without a network starts without torch.
+"""
 
 from __future__ import annotations
 
+from importlib.resources import files
+from pathlib import Path
+
 import numpy as np
 
-from ..errors import RateMismatch
+from ..errors import MarkerSetMismatch, RateMismatch
+from ..fill.base import FillMethod
+from ..fill.continuity import join_gap_ends
 from ..motion import Motion
-from .base import FillMethod
+from .preprocessing import hip_centre
+
+
+def shipped_model_path() -> Path | None:
+    """The shipped LSTM (``data/models/lstm-cmu41.pt``), or None where this mocapfill has none."""
+    path = files("mocapfill") / "data" / "models" / "lstm-cmu41.pt"
+    return Path(str(path)) if path.is_file() else None
 
 
 def network_mismatch(model, motion: Motion) -> str | None:
@@ -20,8 +36,7 @@ def network_mismatch(model, motion: Motion) -> str | None:
 def markers_mismatch(labels, motion: Motion, what: str) -> str | None:
     """Why a model of ``labels`` cannot fill ``motion`` for want of its markers, or None: the
     default fill's note when it leaves that model (``what``: "network", "gap network") out."""
-    from ..errors import MarkerSetMismatch
-    from ..nn.training import match_markers
+    from .training import match_markers
 
     try:
         match_markers(motion, labels, what)
@@ -44,7 +59,7 @@ class NetworkFill(FillMethod):
     def __init__(self, model, max_gap: float | None = None, edges: str = "leave", online: bool = False, sequential: bool = False,
                  join_ends: bool = True, join_tau_s: float | None = None) -> None:
         super().__init__(max_gap, edges)
-        from ..nn.modelfile import TrainedModel, load_model
+        from .modelfile import TrainedModel, load_model
 
         self.model: TrainedModel = model if isinstance(model, TrainedModel) else load_model(model)
         self.name = self.model.config.model
@@ -56,14 +71,14 @@ class NetworkFill(FillMethod):
         # gap is joined to its start alone, inside OnlineFiller.
         self.join_ends = join_ends and not online
         # online, each gap joined to where its marker was last seen (nn.inference.OnlineFiller)
-        from ..nn.inference import JOIN_TAU_S
+        from .inference import JOIN_TAU_S
 
         self.join_tau_s = (join_tau_s if join_tau_s is not None else JOIN_TAU_S) if join_ends else None
         self._columns: list[int] = []
         self._labels: tuple[str, ...] = ()
 
     def transform(self, motion: Motion, only: np.ndarray | None = None):
-        from ..nn.training import match_markers
+        from .training import match_markers
 
         if abs(motion.rate - self.model.rate) > 1e-6:
             raise RateMismatch(motion.rate, self.model.rate)
@@ -74,8 +89,7 @@ class NetworkFill(FillMethod):
         return super().transform(motion, only)
 
     def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float) -> np.ndarray:
-        from ..nn.inference import OnlineFiller, reconstruct
-        from ..nn.preprocessing import hip_centre
+        from .inference import OnlineFiller, reconstruct
 
         every = self._columns == list(range(positions.shape[1]))
         pos = positions if every else positions[:, self._columns]
@@ -93,7 +107,5 @@ class NetworkFill(FillMethod):
             out = np.full_like(positions, np.nan)
             out[:, self._columns] = rec
         if self.join_ends:
-            from .continuity import join_gap_ends
-
             out = join_gap_ends(out, positions, fill_mask, in_place=True)
         return out

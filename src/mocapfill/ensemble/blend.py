@@ -1,7 +1,7 @@
 """The default fill's second stage: each gap's member estimates blended by a fitted model of
 each member's error on that gap.
 
-The first stage (:meth:`mocapfill.fill.auto.AutoFill.estimate`) has every member fill every gap
+The first stage (:meth:`mocapfill.ensemble.auto.AutoFill.estimate`) has every member fill every gap
 and describes each gap by features a blend may use (:data:`FEATURES`): its length, how many other
 markers are missing with it, how much of the take its marker is seen in, whether it is at an end
 of the take; how well the member filled copies of this take's gaps of the same kind (the
@@ -40,9 +40,9 @@ import numpy as np
 from ..gaps import run_sums, runs_mask
 from ..io.jsonfile import read_json, write_json
 from ..motion import Motion
-from .base import HELD, FillMethod, FillResult
+from ..fill.base import HELD, FillMethod, FillResult
 from .constraints import constrain
-from .kinds import GAP_KINDS
+from ..fill.kinds import GAP_KINDS
 from .uncertainty import UncertaintyModel, gap_rms_mm, sample_sigma, shipped_uncertainty
 
 FORMAT = "mocapfill-blend"
@@ -205,7 +205,7 @@ class BlendModel:
         are computed per kind: a blend fitted on other kinds reads them wrongly), numbers that
         are not a fit (not finite, or past :data:`MAX_COEFFICIENT` and the like, which overflow
         the weights), or a card that is not an object. Which members it names is for the fill
-        that uses it to judge (``fill.auto.AutoFill.check_blend``)."""
+        that uses it to judge (``ensemble.auto.AutoFill.check_blend``)."""
         if not isinstance(d, Mapping) or d.get("format") != FORMAT:
             raise ValueError(f"{source}: not a mocapfill blend file")
         if d.get("version") != VERSION:
@@ -278,7 +278,7 @@ def sample_sigmas(estimates: Estimates, logs: Mapping[str, np.ndarray], weights:
                   uncertainty: UncertaintyModel) -> dict[str, np.ndarray]:
     """Per member and for the blend (``"auto"``), σ (mm) of each of the gaps' samples (in the
     order of ``estimates.values``; NaN where the method has no estimate), from the members'
-    :func:`member_log_rms` and blend weights: ``fill.uncertainty``."""
+    :func:`member_log_rms` and blend weights: ``ensemble.uncertainty``."""
     gaps = estimates.gaps
     per_gap = gap_rms_mm(logs, weights) if logs else {}
     n = estimates.motion.n_frames
@@ -290,7 +290,7 @@ def _prior_sigma(estimates: Estimates, logs: Mapping[str, np.ndarray], weights: 
                  ) -> np.ndarray:
     """σ (mm) of the blend's estimate of each of the gaps' samples (in the order of
     ``estimates.values``; NaN where none) as the distance constraints take it
-    (``fill.constraints``): the blend's expected RMS error per gap, shaped along the gap by the
+    (``ensemble.constraints``): the blend's expected RMS error per gap, shaped along the gap by the
     shipped uncertainty model's profile, not scaled by its calibration, which is fitted on the
     constrained fill's errors (``benchmarks.uncertainty_cv``)."""
     shape = UncertaintyModel({"auto": 1.0}, shipped_uncertainty().profile)
@@ -346,7 +346,7 @@ def blend(estimates: Estimates, model: BlendModel, max_gap: float | None = None,
           only: np.ndarray | None = None, uncertainty: UncertaintyModel | None = None,
           constrained: bool = True, jobs: int | None = 1) -> FillResult:
     """The filled take: each gap the weighted mean of its members' estimates (weights from
-    ``model``), moved towards where the seen markers' distances put it (``fill.constraints``;
+    ``model``), moved towards where the seen markers' distances put it (``ensemble.constraints``;
     ``constrained=False``: not, for benchmarks.constraints), with ``max_gap``, ``edges`` and
     ``only`` as every fill method applies them, and the σ of every filled sample
     (``FillResult.sigma``; ``uncertainty``: the calibration, None: the shipped one; NaN for

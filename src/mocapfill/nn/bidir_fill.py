@@ -1,19 +1,26 @@
 """Fill with the offline gap network (:mod:`mocapfill.nn.bidir`): a bidirectional GRU that sees
-both sides of each gap and is told which markers are missing, at any frame rate."""
+both sides of each gap and is told which markers are missing, at any frame rate.
+
+The modules that run the network (``bidir``, ``bidir_training``, ``training``) import torch:
+they are imported when a fill is made or runs, not with this module.
+"""
 
 from __future__ import annotations
 
+from importlib.resources import files
 from pathlib import Path
 
 import numpy as np
 
+from ..fill.base import FillMethod
+from ..fill.continuity import join_gap_ends
+from ..fill.kinds import GAP_KINDS
+from ..gaps import gap_arrays, runs_mask
 from ..motion import Motion
-from .base import FillMethod
 
 
 def shipped_bidir_path() -> Path | None:
-    from importlib.resources import files
-
+    """The shipped gap network (``data/models/bidir-cmu41.pt``), or None where this mocapfill has none."""
     path = files("mocapfill") / "data" / "models" / "bidir-cmu41.pt"
     return Path(str(path)) if path.is_file() else None
 
@@ -38,7 +45,7 @@ class BidirFill(FillMethod):
         super().__init__(max_gap, edges)
         self.fine_tune_steps = fine_tune_steps
         self.long_gaps_only = long_gaps_only
-        from ..nn.bidir import BidirModel, load_bidir
+        from .bidir import BidirModel, load_bidir
 
         if isinstance(model, str) and model == "shipped":
             model = shipped_bidir_path()
@@ -48,21 +55,17 @@ class BidirFill(FillMethod):
         self._columns: list[int] = []
 
     def transform(self, motion: Motion, only: np.ndarray | None = None):
-        from ..nn.training import match_markers
+        from .training import match_markers
 
         fillable = list(np.flatnonzero(motion.fillable))
         self._columns = [fillable.index(i) for i in match_markers(motion, self.model.labels, "gap network")]
         return super().transform(motion, only)
 
     def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float) -> np.ndarray:
-        from ..nn.bidir import reconstruct
-        from .continuity import join_gap_ends
+        from .bidir import reconstruct
 
         short = None
         if self.long_gaps_only:  # and where there is no long gap, nothing for the network to do
-            from ..gaps import gap_arrays, runs_mask
-            from .kinds import GAP_KINDS
-
             points, starts, stops = gap_arrays(fill_mask)
             is_short = stops - starts < GAP_KINDS.long_frames(rate)
             if is_short.all():
@@ -71,7 +74,7 @@ class BidirFill(FillMethod):
         pos = positions[:, self._columns]
         model = self.model
         if self.fine_tune_steps > 0:
-            from ..nn.bidir_training import fine_tune
+            from .bidir_training import fine_tune
 
             model = fine_tune(model, pos, rate, self.fine_tune_steps)
         out = np.full(positions.shape, np.nan)

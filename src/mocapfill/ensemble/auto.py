@@ -7,10 +7,10 @@ where many markers are gone; and where two good methods err independently their 
 beats both. Two stages, each public:
 
 1. :meth:`AutoFill.estimate` has every member fill the take, and fill probes of it: copies of
-   the take's own gaps cut into its observed samples (:mod:`mocapfill.fill.probes`), where the
+   the take's own gaps cut into its observed samples (:mod:`mocapfill.ensemble.probes`), where the
    truth is known. It returns the members' estimates and, per gap, the features a blend may
-   use (:data:`mocapfill.fill.blend.FEATURES`).
-2. :func:`mocapfill.fill.blend.blend` weighs each gap's estimates by the :class:`BlendModel`'s
+   use (:data:`mocapfill.ensemble.blend.FEATURES`).
+2. :func:`mocapfill.ensemble.blend.blend` weighs each gap's estimates by the :class:`BlendModel`'s
    prediction of each member's error there, a model fitted on gaps simulated in complete takes
    (:meth:`AutoFill.fit`, ``mocapfill fit-blend``); the package ships one (``data/models/blend.json``,
    its card in ``blend.md``).
@@ -29,11 +29,15 @@ import numpy as np
 from ..corruption import LONG_GAP_MARGIN_S, apply_mask, long_gap_frames, training_masks
 from ..gaps import gap_arrays
 from ..motion import Motion
-from .base import FillMethod, FillResult, learn_distances
+from ..fill import METHODS
+from ..fill.base import FillMethod, FillResult, learn_distances
+from ..fill.kinds import GAP_KINDS
+from ..fill.parallel import one_thread, progress_disabled, run_all
+from ..fill.similar import corpus_note
+from ..nn.bidir_fill import BidirFill, shipped_bidir_path
+from ..nn.network_fill import NetworkFill, markers_mismatch, network_mismatch, shipped_model_path
 from .blend import (FEATURES, LOG_FLOOR_CM, BlendModel, Estimates, GapTable, blend, fit_blend,
                     shipped_blend, training_gaps)
-from .kinds import GAP_KINDS
-from .parallel import one_thread, progress_disabled, run_all
 from .probes import Copy, ProbeSettings, probe_copies, probe_mask, probe_window
 
 #: The classical members, in the order they run.
@@ -62,13 +66,6 @@ class AutoConfig:
 
 
 CONFIG = AutoConfig()
-
-
-def shipped_model_path() -> Path | None:
-    from importlib.resources import files
-
-    path = files("mocapfill") / "data" / "models" / "lstm-cmu41.pt"
-    return Path(str(path)) if path.is_file() else None
 
 
 def _member_fill(method: FillMethod, motion: Motion, only: np.ndarray | None, copies: list[Copy] | None = None,
@@ -100,7 +97,7 @@ class AutoFill(FillMethod):
         loaded ``TrainedModel``, or None. It joins only where the take holds the model's markers
         at its rate.
     gap_network
-        The offline gap network as a member (:class:`~mocapfill.fill.bidir.BidirFill`, on the
+        The offline gap network as a member (:class:`~mocapfill.nn.bidir_fill.BidirFill`, on the
         long gaps only): ``"shipped"``, a gap network file, a loaded ``BidirModel``, or None. It
         joins where the take holds its markers, at any rate. With both None the members are the
         classical fills alone.
@@ -117,7 +114,7 @@ class AutoFill(FillMethod):
     --------
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
-    >>> from mocapfill.fill.auto import AutoFill
+    >>> from mocapfill.ensemble.auto import AutoFill
     >>> take = read_motion(sample_path())
     >>> pos = take.positions.copy()
     >>> pos[200:260, [5, 6]] = np.nan     # half a second of two markers
@@ -184,10 +181,8 @@ class AutoFill(FillMethod):
     def members(self, motion: Motion) -> tuple[dict[str, FillMethod], list[str]]:
         """The members that can fill ``motion`` (each filling gaps at the take's ends too: the
         probes copy them), and notes on the network."""
-        from . import get_method
-
-        out: dict[str, FillMethod] = {m: get_method(m, edges="fill", **MEMBER_PARAMS.get(m, {}),
-                                                    **({"corpus": self.corpus} if m == "similar" else {}))
+        out: dict[str, FillMethod] = {m: METHODS[m](edges="fill", **MEMBER_PARAMS.get(m, {}),
+                                                 **({"corpus": self.corpus} if m == "similar" else {}))
                                       for m in CONFIG.members if m in CLASSICAL}
         network, why = self._network(motion) if "lstm" in CONFIG.members else (None, "not a member")
         if network is not None:
@@ -202,8 +197,6 @@ class AutoFill(FillMethod):
                 out["bidir"] = gap_network
             notes.append(f"gap network: {'used' if gap_network is not None else 'not used'} ({why})")
         if self.corpus and "similar" in out:
-            from .similar import corpus_note
-
             notes.append(corpus_note(self.corpus, motion))
         return out, notes
 
@@ -211,8 +204,6 @@ class AutoFill(FillMethod):
         """The offline gap network's fill of the long gaps if the take holds its markers (any
         rate), with the reason if not."""
         from ..nn.bidir import BidirModel, load_bidir
-        from .bidir import BidirFill, shipped_bidir_path
-        from .network import markers_mismatch
 
         source = shipped_bidir_path() if isinstance(self.gap_network, str) and self.gap_network == "shipped" \
             else self.gap_network
@@ -228,8 +219,6 @@ class AutoFill(FillMethod):
 
     def _network(self, motion: Motion):
         """The network fill if the take suits the model (markers, rate), with the reason if not."""
-        from .network import NetworkFill, network_mismatch
-
         source = shipped_model_path() if isinstance(self.network, str) and self.network == "shipped" else self.network
         if source is None or source is False:
             return None, "no network"
@@ -298,7 +287,7 @@ class AutoFill(FillMethod):
         """Fit the blend on complete takes (``motions``: every marker seen, at most
         ``MAX_MISSING`` of their samples missing; ValueError otherwise): gaps are simulated in
         each (``corruption.training_masks``), every member fills them, and each member's error
-        is modelled from the gaps' features (``fill.blend.fit_blend``). Unlike other methods'
+        is modelled from the gaps' features (``ensemble.blend.fit_blend``). Unlike other methods'
         ``fit``, this learns nothing of the take to fill: it replaces the blend.
         ``groups`` labels the takes for the cross-validation that chooses the model's
         regularisation (default: each take its own group; give subjects where a subject has
@@ -375,7 +364,7 @@ def _log(cm: np.ndarray | float) -> np.ndarray:
 def _features(motion: Motion, gaps: GapTable, values: dict[str, np.ndarray], measures: dict,
               probes: list[list[Copy]], probe_scores: list[dict[str, np.ndarray]], offset: int = 0
               ) -> dict[str, np.ndarray]:
-    """Per member, the (gaps, FEATURES) the blend uses (see fill.blend.FEATURES); the probes'
+    """Per member, the (gaps, FEATURES) the blend uses (see ensemble.blend.FEATURES); the probes'
     copies are of the window of the take that starts at frame ``offset``."""
     n = len(gaps)
     names = list(values)
