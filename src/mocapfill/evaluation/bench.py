@@ -73,7 +73,7 @@ class Bench:
         """One thread from here on (the table's rows and the networks run on one); ValueError
         names a ``methods`` entry that is no row."""
         from ..fill import METHODS
-        from ..fill.auto import shipped_model_path
+        from ..nn.network_fill import shipped_model_path
         from ..fill.parallel import available_cores
         from ..io import read_motion
         from ..nn.modelfile import load_model
@@ -129,9 +129,9 @@ def fill_row(b: Bench, name: str) -> dict:
     """One row of the table: ``name`` (``auto``, a fill method or a network row) on the bench
     take, one thread: frames per second, seconds, peak RSS; a network row also its share of
     the limit of its products (``shape``: the batch and frames they run at)."""
-    from ..fill import get_method
-    from ..fill.auto import AutoFill
-    from ..fill.network import NetworkFill
+    from ..methods import get_method
+    from ..ensemble.auto import AutoFill
+    from ..nn.network_fill import NetworkFill
 
     take, model = b.take, b.model
     products = library = shape = None
@@ -179,7 +179,7 @@ def mb_or_none(value: float) -> float | None:
 
 def auto_all_cores(b: Bench) -> tuple[dict, Measured]:
     """The default fill of the bench take as a user runs it: on ``jobs`` processes."""
-    from ..fill.auto import AutoFill
+    from ..ensemble.auto import AutoFill
 
     take = b.take
     m = measure(lambda: AutoFill(network=b.model, jobs=b.settings.jobs).fit_transform(take).n_filled)
@@ -189,7 +189,7 @@ def auto_all_cores(b: Bench) -> tuple[dict, Measured]:
 
 def auto_long_take(b: Bench) -> tuple[dict, Measured]:
     """The default fill of an ``auto_minutes`` take (20 % missing) on ``jobs`` processes."""
-    from ..fill.auto import AutoFill
+    from ..ensemble.auto import AutoFill
 
     n = int(b.settings.auto_minutes * 60 * b.take.rate)
     _, take = bench_take(b.sample, n, seed=2)
@@ -199,7 +199,7 @@ def auto_long_take(b: Bench) -> tuple[dict, Measured]:
 
 def real_take(b: Bench, path) -> tuple[dict, Measured]:
     """The default fill of a take as it is (its own gaps) on ``jobs`` processes."""
-    from ..fill.auto import AutoFill
+    from ..ensemble.auto import AutoFill
     from ..io import read_motion
 
     real = read_motion(path)
@@ -243,7 +243,7 @@ def streams(b: Bench) -> dict[str, tuple[str, dict]]:
     """The online default (``fill --online``) and its causal member alone, frame by frame,
     one thread, on the first ``STREAM_FRAMES`` frames: {key: (what, record)}."""
     from ..fill.causal import CausalFiller
-    from ..fill.online import OnlineBlend
+    from ..ensemble.online import OnlineBlend
 
     take, truth = b.take, b.truth
     cols = np.flatnonzero(take.fillable)
@@ -352,7 +352,7 @@ def long_take(b: Bench) -> dict:
     """A ``long_minutes`` take (20 % missing) filled offline by the network (``NetworkFill``),
     and the network's pass alone (``nn.inference.reconstruct`` of the hips-centred take): frames
     per second, peak RSS, and each one's share of the limit of its products."""
-    from ..fill.network import NetworkFill
+    from ..nn.network_fill import NetworkFill
     from ..nn.inference import reconstruct
     from ..nn.training import match_markers
 

@@ -27,7 +27,7 @@ def blend_fingerprint() -> dict[str, list]:
     """The default fill's first stage (``AutoFill.estimate``, one job): each member's features
     on the shipped sample with fixed gaps, to 6 decimals, NaN as None."""
     from .. import read_motion, sample_path
-    from ..fill.auto import AutoFill
+    from ..ensemble.auto import AutoFill
 
     _, gappy = _fixed_gaps(read_motion(sample_path()))
     estimates = AutoFill(jobs=1).estimate(gappy)
@@ -35,10 +35,10 @@ def blend_fingerprint() -> dict[str, list]:
 
 
 def online_blend_fingerprint() -> list:
-    """The online default's stream (``fill.online.online_samples``): the features of the first
+    """The online default's stream (``ensemble.online.online_samples``): the features of the first
     100 removed samples of the shipped sample with fixed gaps, to 6 decimals, NaN as None."""
     from .. import read_motion, sample_path
-    from ..fill.online import online_samples
+    from ..ensemble.online import online_samples
 
     take = read_motion(sample_path())
     mask, _ = _fixed_gaps(take)
