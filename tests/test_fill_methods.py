@@ -351,7 +351,7 @@ def test_the_spline_fill_of_a_take_is_scipys_spline_gap_by_gap():
 def test_the_spline_needs_two_samples_each_side():
     from mocapfill.fill.spline import SplineFill
 
-    with pytest.raises(ValueError, match="min_support >= 2"):
+    with pytest.raises(ValueError, match=r"SplineFill: min_support must be an integer in \[2, inf\), got 1"):
         SplineFill(min_support=1)
 
 

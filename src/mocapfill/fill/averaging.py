@@ -80,7 +80,7 @@ import numpy as np
 
 from ..gaps import runs
 from ..geometry import pair_distance_stats, spans_plane
-from .base import FillMethod
+from .base import BOOL, FillMethod, Filled, Interval
 from .continuity import join_gap_ends
 from .kernel import kernel_mean
 from .kinds import GAP_KINDS
@@ -95,6 +95,14 @@ class ModelAveragingFill(FillMethod):
     name = "pma"
     learns_distances = True
     summary = "the mean of regressions on three reference markers and on the steady markers, learned from the whole take (Tits et al. 2018)"
+    parameter_constraints = {
+        **FillMethod.parameter_constraints,
+        "train_frames": Interval(int, 1, None),
+        "kernel_width": Interval(float, 0, None, closed="neither"),
+        "steady_mm": Interval(float, 0, None),
+        "global_frames": Interval(int, 1, None),
+        "long_gaps_only": BOOL,
+    }
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave", train_frames: int = 1000,
                  kernel_width: float = 0.3, steady_mm: float = 50.0, global_frames: int = 500,
@@ -121,7 +129,7 @@ class ModelAveragingFill(FillMethod):
         out = np.full_like(positions, np.nan)
         for key, gaps in groups.items():  # the gaps that share a marker and references, at once
             self._fill_group(positions, context, key[0], list(key[1:]), gaps, out)
-        return out, context["measures"]
+        return Filled(out, context["measures"])
 
     def _prepare(self, positions, rate, distances=None):
         _, sd, count = distances or pair_distance_stats(positions)

@@ -18,11 +18,13 @@ fillable points; this class guarantees the invariants users rely on:
 
 from __future__ import annotations
 
-import copy
+import importlib
+import inspect
 import math
+import numbers
 from abc import ABC
 from dataclasses import dataclass, field, replace
-from typing import ClassVar, Mapping, Sequence
+from typing import Any, Callable, ClassVar, Mapping, Sequence
 
 import numpy as np
 
@@ -41,6 +43,190 @@ REASON_NOT_ASKED = "not among the gaps asked for"
 EDGES = ("leave", "hold", "fill")
 #: The method a result names for the samples ``edges="hold"`` held (not estimated by any method).
 HELD = "hold"
+
+
+# --- parameters: each class declares what its constructor accepts -------------------------
+
+
+class Constraint:
+    """A rule a constructor parameter's value keeps (in the spirit of scikit-learn's
+    ``_parameter_constraints``): ``accepts(value)``, what it says of itself (``str``: the words
+    after "must be"), and values it refuses, for the check suite (``fill.checks``). Combine
+    with ``|``: ``Interval(float, 0, 1, closed="right") | None``."""
+
+    def accepts(self, value: Any) -> bool:
+        raise NotImplementedError
+
+    def invalid_examples(self) -> tuple:
+        return ()
+
+    def __or__(self, other) -> "Constraint":
+        return AnyOf(self, as_constraint(other))
+
+    def __ror__(self, other) -> "Constraint":
+        return AnyOf(as_constraint(other), self)
+
+
+def as_constraint(rule) -> Constraint:
+    """``rule`` as a Constraint: None is the value None."""
+    if rule is None:
+        return OneOf(None)
+    if not isinstance(rule, Constraint):
+        raise TypeError(f"not a parameter constraint: {rule!r}")
+    return rule
+
+
+class Interval(Constraint):
+    """A number (``kind`` int: an integer; float: any real number) between ``low`` and ``high``
+    (None: unbounded), ``closed`` at "both", "left", "right" or "neither" end. A bool is not a
+    number here, nor is NaN; infinity only where a closed end is infinite."""
+
+    def __init__(self, kind: type, low: float | None = None, high: float | None = None, closed: str = "both") -> None:
+        if kind not in (int, float) or closed not in ("both", "left", "right", "neither"):
+            raise TypeError("Interval(int or float, low, high, closed='both'|'left'|'right'|'neither')")
+        self.kind, self.low, self.high, self.closed = kind, low, high, closed
+
+    def accepts(self, value) -> bool:
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral if self.kind is int else numbers.Real):
+            return False
+        if self.low is not None and not (value >= self.low if self.closed in ("both", "left") else value > self.low):
+            return False
+        if self.high is not None and not (value <= self.high if self.closed in ("both", "right") else value < self.high):
+            return False
+        return math.isfinite(value) or value in (self.low, self.high)
+
+    def __str__(self) -> str:
+        left = "[" if self.closed in ("both", "left") and self.low is not None else "("
+        right = "]" if self.closed in ("both", "right") and self.high is not None else ")"
+        low = "-inf" if self.low is None else f"{self.low:g}"
+        high = "inf" if self.high is None else f"{self.high:g}"
+        return f"{'an integer' if self.kind is int else 'a number'} in {left}{low}, {high}{right}"
+
+    def invalid_examples(self) -> tuple:
+        out: list = ["x", True]
+        step = 1 if self.kind is int else 0.5
+        if self.low is not None and math.isfinite(self.low):
+            out.append(self.low - step if self.closed in ("both", "left") else self.low)
+        if self.high is not None and math.isfinite(self.high):
+            out.append(self.high + step if self.closed in ("both", "right") else self.high)
+        if self.kind is int:
+            out.append(float(self.low if self.low is not None and math.isfinite(self.low) else 0) + 0.5)
+        else:
+            out.append(float("nan"))
+        return tuple(v for v in out if not self.accepts(v))
+
+
+class OneOf(Constraint):
+    """One of ``options`` (compared by identity for None and bools, by equality otherwise)."""
+
+    def __init__(self, *options) -> None:
+        self.options = options
+
+    def accepts(self, value) -> bool:
+        for option in self.options:
+            if option is None or isinstance(option, bool):
+                if value is option:
+                    return True
+            elif type(value) is type(option) and value == option:
+                return True
+        return False
+
+    def __str__(self) -> str:
+        words = [repr(o) for o in self.options]
+        return words[0] if len(words) == 1 else "one of " + ", ".join(words)
+
+    def invalid_examples(self) -> tuple:
+        return tuple(v for v in ("not-an-option", -1, 3.5) if not self.accepts(v))
+
+
+class InstanceOf(Constraint):
+    """An instance of one of ``types``: classes, or "module:Name" strings imported only when a
+    value is not one of the others (a network's model class imports torch). ``what`` says it
+    in words (default: the types' names)."""
+
+    def __init__(self, *types, what: str | None = None) -> None:
+        self.types = types
+        self.what = what
+
+    def _resolved(self, lazy: bool) -> tuple[type, ...]:
+        out = []
+        for t in self.types:
+            if isinstance(t, str):
+                if lazy:
+                    module, name = t.split(":")
+                    out.append(getattr(importlib.import_module(module), name))
+            else:
+                out.append(t)
+        return tuple(out)
+
+    def accepts(self, value) -> bool:
+        if isinstance(value, self._resolved(False)):
+            return not (isinstance(value, (bool, np.bool_)) and bool not in self.types and int in self.types)
+        return any(isinstance(t, str) for t in self.types) and isinstance(value, self._resolved(True))
+
+    def __str__(self) -> str:
+        if self.what:
+            return self.what
+        names = [t.split(":")[1] if isinstance(t, str) else t.__name__ for t in self.types]
+        return "a " + " or ".join(names)
+
+    def invalid_examples(self) -> tuple:
+        return tuple(v for v in (object(), 3.5, "x") if not self.accepts(v))
+
+
+class Satisfies(Constraint):
+    """A value for which ``test(value)`` holds (an exception counts as not), ``what`` in words;
+    ``invalid``: values it refuses, for the check suite."""
+
+    def __init__(self, test: Callable[[Any], bool], what: str, invalid: tuple = ()) -> None:
+        self.test, self.what, self.invalid = test, what, invalid
+
+    def accepts(self, value) -> bool:
+        try:
+            return bool(self.test(value))
+        except Exception:
+            return False
+
+    def __str__(self) -> str:
+        return self.what
+
+    def invalid_examples(self) -> tuple:
+        return self.invalid
+
+
+class AnyOf(Constraint):
+    """A value any of ``constraints`` accepts."""
+
+    def __init__(self, *constraints: Constraint) -> None:
+        self.constraints = tuple(c for k in constraints for c in (k.constraints if isinstance(k, AnyOf) else (k,)))
+
+    def accepts(self, value) -> bool:
+        return any(c.accepts(value) for c in self.constraints)
+
+    def __str__(self) -> str:
+        return " or ".join(str(c) for c in self.constraints)
+
+    def invalid_examples(self) -> tuple:
+        return tuple(v for c in self.constraints for v in c.invalid_examples() if not self.accepts(v))
+
+
+#: A bool (numpy's too).
+BOOL = InstanceOf(bool, np.bool_, what="a bool")
+
+
+def check_params(cls: type, params: Mapping[str, Any]) -> None:
+    """ValueError unless every one of ``params`` keeps ``cls.parameter_constraints``, and
+    together ``cls._check_together``: "PCAFill: min_cum_sv must be a number in (0, 1], got -3"."""
+    constraints = getattr(cls, "parameter_constraints", {})
+    for name, value in params.items():
+        rule = constraints.get(name)
+        if rule is not None and not rule.accepts(value):
+            raise ValueError(f"{cls.__name__}: {name} must be {rule}, got {value!r}")
+    together = getattr(cls, "_check_together", None)
+    if together is not None:
+        problem = together(params)
+        if problem:
+            raise ValueError(f"{cls.__name__}: {problem}")
 
 
 def check_max_gap(max_gap: float | None) -> float | None:
@@ -142,30 +328,113 @@ def learn_distances(motions: Sequence[Motion]) -> Distances | None:
     return tuple(labels), pair_distance_stats(np.concatenate([fillable_mm(m) for m in same]))
 
 
+@dataclass(frozen=True)
+class TakeView:
+    """What a fill needs of the take it fills beyond the positions ``_fill`` gets: built per take
+    by :meth:`FillMethod._view` and handed to ``_fill`` (``view=``, for methods that
+    ``uses_view``), never kept on the method. Methods add fields in subclasses (the networks:
+    the columns of their markers)."""
+
+    #: the labels and names (``Motion.names``) of the fillable points, the columns ``_fill`` sees
+    labels: tuple[str, ...]
+    names: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class ColumnsView(TakeView):
+    """The take as a model of its own markers sees it (the networks): the column (among the
+    fillable points) of each of the model's markers, in the model's order."""
+
+    columns: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class Filled:
+    """What ``_fill`` returns (a bare array of positions is read as ``Filled(values)``): the
+    positions (frames, points, 3) mm, NaN where it could not fill; what it measured of the gaps,
+    by (column of ``positions``, start); notes and shares as :class:`FillResult` has them."""
+
+    values: np.ndarray
+    measures: GapMeasures = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
+    shares: Mapping[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class GapEstimate:
+    """What ``_fill_gap`` may return where it measured the gap too (a bare array or None is read
+    as ``GapEstimate(values)``): the (b - a, 3) estimate or None, and the gap's measures."""
+
+    values: np.ndarray | None
+    measures: Mapping[str, float] | None = None
+
+
 class FillMethod(ABC):
-    """Base class of fill methods. Parameters are constructor arguments; no state but what
-    ``fit`` learns, so the same method object gives the same output for the same input."""
+    """Base class of fill methods. Parameters are constructor arguments, each stored under its
+    own name (``get_params``) and each declared in ``parameter_constraints``, which construction
+    checks before ``__init__`` runs (ValueError naming the class, the parameter, what it must be
+    and what it got); no state but what ``fit`` learns (attributes ending in ``_``) and the
+    caches ``cached`` declares, so the same method object gives the same output for the same
+    input, and ``transform`` changes neither. What a fill needs of one take travels in a
+    :class:`TakeView` and a :class:`Filled`, not on the method."""
 
     name: ClassVar[str] = ""
     summary: ClassVar[str] = ""
     #: whether the method learns the markers' pairwise distance statistics in ``fit``
     learns_distances: ClassVar[bool] = False
+    #: whether ``_fill`` takes the take's :class:`TakeView` (``view=``)
+    uses_view: ClassVar[bool] = False
+    #: what each constructor parameter must be (subclasses: ``{**FillMethod.parameter_constraints, ...}``)
+    parameter_constraints: ClassVar[dict[str, Constraint]] = {
+        "max_gap": Interval(float, 0, math.inf, closed="right") | None,
+        "edges": OneOf(*EDGES),
+    }
+    #: attributes that cache what the parameters name (a model read from its file), each with
+    #: the parameters it depends on: loaded on first use, the same whatever take is filled
+    cached: ClassVar[Mapping[str, tuple[str, ...]]] = {}
+
+    def __new__(cls, *args, **kwargs):
+        if args or kwargs:  # not copy or pickle, which build an empty object and fill it
+            try:
+                bound = inspect.signature(cls.__init__).bind_partial(None, *args, **kwargs)
+            except TypeError:
+                pass  # __init__ says what is wrong
+            else:
+                bound.apply_defaults()
+                check_params(cls, {k: v for k, v in list(bound.arguments.items())[1:]})
+        return super().__new__(cls)
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave") -> None:
         self.max_gap = check_max_gap(max_gap)  # seconds; None fills gaps of any length
         self.edges = check_edges(edges)
         self.training_: list[Motion] = []
 
-    def with_params(self, **params) -> "FillMethod":
-        """A copy with the given shared parameters (``max_gap``, ``edges``) changed, for
-        callers that must run a method they were handed under their own rules."""
-        checks = {"max_gap": check_max_gap, "edges": check_edges}
-        unknown = set(params) - set(checks)
+    @classmethod
+    def param_names(cls) -> tuple[str, ...]:
+        """The constructor's parameters, in order."""
+        return tuple(n for n, p in inspect.signature(cls.__init__).parameters.items()
+                     if n != "self" and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD))
+
+    def get_params(self) -> dict[str, Any]:
+        """Every constructor parameter, as the method holds it: ``type(m)(**m.get_params())``
+        is the same method."""
+        return {n: getattr(self, n) for n in self.param_names()}
+
+    def with_params(self, **changes) -> "FillMethod":
+        """A new method, checked as construction checks it, with ``changes`` to the parameters
+        and what this one ``fit`` learned (and the caches of parameters not changed): what callers
+        that must run a method they were handed under their own rules need (``edges="fill"``)."""
+        names = self.param_names()
+        unknown = sorted(set(changes) - set(names))
         if unknown:
-            raise ValueError(f"with_params takes {', '.join(checks)}, not {', '.join(sorted(unknown))}")
-        other = copy.copy(self)
-        for key, value in params.items():
-            setattr(other, key, checks[key](value))
+            raise ValueError(f"{type(self).__name__}: with_params takes {', '.join(names)}, not {', '.join(unknown)}")
+        other = type(self)(**{**self.get_params(), **changes})
+        for key, value in vars(self).items():
+            if key.endswith("_") and not key.startswith("_"):  # learned by fit
+                setattr(other, key, value)
+        for key, depends in self.cached.items():
+            if key in vars(self) and not set(depends) & set(changes):
+                setattr(other, key, vars(self)[key])
         return other
 
     def fit(self, motions: Sequence[Motion] = (), distances: Distances | None = None) -> "FillMethod":
@@ -189,36 +458,52 @@ class FillMethod(ABC):
         labels = tuple(motion.labels[i] for i in np.flatnonzero(motion.fillable))
         return fitted[1] if fitted is not None and fitted[0] == labels else None
 
+    def _view(self, motion: Motion) -> TakeView:
+        """What ``_fill`` needs of ``motion`` beyond its positions (methods that ``uses_view``
+        extend it); raised errors (a network's rate or markers) stop the fill before it starts."""
+        idx = np.flatnonzero(motion.fillable)
+        names = motion.names
+        return TakeView(tuple(motion.labels[i] for i in idx), tuple(names[i] for i in idx))
+
     def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float, distances=None
-              ) -> np.ndarray | tuple[np.ndarray, GapMeasures]:
+              ) -> np.ndarray | Filled:
         """Return positions (frames, points, 3) in mm with values for the samples of
-        ``fill_mask`` (frames, points) that the method can fill, NaN where it cannot; or that
-        and what it measured of the gaps (keyed by (column of ``positions``, start)).
+        ``fill_mask`` (frames, points) that the method can fill, NaN where it cannot; or a
+        :class:`Filled` of that and what it measured of the gaps (keyed by (column of
+        ``positions``, start)), notes and shares.
 
         ``positions`` holds NaN for every missing sample, including ones not to fill.
         Values outside ``fill_mask`` are ignored. The default fills gap by gap through
         :meth:`_prepare` (once per take) and :meth:`_fill_gap`; methods that model the whole
         take at once override this instead. ``distances`` (methods that ``learns_distances``
-        only): the pairwise distance statistics ``fit`` learned, or None.
+        only): the pairwise distance statistics ``fit`` learned, or None; ``view`` (methods
+        that ``uses_view`` only): the take's :class:`TakeView`.
         """
         return self._fill_gaps(positions, fill_mask, self._prepare(positions, rate, distances))
 
-    def _fill_gaps(self, positions: np.ndarray, fill_mask: np.ndarray, context) -> np.ndarray:
-        """Each gap of ``fill_mask`` through :meth:`_fill_gap`, with ``context`` from :meth:`_prepare`."""
+    def _fill_gaps(self, positions: np.ndarray, fill_mask: np.ndarray, context) -> Filled:
+        """Each gap of ``fill_mask`` through :meth:`_fill_gap`, with ``context`` from
+        :meth:`_prepare`; the gaps' measures (:class:`GapEstimate`) collected by (point, start)."""
         out = np.full_like(positions, np.nan)
+        measures: dict[tuple[int, int], Mapping[str, float]] = {}
         for p in np.flatnonzero(fill_mask.any(axis=0)):
             for a, b in runs(fill_mask[:, p]):
                 estimate = self._fill_gap(positions, context, p, a, b)
+                if isinstance(estimate, GapEstimate):
+                    if estimate.measures is not None:
+                        measures[(int(p), int(a))] = estimate.measures
+                    estimate = estimate.values
                 if estimate is not None:
                     out[a:b, p] = estimate
-        return out
+        return Filled(out, measures)
 
     def _prepare(self, positions: np.ndarray, rate: float, distances=None):
         """What every gap of the take needs (statistics, masks), computed once."""
         return np.isfinite(positions).all(axis=2)
 
-    def _fill_gap(self, positions: np.ndarray, context, p: int, a: int, b: int) -> np.ndarray | None:
-        """(b - a, 3) mm for frames [a, b) of point p, or None when this gap cannot be filled."""
+    def _fill_gap(self, positions: np.ndarray, context, p: int, a: int, b: int) -> np.ndarray | GapEstimate | None:
+        """(b - a, 3) mm for frames [a, b) of point p, or None when this gap cannot be filled; or
+        a :class:`GapEstimate` of that and what the method measured of the gap."""
         raise NotImplementedError
 
     def transform(self, motion: Motion, only: np.ndarray | None = None) -> FillResult:
@@ -244,6 +529,7 @@ class FillMethod(ABC):
         >>> get_method("spline", edges="hold").fit_transform(take.with_positions(pos)).n_filled
         15
         """
+        view = self._view(motion)
         # gaps as arrays, not Gap objects: an hour-long take has hundreds of thousands
         fillable = motion.fillable
         idx = np.flatnonzero(fillable)
@@ -282,15 +568,20 @@ class FillMethod(ABC):
         want = runs_mask(missing.shape, points, starts, stops)
         filled = held
         measures: GapMeasures = {}
+        notes: tuple[str, ...] = ()
+        shares: dict[str, float] = {}
         if points.size:
             scale = motion.scale_to_mm()
             sub = fillable_mm(motion)
             extra = {"distances": self._fitted_distances(motion)} if self.learns_distances else {}
-            result = self._fill(sub, want[:, idx], motion.rate, **extra)
-            if isinstance(result, tuple):
-                result, column_measures = result
-                measures = {(int(idx[p]), int(a)): dict(v) for (p, a), v in column_measures.items()}
-            result = np.asarray(result, np.float64)
+            if self.uses_view:
+                extra["view"] = view
+            filled_by = self._fill(sub, want[:, idx], motion.rate, **extra)
+            if not isinstance(filled_by, Filled):
+                filled_by = Filled(filled_by)
+            measures = {(int(idx[p]), int(a)): dict(v) for (p, a), v in filled_by.measures.items()}
+            notes, shares = tuple(filled_by.notes), dict(filled_by.shares)
+            result = np.asarray(filled_by.values, np.float64)
             ok = np.zeros(missing.shape, bool)
             ok[:, idx] = np.isfinite(result).all(axis=2)
             whole = run_sums(~ok, points, starts, stops) == 0  # a gap is filled whole or left whole
@@ -307,7 +598,7 @@ class FillMethod(ABC):
         left.sort(key=lambda lg: (lg.gap.point, lg.gap.start))
         # out is either the input's own array (copied) or a new one made here (kept)
         filled_motion = motion.with_positions(out) if out is motion.positions else replace(motion, positions=out)
-        return FillResult(filled_motion, filled, tuple(left), self.name, measures)
+        return FillResult(filled_motion, filled, tuple(left), self.name, measures, notes, shares)
 
     def fit_transform(self, motion: Motion, only: np.ndarray | None = None) -> FillResult:
         return self.fit([motion]).transform(motion, only)

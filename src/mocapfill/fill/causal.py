@@ -29,7 +29,7 @@ import numpy as np
 
 from ..gaps import gap_arrays
 from ..geometry import best_fit_transform, distance_moments, pair_distance_stats, spans_plane
-from .base import FillMethod
+from .base import FillMethod, Interval
 from .rigid import STEADY_MM
 
 #: The spread (mm) of a pair's distance expected per mm of distance before the take has shown it
@@ -45,12 +45,13 @@ class CausalFill(FillMethod):
 
     name = "causal"
     summary = "frame by frame from the past only: carried by the steadiest seen markers (what --online runs)"
+    parameter_constraints = {**FillMethod.parameter_constraints,
+                             "n_donors": Interval(int, 3, None),  # a rigid body needs at least 3 donors
+                             "near": Interval(int, 1, None), "spread_per_mm": Interval(float, 0, None)}
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave", n_donors: int = 4, near: int = 3,
                  spread_per_mm: float = SPREAD_PER_MM) -> None:
         super().__init__(max_gap, edges)
-        if n_donors < 3:
-            raise ValueError("a rigid body needs at least 3 donors")
         self.n_donors = n_donors
         self.near = near
         self.spread_per_mm = spread_per_mm

@@ -23,13 +23,22 @@ import numpy as np
 
 from ..gaps import gap_arrays, runs_mask
 from ..geometry import principal_axes
-from .base import FillMethod
+from .base import FillMethod, Interval
 from .continuity import join_gap_ends
 
 
 class KalmanFill(FillMethod):
     name = "kalman"
     summary = "PCA + Kalman smoothing in the low-dimensional space (Burke & Lasenby 2016)"
+    parameter_constraints = {
+        **FillMethod.parameter_constraints,
+        "min_cum_var": Interval(float, 0, 1, closed="right"),
+        "max_components": Interval(int, 1, None),
+        "iterations": Interval(int, 1, None),
+        "min_complete_frames": Interval(int, 0, None),
+        "window_s": Interval(float, 0, None, closed="neither") | None,
+        "margin_s": Interval(float, 0, None),
+    }
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave", min_cum_var: float = 0.995, max_components: int = 30,
                  iterations: int = 15, min_complete_frames: int = 100, window_s: float | None = 60.0,

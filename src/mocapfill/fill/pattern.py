@@ -2,11 +2,31 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..geometry import pair_distance_stats
-from .base import FillMethod
+from .base import FillMethod, InstanceOf, TakeView
 from .continuity import match_gap_ends
+
+
+@dataclass(frozen=True)
+class DonorView(TakeView):
+    """The take as the pattern fill sees it: the column of the donor ``donor`` names, or None."""
+
+    donor: int | None
+
+
+@dataclass(frozen=True)
+class PatternContext:
+    """What every gap of a take needs: which samples are observed, the spread and count of every
+    pair's distance, and the named donor's column (None: the steadiest, gap by gap)."""
+
+    observed: np.ndarray
+    sd: np.ndarray
+    count: np.ndarray
+    donor: int | None
 
 
 class PatternFill(FillMethod):
@@ -25,33 +45,36 @@ class PatternFill(FillMethod):
     name = "pattern"
     learns_distances = True
     summary = "the gap follows a correlated donor marker's trajectory (Vicon's pattern fill)"
+    uses_view = True
+    parameter_constraints = {**FillMethod.parameter_constraints, "donor": InstanceOf(str, what="a marker name") | None}
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave", donor: str | None = None) -> None:
         super().__init__(max_gap, edges)
         self.donor = donor
-        self._donor_index: int | None = None
 
-    def transform(self, motion, only=None):
-        self._donor_index = None
+    def _view(self, motion) -> DonorView:
+        view = super()._view(motion)
+        donor = None
         if self.donor is not None:
             idx = list(np.flatnonzero(motion.fillable))
-            self._donor_index = idx.index(motion.index_of([self.donor])[0])
-        return super().transform(motion, only)
+            donor = idx.index(motion.index_of([self.donor])[0])
+        return DonorView(view.labels, view.names, donor)
 
-    def _prepare(self, positions, rate, distances=None):
+    def _fill(self, positions, fill_mask, rate, distances=None, view: DonorView | None = None):
         _, sd, count = distances or pair_distance_stats(positions)
-        return np.isfinite(positions).all(axis=2), sd, count
+        context = PatternContext(np.isfinite(positions).all(axis=2), sd, count, view.donor if view else None)
+        return self._fill_gaps(positions, fill_mask, context)
 
-    def _fill_gap(self, positions, context, p, a, b):
-        observed, sd, count = context
+    def _fill_gap(self, positions, context: PatternContext, p, a, b):
+        observed, sd, count = context.observed, context.sd, context.count
         n = positions.shape[0]
         lo, hi = a - 1, b  # anchor frames
         if not ((lo >= 0 and observed[lo, p]) or (hi < n and observed[hi, p])):
             return None
         ok = observed[max(lo, 0):min(hi + 1, n)].all(axis=0)
         ok[p] = False
-        if self._donor_index is not None:
-            donor = self._donor_index if ok[self._donor_index] else None
+        if context.donor is not None:
+            donor = context.donor if ok[context.donor] else None
         else:
             score = np.where(ok & (count[p] > 10), sd[p], np.inf)
             donor = int(np.argmin(score)) if np.isfinite(score).any() else None

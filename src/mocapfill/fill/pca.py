@@ -34,22 +34,46 @@ function of its neighbours; learns only from the take itself plus any takes give
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 
 from ..geometry import best_fit_transform, gram_axes, pair_distance_stats, spans_plane
-from .base import FillMethod
+from .base import BOOL, FillMethod, GapEstimate, Interval
 from .continuity import match_gap_ends
 from .kinds import GAP_KINDS
 
 HELD_OUT_BLOCKS = 4  # runs of a long gap's training frames, each predicted from the others (_held_out)
 
 
+@dataclass(frozen=True)
+class PCAContext:
+    """What every gap of a take needs (``PCAFill._prepare``): which samples are observed, the
+    markers' mean distances, the distal cutoff (mm), the frames of context either side of a gap,
+    and the gap length from which gaps are filled in the donors' frame (None: never)."""
+
+    observed: np.ndarray
+    mean_d: np.ndarray
+    cutoff: float
+    context_frames: int
+    align_from: int | None
+
+
 class PCAFill(FillMethod):
     name = "pca"
     learns_distances = True
     summary = "distance-weighted PCA of inter-marker correlations (Gløersen & Federolf 2016, R2)"
+    parameter_constraints = {
+        **FillMethod.parameter_constraints,
+        "weight_scale": Interval(float, 0, None, closed="neither"),
+        "mm_weight": Interval(float, 0, None),
+        "distal_threshold": Interval(float, 0, None),
+        "min_cum_sv": Interval(float, 0, 1, closed="right"),
+        "min_train_frames": Interval(int, 1, None),
+        "context_s": Interval(float, 0, None, closed="neither") | None,
+        "aligned": BOOL,
+    }
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave", weight_scale: float = 200.0, mm_weight: float = 0.02,
                  distal_threshold: float = 0.5, min_cum_sv: float = 0.99, min_train_frames: int = 30,
@@ -71,27 +95,22 @@ class PCAFill(FillMethod):
         # all of them made the fill's time grow with the square of the take's length.
         self.context_s = context_s
 
-    def _fill(self, positions, fill_mask, rate, distances=None):
-        context = self._prepare(positions, rate, distances)
-        return self._fill_gaps(positions, fill_mask, context), context[5]
-
-    def _prepare(self, positions, rate, distances=None):
+    def _prepare(self, positions, rate, distances=None) -> PCAContext:
         mean_d, _, _ = distances or pair_distance_stats(positions)
         off_diagonal = mean_d[~np.eye(len(mean_d), dtype=bool)]
         avg = np.nanmean(off_diagonal) if np.isfinite(off_diagonal).any() else np.nan
         context = positions.shape[0] if self.context_s is None else int(round(self.context_s * rate))
         align_from = GAP_KINDS.long_frames(rate) if self.aligned else None
-        measures: dict[tuple[int, int], dict[str, float]] = {}  # filled in by _fill_gap
-        return np.isfinite(positions).all(axis=2), mean_d, self.distal_threshold * avg, context, align_from, measures
+        return PCAContext(np.isfinite(positions).all(axis=2), mean_d, self.distal_threshold * avg, context, align_from)
 
-    def _fill_gap(self, positions, context, p, a, b):
-        observed, mean_d, cutoff, frames, align_from, measures = context
+    def _fill_gap(self, positions, context: PCAContext, p, a, b):
+        frames = context.context_frames
         lo, hi = max(0, a - frames), min(positions.shape[0], b + frames)
-        est, measured = self._estimate(positions[lo:hi], observed[lo:hi], mean_d[p], cutoff, p, a - lo, b - lo,
-                                       align_from)
-        if measured is not None:
-            measures[(int(p), int(a))] = {"predictability_mm": measured[0], "predictability_frames": measured[1]}
-        return est
+        est, measured = self._estimate(positions[lo:hi], context.observed[lo:hi], context.mean_d[p], context.cutoff,
+                                       p, a - lo, b - lo, context.align_from)
+        if measured is None:
+            return est
+        return GapEstimate(est, {"predictability_mm": measured[0], "predictability_frames": measured[1]})
 
     def _donors(self, observed, dist_p, cutoff, p, a, b):
         through = observed[a:b].all(axis=0) & np.isfinite(dist_p)

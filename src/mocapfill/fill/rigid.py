@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..geometry import best_fit_transform, pair_distance_stats, spans_plane
-from .base import FillMethod
+from .base import FillMethod, GapEstimate, Interval
 from .continuity import match_gap_ends
 from .kernel import kernel_mean
 from .kinds import GAP_KINDS
@@ -23,6 +25,22 @@ STEADY_MM = 0.5
 SHAPE_KERNEL: float | None = 0.25
 # frames the kernel's width is measured on
 SHAPE_SAMPLE = 300
+
+
+@dataclass(frozen=True)
+class RigidContext:
+    """What every gap of a take needs (``RigidFill._prepare``): which samples are observed, the
+    spread and count of every pair's distance, the frames either side of a long gap that its
+    measure and placing read, the length from which a gap is long, and per (frame, point) the
+    last frame at or before and the first at or after it where the point is seen."""
+
+    observed: np.ndarray
+    sd: np.ndarray
+    count: np.ndarray
+    window: int
+    long_from: int
+    last_seen: np.ndarray
+    next_seen: np.ndarray
 
 
 class RigidFill(FillMethod):
@@ -48,6 +66,13 @@ class RigidFill(FillMethod):
     name = "rigid"
     learns_distances = True
     summary = "rigid-body fill from 3+ donor markers at near-constant distance (best-fit rotation per frame)"
+    parameter_constraints = {
+        **FillMethod.parameter_constraints,
+        "n_donors": Interval(int, 3, None),  # a rigid body needs at least 3 donors
+        "max_distance_sd": Interval(float, 0, None),
+        "steady_mm": Interval(float, 0, None, closed="neither") | None,
+        "shape_kernel": Interval(float, 0, None, closed="neither") | None,
+    }
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave", n_donors: int = 4, max_distance_sd: float = 15.0,
                  steady_mm: float | None = STEADY_MM,
@@ -58,45 +83,36 @@ class RigidFill(FillMethod):
         # the middle, and the frames where the donors were shaped as they are now say more.
         self.shape_kernel = shape_kernel
         self.steady_mm = steady_mm  # None: every donor weighs the same in the best fit
-        if n_donors < 3:
-            raise ValueError("a rigid body needs at least 3 donors")
         self.n_donors = n_donors
         self.max_distance_sd = max_distance_sd
 
-    def _fill(self, positions, fill_mask, rate, distances=None):
-        context = self._prepare(positions, rate, distances)
-        return self._fill_gaps(positions, fill_mask, context), context[5]
-
-    def _prepare(self, positions, rate, distances=None):
+    def _prepare(self, positions, rate, distances=None) -> RigidContext:
         _, sd, count = distances or pair_distance_stats(positions)
-        measures: dict[tuple[int, int], dict[str, float]] = {}  # filled in by _fill_gap
         observed = np.isfinite(positions).all(axis=2)
-        return (observed, sd, count, int(round(10 * rate)), GAP_KINDS.long_frames(rate), measures,
-                _nearest_observed(observed))
+        return RigidContext(observed, sd, count, int(round(10 * rate)), GAP_KINDS.long_frames(rate),
+                            *_nearest_observed(observed))
 
-    def _fill_gap(self, positions, context, p, a, b):
+    def _fill_gap(self, positions, context: RigidContext, p, a, b):
         plan = self._plan(positions, context, p, a, b)
         if plan is None:
             return None
-        if b - a >= context[4]:
-            window = context[3]
-            frames = np.arange(max(0, a - window), min(positions.shape[0], b + window))
-            step = max(1, frames.size // 600)  # a few hundred frames tell the spread well enough
-            donors, refs, weights = plan
-            context[5][(int(p), int(a))] = {
-                "rigidity_mm": rigidity_error(positions, p, donors, refs[0], frames[::step], weights),
-                "rigidity_frames": int(context[0][frames][:, donors + [p]].all(axis=1).sum())}
-            if self.shape_kernel is not None:
-                donors, refs, weights = plan
-                est = placed_by_shape(positions, p, donors, refs[0], a, b, weights, context[3], self.shape_kernel)
-                if est is not None:
-                    return est
-        return self._estimate(positions, p, a, b, *plan)
+        if b - a < context.long_from:
+            return self._estimate(positions, p, a, b, *plan)
+        window = context.window
+        frames = np.arange(max(0, a - window), min(positions.shape[0], b + window))
+        step = max(1, frames.size // 600)  # a few hundred frames tell the spread well enough
+        donors, refs, weights = plan
+        measures = {"rigidity_mm": rigidity_error(positions, p, donors, refs[0], frames[::step], weights),
+                    "rigidity_frames": int(context.observed[frames][:, donors + [p]].all(axis=1).sum())}
+        est = None
+        if self.shape_kernel is not None:
+            est = placed_by_shape(positions, p, donors, refs[0], a, b, weights, window, self.shape_kernel)
+        return GapEstimate(est if est is not None else self._estimate(positions, p, a, b, *plan), measures)
 
-    def _plan(self, positions, context, p, a, b):
+    def _plan(self, positions, context: RigidContext, p, a, b):
         """(donors, reference frames, donor weights) for the gap, or None."""
-        observed, sd, count = context[:3]
-        last_seen, next_seen = context[6]
+        observed, sd, count = context.observed, context.sd, context.count
+        last_seen, next_seen = context.last_seen, context.next_seen
         sd_p, count_p = sd[p], count[p]
         through = observed[a:b].all(axis=0)
         # reference frames: nearest frames on each side where p is observed

@@ -42,7 +42,7 @@ searched: the gap's poses may be found there when the take never repeats them.
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Sequence
 
 import numpy as np
@@ -51,7 +51,7 @@ from scipy.spatial import cKDTree
 
 from ..geometry import best_fit_transform, gram_axes, pair_distance_stats, spans_plane
 from ..motion import Motion
-from .base import FillMethod
+from .base import FillMethod, GapEstimate, Interval, Satisfies, TakeView
 from .continuity import match_gap_ends
 from .kinds import GAP_KINDS
 
@@ -70,6 +70,38 @@ SIMILAR_SMOOTH_S = 0.05
 MAX_TAKE_FRAMES = 20000
 
 
+@dataclass(frozen=True)
+class CorpusView(TakeView):
+    """The take as the self-similarity fill sees it: the corpus's frames on its fillable markers
+    ((frames, markers, 3) mm; none without a corpus)."""
+
+    corpus: np.ndarray
+
+
+@dataclass(frozen=True)
+class SimilarContext:
+    """What every gap of a take needs: which samples are observed, the markers' mean distances,
+    the length from which a gap is long, the smoothing's s.d. (frames), and the frames searched
+    (the take's, then the corpus's) with which of their samples are observed."""
+
+    observed: np.ndarray
+    mean_d: np.ndarray
+    long_from: int
+    smooth: float
+    pool: np.ndarray
+    pool_observed: np.ndarray
+
+
+def are_takes(value) -> bool:
+    """Whether ``value`` is a collection of takes (not an iterator, which checking would use up)."""
+    return not isinstance(value, (str, bytes, Motion)) and iter(value) is not value and \
+        all(isinstance(t, Motion) for t in value)
+
+
+#: A corpus parameter (the self-similarity fill's, the default fill's).
+CORPUS = Satisfies(are_takes, "a collection of takes (Motion)", invalid=("takes.c3d", 3))
+
+
 class SimilarFill(FillMethod):
     """Fills long gaps from the take's other moments of the same visible pose (the module's
     docstring says how); the default fill's member for long gaps of many markers in takes that
@@ -78,6 +110,17 @@ class SimilarFill(FillMethod):
     name = "similar"
     learns_distances = True
     summary = "long gaps from the moments of the take whose visible pose matches best (self-similarity)"
+    uses_view = True
+    parameter_constraints = {
+        **FillMethod.parameter_constraints,
+        "neighbours": Interval(int, 1, None),
+        "weight_scale": Interval(float, 0, None, closed="neither"),
+        "smooth_s": Interval(float, 0, None),
+        "components": Interval(int, 1, None),
+        "max_candidates": Interval(int, 1, None),
+        "min_candidates": Interval(int, 1, None),
+        "corpus": CORPUS,
+    }
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave", neighbours: int = SIMILAR_NEIGHBOURS,
                  weight_scale: float = SIMILAR_WEIGHT_MM, smooth_s: float = SIMILAR_SMOOTH_S,
@@ -85,7 +128,6 @@ class SimilarFill(FillMethod):
                  corpus: Sequence[Motion] = ()) -> None:
         super().__init__(max_gap, edges)
         self.corpus = tuple(corpus)
-        self._corpus_on: tuple = ((), np.zeros((0, 0, 3)))  # (markers, the corpus on them): built once
         self.neighbours = neighbours
         self.weight_scale = weight_scale
         self.smooth_s = smooth_s
@@ -93,27 +135,46 @@ class SimilarFill(FillMethod):
         self.max_candidates = max_candidates
         self.min_candidates = min_candidates
 
-    def transform(self, motion: Motion, only: np.ndarray | None = None):
+    def fit(self, motions=(), distances=None) -> "SimilarFill":
+        """As every method's ``fit``, and the corpus's frames on the first take's markers: the take
+        and its probes (the default fill's) share them."""
+        super().fit(motions, distances)
+        self.corpus_on_ = None
+        if self.corpus and self.training_:
+            view = super()._view(self.training_[0])
+            self.corpus_on_ = (self.corpus, view.names, corpus_frames(self.corpus, view.names))
+        return self
+
+    def _view(self, motion: Motion) -> CorpusView:
+        view = super()._view(motion)
+        fitted = getattr(self, "corpus_on_", None)
         if not self.corpus:
-            return super().transform(motion, only)
-        names = tuple(motion.names[i] for i in np.flatnonzero(motion.fillable))
-        if self._corpus_on[0] != names:  # the take and its probes (the default fill's) share it
-            self._corpus_on = (names, corpus_frames(self.corpus, names))
+            frames = np.zeros((0, 0, 3))
+        elif fitted is not None and fitted[0] is self.corpus and fitted[1] == view.names:
+            frames = fitted[2]
+        else:
+            frames = corpus_frames(self.corpus, view.names)
+        return CorpusView(view.labels, view.names, frames)
+
+    def transform(self, motion: Motion, only: np.ndarray | None = None):
         result = super().transform(motion, only)
+        if not self.corpus:
+            return result
         return replace(result, notes=result.notes + (corpus_note(self.corpus, motion),))
 
-    def _fill(self, positions, fill_mask, rate, distances=None):
+    def _fill(self, positions, fill_mask, rate, distances=None, view: CorpusView | None = None):
         observed = np.isfinite(positions).all(axis=2)
         mean_d = (distances or pair_distance_stats(positions))[0]
         # the frames searched: the take's, then the corpus's (the gap's own rows keep their index)
-        extra = self._corpus_on[1] if self.corpus else np.zeros((0, 0, 3))
+        extra = view.corpus if view is not None else np.zeros((0, 0, 3))
         pool = np.concatenate([positions, extra]) if len(extra) else positions
-        searched = (pool, np.isfinite(pool).all(axis=2)) if len(extra) else (positions, observed)
-        context = observed, mean_d, GAP_KINDS.long_frames(rate), self.smooth_s * rate, {}, searched
-        return self._fill_gaps(positions, fill_mask, context), context[4]
+        pool_observed = np.isfinite(pool).all(axis=2) if len(extra) else observed
+        context = SimilarContext(observed, mean_d, GAP_KINDS.long_frames(rate), self.smooth_s * rate, pool, pool_observed)
+        return self._fill_gaps(positions, fill_mask, context)
 
-    def _fill_gap(self, positions, context, p, a, b):
-        observed, mean_d, long_from, smooth, measures, (pool, pool_observed) = context
+    def _fill_gap(self, positions, context: SimilarContext, p, a, b):
+        observed, mean_d, long_from, smooth = context.observed, context.mean_d, context.long_from, context.smooth
+        pool, pool_observed = context.pool, context.pool_observed
         if b - a < long_from:
             return None
         visible = np.flatnonzero(observed[a:b].all(axis=0))
@@ -129,10 +190,9 @@ class SimilarFill(FillMethod):
         est, match_mm, frames = found
         if smooth > 0 and b - a > 3:
             est = gaussian_filter1d(est, smooth, axis=0, mode="nearest")
-        measures[(int(p), int(a))] = {"match_mm": match_mm, "match_frames": float(frames)}
         whole = np.full((positions.shape[0], 3), np.nan)
         whole[a:b] = est
-        return match_gap_ends(whole, positions[:, p], a, b)
+        return GapEstimate(match_gap_ends(whole, positions[:, p], a, b), {"match_mm": match_mm, "match_frames": float(frames)})
 
     def _enough_seen(self, observed, visible, weights, p):
         """The visible markers (and their weights) less those most often unseen for their weight,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..gaps import gap_arrays
-from .base import FillMethod
+from .base import FillMethod, Interval
 
 
 class SplineFill(FillMethod):
@@ -20,11 +20,18 @@ class SplineFill(FillMethod):
 
     name = "spline"
     summary = "cubic spline through the marker's own samples around each gap (needs 2+ frames each side)"
+    # a cubic spline needs 4 knots: min_support >= 2 each side, and support >= min_support
+    parameter_constraints = {**FillMethod.parameter_constraints, "support": Interval(int, 2, None),
+                             "min_support": Interval(int, 2, None)}
+
+    @staticmethod
+    def _check_together(params) -> str | None:
+        if params.get("support", 10) < params.get("min_support", 2):
+            return f"support must be at least min_support ({params.get('min_support')}), got {params.get('support')}"
+        return None
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave", support: int = 10, min_support: int = 2) -> None:
         super().__init__(max_gap, edges)
-        if min_support < 2 or support < min_support:
-            raise ValueError("need support >= min_support >= 2 (a cubic spline needs 4 knots)")
         self.support = support
         self.min_support = min_support
 
