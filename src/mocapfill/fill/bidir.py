@@ -3,12 +3,13 @@ both sides of each gap and is told which markers are missing, at any frame rate.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
 
 from ..motion import Motion
-from .base import FillMethod
+from .base import BOOL, ColumnsView, FillMethod, InstanceOf, Interval
 
 
 def shipped_bidir_path() -> Path | None:
@@ -32,6 +33,13 @@ class BidirFill(FillMethod):
 
     name = "bidir"
     summary = "the offline gap network: a bidirectional GRU that sees both sides of a gap (41 CMU markers)"
+    uses_view = True
+    parameter_constraints = {
+        **FillMethod.parameter_constraints,
+        "model": InstanceOf(str, os.PathLike, "mocapfill.nn.bidir:BidirModel", what="'shipped', a BidirModel or a gap network file"),
+        "fine_tune_steps": Interval(int, 0, None),
+        "long_gaps_only": BOOL,
+    }
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave", model="shipped",
                  fine_tune_steps: int = 0, long_gaps_only: bool = False) -> None:
@@ -45,16 +53,16 @@ class BidirFill(FillMethod):
             if model is None:
                 raise FileNotFoundError("this mocapfill has no shipped gap network (data/models/bidir-cmu41.pt)")
         self.model: BidirModel = model if isinstance(model, BidirModel) else load_bidir(model)
-        self._columns: list[int] = []
 
-    def transform(self, motion: Motion, only: np.ndarray | None = None):
+    def _view(self, motion: Motion) -> ColumnsView:
         from ..nn.training import match_markers
 
+        view = super()._view(motion)
         fillable = list(np.flatnonzero(motion.fillable))
-        self._columns = [fillable.index(i) for i in match_markers(motion, self.model.labels, "gap network")]
-        return super().transform(motion, only)
+        return ColumnsView(view.labels, view.names,
+                           tuple(fillable.index(i) for i in match_markers(motion, self.model.labels, "gap network")))
 
-    def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float) -> np.ndarray:
+    def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float, view: ColumnsView) -> np.ndarray:
         from ..nn.bidir import reconstruct
         from .continuity import join_gap_ends
 
@@ -68,14 +76,15 @@ class BidirFill(FillMethod):
             if is_short.all():
                 return np.full(positions.shape, np.nan)
             short = runs_mask(fill_mask.shape, points[is_short], starts[is_short], stops[is_short])
-        pos = positions[:, self._columns]
+        columns = list(view.columns)
+        pos = positions[:, columns]
         model = self.model
         if self.fine_tune_steps > 0:
             from ..nn.bidir_training import fine_tune
 
             model = fine_tune(model, pos, rate, self.fine_tune_steps)
         out = np.full(positions.shape, np.nan)
-        out[:, self._columns] = reconstruct(model, pos, rate)
+        out[:, columns] = reconstruct(model, pos, rate)
         out = join_gap_ends(out, positions, fill_mask, in_place=True)
         if short is not None:
             out[short] = np.nan

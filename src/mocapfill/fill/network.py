@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from ..errors import RateMismatch
 from ..motion import Motion
-from .base import FillMethod
+from .base import BOOL, ColumnsView, FillMethod, InstanceOf, Interval
+
+#: A network model parameter: a loaded ``TrainedModel`` or its file.
+MODEL = InstanceOf(str, os.PathLike, "mocapfill.nn.modelfile:TrainedModel", what="a TrainedModel or a model file")
 
 
 def network_mismatch(model, motion: Motion) -> str | None:
@@ -40,6 +45,9 @@ class NetworkFill(FillMethod):
     """
 
     summary = "the paper's network (needs --model; --online for the causal, frame-by-frame mode)"
+    uses_view = True
+    parameter_constraints = {**FillMethod.parameter_constraints, "model": MODEL, "online": BOOL, "sequential": BOOL,
+                             "join_ends": BOOL, "join_tau_s": Interval(float, 0, None, closed="neither") | None}
 
     def __init__(self, model, max_gap: float | None = None, edges: str = "leave", online: bool = False, sequential: bool = False,
                  join_ends: bool = True, join_tau_s: float | None = None) -> None:
@@ -50,37 +58,43 @@ class NetworkFill(FillMethod):
         self.name = self.model.config.model
         self.online = online
         self.sequential = sequential  # offline LSTM in one pass instead of batched segments (nn.inference)
-        # The reconstruction misses the observed samples next to a gap by a little; joined to
-        # them (fill.continuity, as the pca and pattern fills are), the fill has no jump at
-        # the gap's ends. Offline only: online, the frame after a gap is not known yet, and the
-        # gap is joined to its start alone, inside OnlineFiller.
-        self.join_ends = join_ends and not online
-        # online, each gap joined to where its marker was last seen (nn.inference.OnlineFiller)
+        self.join_ends = join_ends
+        self.join_tau_s = join_tau_s
+
+    @property
+    def joins_offline(self) -> bool:
+        """Whether each gap is joined to the observed samples at its ends: the reconstruction
+        misses them by a little; joined to them (fill.continuity, as the pca and pattern fills
+        are), the fill has no jump at the gap's ends. Offline only: online, the frame after a gap
+        is not known yet, and the gap is joined to its start alone, inside OnlineFiller."""
+        return self.join_ends and not self.online
+
+    @property
+    def online_join_tau_s(self) -> float | None:
+        """Online, each gap joined to where its marker was last seen over this time constant
+        (``nn.inference.OnlineFiller``; None: not joined)."""
         from ..nn.inference import JOIN_TAU_S
 
-        self.join_tau_s = (join_tau_s if join_tau_s is not None else JOIN_TAU_S) if join_ends else None
-        self._columns: list[int] = []
-        self._labels: tuple[str, ...] = ()
+        return (self.join_tau_s if self.join_tau_s is not None else JOIN_TAU_S) if self.join_ends else None
 
-    def transform(self, motion: Motion, only: np.ndarray | None = None):
+    def _view(self, motion: Motion) -> ColumnsView:
         from ..nn.training import match_markers
 
         if abs(motion.rate - self.model.rate) > 1e-6:
             raise RateMismatch(motion.rate, self.model.rate)
+        view = super()._view(motion)
         fillable = list(np.flatnonzero(motion.fillable))
-        idx = match_markers(motion, self.model.labels)
-        self._columns = [fillable.index(i) for i in idx]
-        self._labels = tuple(motion.labels[i] for i in fillable)
-        return super().transform(motion, only)
+        return ColumnsView(view.labels, view.names, tuple(fillable.index(i) for i in match_markers(motion, self.model.labels)))
 
-    def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float) -> np.ndarray:
+    def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float, view: ColumnsView) -> np.ndarray:
         from ..nn.inference import OnlineFiller, reconstruct
         from ..nn.preprocessing import hip_centre
 
-        every = self._columns == list(range(positions.shape[1]))
-        pos = positions if every else positions[:, self._columns]
+        columns = list(view.columns)
+        every = columns == list(range(positions.shape[1]))
+        pos = positions if every else positions[:, columns]
         if self.online:
-            filler = OnlineFiller(self.model, join_tau_s=self.join_tau_s)
+            filler = OnlineFiller(self.model, join_tau_s=self.online_join_tau_s)
             rec = np.stack([filler.step(frame) for frame in pos])
         else:
             sub = Motion(pos, tuple(self.model.labels), rate=rate, units="mm")
@@ -91,8 +105,8 @@ class NetworkFill(FillMethod):
             out = rec
         else:
             out = np.full_like(positions, np.nan)
-            out[:, self._columns] = rec
-        if self.join_ends:
+            out[:, columns] = rec
+        if self.joins_offline:
             from .continuity import join_gap_ends
 
             out = join_gap_ends(out, positions, fill_mask, in_place=True)

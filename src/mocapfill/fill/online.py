@@ -43,7 +43,8 @@ estimate is taken as it is.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+import os
+from dataclasses import dataclass, field
 from importlib.resources import files
 from itertools import combinations
 from pathlib import Path
@@ -53,7 +54,7 @@ import numpy as np
 
 from ..io.jsonfile import read_json, write_json
 from ..motion import Motion
-from .base import FillMethod
+from .base import FillMethod, Filled, InstanceOf, TakeView
 from .causal import CausalFiller
 from .causal_pca import CausalPCA
 from .kinds import GAP_KINDS
@@ -387,35 +388,35 @@ class OnlineBlendFill(FillMethod):
 
     name = "online"
     summary = "frame by frame from the past only: the causal fill, a causal PCA and the online network, blended"
+    uses_view = True
+    parameter_constraints = {
+        **FillMethod.parameter_constraints,
+        "network": InstanceOf(str, os.PathLike, "mocapfill.nn.modelfile:TrainedModel",
+                              what="'shipped', a TrainedModel or a model file") | None,
+        "model": InstanceOf(OnlineBlendModel) | None,
+    }
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave", network="shipped",
                  model: OnlineBlendModel | None = None) -> None:
         super().__init__(max_gap, edges)
         self.network = network
         self.model = model
-        self._labels: tuple[str, ...] = ()
-        self.note = ""
 
-    def transform(self, motion: Motion, only: np.ndarray | None = None):
-        self._labels = tuple(motion.labels[i] for i in np.flatnonzero(motion.fillable))
-        self._shares, self.note = {}, ""  # a take with nothing to fill runs no stream
-        result = super().transform(motion, only)
-        total = sum(self._shares.values())
-        shares = {m: round(v / total, 4) for m, v in self._shares.items()} if total > 0 else {}
-        return replace(result, notes=((self.note,) if self.note else ()) + result.notes, shares=shares)
-
-    def _fill(self, positions, fill_mask, rate):
-        stream = OnlineBlend(self._labels, rate, self.network, self.model)
-        self.note = stream.note
-        self._shares = dict.fromkeys(stream.members, 0.0)
+    def _fill(self, positions, fill_mask, rate, view: TakeView) -> Filled:
+        """The stream over the take, with its note on the network and each member's share of the
+        weight of the samples asked for (a take with nothing to fill runs no stream: neither)."""
+        stream = OnlineBlend(view.labels, rate, self.network, self.model)
+        weight = dict.fromkeys(stream.members, 0.0)
         out = np.empty_like(positions)
         for t, frame in enumerate(positions):
             out[t] = stream.step(frame)
             if stream.weights:  # the members' weight over the samples asked for
                 asked = fill_mask[t, ~np.isfinite(frame).all(axis=1)]
                 for m, w in stream.weights.items():
-                    self._shares[m] += float(w[asked].sum())
-        return out
+                    weight[m] += float(w[asked].sum())
+        total = sum(weight.values())
+        shares = {m: round(v / total, 4) for m, v in weight.items()} if total > 0 else {}
+        return Filled(out, notes=(stream.note,) if stream.note else (), shares=shares)
 
 
 @dataclass(frozen=True)
