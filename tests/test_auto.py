@@ -312,4 +312,4 @@ def test_a_take_without_simulated_gaps_gives_no_training_gaps(walk):
 def test_fit_refuses_takes_that_are_not_complete(walk):
     gappy = _cut(walk, case_mask(walk, "r10", 0))
     with pytest.raises(ValueError, match="take 1 has 10 % of its marker samples missing"):
-        AutoFill(network=None).fit([walk, gappy])
+        AutoFill(network=None).fit_blend([walk, gappy])

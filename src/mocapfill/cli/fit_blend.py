@@ -56,7 +56,7 @@ def run(args) -> int:
     try:
         with progress_bars(False if args.quiet else None):
             auto = AutoFill(network=network, jobs=args.jobs,
-                            gap_network=None if args.no_network else "shipped").fit(takes)
+                            gap_network=None if args.no_network else "shipped").fit_blend(takes)
     except ValueError as exc:  # the takes held no gap a member could fill (fit_blend says so)
         raise UsageError(f"{', '.join(args.takes)}: {exc}") from None
     model = auto.blend_model()

@@ -12,12 +12,13 @@ beats both. Two stages, each public:
    use (:data:`mocapfill.fill.blend.FEATURES`).
 2. :func:`mocapfill.fill.blend.blend` weighs each gap's estimates by the :class:`BlendModel`'s
    prediction of each member's error there, a model fitted on gaps simulated in complete takes
-   (:meth:`AutoFill.fit`, ``mocapfill fit-blend``); the package ships one (``data/models/blend.json``,
+   (:meth:`AutoFill.fit_blend`, ``mocapfill fit-blend``); the package ships one (``data/models/blend.json``,
    its card in ``blend.md``).
 """
 
 from __future__ import annotations
 
+import os
 import warnings
 from dataclasses import dataclass, field
 from functools import partial
@@ -29,12 +30,13 @@ import numpy as np
 from ..corruption import LONG_GAP_MARGIN_S, apply_mask, long_gap_frames, training_masks
 from ..gaps import gap_arrays
 from ..motion import Motion
-from .base import FillMethod, FillResult, learn_distances
-from .blend import (FEATURES, LOG_FLOOR_CM, BlendModel, Estimates, GapTable, blend, fit_blend,
-                    shipped_blend, training_gaps)
+from .base import FillMethod, FillResult, InstanceOf, Interval, learn_distances
+from .blend import FEATURES, LOG_FLOOR_CM, BlendModel, Estimates, GapTable, blend, shipped_blend, training_gaps
+from .blend import fit_blend as fit_blend_model
 from .kinds import GAP_KINDS
 from .parallel import one_thread, progress_disabled, run_all
 from .probes import Copy, ProbeSettings, probe_copies, probe_mask, probe_window
+from .similar import CORPUS
 
 #: The classical members, in the order they run.
 CLASSICAL = ("spline", "pca", "kalman", "rigid", "pattern", "similar", "pma")
@@ -132,6 +134,18 @@ class AutoFill(FillMethod):
 
     name = "auto"
     summary = "the default: each gap filled by every method that can, blended by a fitted model of their errors"
+    parameter_constraints = {
+        **FillMethod.parameter_constraints,
+        "network": InstanceOf(str, os.PathLike, "mocapfill.nn.modelfile:TrainedModel",
+                              what="'shipped', a TrainedModel or a model file") | None,
+        "blend": InstanceOf(BlendModel, str, os.PathLike, what="a BlendModel or a blend file") | None,
+        "jobs": Interval(int, 1, None) | None,
+        "corpus": CORPUS,
+        "gap_network": InstanceOf(str, os.PathLike, "mocapfill.nn.bidir:BidirModel",
+                                  what="'shipped', a BidirModel or a gap network file") | None,
+    }
+    #: the networks and the blend, read from their files once (by the parameter each comes from)
+    cached = {"_model": ("network",), "_gap_model": ("gap_network",), "_loaded": ("blend",)}
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave", network="shipped",
                  blend: BlendModel | str | Path | None = None, jobs: int | None = None,
@@ -263,12 +277,12 @@ class AutoFill(FillMethod):
         window = motion if (lo, hi) == (0, motion.n_frames) else motion.frames(lo, hi)
         probes = probe_copies(window, CONFIG.probes, (lo == 0, hi == motion.n_frames))
         names = list(members)
-        masks = [probe_mask(window.missing.shape, copies) for copies in probes]
+        masks = [probe_mask((window.n_frames, window.n_points), copies) for copies in probes]
         # every member on the take, then on each probe (only the probe's copies): independent
         # fills, run in worker processes (fill.parallel), in a fixed order so that the result
         # does not depend on how many
         truth = window.in_units("mm").positions
-        pt, fr, _ = gaps.samples(motion.missing.shape)
+        pt, fr, _ = gaps.samples((motion.n_frames, motion.n_points))
         tasks = [partial(_member_fill, members[n], motion, only, samples=(pt, fr)) for n in names]
         for mask, copies in zip(masks, probes):  # one probed window, shared by the members
             probed = window.with_positions(apply_mask(window.positions, mask))
@@ -290,17 +304,19 @@ class AutoFill(FillMethod):
                          jobs=self.jobs)
 
     def fit_transform(self, motion: Motion, only: np.ndarray | None = None) -> FillResult:
-        """As ``transform``: the blend is fitted on complete takes (``fit``), not on the take to fill."""
+        """As ``transform``: every member learns from the take it fills as it fills it (``fit``
+        has nothing to add); the blend is fitted on complete takes (``fit_blend``)."""
         return self.transform(motion, only)
 
-    def fit(self, motions: Sequence[Motion] = (), groups: Sequence | None = None,
-            seen_by_network: Sequence[bool] = ()) -> "AutoFill":
-        """Fit the blend on complete takes (``motions``: every marker seen, at most
-        ``MAX_MISSING`` of their samples missing; ValueError otherwise): gaps are simulated in
-        each (``corruption.training_masks``), every member fills them, and each member's error
-        is modelled from the gaps' features (``fill.blend.fit_blend``). Unlike other methods'
-        ``fit``, this learns nothing of the take to fill: it replaces the blend.
-        ``groups`` labels the takes for the cross-validation that chooses the model's
+    def fit_blend(self, motions: Sequence[Motion], groups: Sequence | None = None,
+                  seen_by_network: Sequence[bool] = ()) -> "AutoFill":
+        """A new default fill, as this one but with its blend fitted on complete takes
+        (``motions``: every marker seen, at most ``MAX_MISSING`` of their samples missing;
+        ValueError otherwise): gaps are simulated in each (``corruption.training_masks``), every
+        member fills them, and each member's error is modelled from the gaps' features
+        (``fill.blend.fit_blend``); its ``blend_model()`` is the fitted blend. This one is left
+        as it is (``fit``, as every method's, learns from takes to fill and changes no
+        parameter). ``groups`` labels the takes for the cross-validation that chooses the model's
         regularisation (default: each take its own group; give subjects where a subject has
         several takes). ``seen_by_network[i]``: the network trained on take i (or its subject),
         so its errors there are not learned from.
@@ -308,11 +324,11 @@ class AutoFill(FillMethod):
         for i, take in enumerate(motions):
             problem = incomplete(take)
             if problem:
-                raise ValueError(f"fit: take {i} {problem}; the blend is fitted on complete takes")
+                raise ValueError(f"fit_blend: take {i} {problem}; the blend is fitted on complete takes")
         data, data_groups, excluded = [], [], set()
         groups = list(range(len(motions))) if groups is None else list(groups)
         if len(groups) != len(motions):
-            raise ValueError("fit: one group label per take")
+            raise ValueError("fit_blend: one group label per take")
         seen = list(seen_by_network) + [False] * (len(motions) - len(seen_by_network))
         from tqdm import tqdm
 
@@ -324,12 +340,12 @@ class AutoFill(FillMethod):
                 excluded.add(len(data))
             data.append(training_gaps(self.estimate(corrupted), take, mask))
             data_groups.append(groups[i])
-        self.blend = fit_blend(data, data_groups, excluded={"lstm": excluded},
-                               card={"takes": len(motions), "simulated_takes": len(data)})
-        return self
+        model = fit_blend_model(data, data_groups, excluded={"lstm": excluded},
+                                card={"takes": len(motions), "simulated_takes": len(data)})
+        return self.with_params(blend=model)
 
 
-#: The most of a take's marker samples that may be missing for it to count as complete (fit).
+#: The most of a take's marker samples that may be missing for it to count as complete (fit_blend).
 MAX_MISSING = 0.05
 
 

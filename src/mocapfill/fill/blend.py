@@ -40,7 +40,7 @@ import numpy as np
 from ..gaps import run_sums, runs_mask
 from ..io.jsonfile import read_json, write_json
 from ..motion import Motion
-from .base import HELD, FillMethod, FillResult
+from .base import HELD, FillMethod, FillResult, InstanceOf
 from .constraints import constrain
 from .kinds import GAP_KINDS
 from .uncertainty import UncertaintyModel, gap_rms_mm, sample_sigma, shipped_uncertainty
@@ -161,7 +161,7 @@ class Estimates:
     def positions(self, member: str) -> np.ndarray:
         """``member``'s estimate as a take: (frames, points, 3) mm, NaN off the gaps and where it
         could not fill."""
-        pt, fr, _ = self.gaps.samples(self.motion.missing.shape)
+        pt, fr, _ = self.gaps.samples((self.motion.n_frames, self.motion.n_points))
         out = np.full(self.motion.positions.shape, np.nan)
         out[fr, pt] = self.values[member]
         return out
@@ -286,14 +286,15 @@ def sample_sigmas(estimates: Estimates, logs: Mapping[str, np.ndarray], weights:
             for m, g in per_gap.items()}
 
 
-def _prior_sigma(estimates: Estimates, logs: Mapping[str, np.ndarray], weights: Mapping[str, np.ndarray]
-                 ) -> np.ndarray:
+def _prior_sigma(estimates: Estimates, logs: Mapping[str, np.ndarray], weights: Mapping[str, np.ndarray],
+                 shipped: UncertaintyModel | None = None) -> np.ndarray:
     """σ (mm) of the blend's estimate of each of the gaps' samples (in the order of
     ``estimates.values``; NaN where none) as the distance constraints take it
     (``fill.constraints``): the blend's expected RMS error per gap, shaped along the gap by the
     shipped uncertainty model's profile, not scaled by its calibration, which is fitted on the
-    constrained fill's errors (``benchmarks.uncertainty_cv``)."""
-    shape = UncertaintyModel({"auto": 1.0}, shipped_uncertainty().profile)
+    constrained fill's errors (``benchmarks.uncertainty_cv``); ``shipped``: that model, where the
+    caller has read it."""
+    shape = UncertaintyModel({"auto": 1.0}, (shipped or shipped_uncertainty()).profile)
     per_sample = sample_sigmas(estimates, logs, weights, shape).get("auto")
     gaps = estimates.gaps
     return per_sample if per_sample is not None else np.full(int((gaps.stops - gaps.starts).sum()), np.nan)
@@ -334,12 +335,14 @@ class _Blended(FillMethod):
 
     name = "auto"
 
+    parameter_constraints = {**FillMethod.parameter_constraints, "values_mm": InstanceOf(np.ndarray)}
+
     def __init__(self, values_mm: np.ndarray, max_gap, edges) -> None:
         super().__init__(max_gap, edges)
-        self._values_mm = values_mm
+        self.values_mm = values_mm
 
     def _fill(self, positions, fill_mask, rate):
-        return self._values_mm  # the fillable points' columns, as transform asks
+        return self.values_mm  # the fillable points' columns, as transform asks
 
 
 def blend(estimates: Estimates, model: BlendModel, max_gap: float | None = None, edges: str = "leave",
@@ -357,7 +360,10 @@ def blend(estimates: Estimates, model: BlendModel, max_gap: float | None = None,
     logs = member_log_rms(model, estimates)
     weights = member_weights(model, estimates, logs)
     gaps = estimates.gaps
-    pt, fr, _ = gap_samples(motion.missing.shape, gaps.points, gaps.starts, gaps.stops)
+    # the shipped uncertainty model, read once: the constraints' prior and, by default, σ
+    shipped = shipped_uncertainty() if len(gaps) else None
+    shape = (motion.n_frames, motion.n_points)  # the take's (frames, points): no missing mask needed for it
+    pt, fr, _ = gap_samples(shape, gaps.points, gaps.starts, gaps.stops)
     lengths = gaps.stops - gaps.starts
     total = np.zeros(pt.size)
     summed = np.zeros((pt.size, 3))
@@ -373,7 +379,7 @@ def blend(estimates: Estimates, model: BlendModel, max_gap: float | None = None,
     col = np.searchsorted(cols, pt)  # each sample's column among the fillable markers
     if len(gaps) and constrained:  # moved towards where the seen markers' distances put each sample
         on_fillable = motion.positions if cols.size == motion.n_points else motion.positions[:, cols]
-        summed = constrain(on_fillable, fr, col, summed, _prior_sigma(estimates, logs, weights), estimates.distances,
+        summed = constrain(on_fillable, fr, col, summed, _prior_sigma(estimates, logs, weights, shipped), estimates.distances,
                            motion.scale_to_mm(), jobs=jobs)
     values = np.full((motion.n_frames, cols.size, 3), np.nan)
     values[fr[ok], col[ok]] = summed[ok]
@@ -388,16 +394,16 @@ def blend(estimates: Estimates, model: BlendModel, max_gap: float | None = None,
     shares = {m: v / norm for m, v in sorted(shares.items(), key=lambda kv: -kv[1]) if v > 0} if norm else {}
     if shares:
         notes.append("blend: " + ", ".join(f"{m} {100 * v:.0f} %" for m, v in shares.items()))
-    sigma = np.full(motion.missing.shape, np.nan)
+    sigma = np.full(shape, np.nan)
     if len(gaps):
-        per_sample = sample_sigmas(estimates, logs, weights, uncertainty or shipped_uncertainty()).get("auto")
+        per_sample = sample_sigmas(estimates, logs, weights, uncertainty or shipped).get("auto")
         if per_sample is not None:
             sigma[fr, pt] = per_sample
-    held = runs_mask(motion.missing.shape, gaps.points[held_gaps], gaps.starts[held_gaps], gaps.stops[held_gaps])
+    held = runs_mask(shape, gaps.points[held_gaps], gaps.starts[held_gaps], gaps.stops[held_gaps])
     sigma[held] = np.nan  # held, not estimated: the members' error model says nothing of them
     sigma[~result.filled] = np.nan
     names = tuple(weights) + ((HELD,) if held.any() else ())
-    source = np.full(motion.missing.shape, -1, dtype=np.int8)
+    source = np.full(shape, -1, dtype=np.int8)
     if weights and len(gaps):
         top = np.stack([weights[m] for m in weights]).argmax(axis=0).astype(np.int8)
         source[fr, pt] = np.repeat(top, lengths)
@@ -448,7 +454,7 @@ def training_gaps(estimates: Estimates, truth: Motion, mask: np.ndarray | None =
     points, starts, stops = gaps.points[keep], gaps.starts[keep], gaps.stops[keep]
     members = estimates.members
     truth_mm = truth.positions * truth.scale_to_mm()
-    pt, fr, offsets = gap_samples(truth.missing.shape, points, starts, stops)
+    pt, fr, offsets = gap_samples((truth.n_frames, truth.n_points), points, starts, stops)
     kept = np.repeat(keep, gaps.stops - gaps.starts)  # the kept gaps' samples, in the estimates' order
     errors = np.stack([(estimates.values[m][kept] - truth_mm[fr, pt]) / 10.0 for m in members])  # (M, S, 3)
     finite = np.isfinite(errors).all(axis=2)
