@@ -233,3 +233,119 @@ def test_a_take_without_gaps_or_with_a_marker_never_seen(make):
     result = make(edges="fill").fit_transform(gappy.with_positions(pos))
     assert not result.filled[:, 0].any()
     assert any(lg.gap.point == 0 and lg.reason == "marker never observed in the take" for lg in result.left)
+
+
+# --- the public check suite (mocapfill.fill.checks) over every method --------------------
+
+
+@pytest.fixture(scope="module")
+def cmu_take(data):
+    """Two seconds of a 41-marker CMU walk with gaps inside it and at its start: what the shipped
+    networks know."""
+    from mocapfill import read_motion
+
+    take = read_motion(data / "c3d/cmu41/02_01.c3d").frames(0, 240)
+    pos = take.positions.copy()
+    for p, a, b in ((3, 100, 112), (10, 150, 200), (5, 0, 10), (20, 60, 64)):
+        pos[a:b, p] = np.nan
+    return take.with_positions(pos)
+
+
+@pytest.fixture(scope="module")
+def window_model():
+    """A tiny window network trained here (two batches), as ``mocapfill train --model window``."""
+    from mocapfill.nn.config import NetworkConfig
+    from mocapfill.nn.training import Trainer
+
+    take = rigid_take()
+    cfg = NetworkConfig(model="window", width=8, depth=1, epochs=1, max_batches_per_epoch=2, batch_size=4, stride=32)
+    return Trainer(cfg, [take], [take], device="cpu", log=lambda s: None, progress=False).fit()
+
+
+def _shipped_lstm():
+    from mocapfill.fill.auto import shipped_model_path
+    from mocapfill.nn.modelfile import load_model
+
+    return load_model(shipped_model_path())
+
+
+#: name -> (factory of a factory, the take it fills: "synthetic" or "cmu", whether it is causal)
+CONTRACT = {
+    **{name: (lambda models, name=name: (lambda **p: get_method(name, **p)), "synthetic", name == "causal")
+       for name in METHODS},
+    "auto": (lambda models: (lambda **p: get_method("auto", **{"network": None, **p})), "synthetic", False),
+    "lstm": (lambda models: _network(models["lstm"], online=False), "cmu", False),
+    "lstm online": (lambda models: _network(models["lstm"], online=True), "cmu", True),
+    "window": (lambda models: _network(models["window"], online=False), "synthetic", False),
+    "bidir": (lambda models: (lambda **p: get_method_bidir(**p)), "cmu", False),
+    "online": (lambda models: (lambda **p: online_blend(**p)), "cmu", True),
+}
+
+
+def _network(model, online: bool):
+    from mocapfill.fill.network import NetworkFill
+
+    return lambda **p: NetworkFill(**{"model": model, "online": online, **p})
+
+
+def get_method_bidir(**params):
+    from mocapfill.fill.bidir import BidirFill
+
+    return BidirFill(**params)
+
+
+def online_blend(**params):
+    from mocapfill.fill.online import OnlineBlendFill
+
+    return OnlineBlendFill(**params)
+
+
+@pytest.fixture(scope="module")
+def models(window_model):
+    return {"lstm": _shipped_lstm(), "window": window_model}
+
+
+@pytest.mark.parametrize("name", list(CONTRACT))
+def test_every_method_keeps_the_contract(name, models, cmu_take):
+    """mocapfill.fill.checks over all fourteen: the nine of METHODS, the default fill, the
+    shipped LSTM offline and online, a window network, the gap network and the online blend."""
+    from mocapfill.fill.checks import CAUSAL_CHECKS, CHECKS, check_fill_method
+
+    factory, which, causal = CONTRACT[name]
+    take = with_gaps(rigid_take())[0] if which == "synthetic" else cmu_take
+    if causal and which == "cmu":  # streamed frame by frame, a few times over: its first gaps suffice
+        take = take.frames(0, 130)
+    run = check_fill_method(factory(models), take, causal=causal)
+    assert run == list(CHECKS) + (list(CAUSAL_CHECKS) if causal else [])
+
+
+def test_a_parameter_outside_its_constraint_is_refused_with_one_message():
+    from mocapfill.fill.kalman import KalmanFill
+    from mocapfill.fill.pca import PCAFill
+
+    with pytest.raises(ValueError, match=r"^PCAFill: min_cum_sv must be a number in \(0, 1\], got -3$"):
+        PCAFill(min_cum_sv=-3)
+    with pytest.raises(ValueError, match=r"^KalmanFill: iterations must be an integer in \[1, inf\), got -5$"):
+        KalmanFill(iterations=-5)
+    with pytest.raises(ValueError, match=r"^ModelAveragingFill: kernel_width must be a number in \(0, inf\), got 'x'$"):
+        get_method("pma", kernel_width="x")
+    with pytest.raises(ValueError, match=r"^SplineFill: support must be at least min_support \(5\), got 4$"):
+        get_method("spline", support=4, min_support=5)
+    pca = PCAFill(min_cum_sv=0.5)
+    assert pca.with_params(edges="fill").get_params() == {**pca.get_params(), "edges": "fill"}
+    with pytest.raises(ValueError, match="PCAFill: with_params takes max_gap, edges, .*, not colour"):
+        pca.with_params(colour="red")
+
+
+def test_a_check_that_fails_says_which_and_why():
+    """The suite catches a method that keeps per-take state on itself."""
+    from mocapfill.fill.checks import check_transform_leaves_method_unchanged
+    from mocapfill.fill.interpolation import LinearFill
+
+    class Forgetful(LinearFill):
+        def transform(self, motion, only=None):
+            self.last_take = motion.n_frames
+            return super().transform(motion, only)
+
+    with pytest.raises(AssertionError, match="Forgetful: transform changed last_take"):
+        check_transform_leaves_method_unchanged(Forgetful, with_gaps(rigid_take())[0])
