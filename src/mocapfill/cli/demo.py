@@ -14,7 +14,7 @@ import numpy as np
 from ..corruption import apply_mask, long_gap, random_gaps
 from ..report import report_input, write_report
 from ..evaluation.metrics import filled_fraction, rmse_per_coordinate
-from ..methods import METHODS, get_method
+from ..methods import REGISTRY, get_method
 from ..io import read_motion, write_motion
 from ..samples import sample_path
 from .errors import UsageError
@@ -29,7 +29,7 @@ def add_parser(sub) -> None:
                        description="Cut simulated gaps into the shipped sample take (CMU 85_02, jump turn), "
                                    "fill them, write the filled C3D and a figure, print the errors.")
     p.add_argument("-o", "--output-dir", default="mocapfill-demo", help="folder for the outputs (default mocapfill-demo)")
-    p.add_argument("--method", default="auto", choices=["auto"] + list(METHODS),
+    p.add_argument("--method", default="auto", choices=[n for n, spec in REGISTRY.items() if spec.kind in ("default", "classical")],
                    help="fill method to show (default auto, the default of mocapfill fill)")
     p.add_argument("--seed", type=non_negative_int, default=0, help="seed of the simulated gaps")
     p.set_defaults(run=run)

@@ -5,14 +5,11 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from ..ensemble.auto import AutoFill
-from ..ensemble.online import OnlineBlendFill
 from ..evaluation.experiment import Contender, run_protocol
 from ..evaluation.protocols import PROTOCOLS
 from ..evaluation.report import write_report
 from ..io import read_motion
-from ..methods import METHODS, get_method
-from ..nn.bidir_fill import BidirFill
+from ..methods import METHODS, REGISTRY, get_method
 from ..nn.network_fill import NetworkFill
 from .errors import UsageError
 from .options import check_device, network_config, non_negative_int
@@ -30,8 +27,8 @@ def add_parser(sub) -> None:
     p.add_argument("--protocol", required=True, choices=PROTOCOLS)
     p.add_argument("--takes", nargs="+", required=True, metavar="TAKE", help="complete takes to cut gaps into")
     p.add_argument("--methods", nargs="*", default=None, metavar="NAME",
-                   help=f"fills: auto (the default fill), online (the online default), bidir (the shipped "
-                        f"gap network) and the classical {', '.join(METHODS)} (default: the classical ones)")
+                   help=f"fills: {', '.join(n for n, s in REGISTRY.items() if not s.needs_model)} (default: the "
+                        f"classical ones; the networks from files: --models)")
     p.add_argument("--models", nargs="*", default=[], metavar="MODEL", help="trained network models (.pt)")
     p.add_argument("--online", action="store_true", help="also run each model online (causal, frame by frame)")
     p.add_argument("--seeds", type=non_negative_int, nargs="+", metavar="SEED", help="seeds (default: the protocol's repeats)")
@@ -58,26 +55,27 @@ def subject_of(path: str | Path) -> str:
     return m.group(1) if m else stem
 
 
+#: what a table says of the shipped models behind a contender
+CONTENDER_DETAILS = {
+    "auto": "the default fill: the shipped fitted blend (data/models/blend.md), shipped network",
+    "online": "the online default (fill --online): the causal fill, a causal PCA and the shipped network online, "
+              "blended by data/models/online-blend.md",
+    "bidir": "the shipped offline gap network (data/models/bidir-cmu41.md)",
+}
+
+
 def _contenders(args) -> list[Contender]:
 
     names = list(METHODS) if args.methods is None else args.methods
-    unknown = [n for n in names if n not in METHODS and n not in ("auto", "online", "bidir")]
+    usable = [n for n, spec in REGISTRY.items() if not spec.needs_model]  # networks: --models
+    unknown = [n for n in names if n not in usable]
     if unknown:
-        raise UsageError(f"unknown method {', '.join(unknown)}; choose from auto, online, bidir, {', '.join(METHODS)}")
+        raise UsageError(f"unknown method {', '.join(unknown)}; choose from {', '.join(usable)}")
     out = []
     for n in names:
-        if n == "auto":
-            out.append(Contender("auto (default)", AutoFill,
-                                 "the default fill: the shipped fitted blend (data/models/blend.md), shipped network"))
-        elif n == "online":
-            out.append(Contender("online (default)", OnlineBlendFill,
-                                 "the online default (fill --online): the causal fill, a causal PCA and the shipped "
-                                 "network online, blended by data/models/online-blend.md"))
-        elif n == "bidir":
-            out.append(Contender("bidir (gap network)", BidirFill,
-                                 "the shipped offline gap network (data/models/bidir-cmu41.md)"))
-        else:
-            out.append(Contender(n, (lambda n=n: get_method(n))))
+        spec = REGISTRY[n]
+        label = n if spec.kind == "classical" else f"{n} (default)" if "default" in spec.kind else f"{n} ({spec.kind})"
+        out.append(Contender(label, (lambda n=n: get_method(n)), CONTENDER_DETAILS.get(n, "")))
     for path in args.models:
         out += _model_contenders(path, args.online)
     return out

@@ -10,9 +10,8 @@ from collections import Counter
 from dataclasses import asdict
 from pathlib import Path
 
-from ..ensemble.auto import AutoFill
 from ..errors import TakeError
-from ..fill import METHODS, FillResult
+from ..fill import FillResult
 from ..fill.base import EDGES, check_max_gap
 from ..fill.parallel import progress_bars
 from ..interrupt import Terminated
@@ -20,9 +19,7 @@ from ..io import WRITE_SUFFIXES, find_takes
 from ..io.atomic import all_or_none, check_output_path, write_text
 from ..io.errors import printable
 from ..io.inputs import check_input_file
-from ..methods import GAP_NETWORK, NETWORKS
-from ..nn.bidir_fill import BidirFill
-from ..nn.network_fill import NetworkFill
+from ..methods import FILL_METHODS, describe
 from ..report.sigma_csv import sigma_csv_text
 from ..report import render, report_input
 from ..tasks.batch import FORMATS, check_output_folder, earlier_records, plan, run_batch, write_summary
@@ -32,10 +29,7 @@ from .errors import UsageError
 
 
 def add_parser(sub) -> None:
-    methods = f"  {'auto':<8} {AutoFill.summary} (default)\n"
-    methods += "\n".join(f"  {name:<8} {cls.summary}" for name, cls in METHODS.items())
-    methods += "".join(f"\n  {name:<8} {NetworkFill.summary}" for name in NETWORKS)
-    methods += f"\n  {GAP_NETWORK:<8} {BidirFill.summary}"
+    methods = describe()
     p = sub.add_parser(
         "fill", help="fill the gaps of a take, or of whole folders of takes, and write the results",
         description="Fill missing samples and write the format OUTPUT's suffix names (.c3d, .trc, .csv). "
@@ -50,7 +44,7 @@ def add_parser(sub) -> None:
     p.add_argument("inputs", nargs="+", metavar="INPUT", help="C3D, TRC, CSV, BVH or AMC file, or a folder of them")
     p.add_argument("-o", "--output", required=True,
                    help="output file (.c3d, .trc or .csv), or folder for several inputs or a folder")
-    p.add_argument("--method", default="auto", choices=["auto"] + list(METHODS) + list(NETWORKS) + [GAP_NETWORK],
+    p.add_argument("--method", default="auto", choices=FILL_METHODS,
                    help="fill method (default auto: the best blend for each gap)")
     p.add_argument("--model", metavar="MODEL",
                    help="trained model file, for --method lstm or window (auto: instead of the shipped network; "

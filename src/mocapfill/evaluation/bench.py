@@ -72,7 +72,7 @@ class Bench:
     def prepare(cls, settings: BenchSettings) -> "Bench":
         """One thread from here on (the table's rows and the networks run on one); ValueError
         names a ``methods`` entry that is no row."""
-        from ..fill import METHODS
+        from ..methods import REGISTRY
         from ..nn.network_fill import shipped_model_path
         from ..fill.parallel import available_cores
         from ..io import read_motion
@@ -83,7 +83,7 @@ class Bench:
         model_path = settings.model or shipped_model_path()
         model = load_model(model_path) if model_path else None
         networks = list(NETWORK_ROWS) if model is not None else []
-        every = ["auto", *METHODS, *networks]
+        every = [*(n for n, spec in REGISTRY.items() if spec.kind in ("default", "classical")), *networks]
         rows = list(settings.methods) if settings.methods is not None else every
         unknown = [n for n in rows if n not in every]
         if unknown:  # before any row is timed

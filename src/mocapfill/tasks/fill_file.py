@@ -16,9 +16,7 @@ from dataclasses import asdict, dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
-from ..ensemble.auto import AutoFill
 from ..ensemble.blend import BlendModel
-from ..ensemble.online import OnlineBlendFill
 from ..errors import TakeError
 from ..fill import FillMethod, FillResult
 from ..fill.parallel import thread_limit
@@ -27,8 +25,7 @@ from ..io.atomic import check_output_path
 from ..io.errors import OutputExists, printable
 from ..methods import GAP_NETWORK, METHODS, NETWORKS, get_method
 from ..motion import Motion
-from ..nn.bidir_fill import BidirFill, shipped_bidir_path
-from ..nn.network_fill import NetworkFill
+from ..nn.bidir_fill import shipped_bidir_path
 
 
 class SettingsError(ValueError):
@@ -96,28 +93,29 @@ class FillSettings:
         """The fill method these settings name (SettingsError, MotionFileError for a model or
         blend file that cannot be read)."""
         self.check()
+        common = {"max_gap": self.max_gap, "edges": self.edges}
         if self.method in NETWORKS:
-            method = NetworkFill(self.model, max_gap=self.max_gap, edges=self.edges, online=self.online)
+            method = get_method(self.method, model=self.model, online=self.online, **common)
             if method.model.config.model != self.method:
                 raise SettingsError(f"{self.model} is a {method.model.config.model} model, not {self.method}")
             return method
         if self.method == GAP_NETWORK:
-            return BidirFill(max_gap=self.max_gap, edges=self.edges, model=self.model or "shipped")
+            return get_method(GAP_NETWORK, model=self.model or "shipped", **common)
         if self.method == "auto" and self.online:  # frame by frame from the past only
             network = (self._network_model() if self.model else "shipped") if self.network else None
-            return OnlineBlendFill(max_gap=self.max_gap, edges=self.edges, network=network)
+            return get_method("online", network=network, **common)
         if self.method == "auto":
             network = "shipped" if self.network else None
             if self.model:
                 network = self._network_model()
             blend = self._blend_file(BlendModel.load) if self.blend else None
             corpus = read_corpus(self.corpus)
-            return self._blend_file(lambda _: AutoFill(  # which checks that the blend names a member it runs
-                max_gap=self.max_gap, edges=self.edges, jobs=self.jobs, network=network, blend=blend,
-                corpus=corpus, gap_network="shipped" if self.network else None))
+            return self._blend_file(lambda _: get_method(  # which checks that the blend names a member it runs
+                "auto", jobs=self.jobs, network=network, blend=blend, corpus=corpus,
+                gap_network="shipped" if self.network else None, **common))
         if self.corpus:  # the self-similarity fill (check allows no other)
-            return get_method(self.method, max_gap=self.max_gap, edges=self.edges, corpus=read_corpus(self.corpus))
-        return get_method(self.method, max_gap=self.max_gap, edges=self.edges)
+            return get_method(self.method, corpus=read_corpus(self.corpus), **common)
+        return get_method(self.method, **common)
 
     def _blend_file(self, use):
         """``use(blend)``, its ValueError about the blend file as MotionFileError naming it."""
