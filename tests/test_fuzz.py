@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 from fuzz_c3d import fuzz, mutate
 
 
@@ -40,12 +41,6 @@ def test_damaged_files_through_the_command_line(data, tmp_path):
     assert refused >= 1
 
 
-def test_standalone_fuzzer_runs(data):
-    r = subprocess.run([sys.executable, "tests/fuzz_c3d.py", "--cases", "40", "--data", str(data)],
-                       capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0 and "0 failures" in r.stdout, r.stdout + r.stderr
-
-
 def test_mutated_text_files_keep_every_value_or_are_refused(data):
     from fuzz_text import fuzz as fuzz_text
 
@@ -63,8 +58,9 @@ def test_text_mutations_change_the_file(data):
     assert sum(mutate_text(t, rng) != t for t in texts * 10) >= 0.8 * len(texts) * 10
 
 
-def test_standalone_text_fuzzer_runs(data):
-    r = subprocess.run([sys.executable, "tests/fuzz_text.py", "--cases", "40", "--data", str(data)],
+@pytest.mark.parametrize("fuzzer", ["fuzz_c3d.py", "fuzz_text.py", "fuzz_files.py"])
+def test_standalone_fuzzers_run(data, fuzzer):
+    r = subprocess.run([sys.executable, f"tests/{fuzzer}", "--cases", "40", "--data", str(data)],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0 and "0 failures" in r.stdout, r.stdout + r.stderr
 
