@@ -1,8 +1,11 @@
 """MkDocs hook: the repository's Markdown that lives outside docs/ brought into the site.
 
 - The home page (``index.md``) opens with README.md, the newcomer's page, followed by the map of
-  every page that docs/index.md holds.
+  every page that docs/index.md holds, its headings one level down.
 - The model cards, ``src/mocapfill/data/models/*.md``, become the pages ``models/<name>.md``.
+- In the API reference, the docstrings' Sphinx roles (``:class:`BlendModel```, ``:func:`~a.b.f```),
+  which Markdown leaves as text, become code, linked where the name is a full path that the
+  reference documents (mkdocs-autorefs resolves them, silently leaving the others plain).
 - A link in any of these pages is written relative to the file it is in, as it reads on a clone;
   a link that leaves docs/ for README.md or a model card is pointed at that page of the site, a
   link to a folder of docs/ at the folder's ``index.md``. Links inside docs/ are left as they are.
@@ -78,6 +81,11 @@ def _rewrite(markdown: str, repo_path: str, page_uri: str, config, everything: b
         new = posixpath.relpath(site, posixpath.dirname(page_uri) or ".")
         return m.group(1) + new + ("#" + anchor if anchor else "") + m.group(3)
 
+    return _outside_code(markdown, lambda text: LINK.sub(link, text))
+
+
+def _outside_code(markdown: str, change) -> str:
+    """``change`` applied to the Markdown outside fenced code blocks."""
     parts = FENCE.split(markdown)
     # FENCE.split keeps the fence markers: text, marker, code, marker, text, ...
     out, in_code = [], False
@@ -86,7 +94,7 @@ def _rewrite(markdown: str, repo_path: str, page_uri: str, config, everything: b
             out.append(part)
             in_code = not in_code
             continue
-        out.append(part if in_code else LINK.sub(link, part))
+        out.append(part if in_code else change(part))
     return "".join(out)
 
 
@@ -98,5 +106,27 @@ def on_page_markdown(markdown, page, config, files):
     markdown = _rewrite(markdown, docs + uri, uri, config, everything=False)
     if uri == "index.md":
         readme = (_repo(config) / "README.md").read_text(encoding="utf-8")
+        # the map's headings one level down, under the README's title, so that the page has one
+        markdown = _outside_code(markdown, lambda text: re.sub(r"^#", "##", text, flags=re.MULTILINE))
         markdown = _rewrite(readme, "README.md", uri, config, everything=True) + "\n\n---\n\n" + markdown
     return markdown
+
+
+# a role as the Markdown of a docstring renders it: :class:<code>~mocapfill.x.Y</code>
+# (a name may be wrapped over two lines of the docstring, or relative: .c3d_format)
+ROLE = re.compile(r":(?:py:)?(?:class|meth|func|mod|data|attr|exc|obj|const):<code>(~?)(\.?[A-Za-z_][\w.\s]*?)(\(\))?</code>")
+
+
+def on_page_content(html, page, config, files):
+    if not page.file.src_uri.startswith("api/"):
+        return html
+
+    def role(m: re.Match) -> str:
+        short, name, call = m.group(1), re.sub(r"\s+", "", m.group(2)), m.group(3) or ""
+        title = (name.rsplit(".", 1)[-1] if short else name) + call
+        code = f"<code>{title}</code>"
+        if "." not in name or name.startswith("."):
+            return code
+        return f'<autoref identifier="{name}" optional>{code}</autoref>'
+
+    return ROLE.sub(role, html)
