@@ -51,7 +51,17 @@ def _writer(suffix: str):
 def find_takes(path: str | os.PathLike[str]) -> list[Path]:
     """The motion files a path names: itself if it is a file, else every file under the folder
     whose suffix mocapfill reads (``READ_SUFFIXES``, any case), in sorted order, hidden files
-    (an atomic write's temporary ``.name.part`` among them) left out."""
+    (an atomic write's temporary ``.name.part`` among them) left out.
+
+    >>> import tempfile
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> for name in ("b.trc", "a.C3D", "notes.txt", ".a.part.c3d"):
+    ...     _ = (folder / name).write_text("")
+    >>> [p.name for p in find_takes(folder)]
+    ['a.C3D', 'b.trc']
+    >>> find_takes(folder / "b.trc") == [folder / "b.trc"]
+    True
+    """
     path = Path(path)
     if not path.is_dir():
         return [path]

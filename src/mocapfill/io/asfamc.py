@@ -28,6 +28,12 @@ _ROOT_CHANNELS = ("TX", "TY", "TZ", "RX", "RY", "RZ")
 
 @dataclass
 class Bone:
+    """One bone of an ASF skeleton: its direction and length at rest, its local frame, its rotations.
+
+    >>> bone = Bone("lfemur", np.array([0.0, -1.0, 0.0]), 7.0, np.zeros(3), "XYZ", ["rx", "ry", "rz"])
+    >>> bone.parent, bone.direction * bone.length
+    ('root', array([ 0., -7.,  0.]))
+    """
     name: str
     direction: np.ndarray
     length: float
@@ -39,6 +45,34 @@ class Bone:
 
 @dataclass
 class Skeleton:
+    """An ASF skeleton as :func:`read_asf` gives it: the bones, their order and the root's setup.
+
+    >>> import tempfile
+    >>> asf = Path(tempfile.mkdtemp()) / "01.asf"
+    >>> _ = asf.write_text('''
+    ... :units
+    ...   length 0.45
+    ...   angle deg
+    ... :root
+    ...   order TX TY TZ RX RY RZ
+    ...   axis XYZ
+    ... :bonedata
+    ...   begin
+    ...     name lfemur
+    ...     direction 0 -1 0
+    ...     length 9
+    ...     axis 0 0 0 XYZ
+    ...     dof rx ry rz
+    ...   end
+    ... :hierarchy
+    ...   begin
+    ...     root lfemur
+    ...   end
+    ... ''')
+    >>> skel = read_asf(asf)
+    >>> isinstance(skel, Skeleton), skel.order, skel.bones["lfemur"].parent
+    (True, ['lfemur'], 'root')
+    """
     bones: dict[str, Bone]
     order: list[str]  # bones, parents before children
     root_order: list[str]
@@ -50,6 +84,36 @@ class Skeleton:
 
 
 def read_asf(path: str | os.PathLike[str]) -> Skeleton:
+    """The skeleton of an Acclaim ASF file, checked whole; a MotionFileError naming the file if not.
+
+    >>> import tempfile
+    >>> asf = Path(tempfile.mkdtemp()) / "01.asf"
+    >>> _ = asf.write_text('''
+    ... :units
+    ...   length 0.45
+    ...   angle deg
+    ... :bonedata
+    ...   begin
+    ...     name lfemur
+    ...     direction 0 -1 0
+    ...     length 9
+    ...     axis 0 0 0 XYZ
+    ...     dof rx ry rz
+    ...   end
+    ... :hierarchy
+    ...   begin
+    ...     root lfemur
+    ...   end
+    ... ''')
+    >>> skel = read_asf(asf)
+    >>> skel.length_unit, skel.bones["lfemur"].dof
+    (0.45, ['rx', 'ry', 'rz'])
+    >>> _ = asf.write_text(":bonedata\\n")
+    >>> read_asf(asf)
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.MotionFileError: ...01.asf: not an ASF skeleton (no :bonedata)
+    """
     path = Path(path)
     lines = read_text_lines(path)
     bones: dict[str, Bone] = {}
@@ -169,6 +233,37 @@ def _acclaim_matrix(angles_deg: np.ndarray, order: str) -> np.ndarray:
 
 
 def read_amc_frames(path: Path, skeleton: Skeleton) -> dict[str, np.ndarray]:
+    """An AMC file's values per bone (frames, that bone's channels), checked against the skeleton.
+
+    >>> import tempfile
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> _ = (folder / "01.asf").write_text('''
+    ... :bonedata
+    ...   begin
+    ...     name lfemur
+    ...     direction 0 -1 0
+    ...     length 9
+    ...     axis 0 0 0 XYZ
+    ...     dof rx
+    ...   end
+    ... :hierarchy
+    ...   begin
+    ...     root lfemur
+    ...   end
+    ... ''')
+    >>> _ = (folder / "01_01.amc").write_text('''
+    ... :DEGREES
+    ... 1
+    ... root 0 0 0 0 0 0
+    ... lfemur 0
+    ... 2
+    ... root 1 0 0 0 0 0
+    ... lfemur 90
+    ... ''')
+    >>> data = read_amc_frames(folder / "01_01.amc", read_asf(folder / "01.asf"))
+    >>> data["root"].shape, data["lfemur"].ravel().tolist()
+    ((2, 6), [0.0, 90.0])
+    """
     lines = read_text_lines(path)
     frames: list[dict[str, list[float]]] = []
     current: dict[str, list[float]] | None = None
@@ -219,7 +314,17 @@ def read_amc_frames(path: Path, skeleton: Skeleton) -> dict[str, np.ndarray]:
 
 def find_asf(amc: Path) -> Path | None:
     """The skeleton for an AMC file: ``<subject>.asf`` for ``<subject>_<trial>.amc``, or the
-    only ASF in the folder."""
+    only ASF in the folder.
+
+    >>> import tempfile
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> _ = (folder / "02.asf").write_text("")
+    >>> find_asf(folder / "02_01.amc").name
+    '02.asf'
+    >>> _ = (folder / "03.asf").write_text("")
+    >>> find_asf(folder / "walk.amc") is None  # two skeletons, neither named for the take
+    True
+    """
     folder = amc.parent
     stem = amc.stem
     for cand in (stem.split("_")[0], stem.rsplit("_", 1)[0], "_".join(stem.split("_")[:2])):
@@ -232,7 +337,34 @@ def find_asf(amc: Path) -> Path | None:
 
 def amc_transforms(skel: Skeleton, data: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     """Per bone, the global rotation (frames, 3, 3) and the distal end (frames, 3) in mm;
-    ``root`` gives the root's rotation and position. A bone starts at its parent's end."""
+    ``root`` gives the root's rotation and position. A bone starts at its parent's end.
+
+    >>> import tempfile
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> _ = (folder / "01.asf").write_text('''
+    ... :units
+    ...   length 0.45
+    ... :bonedata
+    ...   begin
+    ...     name lfemur
+    ...     direction 0 -1 0
+    ...     length 9
+    ...     axis 0 0 0 XYZ
+    ...     dof rx
+    ...   end
+    ... :hierarchy
+    ...   begin
+    ...     root lfemur
+    ...   end
+    ... ''')
+    >>> skel = read_asf(folder / "01.asf")
+    >>> data = {"root": np.zeros((2, 6)), "lfemur": np.array([[0.0], [90.0]])}
+    >>> rot, pos = amc_transforms(skel, data)
+    >>> (np.round(pos["lfemur"]) + 0.0).tolist()  # 9 units of 1/0.45 inch below the root, then swung
+    [[0.0, -508.0, 0.0], [0.0, 0.0, -508.0]]
+    >>> rot["lfemur"].shape
+    (2, 3, 3)
+    """
     to_mm = 25.4 / skel.length_unit
     n_frames = next(iter(data.values())).shape[0]
     deg = skel.angle_unit.startswith("deg")
@@ -272,6 +404,31 @@ def amc_transforms(skel: Skeleton, data: dict[str, np.ndarray]) -> tuple[dict[st
 
 
 def read_amc(path: str | os.PathLike[str], skeleton: str | os.PathLike[str] | None = None, rate: float = CMU_RATE) -> Motion:
+    """An AMC file read as one point per joint (mm), with its ASF skeleton (found beside it if not named).
+
+    >>> import tempfile
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> _ = (folder / "01.asf").write_text('''
+    ... :bonedata
+    ...   begin
+    ...     name lfemur
+    ...     direction 0 -1 0
+    ...     length 9
+    ...     axis 0 0 0 XYZ
+    ...     dof rx
+    ...   end
+    ... :hierarchy
+    ...   begin
+    ...     root lfemur
+    ...   end
+    ... ''')
+    >>> _ = (folder / "01_01.amc").write_text("1\\nroot 0 0 0 0 0 0\\nlfemur 0\\n2\\nroot 1 0 0 0 0 0\\nlfemur 0\\n")
+    >>> take = read_amc(folder / "01_01.amc")
+    >>> take.labels, take.positions.shape, take.rate, take.kinds
+    (('root', 'lfemur'), (2, 2, 3), 120.0, ('joint', 'joint'))
+    >>> float(take.positions[1, 0, 0])  # the root moved 1 unit: 1 inch, at :units length 1
+    25.4
+    """
     path = Path(path)
     if skeleton is None:
         found = find_asf(path)
