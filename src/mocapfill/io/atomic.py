@@ -47,7 +47,22 @@ def check_output_path(output: Path, inputs: tuple[Path, ...] = (), force: bool =
     """Refuse, before any work, an output that could not be written: an input, an existing
     file without ``force``, a directory, a symbolic link to nothing, a suffix not in
     ``suffixes`` (when given), a name too long for the file system, a folder that is missing
-    or that this process cannot create files in."""
+    or that this process cannot create files in.
+
+    >>> import tempfile
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> check_output_path(folder / "walk.trc")  # a new file in a writable folder: fine
+    >>> check_output_path(folder / "walk.bvh", suffixes=(".c3d", ".trc", ".csv"))
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.MotionFileError: ...walk.bvh: cannot write '.bvh' files; mocapfill writes .c3d, .trc, .csv
+    >>> _ = (folder / "walk.trc").write_text("")
+    >>> check_output_path(folder / "walk.trc")
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.OutputExists: ...walk.trc: output exists; pass --force to overwrite it
+    >>> check_output_path(folder / "walk.trc", force=True)
+    """
     if suffixes and output.suffix.lower() not in suffixes:
         raise MotionFileError(output, f"cannot write {output.suffix or '(no suffix)'!r} files; "
                                       f"mocapfill writes {', '.join(suffixes)}")
@@ -106,6 +121,23 @@ def atomic_path(target: str | os.PathLike[str], overwrite: bool = True) -> Itera
 
     On any exception, an interrupt or a termination signal included (the command line turns
     SIGTERM into one), the temporary file is removed and ``target`` is left as it was.
+
+    >>> import tempfile
+    >>> target = Path(tempfile.mkdtemp()) / "out.txt"
+    >>> with atomic_path(target) as tmp:
+    ...     _ = tmp.write_text("whole")
+    ...     target.exists()  # nothing under the name until the block ends
+    False
+    >>> target.read_text()
+    'whole'
+    >>> with atomic_path(target) as tmp:
+    ...     _ = tmp.write_text("half")
+    ...     raise RuntimeError("the writer failed")  # or an interrupt, a signal
+    Traceback (most recent call last):
+    ...
+    RuntimeError: the writer failed
+    >>> target.read_text(), sorted(p.name for p in target.parent.iterdir())
+    ('whole', ['out.txt'])
     """
     target = Path(target)
     # The temporary name keeps the target's suffix: some writers append their own otherwise.
@@ -129,7 +161,18 @@ def atomic_path(target: str | os.PathLike[str], overwrite: bool = True) -> Itera
 
 def write_text(target: str | os.PathLike[str], text: str, overwrite: bool = True) -> None:
     """``text`` to ``target`` as UTF-8 (a take's labels may be any text), atomically; a
-    MotionFileError naming ``target`` if it cannot be written."""
+    MotionFileError naming ``target`` if it cannot be written.
+
+    >>> import tempfile
+    >>> target = Path(tempfile.mkdtemp()) / "notes.txt"
+    >>> write_text(target, "Gemäß LSHO\\n")
+    >>> target.read_text(encoding="utf-8")
+    'Gemäß LSHO\\n'
+    >>> write_text(target, "again", overwrite=False)
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.OutputExists: ...notes.txt: output exists (written meanwhile by another process); pass --force to overwrite it
+    """
     try:
         with atomic_path(target, overwrite=overwrite) as tmp:
             tmp.write_text(text, encoding="utf-8")
@@ -143,7 +186,21 @@ def all_or_none() -> Iterator[list[Path]]:
     then writes each atomically and adds its path to the yielded list once it is in place. If
     anything fails before the last is written (a write refused, a full disk, an interrupt), the
     ones already in place are removed, so that the command leaves all its outputs or none (one
-    that replaced a file, with --force, leaves that file gone rather than half a set)."""
+    that replaced a file, with --force, leaves that file gone rather than half a set).
+
+    >>> import tempfile
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> try:
+    ...     with all_or_none() as placed:
+    ...         write_text(folder / "a.txt", "a")
+    ...         placed.append(folder / "a.txt")
+    ...         raise OSError("disk full")
+    ... except OSError as exc:
+    ...     print(exc)
+    disk full
+    >>> list(folder.iterdir())  # the one written before the failure is gone too
+    []
+    """
     placed: list[Path] = []
     try:
         yield placed

@@ -21,6 +21,12 @@ from .text import cell_problem, read_text_lines
 
 @dataclass
 class BVHJoint:
+    """One joint of a BVH HIERARCHY: its parent's index (-1 for the root), offset and channels.
+
+    >>> joint = BVHJoint("Hips", -1, np.zeros(3), ["Xposition", "Yposition", "Zposition"])
+    >>> joint.parent, joint.channels[0], joint.end_offset is None
+    (-1, 'Xposition', True)
+    """
     name: str
     parent: int
     offset: np.ndarray
@@ -36,6 +42,20 @@ def _tokens(path: Path, lines: list[str], start: int, stop: int) -> list[str]:
 
 
 def parse_hierarchy(path: Path, tokens: list[str]) -> list[BVHJoint]:
+    """The joints of a BVH HIERARCHY's tokens, parents first; a MotionFileError naming ``path`` if malformed.
+
+    >>> tokens = '''ROOT Hips { OFFSET 0 90 0 CHANNELS 3 Xposition Yposition Zposition
+    ...   JOINT Knee { OFFSET 0 -45 0 CHANNELS 1 Xrotation End Site { OFFSET 0 -40 0 } } }'''
+    >>> joints = parse_hierarchy(Path("walk.bvh"), tokens.replace("{", " { ").replace("}", " } ").split())
+    >>> [(j.name, j.parent, j.channels) for j in joints]
+    [('Hips', -1, ['Xposition', 'Yposition', 'Zposition']), ('Knee', 0, ['Xrotation'])]
+    >>> joints[1].end_offset.tolist()
+    [0.0, -40.0, 0.0]
+    >>> parse_hierarchy(Path("walk.bvh"), ["ROOT", "Hips", "{"])
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.MotionFileError: walk.bvh: malformed BVH HIERARCHY (unbalanced braces)
+    """
     joints: list[BVHJoint] = []
     stack: list[int] = []
     i = 0
@@ -92,12 +112,27 @@ def parse_hierarchy(path: Path, tokens: list[str]) -> list[BVHJoint]:
 
 
 def forward_kinematics(joints: list[BVHJoint], values: np.ndarray) -> np.ndarray:
-    """Joint positions (frames, joints, 3) from channel values (frames, channels)."""
+    """Joint positions (frames, joints, 3) from channel values (frames, channels).
+
+    >>> hips = BVHJoint("Hips", -1, np.array([0.0, 90.0, 0.0]), ["Xposition", "Yposition", "Zposition"])
+    >>> knee = BVHJoint("Knee", 0, np.array([0.0, -45.0, 0.0]), ["Xrotation"])
+    >>> values = np.array([[0.0, 0.0, 0.0, 0.0], [10.0, 0.0, 0.0, 90.0]])  # frames, channels
+    >>> positions = forward_kinematics([hips, knee], values)
+    >>> positions.shape, positions[1, 1].tolist()  # the knee follows the hips' translation
+    ((2, 2, 3), [10.0, 45.0, 0.0])
+    """
     return global_transforms(joints, values)[1]
 
 
 def global_transforms(joints: list[BVHJoint], values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Each joint's global rotation (frames, joints, 3, 3) and position (frames, joints, 3)."""
+    """Each joint's global rotation (frames, joints, 3, 3) and position (frames, joints, 3).
+
+    >>> hips = BVHJoint("Hips", -1, np.zeros(3), ["Zrotation"])
+    >>> knee = BVHJoint("Knee", 0, np.array([0.0, -45.0, 0.0]))
+    >>> rot, pos = global_transforms([hips, knee], np.array([[90.0]]))
+    >>> rot.shape, np.round(pos[0, 1], 6).tolist()  # the hips turned 90° about Z swing the knee
+    ((1, 2, 3, 3), [45.0, -0.0, 0.0])
+    """
     n_frames = values.shape[0]
     rot = np.empty((len(joints), n_frames, 3, 3))
     pos = np.empty((len(joints), n_frames, 3))
@@ -132,7 +167,26 @@ def _rate_from_frame_time(frame_time: float) -> float:
 
 
 def read_bvh_channels(path: Path) -> tuple[list[BVHJoint], np.ndarray, float, tuple[str, ...]]:
-    """The hierarchy, channel values (frames, channels), frame rate and notes of a BVH file."""
+    """The hierarchy, channel values (frames, channels), frame rate and notes of a BVH file.
+
+    >>> import tempfile
+    >>> path = Path(tempfile.mkdtemp()) / "walk.bvh"
+    >>> _ = path.write_text('''HIERARCHY
+    ... ROOT Hips
+    ... {
+    ...   OFFSET 0 90 0
+    ...   CHANNELS 3 Xposition Yposition Zposition
+    ... }
+    ... MOTION
+    ... Frames: 2
+    ... Frame Time: 0.0083333
+    ... 0 0 0
+    ... 1 0 0
+    ... ''')
+    >>> joints, values, rate, notes = read_bvh_channels(path)
+    >>> [j.name for j in joints], values.shape, rate, notes
+    (['Hips'], (2, 3), 120.0, ())
+    """
     lines = read_text_lines(path)
     if not lines or lines[0].strip() != "HIERARCHY":
         raise MotionFileError(path, "not a BVH file (no HIERARCHY line)")
@@ -185,6 +239,39 @@ def _first_bad_cell(rows: list[list[str]]) -> tuple[int, int]:
 
 
 def read_bvh(path: str | os.PathLike[str], units: str = "cm") -> Motion:
+    """A BVH file as one point per joint (End Sites give none), in ``units`` (BVH names none).
+
+    >>> import tempfile
+    >>> path = Path(tempfile.mkdtemp()) / "walk.bvh"
+    >>> _ = path.write_text('''HIERARCHY
+    ... ROOT Hips
+    ... {
+    ...   OFFSET 0 90 0
+    ...   CHANNELS 3 Xposition Yposition Zposition
+    ...   JOINT Knee
+    ...   {
+    ...     OFFSET 0 -45 0
+    ...     CHANNELS 1 Xrotation
+    ...     End Site
+    ...     {
+    ...       OFFSET 0 -40 0
+    ...     }
+    ...   }
+    ... }
+    ... MOTION
+    ... Frames: 2
+    ... Frame Time: 0.01
+    ... 0 0 0 0
+    ... 2 0 0 0
+    ... ''')
+    >>> take = read_bvh(path)
+    >>> take.labels, take.positions.shape, take.units, take.rate
+    (('Hips', 'Knee'), (2, 2, 3), 'cm', 100.0)
+    >>> take.positions[1, 1].tolist()
+    [2.0, 45.0, 0.0]
+    >>> read_bvh(path, units="mm").units
+    'mm'
+    """
     path = Path(path)
     joints, values, rate, notes = read_bvh_channels(path)
     with np.errstate(all="ignore"):

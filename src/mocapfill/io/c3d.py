@@ -35,7 +35,14 @@ from .errors import MotionFileError
 
 @dataclass(frozen=True)
 class C3DSource:
-    """What a write-back needs: the file to copy everything else from, and how it was."""
+    """What a write-back needs: the file to copy everything else from, and how it was.
+
+    >>> from mocapfill import sample_path
+    >>> take = read_c3d(sample_path())
+    >>> src = take.source
+    >>> isinstance(src, C3DSource), src.units, src.missing.shape, len(src.sha256)
+    (True, 'mm', (480, 41), 64)
+    """
 
     path: str
     sha256: str
@@ -83,6 +90,15 @@ def _point_kinds(params: dict, labels: list[str]) -> tuple[str, ...]:
 
 
 def read_c3d(path: str | os.PathLike[str]) -> Motion:
+    """A C3D file (Intel, DEC or MIPS; float or integer storage) as a Motion that can be written back.
+
+    >>> from mocapfill import sample_path
+    >>> take = read_c3d(sample_path())
+    >>> take.positions.shape, take.rate, take.units, take.labels[0]
+    ((480, 41, 3), 120.0, 'mm', 'Male:LFWT')
+    >>> take.info["processor"], take.info["storage"]
+    ('Intel', 'float')
+    """
     path = Path(path)
     blob = path.read_bytes()
     contents, xyz, missing = _contents(path, blob)
@@ -119,6 +135,20 @@ def write_c3d(motion: Motion, target: Path, final: Path) -> list[str]:
     """Write ``motion`` to ``target`` (a temporary path; the caller renames it into place).
 
     Returns warnings about anything that could not be written back exactly.
+
+    >>> import tempfile
+    >>> from mocapfill import sample_path
+    >>> take = read_c3d(sample_path())
+    >>> pos = take.positions.copy()
+    >>> pos[10, 0] += 1.0  # one changed sample
+    >>> out = Path(tempfile.mkdtemp()) / "out.c3d"
+    >>> write_c3d(take.with_positions(pos), out, out)
+    []
+    >>> before, after = Path(sample_path()).read_bytes(), out.read_bytes()
+    >>> len(before) == len(after), sum(a != b for a, b in zip(before, after)) <= 8  # only that sample's words
+    (True, True)
+    >>> float(read_c3d(out).positions[10, 0, 0] - take.positions[10, 0, 0])
+    1.0
     """
     src = motion.source if isinstance(motion.source, C3DSource) else None
     if src is not None:
