@@ -27,11 +27,23 @@ _MAX_RECORDS = 20000
 
 
 class C3DFormatError(ValueError):
-    """The bytes are not a C3D file mocapfill can read; the message says why, in one line."""
+    """The bytes are not a C3D file mocapfill can read; the message says why, in one line.
+
+    >>> read_layout(b"not a c3d file")
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.c3d_format.C3DFormatError: truncated: 14 bytes, shorter than a C3D header
+    """
 
 
 @dataclass(frozen=True)
 class Parameter:
+    """One parameter of a C3D parameter section, as stored: its group, name, type, dimensions and value.
+
+    >>> blob = build_c3d(np.ones((2, 2, 3)), ["LSHO", "RSHO"], 100.0, "mm")
+    >>> read_layout(blob).parameters["POINT", "LABELS"]
+    Parameter(group='POINT', name='LABELS', type=-1, dims=(4, 2), value=['LSHO', 'RSHO'])
+    """
     group: str
     name: str
     type: int  # -1 char, 1 byte, 2 int16, 4 float
@@ -41,7 +53,14 @@ class Parameter:
 
 @dataclass(frozen=True)
 class Layout:
-    """Where the point samples lie and how they are encoded."""
+    """Where the point samples lie and how they are encoded.
+
+    >>> layout = read_layout(build_c3d(np.ones((5, 2, 3)), ["LSHO", "RSHO"], 100.0, "mm")).layout
+    >>> layout.processor, layout.integer, layout.n_frames, layout.n_points, layout.rate
+    ('Intel', False, 5, 2, 100.0)
+    >>> layout.frame_bytes, layout.end - layout.data_offset  # 4 float words per point and frame
+    (32, 160)
+    """
 
     processor: str
     integer: bool
@@ -68,6 +87,12 @@ class Layout:
 
 @dataclass(frozen=True)
 class C3DContents:
+    """What :func:`read_layout` finds in a C3D file: the point layout, every parameter, and notes on damage.
+
+    >>> contents = read_layout(build_c3d(np.ones((2, 1, 3)), ["LSHO"], 100.0, "mm"))
+    >>> contents.layout.n_points, ("POINT", "RATE") in contents.parameters, contents.notes
+    (1, True, ())
+    """
     layout: Layout
     parameters: dict[tuple[str, str], Parameter]
     notes: tuple[str, ...]
@@ -97,6 +122,14 @@ def _ieee_to_dec(values: np.ndarray) -> np.ndarray:
 
 @np.errstate(all="ignore")  # damaged files hold NaN and overflowing patterns; they read as missing
 def decode_floats(raw: bytes | np.ndarray, processor: str) -> np.ndarray:
+    """A C3D file's 32-bit floats as float64, for its processor (Intel and MIPS are IEEE; DEC is VAX F).
+
+    >>> import struct
+    >>> decode_floats(struct.pack("<2f", 1.5, -2.0), "Intel").tolist()
+    [1.5, -2.0]
+    >>> decode_floats(struct.pack(">f", 1.5), "MIPS").tolist()  # big-endian
+    [1.5]
+    """
     buf = np.frombuffer(raw, dtype="<u4") if processor == "DEC" else np.frombuffer(raw, dtype=_float_dtype(processor))
     if processor == "DEC":
         return _dec_to_ieee(buf).astype(np.float64)
@@ -130,6 +163,11 @@ def read_parameters(blob: bytes) -> tuple[dict[tuple[str, str], Parameter], str,
     Parsing stops at the first record that does not fit in the file (its name, dimensions or
     data run past the end, or its link goes backwards); the parameters before it are kept and
     a note says where it stopped, so that the caller can decide whether enough was read.
+
+    >>> blob = build_c3d(np.ones((2, 1, 3)), ["LSHO"], 100.0, "mm")
+    >>> params, processor, notes = read_parameters(blob)
+    >>> processor, notes, params["POINT", "UNITS"].value
+    ('Intel', (), ['mm'])
     """
     processor, start = _processor(blob)
     i16 = _int_dtype(processor)
@@ -214,6 +252,12 @@ def _decode_value(raw: bytes, ptype: int, dims: tuple[int, ...], processor: str)
 
 
 def first_number(params: dict, group: str, name: str) -> float | None:
+    """The first value of a numeric parameter, or None where it is absent, text, empty or not finite.
+
+    >>> params = read_layout(build_c3d(np.ones((2, 1, 3)), ["LSHO"], 100.0, "mm")).parameters
+    >>> first_number(params, "POINT", "RATE"), first_number(params, "POINT", "UNITS"), first_number(params, "NO", "SUCH")
+    (100.0, None, None)
+    """
     p = params.get((group, name))
     if p is None or isinstance(p.value, (str, list)) or len(p.value) == 0:
         return None
@@ -222,6 +266,12 @@ def first_number(params: dict, group: str, name: str) -> float | None:
 
 
 def strings(params: dict, group: str, name: str) -> list[str]:
+    """A text parameter's strings as a list (one string for a 1-D one); empty where it is absent or numeric.
+
+    >>> params = read_layout(build_c3d(np.ones((2, 2, 3)), ["LSHO", "RSHO"], 100.0, "mm")).parameters
+    >>> strings(params, "POINT", "LABELS"), strings(params, "POINT", "UNITS"), strings(params, "POINT", "RATE")
+    (['LSHO', 'RSHO'], ['mm'], [])
+    """
     p = params.get((group, name))
     if p is None:
         return []
@@ -261,7 +311,16 @@ def _frame_count(blob: bytes, params: dict, header_frames: int) -> int:
 
 
 def read_layout(blob: bytes) -> C3DContents:
-    """Header and parameters checked against each other and against the file's length."""
+    """Header and parameters checked against each other and against the file's length.
+
+    >>> contents = read_layout(build_c3d(np.ones((3, 2, 3)), ["LSHO", "RSHO"], 120.0, "mm", first_frame=10))
+    >>> contents.layout.n_frames, contents.layout.first_frame, contents.layout.rate
+    (3, 10, 120.0)
+    >>> read_layout(b"\\x00" * 512)
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.c3d_format.C3DFormatError: not a C3D file (no C3D signature in the header)
+    """
     params, processor, notes = read_parameters(blob)
     notes = list(notes)
     u16 = ">H" if processor == "MIPS" else "<H"
@@ -341,6 +400,15 @@ def read_points(blob: bytes, layout: Layout) -> tuple[np.ndarray, np.ndarray]:
 
     A sample is missing when its fourth word (residual and camera mask) is negative or not
     finite, a coordinate is not finite, or all three coordinates are exactly zero.
+
+    >>> pos = np.arange(1.0, 13.0).reshape(2, 2, 3)
+    >>> pos[1, 0] = np.nan
+    >>> blob = build_c3d(pos, ["LSHO", "RSHO"], 100.0, "mm")
+    >>> xyz, missing = read_points(blob, read_layout(blob).layout)
+    >>> missing.tolist()
+    [[False, False], [True, False]]
+    >>> xyz[1, 1].tolist()
+    [10.0, 11.0, 12.0]
     """
     words = _point_words(blob, layout)
     if layout.integer:
@@ -366,6 +434,17 @@ def patch_points(blob: bytes, layout: Layout, filled: np.ndarray, positions: np.
 
     Returns the new bytes and a mask of filled samples that integer storage cannot hold
     (outside ±32 767 × scale); those are left missing.
+
+    >>> pos = np.ones((2, 2, 3))
+    >>> pos[1, 0] = np.nan
+    >>> blob = build_c3d(pos, ["LSHO", "RSHO"], 100.0, "mm")
+    >>> layout = read_layout(blob).layout
+    >>> filled = np.array([[False, False], [True, False]])
+    >>> deleted = np.array([[False, True], [False, False]])
+    >>> patched, unrepresentable = patch_points(blob, layout, filled, np.full((2, 2, 3), 5.0), deleted)
+    >>> xyz, missing = read_points(patched, layout)
+    >>> xyz[1, 0].tolist(), missing.tolist(), bool(unrepresentable.any()), len(patched) == len(blob)
+    ([5.0, 5.0, 5.0], [[False, True], [False, False]], False, True)
     """
     buf = bytearray(blob)
     words = _point_words(buf, layout)
@@ -443,6 +522,14 @@ def build_c3d(positions: np.ndarray, labels: list[str], rate: float, units: str,
     TRIAL:ACTUAL_START_FIELD / ACTUAL_END_FIELD hold the first and last frame as two 16-bit
     words each (what Vicon writes). More than 255 points spill POINT:LABELS into LABELS2,
     LABELS3, ... (and DESCRIPTIONS likewise).
+
+    >>> blob = build_c3d(np.ones((4, 2, 3)), ["LSHO", "RSHO"], 100.0, "mm")
+    >>> blob[1] == 0x50, read_layout(blob).layout.n_frames  # the C3D signature; the frames read back
+    (True, 4)
+    >>> build_c3d(np.ones((0, 2, 3)), ["LSHO", "RSHO"], 100.0, "mm")
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.c3d_format.C3DFormatError: a C3D file needs at least one frame; this take has none
     """
     n_frames, n_points = positions.shape[:2]
     if n_frames < 1:
