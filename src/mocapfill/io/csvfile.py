@@ -39,6 +39,18 @@ def read_csv(path: str | os.PathLike[str]) -> Motion:
     beyond the header's columns, a headerless table whose widest row is not 3 cells per
     marker, and a cell that is neither empty, ``NaN`` nor a finite number. A ``;``-separated
     table may use decimal commas (``1,5``), as spreadsheets in many locales write them.
+
+    >>> import tempfile
+    >>> path = Path(tempfile.mkdtemp()) / "take.csv"
+    >>> _ = path.write_text("frame,time,LSHO_X,LSHO_Y,LSHO_Z\\n1,0,1,2,3\\n2,0.01,,,\\n")
+    >>> take = read_csv(path)
+    >>> take.labels, take.rate, take.positions[:, 0].tolist()  # empty cells: a missing sample
+    (('LSHO',), 100.0, [[1.0, 2.0, 3.0], [nan, nan, nan]])
+    >>> _ = path.write_text("frame,time,LSHO_X,LSHO_Y,LSHO_Z\\n1,0,1,2,x\\n")
+    >>> read_csv(path)
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.MotionFileError: ...take.csv: ...'x', which is not a finite number (only an empty cell or NaN marks a missing sample)
     """
     path = Path(path)
     lines = read_text_lines(path)
@@ -175,6 +187,22 @@ def _rate(meta: dict[str, str], times: list[float]) -> float | None:
 
 
 def write_csv(motion: Motion, target: Path, final: Path) -> list[str]:
+    """Write ``motion`` as a CSV table to ``target`` (a temporary path; the caller moves it to ``final``).
+
+    >>> import tempfile
+    >>> from mocapfill.motion import Motion
+    >>> take = Motion(np.arange(6.0).reshape(2, 1, 3), ("LSHO",), rate=100.0)
+    >>> out = Path(tempfile.mkdtemp()) / "take.csv"
+    >>> write_csv(take, out, out)
+    []
+    >>> print(out.read_text())
+    # units=mm rate=100
+    frame,time,LSHO_X,LSHO_Y,LSHO_Z
+    1,0,0,1,2
+    2,0.01,3,4,5
+    >>> read_csv(out).positions.tolist() == take.positions.tolist()
+    True
+    """
     with open(target, "w", newline="", encoding="utf-8") as fh:
         fh.write(f"# units={motion.units} rate={format_number(motion.rate)}\n")
         w = csv.writer(fh, lineterminator="\n")

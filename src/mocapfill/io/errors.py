@@ -31,7 +31,12 @@ def printable(text: str) -> str:
 
 
 class MotionFileError(Exception):
-    """A motion file could not be read or written; ``str()`` is the one line users see."""
+    """A motion file could not be read or written; ``str()`` is the one line users see.
+
+    >>> err = MotionFileError("takes/walk.c3d", "truncated:\\n  the data section ends early")
+    >>> str(err), err.path, err.problem
+    ('takes/walk.c3d: truncated: the data section ends early', 'takes/walk.c3d', 'truncated: the data section ends early')
+    """
 
     def __init__(self, path: str | os.PathLike[str], problem: str) -> None:
         self.path = os.fspath(path)
@@ -41,4 +46,9 @@ class MotionFileError(Exception):
 
 class OutputExists(MotionFileError):
     """The output file exists (and ``--force`` was not given), or appeared while it was being
-    written (another process wrote it): a batch counts such a file as skipped, not failed."""
+    written (another process wrote it): a batch counts such a file as skipped, not failed.
+
+    >>> err = OutputExists("out/walk.c3d", "output exists; pass --force to overwrite it")
+    >>> isinstance(err, MotionFileError), str(err)
+    (True, 'out/walk.c3d: output exists; pass --force to overwrite it')
+    """

@@ -24,7 +24,21 @@ _KINDS = ((stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"), (stat
 
 def check_input_file(path: str | os.PathLike[str], what: str = "file") -> None:
     """MotionFileError naming ``path`` unless it is a regular file (links followed): missing, a
-    folder, a FIFO, a device or a socket; ``what`` names what the file was to be."""
+    folder, a FIFO, a device or a socket; ``what`` names what the file was to be.
+
+    >>> import tempfile
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> _ = (folder / "blend.json").write_text("{}")
+    >>> check_input_file(folder / "blend.json", "blend")  # a regular file: fine
+    >>> check_input_file(folder, "blend")
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.MotionFileError: ...: is a directory (blend expected)
+    >>> check_input_file(folder / "none.json")
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.MotionFileError: ...none.json: no such file
+    """
     path = Path(path)
     try:
         mode = path.stat().st_mode

@@ -17,6 +17,14 @@ MAX_JSON_BYTES = 16 * 2**20
 
 
 def write_json(path: str | Path, data: Any, overwrite: bool = True) -> None:
+    """``data`` as indented JSON to ``path``, atomically (a fitted model's file appears whole or not at all).
+
+    >>> import tempfile
+    >>> path = Path(tempfile.mkdtemp()) / "blend.json"
+    >>> write_json(path, {"weights": [0.25, 0.75]})
+    >>> read_json(path, "blend")
+    {'weights': [0.25, 0.75]}
+    """
     with atomic_path(path, overwrite=overwrite) as tmp:
         Path(tmp).write_text(json.dumps(data, indent=1) + "\n")
 
@@ -30,7 +38,19 @@ def _int(text: str) -> int | float:
 def read_json(path: str | Path, what: str) -> Any:
     """The file's JSON; ValueError "PATH: cannot read WHAT (the problem)" if it cannot be: missing
     or unreadable, past :data:`MAX_JSON_BYTES`, not JSON, nested deeper than Python's parser
-    recurses (``[`` * 100000 raised RecursionError), or a number past Python's digit limit."""
+    recurses (``[`` * 100000 raised RecursionError), or a number past Python's digit limit.
+
+    >>> import tempfile
+    >>> path = Path(tempfile.mkdtemp()) / "blend.json"
+    >>> _ = path.write_text('{"weights": [1, 2]}')
+    >>> read_json(path, "blend")
+    {'weights': [1, 2]}
+    >>> _ = path.write_text('{"weights": [1, 2]')
+    >>> read_json(path, "blend")
+    Traceback (most recent call last):
+    ...
+    ValueError: ...blend.json: cannot read blend (not JSON: Expecting ',' delimiter at line 1)
+    """
     path = Path(path)
     try:
         check_input_file(path, what)  # a FIFO or a device would block or never end

@@ -35,7 +35,15 @@ _LINE_BREAKS = frozenset("\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029\x00")
 
 def label_problem(label: str, suffix: str) -> str | None:
     """Why ``label`` cannot be written to a file of ``suffix`` (``.c3d``, ``.trc``, ``.csv``) and
-    read back the same, or None where it can."""
+    read back the same, or None where it can.
+
+    >>> label_problem("Male:LSHO", ".c3d") is None
+    True
+    >>> label_problem("", ".csv")
+    'a marker has no label, which CSV cannot store (its reader names such a column *N)'
+    >>> label_problem("L\\tSHO", ".c3d") is None  # a C3D label is a counted string: any character
+    True
+    """
     fmt = _FORMAT.get(suffix.lower(), suffix.lstrip(".").upper())
     breaks = _LINE_BREAKS | ({"\t"} if suffix.lower() == ".trc" else set())
     bad = next((c for c in label if c in breaks), None)
@@ -53,7 +61,17 @@ def label_problem(label: str, suffix: str) -> str | None:
 def check_labels(motion: Motion, path: str | os.PathLike[str]) -> None:
     """MotionFileError naming ``path`` if a label of ``motion`` cannot be written there and read
     back (see :func:`label_problem`); a C3D written back over its own source keeps the source's
-    labels byte for byte and is always fine."""
+    labels byte for byte and is always fine.
+
+    >>> import numpy as np
+    >>> from mocapfill.motion import Motion
+    >>> take = Motion(np.zeros((1, 2, 3)), ("LSHO", "LSHO"), rate=100.0)
+    >>> check_labels(take, "out.trc")  # TRC names each marker's columns apart: fine
+    >>> check_labels(take, "out.csv")
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.MotionFileError: out.csv: label 'LSHO' names two markers, and a CSV column's name is its marker; rename one or write C3D or TRC
+    """
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".c3d" and motion.info.get("format") == "c3d" and motion.source is not None:

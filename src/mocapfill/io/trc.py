@@ -21,6 +21,17 @@ from .text import CellError, cell_problem, check_whole_samples, ends_with_newlin
 
 @dataclass(frozen=True)
 class TRCSource:
+    """What a TRC write-back keeps from the file read: its header values and its frame and time cells.
+
+    >>> import tempfile
+    >>> path = Path(tempfile.mkdtemp()) / "take.trc"
+    >>> take = Motion(np.ones((2, 1, 3)), ("LSHO",), rate=100.0)
+    >>> write_trc(take, path, path)
+    []
+    >>> src = read_trc(path).source
+    >>> src.header["DataRate"], src.frame_numbers, src.times
+    ('100', ('1', '2'), ('0', '0.01'))
+    """
     header: dict[str, str]
     frame_numbers: tuple[str, ...]
     times: tuple[str, ...]
@@ -55,6 +66,20 @@ def read_trc(path: str | os.PathLike[str]) -> Motion:
     without a name are kept as unlabelled points ``*<n>``, and a note says so). A file
     holding fewer frames than NumFrames, or whose last row is cut short, is refused as
     truncated; a cell that is not a number refuses the file rather than becoming a gap.
+
+    >>> import tempfile
+    >>> path = Path(tempfile.mkdtemp()) / "take.trc"
+    >>> _ = path.write_text(
+    ...     "PathFileType\\t4\\t(X/Y/Z)\\ttake.trc\\n"
+    ...     "DataRate\\tCameraRate\\tNumFrames\\tNumMarkers\\tUnits\\n"
+    ...     "100\\t100\\t2\\t1\\tmm\\n"
+    ...     "Frame#\\tTime\\tLSHO\\n"
+    ...     "\\t\\tX1\\tY1\\tZ1\\n"
+    ...     "1\\t0\\t1\\t2\\t3\\n"
+    ...     "2\\t0.01\\t\\t\\t\\n")
+    >>> take = read_trc(path)
+    >>> take.labels, take.rate, take.units, take.missing.tolist()
+    (('LSHO',), 100.0, 'mm', [[False], [True]])
     """
     path = Path(path)
     lines = read_text_lines(path)
@@ -142,6 +167,17 @@ def read_trc(path: str | os.PathLike[str]) -> Motion:
 
 
 def write_trc(motion: Motion, target: Path, final: Path) -> list[str]:
+    """Write ``motion`` as a TRC file to ``target`` (a temporary path; the caller moves it to ``final``).
+
+    >>> import tempfile
+    >>> path = Path(tempfile.mkdtemp()) / "take.trc"
+    >>> pos = np.arange(6.0).reshape(2, 1, 3)
+    >>> pos[1] = np.nan
+    >>> write_trc(Motion(pos, ("LSHO",), rate=100.0), path, path)
+    []
+    >>> print(path.read_text().splitlines()[-2:])  # a missing sample's cells left empty
+    ['1\\t0\\t0\\t1\\t2', '2\\t0.01\\t\\t\\t']
+    """
     src = motion.source if isinstance(motion.source, TRCSource) else None
     header = {k: "" for k in _HEADER_KEYS}
     if src is not None:
