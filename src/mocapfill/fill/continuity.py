@@ -16,7 +16,20 @@ from ..gaps import gap_arrays
 
 def match_gap_ends(estimate: np.ndarray, observed: np.ndarray, a: int, b: int) -> np.ndarray:
     """estimate: (frames, 3) model trajectory of one marker over the whole take; observed:
-    (frames, 3) with NaN where missing; the gap is [a, b). Returns the corrected gap, (b-a, 3)."""
+    (frames, 3) with NaN where missing; the gap is [a, b). Returns the corrected gap, (b-a, 3).
+
+    >>> observed = np.zeros((6, 3))
+    >>> observed[2:4] = np.nan  # the gap [2, 4)
+    >>> estimate = np.ones((6, 3))  # a model 1 mm off at both ends
+    >>> bool(np.allclose(match_gap_ends(estimate, observed, 2, 4), 0.0))
+    True
+    >>> estimate = np.arange(6.0)[:, None] * np.ones(3)  # off by 1 before the gap, by 4 after it
+    >>> bool(np.allclose(match_gap_ends(estimate, observed, 2, 4), 0.0))  # the offset ramps across
+    True
+    >>> observed[4:] = np.nan  # a gap at the end keeps the one offset it has
+    >>> match_gap_ends(estimate, observed, 2, 6)[:, 0].tolist()
+    [1.0, 2.0, 3.0, 4.0]
+    """
     n = observed.shape[0]
     lo, hi = a - 1, b
     off_lo = observed[lo] - estimate[lo] if lo >= 0 and np.isfinite(observed[lo]).all() and np.isfinite(estimate[lo]).all() else None
@@ -39,6 +52,17 @@ def join_gap_ends(estimate: np.ndarray, observed: np.ndarray, fill_mask: np.ndar
     estimate itself with ``in_place``: an hour-long take is 0.4 GB); samples outside the gaps
     are the estimate's. Vectorised: a whole-take model (network, Kalman) of an hour-long take
     has hundreds of thousands of gaps.
+
+    >>> observed = np.zeros((6, 2, 3))
+    >>> mask = np.zeros((6, 2), bool)
+    >>> mask[2:4, 0] = mask[4:, 1] = True  # a gap inside the take and one at its end
+    >>> observed[mask] = np.nan
+    >>> estimate = np.ones((6, 2, 3))
+    >>> joined = join_gap_ends(estimate, observed, mask)
+    >>> joined[2:4, 0, 0].tolist(), joined[4:, 1, 0].tolist()  # both joined to the samples beside them
+    ([0.0, 0.0], [0.0, 0.0])
+    >>> float(joined[0, 0, 0]), joined is estimate  # outside the gaps: the estimate, copied
+    (1.0, False)
     """
     n = observed.shape[0]
     out = estimate if in_place and estimate.dtype == np.float64 else np.array(estimate, dtype=np.float64, copy=True)

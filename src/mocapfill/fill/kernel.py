@@ -14,7 +14,13 @@ def kernel_mean(query: np.ndarray, points: np.ndarray, values: np.ndarray, h2: f
     """(queries, k): the mean of ``values`` (points, k) weighted by exp(-|q - p|² / h2) for each
     row q of ``query`` (queries, d) over the rows p of ``points`` (points, d). The weights are
     taken relative to the nearest point's, so that a query far from every point still gets the
-    nearest ones' values rather than 0 / 0."""
+    nearest ones' values rather than 0 / 0.
+
+    >>> points = np.array([[0.0], [10.0]])
+    >>> values = np.array([[1.0], [2.0]])
+    >>> kernel_mean(np.array([[0.0], [5.0], [100.0]]), points, values, h2=1.0).ravel().tolist()
+    [1.0, 1.5, 2.0]
+    """
     norms = (points**2).sum(axis=1)
     out = np.empty((len(query), values.shape[1]))
     for i in range(0, len(query), BLOCK):

@@ -17,6 +17,18 @@ import numpy as np
 
 @dataclass(frozen=True)
 class GapKinds:
+    """How the fills bin a gap: by its length (in frames at ``reference_rate``), the share of the other markers missing with it, the share of the take its marker is seen in, and whether it is at an end.
+
+    >>> kinds = GapKinds()
+    >>> kinds.long_frames(120.0), kinds.long_frames(30.0)  # 0.34 s, whatever the rate
+    (41, 10)
+    >>> kinds.is_long(10, 30.0), kinds.reference_frames(10, 30.0)
+    (True, 40)
+    >>> missing = np.zeros((100, 3), bool)
+    >>> missing[10:60, 0] = True
+    >>> kinds.kind(missing, 0, 10, 60, 120.0)  # length bin 3 (41-100 frames), no crowd, seen half the take, inside
+    (3, 0, 0, 0)
+    """
     reference_rate: float = 120.0
     #: frames at reference_rate: [1, 6), [6, 16), ... (to 50 ms, 125 ms, 0.34 s, 0.84 s, 2.5 s, more)
     length_bins: tuple[int, ...] = (1, 6, 16, 41, 101, 301, 10**9)

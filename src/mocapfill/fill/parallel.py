@@ -25,7 +25,11 @@ _TASKS: Sequence[Callable[[], object]] = ()
 
 
 class WorkerDied(RuntimeError):
-    """A worker process ended without returning its task's result (killed, out of memory)."""
+    """A worker process ended without returning its task's result (killed, out of memory).
+
+    >>> issubclass(WorkerDied, RuntimeError)
+    True
+    """
 
 _PROGRESS: ContextVar[bool | None] = ContextVar("mocapfill_progress", default=None)
 
@@ -33,7 +37,14 @@ _PROGRESS: ContextVar[bool | None] = ContextVar("mocapfill_progress", default=No
 @contextmanager
 def progress_bars(enabled: bool | None) -> Iterator[None]:
     """Within the block, the fills' progress bars are shown (True), hidden (False), or shown
-    on a terminal only (None, the default): ``mocapfill fill -q`` hides them."""
+    on a terminal only (None, the default): ``mocapfill fill -q`` hides them.
+
+    >>> with progress_bars(False):
+    ...     progress_disabled()
+    True
+    >>> progress_disabled() is None  # outside the block: the default again (a terminal shows them)
+    True
+    """
     token = _PROGRESS.set(enabled)
     try:
         yield
@@ -42,12 +53,22 @@ def progress_bars(enabled: bool | None) -> Iterator[None]:
 
 
 def progress_disabled() -> bool | None:
-    """tqdm's ``disable`` for the current setting (None: tqdm hides the bar off a terminal)."""
+    """tqdm's ``disable`` for the current setting (None: tqdm hides the bar off a terminal).
+
+    >>> with progress_bars(True):
+    ...     progress_disabled()
+    False
+    """
     enabled = _PROGRESS.get()
     return None if enabled is None else not enabled
 
 
 def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity, where the system tells), at least 1.
+
+    >>> available_cores() >= 1
+    True
+    """
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # not on Linux
@@ -75,7 +96,13 @@ def one_thread() -> Iterator[None]:
     """Within the block the numerical libraries (BLAS, OpenMP, PyTorch) run on one thread, as
     each worker does: the default fill's own work between its workers' fills then computes
     what it computes with any number of jobs, and an idle library pool of the parent cannot
-    spin on the cores the workers need (on 2 cores that slowed the fill by a third)."""
+    spin on the cores the workers need (on 2 cores that slowed the fill by a third).
+
+    >>> from threadpoolctl import threadpool_info
+    >>> with one_thread():
+    ...     sorted({pool["num_threads"] for pool in threadpool_info()})
+    [1]
+    """
     with thread_limit(1):
         yield
 
@@ -83,7 +110,13 @@ def one_thread() -> Iterator[None]:
 @contextmanager
 def thread_limit(threads: int) -> Iterator[None]:
     """Within the block the numerical libraries run on at most ``threads`` threads (a batch's
-    processes each take their share of the cores: ``tasks.batch``)."""
+    processes each take their share of the cores: ``tasks.batch``).
+
+    >>> import torch
+    >>> with thread_limit(1):
+    ...     torch.get_num_threads()
+    1
+    """
     import torch
     from threadpoolctl import threadpool_limits
 
@@ -101,7 +134,14 @@ def run_all(tasks: Sequence[Callable[[], object]], jobs: int | None = None,
     """``[task() for task in tasks]``, in up to ``jobs`` processes (None: every core); ``done``
     is called as each task finishes. Serial where one job is asked for or fork is unavailable.
     ``first``: tasks to start before the others (the longest, so that no worker is left with a
-    long task at the end while the others idle); the results keep the tasks' order."""
+    long task at the end while the others idle); the results keep the tasks' order.
+
+    >>> finished = []
+    >>> run_all([lambda: 1 + 1, lambda: 2 * 3], jobs=1, done=lambda: finished.append(1))
+    [2, 6]
+    >>> len(finished)
+    2
+    """
     global _TASKS
     jobs = available_cores() if jobs is None else max(1, int(jobs))
     jobs = min(jobs, len(tasks))
