@@ -14,6 +14,18 @@ class LinearFill(FillMethod):
     (Table 2 of the paper: interpolation beats every model for gaps of ~10 frames) and fails
     for long ones. Uses no other marker. A gap touching the take's start or end has one side
     only, so even with ``edges='fill'`` there is no line to draw and it stays missing.
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan  # a 15-frame gap of LKNE
+    >>> pos[:5, 6] = np.nan  # one at the take's start: no line to draw
+    >>> result = LinearFill(edges="fill").fit_transform(take.with_positions(pos))
+    >>> result.n_filled, [lg.reason for lg in result.left]
+    (15, ["at the take's start or end (no observation on one side)"])
+    >>> err = np.linalg.norm(result.motion.positions[20:35, 5] - take.positions[20:35, 5], axis=1)
+    >>> bool(err.max() < 3.0)  # mm
+    True
     """
 
     name = "linear"

@@ -28,6 +28,17 @@ from .continuity import join_gap_ends
 
 
 class KalmanFill(FillMethod):
+    """PCA of the take's complete frames, and a Kalman smoother in that low-dimensional space filling the frames' missing coordinates; every gap joined to its ends (Burke & Lasenby 2016).
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> result = KalmanFill().fit_transform(take.with_positions(pos))
+    >>> err = np.linalg.norm(result.motion.positions[20:35, 5] - take.positions[20:35, 5], axis=1)
+    >>> result.method, result.n_filled, bool(err.max() < 3.0)  # mm
+    ('kalman', 15, True)
+    """
     name = "kalman"
     summary = "PCA + Kalman smoothing in the low-dimensional space (Burke & Lasenby 2016)"
     parameter_constraints = {

@@ -13,7 +13,16 @@ from .continuity import match_gap_ends
 
 @dataclass(frozen=True)
 class DonorView(TakeView):
-    """The take as the pattern fill sees it: the column of the donor ``donor`` names, or None."""
+    """The take as the pattern fill sees it: the column of the donor ``donor`` names, or None.
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> view = PatternFill(donor="LTHI")._view(take)
+    >>> view.names[view.donor]
+    'LTHI'
+    >>> PatternFill()._view(take).donor is None  # the steadiest donor, gap by gap
+    True
+    """
 
     donor: int | None
 
@@ -21,7 +30,16 @@ class DonorView(TakeView):
 @dataclass(frozen=True)
 class PatternContext:
     """What every gap of a take needs: which samples are observed, the spread and count of every
-    pair's distance, and the named donor's column (None: the steadiest, gap by gap)."""
+    pair's distance, and the named donor's column (None: the steadiest, gap by gap).
+
+    >>> import numpy as np
+    >>> from mocapfill.geometry import pair_distance_stats
+    >>> positions = np.random.default_rng(0).normal(size=(20, 3, 3))
+    >>> _, sd, count = pair_distance_stats(positions)
+    >>> context = PatternContext(np.isfinite(positions).all(axis=2), sd, count, donor=None)
+    >>> context.observed.shape, context.sd.shape
+    ((20, 3), (3, 3))
+    """
 
     observed: np.ndarray
     sd: np.ndarray
@@ -40,6 +58,17 @@ class PatternFill(FillMethod):
     so this extrapolates far less than holding a position would). The offsets are joined
     exactly as a model's estimate is (``continuity.match_gap_ends``), the donor's
     trajectory being the estimate.
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> result = PatternFill().fit_transform(take.with_positions(pos))
+    >>> err = np.linalg.norm(result.motion.positions[20:35, 5] - take.positions[20:35, 5], axis=1)
+    >>> result.n_filled, bool(err.max() < 3.0)  # mm
+    (15, True)
+    >>> PatternFill(donor="LTHI").fit_transform(take.with_positions(pos)).n_filled  # a donor named
+    15
     """
 
     name = "pattern"

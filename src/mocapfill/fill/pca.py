@@ -51,7 +51,14 @@ HELD_OUT_BLOCKS = 4  # runs of a long gap's training frames, each predicted from
 class PCAContext:
     """What every gap of a take needs (``PCAFill._prepare``): which samples are observed, the
     markers' mean distances, the distal cutoff (mm), the frames of context either side of a gap,
-    and the gap length from which gaps are filled in the donors' frame (None: never)."""
+    and the gap length from which gaps are filled in the donors' frame (None: never).
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> positions = read_motion(sample_path()).frames(0, 60).positions
+    >>> context = PCAFill()._prepare(positions, rate=120.0)
+    >>> context.observed.shape, context.mean_d.shape, context.align_from  # gaps of 41+ frames aligned
+    ((60, 41), (41, 41), 41)
+    """
 
     observed: np.ndarray
     mean_d: np.ndarray
@@ -61,6 +68,21 @@ class PCAContext:
 
 
 class PCAFill(FillMethod):
+    """Distance-weighted PCA of the markers' correlations (Gløersen & Federolf 2016, R2): each gap reconstructed from the donors seen with it, near markers weighing most; long gaps in the donors' moving frame.
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> result = PCAFill().fit_transform(take.with_positions(pos))
+    >>> err = np.linalg.norm(result.motion.positions[20:35, 5] - take.positions[20:35, 5], axis=1)
+    >>> result.n_filled, bool(err.max() < 3.0)  # mm
+    (15, True)
+    >>> PCAFill(min_cum_sv=1.5)
+    Traceback (most recent call last):
+    ...
+    ValueError: ...min_cum_sv...
+    """
     name = "pca"
     learns_distances = True
     summary = "distance-weighted PCA of inter-marker correlations (Gløersen & Federolf 2016, R2)"

@@ -16,6 +16,19 @@ class SplineFill(FillMethod):
     line. Like Vicon's Woltring fill it needs ``min_support`` observed frames on each side
     (taken from the ``support`` frames nearest the gap); gaps without them, and gaps at the
     take's edges, are left. Uses no other marker.
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> result = SplineFill().fit_transform(take.with_positions(pos))
+    >>> err = np.linalg.norm(result.motion.positions[20:35, 5] - take.positions[20:35, 5], axis=1)
+    >>> result.n_filled, bool(err.max() < 3.0)  # mm
+    (15, True)
+    >>> SplineFill(support=2, min_support=3)
+    Traceback (most recent call last):
+    ...
+    ValueError: ...support must be at least min_support (3), got 2
     """
 
     name = "spline"
@@ -74,7 +87,13 @@ class SplineFill(FillMethod):
 def knot_slopes(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """(splines, knots, 3) slopes at the knots of not-a-knot cubic splines through (x, y), x
     (splines, knots) increasing, 4 or more knots, y (splines, knots, 3): solved as
-    ``scipy.interpolate.CubicSpline`` does, stacked and without its per-call checks."""
+    ``scipy.interpolate.CubicSpline`` does, stacked and without its per-call checks.
+
+    >>> x = np.array([[0.0, 1.0, 2.0, 5.0, 6.0]])
+    >>> y = np.stack([x**2, x, 0 * x], axis=2)  # a parabola, a line and zero
+    >>> (knot_slopes(x, y)[0].round(9) + 0.0).tolist()  # a not-a-knot cubic is exact on them: 2x, 1, 0
+    [[0.0, 1.0, 0.0], [2.0, 1.0, 0.0], [4.0, 1.0, 0.0], [10.0, 1.0, 0.0], [12.0, 1.0, 0.0]]
+    """
     g, n = x.shape
     dx = np.diff(x, axis=1)
     slope = np.diff(y, axis=1) / dx[..., None]
@@ -108,7 +127,13 @@ def _hermite(x: np.ndarray, y: np.ndarray, slopes: np.ndarray, query: np.ndarray
 def bridge(x: np.ndarray, y: np.ndarray, j: int, query: np.ndarray) -> np.ndarray:
     """The not-a-knot cubic spline through (x, y) (``scipy.interpolate.CubicSpline``'s default,
     4 or more knots, y of shape (knots, 3)) at ``query``, which all lie between knots j and
-    j + 1 (a gap between the samples either side): :func:`knot_slopes` for one spline."""
+    j + 1 (a gap between the samples either side): :func:`knot_slopes` for one spline.
+
+    >>> x = np.array([0.0, 1.0, 2.0, 5.0, 6.0, 7.0])  # samples either side of the gap (2, 5)
+    >>> y = np.stack([x**2, x, 0 * x], axis=1)
+    >>> (bridge(x, y, 2, np.array([3.0, 4.0])).round(9) + 0.0).tolist()
+    [[9.0, 3.0, 0.0], [16.0, 4.0, 0.0]]
+    """
     slopes = knot_slopes(x[None], y[None])[0]
     k, ends = len(query), [j, j + 1]
     return _hermite(np.repeat(x[None, ends], k, 0), np.repeat(y[None, ends], k, 0), np.repeat(slopes[None, ends], k, 0),
