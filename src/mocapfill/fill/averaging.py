@@ -92,6 +92,17 @@ RIDGE = 1e-6
 
 
 class ModelAveragingFill(FillMethod):
+    """Probabilistic model averaging (Tits et al. 2018): the mean of regressions of the missing marker on three reference markers' local frame and on the steady markers, learned from the take's complete frames.
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> result = ModelAveragingFill().fit_transform(take.with_positions(pos))
+    >>> err = np.linalg.norm(result.motion.positions[20:35, 5] - take.positions[20:35, 5], axis=1)
+    >>> result.method, result.n_filled, bool(err.max() < 3.0)  # mm
+    ('pma', 15, True)
+    """
     name = "pma"
     learns_distances = True
     summary = "the mean of regressions on three reference markers and on the steady markers, learned from the whole take (Tits et al. 2018)"
@@ -270,7 +281,13 @@ class ModelAveragingFill(FillMethod):
 
 def local_frames(refs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per frame of (frames, 3, 3) reference positions, the origin (the first) and the axes as
-    columns: x towards the second, y towards the third within their plane, z their normal."""
+    columns: x towards the second, y towards the third within their plane, z their normal.
+
+    >>> refs = np.array([[[1.0, 1.0, 0.0], [3.0, 1.0, 0.0], [2.0, 5.0, 0.0]]])  # (frames, 3, 3)
+    >>> origin, axes = local_frames(refs)
+    >>> origin.tolist(), axes[0].T.tolist()  # rows: x, y, z
+    ([[1.0, 1.0, 0.0]], [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    """
     origin = refs[:, 0]
     x = refs[:, 1] - origin
     x /= np.linalg.norm(x, axis=1, keepdims=True)
@@ -283,7 +300,12 @@ def local_frames(refs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def triangle(origin: np.ndarray, axes: np.ndarray, refs: np.ndarray) -> np.ndarray:
-    """The references' shape in their own frame: the first two's distance and the third's x, y."""
+    """The references' shape in their own frame: the first two's distance and the third's x, y.
+
+    >>> refs = np.array([[[1.0, 1.0, 0.0], [3.0, 1.0, 0.0], [2.0, 5.0, 0.0]]])
+    >>> triangle(*local_frames(refs), refs).tolist()  # the side's length, the third's x and y
+    [[2.0, 1.0, 4.0]]
+    """
     third = np.einsum("fji,fj->fi", axes, refs[:, 2] - origin)
     return np.column_stack([np.linalg.norm(refs[:, 1] - origin, axis=1), third[:, 0], third[:, 1]])
 

@@ -41,7 +41,22 @@ class CausalFill(FillMethod):
     """Fills each gap frame by frame from the past only (see the module's docstring): what
     ``fill --online`` does. ``n_donors`` (at least 3) as the rigid fill's; ``near`` markers at
     most for the displacement fallback; ``spread_per_mm`` the donors' prior (:func:`expected_spread`).
-    Gaps at the take's start have no past and are left."""
+    Gaps at the take's start have no past and are left.
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> pos[:5, 6] = np.nan  # at the start: no past to fill it from
+    >>> result = CausalFill().fit_transform(take.with_positions(pos))
+    >>> err = np.linalg.norm(result.motion.positions[20:35, 5] - take.positions[20:35, 5], axis=1)
+    >>> result.n_filled, len(result.left), bool(err.max() < 5.0)  # mm
+    (15, 1, True)
+    >>> CausalFill(n_donors=2)
+    Traceback (most recent call last):
+    ...
+    ValueError: ...n_donors...
+    """
 
     name = "causal"
     summary = "frame by frame from the past only: carried by the steadiest seen markers (what --online runs)"
@@ -84,7 +99,13 @@ def expected_spread(mean_p: np.ndarray, sd_p: np.ndarray, per_mm: float = SPREAD
     and a prior of ``per_mm`` (:data:`SPREAD_PER_MM`) per mm of distance, added in quadrature. While the body
     has held still every pair has been steady, a marker on the other foot as much as one on the
     same; the prior then prefers the nearest, the likeliest on p's segment, and once the body has
-    moved, the spreads seen across its joints (tens of mm) outweigh it."""
+    moved, the spreads seen across its joints (tens of mm) outweigh it.
+
+    >>> expected_spread(np.array([100.0, 1000.0]), np.array([0.0, 0.0])).tolist()  # a still start: the prior
+    [1.0, 10.0]
+    >>> expected_spread(np.array([100.0]), np.array([30.0])).round(3).tolist()  # once the body moved
+    [30.017]
+    """
     return np.sqrt(sd_p**2 + (per_mm * mean_p) ** 2)
 
 
@@ -92,7 +113,20 @@ def choose_donors(ref: np.ndarray, seen: np.ndarray, mean_p: np.ndarray, spread:
                   near: int = 3) -> tuple[str, np.ndarray, np.ndarray | None]:
     """How p is carried with the markers ``seen``, from every marker's mean distance to p and its
     :func:`expected_spread`: ("rigid", the steadiest that span a plane, their weights), ("near",
-    the nearest, None) or ("hold", none, None)."""
+    the nearest, None) or ("hold", none, None).
+
+    >>> rng = np.random.default_rng(0)
+    >>> ref = rng.normal(size=(6, 3)) * 100  # the markers' last frame before p's gap; p = 5
+    >>> mean_p = np.linalg.norm(ref - ref[5], axis=1)
+    >>> spread = expected_spread(mean_p, np.zeros(6))
+    >>> seen = np.array([True, True, True, True, True, False])
+    >>> how, donors, weights = choose_donors(ref, seen, mean_p, spread, n_donors=4)
+    >>> how, len(donors), weights.shape
+    ('rigid', 4, (4,))
+    >>> seen[2:] = False  # two seen markers cannot carry a rigid body: the nearest translate it
+    >>> choose_donors(ref, seen, mean_p, spread)[0]
+    'near'
+    """
     steady = np.flatnonzero(seen & np.isfinite(spread))
     steady = steady[np.argsort(spread[steady], kind="stable")]
     donors: list[int] = []
@@ -114,7 +148,14 @@ def choose_donors(ref: np.ndarray, seen: np.ndarray, mean_p: np.ndarray, spread:
 def plan_steadiness(plan: tuple[str, np.ndarray, np.ndarray | None], spread: np.ndarray) -> float:
     """The :func:`expected_spread` (mm) of p's distance to the donors of a :func:`choose_donors`
     plan (``spread``: every marker's), RMS over the donors (a rigid plan: with its weights): the less it varies, the better
-    the donors carry p. NaN for a plan that holds p."""
+    the donors carry p. NaN for a plan that holds p.
+
+    >>> spread = np.array([1.0, 2.0, 3.0, np.nan])
+    >>> plan_steadiness(("near", np.array([0, 2]), None), spread)  # RMS of 1 and 3
+    2.23606797749979
+    >>> plan_steadiness(("hold", np.array([], int), None), spread)
+    nan
+    """
     how, donors, weights = plan
     if how == "hold":
         return np.nan
@@ -125,7 +166,17 @@ def plan_steadiness(plan: tuple[str, np.ndarray, np.ndarray | None], spread: np.
 def carry_with(plan: tuple[str, np.ndarray, np.ndarray | None], ref: np.ndarray, frames: np.ndarray, p: int
                ) -> np.ndarray:
     """p at ``frames`` by a :func:`choose_donors` plan: the donors' best-fit motion from ``ref``
-    carries p's place among them there (in ``ref``'s own frame, so its place is ref[p])."""
+    carries p's place among them there (in ``ref``'s own frame, so its place is ref[p]).
+
+    >>> rng = np.random.default_rng(0)
+    >>> ref = rng.normal(size=(5, 3)) * 100
+    >>> frames = ref[None] + np.array([[10.0, 0.0, 0.0], [20.0, 0.0, 0.0]])[:, None]  # all moved along x
+    >>> plan = ("rigid", np.array([0, 1, 2, 3]), np.ones(4))
+    >>> bool(np.allclose(carry_with(plan, ref, frames, 4), frames[:, 4]))
+    True
+    >>> carry_with(("hold", np.array([], int), None), ref, frames, 4).tolist() == [ref[4].tolist()] * 2
+    True
+    """
     how, donors, weights = plan
     if how == "rigid":
         shape = ref[donors]

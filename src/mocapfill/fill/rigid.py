@@ -32,7 +32,15 @@ class RigidContext:
     """What every gap of a take needs (``RigidFill._prepare``): which samples are observed, the
     spread and count of every pair's distance, the frames either side of a long gap that its
     measure and placing read, the length from which a gap is long, and per (frame, point) the
-    last frame at or before and the first at or after it where the point is seen."""
+    last frame at or before and the first at or after it where the point is seen.
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> positions = read_motion(sample_path()).frames(0, 60).positions.copy()
+    >>> positions[20:35, 5] = np.nan
+    >>> context = RigidFill()._prepare(positions, rate=120.0)
+    >>> context.sd.shape, context.long_from, int(context.last_seen[30, 5]), int(context.next_seen[30, 5])
+    ((41, 41), 41, 19, 35)
+    """
 
     observed: np.ndarray
     sd: np.ndarray
@@ -61,6 +69,18 @@ class RigidFill(FillMethod):
     Assumes the marker and its donors form a rigid body (one segment); skin motion and joint
     crossings break that, which the distance spread measures. Gaps with fewer than three
     such donors, or collinear ones, are left.
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 120)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan  # short: carried by the donors from both ends
+    >>> pos[50:100, 20] = np.nan  # long: placed by the donors' shape, and measured
+    >>> result = RigidFill().fit_transform(take.with_positions(pos))
+    >>> err = np.linalg.norm(result.motion.positions[20:35, 5] - take.positions[20:35, 5], axis=1)
+    >>> result.n_filled, bool(err.max() < 3.0)  # mm
+    (65, True)
+    >>> sorted(result.measures[(20, 50)])
+    ['rigidity_frames', 'rigidity_mm']
     """
 
     name = "rigid"
@@ -163,7 +183,18 @@ def carried(positions: np.ndarray, p: int, donors: list[int], template: int, ref
             frames: np.ndarray, weights: np.ndarray | None = None) -> list[np.ndarray]:
     """Marker p at ``frames`` (where the donors are observed) carried by the best-fit motion of
     ``donors`` (weighted by ``weights``, equal if None) from their pose at frame ``template``,
-    once for each reference frame in ``refs`` (the marker's place among the donors as seen there)."""
+    once for each reference frame in ``refs`` (the marker's place among the donors as seen there).
+
+    >>> rng = np.random.default_rng(0)
+    >>> body = rng.normal(size=(5, 3)) * 100  # five markers of one rigid body
+    >>> a = np.linspace(0.0, 1.0, 30)
+    >>> c, s, o, i = np.cos(a), np.sin(a), np.zeros(30), np.ones(30)
+    >>> turn = np.stack([np.stack([c, -s, o], 1), np.stack([s, c, o], 1), np.stack([o, o, i], 1)], 1)
+    >>> positions = np.einsum("fij,pj->fpi", turn, body) + a[:, None, None] * 50  # turning and moving
+    >>> [est] = carried(positions, 4, [0, 1, 2, 3], template=0, refs=[9], frames=np.arange(10, 20))
+    >>> est.shape, bool(np.allclose(est, positions[10:20, 4]))
+    ((10, 3), True)
+    """
     shape = positions[template, donors]
     at = np.concatenate([frames, refs])  # the gap's frames and the references: one batched fit
     r, t = best_fit_transform(np.broadcast_to(shape, (at.size,) + shape.shape), positions[at][:, donors], weights)
@@ -181,7 +212,23 @@ def placed_by_shape(positions: np.ndarray, p: int, donors: list[int], template: 
     within ``window`` of the gap where it is seen, each weighted by how alike the donors' shape
     (their deformation from the template pose, in their frame) is to theirs at the gap frame:
     a Gaussian kernel ``bandwidth`` times the median distance between seen frames' shapes
-    wide. Joined to the samples at the gap's ends. None with fewer than 10 such frames."""
+    wide. Joined to the samples at the gap's ends. None with fewer than 10 such frames.
+
+    >>> rng = np.random.default_rng(0)
+    >>> body = rng.normal(size=(5, 3)) * 100
+    >>> a = np.linspace(0.0, 1.0, 40)
+    >>> c, s, o, i = np.cos(a), np.sin(a), np.zeros(40), np.ones(40)
+    >>> turn = np.stack([np.stack([c, -s, o], 1), np.stack([s, c, o], 1), np.stack([o, o, i], 1)], 1)
+    >>> truth = np.einsum("fij,pj->fpi", turn, body)
+    >>> positions = truth.copy()
+    >>> positions[10:20, 4] = np.nan
+    >>> est = placed_by_shape(positions, 4, [0, 1, 2, 3], 0, 10, 20, None, window=40, bandwidth=1.0)
+    >>> est.shape, bool(np.allclose(est, truth[10:20, 4]))
+    ((10, 3), True)
+    >>> positions[:, 4] = np.nan  # never seen near the gap: nothing to place it by
+    >>> placed_by_shape(positions, 4, [0, 1, 2, 3], 0, 10, 20, None, window=40, bandwidth=1.0) is None
+    True
+    """
     n = positions.shape[0]
     frames = np.arange(max(0, a - window), min(n, b + window))
     ok = np.isfinite(positions[frames][:, donors + [p]]).all(axis=(1, 2))
@@ -212,7 +259,20 @@ def rigidity_error(positions: np.ndarray, p: int, donors: list[int], ref: int, f
                    weights: np.ndarray | None = None) -> float:
     """RMSE per coordinate (mm) of carrying marker p with ``donors`` from frame ``ref`` to
     ``frames`` where all of them are observed: how far p and its donors are from a rigid body
-    in this take, which is what a rigid fill of p with them gets wrong."""
+    in this take, which is what a rigid fill of p with them gets wrong.
+
+    >>> rng = np.random.default_rng(0)
+    >>> body = rng.normal(size=(5, 3)) * 100
+    >>> a = np.linspace(0.0, 1.0, 30)
+    >>> c, s, o, i = np.cos(a), np.sin(a), np.zeros(30), np.ones(30)
+    >>> turn = np.stack([np.stack([c, -s, o], 1), np.stack([s, c, o], 1), np.stack([o, o, i], 1)], 1)
+    >>> positions = np.einsum("fij,pj->fpi", turn, body)
+    >>> bool(rigidity_error(positions, 4, [0, 1, 2, 3], 0, np.arange(30)) < 1e-9)  # a rigid body
+    True
+    >>> positions[:, 4] += rng.normal(size=(30, 3)) * 2.0  # the marker wobbles 2 mm per coordinate
+    >>> 1.0 < rigidity_error(positions, 4, [0, 1, 2, 3], 0, np.arange(30)) < 4.0
+    True
+    """
     obs = np.isfinite(positions[frames][:, donors + [p]]).all(axis=(1, 2))
     frames = frames[obs]
     if not frames.size:
