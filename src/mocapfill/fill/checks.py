@@ -63,7 +63,21 @@ def _fill(make: Factory, take: Motion, **params) -> FillResult:
 def check_params_declared(make: Factory, take: Motion) -> None:
     """Every constructor parameter is declared in ``parameter_constraints``, held under its own
     name (``get_params``) with a value its constraint accepts; ``type(m)(**m.get_params())`` is the
-    same method; ``with_params`` gives a new method and leaves this one as it was."""
+    same method; ``with_params`` gives a new method and leaves this one as it was.
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.fill import LinearFill
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> check_params_declared(LinearFill, take)  # holds: nothing to say
+    >>> class Undeclared(LinearFill):
+    ...     def __init__(self, max_gap=None, edges="leave", width=3):
+    ...         super().__init__(max_gap, edges)
+    ...         self.width = width
+    >>> check_params_declared(Undeclared, take)
+    Traceback (most recent call last):
+    ...
+    AssertionError: Undeclared: no constraint declared for width...
+    """
     method = make()
     cls = type(method)
     names = cls.param_names()
@@ -87,7 +101,17 @@ def check_params_declared(make: Factory, take: Motion) -> None:
 
 def check_invalid_params_refused(make: Factory, take: Motion) -> None:
     """For every declared constraint, values it refuses are refused, by construction and by
-    ``with_params``, with one ValueError: "<Class>: <parameter> must be <rule>, got <value>"."""
+    ``with_params``, with one ValueError: "<Class>: <parameter> must be <rule>, got <value>".
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.fill import SplineFill
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> check_invalid_params_refused(SplineFill, take)  # every refusal: "SplineFill: support must be ..."
+    >>> SplineFill(support=1)
+    Traceback (most recent call last):
+    ...
+    ValueError: SplineFill: support must be an integer in [2, inf), got 1
+    """
     method = make()
     cls = type(method)
     for name, rule in cls.parameter_constraints.items():
@@ -107,7 +131,21 @@ def check_invalid_params_refused(make: Factory, take: Motion) -> None:
 
 
 def check_fit_keeps_params(make: Factory, take: Motion) -> None:
-    """``fit`` learns from takes and returns the method, its constructor parameters unchanged."""
+    """``fit`` learns from takes and returns the method, its constructor parameters unchanged.
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.fill import LinearFill
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> check_fit_keeps_params(LinearFill, take)
+    >>> class Restless(LinearFill):
+    ...     def fit(self, motions=(), distances=None):
+    ...         self.edges = "fill"  # a parameter changed by fitting
+    ...         return super().fit(motions, distances)
+    >>> check_fit_keeps_params(Restless, take)
+    Traceback (most recent call last):
+    ...
+    AssertionError: Restless: fit changed edges...
+    """
     method = make()
     before = method.get_params()
     for takes in ([take], [take, take]):
@@ -120,7 +158,14 @@ def check_fit_keeps_params(make: Factory, take: Motion) -> None:
 def check_transform_leaves_method_unchanged(make: Factory, take: Motion) -> None:
     """``transform`` keeps nothing of the take on the method: every attribute (but the declared
     caches of what the parameters name) is as ``fit`` left it, and a fill after a fill of another
-    take is the first."""
+    take is the first.
+
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.fill import LinearFill
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> check_transform_leaves_method_unchanged(LinearFill, take)
+    """
     method = make().fit([take])
     before = _state(method)
     first = method.transform(take)
@@ -138,7 +183,16 @@ def check_transform_leaves_method_unchanged(make: Factory, take: Motion) -> None
 
 def check_observed_samples_kept(make: Factory, take: Motion) -> None:
     """Observed samples come back bit for bit, only missing samples of fillable points are
-    filled, the input is not modified, and a gap is filled whole or left with a reason."""
+    filled, the input is not modified, and a gap is filled whole or left with a reason.
+
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.fill import LinearFill
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> check_observed_samples_kept(LinearFill, take.with_positions(pos))
+    """
     before = take.positions.copy()
     result = _fill(make, take)
     name = type(make()).__name__
@@ -158,7 +212,16 @@ def check_observed_samples_kept(make: Factory, take: Motion) -> None:
 
 
 def check_units(make: Factory, take: Motion) -> None:
-    """The same fill in mm and in m: the same samples filled, the same positions (to 1e-4 mm)."""
+    """The same fill in mm and in m: the same samples filled, the same positions (to 1e-4 mm).
+
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.fill import PCAFill
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> check_units(PCAFill, take.with_positions(pos))  # the fill in m is the fill in mm
+    """
     mm = _fill(make, take.in_units("mm"))
     metres = _fill(make, take.in_units("m"))
     name = type(make()).__name__
@@ -168,7 +231,15 @@ def check_units(make: Factory, take: Motion) -> None:
 
 
 def check_jobs(make: Factory, take: Motion) -> None:
-    """The same output for any number of jobs (methods with a ``jobs`` parameter only)."""
+    """The same output for any number of jobs (methods with a ``jobs`` parameter only).
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.fill import LinearFill
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> "jobs" in LinearFill.param_names()  # no jobs parameter: nothing to check
+    False
+    >>> check_jobs(LinearFill, take)
+    """
     if "jobs" not in type(make()).param_names():
         return
     one, two = _fill(make, take, jobs=1), _fill(make, take, jobs=2)
@@ -180,7 +251,20 @@ def check_jobs(make: Factory, take: Motion) -> None:
 def check_no_future_frame(make: Factory, take: Motion, seed: int = 5) -> None:
     """For a causal method: the fill of frames up to t is the same when every frame after t is
     replaced by garbage (moved, samples cut), t in the middle of the take's first gaps (gaps at
-    the take's edges filled and no ``max_gap``: those rules, gap by gap, read how a gap ends)."""
+    the take's edges filled and no ``max_gap``: those rules, gap by gap, read how a gap ends).
+
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.fill import CausalFill, LinearFill
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> check_no_future_frame(CausalFill, take.with_positions(pos))  # the causal fill reads no later frame
+    >>> check_no_future_frame(LinearFill, take.with_positions(pos))  # a line reads the gap's far end
+    Traceback (most recent call last):
+    ...
+    AssertionError: ...LinearFill: frames up to ... depend on later frames...
+    """
     points, starts, stops = gap_arrays(take.missing[:, take.fillable])
     inner = np.flatnonzero((starts > 0) & (stops < take.n_frames) & (stops - starts >= 2))
     assert inner.size, "check_no_future_frame needs a take with a gap inside it"
@@ -216,7 +300,17 @@ def check_fill_method(make: Factory, take: Motion, causal: bool = False, skip: S
     """Run every check (:data:`CHECKS`, and :data:`CAUSAL_CHECKS` with ``causal``) but those
     named in ``skip`` over the method ``make(**params)`` builds, on ``take`` (a small take with
     gaps, one inside it); the names of the checks run. AssertionError from the first that fails,
-    naming it."""
+    naming it.
+
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.fill import CausalFill
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> check_fill_method(CausalFill, take.with_positions(pos), causal=True, skip=("units",))
+    ['params_declared', 'invalid_params_refused', 'fit_keeps_params', 'transform_leaves_method_unchanged', 'observed_samples_kept', 'jobs', 'no_future_frame']
+    """
     run = []
     for name, check in {**CHECKS, **(CAUSAL_CHECKS if causal else {})}.items():
         if name in skip:
