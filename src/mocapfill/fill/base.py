@@ -230,7 +230,15 @@ def check_params(cls: type, params: Mapping[str, Any]) -> None:
 
 
 def check_max_gap(max_gap: float | None) -> float | None:
-    """``max_gap`` as a limit in seconds (None: no limit); ValueError for anything else."""
+    """``max_gap`` as a limit in seconds (None: no limit); ValueError for anything else.
+
+    >>> check_max_gap(0.5), check_max_gap(None), check_max_gap(float("inf"))
+    (0.5, None, None)
+    >>> check_max_gap(-1)
+    Traceback (most recent call last):
+    ...
+    ValueError: max_gap must be a positive number of seconds or None, not -1
+    """
     if max_gap is None:
         return None
     try:
@@ -245,6 +253,15 @@ def check_max_gap(max_gap: float | None) -> float | None:
 
 
 def check_edges(edges: str) -> str:
+    """``edges`` if it is one of :data:`EDGES` (what a fill does with gaps at a take's start or end); ValueError otherwise.
+
+    >>> check_edges("hold")
+    'hold'
+    >>> check_edges("wrap")
+    Traceback (most recent call last):
+    ...
+    ValueError: edges must be one of ..., not 'wrap'
+    """
     if edges not in EDGES:
         raise ValueError(f"edges must be one of {', '.join(EDGES)}, not {edges!r}")
     return edges
@@ -254,7 +271,16 @@ def fillable_mm(motion: Motion) -> np.ndarray:
     """(frames, fillable points, 3) positions in mm, C order: what ``_fill`` sees. Read only;
     no copy where the take is all markers in mm (an hour-long take), else a C-ordered copy (a
     fancy index over the points leaves another memory layout, which every later step of a
-    whole-take method, reshapes and encodings, would copy)."""
+    whole-take method, reshapes and encodings, would copy).
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 10)
+    >>> mm = fillable_mm(take.in_units("m"))
+    >>> mm.shape, bool(np.allclose(mm, take.positions))
+    ((10, 41, 3), True)
+    >>> fillable_mm(take).flags.writeable  # a read-only view where no copy is needed
+    False
+    """
     if motion.scale_to_mm() == 1 and motion.fillable.all() and motion.positions.flags.c_contiguous:
         view = motion.positions.view()
         view.flags.writeable = False
@@ -264,6 +290,17 @@ def fillable_mm(motion: Motion) -> np.ndarray:
 
 @dataclass(frozen=True)
 class LeftGap:
+    """A gap a fill left missing, and why (one line a user can read).
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.fill import SplineFill
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[:5, 4] = np.nan
+    >>> [left] = SplineFill().fit_transform(take.with_positions(pos)).left
+    >>> left.gap, left.reason
+    (Gap(point=4, start=0, stop=5), "at the take's start or end (no observation on one side)")
+    """
     gap: Gap
     reason: str
 
@@ -283,6 +320,15 @@ class FillResult:
     ``shares``: the methods the filled samples came from, each one's share of their weight (the
     default fill's members; empty for a single method, whose share is all of it). ``sigma``: the
     uncertainty of every filled sample, where the method knows it.
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.fill import LinearFill
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = pos[40:45, 5] = np.nan
+    >>> result = LinearFill().fit_transform(take.with_positions(pos))
+    >>> result.method, result.n_filled, result.n_gaps_filled, result.filled.shape, result.sigma is None
+    ('linear', 20, 2, (60, 41), True)
     """
 
     motion: Motion
@@ -319,7 +365,16 @@ Distances = tuple[tuple[str, ...], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
 def learn_distances(motions: Sequence[Motion]) -> Distances | None:
     """The distance statistics ``FillMethod.fit`` learns, over the takes with the first one's
-    fillable markers (None without takes)."""
+    fillable markers (None without takes).
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> labels, (mean, sd, count) = learn_distances([take, take.select([0, 1, 2])])  # the second: another set
+    >>> len(labels), mean.shape, int(count[0, 1])  # the frames of the first take only
+    (41, (41, 41), 60)
+    >>> learn_distances([]) is None
+    True
+    """
     if not motions:
         return None
     first = motions[0]
@@ -333,7 +388,14 @@ class TakeView:
     """What a fill needs of the take it fills beyond the positions ``_fill`` gets: built per take
     by :meth:`FillMethod._view` and handed to ``_fill`` (``view=``, for methods that
     ``uses_view``), never kept on the method. Methods add fields in subclasses (the networks:
-    the columns of their markers)."""
+    the columns of their markers).
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.fill import LinearFill
+    >>> view = LinearFill()._view(read_motion(sample_path()).frames(0, 10))
+    >>> view.labels[0], view.names[0]
+    ('Male:LFWT', 'LFWT')
+    """
 
     #: the labels and names (``Motion.names``) of the fillable points, the columns ``_fill`` sees
     labels: tuple[str, ...]
@@ -343,7 +405,12 @@ class TakeView:
 @dataclass(frozen=True)
 class ColumnsView(TakeView):
     """The take as a model of its own markers sees it (the networks): the column (among the
-    fillable points) of each of the model's markers, in the model's order."""
+    fillable points) of each of the model's markers, in the model's order.
+
+    >>> view = ColumnsView(("S:LSHO", "S:RSHO"), ("LSHO", "RSHO"), columns=(1, 0))  # a model of RSHO, LSHO
+    >>> [view.names[c] for c in view.columns]
+    ['RSHO', 'LSHO']
+    """
 
     columns: tuple[int, ...]
 
@@ -352,7 +419,12 @@ class ColumnsView(TakeView):
 class Filled:
     """What ``_fill`` returns (a bare array of positions is read as ``Filled(values)``): the
     positions (frames, points, 3) mm, NaN where it could not fill; what it measured of the gaps,
-    by (column of ``positions``, start); notes and shares as :class:`FillResult` has them."""
+    by (column of ``positions``, start); notes and shares as :class:`FillResult` has them.
+
+    >>> filled = Filled(np.zeros((5, 2, 3)), measures={(0, 1): {"rigidity_mm": 2.5}})
+    >>> filled.values.shape, filled.measures[0, 1], filled.notes
+    ((5, 2, 3), {'rigidity_mm': 2.5}, ())
+    """
 
     values: np.ndarray
     measures: GapMeasures = field(default_factory=dict)
@@ -363,7 +435,12 @@ class Filled:
 @dataclass(frozen=True)
 class GapEstimate:
     """What ``_fill_gap`` may return where it measured the gap too (a bare array or None is read
-    as ``GapEstimate(values)``): the (b - a, 3) estimate or None, and the gap's measures."""
+    as ``GapEstimate(values)``): the (b - a, 3) estimate or None, and the gap's measures.
+
+    >>> estimate = GapEstimate(np.zeros((4, 3)), {"match_mm": 12.0})
+    >>> estimate.values.shape, estimate.measures
+    ((4, 3), {'match_mm': 12.0})
+    """
 
     values: np.ndarray | None
     measures: Mapping[str, float] | None = None
@@ -376,7 +453,27 @@ class FillMethod(ABC):
     and what it got); no state but what ``fit`` learns (attributes ending in ``_``) and the
     caches ``cached`` declares, so the same method object gives the same output for the same
     input, and ``transform`` changes neither. What a fill needs of one take travels in a
-    :class:`TakeView` and a :class:`Filled`, not on the method."""
+    :class:`TakeView` and a :class:`Filled`, not on the method.
+
+    >>> class Hold(FillMethod):
+    ...     "Holds each marker at its last position before the gap."
+    ...     name = "hold-last"
+    ...     def _fill_gap(self, positions, context, p, a, b):
+    ...         return None if a == 0 else np.repeat(positions[a - 1, p][None], b - a, axis=0)
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> result = Hold().fit_transform(take.with_positions(pos))
+    >>> result.n_filled, bool((result.motion.positions[20:35, 5] == pos[19, 5]).all())
+    (15, True)
+    >>> Hold(max_gap=0.05).fit_transform(take.with_positions(pos)).n_filled  # 15 frames at 120 Hz: too long
+    0
+    >>> Hold(edges="wrap")
+    Traceback (most recent call last):
+    ...
+    ValueError: Hold: edges must be one of ..., got 'wrap'
+    """
 
     name: ClassVar[str] = ""
     summary: ClassVar[str] = ""

@@ -73,7 +73,14 @@ MAX_TAKE_FRAMES = 20000
 @dataclass(frozen=True)
 class CorpusView(TakeView):
     """The take as the self-similarity fill sees it: the corpus's frames on its fillable markers
-    ((frames, markers, 3) mm; none without a corpus)."""
+    ((frames, markers, 3) mm; none without a corpus).
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> full = read_motion(sample_path())
+    >>> view = SimilarFill(corpus=[full.frames(60, 180)])._view(full.frames(0, 60))
+    >>> view.corpus.shape  # the corpus's frames on the take's 41 markers
+    (120, 41, 3)
+    """
 
     corpus: np.ndarray
 
@@ -82,7 +89,16 @@ class CorpusView(TakeView):
 class SimilarContext:
     """What every gap of a take needs: which samples are observed, the markers' mean distances,
     the length from which a gap is long, the smoothing's s.d. (frames), and the frames searched
-    (the take's, then the corpus's) with which of their samples are observed."""
+    (the take's, then the corpus's) with which of their samples are observed.
+
+    >>> from mocapfill.geometry import pair_distance_stats
+    >>> positions = np.random.default_rng(0).normal(size=(200, 4, 3)) * 100
+    >>> observed = np.isfinite(positions).all(axis=2)
+    >>> context = SimilarContext(observed, pair_distance_stats(positions)[0], GAP_KINDS.long_frames(120.0),
+    ...                          0.05 * 120.0, positions, observed)
+    >>> context.long_from, context.smooth, context.pool.shape
+    (41, 6.0, (200, 4, 3))
+    """
 
     observed: np.ndarray
     mean_d: np.ndarray
@@ -93,7 +109,13 @@ class SimilarContext:
 
 
 def are_takes(value) -> bool:
-    """Whether ``value`` is a collection of takes (not an iterator, which checking would use up)."""
+    """Whether ``value`` is a collection of takes (not an iterator, which checking would use up).
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 10)
+    >>> are_takes([take, take]), are_takes(()), are_takes(take), are_takes("takes.c3d"), are_takes(iter([take]))
+    (True, True, False, False, False)
+    """
     return not isinstance(value, (str, bytes, Motion)) and iter(value) is not value and \
         all(isinstance(t, Motion) for t in value)
 
@@ -105,7 +127,22 @@ CORPUS = Satisfies(are_takes, "a collection of takes (Motion)", invalid=("takes.
 class SimilarFill(FillMethod):
     """Fills long gaps from the take's other moments of the same visible pose (the module's
     docstring says how); the default fill's member for long gaps of many markers in takes that
-    repeat their motion. Short gaps, and gaps in takes too short to match against, are left."""
+    repeat their motion. Short gaps, and gaps in takes too short to match against, are left.
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> full = read_motion(sample_path())
+    >>> take = full.frames(0, 120)
+    >>> pos = take.positions.copy()
+    >>> pos[40:100, 5] = np.nan  # a long gap (0.5 s) of LKNE
+    >>> pos[10:20, 6] = np.nan  # a short one: left to the other fills
+    >>> result = SimilarFill(corpus=[full.frames(120, 480)]).fit_transform(take.with_positions(pos))
+    >>> result.n_filled, [lg.reason for lg in result.left]
+    (60, ['the method could not fill it'])
+    >>> result.notes
+    ('corpus: 1 of 1 takes searched (360 frames)',)
+    >>> sorted(result.measures[(5, 40)])
+    ['match_frames', 'match_mm']
+    """
 
     name = "similar"
     learns_distances = True
@@ -267,7 +304,15 @@ def corpus_frames(corpus: Sequence[Motion], names: Sequence[str]) -> np.ndarray:
     by the median ratio of their markers' mean distances, was compared on
     benchmarks.similar_corpus's whole takes with other performers' takes as the corpus: the
     member's 5 s gaps of 30 markers 4.535 cm against 4.549 unscaled, 4.477 without the corpus;
-    not kept.)"""
+    not kept.)
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 10)
+    >>> corpus_frames([take, take], ["LFWT", "rfwt"]).shape  # names without the subject, any case
+    (20, 2, 3)
+    >>> corpus_frames([take], ["NOSUCH"]).shape  # a take without the markers passed over
+    (0, 1, 3)
+    """
     parts = [take.positions[:, cols] * take.scale_to_mm() for take in corpus
              if (cols := _columns(take, names)) is not None]
     return np.concatenate(parts) if parts else np.zeros((0, len(names), 3))
@@ -275,7 +320,14 @@ def corpus_frames(corpus: Sequence[Motion], names: Sequence[str]) -> np.ndarray:
 
 def corpus_note(corpus: Sequence[Motion], motion: Motion) -> str:
     """What a fill says of its corpus: how many of its takes hold ``motion``'s markers and so
-    are searched (a take of another marker set is passed over without an error)."""
+    are searched (a take of another marker set is passed over without an error).
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 10)
+    >>> other = take.select([0, 1, 2])  # another marker set
+    >>> corpus_note([take, other], take)
+    "corpus: 1 of 2 takes searched (10 frames); 1 without this take's markers passed over"
+    """
     names = [motion.names[i] for i in np.flatnonzero(motion.fillable)]
     used = [t for t in corpus if _columns(t, names) is not None]
     left = len(corpus) - len(used)
