@@ -10,7 +10,19 @@ from .html import render, write_report
 
 
 def report_input(original: Motion, result: FillResult, title: str = "") -> ReportInput:
-    """What a report shows of a fill done here."""
+    """What a report shows of a fill done here.
+
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.fill import LinearFill
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = pos[:5, 6] = np.nan
+    >>> gappy = take.with_positions(pos)
+    >>> report = report_input(gappy, LinearFill().fit_transform(gappy), title="walk")
+    >>> report.method, report.left
+    ('linear', ((6, 0, 5, "at the take's start or end (no observation on one side)"),))
+    """
     left = tuple((lg.gap.point, lg.gap.start, lg.gap.stop, lg.reason) for lg in result.left)
     return ReportInput(original, result.motion, result.method, result.sigma, result.source, result.source_names,
                        left, result.notes, result.shares or None, title)

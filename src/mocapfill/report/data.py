@@ -31,7 +31,15 @@ OFFSET = 32767  # a stored position is origin + (value + OFFSET) * quantum
 
 def positions_of(packed: dict) -> np.ndarray:
     """The (shown frames, markers, 3) mm positions a packed report holds (NaN where missing):
-    what the page's script decodes."""
+    what the page's script decodes.
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> packed = pack(ReportInput(take, take, "linear"))
+    >>> shown = positions_of(packed)
+    >>> shown.shape, bool(np.nanmax(np.abs(shown - take.positions)) < 0.05)  # quantised to the page's 16 bits
+    ((60, 41, 3), True)
+    """
     q = np.frombuffer(base64.b64decode(packed["positions"]), np.int16).reshape(packed["shown"], -1, 3)
     out = np.asarray(packed["origin"]) + (q.astype(float) + OFFSET) * packed["quantum"]
     return np.where((q == -32768).all(axis=2, keepdims=True), np.nan, out)
@@ -42,7 +50,16 @@ class ReportInput:
     """A take before and after its fill, and what the fill says of it. ``sigma`` (frames,
     points) mm, NaN where unknown; ``source`` (frames, points) index into ``source_names``, -1
     where not filled (None: every filled sample by ``method``); ``left``: (point, start, stop,
-    reason) of the gaps left; ``notes``: lines of the fill's own summary."""
+    reason) of the gaps left; ``notes``: lines of the fill's own summary.
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> report = ReportInput(take.with_positions(pos), take, "linear", title="walk")
+    >>> pack(report)["summary"]["filled_samples"]
+    15
+    """
 
     original: Motion
     filled: Motion
@@ -62,7 +79,15 @@ def _b64(a: np.ndarray) -> str:
 
 def up_axis(motion: Motion, positions_mm: np.ndarray) -> int:
     """The vertical axis: y for skeletal formats (BVH, ASF/AMC are y-up), else z (as C3D and TRC
-    takes from Vicon, Qualisys and CMU are) unless y spans the body clearly more within frames."""
+    takes from Vicon, Qualisys and CMU are) unless y spans the body clearly more within frames.
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 10)
+    >>> up_axis(take, take.positions)  # a Vicon C3D: z up
+    2
+    >>> up_axis(take, take.positions[..., [0, 2, 1]])  # the body spans y: y up
+    1
+    """
     if motion.info.get("format") in ("bvh", "amc"):
         return 1
     with np.errstate(invalid="ignore"):
@@ -72,7 +97,20 @@ def up_axis(motion: Motion, positions_mm: np.ndarray) -> int:
 
 def pack(report: ReportInput, max_bytes: int = MAX_BYTES) -> dict:
     """The page's data object. TakeError for a take with no markers (only unlabelled points, or
-    a model's outputs): the page shows markers and their gaps, and would be empty."""
+    a model's outputs): the page shows markers and their gaps, and would be empty.
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> data = pack(ReportInput(take.with_positions(pos), take, "linear"))
+    >>> data["frames"], data["shown"], data["summary"]["gaps"], data["summary"]["marker_set"]
+    (60, 60, 1, 'CMU 41')
+    >>> pack(ReportInput(take.select([]), take.select([]), "linear"))
+    Traceback (most recent call last):
+    ...
+    mocapfill.errors.TakeError: no markers to report on: its points are none
+    """
     original, filled = report.original, report.filled
     cols = np.flatnonzero(original.fillable)
     if not cols.size:

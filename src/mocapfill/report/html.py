@@ -45,7 +45,15 @@ def embedded_json(data: object) -> str:
 
 
 def render(report: ReportInput) -> str:
-    """The page's HTML (TakeError for a take with no markers to show)."""
+    """The page's HTML (TakeError for a take with no markers to show).
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.report.data import ReportInput
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> page = render(ReportInput(take, take, "linear", title="walk"))
+    >>> page.startswith("<!DOCTYPE html>"), "<title>mocapfill report: walk</title>" in page
+    (True, True)
+    """
     data = pack(report)
     payload = embedded_json(data)
     s = data["summary"]
@@ -59,7 +67,20 @@ def render(report: ReportInput) -> str:
 
 
 def write_report(report: ReportInput, path: str | os.PathLike[str], force: bool = False) -> Path:
-    """Write the report to ``path`` (.html), atomically; an existing file needs ``force``."""
+    """Write the report to ``path`` (.html), atomically; an existing file needs ``force``.
+
+    >>> import tempfile
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.report.data import ReportInput
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> out = Path(tempfile.mkdtemp()) / "walk.html"
+    >>> write_report(ReportInput(take, take, "linear"), out).name
+    'walk.html'
+    >>> write_report(ReportInput(take, take, "linear"), out)
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.OutputExists: ...walk.html: output exists; pass --force to overwrite it
+    """
     path = Path(path)
     check_output_path(path, (), force, (".html", ".htm"))
     write_text(path, render(report), overwrite=force)

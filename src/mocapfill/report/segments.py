@@ -37,14 +37,27 @@ MARKER_SETS: dict[str, list[tuple[str, str]]] = {
 
 
 def plain(label: str) -> str:
-    """A label without its subject prefix (``Male:LSHO``), upper case."""
+    """A label without its subject prefix (``Male:LSHO``), upper case.
+
+    >>> plain("Male:lsho "), plain("RSHO")
+    ('LSHO', 'RSHO')
+    """
     return label.rsplit(":", 1)[-1].strip().upper()
 
 
 def segments(labels: list[str], positions_mm: np.ndarray) -> tuple[str, list[tuple[int, int]]]:
     """(what the lines are, index pairs into ``labels``) for markers at ``positions_mm``
     (frames, markers, 3): the known marker set most of whose segments the names give (at least
-    80 %), else the rigid donor graph."""
+    80 %), else the rigid donor graph.
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> name, pairs = segments(list(take.labels), take.positions)
+    >>> name, len(pairs)
+    ('CMU 41', 59)
+    >>> segments(["A", "B", "C"], take.positions[:, :3])[0]  # names of no known set
+    'rigid donor graph'
+    """
     index = {plain(lab): i for i, lab in enumerate(labels)}
     best = ("", [], 0.0)
     for name, pairs in MARKER_SETS.items():
@@ -59,7 +72,15 @@ def segments(labels: list[str], positions_mm: np.ndarray) -> tuple[str, list[tup
 
 def rigid_graph(positions_mm: np.ndarray, neighbours: int = 2) -> list[tuple[int, int]]:
     """Each marker joined to the ``neighbours`` markers whose distance to it varies least
-    (relative to that distance, among the markers nearer than the median pair), once per pair."""
+    (relative to that distance, among the markers nearer than the median pair), once per pair.
+
+    >>> rng = np.random.default_rng(0)
+    >>> a = rng.normal(size=(50, 1, 3)) * 100  # two rigid pairs moving apart from each other
+    >>> b = rng.normal(size=(50, 1, 3)) * 100
+    >>> positions = np.concatenate([a, a + 10.0, b, b + 10.0], axis=1)
+    >>> rigid_graph(positions, neighbours=1)
+    [(0, 1), (2, 3)]
+    """
     mean, sd, count = pair_distance_stats(positions_mm)
     n = mean.shape[0]
     with np.errstate(invalid="ignore"):

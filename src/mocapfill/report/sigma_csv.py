@@ -50,7 +50,22 @@ SHOWN = 40  # characters of a field that a refusal quotes
 @dataclass(frozen=True)
 class SampleSigmas:
     """σ (mm, NaN where not given) and the filling method's index into ``methods`` (-1 where
-    none) per (frame, point) of a take."""
+    none) per (frame, point) of a take.
+
+    >>> import tempfile
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.fill import LinearFill
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> gappy = take.with_positions(pos)
+    >>> path = Path(tempfile.mkdtemp()) / "walk.sigma.csv"
+    >>> write_sigma_csv(path, gappy, LinearFill().fit_transform(gappy))
+    15
+    >>> sigmas = read_sigma_csv(path, gappy)
+    >>> sigmas.methods, int((sigmas.source == 0).sum()), bool(np.isnan(sigmas.sigma).all())  # linear gives no σ
+    (('linear',), 15, True)
+    """
 
     sigma: np.ndarray
     source: np.ndarray
@@ -61,7 +76,21 @@ def sigma_csv_text(take: Motion, result) -> tuple[str, int]:
     """(the file's text, its rows) for a fill (``FillResult``) of ``take``, the take as read
     before the fill (its fingerprint is what the file names): a row per sample the fill filled,
     with its σ (empty where the method gives none) and the method it came from. Apart from
-    writing, so that ``fill`` can make every output before it writes any."""
+    writing, so that ``fill`` can make every output before it writes any.
+
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.fill import LinearFill
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:22, 5] = np.nan
+    >>> gappy = take.with_positions(pos)
+    >>> text, rows = sigma_csv_text(gappy, LinearFill().fit_transform(gappy))
+    >>> print(text.replace(gappy.fingerprint(), "<fingerprint>"))
+    # mocapfill uncertainty v1 take=<fingerprint>
+    frame,marker,sigma_mm,method
+    21,Male:LKNE,,linear
+    22,Male:LKNE,,linear
+    """
     fr, pt = np.nonzero(result.filled)
     names = [result.method] * fr.size if result.source is None else \
         [result.source_names[i] for i in result.source[fr, pt]]
@@ -77,7 +106,24 @@ def sigma_csv_text(take: Motion, result) -> tuple[str, int]:
 
 def write_sigma_csv(path: str | os.PathLike[str], take: Motion, result, force: bool = False) -> int:
     """Write :func:`sigma_csv_text` to ``path`` atomically (an existing file needs ``force``).
-    Returns the rows written."""
+    Returns the rows written.
+
+    >>> import tempfile
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.fill import LinearFill
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> gappy = take.with_positions(pos)
+    >>> result = LinearFill().fit_transform(gappy)
+    >>> path = Path(tempfile.mkdtemp()) / "walk.sigma.csv"
+    >>> write_sigma_csv(path, gappy, result)
+    15
+    >>> write_sigma_csv(path.with_suffix(".txt"), gappy, result)
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.MotionFileError: ...walk.sigma.txt: cannot write '.txt' files; mocapfill writes .csv
+    """
     path = Path(path)
     check_output_path(path, (), force, (".csv",))
     text, rows = sigma_csv_text(take, result)
@@ -94,7 +140,25 @@ def read_sigma_csv(path: str | os.PathLike[str], take: Motion, take_name: str = 
     """Read a file :func:`write_sigma_csv` wrote of ``take`` (the take before the fill; called
     ``take_name`` in refusals). MotionFileError, naming the file in one line, for a file without
     the take's fingerprint (another take's, or not written by this mocapfill) and for any row
-    that is not one the writer writes."""
+    that is not one the writer writes.
+
+    >>> import tempfile
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.fill import LinearFill
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> gappy = take.with_positions(pos)
+    >>> path = Path(tempfile.mkdtemp()) / "walk.sigma.csv"
+    >>> write_sigma_csv(path, gappy, LinearFill().fit_transform(gappy))
+    15
+    >>> int((read_sigma_csv(path, gappy).source >= 0).sum())
+    15
+    >>> read_sigma_csv(path, take, "walk.c3d")  # the take without the gaps: another fingerprint
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.MotionFileError: ...: is the uncertainty file of another take, not of walk.c3d (its take fingerprint differs)
+    """
     path = Path(path)
     shape = take.missing.shape
     index = {name: i for i, name in enumerate(take.labels)}

@@ -17,7 +17,17 @@ SUFFIXES = (".png", ".pdf", ".svg")
 
 def plot_gaps(motion: Motion, path: str | os.PathLike[str], force: bool = False, title: str = "") -> Path:
     """Draw the take's gaps (its fillable markers; every point if none is) against time and
-    write the figure to ``path`` (.png, .pdf or .svg, atomically)."""
+    write the figure to ``path`` (.png, .pdf or .svg, atomically).
+
+    >>> import tempfile
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> out = plot_gaps(take.with_positions(pos), Path(tempfile.mkdtemp()) / "gaps.svg", title="walk")
+    >>> out.name, out.read_text().lstrip().startswith("<?xml")
+    ('gaps.svg', True)
+    """
     import matplotlib
 
     matplotlib.use("Agg")
