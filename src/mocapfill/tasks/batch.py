@@ -48,7 +48,12 @@ FORMATS = tuple(s.lstrip(".") for s in WRITE_SUFFIXES)
 
 @dataclass(frozen=True)
 class Job:
-    """One input file and the output it is filled to."""
+    """One input file and the output it is filled to.
+
+    >>> job = Job(Path("takes/walk.c3d"), Path("out/walk.trc"))
+    >>> job.source.name, job.output.suffix
+    ('walk.c3d', '.trc')
+    """
 
     source: Path
     output: Path
@@ -58,7 +63,20 @@ def plan(inputs: Sequence[str | os.PathLike[str]], outdir: str | os.PathLike[str
     """The jobs of a batch: every take under each input folder (its tree kept under ``outdir``)
     and each input file (at ``outdir``'s top), written as ``fmt`` (``c3d``, ``trc``, ``csv``) or
     in the input's own format. SettingsError for an input that does not exist, a format that
-    cannot be written, or two inputs that would write one output."""
+    cannot be written, or two inputs that would write one output.
+
+    >>> import tempfile
+    >>> root = Path(tempfile.mkdtemp())
+    >>> (root / "takes" / "day1").mkdir(parents=True)
+    >>> _ = (root / "takes" / "day1" / "walk.c3d").write_bytes(b"")
+    >>> _ = (root / "takes" / "run.trc").write_text("")
+    >>> [str(j.output.relative_to(root)) for j in plan([root / "takes"], root / "out", fmt="csv")]
+    ['out/day1/walk.csv', 'out/run.csv']
+    >>> plan([root / "takes"], root / "out", fmt="bvh")
+    Traceback (most recent call last):
+    ...
+    mocapfill.tasks.fill_file.SettingsError: --format 'bvh': mocapfill writes c3d, trc, csv
+    """
     outdir = Path(outdir)
     if fmt is not None and fmt.lower().lstrip(".") not in FORMATS:
         raise SettingsError(f"--format {fmt!r}: mocapfill writes {', '.join(FORMATS)}")
@@ -118,7 +136,23 @@ def run_local(jobs: Sequence[Job], settings: FillSettings = FillSettings(), n_jo
     with its share of the cores: the default fill's member processes where it is one, else
     threads of the numerical libraries. Returns the records in the jobs' order; ``done`` is
     called with each as it comes. A process that dies (killed, out of memory) is its file's
-    failure; an interrupt or termination ends every running fill, which leaves no output."""
+    failure; an interrupt or termination ends every running fill, which leaves no output.
+
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path, write_motion
+    >>> root = Path(tempfile.mkdtemp())
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> write_motion(take.with_positions(pos), root / "walk.c3d")
+    []
+    >>> _ = (root / "broken.trc").write_text("not a TRC file")
+    >>> jobs = [Job(root / "walk.c3d", root / "out" / "walk.c3d"), Job(root / "broken.trc", root / "out" / "broken.trc")]
+    >>> records = run_local(jobs, FillSettings(method="linear"), n_jobs=1)
+    >>> [(r.status, r.samples_filled) for r in records]  # one file's failure does not stop the others
+    [('filled', 15), ('failed', None)]
+    """
     cores = available_cores()
     n = max(1, min(n_jobs or cores, len(jobs) or 1))
     share = max(1, cores // n)
@@ -226,7 +260,16 @@ def _exit_reason(code: int | None) -> str:
 
 def skipped(job: Job, earlier: dict[str, dict], notes: Sequence[str] = ("output existed",)) -> FileRecord:
     """The record of a job whose output exists: the figures of the run that filled it where a
-    summary (``earlier``, by input file) has them, else ``notes``."""
+    summary (``earlier``, by input file) has them, else ``notes``.
+
+    >>> job = Job(Path("takes/walk.c3d"), Path("out/walk.c3d"))
+    >>> skipped(job, {}).notes
+    ['output existed']
+    >>> earlier = {"takes/walk.c3d": FileRecord("takes/walk.c3d", "out/walk.c3d", "filled", frames=60).to_dict()}
+    >>> record = skipped(job, earlier)
+    >>> record.status, record.frames, record.notes
+    ('skipped', 60, ['output existed: filled by an earlier run'])
+    """
     before = earlier.get(str(job.source))
     if before and before.get("status") in ("filled", "skipped") and before.get("frames") is not None \
             and before.get("output") == str(job.output):
@@ -240,7 +283,17 @@ def skipped(job: Job, earlier: dict[str, dict], notes: Sequence[str] = ("output 
 def check_output_folder(outdir: str | os.PathLike[str]) -> None:
     """MotionFileError, before any work, for an output folder a batch could not fill: one
     under a file, one it cannot create or write in, or one whose summary's place holds a
-    folder (every fill would be done and its summary lost)."""
+    folder (every fill would be done and its summary lost).
+
+    >>> import tempfile
+    >>> root = Path(tempfile.mkdtemp())
+    >>> check_output_folder(root / "out" / "day1")  # made later, inside a writable folder: fine
+    >>> _ = (root / "file").write_text("")
+    >>> check_output_folder(root / "file" / "out")
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.MotionFileError: ...file/out: ...file is a file, not a folder: the batch cannot make its output folder there
+    """
     outdir = Path(outdir)
     try:
         folder = outdir
@@ -270,7 +323,21 @@ def earlier_records(outdir: str | os.PathLike[str]) -> dict[str, dict]:
     """The records of an earlier run's summary in ``outdir``, by input file (empty if there is
     none). A summary this mocapfill did not write (damaged, of fields it does not know, nested
     beyond what a summary holds) is a MotionFileError naming it: the batch would otherwise
-    write over it."""
+    write over it.
+
+    >>> import tempfile
+    >>> out = Path(tempfile.mkdtemp())
+    >>> earlier_records(out)  # no summary yet
+    {}
+    >>> _ = write_summary([FileRecord("takes/walk.c3d", str(out / "walk.c3d"), "filled", frames=60)], out)
+    >>> earlier_records(out)["takes/walk.c3d"]["frames"]
+    60
+    >>> _ = (out / "mocapfill-summary.json").write_text('{"files": 3}')
+    >>> earlier_records(out)
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.MotionFileError: ...mocapfill-summary.json: not a mocapfill batch summary (no list of files); move it away to start afresh
+    """
     path = Path(outdir) / f"{SUMMARY}.json"
     if not path.exists():
         return {}
@@ -299,7 +366,27 @@ def run_batch(jobs: Sequence[Job], settings: FillSettings = FillSettings(), n_jo
               ) -> list[FileRecord]:
     """Every job's record: outputs that exist are skipped (unless ``force``), the rest filled
     here (:func:`run_local`) or on the Dask cluster at ``scheduler`` (``tasks.cluster``). With
-    ``outdir``, temporary files that a killed fill left beside its output are removed."""
+    ``outdir``, temporary files that a killed fill left beside its output are removed.
+
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path, write_motion
+    >>> root = Path(tempfile.mkdtemp())
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> write_motion(take.with_positions(pos), root / "walk.c3d")
+    []
+    >>> jobs = plan([root / "walk.c3d"], root / "out")
+    >>> _ = write_summary(run_local(jobs, FillSettings(method="linear"), n_jobs=1), root / "out")
+    >>> [record] = run_batch(jobs, FillSettings(method="linear"), outdir=root / "out")  # resumed: nothing to do
+    >>> record.status, record.samples_filled, record.notes
+    ('skipped', 15, ['output existed: filled by an earlier run'])
+    >>> run_batch(jobs, scheduler="http://cluster:8786")
+    Traceback (most recent call last):
+    ...
+    mocapfill.tasks.fill_file.SettingsError: --scheduler 'http://cluster:8786': http:// is not a Dask transport; give tcp://HOST:PORT (or tls://)
+    """
     if scheduler is not None:
         parse_scheduler(scheduler)  # a malformed address: refused before anything is read
     earlier = earlier_records(outdir) if outdir is not None else {}
@@ -325,7 +412,16 @@ def run_batch(jobs: Sequence[Job], settings: FillSettings = FillSettings(), n_jo
 
 def sweep_partial(output: Path) -> None:
     """Remove what a fill killed mid-write leaves beside ``output``: its atomic write's hidden
-    temporary file (``.name.XXXX.partSUFFIX``, which no finished write leaves behind)."""
+    temporary file (``.name.XXXX.partSUFFIX``, which no finished write leaves behind).
+
+    >>> import tempfile
+    >>> out = Path(tempfile.mkdtemp()) / "walk.c3d"
+    >>> _ = out.write_bytes(b"finished")
+    >>> _ = (out.parent / ".walk.x1y2.part.c3d").write_bytes(b"half")  # a killed fill's temporary file
+    >>> sweep_partial(out)
+    >>> sorted(p.name for p in out.parent.iterdir())
+    ['walk.c3d']
+    """
     folder = output.parent
     if not folder.is_dir():
         return
@@ -343,7 +439,18 @@ COLUMNS = ("file", "output", "status", "frames", "markers", "samples_filled", "g
 def write_summary(records: Sequence[FileRecord], outdir: str | os.PathLike[str], extra: dict | None = None
                   ) -> tuple[Path, Path]:
     """``mocapfill-summary.csv`` and ``.json`` in ``outdir`` (written atomically): one row per
-    file; the JSON also holds the totals and ``extra`` (the run's settings)."""
+    file; the JSON also holds the totals and ``extra`` (the run's settings).
+
+    >>> import json, tempfile
+    >>> out = Path(tempfile.mkdtemp())
+    >>> records = [FileRecord("walk.c3d", str(out / "walk.c3d"), "filled", frames=60, samples_filled=15),
+    ...            FileRecord("run.c3d", str(out / "run.c3d"), "failed", error="run.c3d: file is empty")]
+    >>> csv_path, json_path = write_summary(records, out, extra={"method": "linear"})
+    >>> csv_path.name, json_path.name
+    ('mocapfill-summary.csv', 'mocapfill-summary.json')
+    >>> [f["status"] for f in json.loads(json_path.read_text())["files"]]
+    ['filled', 'failed']
+    """
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     with _folder_lock(outdir):  # two batches into one folder: one summary written at a time

@@ -73,7 +73,13 @@ def parse_scheduler(address: str) -> tuple[str, str, int]:
 
 
 def connect_timeout() -> float:
-    """Seconds to wait for the scheduler's answer and for a worker: Dask's own connect timeout."""
+    """Seconds to wait for the scheduler's answer and for a worker: Dask's own connect timeout.
+
+    >>> import dask
+    >>> with dask.config.set({"distributed.comm.timeouts.connect": "12s"}):
+    ...     connect_timeout()
+    12.0
+    """
     import dask
     from dask.utils import parse_timedelta
 
@@ -83,7 +89,18 @@ def connect_timeout() -> float:
 def probe(address: str, timeout: float) -> None:
     """OSError unless a Dask scheduler answers at ``address`` within ``timeout`` s: a TCP
     scheduler speaks first (its handshake, a length-prefixed message), so a silent port, a web
-    server or any other service is told apart without handing Dask a reply it would misread."""
+    server or any other service is told apart without handing Dask a reply it would misread.
+
+    >>> import socket
+    >>> with socket.socket() as free:  # a local port no scheduler listens on
+    ...     free.bind(("127.0.0.1", 0))
+    ...     port = free.getsockname()[1]
+    >>> probe(f"tcp://127.0.0.1:{port}", timeout=1.0)
+    Traceback (most recent call last):
+    ...
+    OSError: cannot reach the Dask scheduler at tcp://127.0.0.1:...
+    >>> probe("tls://cluster:8786", timeout=1.0)  # TLS: left to Dask's own connect
+    """
     scheme, host, port = parse_scheduler(address)
     if scheme != "tcp":  # TLS: the handshake is encrypted; Dask's own timeout bounds the connect
         return
@@ -110,7 +127,14 @@ def probe(address: str, timeout: float) -> None:
 
 
 def input_identity(path: Path) -> tuple[int, str]:
-    """(size, SHA-256) of a file: what a worker compares to be sure it opens the file meant."""
+    """(size, SHA-256) of a file: what a worker compares to be sure it opens the file meant.
+
+    >>> import hashlib, tempfile
+    >>> path = Path(tempfile.mkdtemp()) / "walk.c3d"
+    >>> _ = path.write_bytes(b"take")
+    >>> input_identity(path) == (4, hashlib.sha256(b"take").hexdigest())
+    True
+    """
     digest = hashlib.sha256()
     with open(path, "rb") as fh:
         for block in iter(lambda: fh.read(1 << 20), b""):
@@ -155,7 +179,13 @@ def run_on_cluster(jobs: Sequence, scheduler: str, settings: FillSettings = Fill
     ``scheduler``: the scheduler's address; ``timeout_s``: for its answer and for a worker
     (None: Dask's connect timeout). A malformed address or a batch the workers do not see as
     this machine does is a SettingsError before any task runs; a scheduler that cannot be
-    reached, does not answer or has no worker, an OSError."""
+    reached, does not answer or has no worker, an OSError.
+
+    >>> run_on_cluster([], "cluster")
+    Traceback (most recent call last):
+    ...
+    mocapfill.tasks.fill_file.SettingsError: --scheduler 'cluster': not HOST:PORT (the scheduler prints its address as tcp://HOST:PORT)
+    """
     parse_scheduler(scheduler)
     try:
         from distributed import Client, as_completed

@@ -32,7 +32,15 @@ from ..nn.network_fill import NetworkFill
 
 
 class SettingsError(ValueError):
-    """Fill settings that do not go together (the command line reports it as a usage error)."""
+    """Fill settings that do not go together (the command line reports it as a usage error).
+
+    >>> FillSettings(method="lstm").check()
+    Traceback (most recent call last):
+    ...
+    mocapfill.tasks.fill_file.SettingsError: --method lstm needs --model MODEL (train one with mocapfill train)
+    >>> issubclass(SettingsError, ValueError)
+    True
+    """
 
 
 @dataclass(frozen=True)
@@ -48,6 +56,15 @@ class FillSettings:
     ``jobs``: auto's processes for its members' fills (None: every core); ``corpus``: files or
     folders of other takes of the same marker set, searched by the self-similarity fill (auto,
     similar); ``skeleton``, ``units``: for AMC and BVH inputs.
+
+    >>> settings = FillSettings(method="spline", max_gap=0.5)
+    >>> method = settings.build()
+    >>> method.name, method.max_gap
+    ('spline', 0.5)
+    >>> FillSettings(method="linear", corpus=("takes",)).check()
+    Traceback (most recent call last):
+    ...
+    mocapfill.tasks.fill_file.SettingsError: --corpus is searched by the self-similarity fill: use it with --method auto (not --online) or similar
     """
 
     method: str = "auto"
@@ -137,7 +154,21 @@ class FillSettings:
 def read_corpus(paths: tuple[str, ...]) -> tuple[Motion, ...]:
     """The takes of ``--corpus`` (files, or folders searched as a batch's are), read once per
     process: a batch's worker fills many takes with the same corpus. A file that cannot be read
-    stops the fill with its MotionFileError, before any take is filled."""
+    stops the fill with its MotionFileError, before any take is filled.
+
+    >>> import tempfile
+    >>> from mocapfill import read_motion, sample_path, write_motion
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> write_motion(read_motion(sample_path()).frames(0, 30), folder / "walk.c3d")
+    []
+    >>> [take.n_frames for take in read_corpus((str(folder),))]
+    [30]
+    >>> (folder / "empty").mkdir()
+    >>> read_corpus((str(folder / "empty"),))
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.MotionFileError: ...empty: no takes there for the corpus (.c3d, .trc, .csv, .bvh, .amc)
+    """
     takes = []
     for path in paths:
         files = find_takes(path)
@@ -181,7 +212,16 @@ _RECORD_FIELDS = {
 @dataclass
 class FileRecord:
     """What became of one input file: ``status`` is ``"filled"``, ``"skipped"`` (its output
-    existed: a resumed batch) or ``"failed"`` (``error`` says why, in one line)."""
+    existed: a resumed batch) or ``"failed"`` (``error`` says why, in one line).
+
+    >>> record = FileRecord("walk.c3d", "out/walk.c3d", "filled", frames=60, samples_filled=15)
+    >>> FileRecord.from_dict(record.to_dict()) == record
+    True
+    >>> FileRecord.from_dict({**record.to_dict(), "status": "done"})
+    Traceback (most recent call last):
+    ...
+    ValueError: status 'done' is not one of filled, skipped, failed
+    """
 
     file: str
     output: str
@@ -230,7 +270,18 @@ class FileRecord:
 
 
 def record_of(result: FillResult, source: str, output: str, seconds: float, notes: list[str]) -> FileRecord:
-    """The record of a finished fill."""
+    """The record of a finished fill.
+
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.fill import LinearFill
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = pos[:5, 6] = np.nan
+    >>> record = record_of(LinearFill().fit_transform(take.with_positions(pos)), "walk.c3d", "out/walk.c3d", 0.01, [])
+    >>> record.status, record.samples_filled, record.gaps_left, record.shares
+    ('filled', 15, 1, {'linear': 1.0})
+    """
     reasons = Counter(lg.reason for lg in result.left)
     return FileRecord(source, output, "filled", result.motion.n_frames, int(result.motion.fillable.sum()),
                       result.n_filled, result.n_gaps_filled, len(result.left), dict(reasons),
@@ -243,7 +294,21 @@ def fill_take(source: str | Path, settings: FillSettings = FillSettings(), threa
     """Read the take in ``source`` and fill it: (the take read, the fill's result), nothing
     written, so that a caller can make every output of the fill before it writes any. With
     ``output``, a label its format cannot hold is refused before the work. Every problem
-    raises (MotionFileError, SettingsError, TakeError)."""
+    raises (MotionFileError, SettingsError, TakeError).
+
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path, write_motion
+    >>> path = Path(tempfile.mkdtemp()) / "walk.c3d"
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> write_motion(take.with_positions(pos), path)
+    []
+    >>> motion, result = fill_take(path, FillSettings(method="linear"))
+    >>> motion.n_frames, result.n_filled, sorted(p.name for p in path.parent.iterdir())  # nothing written
+    (60, 15, ['walk.c3d'])
+    """
     motion = read_motion(source, skeleton=settings.skeleton, units=settings.units)
     if output is not None:
         check_labels(motion, output)
@@ -256,7 +321,23 @@ def fill_take(source: str | Path, settings: FillSettings = FillSettings(), threa
 def write_filled(motion: Motion, result: FillResult, source: str | Path, output: str | Path,
                  force: bool = False) -> list[str]:
     """Write ``result``'s take (a fill of ``motion``, read from ``source``) to ``output``,
-    atomically: the notes on what the output could not keep (and the input's own note)."""
+    atomically: the notes on what the output could not keep (and the input's own note).
+
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path, write_motion
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> write_motion(take.with_positions(pos), folder / "walk.c3d")
+    []
+    >>> motion, result = fill_take(folder / "walk.c3d", FillSettings(method="linear"))
+    >>> write_filled(motion, result, folder / "walk.c3d", folder / "walk.trc")
+    ['C3D analog channels, events and parameters have no place in TRC and are not written']
+    >>> int(read_motion(folder / "walk.trc").missing.sum())
+    0
+    """
     notes = write_motion(result.motion, output, force=force, inputs=(source,))
     if "note" in motion.info:
         notes.insert(0, f"input: {motion.info['note']}")
@@ -267,7 +348,25 @@ def fill_and_write(source: str | Path, output: str | Path, settings: FillSetting
                    force: bool = False, threads: int | None = None) -> tuple[Motion, FillResult, list[str]]:
     """Fill the take in ``source`` and write it atomically to ``output``, its folder existing:
     (the take read, the fill's result, notes on what the output could not keep). The output is
-    checked before the work; every problem raises (MotionFileError, SettingsError, TakeError)."""
+    checked before the work; every problem raises (MotionFileError, SettingsError, TakeError).
+
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path, write_motion
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> write_motion(take.with_positions(pos), folder / "walk.c3d")
+    []
+    >>> motion, result, notes = fill_and_write(folder / "walk.c3d", folder / "filled.c3d", FillSettings(method="linear"))
+    >>> result.n_filled, notes
+    (15, [])
+    >>> fill_and_write(folder / "walk.c3d", folder / "walk.c3d", FillSettings(method="linear"), force=True)
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.MotionFileError: ...walk.c3d: output is an input file of this command; choose another output name
+    """
     source, output = Path(source), Path(output)
     check_output_path(output, (source,), force, WRITE_SUFFIXES)  # before the work
     motion, result = fill_take(source, settings, threads, output)
@@ -280,7 +379,27 @@ def fill_file(source: str | Path, output: str | Path, settings: FillSettings = F
     for the file's own problems (unreadable, a take the method cannot fill, an output that
     exists without ``force``, a bug met on this take): they come back as a failed record, so
     that one file never stops a batch. An interrupt or termination does propagate, leaving no
-    output behind."""
+    output behind.
+
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path, write_motion
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> write_motion(take.with_positions(pos), folder / "walk.c3d")
+    []
+    >>> record = fill_file(folder / "walk.c3d", folder / "out" / "walk.c3d", FillSettings(method="linear"))
+    >>> record.status, record.samples_filled  # the output's folder made
+    ('filled', 15)
+    >>> again = fill_file(folder / "walk.c3d", folder / "out" / "walk.c3d", FillSettings(method="linear"))
+    >>> again.status, again.notes  # its output exists: a resumed batch's file
+    ('skipped', ['output exists; pass --force to overwrite it'])
+    >>> lost = fill_file(folder / "lost.c3d", folder / "out" / "lost.c3d", FillSettings(method="linear"))
+    >>> lost.status, lost.error  # a file's problem comes back as its record, never raised
+    ('failed', '...lost.c3d: ...')
+    """
     source, output = Path(source), Path(output)
     t0 = time.perf_counter()
 
