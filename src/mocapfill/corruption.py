@@ -25,6 +25,17 @@ def random_gaps(
     ``eligible`` (frames, points) limits the gaps to samples that may be removed (observed
     samples of markers); overlapping draws merge, and the last gap is cut so the missing
     fraction lands on ``rate`` (to one sample).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> mask = random_gaps(200, 5, 0.2, np.random.default_rng(0))
+    >>> mask.shape, int(mask.sum())
+    ((200, 5), 200)
+    >>> random_gaps(10, 2, 1.5, np.random.default_rng(0))
+    Traceback (most recent call last):
+    ...
+    ValueError: rate must be in [0, 1)
     """
     if not 0.0 <= rate < 1.0:
         raise ValueError("rate must be in [0, 1)")
@@ -53,14 +64,30 @@ def random_gaps(
 
 
 def long_gap(n_frames: int, n_points: int, points: np.ndarray | list[int], start: int, length: int) -> np.ndarray:
-    """The same markers missing for ``length`` frames from ``start`` (Section 6.3)."""
+    """The same markers missing for ``length`` frames from ``start`` (Section 6.3).
+
+    Examples
+    --------
+    >>> mask = long_gap(10, 4, [1, 3], start=2, length=5)
+    >>> mask.sum(axis=0).tolist(), mask[:, 1].nonzero()[0].tolist()
+    ([0, 5, 0, 5], [2, 3, 4, 5, 6])
+    """
     mask = np.zeros((n_frames, n_points), bool)
     mask[max(0, start):min(n_frames, start + length), list(points)] = True
     return mask
 
 
 def apply_mask(positions: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """A copy of ``positions`` with the samples of ``mask`` set missing."""
+    """A copy of ``positions`` with the samples of ``mask`` set missing.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> pos = np.ones((3, 2, 3))
+    >>> out = apply_mask(pos, long_gap(3, 2, [0], start=1, length=1))
+    >>> np.isnan(out).any(axis=2).tolist(), bool(np.isnan(pos).any())
+    ([[False, False], [True, False], [False, False]], False)
+    """
     out = np.array(positions, dtype=np.float64, copy=True)
     out[mask] = np.nan
     return out
@@ -75,6 +102,18 @@ def recorded_gaps(pattern: np.ndarray, pattern_rate: float, n_frames: int, n_poi
     frame times, and a random recorded marker (without repeats) for each point. Real
     occlusions come in bursts, several markers at once and for seconds, which random
     N(10, 5)-frame gaps do not have.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> pattern = np.zeros((240, 3), bool); pattern[:, 0] = True  # 2 s at 120 Hz, marker 0 always missing
+    >>> mask = recorded_gaps(pattern, 120.0, 50, 2, 100.0, np.random.default_rng(0))
+    >>> mask.shape, int(mask.sum()) in (0, 50)
+    ((50, 2), True)
+    >>> recorded_gaps(pattern, 120.0, 500, 2, 100.0, np.random.default_rng(0))
+    Traceback (most recent call last):
+    ...
+    ValueError: the recording (2.0 s) is shorter than the take
     """
     pattern = np.asarray(pattern, bool)
     points = np.arange(n_points) if points is None else np.asarray(points, int)
@@ -109,7 +148,13 @@ LONG_GAP_MARGIN_S = 0.5
 
 def long_gap_frames(rate: float) -> int:
     """The fewest frames in which ``training_masks`` can cut its long gaps at ``rate`` Hz: the
-    margin kept on each side and two frames between (a take shorter gets none of them)."""
+    margin kept on each side and two frames between (a take shorter gets none of them).
+
+    Examples
+    --------
+    >>> long_gap_frames(120.0), long_gap_frames(60.0)
+    (122, 62)
+    """
     return 2 * int(round(LONG_GAP_MARGIN_S * rate)) + 2
 
 
@@ -117,7 +162,18 @@ def training_masks(take, seeds: tuple[int, ...] = (0,), patterns: tuple[str, ...
                    ) -> list[tuple[str, np.ndarray]]:
     """(pattern, mask) for each of ``patterns`` (of PATTERNS) and seed, on a complete ``take`` (a
     ``Motion``): only observed samples of its marker points are removed, and each side of a long
-    gap keeps half a second."""
+    gap keeps half a second.
+
+    Examples
+    --------
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 200)
+    >>> masks = training_masks(take, seeds=(0,), patterns=("random10", "long3"))
+    >>> [(name, mask.shape) for name, mask in masks]
+    [('random10', (200, 41)), ('long3', (200, 41))]
+    >>> bool((masks[1][1][:60] | masks[1][1][-60:]).any())  # half a second kept on each side
+    False
+    """
     out = []
     eligible = ~take.missing & take.fillable[None, :]
     markers = np.flatnonzero(take.fillable)

@@ -11,11 +11,28 @@ from typing import Sequence
 
 
 class TakeError(ValueError):
-    """The take does not suit the method or model (its markers, its rate, its content)."""
+    """The take does not suit the method or model (its markers, its rate, its content).
+
+    Examples
+    --------
+    >>> isinstance(RateMismatch(100, 120), TakeError), issubclass(TakeError, ValueError)
+    (True, True)
+    """
 
 
 class MarkerSetMismatch(TakeError):
-    """The take's markers are not the model's: some are missing, extra, or appear twice."""
+    """The take's markers are not the model's: some are missing, extra, or appear twice.
+
+    Examples
+    --------
+    >>> err = MarkerSetMismatch("model", missing=["LSHO", "RSHO"], extra=["HEAD"])
+    >>> print(err)
+    markers do not match the model: missing 2 of the model's markers: LSHO, RSHO; 1 markers the model does not know: HEAD
+    >>> err.missing, err.extra
+    (('LSHO', 'RSHO'), ('HEAD',))
+    >>> print(MarkerSetMismatch("model", duplicated=["LSHO"]))
+    marker label LSHO appears twice; the model cannot tell them apart
+    """
 
     def __init__(self, what: str, missing: Sequence[str] = (), extra: Sequence[str] = (),
                  duplicated: Sequence[str] = ()) -> None:
@@ -35,7 +52,16 @@ class MarkerSetMismatch(TakeError):
 
 
 class RateMismatch(TakeError):
-    """The take's frame rate is not the one the model was trained at."""
+    """The take's frame rate is not the one the model was trained at.
+
+    Examples
+    --------
+    >>> err = RateMismatch(100, 120)
+    >>> err.take_rate, err.model_rate
+    (100.0, 120.0)
+    >>> print(err)
+    take is 100 Hz but the model was trained at 120 Hz; resample the take or train a model at its rate
+    """
 
     def __init__(self, take_rate: float, model_rate: float) -> None:
         self.take_rate, self.model_rate = float(take_rate), float(model_rate)

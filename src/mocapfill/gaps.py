@@ -12,7 +12,14 @@ from .motion import Motion
 
 @dataclass(frozen=True)
 class Gap:
-    """Frames [start, stop) of point ``point`` are missing (0-based frame indices)."""
+    """Frames [start, stop) of point ``point`` are missing (0-based frame indices).
+
+    Examples
+    --------
+    >>> gap = Gap(point=0, start=0, stop=5)
+    >>> gap.length, gap.at_edge(100), Gap(0, 10, 20).at_edge(100)
+    (5, True, False)
+    """
 
     point: int
     start: int
@@ -28,7 +35,13 @@ class Gap:
 
 
 def runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """[start, stop) of every run of True in a 1-D bool array."""
+    """[start, stop) of every run of True in a 1-D bool array.
+
+    Examples
+    --------
+    >>> runs([False, True, True, False, True])
+    [(1, 3), (4, 5)]
+    """
     m = np.asarray(mask, dtype=bool).astype(np.int8)
     if m.size == 0:
         return []
@@ -40,7 +53,15 @@ def runs(mask: np.ndarray) -> list[tuple[int, int]]:
 
 def gap_arrays(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(points, starts, stops) of every run of True in a (frames, points) mask, ordered by
-    point then start: :func:`find_gaps` as arrays, for takes with hundreds of thousands of gaps."""
+    point then start: :func:`find_gaps` as arrays, for takes with hundreds of thousands of gaps.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> mask = np.array([[1, 0], [1, 1], [0, 1], [1, 0]], bool)
+    >>> [a.tolist() for a in gap_arrays(mask)]
+    [[0, 0, 1], [0, 3, 1], [2, 4, 3]]
+    """
     n, p = mask.shape
     padded = np.zeros((p, n + 2), np.int8)
     padded[:, 1:-1] = mask.T
@@ -52,7 +73,15 @@ def gap_arrays(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def runs_mask(shape: tuple[int, int], points: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
     """The (frames, points) mask that is True on the given runs: the inverse of :func:`gap_arrays`
-    (runs of one point neither overlap nor touch, as that gives them)."""
+    (runs of one point neither overlap nor touch, as that gives them).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> mask = np.array([[1, 0], [1, 1], [0, 1], [1, 0]], bool)
+    >>> bool((runs_mask(mask.shape, *gap_arrays(mask)) == mask).all())
+    True
+    """
     marks = np.zeros((shape[0] + 1, shape[1]), np.int8)
     marks[starts, points] = 1
     marks[stops, points] = -1
@@ -60,19 +89,45 @@ def runs_mask(shape: tuple[int, int], points: np.ndarray, starts: np.ndarray, st
 
 
 def run_sums(values: np.ndarray, points: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
-    """Sum of a (frames, points) array over each run."""
+    """Sum of a (frames, points) array over each run.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> values = np.arange(8.0).reshape(4, 2)
+    >>> mask = np.array([[1, 0], [1, 1], [0, 1], [1, 0]], bool)
+    >>> run_sums(values, *gap_arrays(mask)).tolist()
+    [2.0, 6.0, 8.0]
+    """
     cum = np.zeros((values.shape[0] + 1, values.shape[1]), np.float64)
     np.cumsum(values, axis=0, out=cum[1:])
     return cum[stops, points] - cum[starts, points]
 
 
 def find_gaps(missing: np.ndarray) -> list[Gap]:
-    """Every gap of a (frames, points) missing mask, ordered by point then start."""
+    """Every gap of a (frames, points) missing mask, ordered by point then start.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> find_gaps(np.array([[1, 0], [1, 1], [0, 1]], bool))
+    [Gap(point=0, start=0, stop=2), Gap(point=1, start=1, stop=3)]
+    """
     return [Gap(int(p), int(a), int(b)) for p, a, b in zip(*gap_arrays(missing))]
 
 
 @dataclass(frozen=True)
 class PointGapStats:
+    """One point's line of a :class:`GapReport` (``mocapfill info``'s per-marker table).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> pos = np.zeros((10, 1, 3)); pos[2:5] = np.nan
+    >>> stats = gap_report(Motion(pos, ("LSHO",), 100.0)).per_point[0]
+    >>> stats.label, stats.missing_samples, stats.gaps, stats.longest_gap_seconds
+    ('LSHO', 3, 1, 0.03)
+    """
     label: str
     kind: str
     missing_samples: int
@@ -83,7 +138,18 @@ class PointGapStats:
 
 @dataclass(frozen=True)
 class GapReport:
-    """What ``mocapfill info`` tells about a take."""
+    """What ``mocapfill info`` tells about a take.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> pos = np.zeros((10, 2, 3)); pos[2:5, 0] = np.nan; pos[:, 1] = np.nan
+    >>> report = gap_report(Motion(pos, ("A", "B"), 100.0))
+    >>> report.gaps, report.missing_fraction, report.never_observed
+    (2, 0.65, ('B',))
+    >>> sorted(report.to_dict())[:3]
+    ['duration_seconds', 'frames', 'gaps']
+    """
 
     frames: int
     rate: float
@@ -106,7 +172,15 @@ class GapReport:
 
 
 def gap_report(motion: Motion) -> GapReport:
-    """Per-point and total missing samples, gap counts and longest gaps of a take."""
+    """Per-point and total missing samples, gap counts and longest gaps of a take.
+
+    Examples
+    --------
+    >>> from mocapfill import read_motion, sample_path
+    >>> report = gap_report(read_motion(sample_path()).frames(0, 60))
+    >>> report.frames, report.points, report.rate
+    (60, 41, 120.0)
+    """
     missing = motion.missing
     per_point = []
     total_gaps = 0

@@ -11,6 +11,16 @@ def best_fit_transform(source: np.ndarray, target: np.ndarray,
 
     source, target: (..., n, 3) with n >= 3 non-collinear points; batched over leading axes;
     weights: (n,) or None for equal weights.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill.skeleton import axis_rotation
+    >>> source = np.random.default_rng(0).normal(size=(5, 3))
+    >>> target = source @ axis_rotation("Z", 30.0).T + [1.0, 2.0, 3.0]
+    >>> r, t = best_fit_transform(source, target)
+    >>> bool(np.allclose(r, axis_rotation("Z", 30.0))), np.round(t, 6).tolist()
+    (True, [1.0, 2.0, 3.0])
     """
     w = np.ones(source.shape[-2]) if weights is None else np.asarray(weights, dtype=float)
     w = (w / w.sum())[:, None]
@@ -28,7 +38,16 @@ def best_fit_transform(source: np.ndarray, target: np.ndarray,
 
 def spans_plane(points: np.ndarray) -> bool:
     """Whether (n, 3) points span a plane (are not collinear), so that a rotation fitted to
-    them is determined."""
+    them is determined.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> spans_plane(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float))
+    True
+    >>> spans_plane(np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0]], float))
+    False
+    """
     s = np.linalg.svd(points - points.mean(axis=0), compute_uv=False)
     return bool(s[1] > 0.05 * s[0])
 
@@ -37,7 +56,16 @@ def pair_distance_stats(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
     """Mean and standard deviation of the distance between every pair of points over the
     frames where both are observed, and how many such frames there are: (points, points) each.
     One pass over the frames per point (sums of d and d², each coordinate contiguous): the
-    default fill's members need these for every take they fill."""
+    default fill's members need these for every take they fill.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> pos = np.zeros((3, 2, 3)); pos[:, 1, 0] = [1.0, 2.0, np.nan]
+    >>> mean, sd, count = pair_distance_stats(pos)
+    >>> float(mean[0, 1]), float(sd[0, 1]), int(count[0, 1])
+    (1.5, 0.5, 2)
+    """
     n = positions.shape[1]
     obs = np.isfinite(positions).all(axis=2)
     count = obs.T.astype(np.int64) @ obs.astype(np.int64)
@@ -60,7 +88,15 @@ def pair_distance_stats(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
 
 def distance_moments(s1: np.ndarray, s2: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(mean, sd) from sums of distances, of their squares and counts (NaN where too few): what
-    ``pair_distance_stats`` and the causal fill's running sums both end in."""
+    ``pair_distance_stats`` and the causal fill's running sums both end in.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> mean, sd = distance_moments(np.array([3.0]), np.array([5.0]), np.array([2]))
+    >>> mean.tolist(), sd.tolist()
+    ([1.5], [0.5])
+    """
     with np.errstate(invalid="ignore", divide="ignore"):
         mean = np.where(count > 0, s1 / count, np.nan)
         sd = np.where(count > 1, np.sqrt(np.maximum(s2 / count - mean**2, 0.0)), np.nan)
@@ -73,13 +109,30 @@ def principal_axes(centred: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     matrix rather than an SVD of the whole array, which also builds the n x d left factor that
     the fills never use: several times faster for the fills' tall arrays (thousands of frames,
     tens to hundreds of coordinates). The smallest variances lose relative precision, which
-    the fills, keeping the axes that explain 99 % or more, do not read."""
+    the fills, keeping the axes that explain 99 % or more, do not read.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x = np.array([[2.0, 0.0], [-2.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+    >>> var, axes = principal_axes(x)
+    >>> var.tolist(), np.abs(axes[:, 0]).tolist()
+    ([8.0, 2.0], [1.0, 0.0])
+    """
     return gram_axes(centred.T @ centred)
 
 
 def gram_axes(gram: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """:func:`principal_axes` from the Gram matrix XᵀX of the centred rows, where the caller
-    has it without the rows."""
+    has it without the rows.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> var, axes = gram_axes(np.diag([2.0, 8.0]))
+    >>> var.tolist(), np.abs(axes[:, 0]).tolist()
+    ([8.0, 2.0], [0.0, 1.0])
+    """
     var, axes = np.linalg.eigh(gram)
     order = np.argsort(var)[::-1]
     return np.maximum(var[order], 0.0), axes[:, order]

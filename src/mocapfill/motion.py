@@ -30,6 +30,13 @@ def normalise_units(text: str | None) -> str | None:
     """Map a file's unit string (``'mm'``, ``'Meters'``, ``'mete'``, ...) to a key of MM_PER_UNIT.
 
     Returns None when the string names no length unit we know, so that callers can say so.
+
+    Examples
+    --------
+    >>> normalise_units("Meters"), normalise_units(" MM "), normalise_units("mete")
+    ('m', 'mm', 'm')
+    >>> normalise_units("furlongs") is None
+    True
     """
     if text is None:
         return None
@@ -50,12 +57,23 @@ def marker_name(label: str) -> str:
 
     Vicon and others prefix labels with the subject's name; models and users match markers
     by name, so matching ignores the prefix while files keep it.
+
+    Examples
+    --------
+    >>> marker_name("Male:LSHO"), marker_name("RKNE")
+    ('LSHO', 'RKNE')
     """
     return label.rsplit(":", 1)[-1].strip()
 
 
 def is_unlabelled(label: str) -> bool:
-    """Whether a label marks an unidentified trajectory (``*12``, ``''``, ``'*'``)."""
+    """Whether a label marks an unidentified trajectory (``*12``, ``''``, ``'*'``).
+
+    Examples
+    --------
+    >>> is_unlabelled("*12"), is_unlabelled("Sub:*3"), is_unlabelled("LSHO")
+    (True, True, False)
+    """
     name = marker_name(label)
     return name == "" or name.startswith("*")
 
@@ -74,6 +92,22 @@ class Motion:
         from the capture's start), so that reports can name frames the way other tools do.
     source: what the reader of the source format needs to write the rest of the file back.
     info: free-form facts about the source (format, notes such as an assumed rate).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> pos = np.zeros((4, 2, 3)); pos[1:3, 0] = np.nan
+    >>> take = Motion(pos, ("Sub:LSHO", "*1"), rate=100.0)
+    >>> take.n_frames, take.n_points, take.duration, take.names, take.kinds
+    (4, 2, 0.04, ('LSHO', '*1'), ('marker', 'unlabelled'))
+    >>> take.missing[:, 0].tolist(), take.fillable.tolist()
+    ([False, True, True, False], [True, False])
+    >>> take.in_units("m").units, take.frames(1, 3).first_frame
+    ('m', 2)
+    >>> Motion(np.zeros((4, 2)), ("A", "B"), 100.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: positions must be (frames, points, 3), got (4, 2)
     """
 
     positions: np.ndarray

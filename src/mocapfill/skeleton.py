@@ -10,7 +10,16 @@ import numpy as np
 
 
 def axis_rotation(axis: str, angles_deg: np.ndarray) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) about one coordinate axis ('X', 'Y' or 'Z')."""
+    """Rotation matrices (..., 3, 3) about one coordinate axis ('X', 'Y' or 'Z').
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> np.round(axis_rotation("Z", 90.0) @ [1.0, 0.0, 0.0], 6).tolist()
+    [0.0, 1.0, 0.0]
+    >>> axis_rotation("Z", [0.0, 45.0, 90.0]).shape
+    (3, 3, 3)
+    """
     a = np.deg2rad(np.asarray(angles_deg, dtype=np.float64))
     c, s = np.cos(a), np.sin(a)
     one, zero = np.ones_like(a), np.zeros_like(a)
@@ -31,6 +40,13 @@ def euler_matrix(angles_deg: np.ndarray, axes: str) -> np.ndarray:
 
     This is the BVH convention (channels listed outermost first). For Acclaim's "XYZ"
     (rotate about X first, in fixed axes) pass the reversed axes and angles.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> r = euler_matrix([90.0, 90.0], "ZX")
+    >>> bool(np.allclose(r, axis_rotation("Z", 90.0) @ axis_rotation("X", 90.0)))
+    True
     """
     angles_deg = np.asarray(angles_deg, dtype=np.float64)
     shape = angles_deg.shape[:-1]
