@@ -17,6 +17,14 @@ from ..skeleton import axis_rotation
 
 @dataclass(frozen=True)
 class Augmentation:
+    """How :func:`augment` changes a take; every field has a default, so ``Augmentation()`` is the usual one.
+
+    Examples
+    --------
+    >>> how = Augmentation(copies=3, mirror=0.0)
+    >>> how.rotate, how.scale, how.jitter_mm, how.copies
+    (True, 0.05, 5.0, 3)
+    """
     rotate: bool = True  # a uniform random heading
     mirror: float = 0.5  # probability of a mirrored copy
     scale: float = 0.05  # body size drawn from U(1 - scale, 1 + scale)
@@ -26,7 +34,13 @@ class Augmentation:
 
 
 def mirrored_label(label: str) -> str:
-    """LFHD <-> RFHD (a subject prefix ``Name:`` is kept); labels without a side stay."""
+    """LFHD <-> RFHD (a subject prefix ``Name:`` is kept); labels without a side stay.
+
+    Examples
+    --------
+    >>> mirrored_label("LFHD"), mirrored_label("Sub:RKNE"), mirrored_label("CLAV")
+    ('RFHD', 'Sub:LKNE', 'CLAV')
+    """
     prefix, _, name = label.rpartition(":")
     if len(name) > 1 and name[0] in "LR" and name[1].isupper():
         name = ("R" if name[0] == "L" else "L") + name[1:]
@@ -35,7 +49,18 @@ def mirrored_label(label: str) -> str:
 
 def mirror(motion: Motion, lateral: int = 0) -> Motion:
     """Reflect across the plane normal to ``lateral`` and swap left and right labels, so the
-    result is a body (of the other handedness) with the same marker set in the same order."""
+    result is a body (of the other handedness) with the same marker set in the same order.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> take = Motion(np.array([[[100.0, 0, 0], [-100.0, 0, 0], [10.0, 0, 50.0]]]), ("LSHO", "RSHO", "CLAV"), 100.0)
+    >>> flipped = mirror(take)
+    >>> flipped.labels, flipped.positions[0].tolist()
+    (('LSHO', 'RSHO', 'CLAV'), [[100.0, 0.0, 0.0], [-100.0, 0.0, 0.0], [-10.0, 0.0, 50.0]])
+    >>> mirror(take, lateral=2).positions[0, 2].tolist()
+    [10.0, 0.0, -50.0]
+    """
     pos = motion.positions.copy()
     pos[..., lateral] *= -1
     swapped = [mirrored_label(lab) for lab in motion.labels]
@@ -46,6 +71,20 @@ def mirror(motion: Motion, lateral: int = 0) -> Motion:
 
 
 def augment(motion: Motion, rng: np.random.Generator, how: Augmentation = Augmentation()) -> Motion:
+    """One augmented copy of ``motion`` (in mm): turned, scaled, jittered and perhaps mirrored as ``how`` says.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> out = augment(take, np.random.default_rng(0))
+    >>> out.units, out.labels == take.labels, out.positions.shape
+    ('mm', True, (60, 41, 3))
+    >>> still = augment(take, np.random.default_rng(0), Augmentation(rotate=False, mirror=0.0, scale=0.0, jitter_mm=0.0))
+    >>> bool(np.allclose(still.positions, take.in_units("mm").positions, equal_nan=True))
+    True
+    """
     pos = motion.in_units("mm").positions
     centre = np.nanmean(pos, axis=(0, 1))
     centre[how.vertical] = 0.0  # scale about the floor, so feet stay on it
@@ -65,5 +104,15 @@ def augment(motion: Motion, rng: np.random.Generator, how: Augmentation = Augmen
 
 
 def augmented_copies(takes: list[Motion], how: Augmentation, seed: int = 0) -> list[Motion]:
+    """``how.copies`` augmented copies of each take, in order, from one generator seeded with ``seed``.
+
+    Examples
+    --------
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> copies = augmented_copies([take], Augmentation(copies=2), seed=1)
+    >>> len(copies), copies[0].n_frames
+    (2, 60)
+    """
     rng = np.random.default_rng(seed)
     return [augment(t, rng, how) for t in takes for _ in range(how.copies)]

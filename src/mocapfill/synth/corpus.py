@@ -19,12 +19,28 @@ DAZ_SKIP = 30  # frames
 
 
 def shipped_layout_path(name: str) -> Path:
+    """The path of a marker layout shipped in the package (``cmu41-asf``, ``cmu41-daz``).
+
+    Examples
+    --------
+    >>> from mocapfill.synth import load_layout
+    >>> layout = load_layout(shipped_layout_path("cmu41-asf"))
+    >>> len(layout.labels), layout.family
+    (41, 'asf')
+    """
     return Path(str(files("mocapfill") / "data" / "layouts" / f"{name}.json"))
 
 
 def render_corpus(data_dir: str | Path, exclude: set[str] = frozenset()) -> list[tuple[str, Motion]]:
     """(motion name, rendered take) for each AMC under amc/cmu and BVH under bvh/cmu/daz whose
-    stem is not in ``exclude``."""
+    stem is not in ``exclude``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> render_corpus(tempfile.mkdtemp())  # a folder with neither amc/cmu nor bvh/cmu/daz motions
+    []
+    """
     data_dir = Path(data_dir)
     asf_layout = load_layout(shipped_layout_path("cmu41-asf"))
     daz_layout = load_layout(shipped_layout_path("cmu41-daz"))

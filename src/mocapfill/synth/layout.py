@@ -27,6 +27,21 @@ from .pose import SkeletonPose, asf_names
 
 @dataclass(frozen=True)
 class MarkerLayout:
+    """Where each marker rides on a skeleton, fitted by :func:`fit_layout`; :func:`render` puts it on a pose.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> layout = MarkerLayout(("LHIP", "CHST"), ("Hips", "Chest"), np.array([[50.0, 0, 0], [0, 50, 0]]),
+    ...                       {"Hips": 100.0, "Chest": 100.0}, 200.0, np.eye(3), 1.0, np.zeros(3), {},
+    ...                       "bvh:Hips,Chest", 0)
+    >>> MarkerLayout.from_dict(layout.to_dict()).segments
+    ('Hips', 'Chest')
+    >>> MarkerLayout.from_dict({"format": "something else"})
+    Traceback (most recent call last):
+    ...
+    ValueError: not a mocapfill marker layout
+    """
     labels: tuple[str, ...]
     segments: tuple[str, ...]  # the segment each marker rides on
     offsets: np.ndarray  # (markers, 3), mm, in the segment's frame
@@ -60,10 +75,36 @@ class MarkerLayout:
 
 
 def save_layout(layout: MarkerLayout, path: str | os.PathLike[str]) -> None:
+    """Write ``layout`` to ``path`` as JSON (what :func:`load_layout` reads).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "layout.json")
+    >>> from mocapfill.synth.corpus import shipped_layout_path
+    >>> save_layout(load_layout(shipped_layout_path("cmu41-asf")), path)
+    >>> load_layout(path).labels == load_layout(shipped_layout_path("cmu41-asf")).labels
+    True
+    """
     Path(path).write_text(json.dumps(layout.to_dict(), indent=1) + "\n")
 
 
 def load_layout(path: str | os.PathLike[str]) -> MarkerLayout:
+    """The marker layout in the JSON file ``path``; a file that is not one is a ValueError naming it.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from mocapfill.synth.corpus import shipped_layout_path
+    >>> load_layout(shipped_layout_path("cmu41-daz")).labels[:3]
+    ('LBWT', 'RBWT', 'LFWT')
+    >>> bad = os.path.join(tempfile.mkdtemp(), "bad.json")
+    >>> _ = open(bad, "w").write("{}")
+    >>> load_layout(bad)
+    Traceback (most recent call last):
+    ...
+    ValueError: ...bad.json: not a readable marker layout (not a mocapfill marker layout)
+    """
     try:
         return MarkerLayout.from_dict(json.loads(Path(path).read_text()))
     except (OSError, ValueError, KeyError, TypeError) as exc:
@@ -83,7 +124,16 @@ def _axis_rotations() -> list[np.ndarray]:
 
 
 def umeyama(src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
-    """R, s, t minimising |s R src + t - dst|² over points (n, 3)."""
+    """R, s, t minimising |s R src + t - dst|² over points (n, 3).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> src = np.random.default_rng(0).normal(size=(6, 3))
+    >>> rot, scale, t = umeyama(src, 2.0 * src + [1.0, 0.0, 0.0])
+    >>> bool(np.allclose(rot, np.eye(3))), round(scale, 6), (np.round(t, 6) + 0.0).tolist()
+    (True, 2.0, [1.0, 0.0, 0.0])
+    """
     mu_s, mu_d = src.mean(axis=0), dst.mean(axis=0)
     a, b = src - mu_s, dst - mu_d
     u, sig, vt = np.linalg.svd(b.T @ a / len(src))
@@ -145,7 +195,23 @@ def _fit_once(x: np.ndarray, pose: SkeletonPose, rot0: np.ndarray, iterations: i
 
 def fit_layout(markers: Motion, pose: SkeletonPose, frames: slice | None = None,
                max_frame_offset: int = 2) -> MarkerLayout:
-    """Fit on ``markers`` (its labelled marker points, complete or with gaps) and ``pose``."""
+    """Fit on ``markers`` (its labelled marker points, complete or with gaps) and ``pose``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> pose = SkeletonPose(("Hips", "Chest"), np.tile(np.eye(3), (20, 2, 1, 1)), np.zeros((20, 2, 3)),
+    ...                     np.eye(3)[[1, 1]], np.array([100.0, 100.0]), 100.0, "bvh:Hips,Chest")
+    >>> rng = np.random.default_rng(0)
+    >>> markers = Motion(rng.normal(size=(20, 3, 3)) + [[0, 0, 0], [100, 0, 0], [0, 100, 0]], ("A", "B", "C"), 100.0)
+    >>> layout = fit_layout(markers, pose, max_frame_offset=0)
+    >>> layout.labels, set(layout.segments) <= {"Hips", "Chest"}, sorted(layout.residual_mm)
+    (('A', 'B', 'C'), True, ['A', 'B', 'C'])
+    >>> fit_layout(Motion(np.zeros((20, 1, 3)), ("*1",), 100.0), pose)
+    Traceback (most recent call last):
+    ...
+    ValueError: the take has no labelled markers
+    """
     cols = [i for i in range(markers.n_points) if markers.kinds[i] == "marker"]
     if not cols:
         raise ValueError("the take has no labelled markers")

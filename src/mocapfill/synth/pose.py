@@ -55,7 +55,15 @@ _3DSMAX = {
 
 
 def asf_names(names: tuple[str, ...]) -> dict[str, str]:
-    """{segment name: CMU ASF bone name} for a BVH release's joints (identity for ASF)."""
+    """{segment name: CMU ASF bone name} for a BVH release's joints (identity for ASF).
+
+    Examples
+    --------
+    >>> asf_names(("hip", "lThigh", "lShin", "tail"))  # a Daz release: its CMU counterparts only
+    {'hip': 'root', 'lThigh': 'lfemur', 'lShin': 'ltibia'}
+    >>> asf_names(("root", "lfemur"))
+    {'root': 'root', 'lfemur': 'lfemur'}
+    """
     for table, marker in ((_DAZ, "lThigh"), (_3DSMAX, "LeftHip"), (_MOTIONBUILDER, "LeftUpLeg")):
         if marker in names:
             return {n: table[n] for n in names if n in table}
@@ -64,6 +72,16 @@ def asf_names(names: tuple[str, ...]) -> dict[str, str]:
 
 @dataclass(frozen=True)
 class SkeletonPose:
+    """Posed segments over time: per frame a global rotation and an origin, plus rest directions and lengths.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> pose = SkeletonPose(("Hips", "Chest"), np.tile(np.eye(3), (3, 2, 1, 1)), np.zeros((3, 2, 3)),
+    ...                     np.eye(3)[[1, 1]], np.array([100.0, 100.0]), 100.0, "bvh:Hips,Chest")
+    >>> pose.n_frames, pose.body_scale(), pose.index("Chest"), pose.frames(1, 3).n_frames
+    (3, 200.0, 1, 2)
+    """
     names: tuple[str, ...]
     rotations: np.ndarray  # (frames, segments, 3, 3), identity at rest
     origins: np.ndarray  # (frames, segments, 3), mm, the segment's proximal end
@@ -89,6 +107,24 @@ class SkeletonPose:
 
 
 def pose_from_amc(asf: str | os.PathLike[str], amc: str | os.PathLike[str], rate: float = 120.0) -> SkeletonPose:
+    r"""The posed bones of an ASF skeleton through the frames of an AMC motion (``rate``: AMC stores none), in mm.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> _ = (folder / "tiny.asf").write_text("\n".join([
+    ...     ":version 1.10", ":name tiny", ":units", "length 0.45", "angle deg", ":root", "order TX TY TZ RX RY RZ",
+    ...     "axis XYZ", "position 0 0 0", "orientation 0 0 0", ":bonedata", "begin", "id 1", "name lfemur",
+    ...     "direction 0 -1 0", "length 10", "axis 0 0 0 XYZ", "dof rx", "end", ":hierarchy", "begin", "root lfemur",
+    ...     "end"]) + "\n")
+    >>> _ = (folder / "tiny.amc").write_text("\n".join([
+    ...     ":FULLY-SPECIFIED", ":DEGREES", "1", "root 0 0 0 0 0 0", "lfemur 0", "2", "root 1 0 0 0 0 0", "lfemur 90"]) + "\n")
+    >>> pose = pose_from_amc(folder / "tiny.asf", folder / "tiny.amc")
+    >>> pose.names, pose.n_frames, pose.family, round(float(pose.lengths[1]), 1)  # 10 units of 1/0.45 inch
+    (('root', 'lfemur'), 2, 'asf', 564.4)
+    """
     skel = read_asf(asf)
     data = read_amc_frames(Path(amc), skel)
     rot, end = amc_transforms(skel, data)
@@ -118,6 +154,26 @@ def _rest_frames(values: np.ndarray, joints) -> int:
 
 
 def pose_from_bvh(path: str | os.PathLike[str], units: str = "cm", drop_rest_frames: bool = True) -> SkeletonPose:
+    r"""The posed joints of a BVH file in mm (BVH has no unit: ``units`` names it), its rest-pose frames dropped.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> path = Path(tempfile.mkdtemp()) / "tiny.bvh"
+    >>> joints = ["HIERARCHY", "ROOT Hips", "{", "OFFSET 0 0 0",
+    ...           "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation",
+    ...           "JOINT Chest", "{", "OFFSET 0 10 0", "CHANNELS 3 Zrotation Xrotation Yrotation",
+    ...           "End Site", "{", "OFFSET 0 10 0", "}", "}", "}"]
+    >>> frames = ["MOTION", "Frames: 3", "Frame Time: 0.01", "0 0 0 0 0 0 0 0 0",  # a rest-pose frame first
+    ...           "0 0 0 0 0 0 90 0 0", "1 0 0 0 0 0 45 0 0"]
+    >>> _ = path.write_text("\n".join(joints + frames) + "\n")
+    >>> pose = pose_from_bvh(path, "cm")
+    >>> pose.names, pose.n_frames, pose.rate, pose.lengths.tolist()
+    (('Hips', 'Chest'), 2, 100.0, [100.0, 100.0])
+    >>> pose_from_bvh(path, "cm", drop_rest_frames=False).n_frames
+    3
+    """
     joints, values, rate, _ = read_bvh_channels(Path(path))
     if drop_rest_frames:
         values = values[_rest_frames(values, joints):]

@@ -26,7 +26,27 @@ _ASF_FALLBACK = {"ltoes": "lfoot", "rtoes": "rfoot", "upperback": "lowerback", "
 
 
 def segment_map(layout: MarkerLayout, pose: SkeletonPose) -> dict[str, int]:
-    """Layout segment name -> segment index in ``pose``."""
+    """Layout segment name -> segment index in ``pose``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill.synth.layout import MarkerLayout
+    >>> from mocapfill.synth.pose import SkeletonPose
+    >>> layout = MarkerLayout(("LHIP", "CHST"), ("Hips", "Chest"), np.array([[50.0, 0, 0], [0, 50, 0]]),
+    ...                       {"Hips": 100.0, "Chest": 100.0}, 200.0, np.eye(3), 1.0, np.zeros(3), {},
+    ...                       "bvh:Hips,Chest", 0)
+    >>> pose = SkeletonPose(("Hips", "Chest"), np.tile(np.eye(3), (3, 2, 1, 1)), np.zeros((3, 2, 3)),
+    ...                     np.eye(3)[[1, 1]], np.array([100.0, 100.0]), 100.0, "bvh:Hips,Chest")
+    >>> segment_map(layout, pose)
+    {'Hips': 0, 'Chest': 1}
+    >>> daz = SkeletonPose(("hip", "lThigh", "lFoot"), np.zeros((1, 3, 3, 3)), np.zeros((1, 3, 3)), np.zeros((3, 3)),
+    ...                    np.zeros(3), 30.0, "bvh:daz")
+    >>> asf = MarkerLayout(("LTOE",), ("ltoes",), np.zeros((1, 3)), {"root": 0.0, "ltoes": 50.0}, 1.0, np.eye(3), 1.0,
+    ...                    np.zeros(3), {}, "asf", 0)
+    >>> segment_map(asf, daz)  # the Daz release has no toes: the foot carries them
+    {'root': 0, 'ltoes': 2}
+    """
     if layout.family == pose.family or set(layout.segment_lengths) <= set(pose.names):
         return {n: i for i, n in enumerate(pose.names)}
     to_asf = asf_names(pose.names)
@@ -45,7 +65,21 @@ def segment_map(layout: MarkerLayout, pose: SkeletonPose) -> dict[str, int]:
 
 
 def render(layout: MarkerLayout, pose: SkeletonPose, labels_prefix: str = "") -> Motion:
-    """A marker take with the layout's labels at the pose's frame rate, in the markers' world (mm)."""
+    """A marker take with the layout's labels at the pose's frame rate, in the markers' world (mm).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill.synth.layout import MarkerLayout
+    >>> layout = MarkerLayout(("LHIP", "CHST"), ("Hips", "Chest"), np.array([[50.0, 0, 0], [0, 50, 0]]),
+    ...                       {"Hips": 100.0, "Chest": 100.0}, 200.0, np.eye(3), 1.0, np.zeros(3), {},
+    ...                       "bvh:Hips,Chest", 0)
+    >>> pose = SkeletonPose(("Hips", "Chest"), np.tile(np.eye(3), (3, 2, 1, 1)), np.zeros((3, 2, 3)),
+    ...                     np.eye(3)[[1, 1]], np.array([100.0, 100.0]), 100.0, "bvh:Hips,Chest")
+    >>> take = render(layout, pose, labels_prefix="Sub:")
+    >>> take.labels, take.rate, take.positions.shape, take.positions[0].tolist()
+    (('Sub:LHIP', 'Sub:CHST'), 100.0, (3, 2, 3), [[50.0, 0.0, 0.0], [0.0, 50.0, 0.0]])
+    """
     index = segment_map(layout, pose)
     missing = sorted({s for s in layout.segments if s not in index})
     if missing:
