@@ -63,7 +63,16 @@ class BidirNet(torch.nn.Module):
     """(batch, frames, markers, 3) coordinates about each frame's centre (0 where missing),
     (batch, frames, markers) seen flags and (batch, frames, 3) the centre's velocity ->
     (batch, frames, markers, 3) coordinates about the centre. ``lengths``: each sequence's frames
-    where a batch pads them (the backward direction then starts at each one's own end)."""
+    where a batch pads them (the backward direction then starts at each one's own end).
+
+    Examples
+    --------
+    >>> import torch
+    >>> net = BidirNet(n_markers=3, width=8, depth=1)
+    >>> out = net(torch.zeros(2, 10, 3, 3), torch.ones(2, 10, 3), torch.zeros(2, 10, 3))
+    >>> tuple(out.shape)
+    (2, 10, 3, 3)
+    """
 
     def __init__(self, n_markers: int, width: int = 256, depth: int = 2, dropout: float = 0.1) -> None:
         super().__init__()
@@ -90,7 +99,16 @@ class BidirModel:
     """A trained gap network: its markers (in order), the indices of the markers highest and
     lowest on the body (the up axis), each marker's mean offset from the body's centroid (the
     frame centres), its architecture, a card of how it was trained, and the frame rate, window
-    and coordinate unit it reads."""
+    and coordinate unit it reads.
+
+    Examples
+    --------
+    >>> import numpy as np, torch
+    >>> _ = torch.manual_seed(0)
+    >>> model = new_model(["A", "B", "C"], top=[0], bottom=[2], width=8, depth=1, window=16)
+    >>> model.labels, model.rate, model.window, model.hop, model.offsets.shape
+    (('A', 'B', 'C'), 30.0, 16, 8, (3, 3))
+    """
 
     labels: tuple[str, ...]
     top: tuple[int, ...]
@@ -112,6 +130,16 @@ class BidirModel:
 
 def new_model(labels, top, bottom, offsets=None, width: int = 256, depth: int = 2, dropout: float = 0.1,
               rate: float = RATE, window: int = WINDOW, scale_mm: float = SCALE_MM) -> BidirModel:
+    """A gap network of ``labels``, untrained (``offsets`` zero unless given), with the settings given.
+
+    Examples
+    --------
+    >>> import numpy as np, torch
+    >>> _ = torch.manual_seed(0)
+    >>> model = new_model(["A", "B", "C"], top=[0], bottom=[2], width=8, depth=1, window=16)
+    >>> model.top, model.bottom, model.width, sum(p.numel() for p in model.net.parameters()) > 0
+    ((0,), (2,), 8, True)
+    """
     offsets = np.zeros((len(labels), 3)) if offsets is None else np.asarray(offsets, np.float64)
     return BidirModel(tuple(labels), tuple(int(i) for i in top), tuple(int(i) for i in bottom), offsets, width,
                       depth, BidirNet(len(labels), width, depth, dropout), rate=float(rate), window=int(window),
@@ -119,6 +147,19 @@ def new_model(labels, top, bottom, offsets=None, width: int = 256, depth: int = 
 
 
 def save_bidir(model: BidirModel, path: str | os.PathLike[str], overwrite: bool = True) -> None:
+    """Write ``model`` to ``path`` (atomically; ``overwrite=False`` refuses an existing file); :func:`load_bidir` reads it.
+
+    Examples
+    --------
+    >>> import numpy as np, torch
+    >>> _ = torch.manual_seed(0)
+    >>> model = new_model(["A", "B", "C"], top=[0], bottom=[2], width=8, depth=1, window=16)
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "gapnet.pt")
+    >>> save_bidir(model, path)
+    >>> load_bidir(path).labels
+    ('A', 'B', 'C')
+    """
     payload = {"format": FORMAT, "version": VERSION, "labels": list(model.labels), "top": list(model.top),
                "bottom": list(model.bottom),
                "offsets": model.offsets.tolist(), "width": model.width, "depth": model.depth,
@@ -129,6 +170,24 @@ def save_bidir(model: BidirModel, path: str | os.PathLike[str], overwrite: bool 
 
 
 def load_bidir(path: str | os.PathLike[str]) -> BidirModel:
+    """The gap network in the file ``path``, or MotionFileError naming the file: missing, damaged or another kind of file.
+
+    Examples
+    --------
+    >>> import numpy as np, torch
+    >>> _ = torch.manual_seed(0)
+    >>> model = new_model(["A", "B", "C"], top=[0], bottom=[2], width=8, depth=1, window=16)
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "gapnet.pt")
+    >>> save_bidir(model, path)
+    >>> loaded = load_bidir(path)
+    >>> loaded.window, all(torch.equal(a, b) for a, b in zip(loaded.net.parameters(), model.net.parameters()))
+    (16, True)
+    >>> load_bidir(os.path.join(tempfile.mkdtemp(), "none.pt"))
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.MotionFileError: ...none.pt: no such gap network file
+    """
     path = Path(path)
     payload = read_payload(path, FORMAT, VERSION, "gap network")
     try:
@@ -162,7 +221,18 @@ def load_bidir(path: str | os.PathLike[str]) -> BidirModel:
 
 def up_rotation(positions: np.ndarray, top, bottom) -> np.ndarray:
     """The rotation (3, 3) taking the take's mean bottom-to-top direction (markers ``bottom`` to
-    ``top``, where seen) to +Z by the shortest turn; identity where nothing is seen."""
+    ``top``, where seen) to +Z by the shortest turn; identity where nothing is seen.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> pos = np.array([[[0.0, 1000.0, 0.0], [0.0, 0.0, 0.0]]])  # marker 0 above marker 1 along +Y
+    >>> turn = up_rotation(pos, top=[0], bottom=[1])
+    >>> np.round(turn @ [0.0, 1.0, 0.0], 6).tolist()
+    [0.0, 0.0, 1.0]
+    >>> up_rotation(np.full((1, 2, 3), np.nan), [0], [1]).tolist() == np.eye(3).tolist()
+    True
+    """
     with warnings.catch_warnings():  # frames without any of them are passed over
         warnings.simplefilter("ignore", RuntimeWarning)
         v = np.nanmean(np.nanmean(positions[:, list(top)], axis=1) - np.nanmean(positions[:, list(bottom)], axis=1),
@@ -183,7 +253,15 @@ def up_rotation(positions: np.ndarray, top, bottom) -> np.ndarray:
 
 def resample(positions: np.ndarray, rate: float, to_rate: float) -> np.ndarray:
     """(frames, markers, 3) at ``rate`` -> (n, markers, 3) at ``to_rate`` by linear interpolation
-    between the two nearest frames; a sample is missing (NaN) where either of them is."""
+    between the two nearest frames; a sample is missing (NaN) where either of them is.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> pos = np.arange(5.0)[:, None, None] * np.ones((5, 1, 3))  # 5 frames at 120 Hz
+    >>> resample(pos, 120.0, 60.0)[:, 0, 0].tolist(), resample(pos, 120.0, 240.0).shape
+    ([0.0, 2.0, 4.0], (9, 1, 3))
+    """
     n_in = positions.shape[0]
     n_out = max(1, int(math.floor((n_in - 1) * to_rate / rate + 1e-9)) + 1)
     s = np.arange(n_out) * (rate / to_rate)
@@ -198,6 +276,13 @@ def resample(positions: np.ndarray, rate: float, to_rate: float) -> np.ndarray:
 
 
 def window_starts(n: int, window: int, hop: int) -> list[int]:
+    """First frames of the windows of ``window`` frames, ``hop`` apart, that cover ``n`` frames (the last one ends at the last frame).
+
+    Examples
+    --------
+    >>> window_starts(10, 4, 2), window_starts(11, 4, 2), window_starts(3, 4, 2)
+    ([0, 2, 4, 6], [0, 2, 4, 6, 7], [0])
+    """
     if n <= window:
         return [0]
     starts = list(range(0, n - window + 1, hop))
@@ -209,7 +294,15 @@ def window_starts(n: int, window: int, hop: int) -> list[int]:
 def frame_centres(positions: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     """(frames, 3) mm: each frame's body centre from its seen markers, each less its mean offset
     from the centroid (so that which markers are seen moves it little); interpolated over frames
-    that see none."""
+    that see none.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> pos = np.array([[[0.0, 0, 0], [2.0, 0, 0]], [[np.nan] * 3, [np.nan] * 3], [[4.0, 0, 0], [6.0, 0, 0]]])
+    >>> frame_centres(pos, np.zeros((2, 3)))[:, 0].tolist()  # the middle frame sees nothing: interpolated
+    [1.0, 3.0, 5.0]
+    """
     seen = np.isfinite(positions).all(axis=2)
     n = seen.sum(axis=1)
     centre = np.full((positions.shape[0], 3), np.nan)
@@ -227,7 +320,18 @@ def frame_centres(positions: np.ndarray, offsets: np.ndarray) -> np.ndarray:
 def encode_window(model: BidirModel, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(frames, markers, 3) mm at the model's rate with NaN -> what the network reads:
     (coordinates about each frame's centre, scaled, 0 where missing; seen flags; the centre's
-    velocity, scaled per second; the centres (mm))."""
+    velocity, scaled per second; the centres (mm)).
+
+    Examples
+    --------
+    >>> import numpy as np, torch
+    >>> _ = torch.manual_seed(0)
+    >>> model = new_model(["A", "B", "C"], top=[0], bottom=[2], width=8, depth=1, window=16)
+    >>> pos = np.zeros((16, 3, 3)); pos[:, 1] = 500.0; pos[4:8, 2] = np.nan
+    >>> coords, seen, velocity, centres = encode_window(model, pos)
+    >>> coords.shape, seen[4].tolist(), float(coords[4, 2].sum()), centres.shape
+    ((16, 3, 3), [1.0, 1.0, 0.0], 0.0, (16, 3))
+    """
     seen = np.isfinite(positions).all(axis=2)
     centres = frame_centres(positions, model.offsets)
     coords = np.where(seen[..., None], (positions - centres[:, None]) / model.scale_mm, 0.0)
@@ -237,7 +341,17 @@ def encode_window(model: BidirModel, positions: np.ndarray) -> tuple[np.ndarray,
 
 def reconstruct_at_rate(model: BidirModel, positions: np.ndarray) -> np.ndarray:
     """(n, markers, 3) mm at the model's rate, upright, NaN where missing -> the network's
-    estimate of every sample, windows overlapping by half and blended by a triangular weight."""
+    estimate of every sample, windows overlapping by half and blended by a triangular weight.
+
+    Examples
+    --------
+    >>> import numpy as np, torch
+    >>> _ = torch.manual_seed(0)
+    >>> model = new_model(["A", "B", "C"], top=[0], bottom=[2], width=8, depth=1, window=16)
+    >>> est = reconstruct_at_rate(model, np.zeros((40, 3, 3)))  # 40 frames: windows of 16, 8 apart
+    >>> est.shape, bool(np.isfinite(est).all())
+    ((40, 3, 3), True)
+    """
     n = positions.shape[0]
     starts = window_starts(n, model.window, model.hop)
     total = np.zeros(positions.shape)
@@ -259,7 +373,22 @@ def reconstruct_at_rate(model: BidirModel, positions: np.ndarray) -> np.ndarray:
 
 def reconstruct(model: BidirModel, positions: np.ndarray, rate: float) -> np.ndarray:
     """The network's estimate of every sample of a take: (frames, markers, 3) mm in the model's
-    marker order at ``rate``, NaN where missing -> (frames, markers, 3) mm."""
+    marker order at ``rate``, NaN where missing -> (frames, markers, 3) mm.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> import torch
+    >>> from mocapfill.nn.bidir import new_model
+    >>> _ = torch.manual_seed(0)
+    >>> model = new_model(take.names, top=[23, 24], bottom=[8, 15], width=8, depth=1)  # tiny, untrained
+    >>> gappy = take.positions.copy(); gappy[10:30, 5] = np.nan
+    >>> est = reconstruct(model, gappy, take.rate)
+    >>> est.shape, bool(np.isfinite(est).all())
+    ((60, 41, 3), True)
+    """
     low = resample(positions, rate, model.rate)  # all the network sees, at its rate
     turn = up_rotation(low, model.top, model.bottom)
     est = reconstruct_at_rate(model, low @ turn.T)

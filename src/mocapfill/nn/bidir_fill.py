@@ -21,7 +21,13 @@ from ..motion import Motion
 
 
 def shipped_bidir_path() -> Path | None:
-    """The shipped gap network (``data/models/bidir-cmu41.pt``), or None where this mocapfill has none."""
+    """The shipped gap network (``data/models/bidir-cmu41.pt``), or None where this mocapfill has none.
+
+    Examples
+    --------
+    >>> shipped_bidir_path().name
+    'bidir-cmu41.pt'
+    """
     path = files("mocapfill") / "data" / "models" / "bidir-cmu41.pt"
     return Path(str(path)) if path.is_file() else None
 
@@ -36,7 +42,22 @@ class BidirFill(FillMethod):
     subjects from 7.94 to 6.52 cm at 30 steps, about 15 s a fill on two cores
     (``benchmarks.bidir_net``). ``long_gaps_only``: leave the gaps shorter than
     ``fill.kinds``' long ones unfilled, as the default fill's member does (over a short gap its
-    ends say more than the network)."""
+    ends say more than the network).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> import torch
+    >>> from mocapfill.nn.bidir import new_model
+    >>> _ = torch.manual_seed(0)
+    >>> model = new_model(take.names, top=[23, 24], bottom=[8, 15], width=8, depth=1)  # tiny, untrained
+    >>> gappy = take.positions.copy(); gappy[10:30, 5] = np.nan
+    >>> result = BidirFill(model=model).fit_transform(take.with_positions(gappy))
+    >>> int(result.motion.missing.sum()), result.motion.positions[:10].tolist() == gappy[:10].tolist()
+    (0, True)
+    """
 
     name = "bidir"
     summary = "the offline gap network: a bidirectional GRU that sees both sides of a gap (41 CMU markers)"

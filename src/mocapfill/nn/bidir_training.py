@@ -46,13 +46,28 @@ BATCH = 16
 
 
 def subject_of(name: str) -> str:
-    """'amc:02_01' -> '02'."""
+    """'amc:02_01' -> '02'.
+
+    Examples
+    --------
+    >>> subject_of("amc:02_01"), subject_of("daz:85_02")
+    ('02', '85')
+    """
     return name.split(":")[-1].split("_")[0]
 
 
 def mask_window(n: int, k: int, rng: np.random.Generator, near: np.ndarray, rate: float = RATE) -> np.ndarray:
     """(n, k) bool: the missing samples of one training window at ``rate`` (``near``: each
-    marker's others by mean distance, nearest first)."""
+    marker's others by mean distance, nearest first).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> near = np.argsort(np.abs(np.arange(6)[:, None] - np.arange(6)[None]), axis=1)
+    >>> mask = mask_window(150, 6, np.random.default_rng(0), near)
+    >>> mask.shape, mask.dtype, bool(mask.any())
+    ((150, 6), dtype('bool'), True)
+    """
     kind = rng.choice(3, p=[0.3, 0.4, 0.3])
     if kind == 0:
         return random_gaps(n, k, float(rng.uniform(0.05, 0.4)), rng, 2.5, 1.25)
@@ -67,7 +82,18 @@ def mask_window(n: int, k: int, rng: np.random.Generator, near: np.ndarray, rate
 
 
 class Windows:
-    """Draws training windows from the rendered takes (upright, mm, the model's marker order)."""
+    """Draws training windows from the rendered takes (upright, mm, the model's marker order).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> windows = Windows([take.frames(0, 60)], AS_IT_IS, rate=30.0, window=16)
+    >>> window, mask = windows.draw(np.random.default_rng(0))
+    >>> window.shape[1:], mask.shape == window.shape[:2]
+    ((41, 3), True)
+    """
 
     def __init__(self, takes: list[Motion], how: Augmentation = AUGMENT, rate: float = RATE,
                  window: int = WINDOW) -> None:
@@ -92,7 +118,23 @@ class Windows:
 
 def batch_tensors(windows: list[tuple[np.ndarray, np.ndarray]], model: BidirModel):
     """Padded (coords, seen, velocity, target, weight, lengths) for a list of (window, mask), as
-    ``model`` reads them."""
+    ``model`` reads them.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> import torch
+    >>> from mocapfill.nn.bidir import new_model
+    >>> _ = torch.manual_seed(0)
+    >>> model = new_model(take.names, top=[23, 24], bottom=[8, 15], width=8, depth=1)  # tiny, untrained
+    >>> windows = Windows([take], AS_IT_IS, model.rate, model.window)
+    >>> rng = np.random.default_rng(0)
+    >>> batch = batch_tensors([windows.draw(rng), windows.draw(rng)], model)
+    >>> [tuple(t.shape)[:1] for t in batch], tuple(batch[0].shape[2:])
+    ([(2,), (2,), (2,), (2,), (2,), (2,)], (41, 3))
+    """
     n = max(len(w) for w, _ in windows)
     k = windows[0][0].shape[1]
     coords = np.zeros((len(windows), n, k, 3), np.float32)
@@ -111,6 +153,23 @@ def batch_tensors(windows: list[tuple[np.ndarray, np.ndarray]], model: BidirMode
 
 
 def step_loss(model: BidirModel, batch, device: str = "cpu") -> torch.Tensor:
+    """The training loss of ``batch`` (:func:`batch_tensors`): squared error over the missing samples and a tenth of it over the seen ones.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> import torch
+    >>> from mocapfill.nn.bidir import new_model
+    >>> _ = torch.manual_seed(0)
+    >>> model = new_model(take.names, top=[23, 24], bottom=[8, 15], width=8, depth=1)  # tiny, untrained
+    >>> windows = Windows([take], AS_IT_IS, model.rate, model.window)
+    >>> batch = batch_tensors([windows.draw(np.random.default_rng(0))], model)
+    >>> loss = step_loss(model, batch)
+    >>> loss.shape, float(loss.detach()) >= 0
+    (torch.Size([]), True)
+    """
     coords, seen, velocity, target, weight, lengths = (t.to(device) if i < 5 else t for i, t in enumerate(batch))
     out = model.net(coords, seen, velocity, lengths)
     return (weight.unsqueeze(-1) * (out - target) ** 2).sum() / (3 * weight.sum())
@@ -120,7 +179,24 @@ def optimise_step(model: BidirModel, opt: torch.optim.Optimizer, batch, device: 
     """One optimiser step on ``batch`` (:func:`batch_tensors`), its loss: the step every training
     of a gap network takes (the full run, fine-tuning on a take, the architecture comparison), so
     that they differ only in what they train on and for how long; gradients clipped to norm 1, as
-    the shipped network was trained."""
+    the shipped network was trained.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> import torch
+    >>> from mocapfill.nn.bidir import new_model
+    >>> _ = torch.manual_seed(0)
+    >>> model = new_model(take.names, top=[23, 24], bottom=[8, 15], width=8, depth=1)  # tiny, untrained
+    >>> windows = Windows([take], AS_IT_IS, model.rate, model.window)
+    >>> batch = batch_tensors([windows.draw(np.random.default_rng(0))], model)
+    >>> opt = torch.optim.Adam(model.net.parameters(), lr=1e-3)
+    >>> before = float(step_loss(model, batch).detach())
+    >>> optimise_step(model, opt, batch) == before  # the loss before the step
+    True
+    """
     loss = step_loss(model, batch, device)
     opt.zero_grad()
     loss.backward()
@@ -130,13 +206,33 @@ def optimise_step(model: BidirModel, opt: torch.optim.Optimizer, batch, device: 
 
 
 def upright(take: Motion, top, bottom) -> Motion:
+    """A copy of ``take`` turned so that its ``bottom`` to ``top`` markers point up (+Z): :func:`~mocapfill.nn.bidir.up_rotation`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill.motion import Motion
+    >>> take = Motion(np.array([[[0.0, 1000.0, 0.0], [0.0, 0.0, 0.0]]]), ("HEAD", "TOE"), 100.0)
+    >>> np.round(upright(take, top=[0], bottom=[1]).positions[0, 0], 6).tolist()
+    [0.0, 0.0, 1000.0]
+    """
     turn = up_rotation(take.positions, top, bottom)
     return Motion(take.positions @ turn.T, take.labels, take.rate, take.units, take.kinds, take.first_frame)
 
 
 @lru_cache(maxsize=2)  # rendering every motion takes seconds; a process trains on one folder
 def rendered_takes(data: Path) -> tuple[list[Motion], list[Motion], tuple[str, ...], list[int], list[int], np.ndarray]:
-    """(training takes, validation takes, labels, top, bottom, offsets), upright, in mm."""
+    """(training takes, validation takes, labels, top, bottom, offsets), upright, in mm.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> rendered_takes(Path(tempfile.mkdtemp()))  # a folder without skeletal motion has nothing to train on
+    Traceback (most recent call last):
+    ...
+    IndexError: list index out of range
+    """
     rendered = [(name, m) for name, m in render_corpus(data) if subject_of(name) not in HELD_OUT]
     labels = rendered[0][1].labels
     if any(m.labels != labels for _, m in rendered):
@@ -155,13 +251,45 @@ def rendered_takes(data: Path) -> tuple[list[Motion], list[Motion], tuple[str, .
 
 
 def validation_set(val: list[Motion], model: BidirModel, count: int = 64, seed: int = 1234):
+    """``count`` windows of the validation takes with their masks, drawn from ``seed``: the same every epoch and every run.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> import torch
+    >>> from mocapfill.nn.bidir import new_model
+    >>> _ = torch.manual_seed(0)
+    >>> model = new_model(take.names, top=[23, 24], bottom=[8, 15], width=8, depth=1)  # tiny, untrained
+    >>> val = validation_set([take], model, count=3)
+    >>> len(val), val[0][1].shape == val[0][0].shape[:2]
+    (3, True)
+    >>> bool((validation_set([take], model, count=3)[0][1] == val[0][1]).all())
+    True
+    """
     windows = Windows(val, AUGMENT, model.rate, model.window)
     rng = np.random.default_rng(seed)
     return [windows.draw(rng) for _ in range(count)]
 
 
 def evaluate(model: BidirModel, batches, device: str = "cpu") -> float:
-    """RMSE per coordinate (cm) over the missing samples of the validation windows."""
+    """RMSE per coordinate (cm) over the missing samples of the validation windows.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> import torch
+    >>> from mocapfill.nn.bidir import new_model
+    >>> _ = torch.manual_seed(0)
+    >>> model = new_model(take.names, top=[23, 24], bottom=[8, 15], width=8, depth=1)  # tiny, untrained
+    >>> batches = [batch_tensors(validation_set([take], model, count=2), model)]
+    >>> score = evaluate(model, batches)
+    >>> isinstance(score, float), score > 0
+    (True, True)
+    """
     model.net.eval()
     sse, n = 0.0, 0
     with torch.no_grad():
@@ -179,7 +307,15 @@ def train(data: Path, out: Path, epochs: int = 20, batches_per_epoch: int = 120,
           ) -> BidirModel:
     """Train a gap network on ``data``'s rendered motion and write the best epoch's to ``out``
     (the defaults are the shipped network's run: 68 minutes on two CPU cores); a checkpoint
-    beside ``out`` resumes a stopped run exactly."""
+    beside ``out`` resumes a stopped run exactly.
+
+    Examples
+    --------
+    >>> import inspect
+    >>> defaults = {k: p.default for k, p in inspect.signature(train).parameters.items() if p.default is not p.empty}
+    >>> defaults["epochs"], defaults["batches_per_epoch"], defaults["width"], defaults["depth"]  # the shipped run's
+    (20, 120, 256, 2)
+    """
     if threads:
         torch.set_num_threads(threads)
     torch.manual_seed(seed)
@@ -240,7 +376,23 @@ def fine_tune(model: BidirModel, positions: np.ndarray, rate: float, steps: int,
     """A copy of ``model`` trained further on one take's own observed samples ((frames,
     markers, 3) mm in the model's marker order, NaN where missing), with the training masks cut
     into them: self-supervised, it learns the take's performer, marker placement and motion
-    before filling it."""
+    before filling it.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> import torch
+    >>> from mocapfill.nn.bidir import new_model
+    >>> _ = torch.manual_seed(0)
+    >>> model = new_model(take.names, top=[23, 24], bottom=[8, 15], width=8, depth=1)  # tiny, untrained
+    >>> tuned = fine_tune(model, take.positions, take.rate, steps=1, batch=2)
+    >>> tuned is not model, tuned.labels == model.labels
+    (True, True)
+    >>> any(not torch.equal(a, b) for a, b in zip(tuned.net.parameters(), model.net.parameters()))
+    True
+    """
     import copy
 
     tuned = copy.deepcopy(model)
@@ -263,7 +415,18 @@ def fine_tune(model: BidirModel, positions: np.ndarray, rate: float, steps: int,
 
 
 def card_text(model: BidirModel, path: Path) -> str:
-    """The model card (markdown) for the model file at ``path``."""
+    """The model card (markdown) for the model file at ``path``.
+
+    Examples
+    --------
+    >>> import numpy as np, torch
+    >>> _ = torch.manual_seed(0)
+    >>> model = new_model(["A", "B", "C"], top=[0], bottom=[2], width=8, depth=1, window=16)
+    >>> from pathlib import Path
+    >>> text = card_text(model, Path("gapnet.pt"))
+    >>> text.splitlines()[0], "GRU 8 x 1" in text
+    ('# Model card: gapnet.pt', True)
+    """
     c = model.card
     params = sum(p.numel() for p in model.net.parameters())
     history = c.get("history", [])
@@ -304,6 +467,19 @@ each gap is joined to the observed samples at its ends.
 
 
 def main(argv=None) -> int:
+    """The command line: train a gap network (:func:`train`), write it and its card, print the card's figures.
+
+    Examples
+    --------
+    >>> main(["--help"])
+    Traceback (most recent call last):
+    ...
+    SystemExit: 0
+    >>> main([])  # --out is required
+    Traceback (most recent call last):
+    ...
+    SystemExit: 2
+    """
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", type=Path, default=Path("../shared/data"))
     ap.add_argument("--out", type=Path, required=True)

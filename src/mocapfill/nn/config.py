@@ -14,7 +14,16 @@ TABLE1 = {
 
 class ConfigError(ValueError):
     """A setting outside its range; ``name`` is the field, so that a caller (the command line)
-    can name its own option for it."""
+    can name its own option for it.
+
+    Examples
+    --------
+    >>> err = ConfigError("width", 0, "an integer >= 1")
+    >>> print(err)
+    width must be an integer >= 1 (got 0)
+    >>> err.name, isinstance(err, ValueError)
+    ('width', True)
+    """
 
     def __init__(self, name: str, value: object, rule: str) -> None:
         self.name, self.value, self.rule = name, value, rule
@@ -63,7 +72,22 @@ class NetworkConfig:
     """``sequence_length`` is the LSTM's training sequence (Δt = 64) or the window (20).
     Dropout 0.1 is the paper's keep probability 0.9. A field left None takes the model's
     Table 1 value (``stride``: half a sequence), so that any value given, 0 included, is the
-    value used; every field is then checked against :data:`RULES` (:class:`ConfigError`)."""
+    value used; every field is then checked against :data:`RULES` (:class:`ConfigError`).
+
+    Examples
+    --------
+    >>> config = NetworkConfig()
+    >>> config.width, config.depth, config.sequence_length, config.stride
+    (1024, 2, 64, 32)
+    >>> NetworkConfig(model="window", width=8).sequence_length
+    20
+    >>> NetworkConfig.from_dict(NetworkConfig(width=8, depth=1).to_dict()).width
+    8
+    >>> NetworkConfig(dropout=1.0)
+    Traceback (most recent call last):
+    ...
+    mocapfill.nn.config.ConfigError: dropout must be a number in [0, 1) (got 1.0)
+    """
 
     model: str = "lstm"
     width: int | None = None

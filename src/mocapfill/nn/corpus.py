@@ -28,7 +28,19 @@ Take = Motion | str | os.PathLike
 @dataclass
 class Encoded:
     """A take as the trainer reads it: normalised coordinates (frames, points * 3), 0 where
-    missing, and which markers are observed (frames, points)."""
+    missing, and which markers are observed (frames, points).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> from mocapfill.nn.training import match_markers
+    >>> corpus = Corpus([take], lambda m: match_markers(m, take.names), read=None)
+    >>> encoded = next(corpus.chunks(np.random.default_rng(0)))[0]
+    >>> encoded.x.shape, encoded.ok.shape, encoded.x.dtype
+    ((60, 123), (60, 41), dtype('float32'))
+    """
 
     x: np.ndarray
     ok: np.ndarray
@@ -38,7 +50,22 @@ class Corpus:
     """Training takes (loaded ``Motion`` objects or files), each read through ``read``.
 
     ``labels`` come from the first take unless given; ``match``: point indices of the labels in
-    a take (raising for a take without them); the rates must agree."""
+    a take (raising for a take without them); the rates must agree.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> from mocapfill.nn.training import match_markers
+    >>> corpus = Corpus([take, take.frames(0, 30)], lambda m: match_markers(m, take.names), read=None)
+    >>> corpus.frames, corpus.rate, corpus.in_memory, len(next(corpus.chunks(np.random.default_rng(0))))
+    (90, 120.0, True, 2)
+    >>> Corpus([], lambda m: [], read=None)
+    Traceback (most recent call last):
+    ...
+    ValueError: training needs at least one training take
+    """
 
     def __init__(self, takes: Sequence[Take], match: Callable[[Motion], list[int]],
                  read: Callable[[Path], Motion], memory_frames: int = MEMORY_FRAMES) -> None:

@@ -19,7 +19,14 @@ import torch.distributed as dist
 
 @dataclass(frozen=True)
 class Group:
-    """This process's place among the training processes (rank 0 of 1 when alone)."""
+    """This process's place among the training processes (rank 0 of 1 when alone).
+
+    Examples
+    --------
+    >>> alone = Group()
+    >>> alone.is_main, alone.sum(1.0, 2.0), alone.gather(3.0)
+    (True, [1.0, 2.0], [3.0])
+    """
 
     rank: int = 0
     world: int = 1
@@ -53,13 +60,27 @@ class Group:
 
 
 def launched() -> bool:
-    """Whether this process was started by torchrun (or another launcher setting its variables)."""
+    """Whether this process was started by torchrun (or another launcher setting its variables).
+
+    Examples
+    --------
+    >>> import os
+    >>> launched() == ("RANK" in os.environ and "WORLD_SIZE" in os.environ)
+    True
+    """
     return "RANK" in os.environ and "WORLD_SIZE" in os.environ
 
 
 def start(device: str | None = None) -> tuple[Group, str]:
     """Join the process group if launched by torchrun; (the group, the device this process
-    trains on: its own GPU under NCCL, else ``device`` or the default)."""
+    trains on: its own GPU under NCCL, else ``device`` or the default).
+
+    Examples
+    --------
+    >>> group, device = start("cpu")  # without torchrun: one process
+    >>> group, device
+    (Group(rank=0, world=1, local_rank=0), 'cpu')
+    """
     if not launched() or int(os.environ["WORLD_SIZE"]) <= 1:
         return Group(), device or ("cuda" if torch.cuda.is_available() else "cpu")
     local_rank = int(os.environ.get("LOCAL_RANK", 0))
@@ -76,5 +97,13 @@ def start(device: str | None = None) -> tuple[Group, str]:
 
 
 def stop() -> None:
+    """Leave the process group, if this process joined one (nothing to do otherwise).
+
+    Examples
+    --------
+    >>> stop()  # not in a process group: nothing happens
+    >>> dist.is_initialized()
+    False
+    """
     if dist.is_available() and dist.is_initialized():
         dist.destroy_process_group()

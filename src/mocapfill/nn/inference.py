@@ -51,7 +51,16 @@ def _pelvis_columns(model: TrainedModel) -> list[int]:
 
 def segment_plan(n: int, warmup: int = WARMUP, max_batch: int = BATCH) -> tuple[int, int]:
     """(segments, frames each later segment gives) for an ``n``-frame take: the cheapest by
-    the cost model above (steps x (rows + overhead)); one segment is the single pass."""
+    the cost model above (steps x (rows + overhead)); one segment is the single pass.
+
+    Examples
+    --------
+    >>> segment_plan(100)  # shorter than the warm-up: one pass
+    (1, 100)
+    >>> segments, seg = segment_plan(36_000)
+    >>> segments > 1, segments * seg >= 36_000 - WARMUP
+    (True, True)
+    """
     best, plan = n * (1 + STEP_OVERHEAD_ROWS), (1, n)
     for s in range(2, max_batch + 1):
         seg = -(-(n - warmup) // s)
@@ -95,7 +104,27 @@ def _lstm_segments(model: TrainedModel, x: np.ndarray, warmup: int, segments: in
 @torch.no_grad()
 def reconstruct(model: TrainedModel, centred: np.ndarray, chunk: int = CHUNK, sequential: bool = False,
                 warmup: int = WARMUP, batch: int = BATCH) -> np.ndarray:
-    """Hips-centred mm (frames, markers, 3) with NaN -> reconstruction of every sample."""
+    """Hips-centred mm (frames, markers, 3) with NaN -> reconstruction of every sample.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> import torch
+    >>> from mocapfill.nn.config import NetworkConfig
+    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
+    >>> from mocapfill.nn.preprocessing import Normaliser
+    >>> config = NetworkConfig(width=8, depth=1)  # a tiny, untrained LSTM of the take's markers
+    >>> _ = torch.manual_seed(0)
+    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
+    ...                      build_net(config, take.n_points).eval())
+    >>> from mocapfill.nn.preprocessing import centred_positions
+    >>> centred, centre = centred_positions(take, list(range(take.n_points)))
+    >>> rec = reconstruct(model, centred)
+    >>> rec.shape, bool(np.allclose(rec, reconstruct(model, centred, sequential=True), atol=1e-4))
+    ((60, 41, 3), True)
+    """
     x = model.normaliser.encode(centred)
     n = x.shape[0]
     if model.config.model == "lstm":
@@ -125,6 +154,25 @@ class OnlineFiller:
     markers, and returns the frame with every marker reconstructed and observed markers
     passed through unchanged. An LSTM steps through :class:`FusedLSTMStep` (``fused=False``:
     through ``nn.LSTM`` itself, the reference the fused step is tested against).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> import torch
+    >>> from mocapfill.nn.config import NetworkConfig
+    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
+    >>> from mocapfill.nn.preprocessing import Normaliser
+    >>> config = NetworkConfig(width=8, depth=1)  # a tiny, untrained LSTM of the take's markers
+    >>> _ = torch.manual_seed(0)
+    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
+    ...                      build_net(config, take.n_points).eval())
+    >>> filler = OnlineFiller(model)
+    >>> frame = take.positions[0].copy(); frame[5] = np.nan
+    >>> out = filler.step(frame)
+    >>> out.shape, bool(np.isfinite(out).all()), out[0].tolist() == frame[0].tolist()
+    ((41, 3), True, True)
     """
 
     def __init__(self, model: TrainedModel, fused: bool = True, join_tau_s: float | None = JOIN_TAU_S) -> None:
@@ -203,6 +251,24 @@ class OnlineFiller:
 
 
 def causal_centres(model: TrainedModel, positions: np.ndarray) -> np.ndarray:
-    """The hip centres OnlineFiller uses, for a whole take (frames, markers, 3) at once."""
+    """The hip centres OnlineFiller uses, for a whole take (frames, markers, 3) at once.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> import torch
+    >>> from mocapfill.nn.config import NetworkConfig
+    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
+    >>> from mocapfill.nn.preprocessing import Normaliser
+    >>> config = NetworkConfig(width=8, depth=1)  # a tiny, untrained LSTM of the take's markers
+    >>> _ = torch.manual_seed(0)
+    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
+    ...                      build_net(config, take.n_points).eval())
+    >>> centres = causal_centres(model, take.positions)
+    >>> centres.shape, bool(np.allclose(centres[0], take.positions[0, :4].mean(axis=0)))
+    ((60, 3), True)
+    """
     f = OnlineFiller(model)
     return np.stack([f._centre(frame) for frame in positions])

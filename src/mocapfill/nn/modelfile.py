@@ -27,6 +27,24 @@ VERSION = 1
 
 @dataclass
 class TrainedModel:
+    """A trained network and what it needs to run: its settings, markers, frame rate and normaliser.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> import torch
+    >>> from mocapfill.nn.config import NetworkConfig
+    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
+    >>> from mocapfill.nn.preprocessing import Normaliser
+    >>> config = NetworkConfig(width=8, depth=1)  # a tiny, untrained LSTM of the take's markers
+    >>> _ = torch.manual_seed(0)
+    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
+    ...                      build_net(config, take.n_points).eval())
+    >>> model.pose_dim, model.config.model, len(model.labels)
+    (123, 'lstm', 41)
+    """
     config: NetworkConfig
     labels: tuple[str, ...]  # marker names the network expects, in order
     rate: float
@@ -40,12 +58,43 @@ class TrainedModel:
 
 
 def build_net(config: NetworkConfig, n_markers: int) -> torch.nn.Module:
+    """The untrained network ``config`` describes, for ``n_markers`` markers.
+
+    Examples
+    --------
+    >>> from mocapfill.nn.config import NetworkConfig
+    >>> type(build_net(NetworkConfig(width=8, depth=1), 41)).__name__
+    'LSTMNet'
+    >>> build_net(NetworkConfig(model="window", width=8, depth=1, sequence_length=4), 41).window
+    4
+    """
     if config.model == "lstm":
         return LSTMNet(3 * n_markers, config.width, config.depth, config.dropout)
     return WindowNet(3 * n_markers, config.sequence_length, config.width, config.depth, config.dropout)
 
 
 def save_model(model: TrainedModel, path: str | os.PathLike[str], overwrite: bool = True) -> None:
+    """Write ``model`` to ``path`` (atomically; ``overwrite=False`` refuses an existing file); :func:`load_model` reads it.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> import torch
+    >>> from mocapfill.nn.config import NetworkConfig
+    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
+    >>> from mocapfill.nn.preprocessing import Normaliser
+    >>> config = NetworkConfig(width=8, depth=1)  # a tiny, untrained LSTM of the take's markers
+    >>> _ = torch.manual_seed(0)
+    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
+    ...                      build_net(config, take.n_points).eval())
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "lstm.pt")
+    >>> save_model(model, path)
+    >>> load_model(path).labels == model.labels
+    True
+    """
     payload = {
         "format": FORMAT,
         "version": VERSION,
@@ -65,7 +114,22 @@ def load_torch_file(path: Path, what: str, map_location: str | torch.device = "c
     tensors: a crafted pickle cannot run code), or MotionFileError naming the file: missing,
     unreadable, or not one torch can read (truncated, another kind of file, a pickle of other
     objects). PyTorch's own message is not passed on: for a pickle it refuses, it advises
-    ``weights_only=False``, which is the one thing not to do with a file of unknown origin."""
+    ``weights_only=False``, which is the one thing not to do with a file of unknown origin.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> path = Path(tempfile.mkdtemp()) / "weights.pt"
+    >>> torch.save({"format": "x", "w": torch.ones(2)}, path)
+    >>> load_torch_file(path, "model")["w"].tolist()
+    [1.0, 1.0]
+    >>> _ = path.write_bytes(b"not a torch file")
+    >>> load_torch_file(path, "model")
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.MotionFileError: ...weights.pt: damaged or not a mocapfill model file
+    """
     if not path.exists():
         raise MotionFileError(path, f"no such {what} file")
     check_input_file(path, f"{what} file")  # a FIFO or a device would block or never end
@@ -84,7 +148,24 @@ def read_payload(path: Path, form: str, version: int, what: str) -> dict:
     """The ``torch.save`` dictionary of a model file of format ``form`` (weights only, onto the
     CPU: :func:`load_torch_file`), or MotionFileError naming the file: missing, unreadable,
     another format (``what`` names the kind of file in the message; another mocapfill file is
-    named by its own format), or a version newer than ``version``."""
+    named by its own format), or a version newer than ``version``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> path = Path(tempfile.mkdtemp()) / "model.pt"
+    >>> torch.save({"format": FORMAT, "version": VERSION + 1}, path)
+    >>> read_payload(path, FORMAT, VERSION, "model")
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.MotionFileError: ...model.pt: model file version 2 is newer than this mocapfill reads
+    >>> torch.save({"format": "mocapfill-bidir", "version": 2}, path)
+    >>> read_payload(path, FORMAT, VERSION, "model")
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.MotionFileError: ...model.pt: a mocapfill-bidir file, not a mocapfill model file
+    """
     payload = load_torch_file(path, what)
     found = payload.get("format") if isinstance(payload, dict) else None
     if found != form:
@@ -100,6 +181,15 @@ def read_payload(path: Path, form: str, version: int, what: str) -> dict:
 
 
 def load_model(path: str | os.PathLike[str]) -> TrainedModel:
+    """The trained network in the file ``path`` (onto the CPU, in eval mode), or MotionFileError naming the file.
+
+    Examples
+    --------
+    >>> from mocapfill.nn.network_fill import shipped_model_path
+    >>> model = load_model(shipped_model_path())
+    >>> model.config.model, len(model.labels), model.rate, model.net.training
+    ('lstm', 41, 120.0, False)
+    """
     path = Path(path)
     payload = read_payload(path, FORMAT, VERSION, "model")
     try:

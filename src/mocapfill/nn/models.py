@@ -16,6 +16,15 @@ from torch import nn
 
 
 class LSTMNet(nn.Module):
+    """The paper's LSTM (Section 4.1): ``depth`` stacked LSTM layers of ``width`` units and a linear read-out.
+
+    Examples
+    --------
+    >>> net = LSTMNet(pose_dim=6, width=8, depth=1)
+    >>> poses, state = net(torch.zeros(2, 5, 6))
+    >>> tuple(poses.shape), tuple(state[0].shape)
+    ((2, 5, 6), (1, 2, 8))
+    """
     def __init__(self, pose_dim: int, width: int = 1024, depth: int = 2, dropout: float = 0.1) -> None:
         super().__init__()
         self.lstm = nn.LSTM(pose_dim, width, num_layers=depth, batch_first=True,
@@ -30,6 +39,14 @@ class LSTMNet(nn.Module):
 
 
 class WindowNet(nn.Module):
+    """The paper's window network (Section 4.2): a window of poses through ``depth`` fully connected layers.
+
+    Examples
+    --------
+    >>> net = WindowNet(pose_dim=6, window=4, width=8, depth=1)
+    >>> tuple(net(torch.zeros(2, 4, 6)).shape)
+    (2, 4, 6)
+    """
     def __init__(self, pose_dim: int, window: int = 20, width: int = 512, depth: int = 2, dropout: float = 0.1) -> None:
         super().__init__()
         layers: list[nn.Module] = []

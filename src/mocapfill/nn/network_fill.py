@@ -24,14 +24,39 @@ MODEL = InstanceOf(str, os.PathLike, "mocapfill.nn.modelfile:TrainedModel", what
 
 
 def shipped_model_path() -> Path | None:
-    """The shipped LSTM (``data/models/lstm-cmu41.pt``), or None where this mocapfill has none."""
+    """The shipped LSTM (``data/models/lstm-cmu41.pt``), or None where this mocapfill has none.
+
+    Examples
+    --------
+    >>> shipped_model_path().name
+    'lstm-cmu41.pt'
+    """
     path = files("mocapfill") / "data" / "models" / "lstm-cmu41.pt"
     return Path(str(path)) if path.is_file() else None
 
 
 def network_mismatch(model, motion: Motion) -> str | None:
     """Why ``model`` (a ``TrainedModel``) cannot fill ``motion`` (its rate, its markers), or None:
-    what the default fill and the online default say when they leave the network out."""
+    what the default fill and the online default say when they leave the network out.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> import torch
+    >>> from mocapfill.nn.config import NetworkConfig
+    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
+    >>> from mocapfill.nn.preprocessing import Normaliser
+    >>> config = NetworkConfig(width=8, depth=1)  # a tiny, untrained LSTM of the take's markers
+    >>> _ = torch.manual_seed(0)
+    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
+    ...                      build_net(config, take.n_points).eval())
+    >>> network_mismatch(model, take) is None
+    True
+    >>> network_mismatch(model, take.every(2))
+    'the network was trained at 120 Hz, the take is 60 Hz'
+    """
     if abs(motion.rate - model.rate) > 1e-6:
         return f"the network was trained at {model.rate:g} Hz, the take is {motion.rate:g} Hz"
     return markers_mismatch(model.labels, motion, "network")
@@ -39,7 +64,18 @@ def network_mismatch(model, motion: Motion) -> str | None:
 
 def markers_mismatch(labels, motion: Motion, what: str) -> str | None:
     """Why a model of ``labels`` cannot fill ``motion`` for want of its markers, or None: the
-    default fill's note when it leaves that model (``what``: "network", "gap network") out."""
+    default fill's note when it leaves that model (``what``: "network", "gap network") out.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> markers_mismatch(take.names, take, "network") is None
+    True
+    >>> markers_mismatch(take.names + ("HEAD",), take, "network")
+    "the network's markers do not match the take (missing 1 of the network's markers: HEAD)"
+    """
     from .training import match_markers
 
     try:
@@ -59,6 +95,28 @@ class NetworkFill(FillMethod):
     function that gives the hip centre the network's input is centred on, (frames, 3) mm from
     the take's model markers as a Motion (default ``nn.preprocessing.hip_centre``; other
     centres are for comparing, ``benchmarks/hip_centre.py``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> import torch
+    >>> from mocapfill.nn.config import NetworkConfig
+    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
+    >>> from mocapfill.nn.preprocessing import Normaliser
+    >>> config = NetworkConfig(width=8, depth=1)  # a tiny, untrained LSTM of the take's markers
+    >>> _ = torch.manual_seed(0)
+    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
+    ...                      build_net(config, take.n_points).eval())
+    >>> gappy = take.positions.copy(); gappy[10:30, 5] = np.nan
+    >>> result = NetworkFill(model).fit_transform(take.with_positions(gappy))
+    >>> int(result.motion.missing.sum()), result.motion.positions[:10].tolist() == gappy[:10].tolist()
+    (0, True)
+    >>> NetworkFill(model).fit_transform(take.every(2))
+    Traceback (most recent call last):
+    ...
+    mocapfill.errors.RateMismatch: take is 60 Hz but the model was trained at 120 Hz; resample the take or train a model at its rate
     """
 
     summary = "the paper's network (needs --model; --online for the causal, frame-by-frame mode)"

@@ -43,6 +43,19 @@ def hip_centre(motion: Motion) -> np.ndarray:
 
     Linear in the take's length and free of a model fit (a Kalman fill of the pelvis did the
     same job at ten times the cost of the network pass); ``docs/bench.md`` has both.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> centre = hip_centre(take)
+    >>> centre.shape, bool(np.allclose(centre, take.positions[:, :4].mean(axis=1)))  # LFWT RFWT LBWT RBWT
+    ((60, 3), True)
+    >>> hip_centre(take.select([10]))
+    Traceback (most recent call last):
+    ...
+    mocapfill.errors.TakeError: no pelvis markers (LFWT, RFWT, LBWT, RBWT) or root joint to centre on
     """
     names = [n.upper() for n in motion.names]
     pelvis = [names.index(p) for p in PELVIS if p in names]
@@ -186,7 +199,19 @@ def fill_by_nearest(centre: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Normaliser:
-    """Mean pose and scale learned from training takes, in hips-centred mm."""
+    """Mean pose and scale learned from training takes, in hips-centred mm.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> centred = np.array([[[0.0, 0, 0]], [[10.0, 0, 0]], [[np.nan] * 3]])
+    >>> norm = Normaliser.fit([centred])
+    >>> norm.mean_pose.tolist(), norm.scale
+    ([5.0, 0.0, 0.0], 5.0)
+    >>> x = norm.encode(centred)
+    >>> x.tolist(), norm.decode(x[:2])[:, 0, 0].tolist()
+    ([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]], [0.0, 10.0])
+    """
 
     mean_pose: np.ndarray  # (points * 3,)
     scale: float
@@ -223,7 +248,21 @@ class Normaliser:
 class NormaliserSums:
     """The normaliser's statistics as running sums over takes, so that a streamed corpus needs
     no take kept (``nn.corpus``): per coordinate the count, sum, sum of squares, least and
-    greatest value, in hips-centred mm. The scale is the largest deviation from the mean pose."""
+    greatest value, in hips-centred mm. The scale is the largest deviation from the mean pose.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> sums = NormaliserSums()
+    >>> sums.add(np.array([[[0.0, 0, 0]]])); sums.add(np.array([[[10.0, 0, 0]]]))  # two takes, none kept
+    >>> norm = sums.normaliser()
+    >>> norm.mean_pose.tolist(), norm.scale
+    ([5.0, 0.0, 0.0], 5.0)
+    >>> empty = NormaliserSums(); empty.add(np.zeros((3, 1, 3))); empty.normaliser()
+    Traceback (most recent call last):
+    ...
+    ValueError: training data has no variation
+    """
 
     def __init__(self) -> None:
         self.n = self.s1 = self.s2 = self.lo = self.hi = None
@@ -253,7 +292,17 @@ class NormaliserSums:
 
 
 def centred_positions(motion: Motion, indices: list[int]) -> tuple[np.ndarray, np.ndarray]:
-    """(hips-centred mm positions of ``indices``, hip centre) of a take."""
+    """(hips-centred mm positions of ``indices``, hip centre) of a take.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos, centre = centred_positions(take, [0, 1, 2, 3])
+    >>> pos.shape, centre.shape, bool(np.allclose(pos.mean(axis=1), 0.0))
+    ((60, 4, 3), (60, 3), True)
+    """
     centre = hip_centre(motion)
     pos = motion.positions[:, indices] * motion.scale_to_mm() - centre[:, None]
     return pos, centre

@@ -30,6 +30,21 @@ def _sigmoid_(x: np.ndarray) -> None:
 
 
 class FusedLSTMStep:
+    """One frame of an :class:`~mocapfill.nn.models.LSTMNet` at a time, as numpy matrix-vector products.
+
+    Examples
+    --------
+    >>> import numpy as np, torch
+    >>> _ = torch.manual_seed(0)
+    >>> net = LSTMNet(pose_dim=6, width=8, depth=2).eval()
+    >>> x = np.random.default_rng(0).normal(size=(3, 6)).astype(np.float32)
+    >>> step = FusedLSTMStep(net)
+    >>> fused = np.stack([step.step(frame).copy() for frame in x])
+    >>> with torch.no_grad():
+    ...     reference = net(torch.from_numpy(x[None]))[0][0].numpy()
+    >>> bool(np.allclose(fused, reference, atol=1e-5))
+    True
+    """
     def __init__(self, net: LSTMNet) -> None:
         lstm = net.lstm
         h = self.hidden = lstm.hidden_size

@@ -44,13 +44,36 @@ def _reader(read: Callable[[Path], Motion] | None) -> Callable[[Path], Motion]:
 
 
 def model_markers(motion: Motion) -> list[str]:
-    """The marker names of a take that a model learns: its labelled marker points."""
+    """The marker names of a take that a model learns: its labelled marker points.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> names = model_markers(take)
+    >>> len(names), names[:4]
+    (41, ['LFWT', 'RFWT', 'LBWT', 'RBWT'])
+    """
     return [motion.names[i] for i in np.flatnonzero(motion.fillable)]
 
 
 def match_markers(motion: Motion, labels: Sequence[str], what: str = "model") -> list[int]:
     """Point indices of ``labels`` in a take; :class:`MarkerSetMismatch` names the markers
-    missing, extra or twice there."""
+    missing, extra or twice there.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> match_markers(take, ["RFWT", "lfwt"])
+    Traceback (most recent call last):
+    ...
+    mocapfill.errors.MarkerSetMismatch: markers do not match the model: 39 markers the model does not know: LBWT, ...
+    >>> match_markers(take, list(reversed(take.names)))[:3]
+    [40, 39, 38]
+    """
     have: dict[str, int] = {}
     for i in np.flatnonzero(motion.fillable):
         name = motion.names[i].upper()
@@ -77,6 +100,13 @@ def _windows(lengths: list[int], size: int, stride: int) -> list[tuple[int, int]
 
 @dataclass
 class EpochLog:
+    """One epoch's line of a training run: its number, the training and validation RMSE (cm) and its seconds.
+
+    Examples
+    --------
+    >>> EpochLog(epoch=1, train_rmse_cm=4.2, val_rmse_cm=5.1, seconds=0.3)
+    EpochLog(epoch=1, train_rmse_cm=4.2, val_rmse_cm=5.1, seconds=0.3)
+    """
     epoch: int
     train_rmse_cm: float
     val_rmse_cm: float
@@ -87,7 +117,23 @@ class Trainer:
     """Trains one network on ``train`` takes (loaded takes or files, streamed where they exceed
     ``memory_frames``: ``nn.corpus``), early-stopped on ``val``. Under torchrun (``group``:
     ``nn.distributed.start``) each process trains on its share of every epoch's batches in
-    DistributedDataParallel; only the main process logs and writes checkpoints."""
+    DistributedDataParallel; only the main process logs and writes checkpoints.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> config = NetworkConfig(width=8, depth=1, sequence_length=16, epochs=1, max_batches_per_epoch=1)
+    >>> trainer = Trainer(config, [take], [take.frames(0, 32)], device="cpu", log=lambda line: None, progress=False)
+    >>> model = trainer.fit()  # one epoch of one batch
+    >>> model.labels == take.names, model.summary["epochs"], len(trainer.history)
+    (True, 1, 1)
+    >>> Trainer(config, [take], [], device="cpu")
+    Traceback (most recent call last):
+    ...
+    ValueError: training needs at least one training and one validation take
+    """
 
     def __init__(self, config: NetworkConfig, train: Sequence[Motion | str | os.PathLike], val: Sequence[Motion],
                  device: str | None = None, log: Callable[[str], None] = print, progress: bool = True,
