@@ -39,7 +39,14 @@ VAL_FRAMES = 500  # frames of the in-process training's validation take
 
 @dataclass(frozen=True)
 class BenchSettings:
-    """``mocapfill bench``'s options (its ``--help`` says what each is)."""
+    """``mocapfill bench``'s options (its ``--help`` says what each is).
+
+    Examples
+    --------
+    >>> settings = BenchSettings(frames=600, methods=("linear", "spline"))
+    >>> settings.frames, settings.methods, settings.jobs, settings.train_processes
+    (600, ('linear', 'spline'), None, (1, 2))
+    """
 
     frames: int = 5000
     long_minutes: float = 10.0
@@ -57,7 +64,17 @@ class BenchSettings:
 @dataclass
 class Bench:
     """What every step needs: the settings, the network (None without one), the shipped
-    sample, and the bench take (complete and with 20 % of its samples removed)."""
+    sample, and the bench take (complete and with 20 % of its samples removed).
+
+    Examples
+    --------
+    >>> from unittest import mock
+    >>> with mock.patch("mocapfill.evaluation.bench.set_single_thread"):  # leave this process's threads alone
+    ...     Bench.prepare(BenchSettings(frames=60, methods=("linear", "nope")))
+    Traceback (most recent call last):
+    ...
+    ValueError: unknown 'nope'; choose from auto, ...
+    """
 
     settings: BenchSettings
     model: object
@@ -100,7 +117,22 @@ class Bench:
 
 def header(b: Bench) -> dict:
     """The machine, its square-matmul rate (a reference for comparing runs, not a limit of any
-    work here: the shares are set against the work's own shapes) and the take."""
+    work here: the shares are set against the work's own shapes) and the take.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> sample = read_motion(sample_path()).frames(0, 60).select(range(8))
+    >>> settings = BenchSettings(frames=60, jobs=1, auto_minutes=0.005, long_minutes=0.005, batch_takes=1, batch_frames=60)
+    >>> truth, take = bench_take(sample, 60)
+    >>> b = Bench(settings, None, None, sample, truth, take, jobs=1, rows=["linear"])
+    >>> from unittest import mock
+    >>> with mock.patch("mocapfill.evaluation.bench.matmul_gflops", return_value=50.0):  # a 1 s measurement, stubbed
+    ...     record = header(b)
+    >>> record["take"], record["matmul_gflops"]
+    ({'frames': 60, 'markers': 8, 'missing': 0.2, 'rate': 120.0}, 50.0)
+    """
     t = b.take
     return {"machine": f"{platform.machine()} {platform.processor() or ''}".strip(), "threads": 1,
             "matmul_gflops": round(matmul_gflops(), 1),
@@ -112,7 +144,25 @@ def offline_products(model, n_frames: int, sequential: bool = False):
     """The LSTM's products over an ``n_frames`` take filled offline (``nn.inference``): its
     segments side by side as one batch, each of its frames plus the warm-up, in calls of
     ``TIME_CHUNK`` frames; with ``sequential``, one segment. The warm-up frames and those a
-    segment reads past the take's end are computed, and counted."""
+    segment reads past the take's end are computed, and counted.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> from mocapfill.nn.config import NetworkConfig
+    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
+    >>> from mocapfill.nn.preprocessing import Normaliser
+    >>> config = NetworkConfig(width=8, depth=1, batch_size=2, sequence_length=8)  # tiny, untrained
+    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
+    ...                      build_net(config, take.n_points).eval())
+    >>> products, shape = offline_products(model, 1000)
+    >>> shape, sum(p.flops for p in products) > 0
+    ('...x ... frames', True)
+    >>> offline_products(model, 100, sequential=True)[1]
+    '1 x 100 frames'
+    """
     from ..nn.inference import TIME_CHUNK, WARMUP, segment_plan
 
     segments, seg = (1, n_frames) if sequential else segment_plan(n_frames)
@@ -128,7 +178,20 @@ def _share_fields(lim: Limit, prefix: str = "") -> dict:
 def fill_row(b: Bench, name: str) -> dict:
     """One row of the table: ``name`` (``auto``, a fill method or a network row) on the bench
     take, one thread: frames per second, seconds, peak RSS; a network row also its share of
-    the limit of its products (``shape``: the batch and frames they run at)."""
+    the limit of its products (``shape``: the batch and frames they run at).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> sample = read_motion(sample_path()).frames(0, 60).select(range(8))
+    >>> settings = BenchSettings(frames=60, jobs=1, auto_minutes=0.005, long_minutes=0.005, batch_takes=1, batch_frames=60)
+    >>> truth, take = bench_take(sample, 60)
+    >>> b = Bench(settings, None, None, sample, truth, take, jobs=1, rows=["linear"])
+    >>> row = fill_row(b, "linear")
+    >>> sorted(row), row["frames_per_s"] > 0
+    (['frames_per_s', 'peak_rss_mb', 'seconds'], True)
+    """
     from ..methods import get_method
     from ..ensemble.auto import AutoFill
     from ..nn.network_fill import NetworkFill
@@ -173,12 +236,31 @@ def _memory(m: Measured) -> dict:
 
 
 def mb_or_none(value: float) -> float | None:
-    """MB to one decimal for the JSON file, None where not measured (JSON has no NaN)."""
+    """MB to one decimal for the JSON file, None where not measured (JSON has no NaN).
+
+    Examples
+    --------
+    >>> mb_or_none(123.456), mb_or_none(float("nan"))
+    (123.5, None)
+    """
     return None if np.isnan(value) else round(value, 1)
 
 
 def auto_all_cores(b: Bench) -> tuple[dict, Measured]:
-    """The default fill of the bench take as a user runs it: on ``jobs`` processes."""
+    """The default fill of the bench take as a user runs it: on ``jobs`` processes.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> sample = read_motion(sample_path()).frames(0, 60).select(range(8))
+    >>> settings = BenchSettings(frames=60, jobs=1, auto_minutes=0.005, long_minutes=0.005, batch_takes=1, batch_frames=60)
+    >>> truth, take = bench_take(sample, 60)
+    >>> b = Bench(settings, None, None, sample, truth, take, jobs=1, rows=["linear"])
+    >>> record, measured = auto_all_cores(b)
+    >>> sorted(record), record["frames"]
+    (['frames', 'frames_per_s', 'jobs', 'peak_rss_mb', 'peak_tree_mb', 'seconds'], 60)
+    """
     from ..ensemble.auto import AutoFill
 
     take = b.take
@@ -188,7 +270,20 @@ def auto_all_cores(b: Bench) -> tuple[dict, Measured]:
 
 
 def auto_long_take(b: Bench) -> tuple[dict, Measured]:
-    """The default fill of an ``auto_minutes`` take (20 % missing) on ``jobs`` processes."""
+    """The default fill of an ``auto_minutes`` take (20 % missing) on ``jobs`` processes.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> sample = read_motion(sample_path()).frames(0, 60).select(range(8))
+    >>> settings = BenchSettings(frames=60, jobs=1, auto_minutes=0.005, long_minutes=0.005, batch_takes=1, batch_frames=60)
+    >>> truth, take = bench_take(sample, 60)
+    >>> b = Bench(settings, None, None, sample, truth, take, jobs=1, rows=["linear"])
+    >>> record, measured = auto_long_take(b)  # 0.005 minutes: 36 frames
+    >>> record["frames"], sorted(record)
+    (36, ['frames', 'jobs', 'peak_rss_mb', 'peak_tree_mb', 'seconds'])
+    """
     from ..ensemble.auto import AutoFill
 
     n = int(b.settings.auto_minutes * 60 * b.take.rate)
@@ -198,7 +293,24 @@ def auto_long_take(b: Bench) -> tuple[dict, Measured]:
 
 
 def real_take(b: Bench, path) -> tuple[dict, Measured]:
-    """The default fill of a take as it is (its own gaps) on ``jobs`` processes."""
+    """The default fill of a take as it is (its own gaps) on ``jobs`` processes.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> sample = read_motion(sample_path()).frames(0, 60).select(range(8))
+    >>> settings = BenchSettings(frames=60, jobs=1, auto_minutes=0.005, long_minutes=0.005, batch_takes=1, batch_frames=60)
+    >>> truth, take = bench_take(sample, 60)
+    >>> b = Bench(settings, None, None, sample, truth, take, jobs=1, rows=["linear"])
+    >>> import os, tempfile
+    >>> from mocapfill import write_motion
+    >>> path = os.path.join(tempfile.mkdtemp(), "gappy.c3d")
+    >>> _ = write_motion(take, path)
+    >>> record, measured = real_take(b, path)
+    >>> record["take"], record["frames"], record["markers"], record["missing"]
+    ('gappy.c3d', 60, 8, 0.2)
+    """
     from ..ensemble.auto import AutoFill
     from ..io import read_motion
 
@@ -212,7 +324,20 @@ def real_take(b: Bench, path) -> tuple[dict, Measured]:
 
 def batches(b: Bench) -> tuple[list[dict], list[dict] | None]:
     """Whole batches as ``mocapfill fill DIR -o OUT --jobs N`` runs them, N = 1 and 2:
-    ``batch_takes`` takes of ``batch_frames`` frames (20 % missing), and the real ``takes``."""
+    ``batch_takes`` takes of ``batch_frames`` frames (20 % missing), and the real ``takes``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> sample = read_motion(sample_path()).frames(0, 60).select(range(8))
+    >>> settings = BenchSettings(frames=60, jobs=1, auto_minutes=0.005, long_minutes=0.005, batch_takes=1, batch_frames=60)
+    >>> truth, take = bench_take(sample, 60)
+    >>> b = Bench(settings, None, None, sample, truth, take, jobs=1, rows=["linear"])
+    >>> made, real = batches(b)  # one take of 60 frames, with --jobs 1 and 2
+    >>> [(r["takes"], r["jobs"], r["failed"]) for r in made], real
+    ([(1, 1, 0), (1, 2, 0)], None)
+    """
     from ..io import write_motion
     from .scaling import batch_throughput
 
@@ -241,7 +366,20 @@ def _stream_record(lat: np.ndarray, rec: np.ndarray, truth_mm: np.ndarray, gaps:
 
 def streams(b: Bench) -> dict[str, tuple[str, dict]]:
     """The online default (``fill --online``) and its causal member alone, frame by frame,
-    one thread, on the first ``STREAM_FRAMES`` frames: {key: (what, record)}."""
+    one thread, on the first ``STREAM_FRAMES`` frames: {key: (what, record)}.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> sample = read_motion(sample_path()).frames(0, 60).select(range(8))
+    >>> settings = BenchSettings(frames=60, jobs=1, auto_minutes=0.005, long_minutes=0.005, batch_takes=1, batch_frames=60)
+    >>> truth, take = bench_take(sample, 60)
+    >>> b = Bench(settings, None, None, sample, truth, take, jobs=1, rows=["linear"])
+    >>> records = streams(b)
+    >>> sorted(records), sorted(records["causal_stream"][1])
+    (['causal_stream', 'online_stream'], ['filled', 'p50_ms', 'p99_ms', 'rmse_cm'])
+    """
     from ..fill.causal import CausalFiller
     from ..ensemble.online import OnlineBlend
 
@@ -261,7 +399,28 @@ def streams(b: Bench) -> dict[str, tuple[str, dict]]:
 
 def network_record(b: Bench) -> dict:
     """The network, its FLOPs per frame, and its online latency per frame (p50, p99) and
-    RMSE over the gaps of the first ``STREAM_FRAMES`` frames, fused step and ``nn.LSTM``."""
+    RMSE over the gaps of the first ``STREAM_FRAMES`` frames, fused step and ``nn.LSTM``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> sample = read_motion(sample_path()).frames(0, 60).select(range(8))
+    >>> settings = BenchSettings(frames=60, jobs=1, auto_minutes=0.005, long_minutes=0.005, batch_takes=1, batch_frames=60)
+    >>> truth, take = bench_take(sample, 60)
+    >>> b = Bench(settings, None, None, sample, truth, take, jobs=1, rows=["linear"])
+    >>> take = truth
+    >>> from mocapfill.nn.config import NetworkConfig
+    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
+    >>> from mocapfill.nn.preprocessing import Normaliser
+    >>> config = NetworkConfig(width=8, depth=1, batch_size=2, sequence_length=8)  # tiny, untrained
+    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
+    ...                      build_net(config, take.n_points).eval())
+    >>> b = Bench(settings, model, "tiny.pt", sample, truth, bench_take(sample, 60)[1], jobs=1)
+    >>> record = network_record(b)
+    >>> record["model"], record["architecture"], sorted(k for k in record if k.startswith("online_fused"))
+    ('tiny.pt', 'lstm 8x1', ['online_fused_p50_ms', 'online_fused_p99_ms', 'online_fused_rmse_cm'])
+    """
     from ..nn.inference import BATCH, OnlineFiller
     from ..nn.training import match_markers
 
@@ -295,7 +454,34 @@ def training_in_process(b: Bench) -> dict:
     ``VAL_FRAMES`` frames: frames trained per second over the epoch (its own record of its
     time, which includes the validation pass), peak RSS, and (LSTM) the epoch's share of the
     limit of its products: each step's forward and backward (:func:`lstm_training_products`)
-    and the validation's forward passes."""
+    and the validation's forward passes.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> sample = read_motion(sample_path()).frames(0, 60).select(range(8))
+    >>> settings = BenchSettings(frames=60, train_steps=1, jobs=1, auto_minutes=0.005, batch_takes=1, batch_frames=60)
+    >>> truth, take = bench_take(sample, 60)
+    >>> b = Bench(settings, None, None, sample, truth, take, jobs=1, rows=["linear"])
+    >>> take = truth
+    >>> from mocapfill.nn.config import NetworkConfig
+    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
+    >>> from mocapfill.nn.preprocessing import Normaliser
+    >>> config = NetworkConfig(width=8, depth=1, batch_size=2, sequence_length=8)  # tiny, untrained
+    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
+    ...                      build_net(config, take.n_points).eval())
+    >>> b = Bench(settings, model, "tiny.pt", sample, truth, bench_take(sample, 60)[1], jobs=1)
+    >>> from unittest import mock
+    >>> from mocapfill.evaluation import speed
+    >>> quick = lambda products, library, seconds, timer=speed.time_products: timer(products, library, 0.0, 1)
+    >>> with mock.patch("mocapfill.evaluation.speed.time_products", quick):  # each shape timed once, not for 0.05 s
+    ...     record = training_in_process(b)
+    >>> sorted(record)
+    ['frames_per_s', 'limit_beaten', 'limit_gflops', 'peak_rss_mb', 'products_gflops', 'shape', 'share_of_matmul_limit']
+    >>> record["shape"], 0 < record["share_of_matmul_limit"] <= 1
+    ('1 steps of 2 x 8 frames, validation 63 x 8', True)
+    """
     from ..nn.config import NetworkConfig
     from ..nn.training import Trainer
 
@@ -329,7 +515,32 @@ def training_in_process(b: Bench) -> dict:
 def training_processes(b: Bench) -> list[dict]:
     """The network's training throughput under torchrun, for each of ``train_processes``, on
     a complete take long enough that every process takes every step (a batch of windows half
-    a sequence apart per step and process), its first 500 frames to validate on."""
+    a sequence apart per step and process), its first 500 frames to validate on.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> sample = read_motion(sample_path()).frames(0, 60).select(range(8))
+    >>> settings = BenchSettings(frames=60, jobs=1, auto_minutes=0.005, long_minutes=0.005, batch_takes=1, batch_frames=60)
+    >>> truth, take = bench_take(sample, 60)
+    >>> b = Bench(settings, None, None, sample, truth, take, jobs=1, rows=["linear"])
+    >>> take = truth
+    >>> from mocapfill.nn.config import NetworkConfig
+    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
+    >>> from mocapfill.nn.preprocessing import Normaliser
+    >>> config = NetworkConfig(width=8, depth=1, batch_size=2, sequence_length=8)  # tiny, untrained
+    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
+    ...                      build_net(config, take.n_points).eval())
+    >>> b = Bench(settings, model, "tiny.pt", sample, truth, bench_take(sample, 60)[1], jobs=1)
+    >>> from unittest import mock
+    >>> with mock.patch("mocapfill.evaluation.scaling.training_throughput") as run:  # torchrun takes seconds
+    ...     run.side_effect = lambda train, val, args, k, steps: {"processes": k}
+    ...     training_processes(b)
+    [{'processes': 1}, {'processes': 2}]
+    >>> run.call_args.args[2]
+    ['--model', 'lstm', '--width', '8', '--depth', '1', '--sequence-length', '8', '--batch-size', '2']
+    """
     from ..io import write_motion
     from .scaling import training_throughput
 
@@ -351,7 +562,28 @@ def training_processes(b: Bench) -> list[dict]:
 def long_take(b: Bench) -> dict:
     """A ``long_minutes`` take (20 % missing) filled offline by the network (``NetworkFill``),
     and the network's pass alone (``nn.inference.reconstruct`` of the hips-centred take): frames
-    per second, peak RSS, and each one's share of the limit of its products."""
+    per second, peak RSS, and each one's share of the limit of its products.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> sample = read_motion(sample_path()).frames(0, 60).select(range(8))
+    >>> settings = BenchSettings(frames=60, jobs=1, auto_minutes=0.005, long_minutes=0.005, batch_takes=1, batch_frames=60)
+    >>> truth, take = bench_take(sample, 60)
+    >>> b = Bench(settings, None, None, sample, truth, take, jobs=1, rows=["linear"])
+    >>> take = truth
+    >>> from mocapfill.nn.config import NetworkConfig
+    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
+    >>> from mocapfill.nn.preprocessing import Normaliser
+    >>> config = NetworkConfig(width=8, depth=1, batch_size=2, sequence_length=8)  # tiny, untrained
+    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
+    ...                      build_net(config, take.n_points).eval())
+    >>> b = Bench(settings, model, "tiny.pt", sample, truth, bench_take(sample, 60)[1], jobs=1)
+    >>> record = long_take(b)  # 0.005 minutes: a 36-frame take
+    >>> record["frames"], record["shape"], record["fill_frames_per_s"] > 0
+    (36, '1 x 36 frames', True)
+    """
     from ..nn.network_fill import NetworkFill
     from ..nn.inference import reconstruct
     from ..nn.training import match_markers

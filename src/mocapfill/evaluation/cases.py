@@ -17,7 +17,23 @@ CASES = ("r10", "r20", "r30", "l3", "l30")
 
 
 def case_mask(truth: Motion, case: str, seed: int) -> np.ndarray:
-    """(frames, points) samples to remove; only observed samples of marker points."""
+    """(frames, points) samples to remove; only observed samples of marker points.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> r10 = case_mask(take, "r10", seed=0)
+    >>> r10.shape, round(float(r10.mean()), 2)
+    ((60, 41), 0.1)
+    >>> int(case_mask(read_motion(sample_path()), "l3", seed=0).any(axis=0).sum())  # one gap on 3 markers
+    3
+    >>> case_mask(take, "x1", 0)
+    Traceback (most recent call last):
+    ...
+    ValueError: unknown case 'x1'; choose from r10, r20, r30, l3, l30
+    """
     rng = np.random.default_rng(seed)
     eligible = ~truth.missing & truth.fillable[None, :]
     if case.startswith("r"):

@@ -18,7 +18,15 @@ from .runner import fill_and_score
 
 @dataclass(frozen=True)
 class Contender:
-    """A fill to compare: ``make`` gives a fresh method for each trial."""
+    """A fill to compare: ``make`` gives a fresh method for each trial.
+
+    Examples
+    --------
+    >>> from mocapfill.methods import get_method
+    >>> spline = Contender("spline", lambda: get_method("spline"), detail="cubic spline")
+    >>> spline.make().name, spline.detail
+    ('spline', 'cubic spline')
+    """
 
     name: str
     make: Callable[[], FillMethod]
@@ -27,6 +35,20 @@ class Contender:
 
 @dataclass(frozen=True)
 class Row:
+    """One fill of one trial, scored: the take, method, condition, axis value, seed and its scores.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> from mocapfill.methods import get_method
+    >>> ev = run_protocol("table2", [("85_02.c3d", take)], [Contender("linear", lambda: get_method("linear"))],
+    ...                   seeds=(0,), progress=False)
+    >>> row = ev.rows[0]
+    >>> row.take, row.method, row.condition, row.seed, row.rmse_cm > 0, 0 < row.filled <= 1
+    ('85_02.c3d', 'linear', '10 % missing', 0, True, True)
+    """
     take: str
     method: str
     condition: str
@@ -40,6 +62,22 @@ class Row:
 
 @dataclass
 class Evaluation:
+    """A protocol's rows (every take x trial x contender), Figure 5's curves and what it ran with.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> from mocapfill.methods import get_method
+    >>> ev = run_protocol("table2", [("85_02.c3d", take)], [Contender("linear", lambda: get_method("linear"))],
+    ...                   seeds=(0,), progress=False)
+    >>> len(ev.rows), sorted(ev.summary())[0]
+    (3, ('85_02.c3d', 'linear', '10 % missing'))
+    >>> mean, sd, mean3d, filled, n = ev.summary()[("85_02.c3d", "linear", "20 % missing")]
+    >>> n, sd, 0 < filled <= 1  # the linear fill leaves gaps at the take's ends
+    (1, 0.0, True)
+    """
     protocol: str
     rows: list[Row] = field(default_factory=list)
     # (take, method, condition) -> (seconds from the take's start, mean error over repeats)
@@ -65,6 +103,15 @@ class Evaluation:
 
 
 def versions() -> dict[str, str]:
+    """The versions of mocapfill, Python and the libraries an evaluation ran with, and the machine.
+
+    Examples
+    --------
+    >>> import mocapfill
+    >>> found = versions()
+    >>> found["mocapfill"] == mocapfill.__version__, sorted(found)[:4]
+    (True, ['machine', 'mocapfill', 'numpy', 'python'])
+    """
     import numpy
     import scipy
 
@@ -86,7 +133,19 @@ def _file_id(take: Motion) -> str:
 
 def run_protocol(protocol: str, takes: list[tuple[str, Motion]], contenders: list[Contender],
                  seeds: tuple[int, ...] | None = None, progress: bool = True) -> Evaluation:
-    """Takes must be complete where the protocol cuts gaps (observed samples are the truth)."""
+    """Takes must be complete where the protocol cuts gaps (observed samples are the truth).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> from mocapfill.methods import get_method
+    >>> ev = run_protocol("table2", [("85_02.c3d", take)], [Contender("linear", lambda: get_method("linear"))],
+    ...                   seeds=(0,), progress=False)
+    >>> ev.protocol, [r.condition for r in ev.rows], ev.meta["seeds"]
+    ('table2', ['10 % missing', '20 % missing', '30 % missing'], [0])
+    """
     from tqdm import tqdm
 
     plan = [(name, truth.select(np.flatnonzero(truth.fillable)), trial)

@@ -54,6 +54,15 @@ GENERALIZATION = {
 
 
 def format_figure(value: tuple[float, float | None] | None) -> str:
+    """A published figure as the reports print it: mean ± s.d., the mean alone, or n.a.
+
+    Examples
+    --------
+    >>> format_figure((2.52, 0.3)), format_figure((0.4, None)), format_figure(None)
+    ('2.52 ± 0.3', '0.4', 'n.a.')
+    >>> format_figure(TABLE2[10]["LSTM (paper)"]["jump turn"])
+    '2.52 ± 0.3'
+    """
     if value is None:
         return "n.a."
     mean, sd = value

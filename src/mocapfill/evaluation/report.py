@@ -51,6 +51,21 @@ def _methods(ev: Evaluation) -> list[str]:
 
 
 def markdown(ev: Evaluation, figures: dict[str, str]) -> str:
+    """The evaluation as a markdown report: a table per take, the paper's figures beside it, and the ``figures`` (take: image file) embedded.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> from mocapfill.methods import get_method
+    >>> from mocapfill.evaluation.experiment import Contender, run_protocol
+    >>> ev = run_protocol("table2", [("85_02.c3d", take)], [Contender("linear", lambda: get_method("linear"))],
+    ...                   seeds=(0,), progress=False)
+    >>> text = markdown(ev, {})
+    >>> text.splitlines()[0], "| 10 % missing | " in text, "Published (Table 2" in text
+    ('# Evaluation: table2', True, True)
+    """
     summary = ev.summary()
     methods = _methods(ev)
     lines = [f"# Evaluation: {ev.protocol}", "",
@@ -105,6 +120,25 @@ def _published(protocol: str, take_id: str) -> list[str]:
 
 
 def write_csv(ev: Evaluation, path: Path) -> None:
+    """Every trial's row as CSV at ``path``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> from mocapfill.methods import get_method
+    >>> from mocapfill.evaluation.experiment import Contender, run_protocol
+    >>> ev = run_protocol("table2", [("85_02.c3d", take)], [Contender("linear", lambda: get_method("linear"))],
+    ...                   seeds=(0,), progress=False)
+    >>> import csv, tempfile
+    >>> from pathlib import Path
+    >>> path = Path(tempfile.mkdtemp()) / "table2.csv"
+    >>> write_csv(ev, path)
+    >>> rows = list(csv.DictReader(open(path)))
+    >>> len(rows), rows[0]["take"], rows[0]["method"], sorted(rows[0])[:3]
+    (3, '85_02', 'linear', ['condition', 'filled', 'method'])
+    """
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["protocol", "take", "method", "condition", "x", "seed", "rmse_cm", "rmse3d_cm", "filled",
@@ -115,6 +149,24 @@ def write_csv(ev: Evaluation, path: Path) -> None:
 
 
 def plot(ev: Evaluation, take: str, path: Path) -> None:
+    r"""A PNG figure of the evaluation on one take at ``path``: error against the protocol's axis, or over time (long-gaps).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> from mocapfill.methods import get_method
+    >>> from mocapfill.evaluation.experiment import Contender, run_protocol
+    >>> ev = run_protocol("table2", [("85_02.c3d", take)], [Contender("linear", lambda: get_method("linear"))],
+    ...                   seeds=(0,), progress=False)
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> path = Path(tempfile.mkdtemp()) / "table2.png"
+    >>> plot(ev, "85_02.c3d", path)
+    >>> path.read_bytes()[:4]
+    b'\x89PNG'
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -158,6 +210,23 @@ def plot(ev: Evaluation, take: str, path: Path) -> None:
 
 
 def write_report(ev: Evaluation, out_dir: Path) -> list[Path]:
+    """Write the markdown report, the CSV, the run's facts (JSON) and a figure per take into ``out_dir``; the paths written.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> from mocapfill.methods import get_method
+    >>> from mocapfill.evaluation.experiment import Contender, run_protocol
+    >>> ev = run_protocol("table2", [("85_02.c3d", take)], [Contender("linear", lambda: get_method("linear"))],
+    ...                   seeds=(0,), progress=False)
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> written = write_report(ev, Path(tempfile.mkdtemp()) / "report")
+    >>> [p.name for p in written]
+    ['table2.md', 'table2.csv', 'table2.json', 'table2-85_02.png']
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
     figures = {}
     written = []

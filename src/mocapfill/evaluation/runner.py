@@ -15,6 +15,19 @@ from .metrics import filled_fraction, rmse_euclidean, rmse_per_coordinate
 
 @dataclass(frozen=True)
 class Score:
+    """How well a fill did over the removed samples: RMSE per coordinate and 3D (cm), the share filled, seconds.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> from mocapfill.methods import get_method
+    >>> from mocapfill.corruption import long_gap
+    >>> score = score_fill(get_method("linear"), take, long_gap(60, 41, [5], 20, 10))
+    >>> sorted(vars(score)), score.filled
+    (['filled', 'rmse3d_cm', 'rmse_cm', 'seconds'], 1.0)
+    """
     rmse_cm: float  # per coordinate, over removed samples that were filled
     rmse3d_cm: float  # Euclidean
     filled: float  # fraction of removed samples filled
@@ -28,6 +41,18 @@ def fill_and_score(method: FillMethod, truth: Motion, mask: np.ndarray) -> tuple
     Gaps at the take's ends are filled as the method can (``edges="fill"``), whatever the
     method was given: the paper scores every removed sample, and a method must not score
     better by leaving its hardest gaps.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> from mocapfill.methods import get_method
+    >>> from mocapfill.corruption import long_gap
+    >>> mask = long_gap(60, 41, [5, 6], 20, 10)
+    >>> score, filled_mm = fill_and_score(get_method("linear"), take, mask)
+    >>> filled_mm.shape, score.filled, score.rmse_cm > 0, score.rmse3d_cm >= score.rmse_cm
+    ((60, 41, 3), 1.0, True, True)
     """
     method = method.with_params(edges="fill")
     corrupted = truth.with_positions(apply_mask(truth.positions, mask))
@@ -42,4 +67,17 @@ def fill_and_score(method: FillMethod, truth: Motion, mask: np.ndarray) -> tuple
 
 
 def score_fill(method: FillMethod, truth: Motion, mask: np.ndarray) -> Score:
+    """The :class:`Score` of :func:`fill_and_score`, without the filled positions.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> from mocapfill.methods import get_method
+    >>> from mocapfill.evaluation.cases import case_mask
+    >>> score = score_fill(get_method("spline"), take, case_mask(take, "r10", seed=0))
+    >>> 0 < score.filled <= 1, 0 < score.rmse_cm < 5
+    (True, True)
+    """
     return fill_and_score(method, truth, mask)[0]

@@ -18,7 +18,23 @@ from ..tasks.fill_file import FillSettings
 
 def batch_throughput(takes: Sequence[Path], jobs: int, settings: FillSettings = FillSettings()) -> dict:
     """Fill ``takes`` as one batch into a fresh folder with ``jobs`` processes: wall seconds,
-    takes per minute, and how many failed."""
+    takes per minute, and how many failed.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> import os, tempfile
+    >>> from pathlib import Path
+    >>> from mocapfill import write_motion
+    >>> from mocapfill.corruption import apply_mask, long_gap
+    >>> path = Path(tempfile.mkdtemp()) / "take.c3d"
+    >>> _ = write_motion(take.with_positions(apply_mask(take.positions, long_gap(60, 41, [5], 20, 10))), path)
+    >>> record = batch_throughput([path], jobs=1, settings=FillSettings(method="linear"))
+    >>> record["takes"], record["jobs"], record["failed"], sorted(record)
+    (1, 1, 0, ['failed', 'jobs', 'seconds', 'takes', 'takes_per_minute'])
+    """
     with tempfile.TemporaryDirectory() as out:
         batch = plan(list(takes), Path(out) / "filled")
         t0 = time.perf_counter()
@@ -33,7 +49,19 @@ def training_throughput(train: Path, val: Path, model_args: Sequence[str], proce
                         steps: int = 8, timeout_s: float = 1200.0) -> dict:
     """``mocapfill train`` for one epoch of ``steps`` steps under ``torchrun`` with ``processes``
     processes of one thread each: frames trained per second over the epoch (each step trains a
-    batch in every process), from the model's own record of its training time."""
+    batch in every process), from the model's own record of its training time.
+
+    Examples
+    --------
+    >>> import subprocess, tempfile
+    >>> from pathlib import Path
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> try:  # a real run takes seconds at least: here it is stopped at once
+    ...     training_throughput(folder / "train.c3d", folder / "val.c3d", ["--model", "lstm"], 1, timeout_s=0.01)
+    ... except subprocess.TimeoutExpired as exc:
+    ...     exc.cmd[1:3]
+    ['--standalone', '--nproc-per-node=1']
+    """
     bin_dir = Path(sys.executable).parent
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "model.pt"

@@ -31,7 +31,19 @@ from ..motion import Motion
 
 def set_single_thread() -> None:
     """One thread for torch and for the BLAS and OpenMP pools already loaded (threadpoolctl:
-    the environment variables alone are read only when a library loads, too late here)."""
+    the environment variables alone are read only when a library loads, too late here).
+
+    Examples
+    --------
+    >>> import torch
+    >>> from threadpoolctl import threadpool_limits
+    >>> before = torch.get_num_threads()
+    >>> with threadpool_limits(limits=None):  # the BLAS pools' limits restored on leaving
+    ...     set_single_thread()
+    ...     torch.get_num_threads()
+    1
+    >>> torch.set_num_threads(before)
+    """
     import torch
     from threadpoolctl import threadpool_limits
 
@@ -43,7 +55,17 @@ def set_single_thread() -> None:
 
 def bench_take(sample: Motion, n_frames: int = 5000, missing: float = 0.2, seed: int = 0) -> tuple[Motion, Motion]:
     """(complete, gappy) takes of ``n_frames``: the sample played forwards and backwards in
-    turn (no jumps), with ``missing`` of its marker samples cut in N(10, 5)-frame gaps."""
+    turn (no jumps), with ``missing`` of its marker samples cut in N(10, 5)-frame gaps.
+
+    Examples
+    --------
+    >>> from mocapfill import read_motion, sample_path
+    >>> truth, gappy = bench_take(read_motion(sample_path()), n_frames=1000)
+    >>> truth.n_frames, int(truth.missing.sum()), round(float(gappy.missing.mean()), 2)
+    (1000, 0, 0.2)
+    >>> bool((truth.positions[480] == truth.positions[479]).all())  # played back from the end, no jump
+    True
+    """
     pos = sample.positions
     loop = np.concatenate([pos, pos[::-1]])
     reps = int(np.ceil(n_frames / len(loop)))
@@ -55,7 +77,14 @@ def bench_take(sample: Motion, n_frames: int = 5000, missing: float = 0.2, seed:
 
 
 def matmul_gflops(n: int = 1024, seconds: float = 1.0) -> float:
-    """Single-thread float32 matrix-multiply rate (GFLOP/s), best of repeated n x n products."""
+    """Single-thread float32 matrix-multiply rate (GFLOP/s), best of repeated n x n products.
+
+    Examples
+    --------
+    >>> rate = matmul_gflops(n=64, seconds=0.01)
+    >>> isinstance(rate, float), rate > 0
+    (True, True)
+    """
     import torch
 
     a, b = torch.randn(n, n), torch.randn(n, n)
@@ -72,7 +101,22 @@ def matmul_gflops(n: int = 1024, seconds: float = 1.0) -> float:
 
 def network_flops_per_frame(model) -> float:
     """Multiply-adds x 2 of one frame through the network (gate and activation arithmetic,
-    a few per unit, left out)."""
+    a few per unit, left out).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> from mocapfill.nn.config import NetworkConfig
+    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
+    >>> from mocapfill.nn.preprocessing import Normaliser
+    >>> config = NetworkConfig(width=8, depth=1, batch_size=2, sequence_length=8)  # tiny, untrained
+    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
+    ...                      build_net(config, take.n_points).eval())
+    >>> network_flops_per_frame(model)  # 2 x 4 x 8 x (123 + 8) + 2 x 8 x 123
+    10352.0
+    """
     cfg, d = model.config, model.pose_dim
     if cfg.model == "lstm":
         flops, n_in = 0.0, d
@@ -91,7 +135,14 @@ def network_flops_per_frame(model) -> float:
 @dataclass(frozen=True)
 class Product:
     """``count`` matrix products (m x k) @ (k x n) of one shape, 2 m k n FLOPs each; n = 1 is a
-    matrix-vector product (the fused online step's)."""
+    matrix-vector product (the fused online step's).
+
+    Examples
+    --------
+    >>> p = Product(32, 128, 512, count=10)
+    >>> p.shape, p.flops
+    ((32, 128, 512), 41943040.0)
+    """
 
     m: int
     k: int
@@ -121,7 +172,23 @@ def lstm_products(model, batch: int, steps: int, chunk: int | None = None) -> li
     them: per call and layer, the input weights of every frame of the call at once, (batch x
     chunk, inputs) @ (inputs, 4 width), then per frame the recurrent weights, (batch, width) @
     (width, 4 width); the read-out of the call at once, (batch x chunk, width) @ (width, pose).
-    Their FLOPs sum to ``batch x steps x network_flops_per_frame(model)`` exactly."""
+    Their FLOPs sum to ``batch x steps x network_flops_per_frame(model)`` exactly.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> from mocapfill.nn.config import NetworkConfig
+    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
+    >>> from mocapfill.nn.preprocessing import Normaliser
+    >>> config = NetworkConfig(width=8, depth=1, batch_size=2, sequence_length=8)  # tiny, untrained
+    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
+    ...                      build_net(config, take.n_points).eval())
+    >>> products = lstm_products(model, batch=4, steps=100, chunk=32)
+    >>> sum(p.flops for p in products) == 4 * 100 * network_flops_per_frame(model)
+    True
+    """
     cfg, d, w = model.config, model.pose_dim, model.config.width
     chunk = min(chunk or steps, steps)
     full, rest = divmod(steps, chunk)
@@ -143,7 +210,24 @@ def lstm_training_products(model, batch: int, steps: int) -> list[Product]:
     the sequence in one product, (width, batch x steps) @ (batch x steps, 4 width); the first
     layer's input takes no gradient. Their FLOPs: ``batch x steps x (3 F - 2 x 4 width x pose)``
     with F = ``network_flops_per_frame(model)`` (the step's elementwise arithmetic and Adam's
-    update left out)."""
+    update left out).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> from mocapfill.nn.config import NetworkConfig
+    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
+    >>> from mocapfill.nn.preprocessing import Normaliser
+    >>> config = NetworkConfig(width=8, depth=1, batch_size=2, sequence_length=8)  # tiny, untrained
+    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
+    ...                      build_net(config, take.n_points).eval())
+    >>> products = lstm_training_products(model, batch=2, steps=8)
+    >>> f = network_flops_per_frame(model)
+    >>> sum(p.flops for p in products) == 2 * 8 * (3 * f - 2 * 4 * 8 * model.pose_dim)
+    True
+    """
     cfg, d, w = model.config, model.pose_dim, model.config.width
     rows = batch * steps
     out = lstm_products(model, batch, steps)
@@ -161,7 +245,23 @@ def lstm_training_products(model, batch: int, steps: int) -> list[Product]:
 def fused_step_products(model, frames: int) -> list[Product]:
     """The products of ``frames`` steps of the fused online step (``nn.streaming``): per frame
     and layer one matrix-vector product (4 width, inputs + width) @ (inputs + width), then the
-    read-out's (pose, width) @ (width); FLOPs ``frames x network_flops_per_frame(model)``."""
+    read-out's (pose, width) @ (width); FLOPs ``frames x network_flops_per_frame(model)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> from mocapfill.nn.config import NetworkConfig
+    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
+    >>> from mocapfill.nn.preprocessing import Normaliser
+    >>> config = NetworkConfig(width=8, depth=1, batch_size=2, sequence_length=8)  # tiny, untrained
+    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
+    ...                      build_net(config, take.n_points).eval())
+    >>> products = fused_step_products(model, frames=10)
+    >>> [p.shape for p in products], sum(p.flops for p in products) == 10 * network_flops_per_frame(model)
+    ([(32, 131, 1), (123, 8, 1)], True)
+    """
     cfg, d, w = model.config, model.pose_dim, model.config.width
     out, n_in = [], d
     for _ in range(cfg.depth):
@@ -176,7 +276,18 @@ def time_products(products: Sequence[Product], library: str = "torch", seconds: 
     """The fastest time (s) of one product of each shape in ``products`` (float32, random
     operands, into a preallocated result), through ``library`` ("torch": ``torch.mm``;
     "numpy": ``np.dot``, numpy's BLAS) on this process's threads: each shape called again and
-    again for ``seconds``, at least ``repeats`` times (the first call counted)."""
+    again for ``seconds``, at least ``repeats`` times (the first call counted).
+
+    Examples
+    --------
+    >>> best = time_products([Product(8, 8, 8), Product(8, 8, 1)], "numpy", seconds=0.001)
+    >>> sorted(best), all(s > 0 for s in best.values())
+    ([(8, 8, 1), (8, 8, 8)], True)
+    >>> time_products([Product(8, 8, 8)], "jax")
+    Traceback (most recent call last):
+    ...
+    ValueError: library must be torch or numpy, not 'jax'
+    """
     import torch
 
     rng = np.random.default_rng(0)
@@ -218,7 +329,14 @@ class Limit:
     ``products_gflops``: those over the time the products take at the fastest rate measured
     for each shape; ``gflops``: the limit, the larger of the two; ``share``: work over limit,
     at most 1; ``beaten``: the work was faster than the products' timings (the machine's
-    speed changed between them: the limit is then the work's own rate)."""
+    speed changed between them: the limit is then the work's own rate).
+
+    Examples
+    --------
+    >>> lim = limit([Product(10, 10, 10, count=100)], [{(10, 10, 10): 1e-6}], work_seconds=2e-4)
+    >>> round(lim.work_gflops, 3), round(lim.products_gflops, 3), round(lim.share, 6), lim.beaten
+    (1.0, 2.0, 0.5, False)
+    """
 
     flops: float
     work_gflops: float
@@ -230,7 +348,17 @@ class Limit:
 
 def limit(products: Sequence[Product], timings: Iterable[dict], work_seconds: float) -> Limit:
     """The :class:`Limit` of work that did ``products`` in ``work_seconds``, from timings of
-    its shapes (:func:`time_products`, as many as were taken: the fastest of each counts)."""
+    its shapes (:func:`time_products`, as many as were taken: the fastest of each counts).
+
+    Examples
+    --------
+    >>> products = [Product(10, 10, 10, count=100)]  # 200 000 FLOPs
+    >>> lim = limit(products, [{(10, 10, 10): 2e-6}, {(10, 10, 10): 1e-6}], work_seconds=1e-4)  # the fastest counts
+    >>> round(lim.products_gflops, 3), round(lim.gflops, 3), round(lim.share, 6), lim.beaten
+    (2.0, 2.0, 1.0, False)
+    >>> limit(products, [{(10, 10, 10): 1e-6}], work_seconds=5e-5).beaten  # faster than its products' timing
+    True
+    """
     best: dict = {}
     for t in timings:
         for shape, s in t.items():
@@ -248,7 +376,16 @@ def measure_against_limit(fn: Callable[[], object], products: Sequence[Product],
     """:func:`measure` ``fn``, the products' shapes timed in the same process before its first
     run and after each (:func:`time_products`), and the work's :class:`Limit`; the work's time
     is ``Measured.seconds`` unless ``work_seconds`` says otherwise (from the measurement, e.g.
-    a training epoch's own record)."""
+    a training epoch's own record).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> a = np.ones((64, 64), np.float32)
+    >>> m, lim = measure_against_limit(lambda: float((a @ a).sum()), [Product(64, 64, 64)], "numpy", seconds=0.001)
+    >>> m.value, len(m.between), 0 < lim.share <= 1
+    (262144.0, 4, True)
+    """
     m = measure(fn, timeout_s, between=lambda: time_products(products, library, seconds))
     return m, limit(products, m.between, work_seconds(m) if work_seconds else m.seconds)
 
@@ -260,7 +397,14 @@ class Measured:
     ``peak_tree_mb``: the largest, over samples taken at the start and every ``TREE_EVERY_S``,
     of the process's resident set plus its descendants' private pages (:func:`tree_memory_mb`):
     the memory the machine held for the step at once (NaN off Linux). It can miss a peak
-    shorter than its sampling, which the first cannot."""
+    shorter than its sampling, which the first cannot.
+
+    Examples
+    --------
+    >>> m = measure(lambda: 42)
+    >>> m.value, m.seconds >= 0, m.peak_rss_mb > 0, m.between
+    (42, True, True, ())
+    """
 
     seconds: float
     peak_rss_mb: float
@@ -314,7 +458,14 @@ def tree_memory_mb(pid: int) -> float:
     but not with ``pid`` (a library each loads after the fork) are missed: with its networks the
     default fill's parent has imported torch before its workers start, but without them each
     worker imports it itself (``fill.parallel``), and this figure then leaves those pages out.
-    NaN where ``pid``'s cannot be read."""
+    NaN where ``pid``'s cannot be read.
+
+    Examples
+    --------
+    >>> import os
+    >>> tree_memory_mb(os.getpid()) > 0
+    True
+    """
     total = _rollup_mb(pid, ("Rss",))
     for p in _descendants(pid):
         private = _rollup_mb(p, ("Private_Clean", "Private_Dirty"))
@@ -359,7 +510,18 @@ def measure(fn: Callable[[], object], timeout_s: float = 600.0,
     (which includes what the parent had at the fork), and its return value (the fastest
     run's). ``between``, if given, runs in the same process before the first run and after
     each (not timed with them): what it returns is ``Measured.between``, e.g. the limit's
-    timings (:func:`time_products`) on the work's thread at the moments around it."""
+    timings (:func:`time_products`) on the work's thread at the moments around it.
+
+    Examples
+    --------
+    >>> m = measure(lambda: sum(range(1000)), between=lambda: "timed")
+    >>> m.value, m.between  # between: before the first run and after each of the three
+    (499500, ('timed', 'timed', 'timed', 'timed'))
+    >>> measure(lambda: 1 / 0)
+    Traceback (most recent call last):
+    ...
+    RuntimeError: ZeroDivisionError: division by zero
+    """
     ctx = mp.get_context("fork")
     parent, child = ctx.Pipe(duplex=False)
     proc = ctx.Process(target=_child, args=(fn, child, between))
@@ -385,7 +547,15 @@ def measure(fn: Callable[[], object], timeout_s: float = 600.0,
 def latencies_ms(step: Callable[[np.ndarray], np.ndarray], frames: np.ndarray,
                  warmup: int = 50) -> tuple[np.ndarray, np.ndarray]:
     """Per-frame latency (ms, after ``warmup`` frames, or half the frames of a shorter stream)
-    of a streaming step, and its outputs."""
+    of a streaming step, and its outputs.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> lat, out = latencies_ms(lambda frame: frame * 2, np.ones((10, 3)), warmup=2)
+    >>> lat.shape, out.shape, float(out[0, 0])
+    ((8,), (10, 3), 2.0)
+    """
     warmup = min(warmup, len(frames) // 2)
     lat = np.empty(len(frames))
     outputs = []
