@@ -7,6 +7,8 @@ The names below are loaded on first use, so that importing the package costs not
 command line installs its signal handlers before numpy and the rest are imported, and a
 Ctrl-C during start-up is an interrupt like any other (exit 130, one line).
 
+Examples
+--------
 >>> import mocapfill
 >>> mocapfill.read_motion.__module__
 'mocapfill.io'

@@ -8,6 +8,8 @@ among them, call :func:`raise_if_stopped` as they go and stop within their own p
 interval even then. Later signals are remembered too but raise nothing, so that they cannot
 break the clean-up the first one started.
 
+Examples
+--------
 >>> stop_requested() is None
 True
 """

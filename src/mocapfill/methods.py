@@ -5,6 +5,8 @@ The registry sits above the packages whose fills it names: the classical and cau
 (:mod:`mocapfill.fill`), the networks (:mod:`mocapfill.nn`) and the default fills that blend
 them (:mod:`mocapfill.ensemble`), so that none of those has to import it back.
 
+Examples
+--------
 >>> sorted(n for n, spec in REGISTRY.items() if spec.kind == "network")
 ['lstm', 'window']
 >>> REGISTRY["bidir"].kind, REGISTRY["online"].option
@@ -99,6 +101,8 @@ def get_method(name: str, **params) -> FillMethod:
 def describe(names: tuple[str, ...] = FILL_METHODS) -> str:
     """The methods' names and summaries, a line each, as ``fill --help`` lists them.
 
+    Examples
+    --------
     >>> print(describe(("auto", "linear")))
       auto     the default: each gap filled by every method that can, ... (default)
       linear   ...

@@ -94,6 +94,8 @@ RIDGE = 1e-6
 class ModelAveragingFill(FillMethod):
     """Probabilistic model averaging (Tits et al. 2018): the mean of regressions of the missing marker on three reference markers' local frame and on the steady markers, learned from the take's complete frames.
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> pos = take.positions.copy()
@@ -283,6 +285,8 @@ def local_frames(refs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per frame of (frames, 3, 3) reference positions, the origin (the first) and the axes as
     columns: x towards the second, y towards the third within their plane, z their normal.
 
+    Examples
+    --------
     >>> refs = np.array([[[1.0, 1.0, 0.0], [3.0, 1.0, 0.0], [2.0, 5.0, 0.0]]])  # (frames, 3, 3)
     >>> origin, axes = local_frames(refs)
     >>> origin.tolist(), axes[0].T.tolist()  # rows: x, y, z
@@ -302,6 +306,8 @@ def local_frames(refs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def triangle(origin: np.ndarray, axes: np.ndarray, refs: np.ndarray) -> np.ndarray:
     """The references' shape in their own frame: the first two's distance and the third's x, y.
 
+    Examples
+    --------
     >>> refs = np.array([[[1.0, 1.0, 0.0], [3.0, 1.0, 0.0], [2.0, 5.0, 0.0]]])
     >>> triangle(*local_frames(refs), refs).tolist()  # the side's length, the third's x and y
     [[2.0, 1.0, 4.0]]

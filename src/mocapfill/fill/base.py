@@ -232,6 +232,8 @@ def check_params(cls: type, params: Mapping[str, Any]) -> None:
 def check_max_gap(max_gap: float | None) -> float | None:
     """``max_gap`` as a limit in seconds (None: no limit); ValueError for anything else.
 
+    Examples
+    --------
     >>> check_max_gap(0.5), check_max_gap(None), check_max_gap(float("inf"))
     (0.5, None, None)
     >>> check_max_gap(-1)
@@ -255,6 +257,8 @@ def check_max_gap(max_gap: float | None) -> float | None:
 def check_edges(edges: str) -> str:
     """``edges`` if it is one of :data:`EDGES` (what a fill does with gaps at a take's start or end); ValueError otherwise.
 
+    Examples
+    --------
     >>> check_edges("hold")
     'hold'
     >>> check_edges("wrap")
@@ -273,6 +277,8 @@ def fillable_mm(motion: Motion) -> np.ndarray:
     fancy index over the points leaves another memory layout, which every later step of a
     whole-take method, reshapes and encodings, would copy).
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 10)
     >>> mm = fillable_mm(take.in_units("m"))
@@ -292,6 +298,8 @@ def fillable_mm(motion: Motion) -> np.ndarray:
 class LeftGap:
     """A gap a fill left missing, and why (one line a user can read).
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import SplineFill
     >>> take = read_motion(sample_path()).frames(0, 60)
@@ -321,6 +329,8 @@ class FillResult:
     default fill's members; empty for a single method, whose share is all of it). ``sigma``: the
     uncertainty of every filled sample, where the method knows it.
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import LinearFill
     >>> take = read_motion(sample_path()).frames(0, 60)
@@ -367,6 +377,8 @@ def learn_distances(motions: Sequence[Motion]) -> Distances | None:
     """The distance statistics ``FillMethod.fit`` learns, over the takes with the first one's
     fillable markers (None without takes).
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> labels, (mean, sd, count) = learn_distances([take, take.select([0, 1, 2])])  # the second: another set
@@ -390,6 +402,8 @@ class TakeView:
     ``uses_view``), never kept on the method. Methods add fields in subclasses (the networks:
     the columns of their markers).
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import LinearFill
     >>> view = LinearFill()._view(read_motion(sample_path()).frames(0, 10))
@@ -407,6 +421,8 @@ class ColumnsView(TakeView):
     """The take as a model of its own markers sees it (the networks): the column (among the
     fillable points) of each of the model's markers, in the model's order.
 
+    Examples
+    --------
     >>> view = ColumnsView(("S:LSHO", "S:RSHO"), ("LSHO", "RSHO"), columns=(1, 0))  # a model of RSHO, LSHO
     >>> [view.names[c] for c in view.columns]
     ['RSHO', 'LSHO']
@@ -421,6 +437,8 @@ class Filled:
     positions (frames, points, 3) mm, NaN where it could not fill; what it measured of the gaps,
     by (column of ``positions``, start); notes and shares as :class:`FillResult` has them.
 
+    Examples
+    --------
     >>> filled = Filled(np.zeros((5, 2, 3)), measures={(0, 1): {"rigidity_mm": 2.5}})
     >>> filled.values.shape, filled.measures[0, 1], filled.notes
     ((5, 2, 3), {'rigidity_mm': 2.5}, ())
@@ -437,6 +455,8 @@ class GapEstimate:
     """What ``_fill_gap`` may return where it measured the gap too (a bare array or None is read
     as ``GapEstimate(values)``): the (b - a, 3) estimate or None, and the gap's measures.
 
+    Examples
+    --------
     >>> estimate = GapEstimate(np.zeros((4, 3)), {"match_mm": 12.0})
     >>> estimate.values.shape, estimate.measures
     ((4, 3), {'match_mm': 12.0})
@@ -455,6 +475,8 @@ class FillMethod(ABC):
     input, and ``transform`` changes neither. What a fill needs of one take travels in a
     :class:`TakeView` and a :class:`Filled`, not on the method.
 
+    Examples
+    --------
     >>> class Hold(FillMethod):
     ...     "Holds each marker at its last position before the gap."
     ...     name = "hold-last"

@@ -43,6 +43,8 @@ class CausalFill(FillMethod):
     most for the displacement fallback; ``spread_per_mm`` the donors' prior (:func:`expected_spread`).
     Gaps at the take's start have no past and are left.
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> pos = take.positions.copy()
@@ -101,6 +103,8 @@ def expected_spread(mean_p: np.ndarray, sd_p: np.ndarray, per_mm: float = SPREAD
     same; the prior then prefers the nearest, the likeliest on p's segment, and once the body has
     moved, the spreads seen across its joints (tens of mm) outweigh it.
 
+    Examples
+    --------
     >>> expected_spread(np.array([100.0, 1000.0]), np.array([0.0, 0.0])).tolist()  # a still start: the prior
     [1.0, 10.0]
     >>> expected_spread(np.array([100.0]), np.array([30.0])).round(3).tolist()  # once the body moved
@@ -115,6 +119,8 @@ def choose_donors(ref: np.ndarray, seen: np.ndarray, mean_p: np.ndarray, spread:
     :func:`expected_spread`: ("rigid", the steadiest that span a plane, their weights), ("near",
     the nearest, None) or ("hold", none, None).
 
+    Examples
+    --------
     >>> rng = np.random.default_rng(0)
     >>> ref = rng.normal(size=(6, 3)) * 100  # the markers' last frame before p's gap; p = 5
     >>> mean_p = np.linalg.norm(ref - ref[5], axis=1)
@@ -150,6 +156,8 @@ def plan_steadiness(plan: tuple[str, np.ndarray, np.ndarray | None], spread: np.
     plan (``spread``: every marker's), RMS over the donors (a rigid plan: with its weights): the less it varies, the better
     the donors carry p. NaN for a plan that holds p.
 
+    Examples
+    --------
     >>> spread = np.array([1.0, 2.0, 3.0, np.nan])
     >>> plan_steadiness(("near", np.array([0, 2]), None), spread)  # RMS of 1 and 3
     2.23606797749979
@@ -168,6 +176,8 @@ def carry_with(plan: tuple[str, np.ndarray, np.ndarray | None], ref: np.ndarray,
     """p at ``frames`` by a :func:`choose_donors` plan: the donors' best-fit motion from ``ref``
     carries p's place among them there (in ``ref``'s own frame, so its place is ref[p]).
 
+    Examples
+    --------
     >>> rng = np.random.default_rng(0)
     >>> ref = rng.normal(size=(5, 3)) * 100
     >>> frames = ref[None] + np.array([[10.0, 0.0, 0.0], [20.0, 0.0, 0.0]])[:, None]  # all moved along x

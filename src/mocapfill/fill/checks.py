@@ -65,6 +65,8 @@ def check_params_declared(make: Factory, take: Motion) -> None:
     name (``get_params``) with a value its constraint accepts; ``type(m)(**m.get_params())`` is the
     same method; ``with_params`` gives a new method and leaves this one as it was.
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import LinearFill
     >>> take = read_motion(sample_path()).frames(0, 60)
@@ -103,6 +105,8 @@ def check_invalid_params_refused(make: Factory, take: Motion) -> None:
     """For every declared constraint, values it refuses are refused, by construction and by
     ``with_params``, with one ValueError: "<Class>: <parameter> must be <rule>, got <value>".
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import SplineFill
     >>> take = read_motion(sample_path()).frames(0, 60)
@@ -133,6 +137,8 @@ def check_invalid_params_refused(make: Factory, take: Motion) -> None:
 def check_fit_keeps_params(make: Factory, take: Motion) -> None:
     """``fit`` learns from takes and returns the method, its constructor parameters unchanged.
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import LinearFill
     >>> take = read_motion(sample_path()).frames(0, 60)
@@ -160,6 +166,8 @@ def check_transform_leaves_method_unchanged(make: Factory, take: Motion) -> None
     caches of what the parameters name) is as ``fit`` left it, and a fill after a fill of another
     take is the first.
 
+    Examples
+    --------
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import LinearFill
@@ -185,6 +193,8 @@ def check_observed_samples_kept(make: Factory, take: Motion) -> None:
     """Observed samples come back bit for bit, only missing samples of fillable points are
     filled, the input is not modified, and a gap is filled whole or left with a reason.
 
+    Examples
+    --------
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import LinearFill
@@ -214,6 +224,8 @@ def check_observed_samples_kept(make: Factory, take: Motion) -> None:
 def check_units(make: Factory, take: Motion) -> None:
     """The same fill in mm and in m: the same samples filled, the same positions (to 1e-4 mm).
 
+    Examples
+    --------
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import PCAFill
@@ -233,6 +245,8 @@ def check_units(make: Factory, take: Motion) -> None:
 def check_jobs(make: Factory, take: Motion) -> None:
     """The same output for any number of jobs (methods with a ``jobs`` parameter only).
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import LinearFill
     >>> take = read_motion(sample_path()).frames(0, 60)
@@ -253,6 +267,8 @@ def check_no_future_frame(make: Factory, take: Motion, seed: int = 5) -> None:
     replaced by garbage (moved, samples cut), t in the middle of the take's first gaps (gaps at
     the take's edges filled and no ``max_gap``: those rules, gap by gap, read how a gap ends).
 
+    Examples
+    --------
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import CausalFill, LinearFill
@@ -302,6 +318,8 @@ def check_fill_method(make: Factory, take: Motion, causal: bool = False, skip: S
     gaps, one inside it); the names of the checks run. AssertionError from the first that fails,
     naming it.
 
+    Examples
+    --------
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import CausalFill

@@ -18,6 +18,8 @@ def match_gap_ends(estimate: np.ndarray, observed: np.ndarray, a: int, b: int) -
     """estimate: (frames, 3) model trajectory of one marker over the whole take; observed:
     (frames, 3) with NaN where missing; the gap is [a, b). Returns the corrected gap, (b-a, 3).
 
+    Examples
+    --------
     >>> observed = np.zeros((6, 3))
     >>> observed[2:4] = np.nan  # the gap [2, 4)
     >>> estimate = np.ones((6, 3))  # a model 1 mm off at both ends
@@ -53,6 +55,8 @@ def join_gap_ends(estimate: np.ndarray, observed: np.ndarray, fill_mask: np.ndar
     are the estimate's. Vectorised: a whole-take model (network, Kalman) of an hour-long take
     has hundreds of thousands of gaps.
 
+    Examples
+    --------
     >>> observed = np.zeros((6, 2, 3))
     >>> mask = np.zeros((6, 2), bool)
     >>> mask[2:4, 0] = mask[4:, 1] = True  # a gap inside the take and one at its end

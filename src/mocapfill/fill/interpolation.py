@@ -15,6 +15,8 @@ class LinearFill(FillMethod):
     for long ones. Uses no other marker. A gap touching the take's start or end has one side
     only, so even with ``edges='fill'`` there is no line to draw and it stays missing.
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> pos = take.positions.copy()

@@ -30,6 +30,8 @@ from .continuity import join_gap_ends
 class KalmanFill(FillMethod):
     """PCA of the take's complete frames, and a Kalman smoother in that low-dimensional space filling the frames' missing coordinates; every gap joined to its ends (Burke & Lasenby 2016).
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> pos = take.positions.copy()

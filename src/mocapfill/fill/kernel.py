@@ -16,6 +16,8 @@ def kernel_mean(query: np.ndarray, points: np.ndarray, values: np.ndarray, h2: f
     taken relative to the nearest point's, so that a query far from every point still gets the
     nearest ones' values rather than 0 / 0.
 
+    Examples
+    --------
     >>> points = np.array([[0.0], [10.0]])
     >>> values = np.array([[1.0], [2.0]])
     >>> kernel_mean(np.array([[0.0], [5.0], [100.0]]), points, values, h2=1.0).ravel().tolist()

@@ -19,6 +19,8 @@ import numpy as np
 class GapKinds:
     """How the fills bin a gap: by its length (in frames at ``reference_rate``), the share of the other markers missing with it, the share of the take its marker is seen in, and whether it is at an end.
 
+    Examples
+    --------
     >>> kinds = GapKinds()
     >>> kinds.long_frames(120.0), kinds.long_frames(30.0)  # 0.34 s, whatever the rate
     (41, 10)

@@ -27,6 +27,8 @@ _TASKS: Sequence[Callable[[], object]] = ()
 class WorkerDied(RuntimeError):
     """A worker process ended without returning its task's result (killed, out of memory).
 
+    Examples
+    --------
     >>> issubclass(WorkerDied, RuntimeError)
     True
     """
@@ -39,6 +41,8 @@ def progress_bars(enabled: bool | None) -> Iterator[None]:
     """Within the block, the fills' progress bars are shown (True), hidden (False), or shown
     on a terminal only (None, the default): ``mocapfill fill -q`` hides them.
 
+    Examples
+    --------
     >>> with progress_bars(False):
     ...     progress_disabled()
     True
@@ -55,6 +59,8 @@ def progress_bars(enabled: bool | None) -> Iterator[None]:
 def progress_disabled() -> bool | None:
     """tqdm's ``disable`` for the current setting (None: tqdm hides the bar off a terminal).
 
+    Examples
+    --------
     >>> with progress_bars(True):
     ...     progress_disabled()
     False
@@ -66,6 +72,8 @@ def progress_disabled() -> bool | None:
 def available_cores() -> int:
     """The cores this process may run on (its CPU affinity, where the system tells), at least 1.
 
+    Examples
+    --------
     >>> available_cores() >= 1
     True
     """
@@ -98,6 +106,8 @@ def one_thread() -> Iterator[None]:
     what it computes with any number of jobs, and an idle library pool of the parent cannot
     spin on the cores the workers need (on 2 cores that slowed the fill by a third).
 
+    Examples
+    --------
     >>> from threadpoolctl import threadpool_info
     >>> with one_thread():
     ...     sorted({pool["num_threads"] for pool in threadpool_info()})
@@ -112,6 +122,8 @@ def thread_limit(threads: int) -> Iterator[None]:
     """Within the block the numerical libraries run on at most ``threads`` threads (a batch's
     processes each take their share of the cores: ``tasks.batch``).
 
+    Examples
+    --------
     >>> import torch
     >>> with thread_limit(1):
     ...     torch.get_num_threads()
@@ -136,6 +148,8 @@ def run_all(tasks: Sequence[Callable[[], object]], jobs: int | None = None,
     ``first``: tasks to start before the others (the longest, so that no worker is left with a
     long task at the end while the others idle); the results keep the tasks' order.
 
+    Examples
+    --------
     >>> finished = []
     >>> run_all([lambda: 1 + 1, lambda: 2 * 3], jobs=1, done=lambda: finished.append(1))
     [2, 6]

@@ -15,6 +15,8 @@ from .continuity import match_gap_ends
 class DonorView(TakeView):
     """The take as the pattern fill sees it: the column of the donor ``donor`` names, or None.
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> view = PatternFill(donor="LTHI")._view(take)
@@ -32,6 +34,8 @@ class PatternContext:
     """What every gap of a take needs: which samples are observed, the spread and count of every
     pair's distance, and the named donor's column (None: the steadiest, gap by gap).
 
+    Examples
+    --------
     >>> import numpy as np
     >>> from mocapfill.geometry import pair_distance_stats
     >>> positions = np.random.default_rng(0).normal(size=(20, 3, 3))
@@ -59,6 +63,8 @@ class PatternFill(FillMethod):
     exactly as a model's estimate is (``continuity.match_gap_ends``), the donor's
     trajectory being the estimate.
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> pos = take.positions.copy()

@@ -53,6 +53,8 @@ class PCAContext:
     markers' mean distances, the distal cutoff (mm), the frames of context either side of a gap,
     and the gap length from which gaps are filled in the donors' frame (None: never).
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> positions = read_motion(sample_path()).frames(0, 60).positions
     >>> context = PCAFill()._prepare(positions, rate=120.0)
@@ -70,6 +72,8 @@ class PCAContext:
 class PCAFill(FillMethod):
     """Distance-weighted PCA of the markers' correlations (Gløersen & Federolf 2016, R2): each gap reconstructed from the donors seen with it, near markers weighing most; long gaps in the donors' moving frame.
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> pos = take.positions.copy()

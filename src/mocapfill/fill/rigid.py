@@ -34,6 +34,8 @@ class RigidContext:
     measure and placing read, the length from which a gap is long, and per (frame, point) the
     last frame at or before and the first at or after it where the point is seen.
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> positions = read_motion(sample_path()).frames(0, 60).positions.copy()
     >>> positions[20:35, 5] = np.nan
@@ -70,6 +72,8 @@ class RigidFill(FillMethod):
     crossings break that, which the distance spread measures. Gaps with fewer than three
     such donors, or collinear ones, are left.
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 120)
     >>> pos = take.positions.copy()
@@ -185,6 +189,8 @@ def carried(positions: np.ndarray, p: int, donors: list[int], template: int, ref
     ``donors`` (weighted by ``weights``, equal if None) from their pose at frame ``template``,
     once for each reference frame in ``refs`` (the marker's place among the donors as seen there).
 
+    Examples
+    --------
     >>> rng = np.random.default_rng(0)
     >>> body = rng.normal(size=(5, 3)) * 100  # five markers of one rigid body
     >>> a = np.linspace(0.0, 1.0, 30)
@@ -214,6 +220,8 @@ def placed_by_shape(positions: np.ndarray, p: int, donors: list[int], template: 
     a Gaussian kernel ``bandwidth`` times the median distance between seen frames' shapes
     wide. Joined to the samples at the gap's ends. None with fewer than 10 such frames.
 
+    Examples
+    --------
     >>> rng = np.random.default_rng(0)
     >>> body = rng.normal(size=(5, 3)) * 100
     >>> a = np.linspace(0.0, 1.0, 40)
@@ -261,6 +269,8 @@ def rigidity_error(positions: np.ndarray, p: int, donors: list[int], ref: int, f
     ``frames`` where all of them are observed: how far p and its donors are from a rigid body
     in this take, which is what a rigid fill of p with them gets wrong.
 
+    Examples
+    --------
     >>> rng = np.random.default_rng(0)
     >>> body = rng.normal(size=(5, 3)) * 100
     >>> a = np.linspace(0.0, 1.0, 30)

@@ -75,6 +75,8 @@ class CorpusView(TakeView):
     """The take as the self-similarity fill sees it: the corpus's frames on its fillable markers
     ((frames, markers, 3) mm; none without a corpus).
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> full = read_motion(sample_path())
     >>> view = SimilarFill(corpus=[full.frames(60, 180)])._view(full.frames(0, 60))
@@ -91,6 +93,8 @@ class SimilarContext:
     the length from which a gap is long, the smoothing's s.d. (frames), and the frames searched
     (the take's, then the corpus's) with which of their samples are observed.
 
+    Examples
+    --------
     >>> from mocapfill.geometry import pair_distance_stats
     >>> positions = np.random.default_rng(0).normal(size=(200, 4, 3)) * 100
     >>> observed = np.isfinite(positions).all(axis=2)
@@ -111,6 +115,8 @@ class SimilarContext:
 def are_takes(value) -> bool:
     """Whether ``value`` is a collection of takes (not an iterator, which checking would use up).
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 10)
     >>> are_takes([take, take]), are_takes(()), are_takes(take), are_takes("takes.c3d"), are_takes(iter([take]))
@@ -129,6 +135,8 @@ class SimilarFill(FillMethod):
     docstring says how); the default fill's member for long gaps of many markers in takes that
     repeat their motion. Short gaps, and gaps in takes too short to match against, are left.
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> full = read_motion(sample_path())
     >>> take = full.frames(0, 120)
@@ -306,6 +314,8 @@ def corpus_frames(corpus: Sequence[Motion], names: Sequence[str]) -> np.ndarray:
     member's 5 s gaps of 30 markers 4.535 cm against 4.549 unscaled, 4.477 without the corpus;
     not kept.)
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 10)
     >>> corpus_frames([take, take], ["LFWT", "rfwt"]).shape  # names without the subject, any case
@@ -322,6 +332,8 @@ def corpus_note(corpus: Sequence[Motion], motion: Motion) -> str:
     """What a fill says of its corpus: how many of its takes hold ``motion``'s markers and so
     are searched (a take of another marker set is passed over without an error).
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 10)
     >>> other = take.select([0, 1, 2])  # another marker set

@@ -17,6 +17,8 @@ class SplineFill(FillMethod):
     (taken from the ``support`` frames nearest the gap); gaps without them, and gaps at the
     take's edges, are left. Uses no other marker.
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> pos = take.positions.copy()
@@ -89,6 +91,8 @@ def knot_slopes(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     (splines, knots) increasing, 4 or more knots, y (splines, knots, 3): solved as
     ``scipy.interpolate.CubicSpline`` does, stacked and without its per-call checks.
 
+    Examples
+    --------
     >>> x = np.array([[0.0, 1.0, 2.0, 5.0, 6.0]])
     >>> y = np.stack([x**2, x, 0 * x], axis=2)  # a parabola, a line and zero
     >>> (knot_slopes(x, y)[0].round(9) + 0.0).tolist()  # a not-a-knot cubic is exact on them: 2x, 1, 0
@@ -129,6 +133,8 @@ def bridge(x: np.ndarray, y: np.ndarray, j: int, query: np.ndarray) -> np.ndarra
     4 or more knots, y of shape (knots, 3)) at ``query``, which all lie between knots j and
     j + 1 (a gap between the samples either side): :func:`knot_slopes` for one spline.
 
+    Examples
+    --------
     >>> x = np.array([0.0, 1.0, 2.0, 5.0, 6.0, 7.0])  # samples either side of the gap (2, 5)
     >>> y = np.stack([x**2, x, 0 * x], axis=1)
     >>> (bridge(x, y, 2, np.array([3.0, 4.0])).round(9) + 0.0).tolist()

@@ -53,6 +53,8 @@ def find_takes(path: str | os.PathLike[str]) -> list[Path]:
     whose suffix mocapfill reads (``READ_SUFFIXES``, any case), in sorted order, hidden files
     (an atomic write's temporary ``.name.part`` among them) left out.
 
+    Examples
+    --------
     >>> import tempfile
     >>> folder = Path(tempfile.mkdtemp())
     >>> for name in ("b.trc", "a.C3D", "notes.txt", ".a.part.c3d"):

@@ -30,6 +30,8 @@ _ROOT_CHANNELS = ("TX", "TY", "TZ", "RX", "RY", "RZ")
 class Bone:
     """One bone of an ASF skeleton: its direction and length at rest, its local frame, its rotations.
 
+    Examples
+    --------
     >>> bone = Bone("lfemur", np.array([0.0, -1.0, 0.0]), 7.0, np.zeros(3), "XYZ", ["rx", "ry", "rz"])
     >>> bone.parent, bone.direction * bone.length
     ('root', array([ 0., -7.,  0.]))
@@ -47,6 +49,8 @@ class Bone:
 class Skeleton:
     """An ASF skeleton as :func:`read_asf` gives it: the bones, their order and the root's setup.
 
+    Examples
+    --------
     >>> import tempfile
     >>> asf = Path(tempfile.mkdtemp()) / "01.asf"
     >>> _ = asf.write_text('''
@@ -86,6 +90,8 @@ class Skeleton:
 def read_asf(path: str | os.PathLike[str]) -> Skeleton:
     """The skeleton of an Acclaim ASF file, checked whole; a MotionFileError naming the file if not.
 
+    Examples
+    --------
     >>> import tempfile
     >>> asf = Path(tempfile.mkdtemp()) / "01.asf"
     >>> _ = asf.write_text('''
@@ -235,6 +241,8 @@ def _acclaim_matrix(angles_deg: np.ndarray, order: str) -> np.ndarray:
 def read_amc_frames(path: Path, skeleton: Skeleton) -> dict[str, np.ndarray]:
     """An AMC file's values per bone (frames, that bone's channels), checked against the skeleton.
 
+    Examples
+    --------
     >>> import tempfile
     >>> folder = Path(tempfile.mkdtemp())
     >>> _ = (folder / "01.asf").write_text('''
@@ -316,6 +324,8 @@ def find_asf(amc: Path) -> Path | None:
     """The skeleton for an AMC file: ``<subject>.asf`` for ``<subject>_<trial>.amc``, or the
     only ASF in the folder.
 
+    Examples
+    --------
     >>> import tempfile
     >>> folder = Path(tempfile.mkdtemp())
     >>> _ = (folder / "02.asf").write_text("")
@@ -339,6 +349,8 @@ def amc_transforms(skel: Skeleton, data: dict[str, np.ndarray]) -> tuple[dict[st
     """Per bone, the global rotation (frames, 3, 3) and the distal end (frames, 3) in mm;
     ``root`` gives the root's rotation and position. A bone starts at its parent's end.
 
+    Examples
+    --------
     >>> import tempfile
     >>> folder = Path(tempfile.mkdtemp())
     >>> _ = (folder / "01.asf").write_text('''
@@ -406,6 +418,8 @@ def amc_transforms(skel: Skeleton, data: dict[str, np.ndarray]) -> tuple[dict[st
 def read_amc(path: str | os.PathLike[str], skeleton: str | os.PathLike[str] | None = None, rate: float = CMU_RATE) -> Motion:
     """An AMC file read as one point per joint (mm), with its ASF skeleton (found beside it if not named).
 
+    Examples
+    --------
     >>> import tempfile
     >>> folder = Path(tempfile.mkdtemp())
     >>> _ = (folder / "01.asf").write_text('''

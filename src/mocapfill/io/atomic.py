@@ -33,6 +33,8 @@ def temporary_prefix(target: Path) -> str:
     stem cut to :data:`STEM_BYTES` bytes), which :func:`atomic_path` makes and a batch sweeps
     up after a killed fill.
 
+    Examples
+    --------
     >>> temporary_prefix(Path("out/walk.c3d"))
     '.walk.'
     >>> len(os.fsencode(temporary_prefix(Path("x" * 250 + ".c3d"))))
@@ -49,6 +51,8 @@ def check_output_path(output: Path, inputs: tuple[Path, ...] = (), force: bool =
     ``suffixes`` (when given), a name too long for the file system, a folder that is missing
     or that this process cannot create files in.
 
+    Examples
+    --------
     >>> import tempfile
     >>> folder = Path(tempfile.mkdtemp())
     >>> check_output_path(folder / "walk.trc")  # a new file in a writable folder: fine
@@ -122,6 +126,8 @@ def atomic_path(target: str | os.PathLike[str], overwrite: bool = True) -> Itera
     On any exception, an interrupt or a termination signal included (the command line turns
     SIGTERM into one), the temporary file is removed and ``target`` is left as it was.
 
+    Examples
+    --------
     >>> import tempfile
     >>> target = Path(tempfile.mkdtemp()) / "out.txt"
     >>> with atomic_path(target) as tmp:
@@ -163,6 +169,8 @@ def write_text(target: str | os.PathLike[str], text: str, overwrite: bool = True
     """``text`` to ``target`` as UTF-8 (a take's labels may be any text), atomically; a
     MotionFileError naming ``target`` if it cannot be written.
 
+    Examples
+    --------
     >>> import tempfile
     >>> target = Path(tempfile.mkdtemp()) / "notes.txt"
     >>> write_text(target, "Gemäß LSHO\\n")
@@ -188,6 +196,8 @@ def all_or_none() -> Iterator[list[Path]]:
     ones already in place are removed, so that the command leaves all its outputs or none (one
     that replaced a file, with --force, leaves that file gone rather than half a set).
 
+    Examples
+    --------
     >>> import tempfile
     >>> folder = Path(tempfile.mkdtemp())
     >>> try:

@@ -23,6 +23,8 @@ from .text import cell_problem, read_text_lines
 class BVHJoint:
     """One joint of a BVH HIERARCHY: its parent's index (-1 for the root), offset and channels.
 
+    Examples
+    --------
     >>> joint = BVHJoint("Hips", -1, np.zeros(3), ["Xposition", "Yposition", "Zposition"])
     >>> joint.parent, joint.channels[0], joint.end_offset is None
     (-1, 'Xposition', True)
@@ -44,6 +46,8 @@ def _tokens(path: Path, lines: list[str], start: int, stop: int) -> list[str]:
 def parse_hierarchy(path: Path, tokens: list[str]) -> list[BVHJoint]:
     """The joints of a BVH HIERARCHY's tokens, parents first; a MotionFileError naming ``path`` if malformed.
 
+    Examples
+    --------
     >>> tokens = '''ROOT Hips { OFFSET 0 90 0 CHANNELS 3 Xposition Yposition Zposition
     ...   JOINT Knee { OFFSET 0 -45 0 CHANNELS 1 Xrotation End Site { OFFSET 0 -40 0 } } }'''
     >>> joints = parse_hierarchy(Path("walk.bvh"), tokens.replace("{", " { ").replace("}", " } ").split())
@@ -114,6 +118,8 @@ def parse_hierarchy(path: Path, tokens: list[str]) -> list[BVHJoint]:
 def forward_kinematics(joints: list[BVHJoint], values: np.ndarray) -> np.ndarray:
     """Joint positions (frames, joints, 3) from channel values (frames, channels).
 
+    Examples
+    --------
     >>> hips = BVHJoint("Hips", -1, np.array([0.0, 90.0, 0.0]), ["Xposition", "Yposition", "Zposition"])
     >>> knee = BVHJoint("Knee", 0, np.array([0.0, -45.0, 0.0]), ["Xrotation"])
     >>> values = np.array([[0.0, 0.0, 0.0, 0.0], [10.0, 0.0, 0.0, 90.0]])  # frames, channels
@@ -127,6 +133,8 @@ def forward_kinematics(joints: list[BVHJoint], values: np.ndarray) -> np.ndarray
 def global_transforms(joints: list[BVHJoint], values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Each joint's global rotation (frames, joints, 3, 3) and position (frames, joints, 3).
 
+    Examples
+    --------
     >>> hips = BVHJoint("Hips", -1, np.zeros(3), ["Zrotation"])
     >>> knee = BVHJoint("Knee", 0, np.array([0.0, -45.0, 0.0]))
     >>> rot, pos = global_transforms([hips, knee], np.array([[90.0]]))
@@ -169,6 +177,8 @@ def _rate_from_frame_time(frame_time: float) -> float:
 def read_bvh_channels(path: Path) -> tuple[list[BVHJoint], np.ndarray, float, tuple[str, ...]]:
     """The hierarchy, channel values (frames, channels), frame rate and notes of a BVH file.
 
+    Examples
+    --------
     >>> import tempfile
     >>> path = Path(tempfile.mkdtemp()) / "walk.bvh"
     >>> _ = path.write_text('''HIERARCHY
@@ -241,6 +251,8 @@ def _first_bad_cell(rows: list[list[str]]) -> tuple[int, int]:
 def read_bvh(path: str | os.PathLike[str], units: str = "cm") -> Motion:
     """A BVH file as one point per joint (End Sites give none), in ``units`` (BVH names none).
 
+    Examples
+    --------
     >>> import tempfile
     >>> path = Path(tempfile.mkdtemp()) / "walk.bvh"
     >>> _ = path.write_text('''HIERARCHY

@@ -37,6 +37,8 @@ from .errors import MotionFileError
 class C3DSource:
     """What a write-back needs: the file to copy everything else from, and how it was.
 
+    Examples
+    --------
     >>> from mocapfill import sample_path
     >>> take = read_c3d(sample_path())
     >>> src = take.source
@@ -92,6 +94,8 @@ def _point_kinds(params: dict, labels: list[str]) -> tuple[str, ...]:
 def read_c3d(path: str | os.PathLike[str]) -> Motion:
     """A C3D file (Intel, DEC or MIPS; float or integer storage) as a Motion that can be written back.
 
+    Examples
+    --------
     >>> from mocapfill import sample_path
     >>> take = read_c3d(sample_path())
     >>> take.positions.shape, take.rate, take.units, take.labels[0]
@@ -136,6 +140,8 @@ def write_c3d(motion: Motion, target: Path, final: Path) -> list[str]:
 
     Returns warnings about anything that could not be written back exactly.
 
+    Examples
+    --------
     >>> import tempfile
     >>> from mocapfill import sample_path
     >>> take = read_c3d(sample_path())

@@ -29,6 +29,8 @@ _MAX_RECORDS = 20000
 class C3DFormatError(ValueError):
     """The bytes are not a C3D file mocapfill can read; the message says why, in one line.
 
+    Examples
+    --------
     >>> read_layout(b"not a c3d file")
     Traceback (most recent call last):
     ...
@@ -40,6 +42,8 @@ class C3DFormatError(ValueError):
 class Parameter:
     """One parameter of a C3D parameter section, as stored: its group, name, type, dimensions and value.
 
+    Examples
+    --------
     >>> blob = build_c3d(np.ones((2, 2, 3)), ["LSHO", "RSHO"], 100.0, "mm")
     >>> read_layout(blob).parameters["POINT", "LABELS"]
     Parameter(group='POINT', name='LABELS', type=-1, dims=(4, 2), value=['LSHO', 'RSHO'])
@@ -55,6 +59,8 @@ class Parameter:
 class Layout:
     """Where the point samples lie and how they are encoded.
 
+    Examples
+    --------
     >>> layout = read_layout(build_c3d(np.ones((5, 2, 3)), ["LSHO", "RSHO"], 100.0, "mm")).layout
     >>> layout.processor, layout.integer, layout.n_frames, layout.n_points, layout.rate
     ('Intel', False, 5, 2, 100.0)
@@ -89,6 +95,8 @@ class Layout:
 class C3DContents:
     """What :func:`read_layout` finds in a C3D file: the point layout, every parameter, and notes on damage.
 
+    Examples
+    --------
     >>> contents = read_layout(build_c3d(np.ones((2, 1, 3)), ["LSHO"], 100.0, "mm"))
     >>> contents.layout.n_points, ("POINT", "RATE") in contents.parameters, contents.notes
     (1, True, ())
@@ -124,6 +132,8 @@ def _ieee_to_dec(values: np.ndarray) -> np.ndarray:
 def decode_floats(raw: bytes | np.ndarray, processor: str) -> np.ndarray:
     """A C3D file's 32-bit floats as float64, for its processor (Intel and MIPS are IEEE; DEC is VAX F).
 
+    Examples
+    --------
     >>> import struct
     >>> decode_floats(struct.pack("<2f", 1.5, -2.0), "Intel").tolist()
     [1.5, -2.0]
@@ -164,6 +174,8 @@ def read_parameters(blob: bytes) -> tuple[dict[tuple[str, str], Parameter], str,
     data run past the end, or its link goes backwards); the parameters before it are kept and
     a note says where it stopped, so that the caller can decide whether enough was read.
 
+    Examples
+    --------
     >>> blob = build_c3d(np.ones((2, 1, 3)), ["LSHO"], 100.0, "mm")
     >>> params, processor, notes = read_parameters(blob)
     >>> processor, notes, params["POINT", "UNITS"].value
@@ -254,6 +266,8 @@ def _decode_value(raw: bytes, ptype: int, dims: tuple[int, ...], processor: str)
 def first_number(params: dict, group: str, name: str) -> float | None:
     """The first value of a numeric parameter, or None where it is absent, text, empty or not finite.
 
+    Examples
+    --------
     >>> params = read_layout(build_c3d(np.ones((2, 1, 3)), ["LSHO"], 100.0, "mm")).parameters
     >>> first_number(params, "POINT", "RATE"), first_number(params, "POINT", "UNITS"), first_number(params, "NO", "SUCH")
     (100.0, None, None)
@@ -268,6 +282,8 @@ def first_number(params: dict, group: str, name: str) -> float | None:
 def strings(params: dict, group: str, name: str) -> list[str]:
     """A text parameter's strings as a list (one string for a 1-D one); empty where it is absent or numeric.
 
+    Examples
+    --------
     >>> params = read_layout(build_c3d(np.ones((2, 2, 3)), ["LSHO", "RSHO"], 100.0, "mm")).parameters
     >>> strings(params, "POINT", "LABELS"), strings(params, "POINT", "UNITS"), strings(params, "POINT", "RATE")
     (['LSHO', 'RSHO'], ['mm'], [])
@@ -313,6 +329,8 @@ def _frame_count(blob: bytes, params: dict, header_frames: int) -> int:
 def read_layout(blob: bytes) -> C3DContents:
     """Header and parameters checked against each other and against the file's length.
 
+    Examples
+    --------
     >>> contents = read_layout(build_c3d(np.ones((3, 2, 3)), ["LSHO", "RSHO"], 120.0, "mm", first_frame=10))
     >>> contents.layout.n_frames, contents.layout.first_frame, contents.layout.rate
     (3, 10, 120.0)
@@ -401,6 +419,8 @@ def read_points(blob: bytes, layout: Layout) -> tuple[np.ndarray, np.ndarray]:
     A sample is missing when its fourth word (residual and camera mask) is negative or not
     finite, a coordinate is not finite, or all three coordinates are exactly zero.
 
+    Examples
+    --------
     >>> pos = np.arange(1.0, 13.0).reshape(2, 2, 3)
     >>> pos[1, 0] = np.nan
     >>> blob = build_c3d(pos, ["LSHO", "RSHO"], 100.0, "mm")
@@ -435,6 +455,8 @@ def patch_points(blob: bytes, layout: Layout, filled: np.ndarray, positions: np.
     Returns the new bytes and a mask of filled samples that integer storage cannot hold
     (outside ±32 767 × scale); those are left missing.
 
+    Examples
+    --------
     >>> pos = np.ones((2, 2, 3))
     >>> pos[1, 0] = np.nan
     >>> blob = build_c3d(pos, ["LSHO", "RSHO"], 100.0, "mm")
@@ -523,6 +545,8 @@ def build_c3d(positions: np.ndarray, labels: list[str], rate: float, units: str,
     words each (what Vicon writes). More than 255 points spill POINT:LABELS into LABELS2,
     LABELS3, ... (and DESCRIPTIONS likewise).
 
+    Examples
+    --------
     >>> blob = build_c3d(np.ones((4, 2, 3)), ["LSHO", "RSHO"], 100.0, "mm")
     >>> blob[1] == 0x50, read_layout(blob).layout.n_frames  # the C3D signature; the frames read back
     (True, 4)

@@ -40,6 +40,8 @@ def read_csv(path: str | os.PathLike[str]) -> Motion:
     marker, and a cell that is neither empty, ``NaN`` nor a finite number. A ``;``-separated
     table may use decimal commas (``1,5``), as spreadsheets in many locales write them.
 
+    Examples
+    --------
     >>> import tempfile
     >>> path = Path(tempfile.mkdtemp()) / "take.csv"
     >>> _ = path.write_text("frame,time,LSHO_X,LSHO_Y,LSHO_Z\\n1,0,1,2,3\\n2,0.01,,,\\n")
@@ -189,6 +191,8 @@ def _rate(meta: dict[str, str], times: list[float]) -> float | None:
 def write_csv(motion: Motion, target: Path, final: Path) -> list[str]:
     """Write ``motion`` as a CSV table to ``target`` (a temporary path; the caller moves it to ``final``).
 
+    Examples
+    --------
     >>> import tempfile
     >>> from mocapfill.motion import Motion
     >>> take = Motion(np.arange(6.0).reshape(2, 1, 3), ("LSHO",), rate=100.0)

@@ -12,6 +12,8 @@ def printable(text: str) -> str:
     a file name that are not UTF-8 (Python's surrogate escapes) shown as backslash escapes, so
     that a name holding a newline cannot split a message, a summary row or a file's header.
 
+    Examples
+    --------
     >>> printable("take\\n01.c3d")
     'take\\\\n01.c3d'
     >>> printable(os.fsdecode(b"caf\\xe9.c3d"))
@@ -33,6 +35,8 @@ def printable(text: str) -> str:
 class MotionFileError(Exception):
     """A motion file could not be read or written; ``str()`` is the one line users see.
 
+    Examples
+    --------
     >>> err = MotionFileError("takes/walk.c3d", "truncated:\\n  the data section ends early")
     >>> str(err), err.path, err.problem
     ('takes/walk.c3d: truncated: the data section ends early', 'takes/walk.c3d', 'truncated: the data section ends early')
@@ -48,6 +52,8 @@ class OutputExists(MotionFileError):
     """The output file exists (and ``--force`` was not given), or appeared while it was being
     written (another process wrote it): a batch counts such a file as skipped, not failed.
 
+    Examples
+    --------
     >>> err = OutputExists("out/walk.c3d", "output exists; pass --force to overwrite it")
     >>> isinstance(err, MotionFileError), str(err)
     (True, 'out/walk.c3d: output exists; pass --force to overwrite it')

@@ -4,6 +4,8 @@ A FIFO blocks its reader until something writes to it, and a device such as ``/d
 never ends: named as a take, a blend, a model, a σ file or a summary, either would hang the
 command or exhaust its memory. They are refused, in one line, before they are opened.
 
+Examples
+--------
 >>> check_input_file(Path("/dev/zero"), "take")
 Traceback (most recent call last):
 ...
@@ -26,6 +28,8 @@ def check_input_file(path: str | os.PathLike[str], what: str = "file") -> None:
     """MotionFileError naming ``path`` unless it is a regular file (links followed): missing, a
     folder, a FIFO, a device or a socket; ``what`` names what the file was to be.
 
+    Examples
+    --------
     >>> import tempfile
     >>> folder = Path(tempfile.mkdtemp())
     >>> _ = (folder / "blend.json").write_text("{}")

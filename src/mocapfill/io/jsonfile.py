@@ -19,6 +19,8 @@ MAX_JSON_BYTES = 16 * 2**20
 def write_json(path: str | Path, data: Any, overwrite: bool = True) -> None:
     """``data`` as indented JSON to ``path``, atomically (a fitted model's file appears whole or not at all).
 
+    Examples
+    --------
     >>> import tempfile
     >>> path = Path(tempfile.mkdtemp()) / "blend.json"
     >>> write_json(path, {"weights": [0.25, 0.75]})
@@ -40,6 +42,8 @@ def read_json(path: str | Path, what: str) -> Any:
     or unreadable, past :data:`MAX_JSON_BYTES`, not JSON, nested deeper than Python's parser
     recurses (``[`` * 100000 raised RecursionError), or a number past Python's digit limit.
 
+    Examples
+    --------
     >>> import tempfile
     >>> path = Path(tempfile.mkdtemp()) / "blend.json"
     >>> _ = path.write_text('{"weights": [1, 2]}')

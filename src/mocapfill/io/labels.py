@@ -37,6 +37,8 @@ def label_problem(label: str, suffix: str) -> str | None:
     """Why ``label`` cannot be written to a file of ``suffix`` (``.c3d``, ``.trc``, ``.csv``) and
     read back the same, or None where it can.
 
+    Examples
+    --------
     >>> label_problem("Male:LSHO", ".c3d") is None
     True
     >>> label_problem("", ".csv")
@@ -63,6 +65,8 @@ def check_labels(motion: Motion, path: str | os.PathLike[str]) -> None:
     back (see :func:`label_problem`); a C3D written back over its own source keeps the source's
     labels byte for byte and is always fine.
 
+    Examples
+    --------
     >>> import numpy as np
     >>> from mocapfill.motion import Motion
     >>> take = Motion(np.zeros((1, 2, 3)), ("LSHO", "LSHO"), rate=100.0)

@@ -24,6 +24,8 @@ MISSING_TOKENS = frozenset({"nan", "-nan", "+nan"})
 def read_text_lines(path: Path) -> list[str]:
     """The file's lines; a clear error for empty, binary or undecodable files.
 
+    Examples
+    --------
     >>> import tempfile
     >>> folder = Path(tempfile.mkdtemp())
     >>> _ = (folder / "take.trc").write_bytes(b"\\xef\\xbb\\xbfPathFileType\\t4\\r\\nDataRate\\n")
@@ -53,6 +55,8 @@ def read_text_lines(path: Path) -> list[str]:
 def ends_with_newline(path: Path) -> bool:
     """Whether the file's last byte ends a line: a text file cut short mid-row does not.
 
+    Examples
+    --------
     >>> import tempfile
     >>> path = Path(tempfile.mkdtemp()) / "take.csv"
     >>> _ = path.write_text("1,2,3\\n4,5")
@@ -73,6 +77,8 @@ def ends_with_newline(path: Path) -> bool:
 class CellError(ValueError):
     """A cell that is neither empty, ``NaN`` nor a finite number.
 
+    Examples
+    --------
     >>> try:
     ...     parse_float("1.2.3")
     ... except CellError as exc:
@@ -89,6 +95,8 @@ def parse_float(token: str, decimal_comma: bool = False) -> float:
     """A number cell: NaN for an empty or ``NaN`` cell (a missing sample), the value for a
     finite number; :class:`CellError` for anything else (text, ``inf``, an overflow).
 
+    Examples
+    --------
     >>> parse_float("1.5"), parse_float(""), parse_float("NaN"), parse_float("1,5", decimal_comma=True)
     (1.5, nan, nan, 1.5)
     >>> parse_float("inf")
@@ -113,6 +121,8 @@ def parse_float(token: str, decimal_comma: bool = False) -> float:
 def cell_problem(path: Path, where: str, token: str) -> MotionFileError:
     """The one-line refusal for an unreadable cell.
 
+    Examples
+    --------
     >>> print(cell_problem(Path("walk.trc"), "row 12, column 5", "1e999"))
     walk.trc: row 12, column 5 holds '1e999', which is not a finite number (only an empty cell or NaN marks a missing sample)
     """
@@ -125,6 +135,8 @@ def check_whole_samples(path: Path, pos: np.ndarray, labels: list[str], row_name
     """Refuse a sample with some coordinates but not all (frames, points, 3): a position
     needs all three, and dropping the others would lose values the file holds.
 
+    Examples
+    --------
     >>> pos = np.array([[[1.0, 2.0, 3.0], [4.0, np.nan, 6.0]]])
     >>> check_whole_samples(Path("walk.csv"), pos, ["LSHO", "RSHO"], lambda f: f"row {f + 2}")
     Traceback (most recent call last):
@@ -143,6 +155,8 @@ def check_whole_samples(path: Path, pos: np.ndarray, labels: list[str], row_name
 def format_number(value: float) -> str:
     """Shortest text that reads back as exactly ``value``; empty for a missing sample.
 
+    Examples
+    --------
     >>> format_number(0.1), format_number(120.0), format_number(1e-7), format_number(float("nan"))
     ('0.1', '120', '0.0000001', '')
     >>> float(format_number(1 / 3)) == 1 / 3
@@ -156,6 +170,8 @@ def format_number(value: float) -> str:
 def format_row(values: np.ndarray) -> list[str]:
     """The cells of one row of values, each as :func:`format_number` writes it (empty where missing).
 
+    Examples
+    --------
     >>> format_row(np.array([1.0, 2.5, np.nan]))
     ['1', '2.5', '']
     """

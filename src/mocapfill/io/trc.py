@@ -23,6 +23,8 @@ from .text import CellError, cell_problem, check_whole_samples, ends_with_newlin
 class TRCSource:
     """What a TRC write-back keeps from the file read: its header values and its frame and time cells.
 
+    Examples
+    --------
     >>> import tempfile
     >>> path = Path(tempfile.mkdtemp()) / "take.trc"
     >>> take = Motion(np.ones((2, 1, 3)), ("LSHO",), rate=100.0)
@@ -67,6 +69,8 @@ def read_trc(path: str | os.PathLike[str]) -> Motion:
     holding fewer frames than NumFrames, or whose last row is cut short, is refused as
     truncated; a cell that is not a number refuses the file rather than becoming a gap.
 
+    Examples
+    --------
     >>> import tempfile
     >>> path = Path(tempfile.mkdtemp()) / "take.trc"
     >>> _ = path.write_text(
@@ -169,6 +173,8 @@ def read_trc(path: str | os.PathLike[str]) -> Motion:
 def write_trc(motion: Motion, target: Path, final: Path) -> list[str]:
     """Write ``motion`` as a TRC file to ``target`` (a temporary path; the caller moves it to ``final``).
 
+    Examples
+    --------
     >>> import tempfile
     >>> path = Path(tempfile.mkdtemp()) / "take.trc"
     >>> pos = np.arange(6.0).reshape(2, 1, 3)

@@ -183,6 +183,8 @@ def _interpolate_rows(values: np.ndarray) -> np.ndarray:
 def fill_by_nearest(centre: np.ndarray) -> np.ndarray:
     """Rows still NaN take the nearest finite row (the take's edges).
 
+    Examples
+    --------
     >>> fill_by_nearest(np.array([[np.nan], [1.0], [np.nan], [np.nan], [4.0], [np.nan]])).ravel().tolist()
     [1.0, 1.0, 1.0, 4.0, 4.0, 4.0]
     """

@@ -12,6 +12,8 @@ from .html import render, write_report
 def report_input(original: Motion, result: FillResult, title: str = "") -> ReportInput:
     """What a report shows of a fill done here.
 
+    Examples
+    --------
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import LinearFill

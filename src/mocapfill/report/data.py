@@ -33,6 +33,8 @@ def positions_of(packed: dict) -> np.ndarray:
     """The (shown frames, markers, 3) mm positions a packed report holds (NaN where missing):
     what the page's script decodes.
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> packed = pack(ReportInput(take, take, "linear"))
@@ -52,6 +54,8 @@ class ReportInput:
     where not filled (None: every filled sample by ``method``); ``left``: (point, start, stop,
     reason) of the gaps left; ``notes``: lines of the fill's own summary.
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> pos = take.positions.copy()
@@ -81,6 +85,8 @@ def up_axis(motion: Motion, positions_mm: np.ndarray) -> int:
     """The vertical axis: y for skeletal formats (BVH, ASF/AMC are y-up), else z (as C3D and TRC
     takes from Vicon, Qualisys and CMU are) unless y spans the body clearly more within frames.
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 10)
     >>> up_axis(take, take.positions)  # a Vicon C3D: z up
@@ -99,6 +105,8 @@ def pack(report: ReportInput, max_bytes: int = MAX_BYTES) -> dict:
     """The page's data object. TakeError for a take with no markers (only unlabelled points, or
     a model's outputs): the page shows markers and their gaps, and would be empty.
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> pos = take.positions.copy()

@@ -38,6 +38,8 @@ def embedded_json(data: object) -> str:
     strings hold. The escaped characters appear only inside JSON strings (the syntax has none
     of them), where the escape is the same character to ``JSON.parse``.
 
+    Examples
+    --------
     >>> embedded_json({"label": "</script><!--<b>&"})
     '{"label":"\\u003c/script\\u003e\\u003c!--\\u003cb\\u003e\\u0026"}'
     """
@@ -47,6 +49,8 @@ def embedded_json(data: object) -> str:
 def render(report: ReportInput) -> str:
     """The page's HTML (TakeError for a take with no markers to show).
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.report.data import ReportInput
     >>> take = read_motion(sample_path()).frames(0, 60)
@@ -69,6 +73,8 @@ def render(report: ReportInput) -> str:
 def write_report(report: ReportInput, path: str | os.PathLike[str], force: bool = False) -> Path:
     """Write the report to ``path`` (.html), atomically; an existing file needs ``force``.
 
+    Examples
+    --------
     >>> import tempfile
     >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.report.data import ReportInput

@@ -39,6 +39,8 @@ MARKER_SETS: dict[str, list[tuple[str, str]]] = {
 def plain(label: str) -> str:
     """A label without its subject prefix (``Male:LSHO``), upper case.
 
+    Examples
+    --------
     >>> plain("Male:lsho "), plain("RSHO")
     ('LSHO', 'RSHO')
     """
@@ -50,6 +52,8 @@ def segments(labels: list[str], positions_mm: np.ndarray) -> tuple[str, list[tup
     (frames, markers, 3): the known marker set most of whose segments the names give (at least
     80 %), else the rigid donor graph.
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> name, pairs = segments(list(take.labels), take.positions)
@@ -74,6 +78,8 @@ def rigid_graph(positions_mm: np.ndarray, neighbours: int = 2) -> list[tuple[int
     """Each marker joined to the ``neighbours`` markers whose distance to it varies least
     (relative to that distance, among the markers nearer than the median pair), once per pair.
 
+    Examples
+    --------
     >>> rng = np.random.default_rng(0)
     >>> a = rng.normal(size=(50, 1, 3)) * 100  # two rigid pairs moving apart from each other
     >>> b = rng.normal(size=(50, 1, 3)) * 100

@@ -52,6 +52,8 @@ class SampleSigmas:
     """σ (mm, NaN where not given) and the filling method's index into ``methods`` (-1 where
     none) per (frame, point) of a take.
 
+    Examples
+    --------
     >>> import tempfile
     >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import LinearFill
@@ -78,6 +80,8 @@ def sigma_csv_text(take: Motion, result) -> tuple[str, int]:
     with its σ (empty where the method gives none) and the method it came from. Apart from
     writing, so that ``fill`` can make every output before it writes any.
 
+    Examples
+    --------
     >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import LinearFill
     >>> take = read_motion(sample_path()).frames(0, 60)
@@ -108,6 +112,8 @@ def write_sigma_csv(path: str | os.PathLike[str], take: Motion, result, force: b
     """Write :func:`sigma_csv_text` to ``path`` atomically (an existing file needs ``force``).
     Returns the rows written.
 
+    Examples
+    --------
     >>> import tempfile
     >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import LinearFill
@@ -142,6 +148,8 @@ def read_sigma_csv(path: str | os.PathLike[str], take: Motion, take_name: str = 
     the take's fingerprint (another take's, or not written by this mocapfill) and for any row
     that is not one the writer writes.
 
+    Examples
+    --------
     >>> import tempfile
     >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import LinearFill

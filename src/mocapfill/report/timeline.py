@@ -19,6 +19,8 @@ def plot_gaps(motion: Motion, path: str | os.PathLike[str], force: bool = False,
     """Draw the take's gaps (its fillable markers; every point if none is) against time and
     write the figure to ``path`` (.png, .pdf or .svg, atomically).
 
+    Examples
+    --------
     >>> import tempfile
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)

@@ -50,6 +50,8 @@ FORMATS = tuple(s.lstrip(".") for s in WRITE_SUFFIXES)
 class Job:
     """One input file and the output it is filled to.
 
+    Examples
+    --------
     >>> job = Job(Path("takes/walk.c3d"), Path("out/walk.trc"))
     >>> job.source.name, job.output.suffix
     ('walk.c3d', '.trc')
@@ -65,6 +67,8 @@ def plan(inputs: Sequence[str | os.PathLike[str]], outdir: str | os.PathLike[str
     in the input's own format. SettingsError for an input that does not exist, a format that
     cannot be written, or two inputs that would write one output.
 
+    Examples
+    --------
     >>> import tempfile
     >>> root = Path(tempfile.mkdtemp())
     >>> (root / "takes" / "day1").mkdir(parents=True)
@@ -138,6 +142,8 @@ def run_local(jobs: Sequence[Job], settings: FillSettings = FillSettings(), n_jo
     called with each as it comes. A process that dies (killed, out of memory) is its file's
     failure; an interrupt or termination ends every running fill, which leaves no output.
 
+    Examples
+    --------
     >>> import tempfile
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path, write_motion
@@ -262,6 +268,8 @@ def skipped(job: Job, earlier: dict[str, dict], notes: Sequence[str] = ("output 
     """The record of a job whose output exists: the figures of the run that filled it where a
     summary (``earlier``, by input file) has them, else ``notes``.
 
+    Examples
+    --------
     >>> job = Job(Path("takes/walk.c3d"), Path("out/walk.c3d"))
     >>> skipped(job, {}).notes
     ['output existed']
@@ -285,6 +293,8 @@ def check_output_folder(outdir: str | os.PathLike[str]) -> None:
     under a file, one it cannot create or write in, or one whose summary's place holds a
     folder (every fill would be done and its summary lost).
 
+    Examples
+    --------
     >>> import tempfile
     >>> root = Path(tempfile.mkdtemp())
     >>> check_output_folder(root / "out" / "day1")  # made later, inside a writable folder: fine
@@ -325,6 +335,8 @@ def earlier_records(outdir: str | os.PathLike[str]) -> dict[str, dict]:
     beyond what a summary holds) is a MotionFileError naming it: the batch would otherwise
     write over it.
 
+    Examples
+    --------
     >>> import tempfile
     >>> out = Path(tempfile.mkdtemp())
     >>> earlier_records(out)  # no summary yet
@@ -368,6 +380,8 @@ def run_batch(jobs: Sequence[Job], settings: FillSettings = FillSettings(), n_jo
     here (:func:`run_local`) or on the Dask cluster at ``scheduler`` (``tasks.cluster``). With
     ``outdir``, temporary files that a killed fill left beside its output are removed.
 
+    Examples
+    --------
     >>> import tempfile
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path, write_motion
@@ -414,6 +428,8 @@ def sweep_partial(output: Path) -> None:
     """Remove what a fill killed mid-write leaves beside ``output``: its atomic write's hidden
     temporary file (``.name.XXXX.partSUFFIX``, which no finished write leaves behind).
 
+    Examples
+    --------
     >>> import tempfile
     >>> out = Path(tempfile.mkdtemp()) / "walk.c3d"
     >>> _ = out.write_bytes(b"finished")
@@ -441,6 +457,8 @@ def write_summary(records: Sequence[FileRecord], outdir: str | os.PathLike[str],
     """``mocapfill-summary.csv`` and ``.json`` in ``outdir`` (written atomically): one row per
     file; the JSON also holds the totals and ``extra`` (the run's settings).
 
+    Examples
+    --------
     >>> import json, tempfile
     >>> out = Path(tempfile.mkdtemp())
     >>> records = [FileRecord("walk.c3d", str(out / "walk.c3d"), "filled", frames=60, samples_filled=15),

@@ -46,6 +46,8 @@ MAX_HANDSHAKE_BYTES = 1 << 20
 def parse_scheduler(address: str) -> tuple[str, str, int]:
     """(scheme, host, port) of a scheduler address, or SettingsError saying what is wrong.
 
+    Examples
+    --------
     >>> parse_scheduler("tcp://10.0.0.5:8786")
     ('tcp', '10.0.0.5', 8786)
     >>> parse_scheduler("localhost:8786")
@@ -75,6 +77,8 @@ def parse_scheduler(address: str) -> tuple[str, str, int]:
 def connect_timeout() -> float:
     """Seconds to wait for the scheduler's answer and for a worker: Dask's own connect timeout.
 
+    Examples
+    --------
     >>> import dask
     >>> with dask.config.set({"distributed.comm.timeouts.connect": "12s"}):
     ...     connect_timeout()
@@ -91,6 +95,8 @@ def probe(address: str, timeout: float) -> None:
     scheduler speaks first (its handshake, a length-prefixed message), so a silent port, a web
     server or any other service is told apart without handing Dask a reply it would misread.
 
+    Examples
+    --------
     >>> import socket
     >>> with socket.socket() as free:  # a local port no scheduler listens on
     ...     free.bind(("127.0.0.1", 0))
@@ -129,6 +135,8 @@ def probe(address: str, timeout: float) -> None:
 def input_identity(path: Path) -> tuple[int, str]:
     """(size, SHA-256) of a file: what a worker compares to be sure it opens the file meant.
 
+    Examples
+    --------
     >>> import hashlib, tempfile
     >>> path = Path(tempfile.mkdtemp()) / "walk.c3d"
     >>> _ = path.write_bytes(b"take")
@@ -181,6 +189,8 @@ def run_on_cluster(jobs: Sequence, scheduler: str, settings: FillSettings = Fill
     this machine does is a SettingsError before any task runs; a scheduler that cannot be
     reached, does not answer or has no worker, an OSError.
 
+    Examples
+    --------
     >>> run_on_cluster([], "cluster")
     Traceback (most recent call last):
     ...

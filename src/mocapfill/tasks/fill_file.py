@@ -31,6 +31,8 @@ from ..nn.bidir_fill import shipped_bidir_path
 class SettingsError(ValueError):
     """Fill settings that do not go together (the command line reports it as a usage error).
 
+    Examples
+    --------
     >>> FillSettings(method="lstm").check()
     Traceback (most recent call last):
     ...
@@ -54,6 +56,8 @@ class FillSettings:
     folders of other takes of the same marker set, searched by the self-similarity fill (auto,
     similar); ``skeleton``, ``units``: for AMC and BVH inputs.
 
+    Examples
+    --------
     >>> settings = FillSettings(method="spline", max_gap=0.5)
     >>> method = settings.build()
     >>> method.name, method.max_gap
@@ -154,6 +158,8 @@ def read_corpus(paths: tuple[str, ...]) -> tuple[Motion, ...]:
     process: a batch's worker fills many takes with the same corpus. A file that cannot be read
     stops the fill with its MotionFileError, before any take is filled.
 
+    Examples
+    --------
     >>> import tempfile
     >>> from mocapfill import read_motion, sample_path, write_motion
     >>> folder = Path(tempfile.mkdtemp())
@@ -212,6 +218,8 @@ class FileRecord:
     """What became of one input file: ``status`` is ``"filled"``, ``"skipped"`` (its output
     existed: a resumed batch) or ``"failed"`` (``error`` says why, in one line).
 
+    Examples
+    --------
     >>> record = FileRecord("walk.c3d", "out/walk.c3d", "filled", frames=60, samples_filled=15)
     >>> FileRecord.from_dict(record.to_dict()) == record
     True
@@ -270,6 +278,8 @@ class FileRecord:
 def record_of(result: FillResult, source: str, output: str, seconds: float, notes: list[str]) -> FileRecord:
     """The record of a finished fill.
 
+    Examples
+    --------
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import LinearFill
@@ -294,6 +304,8 @@ def fill_take(source: str | Path, settings: FillSettings = FillSettings(), threa
     ``output``, a label its format cannot hold is refused before the work. Every problem
     raises (MotionFileError, SettingsError, TakeError).
 
+    Examples
+    --------
     >>> import tempfile
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path, write_motion
@@ -321,6 +333,8 @@ def write_filled(motion: Motion, result: FillResult, source: str | Path, output:
     """Write ``result``'s take (a fill of ``motion``, read from ``source``) to ``output``,
     atomically: the notes on what the output could not keep (and the input's own note).
 
+    Examples
+    --------
     >>> import tempfile
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path, write_motion
@@ -348,6 +362,8 @@ def fill_and_write(source: str | Path, output: str | Path, settings: FillSetting
     (the take read, the fill's result, notes on what the output could not keep). The output is
     checked before the work; every problem raises (MotionFileError, SettingsError, TakeError).
 
+    Examples
+    --------
     >>> import tempfile
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path, write_motion
@@ -379,6 +395,8 @@ def fill_file(source: str | Path, output: str | Path, settings: FillSettings = F
     that one file never stops a batch. An interrupt or termination does propagate, leaving no
     output behind.
 
+    Examples
+    --------
     >>> import tempfile
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path, write_motion
