@@ -15,8 +15,8 @@ hooks:
 validation:
   links:
     absolute_links: warn
-    # a link to neither a page nor a file (a docstring's `f(x)[0](y)` reads as one): reported, not fatal
-    unrecognized_links: info
+    # a link to neither a page nor a file: an error like any other
+    unrecognized_links: warn
     anchors: warn
 
 theme:

@@ -36,7 +36,7 @@ def axis_rotation(axis: str, angles_deg: np.ndarray) -> np.ndarray:
 
 
 def euler_matrix(angles_deg: np.ndarray, axes: str) -> np.ndarray:
-    """R = R_axes[0](a0) @ R_axes[1](a1) @ ... for angles (..., len(axes)) in degrees.
+    """``R = R_axes[0](a0) @ R_axes[1](a1) @ ...`` for angles (..., len(axes)) in degrees.
 
     This is the BVH convention (channels listed outermost first). For Acclaim's "XYZ"
     (rotate about X first, in fixed axes) pass the reversed axes and angles.
