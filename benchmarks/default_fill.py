@@ -28,7 +28,7 @@ from mocapfill import read_motion
 from mocapfill.evaluation.runner import fill_and_score
 from mocapfill.methods import get_method
 from mocapfill.ensemble.auto import AutoFill
-from mocapfill.nn.network_fill import shipped_model_path
+from mocapfill.shipped import LSTM, shipped
 from mocapfill.nn.network_fill import NetworkFill
 from mocapfill.fill.pca import PCAFill
 from mocapfill.fill.rigid import RigidFill
@@ -55,7 +55,7 @@ BEST_PUBLISHED = {"r20": "0.88 (Tits 2018, observed-marker centre); spline 1.07"
 
 
 def main() -> int:
-    model = load_model(shipped_model_path())
+    model = load_model(shipped(LSTM))
     # (name, take, the blend's subject: the blend for it was fitted without it; None: never saw it)
     takes = [("85_02 (development take: its subject trained the network)", read_motion(DATA / "c3d/cmu41/85_02.c3d"), "85"),
              ("MOTEK ballet, 30 fps (blend cross-validated)", read_motion(DATA / "trc/other/MOTEK_ballet_reduced.trc"),

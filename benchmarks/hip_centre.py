@@ -22,7 +22,7 @@ from mocapfill import read_motion
 from mocapfill.evaluation.cases import case_mask
 from mocapfill.corruption import apply_mask, random_gaps
 from mocapfill.methods import get_method
-from mocapfill.nn.network_fill import shipped_model_path
+from mocapfill.shipped import LSTM, shipped
 from mocapfill.nn.network_fill import NetworkFill
 from mocapfill.motion import Motion
 from mocapfill.nn import preprocessing
@@ -56,7 +56,7 @@ def mask_for(truth: Motion, pattern: str, seed: int) -> np.ndarray:
 
 
 def main() -> int:
-    model = load_model(shipped_model_path())
+    model = load_model(shipped(LSTM))
     takes = [read_motion(DATA / rel) for rel in VALIDATION]
     takes += [m for name, m in render_corpus(DATA) if name.startswith("daz") and name.split(":")[1] in RENDERED]
     methods = {"rigid + offsets (now)": CURRENT, "kalman of the pelvis (before)": kalman_centre}

@@ -17,7 +17,7 @@ import numpy as np
 from mocapfill import read_motion
 from mocapfill.evaluation.cases import case_mask
 from mocapfill.corruption import apply_mask
-from mocapfill.nn.network_fill import shipped_model_path
+from mocapfill.shipped import LSTM, shipped
 from mocapfill.nn.inference import reconstruct, segment_plan
 from mocapfill.nn.modelfile import load_model
 from mocapfill.nn.preprocessing import hip_centre
@@ -29,7 +29,7 @@ TAKES = ["c3d/cmu41/02_01.c3d", "c3d/hdm05/HDM_dg_06-03_03_120.c3d", "c3d/cmu41/
 
 
 def main() -> int:
-    model = load_model(shipped_model_path())
+    model = load_model(shipped(LSTM))
     print(f"{'take':<24}{'case':<6}{'warm-up':>8}{'segments':>10}{'max mm':>10}{'mean mm':>10}")
     for rel in TAKES:
         take = read_motion(DATA / rel)

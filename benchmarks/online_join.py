@@ -17,7 +17,7 @@ import numpy as np
 from mocapfill import read_motion
 from mocapfill.evaluation.cases import case_mask
 from mocapfill.evaluation.runner import score_fill
-from mocapfill.nn.network_fill import shipped_model_path
+from mocapfill.shipped import LSTM, shipped
 from mocapfill.nn.network_fill import NetworkFill
 from mocapfill.nn.modelfile import load_model
 from mocapfill.synth.corpus import render_corpus
@@ -30,7 +30,7 @@ TAUS = (None, 0.25, 1.0, 4.0, float("inf"))
 
 
 def main() -> int:
-    model = load_model(shipped_model_path())
+    model = load_model(shipped(LSTM))
     takes = [read_motion(DATA / rel) for rel in VALIDATION]
     takes += [m for name, m in render_corpus(DATA) if name.startswith("daz") and name.split(":")[1] in RENDERED]
     print(f"{'join':<14}" + "".join(f"{c:>8}" for c in ("r20", "l3", "l30")))

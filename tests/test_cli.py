@@ -59,7 +59,7 @@ def test_fill_gaps_cut_into_a_cmu41_take(data, tmp_path, capsys):
 def test_fill_online_is_the_online_default_and_beats_the_networks_online_mode(data, tmp_path, capsys):
     """``fill --online`` uses no future frame (tests/test_fill_contract.py checks that); on the
     walk's short random gaps it is closer than the shipped LSTM run online, the paper's method."""
-    from mocapfill.nn.network_fill import shipped_model_path
+    from mocapfill.shipped import LSTM, shipped
 
     truth = read_motion(data / "c3d/cmu41/02_01.c3d")
     mask = random_gaps(truth.n_frames, truth.n_points, 0.2, np.random.default_rng(3), mean_length=10, sd_length=5)
@@ -67,7 +67,7 @@ def test_fill_online_is_the_online_default_and_beats_the_networks_online_mode(da
     write_motion(truth.with_positions(apply_mask(truth.positions, mask)), src)
     errors = {}
     for name, extra in (("online", ["--online"]),
-                        ("lstm", ["--online", "--method", "lstm", "--model", str(shipped_model_path())])):
+                        ("lstm", ["--online", "--method", "lstm", "--model", str(shipped(LSTM))])):
         out = tmp_path / f"{name}.c3d"
         assert main(["fill", str(src), "-o", str(out), "--edges", "fill", *extra]) == 0
         filled = read_motion(out)

@@ -263,10 +263,10 @@ def window_model():
 
 
 def _shipped_lstm():
-    from mocapfill.nn.network_fill import shipped_model_path
+    from mocapfill.shipped import LSTM, shipped
     from mocapfill.nn.modelfile import load_model
 
-    return load_model(shipped_model_path())
+    return load_model(shipped(LSTM))
 
 
 #: name -> (factory of a factory, the take it fills: "synthetic" or "cmu", whether it is causal)

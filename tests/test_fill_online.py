@@ -9,7 +9,7 @@ from mocapfill.corruption import apply_mask, long_gap, training_masks
 from mocapfill.evaluation.cases import case_mask
 from mocapfill.evaluation.runner import score_fill
 from mocapfill.methods import get_method
-from mocapfill.nn.network_fill import shipped_model_path
+from mocapfill.shipped import LSTM, shipped
 from mocapfill.nn.network_fill import NetworkFill
 from mocapfill.ensemble.online import (MEMBERS, OnlineBlend, OnlineBlendFill, OnlineBlendModel, blended_errors, fit_online_blend,
                                    online_samples, shipped_online_blend, shipped_online_blend_path)
@@ -82,7 +82,7 @@ def test_the_shipped_blend_is_near_the_better_member_on_a_real_take(walk):
     # accuracy on unseen takes, which benchmarks.online_blend measures leaving it out
     # over six draws pooled: a 5 s gap of 3 markers is three gaps a draw, and one draw of them
     # decides little (draw 4 alone: the blend 0.46 cm, the causal member 0.38; the six: 1.01 x)
-    network = NetworkFill(shipped_model_path(), edges="fill", online=True)
+    network = NetworkFill(shipped(LSTM), edges="fill", online=True)
     methods = {"blend": OnlineBlendFill(edges="fill"), "causal": get_method("causal", edges="fill"), "lstm": network}
     for case in ("r20", "l3", "l30"):
         squares = dict.fromkeys(methods, 0.0)
@@ -173,7 +173,7 @@ def test_a_primed_network_places_the_markers_it_has_not_seen_nearer(walk):
     from mocapfill.nn.modelfile import load_model
     from mocapfill.nn.training import match_markers
 
-    model = load_model(shipped_model_path())
+    model = load_model(shipped(LSTM))
     truth = walk.positions[:, match_markers(walk, model.labels)] * walk.scale_to_mm()
     hidden = [0, 10, 20, 30, 40]  # missing for the first half second
     errors = {}

@@ -110,9 +110,9 @@ def test_every_network_setting_is_checked_in_one_place():
 
 
 def test_shipped_models_still_load(data):
-    from mocapfill.nn.network_fill import shipped_model_path
+    from mocapfill.shipped import LSTM, shipped
 
-    assert load_model(shipped_model_path()).config.width == 512
+    assert load_model(shipped(LSTM)).config.width == 512
 
 
 # --- checkpoints -------------------------------------------------------------------------------
@@ -199,7 +199,7 @@ def test_resume_with_another_schedule_goes_on(takes, checkpoint, tmp_path, capsy
 @pytest.mark.parametrize("method", ["lstm", "auto", "bidir"])
 def test_fill_refuses_a_model_file_of_the_wrong_kind_or_damaged(takes, checkpoint, tmp_path, capsys, damage,
                                                                method):
-    from mocapfill.nn.bidir_fill import shipped_bidir_path
+    from mocapfill.shipped import BIDIR, shipped
 
     path = tmp_path / "bad.pt"
     if damage == "truncated":
@@ -209,7 +209,7 @@ def test_fill_refuses_a_model_file_of_the_wrong_kind_or_damaged(takes, checkpoin
     elif damage == "a checkpoint":
         path.write_bytes(open(ckpt_of(checkpoint), "rb").read())
     elif damage == "a gap network":
-        path = shipped_bidir_path() if method != "bidir" else checkpoint  # bidir given the paper's network
+        path = shipped(BIDIR) if method != "bidir" else checkpoint  # bidir given the paper's network
     elif damage == "a folder":
         path = tmp_path
     else:

@@ -67,11 +67,11 @@ def test_the_shipped_gap_network_never_saw_the_scored_subjects_and_the_models_fi
     """The gap network's figures on the six subjects' takes are called unseen
     (benchmarks.bidir_net): its card must say it trained on none of them; and everything the
     package ships as a model stays within the issue's 30 MB."""
-    from mocapfill.nn.bidir_fill import shipped_bidir_path
+    from mocapfill.shipped import BIDIR, shipped
     from mocapfill.nn.bidir import load_bidir
     from mocapfill.nn.bidir_training import HELD_OUT
 
-    path = shipped_bidir_path()
+    path = shipped(BIDIR)
     model = load_bidir(path)
     assert "02" in model.card["held_out"] and set(HELD_OUT) <= set(model.card["held_out"])
     assert "no marker take at all" in path.with_suffix(".md").read_text()

@@ -78,10 +78,10 @@ def test_bvh_layout_on_its_own_family(walk, data):
 
 
 def test_shipped_layouts_load(walk):
-    from mocapfill.synth.corpus import shipped_layout_path
+    from mocapfill.shipped import layout as layout_file, shipped_file
 
     for name in ("cmu41-asf", "cmu41-daz"):
-        layout = load_layout(shipped_layout_path(name))
+        layout = load_layout(shipped_file(layout_file(name)))
         assert set(layout.labels) == set(walk.names)
 
 

@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 
-#: Frames 120-599 of CMU 85_02 (jump turn), 41 markers at 120 Hz (mocap.cs.cmu.edu).
-SAMPLE = "sample_jumpturn.c3d"
+from .shipped import SAMPLE, shipped_file
 
 
 def sample_path() -> Path:
@@ -19,4 +17,4 @@ def sample_path() -> Path:
     >>> take.n_frames, take.n_points, take.rate
     (480, 41, 120.0)
     """
-    return Path(str(resources.files("mocapfill") / "data" / SAMPLE))
+    return shipped_file(SAMPLE)

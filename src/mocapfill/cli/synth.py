@@ -122,10 +122,9 @@ def run_render(args) -> int:
     check_output_path(Path(args.output), (), args.force)
     path = Path(args.layout)
     if not path.is_file():
-        from ..synth.corpus import shipped_layout_path
+        from ..shipped import layout as layout_file, shipped
 
-        shipped = shipped_layout_path(args.layout)
-        path = shipped if shipped.is_file() else path
+        path = shipped(layout_file(args.layout)) or path
     try:
         layout = load_layout(path)
     except ValueError as exc:

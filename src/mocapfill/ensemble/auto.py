@@ -35,8 +35,9 @@ from ..fill.base import FillMethod, FillResult, InstanceOf, Interval, learn_dist
 from ..fill.kinds import GAP_KINDS
 from ..fill.parallel import one_thread, progress_disabled, run_all
 from ..fill.similar import CORPUS, corpus_note
-from ..nn.bidir_fill import BidirFill, shipped_bidir_path
-from ..nn.network_fill import NetworkFill, markers_mismatch, network_mismatch, shipped_model_path
+from ..nn.bidir_fill import BidirFill
+from ..nn.network_fill import NetworkFill, markers_mismatch, network_mismatch
+from ..shipped import BIDIR, LSTM, shipped
 from .blend import FEATURES, LOG_FLOOR_CM, BlendModel, Estimates, GapTable, blend, shipped_blend, training_gaps
 from .blend import fit_blend as fit_blend_model
 from .probes import Copy, ProbeSettings, probe_copies, probe_mask, probe_window
@@ -218,7 +219,7 @@ class AutoFill(FillMethod):
         rate), with the reason if not."""
         from ..nn.bidir import BidirModel, load_bidir
 
-        source = shipped_bidir_path() if isinstance(self.gap_network, str) and self.gap_network == "shipped" \
+        source = shipped(BIDIR) if isinstance(self.gap_network, str) and self.gap_network == "shipped" \
             else self.gap_network
         if source is None or source is False:
             return None, "no gap network"
@@ -232,7 +233,7 @@ class AutoFill(FillMethod):
 
     def _network(self, motion: Motion):
         """The network fill if the take suits the model (markers, rate), with the reason if not."""
-        source = shipped_model_path() if isinstance(self.network, str) and self.network == "shipped" else self.network
+        source = shipped(LSTM) if isinstance(self.network, str) and self.network == "shipped" else self.network
         if source is None or source is False:
             return None, "no network"
         if self._model is None:

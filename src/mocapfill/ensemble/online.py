@@ -58,7 +58,8 @@ from ..fill.base import FillMethod, Filled, InstanceOf, TakeView
 from ..fill.causal import CausalFiller
 from ..fill.causal_pca import CausalPCA
 from ..fill.kinds import GAP_KINDS
-from ..nn.network_fill import network_mismatch, shipped_model_path
+from ..nn.network_fill import network_mismatch
+from ..shipped import LSTM, shipped
 
 FORMAT = "mocapfill-online-blend"
 #: 2: weights per set of members (the PCA joined); version 1 weighed the network alone.
@@ -246,7 +247,7 @@ def online_network(labels: Sequence[str], rate: float, network="shipped"):
     if network is None:
         return None, "no network"
     if isinstance(network, str) and network == "shipped":
-        network = shipped_model_path()
+        network = shipped(LSTM)
         if network is None:
             return None, "no shipped network"
     from ..nn.modelfile import TrainedModel, load_model

@@ -73,14 +73,14 @@ class Bench:
         """One thread from here on (the table's rows and the networks run on one); ValueError
         names a ``methods`` entry that is no row."""
         from ..fill import METHODS
-        from ..nn.network_fill import shipped_model_path
+        from ..shipped import LSTM, shipped
         from ..fill.parallel import available_cores
         from ..io import read_motion
         from ..nn.modelfile import load_model
         from ..samples import sample_path
 
         set_single_thread()
-        model_path = settings.model or shipped_model_path()
+        model_path = settings.model or shipped(LSTM)
         model = load_model(model_path) if model_path else None
         networks = list(NETWORK_ROWS) if model is not None else []
         every = ["auto", *METHODS, *networks]

@@ -8,8 +8,6 @@ they are imported when a fill is made or runs, not with this module.
 from __future__ import annotations
 
 import os
-from importlib.resources import files
-from pathlib import Path
 
 import numpy as np
 
@@ -18,12 +16,7 @@ from ..fill.continuity import join_gap_ends
 from ..fill.kinds import GAP_KINDS
 from ..gaps import gap_arrays, runs_mask
 from ..motion import Motion
-
-
-def shipped_bidir_path() -> Path | None:
-    """The shipped gap network (``data/models/bidir-cmu41.pt``), or None where this mocapfill has none."""
-    path = files("mocapfill") / "data" / "models" / "bidir-cmu41.pt"
-    return Path(str(path)) if path.is_file() else None
+from ..shipped import BIDIR, shipped
 
 
 class BidirFill(FillMethod):
@@ -56,7 +49,7 @@ class BidirFill(FillMethod):
         from .bidir import BidirModel, load_bidir
 
         if isinstance(model, str) and model == "shipped":
-            model = shipped_bidir_path()
+            model = shipped(BIDIR)
             if model is None:
                 raise FileNotFoundError("this mocapfill has no shipped gap network (data/models/bidir-cmu41.pt)")
         self.model: BidirModel = model if isinstance(model, BidirModel) else load_bidir(model)

@@ -8,8 +8,6 @@ fills without a network starts without torch.
 from __future__ import annotations
 
 import os
-from importlib.resources import files
-from pathlib import Path
 
 import numpy as np
 
@@ -21,12 +19,6 @@ from .preprocessing import hip_centre
 
 #: A network model parameter: a loaded ``TrainedModel`` or its file.
 MODEL = InstanceOf(str, os.PathLike, "mocapfill.nn.modelfile:TrainedModel", what="a TrainedModel or a model file")
-
-
-def shipped_model_path() -> Path | None:
-    """The shipped LSTM (``data/models/lstm-cmu41.pt``), or None where this mocapfill has none."""
-    path = files("mocapfill") / "data" / "models" / "lstm-cmu41.pt"
-    return Path(str(path)) if path.is_file() else None
 
 
 def network_mismatch(model, motion: Motion) -> str | None:

@@ -7,10 +7,10 @@ frames blend in from its rest pose and are dropped (``DAZ_SKIP``).
 
 from __future__ import annotations
 
-from importlib.resources import files
 from pathlib import Path
 
 from ..motion import Motion
+from ..shipped import layout, shipped_file
 from .layout import load_layout
 from .pose import pose_from_amc, pose_from_bvh
 from .render import render
@@ -18,16 +18,12 @@ from .render import render
 DAZ_SKIP = 30  # frames
 
 
-def shipped_layout_path(name: str) -> Path:
-    return Path(str(files("mocapfill") / "data" / "layouts" / f"{name}.json"))
-
-
 def render_corpus(data_dir: str | Path, exclude: set[str] = frozenset()) -> list[tuple[str, Motion]]:
     """(motion name, rendered take) for each AMC under amc/cmu and BVH under bvh/cmu/daz whose
     stem is not in ``exclude``."""
     data_dir = Path(data_dir)
-    asf_layout = load_layout(shipped_layout_path("cmu41-asf"))
-    daz_layout = load_layout(shipped_layout_path("cmu41-daz"))
+    asf_layout = load_layout(shipped_file(layout("cmu41-asf")))
+    daz_layout = load_layout(shipped_file(layout("cmu41-daz")))
     out = []
     for amc in sorted((data_dir / "amc/cmu").glob("*.amc")):
         if amc.stem in exclude:

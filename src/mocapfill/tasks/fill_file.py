@@ -27,7 +27,8 @@ from ..io.atomic import check_output_path
 from ..io.errors import OutputExists, printable
 from ..methods import GAP_NETWORK, METHODS, NETWORKS, get_method
 from ..motion import Motion
-from ..nn.bidir_fill import BidirFill, shipped_bidir_path
+from ..nn.bidir_fill import BidirFill
+from ..shipped import BIDIR, shipped
 from ..nn.network_fill import NetworkFill
 
 
@@ -80,7 +81,7 @@ class FillSettings:
             if self.online or not self.network or self.blend:
                 raise SettingsError("--method bidir fills offline, from both sides of each gap; --online, "
                                     "--no-network and --blend do not apply")
-            if not self.model and shipped_bidir_path() is None:
+            if not self.model and shipped(BIDIR) is None:
                 raise SettingsError("this mocapfill has no shipped gap network: pass --model MODEL")
         elif self.method in METHODS:
             if self.model or self.online or not self.network or self.blend:
