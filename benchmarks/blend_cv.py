@@ -37,8 +37,9 @@ from pathlib import Path
 import numpy as np
 
 from mocapfill.ensemble.auto import AutoFill
-from mocapfill.ensemble.blend import (FEATURES, SHARPNESSES, TrainingGaps, blended_sse, fit_blend, shipped_blend_path,
-                                  training_gaps)
+from mocapfill.ensemble.blend_model import FEATURES
+from mocapfill.ensemble.blend_fit import SHARPNESSES, TrainingGaps, blended_sse, fit_blend, training_gaps
+from mocapfill.shipped import BLEND, shipped
 from mocapfill.fill.kinds import GAP_KINDS
 from mocapfill.corruption import PATTERNS, TRAINING_PATTERNS, training_masks
 
@@ -196,8 +197,8 @@ def main() -> int:
         model = fit_blend([train[i] for i in keep], [train_groups[i] for i in keep],
                           excluded={"lstm": {j for j, i in enumerate(keep) if i in train_excluded}},
                           card=card(all_takes, subjects, results, baselines, key))
-        model.save(shipped_blend_path())
-        (shipped_blend_path().with_suffix(".md")).write_text(model_card(model, table))
+        model.save(shipped(BLEND))
+        (shipped(BLEND).with_suffix(".md")).write_text(model_card(model, table))
         (DOCS / "default-fill-cv.md").write_text(doc(table))
         FOLDS.mkdir(parents=True, exist_ok=True)
         for subject in subjects:  # for benchmarks.default_fill: each subject's take filled without it

@@ -23,7 +23,8 @@ import numpy as np
 from mocapfill import read_motion
 from mocapfill.evaluation.cases import case_mask
 from mocapfill.ensemble.auto import AutoFill
-from mocapfill.ensemble.blend import BlendModel, blend
+from mocapfill.ensemble.blend import blend
+from mocapfill.ensemble.blend_model import BlendModel
 
 from .blend_cv import fold_path
 from .harness import DATA, EVAL_CASES, EVAL_SEEDS, LONG_TAKES, corrupt, eval_mask, recorded, squared_error, takes

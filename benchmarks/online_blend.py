@@ -29,8 +29,10 @@ import time
 import numpy as np
 
 from mocapfill.corruption import training_masks
-from mocapfill.ensemble.online import (OnlineBlend, OnlineSamples, blended_errors, fit_online_blend, for_members, online_samples,
-                                   shipped_online_blend_path)
+from mocapfill.ensemble.online import OnlineBlend
+from mocapfill.ensemble.online_fit import OnlineSamples, blended_errors, fit_online_blend, online_samples
+from mocapfill.ensemble.online_model import for_members
+from mocapfill.shipped import ONLINE_BLEND, shipped
 
 # the fingerprint stored in the card, which tests/test_shipped.py recomputes from the package
 from mocapfill.evaluation.fingerprints import online_blend_fingerprint as fingerprint
@@ -90,7 +92,7 @@ def streamed(name: str, make) -> OnlineSamples:
 def write_card(model, table: list[str]) -> None:
     """The shipped online blend's card, beside it: what it is, what it was fitted on, how it scored."""
     c = model.card
-    shipped_online_blend_path().with_suffix(".md").write_text(f"""# Card: online-blend.json
+    shipped(ONLINE_BLEND).with_suffix(".md").write_text(f"""# Card: online-blend.json
 
 The online default's weights (`mocapfill fill --online`, `ensemble.online`): per set of members that
 estimated a sample (the causal fill with the causal PCA, the shipped network, or both) and per kind
@@ -195,9 +197,9 @@ def main() -> None:
                               "subjects": subjects, "patterns": "corruption.training_masks, seed 0",
                               "fingerprint": fingerprint()})
     if args.write:
-        model.save(shipped_online_blend_path())
+        model.save(shipped(ONLINE_BLEND))
         write_card(model, table)
-        print(f"\nwrote {shipped_online_blend_path().relative_to(ROOT)} (fitted on {choice})")
+        print(f"\nwrote {shipped(ONLINE_BLEND).relative_to(ROOT)} (fitted on {choice})")
 
     take = next(t for t in takes() if t.name == "85_02").motion
     latencies = []

@@ -24,9 +24,10 @@ import sys
 import numpy as np
 
 from mocapfill.ensemble.auto import CONFIG, AutoFill
-from mocapfill.ensemble.blend import BlendModel, blend, member_log_rms, member_weights
-from mocapfill.ensemble.uncertainty import (COVERAGE, UncertaintyModel, gap_rms_mm, place_in_gap, profile,
-                                        shipped_uncertainty_path)
+from mocapfill.ensemble.blend import blend, member_log_rms, member_weights
+from mocapfill.ensemble.blend_model import BlendModel
+from mocapfill.ensemble.uncertainty import COVERAGE, UncertaintyModel, gap_rms_mm, place_in_gap, profile
+from mocapfill.shipped import UNCERTAINTY, shipped
 
 from .blend_cv import code_key, fold_path
 from .harness import DOCS, EVAL_CASES, EVAL_SEEDS, ROOT, corrupt, eval_mask, takes
@@ -173,12 +174,12 @@ def main() -> int:
         card = {"commit": commit, "fitted_on": [t.name for t in takes()], "cases": list(EVAL_CASES),
                 "seeds": list(EVAL_SEEDS), "coverage_target": COVERAGE,
                 "cross_validated": "docs/uncertainty.md (leave one subject out)"}
-        UncertaintyModel(model.scale, model.profile, card).save(shipped_uncertainty_path())
+        UncertaintyModel(model.scale, model.profile, card).save(shipped(UNCERTAINTY))
         (DOCS / "uncertainty.md").write_text(
             text + f"\nShipped model (`src/mocapfill/data/models/uncertainty.json`, fitted on all six subjects at "
                    f"{commit}): γ {model.profile:.3f}; factors "
             + ", ".join(f"{m} {v:.3f}" for m, v in model.scale.items()) + ".\n")
-        print(f"wrote {shipped_uncertainty_path()} and {DOCS / 'uncertainty.md'}")
+        print(f"wrote {shipped(UNCERTAINTY)} and {DOCS / 'uncertainty.md'}")
     return 0
 
 

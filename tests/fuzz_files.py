@@ -33,9 +33,11 @@ from fuzzing import main as run_main
 from mocapfill import MotionFileError, read_motion, write_motion
 from mocapfill.corruption import apply_mask, random_gaps
 from mocapfill.ensemble.auto import AutoFill
-from mocapfill.ensemble.blend import BlendModel, blend, shipped_blend_path
-from mocapfill.ensemble.online import OnlineBlendModel, shipped_online_blend_path
-from mocapfill.ensemble.uncertainty import UncertaintyModel, shipped_uncertainty_path
+from mocapfill.ensemble.blend import blend
+from mocapfill.ensemble.blend_model import BlendModel
+from mocapfill.shipped import BLEND, ONLINE_BLEND, UNCERTAINTY, shipped
+from mocapfill.ensemble.online_model import OnlineBlendModel
+from mocapfill.ensemble.uncertainty import UncertaintyModel
 from mocapfill.report.sigma_csv import read_sigma_csv, sigma_csv_text
 from mocapfill.tasks.batch import earlier_records, write_summary
 from mocapfill.tasks.fill_file import FillSettings, fill_file
@@ -58,9 +60,9 @@ class Seeds:
         result = blend(self.estimates, auto.blend_model())
         self.filled = result.filled
         self.sigma_text = sigma_csv_text(self.take, result)[0]
-        self.blend = shipped_blend_path().read_text()
-        self.online = shipped_online_blend_path().read_text()
-        self.uncertainty = shipped_uncertainty_path().read_text()
+        self.blend = shipped(BLEND).read_text()
+        self.online = shipped(ONLINE_BLEND).read_text()
+        self.uncertainty = shipped(UNCERTAINTY).read_text()
         src = workdir / "seed.c3d"
         write_motion(self.take, src)
         record_ = fill_file(src, workdir / "out" / "seed.c3d", FillSettings(method="linear"))

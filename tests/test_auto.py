@@ -12,8 +12,9 @@ from mocapfill.cli.main import main
 from mocapfill.corruption import apply_mask
 from mocapfill.evaluation.cases import case_mask
 from mocapfill.ensemble.auto import CLASSICAL, AutoFill
-from mocapfill.ensemble.blend import (FEATURES, BlendModel, TrainingGaps, blend, blended_sse, design, fit_blend,
-                                  shipped_blend, training_gaps)
+from mocapfill.ensemble.blend import blend
+from mocapfill.ensemble.blend_model import FEATURES, BlendModel, design, shipped_blend
+from mocapfill.ensemble.blend_fit import TrainingGaps, blended_sse, fit_blend, training_gaps
 from mocapfill.fill.kinds import GAP_KINDS
 from mocapfill.ensemble.probes import ProbeSettings, probe_copies, probe_mask
 from mocapfill.gaps import runs

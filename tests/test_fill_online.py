@@ -9,10 +9,11 @@ from mocapfill.corruption import apply_mask, long_gap, training_masks
 from mocapfill.evaluation.cases import case_mask
 from mocapfill.evaluation.runner import score_fill
 from mocapfill.methods import get_method
-from mocapfill.shipped import LSTM, shipped
+from mocapfill.shipped import LSTM, ONLINE_BLEND, shipped
 from mocapfill.nn.network_fill import NetworkFill
-from mocapfill.ensemble.online import (MEMBERS, OnlineBlend, OnlineBlendFill, OnlineBlendModel, blended_errors, fit_online_blend,
-                                   online_samples, shipped_online_blend, shipped_online_blend_path)
+from mocapfill.ensemble.online import OnlineBlend, OnlineBlendFill
+from mocapfill.ensemble.online_model import MEMBERS, OnlineBlendModel, shipped_online_blend
+from mocapfill.ensemble.online_fit import blended_errors, fit_online_blend, online_samples
 
 
 @pytest.fixture(scope="module")
@@ -115,7 +116,8 @@ def test_the_fit_weighs_the_network_by_how_well_it_knows_the_take():
     its estimate will be, the fitted weights give it less the more it missed: samples whose
     network error grows with that feature, the causal member's and the PCA's not. (On two real
     takes this direction held in some kinds and not others: too few samples per kind.)"""
-    from mocapfill.ensemble.online import FEATURES, OnlineSamples
+    from mocapfill.ensemble.online_model import FEATURES
+    from mocapfill.ensemble.online_fit import OnlineSamples
 
     rng = np.random.default_rng(0)
     n = 60000
@@ -144,7 +146,7 @@ def test_the_model_file_round_trips_and_a_damaged_one_is_refused(tmp_path):
     assert set(again.coefficients) == set(model.coefficients) == {"causal+pca", "causal+lstm", "causal+pca+lstm"}
     for key, theta in model.coefficients.items():
         np.testing.assert_array_equal(again.coefficients[key], theta)
-    text = shipped_online_blend_path().read_text().replace('"coefficients"', '"coefs"')
+    text = shipped(ONLINE_BLEND).read_text().replace('"coefficients"', '"coefs"')
     path.write_text(text)
     with pytest.raises(ValueError, match="damaged online blend file"):
         OnlineBlendModel.load(path)
@@ -207,7 +209,7 @@ def test_a_set_of_members_weighs_only_what_its_members_give():
     """Where the network does not join, the weights of the causal fill and the PCA do not read the
     network's features (fitted without them, as they are used without them); where the PCA has
     no estimate yet (a stream's first frames), the network's does not read the PCA's."""
-    from mocapfill.ensemble.online import FEATURES
+    from mocapfill.ensemble.online_model import FEATURES
 
     model = shipped_online_blend()
     rng = np.random.default_rng(0)

@@ -15,7 +15,7 @@ import torch
 from mocapfill import read_motion, write_motion
 from mocapfill.cli.main import main
 from mocapfill.corruption import apply_mask, random_gaps
-from mocapfill.ensemble.blend import shipped_blend_path
+from mocapfill.shipped import BLEND, shipped
 from mocapfill.io.jsonfile import read_json
 from mocapfill.nn.config import TABLE1, ConfigError, NetworkConfig
 from mocapfill.nn.modelfile import load_model
@@ -234,7 +234,7 @@ def test_evaluate_and_fit_blend_refuse_a_damaged_model_before_any_output(takes, 
 
 @pytest.fixture(scope="module")
 def shipped_blend_dict():
-    return json.loads(shipped_blend_path().read_text())
+    return json.loads(shipped(BLEND).read_text())
 
 
 def _variant(good, change):
@@ -305,9 +305,10 @@ def test_read_json_bounds_the_file(tmp_path, monkeypatch):
 
 
 def test_an_uncertainty_model_of_negative_factors_is_refused(tmp_path):
-    from mocapfill.ensemble.uncertainty import UncertaintyModel, shipped_uncertainty_path
+    from mocapfill.ensemble.uncertainty import UncertaintyModel
+    from mocapfill.shipped import UNCERTAINTY, shipped
 
-    d = json.loads(shipped_uncertainty_path().read_text())
+    d = json.loads(shipped(UNCERTAINTY).read_text())
     for change in ({"scale": {"auto": -1.0}}, {"profile": float("nan")}, {"card": 3}):
         path = tmp_path / "u.json"
         path.write_text(json.dumps({**d, **change}))

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from mocapfill.ensemble.auto import CONFIG
-from mocapfill.ensemble.blend import FEATURES, shipped_blend, shipped_blend_path
+from mocapfill.ensemble.blend_model import FEATURES, shipped_blend
+from mocapfill.shipped import BLEND, shipped
 
 
 def test_the_shipped_blend_was_fitted_on_the_first_stage_as_it_is():
@@ -29,7 +30,7 @@ def test_the_shipped_blend_was_fitted_on_the_first_stage_as_it_is():
 
 
 def test_the_shipped_blend_has_its_card():
-    card = shipped_blend_path().with_suffix(".md").read_text()
+    card = shipped(BLEND).with_suffix(".md").read_text()
     model = shipped_blend()
     assert model.card["commit"] in card and "leave-one-subject-out" in card.lower()
     assert model.card["subjects"] == ["02", "85", "135", "HDM bd", "HDM dg", "MOTEK ballet"]
@@ -51,7 +52,8 @@ def test_the_shipped_online_blend_was_fitted_on_the_stream_as_it_is():
     weights: a change to the stream (either member, a feature) since then must refit it
     (``python -m benchmarks.online_blend --write``)."""
     from mocapfill.evaluation.fingerprints import online_blend_fingerprint as fingerprint
-    from mocapfill.ensemble.online import shipped_online_blend, shipped_online_blend_path
+    from mocapfill.ensemble.online_model import shipped_online_blend
+    from mocapfill.shipped import ONLINE_BLEND, shipped
 
     model = shipped_online_blend()
     a = np.array(model.card["fingerprint"], dtype=float)
@@ -59,7 +61,7 @@ def test_the_shipped_online_blend_was_fitted_on_the_stream_as_it_is():
     assert a.shape == b.shape and len(a) == 100
     np.testing.assert_array_equal(np.isnan(a), np.isnan(b))
     np.testing.assert_allclose(a[np.isfinite(a)], b[np.isfinite(b)], atol=1e-4)
-    card = shipped_online_blend_path().with_suffix(".md").read_text()
+    card = shipped(ONLINE_BLEND).with_suffix(".md").read_text()
     assert model.card["commit"] in card and "leave-one-subject-out" in card.lower()
 
 

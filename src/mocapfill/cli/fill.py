@@ -13,7 +13,7 @@ from pathlib import Path
 from ..ensemble.auto import AutoFill
 from ..errors import TakeError
 from ..fill import METHODS, FillResult
-from ..fill.base import EDGES, check_max_gap
+from ..fill.params import EDGES, check_max_gap
 from ..fill.parallel import progress_bars
 from ..interrupt import Terminated
 from ..io import WRITE_SUFFIXES, find_takes

@@ -31,15 +31,19 @@ from ..corruption import LONG_GAP_MARGIN_S, apply_mask, long_gap_frames, trainin
 from ..gaps import gap_arrays
 from ..motion import Motion
 from ..fill import METHODS
-from ..fill.base import FillMethod, FillResult, InstanceOf, Interval, learn_distances
+from ..fill.base import FillMethod, FillResult, learn_distances
+from ..fill.params import InstanceOf, Interval
 from ..fill.kinds import GAP_KINDS
 from ..fill.parallel import one_thread, progress_disabled, run_all
 from ..fill.similar import CORPUS, corpus_note
 from ..nn.bidir_fill import BidirFill
 from ..nn.network_fill import NetworkFill, markers_mismatch, network_mismatch
 from ..shipped import BIDIR, LSTM, shipped
-from .blend import FEATURES, LOG_FLOOR_CM, BlendModel, Estimates, GapTable, blend, shipped_blend, training_gaps
-from .blend import fit_blend as fit_blend_model
+from .blend import blend
+from .blend_model import FEATURES, LOG_FLOOR_CM, BlendModel, shipped_blend
+from .estimates import Estimates, GapTable
+from .blend_fit import training_gaps
+from .blend_fit import fit_blend as fit_blend_model
 from .probes import Copy, ProbeSettings, probe_copies, probe_mask, probe_window
 
 #: The classical members, in the order they run.

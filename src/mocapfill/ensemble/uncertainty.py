@@ -22,16 +22,18 @@ leave-one-subject-out cross-validation (``docs/uncertainty.md``); ``--write`` re
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from importlib.resources import files
 from pathlib import Path
 from typing import Mapping
 
 import numpy as np
 
-from ..io.jsonfile import read_json, write_json
+from ..io.jsonfile import model_body, model_envelope, read_model_json, write_model_json
+from ..shipped import UNCERTAINTY, shipped_file
 
 FORMAT = "mocapfill-uncertainty"
 VERSION = 1
+#: What an uncertainty file is called in the messages that refuse one.
+WHAT = "uncertainty model file"
 #: the share of samples that 2σ is calibrated to bound
 COVERAGE = 0.95
 
@@ -45,17 +47,33 @@ class UncertaintyModel:
     profile: float
     card: Mapping = field(default_factory=dict)
 
+    def body(self) -> dict:
+        """What an uncertainty file holds inside its envelope (``io.jsonfile.model_envelope``)."""
+        return {"scale": dict(self.scale), "profile": self.profile, "card": dict(self.card)}
+
     def to_dict(self) -> dict:
-        return {"format": FORMAT, "version": VERSION, "scale": dict(self.scale), "profile": self.profile,
-                "card": dict(self.card)}
+        return model_envelope(FORMAT, VERSION, self.body())
 
     @classmethod
     def from_dict(cls, d: Mapping, source: str = "uncertainty file") -> "UncertaintyModel":
-        """The model a file's JSON holds; ValueError naming ``source`` unless it is one: its
-        factors finite and positive (a σ of 0, negative or NaN would be a claim, not a lack of
-        one), its exponent finite and non-negative, its card an object."""
-        if not isinstance(d, Mapping) or d.get("format") != FORMAT or d.get("version") != VERSION:
-            raise ValueError(f"{source}: not a {FORMAT} file of version {VERSION}")
+        """The model a file's JSON holds; ValueError naming ``source`` unless it is one: of this
+        format and version (``io.jsonfile.model_body``), and a body :meth:`from_body` takes."""
+        return cls.from_body(model_body(d, FORMAT, VERSION, WHAT, source), source)
+
+    @classmethod
+    def from_body(cls, d: Mapping, source: str = "uncertainty file") -> "UncertaintyModel":
+        """The model of a file's body (its envelope checked and taken off); ValueError naming
+        ``source`` unless it is one: its factors finite and positive (a σ of 0, negative or NaN
+        would be a claim, not a lack of one), its exponent finite and non-negative, its card an
+        object.
+
+        >>> UncertaintyModel.from_body({"scale": {"auto": 1.2}, "profile": 0.5}).scale
+        {'auto': 1.2}
+        >>> UncertaintyModel.from_body({"scale": {"auto": -1.0}, "profile": 0.5}, "u.json")
+        Traceback (most recent call last):
+        ...
+        ValueError: u.json: damaged uncertainty model (scale, profile or card)
+        """
         scale = {str(k): float(v) for k, v in d["scale"].items()}
         profile, card = float(d["profile"]), d.get("card", {})
         if not all(np.isfinite(v) and v > 0 for v in scale.values()) or not (np.isfinite(profile) and profile >= 0) \
@@ -64,23 +82,25 @@ class UncertaintyModel:
         return cls(scale, profile, card)
 
     def save(self, path: str | Path) -> None:
-        write_json(path, self.to_dict())
+        write_model_json(path, FORMAT, VERSION, self.body())
 
     @classmethod
     def load(cls, path: str | Path) -> "UncertaintyModel":
-        data = read_json(path, "the uncertainty model")
+        body = read_model_json(path, FORMAT, VERSION, WHAT)
         try:
-            return cls.from_dict(data, str(path))
+            return cls.from_body(body, str(path))
         except (KeyError, TypeError, AttributeError, OverflowError) as exc:  # from_dict's ValueError names the file
             raise ValueError(f"{path}: cannot read the uncertainty model ({type(exc).__name__}: {exc})") from None
 
 
-def shipped_uncertainty_path() -> Path:
-    return Path(str(files("mocapfill") / "data" / "models" / "uncertainty.json"))
-
-
 def shipped_uncertainty() -> UncertaintyModel:
-    return UncertaintyModel.load(shipped_uncertainty_path())
+    """The σ calibration the default fill uses (``data/models/uncertainty.json``).
+
+    >>> model = shipped_uncertainty()
+    >>> model.scale["auto"] > 0, model.profile >= 0
+    (True, True)
+    """
+    return UncertaintyModel.load(shipped_file(UNCERTAINTY))
 
 
 def gap_rms_mm(log_rms_cm: Mapping[str, np.ndarray], weights: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:

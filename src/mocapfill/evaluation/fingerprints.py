@@ -38,7 +38,7 @@ def online_blend_fingerprint() -> list:
     """The online default's stream (``ensemble.online.online_samples``): the features of the first
     100 removed samples of the shipped sample with fixed gaps, to 6 decimals, NaN as None."""
     from .. import read_motion, sample_path
-    from ..ensemble.online import online_samples
+    from ..ensemble.online_fit import online_samples
 
     take = read_motion(sample_path())
     mask, _ = _fixed_gaps(take)

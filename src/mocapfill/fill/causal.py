@@ -29,7 +29,8 @@ import numpy as np
 
 from ..gaps import gap_arrays
 from ..geometry import best_fit_transform, distance_moments, pair_distance_stats, spans_plane
-from .base import FillMethod, Interval
+from .base import FillMethod
+from .params import Interval
 from .rigid import STEADY_MM
 
 #: The spread (mm) of a pair's distance expected per mm of distance before the take has shown it

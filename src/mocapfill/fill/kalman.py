@@ -23,7 +23,8 @@ import numpy as np
 
 from ..gaps import gap_arrays, runs_mask
 from ..geometry import principal_axes
-from .base import FillMethod, Interval
+from .base import FillMethod
+from .params import Interval
 from .continuity import join_gap_ends
 
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..gaps import gap_arrays
-from .base import FillMethod, Interval
+from .base import FillMethod
+from .params import Interval
 
 
 class SplineFill(FillMethod):

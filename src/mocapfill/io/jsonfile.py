@@ -1,11 +1,35 @@
 """The fitted models' JSON files (blend, online blend, uncertainty): written atomically, read
-with one error naming the file."""
+with one error naming the file, and one envelope for all of them (:func:`write_model_json`,
+:func:`read_model_json`): the format tag and the version first, then the model's own body,
+whose validation stays with the model.
+
+Examples
+--------
+>>> import tempfile, pathlib
+>>> path = pathlib.Path(tempfile.mkdtemp()) / "m.json"
+>>> write_model_json(path, "mocapfill-example", 1, {"weights": [0.5, 0.5]})
+>>> print(path.read_text(), end="")
+{
+ "format": "mocapfill-example",
+ "version": 1,
+ "weights": [
+  0.5,
+  0.5
+ ]
+}
+>>> read_model_json(path, "mocapfill-example", 1, "example file")
+{'weights': [0.5, 0.5]}
+>>> read_model_json(path, "mocapfill-example", 2, "example file")  # doctest: +ELLIPSIS
+Traceback (most recent call last):
+...
+ValueError: ...m.json: example file version 1; this mocapfill reads version 2
+"""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
 
 from .atomic import atomic_path
 from .errors import MotionFileError
@@ -51,3 +75,42 @@ def read_json(path: str | Path, what: str) -> Any:
         raise ValueError(f"{path}: cannot read {what} (nested too deeply)") from None
     except ValueError:  # e.g. an integer of more digits than Python converts
         raise ValueError(f"{path}: cannot read {what} (a number out of range)") from None
+
+
+def model_envelope(kind: str, version: int, body: Mapping) -> dict:
+    """A fitted model's JSON: ``{"format": kind, "version": version, **body}``, the envelope
+    first (``body`` may not hold either key)."""
+    if "format" in body or "version" in body:
+        raise ValueError("a model's body holds neither 'format' nor 'version': the envelope does")
+    return {"format": kind, "version": version, **body}
+
+
+def model_body(data: Any, kind: str, version: int, what: str, source: str) -> dict:
+    """The body of a fitted model's JSON ``data`` (the envelope taken off); ValueError naming
+    ``source`` unless it is an object of format ``kind`` ("SOURCE: not a mocapfill WHAT") and of
+    ``version`` ("SOURCE: WHAT version 1; this mocapfill reads version 2").
+
+    >>> model_body({"format": "mocapfill-x", "version": 1, "a": 1}, "mocapfill-x", 1, "x file", "f.json")
+    {'a': 1}
+    >>> model_body([1], "mocapfill-x", 1, "x file", "f.json")
+    Traceback (most recent call last):
+    ...
+    ValueError: f.json: not a mocapfill x file
+    """
+    if not isinstance(data, Mapping) or data.get("format") != kind:
+        raise ValueError(f"{source}: not a mocapfill {what}")
+    if data.get("version") != version:
+        raise ValueError(f"{source}: {what} version {data.get('version')!r}; this mocapfill reads version {version}")
+    return {k: v for k, v in data.items() if k not in ("format", "version")}
+
+
+def write_model_json(path: str | Path, kind: str, version: int, body: Mapping, overwrite: bool = True) -> None:
+    """Write a fitted model: its envelope (:func:`model_envelope`) and ``body``, atomically."""
+    write_json(path, model_envelope(kind, version, body), overwrite)
+
+
+def read_model_json(path: str | Path, kind: str, version: int, what: str) -> dict:
+    """The body of the fitted model in ``path`` (:func:`model_body`); ValueError naming the file
+    if it cannot be read (:func:`read_json`) or is not a ``kind`` file of ``version``. Checking the
+    body is the model's own."""
+    return model_body(read_json(path, what), kind, version, what, str(path))

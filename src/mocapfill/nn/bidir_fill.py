@@ -11,7 +11,8 @@ import os
 
 import numpy as np
 
-from ..fill.base import BOOL, ColumnsView, FillMethod, InstanceOf, Interval
+from ..fill.base import ColumnsView, FillMethod
+from ..fill.params import BOOL, InstanceOf, Interval
 from ..fill.continuity import join_gap_ends
 from ..fill.kinds import GAP_KINDS
 from ..gaps import gap_arrays, runs_mask

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import TakeError
-from ..ensemble.blend import gap_samples
+from ..ensemble.estimates import gap_samples
 from ..gaps import gap_arrays
 from ..io.errors import printable
 from ..motion import Motion

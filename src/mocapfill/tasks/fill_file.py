@@ -17,7 +17,7 @@ from functools import lru_cache
 from pathlib import Path
 
 from ..ensemble.auto import AutoFill
-from ..ensemble.blend import BlendModel
+from ..ensemble.blend_model import BlendModel
 from ..ensemble.online import OnlineBlendFill
 from ..errors import TakeError
 from ..fill import FillMethod, FillResult
