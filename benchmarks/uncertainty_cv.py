@@ -23,7 +23,8 @@ import sys
 
 import numpy as np
 
-from mocapfill.ensemble.auto import CONFIG, AutoFill
+from mocapfill.ensemble.auto import AutoFill
+from mocapfill.ensemble.config import CONFIG
 from mocapfill.ensemble.blend import blend, member_log_rms, member_weights
 from mocapfill.ensemble.blend_model import BlendModel
 from mocapfill.ensemble.uncertainty import COVERAGE, UncertaintyModel, gap_rms_mm, place_in_gap, profile

@@ -11,7 +11,8 @@ from mocapfill import read_motion, write_motion
 from mocapfill.cli.main import main
 from mocapfill.corruption import apply_mask
 from mocapfill.evaluation.cases import case_mask
-from mocapfill.ensemble.auto import CLASSICAL, AutoFill
+from mocapfill.ensemble.auto import AutoFill
+from mocapfill.ensemble.config import CLASSICAL
 from mocapfill.ensemble.blend import blend
 from mocapfill.ensemble.blend_model import FEATURES, BlendModel, design, shipped_blend
 from mocapfill.ensemble.blend_fit import TrainingGaps, blended_sse, fit_blend, training_gaps
@@ -68,7 +69,7 @@ def test_a_long_take_is_probed_in_one_window_holding_its_kinds_of_gap(walk):
     """A take longer than ProbeSettings.window_s is probed in a window of that length, the one
     holding whole gaps of the most kinds; a shorter take whole. A gap the window cuts short is
     not copied: a copy of it would be of a gap the take does not have."""
-    from mocapfill.ensemble.auto import _gap_table
+    from mocapfill.ensemble.gap_features import gap_table
     from mocapfill.ensemble.probes import probe_window
 
     settings = ProbeSettings(window_s=1.5)
@@ -76,7 +77,7 @@ def test_a_long_take_is_probed_in_one_window_holding_its_kinds_of_gap(walk):
     mask = case_mask(walk, "r10", 0)
     mask[200:260, :20] = walk.fillable[:20] & ~walk.missing[200:260, :20]  # the only crowded long gap
     gappy = _cut(walk, mask)
-    gaps = _gap_table(gappy)
+    gaps = gap_table(gappy)
     lo, hi = probe_window(gaps.starts, gaps.stops, gaps.kinds, gappy.n_frames, gappy.rate, settings)
     assert hi - lo == width and lo <= 200 and 260 <= hi  # the window holds the long occlusion
     assert probe_window(gaps.starts, gaps.stops, gaps.kinds, gappy.n_frames, gappy.rate) == (0, gappy.n_frames)

@@ -17,7 +17,7 @@ from mocapfill.cli.main import main
 from mocapfill.corruption import apply_mask, random_gaps
 from mocapfill.evaluation.speed import bench_take
 from mocapfill.methods import get_method
-from mocapfill.ensemble.auto import CONFIG
+from mocapfill.ensemble.config import CONFIG
 from mocapfill.io import write_motion
 from mocapfill.report.sigma_csv import read_sigma_csv
 from mocapfill.motion import Motion

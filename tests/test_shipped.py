@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mocapfill.ensemble.auto import CONFIG
+from mocapfill.ensemble.config import CONFIG
 from mocapfill.ensemble.blend_model import FEATURES, shipped_blend
 from mocapfill.shipped import BLEND, shipped
 

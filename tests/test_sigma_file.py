@@ -11,7 +11,7 @@ from mocapfill import read_motion
 from mocapfill.cli.main import main
 from mocapfill.corruption import apply_mask
 from mocapfill.methods import METHOD_NAMES
-from mocapfill.ensemble.auto import CONFIG
+from mocapfill.ensemble.config import CONFIG
 from mocapfill.ensemble.online_model import MEMBERS
 from mocapfill.io import write_motion
 from mocapfill.report.sigma_csv import MAGIC, read_sigma_csv

@@ -5,7 +5,8 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
-from ..ensemble.auto import AutoFill, incomplete
+from ..ensemble.auto import AutoFill
+from ..ensemble.auto_fit import incomplete
 from ..fill.parallel import progress_bars
 from ..io import read_motion
 from ..io.atomic import check_output_path

@@ -14,64 +14,38 @@ beats both. Two stages, each public:
    prediction of each member's error there, a model fitted on gaps simulated in complete takes
    (:meth:`AutoFill.fit_blend`, ``mocapfill fit-blend``); the package ships one (``data/models/blend.json``,
    its card in ``blend.md``).
+
+This module runs the members (:class:`AutoFill`); its settings are :mod:`mocapfill.ensemble.config`,
+the features it computes from the members' fills :mod:`mocapfill.ensemble.gap_features`, and the
+loop that fits its blend on complete takes :mod:`mocapfill.ensemble.auto_fit`.
 """
 
 from __future__ import annotations
 
 import os
-import warnings
-from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
-from ..corruption import LONG_GAP_MARGIN_S, apply_mask, long_gap_frames, training_masks
-from ..gaps import gap_arrays
-from ..motion import Motion
+from ..corruption import apply_mask
 from ..fill import METHODS
 from ..fill.base import FillMethod, FillResult, learn_distances
 from ..fill.params import InstanceOf, Interval
-from ..fill.kinds import GAP_KINDS
 from ..fill.parallel import one_thread, progress_disabled, run_all
 from ..fill.similar import CORPUS, corpus_note
+from ..motion import Motion
 from ..nn.bidir_fill import BidirFill
 from ..nn.network_fill import NetworkFill, markers_mismatch, network_mismatch
 from ..shipped import BIDIR, LSTM, shipped
+from .auto_fit import fit_auto_blend
 from .blend import blend
-from .blend_model import FEATURES, LOG_FLOOR_CM, BlendModel, shipped_blend
-from .estimates import Estimates, GapTable
-from .blend_fit import training_gaps
-from .blend_fit import fit_blend as fit_blend_model
-from .probes import Copy, ProbeSettings, probe_copies, probe_mask, probe_window
-
-#: The classical members, in the order they run.
-CLASSICAL = ("spline", "pca", "kalman", "rigid", "pattern", "similar", "pma")
-#: How the default fill builds a classical member, where not as ``--method`` does: the model
-#: averaging on the long gaps only (``fill.averaging``: on every gap it was the slowest member).
-MEMBER_PARAMS: dict[str, dict] = {"pma": {"long_gaps_only": True}}
-#: The members by how long their fill of a take takes (docs/bench.md), the order their fills of
-#: the take start in: the order of the results, and so the fill, does not depend on it.
-SLOWEST_FIRST = ("pca", "kalman", "pma", "rigid", "similar", "bidir", "lstm", "pattern", "spline")
-
-
-@dataclass(frozen=True)
-class AutoConfig:
-    """The default fill's fixed settings, in one place. None of them is tuned: they came with
-    the hand-set blend this fitted one replaced, and what they feed is weighed by the fitted
-    model (which learns, for example, how much a probe's evidence is worth)."""
-
-    probes: ProbeSettings = field(default_factory=ProbeSettings)
-    #: a copy on another marker than its gap's counts this much per coordinate of evidence
-    other_marker_weight: float = 0.5
-    #: coordinates of probe evidence at which its weight feature is one half: n / (n + this)
-    evidence_half: float = 300.0
-    #: the members, where they can fill the take (the network also needs its markers and rate)
-    members: tuple[str, ...] = CLASSICAL + ("lstm", "bidir")
-
-
-CONFIG = AutoConfig()
+from .blend_model import BlendModel, shipped_blend
+from .config import CLASSICAL, CONFIG, MEMBER_PARAMS, SLOWEST_FIRST
+from .estimates import Estimates
+from .gap_features import gap_features, gap_table
+from .probes import Copy, probe_copies, probe_mask, probe_window
 
 
 def _member_fill(method: FillMethod, motion: Motion, only: np.ndarray | None, copies: list[Copy] | None = None,
@@ -265,7 +239,7 @@ class AutoFill(FillMethod):
             # (rigid, PCA and pattern choose donors by distance statistics that include the
             # samples a probe cuts: its copies get the donors the real gaps get)
             method.fit([motion], distances)
-        gaps = _gap_table(motion)
+        gaps = gap_table(motion)
         lo, hi = probe_window(gaps.starts, gaps.stops, gaps.kinds, motion.n_frames, motion.rate, CONFIG.probes)
         window = motion if (lo, hi) == (0, motion.n_frames) else motion.frames(lo, hi)
         probes = probe_copies(window, CONFIG.probes, (lo == 0, hi == motion.n_frames))
@@ -288,7 +262,7 @@ class AutoFill(FillMethod):
         values = {n: results[i][0] for i, n in enumerate(names)}
         measures = {n: results[i][1] for i, n in enumerate(names)}
         probe_scores = [dict(zip(names, results[len(names) * (k + 1):len(names) * (k + 2)])) for k in range(len(probes))]
-        features = _features(motion, gaps, values, measures, probes, probe_scores, lo)
+        features = gap_features(motion, gaps, values, measures, probes, probe_scores, lo)
         return Estimates(motion, values, gaps, features, tuple(notes), distances[1] if distances else None)
 
     def transform(self, motion: Motion, only: np.ndarray | None = None) -> FillResult:
@@ -314,184 +288,4 @@ class AutoFill(FillMethod):
         several takes). ``seen_by_network[i]``: the network trained on take i (or its subject),
         so its errors there are not learned from.
         """
-        for i, take in enumerate(motions):
-            problem = incomplete(take)
-            if problem:
-                raise ValueError(f"fit_blend: take {i} {problem}; the blend is fitted on complete takes")
-        data, data_groups, excluded = [], [], set()
-        groups = list(range(len(motions))) if groups is None else list(groups)
-        if len(groups) != len(motions):
-            raise ValueError("fit_blend: one group label per take")
-        seen = list(seen_by_network) + [False] * (len(motions) - len(seen_by_network))
-        from tqdm import tqdm
-
-        jobs = [(i, pattern, mask) for i, take in enumerate(motions) for pattern, mask in training_masks(take)]
-        for i, _, mask in tqdm(jobs, desc="fitting the blend", unit="take", disable=progress_disabled()):
-            take = motions[i]
-            corrupted = take.with_positions(apply_mask(take.positions, mask))
-            if seen[i]:
-                excluded.add(len(data))
-            data.append(training_gaps(self.estimate(corrupted), take, mask))
-            data_groups.append(groups[i])
-        model = fit_blend_model(data, data_groups, excluded={"lstm": excluded},
-                                card={"takes": len(motions), "simulated_takes": len(data)})
-        return self.with_params(blend=model)
-
-
-#: The most of a take's marker samples that may be missing for it to count as complete (fit_blend).
-MAX_MISSING = 0.05
-
-
-def incomplete(take: Motion) -> str | None:
-    """Why ``take`` cannot serve to fit the blend (no markers, a marker never seen, too much
-    missing), or None."""
-    markers = take.missing[:, take.fillable]
-    if markers.size == 0:
-        return "has no marker samples"
-    if take.n_frames < long_gap_frames(take.rate):  # and its few random gaps are filled from one side or none
-        return (f"has {take.n_frames} frames, too short to simulate the fit's gaps in (at least "
-                f"{long_gap_frames(take.rate)} at {take.rate:g} Hz: {LONG_GAP_MARGIN_S:g} s each side of a long gap)")
-    if markers.all(axis=0).any():
-        return "has a marker that is never observed"
-    if markers.mean() > MAX_MISSING:
-        return f"has {100 * markers.mean():.0f} % of its marker samples missing (at most {100 * MAX_MISSING:.0f} %)"
-    return None
-
-
-def _gap_table(motion: Motion) -> GapTable:
-    """The take's gaps that a member may fill: of fillable points seen somewhere in the take."""
-    missing = motion.missing
-    points, starts, stops = gap_arrays(missing)
-    keep = motion.fillable[points] & ~missing.all(axis=0)[points]
-    points, starts, stops = points[keep], starts[keep], stops[keep]
-    # GapKinds.kind of each gap, vectorised; shares counted over the fillable points
-    fill_missing = missing[:, motion.fillable]
-    n, k = fill_missing.shape
-    row = np.zeros(n + 1)
-    np.cumsum(fill_missing.sum(axis=1), out=row[1:])
-    length = stops - starts
-    others = row[stops] - row[starts] - length  # the point itself is missing throughout its gap
-    crowd = others / np.maximum(1, length * (k - 1)) if k > 1 else np.ones(length.shape)
-    seen = 1.0 - missing.mean(axis=0)[points] if n else np.zeros(points.shape)
-    kinds = GAP_KINDS.kinds(length, motion.rate, crowd, seen, (starts == 0) != (stops == n))
-    return GapTable(points, starts, stops, kinds, crowd, seen)
-
-
-def _log(cm: np.ndarray | float) -> np.ndarray:
-    return np.log(np.maximum(cm, LOG_FLOOR_CM))
-
-
-def _features(motion: Motion, gaps: GapTable, values: dict[str, np.ndarray], measures: dict,
-              probes: list[list[Copy]], probe_scores: list[dict[str, np.ndarray]], offset: int = 0
-              ) -> dict[str, np.ndarray]:
-    """Per member, the (gaps, FEATURES) the blend uses (see ensemble.blend.FEATURES); the probes'
-    copies are of the window of the take that starts at frame ``offset``."""
-    n = len(gaps)
-    names = list(values)
-    col = {k: i for i, k in enumerate(FEATURES)}
-    f0 = np.full((n, len(FEATURES)), np.nan)
-    length = gaps.stops - gaps.starts
-    f0[:, col["log_seconds"]] = np.log(length / motion.rate)
-    f0[:, col["crowd"]] = gaps.crowd
-    f0[:, col["seen"]] = gaps.seen
-    f0[:, col["edge"]] = gaps.kinds[:, 3]
-    half = CONFIG.evidence_half
-
-    # the probes' evidence, per member: squared errors by the kind of gap each copy copies
-    row = {(int(p), int(a)): i for i, (p, a) in enumerate(zip(gaps.points, gaps.starts))}
-    kind_ids, kind_of = np.unique(gaps.kinds, axis=0, return_inverse=True) if n else (np.zeros((0, 4)), np.zeros(0, int))
-    kind_of = np.asarray(kind_of).reshape(-1)
-    source = np.array([row.get((c.source[0], c.source[1] + offset), -1) for copies in probes for c in copies], int)
-    own_marker = np.array([c.on_own_marker for copies in probes for c in copies], bool)
-    known = source >= 0
-    weight = np.where(own_marker, 1.0, CONFIG.other_marker_weight)
-    features = {}
-    for m in names:
-        scores = np.concatenate([ps[m] for ps in probe_scores]) if probes else np.zeros((0, 2))
-        ok = known & np.isfinite(scores[:, 0])
-        sse, cnt, src = scores[ok, 0] * weight[ok], scores[ok, 1] * weight[ok], source[ok]
-        kind_sse = np.bincount(kind_of[src], sse, len(kind_ids))
-        kind_cnt = np.bincount(kind_of[src], cnt, len(kind_ids))
-        f = f0.copy()
-        k_sse, k_cnt = kind_sse[kind_of], kind_cnt[kind_of]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            overall = np.sqrt(sse.sum() / cnt.sum()) if cnt.sum() > 0 else np.nan
-            f[:, col["log_kind_probe_cm"]] = _log(np.where(k_cnt > 0, np.sqrt(k_sse / k_cnt), overall))
-            f[:, col["kind_probe_weight"]] = k_cnt / (k_cnt + half)
-        key = MEASURES.get(m)
-        if key is not None:
-            for (p, a), v in measures[m].items():
-                g = row.get((p, a))
-                if g is not None and np.isfinite(v.get(f"{key}_mm", np.nan)):
-                    f[g, col["log_measure_cm"]] = _log(v[f"{key}_mm"] / 10.0)
-                    f[g, col["log_length_over_seen"]] = np.log(length[g] / max(1.0, v[f"{key}_frames"]))
-        features[m] = f
-    if n:
-        _agreement(features, values, gaps, names, col)
-    return features
-
-
-#: The member's own measure of a gap that the blend reads (``<name>_mm`` and ``<name>_frames`` in
-#: its result's measures): how rigid the marker and its donors are, how well the donors predict it,
-#: how near the take comes elsewhere to the gap's visible pose, how well the references' shape
-#: predicts the marker's place among them.
-MEASURES = {"rigid": "rigidity", "pca": "predictability", "similar": "match", "pma": "fit"}
-
-
-#: Gap samples the agreement features are computed on at once (a long take's gaps go in blocks
-#: of about this many, so that the members' stacked estimates stay tens of megabytes).
-AGREEMENT_BLOCK = 1 << 16
-
-
-def _agreement(features: dict[str, np.ndarray], values: dict[str, np.ndarray], gaps: GapTable,
-               names: list[str], col: dict[str, int]) -> None:
-    """Into each member's features: how far its estimate of each gap is from the median of the
-    others' (RMS, cm; with two others or more), and how far all are from their median. Gap by
-    gap, so computed on blocks of whole gaps."""
-    length = gaps.stops - gaps.starts
-    first = np.concatenate(([0], np.cumsum(length)))  # each gap's first sample, and the end
-    g0 = 0
-    while g0 < len(length):
-        g1 = max(g0 + 1, int(np.searchsorted(first, first[g0] + AGREEMENT_BLOCK, side="right")) - 1)
-        g1 = min(g1, len(length))
-        block = slice(int(first[g0]), int(first[g1]))
-        dis, spread = _agreement_block({m: values[m][block] for m in names}, length[g0:g1], names)
-        for i, m in enumerate(names):
-            features[m][g0:g1, col["log_disagreement_cm"]] = dis[i]
-            features[m][g0:g1, col["log_spread_cm"]] = spread
-        g0 = g1
-
-
-def _agreement_block(values: dict[str, np.ndarray], length: np.ndarray, names: list[str]
-                     ) -> tuple[np.ndarray, np.ndarray]:
-    """(members, gaps) log disagreement and (gaps,) log spread of consecutive gaps of ``length``."""
-    offsets = np.concatenate(([0], np.cumsum(length)[:-1]))
-    stack = np.stack([values[m] for m in names]) / 10.0  # (members, samples, 3) cm
-    finite = np.isfinite(stack).all(axis=2)
-    whole = np.stack([np.minimum.reduceat(finite[i].astype(np.int8), offsets) > 0 for i in range(len(names))])
-    masked = np.where(np.repeat(whole, length, axis=1)[..., None], stack, np.nan)  # a member counts on gaps it filled whole
-    n_ok = whole.sum(axis=0)
-    out = np.full((len(names), len(length)), np.nan)
-    with warnings.catch_warnings(), np.errstate(all="ignore"):
-        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN slices: gaps no member filled
-        median = _nanmedian_first(masked)
-        d2 = np.nanmean(((masked - median[None]) ** 2).sum(axis=2), axis=0)
-        spread = np.where(n_ok >= 2, _log(np.sqrt(np.add.reduceat(np.nan_to_num(d2), offsets) / (3 * length))), np.nan)
-        for i in range(len(names)):
-            others = _nanmedian_first(np.delete(masked, i, axis=0)) if len(names) > 1 else np.full_like(stack[i], np.nan)
-            d2 = np.nan_to_num(((stack[i] - others) ** 2).sum(axis=1))
-            dis = np.sqrt(np.add.reduceat(d2, offsets) / (3 * length))
-            out[i] = np.where((n_ok - whole[i] >= 2) & whole[i], _log(dis), np.nan)
-    return out, spread
-
-
-def _nanmedian_first(values: np.ndarray) -> np.ndarray:
-    """``np.nanmedian(values, axis=0)`` (NaN where all are), for the few members of a stack: one
-    sort along a contiguous last axis, where nanmedian's masked sort took most of the features'
-    time."""
-    last = np.moveaxis(values, 0, -1)
-    ordered = np.sort(last, axis=-1)  # NaN last
-    n = np.isfinite(last).sum(axis=-1)
-    lo = np.take_along_axis(ordered, np.maximum((n - 1) // 2, 0)[..., None], axis=-1)[..., 0]
-    hi = np.take_along_axis(ordered, np.maximum(n // 2, 0)[..., None], axis=-1)[..., 0]
-    return np.where(n > 0, (lo + hi) / 2, np.nan)
+        return self.with_params(blend=fit_auto_blend(self, motions, groups, seen_by_network))

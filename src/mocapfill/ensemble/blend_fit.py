@@ -27,7 +27,14 @@ from .estimates import Estimates, gap_samples
 class TrainingGaps:
     """What fitting needs of one corrupted take's gaps, whose truth is known: per member its
     features, and the Gram matrix of the members' errors per gap (Σ over the gap's samples of
-    eᵢ·eⱼ, cm²; a blend's squared error is wᵀGw), with which members had an estimate."""
+    eᵢ·eⱼ, cm²; a blend's squared error is wᵀGw), with which members had an estimate.
+
+    >>> import numpy as np
+    >>> gram = np.array([[[12.0, 0.0], [0.0, 48.0]]])      # one gap of 4 samples, two members (cm²)
+    >>> d = TrainingGaps(("a", "b"), np.zeros((2, 1, 10)), np.ones((2, 1), bool), gram, np.array([4]))
+    >>> np.exp(d.log_rmse).round(6).tolist()             # RMSE per coordinate: √(12 / (3·4)) = 1 cm
+    [[1.0], [2.0]]
+    """
 
     members: tuple[str, ...]
     features: np.ndarray  # (members, gaps, FEATURES)
@@ -54,7 +61,18 @@ class TrainingGaps:
 
 def training_gaps(estimates: Estimates, truth: Motion, mask: np.ndarray | None = None) -> TrainingGaps:
     """The gaps of ``estimates`` (of ``truth`` corrupted) that overlap ``mask`` (None: all),
-    with every member's errors against ``truth``."""
+    with every member's errors against ``truth``.
+
+    >>> import numpy as np
+    >>> from mocapfill import Motion
+    >>> from mocapfill.ensemble.estimates import Estimates, GapTable
+    >>> truth = Motion(np.zeros((5, 2, 3)), ("a", "b"), rate=100, units="mm")
+    >>> gaps = GapTable(np.array([1]), np.array([1]), np.array([3]), np.zeros((1, 4), int), np.zeros(1), np.ones(1))
+    >>> est = Estimates(truth, {"x": np.full((2, 3), 10.0)}, gaps, {"x": np.zeros((1, 10))})  # 1 cm off
+    >>> d = training_gaps(est, truth)
+    >>> d.gram.tolist(), np.exp(d.log_rmse).round(6).tolist()
+    ([[[6.0]]], [[1.0]])
+    """
     gaps = estimates.gaps
     keep = np.ones(len(gaps), bool) if mask is None else run_sums(mask, gaps.points, gaps.starts, gaps.stops) > 0
     points, starts, stops = gaps.points[keep], gaps.starts[keep], gaps.stops[keep]
@@ -106,7 +124,11 @@ def gap_weight(samples: np.ndarray) -> np.ndarray:
     gaps). On leave-one-subject-out cross-validation (benchmarks.blend_cv, of 2026-12-17) per
     sample gave r20 0.594, r30 1.554, l3 0.774, l30 5.884, rec 7.054 cm; the square root
     0.592, 1.536, 0.797, 5.906, 7.134; one per gap 0.602, 1.514, 0.924, 5.922, 7.122: the
-    square root is the one within 2 % of the hand-set blend this one replaced on every case."""
+    square root is the one within 2 % of the hand-set blend this one replaced on every case.
+
+    >>> gap_weight([1, 4, 100]).tolist()
+    [1.0, 2.0, 10.0]
+    """
     return np.sqrt(np.asarray(samples, np.float64))
 
 
@@ -135,7 +157,15 @@ SHARPNESSES = (0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0)
 def blended_sse(data: Sequence[TrainingGaps], predicted: Sequence[Mapping[str, np.ndarray]], sharpness: float
                 ) -> tuple[float, int]:
     """(Σ squared error cm², coordinates) of the blend by ``predicted`` log σ (per dataset, member ->
-    (gaps,); ``BlendModel.expected_log_rms``) at ``sharpness``, over the gaps some member filled."""
+    (gaps,); ``BlendModel.expected_log_rms``) at ``sharpness``, over the gaps some member filled.
+
+    >>> import numpy as np
+    >>> gram = np.array([[[12.0, 0.0], [0.0, 48.0]]])      # one gap of 4 samples, two members (cm²)
+    >>> d = TrainingGaps(("a", "b"), np.zeros((2, 1, 10)), np.ones((2, 1), bool), gram, np.array([4]))
+    >>> sse, n = blended_sse([d], [{"a": np.array([0.0]), "b": np.array([np.log(2.0)])}], 1.0)
+    >>> round(sse, 6), n                                   # weights 0.8, 0.2: 0.64·12 + 0.04·48
+    (9.6, 12)
+    """
     sse, n = 0.0, 0
     for d, pred in zip(data, predicted):
         mu = np.full((len(d.members), len(d.lengths)), np.inf)
@@ -162,7 +192,22 @@ def fit_blend(data: Sequence[TrainingGaps], groups: Sequence[int], members: Sequ
     """Fit the blend on ``data`` (one TrainingGaps per corrupted take), choosing the ridge strength
     and then the sharpness by leave-one-group-out cross-validation over ``groups`` (one label per
     dataset: its subject or take). ``excluded[member]``: datasets whose gaps that member's error
-    model must not learn from (the network's own training takes)."""
+    model must not learn from (the network's own training takes).
+
+    >>> import numpy as np
+    >>> from mocapfill.ensemble.blend_model import FEATURES
+    >>> rng = np.random.default_rng(0)
+    >>> def take(n):    # n gaps; member b errs 1.6 times as much as a
+    ...     f = np.full((2, n, len(FEATURES)), np.nan)
+    ...     f[:, :, 0] = rng.normal(size=n)
+    ...     rmse = np.exp(f[:, :, 0] + [[0.0], [0.5]])
+    ...     gram = np.zeros((n, 2, 2))
+    ...     gram[:, 0, 0], gram[:, 1, 1] = 12 * rmse[0] ** 2, 12 * rmse[1] ** 2
+    ...     return TrainingGaps(("a", "b"), f, np.ones((2, n), bool), gram, np.full(n, 4))
+    >>> model = fit_blend([take(40), take(40)], groups=[0, 1])
+    >>> model.members, model.sharpness in SHARPNESSES
+    (('a', 'b'), True)
+    """
     if not data:
         raise ValueError("no training gaps to fit the blend on")
     members = tuple(members or sorted({m for d in data for m in d.members}))

@@ -85,7 +85,13 @@ def design(features: np.ndarray) -> np.ndarray:
     0.780, 0.762, 5.240, 3.258, with the whole long takes' l3 0.916 against 0.902 and l30 4.129
     against 4.096; in place of the agreement features the whole long takes went from 3.89 to 4.37
     cm on 135_02's 30-marker gap and from 1.23 to 1.70 on its 3-marker gap (the self-similarity
-    member's estimates are real poses, coherent whether right or not, and it gained the weight)."""
+    member's estimates are real poses, coherent whether right or not, and it gained the weight).
+
+    >>> import numpy as np
+    >>> x = design(np.full((3, len(FEATURES)), np.nan))    # nothing known: the constant alone
+    >>> x.shape, x[:, 0].tolist(), float(abs(x[:, 1:]).sum())
+    ((3, 22), [1.0, 1.0, 1.0], 0.0)
+    """
     f = np.asarray(features, np.float64)
     known = np.isfinite(f)
     z = np.where(known, f, 0.0)
@@ -106,7 +112,18 @@ def design(features: np.ndarray) -> np.ndarray:
 class BlendModel:
     """Per member, coefficients of :func:`design` predicting its log RMSE (cm) on a gap and the
     variance of the log RMSE about that prediction; the blend's sharpness β; and a card saying
-    what it was fitted on and how it scored."""
+    what it was fitted on and how it scored.
+
+    >>> import numpy as np
+    >>> model = shipped_blend()
+    >>> f = np.full((1, len(FEATURES)), np.nan)
+    >>> f[0, FEATURES.index("log_seconds")] = np.log(0.5)  # a half-second gap, nothing else known
+    >>> mu = model.expected_log_rms("spline", f)
+    >>> mu.shape, bool(np.isfinite(mu).all())
+    ((1,), True)
+    >>> BlendModel.from_dict(model.to_dict(), "copy").variance == model.variance
+    True
+    """
 
     coefficients: Mapping[str, np.ndarray]
     sharpness: float

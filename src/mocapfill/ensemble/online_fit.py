@@ -23,7 +23,14 @@ from .online_model import FEATURES, MEMBERS, SHAPE, OnlineBlendModel, blend_esti
 class OnlineSamples:
     """What fitting the online blend needs of one corrupted take, over its removed samples: their
     (samples, FEATURES) and each member's errors (samples, 3) mm (NaN where it had no estimate),
-    as vectors, so that a blend's error, the weighted sum, can be scored."""
+    as vectors, so that a blend's error, the weighted sum, can be scored.
+
+    >>> import numpy as np
+    >>> from mocapfill.ensemble.online_model import FEATURES
+    >>> d = OnlineSamples(np.zeros((1, len(FEATURES))), {"causal": np.array([[3.0, 0, 0]]), "pca": np.array([[-1.0, 0, 0]])})
+    >>> blended_errors(OnlineBlendModel({}), d).tolist()    # no weights fitted: the causal member's error
+    [[3.0, 0.0, 0.0]]
+    """
 
     features: np.ndarray
     errors: Mapping[str, np.ndarray]
@@ -31,7 +38,17 @@ class OnlineSamples:
 
 def online_samples(truth: Motion, mask: np.ndarray, network="shipped") -> OnlineSamples:
     """Stream ``truth`` with ``mask``'s samples removed through :class:`OnlineBlend` (its fillable
-    points, mm) and keep, for every removed sample, its features and each member's error."""
+    points, mm) and keep, for every removed sample, its features and each member's error.
+
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> mask = np.zeros(take.missing.shape, bool)
+    >>> mask[40:50, 3] = True                              # a twelfth of a second of marker 3
+    >>> d = online_samples(take, mask, network=None)
+    >>> d.features.shape, sorted(d.errors)
+    ((10, 8), ['causal', 'pca'])
+    """
     points = np.flatnonzero(truth.fillable)
     true_mm = truth.positions[:, points] * truth.scale_to_mm()
     removed = mask[:, points]
@@ -51,7 +68,14 @@ def online_samples(truth: Motion, mask: np.ndarray, network="shipped") -> Online
 
 
 def blended_errors(model: OnlineBlendModel, d: OnlineSamples) -> np.ndarray:
-    """The blend's error (samples, 3) mm on ``d``'s samples (NaN where no member had an estimate)."""
+    """The blend's error (samples, 3) mm on ``d``'s samples (NaN where no member had an estimate).
+
+    >>> import numpy as np
+    >>> from mocapfill.ensemble.online_model import FEATURES
+    >>> d = OnlineSamples(np.zeros((1, len(FEATURES))), {"causal": np.array([[3.0, 0, 0]])})
+    >>> blended_errors(OnlineBlendModel({}), d).tolist()
+    [[3.0, 0.0, 0.0]]
+    """
     truth = {m: e for m, e in d.errors.items()}  # errors are estimates less a truth of 0
     return blend_estimates(model, truth, d.features)[0]
 
@@ -68,7 +92,16 @@ def fit_online_blend(data: Sequence[OnlineSamples], card: Mapping | None = None)
     coordinate, linear in the coefficients of w_m = design(features) @ θ_m, the features of
     members outside the set blanked (:func:`for_members`) as they are where the set is used. A set with fewer
     than ten samples per coefficient is left out (its samples go to the causal member);
-    ValueError when every set is."""
+    ValueError when every set is.
+
+    >>> import numpy as np
+    >>> from mocapfill.ensemble.online_model import FEATURES
+    >>> d = OnlineSamples(np.zeros((1, len(FEATURES))), {"causal": np.zeros((1, 3)), "pca": np.ones((1, 3))})
+    >>> fit_online_blend([d])                              # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: fit_online_blend: too few samples that the causal member and another estimated; ...
+    """
     width = SHAPE[1]
     coefficients, counts = {}, {}
     for key in MEMBER_SETS:

@@ -74,7 +74,12 @@ MEMBER_FEATURES = {"lstm": ("log_offset_mm", "log_history_mm", "log_now_mm", "lo
 
 def for_members(members: Sequence[str], features: np.ndarray) -> np.ndarray:
     """``features`` (samples, FEATURES) as a set of ``members`` sees them: the features of every
-    other member NaN."""
+    other member NaN.
+
+    >>> import numpy as np
+    >>> for_members(["causal", "pca"], np.ones((1, len(FEATURES))))[0].tolist()  # the network's blanked
+    [1.0, 1.0, 1.0, nan, nan, nan, nan, 1.0]
+    """
     absent = [FEATURES.index(f) for m, names in MEMBER_FEATURES.items() if m not in members for f in names]
     if not absent:
         return features
@@ -85,7 +90,14 @@ def for_members(members: Sequence[str], features: np.ndarray) -> np.ndarray:
 
 def kind_index(features: np.ndarray) -> np.ndarray:
     """Each sample's kind (samples,): its time missing in ``GAP_KINDS.length_bins`` (as if the gap
-    ended now) by the crowd in ``GAP_KINDS.crowd_bins``, the bins the offline blend's probes use."""
+    ended now) by the crowd in ``GAP_KINDS.crowd_bins``, the bins the offline blend's probes use.
+
+    >>> import numpy as np
+    >>> f = np.zeros((2, len(FEATURES)))
+    >>> f[:, 0] = np.log([0.05, 10.0])                     # missing for 0.05 s and for 10 s, alone
+    >>> kind_index(f).tolist()
+    [3, 15]
+    """
     f = np.asarray(features, np.float64)
     frames = np.maximum(1, np.round(np.exp(f[:, 0]) * GAP_KINDS.reference_rate))
     length = np.clip(np.searchsorted(_LENGTH_BINS, frames, side="right") - 1, 0, N_LENGTHS - 1)
@@ -95,7 +107,12 @@ def kind_index(features: np.ndarray) -> np.ndarray:
 
 def design(features: np.ndarray) -> np.ndarray:
     """The weight's columns within a kind, from (samples, FEATURES): a constant and the measures
-    (a measure not known counts as 0, log1p of 0 mm)."""
+    (a measure not known counts as 0, log1p of 0 mm).
+
+    >>> import numpy as np
+    >>> design(np.full((1, len(FEATURES)), np.nan)).tolist()   # the constant, and no measure known
+    [[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]]
+    """
     z = np.nan_to_num(np.asarray(features, np.float64), nan=0.0)
     return np.column_stack([np.ones(len(z)), z[:, 2:]])
 
@@ -108,7 +125,11 @@ SHAPE = (N_LENGTHS * N_CROWDS, len(FEATURES) - 1)  # the coefficients: per kind,
 
 
 def member_set(members) -> str:
-    """The key of a set of members: their names in :data:`MEMBERS` order, joined by '+'."""
+    """The key of a set of members: their names in :data:`MEMBERS` order, joined by '+'.
+
+    >>> member_set(["lstm", "causal"])
+    'causal+lstm'
+    """
     return "+".join(m for m in MEMBERS if m in members)
 
 
@@ -119,7 +140,14 @@ class OnlineBlendModel:
     coefficients[set][k, kind]``, clipped to [0, 1] and scaled down with the others' where they
     sum past 1; the causal member has the rest. A kind with no training samples has
     coefficients 0: all to the causal member. A set not fitted gives its samples to the causal
-    member. A card says what it was fitted on."""
+    member. A card says what it was fitted on.
+
+    >>> import numpy as np
+    >>> OnlineBlendModel({}).weights(["causal", "pca"], np.zeros((2, len(FEATURES)))).tolist()  # no set fitted
+    [[0.0], [0.0]]
+    >>> sorted(shipped_online_blend().coefficients)
+    ['causal+lstm', 'causal+pca', 'causal+pca+lstm']
+    """
 
     coefficients: Mapping[str, np.ndarray]  # set -> (others in the set, kinds, design columns)
     card: Mapping = field(default_factory=dict)
@@ -202,7 +230,14 @@ def blend_estimates(model: OnlineBlendModel, values: Mapping[str, np.ndarray], f
     """(the blend (samples, 3), each member's weight (samples,)) from the members' estimates
     (samples, 3) (NaN where a member has none) and the samples' (samples, FEATURES): where the
     causal member and others have one, the model's weights for that set; where one member has,
-    that one; where none has, NaN."""
+    that one; where none has, NaN.
+
+    >>> import numpy as np
+    >>> values = {"causal": np.array([[0.0, 0, 0], [1, 1, 1]]), "pca": np.array([[2.0, 2, 2], [np.nan] * 3])}
+    >>> out, weights = blend_estimates(OnlineBlendModel({}), values, np.zeros((2, len(FEATURES))))
+    >>> out.tolist(), {m: w.tolist() for m, w in weights.items()}
+    ([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]], {'causal': [1.0, 1.0], 'pca': [0.0, 0.0]})
+    """
     names = [m for m in MEMBERS if m in values]
     n = len(features)
     if not names:

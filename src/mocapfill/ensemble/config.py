@@ -1,0 +1,49 @@
+"""The default fill's fixed settings: its members, the order they run in, how each is built,
+and the few numbers the first stage uses (:class:`AutoConfig`).
+
+Its own module so that the first stage's features (:mod:`mocapfill.ensemble.gap_features`), the
+fill (:mod:`mocapfill.ensemble.auto`) and the tests read one set of settings.
+
+Examples
+--------
+>>> from mocapfill.ensemble.config import CLASSICAL, CONFIG
+>>> CONFIG.members == CLASSICAL + ("lstm", "bidir")
+True
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from .probes import ProbeSettings
+
+#: The classical members, in the order they run.
+CLASSICAL = ("spline", "pca", "kalman", "rigid", "pattern", "similar", "pma")
+#: How the default fill builds a classical member, where not as ``--method`` does: the model
+#: averaging on the long gaps only (``fill.averaging``: on every gap it was the slowest member).
+MEMBER_PARAMS: dict[str, dict] = {"pma": {"long_gaps_only": True}}
+#: The members by how long their fill of a take takes (docs/bench.md), the order their fills of
+#: the take start in: the order of the results, and so the fill, does not depend on it.
+SLOWEST_FIRST = ("pca", "kalman", "pma", "rigid", "similar", "bidir", "lstm", "pattern", "spline")
+
+
+@dataclass(frozen=True)
+class AutoConfig:
+    """The default fill's fixed settings, in one place. None of them is tuned: they came with
+    the hand-set blend this fitted one replaced, and what they feed is weighed by the fitted
+    model (which learns, for example, how much a probe's evidence is worth).
+
+    >>> AutoConfig().evidence_half, AutoConfig().other_marker_weight
+    (300.0, 0.5)
+    """
+
+    probes: ProbeSettings = field(default_factory=ProbeSettings)
+    #: a copy on another marker than its gap's counts this much per coordinate of evidence
+    other_marker_weight: float = 0.5
+    #: coordinates of probe evidence at which its weight feature is one half: n / (n + this)
+    evidence_half: float = 300.0
+    #: the members, where they can fill the take (the network also needs its markers and rate)
+    members: tuple[str, ...] = CLASSICAL + ("lstm", "bidir")
+
+
+CONFIG = AutoConfig()
