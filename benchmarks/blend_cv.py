@@ -293,7 +293,7 @@ def model_card(model, table: str) -> str:
 Fitted by `{c.get('fitted_by')}` at commit {c.get('commit')} (fill code {c.get('code_key')}).
 
 - **What it is.** Per member of the default fill, a ridge regression of its log RMSE (cm) on a
-  gap from the gap's features (`mocapfill.ensemble.blend.FEATURES`, columns `design`), the variance
+  gap from the gap's features (`mocapfill.ensemble.blend_model.FEATURES`, columns `design`), the variance
   s² of its log RMSE about that prediction (out of fold: {', '.join(f'{m} {v:.2f}' for m, v in model.variance.items())}),
   and the blend's sharpness β = {model.sharpness:g} (weights ∝ exp(-2β (μ + s²)), μ + s² the
   log of the RMS error to expect); ridge strength

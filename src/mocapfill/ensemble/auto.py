@@ -9,7 +9,7 @@ beats both. Two stages, each public:
 1. :meth:`AutoFill.estimate` has every member fill the take, and fill probes of it: copies of
    the take's own gaps cut into its observed samples (:mod:`mocapfill.ensemble.probes`), where the
    truth is known. It returns the members' estimates and, per gap, the features a blend may
-   use (:data:`mocapfill.ensemble.blend.FEATURES`).
+   use (:data:`mocapfill.ensemble.blend_model.FEATURES`).
 2. :func:`mocapfill.ensemble.blend.blend` weighs each gap's estimates by the :class:`BlendModel`'s
    prediction of each member's error there, a model fitted on gaps simulated in complete takes
    (:meth:`AutoFill.fit_blend`, ``mocapfill fit-blend``); the package ships one (``data/models/blend.json``,
@@ -281,7 +281,7 @@ class AutoFill(FillMethod):
         (``motions``: every marker seen, at most ``MAX_MISSING`` of their samples missing;
         ValueError otherwise): gaps are simulated in each (``corruption.training_masks``), every
         member fills them, and each member's error is modelled from the gaps' features
-        (``ensemble.blend.fit_blend``); its ``blend_model()`` is the fitted blend. This one is left
+        (``ensemble.blend_fit.fit_blend``); its ``blend_model()`` is the fitted blend. This one is left
         as it is (``fit``, as every method's, learns from takes to fill and changes no
         parameter). ``groups`` labels the takes for the cross-validation that chooses the model's
         regularisation (default: each take its own group; give subjects where a subject has

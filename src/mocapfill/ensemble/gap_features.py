@@ -59,7 +59,7 @@ def _log(cm: np.ndarray | float) -> np.ndarray:
 def gap_features(motion: Motion, gaps: GapTable, values: dict[str, np.ndarray], measures: dict,
               probes: list[list[Copy]], probe_scores: list[dict[str, np.ndarray]], offset: int = 0
               ) -> dict[str, np.ndarray]:
-    """Per member, the (gaps, FEATURES) the blend uses (see ensemble.blend.FEATURES); the probes'
+    """Per member, the (gaps, FEATURES) the blend uses (see ensemble.blend_model.FEATURES); the probes'
     copies are of the window of the take that starts at frame ``offset``.
 
     >>> import numpy as np

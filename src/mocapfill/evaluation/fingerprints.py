@@ -35,7 +35,7 @@ def blend_fingerprint() -> dict[str, list]:
 
 
 def online_blend_fingerprint() -> list:
-    """The online default's stream (``ensemble.online.online_samples``): the features of the first
+    """The online default's stream (``ensemble.online_fit.online_samples``): the features of the first
     100 removed samples of the shipped sample with fixed gaps, to 6 decimals, NaN as None."""
     from .. import read_motion, sample_path
     from ..ensemble.online_fit import online_samples

@@ -39,7 +39,7 @@ seeds 11-13, cm; 135_02 l3 / 85_12 l30 / HDM bd l3 / 135_02 l30):
   densities did better the flatter they were (a normal density of the distances' own spread:
   1.39 / 7.16 / 0.56 / 3.91; three times that: 1.15 / 6.90 / 0.54 / 3.69). The local
   interpolation and the kernel regression keep the distances whether right or not, and gained
-  the weight (as the distance evidence did as a blend feature, ``ensemble.blend.design``). The default
+  the weight (as the distance evidence did as a blend feature, ``ensemble.blend_model.design``). The default
   fill weighs this mean against its other members by their fitted expected errors instead.
 * the paper also filters the input and applies a space constraint after averaging; here the
   input is used as it is (every fill of the package sees the same samples), and the distance

@@ -201,7 +201,7 @@ class PCAFill(FillMethod):
         the frames p is seen what the fill asks over the gap (the constant part of the error
         is what joining the fill to the gap's ends removes; on validation takes' long gaps its
         log correlates 0.90 with that of PCA's error there, measured before the fitted blend).
-        The default fill's blend has it among PCA's features (ensemble.blend.FEATURES)."""
+        The default fill's blend has it among PCA's features (ensemble.blend_model.FEATURES)."""
         errors = []
         blocks = np.array_split(frames, HELD_OUT_BLOCKS)
         for i, test in enumerate(blocks):
