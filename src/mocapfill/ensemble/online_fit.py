@@ -135,3 +135,4 @@ def fit_online_blend(data: Sequence[OnlineSamples], card: Mapping | None = None)
     if not coefficients:
         raise ValueError("fit_online_blend: too few samples that the causal member and another estimated; "
                          "give complete takes")
+    return OnlineBlendModel(coefficients, {**dict(card or {}), "samples": counts})
