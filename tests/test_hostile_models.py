@@ -15,7 +15,7 @@ import torch
 from mocapfill import read_motion, write_motion
 from mocapfill.cli.main import main
 from mocapfill.corruption import apply_mask, random_gaps
-from mocapfill.ensemble.blend import shipped_blend_path
+from mocapfill.shipped import BLEND, shipped
 from mocapfill.io.jsonfile import read_json
 from mocapfill.nn.config import TABLE1, ConfigError, NetworkConfig
 from mocapfill.nn.modelfile import load_model
@@ -110,9 +110,9 @@ def test_every_network_setting_is_checked_in_one_place():
 
 
 def test_shipped_models_still_load(data):
-    from mocapfill.nn.network_fill import shipped_model_path
+    from mocapfill.shipped import LSTM, shipped
 
-    assert load_model(shipped_model_path()).config.width == 512
+    assert load_model(shipped(LSTM)).config.width == 512
 
 
 # --- checkpoints -------------------------------------------------------------------------------
@@ -199,7 +199,7 @@ def test_resume_with_another_schedule_goes_on(takes, checkpoint, tmp_path, capsy
 @pytest.mark.parametrize("method", ["lstm", "auto", "bidir"])
 def test_fill_refuses_a_model_file_of_the_wrong_kind_or_damaged(takes, checkpoint, tmp_path, capsys, damage,
                                                                method):
-    from mocapfill.nn.bidir_fill import shipped_bidir_path
+    from mocapfill.shipped import BIDIR, shipped
 
     path = tmp_path / "bad.pt"
     if damage == "truncated":
@@ -209,7 +209,7 @@ def test_fill_refuses_a_model_file_of_the_wrong_kind_or_damaged(takes, checkpoin
     elif damage == "a checkpoint":
         path.write_bytes(open(ckpt_of(checkpoint), "rb").read())
     elif damage == "a gap network":
-        path = shipped_bidir_path() if method != "bidir" else checkpoint  # bidir given the paper's network
+        path = shipped(BIDIR) if method != "bidir" else checkpoint  # bidir given the paper's network
     elif damage == "a folder":
         path = tmp_path
     else:
@@ -234,7 +234,7 @@ def test_evaluate_and_fit_blend_refuse_a_damaged_model_before_any_output(takes, 
 
 @pytest.fixture(scope="module")
 def shipped_blend_dict():
-    return json.loads(shipped_blend_path().read_text())
+    return json.loads(shipped(BLEND).read_text())
 
 
 def _variant(good, change):
@@ -305,9 +305,10 @@ def test_read_json_bounds_the_file(tmp_path, monkeypatch):
 
 
 def test_an_uncertainty_model_of_negative_factors_is_refused(tmp_path):
-    from mocapfill.ensemble.uncertainty import UncertaintyModel, shipped_uncertainty_path
+    from mocapfill.ensemble.uncertainty import UncertaintyModel
+    from mocapfill.shipped import UNCERTAINTY, shipped
 
-    d = json.loads(shipped_uncertainty_path().read_text())
+    d = json.loads(shipped(UNCERTAINTY).read_text())
     for change in ({"scale": {"auto": -1.0}}, {"profile": float("nan")}, {"card": 3}):
         path = tmp_path / "u.json"
         path.write_text(json.dumps({**d, **change}))

@@ -8,28 +8,16 @@ they are imported when a fill is made or runs, not with this module.
 from __future__ import annotations
 
 import os
-from importlib.resources import files
-from pathlib import Path
 
 import numpy as np
 
-from ..fill.base import BOOL, ColumnsView, FillMethod, InstanceOf, Interval
+from ..fill.base import ColumnsView, FillMethod
+from ..fill.params import BOOL, InstanceOf, Interval
 from ..fill.continuity import join_gap_ends
 from ..fill.kinds import GAP_KINDS
 from ..gaps import gap_arrays, runs_mask
 from ..motion import Motion
-
-
-def shipped_bidir_path() -> Path | None:
-    """The shipped gap network (``data/models/bidir-cmu41.pt``), or None where this mocapfill has none.
-
-    Examples
-    --------
-    >>> shipped_bidir_path().name
-    'bidir-cmu41.pt'
-    """
-    path = files("mocapfill") / "data" / "models" / "bidir-cmu41.pt"
-    return Path(str(path)) if path.is_file() else None
+from ..shipped import BIDIR, shipped
 
 
 class BidirFill(FillMethod):
@@ -77,7 +65,7 @@ class BidirFill(FillMethod):
         from .bidir import BidirModel, load_bidir
 
         if isinstance(model, str) and model == "shipped":
-            model = shipped_bidir_path()
+            model = shipped(BIDIR)
             if model is None:
                 raise FileNotFoundError("this mocapfill has no shipped gap network (data/models/bidir-cmu41.pt)")
         self.model: BidirModel = model if isinstance(model, BidirModel) else load_bidir(model)

@@ -185,8 +185,8 @@ def load_model(path: str | os.PathLike[str]) -> TrainedModel:
 
     Examples
     --------
-    >>> from mocapfill.nn.network_fill import shipped_model_path
-    >>> model = load_model(shipped_model_path())
+    >>> from mocapfill.shipped import LSTM, shipped
+    >>> model = load_model(shipped(LSTM))
     >>> model.config.model, len(model.labels), model.rate, model.net.training
     ('lstm', 41, 120.0, False)
     """

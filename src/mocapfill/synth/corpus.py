@@ -7,28 +7,15 @@ frames blend in from its rest pose and are dropped (``DAZ_SKIP``).
 
 from __future__ import annotations
 
-from importlib.resources import files
 from pathlib import Path
 
 from ..motion import Motion
+from ..shipped import layout, shipped_file
 from .layout import load_layout
 from .pose import pose_from_amc, pose_from_bvh
 from .render import render
 
 DAZ_SKIP = 30  # frames
-
-
-def shipped_layout_path(name: str) -> Path:
-    """The path of a marker layout shipped in the package (``cmu41-asf``, ``cmu41-daz``).
-
-    Examples
-    --------
-    >>> from mocapfill.synth import load_layout
-    >>> layout = load_layout(shipped_layout_path("cmu41-asf"))
-    >>> len(layout.labels), layout.family
-    (41, 'asf')
-    """
-    return Path(str(files("mocapfill") / "data" / "layouts" / f"{name}.json"))
 
 
 def render_corpus(data_dir: str | Path, exclude: set[str] = frozenset()) -> list[tuple[str, Motion]]:
@@ -42,8 +29,8 @@ def render_corpus(data_dir: str | Path, exclude: set[str] = frozenset()) -> list
     []
     """
     data_dir = Path(data_dir)
-    asf_layout = load_layout(shipped_layout_path("cmu41-asf"))
-    daz_layout = load_layout(shipped_layout_path("cmu41-daz"))
+    asf_layout = load_layout(shipped_file(layout("cmu41-asf")))
+    daz_layout = load_layout(shipped_file(layout("cmu41-daz")))
     out = []
     for amc in sorted((data_dir / "amc/cmu").glob("*.amc")):
         if amc.stem in exclude:

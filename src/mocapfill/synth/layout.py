@@ -81,9 +81,9 @@ def save_layout(layout: MarkerLayout, path: str | os.PathLike[str]) -> None:
     --------
     >>> import os, tempfile
     >>> path = os.path.join(tempfile.mkdtemp(), "layout.json")
-    >>> from mocapfill.synth.corpus import shipped_layout_path
-    >>> save_layout(load_layout(shipped_layout_path("cmu41-asf")), path)
-    >>> load_layout(path).labels == load_layout(shipped_layout_path("cmu41-asf")).labels
+    >>> from mocapfill.shipped import layout, shipped
+    >>> save_layout(load_layout(shipped(layout("cmu41-asf"))), path)
+    >>> load_layout(path).labels == load_layout(shipped(layout("cmu41-asf"))).labels
     True
     """
     Path(path).write_text(json.dumps(layout.to_dict(), indent=1) + "\n")
@@ -95,8 +95,8 @@ def load_layout(path: str | os.PathLike[str]) -> MarkerLayout:
     Examples
     --------
     >>> import os, tempfile
-    >>> from mocapfill.synth.corpus import shipped_layout_path
-    >>> load_layout(shipped_layout_path("cmu41-daz")).labels[:3]
+    >>> from mocapfill.shipped import layout, shipped
+    >>> load_layout(shipped(layout("cmu41-daz"))).labels[:3]
     ('LBWT', 'RBWT', 'LFWT')
     >>> bad = os.path.join(tempfile.mkdtemp(), "bad.json")
     >>> _ = open(bad, "w").write("{}")

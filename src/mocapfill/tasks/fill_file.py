@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
-from ..ensemble.blend import BlendModel
+from ..ensemble.blend_model import BlendModel
 from ..errors import TakeError
 from ..fill import FillMethod, FillResult
 from ..fill.parallel import thread_limit
@@ -25,7 +25,7 @@ from ..io.atomic import check_output_path
 from ..io.errors import OutputExists, printable
 from ..methods import GAP_NETWORK, METHODS, NETWORKS, get_method
 from ..motion import Motion
-from ..nn.bidir_fill import shipped_bidir_path
+from ..shipped import BIDIR, shipped
 
 
 class SettingsError(ValueError):
@@ -98,7 +98,7 @@ class FillSettings:
             if self.online or not self.network or self.blend:
                 raise SettingsError("--method bidir fills offline, from both sides of each gap; --online, "
                                     "--no-network and --blend do not apply")
-            if not self.model and shipped_bidir_path() is None:
+            if not self.model and shipped(BIDIR) is None:
                 raise SettingsError("this mocapfill has no shipped gap network: pass --model MODEL")
         elif self.method in METHODS:
             if self.model or self.online or not self.network or self.blend:
