@@ -33,7 +33,14 @@ class MethodSpec:
     """What a method name stands for: its one-line ``summary``, the ``kind`` of method, the
     ``make`` that builds it from its parameters, whether it needs a trained model file
     (``needs_model``) and the command-line option that asks for it (``fill --method NAME`` for
-    all but the online default, which is ``fill --online``)."""
+    all but the online default, which is ``fill --online``).
+
+    Examples
+    --------
+    >>> spec = REGISTRY["lstm"]
+    >>> spec.kind, spec.needs_model, spec.option
+    ('network', True, '--method')
+    """
 
     name: str
     kind: str

@@ -44,7 +44,15 @@ def layout(name: str) -> str:
 
 def shipped(name: str) -> Path | None:
     """The shipped file ``name`` (a path under the package's ``data`` folder: :data:`BLEND`,
-    :data:`LSTM`, ...), or None where this installation has none."""
+    :data:`LSTM`, ...), or None where this installation has none.
+
+    Examples
+    --------
+    >>> shipped(BLEND).name
+    'blend.json'
+    >>> shipped("models/none.pt") is None
+    True
+    """
     path = files("mocapfill") / "data" / name
     return Path(str(path)) if path.is_file() else None
 

@@ -36,7 +36,22 @@ __all__ = ["BlendModel", "blend", "member_log_rms", "member_weights", "sample_si
 
 def member_log_rms(model: BlendModel, estimates: Estimates) -> dict[str, np.ndarray]:
     """Per member that the model knows and that filled a gap whole, the log RMS error (cm, per
-    coordinate) to expect on each gap (inf where it has no estimate of the gap)."""
+    coordinate) to expect on each gap (inf where it has no estimate of the gap).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.ensemble.auto import AutoFill
+    >>> from mocapfill.ensemble.blend_model import shipped_blend
+    >>> take = read_motion(sample_path()).frames(0, 120)
+    >>> pos = take.positions.copy()
+    >>> pos[50:60, 4] = np.nan  # one gap of 10 frames
+    >>> estimates = AutoFill(network=None, gap_network=None, jobs=1).estimate(take.with_positions(pos))
+    >>> logs = member_log_rms(shipped_blend(), estimates)
+    >>> sorted(logs), logs["spline"].shape  # the classical members, one expected error per gap
+    (['kalman', 'pattern', 'pca', 'rigid', 'spline'], (1,))
+    """
     n = len(estimates.gaps)
     logs = {}
     for m in estimates.members:
@@ -54,7 +69,22 @@ def member_weights(model: BlendModel, estimates: Estimates,
                    logs: Mapping[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
     """Per member that the model knows, its weight in each gap's blend (0 where it has no
     estimate of the gap); members the model does not know are left out. ``logs``: the
-    members' :func:`member_log_rms`, where the caller has them."""
+    members' :func:`member_log_rms`, where the caller has them.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.ensemble.auto import AutoFill
+    >>> from mocapfill.ensemble.blend_model import shipped_blend
+    >>> take = read_motion(sample_path()).frames(0, 120)
+    >>> pos = take.positions.copy()
+    >>> pos[50:60, 4] = np.nan  # one gap of 10 frames
+    >>> estimates = AutoFill(network=None, gap_network=None, jobs=1).estimate(take.with_positions(pos))
+    >>> weights = member_weights(shipped_blend(), estimates)
+    >>> round(float(sum(w[0] for w in weights.values())), 6), max(weights, key=lambda m: weights[m][0])
+    (1.0, 'spline')
+    """
     logs = member_log_rms(model, estimates) if logs is None else logs
     if not logs:
         return {}
@@ -65,7 +95,25 @@ def sample_sigmas(estimates: Estimates, logs: Mapping[str, np.ndarray], weights:
                   uncertainty: UncertaintyModel) -> dict[str, np.ndarray]:
     """Per member and for the blend (``"auto"``), σ (mm) of each of the gaps' samples (in the
     order of ``estimates.values``; NaN where the method has no estimate), from the members'
-    :func:`member_log_rms` and blend weights: ``ensemble.uncertainty``."""
+    :func:`member_log_rms` and blend weights: ``ensemble.uncertainty``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.ensemble.auto import AutoFill
+    >>> from mocapfill.ensemble.blend_model import shipped_blend
+    >>> take = read_motion(sample_path()).frames(0, 120)
+    >>> pos = take.positions.copy()
+    >>> pos[50:60, 4] = np.nan  # one gap of 10 frames
+    >>> estimates = AutoFill(network=None, gap_network=None, jobs=1).estimate(take.with_positions(pos))
+    >>> from mocapfill.ensemble.uncertainty import shipped_uncertainty
+    >>> model = shipped_blend()
+    >>> logs = member_log_rms(model, estimates)
+    >>> sigmas = sample_sigmas(estimates, logs, member_weights(model, estimates, logs), shipped_uncertainty())
+    >>> sigmas["auto"].shape, bool(np.isfinite(sigmas["auto"]).all())  # a σ per sample of the gap
+    ((10,), True)
+    """
     gaps = estimates.gaps
     per_gap = gap_rms_mm(logs, weights) if logs else {}
     n = estimates.motion.n_frames
@@ -113,7 +161,22 @@ def blend(estimates: Estimates, model: BlendModel, max_gap: float | None = None,
     (``FillResult.sigma``; ``uncertainty``: the calibration, None: the shipped one; NaN for
     samples held by ``edges="hold"``, which no member estimated). ``jobs``: processes for the
     constraints of a long take (None: every core). Pure: the same estimates and models give the
-    same result, whatever ``jobs``."""
+    same result, whatever ``jobs``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.ensemble.auto import AutoFill
+    >>> from mocapfill.ensemble.blend_model import shipped_blend
+    >>> take = read_motion(sample_path()).frames(0, 120)
+    >>> pos = take.positions.copy()
+    >>> pos[50:60, 4] = np.nan  # one gap of 10 frames
+    >>> estimates = AutoFill(network=None, gap_network=None, jobs=1).estimate(take.with_positions(pos))
+    >>> result = blend(estimates, shipped_blend())
+    >>> result.n_filled, bool(np.isfinite(result.sigma[result.filled]).all())
+    (10, True)
+    """
     motion = estimates.motion
     logs = member_log_rms(model, estimates)
     weights = member_weights(model, estimates, logs)

@@ -79,7 +79,23 @@ def constrain(positions: np.ndarray, frames: np.ndarray, markers: np.ndarray, es
     their (S, 3) estimates, mm; ``sigma``: their (S,) σ, mm. A sample without a finite estimate
     or σ, or one observed, is left as it is. ``distances``: the take's ``pair_distance_stats``
     (mm) if already computed; ``jobs``: processes for the samples of a long take (None: every
-    core; the result is the same for any). Returns a new (S, 3) array."""
+    core; the result is the same for any). Returns a new (S, 3) array.
+
+    Examples
+    --------
+    A filled sample 30 mm off, σ 20 mm, is drawn towards where its seen neighbours' distances
+    put it:
+
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> pos = read_motion(sample_path()).frames(0, 120).positions.copy()
+    >>> truth = pos[55, 4].copy()
+    >>> pos[50:60, 4] = np.nan
+    >>> estimate = truth[None] + [[30.0, 0.0, 0.0]]
+    >>> moved = constrain(pos, np.array([55]), np.array([4]), estimate, np.array([20.0]))
+    >>> float(np.linalg.norm(moved - truth)) < 30.0
+    True
+    """
     from functools import partial
 
     out = np.array(estimates, np.float64)

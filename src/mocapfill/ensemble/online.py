@@ -50,7 +50,18 @@ def _log_mm(x) -> np.ndarray:
 
 def online_network(labels: Sequence[str], rate: float, network="shipped"):
     """(model, the stream's point of each of its markers) where ``network`` (``"shipped"``, a
-    model file, a ``TrainedModel``, None) suits points ``labels`` at ``rate``, else (None, why)."""
+    model file, a ``TrainedModel``, None) suits points ``labels`` at ``rate``, else (None, why).
+
+    Examples
+    --------
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path())
+    >>> (model, points), why = online_network(take.labels, take.rate)
+    >>> why, len(points)
+    ("the take holds the network's markers", 41)
+    >>> online_network(take.labels, 60.0)[1]
+    'the network was trained at 120 Hz, the take is 60 Hz'
+    """
     if network is None:
         return None, "no network"
     if isinstance(network, str) and network == "shipped":
@@ -190,7 +201,19 @@ class OnlineBlend:
 class OnlineBlendFill(FillMethod):
     """The online default over a whole take: :class:`OnlineBlend` frame by frame, what
     ``fill --online`` runs; the same numbers as the stream. Gaps at the take's start are filled
-    only with ``edges="fill"`` and only where the network knows the marker."""
+    only with ``edges="fill"`` and only where the network knows the marker.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 120)
+    >>> pos = take.positions.copy()
+    >>> pos[50:60, 4] = np.nan
+    >>> result = OnlineBlendFill(network=None).fit_transform(take.with_positions(pos))  # the causal fill and PCA
+    >>> result.n_filled, result.method
+    (10, 'online')
+    """
 
     name = "online"
     summary = "frame by frame from the past only: the causal fill, a causal PCA and the online network, blended"

@@ -39,7 +39,14 @@ class ProbeSettings:
     with the blend refitted on one, leave-one-subject-out RMSE moved by 0.4 % at most on every
     case (r20 0.592 -> 0.595 cm, r30 1.536 -> 1.539, l3 0.797 -> 0.796, l30 5.906 -> 5.928, rec
     7.134 -> 7.121; benchmarks.blend_cv, 2026-12-17) for half the probes' fills, about a seventh
-    of the default fill's CPU time on the bench's 5000-frame take."""
+    of the default fill's CPU time on the bench's 5000-frame take.
+
+    Examples
+    --------
+    >>> settings = ProbeSettings()
+    >>> settings.probes, settings.window_s
+    (1, 12.0)
+    """
 
     probes: int = 1
     seed: int = 0
@@ -61,7 +68,14 @@ class ProbeSettings:
 @dataclass(frozen=True)
 class Copy:
     """A probe's copy of a gap: frames [start, stop) of ``point`` cut, copying ``source``'s gap
-    (point, start, stop) of the take."""
+    (point, start, stop) of the take.
+
+    Examples
+    --------
+    >>> copy = Copy(3, 10, 20, source=(3, 100, 110))  # gap 100-110 of point 3, copied to 10-20
+    >>> copy.on_own_marker
+    True
+    """
 
     point: int
     start: int
@@ -78,7 +92,18 @@ def probe_window(starts: np.ndarray, stops: np.ndarray, kinds: np.ndarray, n_fra
     """Frames [lo, hi) of the take to probe, given its gaps (start, stop, ``GapKinds`` kind): the
     whole take if it is no longer than ``settings.window_s``; else the window, starting on a
     whole second, that holds whole gaps of the most kinds (then the most gap samples, then the
-    earliest), so that the kinds of gap the take has are probed."""
+    earliest), so that the kinds of gap the take has are probed.
+
+    Examples
+    --------
+    A 25 s take at 120 Hz probed in the 12 s that hold both kinds of its gaps:
+
+    >>> import numpy as np
+    >>> probe_window(np.array([10, 2000]), np.array([20, 2100]), np.array([[0, 1], [1, 1]]), 3000, 120.0)
+    (720, 2160)
+    >>> probe_window(np.array([10]), np.array([20]), np.array([[0, 1]]), 600, 120.0)  # short: all of it
+    (0, 600)
+    """
     width = max(1, int(round(settings.window_s * rate)))
     if n_frames <= width:
         return 0, n_frames
@@ -100,7 +125,20 @@ def probe_copies(motion: Motion, settings: ProbeSettings = ProbeSettings(),
     """Per probe, the copies it cuts (empty probes left out). ``motion`` may be a window of a
     take (:func:`probe_window`): ``take_ends`` says whether its first and last frames are the
     take's; a gap running into a window's end that is not the take's is cut short by it and is
-    not copied."""
+    not copied.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> take = read_motion(sample_path()).frames(0, 240)
+    >>> pos = take.positions.copy()
+    >>> pos[100:115, 4] = np.nan
+    >>> probes = probe_copies(take.with_positions(pos))
+    >>> copy = probes[0][0]
+    >>> copy.source, copy.stop - copy.start  # the gap, copied as long where point 4 is seen
+    ((4, 100, 115), 15)
+    """
     rng = np.random.default_rng(settings.seed)
     missing = motion.missing
     n_frames = motion.n_frames
@@ -162,7 +200,14 @@ def probe_copies(motion: Motion, settings: ProbeSettings = ProbeSettings(),
 
 
 def probe_mask(shape: tuple[int, int], copies: list[Copy]) -> np.ndarray:
-    """The (frames, points) samples a probe cuts."""
+    """The (frames, points) samples a probe cuts.
+
+    Examples
+    --------
+    >>> probe_mask((5, 2), [Copy(1, 1, 3, (1, 0, 2))]).astype(int).T
+    array([[0, 0, 0, 0, 0],
+           [0, 1, 1, 0, 0]])
+    """
     mask = np.zeros(shape, dtype=bool)
     for c in copies:
         mask[c.start:c.stop, c.point] = True

@@ -41,7 +41,14 @@ COVERAGE = 0.95
 @dataclass(frozen=True, eq=False)
 class UncertaintyModel:
     """Per method (``"auto"`` and the members), the factor on its error model's σ; the
-    within-gap exponent γ; a card saying what it was fitted on and how it scored."""
+    within-gap exponent γ; a card saying what it was fitted on and how it scored.
+
+    Examples
+    --------
+    >>> model = UncertaintyModel({"auto": 1.1}, profile=0.5)
+    >>> UncertaintyModel.from_dict(model.to_dict()).scale
+    {'auto': 1.1}
+    """
 
     scale: Mapping[str, float]
     profile: float
@@ -110,7 +117,18 @@ def shipped_uncertainty() -> UncertaintyModel:
 def gap_rms_mm(log_rms_cm: Mapping[str, np.ndarray], weights: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Per member and for the blend (``"auto"``), the 3D RMS error (mm) its error model
     expects on each gap, from the members' expected log RMS per coordinate (cm; inf where a
-    member has no estimate) and their blend weights (NaN where nothing filled)."""
+    member has no estimate) and their blend weights (NaN where nothing filled).
+
+    Examples
+    --------
+    Two gaps; the pca fill has no estimate of the second, so the blend is the spline's there:
+
+    >>> import numpy as np
+    >>> logs = {"pca": np.log([1.0, np.inf]), "spline": np.log([2.0, 3.0])}
+    >>> rms = gap_rms_mm(logs, {"pca": np.array([0.5, 0.0]), "spline": np.array([0.5, 1.0])})
+    >>> np.round(rms["auto"], 2)
+    array([25.98, 51.96])
+    """
     out = {m: np.where(np.isfinite(v), 10.0 * np.sqrt(3.0) * np.exp(np.minimum(v, 50.0)), np.nan)
            for m, v in log_rms_cm.items()}
     total = np.zeros(len(next(iter(weights.values())))) if weights else np.zeros(0)
@@ -125,7 +143,15 @@ def gap_rms_mm(log_rms_cm: Mapping[str, np.ndarray], weights: Mapping[str, np.nd
 
 def place_in_gap(starts: np.ndarray, stops: np.ndarray, n_frames: int) -> tuple[np.ndarray, np.ndarray]:
     """Per sample of the gaps (gap after gap): its place u in (0, 1) and whether the gap is
-    seen on both sides (else u runs from the side seen; a gap seen on neither has u = 0.5)."""
+    seen on both sides (else u runs from the side seen; a gap seen on neither has u = 0.5).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> u, both = place_in_gap(np.array([2, 0]), np.array([5, 2]), n_frames=10)  # the second at the take's start
+    >>> u.round(2), both
+    (array([0.25, 0.5 , 0.75, 1.  , 0.5 ]), array([ True,  True,  True, False, False]))
+    """
     lengths = stops - starts
     k = np.arange(int(lengths.sum())) - np.repeat(np.cumsum(lengths) - lengths, lengths)
     length = np.repeat(lengths, lengths).astype(float)
@@ -138,7 +164,15 @@ def place_in_gap(starts: np.ndarray, stops: np.ndarray, n_frames: int) -> tuple[
 
 def profile(u: np.ndarray, both: np.ndarray, gamma: float, lengths: np.ndarray) -> np.ndarray:
     """The within-gap shape at each sample, normalised so that its mean square over each gap
-    (``lengths``: the gaps' samples, in order) is 1."""
+    (``lengths``: the gaps' samples, in order) is 1.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> shape = profile(np.array([0.25, 0.5, 0.75]), np.array([True, True, True]), 1.0, np.array([3]))
+    >>> shape.round(3), float(np.mean(shape**2)).__round__(6)  # largest mid-gap, mean square 1
+    (array([0.891, 1.188, 0.891]), 1.0)
+    """
     shape = np.where(both, 4.0 * u * (1.0 - u), u) ** gamma
     offsets = np.concatenate(([0], np.cumsum(lengths)[:-1])).astype(np.int64) if lengths.size else np.zeros(0, int)
     mean_sq = np.add.reduceat(shape**2, offsets) / np.maximum(lengths, 1) if lengths.size else np.zeros(0)
@@ -147,7 +181,15 @@ def profile(u: np.ndarray, both: np.ndarray, gamma: float, lengths: np.ndarray) 
 
 def sample_sigma(gap_sigma_mm: np.ndarray, starts: np.ndarray, stops: np.ndarray, n_frames: int,
                  gamma: float, scale: float) -> np.ndarray:
-    """σ (mm) of each sample of the gaps (gap after gap) from each gap's expected 3D RMS error."""
+    """σ (mm) of each sample of the gaps (gap after gap) from each gap's expected 3D RMS error.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> sigma = sample_sigma(np.array([10.0]), np.array([2]), np.array([5]), 10, gamma=1.0, scale=1.0)
+    >>> sigma.round(2), float(np.sqrt(np.mean(sigma**2))).__round__(6)  # the gap's RMS kept
+    (array([ 8.91, 11.88,  8.91]), 10.0)
+    """
     lengths = stops - starts
     u, both = place_in_gap(starts, stops, n_frames)
     return scale * np.repeat(gap_sigma_mm, lengths) * profile(u, both, gamma, lengths)

@@ -25,7 +25,17 @@ def _rounded(row) -> list:
 
 def blend_fingerprint() -> dict[str, list]:
     """The default fill's first stage (``AutoFill.estimate``, one job): each member's features
-    on the shipped sample with fixed gaps, to 6 decimals, NaN as None."""
+    on the shipped sample with fixed gaps, to 6 decimals, NaN as None.
+
+    Examples
+    --------
+    It runs the default fill over the shipped sample (seconds):
+
+    >>> from mocapfill.ensemble.blend_model import FEATURES
+    >>> features = blend_fingerprint()
+    >>> "spline" in features, len(features["spline"][0]) == len(FEATURES)
+    (True, True)
+    """
     from .. import read_motion, sample_path
     from ..ensemble.auto import AutoFill
 
@@ -36,7 +46,17 @@ def blend_fingerprint() -> dict[str, list]:
 
 def online_blend_fingerprint() -> list:
     """The online default's stream (``ensemble.online_fit.online_samples``): the features of the first
-    100 removed samples of the shipped sample with fixed gaps, to 6 decimals, NaN as None."""
+    100 removed samples of the shipped sample with fixed gaps, to 6 decimals, NaN as None.
+
+    Examples
+    --------
+    It streams the shipped sample through the online default (seconds):
+
+    >>> from mocapfill.ensemble.online_model import FEATURES
+    >>> rows = online_blend_fingerprint()
+    >>> len(rows), len(rows[0]) == len(FEATURES)
+    (100, True)
+    """
     from .. import read_motion, sample_path
     from ..ensemble.online_fit import online_samples
 

@@ -30,7 +30,16 @@ class Constraint:
     """A rule a constructor parameter's value keeps (in the spirit of scikit-learn's
     ``_parameter_constraints``): ``accepts(value)``, what it says of itself (``str``: the words
     after "must be"), and values it refuses, for the check suite (``fill.checks``). Combine
-    with ``|``: ``Interval(float, 0, 1, closed="right") | None``."""
+    with ``|``: ``Interval(float, 0, 1, closed="right") | None``.
+
+    Examples
+    --------
+    >>> rule = Interval(float, 0, 1, closed="right") | None
+    >>> rule.accepts(0.5), rule.accepts(None), rule.accepts(0.0)
+    (True, True, False)
+    >>> str(rule)
+    'a number in (0, 1] or None'
+    """
 
     def accepts(self, value: Any) -> bool:
         raise NotImplementedError
@@ -46,7 +55,13 @@ class Constraint:
 
 
 def as_constraint(rule) -> Constraint:
-    """``rule`` as a Constraint: None is the value None."""
+    """``rule`` as a Constraint: None is the value None.
+
+    Examples
+    --------
+    >>> as_constraint(None).accepts(None), as_constraint(BOOL) is BOOL
+    (True, True)
+    """
     if rule is None:
         return OneOf(None)
     if not isinstance(rule, Constraint):
@@ -57,7 +72,16 @@ def as_constraint(rule) -> Constraint:
 class Interval(Constraint):
     """A number (``kind`` int: an integer; float: any real number) between ``low`` and ``high``
     (None: unbounded), ``closed`` at "both", "left", "right" or "neither" end. A bool is not a
-    number here, nor is NaN; infinity only where a closed end is infinite."""
+    number here, nor is NaN; infinity only where a closed end is infinite.
+
+    Examples
+    --------
+    >>> steps = Interval(int, 1, None)
+    >>> steps.accepts(5), steps.accepts(0), steps.accepts(True), steps.accepts(2.0)
+    (True, False, False, False)
+    >>> str(steps), steps.invalid_examples()
+    ('an integer in [1, inf)', ('x', True, 0, 1.5))
+    """
 
     def __init__(self, kind: type, low: float | None = None, high: float | None = None, closed: str = "both") -> None:
         if kind not in (int, float) or closed not in ("both", "left", "right", "neither"):
@@ -95,7 +119,14 @@ class Interval(Constraint):
 
 
 class OneOf(Constraint):
-    """One of ``options`` (compared by identity for None and bools, by equality otherwise)."""
+    """One of ``options`` (compared by identity for None and bools, by equality otherwise).
+
+    Examples
+    --------
+    >>> edges = OneOf(*EDGES)
+    >>> edges.accepts("hold"), edges.accepts("wrap")
+    (True, False)
+    """
 
     def __init__(self, *options) -> None:
         self.options = options
@@ -120,7 +151,14 @@ class OneOf(Constraint):
 class InstanceOf(Constraint):
     """An instance of one of ``types``: classes, or "module:Name" strings imported only when a
     value is not one of the others (a network's model class imports torch). ``what`` says it
-    in words (default: the types' names)."""
+    in words (default: the types' names).
+
+    Examples
+    --------
+    >>> path = InstanceOf(str, what="a file name")
+    >>> path.accepts("take.c3d"), path.accepts(3), str(path)
+    (True, False, 'a file name')
+    """
 
     def __init__(self, *types, what: str | None = None) -> None:
         self.types = types
@@ -154,7 +192,14 @@ class InstanceOf(Constraint):
 
 class Satisfies(Constraint):
     """A value for which ``test(value)`` holds (an exception counts as not), ``what`` in words;
-    ``invalid``: values it refuses, for the check suite."""
+    ``invalid``: values it refuses, for the check suite.
+
+    Examples
+    --------
+    >>> odd = Satisfies(lambda v: v % 2 == 1, "an odd number", invalid=(2,))
+    >>> odd.accepts(3), odd.accepts("x"), odd.invalid_examples()
+    (True, False, (2,))
+    """
 
     def __init__(self, test: Callable[[Any], bool], what: str, invalid: tuple = ()) -> None:
         self.test, self.what, self.invalid = test, what, invalid
@@ -173,7 +218,14 @@ class Satisfies(Constraint):
 
 
 class AnyOf(Constraint):
-    """A value any of ``constraints`` accepts."""
+    """A value any of ``constraints`` accepts.
+
+    Examples
+    --------
+    >>> rule = AnyOf(Interval(int, 0, 10), OneOf("all"))
+    >>> rule.accepts(3), rule.accepts("all"), rule.accepts(11)
+    (True, True, False)
+    """
 
     def __init__(self, *constraints: Constraint) -> None:
         self.constraints = tuple(c for k in constraints for c in (k.constraints if isinstance(k, AnyOf) else (k,)))
@@ -194,7 +246,18 @@ BOOL = InstanceOf(bool, np.bool_, what="a bool")
 
 def check_params(cls: type, params: Mapping[str, Any]) -> None:
     """ValueError unless every one of ``params`` keeps ``cls.parameter_constraints``, and
-    together ``cls._check_together``: "PCAFill: min_cum_sv must be a number in (0, 1], got -3"."""
+    together ``cls._check_together``: "PCAFill: min_cum_sv must be a number in (0, 1], got -3".
+
+    Examples
+    --------
+    >>> class Smoother:
+    ...     parameter_constraints = {"window": Interval(int, 3, None)}
+    >>> check_params(Smoother, {"window": 5})
+    >>> check_params(Smoother, {"window": 1})
+    Traceback (most recent call last):
+    ...
+    ValueError: Smoother: window must be an integer in [3, inf), got 1
+    """
     constraints = getattr(cls, "parameter_constraints", {})
     for name, value in params.items():
         rule = constraints.get(name)
@@ -208,7 +271,17 @@ def check_params(cls: type, params: Mapping[str, Any]) -> None:
 
 
 def check_max_gap(max_gap: float | None) -> float | None:
-    """``max_gap`` as a limit in seconds (None: no limit); ValueError for anything else."""
+    """``max_gap`` as a limit in seconds (None: no limit); ValueError for anything else.
+
+    Examples
+    --------
+    >>> check_max_gap(0.5), check_max_gap(None), check_max_gap(float("inf"))
+    (0.5, None, None)
+    >>> check_max_gap(-1)
+    Traceback (most recent call last):
+    ...
+    ValueError: max_gap must be a positive number of seconds or None, not -1
+    """
     if max_gap is None:
         return None
     try:
@@ -223,6 +296,17 @@ def check_max_gap(max_gap: float | None) -> float | None:
 
 
 def check_edges(edges: str) -> str:
+    """``edges`` if it is one of :data:`EDGES`; ValueError naming them otherwise.
+
+    Examples
+    --------
+    >>> check_edges("hold")
+    'hold'
+    >>> check_edges("wrap")
+    Traceback (most recent call last):
+    ...
+    ValueError: edges must be one of leave, hold, fill, not 'wrap'
+    """
     if edges not in EDGES:
         raise ValueError(f"edges must be one of {', '.join(EDGES)}, not {edges!r}")
     return edges

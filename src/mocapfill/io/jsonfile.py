@@ -103,7 +103,13 @@ def read_json(path: str | Path, what: str) -> Any:
 
 def model_envelope(kind: str, version: int, body: Mapping) -> dict:
     """A fitted model's JSON: ``{"format": kind, "version": version, **body}``, the envelope
-    first (``body`` may not hold either key)."""
+    first (``body`` may not hold either key).
+
+    Examples
+    --------
+    >>> model_envelope("mocapfill-x", 2, {"weights": [1, 2]})
+    {'format': 'mocapfill-x', 'version': 2, 'weights': [1, 2]}
+    """
     if "format" in body or "version" in body:
         raise ValueError("a model's body holds neither 'format' nor 'version': the envelope does")
     return {"format": kind, "version": version, **body}
@@ -131,12 +137,32 @@ def model_body(data: Any, kind: str, version: int, what: str, source: str) -> di
 
 
 def write_model_json(path: str | Path, kind: str, version: int, body: Mapping, overwrite: bool = True) -> None:
-    """Write a fitted model: its envelope (:func:`model_envelope`) and ``body``, atomically."""
+    """Write a fitted model: its envelope (:func:`model_envelope`) and ``body``, atomically.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "x.json"
+    >>> write_model_json(path, "mocapfill-x", 1, {"a": 1})
+    >>> read_model_json(path, "mocapfill-x", 1, "x file")
+    {'a': 1}
+    """
     write_json(path, model_envelope(kind, version, body), overwrite)
 
 
 def read_model_json(path: str | Path, kind: str, version: int, what: str) -> dict:
     """The body of the fitted model in ``path`` (:func:`model_body`); ValueError naming the file
     if it cannot be read (:func:`read_json`) or is not a ``kind`` file of ``version``. Checking the
-    body is the model's own."""
+    body is the model's own.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "x.json"
+    >>> write_model_json(path, "mocapfill-x", 1, {"a": 1})
+    >>> read_model_json(path, "mocapfill-x", 2, "x file")
+    Traceback (most recent call last):
+    ...
+    ValueError: ...x.json: x file version 1; this mocapfill reads version 2
+    """
     return model_body(read_json(path, what), kind, version, what, str(path))
