@@ -49,8 +49,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None, keep_request: bool = False) -> int:
-    """Run one command; ``keep_request``: a stop requested before this call (the console
-    script's handlers caught it during start-up) is this call's too."""
+    """Run one command; ``keep_request`` (the console script): a stop requested before this
+    call (its handlers caught it during start-up) is this call's too, and once the command
+    has ended, the stopping signals are ignored while the process exits."""
     if not os.environ.get("MOCAPFILL_DEBUG"):
         warnings.simplefilter("ignore")  # numerical warnings on damaged data would break the one-line promise
     handlers = None
@@ -86,8 +87,11 @@ def main(argv: list[str] | None = None, keep_request: bool = False) -> int:
     except Exception as exc:  # noqa: BLE001 - the promise is one line, never a traceback
         return _internal_error(exc)
     finally:
-        for s, handler in (handlers or {}).items():  # a caller's own handlers, back as they were
-            signal.signal(s, handler)
+        for s, handler in (handlers or {}).items():
+            # the console script ends here: a signal from now on changes nothing, and one that
+            # came during the interpreter's shutdown (which puts Python's handlers back to the
+            # default) killed it with the work done; a caller's own handlers, back as they were
+            signal.signal(s, signal.SIG_IGN if keep_request else handler)
 
 
 def _internal_error(exc: BaseException) -> int:

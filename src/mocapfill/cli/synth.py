@@ -46,18 +46,18 @@ def _skeleton_args(p) -> None:
 
 
 def load_pose(args):
-    from ..io import MotionFileError
+    from ..io.inputs import check_input_file
     from ..synth.pose import pose_from_amc, pose_from_bvh
 
     if args.bvh and (args.asf or args.amc):
         raise UsageError("give --bvh or --asf with --amc, not both")
     if args.bvh:
+        check_input_file(Path(args.bvh), "BVH file")
         return pose_from_bvh(args.bvh, args.units)
     if not (args.asf and args.amc):
         raise UsageError("give --asf SKELETON --amc MOTION, or --bvh MOTION")
-    for path in (args.asf, args.amc):
-        if not Path(path).is_file():
-            raise MotionFileError(path, "no such file")
+    check_input_file(Path(args.asf), "ASF skeleton")
+    check_input_file(Path(args.amc), "AMC file")
     return pose_from_amc(args.asf, args.amc)
 
 

@@ -203,9 +203,10 @@ class OnlineBlendModel:
         ...
         ValueError: o.json: an online blend of another version than this mocapfill reads
         """
-        if tuple(d.get("features", ())) != FEATURES \
-                or tuple(d.get("length_bins", ())) != GAP_KINDS.length_bins \
-                or tuple(d.get("crowd_bins", ())) != GAP_KINDS.crowd_bins:
+        listed = {k: tuple(v) if isinstance(v, (list, tuple)) else None
+                  for k, v in ((k, d.get(k, ())) for k in ("features", "length_bins", "crowd_bins"))}
+        if listed["features"] != FEATURES or listed["length_bins"] != GAP_KINDS.length_bins \
+                or listed["crowd_bins"] != GAP_KINDS.crowd_bins:
             raise ValueError(f"{source}: an online blend of another version than this mocapfill reads")
         try:
             coefficients = {str(k): np.asarray(v, np.float64) for k, v in d["coefficients"].items()}
