@@ -16,7 +16,21 @@ from ..interrupt import Terminated, on_signal
 
 
 def run() -> None:
-    """Install the handlers, import the command line and run it; exit with its code."""
+    """Install the handlers, import the command line and run it; exit with its code.
+
+    Examples
+    --------
+    >>> from unittest import mock
+    >>> before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    >>> with mock.patch.object(sys, "argv", ["mocapfill", "--version"]):
+    ...     try:
+    ...         run()
+    ...     except SystemExit as e:
+    ...         print(e.code)
+    mocapfill ...
+    0
+    >>> _ = signal.signal(signal.SIGINT, before[0]), signal.signal(signal.SIGTERM, before[1])  # this session's own
+    """
     if threading.current_thread() is threading.main_thread():
         for s in (signal.SIGINT, signal.SIGTERM):
             signal.signal(s, on_signal)

@@ -29,13 +29,40 @@ COMMANDS = (demo, info, fill, report, fit_blend, train, evaluate, synth, bench)
 class Parser(argparse.ArgumentParser):
     """argparse's parser, its refusals in one line as every other refusal is (argparse's own
     prints the usage first, many lines for a command of many options); the usage is a
-    ``--help`` away. Subcommands' parsers are of this class too (argparse makes them so)."""
+    ``--help`` away. Subcommands' parsers are of this class too (argparse makes them so).
+
+    Examples
+    --------
+    >>> import contextlib, io
+    >>> parser = Parser(prog="demo")
+    >>> _ = parser.add_argument("--count", type=int)
+    >>> err = io.StringIO()
+    >>> with contextlib.redirect_stderr(err):
+    ...     try:
+    ...         parser.parse_args(["--count", "many"])
+    ...     except SystemExit as e:
+    ...         print(e.code)
+    2
+    >>> print(err.getvalue().strip())
+    demo: error: argument --count: invalid int value: 'many' (see demo --help)
+    """
 
     def error(self, message: str):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``mocapfill`` parser: ``--version`` and a subcommand for each of COMMANDS, each
+    parsed namespace's ``run`` the command's own.
+
+    Examples
+    --------
+    >>> args = build_parser().parse_args(["fill", "walk.c3d", "-o", "filled.c3d"])
+    >>> args.command, args.inputs, args.output, args.method
+    ('fill', ['walk.c3d'], 'filled.c3d', 'auto')
+    >>> args.run is fill.run
+    True
+    """
     parser = Parser(
         prog="mocapfill",
         description="Reconstruct missing markers in motion capture (C3D, TRC, CSV; BVH and ASF/AMC in).",
@@ -50,7 +77,31 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None, keep_request: bool = False) -> int:
     """Run one command; ``keep_request``: a stop requested before this call (the console
-    script's handlers caught it during start-up) is this call's too."""
+    script's handlers caught it during start-up) is this call's too.
+
+    Examples
+    --------
+    >>> import contextlib, io, tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path, write_motion
+    >>> root = Path(tempfile.mkdtemp())
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> write_motion(take.with_positions(pos), root / "walk.c3d")
+    []
+    >>> main(["fill", str(root / "walk.c3d"), "-o", str(root / "filled.c3d"), "--method", "linear"])
+    /.../walk.c3d -> /.../filled.c3d: linear filled 15 samples in 1 gaps of 1 points
+    0
+    >>> err = io.StringIO()
+    >>> with contextlib.redirect_stderr(err):  # a refusal: one line, exit code 2
+    ...     code = main(["fill", str(root / "walk.c3d"), "-o", str(root / "filled.c3d"), "--method", "linear"])
+    >>> code
+    2
+    >>> print(err.getvalue().strip())
+    mocapfill: error: /.../filled.c3d: output exists; pass --force to overwrite it
+    """
     if not os.environ.get("MOCAPFILL_DEBUG"):
         warnings.simplefilter("ignore")  # numerical warnings on damaged data would break the one-line promise
     handlers = None
