@@ -29,6 +29,16 @@ from .errors import UsageError
 
 
 def add_parser(sub) -> None:
+    """Add ``fill`` to the subcommands ``sub`` (``argparse``'s ``add_subparsers()``).
+
+    Examples
+    --------
+    >>> sub = argparse.ArgumentParser().add_subparsers()
+    >>> add_parser(sub)
+    >>> args = sub.choices["fill"].parse_args(["walk.c3d", "-o", "filled.c3d", "--max-gap", "500ms"])
+    >>> args.inputs, args.method, args.max_gap, args.edges, args.run is run
+    (['walk.c3d'], 'auto', 0.5, 'leave', True)
+    """
     methods = describe()
     p = sub.add_parser(
         "fill", help="fill the gaps of a take, or of whole folders of takes, and write the results",
@@ -87,7 +97,17 @@ def add_parser(sub) -> None:
 
 
 def seconds_limit(text: str) -> float | None:
-    """--max-gap: seconds (``0.5``, ``0.5s``, ``500ms``), or no limit (``none``, ``off``, ``inf``)."""
+    """--max-gap: seconds (``0.5``, ``0.5s``, ``500ms``), or no limit (``none``, ``off``, ``inf``).
+
+    Examples
+    --------
+    >>> seconds_limit("0.5"), seconds_limit("0.5s"), seconds_limit("500ms"), seconds_limit("none")
+    (0.5, 0.5, 0.5, None)
+    >>> seconds_limit("-1")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: '-1' is not a positive number of seconds (or none for no limit)
+    """
     t = text.strip().lower()
     if t in ("none", "off", "unlimited"):
         return None
@@ -100,7 +120,20 @@ def seconds_limit(text: str) -> float | None:
 
 
 def settings_of(args, batch: bool = False) -> FillSettings:
-    """The fill settings the options name (UsageError if they do not go together)."""
+    """The fill settings the options name (UsageError if they do not go together).
+
+    Examples
+    --------
+    >>> from mocapfill.cli.main import build_parser
+    >>> args = build_parser().parse_args(["fill", "walk.c3d", "-o", "filled.c3d", "--method", "linear", "--max-gap", "1s"])
+    >>> settings = settings_of(args)
+    >>> settings.method, settings.max_gap, settings.edges
+    ('linear', 1.0, 'leave')
+    >>> settings_of(build_parser().parse_args(["fill", "walk.c3d", "-o", "filled.c3d", "--method", "linear", "--online"]))
+    Traceback (most recent call last):
+    ...
+    mocapfill.cli.errors.UsageError: --model, --online, --no-network and --blend apply to --method auto ...
+    """
     if args.jobs is not None and args.jobs < 1:
         raise UsageError("--jobs must be 1 or more")
     settings = FillSettings(method=args.method, model=args.model, network=not args.no_network, blend=args.blend,
@@ -116,7 +149,15 @@ def settings_of(args, batch: bool = False) -> FillSettings:
 
 def named_inputs(args) -> tuple[Path, ...]:
     """The files the options name for reading (a blend, a model, a skeleton, the corpus's
-    takes): no output may be one of them, ``--force`` or not."""
+    takes): no output may be one of them, ``--force`` or not.
+
+    Examples
+    --------
+    >>> from mocapfill.cli.main import build_parser
+    >>> args = build_parser().parse_args(["fill", "walk.amc", "-o", "walk.c3d", "--blend", "lab.json", "--skeleton", "walk.asf"])
+    >>> [str(p) for p in named_inputs(args)]
+    ['lab.json', 'walk.asf']
+    """
     named = [Path(p) for p in (args.blend, args.model, args.skeleton) if p]
     for corpus in args.corpus:
         if Path(corpus).exists():
@@ -126,7 +167,18 @@ def named_inputs(args) -> tuple[Path, ...]:
 
 def check_kind_options(args, inputs: list[Path]) -> None:
     """--skeleton applies to AMC inputs and --units to BVH ones: given without such an input, or
-    naming a skeleton that is not there, they are a usage error rather than ignored."""
+    naming a skeleton that is not there, they are a usage error rather than ignored.
+
+    Examples
+    --------
+    >>> from mocapfill.cli.main import build_parser
+    >>> args = build_parser().parse_args(["fill", "walk.c3d", "-o", "filled.c3d", "--units", "cm"])
+    >>> check_kind_options(args, [Path("walk.bvh")])  # a BVH input: --units applies
+    >>> check_kind_options(args, [Path("walk.c3d")])
+    Traceback (most recent call last):
+    ...
+    mocapfill.cli.errors.UsageError: --units is the length unit of BVH inputs, and no input is a BVH file
+    """
     suffixes = {p.suffix.lower() for p in inputs}
     if args.skeleton is not None:
         if ".amc" not in suffixes:
@@ -137,12 +189,50 @@ def check_kind_options(args, inputs: list[Path]) -> None:
 
 
 def is_batch(args) -> bool:
-    """Several inputs, a folder, or an output folder (one that exists, or a name ending in /)."""
+    """Several inputs, a folder, or an output folder (one that exists, or a name ending in /).
+
+    Examples
+    --------
+    >>> from mocapfill.cli.main import build_parser
+    >>> parse = build_parser().parse_args
+    >>> is_batch(parse(["fill", "walk.c3d", "-o", "filled.c3d"]))
+    False
+    >>> is_batch(parse(["fill", "walk.c3d", "-o", "filled/"])), is_batch(parse(["fill", "a.c3d", "b.c3d", "-o", "out"]))
+    (True, True)
+    """
     return len(args.inputs) > 1 or any(os.path.isdir(i) for i in args.inputs) or os.path.isdir(args.output) \
         or args.output.endswith(("/", os.sep))
 
 
 def run(args) -> int:
+    """``mocapfill fill IN -o OUT``: fill one take and write it (and its report, its σ), or a batch
+    (:func:`run_batch_command`); the exit code.
+
+    Examples
+    --------
+    >>> import contextlib, io, tempfile
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path, write_motion
+    >>> from mocapfill.cli.main import main
+    >>> root = Path(tempfile.mkdtemp())
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> write_motion(take.with_positions(pos), root / "walk.c3d")
+    []
+    >>> main(["fill", str(root / "walk.c3d"), "-o", str(root / "filled.c3d"), "--method", "linear", "--max-gap", "0.1"])
+    /.../walk.c3d -> /.../filled.c3d: linear filled 0 samples in 0 gaps of 0 points
+      left 1 gaps unfilled: 1 longer than --max-gap
+        Male:LKNE: frames 21-35 (15 frames, 0.12 s): longer than --max-gap
+    0
+    >>> err = io.StringIO()
+    >>> with contextlib.redirect_stderr(err):
+    ...     code = main(["fill", str(root / "walk.c3d"), "-o", str(root / "out.c3d"), "--method", "linear", "--format", "csv"])
+    >>> code
+    2
+    >>> print(err.getvalue().strip())
+    mocapfill fill: error: --format and --scheduler apply to a batch (several inputs, a folder, or an output folder)
+    """
     if is_batch(args):
         return run_batch_command(args)
     if args.format is not None or args.scheduler is not None:
@@ -195,6 +285,28 @@ def run(args) -> int:
 
 
 def run_batch_command(args) -> int:
+    """A batch: fill every take the inputs name into the output folder, each in its own process,
+    and write the summary beside the outputs; 3 if any take failed.
+
+    Examples
+    --------
+    >>> import contextlib, io, tempfile
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path, write_motion
+    >>> from mocapfill.cli.main import main
+    >>> root = Path(tempfile.mkdtemp())
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> (root / "takes").mkdir()
+    >>> write_motion(take.with_positions(pos), root / "takes" / "walk.c3d")
+    []
+    >>> with contextlib.redirect_stderr(io.StringIO()):  # the progress bar
+    ...     code = main(["fill", str(root / "takes"), "-o", str(root / "out"), "--method", "linear", "--jobs", "1"])
+    1 takes -> /.../out: 1 filled, 0 skipped (output existed), 0 failed; summary /.../out/mocapfill-summary.csv
+    >>> code, sorted(p.name for p in (root / "out").iterdir())
+    (0, ['mocapfill-summary.csv', 'mocapfill-summary.json', 'walk.c3d'])
+    """
     from tqdm import tqdm
 
     if args.report or args.uncertainty:
@@ -256,6 +368,24 @@ def run_batch_command(args) -> int:
 
 
 def summarise(result: FillResult, source: str, output: str) -> str:
+    """What a fill did, for the terminal: its first line the counts, then the points it could not
+    fill and the gaps it left, each with why (the first 10).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.tasks.fill_file import FillSettings
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan  # 15 frames: longer than the limit
+    >>> pos[10:14, 7] = np.nan
+    >>> result = FillSettings(method="linear", max_gap=0.1).build().fit_transform(take.with_positions(pos))
+    >>> print(summarise(result, "walk.c3d", "filled.c3d"))
+    walk.c3d -> filled.c3d: linear filled 4 samples in 1 gaps of 1 points
+      left 1 gaps unfilled: 1 longer than --max-gap
+        Male:LKNE: frames 21-35 (15 frames, 0.12 s): longer than --max-gap
+    """
     m = result.motion
     lines = [f"{printable(str(source))} -> {printable(str(output))}: {result.method} filled {result.n_filled} samples in {result.n_gaps_filled} gaps "
              f"of {int(result.filled.any(axis=0).sum())} points"]
