@@ -25,6 +25,17 @@ LONG_GAP_MARKERS = ("RELB", "RWRA", "RWRB")
 
 
 def add_parser(sub) -> None:
+    """Add ``demo`` to the subcommands ``sub`` (``argparse``'s ``add_subparsers()``).
+
+    Examples
+    --------
+    >>> import argparse
+    >>> sub = argparse.ArgumentParser().add_subparsers()
+    >>> add_parser(sub)
+    >>> args = sub.choices["demo"].parse_args([])
+    >>> args.output_dir, args.method, args.seed
+    ('mocapfill-demo', 'auto', 0)
+    """
     p = sub.add_parser("demo", help="fill simulated gaps in the shipped sample and show the error",
                        description="Cut simulated gaps into the shipped sample take (CMU 85_02, jump turn), "
                                    "fill them, write the filled C3D and a figure, print the errors.")
@@ -36,6 +47,23 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
+    """``mocapfill demo``: cut the demo's gaps into the shipped sample, fill them, write the filled
+    take, a figure and a report into ``--output-dir`` and print the errors; 0.
+
+    Examples
+    --------
+    >>> import contextlib, io, tempfile
+    >>> from mocapfill.cli.main import main
+    >>> root = Path(tempfile.mkdtemp())
+    >>> _ = (root / "notes.txt").write_text("")
+    >>> err = io.StringIO()
+    >>> with contextlib.redirect_stderr(err):  # refused before any fill
+    ...     code = main(["demo", "-o", str(root / "notes.txt"), "--method", "linear"])
+    >>> code
+    2
+    >>> print(err.getvalue().strip())
+    mocapfill demo: error: --output-dir /.../notes.txt: a file, not a folder
+    """
     out_dir = Path(args.output_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise UsageError(f"--output-dir {out_dir}: a file, not a folder")
@@ -77,7 +105,17 @@ def run(args) -> int:
 
 def demo_gaps(truth, seed: int = 0):
     """(the take with the demo's gaps, the samples cut, those of its 1 s gap): random N(10, 5)-frame
-    gaps over 10 % of the samples and 1 s of LONG_GAP_MARKERS, seeded."""
+    gaps over 10 % of the samples and 1 s of LONG_GAP_MARKERS, seeded.
+
+    Examples
+    --------
+    >>> truth = read_motion(sample_path())
+    >>> corrupted, mask, long_mask = demo_gaps(truth, seed=0)
+    >>> int(long_mask.sum()) == 3 * int(truth.rate)  # 1 s of three markers
+    True
+    >>> bool((corrupted.missing == mask).all()), bool((long_mask <= mask).all())
+    (True, True)
+    """
     rng = np.random.default_rng(seed)
     eligible = ~truth.missing & truth.fillable[None, :]
     mask = random_gaps(truth.n_frames, truth.n_points, 0.10, rng, eligible=eligible)
@@ -89,6 +127,22 @@ def demo_gaps(truth, seed: int = 0):
 
 
 def plot_trajectory(truth, corrupted, filled, baseline, point: int, path: Path, method: str) -> None:
+    """Draw ``point``'s three coordinates over time: the truth, the observed samples, the fill and
+    linear interpolation, into the image ``path``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> truth = read_motion(sample_path()).frames(0, 60)
+    >>> pos = truth.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> corrupted = truth.with_positions(pos)
+    >>> filled = get_method("linear").fit_transform(corrupted).motion
+    >>> path = Path(tempfile.mkdtemp()) / "trajectory.png"
+    >>> plot_trajectory(truth, corrupted, filled, filled, 5, path, "linear")
+    >>> path.read_bytes()[1:4]
+    b'PNG'
+    """
     import matplotlib
 
     matplotlib.use("Agg")

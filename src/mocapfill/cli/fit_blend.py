@@ -14,6 +14,17 @@ from .errors import UsageError
 
 
 def add_parser(sub) -> None:
+    """Add ``fit-blend`` to the subcommands ``sub`` (``argparse``'s ``add_subparsers()``).
+
+    Examples
+    --------
+    >>> import argparse
+    >>> sub = argparse.ArgumentParser().add_subparsers()
+    >>> add_parser(sub)
+    >>> args = sub.choices["fit-blend"].parse_args(["walk.c3d", "run.c3d", "-o", "blend.json", "--no-network"])
+    >>> args.takes, args.output, args.no_network, args.jobs
+    (['walk.c3d', 'run.c3d'], 'blend.json', True, None)
+    """
     p = sub.add_parser(
         "fit-blend", help="fit the default fill's blend on your own complete takes",
         description="Cut simulated gaps into complete takes (few or no gaps of their own), have every member of "
@@ -31,6 +42,21 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
+    """``mocapfill fit-blend TAKES... -o OUT``: fit the default fill's blend on complete takes and
+    write it; 0. Its options are checked before any take is read.
+
+    Examples
+    --------
+    >>> import contextlib, io
+    >>> from mocapfill.cli.main import main
+    >>> err = io.StringIO()
+    >>> with contextlib.redirect_stderr(err):
+    ...     code = main(["fit-blend", "walk.c3d", "run.c3d", "-o", "blend.json", "--model", "lstm.pt", "--no-network"])
+    >>> code
+    2
+    >>> print(err.getvalue().strip())
+    mocapfill fit-blend: error: --model and --no-network exclude each other
+    """
     if len(args.takes) < 2:
         raise UsageError("give two or more takes: each is held out in turn to fit the blend")
     if args.jobs is not None and args.jobs < 1:

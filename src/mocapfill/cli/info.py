@@ -10,6 +10,17 @@ from ..io import read_motion
 
 
 def add_parser(sub) -> None:
+    """Add ``info`` to the subcommands ``sub`` (``argparse``'s ``add_subparsers()``).
+
+    Examples
+    --------
+    >>> import argparse
+    >>> sub = argparse.ArgumentParser().add_subparsers()
+    >>> add_parser(sub)
+    >>> args = sub.choices["info"].parse_args(["walk.c3d", "--json"])
+    >>> args.file, args.json, args.plot, args.run is run
+    ('walk.c3d', True, None, True)
+    """
     p = sub.add_parser("info", help="frames, rate, units, points and gaps of a motion file",
                        description="Report frames, rate, duration, units and, per point, missing "
                                    "samples, gaps and the longest gap.")
@@ -24,6 +35,31 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
+    """``mocapfill info FILE``: print the take's frames, rate and units and each point's gaps (or
+    their JSON), and draw the gap timeline with ``--plot``; 0.
+
+    Examples
+    --------
+    >>> import contextlib, io, tempfile
+    >>> import numpy as np
+    >>> from mocapfill import sample_path, write_motion
+    >>> from mocapfill.cli.main import main
+    >>> root = Path(tempfile.mkdtemp())
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> write_motion(take.with_positions(pos), root / "walk.c3d")
+    []
+    >>> out = io.StringIO()
+    >>> with contextlib.redirect_stdout(out):  # a line for each of the 41 markers
+    ...     code = main(["info", str(root / "walk.c3d")])
+    >>> code
+    0
+    >>> print(out.getvalue().splitlines()[1])
+      frames 60, 120 Hz, 0.50 s, units mm, 41 points
+    >>> print(out.getvalue().splitlines()[-1])
+      missing 0.61 % of samples
+    """
     if args.plot:
         from ..io.atomic import check_output_path
         from ..report.timeline import SUFFIXES

@@ -10,6 +10,17 @@ from .errors import UsageError
 
 
 def add_parser(sub) -> None:
+    """Add ``report`` to the subcommands ``sub`` (``argparse``'s ``add_subparsers()``).
+
+    Examples
+    --------
+    >>> import argparse
+    >>> sub = argparse.ArgumentParser().add_subparsers()
+    >>> add_parser(sub)
+    >>> args = sub.choices["report"].parse_args(["walk.c3d", "filled.c3d", "-o", "report.html"])
+    >>> args.original, args.filled, args.output, args.uncertainty
+    ('walk.c3d', 'filled.c3d', 'report.html', None)
+    """
     p = sub.add_parser("report", help="write a self-contained HTML report of a fill: 3D player, gap timeline",
                        description="Write one HTML file (no network, nothing to install) that plays the filled "
                                    "take in 3D, observed and filled markers told apart, with a timeline of every "
@@ -28,6 +39,34 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
+    """``mocapfill report ORIGINAL FILLED -o OUT``: check that FILLED is a fill of ORIGINAL and
+    write the HTML report of it; 0.
+
+    Examples
+    --------
+    >>> import contextlib, io, tempfile
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path, write_motion
+    >>> from mocapfill.cli.main import main
+    >>> root = Path(tempfile.mkdtemp())
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> pos = take.positions.copy()
+    >>> pos[20:35, 5] = np.nan
+    >>> write_motion(take.with_positions(pos), root / "walk.c3d")
+    []
+    >>> main(["fill", "-q", str(root / "walk.c3d"), "-o", str(root / "filled.c3d"), "--method", "linear"])
+    0
+    >>> main(["report", str(root / "walk.c3d"), str(root / "filled.c3d"), "-o", str(root / "report.html")])
+    wrote /.../report.html
+    0
+    >>> err = io.StringIO()
+    >>> with contextlib.redirect_stderr(err):  # the other way round: not a fill
+    ...     code = main(["report", str(root / "filled.c3d"), str(root / "walk.c3d"), "-o", str(root / "other.html")])
+    >>> code
+    2
+    >>> print(err.getvalue().strip())
+    mocapfill report: error: /.../walk.c3d is not a fill of /.../filled.c3d: its observed samples differ
+    """
     import numpy as np
 
     from ..io import MotionFileError, read_motion
