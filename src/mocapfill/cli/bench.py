@@ -12,6 +12,17 @@ from .options import non_negative_float, non_negative_int, positive_int
 
 
 def add_parser(sub) -> None:
+    """Add ``bench`` to the subcommands ``sub`` (``argparse``'s ``add_subparsers()``).
+
+    Examples
+    --------
+    >>> import argparse
+    >>> sub = argparse.ArgumentParser().add_subparsers()
+    >>> add_parser(sub)
+    >>> args = sub.choices["bench"].parse_args(["--frames", "600", "--long-minutes", "0"])
+    >>> args.frames, args.long_minutes, args.methods, args.train_processes
+    (600, 0.0, None, [1, 2])
+    """
     p = sub.add_parser("bench", help="measure speed and memory of every fill method and network",
                        description="On a take of --frames frames (the shipped sample played back and forth, 41 "
                                    "markers, 20 %% missing), one thread: fill throughput of every method, online "
@@ -45,7 +56,20 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    """Parse, call ``evaluation.bench`` step by step, print each record as it comes, write them."""
+    """Parse, call ``evaluation.bench`` step by step, print each record as it comes, write them.
+
+    Examples
+    --------
+    >>> import contextlib, io
+    >>> from mocapfill.cli.main import main
+    >>> err = io.StringIO()
+    >>> with contextlib.redirect_stderr(err):  # refused before anything is timed
+    ...     code = main(["bench", "--frames", "60", "--methods", "nosuch"])
+    >>> code
+    2
+    >>> print(err.getvalue().strip())
+    mocapfill bench: error: --methods: unknown 'nosuch'; choose from auto, linear, ...
+    """
     from ..evaluation import bench as B
 
     settings = B.BenchSettings(

@@ -16,6 +16,17 @@ from .options import check_device, network_config, non_negative_int
 
 
 def add_parser(sub) -> None:
+    """Add ``evaluate`` to the subcommands ``sub`` (``argparse``'s ``add_subparsers()``).
+
+    Examples
+    --------
+    >>> import argparse
+    >>> sub = argparse.ArgumentParser().add_subparsers()
+    >>> add_parser(sub)
+    >>> args = sub.choices["evaluate"].parse_args(["--protocol", "table2", "--takes", "86_02.c3d", "-o", "results"])
+    >>> args.protocol, args.takes, args.methods, args.seeds
+    ('table2', ['86_02.c3d'], None, None)
+    """
     p = sub.add_parser(
         "evaluate", help="run the paper's experiments (Table 2, Figures 4-5, Tables 3-4) on complete takes",
         description="Cut the gaps a protocol prescribes into complete takes, fill them with each method and "
@@ -49,7 +60,13 @@ def add_parser(sub) -> None:
 
 
 def subject_of(path: str | Path) -> str:
-    """CMU takes are SS_TT (subject SS); HDM05 takes HDM_xx_... (actor xx)."""
+    """CMU takes are SS_TT (subject SS); HDM05 takes HDM_xx_... (actor xx).
+
+    Examples
+    --------
+    >>> subject_of("takes/86_02.c3d"), subject_of("HDM_bd_01-01_01_120.c3d"), subject_of("walk.c3d")
+    ('86', 'bd', 'walk')
+    """
     stem = Path(path).stem
     m = re.match(r"HDM_([a-z]+)_", stem) or re.match(r"(\d+)_\d+", stem)
     return m.group(1) if m else stem
@@ -138,6 +155,23 @@ def _generalization_models(args, test_takes: list[str], out_dir: Path) -> tuple[
 
 def run(args) -> int:
 
+    """``mocapfill evaluate``: cut a protocol's gaps into complete takes, fill them with each
+    contender (training the generalization protocol's models first) and write the report; 0.
+
+    Examples
+    --------
+    >>> import contextlib, io, tempfile
+    >>> from mocapfill.cli.main import main
+    >>> root = Path(tempfile.mkdtemp())
+    >>> err = io.StringIO()
+    >>> with contextlib.redirect_stderr(err):  # its training settings: refused before any take is read
+    ...     code = main(["evaluate", "--protocol", "generalization", "--takes", "86_02.c3d", "-o", str(root / "results"),
+    ...                  "--train", "86_01.c3d", "--val", "86_03.c3d", "--epochs", "0"])
+    >>> code
+    2
+    >>> print(err.getvalue().strip())
+    mocapfill evaluate: error: --epochs must be an integer >= 1 (got 0)
+    """
     out_dir = Path(args.output)
     if out_dir.exists() and not out_dir.is_dir():
         raise UsageError(f"{out_dir} exists and is not a folder")

@@ -10,6 +10,18 @@ from .options import non_negative_int, share
 
 
 def add_parser(sub) -> None:
+    """Add ``synth`` and its subcommands ``fit`` and ``render`` to the subcommands ``sub``
+    (``argparse``'s ``add_subparsers()``).
+
+    Examples
+    --------
+    >>> import argparse
+    >>> sub = argparse.ArgumentParser().add_subparsers()
+    >>> add_parser(sub)
+    >>> args = sub.choices["synth"].parse_args(["render", "cmu41-asf", "--bvh", "walk.bvh", "-o", "walk.c3d"])
+    >>> args.synth_command, args.layout, args.units, args.augment, args.run is run_render
+    ('render', 'cmu41-asf', 'cm', False, True)
+    """
     p = sub.add_parser("synth", help="fit a marker layout on a paired take; render markers from skeletal motion",
                        description="Turn skeletal motion (ASF/AMC, BVH) into marker takes for training.")
     s = p.add_subparsers(dest="synth_command", metavar="SUBCOMMAND")
@@ -46,6 +58,31 @@ def _skeleton_args(p) -> None:
 
 
 def load_pose(args):
+    """The skeletal motion the options name (``--bvh``, or ``--asf`` with ``--amc``); UsageError
+    for any other combination.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> root = Path(tempfile.mkdtemp())
+    >>> joints = ["HIERARCHY", "ROOT Hips", "{", "OFFSET 0 0 0",
+    ...           "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation",
+    ...           "JOINT Chest", "{", "OFFSET 0 10 0", "CHANNELS 3 Zrotation Xrotation Yrotation",
+    ...           "End Site", "{", "OFFSET 0 10 0", "}", "}", "}"]
+    >>> frames = ["MOTION", "Frames: 3", "Frame Time: 0.01", "0 0 0 0 0 0 0 0 0",  # a rest-pose frame first
+    ...           "0 0 0 0 0 0 90 0 0", "1 0 0 0 0 0 45 0 0"]
+    >>> with open(root / "tiny.bvh", "w") as f:
+    ...     for line in joints + frames:
+    ...         print(line, file=f)
+    >>> from types import SimpleNamespace
+    >>> pose = load_pose(SimpleNamespace(bvh=str(root / "tiny.bvh"), asf=None, amc=None, units="cm"))
+    >>> pose.names, pose.n_frames
+    (('Hips', 'Chest'), 2)
+    >>> load_pose(SimpleNamespace(bvh=None, asf="walk.asf", amc=None, units="cm"))
+    Traceback (most recent call last):
+    ...
+    mocapfill.cli.errors.UsageError: give --asf SKELETON --amc MOTION, or --bvh MOTION
+    """
     from ..io import MotionFileError
     from ..synth.pose import pose_from_amc, pose_from_bvh
 
@@ -62,6 +99,36 @@ def load_pose(args):
 
 
 def run_fit(args) -> int:
+    """``mocapfill synth fit``: fit a marker layout on a take that exists as markers and as
+    skeletal motion, write it and print each marker's residual; 0.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> root = Path(tempfile.mkdtemp())
+    >>> joints = ["HIERARCHY", "ROOT Hips", "{", "OFFSET 0 0 0",
+    ...           "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation",
+    ...           "JOINT Chest", "{", "OFFSET 0 10 0", "CHANNELS 3 Zrotation Xrotation Yrotation",
+    ...           "End Site", "{", "OFFSET 0 10 0", "}", "}", "}"]
+    >>> frames = ["MOTION", "Frames: 3", "Frame Time: 0.01", "0 0 0 0 0 0 0 0 0",  # a rest-pose frame first
+    ...           "0 0 0 0 0 0 90 0 0", "1 0 0 0 0 0 45 0 0"]
+    >>> with open(root / "tiny.bvh", "w") as f:
+    ...     for line in joints + frames:
+    ...         print(line, file=f)
+    >>> import contextlib, io
+    >>> from mocapfill import read_motion, sample_path, write_motion
+    >>> from mocapfill.cli.main import main
+    >>> write_motion(read_motion(sample_path()).frames(0, 60), root / "walk.c3d")
+    []
+    >>> err = io.StringIO()
+    >>> with contextlib.redirect_stderr(err):
+    ...     code = main(["synth", "fit", "--c3d", str(root / "walk.c3d"), "--bvh", str(root / "tiny.bvh"),
+    ...                  "-o", str(root / "layout.json")])
+    >>> code
+    2
+    >>> print(err.getvalue().strip())
+    mocapfill synth: error: --first and --skip leave fewer than 10 frames to fit on
+    """
     from ..io import read_motion
     from ..io.atomic import atomic_path, check_output_path
     from ..synth.layout import fit_layout, save_layout
@@ -99,7 +166,19 @@ def run_fit(args) -> int:
 
 
 def held_out_error(markers, rendered, layout, cut: int) -> dict[str, float]:
-    """Per marker and overall RMS distance (mm) between real and rendered markers, frames from ``cut``."""
+    """Per marker and overall RMS distance (mm) between real and rendered markers, frames from ``cut``.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> from mocapfill import read_motion, sample_path
+    >>> real = read_motion(sample_path()).frames(0, 60)
+    >>> knees = real.select(real.index_of(["LKNE", "RKNE"]))
+    >>> rendered = knees.with_positions(knees.positions + np.array([3.0, 4.0, 0.0]))  # 5 mm off
+    >>> layout = SimpleNamespace(labels=("LKNE", "RKNE"), frame_offset=0)
+    >>> held_out_error(real, rendered, layout, cut=30)
+    {'LKNE': 5.0, 'RKNE': 5.0, 'overall': 5.0}
+    """
     real = markers.in_units("mm")
     cols = [real.names.index(lab) for lab in layout.labels]
     k = layout.frame_offset
@@ -113,6 +192,32 @@ def held_out_error(markers, rendered, layout, cut: int) -> dict[str, float]:
 
 
 def run_render(args) -> int:
+    """``mocapfill synth render``: render a marker take from skeletal motion with a layout (a
+    file, or a shipped one by name) and write it; 0.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> root = Path(tempfile.mkdtemp())
+    >>> joints = ["HIERARCHY", "ROOT Hips", "{", "OFFSET 0 0 0",
+    ...           "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation",
+    ...           "JOINT Chest", "{", "OFFSET 0 10 0", "CHANNELS 3 Zrotation Xrotation Yrotation",
+    ...           "End Site", "{", "OFFSET 0 10 0", "}", "}", "}"]
+    >>> frames = ["MOTION", "Frames: 3", "Frame Time: 0.01", "0 0 0 0 0 0 0 0 0",  # a rest-pose frame first
+    ...           "0 0 0 0 0 0 90 0 0", "1 0 0 0 0 0 45 0 0"]
+    >>> with open(root / "tiny.bvh", "w") as f:
+    ...     for line in joints + frames:
+    ...         print(line, file=f)
+    >>> import contextlib, io
+    >>> from mocapfill.cli.main import main
+    >>> err = io.StringIO()
+    >>> with contextlib.redirect_stderr(err):  # a two-joint skeleton cannot carry the CMU layout
+    ...     code = main(["synth", "render", "cmu41-asf", "--bvh", str(root / "tiny.bvh"), "-o", str(root / "walk.c3d")])
+    >>> code
+    2
+    >>> print(err.getvalue().strip())
+    mocapfill synth: error: the skeleton has no segment for lclavicle, ...; it cannot carry this layout
+    """
     from ..io import write_motion
     from ..io.atomic import check_output_path
     from ..synth.augment import Augmentation, augment

@@ -12,6 +12,17 @@ from .options import check_device, network_config, option_error, positive_int
 
 
 def add_parser(sub) -> None:
+    """Add ``train`` to the subcommands ``sub`` (``argparse``'s ``add_subparsers()``).
+
+    Examples
+    --------
+    >>> import argparse
+    >>> sub = argparse.ArgumentParser().add_subparsers()
+    >>> add_parser(sub)
+    >>> args = sub.choices["train"].parse_args(["--model", "lstm", "--train", "takes/", "--val", "val/", "-o", "lstm.pt"])
+    >>> args.epochs, args.batch_size, args.width, args.noise
+    (100, 32, None, 0.3)
+    """
     p = sub.add_parser("train", help="train the paper's LSTM or window network",
                        description="Train a denoising network on takes (files or folders of them) with the same "
                                    "markers. Defaults are the paper's (Table 1). A checkpoint MODEL.ckpt is "
@@ -50,10 +61,37 @@ def add_parser(sub) -> None:
 
 
 def expand(paths: list[str]) -> list[Path]:
+    """The takes of ``paths``: each file as it is, each folder's takes (``io.find_takes``).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from mocapfill import read_motion, sample_path, write_motion
+    >>> root = Path(tempfile.mkdtemp())
+    >>> write_motion(read_motion(sample_path()).frames(0, 60), root / "walk.c3d")
+    []
+    >>> [p.name for p in expand([str(root)])]
+    ['walk.c3d']
+    """
     return [f for p in paths for f in find_takes(p)]
 
 
 def run(args) -> int:
+    """``mocapfill train``: train a network on the takes and write its model file (a checkpoint
+    after every epoch); 0. The settings are checked before anything is read.
+
+    Examples
+    --------
+    >>> import contextlib, io
+    >>> from mocapfill.cli.main import main
+    >>> err = io.StringIO()
+    >>> with contextlib.redirect_stderr(err):
+    ...     code = main(["train", "--model", "lstm", "--train", "takes", "--val", "val", "-o", "lstm.pt", "--epochs", "0"])
+    >>> code
+    2
+    >>> print(err.getvalue().strip())
+    mocapfill train: error: --epochs must be an integer >= 1 (got 0)
+    """
     from ..io.atomic import check_output_path
     from ..nn import distributed
     from ..nn.modelfile import save_model
