@@ -39,8 +39,9 @@ from mocapfill.shipped import BLEND, ONLINE_BLEND, UNCERTAINTY, shipped
 from mocapfill.ensemble.online_model import OnlineBlendModel
 from mocapfill.ensemble.uncertainty import UncertaintyModel
 from mocapfill.report.sigma_csv import read_sigma_csv, sigma_csv_text
-from mocapfill.tasks.batch import earlier_records, write_summary
-from mocapfill.tasks.fill_file import FillSettings, fill_file
+from mocapfill.tasks.fill_file import fill_file
+from mocapfill.tasks.settings import FillSettings
+from mocapfill.tasks.summary import earlier_records, write_summary
 
 #: what a JSON value becomes
 JSON_EXTREMES = (None, True, False, 0, -1, 1e308, -1e308, 10 ** 400, "", "x" * 10_000, "<script>", [], {}, [[[]]],

@@ -20,8 +20,9 @@ from mocapfill import read_motion
 from mocapfill.cli.main import main
 from mocapfill.corruption import apply_mask, random_gaps
 from mocapfill.io import write_motion
-from mocapfill.tasks.batch import Job, plan, run_batch, run_local
-from mocapfill.tasks.fill_file import FillSettings
+from mocapfill.tasks.batch import plan, run_batch, run_local
+from mocapfill.tasks.records import Job
+from mocapfill.tasks.settings import FillSettings
 
 
 def gappy_take(data, path, frames=300, seed=0):

@@ -10,7 +10,7 @@ import pytest
 from mocapfill.cli import evaluate as evaluate_cli
 from mocapfill.cli.main import build_parser
 from mocapfill.methods import FILL_METHODS, REGISTRY, get_method
-from mocapfill.tasks.fill_file import FillSettings
+from mocapfill.tasks.settings import FillSettings
 
 
 def _fill_method_choices() -> list[str]:

@@ -22,9 +22,11 @@ from ..io.inputs import check_input_file
 from ..methods import FILL_METHODS, describe
 from ..report.sigma_csv import sigma_csv_text
 from ..report import render, report_input
-from ..tasks.batch import FORMATS, check_output_folder, earlier_records, plan, run_batch, write_summary
+from ..tasks.batch import FORMATS, plan, run_batch
 from ..tasks.cluster import parse_scheduler
-from ..tasks.fill_file import FillSettings, SettingsError, fill_take, write_filled
+from ..tasks.fill_file import fill_take, write_filled
+from ..tasks.settings import FillSettings, SettingsError
+from ..tasks.summary import check_output_folder, earlier_records, write_summary
 from .errors import UsageError
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Sequence
 
 from ..tasks.batch import plan, run_batch
-from ..tasks.fill_file import FillSettings
+from ..tasks.settings import FillSettings
 
 
 def batch_throughput(takes: Sequence[Path], jobs: int, settings: FillSettings = FillSettings()) -> dict:

@@ -1,3 +1,4 @@
 """Tasks: whole jobs built on the package's parts. ``fill_file`` fills one take from file to
-file; ``batch`` fills many (folders kept as trees, resumable, a summary beside the outputs) in
-local processes, or on a Dask cluster (``cluster``)."""
+file, as ``settings`` say (one picklable value), into a ``records`` entry; ``batch`` fills many
+(folders kept as trees, resumable) in local processes, or on a Dask cluster (``cluster``), with
+a ``summary`` beside the outputs."""

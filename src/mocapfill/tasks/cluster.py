@@ -35,7 +35,9 @@ from typing import Callable, Sequence
 
 from ..fill.parallel import progress_bars
 from ..io.errors import printable
-from .fill_file import FileRecord, FillSettings, SettingsError, fill_file
+from .fill_file import fill_file
+from .records import FileRecord
+from .settings import FillSettings, SettingsError
 
 #: the transports a batch can reach a scheduler over
 SCHEMES = ("tcp", "tls")
@@ -55,7 +57,7 @@ def parse_scheduler(address: str) -> tuple[str, str, int]:
     >>> parse_scheduler("http://localhost:8787")
     Traceback (most recent call last):
     ...
-    mocapfill.tasks.fill_file.SettingsError: --scheduler 'http://localhost:8787': http:// is not a Dask transport; give tcp://HOST:PORT (or tls://)
+    mocapfill.tasks.settings.SettingsError: --scheduler 'http://localhost:8787': http:// is not a Dask transport; give tcp://HOST:PORT (or tls://)
     """
     shown = printable(address)
     scheme, sep, rest = address.partition("://")
@@ -194,7 +196,7 @@ def run_on_cluster(jobs: Sequence, scheduler: str, settings: FillSettings = Fill
     >>> run_on_cluster([], "cluster")
     Traceback (most recent call last):
     ...
-    mocapfill.tasks.fill_file.SettingsError: --scheduler 'cluster': not HOST:PORT (the scheduler prints its address as tcp://HOST:PORT)
+    mocapfill.tasks.settings.SettingsError: --scheduler 'cluster': not HOST:PORT (the scheduler prints its address as tcp://HOST:PORT)
     """
     parse_scheduler(scheduler)
     try:

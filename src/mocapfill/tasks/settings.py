@@ -1,0 +1,175 @@
+"""How to fill, as one picklable value: :class:`FillSettings` (the method and its options, as
+``mocapfill fill`` takes them), the :class:`SettingsError` of options that do not go together,
+and the ``--corpus`` takes read once per process (:func:`read_corpus`).
+
+It stands alone because every way of filling a file takes it: one file on the command line
+(``fill_file``), a batch's worker processes (``batch``) and Dask workers (``cluster``) each
+get the settings and build the fill from them, before any file is read.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+from ..ensemble.blend_model import BlendModel
+from ..fill import FillMethod
+from ..io import MotionFileError, find_takes, read_motion
+from ..methods import GAP_NETWORK, METHODS, NETWORKS, get_method
+from ..motion import Motion
+from ..shipped import BIDIR, shipped
+
+
+class SettingsError(ValueError):
+    """Fill settings that do not go together (the command line reports it as a usage error).
+
+    Examples
+    --------
+    >>> FillSettings(method="lstm").check()
+    Traceback (most recent call last):
+    ...
+    mocapfill.tasks.settings.SettingsError: --method lstm needs --model MODEL (train one with mocapfill train)
+    >>> issubclass(SettingsError, ValueError)
+    True
+    """
+
+
+@dataclass(frozen=True)
+class FillSettings:
+    """How to fill: the method and its options, as ``mocapfill fill`` takes them.
+
+    ``method``: ``"auto"`` (the default fill), one of ``fill.METHODS``, a network
+    (``"lstm"``, ``"window"``, with ``model``), or ``"bidir"``, the offline gap network (the
+    shipped one, or ``model``). ``model``: a trained model file (networks; auto:
+    instead of the shipped one); ``network``: auto uses the networks at all; ``blend``: auto's
+    blend file; ``online``: no future frame (auto: the online default, ``ensemble.online``; networks:
+    their online mode);
+    ``jobs``: auto's processes for its members' fills (None: every core); ``corpus``: files or
+    folders of other takes of the same marker set, searched by the self-similarity fill (auto,
+    similar); ``skeleton``, ``units``: for AMC and BVH inputs.
+
+    Examples
+    --------
+    >>> settings = FillSettings(method="spline", max_gap=0.5)
+    >>> method = settings.build()
+    >>> method.name, method.max_gap
+    ('spline', 0.5)
+    >>> FillSettings(method="linear", corpus=("takes",)).check()
+    Traceback (most recent call last):
+    ...
+    mocapfill.tasks.settings.SettingsError: --corpus is searched by the self-similarity fill: use it with --method auto (not --online) or similar
+    """
+
+    method: str = "auto"
+    model: str | None = None
+    network: bool = True
+    blend: str | None = None
+    online: bool = False
+    max_gap: float | None = None
+    edges: str = "leave"
+    jobs: int | None = None
+    skeleton: str | None = None
+    units: str | None = None
+    corpus: tuple[str, ...] = ()
+
+    def check(self) -> None:
+        """SettingsError if the options do not go together (before any file is read)."""
+        if self.jobs is not None and self.jobs < 1:
+            raise SettingsError("--jobs must be 1 or more")
+        if self.method in NETWORKS:
+            if not self.model:
+                raise SettingsError(f"--method {self.method} needs --model MODEL (train one with mocapfill train)")
+            if not self.network or self.blend:
+                raise SettingsError("--no-network and --blend apply to --method auto")
+        elif self.method == "auto":
+            if self.online and self.blend:
+                raise SettingsError("--blend is the offline default's blend; --online blends by the shipped online blend")
+            if self.model and not self.network:
+                raise SettingsError("--model and --no-network exclude each other")
+        elif self.method == GAP_NETWORK:
+            if self.online or not self.network or self.blend:
+                raise SettingsError("--method bidir fills offline, from both sides of each gap; --online, "
+                                    "--no-network and --blend do not apply")
+            if not self.model and shipped(BIDIR) is None:
+                raise SettingsError("this mocapfill has no shipped gap network: pass --model MODEL")
+        elif self.method in METHODS:
+            if self.model or self.online or not self.network or self.blend:
+                raise SettingsError("--model, --online, --no-network and --blend apply to --method auto "
+                                    "(--model, --online: also lstm or window)")
+        else:
+            raise SettingsError(f"unknown method {self.method!r}")
+        if self.corpus and (self.online or self.method not in ("auto", "similar")):
+            raise SettingsError("--corpus is searched by the self-similarity fill: use it with --method auto "
+                                "(not --online) or similar")
+
+    def build(self) -> FillMethod:
+        """The fill method these settings name (SettingsError, MotionFileError for a model or
+        blend file that cannot be read)."""
+        self.check()
+        common = {"max_gap": self.max_gap, "edges": self.edges}
+        if self.method in NETWORKS:
+            method = get_method(self.method, model=self.model, online=self.online, **common)
+            if method.model.config.model != self.method:
+                raise SettingsError(f"{self.model} is a {method.model.config.model} model, not {self.method}")
+            return method
+        if self.method == GAP_NETWORK:
+            return get_method(GAP_NETWORK, model=self.model or "shipped", **common)
+        if self.method == "auto" and self.online:  # frame by frame from the past only
+            network = (self._network_model() if self.model else "shipped") if self.network else None
+            return get_method("online", network=network, **common)
+        if self.method == "auto":
+            network = "shipped" if self.network else None
+            if self.model:
+                network = self._network_model()
+            blend = self._blend_file(BlendModel.load) if self.blend else None
+            corpus = read_corpus(self.corpus)
+            return self._blend_file(lambda _: get_method(  # which checks that the blend names a member it runs
+                "auto", jobs=self.jobs, network=network, blend=blend, corpus=corpus,
+                gap_network="shipped" if self.network else None, **common))
+        if self.corpus:  # the self-similarity fill (check allows no other)
+            return get_method(self.method, corpus=read_corpus(self.corpus), **common)
+        return get_method(self.method, **common)
+
+    def _blend_file(self, use):
+        """``use(blend)``, its ValueError about the blend file as MotionFileError naming it."""
+        try:
+            return use(self.blend)
+        except ValueError as exc:
+            raise MotionFileError(self.blend, str(exc).removeprefix(f"{self.blend}: ")) from None
+
+    def _network_model(self):
+        """``model`` read now: a file that cannot be read stops a batch before its takes."""
+        from ..nn.modelfile import load_model
+
+        return load_model(self.model)
+
+
+@lru_cache(maxsize=1)
+def read_corpus(paths: tuple[str, ...]) -> tuple[Motion, ...]:
+    """The takes of ``--corpus`` (files, or folders searched as a batch's are), read once per
+    process: a batch's worker fills many takes with the same corpus. A file that cannot be read
+    stops the fill with its MotionFileError, before any take is filled.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from mocapfill import read_motion, sample_path, write_motion
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> write_motion(read_motion(sample_path()).frames(0, 30), folder / "walk.c3d")
+    []
+    >>> [take.n_frames for take in read_corpus((str(folder),))]
+    [30]
+    >>> (folder / "empty").mkdir()
+    >>> read_corpus((str(folder / "empty"),))
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.MotionFileError: ...empty: no takes there for the corpus (.c3d, .trc, .csv, .bvh, .amc)
+    """
+    takes = []
+    for path in paths:
+        files = find_takes(path)
+        if not files:
+            raise MotionFileError(path, "no takes there for the corpus (.c3d, .trc, .csv, .bvh, .amc)")
+        takes += [read_motion(f) for f in files]
+    return tuple(takes)
