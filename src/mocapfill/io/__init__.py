@@ -30,7 +30,7 @@ def _reader(suffix: str) -> Callable[..., Motion]:
     elif suffix == ".bvh":
         from .bvh import read_bvh as reader
     elif suffix == ".amc":
-        from .asfamc import read_amc as reader
+        from .amc import read_amc as reader
     else:
         raise KeyError(suffix)
     return reader

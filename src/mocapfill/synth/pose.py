@@ -21,7 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io.asfamc import amc_transforms, read_amc_frames, read_asf
+from ..io.amc import amc_transforms, read_amc_frames
+from ..io.asf import read_asf
 from ..io.bvh import global_transforms, read_bvh_channels
 from ..motion import MM_PER_UNIT
 
