@@ -6,7 +6,7 @@ ezc3d crashes, churns or misreads (see that module). Writing back over a C3D sou
 source file's bytes and changes only the point samples whose value differs: filled samples get
 the new position and residual 0, so the parameter section, analog channels, events,
 unlabelled points, point order and labels stay byte for byte as they were. A C3D made from
-another format is built here too (:func:`.c3d_format.build_c3d`): ezc3d 1.7 writes a take of
+another format is built here too (:func:`.c3d_build.build_c3d`): ezc3d 1.7 writes a take of
 more than 65 535 frames with a frame count that it and other readers take as 65 535.
 """
 
@@ -20,16 +20,10 @@ from pathlib import Path
 import numpy as np
 
 from ..motion import Motion, normalise_units
-from .c3d_format import (
-    C3DFormatError,
-    Layout,
-    build_c3d,
-    first_number,
-    patch_points,
-    read_layout,
-    read_points,
-    strings,
-)
+from .c3d_build import build_c3d
+from .c3d_format import Layout, patch_points, read_layout, read_points
+from .c3d_numbers import C3DFormatError
+from .c3d_parameters import first_number, strings
 from .errors import MotionFileError
 
 

@@ -25,7 +25,7 @@ from collections import Counter
 from pathlib import Path
 
 from ..motion import Motion
-from .c3d_format import BYTE_MAX
+from .c3d_numbers import BYTE_MAX
 from .errors import MotionFileError
 
 _FORMAT = {".c3d": "C3D", ".trc": "TRC", ".csv": "CSV"}
