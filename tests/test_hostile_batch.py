@@ -63,7 +63,8 @@ def long_batch(data, tmp_path_factory):
 def test_a_batch_stops_on_the_first_signal_every_time(long_batch, tmp_path):
     """Many runs, each signalled once at a random moment (seeded): every one ends within a few
     seconds with 130 (SIGINT) or 143 (SIGTERM), no traceback, its summary written and no
-    temporary file left; a run the signal finds already done exits 0. MOCAPFILL_STOP_RUNS sets
+    temporary file left (a run stopped before its batch began, in its start-up, has nothing
+    to summarise and leaves nothing); a run the signal finds already done exits 0. MOCAPFILL_STOP_RUNS sets
     the count (CI: 10; by hand, hundreds)."""
     runs = int(os.environ.get("MOCAPFILL_STOP_RUNS", "10"))
     rng = random.Random(0)
@@ -85,13 +86,16 @@ def test_a_batch_stops_on_the_first_signal_every_time(long_batch, tmp_path):
         assert "Traceback" not in err, err
         if proc.returncode == 0:  # it had finished before the signal came
             continue
-        stopped += 1
         assert proc.returncode == (130 if sig == signal.SIGINT else 143), (run, proc.returncode, err)
         assert took < 10, f"run {run}: {took:.1f} s to stop after {sig.name}"
+        if not (out / "mocapfill-summary.json").exists():  # stopped before the batch began: nothing done
+            assert not out.exists() or not any(out.iterdir()), (run, sorted(out.iterdir()))
+            continue
         summary = json.loads((out / "mocapfill-summary.json").read_text())
         assert summary["interrupted"] is True
         assert summary["totals"]["files"] + summary["not_done"] == 6
         assert not temporary_files(out), temporary_files(out)
+        stopped += 1
     assert stopped >= runs // 2, f"only {stopped} of {runs} runs were stopped mid-batch"
 
 

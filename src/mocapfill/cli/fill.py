@@ -333,10 +333,6 @@ def run_batch_command(args) -> int:
                          "--skeleton, --corpus) and would be overwritten; choose another -o")
     check_output_folder(outdir)  # a folder the batch could not write in, or its summary not: before any work
     earlier_records(outdir)  # an earlier summary that this version cannot resume from: refused before any work
-    try:
-        settings.build()  # a model or blend file that cannot serve: refused before anything is written
-    except SettingsError as exc:
-        raise UsageError(str(exc)) from None
     bar = tqdm(total=len(jobs), desc="takes", unit="take", disable=True if args.quiet else None)
     failed: list[str] = []
 
@@ -351,6 +347,7 @@ def run_batch_command(args) -> int:
 
     extra = {"settings": asdict(settings), "jobs": args.jobs, "scheduler": args.scheduler}
     try:
+        settings.build()  # a model or blend file that cannot serve: refused before anything is written
         records = run_batch(jobs, settings, args.jobs, args.force, args.scheduler, done, outdir)
     except SettingsError as exc:
         raise UsageError(str(exc)) from None
