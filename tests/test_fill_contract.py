@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from mocapfill.methods import METHODS, get_method
-from mocapfill.fill.base import REASON_EDGE, REASON_TOO_LONG
+from mocapfill.fill.results import REASON_EDGE, REASON_TOO_LONG
 from mocapfill.motion import Motion
 
 RATE = 100.0

@@ -31,7 +31,8 @@ import numpy as np
 
 from ..corruption import apply_mask
 from ..fill import METHODS
-from ..fill.base import FillMethod, FillResult, learn_distances
+from ..fill.base import FillMethod, learn_distances
+from ..fill.results import FillResult
 from ..fill.params import InstanceOf, Interval
 from ..fill.parallel import one_thread, progress_disabled, run_all
 from ..fill.similar import CORPUS, corpus_note

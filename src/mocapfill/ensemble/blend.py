@@ -23,7 +23,8 @@ from typing import Mapping
 
 import numpy as np
 
-from ..fill.base import HELD, FillMethod, FillResult
+from ..fill.base import FillMethod
+from ..fill.results import HELD, FillResult
 from ..fill.params import InstanceOf
 from ..gaps import run_sums, runs_mask
 from .blend_model import BlendModel, blend_weights

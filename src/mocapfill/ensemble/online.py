@@ -23,7 +23,8 @@ from typing import Sequence
 
 import numpy as np
 
-from ..fill.base import FillMethod, Filled, TakeView
+from ..fill.base import FillMethod
+from ..fill.results import Filled, TakeView
 from ..fill.causal import CausalFiller
 from ..fill.causal_pca import CausalPCA
 from ..fill.params import InstanceOf

@@ -1,4 +1,4 @@
-"""The fill contract (``base``), the gap kinds and the classical and causal fills.
+"""The fill contract (``base``; its records, ``results``), the gap kinds and the classical and causal fills.
 
 ``METHODS`` holds the fills of this package by name; the registry of every fill, the default
 one and the networks among them, is :mod:`mocapfill.methods` (``get_method``), a layer above
@@ -8,12 +8,13 @@ this package, :mod:`mocapfill.nn` and :mod:`mocapfill.ensemble`.
 from __future__ import annotations
 
 from .averaging import ModelAveragingFill
-from .base import HELD, FillMethod, FillResult, LeftGap
+from .base import FillMethod
 from .causal import CausalFill
 from .interpolation import LinearFill
 from .kalman import KalmanFill
 from .pattern import PatternFill
 from .pca import PCAFill
+from .results import HELD, FillResult, LeftGap
 from .rigid import RigidFill
 from .similar import SimilarFill
 from .spline import SplineFill

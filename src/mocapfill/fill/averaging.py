@@ -80,7 +80,8 @@ import numpy as np
 
 from ..gaps import runs
 from ..geometry import pair_distance_stats, spans_plane
-from .base import FillMethod, Filled
+from .base import FillMethod
+from .results import Filled
 from .params import BOOL, Interval
 from .continuity import join_gap_ends
 from .kernel import kernel_mean

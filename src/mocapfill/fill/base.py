@@ -15,7 +15,9 @@ fillable points; this class guarantees the invariants users rely on:
 * points that are not markers (angles, forces, unlabelled trajectories) are never filled
   and never used as predictors.
 
-What each method's parameters must be, and the check of them, is :mod:`mocapfill.fill.params`.
+What each method's parameters must be, and the check of them, is :mod:`mocapfill.fill.params`;
+the records a fill hands back and passes between its steps (``FillResult``, ``LeftGap`` and the
+reasons, ``TakeView``, ``Filled``, ``GapEstimate``) are :mod:`mocapfill.fill.results`.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from __future__ import annotations
 import inspect
 import math
 from abc import ABC
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from typing import Any, ClassVar, Mapping, Sequence
 
 import numpy as np
@@ -32,16 +34,8 @@ from ..gaps import Gap, gap_arrays, run_sums, runs, runs_mask
 from ..geometry import pair_distance_stats
 from ..motion import Motion
 from .params import EDGES, Constraint, Interval, OneOf, check_edges, check_max_gap, check_params
-
-#: Reasons a gap is left unfilled, as the summary prints them.
-REASON_TOO_LONG = "longer than --max-gap"
-REASON_NEVER_OBSERVED = "marker never observed in the take"
-REASON_EDGE = "at the take's start or end (no observation on one side)"
-REASON_METHOD = "the method could not fill it"
-REASON_NOT_ASKED = "not among the gaps asked for"
-
-#: The method a result names for the samples ``edges="hold"`` held (not estimated by any method).
-HELD = "hold"
+from .results import (REASON_EDGE, REASON_METHOD, REASON_NEVER_OBSERVED, REASON_NOT_ASKED, REASON_TOO_LONG,
+                      Filled, FillResult, GapEstimate, GapMeasures, LeftGap, TakeView)
 
 
 def fillable_mm(motion: Motion) -> np.ndarray:
@@ -65,80 +59,6 @@ def fillable_mm(motion: Motion) -> np.ndarray:
         view.flags.writeable = False
         return view
     return np.multiply(motion.positions[:, motion.fillable], motion.scale_to_mm(), order="C")
-
-
-@dataclass(frozen=True)
-class LeftGap:
-    """A gap a fill left missing, and why (one line a user can read).
-
-    Examples
-    --------
-    >>> from mocapfill import read_motion, sample_path
-    >>> from mocapfill.fill import SplineFill
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> pos = take.positions.copy()
-    >>> pos[:5, 4] = np.nan
-    >>> [left] = SplineFill().fit_transform(take.with_positions(pos)).left
-    >>> left.gap, left.reason
-    (Gap(point=4, start=0, stop=5), "at the take's start or end (no observation on one side)")
-    """
-    gap: Gap
-    reason: str
-
-
-#: What a method measured of a gap while filling it, by (point, start): name -> value.
-GapMeasures = Mapping[tuple[int, int], Mapping[str, float]]
-
-
-@dataclass(frozen=True)
-class FillResult:
-    """A filled take, which samples were filled, and which gaps were left and why.
-
-    ``measures`` holds what the method measured of each gap on the take while filling it (the
-    rigid fill: how rigid the marker and its donors are; PCA: how well the donors predict the
-    marker), keyed by the take's (point, start): the default fill weighs estimates by them.
-    ``notes`` are lines a user may want to read (which members the default fill used and why).
-    ``shares``: the methods the filled samples came from, each one's share of their weight (the
-    default fill's members; empty for a single method, whose share is all of it). ``sigma``: the
-    uncertainty of every filled sample, where the method knows it.
-
-    Examples
-    --------
-    >>> from mocapfill import read_motion, sample_path
-    >>> from mocapfill.fill import LinearFill
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> pos = take.positions.copy()
-    >>> pos[20:35, 5] = pos[40:45, 5] = np.nan
-    >>> result = LinearFill().fit_transform(take.with_positions(pos))
-    >>> result.method, result.n_filled, result.n_gaps_filled, result.filled.shape, result.sigma is None
-    ('linear', 20, 2, (60, 41), True)
-    """
-
-    motion: Motion
-    filled: np.ndarray  # (frames, points) bool
-    left: tuple[LeftGap, ...]
-    method: str
-    measures: GapMeasures = field(default_factory=dict)
-    notes: tuple[str, ...] = ()
-    shares: dict[str, float] = field(default_factory=dict)
-    #: σ of each filled sample's 3D error (mm; NaN elsewhere), where the method models its own
-    #: error (the default fill: ``ensemble.uncertainty``); None where it does not
-    sigma: np.ndarray | None = None
-    #: which method each filled sample came from (frames, points): an index into
-    #: ``source_names`` (the default fill: the member of most weight in the sample's gap), -1
-    #: elsewhere; None: all from ``method``
-    source: np.ndarray | None = None
-    source_names: tuple[str, ...] = ()
-
-    @property
-    def n_filled(self) -> int:
-        return int(self.filled.sum())
-
-    @property
-    def n_gaps_filled(self) -> int:
-        """Runs of filled samples, counted per point."""
-        f = self.filled.astype(np.int8)
-        return int((np.diff(f, axis=0, prepend=0) == 1).sum())
 
 
 #: Pairwise distance statistics learned from takes: their fillable markers' labels, and
@@ -166,77 +86,6 @@ def learn_distances(motions: Sequence[Motion]) -> Distances | None:
     labels = [first.labels[i] for i in np.flatnonzero(first.fillable)]
     same = [m for m in motions if [m.labels[i] for i in np.flatnonzero(m.fillable)] == labels]
     return tuple(labels), pair_distance_stats(np.concatenate([fillable_mm(m) for m in same]))
-
-
-@dataclass(frozen=True)
-class TakeView:
-    """What a fill needs of the take it fills beyond the positions ``_fill`` gets: built per take
-    by :meth:`FillMethod._view` and handed to ``_fill`` (``view=``, for methods that
-    ``uses_view``), never kept on the method. Methods add fields in subclasses (the networks:
-    the columns of their markers).
-
-    Examples
-    --------
-    >>> from mocapfill import read_motion, sample_path
-    >>> from mocapfill.fill import LinearFill
-    >>> view = LinearFill()._view(read_motion(sample_path()).frames(0, 10))
-    >>> view.labels[0], view.names[0]
-    ('Male:LFWT', 'LFWT')
-    """
-
-    #: the labels and names (``Motion.names``) of the fillable points, the columns ``_fill`` sees
-    labels: tuple[str, ...]
-    names: tuple[str, ...]
-
-
-@dataclass(frozen=True)
-class ColumnsView(TakeView):
-    """The take as a model of its own markers sees it (the networks): the column (among the
-    fillable points) of each of the model's markers, in the model's order.
-
-    Examples
-    --------
-    >>> view = ColumnsView(("S:LSHO", "S:RSHO"), ("LSHO", "RSHO"), columns=(1, 0))  # a model of RSHO, LSHO
-    >>> [view.names[c] for c in view.columns]
-    ['RSHO', 'LSHO']
-    """
-
-    columns: tuple[int, ...]
-
-
-@dataclass(frozen=True)
-class Filled:
-    """What ``_fill`` returns (a bare array of positions is read as ``Filled(values)``): the
-    positions (frames, points, 3) mm, NaN where it could not fill; what it measured of the gaps,
-    by (column of ``positions``, start); notes and shares as :class:`FillResult` has them.
-
-    Examples
-    --------
-    >>> filled = Filled(np.zeros((5, 2, 3)), measures={(0, 1): {"rigidity_mm": 2.5}})
-    >>> filled.values.shape, filled.measures[0, 1], filled.notes
-    ((5, 2, 3), {'rigidity_mm': 2.5}, ())
-    """
-
-    values: np.ndarray
-    measures: GapMeasures = field(default_factory=dict)
-    notes: tuple[str, ...] = ()
-    shares: Mapping[str, float] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class GapEstimate:
-    """What ``_fill_gap`` may return where it measured the gap too (a bare array or None is read
-    as ``GapEstimate(values)``): the (b - a, 3) estimate or None, and the gap's measures.
-
-    Examples
-    --------
-    >>> estimate = GapEstimate(np.zeros((4, 3)), {"match_mm": 12.0})
-    >>> estimate.values.shape, estimate.measures
-    ((4, 3), {'match_mm': 12.0})
-    """
-
-    values: np.ndarray | None
-    measures: Mapping[str, float] | None = None
 
 
 class FillMethod(ABC):

@@ -29,7 +29,8 @@ import numpy as np
 
 from ..gaps import gap_arrays
 from ..motion import Motion
-from .base import FillMethod, FillResult
+from .base import FillMethod
+from .results import FillResult
 
 Factory = Callable[..., FillMethod]
 

@@ -7,7 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry import pair_distance_stats
-from .base import FillMethod, TakeView
+from .base import FillMethod
+from .results import TakeView
 from .params import InstanceOf
 from .continuity import match_gap_ends
 

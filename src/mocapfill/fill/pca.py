@@ -40,7 +40,8 @@ from functools import lru_cache
 import numpy as np
 
 from ..geometry import best_fit_transform, gram_axes, pair_distance_stats, spans_plane
-from .base import FillMethod, GapEstimate
+from .base import FillMethod
+from .results import GapEstimate
 from .params import BOOL, Interval
 from .continuity import match_gap_ends
 from .kinds import GAP_KINDS

@@ -7,7 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry import best_fit_transform, pair_distance_stats, spans_plane
-from .base import FillMethod, GapEstimate
+from .base import FillMethod
+from .results import GapEstimate
 from .params import Interval
 from .continuity import match_gap_ends
 from .kernel import kernel_mean

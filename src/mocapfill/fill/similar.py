@@ -51,7 +51,8 @@ from scipy.spatial import cKDTree
 
 from ..geometry import best_fit_transform, gram_axes, pair_distance_stats, spans_plane
 from ..motion import Motion
-from .base import FillMethod, GapEstimate, TakeView
+from .base import FillMethod
+from .results import GapEstimate, TakeView
 from .params import Interval, Satisfies
 from .continuity import match_gap_ends
 from .kinds import GAP_KINDS

@@ -11,7 +11,8 @@ import os
 
 import numpy as np
 
-from ..fill.base import ColumnsView, FillMethod
+from ..fill.base import FillMethod
+from ..fill.results import ColumnsView
 from ..fill.params import BOOL, InstanceOf, Interval
 from ..fill.continuity import join_gap_ends
 from ..fill.kinds import GAP_KINDS

@@ -12,7 +12,8 @@ import os
 import numpy as np
 
 from ..errors import MarkerSetMismatch, RateMismatch
-from ..fill.base import ColumnsView, FillMethod
+from ..fill.base import FillMethod
+from ..fill.results import ColumnsView
 from ..fill.params import BOOL, InstanceOf, Interval, Satisfies
 from ..fill.continuity import join_gap_ends
 from ..motion import Motion

@@ -3,7 +3,7 @@ timeline as an image (``timeline``)."""
 
 from __future__ import annotations
 
-from ..fill.base import FillResult
+from ..fill.results import FillResult
 from ..motion import Motion
 from .data import ReportInput
 from .html import render, write_report
