@@ -3,17 +3,16 @@
 import json
 
 from mocapfill.cli.main import main
-from mocapfill.evaluation.speed import (
+from mocapfill.evaluation.limits import (
     Product,
-    bench_take,
     fused_step_products,
     limit,
     lstm_products,
     lstm_training_products,
     matmul_gflops,
-    measure,
     network_flops_per_frame,
 )
+from mocapfill.evaluation.speed import bench_take, measure
 
 SHARES = ("share_of_matmul_limit", "fill_share_of_matmul_limit", "network_pass_share_of_matmul_limit")
 

@@ -130,7 +130,7 @@ def run(args) -> int:
 
 
 def _share(row: dict, prefix: str = "") -> str:
-    """A network's share of the limit of its own products (``evaluation.speed.Limit``)."""
+    """A network's share of the limit of its own products (``evaluation.limits.Limit``)."""
     beaten = " (the products' timings beaten: the limit is this rate)" if row[f"{prefix}limit_beaten"] else ""
     return (f"{100 * row[f'{prefix}share_of_matmul_limit']:.0f} % of the limit at its shapes, "
             f"{row[f'{prefix}limit_gflops']:.1f} GFLOP/s{beaten}")

@@ -1,7 +1,7 @@
 """What ``mocapfill bench`` measures, step by step: each function takes the settings (a
 :class:`Bench`, prepared once) and returns the plain record the command prints and writes to
 its JSON file (``docs/bench.md`` describes every field). The networks' shares of the
-matrix-multiply limit are measured as ``evaluation.speed`` says: against the network's own
+matrix-multiply limit are measured as ``evaluation.limits`` says: against the network's own
 products at the shapes each piece of work runs them, on its thread, in its process.
 """
 
@@ -15,21 +15,17 @@ from pathlib import Path
 
 import numpy as np
 
-from .speed import (
+from .limits import (
     Limit,
-    Measured,
     Product,
-    bench_take,
     fused_step_products,
-    latencies_ms,
     lstm_products,
     lstm_training_products,
     matmul_gflops,
-    measure,
     measure_against_limit,
     network_flops_per_frame,
-    set_single_thread,
 )
+from .speed import Measured, bench_take, latencies_ms, measure, set_single_thread
 
 #: The network rows of the fill table, beside ``auto`` and every fill method.
 NETWORK_ROWS = ("lstm offline", "lstm offline sequential", "lstm online")
@@ -473,9 +469,9 @@ def training_in_process(b: Bench) -> dict:
     ...                      build_net(config, take.n_points).eval())
     >>> b = Bench(settings, model, "tiny.pt", sample, truth, bench_take(sample, 60)[1], jobs=1)
     >>> from unittest import mock
-    >>> from mocapfill.evaluation import speed
-    >>> quick = lambda products, library, seconds, timer=speed.time_products: timer(products, library, 0.0, 1)
-    >>> with mock.patch("mocapfill.evaluation.speed.time_products", quick):  # each shape timed once, not for 0.05 s
+    >>> from mocapfill.evaluation import limits
+    >>> quick = lambda products, library, seconds, timer=limits.time_products: timer(products, library, 0.0, 1)
+    >>> with mock.patch("mocapfill.evaluation.limits.time_products", quick):  # each shape timed once, not for 0.05 s
     ...     record = training_in_process(b)
     >>> sorted(record)
     ['frames_per_s', 'limit_beaten', 'limit_gflops', 'peak_rss_mb', 'products_gflops', 'shape', 'share_of_matmul_limit']
