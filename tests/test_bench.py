@@ -84,7 +84,8 @@ def test_network_shares_are_at_most_one_on_a_tiny_run():
     """Every network row and the in-process training at the smallest settings: each share of
     the limit measured at its own shapes, in its own process, is in (0, 1] (a property of how
     the limit is measured, not a speed)."""
-    from mocapfill.evaluation.bench import NETWORK_ROWS, Bench, BenchSettings, fill_row, training_in_process
+    from mocapfill.evaluation.bench import NETWORK_ROWS, Bench, BenchSettings, fill_row
+    from mocapfill.evaluation.bench_networks import training_in_process
 
     b = Bench.prepare(BenchSettings(frames=300, methods=NETWORK_ROWS, train_steps=1))
     records = [fill_row(b, name) for name in NETWORK_ROWS] + [training_in_process(b)]

@@ -1,6 +1,6 @@
 """``mocapfill bench``: fill throughput, online latency, training throughput and memory; each
 network's share of the limit of its own matrix products, measured the way it runs them. The
-measuring is ``evaluation.bench``'s; this parses, calls, prints and writes."""
+measuring is ``evaluation.bench``'s and ``evaluation.bench_networks``'; this parses, calls, prints and writes."""
 
 from __future__ import annotations
 
@@ -45,8 +45,10 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    """Parse, call ``evaluation.bench`` step by step, print each record as it comes, write them."""
+    """Parse, call ``evaluation.bench`` and ``evaluation.bench_networks`` step by step, print each
+    record as it comes, write them."""
     from ..evaluation import bench as B
+    from ..evaluation import bench_networks as N
 
     settings = B.BenchSettings(
         frames=args.frames, long_minutes=args.long_minutes, auto_minutes=args.auto_minutes, model=args.model,
@@ -94,29 +96,29 @@ def run(args) -> int:
             for r in real:
                 print(f"batch of the {r['takes']} real takes, --jobs {r['jobs']}: {r['takes_per_minute']:.1f} "
                       f"takes/min ({r['seconds']:.1f} s, {r['failed']} failed)")
-    for key, (what, c) in B.streams(b).items():
+    for key, (what, c) in N.streams(b).items():
         out[key] = c
         print(f"{what}, per frame: p50 {c['p50_ms']:.2f} ms, p99 {c['p99_ms']:.2f} ms; RMSE over "
               f"the gaps of these frames it filled ({100 * c['filled']:.0f} %): {c['rmse_cm']:.4f} cm")
     if model is not None:
-        net = B.network_record(b)
+        net = N.network_record(b)
         print(f"network {net['architecture']}: {net['flops_per_frame'] / 1e6:.2f} MFLOP per frame")
         print(f"online, per frame: fused p50 {net['online_fused_p50_ms']:.2f} ms, p99 {net['online_fused_p99_ms']:.2f} ms"
               f"; nn.LSTM p50 {net['online_plain_p50_ms']:.2f} ms, p99 {net['online_plain_p99_ms']:.2f} ms "
               f"(budget at {take.rate:g} Hz: {1000 / take.rate:.1f} ms); RMSE over the gaps of these frames: fused "
               f"{net['online_fused_rmse_cm']:.4f} cm, nn.LSTM {net['online_plain_rmse_cm']:.4f} cm")
-        t = net["training"] = B.training_in_process(b)
+        t = net["training"] = N.training_in_process(b)
         print(f"training: {t['frames_per_s']:.0f} frames/s"
               + (f" ({_share(t)}; {t['shape']})" if "share_of_matmul_limit" in t else "")
               + f", peak RSS {t['peak_rss_mb']:.0f} MB")
         if args.train_processes:
-            net["training_processes"] = B.training_processes(b)
+            net["training_processes"] = N.training_processes(b)
             for t in net["training_processes"]:
                 print(f"training under torchrun, {t['processes']} process{'es' if t['processes'] > 1 else ''} of one "
                       f"thread: {t['frames_per_s']:.0f} frames/s ({t['steps_per_process'][0]} steps of a batch in "
                       f"each, {t['seconds']:.1f} s)")
         if args.long_minutes > 0:
-            lt = net["long_take"] = B.long_take(b)
+            lt = net["long_take"] = N.long_take(b)
             print(f"long take ({args.long_minutes:g} min, {lt['frames']} frames), lstm offline: fill "
                   f"{lt['fill_frames_per_s']:.0f} frames/s" + (f" ({_share(lt, 'fill_')})" if "shape" in lt else "")
                   + f", peak RSS {lt['fill_peak_rss_mb']:.0f} MB; the network pass alone "
