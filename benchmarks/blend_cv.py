@@ -61,7 +61,7 @@ NETWORK_SUBJECTS = {"85", "135", "HDM bd"}
 
 
 NOT_FIRST_STAGE = ("blend.py", "constraints.py", "causal.py", "causal_pca.py", "online.py", "streaming.py",
-                   "bidir_training.py")
+                   "bidir_training.py", "bidir_windows.py")
 
 
 def code_key() -> str:
@@ -72,7 +72,7 @@ def code_key() -> str:
     errors do not include, the online fills (``fill/causal.py``, ``fill/causal_pca.py``,
     ``ensemble/online.py``) and the
     LSTM's streaming step (``nn/streaming.py``), which the first stage never runs, and the gap
-    network's training (``nn/bidir_training.py``): the first stage reads the shipped weights,
+    network's training (``nn/bidir_training.py``, ``nn/bidir_windows.py``): the first stage reads the shipped weights,
     hashed with the paper's network's."""
     h = hashlib.sha256()
     src = ROOT / "src" / "mocapfill"

@@ -16,12 +16,12 @@ flag per marker, the centre's velocity; 30 Hz windows of 256 frames) and write e
   over markers as well (a token per marker and frame) would cost 41 times the tokens, too much
   for this machine's budget.
 
-Each is trained by ``nn.bidir_training``'s own pieces (its windows, augmentation, masks and
-loss; the same seed, so the same windows in the same order) for ``--steps`` batches of 16, Adam
+Each is trained by ``nn.bidir_training``'s own pieces (``nn.bidir_windows``' windows, augmentation,
+masks, and its loss; the same seed, so the same windows in the same order) for ``--steps`` batches of 16, Adam
 with a cosine schedule (lr 1e-3 for the GRU as shipped; 5e-4 with 50 steps of warm-up for the
 attention net, the usual setting for a transformer, which diverges more easily), then scored:
 RMSE per coordinate (cm) over the masked samples of the validation subject's 64 fixed windows
-(``nn.bidir_training.validation_set``), and on the six subjects' complete marker takes cut to
+(``nn.bidir_windows.validation_set``), and on the six subjects' complete marker takes cut to
 12 s (``harness.takes``; in neither network's training), cases r20, l3 and l30, seed 0, through
 ``nn.bidir_fill.BidirFill``. The budget is far below the shipped network's (2400 steps): it
 compares the architectures at equal cost on this machine, not their ceilings, and the
@@ -43,8 +43,8 @@ import torch
 from mocapfill.evaluation.runner import score_fill
 from mocapfill.nn.bidir_fill import BidirFill
 from mocapfill.nn.bidir import new_model
-from mocapfill.nn.bidir_training import (AUGMENT, BATCH, Windows, batch_tensors, evaluate, optimise_step,
-                                         rendered_takes, validation_set)
+from mocapfill.nn.bidir_training import BATCH, batch_tensors, evaluate, optimise_step
+from mocapfill.nn.bidir_windows import AUGMENT, Windows, rendered_takes, validation_set
 
 from .harness import DATA, eval_mask, recorded, takes
 

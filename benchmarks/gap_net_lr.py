@@ -5,7 +5,7 @@ comparison with the GRU does not rest on one untuned setting.
 
 Each rate trains the same network on the same windows in the same order (``gap_net_arch.train``:
 same seed, batches, warm-up and cosine schedule, only the peak rate changed) and is scored on the
-validation subject's fixed windows (``nn.bidir_training.validation_set``), which is how
+validation subject's fixed windows (``nn.bidir_windows.validation_set``), which is how
 ``gap_net_arch`` chooses. Nothing here reads the six subjects' takes: the rate is chosen on
 validation alone. The GRU (1e-3) and the attention net at 5e-4 scored 7.92 and 10.50 cm there
 (``docs/experiments/gap_net_arch.md``, 1000 batches, 2 threads). Figures:

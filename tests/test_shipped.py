@@ -71,7 +71,7 @@ def test_the_shipped_gap_network_never_saw_the_scored_subjects_and_the_models_fi
     package ships as a model stays within the issue's 30 MB."""
     from mocapfill.shipped import BIDIR, shipped
     from mocapfill.nn.bidir import load_bidir
-    from mocapfill.nn.bidir_training import HELD_OUT
+    from mocapfill.nn.bidir_windows import HELD_OUT
 
     path = shipped(BIDIR)
     model = load_bidir(path)
