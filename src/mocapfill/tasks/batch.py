@@ -224,11 +224,12 @@ def _end_group(proc, sig: int) -> None:
 
 def _child(job: Job, settings: FillSettings, force: bool, threads: int, conn) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent ends its fills on Ctrl-C
-    os.setpgid(0, 0)  # a group of its own, its workers in it: the parent can end them together
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)  # blocked by the parent over the fork
     # SIGTERM: the command line's handler (inherited over fork) unwinds the write; elsewhere
-    # the default ends the process, and atomic writes leave no output either way
+    # the default ends the process, and atomic writes leave no output either way. One the
+    # parent sent before this child was ready is delivered at the unblocking, inside the try
     try:
+        os.setpgid(0, 0)  # a group of its own, its workers in it: the parent can end them together
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)  # blocked by the parent over the fork
         with progress_bars(False):  # one bar, the batch's
             record = fill_file(job.source, job.output, settings, force, threads)
     except BaseException:  # terminated: the write has unwound; end without a traceback
