@@ -79,12 +79,8 @@ def network_record(b: Bench) -> dict:
     >>> truth, take = bench_take(sample, 60)
     >>> b = Bench(settings, None, None, sample, truth, take, jobs=1, rows=["linear"])
     >>> take = truth
-    >>> from mocapfill.nn.config import NetworkConfig
-    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
-    >>> from mocapfill.nn.preprocessing import Normaliser
-    >>> config = NetworkConfig(width=8, depth=1, batch_size=2, sequence_length=8)  # tiny, untrained
-    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
-    ...                      build_net(config, take.n_points).eval())
+    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> model = untrained_model(take.names, take.rate, batch_size=2, sequence_length=8)  # tiny, random weights
     >>> b = Bench(settings, model, "tiny.pt", sample, truth, bench_take(sample, 60)[1], jobs=1)
     >>> record = network_record(b)
     >>> record["model"], record["architecture"], sorted(k for k in record if k.startswith("online_fused"))
@@ -135,12 +131,8 @@ def training_in_process(b: Bench) -> dict:
     >>> truth, take = bench_take(sample, 60)
     >>> b = Bench(settings, None, None, sample, truth, take, jobs=1, rows=["linear"])
     >>> take = truth
-    >>> from mocapfill.nn.config import NetworkConfig
-    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
-    >>> from mocapfill.nn.preprocessing import Normaliser
-    >>> config = NetworkConfig(width=8, depth=1, batch_size=2, sequence_length=8)  # tiny, untrained
-    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
-    ...                      build_net(config, take.n_points).eval())
+    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> model = untrained_model(take.names, take.rate, batch_size=2, sequence_length=8)  # tiny, random weights
     >>> b = Bench(settings, model, "tiny.pt", sample, truth, bench_take(sample, 60)[1], jobs=1)
     >>> from unittest import mock
     >>> from mocapfill.evaluation import limits
@@ -197,12 +189,8 @@ def training_processes(b: Bench) -> list[dict]:
     >>> truth, take = bench_take(sample, 60)
     >>> b = Bench(settings, None, None, sample, truth, take, jobs=1, rows=["linear"])
     >>> take = truth
-    >>> from mocapfill.nn.config import NetworkConfig
-    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
-    >>> from mocapfill.nn.preprocessing import Normaliser
-    >>> config = NetworkConfig(width=8, depth=1, batch_size=2, sequence_length=8)  # tiny, untrained
-    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
-    ...                      build_net(config, take.n_points).eval())
+    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> model = untrained_model(take.names, take.rate, batch_size=2, sequence_length=8)  # tiny, random weights
     >>> b = Bench(settings, model, "tiny.pt", sample, truth, bench_take(sample, 60)[1], jobs=1)
     >>> from unittest import mock
     >>> with mock.patch("mocapfill.evaluation.scaling.training_throughput") as run:  # torchrun takes seconds
@@ -245,12 +233,8 @@ def long_take(b: Bench) -> dict:
     >>> truth, take = bench_take(sample, 60)
     >>> b = Bench(settings, None, None, sample, truth, take, jobs=1, rows=["linear"])
     >>> take = truth
-    >>> from mocapfill.nn.config import NetworkConfig
-    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
-    >>> from mocapfill.nn.preprocessing import Normaliser
-    >>> config = NetworkConfig(width=8, depth=1, batch_size=2, sequence_length=8)  # tiny, untrained
-    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
-    ...                      build_net(config, take.n_points).eval())
+    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> model = untrained_model(take.names, take.rate, batch_size=2, sequence_length=8)  # tiny, random weights
     >>> b = Bench(settings, model, "tiny.pt", sample, truth, bench_take(sample, 60)[1], jobs=1)
     >>> record = long_take(b)  # 0.005 minutes: a 36-frame take
     >>> record["frames"], record["shape"], record["fill_frames_per_s"] > 0

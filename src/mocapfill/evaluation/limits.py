@@ -60,12 +60,8 @@ def network_flops_per_frame(model) -> float:
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> from mocapfill.nn.config import NetworkConfig
-    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
-    >>> from mocapfill.nn.preprocessing import Normaliser
-    >>> config = NetworkConfig(width=8, depth=1, batch_size=2, sequence_length=8)  # tiny, untrained
-    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
-    ...                      build_net(config, take.n_points).eval())
+    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> model = untrained_model(take.names, take.rate, batch_size=2, sequence_length=8)  # tiny, random weights
     >>> network_flops_per_frame(model)  # 2 x 4 x 8 x (123 + 8) + 2 x 8 x 123
     10352.0
     """
@@ -131,12 +127,8 @@ def lstm_products(model, batch: int, steps: int, chunk: int | None = None) -> li
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> from mocapfill.nn.config import NetworkConfig
-    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
-    >>> from mocapfill.nn.preprocessing import Normaliser
-    >>> config = NetworkConfig(width=8, depth=1, batch_size=2, sequence_length=8)  # tiny, untrained
-    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
-    ...                      build_net(config, take.n_points).eval())
+    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> model = untrained_model(take.names, take.rate, batch_size=2, sequence_length=8)  # tiny, random weights
     >>> products = lstm_products(model, batch=4, steps=100, chunk=32)
     >>> sum(p.flops for p in products) == 4 * 100 * network_flops_per_frame(model)
     True
@@ -169,12 +161,8 @@ def lstm_training_products(model, batch: int, steps: int) -> list[Product]:
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> from mocapfill.nn.config import NetworkConfig
-    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
-    >>> from mocapfill.nn.preprocessing import Normaliser
-    >>> config = NetworkConfig(width=8, depth=1, batch_size=2, sequence_length=8)  # tiny, untrained
-    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
-    ...                      build_net(config, take.n_points).eval())
+    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> model = untrained_model(take.names, take.rate, batch_size=2, sequence_length=8)  # tiny, random weights
     >>> products = lstm_training_products(model, batch=2, steps=8)
     >>> f = network_flops_per_frame(model)
     >>> sum(p.flops for p in products) == 2 * 8 * (3 * f - 2 * 4 * 8 * model.pose_dim)
@@ -204,12 +192,8 @@ def fused_step_products(model, frames: int) -> list[Product]:
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> from mocapfill.nn.config import NetworkConfig
-    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
-    >>> from mocapfill.nn.preprocessing import Normaliser
-    >>> config = NetworkConfig(width=8, depth=1, batch_size=2, sequence_length=8)  # tiny, untrained
-    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
-    ...                      build_net(config, take.n_points).eval())
+    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> model = untrained_model(take.names, take.rate, batch_size=2, sequence_length=8)  # tiny, random weights
     >>> products = fused_step_products(model, frames=10)
     >>> [p.shape for p in products], sum(p.flops for p in products) == 10 * network_flops_per_frame(model)
     ([(32, 131, 1), (123, 8, 1)], True)

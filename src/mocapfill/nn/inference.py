@@ -112,13 +112,8 @@ def reconstruct(model: TrainedModel, centred: np.ndarray, chunk: int = CHUNK, se
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> import torch
-    >>> from mocapfill.nn.config import NetworkConfig
-    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
-    >>> from mocapfill.nn.preprocessing import Normaliser
-    >>> config = NetworkConfig(width=8, depth=1)  # a tiny, untrained LSTM of the take's markers
-    >>> _ = torch.manual_seed(0)
-    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
-    ...                      build_net(config, take.n_points).eval())
+    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> model = untrained_model(take.names, take.rate)  # tiny, random weights
     >>> from mocapfill.nn.preprocessing import centred_positions
     >>> centred, centre = centred_positions(take, list(range(take.n_points)))
     >>> rec = reconstruct(model, centred)
@@ -161,13 +156,8 @@ class OnlineFiller:
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> import torch
-    >>> from mocapfill.nn.config import NetworkConfig
-    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
-    >>> from mocapfill.nn.preprocessing import Normaliser
-    >>> config = NetworkConfig(width=8, depth=1)  # a tiny, untrained LSTM of the take's markers
-    >>> _ = torch.manual_seed(0)
-    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
-    ...                      build_net(config, take.n_points).eval())
+    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> model = untrained_model(take.names, take.rate)  # tiny, random weights
     >>> filler = OnlineFiller(model)
     >>> frame = take.positions[0].copy(); frame[5] = np.nan
     >>> out = filler.step(frame)
@@ -259,13 +249,8 @@ def causal_centres(model: TrainedModel, positions: np.ndarray) -> np.ndarray:
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> import torch
-    >>> from mocapfill.nn.config import NetworkConfig
-    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
-    >>> from mocapfill.nn.preprocessing import Normaliser
-    >>> config = NetworkConfig(width=8, depth=1)  # a tiny, untrained LSTM of the take's markers
-    >>> _ = torch.manual_seed(0)
-    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
-    ...                      build_net(config, take.n_points).eval())
+    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> model = untrained_model(take.names, take.rate)  # tiny, random weights
     >>> centres = causal_centres(model, take.positions)
     >>> centres.shape, bool(np.allclose(centres[0], take.positions[0, :4].mean(axis=0)))
     ((60, 3), True)

@@ -73,6 +73,28 @@ def build_net(config: NetworkConfig, n_markers: int) -> torch.nn.Module:
     return WindowNet(3 * n_markers, config.sequence_length, config.width, config.depth, config.dropout)
 
 
+def untrained_model(labels, rate: float, seed: int = 0, **settings) -> TrainedModel:
+    """A tiny network of ``labels`` at ``rate`` with random weights (seeded, without touching
+    torch's global generator) and a plain normaliser (about the origin, 1 m to one): what the
+    examples, tests and timings run where a trained network's accuracy does not matter; never
+    for filling a take. ``settings``: the ``NetworkConfig`` fields, 8 units x 1 layer unless
+    given.
+
+    Examples
+    --------
+    >>> model = untrained_model(("LSHO", "RSHO", "C7"), 120.0)
+    >>> model.config.width, model.config.depth, model.labels, model.pose_dim
+    (8, 1, ('LSHO', 'RSHO', 'C7'), 9)
+    >>> untrained_model(("A",), 120.0, model="window", sequence_length=4).net.window
+    4
+    """
+    config = NetworkConfig(**{"width": 8, "depth": 1, **settings})
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        net = build_net(config, len(labels)).eval()
+    return TrainedModel(config, tuple(labels), rate, Normaliser(np.zeros(3 * len(labels)), 1000.0, 0.1), net)
+
+
 def save_model(model: TrainedModel, path: str | os.PathLike[str], overwrite: bool = True) -> None:
     """Write ``model`` to ``path`` (atomically; ``overwrite=False`` refuses an existing file); :func:`load_model` reads it.
 
@@ -82,13 +104,7 @@ def save_model(model: TrainedModel, path: str | os.PathLike[str], overwrite: boo
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> import torch
-    >>> from mocapfill.nn.config import NetworkConfig
-    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
-    >>> from mocapfill.nn.preprocessing import Normaliser
-    >>> config = NetworkConfig(width=8, depth=1)  # a tiny, untrained LSTM of the take's markers
-    >>> _ = torch.manual_seed(0)
-    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
-    ...                      build_net(config, take.n_points).eval())
+    >>> model = untrained_model(take.names, take.rate)  # tiny, random weights
     >>> import os, tempfile
     >>> path = os.path.join(tempfile.mkdtemp(), "lstm.pt")
     >>> save_model(model, path)

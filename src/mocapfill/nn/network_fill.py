@@ -90,13 +90,8 @@ class NetworkFill(FillMethod):
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> import torch
-    >>> from mocapfill.nn.config import NetworkConfig
-    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
-    >>> from mocapfill.nn.preprocessing import Normaliser
-    >>> config = NetworkConfig(width=8, depth=1)  # a tiny, untrained LSTM of the take's markers
-    >>> _ = torch.manual_seed(0)
-    >>> model = TrainedModel(config, take.names, take.rate, Normaliser(np.zeros(3 * take.n_points), 1000.0, 0.1),
-    ...                      build_net(config, take.n_points).eval())
+    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> model = untrained_model(take.names, take.rate)  # tiny, random weights
     >>> gappy = take.positions.copy(); gappy[10:30, 5] = np.nan
     >>> result = NetworkFill(model).fit_transform(take.with_positions(gappy))
     >>> int(result.motion.missing.sum()), result.motion.positions[:10].tolist() == gappy[:10].tolist()
