@@ -213,14 +213,12 @@ def run(args) -> int:
     Examples
     --------
     >>> import contextlib, io, tempfile
-    >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path, write_motion
     >>> from mocapfill.cli.main import main
     >>> root = Path(tempfile.mkdtemp())
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> pos = take.positions.copy()
-    >>> pos[20:35, 5] = np.nan
-    >>> write_motion(take.with_positions(pos), root / "walk.c3d")
+    >>> from mocapfill.io.sample import gappy_sample
+    >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+    >>> write_motion(gappy, root / "walk.c3d")
     []
     >>> main(["fill", str(root / "walk.c3d"), "-o", str(root / "filled.c3d"), "--method", "linear", "--max-gap", "0.1"])
     /.../walk.c3d -> /.../filled.c3d: linear filled 0 samples in 0 gaps of 0 points
@@ -293,15 +291,13 @@ def run_batch_command(args) -> int:
     Examples
     --------
     >>> import contextlib, io, tempfile
-    >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path, write_motion
     >>> from mocapfill.cli.main import main
     >>> root = Path(tempfile.mkdtemp())
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> pos = take.positions.copy()
-    >>> pos[20:35, 5] = np.nan
+    >>> from mocapfill.io.sample import gappy_sample
+    >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
     >>> (root / "takes").mkdir()
-    >>> write_motion(take.with_positions(pos), root / "takes" / "walk.c3d")
+    >>> write_motion(gappy, root / "takes" / "walk.c3d")
     []
     >>> with contextlib.redirect_stderr(io.StringIO()):  # the progress bar
     ...     code = main(["fill", str(root / "takes"), "-o", str(root / "out"), "--method", "linear", "--jobs", "1"])

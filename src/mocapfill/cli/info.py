@@ -41,14 +41,12 @@ def run(args) -> int:
     Examples
     --------
     >>> import contextlib, io, tempfile
-    >>> import numpy as np
     >>> from mocapfill import sample_path, write_motion
     >>> from mocapfill.cli.main import main
     >>> root = Path(tempfile.mkdtemp())
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> pos = take.positions.copy()
-    >>> pos[20:35, 5] = np.nan
-    >>> write_motion(take.with_positions(pos), root / "walk.c3d")
+    >>> from mocapfill.io.sample import gappy_sample
+    >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+    >>> write_motion(gappy, root / "walk.c3d")
     []
     >>> out = io.StringIO()
     >>> with contextlib.redirect_stdout(out):  # a line for each of the 41 markers

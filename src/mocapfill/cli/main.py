@@ -84,13 +84,11 @@ def main(argv: list[str] | None = None, keep_request: bool = False) -> int:
     --------
     >>> import contextlib, io, tempfile
     >>> from pathlib import Path
-    >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path, write_motion
     >>> root = Path(tempfile.mkdtemp())
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> pos = take.positions.copy()
-    >>> pos[20:35, 5] = np.nan
-    >>> write_motion(take.with_positions(pos), root / "walk.c3d")
+    >>> from mocapfill.io.sample import gappy_sample
+    >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+    >>> write_motion(gappy, root / "walk.c3d")
     []
     >>> main(["fill", str(root / "walk.c3d"), "-o", str(root / "filled.c3d"), "--method", "linear"])
     /.../walk.c3d -> /.../filled.c3d: linear filled 15 samples in 1 gaps of 1 points

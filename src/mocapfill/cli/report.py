@@ -45,14 +45,12 @@ def run(args) -> int:
     Examples
     --------
     >>> import contextlib, io, tempfile
-    >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path, write_motion
     >>> from mocapfill.cli.main import main
     >>> root = Path(tempfile.mkdtemp())
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> pos = take.positions.copy()
-    >>> pos[20:35, 5] = np.nan
-    >>> write_motion(take.with_positions(pos), root / "walk.c3d")
+    >>> from mocapfill.io.sample import gappy_sample
+    >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+    >>> write_motion(gappy, root / "walk.c3d")
     []
     >>> main(["fill", "-q", str(root / "walk.c3d"), "-o", str(root / "filled.c3d"), "--method", "linear"])
     0

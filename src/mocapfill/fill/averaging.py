@@ -98,11 +98,9 @@ class ModelAveragingFill(FillMethod):
 
     Examples
     --------
-    >>> from mocapfill import read_motion, sample_path
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> pos = take.positions.copy()
-    >>> pos[20:35, 5] = np.nan
-    >>> result = ModelAveragingFill().fit_transform(take.with_positions(pos))
+    >>> from mocapfill.io.sample import gappy_sample
+    >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+    >>> result = ModelAveragingFill().fit_transform(gappy)
     >>> err = np.linalg.norm(result.motion.positions[20:35, 5] - take.positions[20:35, 5], axis=1)
     >>> result.method, result.n_filled, bool(err.max() < 3.0)  # mm
     ('pma', 15, True)

@@ -196,13 +196,10 @@ def check_observed_samples_kept(make: Factory, take: Motion) -> None:
 
     Examples
     --------
-    >>> import numpy as np
-    >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import LinearFill
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> pos = take.positions.copy()
-    >>> pos[20:35, 5] = np.nan
-    >>> check_observed_samples_kept(LinearFill, take.with_positions(pos))
+    >>> from mocapfill.io.sample import gappy_sample
+    >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+    >>> check_observed_samples_kept(LinearFill, gappy)
     """
     before = take.positions.copy()
     result = _fill(make, take)
@@ -227,13 +224,10 @@ def check_units(make: Factory, take: Motion) -> None:
 
     Examples
     --------
-    >>> import numpy as np
-    >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import PCAFill
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> pos = take.positions.copy()
-    >>> pos[20:35, 5] = np.nan
-    >>> check_units(PCAFill, take.with_positions(pos))  # the fill in m is the fill in mm
+    >>> from mocapfill.io.sample import gappy_sample
+    >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+    >>> check_units(PCAFill, gappy)  # the fill in m is the fill in mm
     """
     mm = _fill(make, take.in_units("mm"))
     metres = _fill(make, take.in_units("m"))
@@ -270,14 +264,11 @@ def check_no_future_frame(make: Factory, take: Motion, seed: int = 5) -> None:
 
     Examples
     --------
-    >>> import numpy as np
-    >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import CausalFill, LinearFill
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> pos = take.positions.copy()
-    >>> pos[20:35, 5] = np.nan
-    >>> check_no_future_frame(CausalFill, take.with_positions(pos))  # the causal fill reads no later frame
-    >>> check_no_future_frame(LinearFill, take.with_positions(pos))  # a line reads the gap's far end
+    >>> from mocapfill.io.sample import gappy_sample
+    >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+    >>> check_no_future_frame(CausalFill, gappy)  # the causal fill reads no later frame
+    >>> check_no_future_frame(LinearFill, gappy)  # a line reads the gap's far end
     Traceback (most recent call last):
     ...
     AssertionError: ...LinearFill: frames up to ... depend on later frames...
@@ -321,13 +312,10 @@ def check_fill_method(make: Factory, take: Motion, causal: bool = False, skip: S
 
     Examples
     --------
-    >>> import numpy as np
-    >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import CausalFill
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> pos = take.positions.copy()
-    >>> pos[20:35, 5] = np.nan
-    >>> check_fill_method(CausalFill, take.with_positions(pos), causal=True, skip=("units",))
+    >>> from mocapfill.io.sample import gappy_sample
+    >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+    >>> check_fill_method(CausalFill, gappy, causal=True, skip=("units",))
     ['params_declared', 'invalid_params_refused', 'fit_keeps_params', 'transform_leaves_method_unchanged', 'observed_samples_kept', 'jobs', 'no_future_frame']
     """
     run = []

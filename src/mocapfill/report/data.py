@@ -56,11 +56,9 @@ class ReportInput:
 
     Examples
     --------
-    >>> from mocapfill import read_motion, sample_path
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> pos = take.positions.copy()
-    >>> pos[20:35, 5] = np.nan
-    >>> report = ReportInput(take.with_positions(pos), take, "linear", title="walk")
+    >>> from mocapfill.io.sample import gappy_sample
+    >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+    >>> report = ReportInput(gappy, take, "linear", title="walk")
     >>> pack(report)["summary"]["filled_samples"]
     15
     """
@@ -107,11 +105,9 @@ def pack(report: ReportInput, max_bytes: int = MAX_BYTES) -> dict:
 
     Examples
     --------
-    >>> from mocapfill import read_motion, sample_path
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> pos = take.positions.copy()
-    >>> pos[20:35, 5] = np.nan
-    >>> data = pack(ReportInput(take.with_positions(pos), take, "linear"))
+    >>> from mocapfill.io.sample import gappy_sample
+    >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+    >>> data = pack(ReportInput(gappy, take, "linear"))
     >>> data["frames"], data["shown"], data["summary"]["gaps"], data["summary"]["marker_set"]
     (60, 60, 1, 'CMU 41')
     >>> pack(ReportInput(take.select([]), take.select([]), "linear"))

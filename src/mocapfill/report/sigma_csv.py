@@ -55,12 +55,10 @@ class SampleSigmas:
     Examples
     --------
     >>> import tempfile
-    >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import LinearFill
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> pos = take.positions.copy()
-    >>> pos[20:35, 5] = np.nan
-    >>> gappy = take.with_positions(pos)
+    >>> from mocapfill.io.sample import gappy_sample
+    >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+    >>> gappy = gappy
     >>> path = Path(tempfile.mkdtemp()) / "walk.sigma.csv"
     >>> write_sigma_csv(path, gappy, LinearFill().fit_transform(gappy))
     15
@@ -115,12 +113,10 @@ def write_sigma_csv(path: str | os.PathLike[str], take: Motion, result, force: b
     Examples
     --------
     >>> import tempfile
-    >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import LinearFill
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> pos = take.positions.copy()
-    >>> pos[20:35, 5] = np.nan
-    >>> gappy = take.with_positions(pos)
+    >>> from mocapfill.io.sample import gappy_sample
+    >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+    >>> gappy = gappy
     >>> result = LinearFill().fit_transform(gappy)
     >>> path = Path(tempfile.mkdtemp()) / "walk.sigma.csv"
     >>> write_sigma_csv(path, gappy, result)
@@ -151,12 +147,10 @@ def read_sigma_csv(path: str | os.PathLike[str], take: Motion, take_name: str = 
     Examples
     --------
     >>> import tempfile
-    >>> from mocapfill import read_motion, sample_path
     >>> from mocapfill.fill import LinearFill
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> pos = take.positions.copy()
-    >>> pos[20:35, 5] = np.nan
-    >>> gappy = take.with_positions(pos)
+    >>> from mocapfill.io.sample import gappy_sample
+    >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+    >>> gappy = gappy
     >>> path = Path(tempfile.mkdtemp()) / "walk.sigma.csv"
     >>> write_sigma_csv(path, gappy, LinearFill().fit_transform(gappy))
     15

@@ -22,11 +22,9 @@ def plot_gaps(motion: Motion, path: str | os.PathLike[str], force: bool = False,
     Examples
     --------
     >>> import tempfile
-    >>> from mocapfill import read_motion, sample_path
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> pos = take.positions.copy()
-    >>> pos[20:35, 5] = np.nan
-    >>> out = plot_gaps(take.with_positions(pos), Path(tempfile.mkdtemp()) / "gaps.svg", title="walk")
+    >>> from mocapfill.io.sample import gappy_sample
+    >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+    >>> out = plot_gaps(gappy, Path(tempfile.mkdtemp()) / "gaps.svg", title="walk")
     >>> out.name, out.read_text().lstrip().startswith("<?xml")
     ('gaps.svg', True)
     """

@@ -127,13 +127,11 @@ def run_local(jobs: Sequence[Job], settings: FillSettings = FillSettings(), n_jo
     Examples
     --------
     >>> import tempfile
-    >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path, write_motion
     >>> root = Path(tempfile.mkdtemp())
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> pos = take.positions.copy()
-    >>> pos[20:35, 5] = np.nan
-    >>> write_motion(take.with_positions(pos), root / "walk.c3d")
+    >>> from mocapfill.io.sample import gappy_sample
+    >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+    >>> write_motion(gappy, root / "walk.c3d")
     []
     >>> _ = (root / "broken.trc").write_text("not a TRC file")
     >>> jobs = [Job(root / "walk.c3d", root / "out" / "walk.c3d"), Job(root / "broken.trc", root / "out" / "broken.trc")]
@@ -258,13 +256,11 @@ def run_batch(jobs: Sequence[Job], settings: FillSettings = FillSettings(), n_jo
     Examples
     --------
     >>> import tempfile
-    >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path, write_motion
     >>> root = Path(tempfile.mkdtemp())
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> pos = take.positions.copy()
-    >>> pos[20:35, 5] = np.nan
-    >>> write_motion(take.with_positions(pos), root / "walk.c3d")
+    >>> from mocapfill.io.sample import gappy_sample
+    >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+    >>> write_motion(gappy, root / "walk.c3d")
     []
     >>> from mocapfill.tasks.summary import write_summary
     >>> jobs = plan([root / "walk.c3d"], root / "out")

@@ -34,13 +34,11 @@ def fill_take(source: str | Path, settings: FillSettings = FillSettings(), threa
     Examples
     --------
     >>> import tempfile
-    >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path, write_motion
     >>> path = Path(tempfile.mkdtemp()) / "walk.c3d"
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> pos = take.positions.copy()
-    >>> pos[20:35, 5] = np.nan
-    >>> write_motion(take.with_positions(pos), path)
+    >>> from mocapfill.io.sample import gappy_sample
+    >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+    >>> write_motion(gappy, path)
     []
     >>> motion, result = fill_take(path, FillSettings(method="linear"))
     >>> motion.n_frames, result.n_filled, sorted(p.name for p in path.parent.iterdir())  # nothing written
@@ -63,13 +61,11 @@ def write_filled(motion: Motion, result: FillResult, source: str | Path, output:
     Examples
     --------
     >>> import tempfile
-    >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path, write_motion
     >>> folder = Path(tempfile.mkdtemp())
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> pos = take.positions.copy()
-    >>> pos[20:35, 5] = np.nan
-    >>> write_motion(take.with_positions(pos), folder / "walk.c3d")
+    >>> from mocapfill.io.sample import gappy_sample
+    >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+    >>> write_motion(gappy, folder / "walk.c3d")
     []
     >>> motion, result = fill_take(folder / "walk.c3d", FillSettings(method="linear"))
     >>> write_filled(motion, result, folder / "walk.c3d", folder / "walk.trc")
@@ -92,13 +88,11 @@ def fill_and_write(source: str | Path, output: str | Path, settings: FillSetting
     Examples
     --------
     >>> import tempfile
-    >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path, write_motion
     >>> folder = Path(tempfile.mkdtemp())
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> pos = take.positions.copy()
-    >>> pos[20:35, 5] = np.nan
-    >>> write_motion(take.with_positions(pos), folder / "walk.c3d")
+    >>> from mocapfill.io.sample import gappy_sample
+    >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+    >>> write_motion(gappy, folder / "walk.c3d")
     []
     >>> motion, result, notes = fill_and_write(folder / "walk.c3d", folder / "filled.c3d", FillSettings(method="linear"))
     >>> result.n_filled, notes
@@ -125,13 +119,11 @@ def fill_file(source: str | Path, output: str | Path, settings: FillSettings = F
     Examples
     --------
     >>> import tempfile
-    >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path, write_motion
     >>> folder = Path(tempfile.mkdtemp())
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> pos = take.positions.copy()
-    >>> pos[20:35, 5] = np.nan
-    >>> write_motion(take.with_positions(pos), folder / "walk.c3d")
+    >>> from mocapfill.io.sample import gappy_sample
+    >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+    >>> write_motion(gappy, folder / "walk.c3d")
     []
     >>> record = fill_file(folder / "walk.c3d", folder / "out" / "walk.c3d", FillSettings(method="linear"))
     >>> record.status, record.samples_filled  # the output's folder made
