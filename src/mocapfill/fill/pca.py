@@ -68,7 +68,7 @@ FRAMES_PER_AXIS = 10  # frames learned from per principal axis kept, at least (_
 # 143 frames about a 200-frame gap (tests/test_fill_methods.py's predictability test), where the normalised PCA kept
 # enough axes to fit 5 mm of noise (34 mm fill error, 10 mm held out; 11 and 6.4 with the cap); takes of 1000+
 # frames about a gap never reach it
-UNIT_NOISE_DECIMALS = 6  # decimals of a millimetre the fill reads (_fill_gap): far below any marker's noise
+UNIT_NOISE_DECIMALS = 6  # decimals of a millimetre the fill reads (_fill): far below any marker's noise
 HELD_OUT_BLOCKS = 4  # runs of a long gap's training frames, each predicted from the others (_held_out)
 
 
@@ -152,13 +152,17 @@ class PCAFill(FillMethod):
         align_from = GAP_KINDS.long_frames(rate) if self.aligned else None
         return PCAContext(np.isfinite(positions).all(axis=2), mean_d, self.distal_threshold * avg, context, align_from)
 
+    def _fill(self, positions, fill_mask, rate, distances=None):
+        # read to a millionth of a millimetre: the normalised PCA's axes can swing with the float
+        # noise of a unit's conversion (the same take in m, cm and mm filled up to 8 mm apart on
+        # the walk 02_01), and the take's units must not change its fill. Once per take: rounding
+        # each gap's window of it was a quarter of the fill's time on a 5-minute take.
+        return super()._fill(np.round(positions, UNIT_NOISE_DECIMALS), fill_mask, rate, distances)
+
     def _fill_gap(self, positions, context: PCAContext, p, a, b):
         frames = context.context_frames
         lo, hi = max(0, a - frames), min(positions.shape[0], b + frames)
-        # read to a millionth of a millimetre: the normalised PCA's axes can swing with the float
-        # noise of a unit's conversion (the same take in m, cm and mm filled up to 8 mm apart on
-        # the walk 02_01), and the take's units must not change its fill
-        window = np.round(positions[lo:hi], UNIT_NOISE_DECIMALS)
+        window = positions[lo:hi]
         est, measured = self._estimate(window, context.observed[lo:hi], context.mean_d[p], context.cutoff,
                                        p, a - lo, b - lo, context.align_from)
         if measured is None:

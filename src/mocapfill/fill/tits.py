@@ -106,7 +106,7 @@ from ..geometry import pair_distance_stats
 from .averaging import local_frames, triangle
 from .base import FillMethod
 from .continuity import join_gap_ends
-from .kernel import kernel_mean
+from .kernel import BLOCK, kernel_mean
 from .kinds import GAP_KINDS
 from .params import BOOL, Interval, Satisfies
 from .pca import PCAFill
@@ -530,12 +530,18 @@ def normal_kde(samples: np.ndarray, at: np.ndarray) -> np.ndarray:
     if sig <= 0:
         sig = float(samples.max() - samples.min())
     bw = sig * (4.0 / (3.0 * samples.size)) ** 0.2 if sig > 0 else 1.0
-    u = np.subtract.outer(at, samples)  # in place from here: the same operations, one array
-    u /= bw
-    np.square(u, out=u)
-    u *= -0.5
-    np.exp(u, out=u)
-    return np.add.reduce(u, axis=1) / samples.size / (bw * np.sqrt(2 * np.pi))
+    flat = at.ravel()
+    out = np.empty(flat.shape)
+    # BLOCK values of ``at`` at a time: all of them against a long take's distances at once was
+    # 1.2 GB on a 5-minute take (a long gap's frames times the take's); each row's sum is the same
+    for i in range(0, flat.size, BLOCK):
+        u = np.subtract.outer(flat[i:i + BLOCK], samples)  # in place from here: the same operations, one array
+        u /= bw
+        np.square(u, out=u)
+        u *= -0.5
+        np.exp(u, out=u)
+        out[i:i + BLOCK] = np.add.reduce(u, axis=1)
+    return (out / samples.size / (bw * np.sqrt(2 * np.pi))).reshape(at.shape)
 
 
 def space_constrain(points: np.ndarray, refs: np.ndarray, bounds: list[np.ndarray]) -> np.ndarray:
