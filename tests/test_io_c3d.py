@@ -124,6 +124,29 @@ def test_unchanged_motion_writes_back_the_same_bytes(data, tmp_path):
         assert out.read_bytes() == src.read_bytes(), rel
 
 
+@pytest.mark.parametrize("rel", [
+    "c3d/samples/c3d.org/sample26/Capture0004.c3d",  # Intel, float
+    "c3d/samples/btk_others/Analysis.c3d",  # DEC, float
+    "c3d/samples/c3d.org/sample03/gait-pig.c3d",  # DEC, integer
+])
+def test_gaps_stored_as_zeros_are_written_back_marked_missing(data, tmp_path, rel):
+    """Gaps a writer stored as zeros with residual >= 0 read as points at the origin in ezc3d: written back with residual -1."""
+    src = data / rel
+    take = read_motion(src)
+    before = ezc3d.c3d(str(src))["data"]["meta_points"]["residuals"][0].T
+    zeros = take.missing & (before >= 0)
+    assert zeros.any()
+    out = tmp_path / "o.c3d"
+    assert write_motion(take, out) == []
+    assert_bytes_differ_only_at(src.read_bytes(), out.read_bytes(), take.source.layout, zeros)
+    assert_same_except_points(src, out)
+    c = ezc3d.c3d(str(out))
+    assert (c["data"]["meta_points"]["residuals"][0].T[take.missing] < 0).all()
+    assert np.isnan(c["data"]["points"][:3].transpose(2, 1, 0)[take.missing]).all()
+    back = read_motion(out)
+    np.testing.assert_array_equal(back.positions, take.positions)
+
+
 def test_existing_output_needs_force(data, tmp_path):
     m = read_motion(data / "c3d/cmu41/02_01.c3d")
     out = tmp_path / "x.c3d"

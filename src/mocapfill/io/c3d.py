@@ -4,8 +4,10 @@ Reading uses mocapfill's own parser of the C3D layout (:mod:`.c3d_format`): it c
 length against the file before allocating and reads Intel, DEC and MIPS files alike, where
 ezc3d crashes, churns or misreads (see that module). Writing back over a C3D source copies the
 source file's bytes and changes only the point samples whose value differs: filled samples get
-the new position and residual 0, so the parameter section, analog channels, events,
-unlabelled points, point order and labels stay byte for byte as they were. A C3D made from
+the new position and residual 0 (and a gap left that the source stored as zeros with a residual
+of 0 or more gets residual -1, so that ezc3d and the readers built on it read it missing, not a
+point at the origin), so the parameter section, analog channels, events, unlabelled points,
+point order and labels stay byte for byte as they were. A C3D made from
 another format is built here too (:func:`.c3d_build.build_c3d`): ezc3d 1.7 writes a take of
 more than 65 535 frames with a frame count that it and other readers take as 65 535.
 """
@@ -21,7 +23,7 @@ import numpy as np
 
 from ..motion import Motion, normalise_units
 from .c3d_build import build_c3d
-from .c3d_format import Layout, patch_points, read_layout, read_points
+from .c3d_format import Layout, marked_missing, patch_points, read_layout, read_points
 from .c3d_numbers import C3DFormatError
 from .c3d_parameters import first_number, strings
 from .errors import MotionFileError
@@ -176,7 +178,10 @@ def _write_back(motion: Motion, src: C3DSource, target: Path) -> list[str]:
     with np.errstate(invalid="ignore"):
         same = ~src.missing & ~new_missing & np.isclose(old, new, rtol=1e-9, atol=0).all(axis=2)
     changed = ~new_missing & ~same
-    deleted = new_missing & ~src.missing
+    # A gap left that the source stored as zeros with a residual of 0 or more is marked missing
+    # (residual -1): ezc3d and the readers built on it would read a point at the origin there.
+    unmarked = src.missing & ~marked_missing(blob, layout)
+    deleted = new_missing & (~src.missing | unmarked)
     patched, unrepresentable = patch_points(blob, layout, changed, new, deleted)
     target.write_bytes(patched)
     notes = []

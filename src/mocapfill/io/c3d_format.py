@@ -216,21 +216,49 @@ def read_points(blob: bytes, layout: Layout) -> tuple[np.ndarray, np.ndarray]:
     >>> xyz[1, 1].tolist()
     [10.0, 11.0, 12.0]
     """
-    words = _point_words(blob, layout)
-    if layout.integer:
-        values = words.astype(np.float64)
-        xyz = values[..., :3] * layout.scale
-        fourth = values[..., 3]
-    elif layout.processor == "DEC":
-        values = _dec_to_ieee(words.reshape(-1)).reshape(words.shape).astype(np.float64)
-        xyz, fourth = values[..., :3], values[..., 3]
-    else:
-        values = words.astype(np.float64)
-        xyz, fourth = values[..., :3], values[..., 3]
+    xyz, fourth = _decoded(blob, layout)
     missing = ~np.isfinite(fourth) | (fourth < 0) | ~np.isfinite(xyz).all(axis=2) | (xyz == 0).all(axis=2)
     xyz = xyz.copy()
     xyz[missing] = np.nan
     return xyz, missing
+
+
+def _decoded(blob: bytes, layout: Layout) -> tuple[np.ndarray, np.ndarray]:
+    """The stored point words as numbers: coordinates (frames, points, 3) in file units, and
+    the fourth word (frames, points)."""
+    words = _point_words(blob, layout)
+    if layout.integer:
+        values = words.astype(np.float64)
+        return values[..., :3] * layout.scale, values[..., 3]
+    if layout.processor == "DEC":
+        values = _dec_to_ieee(words.reshape(-1)).reshape(words.shape).astype(np.float64)
+    else:
+        values = words.astype(np.float64)
+    return values[..., :3], values[..., 3]
+
+
+@np.errstate(all="ignore")
+def marked_missing(blob: bytes, layout: Layout) -> np.ndarray:
+    """(frames, points) bool: the samples that every reader sees as missing, those with a
+    negative fourth word (the C3D mark) or a coordinate that is not a number.
+
+    :func:`read_points` reads more as missing: all three coordinates zero, or a fourth word
+    that is not finite, as some writers store a gap. ezc3d, and Kinetics Toolkit and pyomeca
+    that read through it, take those for points (at the origin).
+
+    Examples
+    --------
+    >>> from mocapfill.io.c3d_build import build_c3d
+    >>> pos = np.ones((2, 2, 3))
+    >>> pos[1, 0] = np.nan  # written with residual -1
+    >>> pos[0, 1] = 0.0  # all zero, residual 0: missing to read_points only
+    >>> blob = build_c3d(pos, ["LSHO", "RSHO"], 100.0, "mm")
+    >>> layout = read_layout(blob).layout
+    >>> read_points(blob, layout)[1].tolist(), marked_missing(blob, layout).tolist()
+    ([[False, True], [True, False]], [[False, False], [True, False]])
+    """
+    xyz, fourth = _decoded(blob, layout)
+    return (fourth < 0) | ~np.isfinite(xyz).all(axis=2)
 
 
 def patch_points(blob: bytes, layout: Layout, filled: np.ndarray, positions: np.ndarray,

@@ -181,8 +181,8 @@ def write_trc(motion: Motion, target: Path, final: Path) -> list[str]:
     >>> pos[1] = np.nan
     >>> write_trc(Motion(pos, ("LSHO",), rate=100.0), path, path)
     []
-    >>> print(path.read_text().splitlines()[-2:])  # a missing sample's cells left empty
-    ['1\\t0\\t0\\t1\\t2', '2\\t0.01\\t\\t\\t']
+    >>> print(path.read_text().splitlines()[-2:])  # a missing sample's cells left empty, each ended by a tab
+    ['1\\t0\\t0\\t1\\t2\\t', '2\\t0.01\\t\\t\\t\\t']
     """
     src = motion.source if isinstance(motion.source, TRCSource) else None
     header = {k: "" for k in _HEADER_KEYS}
@@ -190,9 +190,11 @@ def write_trc(motion: Motion, target: Path, final: Path) -> list[str]:
         header.update(src.header)
     rate = format_number(motion.rate)
     header.update({"NumFrames": str(motion.n_frames), "NumMarkers": str(motion.n_points), "Units": motion.units})
-    if src is None:
-        header.update({"DataRate": rate, "CameraRate": rate, "OrigDataRate": rate,
-                       "OrigDataStartFrame": str(motion.first_frame), "OrigNumFrames": str(motion.n_frames)})
+    derived = {"DataRate": rate, "CameraRate": rate, "OrigDataRate": rate,
+               "OrigDataStartFrame": str(motion.first_frame), "OrigNumFrames": str(motion.n_frames)}
+    for key, value in derived.items():  # a value the source left blank too: OpenSim's reader needs all eight
+        if src is None or not header[key].strip():
+            header[key] = value
     keep_index = src is not None and len(src.frame_numbers) == motion.n_frames
     with open(target, "w", newline="\n", encoding="utf-8") as fh:
         fh.write(f"PathFileType\t4\t(X/Y/Z)\t{printable(final.name)}\n")
@@ -207,5 +209,7 @@ def write_trc(motion: Motion, target: Path, final: Path) -> list[str]:
                 frame, time = src.frame_numbers[f], src.times[f]
             else:
                 frame, time = str(motion.first_frame + f), format_number(round(f / motion.rate, 9))
-            fh.write(frame + "\t" + time + "\t" + "\t".join(format_row(flat[f])) + "\n")
+            # every cell ends in a tab, as OpenSim's own writer ends them: its reader drops an empty
+            # last cell, so a row whose last marker is missing would read one column short there
+            fh.write(frame + "\t" + time + "\t" + "".join(c + "\t" for c in format_row(flat[f])) + "\n")
     return []
