@@ -46,6 +46,7 @@ import numpy as np
 
 from mocapfill.ensemble.auto import AutoFill
 from mocapfill.ensemble.blend_model import FEATURES
+from mocapfill.ensemble.config import CONFIG, OPTIONAL
 from mocapfill.ensemble.gap_features import without_members
 from mocapfill.ensemble.blend_fit import SHARPNESSES, TrainingGaps, blended_sse, fit_blend, training_gaps
 from mocapfill.shipped import BLEND, shipped
@@ -100,13 +101,15 @@ def code_key() -> str:
     return h.hexdigest()[:12]
 
 
-#: The members the first stage runs here: every candidate, the networks included, so that the
-#: cross-validation can score the default fill with and without each (SUBSETS).
-FIRST_STAGE = AutoFill(network="shipped", gap_network="shipped")
+#: The members the first stage runs here: every candidate, the networks and the fills that may
+#: join (``ensemble.config.OPTIONAL``) included, so that the cross-validation can score the
+#: default fill with and without each (SUBSETS).
+FIRST_STAGE = AutoFill(network="shipped", gap_network="shipped", candidates=CONFIG.members + OPTIONAL)
 #: name -> the members left out: the same first stage blended without them (their estimates
 #: dropped and the others' disagreement features computed without them, ``without_members``):
-#: what the default fill would have done had they not run.
-SUBSETS = {"all": (), "without bidir": ("bidir",), "without lstm": ("lstm",), "without networks": ("lstm", "bidir")}
+#: what the default fill would have done had they not run. "all": the default fill's members.
+SUBSETS = {"all": OPTIONAL, "without bidir": ("bidir",) + OPTIONAL, "without lstm": ("lstm",) + OPTIONAL,
+           "without networks": ("lstm", "bidir") + OPTIONAL, "with woltring": ()}
 
 
 def gaps_for(take, label: str, seed: int, mask: np.ndarray, key: str) -> dict[str, TrainingGaps]:
@@ -155,6 +158,8 @@ VARIANTS = {
     "without bidir": ((), SECOND_DRAWS, "without bidir", LENGTHS),
     "without lstm": ((), SECOND_DRAWS, "without lstm", LENGTHS),
     "without networks": ((), SECOND_DRAWS, "without networks", LENGTHS),
+    "with woltring": ((), SECOND_DRAWS, "with woltring", LENGTHS),
+    "with woltring, trained on 12 s cuts": ((), SECOND_DRAWS, "with woltring", ("12 s",)),
 }
 
 
@@ -303,8 +308,8 @@ def shipped_subset() -> str:
     """The SUBSETS name of the members the default fill runs (``AutoFill()``): the shipped blend
     is fitted on those."""
     runnable = set(AutoFill().runnable())
-    left_out = tuple(m for m in ("lstm", "bidir") if m not in runnable)
-    return next(name for name, out in SUBSETS.items() if out == left_out)
+    left_out = {m for m in FIRST_STAGE.runnable() if m not in runnable}
+    return next(name for name, out in SUBSETS.items() if set(out) == left_out)
 
 
 def kinds_of(data: TrainingGaps) -> np.ndarray:

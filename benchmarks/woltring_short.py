@@ -1,4 +1,4 @@
-"""Woltring's quintic (``woltring``) beside the package's cubic (``spline``) and ``linear`` on short gaps.
+"""Woltring's quintic (``woltring``) beside the package's cubic (``spline``), ``linear`` and the default fill on short gaps.
 
     PYTHONPATH=src OMP_NUM_THREADS=1 .venv/bin/python -m benchmarks.woltring_short [--frames 2400] [--seeds 3]
 
@@ -6,8 +6,10 @@ The complete takes 02_01, 85_12, 135_02 (cmu41) and HDM_bd_01-02_01_120 (hdm05),
 its first ``--frames`` frames; random N(10, 5)-frame gaps over 10 % and 20 % of the samples
 (``r10``, ``r20``), seeds 0-2. Prints a markdown table: RMSE per coordinate (cm) over the removed
 samples each method filled, pooled over takes and seeds, the share filled (and, pooled, the RMSE
-over the samples all three filled: woltring leaves the gaps Nexus's seed rule rejects), and
-seconds per fill.
+over the samples all four filled: woltring leaves the gaps Nexus's seed rule rejects), and
+seconds per fill. The default fill (``auto``) blends with the blend fitted without the take's
+subject (``benchmarks.blend_cv``'s folds, ``docs/results/blend-folds``): its figures are the
+blend's unseen ones (the paper's network, one of its members, trained on 85, 135 and HDM bd).
 Report only: it chooses nothing.
 """
 
@@ -18,12 +20,14 @@ import time
 
 import numpy as np
 
-from benchmarks.harness import DATA, corrupt, eval_mask, squared_error
+from benchmarks.blend_cv import fold_path
+from benchmarks.harness import DATA, SUBJECTS, corrupt, eval_mask, squared_error
 from mocapfill import read_motion
 from mocapfill.methods import get_method
 
 TAKES = ("c3d/cmu41/02_01.c3d", "c3d/cmu41/85_12.c3d", "c3d/cmu41/135_02.c3d", "c3d/hdm05/HDM_bd_01-02_01_120.c3d")
-METHODS = ("linear", "spline", "woltring")
+METHODS = ("linear", "spline", "woltring", "auto")
+SUBJECT_OF = {path: subject for subject, paths in SUBJECTS.items() for path in paths}
 CASES = ("r10", "r20")
 
 
@@ -45,7 +49,8 @@ def main() -> int:
                 results = {}
                 for name in METHODS:
                     t0 = time.perf_counter()
-                    results[name] = get_method(name).fit_transform(gappy)
+                    params = {"blend": fold_path(SUBJECT_OF[path])} if name == "auto" else {}
+                    results[name] = get_method(name, **params).fit_transform(gappy)
                     seconds = time.perf_counter() - t0
                     sq, coords, unfilled = squared_error(take, results[name].motion, mask)
                     row = np.array([sq, coords, unfilled, mask.sum(), seconds, 1.0])
@@ -64,7 +69,7 @@ def main() -> int:
     for case in CASES:
         print(f"| {case}, all takes | " + " | ".join(cell(totals[case, m]) for m in METHODS) + " |")
     for case in CASES:
-        print(f"| {case}, all takes, samples all three filled | "
+        print(f"| {case}, all takes, samples all four filled | "
               + " | ".join(f"{np.sqrt(shared[case, m][0] / shared[case, m][1]):.3f}" for m in METHODS) + " |")
     for path in TAKES:
         for case in CASES:

@@ -316,3 +316,20 @@ def test_fit_refuses_takes_that_are_not_complete(walk):
     gappy = _cut(walk, case_mask(walk, "r10", 0))
     with pytest.raises(ValueError, match="take 1 has 10 % of its marker samples missing"):
         AutoFill(network=None).fit_blend([walk, gappy])
+
+
+def test_candidates_add_a_fill_that_may_join_and_the_blend_weighs_only_its_own(walk):
+    """An experiment's first stage with woltring (ensemble.config.OPTIONAL) runs it beside the
+    default members; the shipped blend, fitted without it, fills exactly as the default does."""
+    take = walk.frames(0, 400)
+    pos = take.positions.copy()
+    pos[100:110, [3, 4]] = np.nan
+    gappy = take.with_positions(pos)
+    wider = AutoFill(network=None, gap_network=None, jobs=1, candidates=CLASSICAL + ("woltring",))
+    estimates = wider.estimate(gappy)
+    assert estimates.members == CLASSICAL + ("woltring",)
+    assert np.isfinite(estimates.values["woltring"]).all()
+    default = AutoFill(network=None, gap_network=None, jobs=1).transform(gappy).motion.positions
+    assert np.array_equal(wider.transform(gappy).motion.positions, default, equal_nan=True)
+    with pytest.raises(ValueError, match="candidates"):
+        AutoFill(candidates=("linear",))

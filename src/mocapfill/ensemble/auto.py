@@ -33,7 +33,7 @@ from ..corruption import apply_mask
 from ..fill import METHODS
 from ..fill.base import FillMethod, learn_distances
 from ..fill.results import FillResult
-from ..fill.params import InstanceOf, Interval
+from ..fill.params import InstanceOf, Interval, Satisfies
 from ..fill.parallel import one_thread, progress_disabled, run_all
 from ..fill.similar import CORPUS, corpus_note
 from ..motion import Motion
@@ -43,9 +43,9 @@ from ..shipped import BIDIR, LSTM, shipped
 from .auto_fit import fit_auto_blend
 from .blend import blend
 from .blend_model import BlendModel, shipped_blend
-from .config import CLASSICAL, CONFIG, MEMBER_PARAMS, SLOWEST_FIRST
+from .config import CLASSICAL, CONFIG, MEMBER_PARAMS, OPTIONAL, SLOWEST_FIRST
 from .estimates import Estimates
-from .gap_features import gap_features, gap_table
+from .gap_features import gap_features, gap_table, without_members
 from .probes import Copy, probe_copies, probe_mask, probe_window
 
 
@@ -90,6 +90,10 @@ class AutoFill(FillMethod):
     corpus
         Other takes of the same marker set, whose frames the self-similarity member searches
         beside the take's own (:class:`~mocapfill.fill.similar.SimilarFill`).
+    candidates
+        The members it may run, a subset of ``CONFIG.members`` and the fills that may join
+        (``ensemble.config.OPTIONAL``); None: ``CONFIG.members``. For experiments that weigh a
+        member (``benchmarks.blend_cv``); the blend weighs only the members it was fitted with.
 
     Examples
     --------
@@ -119,14 +123,19 @@ class AutoFill(FillMethod):
         "corpus": CORPUS,
         "gap_network": InstanceOf(str, os.PathLike, "mocapfill.nn.bidir:BidirModel",
                                   what="'shipped', a BidirModel or a gap network file") | None,
+        "candidates": Satisfies(lambda names: isinstance(names, tuple) and len(names) > 0
+                                and set(names) <= set(CONFIG.members + OPTIONAL),
+                                f"a non-empty tuple of {', '.join(CONFIG.members + OPTIONAL)}",
+                                invalid=((), ("linear",))) | None,
     }
     #: the networks and the blend, read from their files once (by the parameter each comes from)
     cached = {"_model": ("network",), "_gap_model": ("gap_network",), "_loaded": ("blend",)}
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave", network="shipped",
                  blend: BlendModel | str | Path | None = None, jobs: int | None = None,
-                 corpus: Sequence[Motion] = (), gap_network="shipped") -> None:
+                 corpus: Sequence[Motion] = (), gap_network="shipped", candidates: tuple[str, ...] | None = None) -> None:
         super().__init__(max_gap, edges)
+        self.candidates = candidates
         self.corpus = tuple(corpus)
         self.network = network
         self.gap_network = gap_network
@@ -154,9 +163,9 @@ class AutoFill(FillMethod):
         return self._loaded[1]
 
     def runnable(self) -> tuple[str, ...]:
-        """The members this fill may run (``CONFIG.members``, less a network it was made
-        without); which of them join a take depends on the take."""
-        return tuple(m for m in CONFIG.members if not (m == "lstm" and self.network is None)
+        """The members this fill may run (``candidates`` or ``CONFIG.members``, less a network it
+        was made without); which of them join a take depends on the take."""
+        return tuple(m for m in self.candidates or CONFIG.members if not (m == "lstm" and self.network is None)
                      and not (m == "bidir" and self.gap_network is None))
 
     def check_blend(self, model: BlendModel) -> tuple[str, ...]:
@@ -169,22 +178,23 @@ class AutoFill(FillMethod):
         if not any(m in runnable for m in model.members):
             raise ValueError(f"the blend names no member this fill uses (it has {', '.join(model.members)}; "
                              f"this fill's are {', '.join(runnable)})")
-        return tuple(m for m in model.members if m not in CONFIG.members)
+        return tuple(m for m in model.members if m not in CONFIG.members + OPTIONAL)
 
     def members(self, motion: Motion) -> tuple[dict[str, FillMethod], list[str]]:
         """The members that can fill ``motion`` (each filling gaps at the take's ends too: the
         probes copy them), and notes on the network."""
+        names = self.runnable()
         out: dict[str, FillMethod] = {m: METHODS[m](edges="fill", **MEMBER_PARAMS.get(m, {}),
                                                  **({"corpus": self.corpus} if m == "similar" else {}))
-                                      for m in CONFIG.members if m in CLASSICAL}
-        network, why = self._network(motion) if "lstm" in CONFIG.members else (None, "not a member")
+                                      for m in names if m in CLASSICAL + OPTIONAL}
+        network, why = self._network(motion) if "lstm" in names else (None, "not a member")
         if network is not None:
             out["lstm"] = network
         notes = [f"network: {'used' if network is not None else 'not used'} ({why})"]
         unknown = self.check_blend(self.blend_model())
         if unknown:
             notes.append(f"blend: left out {', '.join(unknown)}, members this mocapfill does not have")
-        if "bidir" in CONFIG.members:
+        if "bidir" in names:
             gap_network, why = self._gap_network(motion)
             if gap_network is not None:
                 out["bidir"] = gap_network
@@ -267,9 +277,14 @@ class AutoFill(FillMethod):
         return Estimates(motion, values, gaps, features, tuple(notes), distances[1] if distances else None)
 
     def transform(self, motion: Motion, only: np.ndarray | None = None) -> FillResult:
+        model = self.blend_model()
         with one_thread():  # as the members' fills run: the result does not depend on the cores
-            return blend(self.estimate(motion, only), self.blend_model(), self.max_gap, self.edges, only,
-                         jobs=self.jobs)
+            estimates = self.estimate(motion, only)
+            # a candidate the blend was not fitted with is left out, and the others' disagreement
+            # computed without it: the blend sees the features it was fitted on
+            extra = tuple(m for m in estimates.members if m not in model.members)
+            return blend(without_members(estimates, extra) if extra else estimates, model, self.max_gap, self.edges,
+                         only, jobs=self.jobs)
 
     def fit_transform(self, motion: Motion, only: np.ndarray | None = None) -> FillResult:
         """As ``transform``: every member learns from the take it fills as it fills it (``fit``

@@ -19,6 +19,10 @@ from .probes import ProbeSettings
 
 #: The classical members, in the order they run.
 CLASSICAL = ("spline", "pca", "kalman", "rigid", "pattern", "similar", "pma", "tits")
+#: Classical fills the default fill can run but does not by default (``AutoFill(candidates=...)``):
+#: each joins ``AutoConfig.members`` only when the blend's cross-validation says it pays
+#: (``benchmarks.blend_cv``, ``docs/default-fill-cv.md``).
+OPTIONAL = ("woltring",)
 #: How the default fill builds a classical member, where not as ``--method`` does: the model
 #: averagings on the long gaps only (``fill.averaging``: on every gap it was the slowest member;
 #: ``fill.tits``, Tits et al. as published: 50 times slower than that on a 12 s take of short
@@ -26,7 +30,7 @@ CLASSICAL = ("spline", "pca", "kalman", "rigid", "pattern", "similar", "pma", "t
 MEMBER_PARAMS: dict[str, dict] = {"pma": {"long_gaps_only": True}, "tits": {"long_gaps_only": True}}
 #: The members by how long their fill of a take takes (docs/bench.md), the order their fills of
 #: the take start in: the order of the results, and so the fill, does not depend on it.
-SLOWEST_FIRST = ("tits", "pca", "kalman", "pma", "rigid", "similar", "bidir", "lstm", "pattern", "spline")
+SLOWEST_FIRST = ("tits", "pca", "kalman", "pma", "rigid", "similar", "bidir", "lstm", "woltring", "pattern", "spline")
 
 
 @dataclass(frozen=True)
