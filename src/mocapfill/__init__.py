@@ -19,7 +19,7 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING
 
-__version__ = "0.1.0"
+from .version import __version__
 
 #: public name: the module that defines it
 _EXPORTS = {"MotionFileError": "io", "read_motion": "io", "write_motion": "io", "Motion": "motion",

@@ -17,7 +17,7 @@ import sys
 import threading
 import warnings
 
-from .. import __version__
+from ..version import __version__
 from ..interrupt import Terminated, forget, on_signal, raise_if_stopped
 from ..io import MotionFileError
 from . import bench, demo, evaluate, fill, fit_blend, info, report, synth, train

@@ -9,7 +9,7 @@ from typing import Callable
 
 import numpy as np
 
-from .. import __version__
+from ..version import __version__
 from ..fill import FillMethod
 from ..motion import Motion
 from .protocols import error_over_time, trials_for

@@ -16,7 +16,7 @@ from importlib.resources import files
 from pathlib import Path
 from string import Template
 
-from .. import __version__
+from ..version import __version__
 from ..io.errors import printable
 from ..io.atomic import check_output_path, write_text
 from .data import ReportInput, pack
