@@ -116,9 +116,9 @@ def run(args) -> int:
         check_output_path(out, tuple(train_files + val_files), args.force, (".pt",))
         if not train_files or not val_files:
             raise UsageError("no takes found in --train or --val")
-        val = [_read(f) for f in val_files]  # the training takes are read as the corpus streams them
+        val = [read_motion(f) for f in val_files]  # the training takes are read as the corpus streams them
         try:
-            trainer = Trainer(config, train_files, val, device=device, group=group, read=_read,
+            trainer = Trainer(config, train_files, val, device=device, group=group, read=read_motion,
                               memory_frames=args.memory_frames)
         except ConfigError as exc:
             raise option_error(exc) from None
@@ -150,10 +150,3 @@ def run(args) -> int:
     finally:
         distributed.stop()
     return 0
-
-
-def _read(path: Path):
-    from dataclasses import replace
-
-    m = read_motion(path)
-    return replace(m, info={**m.info, "path": str(path)})

@@ -7,6 +7,7 @@ Every failure is a :class:`MotionFileError` naming the file and the problem in o
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 from pathlib import Path
 from typing import Callable
 
@@ -76,14 +77,15 @@ def read_motion(path: str | os.PathLike[str], **options) -> Motion:
 
     Options a format does not take are ignored, so callers can pass the same ones to all.
     Every value the file holds is kept, or the file is refused with a :class:`MotionFileError`
-    whose one line names the file and the problem.
+    whose one line names the file and the problem. The take's ``info["path"]`` is the path
+    it was read from, as given (a fill's summary names the take by it).
 
     Examples
     --------
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path())
-    >>> take.labels[:3], take.units
-    (('Male:LFWT', 'Male:RFWT', 'Male:LBWT'), 'mm')
+    >>> take.labels[:3], take.units, Path(take.info["path"]).name
+    (('Male:LFWT', 'Male:RFWT', 'Male:LBWT'), 'mm', 'sample_jumpturn.c3d')
     >>> read_motion("no-such-take.c3d")
     Traceback (most recent call last):
     ...
@@ -98,11 +100,12 @@ def read_motion(path: str | os.PathLike[str], **options) -> Motion:
     accepted = {".bvh": ("units",), ".amc": ("skeleton", "rate")}.get(suffix, ())
     kwargs = {k: v for k, v in options.items() if k in accepted and v is not None}
     try:
-        return _reader(suffix)(path, **kwargs)
+        motion = _reader(suffix)(path, **kwargs)
     except MotionFileError:
         raise
     except (OSError, ValueError, IndexError, KeyError, TypeError, OverflowError, MemoryError) as exc:
         raise MotionFileError(path, f"cannot read {suffix[1:].upper()} file ({type(exc).__name__}: {exc})") from None
+    return replace(motion, info={**motion.info, "path": str(path)})
 
 
 def write_motion(motion: Motion, path: str | os.PathLike[str], force: bool = False,
