@@ -1,5 +1,6 @@
 """What a fill hands back and what travels between a method and the fill contract: the
-gaps left and why (``LeftGap`` and its reasons), the filled take (``FillResult``), what a
+gaps left and why (``LeftGap`` and its reasons), the filled take (``FillResult``, which shows
+itself in a notebook as a summary over its gap timeline, ``fill.timeline``), what a
 method sees of a take (``TakeView``, ``ColumnsView``) and what it returns (``Filled``,
 ``GapEstimate``).
 
@@ -10,13 +11,17 @@ result (the report, the checks, the default fill's blend) need not know how a fi
 
 from __future__ import annotations
 
+import html
+from collections import Counter
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Mapping
 
 import numpy as np
 
 from ..gaps import Gap
 from ..motion import Motion
+from .timeline import FILLED_COLOUR, MISSING_COLOUR, Layer, figure_svg, timeline_figure
 
 
 #: Reasons a gap is left unfilled, as the summary prints them.
@@ -102,6 +107,119 @@ class FillResult:
         """Runs of filled samples, counted per point."""
         f = self.filled.astype(np.int8)
         return int((np.diff(f, axis=0, prepend=0) == 1).sum())
+
+    # --- how a result shows itself: the terminal, and a notebook ----------------------------
+    def _take_name(self) -> str | None:
+        """The name of the file the take was read from (``read_motion``'s ``info["path"]``)."""
+        path = self.motion.info.get("path")
+        return Path(path).name if path else None
+
+    def _gapped(self) -> np.ndarray:
+        """(points,) bool: the markers that had gaps, filled or left."""
+        return self.motion.fillable & (self.filled | self.motion.missing).any(axis=0)
+
+    def __repr__(self) -> str:
+        """One line: the method, the take, and what was filled and left (the dataclass's own repr
+        would print every position of the take).
+
+        Examples
+        --------
+        >>> from mocapfill.fill import LinearFill
+        >>> from mocapfill.io.sample import gappy_sample
+        >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+        >>> LinearFill().fit_transform(gappy)
+        <FillResult: linear on sample_jumpturn.c3d, 60 frames at 120 Hz; 15 samples filled in 1 gaps, 0 gaps left>
+        """
+        name = self._take_name()
+        m = self.motion
+        return (f"<FillResult: {self.method}{f' on {name}' if name else ''}, {m.n_frames} frames at {m.rate:g} Hz; "
+                f"{self.n_filled} samples filled in {self.n_gaps_filled} gaps, {len(self.left)} gaps left>")
+
+    def summary_rows(self) -> list[tuple[str, str]]:
+        """What the result shows of itself in a notebook, as (what, value) rows of plain text:
+        the take, the method, frames and rate, what was filled and left, σ where the method
+        models it, and the notes (the default fill's: its members' shares), as the command line
+        prints them.
+
+        Examples
+        --------
+        >>> from mocapfill.fill import LinearFill
+        >>> from mocapfill.io.sample import gappy_sample
+        >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+        >>> for what, value in LinearFill().fit_transform(gappy).summary_rows():
+        ...     print(f"{what}: {value}")
+        take: sample_jumpturn.c3d
+        method: linear
+        frames: 60 (0.50 s at 120 Hz, from frame 1)
+        markers: 41, 1 with gaps
+        filled: 15 samples in 1 gaps
+        left: 0 gaps
+        """
+        m = self.motion
+        rows = [("take", self._take_name()), ("method", self.method),
+                ("frames", f"{m.n_frames} ({m.duration:.2f} s at {m.rate:g} Hz, from frame {m.first_frame})"),
+                ("markers", f"{int(m.fillable.sum())}, {int(self._gapped().sum())} with gaps"),
+                ("filled", f"{self.n_filled} samples in {self.n_gaps_filled} gaps")]
+        left = f"{len(self.left)} gaps"
+        if self.left:
+            reasons = Counter(lg.reason for lg in self.left)
+            left += (f" ({sum(lg.gap.length for lg in self.left)} samples): "
+                     + "; ".join(f"{n} {reason}" for reason, n in reasons.items()))
+        rows.append(("left", left))
+        sigma = self.sigma[self.filled] if self.sigma is not None else np.empty(0)
+        sigma = sigma[np.isfinite(sigma)]
+        if sigma.size:
+            rows.append(("σ (mm)", f"median {np.median(sigma):.1f}, 95th percentile {np.percentile(sigma, 95):.1f}, "
+                                   f"largest {sigma.max():.1f}"))
+        rows += [("note", note) for note in self.notes]
+        return [(what, value) for what, value in rows if value]
+
+    def timeline_svg(self) -> str | None:
+        """The gap timeline of the markers that had gaps, filled samples and those left, against
+        time in seconds from the take's first frame, as an ``<svg>`` element; None where no
+        marker had a gap.
+
+        Examples
+        --------
+        >>> from mocapfill.fill import LinearFill
+        >>> from mocapfill.io.sample import gappy_sample
+        >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+        >>> svg = LinearFill().fit_transform(gappy).timeline_svg()
+        >>> svg.startswith("<svg"), ">LKNE<" in svg, ">filled<" in svg
+        (True, True, True)
+        >>> LinearFill().fit_transform(take).timeline_svg() is None
+        True
+        """
+        m = self.motion
+        rows = np.flatnonzero(self._gapped())
+        if rows.size == 0:
+            return None
+        layers = [Layer("filled", FILLED_COLOUR, self.filled[:, rows]), Layer("left", MISSING_COLOUR, m.missing[:, rows])]
+        # time from the take's first frame, as Motion.to_xarray and to_pandas count it
+        figure = timeline_figure([m.names[i] for i in rows], m.rate, layers, width=7.0, row_height=0.14, min_height=1.4)
+        return figure_svg(figure)
+
+    def _repr_html_(self) -> str:
+        """What a notebook shows of the result: :meth:`summary_rows` as a table and
+        :meth:`timeline_svg` under it; every string from the file (labels, its name, notes)
+        escaped as text.
+
+        Examples
+        --------
+        >>> from mocapfill.fill import LinearFill
+        >>> from mocapfill.io.sample import gappy_sample
+        >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+        >>> page = LinearFill().fit_transform(gappy)._repr_html_()
+        >>> page.startswith('<div class="mocapfill-fill-result">'), "<td" in page, "<svg" in page
+        (True, True, True)
+        """
+        cell = 'style="text-align: left; padding: 1px 8px 1px 0"'
+        table = "".join(f"<tr><th {cell}>{html.escape(what)}</th><td {cell}>{html.escape(value)}</td></tr>"
+                        for what, value in self.summary_rows())
+        svg = self.timeline_svg()
+        timeline = (f'<div title="gap timeline: filled and left samples per marker">{svg}</div>' if svg
+                    else "<p>No marker had a gap.</p>")
+        return f'<div class="mocapfill-fill-result"><table>{table}</table>{timeline}</div>'
 
 
 

@@ -1,5 +1,6 @@
 """The gap timeline as an image (``mocapfill info take.c3d --plot gaps.png``): a row per marker,
-a bar per gap, for scripts and papers."""
+a bar per gap, for scripts and papers. The drawing is ``fill.timeline``'s, the one a fill's
+result shows in a notebook."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..fill.timeline import MISSING_COLOUR, Layer, timeline_figure
 from ..gaps import gap_arrays
 from ..io.atomic import atomic_path, check_output_path
 from ..motion import Motion
@@ -28,36 +30,15 @@ def plot_gaps(motion: Motion, path: str | os.PathLike[str], force: bool = False,
     >>> out.name, out.read_text().lstrip().startswith("<?xml")
     ('gaps.svg', True)
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.collections import PolyCollection
-
     path = Path(path)
     check_output_path(path, (), force, SUFFIXES)
     cols = np.flatnonzero(motion.fillable) if motion.fillable.any() else np.arange(motion.n_points)
-    labels = [motion.labels[i].rsplit(":", 1)[-1] for i in cols]
-    points, starts, stops = gap_arrays(motion.missing[:, cols])
-    t0 = motion.first_frame / motion.rate
-    height = max(2.5, min(0.16 * len(cols) + 1.2, 30.0))
-    fig, ax = plt.subplots(figsize=(10, height), dpi=120)
-    try:
-        a, b = t0 + starts / motion.rate, t0 + stops / motion.rate
-        boxes = np.stack([np.stack([a, points - 0.4], 1), np.stack([b, points - 0.4], 1),
-                          np.stack([b, points + 0.4], 1), np.stack([a, points + 0.4], 1)], axis=1)
-        ax.add_collection(PolyCollection(boxes, facecolors="#d04a3a", edgecolors="none"))
-        ax.set_xlim(t0, t0 + motion.n_frames / motion.rate)
-        ax.set_ylim(len(cols) - 0.5, -0.5)
-        ax.set_yticks(range(len(cols)))
-        ax.set_yticklabels(labels, fontsize=max(4, min(8, 400 / max(len(cols), 1))))
-        ax.set_xlabel("time (s)")
-        share = 100 * motion.missing[:, cols].mean() if cols.size else 0.0
-        ax.set_title(title or f"{len(starts)} gaps, {share:.1f} % of samples missing", fontsize=10)
-        ax.grid(axis="x", alpha=0.3)
-        fig.tight_layout()
-        with atomic_path(path, overwrite=force) as tmp:
-            fig.savefig(tmp, format=path.suffix.lstrip(".").lower())
-    finally:
-        plt.close(fig)
+    missing = motion.missing[:, cols]
+    if not title:
+        share = 100 * missing.mean() if cols.size else 0.0
+        title = f"{len(gap_arrays(missing)[1])} gaps, {share:.1f} % of samples missing"
+    figure = timeline_figure([motion.names[i] for i in cols], motion.rate, [Layer("missing", MISSING_COLOUR, missing)],
+                             start=motion.first_frame / motion.rate, title=title)
+    with atomic_path(path, overwrite=force) as tmp:
+        figure.savefig(tmp, format=path.suffix.lstrip(".").lower())
     return path
