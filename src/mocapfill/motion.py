@@ -25,6 +25,13 @@ FILLABLE_KINDS = ("marker", "joint")
 #: Millimetres per unit, for the length units motion files use.
 MM_PER_UNIT = {"mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.4}
 
+#: The axes of a take as xarray holds it (:meth:`Motion.to_xarray`): pyomeca's ``Markers``
+#: layout, homogeneous coordinates with a row of ones.
+XARRAY_AXES = ("x", "y", "z", "ones")
+
+#: What a conversion to another library's array says where that library is not installed.
+NEEDS_NOTEBOOK = "Motion.{method} needs {package}, which mocapfill does not install itself: pip install 'mocapfill[notebook]'"
+
 
 def normalise_units(text: str | None) -> str | None:
     """Map a file's unit string (``'mm'``, ``'Meters'``, ``'mete'``, ...) to a key of MM_PER_UNIT.
@@ -274,3 +281,133 @@ class Motion:
             first_frame=self.first_frame + start,
             info=dict(self.info),
         )
+
+    # --- other libraries' arrays (the ``notebook`` extra: xarray, pandas) -------------------
+    # xarray and pandas are optional (``pip install 'mocapfill[notebook]'``) and heavy, so they
+    # are imported inside the methods that use them: this module is the bottom of every layer,
+    # and a take is read, filled and written without either.
+    def _seconds(self) -> np.ndarray:
+        """(frames,) the time of each frame in seconds from the first (frame / rate), as pyomeca
+        and the TRC and CSV files count it."""
+        return np.arange(self.n_frames) / self.rate
+
+    def to_xarray(self):
+        """The take as an ``xarray.DataArray`` laid out as pyomeca's ``Markers``: named
+        ``markers``, dims ``("axis", "channel", "time")``; axis ``x, y, z, ones`` (homogeneous
+        coordinates, the ones row 1 throughout); a channel per point, named by its label as the
+        file has it, its kind in the ``kind`` coordinate; time in seconds from the first frame.
+        attrs: ``rate`` (Hz), ``units`` and, as pyomeca (ezc3d) counts them, from 0,
+        ``first_frame`` and ``last_frame`` (this take's ``first_frame - 1`` and on). A missing
+        sample is NaN in x, y and z. :meth:`from_xarray` gives the take back.
+
+        Examples
+        --------
+        >>> from mocapfill import read_motion, sample_path
+        >>> take = read_motion(sample_path()).frames(0, 4)
+        >>> markers = take.to_xarray()
+        >>> markers.name, markers.dims, markers.shape
+        ('markers', ('axis', 'channel', 'time'), (4, 41, 4))
+        >>> markers.axis.values.tolist(), markers.channel.values.tolist()[:2], markers.time.values.tolist()[:2]
+        (['x', 'y', 'z', 'ones'], ['Male:LFWT', 'Male:RFWT'], [0.0, 0.008333333333333333])
+        >>> markers.attrs
+        {'first_frame': 0, 'last_frame': 3, 'rate': 120.0, 'units': 'mm'}
+        >>> float(markers.sel(axis="z", channel="Male:LFWT", time=0)) == float(take.positions[0, 0, 2])
+        True
+        """
+        try:
+            import xarray as xr
+        except ImportError as exc:
+            raise ImportError(NEEDS_NOTEBOOK.format(method="to_xarray", package="xarray")) from exc
+        data = np.ones((4, self.n_points, self.n_frames))
+        data[:3] = self.positions.transpose(2, 1, 0)
+        first = self.first_frame - 1
+        return xr.DataArray(
+            data, dims=("axis", "channel", "time"), name="markers",
+            coords={"axis": list(XARRAY_AXES), "channel": list(self.labels), "time": self._seconds(),
+                    "kind": ("channel", list(self.kinds))},
+            attrs={"first_frame": first, "last_frame": first + self.n_frames - 1, "rate": float(self.rate),
+                   "units": self.units},
+        )
+
+    @classmethod
+    def from_xarray(cls, array) -> "Motion":
+        """The take an ``xarray.DataArray`` in pyomeca's ``Markers`` layout holds (what
+        :meth:`to_xarray` makes, or a ``pyomeca.Markers``): dims ``axis``, ``channel`` and
+        ``time`` in any order, positions from axes x, y and z (ones ignored), labels from the
+        channels, kinds from a ``kind`` coordinate where there is one; ``attrs["rate"]`` (Hz)
+        is needed, ``attrs["units"]`` defaults to mm. The first frame is ``attrs["first_frame"]``
+        (from 0, default 0) plus the frames before the first time: a slice of the array in
+        time is the same slice of the take. What a file holds besides its points (a C3D's
+        parameters and analog channels) is not in the array: a take from here is written as a
+        new file.
+
+        Examples
+        --------
+        >>> from mocapfill import read_motion, sample_path
+        >>> take = read_motion(sample_path()).frames(0, 60)
+        >>> back = Motion.from_xarray(take.to_xarray())
+        >>> back.fingerprint() == take.fingerprint(), back.kinds == take.kinds
+        (True, True)
+        >>> Motion.from_xarray(take.to_xarray().isel(time=slice(20, 30))).fingerprint() == take.frames(20, 30).fingerprint()
+        True
+        >>> Motion.from_xarray(take.to_xarray().drop_vars("time").assign_attrs(rate=None))
+        Traceback (most recent call last):
+        ...
+        ValueError: the array has no frame rate: set its attrs["rate"] (frames per second)
+        """
+        if set(array.dims) != {"axis", "channel", "time"}:
+            raise ValueError(f"a take's array has dims axis, channel and time (pyomeca's Markers); "
+                             f"this one has {', '.join(map(str, array.dims))}")
+        array = array.transpose("time", "channel", "axis")
+        axes = [str(a) for a in array["axis"].values] if "axis" in array.coords else []
+        if not {"x", "y", "z"} <= set(axes):
+            raise ValueError(f"the array's axis coordinate must name x, y and z; it has {axes or 'none'}")
+        rate = array.attrs.get("rate")
+        if rate is None:
+            raise ValueError('the array has no frame rate: set its attrs["rate"] (frames per second)')
+        rate = float(rate)
+        units = normalise_units(array.attrs.get("units", "mm"))
+        if units is None:
+            raise ValueError(f"the array's units {array.attrs['units']!r} are no length unit mocapfill knows "
+                             f"({', '.join(MM_PER_UNIT)})")
+        skipped = 0
+        if "time" in array.coords and array.sizes["time"]:
+            time = np.asarray(array["time"].values, dtype=np.float64)
+            skipped = int(round(time[0] * rate))
+            if not np.allclose(time, (skipped + np.arange(time.size)) / rate, rtol=0.0, atol=1e-3 / rate):
+                raise ValueError(f"the array's times are not one frame apart at {rate:g} Hz from {time[0]:g} s")
+        kinds = tuple(str(k) for k in array["kind"].values) if "kind" in array.coords else ()
+        return cls(
+            positions=np.array(array.sel(axis=["x", "y", "z"]).values, dtype=np.float64),
+            labels=tuple(str(c) for c in array["channel"].values),
+            rate=rate, units=units, kinds=kinds,
+            first_frame=int(array.attrs.get("first_frame", 0)) + 1 + skipped,
+        )
+
+    def to_pandas(self):
+        """The take as a ``pandas.DataFrame``: a row per frame, indexed by time in seconds from
+        the first frame (``time``, as :meth:`to_xarray` counts it), a column per point and axis
+        (a ``(marker, axis)`` MultiIndex: the label as the file has it, then x, y, z), NaN where
+        a sample is missing; ``attrs`` hold the rate (Hz), units and the first frame (from 0,
+        as :meth:`to_xarray`'s).
+
+        Examples
+        --------
+        >>> from mocapfill import read_motion, sample_path
+        >>> frame = read_motion(sample_path()).frames(0, 60).to_pandas()
+        >>> frame.shape, list(frame.columns.names), frame.columns[:2].tolist()
+        ((60, 123), ['marker', 'axis'], [('Male:LFWT', 'x'), ('Male:LFWT', 'y')])
+        >>> frame.index.name, frame.attrs["rate"], frame["Male:LFWT"].columns.tolist()
+        ('time', 120.0, ['x', 'y', 'z'])
+        """
+        try:
+            import pandas as pd
+        except ImportError as exc:
+            raise ImportError(NEEDS_NOTEBOOK.format(method="to_pandas", package="pandas")) from exc
+        frame = pd.DataFrame(
+            self.positions.reshape(self.n_frames, 3 * self.n_points).copy(),
+            index=pd.Index(self._seconds(), name="time"),
+            columns=pd.MultiIndex.from_product([list(self.labels), list(XARRAY_AXES[:3])], names=["marker", "axis"]),
+        )
+        frame.attrs.update(rate=float(self.rate), units=self.units, first_frame=self.first_frame - 1)
+        return frame
