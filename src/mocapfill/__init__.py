@@ -7,11 +7,20 @@ The names below are loaded on first use, so that importing the package costs not
 command line installs its signal handlers before numpy and the rest are imported, and a
 Ctrl-C during start-up is an interrupt like any other (exit 130, one line).
 
+``read`` is ``read_motion`` under the short name a notebook uses (the same function), and
+``fill_gaps`` fills a take or a file as ``mocapfill fill`` does (``tasks.fill_file``). (It is not
+called ``fill``: that is the package of the fill methods, ``mocapfill.fill``.)
+
 Examples
 --------
 >>> import mocapfill
 >>> mocapfill.read_motion.__module__
 'mocapfill.io'
+>>> mocapfill.read is mocapfill.read_motion
+True
+>>> result = mocapfill.fill_gaps(mocapfill.read(mocapfill.sample_path()).frames(0, 30), "linear")
+>>> result.method, result.motion.n_frames
+('linear', 30)
 """
 
 from __future__ import annotations
@@ -23,18 +32,23 @@ from .version import __version__
 
 #: public name: the module that defines it
 _EXPORTS = {"MotionFileError": "io", "read_motion": "io", "write_motion": "io", "Motion": "motion",
-            "marker_name": "motion", "sample_path": "samples"}
-__all__ = ["Motion", "MotionFileError", "marker_name", "read_motion", "sample_path", "write_motion", "__version__"]
+            "marker_name": "motion", "sample_path": "samples", "fill_gaps": "tasks.fill_file", "read": "io"}
+#: public names that are another name of their module's: ``read`` is ``io.read_motion``
+_ALIASES = {"read": "read_motion"}
+__all__ = ["Motion", "MotionFileError", "fill_gaps", "marker_name", "read", "read_motion", "sample_path",
+           "write_motion", "__version__"]
 
 if TYPE_CHECKING:  # what the names are, for type checkers and documentation tools
     from .io import MotionFileError, read_motion, write_motion
+    from .io import read_motion as read
     from .motion import Motion, marker_name
     from .samples import sample_path
+    from .tasks.fill_file import fill_gaps
 
 
 def __getattr__(name: str):
     if name in _EXPORTS:
-        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), _ALIASES.get(name, name))
         globals()[name] = value
         return value
     raise AttributeError(f"module 'mocapfill' has no attribute {name!r}")

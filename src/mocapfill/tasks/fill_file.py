@@ -1,5 +1,6 @@
 """One take filled from its file to its output file, as ``mocapfill fill`` does it, whether for
-one file on the command line, a batch's worker process or a Dask worker.
+one file on the command line, a batch's worker process or a Dask worker; and the same fill in
+Python, of a file or a take in memory (:func:`fill_gaps`, ``mocapfill.fill_gaps``).
 
 The settings are one picklable value (:class:`~mocapfill.tasks.settings.FillSettings`) so that
 a batch can send them to any process; the outcome is one
@@ -9,9 +10,11 @@ failure and goes on with the others.
 
 from __future__ import annotations
 
+import os
 import time
 from contextlib import nullcontext
 from pathlib import Path
+from typing import Sequence
 
 from ..errors import TakeError
 from ..fill import FillResult
@@ -47,10 +50,65 @@ def fill_take(source: str | Path, settings: FillSettings = FillSettings(), threa
     motion = read_motion(source, skeleton=settings.skeleton, units=settings.units)
     if output is not None:
         check_labels(motion, output)
+    return motion, fill_motion(motion, settings, threads)
+
+
+def fill_motion(motion: Motion, settings: FillSettings = FillSettings(), threads: int | None = None) -> FillResult:
+    """Fill ``motion`` with the method ``settings`` name, the numerical libraries on at most
+    ``threads`` threads where given (SettingsError, TakeError, MotionFileError for a model or
+    blend file that cannot be read).
+
+    Examples
+    --------
+    >>> from mocapfill.io.sample import gappy_sample
+    >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+    >>> fill_motion(gappy, FillSettings(method="linear")).n_filled
+    15
+    """
     method = settings.build()
     with thread_limit(threads) if threads else nullcontext():
-        result = method.fit_transform(motion)
-    return motion, result
+        return method.fit_transform(motion)
+
+
+def fill_gaps(take: Motion | str | os.PathLike[str], method: str = "auto", *, model: str | None = None,
+              network: bool = True, blend: str | None = None, online: bool = False, max_gap: float | None = None,
+              edges: str = "leave", jobs: int | None = None, corpus: Sequence[str | os.PathLike[str]] = (),
+              skeleton: str | None = None, units: str | None = None) -> FillResult:
+    """Fill the gaps of ``take`` (a :class:`~mocapfill.motion.Motion`, or a motion file's path) as
+    ``mocapfill fill`` does, and return the result (nothing is written: ``write_motion(result.motion,
+    path)`` writes the filled take). The options are ``fill``'s, as
+    :class:`~mocapfill.tasks.settings.FillSettings` holds them: ``method`` (``--method``: ``"auto"``,
+    the default fill, a classical fill, ``"lstm"``, ``"window"`` or ``"bidir"``), ``model``,
+    ``network`` (False: ``--no-network``), ``blend``, ``online``, ``max_gap`` (seconds; None for no
+    limit), ``edges``, ``jobs``, ``corpus`` (files or folders of takes) and, for a file,
+    ``skeleton`` (AMC) and ``units`` (BVH). Options that do not go together raise
+    :class:`~mocapfill.tasks.settings.SettingsError` (a ValueError), a file that cannot be read
+    :class:`~mocapfill.io.errors.MotionFileError`.
+
+    Examples
+    --------
+    >>> import mocapfill
+    >>> from mocapfill.io.sample import gappy_sample
+    >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
+    >>> result = mocapfill.fill_gaps(gappy, "spline", max_gap=0.5)
+    >>> result
+    <FillResult: spline on sample_jumpturn.c3d, 60 frames at 120 Hz; 15 samples filled in 1 gaps, 0 gaps left>
+    >>> mocapfill.fill_gaps(mocapfill.sample_path(), "linear").n_filled  # a file: the shipped sample has no gaps
+    0
+    >>> mocapfill.fill_gaps(gappy, "linear", online=True)
+    Traceback (most recent call last):
+    ...
+    mocapfill.tasks.settings.SettingsError: --model, --online, --no-network and --blend apply to --method auto ...
+    """
+    settings = FillSettings(method=method, model=None if model is None else str(model), network=network,
+                            blend=None if blend is None else str(blend), online=online, max_gap=max_gap,
+                            edges=edges, jobs=jobs, skeleton=None if skeleton is None else str(skeleton), units=units,
+                            corpus=tuple(str(p) for p in corpus))
+    if not isinstance(take, Motion):
+        return fill_take(take, settings)[1]
+    if skeleton is not None or units is not None:
+        raise SettingsError("skeleton and units say how to read an AMC or BVH file; this take is read already")
+    return fill_motion(take, settings)
 
 
 def write_filled(motion: Motion, result: FillResult, source: str | Path, output: str | Path,
