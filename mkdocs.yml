@@ -72,6 +72,7 @@ nav:
       - What fill promises: guide/guarantees.md
       - File formats: guide/formats.md
       - Python: guide/python.md
+      - In a notebook: guide/notebook.md
       - Layout, tests and data: guide/contributing.md
   - Results and experiments:
       - In brief: results-summary.md
