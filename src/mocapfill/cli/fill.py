@@ -92,6 +92,10 @@ def add_parser(sub) -> None:
                                                     "and the gap timeline in one self-contained HTML file")
     p.add_argument("--uncertainty", metavar="CSV", help="also write σ, the scale of each filled sample's 3D error "
                                                         "(frame, marker, sigma_mm, method; the default fill)")
+    p.add_argument("--decisions", metavar="JSON",
+                   help="auto, one take: the choices per gap that the report's page exported (keep the blend, take "
+                        "one member's estimate, or leave the gap unfilled), honoured; refused if made for another "
+                        "take or by another mocapfill version")
     p.add_argument("--force", action="store_true", help="overwrite OUTPUT (a batch: its outputs) if it exists")
     p.add_argument("--skeleton", metavar="ASF", help="ASF skeleton for an AMC input")
     p.add_argument("--units", choices=["mm", "cm", "m", "in"], help="length unit of a BVH input (default cm)")
@@ -142,7 +146,7 @@ def settings_of(args, batch: bool = False) -> FillSettings:
     settings = FillSettings(method=args.method, model=args.model, network=not args.no_network, blend=args.blend,
                             online=args.online, max_gap=args.max_gap, edges=args.edges,
                             jobs=None if batch else args.jobs, skeleton=args.skeleton, units=args.units,
-                            corpus=tuple(args.corpus))
+                            corpus=tuple(args.corpus), decisions=None if batch else args.decisions)
     try:
         settings.check()
     except SettingsError as exc:
@@ -161,7 +165,7 @@ def named_inputs(args) -> tuple[Path, ...]:
     >>> [str(p) for p in named_inputs(args)]
     ['lab.json', 'walk.asf']
     """
-    named = [Path(p) for p in (args.blend, args.model, args.skeleton) if p]
+    named = [Path(p) for p in (args.blend, args.model, args.skeleton, args.decisions) if p]
     for corpus in args.corpus:
         if Path(corpus).exists():
             named += find_takes(corpus)
@@ -310,6 +314,8 @@ def run_batch_command(args) -> int:
 
     if args.report or args.uncertainty:
         raise UsageError("--report and --uncertainty apply to one take (mocapfill report makes a batch's reports)")
+    if args.decisions:
+        raise UsageError("--decisions applies to one take: the take its file was made for")
     outdir = Path(args.output)
     if outdir.exists() and not outdir.is_dir():
         raise UsageError(f"{outdir}: a batch writes into a folder, and this is a file")

@@ -24,10 +24,10 @@ from typing import Mapping
 import numpy as np
 
 from ..fill.base import FillMethod
-from ..fill.results import HELD, FillResult
+from ..fill.results import HELD, FillResult, MemberEstimates
 from ..fill.params import InstanceOf
 from ..gaps import run_sums, runs_mask
-from .blend_model import BlendModel, blend_weights
+from .blend_model import FEATURES, BlendModel, blend_weights
 from .constraints import constrain
 from .estimates import Estimates, gap_finite, gap_samples
 from .uncertainty import UncertaintyModel, gap_rms_mm, sample_sigma, shipped_uncertainty
@@ -232,4 +232,25 @@ def blend(estimates: Estimates, model: BlendModel, max_gap: float | None = None,
     source[held] = len(names) - 1
     source[~result.filled] = -1
     return FillResult(result.motion, result.filled, result.left, "auto", notes=tuple(notes), shares=shares,
-                      sigma=sigma, source=source, source_names=names)
+                      sigma=sigma, source=source, source_names=names,
+                      members=member_estimates(estimates, logs, weights, filled & ~held_gaps))
+
+
+def member_estimates(estimates: Estimates, logs: Mapping[str, np.ndarray], weights: Mapping[str, np.ndarray],
+                     blended: np.ndarray) -> MemberEstimates:
+    """What the fill hands on of its members beside the blend (``FillResult.members``): each
+    member's own estimate of each gap (the first stage's values, not copied), the error the
+    blend's model expects of it there, how far it strays from the others (its disagreement
+    feature, as 3D RMS mm) and its weight; ``blended``: the gaps the blend filled."""
+    gaps = estimates.gaps
+    n, names = len(gaps), estimates.members
+    rms = gap_rms_mm(logs, weights) if logs else {"auto": np.full(n, np.nan)}
+    col = FEATURES.index("log_disagreement_cm")
+    nan = np.full(n, np.nan)
+    with np.errstate(over="ignore", invalid="ignore"):
+        strays = np.stack([10.0 * np.sqrt(3.0) * np.exp(np.asarray(estimates.features[m])[:, col]) if n else nan
+                           for m in names]) if names else np.zeros((0, n))
+    expected = np.stack([rms.get(m, nan) for m in names]) if names else np.zeros((0, n))
+    w = np.stack([weights.get(m, np.zeros(n)) for m in names]) if names else np.zeros((0, n))
+    return MemberEstimates(gaps.points, gaps.starts, gaps.stops, names, dict(estimates.values), expected, strays, w,
+                           rms["auto"], np.asarray(blended, bool))

@@ -1,7 +1,8 @@
 """What a fill hands back and what travels between a method and the fill contract: the
 gaps left and why (``LeftGap`` and its reasons), the filled take (``FillResult``), what a
 method sees of a take (``TakeView``, ``ColumnsView``) and what it returns (``Filled``,
-``GapEstimate``).
+``GapEstimate``), and the default fill's members' own estimates of each gap beside their blend
+(``MemberEstimates``: what the report shows per gap, and ``fill --decisions`` chooses from).
 
 These are plain records, with no fill in them: they stand apart from the contract that
 builds them (:class:`mocapfill.fill.base.FillMethod`) so that the callers that only read a
@@ -54,6 +55,72 @@ GapMeasures = Mapping[tuple[int, int], Mapping[str, float]]
 
 
 @dataclass(frozen=True)
+class MemberEstimates:
+    """The default fill's members' own estimates of the take's gaps, beside the blend of them:
+    what the report shows of a clicked gap and what a decision (``fill --decisions``) may take
+    instead of the blend.
+
+    ``points``, ``starts``, ``stops``: the gaps (the take's point, first frame, stop), ordered by
+    point then start, as the first stage found them (every gap of the take's fillable markers);
+    ``members``: the members that ran on the take; ``values[member]``: its estimate of the gaps'
+    samples (mm, (samples, 3), gap after gap in that order, NaN where it could not fill), the
+    very values the blend weighed; ``expected_mm`` (members, gaps): the 3D RMS error the blend's
+    model expects of each member on each gap (NaN where the model does not know the member or the
+    member did not fill the gap whole); ``strays_mm`` (members, gaps): how far its estimate is
+    from the median of the others' (3D RMS over the gap, mm; NaN with fewer than two others, the
+    blend's disagreement feature); ``weights`` (members, gaps): its weight in the blend;
+    ``blend_mm`` (gaps,): the blend's expected error; ``blended`` (gaps,): the gaps the fill
+    filled by the blend (not left, not held by ``edges="hold"``), the ones a decision may change.
+
+    Examples
+    --------
+    >>> est = MemberEstimates(np.array([0]), np.array([2]), np.array([4]), ("a", "b"),
+    ...                       {"a": np.zeros((2, 3)), "b": np.full((2, 3), np.nan)},
+    ...                       np.array([[3.0], [np.nan]]), np.full((2, 1), np.nan), np.array([[1.0], [0.0]]),
+    ...                       np.array([3.0]), np.array([True]))
+    >>> est.gap(0, 2, 4), est.gap(0, 2, 5), est.whole()[:, 0].tolist(), est.estimate("a", 0).shape
+    (0, None, [True, False], (2, 3))
+    """
+
+    points: np.ndarray
+    starts: np.ndarray
+    stops: np.ndarray
+    members: tuple[str, ...]
+    values: Mapping[str, np.ndarray]
+    expected_mm: np.ndarray
+    strays_mm: np.ndarray
+    weights: np.ndarray
+    blend_mm: np.ndarray
+    blended: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.points.size)
+
+    def offsets(self) -> np.ndarray:
+        """Where each gap's samples begin in ``values``."""
+        return np.concatenate(([0], np.cumsum(self.stops - self.starts)[:-1])).astype(np.int64) if len(self) \
+            else np.zeros(0, np.int64)
+
+    def gap(self, point: int, start: int, stop: int) -> int | None:
+        """The index of the gap of ``point`` over frames ``start`` to ``stop`` (exclusive), or None."""
+        hit = np.flatnonzero((self.points == point) & (self.starts == start) & (self.stops == stop))
+        return int(hit[0]) if hit.size else None
+
+    def estimate(self, member: str, gap: int) -> np.ndarray:
+        """``member``'s estimate of gap ``gap``: (its length, 3) mm."""
+        a = int(self.offsets()[gap])
+        return self.values[member][a:a + int(self.stops[gap] - self.starts[gap])]
+
+    def whole(self) -> np.ndarray:
+        """(members, gaps) bool: whether each member filled each gap whole."""
+        if not len(self):
+            return np.zeros((len(self.members), 0), bool)
+        offsets = self.offsets()
+        return np.stack([np.add.reduceat((~np.isfinite(self.values[m]).all(axis=1)).astype(np.int64), offsets) == 0
+                         for m in self.members]) if self.members else np.zeros((0, len(self)), bool)
+
+
+@dataclass(frozen=True)
 class FillResult:
     """A filled take, which samples were filled, and which gaps were left and why.
 
@@ -92,6 +159,9 @@ class FillResult:
     #: elsewhere; None: all from ``method``
     source: np.ndarray | None = None
     source_names: tuple[str, ...] = ()
+    #: the default fill's members' own estimates of each gap, beside the blend (None for a
+    #: single method's fill)
+    members: MemberEstimates | None = None
 
     @property
     def n_filled(self) -> int:

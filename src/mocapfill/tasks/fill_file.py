@@ -13,6 +13,7 @@ import time
 from contextlib import nullcontext
 from pathlib import Path
 
+from ..ensemble.decisions import apply_decisions, check_take, read_decisions
 from ..errors import TakeError
 from ..fill import FillResult
 from ..fill.parallel import thread_limit
@@ -28,7 +29,9 @@ def fill_take(source: str | Path, settings: FillSettings = FillSettings(), threa
               output: str | Path | None = None) -> tuple[Motion, FillResult]:
     """Read the take in ``source`` and fill it: (the take read, the fill's result), nothing
     written, so that a caller can make every output of the fill before it writes any. With
-    ``output``, a label its format cannot hold is refused before the work. Every problem
+    ``output``, a label its format cannot hold is refused before the work. With
+    ``settings.decisions``, the file is read and checked against the take before the fill and
+    honoured after it (:func:`mocapfill.ensemble.decisions.apply_decisions`). Every problem
     raises (MotionFileError, SettingsError, TakeError).
 
     Examples
@@ -44,12 +47,17 @@ def fill_take(source: str | Path, settings: FillSettings = FillSettings(), threa
     >>> motion.n_frames, result.n_filled, sorted(p.name for p in path.parent.iterdir())  # nothing written
     (60, 15, ['walk.c3d'])
     """
+    decisions = read_decisions(settings.decisions) if settings.decisions else None
     motion = read_motion(source, skeleton=settings.skeleton, units=settings.units)
+    if decisions is not None:
+        check_take(decisions, motion, str(source))  # before the work
     if output is not None:
         check_labels(motion, output)
     method = settings.build()
     with thread_limit(threads) if threads else nullcontext():
         result = method.fit_transform(motion)
+    if decisions is not None:
+        result = apply_decisions(motion, result, decisions, str(source))
     return motion, result
 
 

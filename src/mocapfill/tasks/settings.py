@@ -47,7 +47,9 @@ class FillSettings:
     their online mode);
     ``jobs``: auto's processes for its members' fills (None: every core); ``corpus``: files or
     folders of other takes of the same marker set, searched by the self-similarity fill (auto,
-    similar); ``skeleton``, ``units``: for AMC and BVH inputs.
+    similar); ``skeleton``, ``units``: for AMC and BVH inputs; ``decisions``: a decisions file
+    the report's page exported (``ensemble.decisions``), honoured by the default fill of the one
+    take it was made for.
 
     Examples
     --------
@@ -72,6 +74,7 @@ class FillSettings:
     skeleton: str | None = None
     units: str | None = None
     corpus: tuple[str, ...] = ()
+    decisions: str | None = None
 
     def check(self) -> None:
         """SettingsError if the options do not go together (before any file is read)."""
@@ -103,6 +106,9 @@ class FillSettings:
         if self.corpus and (self.online or self.method not in ("auto", "similar")):
             raise SettingsError("--corpus is searched by the self-similarity fill: use it with --method auto "
                                 "(not --online) or similar")
+        if self.decisions and (self.online or self.method != "auto"):
+            raise SettingsError("--decisions chooses among the default fill's members per gap: use it with "
+                                "--method auto (not --online)")
 
     def build(self) -> FillMethod:
         """The fill method these settings name (SettingsError, MotionFileError for a model or
