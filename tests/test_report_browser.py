@@ -2,7 +2,9 @@
 
 The report of a real take with real gaps loads without a console error, its player advances
 frames when played, clicking a gap on the timeline moves the time cursor to it and opens the
-trajectory, and a screenshot of the player shows markers, not a blank canvas. A take whose
+trajectory, and a screenshot of the player shows markers, not a blank canvas. A gap decided on
+the page (a member's estimate, or no fill) and exported fills the take again through
+``fill --decisions`` as chosen. A take whose
 labels, file name, method names and notes are markup and script shows them all as text, and
 none of it runs. Without a
 browser the tests fail where ``MOCAPFILL_REQUIRE_BROWSER`` is set (``.ci/run`` sets it) and are
@@ -11,6 +13,7 @@ skipped elsewhere, saying why."""
 from __future__ import annotations
 
 import io
+import json
 import os
 import shutil
 import time
@@ -134,6 +137,89 @@ def test_report_command_on_the_files_gives_the_same_page_data(data, report, tmp_
     assert out.stat().st_size < 25_000_000
     filled = read_motion(d / "filled.c3d")
     assert filled.n_frames == 2305
+
+
+#: members whose estimate inside the default fill is their own ``--method`` fill of an interior gap
+#: (tits runs on the long gaps only in the blend and fills all gaps jointly alone: its estimates differ)
+SAME_ALONE = ("pca", "rigid", "kalman", "pattern", "spline")
+
+
+def test_a_gap_decided_on_the_page_fills_the_take_so(browser, report, data, tmp_path, capsys):
+    """Click a gap, choose a member; click another, leave it unfilled; export; fill again with
+    --decisions: the first gap's samples are that member's own fill, the second is missing with
+    its reason in the fill's notes, every other sample the default fill's."""
+    from selenium.webdriver.common.by import By
+
+    browser.get(report.as_uri())
+    time.sleep(1.0)
+    api = "return window.mocapfillReport"
+    gap = browser.execute_script(f"{api}.longestGap(true)")
+    assert browser.execute_script(f"{api}.decidable(arguments[0])", gap) == 2
+    click_gap(browser, gap)
+    assert browser.execute_script(f"{api}.selectedGap()") == gap
+    assert browser.find_element(By.ID, "decide-panel").is_displayed()
+    members = browser.execute_script(f"{api}.members(arguments[0])", gap)
+    member = next(m for m in SAME_ALONE if m in members)
+    rows = browser.find_elements(By.CSS_SELECTOR, "#decide-table tr")
+    assert len(rows) >= len(members) + 3  # the header, the blend, every member that filled it whole, no fill
+    element = browser.find_element(By.CSS_SELECTOR, f'input[data-choice="{member}"]')
+    browser.execute_script("arguments[0].scrollIntoView({block: 'center'})", element)
+    element.click()
+    assert browser.execute_script(f"{api}.choice(arguments[0])", gap) == member
+    assert f"decided: {member}" in browser.find_element(By.ID, "trajectory-title").text
+    # the longest decidable gap of another marker, left unfilled
+    other = browser.execute_script("""
+        const api = window.mocapfillReport, mine = api.gap(arguments[0]).point;
+        let best = -1, n = -1;
+        for (let i = 0; i < api.gapCount(); i++) {
+          const g = api.gap(i);
+          if (g.point !== mine && api.decidable(i) === 2 && g.stop - g.start > n) { n = g.stop - g.start; best = i; }
+        }
+        return best;""", gap)
+    assert other >= 0
+    click_gap(browser, other)
+    element = browser.find_element(By.CSS_SELECTOR, 'input[data-choice="unfilled"]')
+    browser.execute_script("arguments[0].scrollIntoView({block: 'center'})", element)
+    element.click()
+    assert browser.execute_script(f"{api}.choice(arguments[0])", other) == "unfilled"
+    export = browser.find_element(By.ID, "decisions-export")
+    browser.execute_script("arguments[0].scrollIntoView({block: 'center'})", export)
+    export.click()
+    time.sleep(0.3)
+    text = browser.execute_script("return document.getElementById('decisions-json').textContent")
+    assert "2 of " in browser.find_element(By.ID, "decisions-summary").text
+    assert errors(browser) == []
+    exported = json.loads(text)
+    assert [g["choice"] for g in exported["gaps"]] == ([member, "unfilled"] if gap < other else ["unfilled", member])
+    choices = tmp_path / "choices.json"
+    choices.write_text(text)
+    # the take filled again, honouring them; and the member's own fill
+    take_path = data / "c3d/real-gaps/numediart_03_rolling.c3d"
+    capsys.readouterr()
+    assert main(["fill", str(take_path), "-o", str(tmp_path / "decided.c3d"), "--decisions", str(choices)]) == 0
+    said = capsys.readouterr().out
+    assert main(["fill", str(take_path), "-o", str(tmp_path / "member.c3d"), "--method", member, "-q"]) == 0
+    take = read_motion(take_path)
+    default, decided, alone = (read_motion(p).positions for p in
+                               (report.parent / "filled.c3d", tmp_path / "decided.c3d", tmp_path / "member.c3d"))
+    by = {g["choice"]: g for g in exported["gaps"]}
+    cols = {label: k for k, label in enumerate(take.labels)}
+
+    def where(g):
+        return slice(g["first"] - take.first_frame, g["last"] - take.first_frame + 1), cols[g["marker"]]
+
+    frames, p = where(by[member])
+    assert take.missing[frames, p].all() and np.isfinite(decided[frames, p]).all()
+    assert np.array_equal(decided[frames, p], alone[frames, p])  # the member's own fill, to the bit
+    assert not np.array_equal(decided[frames, p], default[frames, p])
+    frames_u, p_u = where(by["unfilled"])
+    assert np.isnan(decided[frames_u, p_u]).all() and np.isfinite(default[frames_u, p_u]).all()
+    rest = np.ones(take.missing.shape, bool)
+    rest[frames, p] = rest[frames_u, p_u] = False
+    assert np.array_equal(decided[rest], default[rest], equal_nan=True)  # every other sample the default's
+    g = by["unfilled"]
+    assert f"{g['marker']}: frames {g['first']}-{g['last']} " in said and "left by decision (choices.json)" in said
+    assert "decisions: choices.json: 2 gaps decided, 2 changed from the blend" in said
 
 
 #: strings that are markup or script, each of which would run or break the page if any of it

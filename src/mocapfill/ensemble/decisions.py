@@ -275,7 +275,7 @@ def apply_decisions(take: Motion, result: FillResult, decisions: Decisions, take
     honoured: a gap given a member has that member's own estimate (``result.members``: the values
     the blend weighed, to the last bit), its σ the member's by the same error model and its
     source the member; a gap given ``"unfilled"`` is left missing, its reason
-    :func:`left_reason`; every other sample is the fill's as it was. MotionFileError naming the
+    :func:`left_reason` (first among ``left``, which ``fill``'s summary lists); every other sample is the fill's as it was. MotionFileError naming the
     file, before anything changes, for a file of another take or a decision the fill cannot take.
 
     Examples
@@ -308,7 +308,7 @@ def apply_decisions(take: Motion, result: FillResult, decisions: Decisions, take
     sigma = None if result.sigma is None else result.sigma.copy()
     source = None if result.source is None else result.source.copy()
     names = list(result.source_names)
-    left = list(result.left)
+    left: list[LeftGap] = []  # the gaps left by decision first: a summary lists the first few left
     scale = result.motion.scale_to_mm()
     uncertainty = shipped_uncertainty()
     n = take.n_frames
@@ -334,7 +334,7 @@ def apply_decisions(take: Motion, result: FillResult, decisions: Decisions, take
             if choice not in names:
                 names.append(choice)
             source[a:b, p] = names.index(choice)
-    left.sort(key=lambda lg: (lg.gap.point, lg.gap.start))
+    left += result.left
     shares, notes = _shares_and_notes(result, chosen, decisions)
     decided = np.zeros(len(members), bool)
     decided[[g for g, _ in chosen]] = True

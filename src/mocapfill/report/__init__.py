@@ -27,7 +27,7 @@ def report_input(original: Motion, result: FillResult, title: str = "") -> Repor
     """
     left = tuple((lg.gap.point, lg.gap.start, lg.gap.stop, lg.reason) for lg in result.left)
     return ReportInput(original, result.motion, result.method, result.sigma, result.source, result.source_names,
-                       left, result.notes, result.shares or None, title)
+                       left, result.notes, result.shares or None, title, result.members)
 
 
 __all__ = ["ReportInput", "render", "report_input", "write_report"]

@@ -16,8 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import __version__
 from ..errors import TakeError
 from ..ensemble.estimates import gap_samples
+from ..fill.results import MemberEstimates
 from ..gaps import gap_arrays
 from ..io.errors import printable
 from ..motion import Motion
@@ -25,6 +27,9 @@ from .segments import segments
 
 #: the packed arrays' budget (bytes; base64 makes it 16 MB in the page): decimation keeps a take within it
 MAX_BYTES = 12_000_000
+#: the share of the budget the members' estimates may take at most (the longest gaps' first)
+DECIDE_SHARE = 1 / 3
+NONE16 = 65535  # a uint16 number not known
 OBSERVED, FILLED, MISSING = 0, 1, 2
 OFFSET = 32767  # a stored position is origin + (value + OFFSET) * quantum
 
@@ -73,6 +78,9 @@ class ReportInput:
     notes: tuple[str, ...] = ()
     shares: dict | None = None
     title: str = ""
+    #: the default fill's members' own estimates of each gap (``FillResult.members``): the page
+    #: then lets the user decide per gap and export the choices (``fill --decisions``)
+    members: MemberEstimates | None = None
 
 
 def _b64(a: np.ndarray) -> str:
@@ -149,10 +157,21 @@ def pack(report: ReportInput, max_bytes: int = MAX_BYTES) -> dict:
     else:
         g_sigma = np.zeros(0)
     g_sigma = np.where(np.isfinite(g_sigma), np.clip(np.round(g_sigma * 10.0), 0, 65534), 65535).astype(np.uint16)
-    # the frames: decimated to the budget the gaps leave
+    # the frames, and the members' estimates of the gaps a user may decide: decimated alike, to
+    # the budget the gaps leave (the estimates of the longest gaps first, within their share)
     per_frame = p * (3 * 2 + 1 + 2)
-    budget = max(max_bytes // 4, max_bytes - 15 * points.size)
-    step = max(1, int(np.ceil(n * per_frame / budget)))
+    rows = _decidable(report.members, cols, points, starts, stops)
+    n_members = len(report.members.members) if report.members is not None else 0
+    per_row, per_sample = 15 * n_members + 3, 6 * n_members  # a gap's numbers and a track's rounding; a sample
+    lengths = (stops - starts)[rows >= 0] if points.size else np.zeros(0, int)
+    budget = max(max_bytes // 4, max_bytes - 15 * points.size - per_row * lengths.size)
+    step = max(1, int(np.ceil((n * per_frame + per_sample * lengths.sum()) / budget)))
+    cost = per_row + per_sample * lengths / step
+    kept = np.ones(lengths.size, bool)
+    if cost.sum() > DECIDE_SHARE * max_bytes:  # the longest gaps' estimates that fit their share
+        order = np.argsort(-lengths, kind="stable")
+        kept[:] = False
+        kept[order[np.cumsum(cost[order]) <= DECIDE_SHARE * max_bytes]] = True
     shown = np.arange(0, n, step)
     finite = np.isfinite(pos)
     lo = np.nanmin(np.where(finite, pos, np.nan), axis=(0, 1)) if finite.any() else np.zeros(3)
@@ -164,6 +183,9 @@ def pack(report: ReportInput, max_bytes: int = MAX_BYTES) -> dict:
     up = up_axis(original, pos[shown])
     lines_of, pairs = segments(labels, pos[shown])
     names = list(report.source_names) if report.source is not None else [report.method]
+    decide = None if report.members is None else \
+        _decide_data(report, rows, kept, starts, stops, step, lo, quantum, int(lengths[kept].min()) if
+                     (~kept).any() and kept.any() else None)
     left_counts = Counter(reason_names[i] for i in g_reason[g_method < 0].tolist())
     return {
         "title": printable(report.title), "labels": labels, "rate": original.rate, "frames": n, "first_frame": original.first_frame,
@@ -173,6 +195,7 @@ def pack(report: ReportInput, max_bytes: int = MAX_BYTES) -> dict:
         "gaps": {"point": _b64(points.astype(np.uint16)), "start": _b64(starts.astype(np.int32)),
                  "stop": _b64(stops.astype(np.int32)), "method": _b64(g_method), "reason": _b64(g_reason),
                  "sigma": _b64(g_sigma), "count": int(points.size)},
+        "decide": decide,
         "summary": {
             "method": report.method,
             "shares": report.shares or ({report.method: 1.0} if (state == FILLED).any() else {}),
@@ -182,4 +205,63 @@ def pack(report: ReportInput, max_bytes: int = MAX_BYTES) -> dict:
             "sigma_median_mm": round(float(np.nanmedian(sigma)), 2) if np.isfinite(sigma).any() else None,
             "decimated": step > 1,
         },
+    }
+
+
+def _decidable(members: MemberEstimates | None, cols: np.ndarray, points: np.ndarray, starts: np.ndarray,
+               stops: np.ndarray) -> np.ndarray:
+    """Per gap of the page (``points`` index ``cols``), its index among ``members``' gaps if the
+    fill's blend filled it (a user may decide it), else -1."""
+    out = np.full(points.size, -1, np.int64)
+    if members is None or not points.size:
+        return out
+    index = {(int(p), int(a)): i for i, (p, a) in enumerate(zip(members.points, members.starts))}
+    for k, (c, a, b) in enumerate(zip(cols[points], starts, stops)):
+        i = index.get((int(c), int(a)))
+        if i is not None and members.stops[i] == b and members.blended[i]:
+            out[k] = i
+    return out
+
+
+def _u16(values: np.ndarray) -> np.ndarray:
+    """mm as uint16 steps of 0.1 mm (NONE16 where not known)."""
+    with np.errstate(invalid="ignore"):
+        return np.where(np.isfinite(values), np.clip(np.round(values * 10.0), 0, NONE16 - 1), NONE16).astype(np.uint16)
+
+
+def _decide_data(report: ReportInput, rows: np.ndarray, kept: np.ndarray, starts: np.ndarray, stops: np.ndarray,
+                 step: int, lo: np.ndarray, quantum: float, min_length: int | None) -> dict:
+    """What the page's per-gap decisions need: the take's fingerprint and this version (the
+    exported file names them), the members, per page gap whether it can be decided (0: no, 1:
+    keep the blend or leave it unfilled, 2: its members' estimates are here too) and, per gap
+    with its members (``kept`` of the decidable ones, the longest first where the budget is
+    short), each member's expected error, how far it strays from the others, its weight, whether
+    it filled the gap whole and its estimate at the shown frames inside the gap (as the frames
+    are decimated and quantised; clipped to the take's box)."""
+    members = report.members
+    m = len(members.members)
+    decidable = np.zeros(rows.size, np.uint8)
+    decidable[rows >= 0] = 1
+    with_members = np.flatnonzero(rows >= 0)[kept]
+    decidable[with_members] = 2
+    g = rows[with_members]
+    whole = members.whole()[:, g].T if g.size else np.zeros((0, m), bool)
+    offsets = members.offsets()
+    tracks = []
+    for k, i in zip(with_members, g):
+        f = np.arange(-(-int(starts[k]) // step), -(-int(stops[k]) // step)) * step  # shown frames inside the gap
+        rel = f - int(starts[k]) + int(offsets[i])
+        for name in members.members:
+            v = members.values[name][rel]  # mm, as the frames' positions
+            q = np.where(np.isfinite(v), np.clip(np.round((v - lo) / quantum) - OFFSET, -32767, 32767), -32768)
+            tracks.append(q.astype(np.int16).ravel())
+    packed_tracks = np.concatenate(tracks) if tracks else np.zeros(0, np.int16)
+    return {
+        "fingerprint": report.original.fingerprint(), "mocapfill": __version__, "file": printable(report.title),
+        "members": list(members.members), "decidable": _b64(decidable),
+        "expected": _b64(_u16(members.expected_mm[:, g].T)), "strays": _b64(_u16(members.strays_mm[:, g].T)),
+        "weights": _b64(np.clip(np.round(members.weights[:, g].T * 200), 0, 200).astype(np.uint8)),
+        "whole": _b64(whole.astype(np.uint8)), "blend": _b64(_u16(members.blend_mm[g])),
+        "tracks": _b64(packed_tracks), "rows": int(g.size), "decidable_count": int((rows >= 0).sum()),
+        "min_length": min_length,
     }

@@ -21,10 +21,41 @@
     stop: decode(D.gaps.stop, Int32Array), method: decode(D.gaps.method, Int8Array),
     reason: decode(D.gaps.reason, Uint8Array), sigma: decode(D.gaps.sigma, Uint16Array),
   };
-  const PALETTE = ['#4e9bd8', '#e6a13c', '#59b36b', '#c55bb8', '#d8d04e', '#5cc6c0', '#e06060', '#9a8be0'];
+  const PALETTE = ['#4e9bd8', '#e6a13c', '#59b36b', '#c55bb8', '#d8d04e', '#5cc6c0', '#e06060', '#9a8be0',
+    '#f08cb4', '#a0c850'];
+  // ---- the members' estimates, for decisions per gap (the default fill's report only) ----
+  const DD = D.decide || null;
+  const DM = DD ? DD.members.length : 0;
+  const X = DD ? {
+    decidable: decode(DD.decidable, Uint8Array), expected: decode(DD.expected, Uint16Array),
+    strays: decode(DD.strays, Uint16Array), weights: decode(DD.weights, Uint8Array),
+    whole: decode(DD.whole, Uint8Array), blend: decode(DD.blend, Uint16Array), tracks: decode(DD.tracks, Int16Array),
+  } : null;
+  // per gap with its members' estimates: its row in the per-gap arrays and where its tracks begin
+  // (each member's estimate at the shown frames inside the gap, gap after gap, member after member)
+  const rowOf = new Int32Array(G.n).fill(-1), trackAt = [];
+  if (X) {
+    let at = 0;
+    for (let i = 0, r = 0; i < G.n; i++) {
+      if (X.decidable[i] !== 2) continue;
+      rowOf[i] = r++; trackAt.push(at);
+      at += (Math.ceil(G.stop[i] / STEP) - Math.ceil(G.start[i] / STEP)) * 3 * DM;
+    }
+  }
+  const choices = new Map();  // gap: 'unfilled' or a member (a gap not here keeps the blend)
   const LEFT_COLOUR = '#8a8f99';
   const OBSERVED_COLOUR = '#d5d9e0';
   const methodColour = (m) => m < 0 ? LEFT_COLOUR : PALETTE[m % PALETTE.length];
+  const memberColour = (name) => {  // a member's colour: its method's where it filled some gap
+    const k = D.methods.indexOf(name);
+    return k >= 0 ? methodColour(k) : PALETTE[(D.methods.length + DD.members.indexOf(name)) % PALETTE.length];
+  };
+  // what gap i's bar shows: a decision, else what filled it
+  const gapColour = (i) => {
+    const c = choices.get(i);
+    return c === undefined ? methodColour(G.method[i]) : c === 'unfilled' ? LEFT_COLOUR : memberColour(c);
+  };
+  const gapLeft = (i) => choices.has(i) ? choices.get(i) === 'unfilled' : G.method[i] < 0;
 
   // ---- positions in a y-up view frame ------------------------------------------------
   function world(f, p) {
@@ -226,9 +257,12 @@
       if (rowH >= 7) c.fillText(D.labels[p].split(':').pop(), 4 * g.dpr, y + g.row / 2);
       for (let i = rowStart[p]; i < rowStart[p + 1]; i++) {
         const x0 = g.left + G.start[i] / D.frames * g.width, x1 = g.left + G.stop[i] / D.frames * g.width;
-        c.fillStyle = methodColour(G.method[i]);
+        c.fillStyle = gapColour(i);
         c.fillRect(x0, y + 1, Math.max(1, x1 - x0), g.row - 2);
-        if (G.method[i] < 0 && x1 - x0 > 4) {  // left: hatched
+        if (choices.has(i)) {  // decided: a white line along its top
+          c.fillStyle = '#ffffff'; c.fillRect(x0, y, Math.max(1, x1 - x0), Math.max(1, g.dpr));
+        }
+        if (gapLeft(i) && x1 - x0 > 4) {  // left: hatched
           c.strokeStyle = '#1d2129'; c.lineWidth = 1;
           for (let x = x0; x < x1; x += 5 * g.dpr) { c.beginPath(); c.moveTo(x, y + g.row - 1); c.lineTo(x + g.row - 2, y + 1); c.stroke(); }
         }
@@ -278,7 +312,9 @@
     const label = D.labels[G.point[i]];
     if (G.method[i] < 0) return `${label}: frames ${a}-${b} (${n} frames, ${(n / RATE).toFixed(2)} s) left: ${D.reasons[G.reason[i]]}`;
     const s = G.sigma[i] === 65535 ? '' : `, σ up to ${(G.sigma[i] / 10).toFixed(1)} mm`;
-    return `${label}: frames ${a}-${b} (${n} frames, ${(n / RATE).toFixed(2)} s) filled by ${D.methods[G.method[i]]}${s}`;
+    const c = choices.get(i), decided = c === undefined ? '' : c === 'unfilled' ? '; decided: leave it unfilled'
+      : `; decided: ${c}'s estimate`;
+    return `${label}: frames ${a}-${b} (${n} frames, ${(n / RATE).toFixed(2)} s) filled by ${D.methods[G.method[i]]}${s}${decided}`;
   }
   // the first shown frame inside gap i (a decimated take shows every STEP-th frame; a gap
   // shorter than that may hold none, and then the one before it)
@@ -292,6 +328,7 @@
     setFrame(gapFrame(i));
     document.getElementById('trajectory-panel').hidden = false;
     document.getElementById('trajectory-title').textContent = gapText(i);
+    showDecide(i);
   }
 
   // ---- trajectory ----------------------------------------------------------------------
@@ -317,6 +354,10 @@
         const v = value(f); if (!isFinite(v)) continue;
         const s = state[f * P + p] === 1 ? 2 * sigmaAt(f, p) : 0, e = isFinite(s) ? s : 0;
         lo = Math.min(lo, v - e); hi = Math.max(hi, v + e);
+      }
+      const shownMembers = memberTracks(i, axis);
+      for (const [, values] of shownMembers) {
+        for (const v of values) if (isFinite(v)) { lo = Math.min(lo, v); hi = Math.max(hi, v); }
       }
       if (!isFinite(lo)) continue;
       const margin = Math.max(5, (hi - lo) * 0.08);
@@ -351,6 +392,17 @@
         c.stroke();
       }
       c.setLineDash([]);
+      // the members' own estimates over the gap, the chosen one thick
+      const chosen = choices.get(i), first = Math.ceil(G.start[i] / STEP);
+      for (const [name, values] of shownMembers) {
+        c.strokeStyle = memberColour(name); c.lineWidth = (name === chosen ? 3 : 1) * dpr;
+        c.globalAlpha = name === chosen ? 1 : 0.7;
+        c.beginPath();
+        values.forEach((v, j) => { if (j) c.lineTo(xOf(first + j), yOf(v)); else c.moveTo(xOf(first + j), yOf(v)); });
+        if (values.length === 1) c.lineTo(xOf(first) + 2 * dpr, yOf(values[0]));
+        c.stroke();
+      }
+      c.globalAlpha = 1;
       c.strokeStyle = '#3a404c'; c.lineWidth = 1;
       c.beginPath(); c.moveTo(left, y0 + strip); c.lineTo(W, y0 + strip); c.stroke();
     }
@@ -360,6 +412,149 @@
   document.getElementById('trajectory-close').addEventListener('click', () => {
     document.getElementById('trajectory-panel').hidden = true; selectedGap = -1; selected = -1;
   });
+
+  // ---- decisions per gap ---------------------------------------------------------------
+  // gap i's members' estimates of one axis at the shown frames inside it: [name, values (mm)]
+  // for each member that filled it whole
+  function memberTracks(i, axis) {
+    const r = rowOf[i];
+    if (!X || r < 0) return [];
+    const count = Math.ceil(G.stop[i] / STEP) - Math.ceil(G.start[i] / STEP), out = [];
+    for (let m = 0; m < DM; m++) {
+      if (!X.whole[r * DM + m]) continue;
+      const at = trackAt[r] + m * count * 3, values = [];
+      for (let j = 0; j < count; j++) {
+        const q = X.tracks[at + j * 3 + axis];
+        values.push(q === -32768 ? NaN : D.origin[axis] + (q + D.offset) * D.quantum);
+      }
+      out.push([DD.members[m], values]);
+    }
+    return out;
+  }
+  const mm = (q) => q === 65535 ? '—' : `${(q / 10).toFixed(1)} mm`;
+  // whether gap i may take choice c: the blend and no fill where it can be decided at all, a
+  // member where its estimate of the gap is here and whole
+  function allowed(i, c) {
+    if (!X || !X.decidable[i]) return false;
+    if (c === 'blend' || c === 'unfilled') return true;
+    const r = rowOf[i], m = DD.members.indexOf(c);
+    return r >= 0 && m >= 0 && X.whole[r * DM + m] === 1;
+  }
+  function choose(i, c) {
+    if (!allowed(i, c)) return false;
+    if (c === 'blend') choices.delete(i); else choices.set(i, c);
+    return true;
+  }
+  function changed() {
+    drawTimeline();
+    if (selectedGap >= 0) {
+      document.getElementById('trajectory-title').textContent = gapText(selectedGap);
+      showDecide(selectedGap);
+    }
+    const counts = {};
+    for (const c of choices.values()) counts[c] = (counts[c] || 0) + 1;
+    const parts = Object.entries(counts).sort().map(([c, n]) => c === 'unfilled' ? `${n} left unfilled` : `${n} by ${c}`);
+    document.getElementById('decisions-summary').textContent = choices.size
+      ? `${choices.size} of ${DD.decidable_count} gaps decided: ${parts.join(', ')}; the others keep the blend.`
+      : `No gap decided: all ${DD.decidable_count} gaps the blend filled keep it.`;
+  }
+  function cell(text, cls) {
+    const td = document.createElement('td');
+    td.textContent = text;
+    if (cls) td.className = cls;
+    return td;
+  }
+  function showDecide(i) {
+    const panel = document.getElementById('decide-panel');
+    if (!X) { panel.hidden = true; return; }
+    panel.hidden = false;
+    const table = document.getElementById('decide-table'), note = document.getElementById('decide-note');
+    const current = choices.get(i) || 'blend', r = rowOf[i], rows = [];
+    const head = document.createElement('tr');
+    for (const h of ['choice', 'weight', 'expected error', 'strays from the others']) {
+      const th = document.createElement('th'); th.textContent = h; head.append(th);
+    }
+    rows.push(head);
+    const option = (value, colour, label, cells, enabled) => {
+      const tr = document.createElement('tr'), td = document.createElement('td');
+      const input = document.createElement('input'), lab = document.createElement('label');
+      input.type = 'radio'; input.name = 'decide-choice'; input.value = value; input.dataset.choice = value;
+      input.checked = value === current; input.disabled = !enabled;
+      input.addEventListener('change', () => { if (choose(i, value)) changed(); });
+      lab.append(input, colour ? swatch(colour, value === 'unfilled') : '', document.createTextNode(label));
+      td.append(lab); tr.append(td, ...cells);
+      if (!enabled) tr.className = 'disabled';
+      rows.push(tr);
+    };
+    if (!X.decidable[i]) {
+      table.replaceChildren();
+      note.textContent = 'The fill left this gap (or held it): there is nothing to decide.';
+      document.getElementById('decide-marker').disabled = document.getElementById('decide-longer').disabled = true;
+      return;
+    }
+    document.getElementById('decide-marker').disabled = document.getElementById('decide-longer').disabled = false;
+    option('blend', methodColour(G.method[i]), 'the blend (the default)',
+      [cell(''), cell(r >= 0 ? mm(X.blend[r]) : '', 'number'), cell('')], true);
+    if (r >= 0) {
+      const order = [...Array(DM).keys()].sort((a, b) => X.expected[r * DM + a] - X.expected[r * DM + b]);
+      for (const m of order) {
+        const k = r * DM + m, whole = X.whole[k] === 1;
+        option(DD.members[m], memberColour(DD.members[m]), DD.members[m],
+          [cell(whole ? `${(X.weights[k] / 2).toFixed(1)} %` : 'did not fill it whole', 'number'),
+            cell(whole ? mm(X.expected[k]) : '', 'number'), cell(whole ? mm(X.strays[k]) : '', 'number')], whole);
+      }
+    }
+    option('unfilled', LEFT_COLOUR, 'leave it unfilled', [cell(''), cell(''), cell('')], true);
+    table.replaceChildren(...rows);
+    note.textContent = r >= 0 ? '' : `The members' estimates of gaps shorter than ${DD.min_length} frames are not ` +
+      'in this page (its size budget keeps the longest gaps\' ones): keep the blend or leave it unfilled.';
+  }
+  // gap i's choice for every gap that passes test (the gaps that cannot take it are skipped)
+  function chooseMany(i, test) {
+    const c = choices.get(i) || 'blend';
+    let set = 0, skipped = 0;
+    for (let k = 0; k < G.n; k++) {
+      if (!X.decidable[k] || !test(k)) continue;
+      if (choose(k, c)) set++; else skipped++;
+    }
+    changed();
+    document.getElementById('decide-note').textContent = `${c === 'blend' ? 'the blend' : c === 'unfilled' ?
+      'no fill' : c}: ${set} gaps` + (skipped ? `; ${skipped} skipped (${c} did not fill them whole, or their ` +
+      'estimates are not in the page)' : '');
+    return set;
+  }
+  function decisions() {
+    const gaps = [...choices.keys()].sort((a, b) => a - b).map((i) => ({
+      marker: D.labels[G.point[i]], first: D.first_frame + G.start[i], last: D.first_frame + G.stop[i] - 1,
+      choice: choices.get(i),
+    }));
+    return { format: 'mocapfill-decisions', version: 1, mocapfill: DD.mocapfill, take: DD.fingerprint, file: DD.file,
+      gaps };
+  }
+  const exportName = () => `${(DD.file || 'take').replace(/\.[^.]*$/, '') || 'take'}.decisions.json`;
+  function exportDecisions() {
+    const text = JSON.stringify(decisions(), null, 1) + '\n';
+    document.getElementById('decisions-json').textContent = text;
+    const a = document.createElement('a');
+    a.href = URL.createObjectURL(new Blob([text], { type: 'application/json' }));
+    a.download = exportName();
+    document.body.append(a); a.click(); a.remove();
+    setTimeout(() => URL.revokeObjectURL(a.href), 10000);
+    return text;
+  }
+  if (X) {
+    document.getElementById('decisions-panel').hidden = false;
+    document.getElementById('decisions-name').textContent = exportName();
+    document.getElementById('decisions-export').addEventListener('click', exportDecisions);
+    document.getElementById('decisions-clear').addEventListener('click', () => { choices.clear(); changed(); });
+    document.getElementById('decide-marker').addEventListener('click', () => {
+      if (selectedGap >= 0) chooseMany(selectedGap, (k) => G.point[k] === G.point[selectedGap]);
+    });
+    document.getElementById('decide-longer').addEventListener('click', () => {
+      const n = Number(document.getElementById('decide-length').value) || 0;
+      if (selectedGap >= 0) chooseMany(selectedGap, (k) => G.stop[k] - G.start[k] > n);
+    });
+  }
 
   // ---- summary -------------------------------------------------------------------------
   // Every string here may come from a file (labels, method names, notes): the DOM is built
@@ -415,6 +610,11 @@
       const mid = (G.start[i] + G.stop[i]) / 2 / D.frames * g.width + g.left;
       return [r.left + mid / g.dpr, r.top + (G.point[i] + 0.5) * g.row / g.dpr];
     },
+    gap: (i) => ({ point: G.point[i], start: G.start[i], stop: G.stop[i], label: D.labels[G.point[i]] }),
+    decidable: (i) => X ? X.decidable[i] : 0, choice: (i) => choices.get(i) || 'blend',
+    choose: (i, c) => { const ok = choose(i, c); changed(); return ok; },
+    members: (i) => !X || rowOf[i] < 0 ? [] : DD.members.filter((m, k) => X.whole[rowOf[i] * DM + k] === 1),
+    decisions: () => JSON.stringify(decisions()),
     longestGap: (filled) => {  // the longest gap (filled: true, only those filled; false, only those left)
       let best = -1, n = -1;
       for (let i = 0; i < G.n; i++) {
@@ -426,6 +626,7 @@
   };
   summary();
   drawTimeline();
+  if (X) changed();
   window.addEventListener('resize', drawTimeline);
   requestAnimationFrame(tick);
 })();
