@@ -32,7 +32,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from .. import __version__
-from ..fill.results import FillResult, LeftGap, MemberEstimates
+from ..fill.results import FillResult, LeftGap
 from ..gaps import Gap
 from ..io.errors import MotionFileError, printable
 from ..io.jsonfile import read_json, write_json
@@ -121,7 +121,8 @@ def write_decisions(path: str | os.PathLike[str], take: Motion, choices: Sequenc
     >>> import tempfile
     >>> from mocapfill.io.sample import gappy_sample
     >>> take, gappy = gappy_sample()
-    >>> path = write_decisions(Path(tempfile.mkdtemp()) / "choices.json", gappy, [Decision("Male:LKNE", 21, 35, "spline")])
+    >>> choices = [Decision("Male:LKNE", 21, 35, "spline")]
+    >>> path = write_decisions(Path(tempfile.mkdtemp()) / "choices.json", gappy, choices)
     >>> read_decisions(path).gaps
     (Decision(marker='Male:LKNE', first=21, last=35, choice='spline'),)
     """
@@ -215,7 +216,7 @@ def check_take(decisions: Decisions, take: Motion, take_name: str = "the take") 
     >>> check_take(read_decisions(path), take, "walk.c3d")  # the take without the gap: another fingerprint
     Traceback (most recent call last):
     ...
-    mocapfill.io.errors.MotionFileError: ...choices.json: made for another take, not walk.c3d (its take fingerprint differs)
+    mocapfill.io.errors.MotionFileError: ...choices.json: made for another take, not walk.c3d (its take ...
     """
     if decisions.take != take.fingerprint():
         raise MotionFileError(decisions.path, f"made for another take, not {printable(take_name)} "
@@ -263,7 +264,8 @@ def _resolve(decisions: Decisions, take: Motion, result: FillResult, take_name: 
             continue
         if d.choice not in index:
             raise MotionFileError(decisions.path, f"{where}: choice {_shown(d.choice)} is not 'blend', 'unfilled' "
-                                                  f"or a member of the fill (its members: {', '.join(members.members)})")
+                                                  "or a member of the fill (its members: "
+                                                  f"{', '.join(members.members)})")
         if not whole[index[d.choice], g]:
             raise MotionFileError(decisions.path, f"{where}: {d.choice} did not fill this gap whole; choose another")
         out.append((g, d.choice))
@@ -275,8 +277,9 @@ def apply_decisions(take: Motion, result: FillResult, decisions: Decisions, take
     honoured: a gap given a member has that member's own estimate (``result.members``: the values
     the blend weighed, to the last bit), its σ the member's by the same error model and its
     source the member; a gap given ``"unfilled"`` is left missing, its reason
-    :func:`left_reason` (first among ``left``, which ``fill``'s summary lists); every other sample is the fill's as it was. MotionFileError naming the
-    file, before anything changes, for a file of another take or a decision the fill cannot take.
+    :func:`left_reason` (first among ``left``, which ``fill``'s summary lists); every other sample
+    is the fill's as it was. MotionFileError naming the file, before anything changes, for a file
+    of another take or a decision the fill cannot take.
 
     Examples
     --------
