@@ -222,6 +222,66 @@ def test_a_gap_decided_on_the_page_fills_the_take_so(browser, report, data, tmp_
     assert "decisions: choices.json: 2 gaps decided, 2 changed from the blend" in said
 
 
+def test_several_gaps_are_decided_at_once(browser, report):
+    """The bulk choices: a marker's gaps, the gaps longer than a length; a member only where it
+    filled the gap whole; clear forgets them all."""
+    from selenium.webdriver.common.by import By
+
+    browser.get(report.as_uri())
+    time.sleep(1.0)
+    api = "return window.mocapfillReport"
+    n = browser.execute_script(f"{api}.gapCount()")
+    gaps = [browser.execute_script(f"{api}.gap(arguments[0])", i) for i in range(n)]
+    decidable = [browser.execute_script(f"{api}.decidable(arguments[0])", i) for i in range(n)]
+    gap = browser.execute_script(f"{api}.longestGap(true)")
+    click_gap(browser, gap)
+    element = browser.find_element(By.CSS_SELECTOR, 'input[data-choice="unfilled"]')
+    browser.execute_script("arguments[0].scrollIntoView({block: 'center'})", element)
+    element.click()
+    browser.find_element(By.ID, "decide-marker").click()
+    mine = [i for i in range(n) if gaps[i]["point"] == gaps[gap]["point"] and decidable[i]]
+    chosen = [i for i in range(n) if browser.execute_script(f"{api}.choice(arguments[0])", i) != "blend"]
+    assert chosen == mine and len(mine) >= 1
+    # every gap longer than 100 frames: the member where it filled them whole, the others skipped
+    member = browser.execute_script(f"{api}.members(arguments[0])", gap)[0]
+    browser.execute_script(f"{api}.choose(arguments[0], arguments[1])", gap, member)
+    browser.find_element(By.ID, "decisions-clear").click()
+    assert browser.execute_script(f"{api}.choice(arguments[0])", gap) == "blend"
+    browser.execute_script(f"{api}.choose(arguments[0], arguments[1])", gap, member)
+    length = browser.find_element(By.ID, "decide-length")
+    length.clear()
+    length.send_keys("100")
+    browser.find_element(By.ID, "decide-longer").click()
+    long_ones = [i for i in range(n) if decidable[i] and gaps[i]["stop"] - gaps[i]["start"] > 100]
+    took = [i for i in long_ones if browser.execute_script(f"{api}.choice(arguments[0])", i) == member]
+    assert gap in took and set(took) == {i for i in long_ones
+                                         if member in browser.execute_script(f"{api}.members(arguments[0])", i)}
+    assert all(browser.execute_script(f"{api}.choice(arguments[0])", i) == "blend" for i in range(n)
+               if i not in took)
+    note = browser.find_element(By.ID, "decide-note").text
+    assert note.startswith(f"{member}: {len(took)} gaps")
+    exported = json.loads(browser.execute_script(f"{api}.decisions()"))
+    assert len(exported["gaps"]) == len(took) and {g["choice"] for g in exported["gaps"]} == {member}
+    assert errors(browser) == []
+
+
+def test_a_report_from_files_has_no_decisions(browser, data, report, tmp_path):
+    """mocapfill report ORIGINAL FILLED has no members' estimates: no decision panel."""
+    from selenium.webdriver.common.by import By
+
+    page = tmp_path / "plain.html"
+    assert main(["report", str(data / "c3d/real-gaps/numediart_03_rolling.c3d"), str(report.parent / "filled.c3d"),
+                 "-o", str(page)]) == 0
+    browser.get(page.as_uri())
+    time.sleep(1.0)
+    gap = browser.execute_script("return window.mocapfillReport.longestGap(true)")
+    click_gap(browser, gap)
+    assert browser.find_element(By.ID, "trajectory-panel").is_displayed()
+    assert not browser.find_element(By.ID, "decide-panel").is_displayed()
+    assert not browser.find_element(By.ID, "decisions-panel").is_displayed()
+    assert errors(browser) == []
+
+
 #: strings that are markup or script, each of which would run or break the page if any of it
 #: were read as HTML (or, the last two, as a line end or an entity)
 HOSTILE = ("<!--<script>", "</script><script>window.__pwned=1</script>", '<img src=x onerror="window.__pwned=1">',
