@@ -296,3 +296,41 @@ def test_the_report_carries_the_members_estimates_within_its_budget(take):
     assert small["decide"]["min_length"] == lengths[kept == 2].min()
     packed = sum(len(v) for v in small["decide"].values() if isinstance(v, str)) * 3 / 4
     assert packed <= 30_000 / 3 + 500
+
+
+def test_a_long_take_of_many_gaps_keeps_its_page_within_budget():
+    """Ten minutes at 120 Hz with 50 000 short gaps and ten members' estimates of each (made
+    up: the page's budget does not care what they are): the page stays within its budget, the
+    frames decimated little more than without the members, the longest gaps' estimates kept."""
+    import dataclasses
+    import re
+
+    from mocapfill import sample_path
+    from mocapfill.ensemble.estimates import gap_samples
+    from mocapfill.evaluation.speed import bench_take
+    from mocapfill.fill.results import MemberEstimates
+    from mocapfill.gaps import gap_arrays
+    from mocapfill.methods import get_method
+    from mocapfill.report import render
+
+    _, take = bench_take(read_motion(sample_path()), 72_000, seed=5)
+    result = get_method("linear").fit_transform(take)
+    points, starts, stops = gap_arrays(take.missing)
+    pt, fr, offsets = gap_samples(take.missing.shape, points, starts, stops)
+    base = result.motion.positions[fr, pt] * take.scale_to_mm()
+    rng = np.random.default_rng(0)
+    names = tuple(f"m{k}" for k in range(10))
+    n = points.size
+    blended = np.add.reduceat((~np.isfinite(base).all(axis=1)).astype(int), offsets) == 0
+    members = MemberEstimates(points, starts, stops, names, {m: base + rng.normal(size=base.shape) for m in names},
+                              rng.uniform(1, 20, (10, n)), rng.uniform(1, 20, (10, n)), np.full((10, n), 0.1),
+                              np.full(n, 5.0), blended)
+    plain = render(report_input(take, result, "ten minutes"))
+    page = render(dataclasses.replace(report_input(take, result, "ten minutes"), members=members))
+    assert n > 40_000 and len(page.encode()) < 17_000_000
+    data = json.loads(re.search(r'id="mocapfill-data" type="application/json">(.*?)</script>', page, re.S).group(1))
+    before = json.loads(re.search(r'id="mocapfill-data" type="application/json">(.*?)</script>', plain,
+                                  re.S).group(1))
+    decide = data["decide"]
+    assert data["step"] <= before["step"] + 2
+    assert 0 < decide["rows"] < decide["decidable_count"] == int(blended.sum()) and decide["min_length"] > 1

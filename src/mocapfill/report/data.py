@@ -164,14 +164,20 @@ def pack(report: ReportInput, max_bytes: int = MAX_BYTES) -> dict:
     n_members = len(report.members.members) if report.members is not None else 0
     per_row, per_sample = 15 * n_members + 3, 6 * n_members  # a gap's numbers and a track's rounding; a sample
     lengths = (stops - starts)[rows >= 0] if points.size else np.zeros(0, int)
-    budget = max(max_bytes // 4, max_bytes - 15 * points.size - per_row * lengths.size)
-    step = max(1, int(np.ceil((n * per_frame + per_sample * lengths.sum()) / budget)))
+    avail, share = max_bytes - 15 * points.size, DECIDE_SHARE * max_bytes
+
+    def members_bytes(step: int) -> float:  # the members' part at a step, within its share
+        return min(share, per_row * lengths.size + per_sample * float(lengths.sum()) / step)
+
+    step = max(1, int(np.ceil(n * per_frame / max(max_bytes // 4, avail))))  # the frames' own step
+    while n * per_frame / step > max(max_bytes // 4, avail - members_bytes(step)):
+        step += 1
     cost = per_row + per_sample * lengths / step
     kept = np.ones(lengths.size, bool)
-    if cost.sum() > DECIDE_SHARE * max_bytes:  # the longest gaps' estimates that fit their share
+    if cost.sum() > share:  # the longest gaps' estimates that fit their share
         order = np.argsort(-lengths, kind="stable")
         kept[:] = False
-        kept[order[np.cumsum(cost[order]) <= DECIDE_SHARE * max_bytes]] = True
+        kept[order[np.cumsum(cost[order]) <= share]] = True
     shown = np.arange(0, n, step)
     finite = np.isfinite(pos)
     lo = np.nanmin(np.where(finite, pos, np.nan), axis=(0, 1)) if finite.any() else np.zeros(3)
