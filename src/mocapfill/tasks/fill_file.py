@@ -16,6 +16,7 @@ from contextlib import nullcontext
 from pathlib import Path
 from typing import Sequence
 
+from ..ensemble.decisions import Decisions, apply_decisions, check_take, read_decisions
 from ..errors import TakeError
 from ..fill import FillResult
 from ..fill.parallel import thread_limit
@@ -31,7 +32,9 @@ def fill_take(source: str | Path, settings: FillSettings = FillSettings(), threa
               output: str | Path | None = None) -> tuple[Motion, FillResult]:
     """Read the take in ``source`` and fill it: (the take read, the fill's result), nothing
     written, so that a caller can make every output of the fill before it writes any. With
-    ``output``, a label its format cannot hold is refused before the work. Every problem
+    ``output``, a label its format cannot hold is refused before the work. With
+    ``settings.decisions``, the file is read and checked against the take before the fill and
+    honoured after it (:func:`mocapfill.ensemble.decisions.apply_decisions`). Every problem
     raises (MotionFileError, SettingsError, TakeError).
 
     Examples
@@ -47,16 +50,21 @@ def fill_take(source: str | Path, settings: FillSettings = FillSettings(), threa
     >>> motion.n_frames, result.n_filled, sorted(p.name for p in path.parent.iterdir())  # nothing written
     (60, 15, ['walk.c3d'])
     """
+    decisions = read_decisions(settings.decisions) if settings.decisions else None
     motion = read_motion(source, skeleton=settings.skeleton, units=settings.units)
+    if decisions is not None:
+        check_take(decisions, motion, str(source))  # before the work
     if output is not None:
         check_labels(motion, output)
-    return motion, fill_motion(motion, settings, threads)
+    return motion, fill_motion(motion, settings, threads, decisions, str(source))
 
 
-def fill_motion(motion: Motion, settings: FillSettings = FillSettings(), threads: int | None = None) -> FillResult:
+def fill_motion(motion: Motion, settings: FillSettings = FillSettings(), threads: int | None = None,
+                decisions: Decisions | None = None, take_name: str = "the take") -> FillResult:
     """Fill ``motion`` with the method ``settings`` name, the numerical libraries on at most
-    ``threads`` threads where given (SettingsError, TakeError, MotionFileError for a model or
-    blend file that cannot be read).
+    ``threads`` threads where given, honouring ``decisions`` (read from ``settings.decisions``
+    if not given: ``ensemble.decisions``) (SettingsError, TakeError, MotionFileError for a model,
+    blend or decisions file that cannot be read or is not this take's).
 
     Examples
     --------
@@ -65,15 +73,20 @@ def fill_motion(motion: Motion, settings: FillSettings = FillSettings(), threads
     >>> fill_motion(gappy, FillSettings(method="linear")).n_filled
     15
     """
+    if decisions is None and settings.decisions:
+        decisions = read_decisions(settings.decisions)
+        check_take(decisions, motion, take_name)  # before the work
     method = settings.build()
     with thread_limit(threads) if threads else nullcontext():
-        return method.fit_transform(motion)
+        result = method.fit_transform(motion)
+    return result if decisions is None else apply_decisions(motion, result, decisions, take_name)
 
 
 def fill_gaps(take: Motion | str | os.PathLike[str], method: str = "auto", *, model: str | None = None,
               network: bool = True, blend: str | None = None, online: bool = False, max_gap: float | None = None,
               edges: str = "leave", jobs: int | None = None, corpus: Sequence[str | os.PathLike[str]] = (),
-              skeleton: str | None = None, units: str | None = None) -> FillResult:
+              skeleton: str | None = None, units: str | None = None, decisions: str | os.PathLike[str] | None = None
+              ) -> FillResult:
     """Fill the gaps of ``take`` (a :class:`~mocapfill.motion.Motion`, or a motion file's path) as
     ``mocapfill fill`` does, and return the result (nothing is written: ``write_motion(result.motion,
     path)`` writes the filled take). The options are ``fill``'s, as
@@ -81,7 +94,8 @@ def fill_gaps(take: Motion | str | os.PathLike[str], method: str = "auto", *, mo
     the default fill, a classical fill, ``"lstm"``, ``"window"`` or ``"bidir"``), ``model``,
     ``network`` (False: ``--no-network``), ``blend``, ``online``, ``max_gap`` (seconds; None for no
     limit), ``edges``, ``jobs``, ``corpus`` (files or folders of takes) and, for a file,
-    ``skeleton`` (AMC) and ``units`` (BVH). Options that do not go together raise
+    ``skeleton`` (AMC) and ``units`` (BVH), ``decisions`` (a decisions file the report exported:
+    ``--decisions``). Options that do not go together raise
     :class:`~mocapfill.tasks.settings.SettingsError` (a ValueError), a file that cannot be read
     :class:`~mocapfill.io.errors.MotionFileError`.
 
@@ -103,7 +117,7 @@ def fill_gaps(take: Motion | str | os.PathLike[str], method: str = "auto", *, mo
     settings = FillSettings(method=method, model=None if model is None else str(model), network=network,
                             blend=None if blend is None else str(blend), online=online, max_gap=max_gap,
                             edges=edges, jobs=jobs, skeleton=None if skeleton is None else str(skeleton), units=units,
-                            corpus=tuple(str(p) for p in corpus))
+                            corpus=tuple(str(p) for p in corpus), decisions=None if decisions is None else str(decisions))
     if not isinstance(take, Motion):
         return fill_take(take, settings)[1]
     if skeleton is not None or units is not None:
