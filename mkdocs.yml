@@ -116,7 +116,7 @@ nav:
       - api/index.md
       - Core types: api/core.md
       - mocapfill.io: api/io.md
-      - mocapfill.fill: api/fill.md
+      - mocapfill.fills: api/fill.md
       - mocapfill.nn: api/nn.md
       - mocapfill.ensemble: api/ensemble.md
       - mocapfill.methods: api/methods.md

@@ -50,7 +50,7 @@ from mocapfill.ensemble.config import CONFIG, OPTIONAL
 from mocapfill.ensemble.gap_features import without_members
 from mocapfill.ensemble.blend_fit import SHARPNESSES, TrainingGaps, blended_sse, fit_blend, training_gaps
 from mocapfill.shipped import BLEND, shipped
-from mocapfill.fill.kinds import GAP_KINDS
+from mocapfill.fills.kinds import GAP_KINDS
 from mocapfill.corruption import PATTERNS, TRAINING_PATTERNS, training_masks
 
 # the fingerprint stored in the card, which tests/test_shipped.py recomputes from the package
@@ -79,14 +79,14 @@ def code_key() -> str:
     what the cached estimates came from. ``ensemble/blend.py`` is left out, so that refitting
     the second stage reuses them (clear the cache after changing its ``training_gaps``), with
     the second stage's distance constraints (``ensemble/constraints.py``), which the fitted gaps'
-    errors do not include, the online fills (``fill/causal.py``, ``fill/causal_pca.py``,
+    errors do not include, the online fills (``fills/causal.py``, ``fills/causal_pca.py``,
     ``ensemble/online.py``) and the
     LSTM's streaming step (``nn/streaming.py``), which the first stage never runs, and the gap
     network's training (``nn/bidir_training.py``, ``nn/bidir_windows.py``): the first stage reads the shipped weights,
     hashed with the paper's network's."""
     h = hashlib.sha256()
     src = ROOT / "src" / "mocapfill"
-    paths = [p for p in sorted(src.rglob("*.py")) if p.parent.name in ("fill", "nn") and p.name not in NOT_FIRST_STAGE]
+    paths = [p for p in sorted(src.rglob("*.py")) if p.parent.name in ("fills", "nn") and p.name not in NOT_FIRST_STAGE]
     paths += [src / name for name in ("corruption.py", "geometry.py", "gaps.py", "motion.py")]
     for path in paths:  # the code, not its comments and docstrings
         tree = ast.parse(path.read_text())

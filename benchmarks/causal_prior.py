@@ -1,11 +1,11 @@
-"""The causal fill's donor prior (``fill.causal.SPREAD_PER_MM``): how much a pair's distance is
+"""The causal fill's donor prior (``fills.causal.SPREAD_PER_MM``): how much a pair's distance is
 expected to vary per mm of distance before the take has shown it, chosen leaving one subject out.
 
     .venv/bin/python -m benchmarks.causal_prior
 
 The causal fill carries a missing marker by the seen markers whose distance to it varied least
 so far. Where a take starts still, every pair has been steady and the spread alone cannot tell
-the marker's own segment from the other foot; the prior (``fill.causal.expected_spread``: the
+the marker's own segment from the other foot; the prior (``fills.causal.expected_spread``: the
 spread seen and ``per_mm`` times the distance, in quadrature) then prefers the nearest. Each
 value is run as ``CausalFill(spread_per_mm=...)`` (the online default's causal member is the
 same code as a stream) on the six subjects' complete takes cut to 12 s (``harness.takes``) with
@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mocapfill.fill.causal import SPREAD_PER_MM, CausalFill
+from mocapfill.fills.causal import SPREAD_PER_MM, CausalFill
 
 from .harness import corrupt, eval_mask, recorded, squared_error, takes
 
@@ -73,7 +73,7 @@ def main() -> int:
               + " | ".join(f"{rmse(sums[(s, c, 0.0)]):.3f} -> {rmse(sums[(s, c, chosen)]):.3f}" for c in CASES) + " |")
     print(f"| **pooled** | | {' | '.join(f'{rmse(none[c]):.3f} -> {rmse(held[c]):.3f}' for c in CASES)} |")
     best = min(VALUES, key=lambda v: sum(np.log(rmse(pooled(c, v, subjects))) for c in CASES))
-    print(f"\non all six the choice is {best:g}; shipped (fill.causal.SPREAD_PER_MM): {SPREAD_PER_MM:g}")
+    print(f"\non all six the choice is {best:g}; shipped (fills.causal.SPREAD_PER_MM): {SPREAD_PER_MM:g}")
     return 0
 
 

@@ -30,8 +30,8 @@ from mocapfill.methods import get_method
 from mocapfill.ensemble.auto import AutoFill
 from mocapfill.shipped import LSTM, shipped
 from mocapfill.nn.network_fill import NetworkFill
-from mocapfill.fill.pca import PCAFill
-from mocapfill.fill.rigid import RigidFill
+from mocapfill.fills.pca import PCAFill
+from mocapfill.fills.rigid import RigidFill
 from mocapfill.nn.modelfile import load_model
 from mocapfill.synth.corpus import render_corpus
 

@@ -9,15 +9,15 @@ cuts them; until 2026-12-24 ``evaluation.cases`` l30 and l3 did, other draws of 
 mean ± s.d. over the seeds). Beside them the peers' figures from the issue
 (``evaluation.published.LONG_TAKE_PEERS``, their published code).
 
-mocapfill's rows: the members PCA, self-similarity, model averaging (``fill.averaging``,
-after Tits et al.) and Tits et al. as published (``fill.tits``) alone, and the default fill with the blend fitted without the take's subject
+mocapfill's rows: the members PCA, self-similarity, model averaging (``fills.averaging``,
+after Tits et al.) and Tits et al. as published (``fills.tits``) alone, and the default fill with the blend fitted without the take's subject
 (``docs/results/blend-folds``, from ``benchmarks.blend_cv --write``), once with the gap network
 (``nn.bidir_fill``, trained on none of these subjects) and not the paper's network, and once with
 both, the paper's network having trained on these three subjects (its card). Neither row is
 unseen: the self-similarity member's settings were chosen on these three takes
 (``benchmarks.similar_settings``), PCA's context on them too (``benchmarks.pca_context``), and
 the model averaging's plain mean in place of the paper's likelihood weights
-(``fill.averaging``); they are validation figures. ``--quick``: the first seed only.
+(``fills.averaging``); they are validation figures. ``--quick``: the first seed only.
 """
 
 from __future__ import annotations

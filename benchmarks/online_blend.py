@@ -53,7 +53,7 @@ def code_key() -> str:
     (not the weights) and the network."""
     import inspect
 
-    from mocapfill.fill import online
+    from mocapfill.fills import online
 
     h = hashlib.sha256()
     for part in (online.OnlineBlend.__init__, online.OnlineBlend.reset, online.OnlineBlend.estimates,
@@ -61,7 +61,7 @@ def code_key() -> str:
         h.update(inspect.getsource(part).encode())
     h.update(repr(online.FEATURES).encode())
     src = ROOT / "src" / "mocapfill"
-    for name in ("fill/causal.py", "fill/causal_pca.py", "fill/rigid.py", "nn/inference.py", "nn/streaming.py", "nn/preprocessing.py",
+    for name in ("fills/causal.py", "fills/causal_pca.py", "fills/rigid.py", "nn/inference.py", "nn/streaming.py", "nn/preprocessing.py",
                  "geometry.py", "corruption.py", "data/models/lstm-cmu41.pt"):
         h.update((src / name).read_bytes())
     return h.hexdigest()[:12]

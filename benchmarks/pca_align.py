@@ -2,7 +2,7 @@
 
     .venv/bin/python -m benchmarks.pca_align [--seeds 2]
 
-``PCAFill()`` learns and fills long gaps (``fill.kinds.GAP_KINDS``: 41 frames at 120 Hz, as long
+``PCAFill()`` learns and fills long gaps (``fills.kinds.GAP_KINDS``: 41 frames at 120 Hz, as long
 in time at any rate) in the frame that moves with the donors (their weighted best-fit rotation);
 ``PCAFill(aligned=False)`` keeps the lab frame, as published. The figures for other thresholds
 below came from the threshold as a PCAFill parameter (git history, before the one GapKinds).
@@ -25,7 +25,7 @@ import numpy as np
 from mocapfill import read_motion
 from mocapfill.evaluation.cases import case_mask
 from mocapfill.corruption import apply_mask, random_gaps
-from mocapfill.fill.pca import PCAFill
+from mocapfill.fills.pca import PCAFill
 from mocapfill.synth.corpus import render_corpus
 
 from .harness import DATA, recorded

@@ -17,7 +17,7 @@ import numpy as np
 from mocapfill import read_motion
 from mocapfill.evaluation.cases import case_mask
 from mocapfill.evaluation.runner import score_fill
-from mocapfill.fill.pca import PCAFill
+from mocapfill.fills.pca import PCAFill
 
 from .harness import DATA, LONG_TAKES, recorded
 

@@ -9,7 +9,7 @@ that place moves with the pose, and over a 5 s gap the ends say little about the
 120 Hz), from the frames within 10 s where the marker is seen, each weighted by how alike
 the donors' shape is (their deformation from the template pose, in their frame; a Gaussian
 kernel w times the median distance between seen frames' shapes wide), and joins the result
-to the gap's ends (``fill.rigid.placed_by_shape``). None: the interpolated place.
+to the gap's ends (``fills.rigid.placed_by_shape``). None: the interpolated place.
 
 Validation takes of benchmarks/pca_align.py (02_01, HDM_dg, 810-frame crops of 85_12, 135_02,
 HDM_bd, the held-out rendered motions; never 85_02); cases l3, l30 (evaluation.cases) and
@@ -22,7 +22,7 @@ Its figures: ``docs/experiments/rigid_place.md``.
 
 from __future__ import annotations
 
-from mocapfill.fill.rigid import RigidFill
+from mocapfill.fills.rigid import RigidFill
 
 from .harness import recorded
 from .rigid_weights import run

@@ -19,7 +19,7 @@ import argparse
 
 import numpy as np
 
-from mocapfill.fill.rigid import RigidFill
+from mocapfill.fills.rigid import RigidFill
 
 from .pca_align import rmse_over_filled, validation_takes
 from .harness import recorded

@@ -1,4 +1,4 @@
-"""The self-similarity fill's settings (``fill.similar``), compared on long validation takes.
+"""The self-similarity fill's settings (``fills.similar``), compared on long validation takes.
 
     .venv/bin/python -m benchmarks.similar_settings
 

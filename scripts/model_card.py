@@ -75,7 +75,7 @@ RMSE per coordinate (cm) over the removed samples, mean ± s.d. of 3 gap draws
 (`evaluation.cases`: r = random gaps of N(10, 5) frames over 10/20/30 % of the samples,
 l3/l30 = one gap of 5 s or the take's length less 1 s on 3 or 30 markers):
 
-Offline fills are joined to the observed samples at each gap's ends (`fill.continuity`, as
+Offline fills are joined to the observed samples at each gap's ends (`fills.continuity`, as
 the pca and pattern fills are; the raw reconstruction misses them by a little); online the
 frame after a gap is not known yet, so each gap is joined to where its marker was last seen,
 the offset fading with a 1 s time constant (`nn.inference.OnlineFiller`; on validation takes

@@ -16,7 +16,7 @@ from mocapfill.ensemble.config import CLASSICAL
 from mocapfill.ensemble.blend import blend
 from mocapfill.ensemble.blend_model import FEATURES, BlendModel, design, shipped_blend
 from mocapfill.ensemble.blend_fit import TrainingGaps, blended_sse, fit_blend, training_gaps
-from mocapfill.fill.kinds import GAP_KINDS
+from mocapfill.fills.kinds import GAP_KINDS
 from mocapfill.ensemble.probes import ProbeSettings, probe_copies, probe_mask
 from mocapfill.gaps import runs
 
@@ -118,7 +118,7 @@ def test_the_first_stage_says_what_the_blend_needs_of_each_gap(walk):
     assert estimates.members == ("spline", "pca", "kalman", "rigid", "pattern", "similar", "pma", "tits", "bidir")
     assert len(estimates.gaps) == 3 and any(n.startswith("network: not used") for n in estimates.notes)
     assert any(n.startswith("gap network: used") for n in estimates.notes)
-    # the gap network fills the long gaps only (fill.kinds): the head marker's, not the 8 frames
+    # the gap network fills the long gaps only (fills.kinds): the head marker's, not the 8 frames
     pt, fr, _ = estimates.gaps.samples(walk.missing.shape)
     head_samples = pt == walk.index_of(["LFHD"])[0]
     assert np.isfinite(estimates.values["bidir"][head_samples]).all()

@@ -172,7 +172,7 @@ def test_a_killed_worker_of_the_default_fill_is_an_error_not_a_hang(data):
     """A member's worker process killed mid-fill (the out-of-memory killer, kill -9): the fill
     raises WorkerDied, which a batch records as that file's failure."""
     from mocapfill.ensemble.auto import AutoFill
-    from mocapfill.fill.parallel import WorkerDied
+    from mocapfill.fills.parallel import WorkerDied
 
     take = read_motion(data / "c3d/real-gaps/numediart_03_rolling.c3d")
     outcome = {}

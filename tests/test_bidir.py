@@ -106,8 +106,8 @@ def test_the_fill_keeps_observed_samples_fills_every_gap_and_is_deterministic(wa
 
 def test_long_gaps_only_leaves_the_short_gaps_as_they_were(walk):
     """As the default fill's member: the long gaps filled as the plain fill fills them, the short
-    ones (fill.kinds) left missing."""
-    from mocapfill.fill.kinds import GAP_KINDS
+    ones (fills.kinds) left missing."""
+    from mocapfill.fills.kinds import GAP_KINDS
     from mocapfill.gaps import gap_arrays
 
     model = _eval(tiny_model(walk.names))

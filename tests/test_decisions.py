@@ -308,7 +308,7 @@ def test_a_long_take_of_many_gaps_keeps_its_page_within_budget():
     from mocapfill import sample_path
     from mocapfill.ensemble.estimates import gap_samples
     from mocapfill.evaluation.speed import bench_take
-    from mocapfill.fill.results import MemberEstimates
+    from mocapfill.fills.results import MemberEstimates
     from mocapfill.gaps import gap_arrays
     from mocapfill.methods import get_method
     from mocapfill.report import render

@@ -26,7 +26,7 @@ import numpy as np
 import pytest
 
 from mocapfill import Motion, read_motion, write_motion
-from mocapfill.fill import FillResult
+from mocapfill.fills import FillResult
 from mocapfill.motion import MM_PER_UNIT
 from mocapfill.tasks.fill_file import fill_take, write_filled
 from mocapfill.tasks.settings import FillSettings

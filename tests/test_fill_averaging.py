@@ -1,4 +1,4 @@
-"""The model-averaging fill after Tits et al. 2018 (``fill.averaging``): what its models learn
+"""The model-averaging fill after Tits et al. 2018 (``fills.averaging``): what its models learn
 from the whole take, and where it is expected to win."""
 
 import numpy as np
@@ -87,9 +87,9 @@ def test_its_measure_tells_references_on_the_markers_segment_from_others(data):
 
 
 def test_as_the_default_fills_member_it_fills_the_long_gaps_only(data):
-    """``long_gaps_only`` (the default fill's member): the gaps shorter than ``fill.kinds``' long
+    """``long_gaps_only`` (the default fill's member): the gaps shorter than ``fills.kinds``' long
     ones are left, with a reason, and the long ones filled as without it."""
-    from mocapfill.fill.kinds import GAP_KINDS
+    from mocapfill.fills.kinds import GAP_KINDS
 
     take = read_motion(data / "c3d/cmu41/02_01.c3d")
     pos = take.positions.copy()

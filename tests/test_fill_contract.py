@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from mocapfill.methods import METHODS, get_method
-from mocapfill.fill.results import REASON_EDGE, REASON_TOO_LONG
+from mocapfill.fills.results import REASON_EDGE, REASON_TOO_LONG
 from mocapfill.motion import Motion
 
 RATE = 100.0
@@ -235,7 +235,7 @@ def test_a_take_without_gaps_or_with_a_marker_never_seen(make):
     assert any(lg.gap.point == 0 and lg.reason == "marker never observed in the take" for lg in result.left)
 
 
-# --- the public check suite (mocapfill.fill.checks) over every method --------------------
+# --- the public check suite (mocapfill.fills.checks) over every method --------------------
 
 
 @pytest.fixture(scope="module")
@@ -307,9 +307,9 @@ def models(window_model):
 
 @pytest.mark.parametrize("name", list(CONTRACT))
 def test_every_method_keeps_the_contract(name, models, cmu_take):
-    """mocapfill.fill.checks over all fourteen: the nine of METHODS, the default fill, the
+    """mocapfill.fills.checks over all fourteen: the nine of METHODS, the default fill, the
     shipped LSTM offline and online, a window network, the gap network and the online blend."""
-    from mocapfill.fill.checks import CAUSAL_CHECKS, CHECKS, check_fill_method
+    from mocapfill.fills.checks import CAUSAL_CHECKS, CHECKS, check_fill_method
 
     factory, which, causal = CONTRACT[name]
     take = with_gaps(rigid_take())[0] if which == "synthetic" else cmu_take
@@ -320,8 +320,8 @@ def test_every_method_keeps_the_contract(name, models, cmu_take):
 
 
 def test_a_parameter_outside_its_constraint_is_refused_with_one_message():
-    from mocapfill.fill.kalman import KalmanFill
-    from mocapfill.fill.pca import PCAFill
+    from mocapfill.fills.kalman import KalmanFill
+    from mocapfill.fills.pca import PCAFill
 
     with pytest.raises(ValueError, match=r"^PCAFill: min_cum_sv must be a number in \(0, 1\], got -3$"):
         PCAFill(min_cum_sv=-3)
@@ -339,8 +339,8 @@ def test_a_parameter_outside_its_constraint_is_refused_with_one_message():
 
 def test_a_check_that_fails_says_which_and_why():
     """The suite catches a method that keeps per-take state on itself."""
-    from mocapfill.fill.checks import check_transform_leaves_method_unchanged
-    from mocapfill.fill.interpolation import LinearFill
+    from mocapfill.fills.checks import check_transform_leaves_method_unchanged
+    from mocapfill.fills.interpolation import LinearFill
 
     class Forgetful(LinearFill):
         def transform(self, motion, only=None):

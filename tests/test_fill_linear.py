@@ -2,7 +2,7 @@ import numpy as np
 
 from mocapfill import read_motion
 from mocapfill.methods import get_method
-from mocapfill.fill.results import REASON_EDGE, REASON_NEVER_OBSERVED, REASON_TOO_LONG
+from mocapfill.fills.results import REASON_EDGE, REASON_NEVER_OBSERVED, REASON_TOO_LONG
 from mocapfill.motion import Motion
 
 

@@ -54,10 +54,10 @@ def test_invariants_on_a_real_take(walk, name):
 
 def meant_for(name, missing, rate):
     """The samples of ``missing`` a method sets out to fill: the self-similarity fill fills long
-    gaps only (fill.kinds), the others every gap."""
+    gaps only (fills.kinds), the others every gap."""
     if name != "similar":
         return missing
-    from mocapfill.fill.kinds import GAP_KINDS
+    from mocapfill.fills.kinds import GAP_KINDS
     from mocapfill.gaps import gap_arrays, runs_mask
 
     p, a, b = gap_arrays(missing)
@@ -134,7 +134,7 @@ def _turning(body: np.ndarray, n_frames: int, turns: float, drift: float = 500.0
 def _rigid_gap_errors(pos: np.ndarray, p: int, a: int, b: int, **settings: dict) -> dict[str, float]:
     """RMSE (mm) over frames [a, b) of point p, cut from ``pos`` (a 100 Hz take of points A, B,
     ...), of the rigid fill with each of ``settings`` (name -> RigidFill keywords)."""
-    from mocapfill.fill.rigid import RigidFill
+    from mocapfill.fills.rigid import RigidFill
     from mocapfill.motion import Motion
 
     gappy = pos.copy()
@@ -157,7 +157,7 @@ def test_rigid_is_exact_on_a_rigid_body():
 def test_rigid_fill_is_exact_on_a_rigid_body_over_a_long_gap():
     """On a long gap the marker's place among its donors comes from the frames it is seen in;
     on a rigid body that place never changes, so the fill stays exact."""
-    from mocapfill.fill.rigid import RigidFill
+    from mocapfill.fills.rigid import RigidFill
     from mocapfill.motion import Motion
 
     pos = _turning(np.random.default_rng(0).normal(size=(5, 3)) * 100, 300, 3)
@@ -183,7 +183,7 @@ def test_rigid_fill_places_the_marker_where_its_donors_were_shaped_alike():
 
 def test_joining_all_gaps_at_once_equals_joining_each(data):
     """The vectorised join of whole-take models gives what the per-gap join gives, edges included."""
-    from mocapfill.fill.continuity import join_gap_ends, match_gap_ends
+    from mocapfill.fills.continuity import join_gap_ends, match_gap_ends
     from mocapfill.gaps import runs
 
     truth = read_motion(data / "c3d/cmu41/02_01.c3d")
@@ -203,7 +203,7 @@ def test_joining_all_gaps_at_once_equals_joining_each(data):
 
 def test_rigidity_error_tells_a_rigid_body_from_markers_across_joints(data):
     """The head's markers carry each other; the trunk's do not carry a wrist."""
-    from mocapfill.fill.rigid import RigidFill, rigidity_error
+    from mocapfill.fills.rigid import RigidFill, rigidity_error
 
     take = read_motion(data / "c3d/cmu41/02_01.c3d")
     pos = take.in_units("mm").positions
@@ -254,7 +254,7 @@ def test_pca_predictability_is_how_well_the_donors_predict_the_marker(walk):
     """A marker that is another marker plus noise: the donors predict it to the noise, so its
     long gap's measure is about the noise's size per coordinate (mm); without it, what the PCs
     kept (99 % of the singular values) leave out."""
-    from mocapfill.fill.pca import PCAFill
+    from mocapfill.fills.pca import PCAFill
 
     idx = {label.split(":")[-1]: i for i, label in enumerate(walk.labels)}
     p, q = idx["LFHD"], idx["RFHD"]
@@ -275,7 +275,7 @@ def test_pca_fills_a_long_gap_through_a_turn_in_the_donors_frame(walk):
     """A long gap across a turn: the lab-frame PCA, learned from frames that face two ways,
     cannot express the poses between; removing the donors' rotation can (and is about as
     good as on the same walk without the turn)."""
-    from mocapfill.fill.pca import PCAFill
+    from mocapfill.fills.pca import PCAFill
 
     turned = _turned(walk, 80, 260, 180.0)
     mask = long_gap(walk.n_frames, walk.n_points, walk.index_of(["LELB", "RKNE", "LFHD"]), 60, 240)
@@ -297,10 +297,10 @@ def test_rigid_fill_trusts_steady_donors_most():
 
 
 def test_the_spline_bridge_is_scipys_not_a_knot_cubic_spline():
-    """fill.spline.bridge solves the spline itself, for speed; it must be CubicSpline's."""
+    """fills.spline.bridge solves the spline itself, for speed; it must be CubicSpline's."""
     from scipy.interpolate import CubicSpline
 
-    from mocapfill.fill.spline import bridge
+    from mocapfill.fills.spline import bridge
 
     rng = np.random.default_rng(0)
     for n_before in range(2, 11):
@@ -319,7 +319,7 @@ def test_the_spline_fill_of_a_take_is_scipys_spline_gap_by_gap():
     before the gap together): each gap must still be CubicSpline through its own knots."""
     from scipy.interpolate import CubicSpline
 
-    from mocapfill.fill.spline import SplineFill
+    from mocapfill.fills.spline import SplineFill
     from mocapfill.gaps import runs
     from mocapfill.motion import Motion
 
@@ -349,7 +349,7 @@ def test_the_spline_fill_of_a_take_is_scipys_spline_gap_by_gap():
 
 
 def test_the_spline_needs_two_samples_each_side():
-    from mocapfill.fill.spline import SplineFill
+    from mocapfill.fills.spline import SplineFill
 
     with pytest.raises(ValueError, match=r"SplineFill: min_support must be an integer in \[2, inf\), got 1"):
         SplineFill(min_support=1)
@@ -361,7 +361,7 @@ def test_the_causal_stream_fills_as_the_causal_fill(data):
     from mocapfill import read_motion
     from mocapfill.corruption import apply_mask
     from mocapfill.evaluation.cases import case_mask
-    from mocapfill.fill.causal import CausalFiller
+    from mocapfill.fills.causal import CausalFiller
 
     take = read_motion(data / "c3d/cmu41/02_01.c3d")
     gappy = take.with_positions(apply_mask(take.positions, case_mask(take, "r20", 4)))
@@ -376,7 +376,7 @@ def test_the_causal_stream_fills_as_the_causal_fill(data):
 def test_the_causal_stream_keeps_its_own_copy_of_each_frame_and_checks_its_shape():
     """A live source reuses one buffer for every frame: the stream must not carry a marker from a
     reference frame the caller has since overwritten."""
-    from mocapfill.fill.causal import CausalFiller
+    from mocapfill.fills.causal import CausalFiller
 
     rng = np.random.default_rng(1)
     body = rng.normal(size=(5, 3)) * 100
@@ -394,7 +394,7 @@ def test_the_causal_stream_keeps_its_own_copy_of_each_frame_and_checks_its_shape
 def test_the_causal_fill_carries_a_marker_by_its_own_segment_after_a_still_start():
     """A take that starts still makes every pair of markers steady: by the distances' spread
     alone a foot's marker was carried by the other foot's, which stays behind when the foot
-    moves. The distance prior (fill.causal.expected_spread) prefers the nearest while nothing has
+    moves. The distance prior (fills.causal.expected_spread) prefers the nearest while nothing has
     moved: carried by its own foot, the marker follows it."""
     from mocapfill.motion import Motion
 
@@ -423,7 +423,7 @@ def test_pca_uses_distal_markers_seen_throughout_when_the_near_ones_share_the_ga
     """As published (R2): a distal marker is left out only where it has gaps, so when every
     near marker is missing with this one, the markers seen throughout the take still serve,
     and the fill is joined to the gap's observed ends."""
-    from mocapfill.fill.pca import PCAFill
+    from mocapfill.fills.pca import PCAFill
 
     idx = {label.split(":")[-1]: i for i, label in enumerate(walk.labels)}
     p = idx["LFHD"]

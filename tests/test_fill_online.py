@@ -60,7 +60,7 @@ def test_the_causal_pca_places_a_marker_the_others_determine(walk):
     frame, is read from the markers seen then by the frames before it alone: less than half as
     far off as holding it where it was a frame before (on this walk 3.9 mm against 10.7, median;
     the ridge, which keeps the weak components from amplifying noise, keeps it from exact)."""
-    from mocapfill.fill.causal_pca import CausalPCA
+    from mocapfill.fills.causal_pca import CausalPCA
 
     pos = walk.positions * walk.scale_to_mm()
     extra = 0.5 * (pos[:, 3] + pos[:, 9]) + [20.0, -10.0, 5.0]

@@ -1,4 +1,4 @@
-"""Tits et al. 2018 as published (``fill.tits``): it fills a real take's gap far better than a
+"""Tits et al. 2018 as published (``fills.tits``): it fills a real take's gap far better than a
 straight line, keeps what was observed, repeats itself, and fills recursively: a marker filled
 earlier is a reference for the gaps after it; with ``long_gaps_only`` it fills the long gaps only,
 its short-gapped markers (spline-filled first) still references."""
@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from mocapfill import read_motion, sample_path
-from mocapfill.fill.results import REASON_METHOD
-from mocapfill.fill.tits import MODELS, TitsFill
+from mocapfill.fills.results import REASON_METHOD
+from mocapfill.fills.tits import MODELS, TitsFill
 from mocapfill.methods import get_method
 
 
@@ -94,7 +94,7 @@ def test_parameters_round_trip():
 
 def test_long_gaps_only_fills_the_long_gap_and_leaves_the_short_ones(take):
     """As the default fill's member reads it: the 1 s gap is filled (better than a straight line)
-    and the short gaps (under fill.kinds' 41 frames at 120 Hz) are left, the method could not."""
+    and the short gaps (under fills.kinds' 41 frames at 120 Hz) are left, the method could not."""
     short = [(6, 250, 260), (20, 100, 110), (7, 400, 405), (5, 400, 430)]
     gappy = cut(take, [(5, 200, 320)] + short)
     result = TitsFill(long_gaps_only=True).fit_transform(gappy)

@@ -9,8 +9,8 @@ from scipy.interpolate import BSpline
 from scipy.linalg import solve
 
 from mocapfill import read_motion, sample_path
-from mocapfill.fill.results import REASON_EDGE, REASON_METHOD
-from mocapfill.fill.woltring import QuinticSmoother, WoltringFill, penalty_gram, seed_sides
+from mocapfill.fills.results import REASON_EDGE, REASON_METHOD
+from mocapfill.fills.woltring import QuinticSmoother, WoltringFill, penalty_gram, seed_sides
 from mocapfill.methods import get_method
 from mocapfill.motion import Motion
 

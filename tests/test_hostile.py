@@ -104,7 +104,7 @@ def test_nan_and_infinity_in_a_c3d_are_missing_and_filled(walk, tmp_path, capsys
     assert np.abs(filled.positions[20:24, 4] - walk.positions[20:24, 4]).max() < 20  # mm
 
 
-#: mm a fill may move by with the take's units: the normalised PCA (fill.pca, and fill.tits through
+#: mm a fill may move by with the take's units: the normalised PCA (fills.pca, and fills.tits through
 #: it) is ill-conditioned on this short take, its axes moved by the float noise of a unit's
 #: conversion (8 mm before it read positions to a millionth of a millimetre, 0.011 mm after):
 #: an open problem of the PCA, held here to well under a marker's noise

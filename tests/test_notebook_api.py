@@ -1,4 +1,4 @@
-"""mocapfill in a notebook (issue #43, item 5): ``mocapfill.read`` and ``mocapfill.fill_gaps``, a take
+"""mocapfill in a notebook (issue #43, item 5): ``mocapfill.read`` and ``mocapfill.fill``, a take
 as xarray (pyomeca's ``Markers`` layout) and pandas, a fill's result shown inline with its gap
 timeline, and docs/guide/notebook.ipynb run from start to end."""
 
@@ -120,11 +120,11 @@ def test_to_pandas_has_a_row_per_frame_and_a_column_per_marker_and_axis(data):
     np.testing.assert_array_equal(take.to_xarray().time.values, table.index.values)
 
 
-# --- read and fill_gaps -------------------------------------------------------------------------
+# --- read and fill -----------------------------------------------------------------------------
 
 def test_read_is_read_motion():
     assert mocapfill.read is mocapfill.read_motion
-    assert {"read", "fill_gaps"} <= set(mocapfill.__all__) <= set(dir(mocapfill))
+    assert {"read", "fill"} <= set(mocapfill.__all__) <= set(dir(mocapfill))
 
 
 @pytest.mark.parametrize("options", [["--method", "linear"], ["--method", "spline", "--max-gap", "0.2", "--edges", "hold"],
@@ -137,8 +137,8 @@ def test_fill_gaps_of_a_path_and_of_a_take_is_the_command_lines_fill(data, tmp_p
     kwargs = {"method": options[options.index("--method") + 1]} if "--method" in options else {}
     kwargs |= {"online": True} if "--online" in options else {}
     kwargs |= {"max_gap": 0.2, "edges": "hold"} if "--max-gap" in options else {}
-    from_path = mocapfill.fill_gaps(path, jobs=1, **kwargs)
-    from_take = mocapfill.fill_gaps(take, jobs=1, **kwargs)
+    from_path = mocapfill.fill(path, jobs=1, **kwargs)
+    from_take = mocapfill.fill(take, jobs=1, **kwargs)
     for result in (from_path, from_take):
         np.testing.assert_array_equal(result.motion.positions, filled_by_cli.positions)
         assert result.n_filled == int((take.missing & ~filled_by_cli.missing).sum()) > 0
@@ -148,7 +148,7 @@ def test_fill_gaps_of_a_path_and_of_a_take_is_the_command_lines_fill(data, tmp_p
 def test_fill_gaps_takes_the_fill_settings_options():
     """Every option of ``FillSettings`` (what ``mocapfill fill`` builds the fill from) is an option
     of fill_gaps, with the same default: a new one must be added there too."""
-    params = inspect.signature(mocapfill.fill_gaps).parameters
+    params = inspect.signature(mocapfill.fill).parameters
     fields = {f.name: f.default for f in dataclasses.fields(FillSettings)}
     assert set(params) - {"take"} == set(fields)
     assert {name: params[name].default for name in fields} == fields
@@ -157,13 +157,13 @@ def test_fill_gaps_takes_the_fill_settings_options():
 def test_fill_gaps_refuses_options_that_do_not_go_together(data, tmp_path):
     take, path = gappy_take(data, tmp_path, frames=60)
     with pytest.raises(SettingsError, match="apply to --method auto"):
-        mocapfill.fill_gaps(take, "linear", online=True)
+        mocapfill.fill(take, "linear", online=True)
     with pytest.raises(SettingsError, match="read already"):
-        mocapfill.fill_gaps(take, "linear", units="cm")
+        mocapfill.fill(take, "linear", units="cm")
     with pytest.raises(ValueError, match="unknown method"):
-        mocapfill.fill_gaps(path, "nope")
+        mocapfill.fill(path, "nope")
     with pytest.raises(mocapfill.MotionFileError, match="no such file"):
-        mocapfill.fill_gaps(tmp_path / "lost.c3d", "linear")
+        mocapfill.fill(tmp_path / "lost.c3d", "linear")
 
 
 # --- a result in a notebook ---------------------------------------------------------------------
@@ -178,7 +178,7 @@ def timeline_bars(svg: str) -> list[int]:
 
 def test_a_result_shows_a_summary_and_the_gap_timeline_of_filled_and_left_gaps(data, tmp_path):
     take, path = gappy_take(data, tmp_path)
-    result = mocapfill.fill_gaps(path, "linear", max_gap=0.3)
+    result = mocapfill.fill(path, "linear", max_gap=0.3)
     assert result.left and result.n_filled  # the long gap and the start's are left
     page = result._repr_html_()
     assert page.startswith('<div class="mocapfill-fill-result"><table>')
@@ -202,7 +202,7 @@ def test_a_result_shows_a_summary_and_the_gap_timeline_of_filled_and_left_gaps(d
 
 def test_a_result_with_sigma_shows_it(data, tmp_path):
     take, path = gappy_take(data, tmp_path, frames=120)
-    result = mocapfill.fill_gaps(take, jobs=1)
+    result = mocapfill.fill(take, jobs=1)
     sigma = result.sigma[result.filled]
     assert sigma.size and np.isfinite(sigma).all()
     assert dict(result.summary_rows())["σ (mm)"] == (f"median {np.median(sigma):.1f}, 95th percentile "
@@ -213,13 +213,13 @@ def test_a_result_escapes_what_the_file_says_and_shows_no_timeline_without_gaps(
     truth = mocapfill.read(data / "c3d/cmu41/02_01.c3d").frames(0, 60)
     hostile = Motion(truth.positions, ("<b>bold</b>",) + truth.labels[1:], truth.rate,
                      info={"path": "/takes/<img src=x onerror=alert(1)>.c3d"})
-    result = mocapfill.fill_gaps(hostile, "linear")
+    result = mocapfill.fill(hostile, "linear")
     page = result._repr_html_()
     assert "<img" not in page and "&lt;img src=x onerror=alert(1)&gt;.c3d" in page
     assert "No marker had a gap." in page and "<svg" not in page and result.timeline_svg() is None
     pos = truth.positions.copy()
     pos[10:20, 0] = np.nan
-    page = mocapfill.fill_gaps(hostile.with_positions(pos), "linear")._repr_html_()
+    page = mocapfill.fill(hostile.with_positions(pos), "linear")._repr_html_()
     assert "<b>bold</b>" not in page and "&lt;b&gt;bold&lt;/b&gt;" in page  # the label in the SVG, as text
 
 

@@ -8,8 +8,8 @@ command line installs its signal handlers before numpy and the rest are imported
 Ctrl-C during start-up is an interrupt like any other (exit 130, one line).
 
 ``read`` is ``read_motion`` under the short name a notebook uses (the same function), and
-``fill_gaps`` fills a take or a file as ``mocapfill fill`` does (``tasks.fill_file``). (It is not
-called ``fill``: that is the package of the fill methods, ``mocapfill.fill``.)
+``fill`` fills a take or a file as ``mocapfill fill`` does (``tasks.fill_file.fill_gaps``); the
+fill methods themselves are the package ``mocapfill.fills``.
 
 Examples
 --------
@@ -18,7 +18,7 @@ Examples
 'mocapfill.io'
 >>> mocapfill.read is mocapfill.read_motion
 True
->>> result = mocapfill.fill_gaps(mocapfill.read(mocapfill.sample_path()).frames(0, 30), "linear")
+>>> result = mocapfill.fill(mocapfill.read(mocapfill.sample_path()).frames(0, 30), "linear")
 >>> result.method, result.motion.n_frames
 ('linear', 30)
 """
@@ -32,10 +32,11 @@ from .version import __version__
 
 #: public name: the module that defines it
 _EXPORTS = {"MotionFileError": "io", "read_motion": "io", "write_motion": "io", "Motion": "motion",
-            "marker_name": "motion", "sample_path": "samples", "fill_gaps": "tasks.fill_file", "read": "io"}
-#: public names that are another name of their module's: ``read`` is ``io.read_motion``
-_ALIASES = {"read": "read_motion"}
-__all__ = ["Motion", "MotionFileError", "fill_gaps", "marker_name", "read", "read_motion", "sample_path",
+            "marker_name": "motion", "sample_path": "samples", "fill": "tasks.fill_file", "read": "io"}
+#: public names that are another name of their module's: ``read`` is ``io.read_motion``, ``fill``
+#: is ``tasks.fill_file.fill_gaps``
+_ALIASES = {"read": "read_motion", "fill": "fill_gaps"}
+__all__ = ["Motion", "MotionFileError", "fill", "marker_name", "read", "read_motion", "sample_path",
            "write_motion", "__version__"]
 
 if TYPE_CHECKING:  # what the names are, for type checkers and documentation tools
@@ -43,7 +44,7 @@ if TYPE_CHECKING:  # what the names are, for type checkers and documentation too
     from .io import read_motion as read
     from .motion import Motion, marker_name
     from .samples import sample_path
-    from .tasks.fill_file import fill_gaps
+    from .tasks.fill_file import fill_gaps as fill
 
 
 def __getattr__(name: str):

@@ -2,7 +2,7 @@
 benchmark read. ``get_method(name, **params)`` builds one; ``REGISTRY[name]`` says what it is.
 
 The registry sits above the packages whose fills it names: the classical and causal fills
-(:mod:`mocapfill.fill`), the networks (:mod:`mocapfill.nn`) and the default fills that blend
+(:mod:`mocapfill.fills`), the networks (:mod:`mocapfill.nn`) and the default fills that blend
 them (:mod:`mocapfill.ensemble`), so that none of those has to import it back.
 
 Examples
@@ -20,7 +20,7 @@ from typing import Callable
 
 from .ensemble.auto import AutoFill
 from .ensemble.online import OnlineBlendFill
-from .fill import HELD, METHODS, FillMethod
+from .fills import HELD, METHODS, FillMethod
 from .nn.bidir_fill import BidirFill
 from .nn.network_fill import NetworkFill
 

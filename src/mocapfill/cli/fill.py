@@ -11,9 +11,9 @@ from dataclasses import asdict
 from pathlib import Path
 
 from ..errors import TakeError
-from ..fill import FillResult
-from ..fill.params import EDGES, check_max_gap
-from ..fill.parallel import progress_bars
+from ..fills import FillResult
+from ..fills.params import EDGES, check_max_gap
+from ..fills.parallel import progress_bars
 from ..interrupt import Terminated
 from ..io import WRITE_SUFFIXES, find_takes
 from ..io.atomic import all_or_none, check_output_path, write_text

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ..ensemble.auto import AutoFill
 from ..ensemble.auto_fit import incomplete
-from ..fill.parallel import progress_bars
+from ..fills.parallel import progress_bars
 from ..io import read_motion
 from ..io.atomic import check_output_path
 from ..io.errors import MotionFileError

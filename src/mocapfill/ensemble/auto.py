@@ -30,12 +30,12 @@ from typing import Sequence
 import numpy as np
 
 from ..corruption import apply_mask
-from ..fill import METHODS
-from ..fill.base import FillMethod, learn_distances
-from ..fill.results import FillResult
-from ..fill.params import InstanceOf, Interval, Satisfies
-from ..fill.parallel import one_thread, progress_disabled, run_all
-from ..fill.similar import CORPUS, corpus_note
+from ..fills import METHODS
+from ..fills.base import FillMethod, learn_distances
+from ..fills.results import FillResult
+from ..fills.params import InstanceOf, Interval, Satisfies
+from ..fills.parallel import one_thread, progress_disabled, run_all
+from ..fills.similar import CORPUS, corpus_note
 from ..motion import Motion
 from ..nn.bidir_fill import BidirFill
 from ..nn.network_fill import NetworkFill, markers_mismatch, network_mismatch
@@ -89,7 +89,7 @@ class AutoFill(FillMethod):
         Processes for the members' fills (None: every core). The output is the same for any.
     corpus
         Other takes of the same marker set, whose frames the self-similarity member searches
-        beside the take's own (:class:`~mocapfill.fill.similar.SimilarFill`).
+        beside the take's own (:class:`~mocapfill.fills.similar.SimilarFill`).
     candidates
         The members it may run, a subset of ``CONFIG.members`` and the fills that may join
         (``ensemble.config.OPTIONAL``); None: ``CONFIG.members``. For experiments that weigh a
@@ -257,7 +257,7 @@ class AutoFill(FillMethod):
         names = list(members)
         masks = [probe_mask((window.n_frames, window.n_points), copies) for copies in probes]
         # every member on the take, then on each probe (only the probe's copies): independent
-        # fills, run in worker processes (fill.parallel), in a fixed order so that the result
+        # fills, run in worker processes (fills.parallel), in a fixed order so that the result
         # does not depend on how many
         truth = window.in_units("mm").positions
         pt, fr, _ = gaps.samples((motion.n_frames, motion.n_points))

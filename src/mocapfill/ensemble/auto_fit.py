@@ -12,7 +12,7 @@ from __future__ import annotations
 from typing import Sequence
 
 from ..corruption import LONG_GAP_MARGIN_S, apply_mask, long_gap_frames, training_masks
-from ..fill.parallel import progress_disabled
+from ..fills.parallel import progress_disabled
 from ..motion import Motion
 from .blend_fit import fit_blend, training_gaps
 from .blend_model import BlendModel

@@ -23,9 +23,9 @@ from typing import Mapping
 
 import numpy as np
 
-from ..fill.base import FillMethod
-from ..fill.results import HELD, FillResult, MemberEstimates
-from ..fill.params import InstanceOf
+from ..fills.base import FillMethod
+from ..fills.results import HELD, FillResult, MemberEstimates
+from ..fills.params import InstanceOf
 from ..gaps import run_sums, runs_mask
 from .blend_model import FEATURES, BlendModel, blend_weights
 from .constraints import constrain

@@ -26,7 +26,7 @@ from typing import Mapping
 
 import numpy as np
 
-from ..fill.kinds import GAP_KINDS
+from ..fills.kinds import GAP_KINDS
 from ..io.jsonfile import model_body, model_envelope, read_model_json, write_model_json
 from ..shipped import BLEND, shipped_file
 
@@ -59,7 +59,7 @@ MAX_SHARPNESS = 1e3
 
 
 def _kinds() -> dict:
-    """The gap kinds (``fill.kinds.GAP_KINDS``) as a blend file states them: the blend's
+    """The gap kinds (``fills.kinds.GAP_KINDS``) as a blend file states them: the blend's
     features are measured per kind, so a blend is of one set of kinds."""
     return {"reference_rate": GAP_KINDS.reference_rate, "long_from": GAP_KINDS.long_from,
             "length_bins": list(GAP_KINDS.length_bins), "crowd_bins": list(GAP_KINDS.crowd_bins),

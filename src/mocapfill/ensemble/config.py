@@ -24,8 +24,8 @@ CLASSICAL = ("spline", "pca", "kalman", "rigid", "pattern", "similar", "pma", "t
 #: (``benchmarks.blend_cv``, ``docs/default-fill-cv.md``).
 OPTIONAL = ("woltring",)
 #: How the default fill builds a classical member, where not as ``--method`` does: the model
-#: averagings on the long gaps only (``fill.averaging``: on every gap it was the slowest member;
-#: ``fill.tits``, Tits et al. as published: 50 times slower than that on a 12 s take of short
+#: averagings on the long gaps only (``fills.averaging``: on every gap it was the slowest member;
+#: ``fills.tits``, Tits et al. as published: 50 times slower than that on a 12 s take of short
 #: gaps, 0.14 s against 6.9 s with its short gaps left to the others).
 MEMBER_PARAMS: dict[str, dict] = {"pma": {"long_gaps_only": True}, "tits": {"long_gaps_only": True}}
 #: The members by how long their fill of a take takes (docs/bench.md), the order their fills of

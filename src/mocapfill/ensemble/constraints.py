@@ -52,8 +52,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..geometry import pair_distance_stats
-from ..fill.parallel import run_all
-from ..fill.rigid import STEADY_MM
+from ..fills.parallel import run_all
+from ..fills.rigid import STEADY_MM
 
 #: Gauss-Newton iterations (seed 0 of the six subjects' takes: r30 1.09 cm after 3, 0.87 after 5, 0.79 after
 #: 10 and 20; the other cases within 1 % from 3 on)

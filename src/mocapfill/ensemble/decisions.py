@@ -31,8 +31,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .. import __version__
-from ..fill.results import FillResult, LeftGap
+from ..version import __version__
+from ..fills.results import FillResult, LeftGap
 from ..gaps import Gap
 from ..io.errors import MotionFileError, printable
 from ..io.jsonfile import read_json, write_json

@@ -14,7 +14,7 @@ import warnings
 
 import numpy as np
 
-from ..fill.kinds import GAP_KINDS
+from ..fills.kinds import GAP_KINDS
 from ..gaps import gap_arrays
 from ..motion import Motion
 from .blend_model import FEATURES, LOG_FLOOR_CM

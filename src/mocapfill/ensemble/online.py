@@ -1,9 +1,9 @@
 """The online default (``fill --online``): the members that can run causally, blended sample by
 sample with weights fitted to minimise the blend's error.
 
-The members: ``causal`` (:class:`~mocapfill.fill.causal.CausalFiller`: the marker carried from
+The members: ``causal`` (:class:`~mocapfill.fills.causal.CausalFiller`: the marker carried from
 where it was last seen by the steadiest markers seen then and now), ``pca`` (:class:`~mocapfill.
-fill.causal_pca.CausalPCA`: the frame's missing markers from all it sees, by the correlations of
+fills.causal_pca.CausalPCA`: the frame's missing markers from all it sees, by the correlations of
 the frames just before it) and ``lstm`` (the shipped network run online,
 :class:`~mocapfill.nn.inference.OnlineFiller`, joined to where the marker was last seen; only
 where the take holds the network's markers at its rate). They fail in different places:
@@ -23,11 +23,11 @@ from typing import Sequence
 
 import numpy as np
 
-from ..fill.base import FillMethod
-from ..fill.results import Filled, TakeView
-from ..fill.causal import CausalFiller
-from ..fill.causal_pca import CausalPCA
-from ..fill.params import InstanceOf
+from ..fills.base import FillMethod
+from ..fills.results import Filled, TakeView
+from ..fills.causal import CausalFiller
+from ..fills.causal_pca import CausalPCA
+from ..fills.params import InstanceOf
 from ..motion import Motion
 from ..nn.network_fill import network_mismatch
 from ..shipped import LSTM, shipped

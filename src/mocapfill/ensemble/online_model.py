@@ -9,7 +9,7 @@ marker where it was last seen and, over every frame so far that saw the marker, 
 usually is (a take the network knows badly shows there), how far it is from the markers seen in
 this frame (with most markers gone it can lose the pose entirely, and shows it there too), and
 how far the other members' estimates are from the causal one. The samples fall into kinds by
-the time missing and the crowd (the gap kinds' bins, ``fill.kinds``); within a kind each other
+the time missing and the crowd (the gap kinds' bins, ``fills.kinds``); within a kind each other
 member's weight is a linear function of the measures, clipped to [0, 1] (scaled down together
 where they sum past 1; the causal member has the rest), fitted by least squares on the blend's
 own error over simulated gaps in complete takes (stacking, Breiman 1996: the weights that
@@ -44,7 +44,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from ..fill.kinds import GAP_KINDS
+from ..fills.kinds import GAP_KINDS
 from ..io.jsonfile import model_body, model_envelope, read_model_json, write_model_json
 from ..shipped import ONLINE_BLEND, shipped_file
 

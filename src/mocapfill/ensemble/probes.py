@@ -29,7 +29,7 @@ import numpy as np
 
 from ..gaps import runs
 from ..motion import Motion
-from ..fill.kinds import GAP_KINDS
+from ..fills.kinds import GAP_KINDS
 
 
 @dataclass(frozen=True)
@@ -62,7 +62,7 @@ class ProbeSettings:
     #: the probes copy the gaps of at most this much of the take (s), a bound on their cost (a
     #: probe is a fill of its span by every member). Against spans of up to 60 s (the three long
     #: takes, 24-43 s, probed whole), the blend fitted on 12 s cuts and whole takes alike and
-    #: each subject left out (benchmarks.blend_cv, 2026-12-24, the members before fill.tits
+    #: each subject left out (benchmarks.blend_cv, 2026-12-24, the members before fills.tits
     #: joined), the whole takes scored r20 0.606 / 0.603 cm (12 s / 60 s), r30 1.156 / 1.146,
     #: l3 0.814 / 0.817, l30 4.659 / 4.683, rec 4.263 / 4.277 (the 12 s cuts, the same spans in
     #: both, within 0.9 %): no case by 1 %, for a probe of the whole take rather than 12 s of it

@@ -94,7 +94,7 @@ class Bench:
         names a ``methods`` entry that is no row."""
         from ..methods import REGISTRY
         from ..shipped import LSTM, shipped
-        from ..fill.parallel import available_cores
+        from ..fills.parallel import available_cores
         from ..io import read_motion
         from ..nn.modelfile import load_model
         from ..samples import sample_path

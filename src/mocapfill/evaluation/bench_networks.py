@@ -48,7 +48,7 @@ def streams(b: Bench) -> dict[str, tuple[str, dict]]:
     >>> sorted(records), sorted(records["causal_stream"][1])
     (['causal_stream', 'online_stream'], ['filled', 'p50_ms', 'p99_ms', 'rmse_cm'])
     """
-    from ..fill.causal import CausalFiller
+    from ..fills.causal import CausalFiller
     from ..ensemble.online import OnlineBlend
 
     take, truth = b.take, b.truth

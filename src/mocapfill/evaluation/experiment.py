@@ -10,7 +10,7 @@ from typing import Callable
 import numpy as np
 
 from ..version import __version__
-from ..fill import FillMethod
+from ..fills import FillMethod
 from ..motion import Motion
 from .protocols import error_over_time, trials_for
 from .runner import fill_and_score

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..fill import FillMethod
+from ..fills import FillMethod
 from ..motion import Motion
 from ..corruption import apply_mask
 from .metrics import filled_fraction, rmse_euclidean, rmse_per_coordinate

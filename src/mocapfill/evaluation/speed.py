@@ -136,7 +136,7 @@ def tree_memory_mb(pid: int) -> float:
     that started it, which a user's run holds whole). Pages that workers share with one another
     but not with ``pid`` (a library each loads after the fork) are missed: with its networks the
     default fill's parent has imported torch before its workers start, but without them each
-    worker imports it itself (``fill.parallel``), and this figure then leaves those pages out.
+    worker imports it itself (``fills.parallel``), and this figure then leaves those pages out.
     NaN where ``pid``'s cannot be read.
 
     Examples

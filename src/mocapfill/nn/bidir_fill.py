@@ -11,11 +11,11 @@ import os
 
 import numpy as np
 
-from ..fill.base import FillMethod
-from ..fill.results import ColumnsView
-from ..fill.params import BOOL, InstanceOf, Interval
-from ..fill.continuity import join_gap_ends
-from ..fill.kinds import GAP_KINDS
+from ..fills.base import FillMethod
+from ..fills.results import ColumnsView
+from ..fills.params import BOOL, InstanceOf, Interval
+from ..fills.continuity import join_gap_ends
+from ..fills.kinds import GAP_KINDS
 from ..gaps import gap_arrays, runs_mask
 from ..motion import Motion
 from ..shipped import BIDIR, shipped
@@ -30,7 +30,7 @@ class BidirFill(FillMethod):
     (``nn.bidir_training.fine_tune``): on 5 s gaps of 30 markers it took the unseen mean over six
     subjects from 7.94 to 6.52 cm at 30 steps, about 15 s a fill on two cores
     (``benchmarks.bidir_net``). ``long_gaps_only``: leave the gaps shorter than
-    ``fill.kinds``' long ones unfilled, as the default fill's member does (over a short gap its
+    ``fills.kinds``' long ones unfilled, as the default fill's member does (over a short gap its
     ends say more than the network).
 
     Examples

@@ -12,10 +12,10 @@ import os
 import numpy as np
 
 from ..errors import MarkerSetMismatch, RateMismatch
-from ..fill.base import FillMethod
-from ..fill.results import ColumnsView
-from ..fill.params import BOOL, InstanceOf, Interval, Satisfies
-from ..fill.continuity import join_gap_ends
+from ..fills.base import FillMethod
+from ..fills.results import ColumnsView
+from ..fills.params import BOOL, InstanceOf, Interval, Satisfies
+from ..fills.continuity import join_gap_ends
 from ..motion import Motion
 from .preprocessing import hip_centre
 
@@ -124,7 +124,7 @@ class NetworkFill(FillMethod):
     @property
     def joins_offline(self) -> bool:
         """Whether each gap is joined to the observed samples at its ends: the reconstruction
-        misses them by a little; joined to them (fill.continuity, as the pca and pattern fills
+        misses them by a little; joined to them (fills.continuity, as the pca and pattern fills
         are), the fill has no jump at the gap's ends. Offline only: online, the frame after a gap
         is not known yet, and the gap is joined to its start alone, inside OnlineFiller."""
         return self.join_ends and not self.online

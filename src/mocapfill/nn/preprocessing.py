@@ -24,7 +24,7 @@ from typing import Iterable
 import numpy as np
 
 from ..errors import TakeError
-from ..fill.kalman import KalmanFill
+from ..fills.kalman import KalmanFill
 from ..gaps import runs
 from ..geometry import best_fit_transform
 from ..motion import Motion

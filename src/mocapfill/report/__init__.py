@@ -3,7 +3,7 @@ timeline as an image (``timeline``)."""
 
 from __future__ import annotations
 
-from ..fill.results import FillResult
+from ..fills.results import FillResult
 from ..motion import Motion
 from .data import ReportInput
 from .html import render, write_report
@@ -16,7 +16,7 @@ def report_input(original: Motion, result: FillResult, title: str = "") -> Repor
     --------
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
-    >>> from mocapfill.fill import LinearFill
+    >>> from mocapfill.fills import LinearFill
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> pos = take.positions.copy()
     >>> pos[20:35, 5] = pos[:5, 6] = np.nan

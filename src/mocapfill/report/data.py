@@ -16,10 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import __version__
+from ..version import __version__
 from ..errors import TakeError
 from ..ensemble.estimates import gap_samples
-from ..fill.results import MemberEstimates
+from ..fills.results import MemberEstimates
 from ..gaps import gap_arrays
 from ..io.errors import printable
 from ..motion import Motion

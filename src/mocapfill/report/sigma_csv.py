@@ -55,7 +55,7 @@ class SampleSigmas:
     Examples
     --------
     >>> import tempfile
-    >>> from mocapfill.fill import LinearFill
+    >>> from mocapfill.fills import LinearFill
     >>> from mocapfill.io.sample import gappy_sample
     >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
     >>> gappy = gappy
@@ -81,7 +81,7 @@ def sigma_csv_text(take: Motion, result) -> tuple[str, int]:
     Examples
     --------
     >>> from mocapfill import read_motion, sample_path
-    >>> from mocapfill.fill import LinearFill
+    >>> from mocapfill.fills import LinearFill
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> pos = take.positions.copy()
     >>> pos[20:22, 5] = np.nan
@@ -113,7 +113,7 @@ def write_sigma_csv(path: str | os.PathLike[str], take: Motion, result, force: b
     Examples
     --------
     >>> import tempfile
-    >>> from mocapfill.fill import LinearFill
+    >>> from mocapfill.fills import LinearFill
     >>> from mocapfill.io.sample import gappy_sample
     >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
     >>> gappy = gappy
@@ -147,7 +147,7 @@ def read_sigma_csv(path: str | os.PathLike[str], take: Motion, take_name: str = 
     Examples
     --------
     >>> import tempfile
-    >>> from mocapfill.fill import LinearFill
+    >>> from mocapfill.fills import LinearFill
     >>> from mocapfill.io.sample import gappy_sample
     >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
     >>> gappy = gappy

@@ -1,5 +1,5 @@
 """The gap timeline as an image (``mocapfill info take.c3d --plot gaps.png``): a row per marker,
-a bar per gap, for scripts and papers. The drawing is ``fill.timeline``'s, the one a fill's
+a bar per gap, for scripts and papers. The drawing is ``fills.timeline``'s, the one a fill's
 result shows in a notebook."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..fill.timeline import MISSING_COLOUR, Layer, timeline_figure
+from ..fills.timeline import MISSING_COLOUR, Layer, timeline_figure
 from ..gaps import gap_arrays
 from ..io.atomic import atomic_path, check_output_path
 from ..motion import Motion

@@ -21,7 +21,7 @@ from multiprocessing.connection import wait
 from pathlib import Path
 from typing import Callable, Sequence
 
-from ..fill.parallel import available_cores, progress_bars
+from ..fills.parallel import available_cores, progress_bars
 from ..interrupt import raise_if_stopped
 from ..io import READ_SUFFIXES, WRITE_SUFFIXES, find_takes
 from ..io.atomic import temporary_prefix

@@ -33,7 +33,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Callable, Sequence
 
-from ..fill.parallel import progress_bars
+from ..fills.parallel import progress_bars
 from ..io.errors import printable
 from .fill_file import fill_file
 from .records import FileRecord

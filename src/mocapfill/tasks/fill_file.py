@@ -1,6 +1,6 @@
 """One take filled from its file to its output file, as ``mocapfill fill`` does it, whether for
 one file on the command line, a batch's worker process or a Dask worker; and the same fill in
-Python, of a file or a take in memory (:func:`fill_gaps`, ``mocapfill.fill_gaps``).
+Python, of a file or a take in memory (:func:`fill_gaps`, ``mocapfill.fill``).
 
 The settings are one picklable value (:class:`~mocapfill.tasks.settings.FillSettings`) so that
 a batch can send them to any process; the outcome is one
@@ -18,8 +18,8 @@ from typing import Sequence
 
 from ..ensemble.decisions import Decisions, apply_decisions, check_take, read_decisions
 from ..errors import TakeError
-from ..fill import FillResult
-from ..fill.parallel import thread_limit
+from ..fills import FillResult
+from ..fills.parallel import thread_limit
 from ..io import WRITE_SUFFIXES, MotionFileError, check_labels, read_motion, write_motion
 from ..io.atomic import check_output_path
 from ..io.errors import OutputExists, printable
@@ -104,12 +104,12 @@ def fill_gaps(take: Motion | str | os.PathLike[str], method: str = "auto", *, mo
     >>> import mocapfill
     >>> from mocapfill.io.sample import gappy_sample
     >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
-    >>> result = mocapfill.fill_gaps(gappy, "spline", max_gap=0.5)
+    >>> result = mocapfill.fill(gappy, "spline", max_gap=0.5)
     >>> result
     <FillResult: spline on sample_jumpturn.c3d, 60 frames at 120 Hz; 15 samples filled in 1 gaps, 0 gaps left>
-    >>> mocapfill.fill_gaps(mocapfill.sample_path(), "linear").n_filled  # a file: the shipped sample has no gaps
+    >>> mocapfill.fill(mocapfill.sample_path(), "linear").n_filled  # a file: the shipped sample has no gaps
     0
-    >>> mocapfill.fill_gaps(gappy, "linear", online=True)
+    >>> mocapfill.fill(gappy, "linear", online=True)
     Traceback (most recent call last):
     ...
     mocapfill.tasks.settings.SettingsError: --model, --online, --no-network and --blend apply to --method auto ...

@@ -14,7 +14,7 @@ from collections import Counter
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from ..fill import FillResult
+from ..fills import FillResult
 from ..io.errors import printable
 
 
@@ -133,7 +133,7 @@ def record_of(result: FillResult, source: str, output: str, seconds: float, note
     --------
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
-    >>> from mocapfill.fill import LinearFill
+    >>> from mocapfill.fills import LinearFill
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> pos = take.positions.copy()
     >>> pos[20:35, 5] = pos[:5, 6] = np.nan

@@ -14,7 +14,7 @@ from pathlib import Path
 from functools import lru_cache
 
 from ..ensemble.blend_model import BlendModel
-from ..fill import FillMethod
+from ..fills import FillMethod
 from ..io import MotionFileError, find_takes, read_motion
 from ..methods import GAP_NETWORK, METHODS, NETWORKS, get_method
 from ..motion import Motion

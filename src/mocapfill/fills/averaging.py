@@ -16,7 +16,7 @@ and the settings its entry point documents, not ported from their code. Per gap 
   a linear regression, a quadratic one, and a kernel regression (a Gaussian kernel, weight one
   half at ``kernel_width`` standard deviations of the inputs: a general regression neural
   network); a local interpolation, p's place at the gap's ends interpolated across it; and, on a
-  long gap (``fill.kinds``), one global model, a ridge regression of p on the markers seen
+  long gap (``fills.kinds``), one global model, a ridge regression of p on the markers seen
   through the gap whose distance to it varies by at most ``steady_mm`` (all of them if fewer than
   three do), all relative to their centroid, learned on at most ``global_frames`` frames;
 * each estimate is joined to the observed samples at the gap's ends (``continuity.join_gap_ends``,
@@ -62,7 +62,7 @@ regression's input as well moved these by under 0.1 cm either way (9.60 / 2.19; 
 gaps, seeds 5-7, 0.430 against 0.417): a linear model's extrapolation grows only as far as the shape strays, so it is left
 to extrapolate.
 ``long_gaps_only``: leave the gaps shorter than
-``fill.kinds``' long ones unfilled, as the default fill's member does. Its models are learned per
+``fills.kinds``' long ones unfilled, as the default fill's member does. Its models are learned per
 marker and set of references, and short gaps, many and each with other references missing, made
 it the default fill's slowest member (a 5000-frame take with 20 % missing in short gaps: 3.3 s
 alone; the default fill 3.5 -> 6.0 s on two jobs, where its target is 5 s). Leaving one subject

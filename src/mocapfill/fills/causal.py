@@ -208,7 +208,7 @@ class CausalFiller:
     Examples
     --------
     >>> import numpy as np
-    >>> from mocapfill.fill.causal import CausalFiller
+    >>> from mocapfill.fills.causal import CausalFiller
     >>> rng = np.random.default_rng(0)
     >>> body = rng.normal(size=(5, 3)) * 100
     >>> stream = CausalFiller(n_points=5, rate=100)

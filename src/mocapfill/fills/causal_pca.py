@@ -7,7 +7,7 @@ frame's missing coordinates x_M with their conditional mean given the seen ones 
 Gaussian: x_M = μ_M + C_MO (C_OO + λI)⁻¹ (x_O - μ_O), λ = :data:`RIDGE` times the mean variance
 of the seen coordinates. It is PCA regression over every principal component, each shrunk by
 the ridge instead of cut at a count: the pose's few strong patterns carry it and the weak ones
-count little. Where the causal fill (``fill.causal``) carries one marker with a few donors,
+count little. Where the causal fill (``fills.causal``) carries one marker with a few donors,
 this reads all the seen markers at once, including how the body has been moving as a whole.
 
 Its history is the frames as seen, each missing marker taken at the causal fill's estimate (or
@@ -47,7 +47,7 @@ class CausalPCA:
     Examples
     --------
     >>> import numpy as np
-    >>> from mocapfill.fill.causal_pca import CausalPCA
+    >>> from mocapfill.fills.causal_pca import CausalPCA
     >>> rng = np.random.default_rng(0)
     >>> shape = rng.normal(size=(4, 3)) * 100            # a rigid body sliding along x and y
     >>> model = CausalPCA(n_points=4, rate=100)

@@ -3,8 +3,8 @@ parameters keep (:class:`Interval`, :class:`OneOf`, :class:`InstanceOf`, :class:
 combined with ``|``), the check that enforces them (:func:`check_params`), and the two
 parameters every fill has (``max_gap``: :func:`check_max_gap`; ``edges``: :data:`EDGES`).
 
-Apart from the fill contract (:mod:`mocapfill.fill.base`): a declaration language every method
-and the check suite (``fill.checks``) read, with no knowledge of takes or gaps.
+Apart from the fill contract (:mod:`mocapfill.fills.base`): a declaration language every method
+and the check suite (``fills.checks``) read, with no knowledge of takes or gaps.
 
 Examples
 --------
@@ -29,7 +29,7 @@ EDGES = ("leave", "hold", "fill")
 class Constraint:
     """A rule a constructor parameter's value keeps (in the spirit of scikit-learn's
     ``_parameter_constraints``): ``accepts(value)``, what it says of itself (``str``: the words
-    after "must be"), and values it refuses, for the check suite (``fill.checks``). Combine
+    after "must be"), and values it refuses, for the check suite (``fills.checks``). Combine
     with ``|``: ``Interval(float, 0, 1, closed="right") | None``.
 
     Examples

@@ -6,7 +6,7 @@ Reference: Tits M, Tilmanne J, Dutoit T (2018) Robust and automatic motion-captu
 using soft skeleton constraints and model averaging. PLoS ONE 13(7): e0199744. The paper's text was
 not among the stored sources this was written from; the method and every setting follow the
 authors' public MATLAB code the paper points to (numediart/MocapRecovery, ``mcrecovery.m`` and its
-``MoCapToolboxExtension``), read, not ported. The ``pma`` member (``fill.averaging``) is the same
+``MoCapToolboxExtension``), read, not ported. The ``pma`` member (``fills.averaging``) is the same
 paper with departures; this is the method as the code runs it with its defaults:
 
 * **preparation**: markers present in fewer than ``presence_min`` = 30 % of the frames are left
@@ -68,10 +68,10 @@ Departures, each for a reason:
   code; the code also writes its estimate over the two border frames, which are observed: here
   observed samples are never changed;
 * ``long_gaps_only`` (not in the code; off by default): as the default fill's members read it
-  (``pma``), only the gaps of ``fill.kinds``' long kind (at least ``GAP_KINDS.long_frames(rate)``
+  (``pma``), only the gaps of ``fills.kinds``' long kind (at least ``GAP_KINDS.long_frames(rate)``
   frames, 41 at 120 Hz) are filled and returned; the short ones are left (the method could not
   fill them). Because the method is recursive, a short gap must not cost its marker its place as a
-  reference: the short gaps are first filled by the package's cubic spline (``fill.spline``,
+  reference: the short gaps are first filled by the package's cubic spline (``fills.spline``,
   the marker's own samples either side; those it cannot fill, at an end or without two samples
   on a side, stay missing), and the published method then runs on that take as if its only
   gaps were the long ones (centre, distance spreads, order, references, the five models, the
@@ -226,7 +226,7 @@ class TitsFill(FillMethod):
     @staticmethod
     def _prefill_short(x: np.ndarray, mask: np.ndarray, asked: np.ndarray, rate: float
                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``long_gaps_only``: the take with its short gaps (``fill.kinds``) filled by the cubic
+        """``long_gaps_only``: the take with its short gaps (``fills.kinds``) filled by the cubic
         spline where it can (those it cannot, at an end or without two samples each side, stay
         missing), the long gaps as the recursion's gaps, and the long gaps asked for."""
         points, starts, stops = gap_arrays(mask)

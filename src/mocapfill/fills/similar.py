@@ -19,7 +19,7 @@ those stretches show where the missing marker was. Per gap of marker p:
 * the estimate is smoothed over ``smooth_s`` (the neighbours change from frame to frame) and
   joined to the observed samples at the gap's ends (``continuity.match_gap_ends``).
 
-Only long gaps (``fill.kinds``) are filled: over a short gap the gap's ends say more than any
+Only long gaps (``fills.kinds``) are filled: over a short gap the gap's ends say more than any
 other moment of the take. Nor is a gap filled where the take holds fewer frames to match
 against than the gap lasts (a 2 s gap in a 3 s take): there the blend trusted the poor matches
 too far (leave-one-subject-out with the rule against without it, benchmarks.blend_cv: l3 0.847

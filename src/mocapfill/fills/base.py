@@ -15,9 +15,9 @@ fillable points; this class guarantees the invariants users rely on:
 * points that are not markers (angles, forces, unlabelled trajectories) are never filled
   and never used as predictors.
 
-What each method's parameters must be, and the check of them, is :mod:`mocapfill.fill.params`;
+What each method's parameters must be, and the check of them, is :mod:`mocapfill.fills.params`;
 the records a fill hands back and passes between its steps (``FillResult``, ``LeftGap`` and the
-reasons, ``TakeView``, ``Filled``, ``GapEstimate``) are :mod:`mocapfill.fill.results`.
+reasons, ``TakeView``, ``Filled``, ``GapEstimate``) are :mod:`mocapfill.fills.results`.
 """
 
 from __future__ import annotations

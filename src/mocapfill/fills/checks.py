@@ -12,7 +12,7 @@ Examples
 >>> import numpy as np
 >>> from mocapfill import read_motion, sample_path
 >>> from mocapfill.methods import get_method
->>> from mocapfill.fill.checks import check_fill_method
+>>> from mocapfill.fills.checks import check_fill_method
 >>> take = read_motion(sample_path()).frames(0, 200)
 >>> pos = take.positions.copy()
 >>> pos[80:95, 3] = np.nan
@@ -69,7 +69,7 @@ def check_params_declared(make: Factory, take: Motion) -> None:
     Examples
     --------
     >>> from mocapfill import read_motion, sample_path
-    >>> from mocapfill.fill import LinearFill
+    >>> from mocapfill.fills import LinearFill
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> check_params_declared(LinearFill, take)  # holds: nothing to say
     >>> class Undeclared(LinearFill):
@@ -109,7 +109,7 @@ def check_invalid_params_refused(make: Factory, take: Motion) -> None:
     Examples
     --------
     >>> from mocapfill import read_motion, sample_path
-    >>> from mocapfill.fill import SplineFill
+    >>> from mocapfill.fills import SplineFill
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> check_invalid_params_refused(SplineFill, take)  # every refusal: "SplineFill: support must be ..."
     >>> SplineFill(support=1)
@@ -141,7 +141,7 @@ def check_fit_keeps_params(make: Factory, take: Motion) -> None:
     Examples
     --------
     >>> from mocapfill import read_motion, sample_path
-    >>> from mocapfill.fill import LinearFill
+    >>> from mocapfill.fills import LinearFill
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> check_fit_keeps_params(LinearFill, take)
     >>> class Restless(LinearFill):
@@ -171,7 +171,7 @@ def check_transform_leaves_method_unchanged(make: Factory, take: Motion) -> None
     --------
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
-    >>> from mocapfill.fill import LinearFill
+    >>> from mocapfill.fills import LinearFill
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> check_transform_leaves_method_unchanged(LinearFill, take)
     """
@@ -196,7 +196,7 @@ def check_observed_samples_kept(make: Factory, take: Motion) -> None:
 
     Examples
     --------
-    >>> from mocapfill.fill import LinearFill
+    >>> from mocapfill.fills import LinearFill
     >>> from mocapfill.io.sample import gappy_sample
     >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
     >>> check_observed_samples_kept(LinearFill, gappy)
@@ -224,7 +224,7 @@ def check_units(make: Factory, take: Motion) -> None:
 
     Examples
     --------
-    >>> from mocapfill.fill import PCAFill
+    >>> from mocapfill.fills import PCAFill
     >>> from mocapfill.io.sample import gappy_sample
     >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
     >>> check_units(PCAFill, gappy)  # the fill in m is the fill in mm
@@ -243,7 +243,7 @@ def check_jobs(make: Factory, take: Motion) -> None:
     Examples
     --------
     >>> from mocapfill import read_motion, sample_path
-    >>> from mocapfill.fill import LinearFill
+    >>> from mocapfill.fills import LinearFill
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> "jobs" in LinearFill.param_names()  # no jobs parameter: nothing to check
     False
@@ -264,7 +264,7 @@ def check_no_future_frame(make: Factory, take: Motion, seed: int = 5) -> None:
 
     Examples
     --------
-    >>> from mocapfill.fill import CausalFill, LinearFill
+    >>> from mocapfill.fills import CausalFill, LinearFill
     >>> from mocapfill.io.sample import gappy_sample
     >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
     >>> check_no_future_frame(CausalFill, gappy)  # the causal fill reads no later frame
@@ -312,7 +312,7 @@ def check_fill_method(make: Factory, take: Motion, causal: bool = False, skip: S
 
     Examples
     --------
-    >>> from mocapfill.fill import CausalFill
+    >>> from mocapfill.fills import CausalFill
     >>> from mocapfill.io.sample import gappy_sample
     >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
     >>> check_fill_method(CausalFill, gappy, causal=True, skip=("units",))

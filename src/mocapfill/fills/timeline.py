@@ -3,7 +3,7 @@ samples of each layer (a take's missing samples; a fill's filled and left ones) 
 ``mocapfill info --plot`` writes it to an image (``report.timeline.plot_gaps``) and a fill's
 result shows it in a notebook (``FillResult._repr_html_``, as inline SVG).
 
-It lies in ``fill``, below ``report``, because :class:`~mocapfill.fill.results.FillResult`
+It lies in ``fill``, below ``report``, because :class:`~mocapfill.fills.results.FillResult`
 draws it and may not import the report. The figure is matplotlib's ``Figure`` on its own, never
 pyplot's: drawing it opens no window and leaves a notebook's plotting backend as it was.
 """

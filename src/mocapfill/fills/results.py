@@ -1,12 +1,12 @@
 """What a fill hands back and what travels between a method and the fill contract: the
 gaps left and why (``LeftGap`` and its reasons), the filled take (``FillResult``, which shows
-itself in a notebook as a summary over its gap timeline, ``fill.timeline``), what a
+itself in a notebook as a summary over its gap timeline, ``fills.timeline``), what a
 method sees of a take (``TakeView``, ``ColumnsView``) and what it returns (``Filled``,
 ``GapEstimate``), and the default fill's members' own estimates of each gap beside their blend
 (``MemberEstimates``: what the report shows per gap, and ``fill --decisions`` chooses from).
 
 These are plain records, with no fill in them: they stand apart from the contract that
-builds them (:class:`mocapfill.fill.base.FillMethod`) so that the callers that only read a
+builds them (:class:`mocapfill.fills.base.FillMethod`) so that the callers that only read a
 result (the report, the checks, the default fill's blend) need not know how a fill runs.
 """
 
@@ -43,7 +43,7 @@ class LeftGap:
     Examples
     --------
     >>> from mocapfill import read_motion, sample_path
-    >>> from mocapfill.fill import SplineFill
+    >>> from mocapfill.fills import SplineFill
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> pos = take.positions.copy()
     >>> pos[:5, 4] = np.nan
@@ -140,7 +140,7 @@ class FillResult:
     Examples
     --------
     >>> from mocapfill import read_motion, sample_path
-    >>> from mocapfill.fill import LinearFill
+    >>> from mocapfill.fills import LinearFill
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> pos = take.positions.copy()
     >>> pos[20:35, 5] = pos[40:45, 5] = np.nan
@@ -194,7 +194,7 @@ class FillResult:
 
         Examples
         --------
-        >>> from mocapfill.fill import LinearFill
+        >>> from mocapfill.fills import LinearFill
         >>> from mocapfill.io.sample import gappy_sample
         >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
         >>> LinearFill().fit_transform(gappy)
@@ -213,7 +213,7 @@ class FillResult:
 
         Examples
         --------
-        >>> from mocapfill.fill import LinearFill
+        >>> from mocapfill.fills import LinearFill
         >>> from mocapfill.io.sample import gappy_sample
         >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
         >>> for what, value in LinearFill().fit_transform(gappy).summary_rows():
@@ -251,7 +251,7 @@ class FillResult:
 
         Examples
         --------
-        >>> from mocapfill.fill import LinearFill
+        >>> from mocapfill.fills import LinearFill
         >>> from mocapfill.io.sample import gappy_sample
         >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
         >>> svg = LinearFill().fit_transform(gappy).timeline_svg()
@@ -276,7 +276,7 @@ class FillResult:
 
         Examples
         --------
-        >>> from mocapfill.fill import LinearFill
+        >>> from mocapfill.fills import LinearFill
         >>> from mocapfill.io.sample import gappy_sample
         >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
         >>> page = LinearFill().fit_transform(gappy)._repr_html_()
@@ -303,7 +303,7 @@ class TakeView:
     Examples
     --------
     >>> from mocapfill import read_motion, sample_path
-    >>> from mocapfill.fill import LinearFill
+    >>> from mocapfill.fills import LinearFill
     >>> view = LinearFill()._view(read_motion(sample_path()).frames(0, 10))
     >>> view.labels[0], view.names[0]
     ('Male:LFWT', 'LFWT')

@@ -62,7 +62,7 @@ class RigidFill(FillMethod):
     donors (each weighted by 1 / (sd² + ``steady_mm``²), sd that spread) carries the marker's
     position in the donors' frame, taken at the frames just before and after the gap and
     interpolated linearly between them (so the fill meets both ends). A gap at the take's
-    edge uses its one side. On a long gap (``fill.kinds``: 0.34 s or more) that
+    edge uses its one side. On a long gap (``fills.kinds``: 0.34 s or more) that
     position is instead, at each gap frame, the kernel-weighted mean of its positions in the
     donors' frame at the frames within 10 s where it is seen, weighted by how alike the
     donors' shape is there (``shape_kernel``, ``placed_by_shape``), joined to both ends, and

@@ -26,7 +26,7 @@ Departures, each so that the method works where the published code fills nothing
 * the PCs kept are at most one per FRAMES_PER_AXIS frames learned from, so that a short
   take's normalised PCA does not fit its noise.
 
-One departure for accuracy: for long gaps (``fill.kinds``: 0.34 s or more) the donors' weighted
+One departure for accuracy: for long gaps (``fills.kinds``: 0.34 s or more) the donors' weighted
 best-fit rotation is removed too, so that a turn during a long gap is not asked of a linear
 model learned from frames that face other ways. Such a gap also gets a measure of how well its
 donors predict the marker in the take, held out (the result's ``measures``:
