@@ -72,10 +72,34 @@ def test_a_gap_with_fewer_than_five_valid_frames_on_a_side_is_left_with_a_reason
     pos[200:210, 3] = np.nan  # 5 frames after it: the minimum, accepted
     pos[215:230, 3] = np.nan
     result = WoltringFill().fit_transform(take.with_positions(pos))
-    assert [(lg.gap.start, lg.reason) for lg in result.left] == [(100, REASON_METHOD), (113, REASON_METHOD)]
+    nexus = "fewer than 5 valid frames on a side (Nexus's rule: gap/2 + 5, at least 5)"
+    assert [(lg.gap.point, lg.gap.start, lg.reason) for lg in result.left] == [(3, 100, nexus), (3, 113, nexus)]
+    assert REASON_METHOD not in {lg.reason for lg in result.left}
     assert result.filled[200:210, 3].all() and result.filled[215:230, 3].all()
-    assert result.notes == ("woltring: 2 gaps left with fewer than 5 valid frames on a side (Nexus rejects them)",)
+    assert result.notes == ()  # the reasons say it
     assert WoltringFill(min_seed=3).fit_transform(take.with_positions(pos)).n_filled == 10 + 7 + 10 + 15
+    # the reason has the fill's own numbers
+    own = WoltringFill(min_seed=8).fit_transform(take.with_positions(pos))
+    assert {lg.reason for lg in own.left} == {
+        "fewer than 8 valid frames on a side (the seed rule: gap/2 + 8, at least 8; Nexus: gap/2 + 5, at least 5)"}
+    assert {lg.gap.start for lg in own.left} == {100, 113, 200, 215}  # 5 frames between: fewer than 8
+
+
+def test_the_command_line_summary_gives_the_reason(take, tmp_path, capsys):
+    from mocapfill import write_motion
+    from mocapfill.cli.main import main
+
+    part = take.frames(0, 150)
+    pos = part.positions.copy()
+    pos[100:110, 3] = np.nan
+    pos[113:120, 3] = np.nan
+    write_motion(part.with_positions(pos), tmp_path / "walk.c3d")
+    assert main(["fill", str(tmp_path / "walk.c3d"), "-o", str(tmp_path / "out.c3d"), "--method", "woltring"]) == 0
+    out = capsys.readouterr().out
+    nexus = "fewer than 5 valid frames on a side (Nexus's rule: gap/2 + 5, at least 5)"
+    assert f"left 2 gaps unfilled: 2 {nexus}" in out
+    assert f"frames {part.first_frame + 100}-{part.first_frame + 109} (10 frames, " in out
+    assert out.count(nexus) == 3 and "could not fill" not in out
 
 
 def test_the_seed_is_half_the_gap_plus_five_frames_each_side(take):

@@ -7,7 +7,8 @@ fillable points; this class guarantees the invariants users rely on:
 
 * observed samples come back bit for bit, and only requested gaps change;
 * a gap is filled whole or left whole, with a reason (longer than ``max_gap``, marker never
-  observed, no observation on one side, or the method could not fill it);
+  observed, no observation on one side, or the method could not fill it, or the method's own
+  reason: ``Filled.reasons``);
 * a gap touching the take's first or last frame is treated as ``edges`` says, whatever the
   method: left (the default, as Vicon and QTM do), held at the nearest observed sample, or
   filled by the method like any other gap where it can (what evaluations do, to score every
@@ -211,7 +212,7 @@ class FillMethod(ABC):
         """Return positions (frames, points, 3) in mm with values for the samples of
         ``fill_mask`` (frames, points) that the method can fill, NaN where it cannot; or a
         :class:`Filled` of that and what it measured of the gaps (keyed by (column of
-        ``positions``, start)), notes and shares.
+        ``positions``, start)), notes, shares and why it left the gaps it left.
 
         ``positions`` holds NaN for every missing sample, including ones not to fill.
         Values outside ``fill_mask`` are ignored. The default fills gap by gap through
@@ -322,6 +323,7 @@ class FillMethod(ABC):
                 filled_by = Filled(filled_by)
             measures = {(int(idx[p]), int(a)): dict(v) for (p, a), v in filled_by.measures.items()}
             notes, shares = tuple(filled_by.notes), dict(filled_by.shares)
+            reasons = {(int(idx[p]), int(a)): reason for (p, a), reason in filled_by.reasons.items()}
             result = np.asarray(filled_by.values, np.float64)
             ok = np.zeros(missing.shape, bool)
             ok[:, idx] = np.isfinite(result).all(axis=2)
@@ -334,7 +336,8 @@ class FillMethod(ABC):
             else:
                 out = out.copy() if out is motion.positions else out
                 out[:, idx] = np.where(done[:, idx, None], values, out[:, idx])
-            left += [LeftGap(Gap(int(p), int(a), int(b)), REASON_EDGE if a == 0 or b == n_frames else REASON_METHOD)
+            left += [LeftGap(Gap(int(p), int(a), int(b)), REASON_EDGE if a == 0 or b == n_frames
+                             else reasons.get((int(p), int(a)), REASON_METHOD))
                      for p, a, b in zip(points[~whole], starts[~whole], stops[~whole])]
         left.sort(key=lambda lg: (lg.gap.point, lg.gap.start))
         # out is either the input's own array (copied) or a new one made here (kept)

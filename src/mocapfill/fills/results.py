@@ -333,19 +333,24 @@ class ColumnsView(TakeView):
 class Filled:
     """What ``_fill`` returns (a bare array of positions is read as ``Filled(values)``): the
     positions (frames, points, 3) mm, NaN where it could not fill; what it measured of the gaps,
-    by (column of ``positions``, start); notes and shares as :class:`FillResult` has them.
+    by (column of ``positions``, start); notes and shares as :class:`FillResult` has them;
+    ``reasons``: why it left a gap it did not fill, by (column, start), as its
+    :class:`LeftGap` says it (a gap it leaves without one: :data:`REASON_METHOD`, or
+    :data:`REASON_EDGE` at the take's start or end). Keep the reasons few (one per cause, not per
+    gap): the summaries count the gaps left by reason.
 
     Examples
     --------
     >>> filled = Filled(np.zeros((5, 2, 3)), measures={(0, 1): {"rigidity_mm": 2.5}})
-    >>> filled.values.shape, filled.measures[0, 1], filled.notes
-    ((5, 2, 3), {'rigidity_mm': 2.5}, ())
+    >>> filled.values.shape, filled.measures[0, 1], filled.notes, filled.reasons
+    ((5, 2, 3), {'rigidity_mm': 2.5}, (), {})
     """
 
     values: np.ndarray
     measures: GapMeasures = field(default_factory=dict)
     notes: tuple[str, ...] = ()
     shares: Mapping[str, float] = field(default_factory=dict)
+    reasons: Mapping[tuple[int, int], str] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

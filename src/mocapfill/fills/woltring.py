@@ -215,8 +215,7 @@ class WoltringFill(FillMethod):
 
     Per gap, the seed is :func:`seed_sides`: ``int(seed_ratio * gap frames) + min_seed``
     consecutive valid frames on each side (Nexus: gap / 2 + 5), or at least ``min_seed`` (Nexus:
-    5). A gap with fewer on a side is left ("the method could not fill it", and a note says
-    why). A gap at the take's start or end has no seed on one side: left, also with
+    5). A gap with fewer on a side is left, and its reason says so (:meth:`refusal`). A gap at the take's start or end has no seed on one side: left, also with
     ``edges="fill"``, because Nexus rejects it (``edges="hold"`` holds it, as for every method).
     One λ for the three coordinates: GCV pooled over them, as GCVSPL pools the K datasets of
     one call; that keeps the fill independent of the lab's axes (a rotated take gets the rotated
@@ -234,8 +233,8 @@ class WoltringFill(FillMethod):
     >>> pos = gappy.positions.copy()
     >>> pos[38:40, 5] = np.nan  # 3 valid frames between two gaps: Nexus rejects both
     >>> short = WoltringFill().fit_transform(gappy.with_positions(pos))
-    >>> short.n_filled, [lg.reason for lg in short.left], short.notes
-    (0, ['the method could not fill it', 'the method could not fill it'], ('woltring: 2 gaps left with fewer than 5 valid frames on a side (Nexus rejects them)',))
+    >>> short.n_filled, len(short.left), short.left[0].reason
+    (0, 2, "fewer than 5 valid frames on a side (Nexus's rule: gap/2 + 5, at least 5)")
     >>> WoltringFill(min_seed=2)
     Traceback (most recent call last):
     ...
@@ -254,6 +253,24 @@ class WoltringFill(FillMethod):
         self.min_seed = min_seed
         self.seed_ratio = seed_ratio
 
+    def refusal(self) -> str:
+        """The reason a gap with too few valid frames on a side is left: the rule with this
+        fill's numbers (one reason for every such gap, so that summaries count them together).
+
+        Examples
+        --------
+        >>> WoltringFill().refusal()
+        "fewer than 5 valid frames on a side (Nexus's rule: gap/2 + 5, at least 5)"
+        >>> WoltringFill(min_seed=3, seed_ratio=1.0).refusal()
+        'fewer than 3 valid frames on a side (the seed rule: gap × 1 + 3, at least 3; Nexus: gap/2 + 5, at least 5)'
+        """
+        m = self.min_seed
+        share = "gap/2" if self.seed_ratio == 0.5 else f"gap × {self.seed_ratio:g}"
+        rule = f"{share} + {m}, at least {m}"
+        if (m, self.seed_ratio) == (5, 0.5):
+            return f"fewer than {m} valid frames on a side (Nexus's rule: {rule})"
+        return f"fewer than {m} valid frames on a side (the seed rule: {rule}; Nexus: gap/2 + 5, at least 5)"
+
     def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float) -> Filled:
         """Gap by gap; gaps with the same seed layout (frames before, gap, frames after) share one
         decomposed basis, built on first use within this call."""
@@ -261,11 +278,13 @@ class WoltringFill(FillMethod):
         n_frames = positions.shape[0]
         out = np.full_like(positions, np.nan)
         layouts: dict[tuple[int, int, int], tuple[QuinticSmoother, np.ndarray]] = {}
-        refused = 0
+        refused: dict[tuple[int, int], str] = {}
+        reason = self.refusal()
         for p, a, b in zip(*(v.tolist() for v in gap_arrays(fill_mask))):
             sides = seed_sides(observed[:, p], a, b, self.min_seed, self.seed_ratio)
             if sides is None:
-                refused += a > 0 and b < n_frames
+                if a > 0 and b < n_frames:  # at the take's edge the fill contract gives the reason
+                    refused[(p, a)] = reason
                 continue
             before, after = sides
             key = (before, b - a, after)
@@ -277,6 +296,4 @@ class WoltringFill(FillMethod):
             y = np.concatenate([positions[a - before:a, p], positions[b:b + after, p]])
             alpha, mean = smoother.weights(y, smoother.choose(y))
             out[a:b, p] = design @ alpha + mean
-        notes = (f"woltring: {refused} gap{'s' if refused != 1 else ''} left with fewer than {self.min_seed} valid "
-                 f"frames on a side (Nexus rejects them)",) if refused else ()
-        return Filled(out, notes=notes)
+        return Filled(out, reasons=refused)
