@@ -92,7 +92,7 @@ def test_method_lstm_uses_the_shipped_model_unless_told_and_says_so(data, tmp_pa
     write_motion(truth.with_positions(apply_mask(truth.positions, mask)), src)
     assert main(["fill", str(src), "-o", str(tmp_path / "default.c3d"), "--method", "lstm"]) == 0
     out = capsys.readouterr().out
-    assert "model: the shipped lstm-cmu41.pt (no --model given" in out and "lstm filled" in out
+    assert out.count("model: the shipped lstm-cmu41.pt (no --model given") == 1 and "lstm filled" in out
     assert main(["fill", str(src), "-o", str(tmp_path / "named.c3d"), "--method", "lstm", "--model",
                  str(shipped(LSTM)), "-q"]) == 0
     np.testing.assert_array_equal(read_motion(tmp_path / "default.c3d").positions,

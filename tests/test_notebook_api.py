@@ -145,6 +145,24 @@ def test_fill_gaps_of_a_path_and_of_a_take_is_the_command_lines_fill(data, tmp_p
     assert from_path.method == from_take.method == ("online" if "--online" in options else kwargs.get("method", "auto"))
 
 
+def test_a_fill_by_the_shipped_model_says_so_as_the_command_line_does(data, tmp_path):
+    """``mocapfill.fill(take, "lstm")`` without ``model`` uses the shipped LSTM: the result's notes
+    say which (the command line prints them, once), and shows them in the notebook; naming a model
+    says nothing of the shipped one."""
+    from mocapfill.shipped import LSTM, shipped
+
+    take, _ = gappy_take(data, tmp_path, frames=120)
+    result = mocapfill.fill(take, "lstm")
+    said = [note for note in result.notes if "shipped lstm-cmu41.pt" in note]
+    assert said == ["model: the shipped lstm-cmu41.pt (no --model given; its card: lstm-cmu41.md beside it)"]
+    assert ("note", said[0]) in result.summary_rows()
+    assert result.method == "lstm" and result.n_filled > 0
+    named = mocapfill.fill(take, "lstm", model=str(shipped(LSTM)))
+    assert not any("shipped" in note for note in named.notes)
+    np.testing.assert_array_equal(named.motion.positions, result.motion.positions)
+    assert not any("shipped" in note for note in mocapfill.fill(take, "linear").notes)
+
+
 def test_fill_gaps_takes_the_fill_settings_options():
     """Every option of ``FillSettings`` (what ``mocapfill fill`` builds the fill from) is an option
     of fill_gaps, with the same default: a new one must be added there too."""

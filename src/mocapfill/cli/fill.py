@@ -282,7 +282,7 @@ def run(args) -> int:
             notes.append(f"report in {printable(args.report)}")
     if not args.quiet:
         print(summarise(result, source, args.output))
-        for line in settings.notes() + list(result.notes):
+        for line in result.notes:  # the settings' own notes among them (fill_motion)
             print(f"  {line}")
         for note in notes:
             print(f"  note: {note}")

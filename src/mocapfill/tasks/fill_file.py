@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 import time
 from contextlib import nullcontext
+from dataclasses import replace
 from pathlib import Path
 from typing import Sequence
 
@@ -64,7 +65,10 @@ def fill_motion(motion: Motion, settings: FillSettings = FillSettings(), threads
     """Fill ``motion`` with the method ``settings`` name, the numerical libraries on at most
     ``threads`` threads where given, honouring ``decisions`` (read from ``settings.decisions``
     if not given: ``ensemble.decisions``) (SettingsError, TakeError, MotionFileError for a model,
-    blend or decisions file that cannot be read or is not this take's).
+    blend or decisions file that cannot be read or is not this take's). The result's notes begin
+    with what the settings chose that they did not say (:meth:`FillSettings.notes`: the shipped
+    model of a network method given no model), so that a notebook's fill says it as the command
+    line does.
 
     Examples
     --------
@@ -79,7 +83,12 @@ def fill_motion(motion: Motion, settings: FillSettings = FillSettings(), threads
     method = settings.build()
     with thread_limit(threads) if threads else nullcontext():
         result = method.fit_transform(motion)
-    return result if decisions is None else apply_decisions(motion, result, decisions, take_name)
+    if decisions is not None:
+        result = apply_decisions(motion, result, decisions, take_name)
+    chosen = tuple(settings.notes())
+    if chosen:
+        result = replace(result, notes=chosen + tuple(note for note in result.notes if note not in chosen))
+    return result
 
 
 def fill_gaps(take: Motion | str | os.PathLike[str], method: str = "auto", *, model: str | None = None,
