@@ -7,7 +7,9 @@ worker limits the numerical libraries (BLAS, OpenMP, PyTorch) to its share of th
 left alone, every worker's libraries start a thread per core, and two fills on two cores then
 ran many times slower than one. Results do not depend on ``jobs``: each task runs the same
 computation, on one thread, in whichever process (a numerical library's result can differ
-in its last bits with its thread count).
+in its last bits with its thread count). PyTorch's thread count is set only where torch is
+already imported: a fill runs its networks in numpy (``nn.arrays``) and imports no torch, and
+one that has not imported it has no torch threads to limit (importing it to set them cost 2 s).
 """
 
 from __future__ import annotations
@@ -15,11 +17,14 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import signal
+import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from contextvars import ContextVar
 from typing import Callable, Iterator, Sequence
+
+from threadpoolctl import threadpool_limits
 
 _TASKS: Sequence[Callable[[], object]] = ()
 
@@ -88,11 +93,10 @@ def _start_worker() -> None:
     # must not print tracebacks of their own; a termination ends them at once
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    import torch
-    from threadpoolctl import threadpool_limits
-
     threadpool_limits(1)  # one thread, as in the serial case, so that the result is the same
-    torch.set_num_threads(1)
+    torch = sys.modules.get("torch")  # imported by the parent before the fork, or not at all
+    if torch is not None:
+        torch.set_num_threads(1)
 
 
 def _indexed(i: int):
@@ -120,7 +124,9 @@ def one_thread() -> Iterator[None]:
 @contextmanager
 def thread_limit(threads: int) -> Iterator[None]:
     """Within the block the numerical libraries run on at most ``threads`` threads (a batch's
-    processes each take their share of the cores: ``tasks.batch``).
+    processes each take their share of the cores: ``tasks.batch``): BLAS and OpenMP, and
+    PyTorch's where torch is imported (a fill that trains, ``BidirFill(fine_tune_steps=...)``,
+    imports it when it is made, before any block).
 
     Examples
     --------
@@ -129,16 +135,16 @@ def thread_limit(threads: int) -> Iterator[None]:
     ...     torch.get_num_threads()
     1
     """
-    import torch
-    from threadpoolctl import threadpool_limits
-
-    before = torch.get_num_threads()
+    torch = sys.modules.get("torch")
+    before = torch.get_num_threads() if torch is not None else None
     try:
         with threadpool_limits(threads):
-            torch.set_num_threads(threads)
+            if torch is not None:
+                torch.set_num_threads(threads)
             yield
     finally:
-        torch.set_num_threads(before)
+        if torch is not None:
+            torch.set_num_threads(before)
 
 
 def run_all(tasks: Sequence[Callable[[], object]], jobs: int | None = None,
