@@ -8,7 +8,7 @@ attention over time and markers: choose on validation and say what you compared"
 what ``nn.bidir`` encodes (each marker about its frame's body centre, 0 where missing, a seen
 flag per marker, the centre's velocity; 30 Hz windows of 256 frames) and write every marker:
 
-* ``gru``: the shipped ``nn.bidir.BidirNet`` (GRU 256 x 2, both directions; 1.9 M weights);
+* ``gru``: the shipped ``nn.bidir_net.BidirNet`` (GRU 256 x 2, both directions; 1.9 M weights);
 * ``attention``: :class:`AttentionNet`, a transformer encoder over the window's frames (each
   frame one token: its markers and flags projected to 192, sinusoidal time positions, 4 layers
   of 4-head self-attention, feed-forward 768, pre-norm; 1.8 M weights), so every frame reads
@@ -42,7 +42,7 @@ import torch
 
 from mocapfill.evaluation.runner import score_fill
 from mocapfill.nn.bidir_fill import BidirFill
-from mocapfill.nn.bidir import new_model
+from mocapfill.nn.bidir_net import new_model
 from mocapfill.nn.bidir_training import BATCH, batch_tensors, evaluate, optimise_step
 from mocapfill.nn.bidir_windows import AUGMENT, Windows, rendered_takes, validation_set
 
@@ -56,7 +56,7 @@ WARMUP_STEPS = {"gru": 0, "attention": 50}
 
 
 class AttentionNet(torch.nn.Module):
-    """``nn.bidir.BidirNet``'s inputs and outputs, through self-attention over the frames."""
+    """``nn.bidir_net.BidirNet``'s inputs and outputs, through self-attention over the frames."""
 
     def __init__(self, n_markers: int, width: int = 192, depth: int = 4, heads: int = 4, dropout: float = 0.1) -> None:
         super().__init__()
@@ -85,6 +85,14 @@ class AttentionNet(torch.nn.Module):
             pad = torch.arange(t, device=x.device)[None, :] >= lengths.to(x.device)[:, None]
         h = self.norm(self.encoder(h, src_key_padding_mask=pad))
         return self.out(h).reshape(b, t, k, 3)
+
+    def numpy(self):
+        """What the gap fill runs (``nn.bidir.reconstruct_at_rate``): numpy arrays in and out, here
+        through this module in torch (the shipped GRU's numpy form is ``nn.arrays``)."""
+        def run(coords, seen, velocity):
+            with torch.no_grad():
+                return self(*(torch.from_numpy(a) for a in (coords, seen, velocity))).numpy()
+        return run
 
 
 def build(arch: str, labels, top, bottom, offsets):

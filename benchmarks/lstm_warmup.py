@@ -21,7 +21,7 @@ from mocapfill.shipped import LSTM, shipped
 from mocapfill.nn.inference import reconstruct, segment_plan
 from mocapfill.nn.modelfile import load_model
 from mocapfill.nn.preprocessing import hip_centre
-from mocapfill.nn.training import match_markers
+from mocapfill.nn.markers import match_markers
 
 from .harness import DATA, recorded
 

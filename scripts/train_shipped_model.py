@@ -22,7 +22,7 @@ sys.path.insert(0, str(ROOT / "scripts"))
 
 from mocapfill import read_motion  # noqa: E402
 from mocapfill.nn.config import NetworkConfig  # noqa: E402
-from mocapfill.nn.modelfile import save_model  # noqa: E402
+from mocapfill.nn.models import save_model  # noqa: E402
 from mocapfill.nn.training import Trainer  # noqa: E402
 from mocapfill.synth.corpus import render_corpus  # noqa: E402
 

@@ -316,3 +316,21 @@ def test_fit_refuses_takes_that_are_not_complete(walk):
     gappy = _cut(walk, case_mask(walk, "r10", 0))
     with pytest.raises(ValueError, match="take 1 has 10 % of its marker samples missing"):
         AutoFill(network=None).fit_blend([walk, gappy])
+
+
+def test_the_default_fill_runs_its_networks_without_torch(walk, tmp_path):
+    """Both networks fill as members of the default fill in numpy (nn.arrays), read without
+    torch (nn.ptfile): a fresh process that fills a take from the command line never imports it
+    (importing it was 2 s of a short take's 3, issue #42)."""
+    import subprocess
+    import sys
+
+    src = tmp_path / "gappy.c3d"
+    write_motion(_cut(walk, case_mask(walk, "r10", 0) | case_mask(walk, "l3", 0)), src)
+    code = ("import sys; from mocapfill.cli.main import main; "
+            f"code = main(['fill', {str(src)!r}, '-o', {str(tmp_path / 'out.c3d')!r}, '--edges', 'fill']); "
+            "print('torch imported' if 'torch' in sys.modules else 'no torch'); sys.exit(code)")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr
+    assert "network: used" in run.stdout and "gap network: used" in run.stdout, run.stdout
+    assert run.stdout.strip().endswith("no torch"), run.stdout

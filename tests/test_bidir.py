@@ -12,7 +12,8 @@ from mocapfill.evaluation.cases import case_mask
 from mocapfill.corruption import apply_mask
 from mocapfill.nn.bidir_fill import BidirFill
 from mocapfill.io.errors import MotionFileError
-from mocapfill.nn.bidir import RATE, load_bidir, new_model, reconstruct, resample, save_bidir, up_rotation
+from mocapfill.nn.bidir import RATE, load_bidir, reconstruct, resample, up_rotation
+from mocapfill.nn.bidir_net import new_model, save_bidir
 
 
 @pytest.fixture(scope="module")
@@ -203,3 +204,27 @@ def test_degenerate_takes_do_not_break_the_shipped_gap_network(walk):
                 explained[lg.gap.start:lg.gap.stop, lg.gap.point] = True
             assert not (still & ~explained).any(), f"{name}: NaN left without a reason"
     assert BidirFill().fit_transform(cases["one marker never observed"]).filled[40:60, 5].all()
+
+
+def test_the_numpy_gap_network_gives_what_torch_gives_on_the_shipped_network(walk):
+    """The shipped gap network as the fill runs it (read without torch, in numpy: a bidirectional
+    GRU, nn.arrays) against torch's nn.GRU with the same weights, on the windows of a real take
+    with a long gap, the backward direction from each window's end. To float32 round-off."""
+    from mocapfill.nn.bidir import encode_window, window_starts
+    from mocapfill.nn.bidir_net import BidirNet
+    from mocapfill.shipped import BIDIR, shipped
+
+    model = load_bidir(shipped(BIDIR))
+    assert type(model.net).__name__ == "BidirNetArrays"
+    net = BidirNet(len(model.labels), model.width, model.depth).eval()
+    net.load_state_dict({k: torch.from_numpy(v) for k, v in model.net.state_dict().items()})
+    pos = apply_mask(walk.positions, case_mask(walk, "l30", 0)) * walk.scale_to_mm()
+    low = resample(pos, walk.rate, model.rate) @ up_rotation(resample(pos, walk.rate, model.rate),
+                                                               model.top, model.bottom).T
+    window = 60  # 02_01 is 86 frames at the network's rate: windows of 60, 30 apart
+    batch = [encode_window(model, low[s:s + window]) for s in window_starts(len(low), window, window // 2)]
+    coords, seen, velocity = (np.stack([b[i] for b in batch]) for i in range(3))
+    with torch.no_grad():
+        reference = net(*(torch.from_numpy(a) for a in (coords, seen, velocity))).numpy()
+    got = model.net(coords, seen, velocity)
+    assert np.abs(got - reference).max() * model.scale_mm < 1e-3  # mm

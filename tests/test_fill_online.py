@@ -173,7 +173,7 @@ def test_a_primed_network_places_the_markers_it_has_not_seen_nearer(walk):
     default does) it starts from a body standing there, and places them nearer."""
     from mocapfill.nn.inference import OnlineFiller
     from mocapfill.nn.modelfile import load_model
-    from mocapfill.nn.training import match_markers
+    from mocapfill.nn.markers import match_markers
 
     model = load_model(shipped(LSTM))
     truth = walk.positions[:, match_markers(walk, model.labels)] * walk.scale_to_mm()

@@ -145,7 +145,7 @@ def test_duplicated_labels(walk, tmp_path, capsys):
     assert read_motion(src).labels == tuple(labels)
     code, out, _ = fill_cli(capsys, src, tmp_path / "o.c3d", "--method", "pca", "--edges", "fill")
     assert code == 0 and not read_motion(tmp_path / "o.c3d").missing.any()
-    from mocapfill.nn.training import match_markers
+    from mocapfill.nn.markers import match_markers
 
     with pytest.raises(ValueError, match="appears twice"):
         match_markers(m, [lab.split(":")[-1] for lab in walk.labels])
@@ -171,7 +171,7 @@ def test_more_than_255_points(walk, tmp_path, capsys):
 
 def test_model_rate_and_labels_mismatch_are_clear(data, walk, tmp_path, capsys):
     from mocapfill.nn.config import NetworkConfig
-    from mocapfill.nn.modelfile import save_model
+    from mocapfill.nn.models import save_model
     from mocapfill.nn.training import Trainer
 
     cfg = NetworkConfig(model="lstm", width=16, depth=1, epochs=1, max_batches_per_epoch=2, batch_size=8, stride=16)

@@ -194,8 +194,42 @@ def test_resume_with_another_schedule_goes_on(takes, checkpoint, tmp_path, capsy
 
 # --- model files -------------------------------------------------------------------------------
 
+class _StorageOf:
+    """Pickled as a storage of ``numel`` floats (what torch.save writes for a tensor's storage)."""
+    def __init__(self, numel):
+        self.numel = numel
+
+
+class _Tensor:
+    """Pickled as a tensor of ``size`` on a storage of ``numel`` floats."""
+    def __init__(self, numel, size):
+        self.numel, self.size = numel, size
+
+    def __reduce__(self):
+        from collections import OrderedDict
+        return (torch._utils._rebuild_tensor_v2, (_StorageOf(self.numel), 0, self.size, (1,), False, OrderedDict()))
+
+
+def _crafted_torch_file(path, obj, numel=4):
+    """A torch.save-like zip archive of ``obj`` with one storage record of ``numel`` floats."""
+    import io
+    import zipfile
+
+    class Pickler(pickle.Pickler):
+        def persistent_id(self, o):
+            return ("storage", torch.FloatStorage, "0", "cpu", o.numel) if isinstance(o, _StorageOf) else None
+
+    buffer = io.BytesIO()
+    Pickler(buffer, protocol=2).dump(obj)
+    with zipfile.ZipFile(path, "w") as z:
+        z.writestr("archive/data.pkl", buffer.getvalue())
+        z.writestr("archive/byteorder", "little")
+        z.writestr("archive/data/0", np.zeros(numel, np.float32).tobytes())
+
+
 @pytest.mark.parametrize("damage", ["truncated", "crafted pickle", "a checkpoint", "a gap network",
-                                    "stored settings out of range", "a folder"])
+                                    "stored settings out of range", "a folder", "crafted torch file",
+                                    "tensor beyond its storage", "storage too short"])
 @pytest.mark.parametrize("method", ["lstm", "auto", "bidir"])
 def test_fill_refuses_a_model_file_of_the_wrong_kind_or_damaged(takes, checkpoint, tmp_path, capsys, damage,
                                                                method):
@@ -212,12 +246,54 @@ def test_fill_refuses_a_model_file_of_the_wrong_kind_or_damaged(takes, checkpoin
         path = shipped(BIDIR) if method != "bidir" else checkpoint  # bidir given the paper's network
     elif damage == "a folder":
         path = tmp_path
+    elif damage == "crafted torch file":  # a zip archive as torch.save writes, whose pickle calls os.system
+        torch.save(_Crafted(), path)
+    elif damage == "tensor beyond its storage":
+        _crafted_torch_file(path, {"format": "mocapfill-model", "w": _Tensor(4, (10 ** 6,))})
+    elif damage == "storage too short":
+        _crafted_torch_file(path, {"format": "mocapfill-model", "w": _Tensor(10 ** 6, (4,))}, numel=4)
     else:
         payload = torch.load(checkpoint, weights_only=True)
         payload["config"]["dropout"] = -1.0  # the sentinel the old config read as "Table 1's"
         torch.save(payload, path)
     out = tmp_path / "o.c3d"
     refused(capsys, ["fill", takes[2], "-o", out, "--method", method, "--model", path], path, written=(out,))
+
+
+def test_the_torch_free_reader_reads_what_torch_reads(checkpoint, tmp_path):
+    """nn.ptfile, what reads the model files: the shipped networks, a checkpoint, and tensors that
+    are views of one storage (transposed, sliced, offset), of every dtype it takes, as torch.load
+    reads them; what it refuses, refused by name."""
+    from mocapfill.nn.ptfile import PtFileError, read_torch_file
+    from mocapfill.shipped import BIDIR, LSTM
+
+    def same(a, b, where="."):
+        if isinstance(b, torch.Tensor):
+            assert isinstance(a, np.ndarray) and a.dtype == b.numpy().dtype and a.shape == tuple(b.shape), where
+            np.testing.assert_array_equal(a, b.numpy(), err_msg=where)
+        elif isinstance(b, dict):
+            assert list(a) == list(b), where
+            for k in b:
+                same(a[k], b[k], f"{where}/{k}")
+        elif isinstance(b, (list, tuple)):
+            assert type(a) is type(b) and len(a) == len(b), where
+            for i, (x, y) in enumerate(zip(a, b)):
+                same(x, y, f"{where}[{i}]")
+        else:
+            assert a == b or (a != a and b != b), (where, a, b)
+
+    x = torch.arange(24, dtype=torch.float64).reshape(2, 3, 4)
+    views = {"permuted": x.permute(2, 0, 1), "sliced": x[1, ::2, 1:], "empty": torch.zeros(0, 3),
+             "scalar": torch.tensor(3.5), "int64": torch.arange(5), "bool": torch.tensor([True, False]),
+             "half": torch.ones(3, dtype=torch.float16), "uint8": torch.arange(4, dtype=torch.uint8),
+             "int8": torch.arange(4, dtype=torch.int8) - 2, "int32": torch.arange(3, dtype=torch.int32)}
+    torch.save(views, tmp_path / "views.pt")
+    for path in (shipped(LSTM), shipped(BIDIR), ckpt_of(checkpoint), tmp_path / "views.pt"):
+        with open(path, "rb") as fh:
+            same(read_torch_file(fh), torch.load(path, weights_only=True))
+    torch.save({"w": torch.zeros(2, dtype=torch.bfloat16)}, tmp_path / "bf16.pt")
+    with open(tmp_path / "bf16.pt", "rb") as fh, pytest.raises(PtFileError, match="BFloat16Storage"):
+        read_torch_file(fh)
 
 
 def test_evaluate_and_fit_blend_refuse_a_damaged_model_before_any_output(takes, tmp_path, capsys):

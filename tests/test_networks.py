@@ -17,8 +17,10 @@ from mocapfill.nn.inference import (
     segment_plan,
 )
 from mocapfill.nn.masks import training_mask
-from mocapfill.nn.modelfile import load_model, save_model
-from mocapfill.nn.training import Trainer, match_markers
+from mocapfill.nn.modelfile import load_model
+from mocapfill.nn.models import save_model
+from mocapfill.nn.markers import match_markers
+from mocapfill.nn.training import Trainer
 
 SMALL = dict(width=32, depth=1, epochs=3, max_batches_per_epoch=6, batch_size=16, stride=16)
 
@@ -171,8 +173,9 @@ def test_training_masks_have_the_requested_rate_and_lengths():
     assert 1 <= long.all(axis=0).sum() <= 3 + 1
 
 
-def test_fused_streaming_step_equals_nn_lstm(lstm, takes):
-    """The fused per-frame LSTM step gives what nn.LSTM gives, frame after frame."""
+def test_fused_streaming_step_equals_the_batched_forward(lstm, takes):
+    """The fused per-frame LSTM step gives what the batched numpy forward gives, frame after frame
+    (which gives what nn.LSTM gives: the test below)."""
     truth = takes[1][0]
     idx = match_markers(truth, lstm.labels)
     pos = truth.positions[:, idx].copy()
@@ -196,3 +199,38 @@ def test_batched_offline_pass_equals_one_pass(lstm, takes):
     first = len(pos) - 3 * segment_plan(len(pos), 240, 4)[1]  # frames the first segment gives
     np.testing.assert_allclose(batched[:first], one[:first], atol=1e-3)  # from the same zero state
     assert np.abs(one - batched).max() < 0.5  # mm, after the warm-up the states agree
+
+
+def test_the_numpy_lstm_gives_what_torch_gives_on_the_shipped_network(takes):
+    """The shipped LSTM as a fill runs it (read without torch, in numpy: nn.ptfile, nn.arrays)
+    against torch's nn.LSTM with the same weights, on a real take with a gap: one pass over the
+    take, and a batch of segments through two chunks with the state carried, as
+    nn.inference runs it. To float32 round-off: reconstructions of about 1 m agree within a few
+    of float32's steps there (1.2e-4 mm)."""
+    from mocapfill.nn.models import build_net
+    from mocapfill.nn.preprocessing import hip_centre
+    from mocapfill.motion import Motion
+    from mocapfill.shipped import LSTM, shipped
+
+    model = load_model(shipped(LSTM))
+    assert type(model.net).__name__ == "LSTMNetArrays"
+    net = build_net(model.config, len(model.labels)).eval()
+    net.load_state_dict({k: torch.from_numpy(v) for k, v in model.net.state_dict().items()})
+    take = takes[1][0]
+    pos = take.positions[:, match_markers(take, model.labels)].copy()
+    pos[140:200, [3, 8, 20]] = np.nan
+    centre = hip_centre(Motion(pos, model.labels, rate=take.rate, units="mm"))
+    x = model.normaliser.encode(pos - centre[:, None])
+    segments = np.stack([x[:160], x[90:250], x[180:340]])
+    for batch in (x[None], segments):
+        with torch.no_grad():
+            first, state = net(torch.from_numpy(batch[:, :100]))
+            rest, _ = net(torch.from_numpy(batch[:, 100:]), state)
+            reference = torch.cat([first, rest], dim=1).numpy()
+        got_first, got_state = model.net(batch[:, :100])
+        got = np.concatenate([got_first, model.net(batch[:, 100:], got_state)[0]], axis=1)
+        np.testing.assert_allclose(got_state[1], state[1].numpy(), atol=1e-5)
+        mm = np.abs(model.normaliser.decode(got.reshape(-1, x.shape[1]))
+                    - model.normaliser.decode(reference.reshape(-1, x.shape[1])))
+        assert mm.max() < 1e-3, mm.max()
+

@@ -310,7 +310,7 @@ def test_max_gap_takes_what_users_type_or_refuses_it(data, tmp_path, value, ok):
 
 def tiny_model(tmp_path, data) -> dict:
     from mocapfill.nn.config import NetworkConfig
-    from mocapfill.nn.modelfile import save_model
+    from mocapfill.nn.models import save_model
     from mocapfill.nn.training import Trainer
 
     walk = read_motion(data / "c3d/cmu41/02_01.c3d")

@@ -117,7 +117,7 @@ def _generalization_config(args):
 
 
 def _generalization_models(args, test_takes: list[str], out_dir: Path) -> tuple[list[Contender], str]:
-    from ..nn.modelfile import save_model
+    from ..nn.models import save_model
     from ..nn.training import Trainer
 
     if not args.train or not args.val:

@@ -94,7 +94,7 @@ def run(args) -> int:
     """
     from ..io.atomic import check_output_path
     from ..nn import distributed
-    from ..nn.modelfile import save_model
+    from ..nn.models import save_model
     from ..nn.training import Trainer
 
     out = Path(args.output)

@@ -37,7 +37,9 @@ from ..fill.params import InstanceOf, Interval
 from ..fill.parallel import one_thread, progress_disabled, run_all
 from ..fill.similar import CORPUS, corpus_note
 from ..motion import Motion
+from ..nn.bidir import BidirModel, load_bidir
 from ..nn.bidir_fill import BidirFill
+from ..nn.modelfile import TrainedModel, load_model
 from ..nn.network_fill import NetworkFill, markers_mismatch, network_mismatch
 from ..shipped import BIDIR, LSTM, shipped
 from .auto_fit import fit_auto_blend
@@ -196,8 +198,6 @@ class AutoFill(FillMethod):
     def _gap_network(self, motion: Motion):
         """The offline gap network's fill of the long gaps if the take holds its markers (any
         rate), with the reason if not."""
-        from ..nn.bidir import BidirModel, load_bidir
-
         source = shipped(BIDIR) if isinstance(self.gap_network, str) and self.gap_network == "shipped" \
             else self.gap_network
         if source is None or source is False:
@@ -216,8 +216,6 @@ class AutoFill(FillMethod):
         if source is None or source is False:
             return None, "no network"
         if self._model is None:
-            from ..nn.modelfile import TrainedModel, load_model
-
             self._model = source if isinstance(source, TrainedModel) else load_model(source)
         why = network_mismatch(self._model, motion)
         if why is not None:

@@ -29,6 +29,9 @@ from ..fill.causal import CausalFiller
 from ..fill.causal_pca import CausalPCA
 from ..fill.params import InstanceOf
 from ..motion import Motion
+from ..nn.inference import OnlineFiller
+from ..nn.markers import match_markers
+from ..nn.modelfile import TrainedModel, load_model
 from ..nn.network_fill import network_mismatch
 from ..shipped import LSTM, shipped
 from .online_model import FEATURES, MEMBERS, OnlineBlendModel, blend_estimates, shipped_online_blend
@@ -69,9 +72,6 @@ def online_network(labels: Sequence[str], rate: float, network="shipped"):
         network = shipped(LSTM)
         if network is None:
             return None, "no shipped network"
-    from ..nn.modelfile import TrainedModel, load_model
-    from ..nn.training import match_markers
-
     model = network if isinstance(network, TrainedModel) else load_model(network)
     points = Motion(np.zeros((1, len(labels), 3)), tuple(labels), rate=rate, units="mm")
     why = network_mismatch(model, points)
@@ -110,8 +110,6 @@ class OnlineBlend:
 
     def __init__(self, labels: Sequence[str], rate: float, network="shipped",
                  model: OnlineBlendModel | None = None) -> None:
-        from ..nn.inference import OnlineFiller
-
         self.n_points = len(labels)
         self.rate = float(rate)
         self.model = model if model is not None else shipped_online_blend()

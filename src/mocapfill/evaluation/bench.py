@@ -155,7 +155,7 @@ def offline_products(model, n_frames: int, sequential: bool = False):
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> from mocapfill.nn.models import untrained_model
     >>> model = untrained_model(take.names, take.rate, batch_size=2, sequence_length=8)  # tiny, random weights
     >>> products, shape = offline_products(model, 1000)
     >>> shape, sum(p.flops for p in products) > 0

@@ -79,7 +79,7 @@ def network_record(b: Bench) -> dict:
     >>> truth, take = bench_take(sample, 60)
     >>> b = Bench(settings, None, None, sample, truth, take, jobs=1, rows=["linear"])
     >>> take = truth
-    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> from mocapfill.nn.models import untrained_model
     >>> model = untrained_model(take.names, take.rate, batch_size=2, sequence_length=8)  # tiny, random weights
     >>> b = Bench(settings, model, "tiny.pt", sample, truth, bench_take(sample, 60)[1], jobs=1)
     >>> record = network_record(b)
@@ -87,7 +87,7 @@ def network_record(b: Bench) -> dict:
     ('tiny.pt', 'lstm 8x1', ['online_fused_p50_ms', 'online_fused_p99_ms', 'online_fused_rmse_cm'])
     """
     from ..nn.inference import BATCH, OnlineFiller
-    from ..nn.training import match_markers
+    from ..nn.markers import match_markers
 
     model, take, truth = b.model, b.take, b.truth
     c = model.config
@@ -131,7 +131,7 @@ def training_in_process(b: Bench) -> dict:
     >>> truth, take = bench_take(sample, 60)
     >>> b = Bench(settings, None, None, sample, truth, take, jobs=1, rows=["linear"])
     >>> take = truth
-    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> from mocapfill.nn.models import untrained_model
     >>> model = untrained_model(take.names, take.rate, batch_size=2, sequence_length=8)  # tiny, random weights
     >>> b = Bench(settings, model, "tiny.pt", sample, truth, bench_take(sample, 60)[1], jobs=1)
     >>> from unittest import mock
@@ -189,7 +189,7 @@ def training_processes(b: Bench) -> list[dict]:
     >>> truth, take = bench_take(sample, 60)
     >>> b = Bench(settings, None, None, sample, truth, take, jobs=1, rows=["linear"])
     >>> take = truth
-    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> from mocapfill.nn.models import untrained_model
     >>> model = untrained_model(take.names, take.rate, batch_size=2, sequence_length=8)  # tiny, random weights
     >>> b = Bench(settings, model, "tiny.pt", sample, truth, bench_take(sample, 60)[1], jobs=1)
     >>> from unittest import mock
@@ -233,7 +233,7 @@ def long_take(b: Bench) -> dict:
     >>> truth, take = bench_take(sample, 60)
     >>> b = Bench(settings, None, None, sample, truth, take, jobs=1, rows=["linear"])
     >>> take = truth
-    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> from mocapfill.nn.models import untrained_model
     >>> model = untrained_model(take.names, take.rate, batch_size=2, sequence_length=8)  # tiny, random weights
     >>> b = Bench(settings, model, "tiny.pt", sample, truth, bench_take(sample, 60)[1], jobs=1)
     >>> record = long_take(b)  # 0.005 minutes: a 36-frame take
@@ -242,7 +242,7 @@ def long_take(b: Bench) -> dict:
     """
     from ..nn.network_fill import NetworkFill
     from ..nn.inference import reconstruct
-    from ..nn.training import match_markers
+    from ..nn.markers import match_markers
 
     model = b.model
     n = int(b.settings.long_minutes * 60 * b.take.rate)

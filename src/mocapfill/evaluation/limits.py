@@ -60,7 +60,7 @@ def network_flops_per_frame(model) -> float:
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> from mocapfill.nn.models import untrained_model
     >>> model = untrained_model(take.names, take.rate, batch_size=2, sequence_length=8)  # tiny, random weights
     >>> network_flops_per_frame(model)  # 2 x 4 x 8 x (123 + 8) + 2 x 8 x 123
     10352.0
@@ -127,7 +127,7 @@ def lstm_products(model, batch: int, steps: int, chunk: int | None = None) -> li
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> from mocapfill.nn.models import untrained_model
     >>> model = untrained_model(take.names, take.rate, batch_size=2, sequence_length=8)  # tiny, random weights
     >>> products = lstm_products(model, batch=4, steps=100, chunk=32)
     >>> sum(p.flops for p in products) == 4 * 100 * network_flops_per_frame(model)
@@ -161,7 +161,7 @@ def lstm_training_products(model, batch: int, steps: int) -> list[Product]:
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> from mocapfill.nn.models import untrained_model
     >>> model = untrained_model(take.names, take.rate, batch_size=2, sequence_length=8)  # tiny, random weights
     >>> products = lstm_training_products(model, batch=2, steps=8)
     >>> f = network_flops_per_frame(model)
@@ -192,7 +192,7 @@ def fused_step_products(model, frames: int) -> list[Product]:
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> from mocapfill.nn.models import untrained_model
     >>> model = untrained_model(take.names, take.rate, batch_size=2, sequence_length=8)  # tiny, random weights
     >>> products = fused_step_products(model, frames=10)
     >>> [p.shape for p in products], sum(p.flops for p in products) == 10 * network_flops_per_frame(model)

@@ -24,6 +24,10 @@ size did worse on the validation subject (10.50 cm against 7.92) and on every su
 of the complete marker takes (``benchmarks.gap_net_arch``, ``docs/experiments/gap_net_arch.md``);
 at peak learning rates 2e-4 to 2e-3 (``benchmarks.gap_net_lr``) 11.70 to 9.43 cm, still behind;
 a ranking at that budget and one seed, not at full size.
+
+The network's torch module, a new model and writing the file are :mod:`mocapfill.nn.bidir_net`
+(what training uses); this module reads the file and runs the network without torch, in its
+numpy form (:class:`~mocapfill.nn.arrays.BidirNetArrays`).
 """
 
 from __future__ import annotations
@@ -35,11 +39,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import torch
 from scipy.interpolate import CubicSpline
 
-from ..io.atomic import atomic_path
 from ..io.errors import MotionFileError
+from .arrays import BidirNetArrays
 from .modelfile import read_payload
 
 FORMAT = "mocapfill-bidir"
@@ -59,51 +62,19 @@ SCALE_MM = 1000.0
 BATCH_WINDOWS = 16
 
 
-class BidirNet(torch.nn.Module):
-    """(batch, frames, markers, 3) coordinates about each frame's centre (0 where missing),
-    (batch, frames, markers) seen flags and (batch, frames, 3) the centre's velocity ->
-    (batch, frames, markers, 3) coordinates about the centre. ``lengths``: each sequence's frames
-    where a batch pads them (the backward direction then starts at each one's own end).
-
-    Examples
-    --------
-    >>> import torch
-    >>> net = BidirNet(n_markers=3, width=8, depth=1)
-    >>> out = net(torch.zeros(2, 10, 3, 3), torch.ones(2, 10, 3), torch.zeros(2, 10, 3))
-    >>> tuple(out.shape)
-    (2, 10, 3, 3)
-    """
-
-    def __init__(self, n_markers: int, width: int = 256, depth: int = 2, dropout: float = 0.1) -> None:
-        super().__init__()
-        self.n_markers = n_markers
-        self.gru = torch.nn.GRU(4 * n_markers + 3, width, depth, batch_first=True, bidirectional=True,
-                                dropout=dropout if depth > 1 else 0.0)
-        self.out = torch.nn.Linear(2 * width, 3 * n_markers)
-
-    def forward(self, coords: torch.Tensor, seen: torch.Tensor, velocity: torch.Tensor,
-                lengths: torch.Tensor | None = None) -> torch.Tensor:
-        b, t, k, _ = coords.shape
-        x = torch.cat([coords.reshape(b, t, 3 * k), seen.reshape(b, t, k), velocity], dim=-1)
-        if lengths is not None and int(lengths.min()) < t:
-            packed = torch.nn.utils.rnn.pack_padded_sequence(x, lengths.cpu(), batch_first=True, enforce_sorted=False)
-            h, _ = self.gru(packed)
-            h, _ = torch.nn.utils.rnn.pad_packed_sequence(h, batch_first=True, total_length=t)
-        else:
-            h, _ = self.gru(x)
-        return self.out(h).reshape(b, t, k, 3)
-
-
 @dataclass
 class BidirModel:
     """A trained gap network: its markers (in order), the indices of the markers highest and
     lowest on the body (the up axis), each marker's mean offset from the body's centroid (the
     frame centres), its architecture, a card of how it was trained, and the frame rate, window
-    and coordinate unit it reads.
+    and coordinate unit it reads. ``net``: the torch module (``nn.bidir_net.BidirNet``: one
+    built to train, or trained) or its numpy form (``nn.arrays.BidirNetArrays``: one read from a
+    file); both have ``numpy()``, the numpy form the fill runs, and ``state_dict()``.
 
     Examples
     --------
     >>> import numpy as np, torch
+    >>> from mocapfill.nn.bidir_net import new_model
     >>> _ = torch.manual_seed(0)
     >>> model = new_model(["A", "B", "C"], top=[0], bottom=[2], width=8, depth=1, window=16)
     >>> model.labels, model.rate, model.window, model.hop, model.offsets.shape
@@ -116,7 +87,7 @@ class BidirModel:
     offsets: np.ndarray  # (markers, 3) mm: each marker's mean place about the body's centroid, upright
     width: int
     depth: int
-    net: BidirNet
+    net: object  # BidirNet (torch) or BidirNetArrays (numpy)
     card: dict = field(default_factory=dict)
     rate: float = RATE
     window: int = WINDOW
@@ -128,60 +99,22 @@ class BidirModel:
         return self.window // 2
 
 
-def new_model(labels, top, bottom, offsets=None, width: int = 256, depth: int = 2, dropout: float = 0.1,
-              rate: float = RATE, window: int = WINDOW, scale_mm: float = SCALE_MM) -> BidirModel:
-    """A gap network of ``labels``, untrained (``offsets`` zero unless given), with the settings given.
-
-    Examples
-    --------
-    >>> import numpy as np, torch
-    >>> _ = torch.manual_seed(0)
-    >>> model = new_model(["A", "B", "C"], top=[0], bottom=[2], width=8, depth=1, window=16)
-    >>> model.top, model.bottom, model.width, sum(p.numel() for p in model.net.parameters()) > 0
-    ((0,), (2,), 8, True)
-    """
-    offsets = np.zeros((len(labels), 3)) if offsets is None else np.asarray(offsets, np.float64)
-    return BidirModel(tuple(labels), tuple(int(i) for i in top), tuple(int(i) for i in bottom), offsets, width,
-                      depth, BidirNet(len(labels), width, depth, dropout), rate=float(rate), window=int(window),
-                      scale_mm=float(scale_mm))
-
-
-def save_bidir(model: BidirModel, path: str | os.PathLike[str], overwrite: bool = True) -> None:
-    """Write ``model`` to ``path`` (atomically; ``overwrite=False`` refuses an existing file); :func:`load_bidir` reads it.
-
-    Examples
-    --------
-    >>> import numpy as np, torch
-    >>> _ = torch.manual_seed(0)
-    >>> model = new_model(["A", "B", "C"], top=[0], bottom=[2], width=8, depth=1, window=16)
-    >>> import os, tempfile
-    >>> path = os.path.join(tempfile.mkdtemp(), "gapnet.pt")
-    >>> save_bidir(model, path)
-    >>> load_bidir(path).labels
-    ('A', 'B', 'C')
-    """
-    payload = {"format": FORMAT, "version": VERSION, "labels": list(model.labels), "top": list(model.top),
-               "bottom": list(model.bottom),
-               "offsets": model.offsets.tolist(), "width": model.width, "depth": model.depth,
-               "rate": model.rate, "window": model.window, "scale_mm": model.scale_mm,
-               "state_dict": {k: v.detach().cpu() for k, v in model.net.state_dict().items()}, "card": model.card}
-    with atomic_path(path, overwrite=overwrite) as tmp:
-        torch.save(payload, tmp)
-
-
 def load_bidir(path: str | os.PathLike[str]) -> BidirModel:
-    """The gap network in the file ``path``, or MotionFileError naming the file: missing, damaged or another kind of file.
+    """The gap network in the file ``path``, its network in numpy form (read without torch), or
+    MotionFileError naming the file: missing, damaged or another kind of file.
 
     Examples
     --------
     >>> import numpy as np, torch
+    >>> from mocapfill.nn.bidir_net import new_model, save_bidir
     >>> _ = torch.manual_seed(0)
     >>> model = new_model(["A", "B", "C"], top=[0], bottom=[2], width=8, depth=1, window=16)
     >>> import os, tempfile
     >>> path = os.path.join(tempfile.mkdtemp(), "gapnet.pt")
     >>> save_bidir(model, path)
     >>> loaded = load_bidir(path)
-    >>> loaded.window, all(torch.equal(a, b) for a, b in zip(loaded.net.parameters(), model.net.parameters()))
+    >>> weights = loaded.net.state_dict()
+    >>> loaded.window, all(np.array_equal(weights[k], v.numpy()) for k, v in model.net.state_dict().items())
     (16, True)
     >>> load_bidir(os.path.join(tempfile.mkdtemp(), "none.pt"))
     Traceback (most recent call last):
@@ -208,14 +141,13 @@ def load_bidir(path: str | os.PathLike[str]) -> BidirModel:
                 or not (math.isfinite(rate) and rate > 0 and 2 <= window <= 100_000
                         and math.isfinite(scale_mm) and scale_mm > 0):
             raise ValueError(f"rate {rate}, window {window}, scale {scale_mm}: not a network's settings")
-        model = new_model(labels, top, bottom, offsets, width, depth, rate=rate, window=window, scale_mm=scale_mm)
-        model.net.load_state_dict(payload["state_dict"])  # refuses missing, extra or wrong-shaped weights
+        net = BidirNetArrays(payload["state_dict"], len(labels), width, depth)  # refuses missing, extra or wrong-shaped weights
         card = payload.get("card", {})
-        model.card = card if isinstance(card, dict) else {}
+        model = BidirModel(tuple(labels), tuple(top), tuple(bottom), offsets, width, depth, net,
+                           card if isinstance(card, dict) else {}, float(rate), window, float(scale_mm))
     except Exception as exc:  # noqa: BLE001 - whatever field is damaged, the user's problem is the same
         problem = str(exc).splitlines()[0][:160] if str(exc) else type(exc).__name__
         raise MotionFileError(path, f"damaged mocapfill gap network file ({type(exc).__name__}: {problem})") from None
-    model.net.eval()
     return model
 
 
@@ -325,6 +257,7 @@ def encode_window(model: BidirModel, positions: np.ndarray) -> tuple[np.ndarray,
     Examples
     --------
     >>> import numpy as np, torch
+    >>> from mocapfill.nn.bidir_net import new_model
     >>> _ = torch.manual_seed(0)
     >>> model = new_model(["A", "B", "C"], top=[0], bottom=[2], width=8, depth=1, window=16)
     >>> pos = np.zeros((16, 3, 3)); pos[:, 1] = 500.0; pos[4:8, 2] = np.nan
@@ -346,6 +279,7 @@ def reconstruct_at_rate(model: BidirModel, positions: np.ndarray) -> np.ndarray:
     Examples
     --------
     >>> import numpy as np, torch
+    >>> from mocapfill.nn.bidir_net import new_model
     >>> _ = torch.manual_seed(0)
     >>> model = new_model(["A", "B", "C"], top=[0], bottom=[2], width=8, depth=1, window=16)
     >>> est = reconstruct_at_rate(model, np.zeros((40, 3, 3)))  # 40 frames: windows of 16, 8 apart
@@ -359,12 +293,11 @@ def reconstruct_at_rate(model: BidirModel, positions: np.ndarray) -> np.ndarray:
     width = min(n, model.window)
     ramp = np.minimum(np.arange(1, width + 1), np.arange(width, 0, -1)).astype(np.float64)
     w = ramp if len(starts) > 1 else np.ones(width)
+    net = model.net.numpy()
     for first in range(0, len(starts), BATCH_WINDOWS):  # an hour-long take in bounded memory
         chunk = starts[first:first + BATCH_WINDOWS]
         batch = [encode_window(model, positions[s:s + width]) for s in chunk]
-        with torch.no_grad():
-            coords, seen, velocity = (torch.from_numpy(np.stack([b[i] for b in batch])) for i in range(3))
-            out = model.net(coords, seen, velocity).numpy().astype(np.float64)
+        out = net(*(np.stack([b[i] for b in batch]) for i in range(3))).astype(np.float64)
         for k, s in enumerate(chunk):
             total[s:s + width] += w[:, None, None] * (out[k] * model.scale_mm + batch[k][3][:, None])
             weight[s:s + width] += w
@@ -381,7 +314,7 @@ def reconstruct(model: BidirModel, positions: np.ndarray, rate: float) -> np.nda
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> import torch
-    >>> from mocapfill.nn.bidir import new_model
+    >>> from mocapfill.nn.bidir_net import new_model
     >>> _ = torch.manual_seed(0)
     >>> model = new_model(take.names, top=[23, 24], bottom=[8, 15], width=8, depth=1)  # tiny, untrained
     >>> gappy = take.positions.copy(); gappy[10:30, 5] = np.nan

@@ -1,8 +1,8 @@
 """Fill with the offline gap network (:mod:`mocapfill.nn.bidir`): a bidirectional GRU that sees
 both sides of each gap and is told which markers are missing, at any frame rate.
 
-The modules that run the network (``bidir``, ``bidir_training``, ``training``) import torch:
-they are imported when a fill is made or runs, not with this module.
+Reading the model file and running the network need no torch (``bidir``, ``arrays``); only
+fine-tuning it on the take (``fine_tune_steps``, ``bidir_training``) trains, in torch.
 """
 
 from __future__ import annotations
@@ -19,6 +19,8 @@ from ..fill.kinds import GAP_KINDS
 from ..gaps import gap_arrays, runs_mask
 from ..motion import Motion
 from ..shipped import BIDIR, shipped
+from .bidir import BidirModel, load_bidir, reconstruct
+from .markers import match_markers
 
 
 class BidirFill(FillMethod):
@@ -39,7 +41,7 @@ class BidirFill(FillMethod):
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> import torch
-    >>> from mocapfill.nn.bidir import new_model
+    >>> from mocapfill.nn.bidir_net import new_model
     >>> _ = torch.manual_seed(0)
     >>> model = new_model(take.names, top=[23, 24], bottom=[8, 15], width=8, depth=1)  # tiny, untrained
     >>> gappy = take.positions.copy(); gappy[10:30, 5] = np.nan
@@ -63,8 +65,10 @@ class BidirFill(FillMethod):
         super().__init__(max_gap, edges)
         self.fine_tune_steps = fine_tune_steps
         self.long_gaps_only = long_gaps_only
-        from .bidir import BidirModel, load_bidir
-
+        if fine_tune_steps > 0:
+            # training imports torch: here, where the fill is made, so that the thread limits of
+            # fill.parallel (which set torch's where it is imported) hold for the fine-tuning too
+            from . import bidir_training  # noqa: F401
         if isinstance(model, str) and model == "shipped":
             model = shipped(BIDIR)
             if model is None:
@@ -72,16 +76,12 @@ class BidirFill(FillMethod):
         self.model: BidirModel = model if isinstance(model, BidirModel) else load_bidir(model)
 
     def _view(self, motion: Motion) -> ColumnsView:
-        from .training import match_markers
-
         view = super()._view(motion)
         fillable = list(np.flatnonzero(motion.fillable))
         return ColumnsView(view.labels, view.names,
                            tuple(fillable.index(i) for i in match_markers(motion, self.model.labels, "gap network")))
 
     def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float, view: ColumnsView) -> np.ndarray:
-        from .bidir import reconstruct
-
         short = None
         if self.long_gaps_only:  # and where there is no long gap, nothing for the network to do
             points, starts, stops = gap_arrays(fill_mask)
@@ -93,7 +93,7 @@ class BidirFill(FillMethod):
         pos = positions[:, columns]
         model = self.model
         if self.fine_tune_steps > 0:
-            from .bidir_training import fine_tune
+            from .bidir_training import fine_tune  # imported with the fill (above): torch, for this fill alone
 
             model = fine_tune(model, pos, rate, self.fine_tune_steps)
         out = np.full(positions.shape, np.nan)

@@ -31,7 +31,8 @@ import numpy as np
 import torch
 
 from ..motion import Motion
-from .bidir import BidirModel, encode_window, load_bidir, new_model, resample, save_bidir, up_rotation
+from .bidir import BidirModel, encode_window, load_bidir, resample, up_rotation
+from .bidir_net import new_model, save_bidir, trainable
 from .bidir_windows import AS_IT_IS, AUGMENT, HELD_OUT, SPEED, VALIDATION, Windows, rendered_takes, validation_set
 
 SEEN_WEIGHT = 0.1
@@ -48,7 +49,7 @@ def batch_tensors(windows: list[tuple[np.ndarray, np.ndarray]], model: BidirMode
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> import torch
-    >>> from mocapfill.nn.bidir import new_model
+    >>> from mocapfill.nn.bidir_net import new_model
     >>> _ = torch.manual_seed(0)
     >>> model = new_model(take.names, top=[23, 24], bottom=[8, 15], width=8, depth=1)  # tiny, untrained
     >>> windows = Windows([take], AS_IT_IS, model.rate, model.window)
@@ -83,7 +84,7 @@ def step_loss(model: BidirModel, batch, device: str = "cpu") -> torch.Tensor:
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> import torch
-    >>> from mocapfill.nn.bidir import new_model
+    >>> from mocapfill.nn.bidir_net import new_model
     >>> _ = torch.manual_seed(0)
     >>> model = new_model(take.names, top=[23, 24], bottom=[8, 15], width=8, depth=1)  # tiny, untrained
     >>> windows = Windows([take], AS_IT_IS, model.rate, model.window)
@@ -109,7 +110,7 @@ def optimise_step(model: BidirModel, opt: torch.optim.Optimizer, batch, device: 
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> import torch
-    >>> from mocapfill.nn.bidir import new_model
+    >>> from mocapfill.nn.bidir_net import new_model
     >>> _ = torch.manual_seed(0)
     >>> model = new_model(take.names, top=[23, 24], bottom=[8, 15], width=8, depth=1)  # tiny, untrained
     >>> windows = Windows([take], AS_IT_IS, model.rate, model.window)
@@ -136,7 +137,7 @@ def evaluate(model: BidirModel, batches, device: str = "cpu") -> float:
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> import torch
-    >>> from mocapfill.nn.bidir import new_model
+    >>> from mocapfill.nn.bidir_net import new_model
     >>> _ = torch.manual_seed(0)
     >>> model = new_model(take.names, top=[23, 24], bottom=[8, 15], width=8, depth=1)  # tiny, untrained
     >>> batches = [batch_tensors(validation_set([take], model, count=2), model)]
@@ -238,7 +239,7 @@ def fine_tune(model: BidirModel, positions: np.ndarray, rate: float, steps: int,
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> import torch
-    >>> from mocapfill.nn.bidir import new_model
+    >>> from mocapfill.nn.bidir_net import new_model
     >>> _ = torch.manual_seed(0)
     >>> model = new_model(take.names, top=[23, 24], bottom=[8, 15], width=8, depth=1)  # tiny, untrained
     >>> tuned = fine_tune(model, take.positions, take.rate, steps=1, batch=2)
@@ -247,9 +248,7 @@ def fine_tune(model: BidirModel, positions: np.ndarray, rate: float, steps: int,
     >>> any(not torch.equal(a, b) for a, b in zip(tuned.net.parameters(), model.net.parameters()))
     True
     """
-    import copy
-
-    tuned = copy.deepcopy(model)
+    tuned = trainable(model)  # a loaded model's network is numpy: training needs the module
     turn = up_rotation(resample(positions, rate, model.rate), model.top, model.bottom)
     take = Motion(positions @ turn.T, model.labels, rate, "mm")
     windows = Windows([take], AS_IT_IS, model.rate, model.window)
@@ -282,7 +281,7 @@ def card_text(model: BidirModel, path: Path) -> str:
     ('# Model card: gapnet.pt', True)
     """
     c = model.card
-    params = sum(p.numel() for p in model.net.parameters())
+    params = sum(int(np.prod(v.shape)) for v in model.net.state_dict().values())  # the module or its numpy form
     history = c.get("history", [])
     seconds = sum(h["seconds"] for h in history)
     return f"""# Model card: {path.name}

@@ -156,7 +156,7 @@ def validation_set(val: list[Motion], model: BidirModel, count: int = 64, seed: 
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> import torch
-    >>> from mocapfill.nn.bidir import new_model
+    >>> from mocapfill.nn.bidir_net import new_model
     >>> _ = torch.manual_seed(0)
     >>> model = new_model(take.names, top=[23, 24], bottom=[8, 15], width=8, depth=1)  # tiny, untrained
     >>> val = validation_set([take], model, count=3)

@@ -35,7 +35,7 @@ class Encoded:
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> from mocapfill.nn.training import match_markers
+    >>> from mocapfill.nn.markers import match_markers
     >>> corpus = Corpus([take], lambda m: match_markers(m, take.names), read=None)
     >>> encoded = next(corpus.chunks(np.random.default_rng(0)))[0]
     >>> encoded.x.shape, encoded.ok.shape, encoded.x.dtype
@@ -57,7 +57,7 @@ class Corpus:
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> from mocapfill.nn.training import match_markers
+    >>> from mocapfill.nn.markers import match_markers
     >>> corpus = Corpus([take, take.frames(0, 30)], lambda m: match_markers(m, take.names), read=None)
     >>> corpus.frames, corpus.rate, corpus.in_memory, len(next(corpus.chunks(np.random.default_rng(0))))
     (90, 120.0, True, 2)

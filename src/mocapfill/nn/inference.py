@@ -23,12 +23,14 @@ is added, fading with time constant ``join_tau_s`` (the causal half of the offli
 a gap's ends; the frame after the gap is not known yet). Its hip centre is the mean of the pelvis markers observed in the frame,
 each corrected by its offset from the centre at the last frame where all four were seen;
 with none observed, the last centre.
+
+Every pass runs the network's numpy form (``model.net.numpy()``, :mod:`mocapfill.nn.arrays`),
+whether the model holds it (read from a file) or the torch module (built to train): no torch.
 """
 
 from __future__ import annotations
 
 import numpy as np
-import torch
 
 from .modelfile import TrainedModel
 from .preprocessing import PELVIS
@@ -72,8 +74,8 @@ def segment_plan(n: int, warmup: int = WARMUP, max_batch: int = BATCH) -> tuple[
     return plan
 
 
-@torch.no_grad()
 def _lstm_segments(model: TrainedModel, x: np.ndarray, warmup: int, segments: int, seg: int) -> np.ndarray:
+    net = model.net.numpy()
     n, d = x.shape
     if segments == 1:
         length, warmup = n, 0
@@ -90,8 +92,7 @@ def _lstm_segments(model: TrainedModel, x: np.ndarray, warmup: int, segments: in
         frames = reads + np.arange(t0, t1)[None, :]
         chunk = x[np.minimum(frames, n - 1)]
         chunk[frames >= n] = 0.0
-        out, state = model.net(torch.from_numpy(chunk), state)
-        y = out.numpy()
+        y, state = net(chunk, state)
         # each segment's frames after its warm-up (all of the first's) go straight to the result
         for s in range(segments):
             lo = t0 if s == 0 else max(t0, warmup)
@@ -101,7 +102,6 @@ def _lstm_segments(model: TrainedModel, x: np.ndarray, warmup: int, segments: in
     return result
 
 
-@torch.no_grad()
 def reconstruct(model: TrainedModel, centred: np.ndarray, chunk: int = CHUNK, sequential: bool = False,
                 warmup: int = WARMUP, batch: int = BATCH) -> np.ndarray:
     """Hips-centred mm (frames, markers, 3) with NaN -> reconstruction of every sample.
@@ -111,8 +111,7 @@ def reconstruct(model: TrainedModel, centred: np.ndarray, chunk: int = CHUNK, se
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> import torch
-    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> from mocapfill.nn.models import untrained_model
     >>> model = untrained_model(take.names, take.rate)  # tiny, random weights
     >>> from mocapfill.nn.preprocessing import centred_positions
     >>> centred, centre = centred_positions(take, list(range(take.n_points)))
@@ -125,6 +124,7 @@ def reconstruct(model: TrainedModel, centred: np.ndarray, chunk: int = CHUNK, se
     if model.config.model == "lstm":
         segments, seg = (1, n) if sequential else segment_plan(n, warmup, batch)
         return model.normaliser.decode(_lstm_segments(model, x, warmup, segments, seg))
+    net = model.net.numpy()
     T = model.config.sequence_length
     pad = np.zeros((T - 1, x.shape[1]), np.float32)
     xp = np.concatenate([pad, x, pad])  # zero = missing, as the network was trained
@@ -134,7 +134,7 @@ def reconstruct(model: TrainedModel, centred: np.ndarray, chunk: int = CHUNK, se
     for a in range(0, len(starts), max(1, chunk // T)):
         s = starts[a:a + max(1, chunk // T)]
         windows = np.stack([xp[i:i + T] for i in s])
-        y = model.net(torch.from_numpy(windows)).numpy()
+        y = net(windows)
         for k, i in enumerate(s):
             total[i:i + T] += y[k]
             count[i:i + T] += 1
@@ -155,8 +155,7 @@ class OnlineFiller:
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> import torch
-    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> from mocapfill.nn.models import untrained_model
     >>> model = untrained_model(take.names, take.rate)  # tiny, random weights
     >>> filler = OnlineFiller(model)
     >>> frame = take.positions[0].copy(); frame[5] = np.nan
@@ -171,9 +170,10 @@ class OnlineFiller:
         self.fade = None if join_tau_s is None else (
             1.0 if np.isinf(join_tau_s) else float(np.exp(-1.0 / (join_tau_s * model.rate))))
         self.pelvis = _pelvis_columns(model)
+        self.net = model.net.numpy()
         self.fused = None
         if fused and model.config.model == "lstm":
-            self.fused = FusedLSTMStep(model.net)
+            self.fused = FusedLSTMStep(self.net)
         self.reset()
 
     def reset(self) -> None:
@@ -227,17 +227,16 @@ class OnlineFiller:
             out = out + self.join
         return np.where(missing[:, None], out, frame)
 
-    @torch.no_grad()
     def _net_step(self, x: np.ndarray) -> np.ndarray:
-        """The network's reconstruction of encoded frame x (1, pose) through torch itself."""
+        """The network's reconstruction of encoded frame x (1, pose) through its batched forward."""
         if self.model.config.model == "lstm":
-            y, self.state = self.model.net(torch.from_numpy(x[None]), self.state)
-            return y[0].numpy()
+            y, self.state = self.net(x[None].astype(np.float32), self.state)
+            return y[0]
         T = self.model.config.sequence_length
         self.window = (self.window + [x[0]])[-T:]
         win = np.zeros((T, x.shape[1]), np.float32)
         win[T - len(self.window):] = np.stack(self.window)
-        return self.model.net(torch.from_numpy(win[None])).numpy()[0, -1:]
+        return self.net(win[None])[0, -1:]
 
 
 def causal_centres(model: TrainedModel, positions: np.ndarray) -> np.ndarray:
@@ -248,8 +247,7 @@ def causal_centres(model: TrainedModel, positions: np.ndarray) -> np.ndarray:
     >>> import numpy as np
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> import torch
-    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> from mocapfill.nn.models import untrained_model
     >>> model = untrained_model(take.names, take.rate)  # tiny, random weights
     >>> centres = causal_centres(model, take.positions)
     >>> centres.shape, bool(np.allclose(centres[0], take.positions[0, :4].mean(axis=0)))

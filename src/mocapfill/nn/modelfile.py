@@ -1,7 +1,10 @@
 """The model file: weights, configuration, normalisation, labels and a training summary.
 
-One ``torch.save`` dictionary of plain types and tensors, loaded with ``weights_only=True``
-onto the CPU whatever device trained it, so a file from a GPU runs anywhere.
+One ``torch.save`` dictionary of plain types and tensors, read here without torch
+(:mod:`mocapfill.nn.ptfile`: plain types and tensors only, every tensor onto the CPU whatever
+device trained it, so a file from a GPU runs anywhere); the network it holds is read into its
+numpy form (:mod:`mocapfill.nn.arrays`), which is what a fill runs. Writing the file, and the
+torch modules that train, are :mod:`mocapfill.nn.models`.
 """
 
 from __future__ import annotations
@@ -10,16 +13,16 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import BinaryIO, Callable
 
 import numpy as np
-import torch
 
-from ..io.atomic import atomic_path
 from ..io.errors import MotionFileError
 from ..io.inputs import check_input_file
+from .arrays import LSTMNetArrays, WindowNetArrays
 from .config import NetworkConfig
-from .models import LSTMNet, WindowNet
 from .preprocessing import Normaliser
+from .ptfile import read_torch_file
 
 FORMAT = "mocapfill-model"
 VERSION = 1
@@ -27,7 +30,10 @@ VERSION = 1
 
 @dataclass
 class TrainedModel:
-    """A trained network and what it needs to run: its settings, markers, frame rate and normaliser.
+    """A trained network and what it needs to run: its settings, markers, frame rate and
+    normaliser. ``net``: the torch module (:mod:`mocapfill.nn.models`: one built to train, or
+    trained) or its numpy form (:mod:`mocapfill.nn.arrays`: one read from a file); both have
+    ``numpy()``, the numpy form that inference runs, and ``state_dict()``.
 
     Examples
     --------
@@ -36,7 +42,8 @@ class TrainedModel:
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> import torch
     >>> from mocapfill.nn.config import NetworkConfig
-    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
+    >>> from mocapfill.nn.modelfile import TrainedModel
+    >>> from mocapfill.nn.models import build_net
     >>> from mocapfill.nn.preprocessing import Normaliser
     >>> config = NetworkConfig(width=8, depth=1)  # a tiny, untrained LSTM of the take's markers
     >>> _ = torch.manual_seed(0)
@@ -49,7 +56,7 @@ class TrainedModel:
     labels: tuple[str, ...]  # marker names the network expects, in order
     rate: float
     normaliser: Normaliser
-    net: torch.nn.Module
+    net: object  # LSTMNet | WindowNet (torch) or LSTMNetArrays | WindowNetArrays (numpy)
     summary: dict = field(default_factory=dict)
 
     @property
@@ -57,84 +64,36 @@ class TrainedModel:
         return 3 * len(self.labels)
 
 
-def build_net(config: NetworkConfig, n_markers: int) -> torch.nn.Module:
-    """The untrained network ``config`` describes, for ``n_markers`` markers.
+def numpy_net(config: NetworkConfig, n_markers: int, state) -> LSTMNetArrays | WindowNetArrays:
+    """The numpy form of the network ``config`` describes, for ``n_markers`` markers, of the
+    weights ``state`` (numpy arrays by ``state_dict`` names); ValueError for weights missing,
+    extra or of another shape.
 
     Examples
     --------
     >>> from mocapfill.nn.config import NetworkConfig
-    >>> type(build_net(NetworkConfig(width=8, depth=1), 41)).__name__
-    'LSTMNet'
-    >>> build_net(NetworkConfig(model="window", width=8, depth=1, sequence_length=4), 41).window
-    4
+    >>> numpy_net(NetworkConfig(width=8, depth=1), 41, {})
+    Traceback (most recent call last):
+    ...
+    ValueError: LSTMNet: missing weights lstm.weight_ih_l0, lstm.weight_hh_l0, lstm.bias_ih_l0, lstm.bias_hh_l0
     """
     if config.model == "lstm":
-        return LSTMNet(3 * n_markers, config.width, config.depth, config.dropout)
-    return WindowNet(3 * n_markers, config.sequence_length, config.width, config.depth, config.dropout)
+        return LSTMNetArrays(state, 3 * n_markers, config.width, config.depth)
+    return WindowNetArrays(state, 3 * n_markers, config.sequence_length, config.width, config.depth)
 
 
-def untrained_model(labels, rate: float, seed: int = 0, **settings) -> TrainedModel:
-    """A tiny network of ``labels`` at ``rate`` with random weights (seeded, without touching
-    torch's global generator) and a plain normaliser (about the origin, 1 m to one): what the
-    examples, tests and timings run where a trained network's accuracy does not matter; never
-    for filling a take. ``settings``: the ``NetworkConfig`` fields, 8 units x 1 layer unless
-    given.
-
-    Examples
-    --------
-    >>> model = untrained_model(("LSHO", "RSHO", "C7"), 120.0)
-    >>> model.config.width, model.config.depth, model.labels, model.pose_dim
-    (8, 1, ('LSHO', 'RSHO', 'C7'), 9)
-    >>> untrained_model(("A",), 120.0, model="window", sequence_length=4).net.window
-    4
-    """
-    config = NetworkConfig(**{"width": 8, "depth": 1, **settings})
-    with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(seed)
-        net = build_net(config, len(labels)).eval()
-    return TrainedModel(config, tuple(labels), rate, Normaliser(np.zeros(3 * len(labels)), 1000.0, 0.1), net)
-
-
-def save_model(model: TrainedModel, path: str | os.PathLike[str], overwrite: bool = True) -> None:
-    """Write ``model`` to ``path`` (atomically; ``overwrite=False`` refuses an existing file); :func:`load_model` reads it.
+def load_torch_file(path: Path, what: str, read: Callable[[BinaryIO], object] = read_torch_file) -> object:
+    """What ``torch.save`` wrote to ``path``, read by ``read`` (by default without torch, plain
+    types and tensors as numpy arrays, :func:`~mocapfill.nn.ptfile.read_torch_file`: a crafted
+    pickle cannot run code; training reads its checkpoints with ``torch.load(weights_only=True)``
+    onto its device), or MotionFileError naming the file: missing, unreadable, or not one
+    ``read`` takes (truncated, another kind of file, a pickle of other objects). The reader's own
+    message is not passed on: torch's, for a pickle it refuses, advises ``weights_only=False``,
+    which is the one thing not to do with a file of unknown origin.
 
     Examples
     --------
-    >>> import numpy as np
-    >>> from mocapfill import read_motion, sample_path
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> import torch
-    >>> model = untrained_model(take.names, take.rate)  # tiny, random weights
-    >>> import os, tempfile
-    >>> path = os.path.join(tempfile.mkdtemp(), "lstm.pt")
-    >>> save_model(model, path)
-    >>> load_model(path).labels == model.labels
-    True
-    """
-    payload = {
-        "format": FORMAT,
-        "version": VERSION,
-        "config": model.config.to_dict(),
-        "labels": list(model.labels),
-        "rate": float(model.rate),
-        "normaliser": model.normaliser.to_dict(),
-        "state_dict": {k: v.detach().cpu() for k, v in model.net.state_dict().items()},
-        "summary": model.summary,
-    }
-    with atomic_path(path, overwrite=overwrite) as tmp:
-        torch.save(payload, tmp)
-
-
-def load_torch_file(path: Path, what: str, map_location: str | torch.device = "cpu") -> object:
-    """What ``torch.save`` wrote to ``path``, read with ``weights_only=True`` (plain types and
-    tensors: a crafted pickle cannot run code), or MotionFileError naming the file: missing,
-    unreadable, or not one torch can read (truncated, another kind of file, a pickle of other
-    objects). PyTorch's own message is not passed on: for a pickle it refuses, it advises
-    ``weights_only=False``, which is the one thing not to do with a file of unknown origin.
-
-    Examples
-    --------
-    >>> import tempfile
+    >>> import tempfile, torch
     >>> from pathlib import Path
     >>> path = Path(tempfile.mkdtemp()) / "weights.pt"
     >>> torch.save({"format": "x", "w": torch.ones(2)}, path)
@@ -155,8 +114,8 @@ def load_torch_file(path: Path, what: str, map_location: str | torch.device = "c
         raise MotionFileError(path, f"cannot read the {what} file ({exc.strerror or type(exc).__name__})") from None
     with fh:
         try:
-            return torch.load(fh, map_location=map_location, weights_only=True)
-        except Exception:  # noqa: BLE001 - truncated (torch says OSError then), not torch's, a refused pickle
+            return read(fh)
+        except Exception:  # noqa: BLE001 - truncated, not torch's, a refused pickle
             raise MotionFileError(path, f"damaged or not a mocapfill {what} file") from None
 
 
@@ -168,7 +127,7 @@ def read_payload(path: Path, form: str, version: int, what: str) -> dict:
 
     Examples
     --------
-    >>> import tempfile
+    >>> import tempfile, torch
     >>> from pathlib import Path
     >>> path = Path(tempfile.mkdtemp()) / "model.pt"
     >>> torch.save({"format": FORMAT, "version": VERSION + 1}, path)
@@ -197,14 +156,15 @@ def read_payload(path: Path, form: str, version: int, what: str) -> dict:
 
 
 def load_model(path: str | os.PathLike[str]) -> TrainedModel:
-    """The trained network in the file ``path`` (onto the CPU, in eval mode), or MotionFileError naming the file.
+    """The trained network in the file ``path``, in its numpy form (:mod:`mocapfill.nn.arrays`;
+    read without torch), or MotionFileError naming the file.
 
     Examples
     --------
     >>> from mocapfill.shipped import LSTM, shipped
     >>> model = load_model(shipped(LSTM))
-    >>> model.config.model, len(model.labels), model.rate, model.net.training
-    ('lstm', 41, 120.0, False)
+    >>> model.config.model, len(model.labels), model.rate, type(model.net).__name__
+    ('lstm', 41, 120.0, 'LSTMNetArrays')
     """
     path = Path(path)
     payload = read_payload(path, FORMAT, VERSION, "model")
@@ -220,11 +180,9 @@ def load_model(path: str | os.PathLike[str]) -> TrainedModel:
         if normaliser.mean_pose.shape != (3 * len(labels),) or not np.isfinite(normaliser.mean_pose).all() \
                 or not (math.isfinite(normaliser.scale) and normaliser.scale > 0):
             raise ValueError(f"normaliser does not fit {len(labels)} markers")
-        net = build_net(config, len(labels))
-        net.load_state_dict(payload["state_dict"])  # refuses missing, extra or wrong-shaped weights
+        net = numpy_net(config, len(labels), payload["state_dict"])  # refuses missing, extra or wrong-shaped weights
         summary = payload.get("summary", {})
     except Exception as exc:  # noqa: BLE001 - whatever field is damaged, the user's problem is the same
         problem = str(exc).splitlines()[0][:160] if str(exc) else type(exc).__name__
         raise MotionFileError(path, f"damaged mocapfill model file ({type(exc).__name__}: {problem})") from None
-    net.eval()
     return TrainedModel(config, tuple(labels), rate, normaliser, net, summary if isinstance(summary, dict) else {})

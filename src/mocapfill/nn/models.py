@@ -7,12 +7,44 @@ linear read-out is the usual way to give an LSTM an unbounded output range.
 
 Window (4.2): a window of ``window`` concatenated corrupted poses goes through ``depth``
 fully connected layers of ``width`` units (ReLU, dropout) to the window of true poses.
+
+This is the torch side of the model file (:mod:`mocapfill.nn.modelfile`): the modules that
+train, a network built from its settings, an untrained model for examples, and writing the
+file. Reading and running a model need no torch: each module's ``numpy()`` is its numpy form
+(:mod:`mocapfill.nn.arrays`), what the fills run, and a model read from its file holds that.
 """
 
 from __future__ import annotations
 
+import os
+
+import numpy as np
 import torch
 from torch import nn
+
+from ..io.atomic import atomic_path
+from .arrays import LSTMNetArrays, WindowNetArrays
+from .config import NetworkConfig
+from .modelfile import FORMAT, VERSION, TrainedModel
+from .preprocessing import Normaliser
+
+
+def numpy_state(net) -> dict[str, np.ndarray]:
+    """A network's weights by their ``state_dict`` names as numpy arrays (on the CPU), whether
+    it is a torch module or its numpy form.
+
+    Examples
+    --------
+    >>> import torch
+    >>> net = LSTMNet(pose_dim=6, width=8, depth=1)
+    >>> state = numpy_state(net)
+    >>> state["out.weight"].shape, type(state["out.bias"]).__name__
+    ((6, 8), 'ndarray')
+    >>> sorted(numpy_state(net.numpy())) == sorted(state)
+    True
+    """
+    return {k: v.detach().cpu().numpy() if isinstance(v, torch.Tensor) else np.asarray(v)
+            for k, v in net.state_dict().items()}
 
 
 class LSTMNet(nn.Module):
@@ -36,6 +68,10 @@ class LSTMNet(nn.Module):
         """x: (batch, time, pose_dim) -> (poses, state)."""
         h, state = self.lstm(x, state)
         return self.out(self.dropout(h)), state
+
+    def numpy(self) -> LSTMNetArrays:
+        """The numpy form of the network's present weights (eval mode), what inference runs."""
+        return LSTMNetArrays(numpy_state(self), self.out.out_features, self.lstm.hidden_size, self.lstm.num_layers)
 
 
 class WindowNet(nn.Module):
@@ -63,3 +99,78 @@ class WindowNet(nn.Module):
         """x: (batch, window, pose_dim) -> (batch, window, pose_dim)."""
         b = x.shape[0]
         return self.net(x.reshape(b, -1)).reshape(b, self.window, self.pose_dim)
+
+    def numpy(self) -> WindowNetArrays:
+        """The numpy form of the network's present weights (eval mode), what inference runs."""
+        linears = [m for m in self.net if isinstance(m, nn.Linear)]
+        return WindowNetArrays(numpy_state(self), self.pose_dim, self.window, linears[0].out_features, len(linears) - 1)
+
+
+def build_net(config: NetworkConfig, n_markers: int) -> torch.nn.Module:
+    """The untrained network ``config`` describes, for ``n_markers`` markers.
+
+    Examples
+    --------
+    >>> from mocapfill.nn.config import NetworkConfig
+    >>> type(build_net(NetworkConfig(width=8, depth=1), 41)).__name__
+    'LSTMNet'
+    >>> build_net(NetworkConfig(model="window", width=8, depth=1, sequence_length=4), 41).window
+    4
+    """
+    if config.model == "lstm":
+        return LSTMNet(3 * n_markers, config.width, config.depth, config.dropout)
+    return WindowNet(3 * n_markers, config.sequence_length, config.width, config.depth, config.dropout)
+
+
+def untrained_model(labels, rate: float, seed: int = 0, **settings) -> TrainedModel:
+    """A tiny network of ``labels`` at ``rate`` with random weights (seeded, without touching
+    torch's global generator) and a plain normaliser (about the origin, 1 m to one): what the
+    examples, tests and timings run where a trained network's accuracy does not matter; never
+    for filling a take. ``settings``: the ``NetworkConfig`` fields, 8 units x 1 layer unless
+    given.
+
+    Examples
+    --------
+    >>> model = untrained_model(("LSHO", "RSHO", "C7"), 120.0)
+    >>> model.config.width, model.config.depth, model.labels, model.pose_dim
+    (8, 1, ('LSHO', 'RSHO', 'C7'), 9)
+    >>> untrained_model(("A",), 120.0, model="window", sequence_length=4).net.window
+    4
+    """
+    config = NetworkConfig(**{"width": 8, "depth": 1, **settings})
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        net = build_net(config, len(labels)).eval()
+    return TrainedModel(config, tuple(labels), rate, Normaliser(np.zeros(3 * len(labels)), 1000.0, 0.1), net)
+
+
+def save_model(model: TrainedModel, path: str | os.PathLike[str], overwrite: bool = True) -> None:
+    """Write ``model`` to ``path`` (atomically; ``overwrite=False`` refuses an existing file);
+    :func:`~mocapfill.nn.modelfile.load_model` reads it. Its network may be the torch module or
+    its numpy form (a model read from a file).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.nn.modelfile import load_model
+    >>> take = read_motion(sample_path()).frames(0, 60)
+    >>> model = untrained_model(take.names, take.rate)  # tiny, random weights
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "lstm.pt")
+    >>> save_model(model, path)
+    >>> load_model(path).labels == model.labels
+    True
+    """
+    payload = {
+        "format": FORMAT,
+        "version": VERSION,
+        "config": model.config.to_dict(),
+        "labels": list(model.labels),
+        "rate": float(model.rate),
+        "normaliser": model.normaliser.to_dict(),
+        "state_dict": {k: torch.from_numpy(v.copy()) for k, v in numpy_state(model.net).items()},
+        "summary": model.summary,
+    }
+    with atomic_path(path, overwrite=overwrite) as tmp:
+        torch.save(payload, tmp)

@@ -1,8 +1,7 @@
 """Fill with one of the paper's trained networks (a model file from ``mocapfill train``).
 
-The modules that run the network (``inference``, ``modelfile``, ``training``) import torch:
-they are imported when a fill is made or runs, not with this module, so that a command that
-fills without a network starts without torch.
+Reading the model file and running the network need no torch (``modelfile``, ``inference``,
+``arrays``): a fill with a network starts without it.
 """
 
 from __future__ import annotations
@@ -17,6 +16,9 @@ from ..fill.results import ColumnsView
 from ..fill.params import BOOL, InstanceOf, Interval, Satisfies
 from ..fill.continuity import join_gap_ends
 from ..motion import Motion
+from .inference import JOIN_TAU_S, OnlineFiller, reconstruct
+from .markers import match_markers
+from .modelfile import TrainedModel, load_model
 from .preprocessing import hip_centre
 
 #: A network model parameter: a loaded ``TrainedModel`` or its file.
@@ -34,7 +36,8 @@ def network_mismatch(model, motion: Motion) -> str | None:
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> import torch
     >>> from mocapfill.nn.config import NetworkConfig
-    >>> from mocapfill.nn.modelfile import TrainedModel, build_net
+    >>> from mocapfill.nn.modelfile import TrainedModel
+    >>> from mocapfill.nn.models import build_net
     >>> from mocapfill.nn.preprocessing import Normaliser
     >>> config = NetworkConfig(width=8, depth=1)  # a tiny, untrained LSTM of the take's markers
     >>> _ = torch.manual_seed(0)
@@ -64,8 +67,6 @@ def markers_mismatch(labels, motion: Motion, what: str) -> str | None:
     >>> markers_mismatch(take.names + ("HEAD",), take, "network")
     "the network's markers do not match the take (missing 1 of the network's markers: HEAD)"
     """
-    from .training import match_markers
-
     try:
         match_markers(motion, labels, what)
     except MarkerSetMismatch as exc:
@@ -90,7 +91,7 @@ class NetworkFill(FillMethod):
     >>> from mocapfill import read_motion, sample_path
     >>> take = read_motion(sample_path()).frames(0, 60)
     >>> import torch
-    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> from mocapfill.nn.models import untrained_model
     >>> model = untrained_model(take.names, take.rate)  # tiny, random weights
     >>> gappy = take.positions.copy(); gappy[10:30, 5] = np.nan
     >>> result = NetworkFill(model).fit_transform(take.with_positions(gappy))
@@ -111,8 +112,6 @@ class NetworkFill(FillMethod):
     def __init__(self, model, max_gap: float | None = None, edges: str = "leave", online: bool = False, sequential: bool = False,
                  join_ends: bool = True, join_tau_s: float | None = None, centre=None) -> None:
         super().__init__(max_gap, edges)
-        from .modelfile import TrainedModel, load_model
-
         self.model: TrainedModel = model if isinstance(model, TrainedModel) else load_model(model)
         self.name = self.model.config.model
         self.online = online
@@ -133,13 +132,9 @@ class NetworkFill(FillMethod):
     def online_join_tau_s(self) -> float | None:
         """Online, each gap joined to where its marker was last seen over this time constant
         (``nn.inference.OnlineFiller``; None: not joined)."""
-        from .inference import JOIN_TAU_S
-
         return (self.join_tau_s if self.join_tau_s is not None else JOIN_TAU_S) if self.join_ends else None
 
     def _view(self, motion: Motion) -> ColumnsView:
-        from .training import match_markers
-
         if abs(motion.rate - self.model.rate) > 1e-6:
             raise RateMismatch(motion.rate, self.model.rate)
         view = super()._view(motion)
@@ -147,8 +142,6 @@ class NetworkFill(FillMethod):
         return ColumnsView(view.labels, view.names, tuple(fillable.index(i) for i in match_markers(motion, self.model.labels)))
 
     def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float, view: ColumnsView) -> np.ndarray:
-        from .inference import OnlineFiller, reconstruct
-
         columns = list(view.columns)
         every = columns == list(range(positions.shape[1]))
         pos = positions if every else positions[:, columns]

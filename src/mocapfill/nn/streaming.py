@@ -4,7 +4,8 @@
 (argument checks, workspace set-up, a separate product for the input and the recurrent
 weights); for online filling that is most of the time per frame. Here each layer's input
 and recurrent weights are concatenated once, [W_ih | W_hh] (4H x (I + H)), the biases
-summed, the gates' rows reordered so that the three sigmoid gates are one block, and a step is
+summed, the gates' rows reordered so that the three sigmoid gates are one block (as
+:mod:`mocapfill.nn.arrays` keeps them), and a step is
 one matrix-vector product into a preallocated buffer plus the gate arithmetic in place.
 
 In numpy, not torch: on this project's CPU machine (one thread, 2026-12-20) the three products
@@ -18,48 +19,34 @@ from __future__ import annotations
 
 import numpy as np
 
-from .models import LSTMNet
-
-
-def _sigmoid_(x: np.ndarray) -> None:
-    """σ(x) = (1 + tanh(x / 2)) / 2 in place: no overflow for any float32 x, three ufunc calls."""
-    x *= 0.5
-    np.tanh(x, out=x)
-    x += 1.0
-    x *= 0.5
+from .arrays import LSTMNetArrays, sigmoid_
 
 
 class FusedLSTMStep:
-    """One frame of an :class:`~mocapfill.nn.models.LSTMNet` at a time, as numpy matrix-vector products.
+    """One frame of an LSTM network at a time (its numpy form, :class:`~mocapfill.nn.arrays.LSTMNetArrays`),
+    as numpy matrix-vector products.
 
     Examples
     --------
     >>> import numpy as np, torch
+    >>> from mocapfill.nn.models import LSTMNet
     >>> _ = torch.manual_seed(0)
     >>> net = LSTMNet(pose_dim=6, width=8, depth=2).eval()
     >>> x = np.random.default_rng(0).normal(size=(3, 6)).astype(np.float32)
-    >>> step = FusedLSTMStep(net)
+    >>> step = FusedLSTMStep(net.numpy())
     >>> fused = np.stack([step.step(frame).copy() for frame in x])
     >>> with torch.no_grad():
     ...     reference = net(torch.from_numpy(x[None]))[0][0].numpy()
     >>> bool(np.allclose(fused, reference, atol=1e-5))
     True
     """
-    def __init__(self, net: LSTMNet) -> None:
-        lstm = net.lstm
-        h = self.hidden = lstm.hidden_size
-        # torch's gate order is i, f, g, o; here i, f, o, g: the sigmoid gates side by side
-        order = np.concatenate([np.arange(0, 2 * h), np.arange(3 * h, 4 * h), np.arange(2 * h, 3 * h)])
-        self.layers = []
-        for k in range(lstm.num_layers):
-            w = np.concatenate([getattr(lstm, f"weight_ih_l{k}").detach().numpy(),
-                                getattr(lstm, f"weight_hh_l{k}").detach().numpy()], axis=1)
-            b = (getattr(lstm, f"bias_ih_l{k}") + getattr(lstm, f"bias_hh_l{k}")).detach().numpy()
-            n_in = w.shape[1] - h
-            self.layers.append((np.ascontiguousarray(w[order], np.float32),
-                                np.ascontiguousarray(b[order], np.float32), n_in))
-        self.w_out = np.ascontiguousarray(net.out.weight.detach().numpy(), np.float32)
-        self.b_out = np.ascontiguousarray(net.out.bias.detach().numpy(), np.float32)
+    def __init__(self, net: LSTMNetArrays) -> None:
+        self.hidden = net.width
+        # each layer's gate rows are kept i, f, o, g (the sigmoid gates side by side), biases summed
+        self.layers = [(np.ascontiguousarray(np.concatenate([layer.w_ih, layer.w_hh], axis=1), np.float32),
+                        layer.bias, layer.w_ih.shape[1]) for layer in net.layers]
+        self.w_out = net.state["out.weight"]
+        self.b_out = net.state["out.bias"]
         self.reset()
 
     def reset(self) -> None:
@@ -81,7 +68,7 @@ class FusedLSTMStep:
             buf[:n_in] = inp
             np.dot(w, buf, out=z)
             z += b
-            _sigmoid_(z[:3 * h])
+            sigmoid_(z[:3 * h])
             np.tanh(z[3 * h:], out=z[3 * h:])
             i, f, o, g = z[:h], z[h:2 * h], z[2 * h:3 * h], z[3 * h:]
             c = self.c[k]

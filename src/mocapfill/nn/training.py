@@ -14,13 +14,13 @@ import os
 import platform
 import time
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
 import torch
 
-from ..errors import MarkerSetMismatch
 from ..io import read_motion
 from ..io.atomic import atomic_path
 from ..io.errors import MotionFileError
@@ -29,7 +29,9 @@ from .config import ConfigError, NetworkConfig
 from .corpus import MEMORY_FRAMES, Corpus
 from .distributed import Group
 from .masks import training_mask
-from .modelfile import TrainedModel, build_net, load_torch_file
+from .markers import match_markers, model_markers
+from .modelfile import TrainedModel, load_torch_file
+from .models import build_net
 from .preprocessing import centred_positions
 
 
@@ -41,51 +43,6 @@ RESCHEDULABLE = ("epochs", "patience")
 
 def _reader(read: Callable[[Path], Motion] | None) -> Callable[[Path], Motion]:
     return read if read is not None else read_motion
-
-
-def model_markers(motion: Motion) -> list[str]:
-    """The marker names of a take that a model learns: its labelled marker points.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from mocapfill import read_motion, sample_path
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> names = model_markers(take)
-    >>> len(names), names[:4]
-    (41, ['LFWT', 'RFWT', 'LBWT', 'RBWT'])
-    """
-    return [motion.names[i] for i in np.flatnonzero(motion.fillable)]
-
-
-def match_markers(motion: Motion, labels: Sequence[str], what: str = "model") -> list[int]:
-    """Point indices of ``labels`` in a take; :class:`MarkerSetMismatch` names the markers
-    missing, extra or twice there.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from mocapfill import read_motion, sample_path
-    >>> take = read_motion(sample_path()).frames(0, 60)
-    >>> match_markers(take, ["RFWT", "lfwt"])
-    Traceback (most recent call last):
-    ...
-    mocapfill.errors.MarkerSetMismatch: markers do not match the model: 39 markers the model does not know: LBWT, ...
-    >>> match_markers(take, list(reversed(take.names)))[:3]
-    [40, 39, 38]
-    """
-    have: dict[str, int] = {}
-    for i in np.flatnonzero(motion.fillable):
-        name = motion.names[i].upper()
-        if name in have:
-            raise MarkerSetMismatch(what, duplicated=(f"{motion.names[i]} (points {have[name] + 1} and {i + 1})",))
-        have[name] = int(i)
-    want = [lab.upper() for lab in labels]
-    missing = [lab for lab in labels if lab.upper() not in have]
-    extra = [motion.names[i] for k, i in have.items() if k not in set(want)]
-    if missing or extra:
-        raise MarkerSetMismatch(what, missing=missing, extra=extra)
-    return [have[w] for w in want]
 
 
 def _windows(lengths: list[int], size: int, stride: int) -> list[tuple[int, int]]:
@@ -353,7 +310,7 @@ class Trainer:
         if it is damaged (truncated, not a checkpoint, a crafted pickle: read weights only) or
         was made with other settings or markers: each part is tried on copies first."""
         path = Path(path)
-        state = load_torch_file(path, "checkpoint", self.device)
+        state = load_torch_file(path, "checkpoint", partial(torch.load, map_location=self.device, weights_only=True))
         if not isinstance(state, dict) or state.get("format", CHECKPOINT_FORMAT) != CHECKPOINT_FORMAT:
             found = state.get("format") if isinstance(state, dict) else None
             raise MotionFileError(path, f"a {found} file, not a checkpoint" if isinstance(found, str)

@@ -18,6 +18,7 @@ from ..fill import FillMethod
 from ..io import MotionFileError, find_takes, read_motion
 from ..methods import GAP_NETWORK, METHODS, NETWORKS, get_method
 from ..motion import Motion
+from ..nn.modelfile import load_model
 from ..shipped import BIDIR, LSTM, shipped
 
 
@@ -172,8 +173,6 @@ class FillSettings:
 
     def _network_model(self):
         """``model`` read now: a file that cannot be read stops a batch before its takes."""
-        from ..nn.modelfile import load_model
-
         return load_model(self.model)
 
 
