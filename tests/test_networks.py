@@ -234,3 +234,19 @@ def test_the_numpy_lstm_gives_what_torch_gives_on_the_shipped_network(takes):
                     - model.normaliser.decode(reference.reshape(-1, x.shape[1])))
         assert mm.max() < 1e-3, mm.max()
 
+
+def test_only_the_wanted_frames_run_and_get_what_the_whole_pass_gives(lstm, takes):
+    """``reconstruct(frames=...)``, what a fill asks for (its gaps and the frames beside them):
+    the segments without a wanted frame are not run, and the wanted frames get the whole take's
+    values; the fill is the same as from the whole take's reconstruction."""
+    truth = takes[0][0]
+    idx = match_markers(truth, lstm.labels)
+    pos = truth.positions[:, idx].copy()
+    pos -= np.nanmean(pos, axis=1, keepdims=True)
+    whole = reconstruct(lstm, pos, warmup=240, batch=4)
+    for lo, hi in [(0, 30), (700, 760), (1300, 1500), (20, 1480)]:
+        wanted = np.zeros(len(pos), bool)
+        wanted[lo:hi] = True
+        part = reconstruct(lstm, pos, warmup=240, batch=4, frames=wanted)
+        np.testing.assert_allclose(part[wanted], whole[wanted], atol=1e-4)  # mm
+    assert np.isnan(reconstruct(lstm, pos, frames=np.zeros(len(pos), bool))).all()

@@ -74,7 +74,8 @@ def segment_plan(n: int, warmup: int = WARMUP, max_batch: int = BATCH) -> tuple[
     return plan
 
 
-def _lstm_segments(model: TrainedModel, x: np.ndarray, warmup: int, segments: int, seg: int) -> np.ndarray:
+def _lstm_segments(model: TrainedModel, x: np.ndarray, warmup: int, segments: int, seg: int,
+                   wanted: np.ndarray | None = None) -> np.ndarray:
     net = model.net.numpy()
     n, d = x.shape
     if segments == 1:
@@ -84,27 +85,44 @@ def _lstm_segments(model: TrainedModel, x: np.ndarray, warmup: int, segments: in
     # segment s reads frames [s seg, s seg + length): the first gives all of them, later ones
     # all but their first ``warmup``; past the take's end the batch reads zeros (all missing),
     # which only frames after the take could feel, the LSTM being causal
-    reads = np.arange(segments)[:, None] * seg
-    result = np.empty((n, d), np.float32)
+    first = np.arange(segments) * seg
+    gives = np.stack([np.where(first == 0, 0, first + warmup), np.minimum(n, first + length)], axis=1)
+    run, steps = np.arange(segments), length
+    if wanted is not None:
+        # only the segments that give a wanted frame, each as far as its last one (causal: the
+        # frames it gives before are what the whole pass gives)
+        frames = np.flatnonzero(wanted)
+        last = np.searchsorted(frames, gives[:, 1]) - 1  # each segment's last wanted frame's index
+        has = (last >= 0) & (frames[np.maximum(last, 0)] >= gives[:, 0]) if frames.size else np.zeros(segments, bool)
+        run = np.flatnonzero(has)
+        steps = int((frames[last[run]] - first[run]).max()) + 1 if run.size else 0
+    result = np.full((n, d), np.nan, np.float32)
+    reads = first[run][:, None]
     state = None
-    for t0 in range(0, length, TIME_CHUNK):
-        t1 = min(length, t0 + TIME_CHUNK)
+    for t0 in range(0, steps, TIME_CHUNK):
+        t1 = min(steps, t0 + TIME_CHUNK)
         frames = reads + np.arange(t0, t1)[None, :]
         chunk = x[np.minimum(frames, n - 1)]
         chunk[frames >= n] = 0.0
         y, state = net(chunk, state)
         # each segment's frames after its warm-up (all of the first's) go straight to the result
-        for s in range(segments):
+        for k, s in enumerate(run):
             lo = t0 if s == 0 else max(t0, warmup)
             a, b = s * seg + lo, min(n, s * seg + t1)
             if a < b:
-                result[a:b] = y[s, lo - t0:lo - t0 + b - a]
+                result[a:b] = y[k, lo - t0:lo - t0 + b - a]
     return result
 
 
 def reconstruct(model: TrainedModel, centred: np.ndarray, chunk: int = CHUNK, sequential: bool = False,
-                warmup: int = WARMUP, batch: int = BATCH) -> np.ndarray:
+                warmup: int = WARMUP, batch: int = BATCH, frames: np.ndarray | None = None) -> np.ndarray:
     """Hips-centred mm (frames, markers, 3) with NaN -> reconstruction of every sample.
+
+    ``frames``: the frames whose reconstruction is wanted ((frames,) bool; None: all). An LSTM
+    then runs only the segments that give one, each only as far as its last (the others' frames
+    are NaN); the segments are the whole take's, so a wanted frame gets what the pass over the
+    whole take gives it (to float32 round-off: the batch is smaller). What a fill needs: its
+    gaps and the frames beside them (``NetworkFill``).
 
     Examples
     --------
@@ -118,12 +136,16 @@ def reconstruct(model: TrainedModel, centred: np.ndarray, chunk: int = CHUNK, se
     >>> rec = reconstruct(model, centred)
     >>> rec.shape, bool(np.allclose(rec, reconstruct(model, centred, sequential=True), atol=1e-4))
     ((60, 41, 3), True)
+    >>> wanted = np.zeros(60, bool); wanted[20:30] = True
+    >>> part = reconstruct(model, centred, sequential=True, frames=wanted)
+    >>> bool(np.isnan(part[30:]).all()), bool(np.allclose(part[20:30], rec[20:30], atol=1e-4))
+    (True, True)
     """
     x = model.normaliser.encode(centred)
     n = x.shape[0]
     if model.config.model == "lstm":
         segments, seg = (1, n) if sequential else segment_plan(n, warmup, batch)
-        return model.normaliser.decode(_lstm_segments(model, x, warmup, segments, seg))
+        return model.normaliser.decode(_lstm_segments(model, x, warmup, segments, seg, frames))
     net = model.net.numpy()
     T = model.config.sequence_length
     pad = np.zeros((T - 1, x.shape[1]), np.float32)

@@ -151,7 +151,13 @@ class NetworkFill(FillMethod):
         else:
             sub = Motion(pos, tuple(self.model.labels), rate=rate, units="mm")
             centre = (self.centre or hip_centre)(sub)
-            rec = reconstruct(self.model, pos - centre[:, None], sequential=self.sequential)
+            # the gaps' frames and the frames beside them (where the join reads the
+            # reconstruction): the rest of the take's cannot change the fill
+            gap_frames = fill_mask.any(axis=1)
+            wanted = gap_frames.copy()
+            wanted[1:] |= gap_frames[:-1]
+            wanted[:-1] |= gap_frames[1:]
+            rec = reconstruct(self.model, pos - centre[:, None], sequential=self.sequential, frames=wanted)
             rec += centre[:, None]
         if every:
             out = rec
