@@ -83,6 +83,33 @@ def checked_state(state: Mapping, shapes: Mapping[str, tuple[int, ...]], what: s
     return out
 
 
+#: Row counts whose matrix product is done as one matrix-vector product per row: through
+#: numpy's OpenBLAS, on one thread, a product of 2 or 3 rows with the shipped LSTM's recurrent
+#: weights (512 x 2048) took 0.70 and 0.81 ms against 0.29 and 0.42 ms row by row, 4 rows
+#: 0.62 against 0.59, 8 rows 0.65 against 1.04 (the GRU's 256 x 768 alike; 2026-12-24).
+ROW_BY_ROW = (2, 3)
+
+
+def matmul_into(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``np.matmul(a, b, out=out)`` for a of (rows, k) or a stack (..., rows, k), row by row
+    where it has :data:`ROW_BY_ROW` rows (a time step of a recurrent layer over a batch of
+    that many sequences).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> a, b = np.arange(6.0).reshape(2, 3), np.ones((3, 4))
+    >>> out = np.empty((2, 4))
+    >>> matmul_into(a, b, out).tolist() == (a @ b).tolist()
+    True
+    """
+    if a.shape[-2] not in ROW_BY_ROW:
+        return np.matmul(a, b, out=out)
+    for index in np.ndindex(*a.shape[:-1]):
+        np.matmul(a[index], b[index[:-1]], out=out[index])
+    return out
+
+
 def linear(x: np.ndarray, weight: np.ndarray, bias: np.ndarray) -> np.ndarray:
     """``torch.nn.Linear``: x (..., in) @ weight (out, in)ᵀ + bias (out,), as one matrix product
     of all of x's rows (numpy's matmul of a stack is a product per matrix of the stack, each
@@ -134,7 +161,7 @@ class LSTMLayer:
         ig = np.empty((batch, hid), FLOAT)
         w_hh_t = self.w_hh.T
         for t in range(t_len):
-            np.matmul(h, w_hh_t, out=z)
+            matmul_into(h, w_hh_t, z)
             z += gates_x[t]
             sigmoid_(z[:, :3 * hid])
             np.tanh(z[:, 3 * hid:], out=z[:, 3 * hid:])
@@ -186,7 +213,7 @@ class GRULayer:
         gh = np.empty((nd, batch, 3 * hid), FLOAT)
         n = np.empty((nd, batch, hid), FLOAT)
         for t in range(t_len):
-            np.matmul(h, self.w_hh_t, out=gh)
+            matmul_into(h, self.w_hh_t, gh)
             gx = gates_x[:, t]
             rz = gh[..., :2 * hid]
             rz += gx[..., :2 * hid]
