@@ -9,8 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
-import torch
 
 from mocapfill.nn.modelfile import load_model
 
@@ -62,5 +62,5 @@ def test_two_processes_train_one_model_and_resume_where_they_stopped(takes, tmp_
     again = load_model(resumed)
     assert again.summary["epochs"] == 2 and again.summary["steps_per_process"] == [8, 8]
     assert [h["val_rmse_cm"] for h in again.summary["history"]] == [h["val_rmse_cm"] for h in model.summary["history"]]
-    for k, v in model.net.state_dict().items():
-        assert torch.equal(v, again.net.state_dict()[k]), k
+    for k, v in model.net.state_dict().items():  # read from the files: numpy arrays (nn.arrays)
+        np.testing.assert_array_equal(v, again.net.state_dict()[k], err_msg=k)

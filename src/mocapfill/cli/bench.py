@@ -136,9 +136,9 @@ def run(args) -> int:
         net = N.network_record(b)
         print(f"network {net['architecture']}: {net['flops_per_frame'] / 1e6:.2f} MFLOP per frame")
         print(f"online, per frame: fused p50 {net['online_fused_p50_ms']:.2f} ms, p99 {net['online_fused_p99_ms']:.2f} ms"
-              f"; nn.LSTM p50 {net['online_plain_p50_ms']:.2f} ms, p99 {net['online_plain_p99_ms']:.2f} ms "
+              f"; batched forward p50 {net['online_plain_p50_ms']:.2f} ms, p99 {net['online_plain_p99_ms']:.2f} ms "
               f"(budget at {take.rate:g} Hz: {1000 / take.rate:.1f} ms); RMSE over the gaps of these frames: fused "
-              f"{net['online_fused_rmse_cm']:.4f} cm, nn.LSTM {net['online_plain_rmse_cm']:.4f} cm")
+              f"{net['online_fused_rmse_cm']:.4f} cm, batched forward {net['online_plain_rmse_cm']:.4f} cm")
         t = net["training"] = N.training_in_process(b)
         print(f"training: {t['frames_per_s']:.0f} frames/s"
               + (f" ({_share(t)}; {t['shape']})" if "share_of_matmul_limit" in t else "")

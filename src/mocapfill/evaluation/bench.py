@@ -210,7 +210,7 @@ def fill_row(b: Bench, name: str) -> dict:
             if online:
                 products, library, shape = fused_step_products(model, take.n_frames), "numpy", "1 frame a step"
             else:
-                (products, shape), library = offline_products(model, take.n_frames, sequential), "torch"
+                (products, shape), library = offline_products(model, take.n_frames, sequential), "numpy"
     else:
         def make():
             return get_method(name)

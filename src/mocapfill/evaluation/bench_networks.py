@@ -1,6 +1,6 @@
 """What ``mocapfill bench`` measures of the networks and the streams, step by step: the online
 default's and the causal member's per-frame latency, the network's (its FLOPs, fused step and
-``nn.LSTM``), its training in this process and under torchrun, and a long take it fills offline.
+batched numpy forward), its training in this process and under torchrun, and a long take it fills offline.
 Each function takes the prepared :class:`mocapfill.evaluation.bench.Bench` and returns the
 plain record the command prints and writes (``docs/bench.md`` describes every field).
 
@@ -67,7 +67,8 @@ def streams(b: Bench) -> dict[str, tuple[str, dict]]:
 
 def network_record(b: Bench) -> dict:
     """The network, its FLOPs per frame, and its online latency per frame (p50, p99) and
-    RMSE over the gaps of the first ``STREAM_FRAMES`` frames, fused step and ``nn.LSTM``.
+    RMSE over the gaps of the first ``STREAM_FRAMES`` frames, fused step and the batched numpy
+    forward one frame a call.
 
     Examples
     --------
@@ -260,8 +261,8 @@ def long_take(b: Bench) -> dict:
 
     if b.is_lstm:
         products, shape = offline_products(model, n)
-        m, fill_lim = measure_against_limit(fill, products, timeout_s=3600)
-        p, pass_lim = measure_against_limit(network_pass, products, timeout_s=3600)
+        m, fill_lim = measure_against_limit(fill, products, "numpy", timeout_s=3600)
+        p, pass_lim = measure_against_limit(network_pass, products, "numpy", timeout_s=3600)
     else:
         m, p, fill_lim, pass_lim, shape = measure(fill, 3600), measure(network_pass, 3600), None, None, None
     held.clear()

@@ -5,8 +5,8 @@ does (:class:`Product`, counted from the network's own shapes), their timing and
 This is the arithmetic of the limit, apart from the timing and memory primitives it rests on
 (:mod:`mocapfill.evaluation.speed`: ``measure``, which :func:`measure_against_limit` runs the
 work through). A network's share of the limit is set against a limit measured the way the work
-runs: in the same forked process, on the same thread, through the same library (torch for
-``nn.LSTM`` and training, numpy's BLAS for the fused online step), at the same shapes (the
+runs: in the same forked process, on the same thread, through the same library (numpy's BLAS
+for the networks' passes, offline and online, ``nn.arrays``; torch for training), at the same shapes (the
 network's own gate products at the batch, time chunk and sequence length the work uses:
 :func:`lstm_products`, :func:`lstm_training_products`, :func:`fused_step_products`), timed
 before the work and after each of its runs (``measure`` with ``between``). The limit is
@@ -116,8 +116,8 @@ def _merged(products: Iterable[Product]) -> list[Product]:
 
 def lstm_products(model, batch: int, steps: int, chunk: int | None = None) -> list[Product]:
     """The products of ``batch`` sequences of ``steps`` frames through the LSTM network (its
-    forward pass), fed ``chunk`` frames a call (None: all at once), as torch's CPU LSTM does
-    them: per call and layer, the input weights of every frame of the call at once, (batch x
+    forward pass), fed ``chunk`` frames a call (None: all at once), as the numpy forward
+    (``nn.arrays``) and torch's CPU LSTM do them: per call and layer, the input weights of every frame of the call at once, (batch x
     chunk, inputs) @ (inputs, 4 width), then per frame the recurrent weights, (batch, width) @
     (width, 4 width); the read-out of the call at once, (batch x chunk, width) @ (width, pose).
     Their FLOPs sum to ``batch x steps x network_flops_per_frame(model)`` exactly.
