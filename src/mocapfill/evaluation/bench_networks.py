@@ -1,6 +1,6 @@
 """What ``mocapfill bench`` measures of the networks and the streams, step by step: the online
 default's and the causal member's per-frame latency, the network's (its FLOPs, fused step and
-``nn.LSTM``), its training in this process and under torchrun, and a long take it fills offline.
+batched numpy forward), its training in this process and under torchrun, and a long take it fills offline.
 Each function takes the prepared :class:`mocapfill.evaluation.bench.Bench` and returns the
 plain record the command prints and writes (``docs/bench.md`` describes every field).
 
@@ -67,7 +67,8 @@ def streams(b: Bench) -> dict[str, tuple[str, dict]]:
 
 def network_record(b: Bench) -> dict:
     """The network, its FLOPs per frame, and its online latency per frame (p50, p99) and
-    RMSE over the gaps of the first ``STREAM_FRAMES`` frames, fused step and ``nn.LSTM``.
+    RMSE over the gaps of the first ``STREAM_FRAMES`` frames, fused step and the batched numpy
+    forward one frame a call.
 
     Examples
     --------
@@ -79,7 +80,7 @@ def network_record(b: Bench) -> dict:
     >>> truth, take = bench_take(sample, 60)
     >>> b = Bench(settings, None, None, sample, truth, take, jobs=1, rows=["linear"])
     >>> take = truth
-    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> from mocapfill.nn.models import untrained_model
     >>> model = untrained_model(take.names, take.rate, batch_size=2, sequence_length=8)  # tiny, random weights
     >>> b = Bench(settings, model, "tiny.pt", sample, truth, bench_take(sample, 60)[1], jobs=1)
     >>> record = network_record(b)
@@ -87,7 +88,7 @@ def network_record(b: Bench) -> dict:
     ('tiny.pt', 'lstm 8x1', ['online_fused_p50_ms', 'online_fused_p99_ms', 'online_fused_rmse_cm'])
     """
     from ..nn.inference import BATCH, OnlineFiller
-    from ..nn.training import match_markers
+    from ..nn.markers import match_markers
 
     model, take, truth = b.model, b.take, b.truth
     c = model.config
@@ -131,7 +132,7 @@ def training_in_process(b: Bench) -> dict:
     >>> truth, take = bench_take(sample, 60)
     >>> b = Bench(settings, None, None, sample, truth, take, jobs=1, rows=["linear"])
     >>> take = truth
-    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> from mocapfill.nn.models import untrained_model
     >>> model = untrained_model(take.names, take.rate, batch_size=2, sequence_length=8)  # tiny, random weights
     >>> b = Bench(settings, model, "tiny.pt", sample, truth, bench_take(sample, 60)[1], jobs=1)
     >>> from unittest import mock
@@ -189,7 +190,7 @@ def training_processes(b: Bench) -> list[dict]:
     >>> truth, take = bench_take(sample, 60)
     >>> b = Bench(settings, None, None, sample, truth, take, jobs=1, rows=["linear"])
     >>> take = truth
-    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> from mocapfill.nn.models import untrained_model
     >>> model = untrained_model(take.names, take.rate, batch_size=2, sequence_length=8)  # tiny, random weights
     >>> b = Bench(settings, model, "tiny.pt", sample, truth, bench_take(sample, 60)[1], jobs=1)
     >>> from unittest import mock
@@ -233,7 +234,7 @@ def long_take(b: Bench) -> dict:
     >>> truth, take = bench_take(sample, 60)
     >>> b = Bench(settings, None, None, sample, truth, take, jobs=1, rows=["linear"])
     >>> take = truth
-    >>> from mocapfill.nn.modelfile import untrained_model
+    >>> from mocapfill.nn.models import untrained_model
     >>> model = untrained_model(take.names, take.rate, batch_size=2, sequence_length=8)  # tiny, random weights
     >>> b = Bench(settings, model, "tiny.pt", sample, truth, bench_take(sample, 60)[1], jobs=1)
     >>> record = long_take(b)  # 0.005 minutes: a 36-frame take
@@ -242,7 +243,7 @@ def long_take(b: Bench) -> dict:
     """
     from ..nn.network_fill import NetworkFill
     from ..nn.inference import reconstruct
-    from ..nn.training import match_markers
+    from ..nn.markers import match_markers
 
     model = b.model
     n = int(b.settings.long_minutes * 60 * b.take.rate)
@@ -260,8 +261,8 @@ def long_take(b: Bench) -> dict:
 
     if b.is_lstm:
         products, shape = offline_products(model, n)
-        m, fill_lim = measure_against_limit(fill, products, timeout_s=3600)
-        p, pass_lim = measure_against_limit(network_pass, products, timeout_s=3600)
+        m, fill_lim = measure_against_limit(fill, products, "numpy", timeout_s=3600)
+        p, pass_lim = measure_against_limit(network_pass, products, "numpy", timeout_s=3600)
     else:
         m, p, fill_lim, pass_lim, shape = measure(fill, 3600), measure(network_pass, 3600), None, None, None
     held.clear()
