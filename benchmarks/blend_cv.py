@@ -108,8 +108,9 @@ FIRST_STAGE = AutoFill(network="shipped", gap_network="shipped", candidates=CONF
 #: name -> the members left out: the same first stage blended without them (their estimates
 #: dropped and the others' disagreement features computed without them, ``without_members``):
 #: what the default fill would have done had they not run. "all": the default fill's members.
-SUBSETS = {"all": OPTIONAL, "without bidir": ("bidir",) + OPTIONAL, "without lstm": ("lstm",) + OPTIONAL,
-           "without networks": ("lstm", "bidir") + OPTIONAL, "with woltring": ()}
+#: The networks' ablations leave woltring out too: they were measured before it joined.
+SUBSETS = {"all": (), "without woltring": ("woltring",), "without woltring, bidir": ("bidir", "woltring"),
+           "without woltring, lstm": ("lstm", "woltring"), "without woltring, networks": ("lstm", "bidir", "woltring")}
 
 
 def gaps_for(take, label: str, seed: int, mask: np.ndarray, key: str) -> dict[str, TrainingGaps]:
@@ -155,11 +156,11 @@ VARIANTS = {
                                   SECOND_DRAWS, "all", LENGTHS),
     "no disagreement": (("log_disagreement_cm", "log_spread_cm"), SECOND_DRAWS, "all", LENGTHS),
     "no measures": (("log_measure_cm", "log_length_over_seen"), SECOND_DRAWS, "all", LENGTHS),
-    "without bidir": ((), SECOND_DRAWS, "without bidir", LENGTHS),
-    "without lstm": ((), SECOND_DRAWS, "without lstm", LENGTHS),
-    "without networks": ((), SECOND_DRAWS, "without networks", LENGTHS),
-    "with woltring": ((), SECOND_DRAWS, "with woltring", LENGTHS),
-    "with woltring, trained on 12 s cuts": ((), SECOND_DRAWS, "with woltring", ("12 s",)),
+    "without woltring": ((), SECOND_DRAWS, "without woltring", LENGTHS),
+    "without woltring, trained on 12 s cuts": ((), SECOND_DRAWS, "without woltring", ("12 s",)),
+    "without woltring, bidir": ((), SECOND_DRAWS, "without woltring, bidir", LENGTHS),
+    "without woltring, lstm": ((), SECOND_DRAWS, "without woltring, lstm", LENGTHS),
+    "without woltring, networks": ((), SECOND_DRAWS, "without woltring, networks", LENGTHS),
 }
 
 

@@ -115,7 +115,7 @@ def test_the_first_stage_says_what_the_blend_needs_of_each_gap(walk):
     mask[50:58, 7] = True
     mask[:20, 9] = True  # at the start
     estimates = AutoFill(network=None, jobs=1).estimate(_cut(walk, mask))
-    assert estimates.members == ("spline", "pca", "kalman", "rigid", "pattern", "similar", "pma", "tits", "bidir")
+    assert estimates.members == ("spline", "pca", "kalman", "rigid", "pattern", "similar", "pma", "tits", "woltring", "bidir")
     assert len(estimates.gaps) == 3 and any(n.startswith("network: not used") for n in estimates.notes)
     assert any(n.startswith("gap network: used") for n in estimates.notes)
     # the gap network fills the long gaps only (fills.kinds): the head marker's, not the 8 frames
@@ -127,7 +127,7 @@ def test_the_first_stage_says_what_the_blend_needs_of_each_gap(walk):
     for member in ("pma", "tits"):
         assert np.isfinite(estimates.values[member][head_samples]).all() and np.isnan(estimates.values[member][(pt == 7)]).all()
     classical = AutoFill(network=None, gap_network=None, jobs=1).estimate(_cut(walk, mask))
-    assert classical.members == ("spline", "pca", "kalman", "rigid", "pattern", "similar", "pma", "tits")
+    assert classical.members == ("spline", "pca", "kalman", "rigid", "pattern", "similar", "pma", "tits", "woltring")
     other_markers = AutoFill(network=None, jobs=1).members(walk.select(list(range(30))))
     assert "bidir" not in other_markers[0] and any("gap network's markers do not match" in n for n in other_markers[1])
     col = {name: i for i, name in enumerate(FEATURES)}
@@ -318,19 +318,21 @@ def test_fit_refuses_takes_that_are_not_complete(walk):
         AutoFill(network=None).fit_blend([walk, gappy])
 
 
-def test_candidates_add_a_fill_that_may_join_and_the_blend_weighs_only_its_own(walk):
-    """An experiment's first stage with woltring (ensemble.config.OPTIONAL) runs it beside the
-    default members; the shipped blend, fitted without it, fills exactly as the default does."""
+def test_candidates_choose_the_members_and_the_blend_weighs_only_its_own(walk):
+    """An experiment's first stage may run fewer members (``candidates``); a member the blend was
+    not fitted with is left out before blending, the others' disagreement computed without it:
+    the fill is the one the blend without that member would make of the members' estimates."""
     take = walk.frames(0, 400)
     pos = take.positions.copy()
     pos[100:110, [3, 4]] = np.nan
     gappy = take.with_positions(pos)
-    wider = AutoFill(network=None, gap_network=None, jobs=1, candidates=CLASSICAL + ("woltring",))
-    estimates = wider.estimate(gappy)
-    assert estimates.members == CLASSICAL + ("woltring",)
-    assert np.isfinite(estimates.values["woltring"]).all()
-    default = AutoFill(network=None, gap_network=None, jobs=1).transform(gappy).motion.positions
-    assert np.array_equal(wider.transform(gappy).motion.positions, default, equal_nan=True)
+    fewer = AutoFill(network=None, gap_network=None, jobs=1, candidates=CLASSICAL[:-1])
+    assert fewer.estimate(gappy).members == CLASSICAL[:-1]
+    shipped = shipped_blend()
+    without = BlendModel({m: c for m, c in shipped.coefficients.items() if m != CLASSICAL[-1]}, shipped.sharpness,
+                         {m: v for m, v in shipped.variance.items() if m != CLASSICAL[-1]})
+    every = AutoFill(network=None, gap_network=None, jobs=1, blend=without).transform(gappy).motion.positions
+    assert np.array_equal(fewer.with_params(blend=without).transform(gappy).motion.positions, every, equal_nan=True)
     with pytest.raises(ValueError, match="candidates"):
         AutoFill(candidates=("linear",))
 

@@ -108,7 +108,7 @@ class AutoFill(FillMethod):
     >>> auto = AutoFill(network=None, jobs=1)        # the gap network, not the paper's LSTM
     >>> estimates = auto.estimate(take.with_positions(pos))
     >>> estimates.members, len(estimates.gaps)
-    (('spline', 'pca', 'kalman', 'rigid', 'pattern', 'similar', 'pma', 'tits', 'bidir'), 2)
+    (('spline', 'pca', 'kalman', 'rigid', 'pattern', 'similar', 'pma', 'tits', 'woltring', 'bidir'), 2)
     >>> result = auto.transform(take.with_positions(pos))
     >>> result.n_filled
     120

@@ -18,11 +18,13 @@ from dataclasses import dataclass, field
 from .probes import ProbeSettings
 
 #: The classical members, in the order they run.
-CLASSICAL = ("spline", "pca", "kalman", "rigid", "pattern", "similar", "pma", "tits")
+CLASSICAL = ("spline", "pca", "kalman", "rigid", "pattern", "similar", "pma", "tits", "woltring")
 #: Classical fills the default fill can run but does not by default (``AutoFill(candidates=...)``):
 #: each joins ``AutoConfig.members`` only when the blend's cross-validation says it pays
-#: (``benchmarks.blend_cv``, ``docs/default-fill-cv.md``).
-OPTIONAL = ("woltring",)
+#: (``benchmarks.blend_cv``, ``docs/default-fill-cv.md``). None now: ``woltring`` was one, and
+#: joined when leaving each subject out it made the whole takes' random gaps 12 % better (r20
+#: 0.568 -> 0.499 cm, r30 0.989 -> 0.869; 2026-12-24).
+OPTIONAL: tuple[str, ...] = ()
 #: How the default fill builds a classical member, where not as ``--method`` does: the model
 #: averagings on the long gaps only (``fills.averaging``: on every gap it was the slowest member;
 #: ``fills.tits``, Tits et al. as published: 50 times slower than that on a 12 s take of short
