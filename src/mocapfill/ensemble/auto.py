@@ -189,14 +189,15 @@ class AutoFill(FillMethod):
         out: dict[str, FillMethod] = {m: METHODS[m](edges="fill", **MEMBER_PARAMS.get(m, {}),
                                                  **({"corpus": self.corpus} if m == "similar" else {}))
                                       for m in names if m in CLASSICAL + OPTIONAL}
-        network, why = self._network(motion) if "lstm" in names else (None, "not a member")
+        candidates = self.candidates or CONFIG.members  # a network switched off still says why
+        network, why = self._network(motion) if "lstm" in candidates else (None, "not a member")
         if network is not None:
             out["lstm"] = network
         notes = [f"network: {'used' if network is not None else 'not used'} ({why})"]
         unknown = self.check_blend(self.blend_model())
         if unknown:
             notes.append(f"blend: left out {', '.join(unknown)}, members this mocapfill does not have")
-        if "bidir" in names:
+        if "bidir" in candidates:
             gap_network, why = self._gap_network(motion)
             if gap_network is not None:
                 out["bidir"] = gap_network
