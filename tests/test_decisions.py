@@ -14,7 +14,9 @@ import pytest
 from mocapfill import __version__, read_motion
 from mocapfill.cli.main import main
 from mocapfill.corruption import apply_mask, random_gaps
-from mocapfill.ensemble.decisions import Decision, apply_decisions, decisions_dict, read_decisions, write_decisions
+from mocapfill.ensemble.decisions import (Decision, apply_decisions, decisions_dict, fill_identity, read_decisions,
+                                          write_decisions)
+from mocapfill.shipped import BLEND, shipped
 from mocapfill.io import MotionFileError, write_motion
 from mocapfill.report import report_input
 from mocapfill.report.data import OFFSET, pack
@@ -138,6 +140,41 @@ def test_fill_with_decisions_through_the_command_line(take, tmp_path, capsys):
     assert "left by decision (choices.json)" in page.read_text()
 
 
+def test_the_page_records_its_fill_and_only_that_fill_honours_it(take, tmp_path, capsys):
+    """A report of a fill with options (--edges fill, --max-gap, --no-network) records them in
+    its page, so in its decisions: the same options honour them, other ones refuse them in one
+    line, before the work, saying which option differs."""
+    _, path, motion, _ = take
+    settings = FillSettings(edges="fill", max_gap=2.0, network=False)
+    _, result = fill_take(path, settings)
+    fill = pack(report_input(motion, result, "take.c3d"))["decide"]["fill"]
+    assert fill == settings.identity() == result.members.fill and fill["edges"] == "fill"
+    assert fill["network"] == fill["gap_network"] == "none" and fill["max_gap"] == 2.0
+    edge = result.members.gap(7, 0, 30)
+    assert result.members.blended[edge]  # --edges fill: the edge gap is the blend's, and decidable
+    member = next(m for k, m in enumerate(result.members.members) if result.members.whole()[k, edge])
+    first = motion.first_frame
+    choices = tmp_path / "choices.json"
+    choices.write_text(json.dumps(decisions_dict(motion, [Decision(motion.labels[7], first, first + 29, member)],
+                                                 fill=fill)))
+    options = ["--edges", "fill", "--max-gap", "2s", "--no-network"]
+    assert main(["fill", str(path), "-o", str(tmp_path / "decided.c3d"), "--decisions", str(choices), "-q",
+                 *options]) == 0
+    decided = read_motion(tmp_path / "decided.c3d").positions
+    want = (result.members.estimate(member, edge) / motion.scale_to_mm()).astype(np.float32)  # as the C3D holds it
+    assert np.array_equal(decided[:30, 7], want)
+    capsys.readouterr()
+    for other, said in ((options[2:], "made with --edges fill; this fill has --edges leave"),
+                        (options[:2] + options[4:], "made with --max-gap 2 s; this fill has no --max-gap"),
+                        (options[:4], "made with --no-network; this fill has the shipped network"),
+                        (options[:2] + ["--max-gap", "1s", "--no-network"],
+                         "made with --max-gap 2 s; this fill has --max-gap 1 s")):
+        assert main(["fill", str(path), "-o", str(tmp_path / "o.c3d"), "--decisions", str(choices), *other]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"mocapfill: error: {choices}: {said}: ") and err.count("\n") == 1, err
+    assert not (tmp_path / "o.c3d").exists()
+
+
 def decisions_text(motion, **change):
     data = decisions_dict(motion, [Decision(motion.labels[5], motion.first_frame + 200, motion.first_frame + 399,
                                             "pca")])
@@ -150,10 +187,24 @@ BEFORE = {
     "not JSON": (lambda m: decisions_text(m)[:-3], "cannot read decisions file (not JSON"),
     "a list": (lambda m: "[1, 2]", "not a mocapfill decisions file"),
     "a blend file": (lambda m: decisions_text(m, format="mocapfill-blend"), "not a mocapfill decisions file"),
-    "version 2": (lambda m: decisions_text(m, version=2), "decisions file version 2; this mocapfill reads version 1"),
+    "version 1": (lambda m: decisions_text(m, version=1), "decisions file version 1; this mocapfill reads version 2"),
     "another mocapfill": (lambda m: decisions_text(m, mocapfill="0.0.1"),
                           f"made by mocapfill 0.0.1, not this version ({__version__})"),
     "another take": (lambda m: decisions_text(m, take="0" * 64), "made for another take, not "),
+    # the fill it was decided on: its options and the shipped models (fill_identity)
+    "no record of its fill": (lambda m: decisions_text(m, fill=None), "no record of the fill it was made on"),
+    "--edges fill": (lambda m: decisions_text(m, fill=fill_identity(edges="fill")),
+                     "made with --edges fill; this fill has --edges leave: fill with the options it was made with"),
+    "--max-gap": (lambda m: decisions_text(m, fill=fill_identity(max_gap=0.5)),
+                  "made with --max-gap 0.5 s; this fill has no --max-gap"),
+    "--no-network": (lambda m: decisions_text(m, fill=fill_identity(network=None, gap_network=None)),
+                     "made with --no-network; this fill has the shipped network"),
+    "--blend": (lambda m: decisions_text(m, fill=fill_identity(blend=shipped(BLEND))),
+                "made with --blend (sha256 "),
+    "--corpus": (lambda m: decisions_text(m, fill=fill_identity(corpus=[m])),
+                 "made with --corpus of 1 takes; this fill has no --corpus"),
+    "other shipped models": (lambda m: decisions_text(m, fill={**fill_identity(), "models": "0" * 64}),
+                             "made by another mocapfill (its shipped models differ)"),
     "no fingerprint": (lambda m: decisions_text(m, take="abc"), "no take fingerprint"),
     "unknown key": (lambda m: decisions_text(m, comment="x"), "unknown key 'comment'"),
     "gaps not a list": (lambda m: decisions_text(m, gaps={}), "'gaps' is not a list"),

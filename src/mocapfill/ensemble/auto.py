@@ -23,6 +23,7 @@ loop that fits its blend on complete takes :mod:`mocapfill.ensemble.auto_fit`.
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 from functools import partial
 from pathlib import Path
 from typing import Sequence
@@ -43,6 +44,7 @@ from ..shipped import BIDIR, LSTM, shipped
 from .auto_fit import fit_auto_blend
 from .blend import blend
 from .blend_model import BlendModel, shipped_blend
+from .decisions import fill_identity
 from .config import CLASSICAL, CONFIG, MEMBER_PARAMS, OPTIONAL, SLOWEST_FIRST
 from .estimates import Estimates
 from .gap_features import gap_features, gap_table, without_members
@@ -276,6 +278,11 @@ class AutoFill(FillMethod):
         features = gap_features(motion, gaps, values, measures, probes, probe_scores, lo)
         return Estimates(motion, values, gaps, features, tuple(notes), distances[1] if distances else None)
 
+    def identity(self) -> dict:
+        """What decides this fill's result beside the take (``ensemble.decisions.fill_identity``):
+        its options and the shipped models it uses; ``members.fill`` of its results."""
+        return fill_identity(self.edges, self.max_gap, self.network, self.gap_network, self.blend, self.corpus)
+
     def transform(self, motion: Motion, only: np.ndarray | None = None) -> FillResult:
         model = self.blend_model()
         with one_thread():  # as the members' fills run: the result does not depend on the cores
@@ -283,8 +290,11 @@ class AutoFill(FillMethod):
             # a candidate the blend was not fitted with is left out, and the others' disagreement
             # computed without it: the blend sees the features it was fitted on
             extra = tuple(m for m in estimates.members if m not in model.members)
-            return blend(without_members(estimates, extra) if extra else estimates, model, self.max_gap, self.edges,
-                         only, jobs=self.jobs)
+            result = blend(without_members(estimates, extra) if extra else estimates, model, self.max_gap,
+                           self.edges, only, jobs=self.jobs)
+        if result.members is None:
+            return result
+        return replace(result, members=replace(result.members, fill=self.identity()))
 
     def fit_transform(self, motion: Motion, only: np.ndarray | None = None) -> FillResult:
         """As ``transform``: every member learns from the take it fills as it fills it (``fit``

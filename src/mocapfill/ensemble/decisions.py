@@ -3,29 +3,38 @@ exports them and ``mocapfill fill take.c3d -o out.c3d --decisions choices.json``
 
 The file is small JSON::
 
-    {"format": "mocapfill-decisions", "version": 1, "mocapfill": "0.1.0",
+    {"format": "mocapfill-decisions", "version": 2, "mocapfill": "0.1.0",
      "take": "<Motion.fingerprint() of the take before the fill>", "file": "take.c3d",
+     "fill": {"edges": "leave", "max_gap": null, "network": "shipped", "gap_network": "shipped",
+              "blend": "shipped", "corpus": [], "models": "<sha256 of the shipped models it used>"},
      "gaps": [{"marker": "Male:LKNE", "first": 121, "last": 135, "choice": "rigid"},
               {"marker": "Male:RTOE", "first": 410, "last": 470, "choice": "unfilled"}]}
 
 ``first`` and ``last`` are the gap's first and last frames as the file numbers them (its first
 frame and on, as ``fill`` prints them); ``choice`` is ``"blend"`` (the default), a member's name
 (that member's own estimate of the gap, the values the blend weighed) or ``"unfilled"`` (the gap
-left missing, its reason "left by decision (FILE)"). A gap not named keeps the blend.
+left missing, its reason "left by decision (FILE)"). A gap not named keeps the blend. ``fill``
+is what decides the default fill's result beside the take (:func:`fill_identity`): its options
+and the shipped models it used.
 
 The file is read as untrusted and refused in one line naming it (:class:`MotionFileError`) if
 it is not such a file, was made by another mocapfill version (the members' estimates, and so
-what a choice means, may differ) or for another take (its fingerprint), or names a gap the
-default fill does not fill, a member that did not fill the gap whole, or a gap twice. Every
-check is made before anything is written.
+what a choice means, may differ), for another take (its fingerprint) or by a fill with other
+options or models (:func:`check_fill`), or names a gap the default fill does not fill, a member
+that did not fill the gap whole, or a gap twice. Every check is made before anything is
+written.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
+import math
 import os
 import re
 from collections import Counter
 from dataclasses import dataclass, replace
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -37,12 +46,17 @@ from ..gaps import Gap
 from ..io.errors import MotionFileError, printable
 from ..io.jsonfile import read_json, write_json
 from ..motion import Motion
+from ..shipped import BIDIR, BLEND as SHIPPED_BLEND, LSTM, shipped
 from .uncertainty import sample_sigma, shipped_uncertainty
 
 FORMAT = "mocapfill-decisions"
-VERSION = 1
+VERSION = 2
 BLEND, UNFILLED = "blend", "unfilled"
-KEYS = ("format", "version", "mocapfill", "take", "file", "gaps")
+KEYS = ("format", "version", "mocapfill", "take", "file", "fill", "gaps")
+#: what decides the default fill's result beside the take (:func:`fill_identity`), in the order
+#: a refusal names the first that differs
+FILL_KEYS = ("edges", "max_gap", "network", "gap_network", "blend", "corpus", "models")
+SHIPPED, NONE, IN_MEMORY = "shipped", "none", "in memory"
 GAP_KEYS = ("marker", "first", "last", "choice")
 FINGERPRINT = re.compile(r"[0-9a-f]{64}")
 SHOWN = 40  # characters of a value that a refusal quotes
@@ -57,6 +71,140 @@ def left_reason(path: str | os.PathLike[str]) -> str:
     'left by decision (choices.json)'
     """
     return f"left by decision ({printable(Path(path).name)})"
+
+
+@lru_cache(maxsize=16)
+def _file_sha256(path: str, size: int, mtime: int) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def file_sha256(path: str | os.PathLike[str]) -> str:
+    """The SHA-256 of a file's bytes (64 hex digits), once per file and version of it.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> path = Path(tempfile.mkdtemp()) / "x.bin"
+    >>> _ = path.write_bytes(b"abc")
+    >>> file_sha256(path)[:16]
+    'ba7816bf8f01cfea'
+    """
+    stat = os.stat(path)
+    return _file_sha256(os.path.realpath(path), stat.st_size, stat.st_mtime_ns)
+
+
+def _source(value: Any, what: str) -> str:
+    """A model or blend as a fill identity holds it: "shipped", "none", "sha256:<its file's
+    SHA-256>", or for one given loaded in Python "in memory" (a blend: the SHA-256 of its JSON)."""
+    if value is None or value is False:
+        return NONE
+    if isinstance(value, str) and value == SHIPPED:
+        return SHIPPED
+    if isinstance(value, (str, os.PathLike)):
+        try:
+            return "sha256:" + file_sha256(value)
+        except OSError as exc:
+            raise MotionFileError(value, f"cannot read the {what} file ({exc.strerror or type(exc).__name__})") \
+                from None
+    to_dict = getattr(value, "to_dict", None)
+    if what == "blend" and callable(to_dict):
+        return "sha256:" + hashlib.sha256(json.dumps(to_dict(), sort_keys=True).encode()).hexdigest()
+    return IN_MEMORY
+
+
+def fill_identity(edges: str = "leave", max_gap: float | None = None, network: Any = SHIPPED,
+                  gap_network: Any = SHIPPED, blend: Any = None, corpus: Sequence[Motion] = ()) -> dict:
+    """What decides the default fill's result beside the take, as a decisions file records it
+    (``AutoFill``'s parameters, ``fill``'s options; ``jobs`` changes nothing): ``edges``,
+    ``max_gap`` (seconds, None for no limit), ``network`` and ``gap_network`` ("shipped",
+    None, a model file or a loaded model), ``blend`` (None: the shipped one; a blend file or a
+    loaded ``BlendModel``), ``corpus`` (the takes, by their fingerprints) and ``models``: a
+    SHA-256 of the shipped model files it uses (the blend, the LSTM, the gap network), which
+    another mocapfill with other shipped models has other. The one place this is computed:
+    ``AutoFill.identity``, ``FillSettings.identity``.
+
+    Examples
+    --------
+    >>> identity = fill_identity()  # the default fill as ``fill`` runs it with no option
+    >>> [identity[k] for k in FILL_KEYS[:-1]]
+    ['leave', None, 'shipped', 'shipped', 'shipped', []]
+    >>> fill_identity(network=None, gap_network=None)["models"] == identity["models"]  # the blend alone
+    False
+    """
+    max_gap = None if max_gap is None or math.isinf(max_gap) else float(max_gap)
+    network, gap_network = _source(network, "network"), _source(gap_network, "gap network")
+    blend = SHIPPED if blend is None else _source(blend, "blend")
+    used = [name for name, source in ((SHIPPED_BLEND, blend), (LSTM, network), (BIDIR, gap_network))
+            if source == SHIPPED]
+    digest = hashlib.sha256(b"mocapfill shipped models v1\0")
+    for name in used:
+        path = shipped(name)
+        digest.update(f"{name}:{file_sha256(path) if path is not None else 'missing'}\n".encode())
+    return {"edges": str(edges), "max_gap": max_gap, "network": network, "gap_network": gap_network,
+            "blend": blend, "corpus": [take.fingerprint() for take in corpus], "models": digest.hexdigest()}
+
+
+def _said(key: str, value: Any) -> str:
+    """A fill identity's ``key`` as the options that give it."""
+    if key == "edges":
+        return f"--edges {printable(str(value))[:SHOWN]}"
+    if key == "max_gap":
+        return "no --max-gap" if value is None else f"--max-gap {value:g} s" if isinstance(value, (int, float)) \
+            else f"--max-gap {_shown(value)}"
+    if key == "corpus":
+        return "no --corpus" if not value else f"--corpus of {len(value)} takes" if isinstance(value, list) \
+            else f"--corpus {_shown(value)}"
+    what = {"network": ("the shipped network", "--no-network", "--model"),
+            "gap_network": ("the shipped gap network", "no gap network (--no-network)", "a gap network file"),
+            "blend": ("the shipped blend", "no blend", "--blend")}[key]
+    if value == SHIPPED:
+        return what[0]
+    if value == NONE:
+        return what[1]
+    if value == IN_MEMORY:
+        return f"a {key.replace('_', ' ')} given in Python"
+    if isinstance(value, str) and value.startswith("sha256:"):
+        return f"{what[2]} (sha256 {value[7:19]})"
+    return f"{key} {_shown(value)}"
+
+
+def check_fill(decisions: "Decisions", identity: dict | None) -> None:
+    """MotionFileError naming the file, in one line, unless the fill it was decided on is this
+    one (``identity``: :func:`fill_identity` of the fill that honours it): the first option that
+    differs, or the shipped models. Cheap: made before the fill.
+
+    Examples
+    --------
+    >>> d = Decisions("choices.json", "0" * 64, "0.1.0", (), fill_identity(edges="fill"))
+    >>> check_fill(d, fill_identity(edges="fill"))  # the same fill: nothing to say
+    >>> check_fill(d, fill_identity())
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.MotionFileError: choices.json: made with --edges fill; this fill has --edges leave: fill with the options it was made with, or decide again on this fill's report
+    >>> check_fill(replace(d, fill={**d.fill, "models": "0" * 64}), fill_identity(edges="fill"))
+    Traceback (most recent call last):
+    ...
+    mocapfill.io.errors.MotionFileError: choices.json: made by another mocapfill (its shipped models differ): decide again on this mocapfill's report
+    """
+    if identity is None:
+        raise MotionFileError(decisions.path, "the fill to honour it records not what made it "
+                                              "(FillResult.members.fill: AutoFill sets it)")
+    for key in FILL_KEYS:
+        made, this = decisions.fill.get(key), identity.get(key)
+        if made == this:
+            continue
+        if key == "models":
+            raise MotionFileError(decisions.path, "made by another mocapfill (its shipped models differ): decide "
+                                                  "again on this mocapfill's report")
+        a, b = _said(key, made), _said(key, this)
+        if a == b:
+            a, b = a + " (others)", b
+        raise MotionFileError(decisions.path, f"made with {a}; this fill has {b}: fill with the options it was "
+                                              "made with, or decide again on this fill's report")
 
 
 @dataclass(frozen=True)
@@ -83,21 +231,24 @@ class Decision:
 @dataclass(frozen=True)
 class Decisions:
     """A decisions file as read (:func:`read_decisions`): where it came from, the take's
-    fingerprint, the mocapfill version that made it and the gaps' choices."""
+    fingerprint, the mocapfill version that made it, the gaps' choices and the fill they were
+    made on (:func:`fill_identity`)."""
 
     path: str
     take: str
     mocapfill: str
     gaps: tuple[Decision, ...]
+    fill: dict
 
     @property
     def name(self) -> str:
         return Path(self.path).name
 
 
-def decisions_dict(take: Motion, choices: Sequence[Decision], file: str = "") -> dict:
+def decisions_dict(take: Motion, choices: Sequence[Decision], file: str = "", fill: dict | None = None) -> dict:
     """The JSON a decisions file holds, for ``take`` (the take before the fill; ``file``: its
-    file's name, for the reader): what the report's page exports.
+    file's name, for the reader) and the fill ``fill`` (:func:`fill_identity`: the result's
+    ``members.fill``; None: the default fill with no option): what the report's page exports.
 
     Examples
     --------
@@ -108,12 +259,12 @@ def decisions_dict(take: Motion, choices: Sequence[Decision], file: str = "") ->
     ('mocapfill-decisions', True, [{'marker': 'Male:LKNE', 'first': 21, 'last': 35, 'choice': 'unfilled'}])
     """
     return {"format": FORMAT, "version": VERSION, "mocapfill": __version__, "take": take.fingerprint(),
-            "file": file, "gaps": [{"marker": d.marker, "first": int(d.first), "last": int(d.last),
+            "file": file, "fill": fill_identity() if fill is None else dict(fill), "gaps": [{"marker": d.marker, "first": int(d.first), "last": int(d.last),
                                     "choice": d.choice} for d in choices]}
 
 
 def write_decisions(path: str | os.PathLike[str], take: Motion, choices: Sequence[Decision], file: str = "",
-                    overwrite: bool = False) -> Path:
+                    overwrite: bool = False, fill: dict | None = None) -> Path:
     """Write a decisions file (:func:`decisions_dict`) atomically, as the page's Export does.
 
     Examples
@@ -126,7 +277,7 @@ def write_decisions(path: str | os.PathLike[str], take: Motion, choices: Sequenc
     >>> read_decisions(path).gaps
     (Decision(marker='Male:LKNE', first=21, last=35, choice='spline'),)
     """
-    write_json(path, decisions_dict(take, choices, file), overwrite=overwrite)
+    write_json(path, decisions_dict(take, choices, file, fill), overwrite=overwrite)
     return Path(path)
 
 
@@ -149,7 +300,7 @@ def read_decisions(path: str | os.PathLike[str]) -> Decisions:
     --------
     >>> import json, tempfile
     >>> path = Path(tempfile.mkdtemp()) / "choices.json"
-    >>> _ = path.write_text(json.dumps({"format": "mocapfill-decisions", "version": 1, "mocapfill": "0.0.1",
+    >>> _ = path.write_text(json.dumps({"format": "mocapfill-decisions", "version": 2, "mocapfill": "0.0.1",
     ...                                 "take": "0" * 64, "gaps": []}))
     >>> read_decisions(path)
     Traceback (most recent call last):
@@ -177,6 +328,10 @@ def read_decisions(path: str | os.PathLike[str]) -> Decisions:
     take = data.get("take")
     if not isinstance(take, str) or not FINGERPRINT.fullmatch(take):
         raise MotionFileError(path, "no take fingerprint ('take': 64 hex digits)")
+    fill = data.get("fill")
+    if not isinstance(fill, dict) or set(fill) != set(FILL_KEYS):
+        raise MotionFileError(path, "no record of the fill it was made on ('fill': its "
+                                    f"{', '.join(FILL_KEYS)})")
     gaps = data.get("gaps")
     if not isinstance(gaps, list):
         raise MotionFileError(path, "'gaps' is not a list")
@@ -199,7 +354,7 @@ def read_decisions(path: str | os.PathLike[str]) -> Decisions:
             raise MotionFileError(path, f"gap {k}: choice {_shown(g['choice'])} is not 'blend', a member or "
                                         "'unfilled'")
         out.append(Decision(g["marker"], g["first"], g["last"], g["choice"]))
-    return Decisions(str(path), take, made_by, tuple(out))
+    return Decisions(str(path), take, made_by, tuple(out), fill)
 
 
 def check_take(decisions: Decisions, take: Motion, take_name: str = "the take") -> None:
@@ -279,7 +434,8 @@ def apply_decisions(take: Motion, result: FillResult, decisions: Decisions, take
     source the member; a gap given ``"unfilled"`` is left missing, its reason
     :func:`left_reason` (first among ``left``, which ``fill``'s summary lists); every other sample
     is the fill's as it was. MotionFileError naming the file, before anything changes, for a file
-    of another take or a decision the fill cannot take.
+    of another take or fill (``result.members.fill``: :func:`check_fill`) or a decision the fill
+    cannot take.
 
     Examples
     --------
@@ -293,7 +449,7 @@ def apply_decisions(take: Motion, result: FillResult, decisions: Decisions, take
     >>> gappy = take.with_positions(pos)
     >>> result = AutoFill(network=None, gap_network=None, jobs=1).transform(gappy)
     >>> choices = [Decision(take.labels[4], 51, 70, "spline"), Decision(take.labels[6], 101, 110, "unfilled")]
-    >>> path = write_decisions(Path(tempfile.mkdtemp()) / "choices.json", gappy, choices)
+    >>> path = write_decisions(Path(tempfile.mkdtemp()) / "choices.json", gappy, choices, fill=result.members.fill)
     >>> decided = apply_decisions(gappy, result, read_decisions(path))
     >>> spline = result.members.estimate("spline", result.members.gap(4, 50, 70))
     >>> bool(np.array_equal(decided.motion.positions[50:70, 4] * take.scale_to_mm(), spline))
@@ -302,6 +458,8 @@ def apply_decisions(take: Motion, result: FillResult, decisions: Decisions, take
     (20, ['left by decision (choices.json)'])
     """
     check_take(decisions, take, take_name)
+    if result.members is not None:
+        check_fill(decisions, result.members.fill)
     chosen = _resolve(decisions, take, result, take_name)
     if not chosen:
         return result

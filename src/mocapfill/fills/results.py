@@ -16,7 +16,7 @@ import html
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -75,7 +75,9 @@ class MemberEstimates:
     from the median of the others' (3D RMS over the gap, mm; NaN with fewer than two others, the
     blend's disagreement feature); ``weights`` (members, gaps): its weight in the blend;
     ``blend_mm`` (gaps,): the blend's expected error; ``blended`` (gaps,): the gaps the fill
-    filled by the blend (not left, not held by ``edges="hold"``), the ones a decision may change.
+    filled by the blend (not left, not held by ``edges="hold"``), the ones a decision may change;
+    ``fill``: what made this fill's result beside the take, its options and shipped models
+    (``ensemble.decisions.fill_identity``), which a decisions file records and is checked against.
 
     Examples
     --------
@@ -97,6 +99,7 @@ class MemberEstimates:
     weights: np.ndarray
     blend_mm: np.ndarray
     blended: np.ndarray
+    fill: Mapping[str, Any] | None = None
 
     def __len__(self) -> int:
         return int(self.points.size)

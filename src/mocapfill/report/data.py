@@ -237,8 +237,8 @@ def _u16(values: np.ndarray) -> np.ndarray:
 
 def _decide_data(report: ReportInput, rows: np.ndarray, kept: np.ndarray, starts: np.ndarray, stops: np.ndarray,
                  step: int, lo: np.ndarray, quantum: float, min_length: int | None) -> dict:
-    """What the page's per-gap decisions need: the take's fingerprint and this version (the
-    exported file names them), the members, per page gap whether it can be decided (0: no, 1:
+    """What the page's per-gap decisions need: the take's fingerprint, this version and the
+    fill's identity (its options and shipped models: the exported file names them), the members, per page gap whether it can be decided (0: no, 1:
     keep the blend or leave it unfilled, 2: its members' estimates are here too) and, per gap
     with its members (``kept`` of the decidable ones, the longest first where the budget is
     short), each member's expected error, how far it strays from the others, its weight, whether
@@ -264,6 +264,7 @@ def _decide_data(report: ReportInput, rows: np.ndarray, kept: np.ndarray, starts
     packed_tracks = np.concatenate(tracks) if tracks else np.zeros(0, np.int16)
     return {
         "fingerprint": report.original.fingerprint(), "mocapfill": __version__, "file": printable(report.title),
+        "fill": None if members.fill is None else dict(members.fill),
         "members": list(members.members), "decidable": _b64(decidable),
         "expected": _b64(_u16(members.expected_mm[:, g].T)), "strays": _b64(_u16(members.strays_mm[:, g].T)),
         "weights": _b64(np.clip(np.round(members.weights[:, g].T * 200), 0, 200).astype(np.uint8)),

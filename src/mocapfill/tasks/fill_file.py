@@ -13,10 +13,11 @@ from __future__ import annotations
 import os
 import time
 from contextlib import nullcontext
+from dataclasses import replace
 from pathlib import Path
 from typing import Sequence
 
-from ..ensemble.decisions import Decisions, apply_decisions, check_take, read_decisions
+from ..ensemble.decisions import Decisions, apply_decisions, check_fill, check_take, read_decisions
 from ..errors import TakeError
 from ..fills import FillResult
 from ..fills.parallel import thread_limit
@@ -63,7 +64,9 @@ def fill_motion(motion: Motion, settings: FillSettings = FillSettings(), threads
                 decisions: Decisions | None = None, take_name: str = "the take") -> FillResult:
     """Fill ``motion`` with the method ``settings`` name, the numerical libraries on at most
     ``threads`` threads where given, honouring ``decisions`` (read from ``settings.decisions``
-    if not given: ``ensemble.decisions``) (SettingsError, TakeError, MotionFileError for a model,
+    if not given: ``ensemble.decisions``; refused before the work if made on a fill with other
+    options or models, ``settings.identity()``, which the result's ``members.fill`` records)
+    (SettingsError, TakeError, MotionFileError for a model,
     blend or decisions file that cannot be read or is not this take's).
 
     Examples
@@ -77,8 +80,13 @@ def fill_motion(motion: Motion, settings: FillSettings = FillSettings(), threads
         decisions = read_decisions(settings.decisions)
         check_take(decisions, motion, take_name)  # before the work
     method = settings.build()
+    identity = settings.identity()  # by file (--model, --blend reach the fill loaded)
+    if decisions is not None:
+        check_fill(decisions, identity)  # before the work
     with thread_limit(threads) if threads else nullcontext():
         result = method.fit_transform(motion)
+    if result.members is not None and identity is not None:
+        result = replace(result, members=replace(result.members, fill=identity))
     return result if decisions is None else apply_decisions(motion, result, decisions, take_name)
 
 

@@ -14,6 +14,7 @@ from pathlib import Path
 from functools import lru_cache
 
 from ..ensemble.blend_model import BlendModel
+from ..ensemble.decisions import fill_identity
 from ..fills import FillMethod
 from ..io import MotionFileError, find_takes, read_motion
 from ..methods import GAP_NETWORK, METHODS, NETWORKS, get_method
@@ -138,6 +139,26 @@ class FillSettings:
         if self.corpus:  # the self-similarity fill (check allows no other)
             return get_method(self.method, corpus=read_corpus(self.corpus), **common)
         return get_method(self.method, **common)
+
+    def identity(self) -> dict | None:
+        """What decides the default fill's result beside the take, as a decisions file records it
+        (``ensemble.decisions.fill_identity``: the model and blend files by their SHA-256, the
+        corpus's takes by their fingerprints); None for another method, which has no decisions.
+
+        Examples
+        --------
+        >>> from mocapfill.ensemble.decisions import fill_identity
+        >>> FillSettings().identity() == fill_identity()
+        True
+        >>> FillSettings(edges="fill", max_gap=0.5, network=False).identity()["network"]
+        'none'
+        >>> FillSettings(method="spline").identity() is None
+        True
+        """
+        if self.method != "auto" or self.online:
+            return None
+        return fill_identity(self.edges, self.max_gap, (self.model or "shipped") if self.network else None,
+                             "shipped" if self.network else None, self.blend, read_corpus(self.corpus))
 
     def shipped_model(self) -> str | None:
         """The model file ``--method`` uses where no ``--model`` is given: the shipped LSTM

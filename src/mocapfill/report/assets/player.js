@@ -528,8 +528,8 @@
       marker: D.labels[G.point[i]], first: D.first_frame + G.start[i], last: D.first_frame + G.stop[i] - 1,
       choice: choices.get(i),
     }));
-    return { format: 'mocapfill-decisions', version: 1, mocapfill: DD.mocapfill, take: DD.fingerprint, file: DD.file,
-      gaps };
+    return { format: 'mocapfill-decisions', version: 2, mocapfill: DD.mocapfill, take: DD.fingerprint, file: DD.file,
+      fill: DD.fill, gaps };
   }
   const exportName = () => `${(DD.file || 'take').replace(/\.[^.]*$/, '') || 'take'}.decisions.json`;
   function exportDecisions() {
