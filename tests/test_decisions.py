@@ -338,13 +338,21 @@ def test_the_report_carries_the_members_estimates_within_its_budget(take):
         at += m * n * 3
     else:
         raise AssertionError("the long gap is not in the page")
-    # a small budget: frames decimated and the members' estimates kept for the longest gaps only
+    # a small budget: frames decimated and the members' tracks kept for the longest gaps only;
+    # the numbers per gap (expected error, strays, weight, filled whole) for every decidable gap
     small = pack(report_input(motion, result, "take.c3d"), max_bytes=30_000)
     kept = np.frombuffer(base64.b64decode(small["decide"]["decidable"]), np.uint8)
-    assert small["step"] > 1 and 0 < (kept == 2).sum() < (kept > 0).sum() == decide["decidable_count"]
+    assert small["step"] > 1 and 0 < (kept == 2).sum() == small["decide"]["drawn"] < (kept > 0).sum() \
+        == decide["decidable_count"] == small["decide"]["rows"]
     lengths = stops - starts
     assert lengths[kept == 2].min() >= lengths[kept == 1].max()
     assert small["decide"]["min_length"] == lengths[kept == 2].min()
+    rows = decide["decidable_count"]
+    for key, dtype in (("expected", np.uint16), ("strays", np.uint16), ("weights", np.uint8), ("whole", np.uint8)):
+        values = np.frombuffer(base64.b64decode(small["decide"][key]), dtype)
+        assert values.size == rows * m and np.array_equal(values, np.frombuffer(base64.b64decode(decide[key]), dtype))
+    whole = np.frombuffer(base64.b64decode(small["decide"]["whole"]), np.uint8).reshape(rows, m)
+    assert np.array_equal(whole.astype(bool), members.whole()[:, members.blended].T)
     packed = sum(len(v) for v in small["decide"].values() if isinstance(v, str)) * 3 / 4
     assert packed <= 30_000 / 3 + 500
 
@@ -384,4 +392,5 @@ def test_a_long_take_of_many_gaps_keeps_its_page_within_budget():
                                   re.S).group(1))
     decide = data["decide"]
     assert data["step"] <= before["step"] + 2
-    assert 0 < decide["rows"] < decide["decidable_count"] == int(blended.sum()) and decide["min_length"] > 1
+    assert 0 < decide["drawn"] < decide["rows"] == decide["decidable_count"] == int(blended.sum())
+    assert decide["min_length"] > 1

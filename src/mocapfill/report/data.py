@@ -27,7 +27,8 @@ from .segments import segments
 
 #: the packed arrays' budget (bytes; base64 makes it 16 MB in the page): decimation keeps a take within it
 MAX_BYTES = 12_000_000
-#: the share of the budget the members' estimates may take at most (the longest gaps' first)
+#: the share of the budget the members' part may take (past the per-gap numbers, which every
+#: decidable gap gets: its members' tracks, the longest gaps' first)
 DECIDE_SHARE = 1 / 3
 NONE16 = 65535  # a uint16 number not known
 OBSERVED, FILLED, MISSING = 0, 1, 2
@@ -158,23 +159,27 @@ def pack(report: ReportInput, max_bytes: int = MAX_BYTES) -> dict:
         g_sigma = np.zeros(0)
     g_sigma = np.where(np.isfinite(g_sigma), np.clip(np.round(g_sigma * 10.0), 0, 65534), 65535).astype(np.uint16)
     # the frames, and the members' estimates of the gaps a user may decide: decimated alike, to
-    # the budget the gaps leave (the estimates of the longest gaps first, within their share)
+    # the budget the gaps leave (the tracks of the longest gaps first, within their share)
     per_frame = p * (3 * 2 + 1 + 2)
     rows = _decidable(report.members, cols, points, starts, stops)
     n_members = len(report.members.members) if report.members is not None else 0
-    per_row, per_sample = 15 * n_members + 3, 6 * n_members  # a gap's numbers and a track's rounding; a sample
+    # per decidable gap its numbers (expected error, strays: uint16, weight, filled whole: uint8,
+    # per member; the blend's expected error), always sent; per gap with its members' tracks one
+    # shown frame of rounding per member, and 3 int16 per member and shown frame inside the gap
+    per_numbers, per_row, per_sample = 6 * n_members + 2, 6 * n_members, 6 * n_members
     lengths = (stops - starts)[rows >= 0] if points.size else np.zeros(0, int)
-    avail, share = max_bytes - 15 * points.size, DECIDE_SHARE * max_bytes
+    numbers = per_numbers * lengths.size
+    avail, share = max_bytes - 15 * points.size - numbers, max(0.0, DECIDE_SHARE * max_bytes - numbers)
 
-    def members_bytes(step: int) -> float:  # the members' part at a step, within its share
+    def tracks_bytes(step: int) -> float:  # the members' tracks at a step, within what their share leaves
         return min(share, per_row * lengths.size + per_sample * float(lengths.sum()) / step)
 
     step = max(1, int(np.ceil(n * per_frame / max(max_bytes // 4, avail))))  # the frames' own step
-    while n * per_frame / step > max(max_bytes // 4, avail - members_bytes(step)):
+    while n * per_frame / step > max(max_bytes // 4, avail - tracks_bytes(step)):
         step += 1
     cost = per_row + per_sample * lengths / step
     kept = np.ones(lengths.size, bool)
-    if cost.sum() > share:  # the longest gaps' estimates that fit their share
+    if cost.sum() > share:  # the longest gaps' tracks that fit the share
         order = np.argsort(-lengths, kind="stable")
         kept[:] = False
         kept[order[np.cumsum(cost[order]) <= share]] = True
@@ -238,23 +243,24 @@ def _u16(values: np.ndarray) -> np.ndarray:
 def _decide_data(report: ReportInput, rows: np.ndarray, kept: np.ndarray, starts: np.ndarray, stops: np.ndarray,
                  step: int, lo: np.ndarray, quantum: float, min_length: int | None) -> dict:
     """What the page's per-gap decisions need: the take's fingerprint, this version and the
-    fill's identity (its options and shipped models: the exported file names them), the members, per page gap whether it can be decided (0: no, 1:
-    keep the blend or leave it unfilled, 2: its members' estimates are here too) and, per gap
-    with its members (``kept`` of the decidable ones, the longest first where the budget is
-    short), each member's expected error, how far it strays from the others, its weight, whether
-    it filled the gap whole and its estimate at the shown frames inside the gap (as the frames
-    are decimated and quantised; clipped to the take's box)."""
+    fill's identity (its options and shipped models: the exported file names them), the members,
+    per page gap whether it can be decided (0: no, 1: yes, its members' tracks not drawn, to keep
+    the page small, 2: yes, its members' tracks here too) and, per decidable gap, each member's
+    expected error, how far it strays from the others, its weight and whether it filled the gap
+    whole, and the blend's expected error; per gap with its tracks (``kept`` of the decidable
+    ones, the longest first where the budget is short), each member's estimate at the shown
+    frames inside the gap (as the frames are decimated and quantised; clipped to the take's box)."""
     members = report.members
     m = len(members.members)
     decidable = np.zeros(rows.size, np.uint8)
     decidable[rows >= 0] = 1
-    with_members = np.flatnonzero(rows >= 0)[kept]
-    decidable[with_members] = 2
-    g = rows[with_members]
+    with_tracks = np.flatnonzero(rows >= 0)[kept]
+    decidable[with_tracks] = 2
+    g = rows[rows >= 0]  # every decidable gap's numbers
     whole = members.whole()[:, g].T if g.size else np.zeros((0, m), bool)
     offsets = members.offsets()
     tracks = []
-    for k, i in zip(with_members, g):
+    for k, i in zip(with_tracks, rows[with_tracks]):
         f = np.arange(-(-int(starts[k]) // step), -(-int(stops[k]) // step)) * step  # shown frames inside the gap
         rel = f - int(starts[k]) + int(offsets[i])
         for name in members.members:
@@ -269,6 +275,7 @@ def _decide_data(report: ReportInput, rows: np.ndarray, kept: np.ndarray, starts
         "expected": _b64(_u16(members.expected_mm[:, g].T)), "strays": _b64(_u16(members.strays_mm[:, g].T)),
         "weights": _b64(np.clip(np.round(members.weights[:, g].T * 200), 0, 200).astype(np.uint8)),
         "whole": _b64(whole.astype(np.uint8)), "blend": _b64(_u16(members.blend_mm[g])),
-        "tracks": _b64(packed_tracks), "rows": int(g.size), "decidable_count": int((rows >= 0).sum()),
+        "tracks": _b64(packed_tracks), "rows": int(g.size), "drawn": int(with_tracks.size),
+        "decidable_count": int((rows >= 0).sum()),
         "min_length": min_length,
     }

@@ -31,14 +31,18 @@
     strays: decode(DD.strays, Uint16Array), weights: decode(DD.weights, Uint8Array),
     whole: decode(DD.whole, Uint8Array), blend: decode(DD.blend, Uint16Array), tracks: decode(DD.tracks, Int16Array),
   } : null;
-  // per gap with its members' estimates: its row in the per-gap arrays and where its tracks begin
-  // (each member's estimate at the shown frames inside the gap, gap after gap, member after member)
-  const rowOf = new Int32Array(G.n).fill(-1), trackAt = [];
+  // per decidable gap its row in the per-gap arrays (every decidable gap has its numbers) and,
+  // where its members' tracks are in the page (decidable 2; 1: not drawn, to keep the page
+  // small), where they begin: each member's estimate at the shown frames inside the gap, gap
+  // after gap, member after member
+  const rowOf = new Int32Array(G.n).fill(-1), trackAt = new Float64Array(G.n).fill(-1);
   if (X) {
     let at = 0;
     for (let i = 0, r = 0; i < G.n; i++) {
+      if (!X.decidable[i]) continue;
+      rowOf[i] = r++;
       if (X.decidable[i] !== 2) continue;
-      rowOf[i] = r++; trackAt.push(at);
+      trackAt[i] = at;
       at += (Math.ceil(G.stop[i] / STEP) - Math.ceil(G.start[i] / STEP)) * 3 * DM;
     }
   }
@@ -418,11 +422,11 @@
   // for each member that filled it whole
   function memberTracks(i, axis) {
     const r = rowOf[i];
-    if (!X || r < 0) return [];
+    if (!X || r < 0 || trackAt[i] < 0) return [];
     const count = Math.ceil(G.stop[i] / STEP) - Math.ceil(G.start[i] / STEP), out = [];
     for (let m = 0; m < DM; m++) {
       if (!X.whole[r * DM + m]) continue;
-      const at = trackAt[r] + m * count * 3, values = [];
+      const at = trackAt[i] + m * count * 3, values = [];
       for (let j = 0; j < count; j++) {
         const q = X.tracks[at + j * 3 + axis];
         values.push(q === -32768 ? NaN : D.origin[axis] + (q + D.offset) * D.quantum);
@@ -432,8 +436,8 @@
     return out;
   }
   const mm = (q) => q === 65535 ? '—' : `${(q / 10).toFixed(1)} mm`;
-  // whether gap i may take choice c: the blend and no fill where it can be decided at all, a
-  // member where its estimate of the gap is here and whole
+  // whether gap i may take choice c: the blend, no fill or a member that filled it whole, where
+  // it can be decided at all (its members' tracks drawn or not)
   function allowed(i, c) {
     if (!X || !X.decidable[i]) return false;
     if (c === 'blend' || c === 'unfilled') return true;
@@ -506,8 +510,10 @@
     }
     option('unfilled', LEFT_COLOUR, 'leave it unfilled', [cell(''), cell(''), cell('')], true);
     table.replaceChildren(...rows);
-    note.textContent = r >= 0 ? '' : `The members' estimates of gaps shorter than ${DD.min_length} frames are not ` +
-      'in this page (its size budget keeps the longest gaps\' ones): keep the blend or leave it unfilled.';
+    note.textContent = X.decidable[i] === 2 ? '' : 'The members\' tracks of this gap are not drawn, to keep the ' +
+      `page small (its size budget keeps the longest gaps' ones${DD.min_length ? `: ${DD.min_length} frames and ` +
+      'longer' : ''}); a member ` +
+      'can still be chosen: fill --decisions computes its estimate again.';
   }
   // gap i's choice for every gap that passes test (the gaps that cannot take it are skipped)
   function chooseMany(i, test) {
@@ -519,8 +525,7 @@
     }
     changed();
     document.getElementById('decide-note').textContent = `${c === 'blend' ? 'the blend' : c === 'unfilled' ?
-      'no fill' : c}: ${set} gaps` + (skipped ? `; ${skipped} skipped (${c} did not fill them whole, or their ` +
-      'estimates are not in the page)' : '');
+      'no fill' : c}: ${set} gaps` + (skipped ? `; ${skipped} skipped (${c} did not fill them whole)` : '');
     return set;
   }
   function decisions() {
