@@ -52,7 +52,7 @@ def gap_of(motion, result, point, start):
     members = result.members
     g = int(np.flatnonzero((members.points == point) & (members.starts == start))[0])
     first = motion.first_frame + start
-    return g, Decision(motion.labels[point], first, first + int(members.stops[g] - members.starts[g]) - 1, "")
+    return g, Decision(motion.labels[point], first, first + int(members.stops[g] - members.starts[g]) - 1, "", point)
 
 
 def short_gap(result):
@@ -175,6 +175,36 @@ def test_the_page_records_its_fill_and_only_that_fill_honours_it(take, tmp_path,
     assert not (tmp_path / "o.c3d").exists()
 
 
+def test_two_markers_of_one_label_are_told_apart_by_their_point(take, tmp_path):
+    """A label two markers share: the page offers both markers' gaps and names each gap's point,
+    so the file it exports decides the marker it was made on."""
+    import dataclasses
+
+    from mocapfill.tasks.fill_file import fill_motion
+
+    _, _, motion, _ = take
+    labels = list(motion.labels)
+    labels[6] = labels[5]
+    twin = dataclasses.replace(motion, labels=tuple(labels))
+    result = fill_motion(twin, FillSettings(network=False))
+    data = pack(report_input(twin, result, "twin.c3d"))
+    points = np.frombuffer(base64.b64decode(data["gaps"]["point"]), np.uint16)
+    decidable = np.frombuffer(base64.b64decode(data["decide"]["decidable"]), np.uint8)
+    page_points = np.asarray(data["decide"]["points"])[points]
+    assert (decidable[page_points == 5] > 0).any() and (decidable[page_points == 6] > 0).any()
+    members = result.members
+    g = int(np.flatnonzero(members.blended & (members.points == 6))[0])
+    a, b = int(members.starts[g]), int(members.stops[g])
+    first = twin.first_frame
+    mine = Decision(labels[5], first + a, first + b - 1, "unfilled", point=6)
+    with pytest.raises(ValueError, match="2 markers labelled"):
+        decisions_dict(twin, [dataclasses.replace(mine, point=None)])
+    path = write_decisions(tmp_path / "choices.json", twin, [mine], fill=members.fill)
+    decided = apply_decisions(twin, result, read_decisions(path), "twin.c3d")
+    assert np.isnan(decided.motion.positions[a:b, 6]).all() and decided.left[0].gap.point == 6
+    assert np.array_equal(decided.motion.positions[:, 5], result.motion.positions[:, 5], equal_nan=True)
+
+
 def decisions_text(motion, **change):
     data = decisions_dict(motion, [Decision(motion.labels[5], motion.first_frame + 200, motion.first_frame + 399,
                                             "pca")])
@@ -208,15 +238,17 @@ BEFORE = {
     "no fingerprint": (lambda m: decisions_text(m, take="abc"), "no take fingerprint"),
     "unknown key": (lambda m: decisions_text(m, comment="x"), "unknown key 'comment'"),
     "gaps not a list": (lambda m: decisions_text(m, gaps={}), "'gaps' is not a list"),
-    "a gap without its choice": (lambda m: decisions_text(m, gaps=[{"marker": "A", "first": 1, "last": 2}]),
+    "a gap without its choice": (lambda m: decisions_text(m, gaps=[{"marker": "A", "point": 0, "first": 1, "last": 2}]),
                                  "gap 1: no 'choice'"),
-    "frames as floats": (lambda m: decisions_text(m, gaps=[{"marker": "A", "first": 1.5, "last": 2, "choice": "pca"}]),
+    "frames as floats": (lambda m: decisions_text(m, gaps=[{"marker": "A", "point": 0, "first": 1.5, "last": 2, "choice": "pca"}]),
                          "gap 1: frames 1.5 to 2 are not whole numbers"),
-    "frames as booleans": (lambda m: decisions_text(m, gaps=[{"marker": "A", "first": True, "last": 2,
+    "frames as booleans": (lambda m: decisions_text(m, gaps=[{"marker": "A", "point": 0, "first": True, "last": 2,
                                                               "choice": "pca"}]), "are not whole numbers"),
-    "last before first": (lambda m: decisions_text(m, gaps=[{"marker": "A", "first": 9, "last": 2, "choice": "pca"}]),
+    "last before first": (lambda m: decisions_text(m, gaps=[{"marker": "A", "point": 0, "first": 9, "last": 2, "choice": "pca"}]),
                           "first to last"),
-    "a choice not text": (lambda m: decisions_text(m, gaps=[{"marker": "A", "first": 1, "last": 2, "choice": 3}]),
+    "a point not a number": (lambda m: decisions_text(m, gaps=[{"marker": "A", "point": "5", "first": 1, "last": 2,
+                                                                 "choice": "pca"}]), "gap 1: point '5' is not a point's index"),
+    "a choice not text": (lambda m: decisions_text(m, gaps=[{"marker": "A", "point": 0, "first": 1, "last": 2, "choice": 3}]),
                           "gap 1: choice 3 is not"),
 }
 
@@ -241,14 +273,18 @@ def after(motion, result, case):
     """A decision the file cannot take on this fill, and what its refusal says."""
     label = motion.labels[5]
     first = motion.first_frame
-    long_gap = {"marker": label, "first": first + 200, "last": first + 399}
+    long_gap = {"marker": label, "point": 5, "first": first + 200, "last": first + 399}
     h, not_whole = short_gap(result)
     _, short = gap_of(motion, result, int(result.members.points[h]), int(result.members.starts[h]))
     return {
-        "unknown marker": ([{"marker": "NOPE", "first": 1, "last": 2, "choice": "pca"}],
-                           "no marker 'NOPE' in take.c3d"),
+        "unknown marker": ([{"marker": "NOPE", "point": 5, "first": 1, "last": 2, "choice": "pca"}],
+                           f"no marker 'NOPE' at point 5 of take.c3d (it is {label!r})"),
+        "another marker's point": ([{**long_gap, "point": 6, "choice": "pca"}],
+                                   f"no marker {label!r} at point 6 of take.c3d (it is {motion.labels[6]!r})"),
+        "no such point": ([{**long_gap, "point": motion.n_points, "choice": "pca"}],
+                          f"no marker {label!r} at point {motion.n_points} of take.c3d (no such point)"),
         "no such gap": ([{**long_gap, "last": first + 398, "choice": "pca"}], "take.c3d has no such gap"),
-        "a gap the fill left": ([{"marker": motion.labels[7], "first": first, "last": first + 29, "choice": "pca"}],
+        "a gap the fill left": ([{"marker": motion.labels[7], "point": 7, "first": first, "last": first + 29, "choice": "pca"}],
                                 "the default fill does not fill it (at the take's start or end"),
         "unknown member": ([{**long_gap, "choice": "magic"}], "choice 'magic' is not 'blend', 'unfilled' or a member"),
         "a member that did not fill it whole": ([{**short.__dict__, "choice": not_whole}],
@@ -258,7 +294,7 @@ def after(motion, result, case):
     }[case]
 
 
-@pytest.mark.parametrize("case", ["unknown marker", "no such gap", "a gap the fill left", "unknown member",
+@pytest.mark.parametrize("case", ["unknown marker", "another marker's point", "no such point", "no such gap", "a gap the fill left", "unknown member",
                                   "a member that did not fill it whole", "a gap twice"])
 def test_a_decision_the_fill_cannot_take_is_refused(take, tmp_path, case):
     _, _, motion, result = take

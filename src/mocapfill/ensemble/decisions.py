@@ -7,8 +7,12 @@ The file is small JSON::
      "take": "<Motion.fingerprint() of the take before the fill>", "file": "take.c3d",
      "fill": {"edges": "leave", "max_gap": null, "network": "shipped", "gap_network": "shipped",
               "blend": "shipped", "corpus": [], "models": "<sha256 of the shipped models it used>"},
-     "gaps": [{"marker": "Male:LKNE", "first": 121, "last": 135, "choice": "rigid"},
-              {"marker": "Male:RTOE", "first": 410, "last": 470, "choice": "unfilled"}]}
+     "gaps": [{"marker": "Male:LKNE", "point": 5, "first": 121, "last": 135, "choice": "rigid"},
+              {"marker": "Male:RTOE", "point": 19, "first": 410, "last": 470, "choice": "unfilled"}]}
+
+A gap's marker is named by its label and its point: its index among the take's points (0 for
+the first, as ``Motion.labels`` orders them), so that two markers of one label are told apart
+and a file whose label there differs is refused.
 
 ``first`` and ``last`` are the gap's first and last frames as the file numbers them (its first
 frame and on, as ``fill`` prints them); ``choice`` is ``"blend"`` (the default), a member's name
@@ -57,7 +61,7 @@ KEYS = ("format", "version", "mocapfill", "take", "file", "fill", "gaps")
 #: a refusal names the first that differs
 FILL_KEYS = ("edges", "max_gap", "network", "gap_network", "blend", "corpus", "models")
 SHIPPED, NONE, IN_MEMORY = "shipped", "none", "in memory"
-GAP_KEYS = ("marker", "first", "last", "choice")
+GAP_KEYS = ("marker", "point", "first", "last", "choice")
 FINGERPRINT = re.compile(r"[0-9a-f]{64}")
 SHOWN = 40  # characters of a value that a refusal quotes
 
@@ -210,7 +214,9 @@ def check_fill(decisions: "Decisions", identity: dict | None) -> None:
 @dataclass(frozen=True)
 class Decision:
     """One gap's choice: its marker's label, its first and last frames as the file numbers
-    them, and ``"blend"``, a member's name or ``"unfilled"``.
+    them, ``"blend"``, a member's name or ``"unfilled"``, and its marker's point (its index
+    among the take's points; None: the one marker of that label, which :func:`decisions_dict`
+    finds).
 
     Examples
     --------
@@ -222,6 +228,7 @@ class Decision:
     first: int
     last: int
     choice: str
+    point: int | None = None
 
     @property
     def frames(self) -> str:
@@ -256,11 +263,23 @@ def decisions_dict(take: Motion, choices: Sequence[Decision], file: str = "", fi
     >>> take, gappy = gappy_sample()  # 60 frames; marker 5 missing over frames 20-34
     >>> d = decisions_dict(gappy, [Decision("Male:LKNE", 21, 35, "unfilled")], "walk.c3d")
     >>> d["format"], d["take"] == gappy.fingerprint(), d["gaps"]
-    ('mocapfill-decisions', True, [{'marker': 'Male:LKNE', 'first': 21, 'last': 35, 'choice': 'unfilled'}])
+    ('mocapfill-decisions', True, [{'marker': 'Male:LKNE', 'point': 5, 'first': 21, 'last': 35, 'choice': 'unfilled'}])
+
+    A decision without its point names the one marker of its label (ValueError if the take has
+    none, or several: give ``point``).
     """
+    gaps = []
+    for d in choices:
+        point = d.point
+        if point is None:
+            points = [p for p, label in enumerate(take.labels) if label == d.marker and take.fillable[p]]
+            if len(points) != 1:
+                raise ValueError(f"{len(points) or 'no'} markers labelled {d.marker!r}: give the decision's point")
+            point = points[0]
+        gaps.append({"marker": d.marker, "point": int(point), "first": int(d.first), "last": int(d.last),
+                     "choice": d.choice})
     return {"format": FORMAT, "version": VERSION, "mocapfill": __version__, "take": take.fingerprint(),
-            "file": file, "fill": fill_identity() if fill is None else dict(fill), "gaps": [{"marker": d.marker, "first": int(d.first), "last": int(d.last),
-                                    "choice": d.choice} for d in choices]}
+            "file": file, "fill": fill_identity() if fill is None else dict(fill), "gaps": gaps}
 
 
 def write_decisions(path: str | os.PathLike[str], take: Motion, choices: Sequence[Decision], file: str = "",
@@ -275,7 +294,7 @@ def write_decisions(path: str | os.PathLike[str], take: Motion, choices: Sequenc
     >>> choices = [Decision("Male:LKNE", 21, 35, "spline")]
     >>> path = write_decisions(Path(tempfile.mkdtemp()) / "choices.json", gappy, choices)
     >>> read_decisions(path).gaps
-    (Decision(marker='Male:LKNE', first=21, last=35, choice='spline'),)
+    (Decision(marker='Male:LKNE', first=21, last=35, choice='spline', point=5),)
     """
     write_json(path, decisions_dict(take, choices, file, fill), overwrite=overwrite)
     return Path(path)
@@ -347,13 +366,15 @@ def read_decisions(path: str | os.PathLike[str]) -> Decisions:
                                   + f" (a gap has {', '.join(GAP_KEYS)})")
         if not isinstance(g["marker"], str) or not g["marker"]:
             raise MotionFileError(path, f"gap {k}: marker {_shown(g['marker'])} is not a label")
+        if not _whole_number(g["point"]) or g["point"] < 0:
+            raise MotionFileError(path, f"gap {k}: point {_shown(g['point'])} is not a point's index (0 or more)")
         if not (_whole_number(g["first"]) and _whole_number(g["last"])) or g["last"] < g["first"]:
             raise MotionFileError(path, f"gap {k}: frames {_shown(g['first'])} to {_shown(g['last'])} are not "
                                         "whole numbers, first to last")
         if not isinstance(g["choice"], str) or not g["choice"]:
             raise MotionFileError(path, f"gap {k}: choice {_shown(g['choice'])} is not 'blend', a member or "
                                         "'unfilled'")
-        out.append(Decision(g["marker"], g["first"], g["last"], g["choice"]))
+        out.append(Decision(g["marker"], g["first"], g["last"], g["choice"], g["point"]))
     return Decisions(str(path), take, made_by, tuple(out), fill)
 
 
@@ -385,9 +406,6 @@ def _resolve(decisions: Decisions, take: Motion, result: FillResult, take_name: 
     if members is None:
         raise MotionFileError(decisions.path, "decisions choose among the default fill's members: use it "
                                               "(--method auto, not --online)")
-    points_of: dict[str, list[int]] = {}
-    for p, label in enumerate(take.labels):
-        points_of.setdefault(label, []).append(p)
     left = {(lg.gap.point, lg.gap.start): lg.reason for lg in result.left}
     whole = members.whole()
     index = {m: i for i, m in enumerate(members.members)}
@@ -395,13 +413,15 @@ def _resolve(decisions: Decisions, take: Motion, result: FillResult, take_name: 
     out = []
     for k, d in enumerate(decisions.gaps, 1):
         where = f"gap {k} ({printable(d.marker)[:SHOWN]} frames {d.frames})"
-        points = [p for p in points_of.get(d.marker, []) if take.fillable[p]]
-        if not points:
-            raise MotionFileError(decisions.path, f"{where}: no marker {_shown(d.marker)} in {printable(take_name)}")
-        if len(points) > 1:
-            raise MotionFileError(decisions.path, f"{where}: the label names {len(points)} markers of "
-                                                  f"{printable(take_name)}; a decision cannot tell them apart")
-        p, a, b = points[0], d.first - take.first_frame, d.last - take.first_frame + 1
+        p = d.point
+        if p is None or p >= take.n_points or take.labels[p] != d.marker:
+            there = "no such point" if p is None or p >= take.n_points else f"it is {_shown(take.labels[p])}"
+            raise MotionFileError(decisions.path, f"{where}: no marker {_shown(d.marker)} at point {p} of "
+                                                  f"{printable(take_name)} ({there})")
+        if not take.fillable[p]:
+            raise MotionFileError(decisions.path, f"{where}: point {p} of {printable(take_name)} is not a marker "
+                                                  f"(a {take.kinds[p]} point): nothing to decide")
+        a, b = d.first - take.first_frame, d.last - take.first_frame + 1
         g = members.gap(p, a, b)
         if g is None:
             raise MotionFileError(decisions.path, f"{where}: {printable(take_name)} has no such gap (a gap is "

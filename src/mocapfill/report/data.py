@@ -195,7 +195,7 @@ def pack(report: ReportInput, max_bytes: int = MAX_BYTES) -> dict:
     lines_of, pairs = segments(labels, pos[shown])
     names = list(report.source_names) if report.source is not None else [report.method]
     decide = None if report.members is None else \
-        _decide_data(report, rows, kept, starts, stops, step, lo, quantum, int(lengths[kept].min()) if
+        _decide_data(report, cols, rows, kept, starts, stops, step, lo, quantum, int(lengths[kept].min()) if
                      (~kept).any() and kept.any() else None)
     left_counts = Counter(reason_names[i] for i in g_reason[g_method < 0].tolist())
     return {
@@ -240,11 +240,12 @@ def _u16(values: np.ndarray) -> np.ndarray:
         return np.where(np.isfinite(values), np.clip(np.round(values * 10.0), 0, NONE16 - 1), NONE16).astype(np.uint16)
 
 
-def _decide_data(report: ReportInput, rows: np.ndarray, kept: np.ndarray, starts: np.ndarray, stops: np.ndarray,
+def _decide_data(report: ReportInput, cols: np.ndarray, rows: np.ndarray, kept: np.ndarray, starts: np.ndarray, stops: np.ndarray,
                  step: int, lo: np.ndarray, quantum: float, min_length: int | None) -> dict:
     """What the page's per-gap decisions need: the take's fingerprint, this version and the
-    fill's identity (its options and shipped models: the exported file names them), the members,
-    per page gap whether it can be decided (0: no, 1: yes, its members' tracks not drawn, to keep
+    fill's identity (its options and shipped models: the exported file names them), the page's
+    markers' points in the take (``cols``: a decision names its marker by label and point), the
+    members, per page gap whether it can be decided (0: no, 1: yes, its members' tracks not drawn, to keep
     the page small, 2: yes, its members' tracks here too) and, per decidable gap, each member's
     expected error, how far it strays from the others, its weight and whether it filled the gap
     whole, and the blend's expected error; per gap with its tracks (``kept`` of the decidable
@@ -271,6 +272,7 @@ def _decide_data(report: ReportInput, rows: np.ndarray, kept: np.ndarray, starts
     return {
         "fingerprint": report.original.fingerprint(), "mocapfill": __version__, "file": printable(report.title),
         "fill": None if members.fill is None else dict(members.fill),
+        "points": [int(c) for c in cols],
         "members": list(members.members), "decidable": _b64(decidable),
         "expected": _b64(_u16(members.expected_mm[:, g].T)), "strays": _b64(_u16(members.strays_mm[:, g].T)),
         "weights": _b64(np.clip(np.round(members.weights[:, g].T * 200), 0, 200).astype(np.uint8)),

@@ -530,7 +530,8 @@
   }
   function decisions() {
     const gaps = [...choices.keys()].sort((a, b) => a - b).map((i) => ({
-      marker: D.labels[G.point[i]], first: D.first_frame + G.start[i], last: D.first_frame + G.stop[i] - 1,
+      marker: D.labels[G.point[i]], point: DD.points[G.point[i]], first: D.first_frame + G.start[i],
+      last: D.first_frame + G.stop[i] - 1,
       choice: choices.get(i),
     }));
     return { format: 'mocapfill-decisions', version: 2, mocapfill: DD.mocapfill, take: DD.fingerprint, file: DD.file,
