@@ -16,6 +16,8 @@ from mocapfill.cli.main import main
 from mocapfill.corruption import apply_mask, random_gaps
 from mocapfill.ensemble.decisions import (Decision, apply_decisions, decisions_dict, fill_identity, read_decisions,
                                           write_decisions)
+from mocapfill.ensemble.config import CONFIG, MEMBER_PARAMS
+from mocapfill.methods import get_method
 from mocapfill.shipped import BLEND, shipped
 from mocapfill.io import MotionFileError, write_motion
 from mocapfill.report import report_input
@@ -25,8 +27,9 @@ from mocapfill.tasks.fill_file import fill_take
 from mocapfill.tasks.settings import FillSettings
 
 #: members whose estimate inside the default fill is their own ``--method`` fill of an interior
-#: gap (docs/report.md: not tits, whose fill alone solves all gaps jointly, nor the networks')
-SAME_ALONE = ("spline", "pca", "kalman", "rigid", "pattern")
+#: gap, to the bit (docs/report.md; tits is not: the default fill runs it on the long gaps only,
+#: test_a_members_estimate_inside_the_default_fill_is_its_own_fill)
+SAME_ALONE = ("spline", "pca", "kalman", "rigid", "pattern", "similar", "pma", "lstm", "bidir")
 
 
 @pytest.fixture(scope="module")
@@ -77,6 +80,34 @@ def test_the_default_fill_hands_on_its_members_estimates(take):
     assert members.estimate("pca", g).shape == (200, 3) and np.isfinite(members.estimate("pca", g)).all()
     assert members.expected_mm[m, g] > 0 and members.strays_mm[m, g] > 0 and members.blend_mm[g] > 0
     assert np.isclose(members.weights[:, g].sum(), 1.0)
+
+
+@pytest.mark.parametrize("member", CONFIG.members)
+def test_a_members_estimate_inside_the_default_fill_is_its_own_fill(take, member):
+    """Every member's estimate of every interior gap the blend filled and it filled whole (what
+    a decision gives the gap) is ``fill --method MEMBER``'s fill of the gap, to the bit; tits's is
+    its fill with ``long_gaps_only=True`` (as the default fill builds it: ensemble.config
+    MEMBER_PARAMS), which ``--method tits`` is not."""
+    _, _, motion, result = take
+    members = result.members
+    assert member in members.members  # 135_02 holds the networks' markers: every member runs
+    k = members.members.index(member)
+    gaps = [g for g in np.flatnonzero(members.blended & members.whole()[k])
+            if 0 < members.starts[g] and members.stops[g] < motion.n_frames]
+    assert gaps
+
+    def same(method):
+        pos = method.fit_transform(motion).motion.positions * motion.scale_to_mm()
+        return [np.array_equal(pos[members.starts[g]:members.stops[g], members.points[g]], members.estimate(member, g))
+                for g in gaps]
+
+    alone = same(FillSettings(method=member).build())  # what fill --method MEMBER runs
+    if member in SAME_ALONE:
+        assert all(alone), f"{member}: {alone.count(False)} of {len(gaps)} gaps differ from --method {member}"
+    else:
+        assert member == "tits" and not any(alone)
+        assert MEMBER_PARAMS[member] == {"long_gaps_only": True}
+        assert all(same(get_method(member, **MEMBER_PARAMS[member])))
 
 
 def test_apply_takes_a_members_estimate_and_leaves_a_gap_unfilled(take, tmp_path):

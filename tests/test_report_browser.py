@@ -50,6 +50,9 @@ def browser():
                  "--window-size=1400,1800"):
         options.add_argument(flag)
     options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    options.add_experimental_option("prefs", {"download.prompt_for_download": False,
+                                              "download.directory_upgrade": True,
+                                              "safebrowsing.enabled": True})
     driver = webdriver.Chrome(service=Service(DRIVER), options=options)
     yield driver
     driver.quit()
@@ -126,6 +129,23 @@ def test_a_screenshot_of_the_player_shows_markers(browser, report):
     assert errors(browser) == []
 
 
+def download_into(driver, folder) -> None:
+    """Let the page's downloads land in ``folder``, unasked (headless Chromium)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    driver.execute_cdp_cmd("Browser.setDownloadBehavior", {"behavior": "allow", "downloadPath": str(folder),
+                                                           "eventsEnabled": False})
+
+
+def downloaded(folder, name: str, timeout: float = 20.0):
+    """The file ``name`` once the browser has written it whole into ``folder``."""
+    path, deadline = folder / name, time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if path.exists() and not list(folder.glob("*.crdownload")) and path.stat().st_size > 0:
+            return path
+        time.sleep(0.1)
+    raise AssertionError(f"no {name} downloaded into {folder} within {timeout} s: {sorted(folder.iterdir())}")
+
+
 def test_report_command_on_the_files_gives_the_same_page_data(data, report, tmp_path):
     out = tmp_path / "again.html"
     take = data / "c3d/real-gaps/numediart_03_rolling.c3d"
@@ -182,17 +202,20 @@ def test_a_gap_decided_on_the_page_fills_the_take_so(browser, report, data, tmp_
     browser.execute_script("arguments[0].scrollIntoView({block: 'center'})", element)
     element.click()
     assert browser.execute_script(f"{api}.choice(arguments[0])", other) == "unfilled"
+    # Export downloads the file: the one the browser wrote is the one applied
+    folder = tmp_path / "downloads"
+    download_into(browser, folder)
     export = browser.find_element(By.ID, "decisions-export")
     browser.execute_script("arguments[0].scrollIntoView({block: 'center'})", export)
     export.click()
-    time.sleep(0.3)
+    choices = downloaded(folder, "numediart_03_rolling.decisions.json")
     text = browser.execute_script("return document.getElementById('decisions-json').textContent")
+    assert choices.read_text() == text  # the page shows what it downloaded
     assert "2 of " in browser.find_element(By.ID, "decisions-summary").text
     assert errors(browser) == []
-    exported = json.loads(text)
+    exported = json.loads(choices.read_text())
     assert [g["choice"] for g in exported["gaps"]] == ([member, "unfilled"] if gap < other else ["unfilled", member])
-    choices = tmp_path / "choices.json"
-    choices.write_text(text)
+    assert exported["fill"]["edges"] == "leave" and exported["fill"]["network"] == "shipped"
     # the take filled again, honouring them; and the member's own fill
     take_path = data / "c3d/real-gaps/numediart_03_rolling.c3d"
     capsys.readouterr()
@@ -203,10 +226,10 @@ def test_a_gap_decided_on_the_page_fills_the_take_so(browser, report, data, tmp_
     default, decided, alone = (read_motion(p).positions for p in
                                (report.parent / "filled.c3d", tmp_path / "decided.c3d", tmp_path / "member.c3d"))
     by = {g["choice"]: g for g in exported["gaps"]}
-    cols = {label: k for k, label in enumerate(take.labels)}
 
     def where(g):
-        return slice(g["first"] - take.first_frame, g["last"] - take.first_frame + 1), cols[g["marker"]]
+        assert take.labels[g["point"]] == g["marker"]
+        return slice(g["first"] - take.first_frame, g["last"] - take.first_frame + 1), g["point"]
 
     frames, p = where(by[member])
     assert take.missing[frames, p].all() and np.isfinite(decided[frames, p]).all()
@@ -218,8 +241,9 @@ def test_a_gap_decided_on_the_page_fills_the_take_so(browser, report, data, tmp_
     rest[frames, p] = rest[frames_u, p_u] = False
     assert np.array_equal(decided[rest], default[rest], equal_nan=True)  # every other sample the default's
     g = by["unfilled"]
-    assert f"{g['marker']}: frames {g['first']}-{g['last']} " in said and "left by decision (choices.json)" in said
-    assert "decisions: choices.json: 2 gaps decided, 2 changed from the blend" in said
+    assert f"{g['marker']}: frames {g['first']}-{g['last']} " in said
+    assert "left by decision (numediart_03_rolling.decisions.json)" in said
+    assert "decisions: numediart_03_rolling.decisions.json: 2 gaps decided, 2 changed from the blend" in said
 
 
 def test_several_gaps_are_decided_at_once(browser, report):
