@@ -14,7 +14,11 @@ import pytest
 from mocapfill import __version__, read_motion
 from mocapfill.cli.main import main
 from mocapfill.corruption import apply_mask, random_gaps
-from mocapfill.ensemble.decisions import Decision, apply_decisions, decisions_dict, read_decisions, write_decisions
+from mocapfill.ensemble.decisions import (Decision, apply_decisions, decisions_dict, fill_identity, read_decisions,
+                                          write_decisions)
+from mocapfill.ensemble.config import CONFIG, MEMBER_PARAMS
+from mocapfill.methods import get_method
+from mocapfill.shipped import BLEND, shipped
 from mocapfill.io import MotionFileError, write_motion
 from mocapfill.report import report_input
 from mocapfill.report.data import OFFSET, pack
@@ -23,8 +27,9 @@ from mocapfill.tasks.fill_file import fill_take
 from mocapfill.tasks.settings import FillSettings
 
 #: members whose estimate inside the default fill is their own ``--method`` fill of an interior
-#: gap (docs/report.md: not tits, whose fill alone solves all gaps jointly, nor the networks')
-SAME_ALONE = ("spline", "pca", "kalman", "rigid", "pattern")
+#: gap, to the bit (docs/report.md; tits is not: the default fill runs it on the long gaps only,
+#: test_a_members_estimate_inside_the_default_fill_is_its_own_fill)
+SAME_ALONE = ("spline", "pca", "kalman", "rigid", "pattern", "similar", "pma", "lstm", "bidir", "woltring")
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +55,7 @@ def gap_of(motion, result, point, start):
     members = result.members
     g = int(np.flatnonzero((members.points == point) & (members.starts == start))[0])
     first = motion.first_frame + start
-    return g, Decision(motion.labels[point], first, first + int(members.stops[g] - members.starts[g]) - 1, "")
+    return g, Decision(motion.labels[point], first, first + int(members.stops[g] - members.starts[g]) - 1, "", point)
 
 
 def short_gap(result):
@@ -75,6 +80,34 @@ def test_the_default_fill_hands_on_its_members_estimates(take):
     assert members.estimate("pca", g).shape == (200, 3) and np.isfinite(members.estimate("pca", g)).all()
     assert members.expected_mm[m, g] > 0 and members.strays_mm[m, g] > 0 and members.blend_mm[g] > 0
     assert np.isclose(members.weights[:, g].sum(), 1.0)
+
+
+@pytest.mark.parametrize("member", CONFIG.members)
+def test_a_members_estimate_inside_the_default_fill_is_its_own_fill(take, member):
+    """Every member's estimate of every interior gap the blend filled and it filled whole (what
+    a decision gives the gap) is ``fill --method MEMBER``'s fill of the gap, to the bit; tits's is
+    its fill with ``long_gaps_only=True`` (as the default fill builds it: ensemble.config
+    MEMBER_PARAMS), which ``--method tits`` is not."""
+    _, _, motion, result = take
+    members = result.members
+    assert member in members.members  # 135_02 holds the networks' markers: every member runs
+    k = members.members.index(member)
+    gaps = [g for g in np.flatnonzero(members.blended & members.whole()[k])
+            if 0 < members.starts[g] and members.stops[g] < motion.n_frames]
+    assert gaps
+
+    def same(method):
+        pos = method.fit_transform(motion).motion.positions * motion.scale_to_mm()
+        return [np.array_equal(pos[members.starts[g]:members.stops[g], members.points[g]], members.estimate(member, g))
+                for g in gaps]
+
+    alone = same(FillSettings(method=member).build())  # what fill --method MEMBER runs
+    if member in SAME_ALONE:
+        assert all(alone), f"{member}: {alone.count(False)} of {len(gaps)} gaps differ from --method {member}"
+    else:
+        assert member == "tits" and not any(alone)
+        assert MEMBER_PARAMS[member] == {"long_gaps_only": True}
+        assert all(same(get_method(member, **MEMBER_PARAMS[member])))
 
 
 def test_apply_takes_a_members_estimate_and_leaves_a_gap_unfilled(take, tmp_path):
@@ -138,6 +171,71 @@ def test_fill_with_decisions_through_the_command_line(take, tmp_path, capsys):
     assert "left by decision (choices.json)" in page.read_text()
 
 
+def test_the_page_records_its_fill_and_only_that_fill_honours_it(take, tmp_path, capsys):
+    """A report of a fill with options (--edges fill, --max-gap, --no-network) records them in
+    its page, so in its decisions: the same options honour them, other ones refuse them in one
+    line, before the work, saying which option differs."""
+    _, path, motion, _ = take
+    settings = FillSettings(edges="fill", max_gap=2.0, network=False)
+    _, result = fill_take(path, settings)
+    fill = pack(report_input(motion, result, "take.c3d"))["decide"]["fill"]
+    assert fill == settings.identity() == result.members.fill and fill["edges"] == "fill"
+    assert fill["network"] == fill["gap_network"] == "none" and fill["max_gap"] == 2.0
+    edge = result.members.gap(7, 0, 30)
+    assert result.members.blended[edge]  # --edges fill: the edge gap is the blend's, and decidable
+    member = next(m for k, m in enumerate(result.members.members) if result.members.whole()[k, edge])
+    first = motion.first_frame
+    choices = tmp_path / "choices.json"
+    choices.write_text(json.dumps(decisions_dict(motion, [Decision(motion.labels[7], first, first + 29, member)],
+                                                 fill=fill)))
+    options = ["--edges", "fill", "--max-gap", "2s", "--no-network"]
+    assert main(["fill", str(path), "-o", str(tmp_path / "decided.c3d"), "--decisions", str(choices), "-q",
+                 *options]) == 0
+    decided = read_motion(tmp_path / "decided.c3d").positions
+    want = (result.members.estimate(member, edge) / motion.scale_to_mm()).astype(np.float32)  # as the C3D holds it
+    assert np.array_equal(decided[:30, 7], want)
+    capsys.readouterr()
+    for other, said in ((options[2:], "made with --edges fill; this fill has --edges leave"),
+                        (options[:2] + options[4:], "made with --max-gap 2 s; this fill has no --max-gap"),
+                        (options[:4], "made with --no-network; this fill has the shipped network"),
+                        (options[:2] + ["--max-gap", "1s", "--no-network"],
+                         "made with --max-gap 2 s; this fill has --max-gap 1 s")):
+        assert main(["fill", str(path), "-o", str(tmp_path / "o.c3d"), "--decisions", str(choices), *other]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"mocapfill: error: {choices}: {said}: ") and err.count("\n") == 1, err
+    assert not (tmp_path / "o.c3d").exists()
+
+
+def test_two_markers_of_one_label_are_told_apart_by_their_point(take, tmp_path):
+    """A label two markers share: the page offers both markers' gaps and names each gap's point,
+    so the file it exports decides the marker it was made on."""
+    import dataclasses
+
+    from mocapfill.tasks.fill_file import fill_motion
+
+    _, _, motion, _ = take
+    labels = list(motion.labels)
+    labels[6] = labels[5]
+    twin = dataclasses.replace(motion, labels=tuple(labels))
+    result = fill_motion(twin, FillSettings(network=False))
+    data = pack(report_input(twin, result, "twin.c3d"))
+    points = np.frombuffer(base64.b64decode(data["gaps"]["point"]), np.uint16)
+    decidable = np.frombuffer(base64.b64decode(data["decide"]["decidable"]), np.uint8)
+    page_points = np.asarray(data["decide"]["points"])[points]
+    assert (decidable[page_points == 5] > 0).any() and (decidable[page_points == 6] > 0).any()
+    members = result.members
+    g = int(np.flatnonzero(members.blended & (members.points == 6))[0])
+    a, b = int(members.starts[g]), int(members.stops[g])
+    first = twin.first_frame
+    mine = Decision(labels[5], first + a, first + b - 1, "unfilled", point=6)
+    with pytest.raises(ValueError, match="2 markers labelled"):
+        decisions_dict(twin, [dataclasses.replace(mine, point=None)])
+    path = write_decisions(tmp_path / "choices.json", twin, [mine], fill=members.fill)
+    decided = apply_decisions(twin, result, read_decisions(path), "twin.c3d")
+    assert np.isnan(decided.motion.positions[a:b, 6]).all() and decided.left[0].gap.point == 6
+    assert np.array_equal(decided.motion.positions[:, 5], result.motion.positions[:, 5], equal_nan=True)
+
+
 def decisions_text(motion, **change):
     data = decisions_dict(motion, [Decision(motion.labels[5], motion.first_frame + 200, motion.first_frame + 399,
                                             "pca")])
@@ -150,22 +248,38 @@ BEFORE = {
     "not JSON": (lambda m: decisions_text(m)[:-3], "cannot read decisions file (not JSON"),
     "a list": (lambda m: "[1, 2]", "not a mocapfill decisions file"),
     "a blend file": (lambda m: decisions_text(m, format="mocapfill-blend"), "not a mocapfill decisions file"),
-    "version 2": (lambda m: decisions_text(m, version=2), "decisions file version 2; this mocapfill reads version 1"),
+    "version 1": (lambda m: decisions_text(m, version=1), "decisions file version 1; this mocapfill reads version 2"),
     "another mocapfill": (lambda m: decisions_text(m, mocapfill="0.0.1"),
                           f"made by mocapfill 0.0.1, not this version ({__version__})"),
     "another take": (lambda m: decisions_text(m, take="0" * 64), "made for another take, not "),
+    # the fill it was decided on: its options and the shipped models (fill_identity)
+    "no record of its fill": (lambda m: decisions_text(m, fill=None), "no record of the fill it was made on"),
+    "--edges fill": (lambda m: decisions_text(m, fill=fill_identity(edges="fill")),
+                     "made with --edges fill; this fill has --edges leave: fill with the options it was made with"),
+    "--max-gap": (lambda m: decisions_text(m, fill=fill_identity(max_gap=0.5)),
+                  "made with --max-gap 0.5 s; this fill has no --max-gap"),
+    "--no-network": (lambda m: decisions_text(m, fill=fill_identity(network=None, gap_network=None)),
+                     "made with --no-network; this fill has the shipped network"),
+    "--blend": (lambda m: decisions_text(m, fill=fill_identity(blend=shipped(BLEND))),
+                "made with --blend (sha256 "),
+    "--corpus": (lambda m: decisions_text(m, fill=fill_identity(corpus=[m])),
+                 "made with --corpus of 1 takes; this fill has no --corpus"),
+    "other shipped models": (lambda m: decisions_text(m, fill={**fill_identity(), "models": "0" * 64}),
+                             "made by another mocapfill (its shipped models differ)"),
     "no fingerprint": (lambda m: decisions_text(m, take="abc"), "no take fingerprint"),
     "unknown key": (lambda m: decisions_text(m, comment="x"), "unknown key 'comment'"),
     "gaps not a list": (lambda m: decisions_text(m, gaps={}), "'gaps' is not a list"),
-    "a gap without its choice": (lambda m: decisions_text(m, gaps=[{"marker": "A", "first": 1, "last": 2}]),
+    "a gap without its choice": (lambda m: decisions_text(m, gaps=[{"marker": "A", "point": 0, "first": 1, "last": 2}]),
                                  "gap 1: no 'choice'"),
-    "frames as floats": (lambda m: decisions_text(m, gaps=[{"marker": "A", "first": 1.5, "last": 2, "choice": "pca"}]),
+    "frames as floats": (lambda m: decisions_text(m, gaps=[{"marker": "A", "point": 0, "first": 1.5, "last": 2, "choice": "pca"}]),
                          "gap 1: frames 1.5 to 2 are not whole numbers"),
-    "frames as booleans": (lambda m: decisions_text(m, gaps=[{"marker": "A", "first": True, "last": 2,
+    "frames as booleans": (lambda m: decisions_text(m, gaps=[{"marker": "A", "point": 0, "first": True, "last": 2,
                                                               "choice": "pca"}]), "are not whole numbers"),
-    "last before first": (lambda m: decisions_text(m, gaps=[{"marker": "A", "first": 9, "last": 2, "choice": "pca"}]),
+    "last before first": (lambda m: decisions_text(m, gaps=[{"marker": "A", "point": 0, "first": 9, "last": 2, "choice": "pca"}]),
                           "first to last"),
-    "a choice not text": (lambda m: decisions_text(m, gaps=[{"marker": "A", "first": 1, "last": 2, "choice": 3}]),
+    "a point not a number": (lambda m: decisions_text(m, gaps=[{"marker": "A", "point": "5", "first": 1, "last": 2,
+                                                                 "choice": "pca"}]), "gap 1: point '5' is not a point's index"),
+    "a choice not text": (lambda m: decisions_text(m, gaps=[{"marker": "A", "point": 0, "first": 1, "last": 2, "choice": 3}]),
                           "gap 1: choice 3 is not"),
 }
 
@@ -190,14 +304,18 @@ def after(motion, result, case):
     """A decision the file cannot take on this fill, and what its refusal says."""
     label = motion.labels[5]
     first = motion.first_frame
-    long_gap = {"marker": label, "first": first + 200, "last": first + 399}
+    long_gap = {"marker": label, "point": 5, "first": first + 200, "last": first + 399}
     h, not_whole = short_gap(result)
     _, short = gap_of(motion, result, int(result.members.points[h]), int(result.members.starts[h]))
     return {
-        "unknown marker": ([{"marker": "NOPE", "first": 1, "last": 2, "choice": "pca"}],
-                           "no marker 'NOPE' in take.c3d"),
+        "unknown marker": ([{"marker": "NOPE", "point": 5, "first": 1, "last": 2, "choice": "pca"}],
+                           f"no marker 'NOPE' at point 5 of take.c3d (it is {label!r})"),
+        "another marker's point": ([{**long_gap, "point": 6, "choice": "pca"}],
+                                   f"no marker {label!r} at point 6 of take.c3d (it is {motion.labels[6]!r})"),
+        "no such point": ([{**long_gap, "point": motion.n_points, "choice": "pca"}],
+                          f"no marker {label!r} at point {motion.n_points} of take.c3d (no such point)"),
         "no such gap": ([{**long_gap, "last": first + 398, "choice": "pca"}], "take.c3d has no such gap"),
-        "a gap the fill left": ([{"marker": motion.labels[7], "first": first, "last": first + 29, "choice": "pca"}],
+        "a gap the fill left": ([{"marker": motion.labels[7], "point": 7, "first": first, "last": first + 29, "choice": "pca"}],
                                 "the default fill does not fill it (at the take's start or end"),
         "unknown member": ([{**long_gap, "choice": "magic"}], "choice 'magic' is not 'blend', 'unfilled' or a member"),
         "a member that did not fill it whole": ([{**short.__dict__, "choice": not_whole}],
@@ -207,7 +325,7 @@ def after(motion, result, case):
     }[case]
 
 
-@pytest.mark.parametrize("case", ["unknown marker", "no such gap", "a gap the fill left", "unknown member",
+@pytest.mark.parametrize("case", ["unknown marker", "another marker's point", "no such point", "no such gap", "a gap the fill left", "unknown member",
                                   "a member that did not fill it whole", "a gap twice"])
 def test_a_decision_the_fill_cannot_take_is_refused(take, tmp_path, case):
     _, _, motion, result = take
@@ -287,13 +405,21 @@ def test_the_report_carries_the_members_estimates_within_its_budget(take):
         at += m * n * 3
     else:
         raise AssertionError("the long gap is not in the page")
-    # a small budget: frames decimated and the members' estimates kept for the longest gaps only
+    # a small budget: frames decimated and the members' tracks kept for the longest gaps only;
+    # the numbers per gap (expected error, strays, weight, filled whole) for every decidable gap
     small = pack(report_input(motion, result, "take.c3d"), max_bytes=30_000)
     kept = np.frombuffer(base64.b64decode(small["decide"]["decidable"]), np.uint8)
-    assert small["step"] > 1 and 0 < (kept == 2).sum() < (kept > 0).sum() == decide["decidable_count"]
+    assert small["step"] > 1 and 0 < (kept == 2).sum() == small["decide"]["drawn"] < (kept > 0).sum() \
+        == decide["decidable_count"] == small["decide"]["rows"]
     lengths = stops - starts
     assert lengths[kept == 2].min() >= lengths[kept == 1].max()
     assert small["decide"]["min_length"] == lengths[kept == 2].min()
+    rows = decide["decidable_count"]
+    for key, dtype in (("expected", np.uint16), ("strays", np.uint16), ("weights", np.uint8), ("whole", np.uint8)):
+        values = np.frombuffer(base64.b64decode(small["decide"][key]), dtype)
+        assert values.size == rows * m and np.array_equal(values, np.frombuffer(base64.b64decode(decide[key]), dtype))
+    whole = np.frombuffer(base64.b64decode(small["decide"]["whole"]), np.uint8).reshape(rows, m)
+    assert np.array_equal(whole.astype(bool), members.whole()[:, members.blended].T)
     packed = sum(len(v) for v in small["decide"].values() if isinstance(v, str)) * 3 / 4
     assert packed <= 30_000 / 3 + 500
 
@@ -333,4 +459,5 @@ def test_a_long_take_of_many_gaps_keeps_its_page_within_budget():
                                   re.S).group(1))
     decide = data["decide"]
     assert data["step"] <= before["step"] + 2
-    assert 0 < decide["rows"] < decide["decidable_count"] == int(blended.sum()) and decide["min_length"] > 1
+    assert 0 < decide["drawn"] < decide["rows"] == decide["decidable_count"] == int(blended.sum())
+    assert decide["min_length"] > 1
