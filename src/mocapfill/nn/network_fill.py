@@ -151,13 +151,11 @@ class NetworkFill(FillMethod):
         else:
             sub = Motion(pos, tuple(self.model.labels), rate=rate, units="mm")
             centre = (self.centre or hip_centre)(sub)
-            # the gaps' frames and the frames beside them (where the join reads the
-            # reconstruction): the rest of the take's cannot change the fill
-            gap_frames = fill_mask.any(axis=1)
-            wanted = gap_frames.copy()
-            wanted[1:] |= gap_frames[:-1]
-            wanted[:-1] |= gap_frames[1:]
-            rec = reconstruct(self.model, pos - centre[:, None], sequential=self.sequential, frames=wanted)
+            # the whole pass, not only the segments holding the gaps (reconstruct(frames=...)):
+            # fewer segments side by side are other matrix shapes, whose float rounding made a
+            # fill of some gaps differ from the same gaps' in a fill of all of them by 1e-5 mm
+            # (tests/test_fill_contract.py asks them equal)
+            rec = reconstruct(self.model, pos - centre[:, None], sequential=self.sequential)
             rec += centre[:, None]
         if every:
             out = rec
