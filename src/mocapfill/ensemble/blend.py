@@ -51,7 +51,7 @@ def member_log_rms(model: BlendModel, estimates: Estimates) -> dict[str, np.ndar
     >>> estimates = AutoFill(network=None, gap_network=None, jobs=1).estimate(take.with_positions(pos))
     >>> logs = member_log_rms(shipped_blend(), estimates)
     >>> sorted(logs), logs["spline"].shape  # the classical members, one expected error per gap
-    (['kalman', 'pattern', 'pca', 'rigid', 'spline'], (1,))
+    (['kalman', 'pattern', 'pca', 'rigid', 'spline', 'woltring'], (1,))
     """
     n = len(estimates.gaps)
     logs = {}
@@ -84,7 +84,7 @@ def member_weights(model: BlendModel, estimates: Estimates,
     >>> estimates = AutoFill(network=None, gap_network=None, jobs=1).estimate(take.with_positions(pos))
     >>> weights = member_weights(shipped_blend(), estimates)
     >>> round(float(sum(w[0] for w in weights.values())), 6), max(weights, key=lambda m: weights[m][0])
-    (1.0, 'spline')
+    (1.0, 'woltring')
     """
     logs = member_log_rms(model, estimates) if logs is None else logs
     if not logs:
