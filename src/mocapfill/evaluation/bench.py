@@ -24,8 +24,17 @@ from pathlib import Path
 import numpy as np
 
 from ..corruption import apply_mask, long_gap
-from ..io import write_motion
+from ..ensemble.auto import AutoFill
+from ..fills.parallel import available_cores
+from ..io import read_motion, write_motion
+from ..methods import REGISTRY, get_method
+from ..nn.inference import TIME_CHUNK, WARMUP, segment_plan
+from ..nn.modelfile import load_model
+from ..nn.network_fill import NetworkFill
+from ..samples import sample_path
+from ..shipped import LSTM, shipped
 from .limits import Limit, fused_step_products, lstm_products, matmul_gflops, measure_against_limit
+from .scaling import batch_throughput
 from .speed import Measured, bench_take, measure, set_single_thread
 
 #: The network rows of the fill table, beside ``auto`` and every fill method.
@@ -92,12 +101,6 @@ class Bench:
     def prepare(cls, settings: BenchSettings) -> "Bench":
         """One thread from here on (the table's rows and the networks run on one); ValueError
         names a ``methods`` entry that is no row."""
-        from ..methods import REGISTRY
-        from ..shipped import LSTM, shipped
-        from ..fills.parallel import available_cores
-        from ..io import read_motion
-        from ..nn.modelfile import load_model
-        from ..samples import sample_path
 
         set_single_thread()
         model_path = settings.model or shipped(LSTM)
@@ -163,7 +166,6 @@ def offline_products(model, n_frames: int, sequential: bool = False):
     >>> offline_products(model, 100, sequential=True)[1]
     '1 x 100 frames'
     """
-    from ..nn.inference import TIME_CHUNK, WARMUP, segment_plan
 
     segments, seg = (1, n_frames) if sequential else segment_plan(n_frames)
     length = n_frames if segments == 1 else seg + WARMUP
@@ -192,9 +194,6 @@ def fill_row(b: Bench, name: str) -> dict:
     >>> sorted(row), row["frames_per_s"] > 0
     (['frames_per_s', 'peak_rss_mb', 'seconds'], True)
     """
-    from ..methods import get_method
-    from ..ensemble.auto import AutoFill
-    from ..nn.network_fill import NetworkFill
 
     take, model = b.take, b.model
     products = library = shape = None
@@ -261,7 +260,6 @@ def auto_all_cores(b: Bench) -> tuple[dict, Measured]:
     >>> sorted(record), record["frames"]
     (['frames', 'frames_per_s', 'jobs', 'peak_rss_mb', 'peak_tree_mb', 'seconds'], 60)
     """
-    from ..ensemble.auto import AutoFill
 
     take = b.take
     m = measure(lambda: AutoFill(network=b.model, jobs=b.settings.jobs).fit_transform(take).n_filled)
@@ -284,7 +282,6 @@ def auto_long_take(b: Bench) -> tuple[dict, Measured]:
     >>> record["frames"], sorted(record)
     (36, ['frames', 'jobs', 'peak_rss_mb', 'peak_tree_mb', 'seconds'])
     """
-    from ..ensemble.auto import AutoFill
 
     n = int(b.settings.auto_minutes * 60 * b.take.rate)
     _, take = bench_take(b.sample, n, seed=2)
@@ -311,8 +308,6 @@ def real_take(b: Bench, path) -> tuple[dict, Measured]:
     >>> record["take"], record["frames"], record["markers"], record["missing"]
     ('gappy.c3d', 60, 8, 0.2)
     """
-    from ..ensemble.auto import AutoFill
-    from ..io import read_motion
 
     real = read_motion(path)
     m = measure(lambda: AutoFill(network=b.model, jobs=b.settings.jobs).fit_transform(real).n_filled,
@@ -338,7 +333,6 @@ def batches(b: Bench) -> tuple[list[dict], list[dict] | None]:
     >>> [(r["takes"], r["jobs"], r["failed"]) for r in made], real
     ([(1, 1, 0), (1, 2, 0)], None)
     """
-    from .scaling import batch_throughput
 
     s = b.settings
     scratch = Path(tempfile.mkdtemp(prefix="mocapfill-bench-"))

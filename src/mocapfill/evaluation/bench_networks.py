@@ -18,8 +18,16 @@ from pathlib import Path
 
 import numpy as np
 
+from ..ensemble.online import OnlineBlend
+from ..fills.causal import CausalFiller
+from ..io import write_motion
+from ..nn.config import NetworkConfig
+from ..nn.inference import BATCH, OnlineFiller, reconstruct
+from ..nn.markers import match_markers
+from ..nn.network_fill import NetworkFill
 from .bench import STREAM_FRAMES, VAL_FRAMES, Bench, _share_fields, offline_products
 from .limits import Product, lstm_products, lstm_training_products, measure_against_limit, network_flops_per_frame
+from .scaling import training_throughput
 from .speed import bench_take, latencies_ms, measure
 
 
@@ -48,8 +56,6 @@ def streams(b: Bench) -> dict[str, tuple[str, dict]]:
     >>> sorted(records), sorted(records["causal_stream"][1])
     (['causal_stream', 'online_stream'], ['filled', 'p50_ms', 'p99_ms', 'rmse_cm'])
     """
-    from ..fills.causal import CausalFiller
-    from ..ensemble.online import OnlineBlend
 
     take, truth = b.take, b.truth
     cols = np.flatnonzero(take.fillable)
@@ -87,8 +93,6 @@ def network_record(b: Bench) -> dict:
     >>> record["model"], record["architecture"], sorted(k for k in record if k.startswith("online_fused"))
     ('tiny.pt', 'lstm 8x1', ['online_fused_p50_ms', 'online_fused_p99_ms', 'online_fused_rmse_cm'])
     """
-    from ..nn.inference import BATCH, OnlineFiller
-    from ..nn.markers import match_markers
 
     model, take, truth = b.model, b.take, b.truth
     c = model.config
@@ -145,8 +149,7 @@ def training_in_process(b: Bench) -> dict:
     >>> record["shape"], 0 < record["share_of_matmul_limit"] <= 1
     ('1 steps of 2 x 8 frames, validation 63 x 8', True)
     """
-    from ..nn.config import NetworkConfig
-    from ..nn.training import Trainer
+    from ..nn.training import Trainer  # imports torch (2 s): only the training step of the bench needs it
 
     model, steps = b.model, b.settings.train_steps
     cfg = NetworkConfig.from_dict({**model.config.to_dict(), "epochs": 1, "max_batches_per_epoch": steps})
@@ -201,8 +204,6 @@ def training_processes(b: Bench) -> list[dict]:
     >>> run.call_args.args[2]
     ['--model', 'lstm', '--width', '8', '--depth', '1', '--sequence-length', '8', '--batch-size', '2']
     """
-    from ..io import write_motion
-    from .scaling import training_throughput
 
     s, c = b.settings, b.model.config
     n = 2 * max(s.train_processes) * s.train_steps * c.batch_size * c.stride + c.sequence_length
@@ -241,9 +242,6 @@ def long_take(b: Bench) -> dict:
     >>> record["frames"], record["shape"], record["fill_frames_per_s"] > 0
     (36, '1 x 36 frames', True)
     """
-    from ..nn.network_fill import NetworkFill
-    from ..nn.inference import reconstruct
-    from ..nn.markers import match_markers
 
     model = b.model
     n = int(b.settings.long_minutes * 60 * b.take.rate)

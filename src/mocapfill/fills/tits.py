@@ -206,14 +206,20 @@ class TitsFill(FillMethod):
         todo = [int(k) for k in np.argsort(-presence, kind="stable") if mask[:, k].any()]
         data = x.copy()  # what later markers see: filled markers join it (recursive)
         filled = x.copy()
+        # each marker's track in ``data`` filtered (``filter_refs``), kept while the track stays
+        # as it is: the markers filled after it read it as a reference (on a 5-minute take, the
+        # filter of every marker's references anew was a third of the method's time)
+        filtered: dict[int, np.ndarray] = {}
         left = 0
         for k in todo:
-            track = self._fill_marker(data, mask[:, k], k, order_sd, window, rate, None if pca is None else pca[:, k])
+            track = self._fill_marker(data, mask[:, k], k, order_sd, window, rate, None if pca is None else pca[:, k],
+                                      filtered)
             filled[:, k] = track
             done = np.isfinite(track[mask[:, k]]).all()
             left += not np.isfinite(track[asked[:, k]]).all()
             if done and self.recursive:
                 data[:, k] = track
+                filtered.pop(k, None)
         filled += com[:, None]
         if self.filtering:
             cols = np.array(todo)
@@ -252,20 +258,21 @@ class TitsFill(FillMethod):
         np.fill_diagonal(sd, np.inf)
         return sd
 
-    def _fill_marker(self, data, want, k, order_sd, window, rate, pca):
+    def _fill_marker(self, data, want, k, order_sd, window, rate, pca, filtered: dict[int, np.ndarray]):
         """Marker k's trajectory with the gaps of ``want`` filled where the method can (NaN where
-        not), from ``data`` (the take as later markers see it)."""
+        not), from ``data`` (the take as later markers see it); ``filtered``: the markers' tracks
+        in ``data`` filtered so far, added to (the caller drops a track's when it changes)."""
         n = data.shape[0]
         p0 = data[:, k].copy()
         linreg = self._global_regression(data, want, k, order_sd) if "regression" in self.models else None
         refs = [int(j) for j in np.argsort(order_sd[k], kind="stable") if np.isfinite(order_sd[k, j])]
         present = np.isfinite(data).all(axis=2)
-        filt = {}  # filtered trajectories, per marker, for the local models' training and densities
 
         def smoothed(j: int, track: np.ndarray) -> np.ndarray:
-            if j not in filt:
-                filt[j] = symmetric_filter(track, window) if self.filter_refs else track
-            return filt[j]
+            """Marker j's track in ``data``, filtered for the local models' training and densities."""
+            if j not in filtered:
+                filtered[j] = symmetric_filter(track, window) if self.filter_refs else track.copy()
+            return filtered[j]
 
         local = [name for name in ("interpolation", "polynomial", "grnn") if name in self.models]
         for _ in range(4 * len(refs) + 4):  # each pass fills with one combination of references
@@ -471,6 +478,11 @@ def _subsample(frames: np.ndarray, most: int) -> np.ndarray:
     return frames[::frames.size // most]
 
 
+#: Samples (frames x columns) :func:`symmetric_filter` filters at once: memory stays bounded
+#: (its windows take 8 x window bytes a sample twice over, 18 MB each at 0.07 s and 120 Hz)
+FILTER_CELLS = 2**18
+
+
 def symmetric_filter(x: np.ndarray, window: int) -> np.ndarray:
     """A moving median, then a moving mean, of each column of (frames, columns) ``x`` over a
     symmetric window of ``window`` frames, narrowed near the ends and near NaN so that it stays
@@ -487,6 +499,17 @@ def symmetric_filter(x: np.ndarray, window: int) -> np.ndarray:
     half = (int(window) - 1) // 2
     if half < 1 or x.shape[0] == 0:
         return x.copy()
+    # a block of columns at a time (each column is filtered alone): the windows' frame indices
+    # and gathered samples are (cells, window) arrays, which for the final filter of a 5-minute
+    # take (36 000 frames, 93 columns) were 1 GB at once
+    step = max(1, FILTER_CELLS // x.shape[0])
+    if x.shape[1] > step:
+        return np.concatenate([_filter_columns(x[:, c:c + step], half) for c in range(0, x.shape[1], step)], axis=1)
+    return _filter_columns(x, half)
+
+
+def _filter_columns(x: np.ndarray, half: int) -> np.ndarray:
+    """:func:`symmetric_filter` of (frames, columns) ``x``, ``half`` frames either side at most."""
     n = x.shape[0]
     bad = ~np.isfinite(x)
     # distance from each frame to the nearest missing sample or end, per column; the median

@@ -25,7 +25,6 @@ import numpy as np
 from numpy.polynomial.legendre import leggauss
 from scipy.interpolate import BSpline
 from scipy.linalg import eigh
-from scipy.optimize import minimize_scalar
 
 from ..gaps import gap_arrays
 from .base import FillMethod
@@ -38,6 +37,14 @@ DEGREE = 2 * M - 1
 #: log10 steps of the coarse λ grid, and how far (decades) it reaches past the basis's extreme frequencies.
 GRID_STEP = 0.25
 GRID_MARGIN = 2.0
+#: The coarse grid's best bracket (its two neighbours) is searched again in REFINE_ROUNDS rounds of
+#: REFINE_POINTS evenly spaced log10 λ, each round within one step either side of the last's best:
+#: 0.5 decade, then steps of 0.016, then of 0.001 decade, the tolerance a scalar minimiser was given
+#: here before (``minimize_scalar``'s ``xatol=1e-3``). A grid so that the gaps of a seed layout have
+#: their λ chosen at once, as arrays: on the 5-minute bench take (21 700 gaps) the fill took 11.8 s
+#: of CPU with the scalar search gap by gap, 3.6 s so, and moved by at most 0.009 mm (2026-12-25).
+REFINE_POINTS = 33
+REFINE_ROUNDS = 2
 
 
 def penalty_gram(knots: np.ndarray, degree: int = DEGREE, order: int = M) -> np.ndarray:
@@ -123,16 +130,27 @@ class QuinticSmoother:
         """tr H(λ): the fit's effective number of parameters (n at λ → 0, m at λ → ∞)."""
         return (1.0 / (1.0 + np.multiply.outer(lam, self.mu))).sum(axis=-1)
 
+    def energy(self, y: np.ndarray) -> np.ndarray:
+        """The data's energy in each direction of the basis, averaged over the columns: (n,) for
+        ``y`` of (n,) or (n, columns); (seeds, n) for a stack (seeds, n, columns) of seeds of this
+        layout. What GCV reads of the data at every λ."""
+        y = np.asarray(y, np.float64)
+        stack = y if y.ndim == 3 else y.reshape(1, self.n, -1)
+        yc = stack - stack.mean(axis=1, keepdims=True)
+        energy = (np.matmul(self.basis.T, yc) ** 2).mean(axis=2)
+        return energy if y.ndim == 3 else energy[0]
+
     def gcv(self, y: np.ndarray, lam: float | np.ndarray) -> np.ndarray:
         """GCV(λ) = n ‖(I − H(λ)) y‖² / (n − tr H(λ))², averaged over the columns of ``y``."""
-        yc, _ = self._centred(y)
-        energy = ((self.basis.T @ yc) ** 2).sum(axis=1) / yc.shape[1]
-        return self._gcv(energy, np.asarray(lam, np.float64))
+        return self._gcv(self.energy(y), np.asarray(lam, np.float64))
 
     def _gcv(self, energy: np.ndarray, lam: np.ndarray) -> np.ndarray:
-        shrink = np.multiply.outer(lam, self.mu)
+        """GCV at λ for energies (n,) or (seeds, n) and λ of any shape broadcast against the
+        energies' leading axes (a grid (k,) for every seed, or (seeds, k), one grid per seed)."""
+        shrink = np.asarray(lam)[..., None] * self.mu
         keep = 1.0 / (1.0 + shrink)
-        residual = ((shrink * keep) ** 2 * energy).sum(axis=-1)
+        lead = energy if energy.ndim == 1 else energy[:, None, :]
+        residual = ((shrink * keep) ** 2 * lead).sum(axis=-1)
         return self.n * residual / (self.n - keep.sum(axis=-1)) ** 2
 
     def grid(self) -> np.ndarray:
@@ -145,17 +163,39 @@ class QuinticSmoother:
         return np.linspace(a, b, max(3, int(math.ceil((b - a) / GRID_STEP)) + 1))
 
     def choose(self, y: np.ndarray) -> float:
-        """λ minimising the pooled GCV: the best of the coarse grid, refined by a bounded
-        ``minimize_scalar`` over log10 λ between its two neighbours. Deterministic."""
-        yc, _ = self._centred(y)
-        energy = ((self.basis.T @ yc) ** 2).sum(axis=1) / yc.shape[1]
+        """λ minimising the pooled GCV of ``y`` (:meth:`choose_many` of one seed). Deterministic."""
+        return float(self.choose_many(self.energy(y)[None])[0])
+
+    def choose_many(self, energy: np.ndarray) -> np.ndarray:
+        """Each seed's λ (seeds,) from its :meth:`energy` (seeds, n): the best of the coarse
+        :meth:`grid`, searched again between its two neighbours (:data:`REFINE_POINTS`,
+        :data:`REFINE_ROUNDS`); the lowest GCV of every λ tried. Deterministic.
+
+        Examples
+        --------
+        >>> x = np.r_[np.arange(10.0), np.arange(30.0, 40.0)]
+        >>> smooth = QuinticSmoother(x)
+        >>> rng = np.random.default_rng(0)
+        >>> y = np.stack([np.sin(x / 5) + rng.normal(0, s, x.size) for s in (0.001, 0.3)])[..., None]
+        >>> quiet, noisy = smooth.choose_many(smooth.energy(y))
+        >>> bool(quiet < noisy)  # noisier seeds are smoothed more
+        True
+        """
         grid = self.grid()
-        scores = self._gcv(energy, 10.0**grid)
-        i = int(np.argmin(scores))
-        lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
-        found = minimize_scalar(lambda r: float(self._gcv(energy, np.asarray(10.0**r))), bounds=(lo, hi),
-                                method="bounded", options={"xatol": 1e-3})
-        best = float(found.x) if found.fun < scores[i] else float(grid[i])
+        scores = self._gcv(energy, 10.0**grid)  # (seeds, k)
+        best_i = np.argmin(scores, axis=1)
+        best, best_score = grid[best_i], scores[np.arange(len(best_i)), best_i]
+        half = np.full(best.shape, GRID_STEP)
+        for _ in range(REFINE_ROUNDS):
+            tries = best[:, None] + half[:, None] * np.linspace(-1.0, 1.0, REFINE_POINTS)
+            tries = np.clip(tries, grid[0], grid[-1])
+            found = self._gcv(energy, 10.0**tries)
+            i = np.argmin(found, axis=1)
+            value = found[np.arange(len(i)), i]
+            better = value < best_score
+            best = np.where(better, tries[np.arange(len(i)), i], best)
+            best_score = np.where(better, value, best_score)
+            half = half * 2.0 / (REFINE_POINTS - 1)
         return 10.0**best
 
     def weights(self, y: np.ndarray, lam: float) -> tuple[np.ndarray, np.ndarray]:
@@ -272,12 +312,12 @@ class WoltringFill(FillMethod):
         return f"fewer than {m} valid frames on a side (the seed rule: {rule}; Nexus: gap/2 + 5, at least 5)"
 
     def _fill(self, positions: np.ndarray, fill_mask: np.ndarray, rate: float) -> Filled:
-        """Gap by gap; gaps with the same seed layout (frames before, gap, frames after) share one
-        decomposed basis, built on first use within this call."""
+        """Gaps with the same seed layout (frames before, gap, frames after) share one decomposed
+        basis and are solved together, as arrays (their λ chosen at once, :meth:`QuinticSmoother.choose_many`)."""
         observed = np.isfinite(positions).all(axis=2)
         n_frames = positions.shape[0]
         out = np.full_like(positions, np.nan)
-        layouts: dict[tuple[int, int, int], tuple[QuinticSmoother, np.ndarray]] = {}
+        layouts: dict[tuple[int, int, int], list[tuple[int, int, int]]] = {}
         refused: dict[tuple[int, int], str] = {}
         reason = self.refusal()
         for p, a, b in zip(*(v.tolist() for v in gap_arrays(fill_mask))):
@@ -286,14 +326,17 @@ class WoltringFill(FillMethod):
                 if a > 0 and b < n_frames:  # at the take's edge the fill contract gives the reason
                     refused[(p, a)] = reason
                 continue
-            before, after = sides
-            key = (before, b - a, after)
-            if key not in layouts:
-                x = np.r_[np.arange(before), np.arange(before + b - a, before + b - a + after)]
-                smoother = QuinticSmoother(x)
-                layouts[key] = smoother, smoother.design(np.arange(before, before + b - a))
-            smoother, design = layouts[key]
-            y = np.concatenate([positions[a - before:a, p], positions[b:b + after, p]])
-            alpha, mean = smoother.weights(y, smoother.choose(y))
-            out[a:b, p] = design @ alpha + mean
+            layouts.setdefault((sides[0], b - a, sides[1]), []).append((p, a, b))
+        for (before, length, after), gaps in layouts.items():
+            x = np.r_[np.arange(before), np.arange(before + length, before + length + after)]
+            smoother = QuinticSmoother(x)
+            design = smoother.design(np.arange(before, before + length))
+            p, a, b = (np.array(v) for v in zip(*gaps))
+            rows = np.r_[np.arange(-before, 0), np.arange(length, length + after)]
+            seeds = positions[a[:, None] + rows, p[:, None]]  # (gaps, n, 3)
+            mean = seeds.mean(axis=1, keepdims=True)
+            projected = np.matmul(smoother.basis.T, seeds - mean)
+            lam = smoother.choose_many((projected**2).mean(axis=2))
+            alpha = np.sqrt(smoother.w)[:, None] * projected / (smoother.w + lam[:, None] * smoother.d)[:, :, None]
+            out[a[:, None] + np.arange(length), p[:, None]] = np.matmul(design, alpha) + mean
         return Filled(out, reasons=refused)
