@@ -14,8 +14,9 @@ paper with departures; this is the method as the code runs it with its defaults:
   marker (a frame moving with the subject); each pair's distance spread (standard deviation) is
   measured over the frames where every marker is seen (all frames if 300 or fewer are), at most
   5000 of them, and orders each marker's candidate references, steadiest first;
-* **order (recursive filling)**: markers with more frames seen first (smallest gaps first); a
-  marker whose gaps are all filled is a reference and a predictor for the markers after it. As
+* **order (recursive filling)**: markers with more frames seen first (smallest gaps first), ties
+  in the take's marker order (the code's stable sort); a marker whose gaps are all filled is a
+  reference and a predictor for the markers after it. As
   the code, every missing sample of the take is filled, the gaps asked for (``max_gap``,
   ``edges``, ``transform(only=...)``) then returned: a gap's fill is the same whichever are asked;
 * **references**: per gap, the first three of the candidates (in order: the first, second, third
@@ -32,8 +33,8 @@ paper with departures; this is the method as the code runs it with its defaults:
   (and the marker) first smoothed by the filter below (``filter_refs``);
   (4) *global linear regression* of the marker on every marker seen through the gap whose
   distance to it spreads by at most ``weight_threshold_mm`` = 50 mm (all of them where none
-  does), least squares on at most 500 frames, gaps that share those markers at once; with more
-  than three markers seen only;
+  does), least squares on at most 500 frames where the marker itself is seen, gaps that share
+  those markers at once; with more than three markers seen only;
   (5) *weighted PCA* (Gløersen and Federolf 2016, R2), learned once on the take as given;
 * **time constraint**: each estimate is joined to the marker at the window's borders by a linear
   ramp of the offsets (``continuity.join_gap_ends``), (1)-(3) in the references' frame;
@@ -57,7 +58,24 @@ Departures, each for a reason:
   is done here either;
 * model (5) is the package's ``pca`` fill in the lab frame on the whole take (``PCAFill(aligned=
   False, context_s=None)``), whose own docstring lists how it departs from Gløersen's code: the
-  published R2 needs frames where every marker is seen, which a take may lack;
+  published R2 needs frames where every marker is seen, which a take may lack. Two more: its
+  gaps are joined to the samples beside them by that fill's own ramp (the offsets at the border
+  frames), where the code ramps the offsets of the gap's first and last estimates from the
+  border samples (on gapbench's l30 masks, seeds 0-2 of 135_02 and 85_12, the member alone
+  differed by 0.00-0.09 cm; not worth a second PCA); and its distal cutoff is half the mean
+  distance over all pairs, the code's half the marker's own mean distance (it only drops
+  markers with gaps, seen through the gap: none in a gap shared by every marker with one).
+  Numbers as the code's cannot be had here at all: R2's transform (Federolf 2013) pairs the two
+  PCAs' axes by rank, so its fill depends on the signs of the eigenvectors, which the code
+  leaves to the linear-algebra library (on 135_02's l30 mask of seed 0, an SVD transcription of
+  the code filled the 30 markers to 3.80 cm, 3.57 with every other axis of the zeroed PCA
+  negated, this one 3.47);
+* a frame where one estimate is missing (a model that reached only part of a gap) is the mean
+  of the others; in the code the sum is missing there, and the frame waits for the next
+  references;
+* the marker's own trajectory is smoothed once for its distances to the references; the code
+  smooths its already smoothed copy again on each pass with new references (a marker filled
+  over several passes: only its later passes' densities and bounds differ);
 * a take with no marker seen in every frame has no centre to take off: positions are then used as
   they are (the code would produce NaN everywhere);
 * MATLAB's moving median of an even window is off centre; here an even window is narrowed by one
@@ -91,9 +109,13 @@ filter and the densities were computed for a gap's five estimates at once, the s
 
 Measured (gapbench long protocol, seeds 11 / 12 / 13, RMSE per coordinate in cm, nothing tuned;
 the table beside ``pma`` and the published figures, and the commands, in docs/classical-fills.md):
-l30: HDM_bd_01-02_01_120 3.96 / 2.99 / 1.87, 135_02 6.77 / 3.58 / 5.06, 85_12 7.67 / 4.58 / 4.54;
-l3: 0.45 / 0.34 / 0.77, 0.71 / 0.64 / 0.49, 4.22 / 0.87 / 0.95 (published: l30 3.73 / 4.33 / 3.38,
+l30: HDM_bd_01-02_01_120 3.74 / 2.87 / 1.81, 135_02 6.74 / 3.79 / 4.92, 85_12 8.04 / 4.56 / 4.40;
+l3: 0.45 / 0.34 / 0.76, 0.71 / 0.63 / 0.46, 4.15 / 0.86 / 0.94 (published: l30 3.73 / 4.33 / 3.38,
 6.71 / 2.86 / 3.88, 8.34 / 3.70 / 3.75; l3 0.44 / 0.33 / 0.72, 0.72 / 0.63 / 0.46, 4.00 / 0.87 / 0.95).
+The 30 markers of an l30 gap tie in the order, so the take's marker order decides the recursion,
+and by much: the same masks with the markers put in gapbench's CMU41 order (seeds 0 / 1 / 2)
+fill 135_02 to 4.00 / 5.38 / 3.90 cm, against 7.18 / 5.70 / 3.62 in the files' order, and 85_12
+to 11.43 / 6.75 / 4.95, against 4.27 / 7.32 / 5.42.
 Not a member of the default fill's blend: adding it there needs the blend refitted.
 """
 
@@ -422,10 +444,14 @@ class TitsFill(FillMethod):
         """Marker k's trajectory with each gap of ``want`` filled by the linear regression on the
         markers seen through the gap and at its borders (those whose distance to k spreads by at
         most ``weight_threshold_mm``, all where none does), gaps seen by the same markers at once,
-        most-seen first; NaN where there are three such markers or fewer."""
+        most-seen first, each learned from the frames where k itself is seen; NaN where there are
+        three such markers or fewer."""
         n = data.shape[0]
         track = data[:, k].copy()
         present = np.isfinite(data).all(axis=2)
+        # it learns from the marker's own samples only, as the code (its regressand is the
+        # marker as given): a gap filled by an earlier group is an estimate, not a sample
+        seen_k = present[:, k]
         while True:
             gaps = runs(want & ~np.isfinite(track).all(axis=1))
             if not gaps:
@@ -441,7 +467,7 @@ class TitsFill(FillMethod):
             if spread.min() <= self.weight_threshold_mm:
                 donors = donors[spread <= self.weight_threshold_mm]
             design = np.column_stack([np.ones(n), data[:, donors].reshape(n, -1)])
-            train = np.flatnonzero(np.isfinite(track).all(axis=1) & np.isfinite(design).all(axis=1))
+            train = np.flatnonzero(seen_k & np.isfinite(design).all(axis=1))
             if train.size <= design.shape[1]:
                 break
             train = _subsample(train, GLOBAL_FRAMES)
