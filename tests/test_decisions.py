@@ -17,13 +17,14 @@ from mocapfill.corruption import apply_mask, random_gaps
 from mocapfill.ensemble.decisions import (Decision, apply_decisions, decisions_dict, fill_identity, read_decisions,
                                           write_decisions)
 from mocapfill.ensemble.config import CONFIG, MEMBER_PARAMS
+from mocapfill.fills.parallel import one_thread
 from mocapfill.methods import get_method
 from mocapfill.shipped import BLEND, shipped
 from mocapfill.io import MotionFileError, write_motion
 from mocapfill.report import report_input
 from mocapfill.report.data import OFFSET, pack
 from mocapfill.report.sigma_csv import read_sigma_csv
-from mocapfill.tasks.fill_file import fill_take
+from mocapfill.tasks.fill_file import fill_motion, fill_take
 from mocapfill.tasks.settings import FillSettings
 
 #: members whose estimate inside the default fill is their own ``--method`` fill of an interior
@@ -96,18 +97,19 @@ def test_a_members_estimate_inside_the_default_fill_is_its_own_fill(take, member
             if 0 < members.starts[g] and members.stops[g] < motion.n_frames]
     assert gaps
 
-    def same(method):
-        pos = method.fit_transform(motion).motion.positions * motion.scale_to_mm()
+    def same(result):
+        pos = result.motion.positions * motion.scale_to_mm()
         return [np.array_equal(pos[members.starts[g]:members.stops[g], members.points[g]], members.estimate(member, g))
                 for g in gaps]
 
-    alone = same(FillSettings(method=member).build())  # what fill --method MEMBER runs
+    alone = same(fill_motion(motion, FillSettings(method=member)))  # what fill --method MEMBER runs
     if member in SAME_ALONE:
         assert all(alone), f"{member}: {alone.count(False)} of {len(gaps)} gaps differ from --method {member}"
     else:
         assert member == "tits" and not any(alone)
         assert MEMBER_PARAMS[member] == {"long_gaps_only": True}
-        assert all(same(get_method(member, **MEMBER_PARAMS[member])))
+        with one_thread():  # as the default fill runs its members (and fill_motion every fill)
+            assert all(same(get_method(member, **MEMBER_PARAMS[member]).fit_transform(motion)))
 
 
 def test_apply_takes_a_members_estimate_and_leaves_a_gap_unfilled(take, tmp_path):

@@ -197,7 +197,7 @@ def training_processes(b: Bench) -> list[dict]:
     >>> model = untrained_model(take.names, take.rate, batch_size=2, sequence_length=8)  # tiny, random weights
     >>> b = Bench(settings, model, "tiny.pt", sample, truth, bench_take(sample, 60)[1], jobs=1)
     >>> from unittest import mock
-    >>> with mock.patch("mocapfill.evaluation.scaling.training_throughput") as run:  # torchrun takes seconds
+    >>> with mock.patch("mocapfill.evaluation.bench_networks.training_throughput") as run:  # torchrun takes seconds
     ...     run.side_effect = lambda train, val, args, k, steps: {"processes": k}
     ...     training_processes(b)
     [{'processes': 1}, {'processes': 2}]

@@ -119,8 +119,8 @@ def _earlier_output(path: Path, root: Path) -> bool:
 def run_local(jobs: Sequence[Job], settings: FillSettings = FillSettings(), n_jobs: int | None = None,
               force: bool = False, done: Callable[[FileRecord], None] = lambda r: None) -> list[FileRecord]:
     """Fill every job's file, at most ``n_jobs`` (None: every core) in processes at once, each
-    with its share of the cores: the default fill's member processes where it is one, else
-    threads of the numerical libraries. Returns the records in the jobs' order; ``done`` is
+    with its share of the cores where it is the default fill (its member processes); every
+    fill's numerical libraries on one thread, as a single fill's. Returns the records in the jobs' order; ``done`` is
     called with each as it comes. A process that dies (killed, out of memory) is its file's
     failure; an interrupt or termination ends every running fill, which leaves no output.
 
@@ -143,9 +143,8 @@ def run_local(jobs: Sequence[Job], settings: FillSettings = FillSettings(), n_jo
     n = max(1, min(n_jobs or cores, len(jobs) or 1))
     share = max(1, cores // n)
     if settings.method == "auto" and settings.jobs is None:  # auto spreads over its share itself
-        settings, threads = replace(settings, jobs=share), 1
-    else:
-        threads = share
+        settings = replace(settings, jobs=share)
+    threads = 1  # as a single fill's (tasks.fill_file.fill_motion): the same bits whatever the batch
     records: list[FileRecord | None] = [None] * len(jobs)
     pending = list(range(len(jobs)))[::-1]
     running: dict[int, tuple[mp.Process, object]] = {}  # job index: (process, its end of the pipe)

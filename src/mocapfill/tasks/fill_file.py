@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import os
 import time
-from contextlib import nullcontext
 from dataclasses import replace
 from pathlib import Path
 from typing import Sequence
@@ -62,8 +61,8 @@ def fill_take(source: str | Path, settings: FillSettings = FillSettings(), threa
 
 def fill_motion(motion: Motion, settings: FillSettings = FillSettings(), threads: int | None = None,
                 decisions: Decisions | None = None, take_name: str = "the take") -> FillResult:
-    """Fill ``motion`` with the method ``settings`` name, the numerical libraries on at most
-    ``threads`` threads where given, honouring ``decisions`` (read from ``settings.decisions``
+    """Fill ``motion`` with the method ``settings`` name, the numerical libraries on one thread
+    (at most ``threads`` where given), honouring ``decisions`` (read from ``settings.decisions``
     if not given: ``ensemble.decisions``; refused before the work if made on a fill with other
     options or models, ``settings.identity()``, which the result's ``members.fill`` records)
     (SettingsError, TakeError, MotionFileError for a model, blend or decisions file that cannot be
@@ -85,7 +84,11 @@ def fill_motion(motion: Motion, settings: FillSettings = FillSettings(), threads
     identity = settings.identity()  # by file (--model, --blend reach the fill loaded)
     if decisions is not None:
         check_fill(decisions, identity)  # before the work
-    with thread_limit(threads) if threads else nullcontext():
+    # one thread unless more are asked for: a fill is then the same to the bit on every machine
+    # (BLAS splits a product by its threads, and the sums' last bits follow), as the default fill's
+    # members, a batch's and a cluster's fills are, and a gap decided for a member gets what
+    # ``--method MEMBER`` gives it (ensemble.decisions)
+    with thread_limit(threads or 1):
         result = method.fit_transform(motion)
     if result.members is not None and identity is not None:
         result = replace(result, members=replace(result.members, fill=identity))
