@@ -250,3 +250,20 @@ def test_only_the_wanted_frames_run_and_get_what_the_whole_pass_gives(lstm, take
         part = reconstruct(lstm, pos, warmup=240, batch=4, frames=wanted)
         np.testing.assert_allclose(part[wanted], whole[wanted], atol=1e-4)  # mm
     assert np.isnan(reconstruct(lstm, pos, frames=np.zeros(len(pos), bool))).all()
+
+
+def test_a_fill_of_only_the_gaps_segments_is_the_whole_passs_to_round_off(lstm, takes):
+    """``NetworkFill(whole_pass=False)``, how the default fill's probes run the LSTM: the same
+    gaps filled, each within float32 round-off of the whole pass's fill, the observed samples as
+    they were."""
+    truth = takes[0][0]
+    pos = truth.positions.copy()
+    pos[100:160, [3, 9]] = np.nan  # gaps early in the take: later segments are not needed
+    pos[400:430, 12] = np.nan
+    gappy = truth.with_positions(pos)
+    whole = NetworkFill(lstm).fit_transform(gappy)
+    part = NetworkFill(lstm, whole_pass=False).fit_transform(gappy)
+    assert np.array_equal(part.filled, whole.filled) and part.n_filled == 150
+    np.testing.assert_allclose(part.motion.positions, whole.motion.positions, atol=1e-3)  # mm
+    seen = ~np.isnan(pos).any(axis=2)
+    assert np.array_equal(part.motion.positions[seen], pos[seen])

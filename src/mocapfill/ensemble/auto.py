@@ -46,7 +46,7 @@ from ..shipped import BIDIR, LSTM, shipped
 from .auto_fit import fit_auto_blend
 from .blend import blend
 from .blend_model import BlendModel, shipped_blend
-from .decisions import fill_identity
+from .decisions import FillIdentity, fill_identity
 from .config import CLASSICAL, CONFIG, MEMBER_PARAMS, OPTIONAL, SLOWEST_FIRST
 from .estimates import Estimates
 from .gap_features import gap_features, gap_table, without_members
@@ -68,6 +68,14 @@ def _member_fill(method: FillMethod, motion: Motion, only: np.ndarray | None, co
         e = (est[c.start:c.stop, c.point] - truth_mm[c.start:c.stop, c.point]) / 10.0
         scores[j] = (float((e**2).sum()), e.size) if np.isfinite(e).all() else (np.nan, e.size)
     return scores
+
+
+def _scorer(method: FillMethod) -> FillMethod:
+    """The member as it fills a probe, whose fill is only scored: the paper's LSTM runs only the
+    segments that give a copy's frames (``NetworkFill(whole_pass=False)``: its estimates differ
+    from the whole pass's in float32 round-off, ~1e-5 mm, and on a short take cost half as
+    much); every other member as it fills the take."""
+    return method.with_params(whole_pass=False) if isinstance(method, NetworkFill) and not method.online else method
 
 
 class AutoFill(FillMethod):
@@ -263,9 +271,10 @@ class AutoFill(FillMethod):
         truth = window.in_units("mm").positions
         pt, fr, _ = gaps.samples((motion.n_frames, motion.n_points))
         tasks = [partial(_member_fill, members[n], motion, only, samples=(pt, fr)) for n in names]
+        scorers = {n: _scorer(m) for n, m in members.items()}
         for mask, copies in zip(masks, probes):  # one probed window, shared by the members
             probed = window.with_positions(apply_mask(window.positions, mask))
-            tasks += [partial(_member_fill, members[n], probed, mask, copies, truth) for n in names]
+            tasks += [partial(_member_fill, scorers[n], probed, mask, copies, truth) for n in names]
         # the members' fills of the take first, then the probes', each the slowest member first
         rank = {m: i for i, m in enumerate(SLOWEST_FIRST)}
         order = sorted(range(len(tasks)), key=lambda i: (i >= len(names), rank.get(names[i % len(names)], len(rank)), i))
@@ -277,7 +286,7 @@ class AutoFill(FillMethod):
         features = gap_features(motion, gaps, values, measures, probes, probe_scores, lo)
         return Estimates(motion, values, gaps, features, tuple(notes), distances[1] if distances else None)
 
-    def identity(self) -> dict:
+    def identity(self) -> FillIdentity:
         """What decides this fill's result beside the take (``ensemble.decisions.fill_identity``):
         its options and the shipped models it uses; ``members.fill`` of its results."""
         return fill_identity(self.edges, self.max_gap, self.network, self.gap_network, self.blend, self.corpus)

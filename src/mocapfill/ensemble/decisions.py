@@ -40,7 +40,7 @@ from collections import Counter
 from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -121,7 +121,7 @@ def _source(value: Any, what: str) -> str:
 
 
 def fill_identity(edges: str = "leave", max_gap: float | None = None, network: Any = SHIPPED,
-                  gap_network: Any = SHIPPED, blend: Any = None, corpus: Sequence[Motion] = ()) -> dict:
+                  gap_network: Any = SHIPPED, blend: Any = None, corpus: Sequence[Motion] = ()) -> "FillIdentity":
     """What decides the default fill's result beside the take, as a decisions file records it
     (``AutoFill``'s parameters, ``fill``'s options; ``jobs`` changes nothing): ``edges``,
     ``max_gap`` (seconds, None for no limit), ``network`` and ``gap_network`` ("shipped",
@@ -129,7 +129,8 @@ def fill_identity(edges: str = "leave", max_gap: float | None = None, network: A
     loaded ``BlendModel``), ``corpus`` (the takes, by their fingerprints) and ``models``: a
     SHA-256 of the shipped model files it uses (the blend, the LSTM, the gap network), which
     another mocapfill with other shipped models has other. The one place this is computed:
-    ``AutoFill.identity``, ``FillSettings.identity``.
+    ``AutoFill.identity``, ``FillSettings.identity``. A :class:`FillIdentity`: ``models`` is
+    hashed when first read.
 
     Examples
     --------
@@ -142,14 +143,60 @@ def fill_identity(edges: str = "leave", max_gap: float | None = None, network: A
     max_gap = None if max_gap is None or math.isinf(max_gap) else float(max_gap)
     network, gap_network = _source(network, "network"), _source(gap_network, "gap network")
     blend = SHIPPED if blend is None else _source(blend, "blend")
-    used = [name for name, source in ((SHIPPED_BLEND, blend), (LSTM, network), (BIDIR, gap_network))
-            if source == SHIPPED]
+    used = tuple(name for name, source in ((SHIPPED_BLEND, blend), (LSTM, network), (BIDIR, gap_network))
+                 if source == SHIPPED)
+    return FillIdentity({"edges": str(edges), "max_gap": max_gap, "network": network, "gap_network": gap_network,
+                         "blend": blend, "corpus": [take.fingerprint() for take in corpus]}, used)
+
+
+def _shipped_digest(used: tuple[str, ...]) -> str:
+    """The ``models`` of a fill identity: one SHA-256 of the shipped model files ``used``."""
     digest = hashlib.sha256(b"mocapfill shipped models v1\0")
     for name in used:
         path = shipped(name)
         digest.update(f"{name}:{file_sha256(path) if path is not None else 'missing'}\n".encode())
-    return {"edges": str(edges), "max_gap": max_gap, "network": network, "gap_network": gap_network,
-            "blend": blend, "corpus": [take.fingerprint() for take in corpus], "models": digest.hexdigest()}
+    return digest.hexdigest()
+
+
+class FillIdentity(Mapping[str, Any]):
+    """A fill identity (:func:`fill_identity`) as a read-only mapping whose ``models`` digest is
+    computed when first read: hashing the shipped model files (21 MB) cost a short take's fill
+    a fortieth of a second, and a fill that writes no decisions file and no report reads it
+    never (issue #42: nothing run that cannot change a gap's fill). Equal to the dict of its
+    items; pickled as its options and the names of the models to hash.
+
+    Examples
+    --------
+    >>> identity = fill_identity(edges="fill")
+    >>> identity["edges"], len(identity["models"]), list(identity) == list(FILL_KEYS)
+    ('fill', 64, True)
+    >>> identity == dict(identity)
+    True
+    """
+
+    def __init__(self, options: Mapping[str, Any], used: tuple[str, ...]) -> None:
+        self._options = dict(options)
+        self._used = tuple(used)
+        self._models: str | None = None
+
+    def __getitem__(self, key: str) -> Any:
+        if key != "models":
+            return self._options[key]
+        if self._models is None:
+            self._models = _shipped_digest(self._used)
+        return self._models
+
+    def __iter__(self) -> Iterator[str]:
+        return iter([*self._options, "models"])
+
+    def __len__(self) -> int:
+        return len(self._options) + 1
+
+    def __repr__(self) -> str:
+        return f"FillIdentity({dict(self)!r})"
+
+    def __reduce__(self):
+        return FillIdentity, (self._options, self._used)
 
 
 def _said(key: str, value: Any) -> str:
@@ -176,7 +223,7 @@ def _said(key: str, value: Any) -> str:
     return f"{key} {_shown(value)}"
 
 
-def check_fill(decisions: "Decisions", identity: dict | None) -> None:
+def check_fill(decisions: "Decisions", identity: Mapping[str, Any] | None) -> None:
     """MotionFileError naming the file, in one line, unless the fill it was decided on is this
     one (``identity``: :func:`fill_identity` of the fill that honours it): the first option that
     differs, or the shipped models. Cheap: made before the fill.
@@ -252,7 +299,7 @@ class Decisions:
         return Path(self.path).name
 
 
-def decisions_dict(take: Motion, choices: Sequence[Decision], file: str = "", fill: dict | None = None) -> dict:
+def decisions_dict(take: Motion, choices: Sequence[Decision], file: str = "", fill: Mapping[str, Any] | None = None) -> dict:
     """The JSON a decisions file holds, for ``take`` (the take before the fill; ``file``: its
     file's name, for the reader) and the fill ``fill`` (:func:`fill_identity`: the result's
     ``members.fill``; None: the default fill with no option): what the report's page exports.
@@ -279,11 +326,11 @@ def decisions_dict(take: Motion, choices: Sequence[Decision], file: str = "", fi
         gaps.append({"marker": d.marker, "point": int(point), "first": int(d.first), "last": int(d.last),
                      "choice": d.choice})
     return {"format": FORMAT, "version": VERSION, "mocapfill": __version__, "take": take.fingerprint(),
-            "file": file, "fill": fill_identity() if fill is None else dict(fill), "gaps": gaps}
+            "file": file, "fill": dict(fill_identity() if fill is None else fill), "gaps": gaps}
 
 
 def write_decisions(path: str | os.PathLike[str], take: Motion, choices: Sequence[Decision], file: str = "",
-                    overwrite: bool = False, fill: dict | None = None) -> Path:
+                    overwrite: bool = False, fill: Mapping[str, Any] | None = None) -> Path:
     """Write a decisions file (:func:`decisions_dict`) atomically, as the page's Export does.
 
     Examples

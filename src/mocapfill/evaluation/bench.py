@@ -12,6 +12,7 @@ streams' and the network's steps (latencies, training, the long take the network
 
 from __future__ import annotations
 
+import os
 import platform
 import shutil
 import subprocess
@@ -44,7 +45,7 @@ VAL_FRAMES = 500  # frames of the in-process training's validation take
 #: The small job (issue #42): a take as short as 02_01 (343 frames) with one gap of half a
 #: second on three markers, mid-take: what a fill of a few short gaps costs end to end.
 SMALL_FRAMES, SMALL_GAP_S, SMALL_GAP_MARKERS = 343, 0.5, 3
-SMALL_RUNS = 3  # each command run this many times, the fastest reported
+SMALL_RUNS = 5  # each command run this many times after one untimed run, the fastest reported
 
 
 @dataclass(frozen=True)
@@ -352,7 +353,10 @@ def batches(b: Bench) -> tuple[list[dict], list[dict] | None]:
 def small_job(b: Bench) -> dict:
     """``mocapfill fill`` of a short take with one short gap, end to end in a fresh process (the
     interpreter's start, the imports, reading and writing the C3D file), with the default fill
-    and with ``--method linear``, the command line's own floor: each the fastest of SMALL_RUNS.
+    and with ``--method linear``, the command line's own floor: each the fastest of SMALL_RUNS,
+    after one untimed run that writes Python's bytecode cache, as an installed package has it
+    (``PYTHONDONTWRITEBYTECODE`` is unset for these runs: with it every run compiles mocapfill's
+    modules again, about 0.05 s a user does not pay).
     The take is ``small_take`` (its first SMALL_FRAMES frames) or the shipped sample's; the gap
     is on SMALL_GAP_MARKERS markers drawn with a fixed seed.
 
@@ -376,14 +380,16 @@ def small_job(b: Bench) -> dict:
         gappy = scratch / "gappy.c3d"
         write_motion(take.with_positions(apply_mask(take.positions, mask)), gappy)
         seconds = {}
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
         for method in ("auto", "linear"):
+            command = [sys.executable, "-m", "mocapfill", "fill", str(gappy), "-o", str(scratch / "out.c3d"),
+                       "--force", "--method", method]
             times = []
-            for _ in range(SMALL_RUNS):
-                command = [sys.executable, "-m", "mocapfill", "fill", str(gappy), "-o", str(scratch / "out.c3d"),
-                           "--force", "--method", method]
+            for run in range(SMALL_RUNS + 1):
                 t0 = time.perf_counter()
-                subprocess.run(command, check=True, capture_output=True)
-                times.append(time.perf_counter() - t0)
+                subprocess.run(command, check=True, capture_output=True, env=env)
+                if run:  # the first writes the bytecode cache
+                    times.append(time.perf_counter() - t0)
             seconds[method] = round(min(times), 2)
     finally:
         shutil.rmtree(scratch, ignore_errors=True)

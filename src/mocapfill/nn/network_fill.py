@@ -74,6 +74,21 @@ def markers_mismatch(labels, motion: Motion, what: str) -> str | None:
     return None
 
 
+def _beside(frames: np.ndarray) -> np.ndarray:
+    """``frames`` ((frames,) bool) and the frame either side of each run of them: a gap's frames
+    and those its ends are joined at (``fills.continuity.join_gap_ends``).
+
+    Examples
+    --------
+    >>> _beside(np.array([0, 0, 1, 1, 0, 0], bool)).astype(int).tolist()
+    [0, 1, 1, 1, 1, 0]
+    """
+    out = frames.copy()
+    out[1:] |= frames[:-1]
+    out[:-1] |= frames[1:]
+    return out
+
+
 class NetworkFill(FillMethod):
     """Reconstruct missing markers through a denoising network trained on human motion.
 
@@ -83,7 +98,12 @@ class NetworkFill(FillMethod):
     take, frame by frame, and gives exactly what that API gives. ``centre``: offline, the
     function that gives the hip centre the network's input is centred on, (frames, 3) mm from
     the take's model markers as a Motion (default ``nn.preprocessing.hip_centre``; other
-    centres are for comparing, ``benchmarks/hip_centre.py``).
+    centres are for comparing, ``benchmarks/hip_centre.py``). ``whole_pass=False``: offline,
+    an LSTM runs only the segments of the take that give a gap's frame, each only as far as its
+    last (``nn.inference.reconstruct(frames=...)``), which costs less where the gaps are few
+    and early; fewer segments side by side round otherwise in float32, so a gap's fill may
+    differ from the whole pass's (and a fill of some gaps from a fill of all) by about 1e-5 mm.
+    The default fill scores its probes so (``ensemble.auto``): a score needs no such bits.
 
     Examples
     --------
@@ -107,10 +127,11 @@ class NetworkFill(FillMethod):
     uses_view = True
     parameter_constraints = {**FillMethod.parameter_constraints, "model": MODEL, "online": BOOL, "sequential": BOOL,
                              "join_ends": BOOL, "join_tau_s": Interval(float, 0, None, closed="neither") | None,
-                             "centre": Satisfies(callable, "a function of a Motion giving (frames, 3) mm", invalid=(3,)) | None}
+                             "centre": Satisfies(callable, "a function of a Motion giving (frames, 3) mm", invalid=(3,)) | None,
+                             "whole_pass": BOOL}
 
     def __init__(self, model, max_gap: float | None = None, edges: str = "leave", online: bool = False, sequential: bool = False,
-                 join_ends: bool = True, join_tau_s: float | None = None, centre=None) -> None:
+                 join_ends: bool = True, join_tau_s: float | None = None, centre=None, whole_pass: bool = True) -> None:
         super().__init__(max_gap, edges)
         self.model: TrainedModel = model if isinstance(model, TrainedModel) else load_model(model)
         self.name = self.model.config.model
@@ -119,6 +140,7 @@ class NetworkFill(FillMethod):
         self.sequential = sequential  # offline LSTM in one pass instead of batched segments (nn.inference)
         self.join_ends = join_ends
         self.join_tau_s = join_tau_s
+        self.whole_pass = whole_pass
 
     @property
     def joins_offline(self) -> bool:
@@ -151,11 +173,12 @@ class NetworkFill(FillMethod):
         else:
             sub = Motion(pos, tuple(self.model.labels), rate=rate, units="mm")
             centre = (self.centre or hip_centre)(sub)
-            # the whole pass, not only the segments holding the gaps (reconstruct(frames=...)):
-            # fewer segments side by side are other matrix shapes, whose float rounding made a
-            # fill of some gaps differ from the same gaps' in a fill of all of them by 1e-5 mm
+            # by default the whole pass, not only the segments holding the gaps: fewer segments
+            # side by side are other matrix shapes, whose float rounding made a fill of some gaps
+            # differ from the same gaps' in a fill of all of them by 1e-5 mm
             # (tests/test_fill_contract.py asks them equal)
-            rec = reconstruct(self.model, pos - centre[:, None], sequential=self.sequential)
+            rec = reconstruct(self.model, pos - centre[:, None], sequential=self.sequential,
+                              frames=None if self.whole_pass else _beside(fill_mask.any(axis=1)))
             rec += centre[:, None]
         if every:
             out = rec

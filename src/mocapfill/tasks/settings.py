@@ -14,7 +14,7 @@ from pathlib import Path
 from functools import lru_cache
 
 from ..ensemble.blend_model import BlendModel
-from ..ensemble.decisions import fill_identity
+from ..ensemble.decisions import FillIdentity, fill_identity
 from ..fills import FillMethod
 from ..io import MotionFileError, find_takes, read_motion
 from ..methods import GAP_NETWORK, METHODS, NETWORKS, get_method
@@ -141,7 +141,7 @@ class FillSettings:
             return get_method(self.method, corpus=read_corpus(self.corpus), **common)
         return get_method(self.method, **common)
 
-    def identity(self) -> dict | None:
+    def identity(self) -> "FillIdentity | None":
         """What decides the default fill's result beside the take, as a decisions file records it
         (``ensemble.decisions.fill_identity``: the model and blend files by their SHA-256, the
         corpus's takes by their fingerprints); None for another method, which has no decisions.
