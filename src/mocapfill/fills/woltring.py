@@ -198,8 +198,26 @@ class QuinticSmoother:
             half = half * 2.0 / (REFINE_POINTS - 1)
         return 10.0**best
 
-    def weights(self, y: np.ndarray, lam: float) -> tuple[np.ndarray, np.ndarray]:
-        """(the fit's coordinates in ``vectors``, (n, columns); the mean added back)."""
+    def weights(self, y: np.ndarray, lam: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(the fit's coordinates in ``vectors``, (n, columns); the mean added back, (columns,)) for
+        ``y`` of (n,) or (n, columns); for a stack (seeds, n, columns) of seeds of this layout and
+        each one's λ (seeds,): (seeds, n, columns) and (seeds, 1, columns).
+
+        Examples
+        --------
+        >>> x = np.r_[np.arange(10.0), np.arange(30.0, 40.0)]
+        >>> smooth = QuinticSmoother(x)
+        >>> y = np.stack([np.sin(x / 5), np.cos(x / 5)])[..., None]  # two seeds of one column
+        >>> alpha, mean = smooth.weights(y, np.array([1e-3, 1e2]))
+        >>> one, _ = smooth.weights(y[1], 1e2)
+        >>> alpha.shape, mean.shape, bool(np.allclose(alpha[1], one))
+        ((2, 20, 1), (2, 1, 1), True)
+        """
+        y = np.asarray(y, np.float64)
+        if y.ndim == 3:
+            mean = y.mean(axis=1, keepdims=True)
+            z = np.sqrt(self.w)[:, None] * np.matmul(self.basis.T, y - mean)
+            return z / (self.w + np.asarray(lam)[:, None] * self.d)[:, :, None], mean
         yc, mean = self._centred(y)
         z = np.sqrt(self.w)[:, None] * (self.basis.T @ yc)  # v_kᵀ Bᵀ y
         return z / (self.w + lam * self.d)[:, None], mean  # (BᵀB + λP)⁻¹ Bᵀ y in the eigenbasis
@@ -334,9 +352,6 @@ class WoltringFill(FillMethod):
             p, a, b = (np.array(v) for v in zip(*gaps))
             rows = np.r_[np.arange(-before, 0), np.arange(length, length + after)]
             seeds = positions[a[:, None] + rows, p[:, None]]  # (gaps, n, 3)
-            mean = seeds.mean(axis=1, keepdims=True)
-            projected = np.matmul(smoother.basis.T, seeds - mean)
-            lam = smoother.choose_many((projected**2).mean(axis=2))
-            alpha = np.sqrt(smoother.w)[:, None] * projected / (smoother.w + lam[:, None] * smoother.d)[:, :, None]
+            alpha, mean = smoother.weights(seeds, smoother.choose_many(smoother.energy(seeds)))
             out[a[:, None] + np.arange(length), p[:, None]] = np.matmul(design, alpha) + mean
         return Filled(out, reasons=refused)

@@ -3,9 +3,9 @@
 The tree under each input folder is kept under the output folder; each output's format is the
 one asked for or the input's. Finished outputs are skipped unless forced, so a batch that was
 stopped resumes where it was. Each file is filled in a process of its own (at most ``jobs`` at
-once, each with its share of the cores' threads): a file that fails, even one whose process
-dies, is recorded and the others go on. A summary (CSV and JSON, :mod:`.summary`) is written
-beside the outputs.
+once, each on one thread of the numerical libraries, a default fill's members in its share of
+the cores): a file that fails, even one whose process dies, is recorded and the others go on.
+A summary (CSV and JSON, :mod:`.summary`) is written beside the outputs.
 """
 
 from __future__ import annotations
@@ -144,7 +144,6 @@ def run_local(jobs: Sequence[Job], settings: FillSettings = FillSettings(), n_jo
     share = max(1, cores // n)
     if settings.method == "auto" and settings.jobs is None:  # auto spreads over its share itself
         settings = replace(settings, jobs=share)
-    threads = 1  # as a single fill's (tasks.fill_file.fill_motion): the same bits whatever the batch
     records: list[FileRecord | None] = [None] * len(jobs)
     pending = list(range(len(jobs)))[::-1]
     running: dict[int, tuple[mp.Process, object]] = {}  # job index: (process, its end of the pipe)
@@ -155,7 +154,7 @@ def run_local(jobs: Sequence[Job], settings: FillSettings = FillSettings(), n_jo
                 raise_if_stopped()
                 i = pending.pop()
                 reader, writer = ctx.Pipe(duplex=False)
-                proc = ctx.Process(target=_child, args=(jobs[i], settings, force, threads, writer), daemon=False)
+                proc = ctx.Process(target=_child, args=(jobs[i], settings, force, writer), daemon=False)
                 # no signal between the fork and the bookkeeping: a child started but not yet
                 # recorded would be left filling after the batch stopped (it unblocks its own)
                 signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
@@ -219,7 +218,7 @@ def _end_group(proc, sig: int) -> None:
                 pass
 
 
-def _child(job: Job, settings: FillSettings, force: bool, threads: int, conn) -> None:
+def _child(job: Job, settings: FillSettings, force: bool, conn) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent ends its fills on Ctrl-C
     # SIGTERM: the command line's handler (inherited over fork) unwinds the write; elsewhere
     # the default ends the process, and atomic writes leave no output either way. One the
@@ -228,7 +227,8 @@ def _child(job: Job, settings: FillSettings, force: bool, threads: int, conn) ->
         os.setpgid(0, 0)  # a group of its own, its workers in it: the parent can end them together
         signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)  # blocked by the parent over the fork
         with progress_bars(False):  # one bar, the batch's
-            record = fill_file(job.source, job.output, settings, force, threads)
+            # one thread, as every fill (tasks.fill_file.fill_motion): the same bits whatever the batch
+            record = fill_file(job.source, job.output, settings, force)
     except BaseException:  # terminated: the write has unwound; end without a traceback
         raise SystemExit(143) from None
     conn.send(record)
