@@ -116,7 +116,8 @@ The 30 markers of an l30 gap tie in the order, so the take's marker order decide
 and by much: the same masks with the markers put in gapbench's CMU41 order (seeds 0 / 1 / 2)
 fill 135_02 to 4.00 / 5.38 / 3.90 cm, against 7.18 / 5.70 / 3.62 in the files' order, and 85_12
 to 11.43 / 6.75 / 4.95, against 4.27 / 7.32 / 5.42.
-Not a member of the default fill's blend: adding it there needs the blend refitted.
+A member of the default fill on the long gaps (``ensemble.config.MEMBER_PARAMS``:
+``long_gaps_only``), weighed by the fitted blend as every member is.
 """
 
 from __future__ import annotations
@@ -232,15 +233,18 @@ class TitsFill(FillMethod):
         # as it is: the markers filled after it read it as a reference (on a 5-minute take, the
         # filter of every marker's references anew was a third of the method's time)
         filtered: dict[int, np.ndarray] = {}
+        present = np.isfinite(data).all(axis=2)  # of ``data``, kept as it changes (each marker's
+        # fill read it anew: a fifth of the method's time on a 15-minute take)
         left = 0
         for k in todo:
-            track = self._fill_marker(data, mask[:, k], k, order_sd, window, rate, None if pca is None else pca[:, k],
-                                      filtered)
+            track = self._fill_marker(data, present, mask[:, k], k, order_sd, window, rate,
+                                      None if pca is None else pca[:, k], filtered)
             filled[:, k] = track
             done = np.isfinite(track[mask[:, k]]).all()
             left += not np.isfinite(track[asked[:, k]]).all()
             if done and self.recursive:
                 data[:, k] = track
+                present[:, k] = np.isfinite(track).all(axis=1)
                 filtered.pop(k, None)
         filled += com[:, None]
         if self.filtering:
@@ -280,15 +284,15 @@ class TitsFill(FillMethod):
         np.fill_diagonal(sd, np.inf)
         return sd
 
-    def _fill_marker(self, data, want, k, order_sd, window, rate, pca, filtered: dict[int, np.ndarray]):
+    def _fill_marker(self, data, present, want, k, order_sd, window, rate, pca, filtered: dict[int, np.ndarray]):
         """Marker k's trajectory with the gaps of ``want`` filled where the method can (NaN where
-        not), from ``data`` (the take as later markers see it); ``filtered``: the markers' tracks
-        in ``data`` filtered so far, added to (the caller drops a track's when it changes)."""
+        not), from ``data`` (the take as later markers see it; ``present``: its samples seen);
+        ``filtered``: the markers' tracks in ``data`` filtered so far, added to (the caller drops
+        a track's when it changes)."""
         n = data.shape[0]
         p0 = data[:, k].copy()
-        linreg = self._global_regression(data, want, k, order_sd) if "regression" in self.models else None
+        linreg = self._global_regression(data, present, want, k, order_sd) if "regression" in self.models else None
         refs = [int(j) for j in np.argsort(order_sd[k], kind="stable") if np.isfinite(order_sd[k, j])]
-        present = np.isfinite(data).all(axis=2)
 
         def smoothed(j: int, track: np.ndarray) -> np.ndarray:
             """Marker j's track in ``data``, filtered for the local models' training and densities."""
@@ -440,34 +444,34 @@ class TitsFill(FillMethod):
             predict.append(grnn)
         return {"x": x, "predict": predict}
 
-    def _global_regression(self, data, want, k, order_sd):
+    def _global_regression(self, data, present, want, k, order_sd):
         """Marker k's trajectory with each gap of ``want`` filled by the linear regression on the
         markers seen through the gap and at its borders (those whose distance to k spreads by at
         most ``weight_threshold_mm``, all where none does), gaps seen by the same markers at once,
         most-seen first, each learned from the frames where k itself is seen; NaN where there are
-        three such markers or fewer."""
+        three such markers or fewer. ``present``: ``data``'s samples seen."""
         n = data.shape[0]
         track = data[:, k].copy()
-        present = np.isfinite(data).all(axis=2)
         # it learns from the marker's own samples only, as the code (its regressand is the
         # marker as given): a gap filled by an earlier group is an estimate, not a sample
         seen_k = present[:, k]
-        while True:
-            gaps = runs(want & ~np.isfinite(track).all(axis=1))
-            if not gaps:
-                break
-            sets = [present[max(a - 1, 0):min(b, n - 1) + 1].all(axis=0) for a, b in gaps]
-            counts = [int(s.sum()) for s in sets]
+        # the gaps and the markers seen through each, once: a group's fill changes neither the
+        # others' frames nor ``data``
+        gaps = runs(want & ~np.isfinite(track).all(axis=1))
+        sets = [present[max(a - 1, 0):min(b, n - 1) + 1].all(axis=0) for a, b in gaps]
+        counts = [int(s.sum()) for s in sets]
+        while gaps:
             best = int(np.argmax(counts))
             if counts[best] <= 3:
                 break
-            group = [g for g, s in zip(gaps, sets) if np.array_equal(s, sets[best])]
+            in_group = [np.array_equal(s, sets[best]) for s in sets]
+            group = [g for g, member in zip(gaps, in_group) if member]
             donors = np.flatnonzero(sets[best])
             spread = order_sd[k, donors]
             if spread.min() <= self.weight_threshold_mm:
                 donors = donors[spread <= self.weight_threshold_mm]
             design = np.column_stack([np.ones(n), data[:, donors].reshape(n, -1)])
-            train = np.flatnonzero(seen_k & np.isfinite(design).all(axis=1))
+            train = np.flatnonzero(seen_k & present[:, donors].all(axis=1))  # the design's finite rows
             if train.size <= design.shape[1]:
                 break
             train = _subsample(train, GLOBAL_FRAMES)
@@ -481,6 +485,8 @@ class TitsFill(FillMethod):
             track[gap_mask] = est[gap_mask]
             if not np.isfinite(track[gap_mask]).all():
                 break
+            gaps, sets, counts = ([v for v, member in zip(values, in_group) if not member]
+                                  for values in (gaps, sets, counts))
         return track
 
 
