@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import base64
 import json
+import pickle
 
 import numpy as np
 import pytest
@@ -16,11 +17,13 @@ from mocapfill.cli.main import main
 from mocapfill.corruption import apply_mask, random_gaps
 from mocapfill.ensemble.decisions import (Decision, apply_decisions, decisions_dict, fill_identity, read_decisions,
                                           write_decisions)
+from mocapfill.ensemble import decisions
 from mocapfill.ensemble.config import CONFIG, MEMBER_PARAMS
 from mocapfill.fills.parallel import one_thread
 from mocapfill.methods import get_method
 from mocapfill.shipped import BLEND, shipped
 from mocapfill.io import MotionFileError, write_motion
+from mocapfill.io.sample import gappy_sample
 from mocapfill.report import report_input
 from mocapfill.report.data import OFFSET, pack
 from mocapfill.report.sigma_csv import read_sigma_csv
@@ -110,6 +113,22 @@ def test_a_members_estimate_inside_the_default_fill_is_its_own_fill(take, member
         assert MEMBER_PARAMS[member] == {"long_gaps_only": True}
         with one_thread():  # as the default fill runs its members (and fill_motion every fill)
             assert all(same(get_method(member, **MEMBER_PARAMS[member]).fit_transform(motion)))
+
+
+def test_the_fill_identity_hashes_the_shipped_models_only_when_read(monkeypatch):
+    """A default fill that writes no decisions file and no report never hashes the shipped
+    model files (issue #42); its result's identity hashes them when read, as ``fill_identity``
+    does, and keeps the digest through pickling (a batch's or a cluster's result)."""
+    calls = []
+    digest = decisions._shipped_digest
+    monkeypatch.setattr(decisions, "_shipped_digest", lambda used: calls.append(used) or digest(used))
+    _, gappy = gappy_sample()
+    identity = fill_motion(gappy, FillSettings()).members.fill
+    assert calls == []
+    assert identity == fill_identity() and len(calls) == 2  # the result's, then fill_identity's
+    copy = pickle.loads(pickle.dumps(identity))
+    assert copy["models"] == identity["models"] and len(calls) == 2
+    assert json.loads(json.dumps(dict(identity))) == identity
 
 
 def test_apply_takes_a_members_estimate_and_leaves_a_gap_unfilled(take, tmp_path):
@@ -256,15 +275,15 @@ BEFORE = {
     "another take": (lambda m: decisions_text(m, take="0" * 64), "made for another take, not "),
     # the fill it was decided on: its options and the shipped models (fill_identity)
     "no record of its fill": (lambda m: decisions_text(m, fill=None), "no record of the fill it was made on"),
-    "--edges fill": (lambda m: decisions_text(m, fill=dict(fill_identity(edges="fill"))),
+    "--edges fill": (lambda m: decisions_text(m, fill=fill_identity(edges="fill")),
                      "made with --edges fill; this fill has --edges leave: fill with the options it was made with"),
-    "--max-gap": (lambda m: decisions_text(m, fill=dict(fill_identity(max_gap=0.5))),
+    "--max-gap": (lambda m: decisions_text(m, fill=fill_identity(max_gap=0.5)),
                   "made with --max-gap 0.5 s; this fill has no --max-gap"),
-    "--no-network": (lambda m: decisions_text(m, fill=dict(fill_identity(network=None, gap_network=None))),
+    "--no-network": (lambda m: decisions_text(m, fill=fill_identity(network=None, gap_network=None)),
                      "made with --no-network; this fill has the shipped network"),
-    "--blend": (lambda m: decisions_text(m, fill=dict(fill_identity(blend=shipped(BLEND)))),
+    "--blend": (lambda m: decisions_text(m, fill=fill_identity(blend=shipped(BLEND))),
                 "made with --blend (sha256 "),
-    "--corpus": (lambda m: decisions_text(m, fill=dict(fill_identity(corpus=[m]))),
+    "--corpus": (lambda m: decisions_text(m, fill=fill_identity(corpus=[m])),
                  "made with --corpus of 1 takes; this fill has no --corpus"),
     "other shipped models": (lambda m: decisions_text(m, fill={**fill_identity(), "models": "0" * 64}),
                              "made by another mocapfill (its shipped models differ)"),

@@ -7,6 +7,7 @@ import torch
 from mocapfill import read_motion
 from mocapfill.evaluation.cases import case_mask
 from mocapfill.corruption import apply_mask, long_gap
+from mocapfill.nn import network_fill
 from mocapfill.nn.network_fill import NetworkFill
 from mocapfill.gaps import runs
 from mocapfill.nn.config import NetworkConfig
@@ -252,10 +253,15 @@ def test_only_the_wanted_frames_run_and_get_what_the_whole_pass_gives(lstm, take
     assert np.isnan(reconstruct(lstm, pos, frames=np.zeros(len(pos), bool))).all()
 
 
-def test_a_fill_of_only_the_gaps_segments_is_the_whole_passs_to_round_off(lstm, takes):
-    """``NetworkFill(whole_pass=False)``, how the default fill's probes run the LSTM: the same
-    gaps filled, each within float32 round-off of the whole pass's fill, the observed samples as
-    they were."""
+def test_a_fill_of_only_the_gaps_segments_is_the_whole_passs_to_round_off(lstm, takes, monkeypatch):
+    """``NetworkFill(whole_pass=False)``, how the default fill's probes run the LSTM: it asks the
+    pass for its gaps' frames and the frame either side of each (where a gap is joined to its
+    ends), and fills the same gaps, each within float32 round-off of the whole pass's fill, the
+    observed samples as they were; the default asks for the whole pass."""
+    asked = []
+    run = network_fill.reconstruct
+    monkeypatch.setattr(network_fill, "reconstruct", lambda *a, frames=None, **k: asked.append(frames) or
+                        run(*a, frames=frames, **k))
     truth = takes[0][0]
     pos = truth.positions.copy()
     pos[100:160, [3, 9]] = np.nan  # gaps early in the take: later segments are not needed
@@ -263,7 +269,11 @@ def test_a_fill_of_only_the_gaps_segments_is_the_whole_passs_to_round_off(lstm, 
     gappy = truth.with_positions(pos)
     whole = NetworkFill(lstm).fit_transform(gappy)
     part = NetworkFill(lstm, whole_pass=False).fit_transform(gappy)
+    assert asked[0] is None
+    expected = np.zeros(len(pos), bool)
+    expected[99:161] = expected[399:431] = True
+    assert np.array_equal(asked[1], expected)
     assert np.array_equal(part.filled, whole.filled) and part.n_filled == 150
-    np.testing.assert_allclose(part.motion.positions, whole.motion.positions, atol=1e-3)  # mm
+    np.testing.assert_allclose(part.motion.positions, whole.motion.positions, atol=1e-4)  # mm
     seen = ~np.isnan(pos).any(axis=2)
     assert np.array_equal(part.motion.positions[seen], pos[seen])

@@ -46,7 +46,7 @@ from ..shipped import BIDIR, LSTM, shipped
 from .auto_fit import fit_auto_blend
 from .blend import blend
 from .blend_model import BlendModel, shipped_blend
-from .decisions import FillIdentity, fill_identity
+from .decisions import FillIdentity
 from .config import CLASSICAL, CONFIG, MEMBER_PARAMS, OPTIONAL, SLOWEST_FIRST
 from .estimates import Estimates
 from .gap_features import gap_features, gap_table, without_members
@@ -73,8 +73,18 @@ def _member_fill(method: FillMethod, motion: Motion, only: np.ndarray | None, co
 def _scorer(method: FillMethod) -> FillMethod:
     """The member as it fills a probe, whose fill is only scored: the paper's LSTM runs only the
     segments that give a copy's frames (``NetworkFill(whole_pass=False)``: its estimates differ
-    from the whole pass's in float32 round-off, ~1e-5 mm, and on a short take cost half as
-    much); every other member as it fills the take."""
+    from the whole pass's in float32 round-off, ~1e-5 mm; on the small job of docs/bench.md its
+    probe fill took 0.05 s against 0.19); every other member as it fills the take.
+
+    Examples
+    --------
+    >>> from mocapfill import read_motion, sample_path
+    >>> from mocapfill.nn.models import untrained_model
+    >>> take = read_motion(sample_path())
+    >>> network, spline = NetworkFill(untrained_model(take.names, take.rate)), METHODS["spline"]()
+    >>> network.whole_pass, _scorer(network).whole_pass, _scorer(spline) is spline
+    (True, False, True)
+    """
     return method.with_params(whole_pass=False) if isinstance(method, NetworkFill) and not method.online else method
 
 
@@ -288,8 +298,8 @@ class AutoFill(FillMethod):
 
     def identity(self) -> FillIdentity:
         """What decides this fill's result beside the take (``ensemble.decisions.fill_identity``):
-        its options and the shipped models it uses; ``members.fill`` of its results."""
-        return fill_identity(self.edges, self.max_gap, self.network, self.gap_network, self.blend, self.corpus)
+        its options and the shipped models it uses (hashed when read); ``members.fill`` of its results."""
+        return FillIdentity.of(self.edges, self.max_gap, self.network, self.gap_network, self.blend, self.corpus)
 
     def transform(self, motion: Motion, only: np.ndarray | None = None) -> FillResult:
         model = self.blend_model()

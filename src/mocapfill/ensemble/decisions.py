@@ -121,16 +121,16 @@ def _source(value: Any, what: str) -> str:
 
 
 def fill_identity(edges: str = "leave", max_gap: float | None = None, network: Any = SHIPPED,
-                  gap_network: Any = SHIPPED, blend: Any = None, corpus: Sequence[Motion] = ()) -> "FillIdentity":
+                  gap_network: Any = SHIPPED, blend: Any = None, corpus: Sequence[Motion] = ()) -> dict:
     """What decides the default fill's result beside the take, as a decisions file records it
     (``AutoFill``'s parameters, ``fill``'s options; ``jobs`` changes nothing): ``edges``,
     ``max_gap`` (seconds, None for no limit), ``network`` and ``gap_network`` ("shipped",
     None, a model file or a loaded model), ``blend`` (None: the shipped one; a blend file or a
     loaded ``BlendModel``), ``corpus`` (the takes, by their fingerprints) and ``models``: a
     SHA-256 of the shipped model files it uses (the blend, the LSTM, the gap network), which
-    another mocapfill with other shipped models has other. The one place this is computed:
-    ``AutoFill.identity``, ``FillSettings.identity``. A :class:`FillIdentity`: ``models`` is
-    hashed when first read.
+    another mocapfill with other shipped models has other. A dict of :meth:`FillIdentity.of`,
+    the one place this is computed (``AutoFill.identity`` and ``FillSettings.identity`` keep it
+    as that mapping, which hashes the models only when read).
 
     Examples
     --------
@@ -140,13 +140,7 @@ def fill_identity(edges: str = "leave", max_gap: float | None = None, network: A
     >>> fill_identity(network=None, gap_network=None)["models"] == identity["models"]  # the blend alone
     False
     """
-    max_gap = None if max_gap is None or math.isinf(max_gap) else float(max_gap)
-    network, gap_network = _source(network, "network"), _source(gap_network, "gap network")
-    blend = SHIPPED if blend is None else _source(blend, "blend")
-    used = tuple(name for name, source in ((SHIPPED_BLEND, blend), (LSTM, network), (BIDIR, gap_network))
-                 if source == SHIPPED)
-    return FillIdentity({"edges": str(edges), "max_gap": max_gap, "network": network, "gap_network": gap_network,
-                         "blend": blend, "corpus": [take.fingerprint() for take in corpus]}, used)
+    return dict(FillIdentity.of(edges, max_gap, network, gap_network, blend, corpus))
 
 
 def _shipped_digest(used: tuple[str, ...]) -> str:
@@ -160,24 +154,40 @@ def _shipped_digest(used: tuple[str, ...]) -> str:
 
 class FillIdentity(Mapping[str, Any]):
     """A fill identity (:func:`fill_identity`) as a read-only mapping whose ``models`` digest is
-    computed when first read: hashing the shipped model files (21 MB) cost a short take's fill
-    a fortieth of a second, and a fill that writes no decisions file and no report reads it
-    never (issue #42: nothing run that cannot change a gap's fill). Equal to the dict of its
-    items; pickled as its options and the names of the models to hash.
+    computed when first read, and then kept (pickled with it): hashing the shipped model files
+    (21 MB) cost a short take's fill a fortieth of a second, and a fill that writes no decisions
+    file and no report never reads it (issue #42: nothing run that cannot change a gap's fill).
+    What a fill's result records (``FillResult.members.fill``); equal to the dict of its items,
+    which is what JSON takes (``dict(identity)``).
 
     Examples
     --------
-    >>> identity = fill_identity(edges="fill")
-    >>> identity["edges"], len(identity["models"]), list(identity) == list(FILL_KEYS)
-    ('fill', 64, True)
-    >>> identity == dict(identity)
+    >>> import pickle
+    >>> identity = FillIdentity.of(edges="fill")
+    >>> identity["edges"], list(identity) == list(FILL_KEYS), identity == fill_identity(edges="fill")
+    ('fill', True, True)
+    >>> pickle.loads(pickle.dumps(identity)) == identity
     True
     """
 
-    def __init__(self, options: Mapping[str, Any], used: tuple[str, ...]) -> None:
+    def __init__(self, options: Mapping[str, Any], used: tuple[str, ...], models: str | None = None) -> None:
         self._options = dict(options)
         self._used = tuple(used)
-        self._models: str | None = None
+        self._models = models
+
+    @classmethod
+    def of(cls, edges: str = "leave", max_gap: float | None = None, network: Any = SHIPPED,
+           gap_network: Any = SHIPPED, blend: Any = None, corpus: Sequence[Motion] = ()) -> FillIdentity:
+        """The identity of the default fill with these options (:func:`fill_identity`'s): the
+        options' files hashed now (MotionFileError if one cannot be read), the shipped models when
+        ``models`` is first read."""
+        max_gap = None if max_gap is None or math.isinf(max_gap) else float(max_gap)
+        network, gap_network = _source(network, "network"), _source(gap_network, "gap network")
+        blend = SHIPPED if blend is None else _source(blend, "blend")
+        used = tuple(name for name, source in ((SHIPPED_BLEND, blend), (LSTM, network), (BIDIR, gap_network))
+                     if source == SHIPPED)
+        return cls({"edges": str(edges), "max_gap": max_gap, "network": network, "gap_network": gap_network,
+                    "blend": blend, "corpus": [take.fingerprint() for take in corpus]}, used)
 
     def __getitem__(self, key: str) -> Any:
         if key != "models":
@@ -195,8 +205,8 @@ class FillIdentity(Mapping[str, Any]):
     def __repr__(self) -> str:
         return f"FillIdentity({dict(self)!r})"
 
-    def __reduce__(self):
-        return FillIdentity, (self._options, self._used)
+    def __reduce__(self) -> tuple:
+        return FillIdentity, (self._options, self._used, self._models)
 
 
 def _said(key: str, value: Any) -> str:

@@ -350,10 +350,10 @@ def batches(b: Bench) -> tuple[list[dict], list[dict] | None]:
     return made, real
 
 
-def small_job(b: Bench) -> dict:
+def small_job(b: Bench, runs: int = SMALL_RUNS) -> dict:
     """``mocapfill fill`` of a short take with one short gap, end to end in a fresh process (the
     interpreter's start, the imports, reading and writing the C3D file), with the default fill
-    and with ``--method linear``, the command line's own floor: each the fastest of SMALL_RUNS,
+    and with ``--method linear``, the command line's own floor: each the fastest of ``runs``,
     after one untimed run that writes Python's bytecode cache, as an installed package has it
     (``PYTHONDONTWRITEBYTECODE`` is unset for these runs: with it every run compiles mocapfill's
     modules again, about 0.05 s a user does not pay).
@@ -366,7 +366,7 @@ def small_job(b: Bench) -> dict:
     >>> sample = read_motion(sample_path())
     >>> settings = BenchSettings(frames=60, jobs=1)
     >>> b = Bench(settings, None, None, sample, sample, sample, jobs=1, rows=["linear"])
-    >>> record = small_job(b)
+    >>> record = small_job(b, runs=1)
     >>> record["frames"], record["gap_samples"], sorted(record["seconds"])
     (343, 180, ['auto', 'linear'])
     """
@@ -385,7 +385,7 @@ def small_job(b: Bench) -> dict:
             command = [sys.executable, "-m", "mocapfill", "fill", str(gappy), "-o", str(scratch / "out.c3d"),
                        "--force", "--method", method]
             times = []
-            for run in range(SMALL_RUNS + 1):
+            for run in range(runs + 1):
                 t0 = time.perf_counter()
                 subprocess.run(command, check=True, capture_output=True, env=env)
                 if run:  # the first writes the bytecode cache

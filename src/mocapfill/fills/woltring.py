@@ -217,7 +217,7 @@ class QuinticSmoother:
         if y.ndim == 3:
             mean = y.mean(axis=1, keepdims=True)
             z = np.sqrt(self.w)[:, None] * np.matmul(self.basis.T, y - mean)
-            return z / (self.w + np.asarray(lam)[:, None] * self.d)[:, :, None], mean
+            return z / (self.w + np.asarray(lam, np.float64).reshape(-1)[:, None] * self.d)[:, :, None], mean
         yc, mean = self._centred(y)
         z = np.sqrt(self.w)[:, None] * (self.basis.T @ yc)  # v_kᵀ Bᵀ y
         return z / (self.w + lam * self.d)[:, None], mean  # (BᵀB + λP)⁻¹ Bᵀ y in the eigenbasis

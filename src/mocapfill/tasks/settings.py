@@ -14,7 +14,7 @@ from pathlib import Path
 from functools import lru_cache
 
 from ..ensemble.blend_model import BlendModel
-from ..ensemble.decisions import FillIdentity, fill_identity
+from ..ensemble.decisions import FillIdentity
 from ..fills import FillMethod
 from ..io import MotionFileError, find_takes, read_motion
 from ..methods import GAP_NETWORK, METHODS, NETWORKS, get_method
@@ -141,10 +141,11 @@ class FillSettings:
             return get_method(self.method, corpus=read_corpus(self.corpus), **common)
         return get_method(self.method, **common)
 
-    def identity(self) -> "FillIdentity | None":
+    def identity(self) -> FillIdentity | None:
         """What decides the default fill's result beside the take, as a decisions file records it
         (``ensemble.decisions.fill_identity``: the model and blend files by their SHA-256, the
-        corpus's takes by their fingerprints); None for another method, which has no decisions.
+        corpus's takes by their fingerprints), as the :class:`FillIdentity` that hashes the shipped
+        models only when read; None for another method, which has no decisions.
 
         Examples
         --------
@@ -158,8 +159,8 @@ class FillSettings:
         """
         if self.method != "auto" or self.online:
             return None
-        return fill_identity(self.edges, self.max_gap, (self.model or "shipped") if self.network else None,
-                             "shipped" if self.network else None, self.blend, read_corpus(self.corpus))
+        return FillIdentity.of(self.edges, self.max_gap, (self.model or "shipped") if self.network else None,
+                               "shipped" if self.network else None, self.blend, read_corpus(self.corpus))
 
     def shipped_model(self) -> str | None:
         """The model file ``--method`` uses where no ``--model`` is given: the shipped LSTM
