@@ -120,12 +120,6 @@ class QuinticSmoother:
         self.basis = u[:, keep] / np.sqrt(self.w)  # orthonormal (n, n)
         self.mu = self.d / self.w  # the penalty of each direction of the data
 
-    def _centred(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``y`` as (n, columns), less its mean (the spline reproduces constants exactly)."""
-        y = np.asarray(y, np.float64).reshape(self.n, -1)
-        mean = y.mean(axis=0)
-        return y - mean, mean
-
     def trace(self, lam: float | np.ndarray) -> np.ndarray:
         """tr H(λ): the fit's effective number of parameters (n at λ → 0, m at λ → ∞)."""
         return (1.0 / (1.0 + np.multiply.outer(lam, self.mu))).sum(axis=-1)
@@ -135,10 +129,15 @@ class QuinticSmoother:
         ``y`` of (n,) or (n, columns); (seeds, n) for a stack (seeds, n, columns) of seeds of this
         layout. What GCV reads of the data at every λ."""
         y = np.asarray(y, np.float64)
-        stack = y if y.ndim == 3 else y.reshape(1, self.n, -1)
-        yc = stack - stack.mean(axis=1, keepdims=True)
-        energy = (np.matmul(self.basis.T, yc) ** 2).mean(axis=2)
+        projected, _ = self._projected(y if y.ndim == 3 else y.reshape(1, self.n, -1))
+        energy = (projected**2).mean(axis=2)
         return energy if y.ndim == 3 else energy[0]
+
+    def _projected(self, stack: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A stack (seeds, n, columns) less each seed's mean (the spline reproduces constants
+        exactly) in the orthonormal basis, and the means (seeds, 1, columns)."""
+        mean = stack.mean(axis=1, keepdims=True)
+        return np.matmul(self.basis.T, stack - mean), mean
 
     def gcv(self, y: np.ndarray, lam: float | np.ndarray) -> np.ndarray:
         """GCV(λ) = n ‖(I − H(λ)) y‖² / (n − tr H(λ))², averaged over the columns of ``y``."""
@@ -214,13 +213,11 @@ class QuinticSmoother:
         ((2, 20, 1), (2, 1, 1), True)
         """
         y = np.asarray(y, np.float64)
-        if y.ndim == 3:
-            mean = y.mean(axis=1, keepdims=True)
-            z = np.sqrt(self.w)[:, None] * np.matmul(self.basis.T, y - mean)
-            return z / (self.w + np.asarray(lam, np.float64).reshape(-1)[:, None] * self.d)[:, :, None], mean
-        yc, mean = self._centred(y)
-        z = np.sqrt(self.w)[:, None] * (self.basis.T @ yc)  # v_kᵀ Bᵀ y
-        return z / (self.w + lam * self.d)[:, None], mean  # (BᵀB + λP)⁻¹ Bᵀ y in the eigenbasis
+        projected, mean = self._projected(y if y.ndim == 3 else y.reshape(1, self.n, -1))
+        z = np.sqrt(self.w)[:, None] * projected  # v_kᵀ Bᵀ y
+        # (BᵀB + λP)⁻¹ Bᵀ y in the eigenbasis
+        alpha = z / (self.w + np.asarray(lam, np.float64).reshape(-1)[:, None] * self.d)[:, :, None]
+        return (alpha, mean) if y.ndim == 3 else (alpha[0], mean[0, 0])
 
     def spline(self, y: np.ndarray, lam: float | None = None) -> BSpline:
         """The smoothing spline of ``y`` ((n,) or (n, columns)) at λ (None: chosen by :meth:`choose`),
