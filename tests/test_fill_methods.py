@@ -432,7 +432,8 @@ def test_pca_uses_distal_markers_seen_throughout_when_the_near_ones_share_the_ga
     context = PCAFill()._prepare(walk.positions, rate=120.0)
     observed = context.observed.copy()
     observed[100:160, gone] = False
-    donors, train = PCAFill()._donors(observed, context.mean_d[p], context.cutoff, p, 100, 160)
+    donors, train = PCAFill()._donors(observed, observed[100:160].all(axis=0), observed.all(axis=0),
+                                      context.mean_d[p], context.cutoff, p)
     assert set(donors) == set(kept)  # all of them, distal as they are
     mask = long_gap(walk.n_frames, walk.n_points, gone, 100, 60)
     result = PCAFill().fit_transform(walk.with_positions(apply_mask(walk.positions, mask)))

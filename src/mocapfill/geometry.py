@@ -124,7 +124,7 @@ def principal_axes(centred: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def gram_axes(gram: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """:func:`principal_axes` from the Gram matrix XᵀX of the centred rows, where the caller
-    has it without the rows.
+    has it without the rows; of each of a stack of them, (..., d, d), at once.
 
     Examples
     --------
@@ -132,7 +132,9 @@ def gram_axes(gram: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     >>> var, axes = gram_axes(np.diag([2.0, 8.0]))
     >>> var.tolist(), np.abs(axes[:, 0]).tolist()
     ([8.0, 2.0], [0.0, 1.0])
+    >>> gram_axes(np.stack([np.diag([2.0, 8.0]), np.diag([5.0, 1.0])]))[0].tolist()
+    [[8.0, 2.0], [5.0, 1.0]]
     """
     var, axes = np.linalg.eigh(gram)
-    order = np.argsort(var)[::-1]
-    return np.maximum(var[order], 0.0), axes[:, order]
+    order = np.argsort(var, axis=-1)[..., ::-1]
+    return np.maximum(np.take_along_axis(var, order, -1), 0.0), np.take_along_axis(axes, order[..., None, :], -1)

@@ -198,24 +198,51 @@ def _agreement_block(values: dict[str, np.ndarray], length: np.ndarray, names: l
     out = np.full((len(names), len(length)), np.nan)
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN slices: gaps no member filled
-        median = _nanmedian_first(masked)
+        median, others_median = _nanmedians(masked)  # (samples, 3), (members, samples, 3)
         d2 = np.nanmean(((masked - median[None]) ** 2).sum(axis=2), axis=0)
         spread = np.where(n_ok >= 2, _log(np.sqrt(np.add.reduceat(np.nan_to_num(d2), offsets) / (3 * length))), np.nan)
         for i in range(len(names)):
-            others = _nanmedian_first(np.delete(masked, i, axis=0)) if len(names) > 1 else np.full_like(stack[i], np.nan)
-            d2 = np.nan_to_num(((stack[i] - others) ** 2).sum(axis=1))
+            d2 = np.nan_to_num(((stack[i] - others_median[i]) ** 2).sum(axis=1))
             dis = np.sqrt(np.add.reduceat(d2, offsets) / (3 * length))
             out[i] = np.where((n_ok - whole[i] >= 2) & whole[i], _log(dis), np.nan)
     return out, spread
 
 
-def _nanmedian_first(values: np.ndarray) -> np.ndarray:
-    """``np.nanmedian(values, axis=0)`` (NaN where all are), for the few members of a stack: one
-    sort along a contiguous last axis, where nanmedian's masked sort took most of the features'
-    time."""
-    last = np.moveaxis(values, 0, -1)
-    ordered = np.sort(last, axis=-1)  # NaN last
-    n = np.isfinite(last).sum(axis=-1)
-    lo = np.take_along_axis(ordered, np.maximum((n - 1) // 2, 0)[..., None], axis=-1)[..., 0]
-    hi = np.take_along_axis(ordered, np.maximum(n // 2, 0)[..., None], axis=-1)[..., 0]
-    return np.where(n > 0, (lo + hi) / 2, np.nan)
+def _nanmedians(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.nanmedian(values, axis=0)`` (NaN where all are) and, for each member i, the same of
+    the others (``np.delete(values, i, axis=0)``), stacked: one sort of the stack along a
+    contiguous last axis serves both, each member's median of the others read from it by its
+    rank (nanmedian's masked sort, then one sort per member, took most of the features' time).
+
+    Examples
+    --------
+    >>> v = np.array([[1.0, 5.0], [2.0, np.nan], [9.0, 7.0], [4.0, np.nan]])[..., None]  # 4 members, 2 samples
+    >>> median, others = _nanmedians(v)
+    >>> median[:, 0].tolist(), others[0, :, 0].tolist(), others[1, :, 0].tolist()
+    ([3.0, 6.0], [4.0, 7.0], [4.0, 6.0])
+    """
+    members = values.shape[0]
+    last = np.moveaxis(values, 0, -1)  # (..., members)
+    order = np.argsort(last, axis=-1, kind="stable")  # NaN last
+    rows = np.arange(order.size // members).reshape(order.shape[:-1]) * members  # each row's first, flat
+    ordered = last.reshape(-1)[(rows[..., None] + order).reshape(-1)]  # the sorted rows, flat
+    rank = np.empty_like(order)
+    np.put_along_axis(rank, order, np.arange(members), axis=-1)
+    finite = np.isfinite(last)
+    n = finite.sum(axis=-1)
+
+    def median_of(count: np.ndarray, skip: np.ndarray | None) -> np.ndarray:
+        """The median of the first ``count`` sorted values of each row, the one at rank ``skip``
+        taken out."""
+        first = rows if skip is None else rows[..., None]
+        picked = []
+        for q in (np.maximum((count - 1) // 2, 0), np.maximum(count // 2, 0)):
+            if skip is not None:
+                q = q + (q >= skip)
+            picked.append(ordered[first + q])
+        return np.where(count > 0, (picked[0] + picked[1]) / 2, np.nan)
+
+    if members == 1:
+        return median_of(n, None), np.full(values.shape, np.nan)
+    others = np.moveaxis(median_of(n[..., None] - finite, rank), -1, 0)
+    return median_of(n, None), others

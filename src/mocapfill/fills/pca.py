@@ -58,8 +58,9 @@ from functools import lru_cache
 import numpy as np
 
 from ..geometry import best_fit_transform, gram_axes, pair_distance_stats, spans_plane
+from ..gaps import runs
 from .base import FillMethod
-from .results import GapEstimate
+from .results import Filled, GapEstimate
 from .params import BOOL, Interval
 from .continuity import match_gap_ends
 from .kinds import GAP_KINDS
@@ -70,13 +71,17 @@ FRAMES_PER_AXIS = 10  # frames learned from per principal axis kept, at least (_
 # frames about a gap never reach it
 UNIT_NOISE_DECIMALS = 6  # decimals of a millimetre the fill reads (_fill): far below any marker's noise
 HELD_OUT_BLOCKS = 4  # runs of a long gap's training frames, each predicted from the others (_held_out)
+SOLVE_BATCH = 1024  # lab-frame gaps whose models are solved at once (_fill_gaps): their Gram matrices, at most
+# 63 x 63 (20 donors, 32 kB) each, are held until then; no fill depends on it
 
 
 @dataclass(frozen=True)
 class PCAContext:
     """What every gap of a take needs (``PCAFill._prepare``): which samples are observed, the
     markers' mean distances, the distal cutoff (mm), the frames of context either side of a gap,
-    and the gap length from which gaps are filled in the donors' frame (None: never).
+    the gap length from which gaps are filled in the donors' frame (None: never), and the count of
+    each marker's unseen samples before each frame (whether a marker is seen throughout a span,
+    without reading the span).
 
     Examples
     --------
@@ -92,6 +97,7 @@ class PCAContext:
     cutoff: float
     context_frames: int
     align_from: int | None
+    unseen_before: np.ndarray  # (frames + 1, markers): each marker's unseen samples before each frame
 
 
 class PCAFill(FillMethod):
@@ -150,7 +156,10 @@ class PCAFill(FillMethod):
         avg = np.nanmean(off_diagonal) if np.isfinite(off_diagonal).any() else np.nan
         context = positions.shape[0] if self.context_s is None else int(round(self.context_s * rate))
         align_from = GAP_KINDS.long_frames(rate) if self.aligned else None
-        return PCAContext(np.isfinite(positions).all(axis=2), mean_d, self.distal_threshold * avg, context, align_from)
+        observed = np.isfinite(positions).all(axis=2)
+        unseen_before = np.zeros((observed.shape[0] + 1, observed.shape[1]), np.int32)
+        np.cumsum(~observed, axis=0, out=unseen_before[1:])
+        return PCAContext(observed, mean_d, self.distal_threshold * avg, context, align_from, unseen_before)
 
     def _fill(self, positions, fill_mask, rate, distances=None):
         # read to a millionth of a millimetre: the normalised PCA's axes can swing with the float
@@ -159,23 +168,63 @@ class PCAFill(FillMethod):
         # each gap's window of it was a quarter of the fill's time on a 5-minute take.
         return super()._fill(np.round(positions, UNIT_NOISE_DECIMALS), fill_mask, rate, distances)
 
-    def _fill_gap(self, positions, context: PCAContext, p, a, b):
+    def _fill_gaps(self, positions, fill_mask, context: PCAContext) -> Filled:
+        """Each gap of ``fill_mask`` from its donors and the frames around it; the lab-frame gaps'
+        eigendecompositions SOLVE_BATCH at a time (:meth:`_solve`): on a 5-minute take of 26 000
+        gaps, each gap's two small ones in turn were a third of the fill's time, spent in
+        Python's calls rather than in LAPACK."""
+        out = np.full_like(positions, np.nan)
+        measures: dict[tuple[int, int], dict[str, float]] = {}
+        lab: list = []  # (p, a, b, donors, the model's moments), waiting for their eigendecompositions
+
+        def solve_waiting():
+            for (q, s, e, donors, _), model in zip(lab, self._solve([gap[-1] for gap in lab])):
+                out[s:e, q] = self._lab_estimate(positions, donors, model, q, s, e)
+            lab.clear()
+
+        for p in np.flatnonzero(fill_mask.any(axis=0)):
+            for a, b in runs(fill_mask[:, p]):
+                lo, window, plan = self._plan(positions, context, int(p), int(a), int(b))
+                if plan is None:
+                    continue
+                donors, frames, aligned = plan
+                if not aligned:
+                    lab.append((p, a, b, donors, self._moments(window, donors, frames, context.mean_d[p], p)))
+                    if len(lab) >= SOLVE_BATCH:
+                        solve_waiting()
+                    continue
+                out[a:b, p], measured = self._aligned_estimate(window, donors, frames, context.mean_d[p], p, a - lo, b - lo)
+                if measured is not None:
+                    measures[(int(p), int(a))] = {"predictability_mm": measured[0], "predictability_frames": measured[1]}
+        solve_waiting()
+        return Filled(out, measures)
+
+    def _plan(self, positions, context: PCAContext, p, a, b):
+        """(the window's first frame, the window about the gap, (donors, the frames learned from,
+        whether in the donors' frame) or None where the gap cannot be filled)."""
         frames = context.context_frames
         lo, hi = max(0, a - frames), min(positions.shape[0], b + frames)
         window = positions[lo:hi]
-        est, measured = self._estimate(window, context.observed[lo:hi], context.mean_d[p], context.cutoff,
-                                       p, a - lo, b - lo, context.align_from)
-        if measured is None:
-            return est
-        return GapEstimate(est, {"predictability_mm": measured[0], "predictability_frames": measured[1]})
+        count = context.unseen_before
+        donors, train = self._donors(context.observed[lo:hi], count[b] == count[a], count[hi] == count[lo],
+                                     context.mean_d[p], context.cutoff, p)
+        if donors is None:
+            return lo, window, None
+        train = np.flatnonzero(train)
+        aligned = context.align_from is not None and b - a >= context.align_from and len(donors) >= 3 \
+            and spans_plane(window[train[0], donors])
+        return lo, window, (donors, train, aligned)
 
-    def _donors(self, observed, dist_p, cutoff, p, a, b):
-        through = observed[a:b].all(axis=0) & np.isfinite(dist_p)
+    def _donors(self, observed, through, always, dist_p, cutoff, p):
+        """(donors, the window's frames where p and they are seen) or (None, None): ``observed``,
+        the window's samples seen; ``through``, ``always``: the markers seen throughout the gap,
+        and throughout the window."""
+        through = through & np.isfinite(dist_p)
         through[p] = False
         cand = np.argsort(np.where(through, dist_p, np.inf))[:int(through.sum())]
         # as published, a distal marker is left out only if it has gaps (here: in the frames
         # learned from); one seen throughout stays in, its weight made small by its distance
-        near = cand[(dist_p[cand] <= cutoff) | observed.all(axis=0)[cand]]
+        near = cand[(dist_p[cand] <= cutoff) | always[cand]]
         donors = (near if len(near) >= 3 else cand[:3]).tolist()
         if len(donors) < 1:
             return None, None
@@ -190,34 +239,23 @@ class PCAFill(FillMethod):
             return None, None
         return donors, train
 
-    def _estimate(self, positions, observed, dist_p, cutoff, p, a, b, align_from: int | None):
-        """(estimate of the gap or None, (predictability mm, frames) or None)."""
-        donors, train = self._donors(observed, dist_p, cutoff, p, a, b)
-        if donors is None:
-            return None, None
-        aligned = align_from is not None and b - a >= align_from and len(donors) >= 3
-        return self._reconstruct(positions, donors, np.flatnonzero(train), dist_p, p, a, b, aligned)
-
-    def _reconstruct(self, positions, donors, frames, dist_p, p, a, b, aligned: bool):
-        """Marker p over the gap [a, b) from ``donors``, learned on ``frames``, in the lab frame
-        or the donors' own; with the predictability measured in the latter."""
-        lab = positions
-        aligned = aligned and spans_plane(positions[frames[0], donors])
-        measured = None
-        if aligned:
-            weights = self._weights(donors, dist_p)
-            positions, back = _donor_frame(positions, donors, [p], frames[np.argmin(np.abs(frames - a))],
-                                           weights[:-1])
-            measured = self._held_out(positions, donors, frames, dist_p, p)
-        # the gap and the frame either side, so the ends can be matched
+    def _aligned_estimate(self, positions, donors, frames, dist_p, p, a, b):
+        """Marker p over the gap [a, b) from ``donors``, learned on ``frames``, in the donors'
+        own frame; with the predictability measured there."""
+        weights = self._weights(donors, dist_p)
+        local, back = _donor_frame(positions, donors, [p], frames[np.argmin(np.abs(frames - a))], weights[:-1])
+        measured = self._held_out(local, donors, frames, dist_p, p)
         lo, hi = max(0, a - 1), min(positions.shape[0], b + 1)
-        span = np.arange(lo, hi)
-        est = self._predict(positions, donors, self._fit(positions, donors, frames, dist_p, p), span)
-        if aligned:
-            whole = np.full((positions.shape[0], 3), np.nan)
-            whole[span] = est
-            est = back(whole)[lo:hi]
-        return match_gap_ends(est, lab[lo:hi, p], a - lo, b - lo), measured
+        whole = np.full((positions.shape[0], 3), np.nan)
+        whole[lo:hi] = self._predict(local, donors, self._fit(local, donors, frames, dist_p, p), np.arange(lo, hi))
+        return match_gap_ends(back(whole)[lo:hi], positions[lo:hi, p], a - lo, b - lo), measured
+
+    def _lab_estimate(self, positions, donors, model, p, a, b):
+        """Marker p over the gap [a, b) by ``model`` in the lab frame, joined to its ends: the
+        gap and the frame either side predicted."""
+        lo, hi = max(0, a - 1), min(positions.shape[0], b + 1)
+        est = self._predict(positions, donors, model, np.arange(lo, hi))
+        return match_gap_ends(est, positions[lo:hi, p], a - lo, b - lo)
 
     def _weights(self, donors, dist_p):
         weights = np.append(np.exp(-dist_p[donors] ** 2 / (2 * self.weight_scale**2)), self.mm_weight)
@@ -228,6 +266,11 @@ class PCAFill(FillMethod):
         each coordinate (less the donors' centroid) normalised to unit variance and weighted, the
         PCA of the donors and p and that of the donors with p's coordinates zeroed, and the map of
         the donors' normalised coordinates to p's through both (Federolf 2013)."""
+        return self._solve([self._moments(positions, donors, frames, dist_p, p)])[0]
+
+    def _moments(self, positions, donors, frames, dist_p, p):
+        """What :meth:`_fit` learns from the frames, before its eigendecompositions: (scales,
+        mean, the normalised and weighted Gram matrix, the most axes the frames may keep)."""
         w = np.repeat(self._weights(donors, dist_p), 3)
         raw = _gather(positions, frames, donors + [p])  # only what is used
         raw_mean = raw.mean(axis=0)
@@ -240,17 +283,31 @@ class PCAFill(FillMethod):
         gram = centre.T @ (raw.T @ raw) @ centre
         sd = np.sqrt(np.maximum(np.diag(gram), 0.0) / len(frames))
         scale = w / np.where(sd > 0, sd, 1.0)
-        full = gram * np.outer(scale, scale)
-        zeroed = full.copy()
-        zeroed[-3:], zeroed[:, -3:] = 0.0, 0.0
-        var_full, v_full = gram_axes(full)
-        var_zeroed, v_zeroed = gram_axes(zeroed)
-        k = min(max(_n_axes(var_full, self.min_cum_sv), _n_axes(var_zeroed, self.min_cum_sv)), 3 * len(donors),
-                max(1, len(frames) // FRAMES_PER_AXIS))
-        pn, pz = v_full[:, :k], v_zeroed[:, :k]
-        # scores in the PCA without p (its coordinates zeroed), carried to the PCA with it
-        link = pz[:-3] @ (pn.T @ pz) @ pn[-3:].T
-        return scale[:-3], mu, link / scale[-3:]
+        return scale, mu, gram * np.outer(scale, scale), min(3 * len(donors), max(1, len(frames) // FRAMES_PER_AXIS))
+
+    def _solve(self, moments: list) -> list:
+        """:meth:`_fit`'s models from their :meth:`_moments`, the eigendecompositions of the
+        models of one size at once."""
+        models: list = [None] * len(moments)
+        by_size: dict[int, list[int]] = {}
+        for i, m in enumerate(moments):
+            by_size.setdefault(m[2].shape[0], []).append(i)
+        for size, idx in by_size.items():
+            full = np.stack([moments[i][2] for i in idx])
+            zeroed = full.copy()
+            zeroed[:, -3:], zeroed[:, :, -3:] = 0.0, 0.0
+            var_full, v_full = gram_axes(full)
+            var_zeroed, v_zeroed = gram_axes(zeroed)
+            cap = np.array([moments[i][3] for i in idx])
+            ks = np.minimum(np.maximum(_n_axes(var_full, self.min_cum_sv), _n_axes(var_zeroed, self.min_cum_sv)), cap)
+            for j, i in enumerate(idx):
+                scale, mu, _, _ = moments[i]
+                k = int(ks[j])
+                pn, pz = v_full[j, :, :k], v_zeroed[j, :, :k]
+                # scores in the PCA without p (its coordinates zeroed), carried to the PCA with it
+                link = pz[:-3] @ (pn.T @ pz) @ pn[-3:].T
+                models[i] = (scale[:-3], mu, link / scale[-3:])
+        return models
 
     @staticmethod
     def _predict(positions, donors, model, rows):
@@ -282,9 +339,10 @@ class PCAFill(FillMethod):
         return float(np.sqrt(np.mean((d - d.mean(axis=0)) ** 2))), len(d)
 
 
-def _n_axes(var: np.ndarray, share: float) -> int:
-    """How many principal axes, of variances ``var`` (descending), it takes for their singular
-    values (square roots) to reach ``share`` of the singular values' sum, as published.
+def _n_axes(var: np.ndarray, share: float) -> np.ndarray:
+    """How many principal axes, of variances ``var`` (descending along the last axis; a stack of
+    them gives one count each), it takes for their singular values (square roots) to reach
+    ``share`` of the singular values' sum, as published.
 
     Examples
     --------
@@ -292,20 +350,38 @@ def _n_axes(var: np.ndarray, share: float) -> int:
     (1, 2)
     >>> _n_axes(np.zeros(3), 0.99)
     0
+    >>> _n_axes(np.array([[81.0, 1.0, 0.0], [0.0, 0.0, 0.0]]), 0.95).tolist()
+    [2, 0]
     """
     s = np.sqrt(np.maximum(var, 0.0))
-    if s.sum() <= 0:
-        return 0
-    # rounded, so that the float noise of the take's units (the same take in m, cm or mm) cannot
-    # move a share across ``share`` and change the axes kept
-    return int(np.searchsorted(np.round(np.cumsum(s) / s.sum(), 9), share) + 1)
+    total = s.sum(axis=-1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        # rounded, so that the float noise of the take's units (the same take in m, cm or mm)
+        # cannot move a share across ``share`` and change the axes kept
+        shares = np.round(np.cumsum(s, axis=-1) / total, 9)
+    n = np.where(total[..., 0] > 0, (shares < share).sum(axis=-1) + 1, 0)
+    return int(n) if n.ndim == 0 else n
 
 
 def _gather(positions: np.ndarray, frames: np.ndarray, points: list[int]) -> np.ndarray:
-    """positions[frames][:, points] as (frames, 3 * points), (point, axis) flattened: the rows,
-    then the columns of the flattened rows (a third of the time of one fancy index of both)."""
+    """positions[frames][:, points] as (frames, 3 * points), (point, axis) flattened: the rows
+    then the columns of the flattened rows (a third of the time of one fancy index of both),
+    or the columns first where the rows are many and the points few (a whole take's PCA, as
+    Tits et al.'s model 5 learns it: 36 000 frames, 6 of 41 points, 2.9 ms against 6.6).
+
+    Examples
+    --------
+    >>> positions = np.arange(24.0).reshape(4, 2, 3)
+    >>> _gather(positions, np.array([1, 3]), [1]).tolist()
+    [[9.0, 10.0, 11.0], [21.0, 22.0, 23.0]]
+    """
+    flat = positions.reshape(positions.shape[0], -1)
     cols = (np.asarray(points)[:, None] * 3 + np.arange(3)).ravel()
-    return positions.reshape(positions.shape[0], -1)[frames][:, cols]
+    if 2 * flat.shape[0] * cols.size < frames.size * flat.shape[1]:
+        # in the layout the other order gives (column-major), which the Gram product's rounding
+        # depends on: the fill is the same to the bit whichever order gathered it
+        return np.asfortranarray(flat[:, cols][frames])
+    return flat[frames][:, cols]
 
 
 @lru_cache(maxsize=256)
