@@ -10,7 +10,7 @@ def best_fit_transform(source: np.ndarray, target: np.ndarray,
     """Rotation R and translation t minimising sum w |R @ s + t - q|^2 (Kabsch, no reflection).
 
     source, target: (..., n, 3) with n >= 3 non-collinear points; batched over leading axes;
-    weights: (n,) or None for equal weights.
+    weights: (n,), or (..., n) a set for each fit, or None for equal weights.
 
     Examples
     --------
@@ -23,7 +23,7 @@ def best_fit_transform(source: np.ndarray, target: np.ndarray,
     (True, [1.0, 2.0, 3.0])
     """
     w = np.ones(source.shape[-2]) if weights is None else np.asarray(weights, dtype=float)
-    w = (w / w.sum())[:, None]
+    w = (w / w.sum(axis=-1, keepdims=True))[..., None]
     sc = (source * w).sum(axis=-2, keepdims=True)
     tc = (target * w).sum(axis=-2, keepdims=True)
     h = np.swapaxes((source - sc) * w, -1, -2) @ (target - tc)

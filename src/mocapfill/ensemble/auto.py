@@ -293,7 +293,7 @@ class AutoFill(FillMethod):
         values = {n: results[i][0] for i, n in enumerate(names)}
         measures = {n: results[i][1] for i, n in enumerate(names)}
         probe_scores = [dict(zip(names, results[len(names) * (k + 1):len(names) * (k + 2)])) for k in range(len(probes))]
-        features = gap_features(motion, gaps, values, measures, probes, probe_scores, lo)
+        features = gap_features(motion, gaps, values, measures, probes, probe_scores, lo, self.jobs)
         return Estimates(motion, values, gaps, features, tuple(notes), distances[1] if distances else None)
 
     def identity(self) -> FillIdentity:

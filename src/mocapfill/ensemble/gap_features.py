@@ -11,10 +11,12 @@ running them (:mod:`mocapfill.ensemble.auto`).
 from __future__ import annotations
 
 import warnings
+from functools import partial
 
 import numpy as np
 
 from ..fills.kinds import GAP_KINDS
+from ..fills.parallel import run_all
 from ..gaps import gap_arrays
 from ..motion import Motion
 from .blend_model import FEATURES, LOG_FLOOR_CM
@@ -59,10 +61,11 @@ def _log(cm: np.ndarray | float) -> np.ndarray:
 
 
 def gap_features(motion: Motion, gaps: GapTable, values: dict[str, np.ndarray], measures: dict,
-              probes: list[list[Copy]], probe_scores: list[dict[str, np.ndarray]], offset: int = 0
-              ) -> dict[str, np.ndarray]:
+              probes: list[list[Copy]], probe_scores: list[dict[str, np.ndarray]], offset: int = 0,
+              jobs: int | None = 1) -> dict[str, np.ndarray]:
     """Per member, the (gaps, FEATURES) the blend uses (see ensemble.blend_model.FEATURES); the probes'
-    copies are of the window of the take that starts at frame ``offset``.
+    copies are of the window of the take that starts at frame ``offset``. ``jobs``: processes for
+    a long take's agreement features (None: every core; the features are the same for any).
 
     Examples
     --------
@@ -117,7 +120,7 @@ def gap_features(motion: Motion, gaps: GapTable, values: dict[str, np.ndarray], 
                     f[g, col["log_length_over_seen"]] = np.log(length[g] / max(1.0, v[f"{key}_frames"]))
         features[m] = f
     if n:
-        _agreement(features, values, gaps, names, col)
+        _agreement(features, values, gaps, names, col, jobs)
     return features
 
 
@@ -163,27 +166,31 @@ MEASURES = {"rigid": "rigidity", "pca": "predictability", "similar": "match", "p
 
 
 #: Gap samples the agreement features are computed on at once (a long take's gaps go in blocks
-#: of about this many, so that the members' stacked estimates stay tens of megabytes).
-AGREEMENT_BLOCK = 1 << 16
+#: of about this many, so that the members' stacked estimates stay megabytes, shared among the
+#: processes: ten blocks on the 5-minute bench take).
+AGREEMENT_BLOCK = 1 << 15
 
 
 def _agreement(features: dict[str, np.ndarray], values: dict[str, np.ndarray], gaps: GapTable,
-               names: list[str], col: dict[str, int]) -> None:
+               names: list[str], col: dict[str, int], jobs: int | None = 1) -> None:
     """Into each member's features: how far its estimate of each gap is from the median of the
     others' (RMS, cm; with two others or more), and how far all are from their median. Gap by
-    gap, so computed on blocks of whole gaps."""
+    gap, so computed on blocks of whole gaps, in ``jobs`` processes where there are several."""
     length = gaps.stops - gaps.starts
     first = np.concatenate(([0], np.cumsum(length)))  # each gap's first sample, and the end
+    bounds = []
     g0 = 0
     while g0 < len(length):
         g1 = max(g0 + 1, int(np.searchsorted(first, first[g0] + AGREEMENT_BLOCK, side="right")) - 1)
         g1 = min(g1, len(length))
-        block = slice(int(first[g0]), int(first[g1]))
-        dis, spread = _agreement_block({m: values[m][block] for m in names}, length[g0:g1], names)
+        bounds.append((g0, g1))
+        g0 = g1
+    blocks = [partial(_agreement_block, {m: values[m][int(first[g0]):int(first[g1])] for m in names}, length[g0:g1], names)
+              for g0, g1 in bounds]
+    for (g0, g1), (dis, spread) in zip(bounds, run_all(blocks, jobs)):
         for i, m in enumerate(names):
             features[m][g0:g1, col["log_disagreement_cm"]] = dis[i]
             features[m][g0:g1, col["log_spread_cm"]] = spread
-        g0 = g1
 
 
 def _agreement_block(values: dict[str, np.ndarray], length: np.ndarray, names: list[str]

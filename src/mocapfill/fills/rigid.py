@@ -7,8 +7,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry import best_fit_transform, pair_distance_stats, spans_plane
+from ..gaps import runs
 from .base import FillMethod
-from .results import GapEstimate
+from .results import Filled, GapEstimate
 from .params import Interval
 from .continuity import match_gap_ends
 from .kernel import kernel_mean
@@ -27,6 +28,11 @@ STEADY_MM = 0.5
 SHAPE_KERNEL: float | None = 0.25
 # frames the kernel's width is measured on
 SHAPE_SAMPLE = 300
+
+
+#: frames of short gaps whose best fits are made at once (_fill_gaps): (frames, donors, 3) arrays of
+#: that many, a few MB; no fill depends on it
+CARRY_BATCH = 1 << 15
 
 
 @dataclass(frozen=True)
@@ -118,12 +124,49 @@ class RigidFill(FillMethod):
         return RigidContext(observed, sd, count, int(round(10 * rate)), GAP_KINDS.long_frames(rate),
                             *_nearest_observed(observed))
 
+    def _fill_gaps(self, positions, fill_mask, context: RigidContext) -> Filled:
+        """Each gap of ``fill_mask`` as :meth:`_fill_gap` fills it, the short gaps' best fits
+        CARRY_BATCH frames at a time (:func:`carried_gaps`): on a 5-minute take of 12 000 short
+        gaps, one batched fit per gap was most of the fill's time, in Python's calls."""
+        out = np.full_like(positions, np.nan)
+        measures: dict = {}
+        short: list = []  # (p, a, b, donors, refs, weights), waiting for their fits
+
+        def carry_waiting():
+            for (q, s, e, *_), est in zip(short, carried_gaps(positions, short)):
+                out[s:e, q] = est
+            short.clear()
+
+        waiting = 0
+        for p in np.flatnonzero(fill_mask.any(axis=0)):
+            for a, b in runs(fill_mask[:, p]):
+                plan = self._plan(positions, context, p, a, b)
+                if plan is None:
+                    continue
+                if b - a < context.long_from:
+                    short.append((int(p), int(a), int(b), *plan))
+                    waiting += b - a + len(plan[1])
+                    if waiting >= CARRY_BATCH:
+                        carry_waiting()
+                        waiting = 0
+                    continue
+                estimate = self._fill_long(positions, context, p, a, b, plan)
+                measures[(int(p), int(a))] = estimate.measures
+                if estimate.values is not None:
+                    out[a:b, p] = estimate.values
+        carry_waiting()
+        return Filled(out, measures)
+
     def _fill_gap(self, positions, context: RigidContext, p, a, b):
         plan = self._plan(positions, context, p, a, b)
         if plan is None:
             return None
         if b - a < context.long_from:
             return self._estimate(positions, p, a, b, *plan)
+        return self._fill_long(positions, context, p, a, b, plan)
+
+    def _fill_long(self, positions, context: RigidContext, p, a, b, plan) -> GapEstimate:
+        """A long gap: placed by the donors' shape where it can be, and measured."""
         window = context.window
         frames = np.arange(max(0, a - window), min(positions.shape[0], b + window))
         step = max(1, frames.size // 600)  # a few hundred frames tell the spread well enough
@@ -164,13 +207,7 @@ class RigidFill(FillMethod):
         return donors, refs, weights
 
     def _estimate(self, positions, p, a, b, donors, refs, weights):
-        frames = np.arange(a, b)
-        estimates = carried(positions, p, donors, refs[0], refs, frames, weights)
-        if len(estimates) == 1:
-            return estimates[0]
-        lo, hi = refs
-        w = ((frames - lo) / (hi - lo))[:, None]
-        return (1 - w) * estimates[0] + w * estimates[1]
+        return carried_gaps(positions, [(p, a, b, donors, refs, weights)])[0]
 
 
 def _nearest_observed(observed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -183,6 +220,51 @@ def _nearest_observed(observed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     following = np.where(observed, frames, n)[::-1]
     first = np.minimum.accumulate(following, axis=0)[::-1]
     return last, np.where(first < n, first, -1)
+
+
+def carried_gaps(positions: np.ndarray, gaps: list) -> list[np.ndarray]:
+    """Each short gap (p, a, b, donors, refs, weights) filled as the rigid fill fills it: the
+    marker carried by its donors' best-fit motion from their pose at the first reference frame,
+    from each reference frame (``carried``), the two interpolated linearly across the gap. The
+    fits of the gaps with as many donors are made at once, each as it would be alone.
+
+    Examples
+    --------
+    >>> from mocapfill import read_motion, sample_path
+    >>> pos = read_motion(sample_path()).frames(0, 60).positions
+    >>> [a, b] = carried_gaps(pos, [(5, 20, 30, [0, 1, 2], [19, 30], None), (6, 40, 45, [0, 1, 2], [39, 45], None)])
+    >>> a.shape, b.shape, bool(np.allclose(a, carried_gaps(pos, [(5, 20, 30, [0, 1, 2], [19, 30], None)])[0]))
+    ((10, 3), (5, 3), True)
+    """
+    out: list = [None] * len(gaps)
+    by_size: dict[int, list[int]] = {}
+    for i, gap in enumerate(gaps):
+        by_size.setdefault(len(gap[3]), []).append(i)
+    for size, idx in by_size.items():
+        rows = [np.concatenate([np.arange(gaps[i][1], gaps[i][2]), gaps[i][4]]) for i in idx]
+        counts = np.array([r.size for r in rows])
+        at = np.concatenate(rows)
+        donors = np.repeat(np.array([gaps[i][3] for i in idx]), counts, axis=0)  # (rows, size)
+        shapes = np.repeat(np.stack([positions[gaps[i][4][0], gaps[i][3]] for i in idx]), counts, axis=0)
+        weights = None
+        if gaps[idx[0]][5] is not None:
+            weights = np.repeat(np.stack([gaps[i][5] for i in idx]), counts, axis=0)
+        r, t = best_fit_transform(shapes, positions[at[:, None], donors], weights)
+        first = np.concatenate(([0], np.cumsum(counts)))
+        for j, i in enumerate(idx):
+            p, a, b, _, refs, _ = gaps[i]
+            fit = slice(first[j], first[j] + b - a)
+            estimates = []
+            for k, f in enumerate(refs, start=first[j] + b - a):
+                local = r[k].T @ (positions[f, p] - t[k])  # the marker in the template's frame
+                estimates.append(np.einsum("fij,j->fi", r[fit], local) + t[fit])
+            if len(estimates) == 1:
+                out[i] = estimates[0]
+                continue
+            lo, hi = refs
+            w = ((np.arange(a, b) - lo) / (hi - lo))[:, None]
+            out[i] = (1 - w) * estimates[0] + w * estimates[1]
+    return out
 
 
 def carried(positions: np.ndarray, p: int, donors: list[int], template: int, refs: list[int],
