@@ -438,3 +438,23 @@ def test_pca_uses_distal_markers_seen_throughout_when_the_near_ones_share_the_ga
     mask = long_gap(walk.n_frames, walk.n_points, gone, 100, 60)
     result = PCAFill().fit_transform(walk.with_positions(apply_mask(walk.positions, mask)))
     assert result.filled[100:160, p].all()
+
+
+@pytest.mark.parametrize("name,params", [("pca", {}), ("pca", {"min_cum_sv": 0.3}), ("rigid", {})])
+def test_a_gaps_fill_is_the_same_to_the_bit_whatever_it_is_batched_with(walk, name, params):
+    """pca solves its gaps' eigendecompositions in stacks and rigid its short gaps' best fits in
+    batches, for speed alone: a gap filled alone (``only``) gets the numbers it gets among all the
+    take's gaps, to the bit (``min_cum_sv=0.3`` keeps one axis for some gaps, a product whose
+    rounding follows the axes' layout)."""
+    corrupted, mask = corrupted_take(walk)
+    full = get_method(name, edges="fill", **params).fit_transform(corrupted)
+    compared = 0
+    for p in np.flatnonzero(mask.any(axis=0))[:12]:
+        a = int(np.flatnonzero(mask[:, p])[0])
+        asked = np.zeros_like(mask)
+        asked[a, p] = True
+        alone = get_method(name, edges="fill", **params).fit_transform(corrupted, only=asked)
+        if alone.filled.any():
+            np.testing.assert_array_equal(alone.motion.positions[alone.filled], full.motion.positions[alone.filled])
+            compared += 1
+    assert compared >= 6

@@ -21,6 +21,10 @@ def best_fit_transform(source: np.ndarray, target: np.ndarray,
     >>> r, t = best_fit_transform(source, target)
     >>> bool(np.allclose(r, axis_rotation("Z", 30.0))), np.round(t, 6).tolist()
     (True, [1.0, 2.0, 3.0])
+    >>> w = np.array([[1.0, 1, 1, 1, 1], [5.0, 1, 1, 1, 1]])  # two fits, each with its own weights
+    >>> r2, _ = best_fit_transform(np.stack([source, source]), np.stack([target, target]), w)
+    >>> bool(np.allclose(r2, axis_rotation("Z", 30.0)))
+    True
     """
     w = np.ones(source.shape[-2]) if weights is None else np.asarray(weights, dtype=float)
     w = (w / w.sum(axis=-1, keepdims=True))[..., None]
@@ -137,4 +141,7 @@ def gram_axes(gram: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """
     var, axes = np.linalg.eigh(gram)
     order = np.argsort(var, axis=-1)[..., ::-1]
-    return np.maximum(np.take_along_axis(var, order, -1), 0.0), np.take_along_axis(axes, order[..., None, :], -1)
+    # the axes reordered as columns of a column-major array, as ``axes[:, order]`` gives them: the
+    # products the fills make of them round by their layout
+    axes = np.take_along_axis(np.swapaxes(axes, -1, -2), order[..., :, None], -2)
+    return np.maximum(np.take_along_axis(var, order, -1), 0.0), np.swapaxes(axes, -1, -2)

@@ -59,7 +59,7 @@ from ..fills.rigid import STEADY_MM
 #: 10 and 20; the other cases within 1 % from 3 on)
 ITERATIONS = 10
 #: samples solved at once: bounds memory at about CHUNK x markers x 3 x 8 bytes per array
-CHUNK = 2048
+CHUNK = 8192
 #: times a step that does not lower the energy is halved before it is given up
 HALVINGS = 4
 #: a sample whose step is shorter than this (mm) has settled and is not iterated again: a

@@ -29,7 +29,7 @@ from .continuity import join_gap_ends
 
 
 #: frames whose smoother gains are solved at once (_rts_smooth): two (2k, 2k) covariances each are kept
-#: until then, 15 MB at the most components (30); no fill depends on it
+#: until then, 15 MB at the default most components (30); no fill depends on it
 GAIN_BATCH = 256
 
 

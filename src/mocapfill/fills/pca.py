@@ -60,7 +60,7 @@ import numpy as np
 from ..geometry import best_fit_transform, gram_axes, pair_distance_stats, spans_plane
 from ..gaps import runs
 from .base import FillMethod
-from .results import Filled, GapEstimate
+from .results import Filled
 from .params import BOOL, Interval
 from .continuity import match_gap_ends
 from .kinds import GAP_KINDS
@@ -71,8 +71,9 @@ FRAMES_PER_AXIS = 10  # frames learned from per principal axis kept, at least (_
 # frames about a gap never reach it
 UNIT_NOISE_DECIMALS = 6  # decimals of a millimetre the fill reads (_fill): far below any marker's noise
 HELD_OUT_BLOCKS = 4  # runs of a long gap's training frames, each predicted from the others (_held_out)
-SOLVE_BATCH = 1024  # lab-frame gaps whose models are solved at once (_fill_gaps): their Gram matrices, at most
-# 63 x 63 (20 donors, 32 kB) each, are held until then; no fill depends on it
+#: Gram matrices' entries held for the lab-frame gaps' eigendecompositions at once (_fill_gaps): 16 MB
+#: (a gap of 40 donors has 123 x 123); no fill depends on it
+SOLVE_CELLS = 1 << 21
 
 
 @dataclass(frozen=True)
@@ -168,16 +169,17 @@ class PCAFill(FillMethod):
         # each gap's window of it was a quarter of the fill's time on a 5-minute take.
         return super()._fill(np.round(positions, UNIT_NOISE_DECIMALS), fill_mask, rate, distances)
 
-    def _fill_gaps(self, positions, fill_mask, context: PCAContext) -> Filled:
+    def _fill_gaps(self, positions: np.ndarray, fill_mask: np.ndarray, context: PCAContext) -> Filled:
         """Each gap of ``fill_mask`` from its donors and the frames around it; the lab-frame gaps'
-        eigendecompositions SOLVE_BATCH at a time (:meth:`_solve`): on a 5-minute take of 26 000
+        eigendecompositions some thousands at a time (:meth:`_solve`, SOLVE_CELLS): on a 5-minute take of 26 000
         gaps, each gap's two small ones in turn were a third of the fill's time, spent in
         Python's calls rather than in LAPACK."""
         out = np.full_like(positions, np.nan)
         measures: dict[tuple[int, int], dict[str, float]] = {}
         lab: list = []  # (p, a, b, donors, the model's moments), waiting for their eigendecompositions
+        cells = 0  # the waiting Gram matrices' entries
 
-        def solve_waiting():
+        def solve_waiting() -> None:
             for (q, s, e, donors, _), model in zip(lab, self._solve([gap[-1] for gap in lab])):
                 out[s:e, q] = self._lab_estimate(positions, donors, model, q, s, e)
             lab.clear()
@@ -190,8 +192,10 @@ class PCAFill(FillMethod):
                 donors, frames, aligned = plan
                 if not aligned:
                     lab.append((p, a, b, donors, self._moments(window, donors, frames, context.mean_d[p], p)))
-                    if len(lab) >= SOLVE_BATCH:
+                    cells += lab[-1][-1][2].size
+                    if cells >= SOLVE_CELLS:
                         solve_waiting()
+                        cells = 0
                     continue
                 out[a:b, p], measured = self._aligned_estimate(window, donors, frames, context.mean_d[p], p, a - lo, b - lo)
                 if measured is not None:
@@ -199,7 +203,8 @@ class PCAFill(FillMethod):
         solve_waiting()
         return Filled(out, measures)
 
-    def _plan(self, positions, context: PCAContext, p, a, b):
+    def _plan(self, positions: np.ndarray, context: PCAContext, p: int, a: int, b: int
+              ) -> tuple[int, np.ndarray, tuple[list[int], np.ndarray, bool] | None]:
         """(the window's first frame, the window about the gap, (donors, the frames learned from,
         whether in the donors' frame) or None where the gap cannot be filled)."""
         frames = context.context_frames
@@ -239,7 +244,8 @@ class PCAFill(FillMethod):
             return None, None
         return donors, train
 
-    def _aligned_estimate(self, positions, donors, frames, dist_p, p, a, b):
+    def _aligned_estimate(self, positions: np.ndarray, donors: list[int], frames: np.ndarray, dist_p: np.ndarray,
+                          p: int, a: int, b: int) -> tuple[np.ndarray, tuple[float, int] | None]:
         """Marker p over the gap [a, b) from ``donors``, learned on ``frames``, in the donors'
         own frame; with the predictability measured there."""
         weights = self._weights(donors, dist_p)
@@ -250,7 +256,8 @@ class PCAFill(FillMethod):
         whole[lo:hi] = self._predict(local, donors, self._fit(local, donors, frames, dist_p, p), np.arange(lo, hi))
         return match_gap_ends(back(whole)[lo:hi], positions[lo:hi, p], a - lo, b - lo), measured
 
-    def _lab_estimate(self, positions, donors, model, p, a, b):
+    def _lab_estimate(self, positions: np.ndarray, donors: list[int], model: tuple, p: int, a: int, b: int
+                      ) -> np.ndarray:
         """Marker p over the gap [a, b) by ``model`` in the lab frame, joined to its ends: the
         gap and the frame either side predicted."""
         lo, hi = max(0, a - 1), min(positions.shape[0], b + 1)
@@ -268,7 +275,8 @@ class PCAFill(FillMethod):
         the donors' normalised coordinates to p's through both (Federolf 2013)."""
         return self._solve([self._moments(positions, donors, frames, dist_p, p)])[0]
 
-    def _moments(self, positions, donors, frames, dist_p, p):
+    def _moments(self, positions: np.ndarray, donors: list[int], frames: np.ndarray, dist_p: np.ndarray, p: int
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
         """What :meth:`_fit` learns from the frames, before its eigendecompositions: (scales,
         mean, the normalised and weighted Gram matrix, the most axes the frames may keep)."""
         w = np.repeat(self._weights(donors, dist_p), 3)
@@ -285,19 +293,19 @@ class PCAFill(FillMethod):
         scale = w / np.where(sd > 0, sd, 1.0)
         return scale, mu, gram * np.outer(scale, scale), min(3 * len(donors), max(1, len(frames) // FRAMES_PER_AXIS))
 
-    def _solve(self, moments: list) -> list:
+    def _solve(self, moments: list[tuple[np.ndarray, np.ndarray, np.ndarray, int]]
+               ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """:meth:`_fit`'s models from their :meth:`_moments`, the eigendecompositions of the
         models of one size at once."""
         models: list = [None] * len(moments)
         by_size: dict[int, list[int]] = {}
         for i, m in enumerate(moments):
             by_size.setdefault(m[2].shape[0], []).append(i)
-        for size, idx in by_size.items():
-            full = np.stack([moments[i][2] for i in idx])
-            zeroed = full.copy()
-            zeroed[:, -3:], zeroed[:, :, -3:] = 0.0, 0.0
-            var_full, v_full = gram_axes(full)
-            var_zeroed, v_zeroed = gram_axes(zeroed)
+        for idx in by_size.values():
+            gram = np.stack([moments[i][2] for i in idx])
+            var_full, v_full = gram_axes(gram)
+            gram[:, -3:], gram[:, :, -3:] = 0.0, 0.0  # p's coordinates zeroed, in place
+            var_zeroed, v_zeroed = gram_axes(gram)
             cap = np.array([moments[i][3] for i in idx])
             ks = np.minimum(np.maximum(_n_axes(var_full, self.min_cum_sv), _n_axes(var_zeroed, self.min_cum_sv)), cap)
             for j, i in enumerate(idx):
@@ -339,7 +347,7 @@ class PCAFill(FillMethod):
         return float(np.sqrt(np.mean((d - d.mean(axis=0)) ** 2))), len(d)
 
 
-def _n_axes(var: np.ndarray, share: float) -> np.ndarray:
+def _n_axes(var: np.ndarray, share: float) -> int | np.ndarray:
     """How many principal axes, of variances ``var`` (descending along the last axis; a stack of
     them gives one count each), it takes for their singular values (square roots) to reach
     ``share`` of the singular values' sum, as published.
@@ -359,7 +367,7 @@ def _n_axes(var: np.ndarray, share: float) -> np.ndarray:
         # rounded, so that the float noise of the take's units (the same take in m, cm or mm)
         # cannot move a share across ``share`` and change the axes kept
         shares = np.round(np.cumsum(s, axis=-1) / total, 9)
-    n = np.where(total[..., 0] > 0, (shares < share).sum(axis=-1) + 1, 0)
+    n = np.where(total[..., 0] <= 0, 0, (shares < share).sum(axis=-1) + 1)  # NaN variances: one axis, as before
     return int(n) if n.ndim == 0 else n
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -30,7 +31,7 @@ SHAPE_KERNEL: float | None = 0.25
 SHAPE_SAMPLE = 300
 
 
-#: frames of short gaps whose best fits are made at once (_fill_gaps): (frames, donors, 3) arrays of
+#: frames of short gaps whose best fits are made at once (RigidFill._fill_gaps): (frames, donors, 3) arrays of
 #: that many, a few MB; no fill depends on it
 CARRY_BATCH = 1 << 15
 
@@ -124,27 +125,28 @@ class RigidFill(FillMethod):
         return RigidContext(observed, sd, count, int(round(10 * rate)), GAP_KINDS.long_frames(rate),
                             *_nearest_observed(observed))
 
-    def _fill_gaps(self, positions, fill_mask, context: RigidContext) -> Filled:
-        """Each gap of ``fill_mask`` as :meth:`_fill_gap` fills it, the short gaps' best fits
-        CARRY_BATCH frames at a time (:func:`carried_gaps`): on a 5-minute take of 12 000 short
-        gaps, one batched fit per gap was most of the fill's time, in Python's calls."""
+    def _fill_gaps(self, positions: np.ndarray, fill_mask: np.ndarray, context: RigidContext) -> Filled:
+        """Each gap of ``fill_mask`` from its plan (:meth:`_plan`): a short gap carried by its
+        donors from both ends, CARRY_BATCH frames of short gaps' best fits at a time
+        (:func:`_carried_gaps`: on a 5-minute take of 12 000 short gaps, one batched fit per gap
+        was most of the fill's time, in Python's calls); a long one by :meth:`_fill_long`."""
         out = np.full_like(positions, np.nan)
         measures: dict = {}
-        short: list = []  # (p, a, b, donors, refs, weights), waiting for their fits
+        short: list[ShortGap] = []  # waiting for their fits
+        waiting = 0  # their frames and reference frames
 
-        def carry_waiting():
-            for (q, s, e, *_), est in zip(short, carried_gaps(positions, short)):
-                out[s:e, q] = est
+        def carry_waiting() -> None:
+            for gap, est in zip(short, _carried_gaps(positions, short)):
+                out[gap.start:gap.stop, gap.point] = est
             short.clear()
 
-        waiting = 0
         for p in np.flatnonzero(fill_mask.any(axis=0)):
             for a, b in runs(fill_mask[:, p]):
                 plan = self._plan(positions, context, p, a, b)
                 if plan is None:
                     continue
                 if b - a < context.long_from:
-                    short.append((int(p), int(a), int(b), *plan))
+                    short.append(ShortGap(int(p), int(a), int(b), *plan))
                     waiting += b - a + len(plan[1])
                     if waiting >= CARRY_BATCH:
                         carry_waiting()
@@ -157,15 +159,8 @@ class RigidFill(FillMethod):
         carry_waiting()
         return Filled(out, measures)
 
-    def _fill_gap(self, positions, context: RigidContext, p, a, b):
-        plan = self._plan(positions, context, p, a, b)
-        if plan is None:
-            return None
-        if b - a < context.long_from:
-            return self._estimate(positions, p, a, b, *plan)
-        return self._fill_long(positions, context, p, a, b, plan)
-
-    def _fill_long(self, positions, context: RigidContext, p, a, b, plan) -> GapEstimate:
+    def _fill_long(self, positions: np.ndarray, context: RigidContext, p: int, a: int, b: int, plan: tuple
+                   ) -> GapEstimate:
         """A long gap: placed by the donors' shape where it can be, and measured."""
         window = context.window
         frames = np.arange(max(0, a - window), min(positions.shape[0], b + window))
@@ -207,7 +202,7 @@ class RigidFill(FillMethod):
         return donors, refs, weights
 
     def _estimate(self, positions, p, a, b, donors, refs, weights):
-        return carried_gaps(positions, [(p, a, b, donors, refs, weights)])[0]
+        return _carried_gaps(positions, [ShortGap(p, a, b, donors, refs, weights)])[0]
 
 
 def _nearest_observed(observed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -222,48 +217,70 @@ def _nearest_observed(observed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return last, np.where(first < n, first, -1)
 
 
-def carried_gaps(positions: np.ndarray, gaps: list) -> list[np.ndarray]:
-    """Each short gap (p, a, b, donors, refs, weights) filled as the rigid fill fills it: the
-    marker carried by its donors' best-fit motion from their pose at the first reference frame,
-    from each reference frame (``carried``), the two interpolated linearly across the gap. The
-    fits of the gaps with as many donors are made at once, each as it would be alone.
+class ShortGap(NamedTuple):
+    """A short gap of marker ``point`` over [start, stop), as the rigid fill plans it: its donors,
+    reference frames (the nearest seen frames before and after it, or the one it has) and the
+    donors' weights (None: equal)."""
+
+    point: int
+    start: int
+    stop: int
+    donors: list[int]
+    refs: list[int]
+    weights: np.ndarray | None
+
+
+def _carried_gaps(positions: np.ndarray, gaps: list[ShortGap]) -> list[np.ndarray]:
+    """Each short gap filled as the rigid fill fills it: the marker carried by its donors'
+    best-fit motion from their pose at the first reference frame, from each reference frame
+    (:func:`carried`), the two interpolated linearly across the gap. The fits of the gaps with as
+    many donors (and weights or none) are made at once, each as it would be alone.
 
     Examples
     --------
     >>> from mocapfill import read_motion, sample_path
     >>> pos = read_motion(sample_path()).frames(0, 60).positions
-    >>> [a, b] = carried_gaps(pos, [(5, 20, 30, [0, 1, 2], [19, 30], None), (6, 40, 45, [0, 1, 2], [39, 45], None)])
-    >>> a.shape, b.shape, bool(np.allclose(a, carried_gaps(pos, [(5, 20, 30, [0, 1, 2], [19, 30], None)])[0]))
+    >>> one, two = ShortGap(5, 20, 30, [0, 1, 2], [19, 30], None), ShortGap(6, 40, 45, [0, 1, 2], [39, 45], None)
+    >>> a, b = _carried_gaps(pos, [one, two])
+    >>> a.shape, b.shape, bool(np.array_equal(a, _carried_gaps(pos, [one])[0]))
     ((10, 3), (5, 3), True)
     """
     out: list = [None] * len(gaps)
-    by_size: dict[int, list[int]] = {}
+    groups: dict[tuple[int, bool], list[int]] = {}
     for i, gap in enumerate(gaps):
-        by_size.setdefault(len(gap[3]), []).append(i)
-    for size, idx in by_size.items():
-        rows = [np.concatenate([np.arange(gaps[i][1], gaps[i][2]), gaps[i][4]]) for i in idx]
+        groups.setdefault((len(gap.donors), gap.weights is None), []).append(i)
+    for idx in groups.values():
+        rows = [np.concatenate([np.arange(gaps[i].start, gaps[i].stop), gaps[i].refs]) for i in idx]
         counts = np.array([r.size for r in rows])
         at = np.concatenate(rows)
-        donors = np.repeat(np.array([gaps[i][3] for i in idx]), counts, axis=0)  # (rows, size)
-        shapes = np.repeat(np.stack([positions[gaps[i][4][0], gaps[i][3]] for i in idx]), counts, axis=0)
-        weights = None
-        if gaps[idx[0]][5] is not None:
-            weights = np.repeat(np.stack([gaps[i][5] for i in idx]), counts, axis=0)
+        donors = np.repeat(np.array([gaps[i].donors for i in idx]), counts, axis=0)  # (rows, donors)
+        shapes = np.repeat(np.stack([positions[gaps[i].refs[0], gaps[i].donors] for i in idx]), counts, axis=0)
+        weights = None if gaps[idx[0]].weights is None else np.repeat(np.stack([gaps[i].weights for i in idx]),
+                                                                      counts, axis=0)
         r, t = best_fit_transform(shapes, positions[at[:, None], donors], weights)
         first = np.concatenate(([0], np.cumsum(counts)))
         for j, i in enumerate(idx):
-            p, a, b, _, refs, _ = gaps[i]
-            fit = slice(first[j], first[j] + b - a)
-            estimates = []
-            for k, f in enumerate(refs, start=first[j] + b - a):
-                local = r[k].T @ (positions[f, p] - t[k])  # the marker in the template's frame
-                estimates.append(np.einsum("fij,j->fi", r[fit], local) + t[fit])
+            gap = gaps[i]
+            fits = slice(first[j], first[j + 1])
+            estimates = _from_references(positions, gap.point, gap.refs, r[fits], t[fits])
             if len(estimates) == 1:
                 out[i] = estimates[0]
                 continue
-            lo, hi = refs
-            w = ((np.arange(a, b) - lo) / (hi - lo))[:, None]
+            lo, hi = gap.refs
+            w = ((np.arange(gap.start, gap.stop) - lo) / (hi - lo))[:, None]
             out[i] = (1 - w) * estimates[0] + w * estimates[1]
+    return out
+
+
+def _from_references(positions: np.ndarray, p: int, refs: list[int], r: np.ndarray, t: np.ndarray) -> list[np.ndarray]:
+    """Marker p at the frames whose best fits ``r``, ``t`` come first, once for each reference
+    frame in ``refs`` (whose fits follow theirs): its place among the donors as seen there,
+    carried by the fits."""
+    n = len(r) - len(refs)
+    out = []
+    for k, f in enumerate(refs, start=n):
+        local = r[k].T @ (positions[f, p] - t[k])  # the marker in the template's frame
+        out.append(np.einsum("fij,j->fi", r[:n], local) + t[:n])
     return out
 
 
@@ -288,11 +305,7 @@ def carried(positions: np.ndarray, p: int, donors: list[int], template: int, ref
     shape = positions[template, donors]
     at = np.concatenate([frames, refs])  # the gap's frames and the references: one batched fit
     r, t = best_fit_transform(np.broadcast_to(shape, (at.size,) + shape.shape), positions[at][:, donors], weights)
-    out = []
-    for k, f in enumerate(refs, start=frames.size):
-        local = r[k].T @ (positions[f, p] - t[k])  # the marker in the template's frame
-        out.append(np.einsum("fij,j->fi", r[:frames.size], local) + t[:frames.size])
-    return out
+    return _from_references(positions, p, refs, r, t)
 
 
 def placed_by_shape(positions: np.ndarray, p: int, donors: list[int], template: int, a: int, b: int,

@@ -512,7 +512,7 @@ def _subsample(frames: np.ndarray, most: int) -> np.ndarray:
 
 
 #: Samples (frames x columns) :func:`symmetric_filter` filters at once: memory stays bounded
-#: (its windows take 8 x window bytes a sample twice over, 18 MB each at 0.07 s and 120 Hz)
+#: (the windows' gathered samples take 8 x window bytes a sample, 18 MB at 0.07 s and 120 Hz)
 FILTER_CELLS = 2**18
 
 
@@ -532,9 +532,9 @@ def symmetric_filter(x: np.ndarray, window: int) -> np.ndarray:
     half = (int(window) - 1) // 2
     if half < 1 or x.shape[0] == 0:
         return x.copy()
-    # a block of columns at a time (each column is filtered alone): the windows' frame indices
-    # and gathered samples are (cells, window) arrays, which for the final filter of a 5-minute
-    # take (36 000 frames, 93 columns) were 1 GB at once
+    # a block of columns at a time (each column is filtered alone): the windows' gathered
+    # samples are (cells, window) arrays, which for the final filter of a 5-minute take (36 000
+    # frames, 93 columns) were, with their frame indices, 1 GB at once
     step = max(1, FILTER_CELLS // x.shape[0])
     if x.shape[1] > step:
         return np.concatenate([_filter_columns(x[:, c:c + step], half) for c in range(0, x.shape[1], step)], axis=1)
