@@ -353,3 +353,26 @@ def test_the_default_fill_runs_its_networks_without_torch(walk, tmp_path):
     assert run.returncode == 0, run.stderr
     assert "network: used" in run.stdout and "gap network: used" in run.stdout, run.stdout
     assert run.stdout.strip().endswith("no torch"), run.stdout
+
+
+def test_a_members_fill_of_the_take_cut_into_parts_is_its_fill_whole(walk):
+    """The members of ``ensemble.config.SPLIT`` fill a take's gaps in one task per process, cut by
+    time (``_gap_parts``); the estimates, measures and features are those of one fill of them all,
+    to the bit, whatever the number of processes."""
+    from mocapfill.ensemble.config import SPLIT
+
+    mask = case_mask(walk, "r20", 0)
+    mask[100:160, walk.index_of(["LELB", "LWRA", "LWRB"])] = True  # long gaps too: similar and the measures
+    gappy = _cut(walk, mask)
+    whole = AutoFill(network=None, gap_network=None, jobs=1).estimate(gappy)
+    cut = AutoFill(network=None, gap_network=None, jobs=3).estimate(gappy)
+    assert set(SPLIT) <= set(whole.members)
+    for m in whole.members:
+        np.testing.assert_array_equal(cut.values[m], whole.values[m])
+        np.testing.assert_array_equal(cut.features[m], whole.features[m])
+    asked = np.zeros_like(mask)
+    asked[:, walk.index_of(["LELB"])] = True
+    only = AutoFill(network=None, gap_network=None, jobs=3).estimate(gappy, only=asked)
+    alone = AutoFill(network=None, gap_network=None, jobs=1).estimate(gappy, only=asked)
+    for m in whole.members:
+        np.testing.assert_array_equal(only.values[m], alone.values[m])

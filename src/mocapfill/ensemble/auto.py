@@ -31,11 +31,12 @@ from typing import Sequence
 import numpy as np
 
 from ..corruption import apply_mask
+from ..gaps import run_sums, runs_mask
 from ..fills import METHODS
 from ..fills.base import FillMethod, learn_distances
 from ..fills.results import FillResult
 from ..fills.params import InstanceOf, Interval, Satisfies
-from ..fills.parallel import one_thread, progress_disabled, run_all
+from ..fills.parallel import available_cores, one_thread, progress_disabled, run_all
 from ..fills.similar import CORPUS, corpus_note
 from ..motion import Motion
 from ..nn.bidir import BidirModel, load_bidir
@@ -47,8 +48,8 @@ from .auto_fit import fit_auto_blend
 from .blend import blend
 from .blend_model import BlendModel, shipped_blend
 from .decisions import FillIdentity
-from .config import CLASSICAL, CONFIG, MEMBER_PARAMS, OPTIONAL, SLOWEST_FIRST
-from .estimates import Estimates
+from .config import CLASSICAL, CONFIG, MEMBER_PARAMS, OPTIONAL, SLOWEST_FIRST, SPLIT
+from .estimates import Estimates, GapTable
 from .gap_features import gap_features, gap_table, without_members
 from .probes import Copy, probe_copies, probe_mask, probe_window
 
@@ -68,6 +69,28 @@ def _member_fill(method: FillMethod, motion: Motion, only: np.ndarray | None, co
         e = (est[c.start:c.stop, c.point] - truth_mm[c.start:c.stop, c.point]) / 10.0
         scores[j] = (float((e**2).sum()), e.size) if np.isfinite(e).all() else (np.nan, e.size)
     return scores
+
+
+def _gap_parts(gaps: GapTable, only: np.ndarray | None, parts: int) -> list[np.ndarray]:
+    """The indices of the gaps the members fill (all, or those overlapping ``only``), cut by time
+    into at most ``parts`` runs of about as many samples each: a member of ``config.SPLIT`` fills
+    each run as a task of its own.
+
+    Examples
+    --------
+    >>> gaps = GapTable(np.array([0, 0, 1, 1]), np.array([0, 50, 10, 80]), np.array([10, 60, 20, 90]),
+    ...                 np.zeros((4, 4), int), np.zeros(4), np.ones(4))
+    >>> [g.tolist() for g in _gap_parts(gaps, None, 2)], [g.tolist() for g in _gap_parts(gaps, None, 1)]
+    ([[0, 2], [1, 3]], [[0, 1, 2, 3]])
+    """
+    asked = np.arange(len(gaps)) if only is None else \
+        np.flatnonzero(run_sums(np.asarray(only, bool), gaps.points, gaps.starts, gaps.stops) > 0)
+    if parts <= 1 or asked.size < 2:
+        return [asked]
+    order = asked[np.argsort(gaps.starts[asked], kind="stable")]
+    total = np.cumsum((gaps.stops - gaps.starts)[order])
+    cuts = np.searchsorted(total, total[-1] * np.arange(1, parts) / parts, side="right")
+    return [np.sort(part) for part in np.split(order, cuts) if part.size]
 
 
 def _scorer(method: FillMethod) -> FillMethod:
@@ -279,20 +302,43 @@ class AutoFill(FillMethod):
         # fills, run in worker processes (fills.parallel), in a fixed order so that the result
         # does not depend on how many
         truth = window.in_units("mm").positions
-        pt, fr, _ = gaps.samples((motion.n_frames, motion.n_points))
-        tasks = [partial(_member_fill, members[n], motion, only, samples=(pt, fr)) for n in names]
+        shape = (motion.n_frames, motion.n_points)
+        pt, fr, first = gaps.samples(shape)
+        length = gaps.stops - gaps.starts
+        parts = _gap_parts(gaps, only, available_cores() if self.jobs is None else self.jobs)
+        tasks, owners = [], []  # the take's fills: (member, its gaps' samples, or None for all)
+        for n in names:
+            for part in parts if n in SPLIT and len(parts) > 1 else [None]:
+                if part is None:
+                    tasks.append(partial(_member_fill, members[n], motion, only, samples=(pt, fr)))
+                    owners.append((n, None))
+                    continue
+                rows = np.repeat(first[part] - np.cumsum(np.concatenate(([0], length[part][:-1]))), length[part]) \
+                    + np.arange(int(length[part].sum()))
+                mask = runs_mask(shape, gaps.points[part], gaps.starts[part], gaps.stops[part])
+                tasks.append(partial(_member_fill, members[n], motion, mask, samples=(pt[rows], fr[rows])))
+                owners.append((n, rows))
+        on_take = len(tasks)
         scorers = {n: _scorer(m) for n, m in members.items()}
         for mask, copies in zip(masks, probes):  # one probed window, shared by the members
             probed = window.with_positions(apply_mask(window.positions, mask))
             tasks += [partial(_member_fill, scorers[n], probed, mask, copies, truth) for n in names]
         # the members' fills of the take first, then the probes', each the slowest member first
         rank = {m: i for i, m in enumerate(SLOWEST_FIRST)}
-        order = sorted(range(len(tasks)), key=lambda i: (i >= len(names), rank.get(names[i % len(names)], len(rank)), i))
+        member = [o[0] for o in owners] + names * len(probes)
+        order = sorted(range(len(tasks)), key=lambda i: (i >= on_take, rank.get(member[i], len(rank)), i))
         with tqdm(total=len(tasks), desc="filling", unit="fill", leave=False, disable=progress_disabled()) as bar:
             results = run_all(tasks, self.jobs, bar.update, first=order)
-        values = {n: results[i][0] for i, n in enumerate(names)}
-        measures = {n: results[i][1] for i, n in enumerate(names)}
-        probe_scores = [dict(zip(names, results[len(names) * (k + 1):len(names) * (k + 2)])) for k in range(len(probes))]
+        values: dict[str, np.ndarray] = {}
+        measures: dict[str, dict] = {}
+        for (n, rows), (est, measured) in zip(owners, results[:on_take]):
+            if rows is None:
+                values[n], measures[n] = est, measured
+            else:  # a part of a member's gaps: its samples into the member's, its measures beside the others'
+                values.setdefault(n, np.full((pt.size, 3), np.nan))[rows] = est
+                measures.setdefault(n, {}).update(measured)
+        probe_scores = [dict(zip(names, results[on_take + len(names) * k:on_take + len(names) * (k + 1)]))
+                        for k in range(len(probes))]
         features = gap_features(motion, gaps, values, measures, probes, probe_scores, lo, self.jobs)
         return Estimates(motion, values, gaps, features, tuple(notes), distances[1] if distances else None)
 

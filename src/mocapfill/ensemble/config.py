@@ -30,6 +30,11 @@ OPTIONAL: tuple[str, ...] = ()
 #: ``fills.tits``, Tits et al. as published: 50 times slower than that on a 12 s take of short
 #: gaps, 0.14 s against 6.9 s with its short gaps left to the others).
 MEMBER_PARAMS: dict[str, dict] = {"pma": {"long_gaps_only": True}, "tits": {"long_gaps_only": True}}
+#: The members whose fill of a gap reads the take and no other gap (each gap filled the same to the
+#: bit alone or among all: tests/test_fill_methods.py, tests/test_auto.py), so that their fill of a
+#: take is cut by time into one task for each process (``ensemble.auto._gap_parts``): one slow
+#: member's fill of a long take is then shared among the processes rather than left to one.
+SPLIT = ("pca", "rigid", "similar", "pattern")
 #: The members by how long their fill of a take takes (docs/bench.md), the order their fills of
 #: the take start in: the order of the results, and so the fill, does not depend on it.
 SLOWEST_FIRST = ("tits", "pca", "kalman", "pma", "rigid", "similar", "bidir", "lstm", "woltring", "pattern", "spline")
