@@ -376,3 +376,4 @@ def test_a_members_fill_of_the_take_cut_into_parts_is_its_fill_whole(walk):
     alone = AutoFill(network=None, gap_network=None, jobs=1).estimate(gappy, only=asked)
     for m in whole.members:
         np.testing.assert_array_equal(only.values[m], alone.values[m])
+        np.testing.assert_array_equal(only.features[m], alone.features[m])

@@ -31,13 +31,13 @@ from typing import Sequence
 import numpy as np
 
 from ..corruption import apply_mask
-from ..gaps import run_sums, runs_mask
 from ..fills import METHODS
 from ..fills.base import FillMethod, learn_distances
 from ..fills.results import FillResult
 from ..fills.params import InstanceOf, Interval, Satisfies
 from ..fills.parallel import available_cores, one_thread, progress_disabled, run_all
 from ..fills.similar import CORPUS, corpus_note
+from ..gaps import run_sums, runs_mask
 from ..motion import Motion
 from ..nn.bidir import BidirModel, load_bidir
 from ..nn.bidir_fill import BidirFill
@@ -306,16 +306,20 @@ class AutoFill(FillMethod):
         pt, fr, first = gaps.samples(shape)
         length = gaps.stops - gaps.starts
         parts = _gap_parts(gaps, only, available_cores() if self.jobs is None else self.jobs)
-        tasks, owners = [], []  # the take's fills: (member, its gaps' samples, or None for all)
+        # each part's gaps as an ``only`` mask, and their samples' rows among all the gaps' samples
+        # (gap g's are first[g] onwards: one arange for all, less each gap's start in it), once
+        # for all the members that fill it
+        cut = [] if len(parts) < 2 else [
+            (runs_mask(shape, gaps.points[part], gaps.starts[part], gaps.stops[part]),
+             np.repeat(first[part] - np.cumsum(np.concatenate(([0], length[part][:-1]))), length[part])
+             + np.arange(int(length[part].sum()))) for part in parts]
+        tasks, owners = [], []  # the take's fills: (member, its gaps' sample rows, or None for all)
         for n in names:
-            for part in parts if n in SPLIT and len(parts) > 1 else [None]:
-                if part is None:
-                    tasks.append(partial(_member_fill, members[n], motion, only, samples=(pt, fr)))
-                    owners.append((n, None))
-                    continue
-                rows = np.repeat(first[part] - np.cumsum(np.concatenate(([0], length[part][:-1]))), length[part]) \
-                    + np.arange(int(length[part].sum()))
-                mask = runs_mask(shape, gaps.points[part], gaps.starts[part], gaps.stops[part])
+            if n not in SPLIT or not cut:
+                tasks.append(partial(_member_fill, members[n], motion, only, samples=(pt, fr)))
+                owners.append((n, None))
+                continue
+            for mask, rows in cut:
                 tasks.append(partial(_member_fill, members[n], motion, mask, samples=(pt[rows], fr[rows])))
                 owners.append((n, rows))
         on_take = len(tasks)
@@ -335,8 +339,10 @@ class AutoFill(FillMethod):
             if rows is None:
                 values[n], measures[n] = est, measured
             else:  # a part of a member's gaps: its samples into the member's, its measures beside the others'
-                values.setdefault(n, np.full((pt.size, 3), np.nan))[rows] = est
-                measures.setdefault(n, {}).update(measured)
+                if n not in values:
+                    values[n], measures[n] = np.full((pt.size, 3), np.nan), {}
+                values[n][rows] = est
+                measures[n].update(measured)
         probe_scores = [dict(zip(names, results[on_take + len(names) * k:on_take + len(names) * (k + 1)]))
                         for k in range(len(probes))]
         features = gap_features(motion, gaps, values, measures, probes, probe_scores, lo, self.jobs)

@@ -31,7 +31,8 @@ OPTIONAL: tuple[str, ...] = ()
 #: gaps, 0.14 s against 6.9 s with its short gaps left to the others).
 MEMBER_PARAMS: dict[str, dict] = {"pma": {"long_gaps_only": True}, "tits": {"long_gaps_only": True}}
 #: The members whose fill of a gap reads the take and no other gap (each gap filled the same to the
-#: bit alone or among all: tests/test_fill_methods.py, tests/test_auto.py), so that their fill of a
+#: bit alone or among all: pca's and rigid's in tests/test_fill_methods.py, all four's estimates cut
+#: into parts against whole in tests/test_auto.py), so that their fill of a
 #: take is cut by time into one task for each process (``ensemble.auto._gap_parts``): one slow
 #: member's fill of a long take is then shared among the processes rather than left to one.
 SPLIT = ("pca", "rigid", "similar", "pattern")
