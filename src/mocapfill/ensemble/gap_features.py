@@ -16,7 +16,7 @@ from functools import partial
 import numpy as np
 
 from ..fills.kinds import GAP_KINDS
-from ..fills.parallel import run_all
+from ..fills.parallel import BATCH_BYTES, run_all
 from ..gaps import gap_arrays
 from ..motion import Motion
 from .blend_model import FEATURES, LOG_FLOOR_CM
@@ -165,10 +165,10 @@ def without_members(estimates: Estimates, members: tuple[str, ...]) -> Estimates
 MEASURES = {"rigid": "rigidity", "pca": "predictability", "similar": "match", "pma": "fit"}
 
 
-#: Gap samples the agreement features are computed on at once (a long take's gaps go in blocks
-#: of about this many, so that the members' stacked estimates stay megabytes, shared among the
-#: processes: ten blocks on the 5-minute bench take).
-AGREEMENT_BLOCK = 1 << 15
+#: Bytes a gap sample of the agreement features holds in a block (the members' stacked estimates,
+#: sorted, ranked and masked: about 512 for a dozen members); a long take's gaps go in blocks of
+#: ``fills.parallel.BATCH_BYTES`` of them, shared among the processes (ten on the 5-minute bench take).
+AGREEMENT_SAMPLE_BYTES = 512
 
 
 def _agreement(features: dict[str, np.ndarray], values: dict[str, np.ndarray], gaps: GapTable,
@@ -181,7 +181,7 @@ def _agreement(features: dict[str, np.ndarray], values: dict[str, np.ndarray], g
     bounds = []
     g0 = 0
     while g0 < len(length):
-        g1 = max(g0 + 1, int(np.searchsorted(first, first[g0] + AGREEMENT_BLOCK, side="right")) - 1)
+        g1 = max(g0 + 1, int(np.searchsorted(first, first[g0] + BATCH_BYTES // AGREEMENT_SAMPLE_BYTES, side="right")) - 1)
         g1 = min(g1, len(length))
         bounds.append((g0, g1))
         g0 = g1

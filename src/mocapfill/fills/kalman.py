@@ -24,13 +24,9 @@ import numpy as np
 from ..gaps import gap_arrays, runs_mask
 from ..geometry import principal_axes
 from .base import FillMethod
+from .parallel import BATCH_BYTES
 from .params import Interval
 from .continuity import join_gap_ends
-
-
-#: frames whose smoother gains are solved at once (_rts_smooth): two (2k, 2k) covariances each are kept
-#: until then, 15 MB at the default most components (30); no fill depends on it
-GAIN_BATCH = 256
 
 
 class KalmanFill(FillMethod):
@@ -183,18 +179,20 @@ def _rts_smooth(x, obs, mean, basis, scores, noise):
     P = np.eye(2 * k) * (scores.var(axis=0).max() + 1.0)
     filtered = P  # P(t-1|t-1), for the smoother's gain
     eye = np.eye(k)
-    # the smoother's gain of frame t - 1, P(t-1|t-1) Fᵀ P(t|t-1)⁻¹ (P symmetric), solved for
-    # GAIN_BATCH frames at once from the covariances kept until then: the recursion does not
-    # read it, and one solve per frame was a fifth of the fill's time in Python's calls
-    predicted = np.empty((GAIN_BATCH, 2 * k, 2 * k))
-    before = np.empty((GAIN_BATCH, 2 * k, 2 * k))
+    # the smoother's gain of frame t - 1, P(t-1|t-1) Fᵀ P(t|t-1)⁻¹ (P symmetric), solved for a
+    # batch of frames at once from the covariances kept until then (two (2k, 2k) a frame, within
+    # BATCH_BYTES): the recursion does not read it, and one solve per frame was a fifth of the
+    # fill's time in Python's calls
+    batch = max(1, BATCH_BYTES // (2 * (2 * k) ** 2 * 8))
+    predicted = np.empty((batch, 2 * k, 2 * k))
+    before = np.empty((batch, 2 * k, 2 * k))
     for t in range(n):
         if t > 0:
             m = f @ m
             P = f @ P @ f.T + qm
-            j = (t - 1) % GAIN_BATCH
+            j = (t - 1) % batch
             predicted[j], before[j] = P, f @ filtered
-            if j == GAIN_BATCH - 1 or t == n - 1:
+            if j == batch - 1 or t == n - 1:
                 gains[t - 1 - j:t] = np.linalg.solve(predicted[:j + 1], before[:j + 1]).transpose(0, 2, 1)
         mp[t] = m
         if seen[t]:

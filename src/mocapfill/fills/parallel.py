@@ -28,6 +28,14 @@ from threadpoolctl import threadpool_limits
 
 _TASKS: Sequence[Callable[[], object]] = ()
 
+#: The memory one batch of a fill's vectorised work may hold at once (pca's stacked Gram matrices,
+#: rigid's batched best fits, kalman's stacked gains, the agreement features' blocks), each batch's
+#: size derived from it by what one of its items holds: 16 MB, well inside a long take's own arrays
+#: and large enough that the batches' Python calls stop mattering (fewer, larger batches gained
+#: nothing on the 5-minute bench take). No result depends on it: each batch's items are computed
+#: as they would be alone.
+BATCH_BYTES = 1 << 24
+
 
 class WorkerDied(RuntimeError):
     """A worker process ended without returning its task's result (killed, out of memory).

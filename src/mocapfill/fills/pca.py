@@ -60,6 +60,7 @@ import numpy as np
 from ..geometry import best_fit_transform, gram_axes, pair_distance_stats, spans_plane
 from ..gaps import runs
 from .base import FillMethod
+from .parallel import BATCH_BYTES
 from .results import Filled
 from .params import BOOL, Interval
 from .continuity import match_gap_ends
@@ -71,9 +72,6 @@ FRAMES_PER_AXIS = 10  # frames learned from per principal axis kept, at least (_
 # frames about a gap never reach it
 UNIT_NOISE_DECIMALS = 6  # decimals of a millimetre the fill reads (_fill): far below any marker's noise
 HELD_OUT_BLOCKS = 4  # runs of a long gap's training frames, each predicted from the others (_held_out)
-#: Gram matrices' entries held for the lab-frame gaps' eigendecompositions at once (_fill_gaps): 16 MB
-#: (a gap of 40 donors has 123 x 123); no fill depends on it
-SOLVE_CELLS = 1 << 21
 
 
 @dataclass(frozen=True)
@@ -171,7 +169,7 @@ class PCAFill(FillMethod):
 
     def _fill_gaps(self, positions: np.ndarray, fill_mask: np.ndarray, context: PCAContext) -> Filled:
         """Each gap of ``fill_mask`` from its donors and the frames around it; the lab-frame gaps'
-        eigendecompositions some thousands at a time (:meth:`_solve`, SOLVE_CELLS): on a 5-minute take of 26 000
+        eigendecompositions some thousands at a time (:meth:`_solve`, ``fills.parallel.BATCH_BYTES`` of Gram matrices): on a 5-minute take of 26 000
         gaps, each gap's two small ones in turn were a third of the fill's time, spent in
         Python's calls rather than in LAPACK."""
         out = np.full_like(positions, np.nan)
@@ -193,7 +191,7 @@ class PCAFill(FillMethod):
                 if not aligned:
                     lab.append((p, a, b, donors, self._moments(window, donors, frames, context.mean_d[p], p)))
                     cells += lab[-1][-1][2].size
-                    if cells >= SOLVE_CELLS:
+                    if cells * 8 >= BATCH_BYTES:  # float64 entries (a gap of 40 donors has 123 x 123)
                         solve_waiting()
                         cells = 0
                     continue

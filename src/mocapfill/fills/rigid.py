@@ -10,6 +10,7 @@ import numpy as np
 from ..geometry import best_fit_transform, pair_distance_stats, spans_plane
 from ..gaps import runs
 from .base import FillMethod
+from .parallel import BATCH_BYTES
 from .results import Filled, GapEstimate
 from .params import Interval
 from .continuity import match_gap_ends
@@ -31,9 +32,9 @@ SHAPE_KERNEL: float | None = 0.25
 SHAPE_SAMPLE = 300
 
 
-#: frames of short gaps whose best fits are made at once (RigidFill._fill_gaps): (frames, donors, 3) arrays of
-#: that many, a few MB; no fill depends on it
-CARRY_BATCH = 1 << 15
+#: bytes a frame of the short gaps' batched best fits holds (RigidFill._fill_gaps): a dozen (4 donors, 3)
+#: float64 arrays and the 3 x 3 fits, about 512; the batch is ``fills.parallel.BATCH_BYTES`` of them
+CARRY_FRAME_BYTES = 512
 
 
 @dataclass(frozen=True)
@@ -127,7 +128,7 @@ class RigidFill(FillMethod):
 
     def _fill_gaps(self, positions: np.ndarray, fill_mask: np.ndarray, context: RigidContext) -> Filled:
         """Each gap of ``fill_mask`` from its plan (:meth:`_plan`): a short gap carried by its
-        donors from both ends, CARRY_BATCH frames of short gaps' best fits at a time
+        donors from both ends, ``BATCH_BYTES`` of short gaps' best fits at a time
         (:func:`_carried_gaps`: on a 5-minute take of 12 000 short gaps, one batched fit per gap
         was most of the fill's time, in Python's calls); a long one by :meth:`_fill_long`."""
         out = np.full_like(positions, np.nan)
@@ -148,7 +149,7 @@ class RigidFill(FillMethod):
                 if b - a < context.long_from:
                     short.append(ShortGap(int(p), int(a), int(b), *plan))
                     waiting += b - a + len(plan[1])
-                    if waiting >= CARRY_BATCH:
+                    if waiting * CARRY_FRAME_BYTES >= BATCH_BYTES:
                         carry_waiting()
                         waiting = 0
                     continue
