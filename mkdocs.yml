@@ -104,6 +104,7 @@ nav:
           - rigid_weights: experiments/rigid_weights.md
           - similar_corpus: experiments/similar_corpus.md
           - similar_settings: experiments/similar_settings.md
+          - tits_orders: experiments/tits_orders.md
   - Design:
       - Design notes: design.md
       - The networks: networks.md

@@ -90,8 +90,8 @@ def test_the_default_fill_hands_on_its_members_estimates(take):
 def test_a_members_estimate_inside_the_default_fill_is_its_own_fill(take, member):
     """Every member's estimate of every interior gap the blend filled and it filled whole (what
     a decision gives the gap) is ``fill --method MEMBER``'s fill of the gap, to the bit; tits's is
-    its fill with ``long_gaps_only=True`` (as the default fill builds it: ensemble.config
-    MEMBER_PARAMS), which ``--method tits`` is not."""
+    its fill with ``long_gaps_only=True`` in the published code's one order (as the default fill
+    builds it: ensemble.config MEMBER_PARAMS), which ``--method tits`` is not."""
     _, _, motion, result = take
     members = result.members
     assert member in members.members  # 135_02 holds the networks' markers: every member runs
@@ -110,7 +110,7 @@ def test_a_members_estimate_inside_the_default_fill_is_its_own_fill(take, member
         assert all(alone), f"{member}: {alone.count(False)} of {len(gaps)} gaps differ from --method {member}"
     else:
         assert member == "tits" and not any(alone)
-        assert MEMBER_PARAMS[member] == {"long_gaps_only": True}
+        assert MEMBER_PARAMS[member] == {"long_gaps_only": True, "orders": 1}
         with one_thread():  # as the default fill runs its members (and fill_motion every fill)
             assert all(same(get_method(member, **MEMBER_PARAMS[member]).fit_transform(motion)))
 

@@ -86,3 +86,23 @@ def test_positions_in_metres_are_taken_to_mm_by_the_scale(walk):
     in_mm = constrain(gappy, t, p, estimate, sigma)
     np.testing.assert_allclose(constrain(gappy / 1000.0, t, p, estimate, sigma, scale=1000.0), in_mm, atol=1e-3)
     assert np.abs(in_mm - estimate).max() > 1.0  # it did move them
+
+
+def test_a_sample_whose_system_is_singular_does_not_stop_the_others():
+    """A damaged take: one filled sample's σ is so wide (10⁶ mm) that its 3x3 system in float32 is
+    its partners' alone, and they lie on one line through it, so the system is singular. That
+    sample is not moved; another sample solved with it moves as it does alone."""
+    frames = 40
+    line = np.ones(3) / np.sqrt(3.0)
+    bent = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0]])
+    pos = np.zeros((frames, 4, 3))  # marker 0 at the origin, its partners 100, 200, 300 mm from it
+    pos[:20, 1:] = [100 * line, 200 * line, 300 * line]  # frames 0-19: on a line through it
+    pos[20:, 1:] = [100 * bent[0], 200 * bent[1], 300 * bent[2]]  # frames 20-39: not
+    pos[[10, 30], 0] = np.nan
+    estimates = np.array([-10 * line, [30.0, 0.0, 0.0]])  # frame 10's on the line, frame 30's 30 mm off
+    sigma = np.array([1e6, 20.0])
+    together = constrain(pos, np.array([10, 30]), np.array([0, 0]), estimates, sigma)
+    alone = constrain(pos, np.array([30]), np.array([0]), estimates[1:], sigma[1:])
+    assert np.array_equal(together[0], estimates[0])
+    assert np.linalg.norm(alone[0]) < 25.0  # drawn towards the origin
+    np.testing.assert_array_equal(together[1], alone[0])

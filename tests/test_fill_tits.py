@@ -85,11 +85,14 @@ def test_each_model_alone_fills_the_gap(take, model):
 
 
 def test_parameters_round_trip():
-    method = TitsFill(models=("grnn", "pca"), smooth=0.5, space_constraint=False)
+    method = TitsFill(models=("grnn", "pca"), smooth=0.5, space_constraint=False, orders=3, seed=4)
     assert TitsFill(**method.get_params()).get_params() == method.get_params()
     assert method.with_params(smooth=0.2).smooth == 0.2
     with pytest.raises(ValueError, match="presence_min"):
         TitsFill(presence_min=100.0)
+    for bad in ({"orders": 0}, {"seed": -1}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            TitsFill(**bad)
 
 
 def test_long_gaps_only_fills_the_long_gap_and_leaves_the_short_ones(take):
@@ -127,3 +130,34 @@ def test_long_gaps_only_uses_the_markers_with_short_gaps_as_references(take):
         assert result.filled[200:260, 3].all() and result.n_filled == 60
         d = result.motion.positions[200:260, 3] - small.positions[200:260, 3]
         assert float(np.sqrt(np.mean(d**2))) < linear / 3, linear  # about 4 against 46 mm per coordinate
+
+
+def test_three_markers_that_tie_in_the_order_are_filled_in_all_their_orders_whatever_the_files_order(take):
+    """Three markers missing over the same frames tie in the recursion's order (as many frames
+    seen). Filled in all six of their orders, the median is the same whichever order the file
+    lists them in; filled in the file's order only (orders=1, the published code's), it is not:
+    the first of them is filled without the other two as references, the others with it."""
+    tied = [7, 8, 9]  # the left ankle, heel and fifth metatarsal: one rigid foot
+    gappy = cut(take, [(p, 200, 320) for p in tied])
+    swapped = list(range(take.n_points))
+    swapped[tied[0]], swapped[tied[2]] = tied[2], tied[0]
+    gappy_swapped = gappy.select(swapped)
+    back = np.argsort(swapped)
+    fills = {}
+    for orders in (1, 6):
+        first = TitsFill(orders=orders).fit_transform(gappy).motion.positions
+        second = TitsFill(orders=orders).fit_transform(gappy_swapped).motion.positions[:, back]
+        fills[orders] = float(np.abs(first - second)[200:320].max())
+        assert np.isfinite(first[200:320, tied]).all()
+    assert fills[6] < 1e-6 < 0.1 < fills[1], fills  # mm (42 mm apart in one order)
+
+
+def test_more_orders_than_asked_for_are_drawn_with_the_seed(take):
+    """Four tied markers of one foot have 24 orders: three are drawn (the file's and two at random)
+    and the seed decides which, the same seed the same fill."""
+    gappy = cut(take, [(p, 200, 320) for p in (7, 8, 9, 10)])
+    fills = {seed: TitsFill(orders=3, seed=seed).fit_transform(gappy).motion.positions for seed in (0, 1)}
+    again = TitsFill(orders=3, seed=0).fit_transform(gappy).motion.positions
+    assert np.array_equal(fills[0], again)
+    assert np.isfinite(fills[1][200:320, 7:11]).all()
+    assert not np.array_equal(fills[0][200:320], fills[1][200:320])

@@ -28,8 +28,10 @@ OPTIONAL: tuple[str, ...] = ()
 #: How the default fill builds a classical member, where not as ``--method`` does: the model
 #: averagings on the long gaps only (``fills.averaging``: on every gap it was the slowest member;
 #: ``fills.tits``, Tits et al. as published: 50 times slower than that on a 12 s take of short
-#: gaps, 0.14 s against 6.9 s with its short gaps left to the others).
-MEMBER_PARAMS: dict[str, dict] = {"pma": {"long_gaps_only": True}, "tits": {"long_gaps_only": True}}
+#: gaps, 0.14 s against 6.9 s with its short gaps left to the others); ``tits`` in the one order
+#: of the published code (``orders=1``): the blend was fitted and cross-validated on that member, and
+#: the median over orders costs an order's fill each (``fills.tits.ORDERS``) where markers tie.
+MEMBER_PARAMS: dict[str, dict] = {"pma": {"long_gaps_only": True}, "tits": {"long_gaps_only": True, "orders": 1}}
 #: The members whose fill of a gap reads the take and no other gap (each gap filled the same to the
 #: bit alone or among all: pca's and rigid's in tests/test_fill_methods.py, all four's estimates cut
 #: into parts against whole in tests/test_auto.py), so that their fill of a

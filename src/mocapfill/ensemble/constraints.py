@@ -49,6 +49,8 @@ but most cases behind); the strength of the distance term fitted per kind of gap
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
 from ..geometry import pair_distance_stats
@@ -96,8 +98,6 @@ def constrain(positions: np.ndarray, frames: np.ndarray, markers: np.ndarray, es
     >>> float(np.linalg.norm(moved - truth)) < 30.0
     True
     """
-    from functools import partial
-
     out = np.array(estimates, np.float64)
     seen = np.isfinite(positions).all(axis=2)
     sigma = np.asarray(sigma, np.float64)
@@ -123,6 +123,23 @@ def constrain(positions: np.ndarray, frames: np.ndarray, markers: np.ndarray, es
     moved = run_all([partial(chunk, lo) for lo in starts], jobs) if len(starts) > 1 else [chunk(0)]
     out[use] = np.concatenate(moved)
     return out
+
+
+def _solved_one_by_one(hess: np.ndarray, grad: np.ndarray) -> np.ndarray:
+    """Each sample's step ``hess⁻¹ grad`` solved alone, 0 where its system is singular: the steps
+    that one stacked solve gives the others (it solves each system apart, and fails whole on one).
+
+    >>> hess = np.stack([np.eye(3), np.ones((3, 3))]).astype(np.float32)
+    >>> _solved_one_by_one(hess, np.ones((2, 3), np.float32)).tolist()
+    [[1.0, 1.0, 1.0], [0.0, 0.0, 0.0]]
+    """
+    step = np.zeros_like(grad)
+    for i in range(len(grad)):
+        try:
+            step[i] = np.linalg.solve(hess[i:i + 1], grad[i:i + 1, :, None])[0, :, 0]
+        except np.linalg.LinAlgError:
+            pass
+    return step
 
 
 def _solve(frames: np.ndarray, prior: np.ndarray, sigma: np.ndarray, weight: np.ndarray, target: np.ndarray,
@@ -160,8 +177,8 @@ def _solve(frames: np.ndarray, prior: np.ndarray, sigma: np.ndarray, weight: np.
         with np.errstate(all="ignore"):
             try:
                 step = np.linalg.solve(hess, grad[..., None])[..., 0]
-            except np.linalg.LinAlgError:  # only where a damaged take left a system singular
-                step = np.zeros_like(grad)
+            except np.linalg.LinAlgError:  # only where a damaged take left a system singular:
+                step = _solved_one_by_one(hess, grad)  # the others move as they would alone
         step[~np.isfinite(step)] = 0.0
         # a Gauss-Newton step that does not lower a sample's energy is halved, up to HALVINGS
         # times, then not taken: far from the estimate the distances alone have many minima

@@ -15,8 +15,8 @@ paper with departures; this is the method as the code runs it with its defaults:
   measured over the frames where every marker is seen (all frames if 300 or fewer are), at most
   5000 of them, and orders each marker's candidate references, steadiest first;
 * **order (recursive filling)**: markers with more frames seen first (smallest gaps first), ties
-  in the take's marker order (the code's stable sort); a marker whose gaps are all filled is a
-  reference and a predictor for the markers after it. As
+  in the take's marker order (the code's stable sort; ``orders`` below departs from it); a marker
+  whose gaps are all filled is a reference and a predictor for the markers after it. As
   the code, every missing sample of the take is filled, the gaps asked for (``max_gap``,
   ``edges``, ``transform(only=...)``) then returned: a gap's fill is the same whichever are asked;
 * **references**: per gap, the first three of the candidates (in order: the first, second, third
@@ -51,6 +51,24 @@ paper with departures; this is the method as the code runs it with its defaults:
 
 Departures, each for a reason:
 
+* **the order of markers that tie** (``orders`` = ``ORDERS`` = 6; 1 is the code's): markers seen in
+  as many frames, as the 30 markers of one gap, are filled in the take's order in the code, which
+  says nothing about the motion, yet decides which of them are references of the others and moves
+  a 5 s gap of 30 markers by several centimetres either way. Here the take is filled in up to
+  ``orders`` orders that keep the code's rule and differ only among markers that tie, seen in as
+  many frames and missing together over a long gap's length (``fills.kinds``, 41 frames at 120 Hz:
+  ``tied_markers``; as often seen but on short gaps apart, as random gaps tie, they stay in the
+  take's order: six orders there cost 4.3 times one for the same fill). The take's own order comes
+  first, then every other where there are no more, else others at random (``seed``;
+  ``recursion_orders``: the three markers of one gap have six orders in all), and each filled
+  sample is the median over the orders that filled it, coordinate by coordinate; the final
+  filter then smooths that. Markers before the first tie are filled once for all the orders, and
+  a take with no tie costs one order. Chosen on seeds 0-5 of gapbench's long protocol on the
+  three long takes (``benchmarks.tits_orders``): of 1, 3, 6 and 8 orders, six has the lowest mean
+  over the three subjects (l30 and l3: 2.45 cm, against 3.31 in one order), and leaving each
+  subject out the other two choose 8 for 85, 6 for 135 and 6 for HDM bd, the subject left out then
+  scoring 3.26, 2.16 and 2.07 cm against 3.28, 3.11 and 3.53 in one order. Where markers tie it
+  costs an order's fill per order (below);
 * determinism: the code draws its training and density frames at random (``randperm``); here they
   are evenly spaced (the same counts);
 * the code's ``filtering`` also smooths the input before the fill, but its next step overwrites
@@ -99,31 +117,45 @@ Departures, each for a reason:
   the marker's own samples is one stacked solve for every gap and, under 0.34 s, as good.
   A take with no long gap then costs nothing.
 
-What it costs: the 5202-frame take 135_02 with one 5 s gap on 30 of its 41 markers fills in
-about 7 s on one core through the CLI, reading and writing included (the published Octave code:
-16.6 s on this kind of machine); 2 s with 3 markers. Its first 1440 frames (``fit_transform``,
-``edges="fill"``, one core, a shared machine): one 5 s gap on 30 markers 2.1 s (2.6 s before the
-filter and the densities were computed for a gap's five estimates at once, the same numbers);
-20 % missing in N(10, 5)-frame gaps 6.9 s (16.6 s before), 0.14 s with ``long_gaps_only``
-(``pma``'s: 0.04 s), 0.6 s on the whole take (``pma``'s: 0.15 s).
+What it costs: the 5202-frame take 135_02 with one 5 s gap on 30 of its 41 markers (seed 11)
+fills in 14.2-16.9 s through the CLI (``OMP_NUM_THREADS=1``), reading and writing included, in the
+six orders of the default (the published Octave code: 16.6 s on this kind of machine); 2.7-3.2 s
+with 3 markers. In ``fit_transform`` on the three long takes (mean of seeds 0-5, one core, two
+fills at once on two cores), 30 markers that tie: 12.4 s (one order 2.3 s, three 6.3, eight 16.5);
+3 markers (six orders, all there are) 1.4 s, against 0.4 s in one. Its first 1440 frames (``fit_transform``,
+``edges="fill"``, one core, a shared machine, one order): one 5 s gap on 30 markers 2.1 s (2.6 s
+before the filter and the densities were computed for a gap's five estimates at once, the same
+numbers); 20 % missing in N(10, 5)-frame gaps 6.9 s (16.6 s before), 0.14 s with
+``long_gaps_only`` (``pma``'s: 0.04 s), 0.6 s on the whole take (``pma``'s: 0.15 s).
 
-Measured (gapbench long protocol, seeds 11 / 12 / 13, RMSE per coordinate in cm, nothing tuned;
-the table beside ``pma`` and the published figures, and the commands, in docs/classical-fills.md):
-l30: HDM_bd_01-02_01_120 3.74 / 2.87 / 1.81, 135_02 6.74 / 3.79 / 4.92, 85_12 8.04 / 4.56 / 4.40;
-l3: 0.45 / 0.34 / 0.76, 0.71 / 0.63 / 0.46, 4.15 / 0.86 / 0.94 (published: l30 3.73 / 4.33 / 3.38,
-6.71 / 2.86 / 3.88, 8.34 / 3.70 / 3.75; l3 0.44 / 0.33 / 0.72, 0.72 / 0.63 / 0.46, 4.00 / 0.87 / 0.95).
-The 30 markers of an l30 gap tie in the order, so the take's marker order decides the recursion,
-and by much: the same masks with the markers put in gapbench's CMU41 order (seeds 0 / 1 / 2)
-fill 135_02 to 4.00 / 5.38 / 3.90 cm, against 7.18 / 5.70 / 3.62 in the files' order, and 85_12
-to 11.43 / 6.75 / 4.95, against 4.27 / 7.32 / 5.42.
+Measured (gapbench long protocol, seeds 11 / 12 / 13, RMSE per coordinate in cm, nothing chosen
+on them; ``benchmarks.tits_orders``, and beside ``pma`` in docs/classical-fills.md), six orders
+(one order, the code's, in brackets):
+l30: HDM_bd_01-02_01_120 5.20 / 2.20 / 2.33 (3.74 / 2.87 / 1.81), 135_02 6.18 / 2.30 / 3.53
+(6.74 / 3.79 / 4.92), 85_12 8.25 / 3.08 / 3.95 (8.04 / 4.56 / 4.40); means 3.24, 4.00, 5.09 against
+the published code's 3.81, 4.48, 5.26 (per seed 3.73 / 4.33 / 3.38, 6.71 / 2.86 / 3.88, 8.34 / 3.70
+/ 3.75). l3, in either within 0.004: 0.45 / 0.34 / 0.76, 0.71 / 0.63 / 0.46, 4.15 / 0.86 / 0.94 (means
+0.52, 0.60, 1.98; published 0.44 / 0.33 / 0.72, 0.72 / 0.63 / 0.46, 4.00 / 0.87 / 0.95, means 0.50,
+0.60, 1.94): on these masks the three markers of the l3 gap barely reference each other (on
+seeds 0-5, 135_02's l3 went from 0.80 to 0.74, the other two takes' by 0.02 at most).
+How much the order of tied markers moves one order's fill: the same masks with the markers put in
+gapbench's CMU41 order (seeds 0 / 1 / 2) fill 135_02 to 4.00 / 5.38 / 3.90 cm, against 7.18 /
+5.70 / 3.62 in the files' order, and 85_12 to 11.43 / 6.75 / 4.95, against 4.27 / 7.32 / 5.42.
 A member of the default fill on the long gaps (``ensemble.config.MEMBER_PARAMS``:
-``long_gaps_only``), weighed by the fitted blend as every member is.
+``long_gaps_only``, in the code's one order: the blend was fitted and cross-validated on that),
+weighed by the fitted blend as every member is.
 """
 
 from __future__ import annotations
 
+import itertools
+import math
+import warnings
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
+from scipy.sparse.csgraph import connected_components
 
 from ..gaps import gap_arrays, runs, runs_mask
 from ..geometry import pair_distance_stats
@@ -144,12 +176,14 @@ MODELS = ("interpolation", "polynomial", "grnn", "regression", "pca")
 LOCAL_FRAMES, GLOBAL_FRAMES, DENSITY_FRAMES, DISTANCE_FRAMES = 1000, 500, 500, 5000
 #: fewer complete frames than this and the distance spreads are measured over every frame
 MIN_COMPLETE_FRAMES = 300
+#: recursion orders whose fills' median is taken (``recursion_orders``): see the module's docstring
+ORDERS = 6
 #: rounds of the space constraint's projections per frame
 SPACE_ROUNDS = 5
 
 
 class TitsFill(FillMethod):
-    """Tits et al. (2018) as published: five models per gap (local interpolation, polynomial regression and GRNN among three references, global linear regression, weighted PCA) averaged by soft skeleton constraints, recursively, smallest gaps first.
+    """Tits et al. (2018) as published: five models per gap (local interpolation, polynomial regression and GRNN among three references, global linear regression, weighted PCA) averaged by soft skeleton constraints, recursively, smallest gaps first; markers that tie in that order (as the markers of one gap) are filled in up to ``orders`` orders and each sample's median kept.
 
     Examples
     --------
@@ -166,7 +200,8 @@ class TitsFill(FillMethod):
     """
     name = "tits"
     summary = ("five models per gap averaged by soft skeleton (distance) constraints, recursively, "
-               "smallest gaps first (Tits et al. 2018, as published)")
+               "smallest gaps first (Tits et al. 2018, as published), the median of six orders of "
+               "the markers that tie")
     parameter_constraints = {
         **FillMethod.parameter_constraints,
         "models": Satisfies(lambda v: isinstance(v, tuple) and len(v) > 0 and set(v) <= set(MODELS)
@@ -182,13 +217,15 @@ class TitsFill(FillMethod):
         "filtering": BOOL,
         "filter_refs": BOOL,
         "long_gaps_only": BOOL,
+        "orders": Interval(int, 1, None),
+        "seed": Interval(int, 0, None),
     }
 
     def __init__(self, max_gap: float | None = None, edges: str = "leave", models: tuple[str, ...] = MODELS,
                  presence_min: float = 30.0, window_s: float = 0.07, smooth: float = 0.3,
                  weight_threshold_mm: float = 50.0, space_constraint: bool = True, time_constraint: bool = True,
                  recursive: bool = True, filtering: bool = True, filter_refs: bool = True,
-                 long_gaps_only: bool = False) -> None:
+                 long_gaps_only: bool = False, orders: int = ORDERS, seed: int = 0) -> None:
         super().__init__(max_gap, edges)
         self.models = models
         self.presence_min = presence_min
@@ -201,6 +238,8 @@ class TitsFill(FillMethod):
         self.filtering = filtering
         self.filter_refs = filter_refs
         self.long_gaps_only = long_gaps_only
+        self.orders = orders
+        self.seed = seed
 
     def _fill(self, positions, fill_mask, rate, distances=None):
         n, m = positions.shape[:2]
@@ -228,25 +267,22 @@ class TitsFill(FillMethod):
             pca = np.asarray(PCAFill(aligned=False, context_s=None)._fill(x, mask, rate).values, np.float64)
         presence = np.isfinite(x).all(axis=2).sum(axis=0)
         todo = [int(k) for k in np.argsort(-presence, kind="stable") if mask[:, k].any()]
-        data = x.copy()  # what later markers see: filled markers join it (recursive)
-        filled = x.copy()
-        # each marker's track in ``data`` filtered (``filter_refs``), kept while the track stays
-        # as it is: the markers filled after it read it as a reference (on a 5-minute take, the
-        # filter of every marker's references anew was a third of the method's time)
-        filtered: dict[int, np.ndarray] = {}
-        present = np.isfinite(data).all(axis=2)  # of ``data``, kept as it changes (each marker's
-        # fill read it anew: a fifth of the method's time on a 15-minute take)
-        left = 0
-        for k in todo:
-            track = self._fill_marker(data, present, mask[:, k], k, order_sd, window, rate,
-                                      None if pca is None else pca[:, k], filtered)
-            filled[:, k] = track
-            done = np.isfinite(track[mask[:, k]]).all()
-            left += not np.isfinite(track[asked[:, k]]).all()
-            if done and self.recursive:
-                data[:, k] = track
-                present[:, k] = np.isfinite(track).all(axis=1)
-                filtered.pop(k, None)
+        orders = (recursion_orders(todo, presence[todo], mask, GAP_KINDS.long_frames(rate), self.orders, self.seed)
+                  if self.recursive else [todo])
+        shared = shared_prefix(orders)
+        state = _Recursion(data=x.copy(), filled=x.copy(), present=np.isfinite(x).all(axis=2), filtered={})
+        inputs = (mask, order_sd, window, rate, pca)
+        self._recurse(state, orders[0][:shared], *inputs)  # the markers every order fills first
+        fills = []  # each order's samples of ``mask`` (the rest is the same in every order)
+        for i, order in enumerate(orders):
+            run = state if i == len(orders) - 1 else state.copy()  # the last one needs no copy
+            self._recurse(run, order[shared:], *inputs)
+            if len(orders) > 1:
+                fills.append(run.filled[mask])
+        filled = state.filled
+        if fills:
+            filled[mask] = _median_of(fills)
+        left = sum(not np.isfinite(filled[asked[:, k], k]).all() for k in todo)
         filled += com[:, None]
         if self.filtering:
             cols = np.array(todo)
@@ -255,6 +291,21 @@ class TitsFill(FillMethod):
         out[:, kept] = np.where(asked[..., None], filled, np.nan)
         notes = (f"tits: {left} marker(s) not completely filled (no three references seen around and during a gap)",) if left else ()
         return Filled(out, notes=notes)
+
+    def _recurse(self, state: _Recursion, order: list[int], mask: np.ndarray, order_sd: np.ndarray,
+                 window: int, rate: float, pca: np.ndarray | None) -> _Recursion:
+        """``state`` (changed in place, and returned) after filling the markers of ``order`` one
+        after the other, each completely filled marker joining the references of those after it
+        (``recursive``)."""
+        for k in order:
+            track = self._fill_marker(state.data, state.present, mask[:, k], k, order_sd, window, rate,
+                                      None if pca is None else pca[:, k], state.filtered)
+            state.filled[:, k] = track
+            if self.recursive and np.isfinite(track[mask[:, k]]).all():
+                state.data[:, k] = track
+                state.present[:, k] = np.isfinite(track).all(axis=1)
+                state.filtered.pop(k, None)
+        return state
 
     @staticmethod
     def _prefill_short(x: np.ndarray, mask: np.ndarray, asked: np.ndarray, rate: float
@@ -489,6 +540,123 @@ class TitsFill(FillMethod):
             gaps, sets, counts = ([v for v, member in zip(values, in_group) if not member]
                                   for values in (gaps, sets, counts))
         return track
+
+
+@dataclass
+class _Recursion:
+    """Where the recursion stands: ``data`` is the take as the next marker sees it (completely
+    filled markers join it), ``filled`` every marker's fill so far, ``present`` the samples of
+    ``data`` seen (kept as it changes: each marker's fill read it anew, a fifth of the method's
+    time on a 15-minute take), ``filtered`` the tracks of ``data`` filtered so far for the local
+    models (kept while a track stays as it is: on a 5-minute take, filtering every marker's
+    references anew was a third of the method's time)."""
+    data: np.ndarray
+    filled: np.ndarray
+    present: np.ndarray
+    filtered: dict[int, np.ndarray]
+
+    def copy(self) -> _Recursion:
+        """A copy whose arrays can change apart (the filtered tracks are never changed in place)."""
+        return _Recursion(self.data.copy(), self.filled.copy(), self.present.copy(), dict(self.filtered))
+
+
+def recursion_orders(todo: list[int], presence: np.ndarray, missing: np.ndarray, shared_frames: int, count: int,
+                     seed: int) -> list[list[int]]:
+    """Up to ``count`` distinct orders of the markers ``todo`` (sorted by ``presence``, most seen
+    first) that keep the published order's rule, markers seen in more frames first, and differ
+    only in how they order markers that tie (``tied_markers``: seen in as many frames and missing
+    together over ``shared_frames`` or more), which the published code takes in the take's order,
+    which says nothing about the motion. The first is ``todo`` itself; then every other order where
+    there are at most ``count`` in all, else orders drawn at random (``seed``). ``missing``: the
+    take's (frames, markers) samples to fill.
+
+    >>> missing = np.zeros((10, 5), bool)
+    >>> missing[2:7, [0, 2, 4]] = True  # markers 0 and 2 missing together, 4 in more frames
+    >>> missing[7:9, 4] = True
+    >>> recursion_orders([0, 2, 4], np.array([5, 5, 3]), missing, 4, 6, 0)
+    [[0, 2, 4], [2, 0, 4]]
+    >>> missing[:, 2] = np.roll(missing[:, 0], 3)  # 2 as often missing as 0, with it 2 frames only
+    >>> recursion_orders([0, 2, 4], np.array([5, 5, 3]), missing, 4, 6, 0)
+    [[0, 2, 4]]
+    >>> len(recursion_orders(list(range(5)), np.zeros(5), np.ones((10, 5), bool), 4, 6, 0))
+    6
+    """
+    todo = list(todo)
+    ties = tied_markers(todo, presence, missing, shared_frames)
+    possible = math.prod(math.factorial(len(slots)) for slots in ties)
+
+    def placed(values: list) -> list[int]:
+        order, at = list(todo), 0
+        for slots in ties:
+            for slot in slots:
+                order[slot], at = int(values[at]), at + 1
+        return order
+
+    if possible <= count:
+        return [placed([todo[slot] for perm in combo for slot in perm])
+                for combo in itertools.product(*(itertools.permutations(slots) for slots in ties))]
+    rng = np.random.default_rng(seed)
+    orders, seen = [todo], {tuple(todo)}
+    while len(orders) < count:
+        order = placed([k for slots in ties for k in rng.permutation([todo[slot] for slot in slots])])
+        if tuple(order) not in seen:
+            seen.add(tuple(order))
+            orders.append(order)
+    return orders
+
+
+def tied_markers(todo: list[int], presence: np.ndarray, missing: np.ndarray, shared_frames: int) -> list[list[int]]:
+    """The places in ``todo`` of the markers that tie, in sets of two or more: seen in as many
+    frames (``presence``, in ``todo``'s order) and missing together over ``shared_frames``
+    consecutive frames or more (or linked through one another). There the first filled can be a
+    reference of the others over a long stretch of their gap, and which is first moved a 5 s gap of
+    30 markers by centimetres. Markers as often seen that share no such stretch stay in the take's
+    order: on random short gaps they tie often, and there six orders cost 4.3 times one for the
+    same fill (20 % missing in N(10, 5)-frame gaps on the first 12 s of 135_02, 85_12 and HDM bd,
+    seed 0: within 0.0003 cm).
+
+    >>> missing = np.zeros((10, 4), bool)
+    >>> missing[2:7, [0, 1]] = True; missing[7:9, 2] = True
+    >>> tied_markers([0, 1, 2, 3], np.array([5, 5, 8, 10]), missing, 4)
+    [[0, 1]]
+    """
+    out = []
+    bounds = np.flatnonzero(np.diff(np.asarray(presence))) + 1
+    for lo, hi in zip(map(int, np.r_[0, bounds]), map(int, np.r_[bounds, len(todo)])):
+        if hi - lo < 2:
+            continue
+        points, starts, stops = gap_arrays(missing[:, todo[lo:hi]])
+        long = stops - starts >= shared_frames
+        linked = np.zeros((hi - lo, hi - lo), bool)
+        active: list[int] = []  # the long gaps begun so far that reach shared_frames past this start
+        for i in sorted(np.flatnonzero(long), key=lambda i: starts[i]):
+            active = [j for j in active if stops[j] >= starts[i] + shared_frames]
+            linked[points[i], [points[j] for j in active]] = True
+            active.append(i)
+        _, label = connected_components(linked, directed=False)
+        for group in range(label.max() + 1):
+            slots = [lo + int(i) for i in np.flatnonzero(label == group)]
+            if len(slots) > 1:
+                out.append(slots)
+    return sorted(out)
+
+
+def shared_prefix(orders: list[list[int]]) -> int:
+    """How many first markers every order fills in the same order (filled once for all).
+
+    >>> shared_prefix([[4, 0, 2], [4, 2, 0]])
+    1
+    """
+    first = orders[0]
+    return next((i for i in range(len(first)) if any(o[i] != first[i] for o in orders[1:])), len(first))
+
+
+def _median_of(fills: list[np.ndarray]) -> np.ndarray:
+    """Each sample's median over the orders that filled it, coordinate by coordinate (``fills``:
+    each order's (samples, 3)); a sample no order filled stays missing."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN: no order filled the sample
+        return np.nanmedian(np.stack(fills), axis=0)
 
 
 _PAIRS = np.triu_indices(3)  # the second-order products of the triangle's three numbers
