@@ -133,7 +133,7 @@ def _solved_one_by_one(hess: np.ndarray, grad: np.ndarray) -> np.ndarray:
     >>> _solved_one_by_one(hess, np.ones((2, 3), np.float32)).tolist()
     [[1.0, 1.0, 1.0], [0.0, 0.0, 0.0]]
     """
-    step = np.zeros_like(grad)
+    step = np.zeros(grad.shape, np.result_type(hess, grad))
     for i in range(len(grad)):
         try:
             step[i] = np.linalg.solve(hess[i:i + 1], grad[i:i + 1, :, None])[0, :, 0]
@@ -155,7 +155,8 @@ def _solve(frames: np.ndarray, prior: np.ndarray, sigma: np.ndarray, weight: np.
     far = ~np.isfinite(partner).all(axis=2)  # beyond float32 (a damaged take): not a partner
     partner[far] = 0.0
     weight[far] = 0.0
-    # floored so that every 3x3 system is positive definite, whatever σ a damaged take gives
+    # floored so that a σ a damaged take gives stays finite; in float32 the floor can still be lost
+    # beside the partners' terms, leaving a system singular (``_solved_one_by_one``)
     precision = np.clip(3.0 / sigma**2, 1e-12, 1e12).astype(np.float32)
     eye = np.eye(3, dtype=np.float32)
     x = np.zeros(prior.shape, np.float32)  # the move from the estimate

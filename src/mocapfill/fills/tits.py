@@ -121,8 +121,8 @@ What it costs: the 5202-frame take 135_02 with one 5 s gap on 30 of its 41 marke
 fills in 14.2-16.9 s through the CLI (``OMP_NUM_THREADS=1``), reading and writing included, in the
 six orders of the default (the published Octave code: 16.6 s on this kind of machine); 2.7-3.2 s
 with 3 markers. In ``fit_transform`` on the three long takes (mean of seeds 0-5, one core, two
-fills at once on two cores), 30 markers that tie: 12.4 s (one order 2.3 s, three 6.3, eight 16.5);
-3 markers (six orders, all there are) 1.4 s, against 0.4 s in one. Its first 1440 frames (``fit_transform``,
+fills at once on two cores; two runs), 30 markers that tie: 12.4-13.0 s (one order 2.3-2.5 s, three
+6.3-6.9, eight 16.5-17.5); 3 markers (six orders, all there are) 1.4-1.6 s, against 0.4 s in one. Its first 1440 frames (``fit_transform``,
 ``edges="fill"``, one core, a shared machine, one order): one 5 s gap on 30 markers 2.1 s (2.6 s
 before the filter and the densities were computed for a gap's five estimates at once, the same
 numbers); 20 % missing in N(10, 5)-frame gaps 6.9 s (16.6 s before), 0.14 s with
@@ -133,11 +133,13 @@ on them; ``benchmarks.tits_orders``, and beside ``pma`` in docs/classical-fills.
 (one order, the code's, in brackets):
 l30: HDM_bd_01-02_01_120 5.20 / 2.20 / 2.33 (3.74 / 2.87 / 1.81), 135_02 6.18 / 2.30 / 3.53
 (6.74 / 3.79 / 4.92), 85_12 8.25 / 3.08 / 3.95 (8.04 / 4.56 / 4.40); means 3.24, 4.00, 5.09 against
-the published code's 3.81, 4.48, 5.26 (per seed 3.73 / 4.33 / 3.38, 6.71 / 2.86 / 3.88, 8.34 / 3.70
-/ 3.75). l3, in either within 0.004: 0.45 / 0.34 / 0.76, 0.71 / 0.63 / 0.46, 4.15 / 0.86 / 0.94 (means
-0.52, 0.60, 1.98; published 0.44 / 0.33 / 0.72, 0.72 / 0.63 / 0.46, 4.00 / 0.87 / 0.95, means 0.50,
-0.60, 1.94): on these masks the three markers of the l3 gap barely reference each other (on
-seeds 0-5, 135_02's l3 went from 0.80 to 0.74, the other two takes' by 0.02 at most).
+the published code's 3.81, 4.48, 5.26 (per seed 3.73 / 4.33 / 3.38, 6.71 / 2.86 / 3.88, 8.34 /
+3.70 / 3.75), and one order's 2.81, 5.15, 5.67: on HDM bd the file's order was a good draw on
+these three masks (on seeds 0-5 it was 6.62 against six orders' 3.71).
+l3, in either within 0.004: 0.45 / 0.34 / 0.76, 0.71 / 0.63 / 0.46, 4.15 / 0.86 / 0.94 (means 0.52,
+0.60, 1.98; published 0.44 / 0.33 / 0.72, 0.72 / 0.63 / 0.46, 4.00 / 0.87 / 0.95, means 0.50, 0.60,
+1.94): on these masks the three markers of the l3 gap barely reference each other (on seeds 0-5,
+135_02's l3 went from 0.80 to 0.74, the other two takes' by 0.02 at most).
 How much the order of tied markers moves one order's fill: the same masks with the markers put in
 gapbench's CMU41 order (seeds 0 / 1 / 2) fill 135_02 to 4.00 / 5.38 / 3.90 cm, against 7.18 /
 5.70 / 3.62 in the files' order, and 85_12 to 11.43 / 6.75 / 4.95, against 4.27 / 7.32 / 5.42.
@@ -200,7 +202,7 @@ class TitsFill(FillMethod):
     """
     name = "tits"
     summary = ("five models per gap averaged by soft skeleton (distance) constraints, recursively, "
-               "smallest gaps first (Tits et al. 2018, as published), the median of six orders of "
+               "smallest gaps first (Tits et al. 2018, as published), the median over orders of "
                "the markers that tie")
     parameter_constraints = {
         **FillMethod.parameter_constraints,
