@@ -88,6 +88,19 @@ def runs_mask(shape: tuple[int, int], points: np.ndarray, starts: np.ndarray, st
     return np.cumsum(marks, axis=0, dtype=np.int8)[:-1] > 0
 
 
+def run_positions(lengths: np.ndarray) -> np.ndarray:
+    """Each sample's place in its run, for runs of ``lengths`` samples laid one after the other
+    (a gap's samples, gap after gap): what indexes a run's samples from its first.
+
+    Examples
+    --------
+    >>> run_positions(np.array([2, 0, 3])).tolist()
+    [0, 1, 0, 1, 2]
+    """
+    lengths = np.asarray(lengths, np.int64)
+    return np.arange(int(lengths.sum())) - np.repeat(np.cumsum(lengths) - lengths, lengths)
+
+
 def run_sums(values: np.ndarray, points: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
     """Sum of a (frames, points) array over each run.
 

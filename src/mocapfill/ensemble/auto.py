@@ -37,7 +37,7 @@ from ..fills.results import FillResult
 from ..fills.params import InstanceOf, Interval, Satisfies
 from ..fills.parallel import available_cores, one_thread, progress_disabled, run_all
 from ..fills.similar import CORPUS, corpus_note
-from ..gaps import run_sums, runs_mask
+from ..gaps import run_positions, run_sums, runs_mask
 from ..motion import Motion
 from ..nn.bidir import BidirModel, load_bidir
 from ..nn.bidir_fill import BidirFill
@@ -307,12 +307,10 @@ class AutoFill(FillMethod):
         length = gaps.stops - gaps.starts
         parts = _gap_parts(gaps, only, available_cores() if self.jobs is None else self.jobs)
         # each part's gaps as an ``only`` mask, and their samples' rows among all the gaps' samples
-        # (gap g's are first[g] onwards: one arange for all, less each gap's start in it), once
-        # for all the members that fill it
+        # (gap g's are first[g] onwards), once for all the members that fill it
         cut = [] if len(parts) < 2 else [
             (runs_mask(shape, gaps.points[part], gaps.starts[part], gaps.stops[part]),
-             np.repeat(first[part] - np.cumsum(np.concatenate(([0], length[part][:-1]))), length[part])
-             + np.arange(int(length[part].sum()))) for part in parts]
+             np.repeat(first[part], length[part]) + run_positions(length[part])) for part in parts]
         tasks, owners = [], []  # the take's fills: (member, its gaps' sample rows, or None for all)
         for n in names:
             if n not in SPLIT or not cut:

@@ -27,6 +27,7 @@ from typing import Mapping
 
 import numpy as np
 
+from ..gaps import run_positions
 from ..io.jsonfile import model_body, model_envelope, read_model_json, write_model_json
 from ..shipped import UNCERTAINTY, shipped_file
 
@@ -153,7 +154,7 @@ def place_in_gap(starts: np.ndarray, stops: np.ndarray, n_frames: int) -> tuple[
     (array([0.25, 0.5 , 0.75, 1.  , 0.5 ]), array([ True,  True,  True, False, False]))
     """
     lengths = stops - starts
-    k = np.arange(int(lengths.sum())) - np.repeat(np.cumsum(lengths) - lengths, lengths)
+    k = run_positions(lengths)
     length = np.repeat(lengths, lengths).astype(float)
     before = np.repeat(starts > 0, lengths)
     after = np.repeat(stops < n_frames, lengths)
