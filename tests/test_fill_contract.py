@@ -205,6 +205,29 @@ def test_interpolation_is_exact_on_the_path_it_assumes(name, path):
     np.testing.assert_allclose(result.motion.positions[40:47], truth.positions[40:47], rtol=1e-9, atol=1e-9)
 
 
+@pytest.mark.parametrize("units, edges, asked", [("mm", "fill", False), ("mm", "hold", True), ("cm", "leave", False)])
+def test_the_estimate_at_samples_is_the_filled_take_there(make, units, edges, asked):
+    """``estimate_at``, which the default fill's members answer with: the filled take's samples
+    in mm, gaps filled or left, observed samples and the held edges, as ``transform`` gives them."""
+    gappy, gaps = with_gaps(rigid_take())
+    gappy = gappy.in_units(units)
+    only = None
+    if asked:
+        only = np.zeros_like(gaps)
+        only[100, 4] = only[250, 5] = True
+    frames, points = np.nonzero(gaps | (np.arange(N)[:, None] % 37 == 0))
+    method = make(edges=edges).fit([gappy])
+    est, measures = method.estimate_at(gappy, only, points, frames)
+    result = method.transform(gappy, only)
+    whole = result.motion.positions[frames, points] * gappy.scale_to_mm()
+    if units == "mm":
+        np.testing.assert_array_equal(est, whole)
+    else:  # the estimate in mm straight from the fill, the take in cm and back: round-off apart
+        np.testing.assert_array_equal(np.isnan(est), np.isnan(whole))
+        np.testing.assert_allclose(est, whole, rtol=1e-12, atol=1e-9)
+    assert measures == result.measures
+
+
 def test_only_fills_the_gaps_asked_for_as_a_full_fill_does(make):
     """``only``: the gaps that overlap it, filled as a fill of every gap fills them (a gap's fill
     rests on no other gap's), the rest left as not asked for."""

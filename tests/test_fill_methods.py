@@ -458,3 +458,16 @@ def test_a_gaps_fill_is_the_same_to_the_bit_whatever_it_is_batched_with(walk, na
             np.testing.assert_array_equal(alone.motion.positions[alone.filled], full.motion.positions[alone.filled])
             compared += 1
     assert compared >= 6
+
+
+def test_the_splines_are_the_same_to_the_bit_in_batches_of_any_size(walk, monkeypatch):
+    """The spline solves its gaps' knot systems in stacks of at most ``BATCH_BYTES``, for memory
+    alone (one stack held 0.4 GB on a 15-minute take): stacks of one gap each give the same fill."""
+    import mocapfill.fills.spline as spline
+
+    corrupted, mask = corrupted_take(walk)
+    whole = get_method("spline", edges="fill").fit_transform(corrupted)
+    monkeypatch.setattr(spline, "BATCH_BYTES", 1024)  # below one gap's system: a stack of one
+    one_by_one = get_method("spline", edges="fill").fit_transform(corrupted)
+    assert whole.filled.sum() > 0.9 * mask.sum()
+    np.testing.assert_array_equal(whole.motion.positions, one_by_one.motion.positions)

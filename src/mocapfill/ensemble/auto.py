@@ -59,14 +59,17 @@ def _member_fill(method: FillMethod, motion: Motion, only: np.ndarray | None, co
     """One member's fill (``method`` fitted on the take): of the whole take, its estimate (mm) of
     the gaps' ``samples`` (points, frames) with what it measured there; or of a probe, per copy
     its squared error against ``truth_mm`` (Σ cm², coordinates; NaN where the copy was not filled
-    whole). Only these go back from the worker process the fill ran in."""
-    result = method.transform(motion, only)
-    est = result.motion.in_units("mm").positions
+    whole). Only these go back from the worker process the fill ran in, and only these samples
+    are gathered there (``FillMethod.estimate_at``), not the whole filled take."""
     if copies is None:
-        return est[samples[1], samples[0]], result.measures
+        return method.estimate_at(motion, only, *samples)
+    lengths = np.array([c.stop - c.start for c in copies])
+    points = np.repeat([c.point for c in copies], lengths)
+    frames = np.concatenate([np.arange(c.start, c.stop) for c in copies]) if copies else np.zeros(0, int)
+    est, _ = method.estimate_at(motion, only, points, frames)
+    error = (est - truth_mm[frames, points]) / 10.0
     scores = np.empty((len(copies), 2))
-    for j, c in enumerate(copies):
-        e = (est[c.start:c.stop, c.point] - truth_mm[c.start:c.stop, c.point]) / 10.0
+    for j, e in enumerate(np.split(error, np.cumsum(lengths)[:-1])):
         scores[j] = (float((e**2).sum()), e.size) if np.isfinite(e).all() else (np.nan, e.size)
     return scores
 
@@ -333,7 +336,8 @@ class AutoFill(FillMethod):
             results = run_all(tasks, self.jobs, bar.update, first=order)
         values: dict[str, np.ndarray] = {}
         measures: dict[str, dict] = {}
-        for (n, rows), (est, measured) in zip(owners, results[:on_take]):
+        for i, (n, rows) in enumerate(owners):
+            (est, measured), results[i] = results[i], None  # a part's samples not held twice
             if rows is None:
                 values[n], measures[n] = est, measured
             else:  # a part of a member's gaps: its samples into the member's, its measures beside the others'
@@ -363,6 +367,13 @@ class AutoFill(FillMethod):
         if result.members is None:
             return result
         return replace(result, members=replace(result.members, fill=self.identity()))
+
+    def estimate_at(self, motion: Motion, only: np.ndarray | None, points: np.ndarray, frames: np.ndarray
+                    ) -> tuple[np.ndarray, dict]:
+        """As every method's (``FillMethod.estimate_at``): the blend's samples, in mm, from its
+        filled take (the default fill is not one ``_fill``)."""
+        result = self.transform(motion, only)
+        return result.motion.positions[frames, points] * motion.scale_to_mm(), result.measures
 
     def fit_transform(self, motion: Motion, only: np.ndarray | None = None) -> FillResult:
         """As ``transform``: every member learns from the take it fills as it fills it (``fit``

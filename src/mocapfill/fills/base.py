@@ -26,7 +26,7 @@ from __future__ import annotations
 import inspect
 import math
 from abc import ABC
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any, ClassVar, Mapping, Sequence
 
 import numpy as np
@@ -271,6 +271,58 @@ class FillMethod(ABC):
         >>> get_method("spline", edges="hold").fit_transform(take.with_positions(pos)).n_filled
         15
         """
+        fill = self._fill_take(motion, only)
+        out = fill.out
+        if fill.values is not None:
+            values = fill.values / fill.scale if fill.scale != 1 else fill.values
+            idx = fill.columns
+            if idx.size == motion.n_points:
+                out = np.where(fill.done[..., None], values, out)
+            else:
+                out = out.copy() if out is motion.positions else out
+                out[:, idx] = np.where(fill.done[:, idx, None], values, out[:, idx])
+        left = [LeftGap(Gap(int(p), int(a), int(b)), reason)
+                for (points, starts, stops), reasons in fill.left
+                for p, a, b, reason in zip(points, starts, stops, reasons)]
+        left.sort(key=lambda lg: (lg.gap.point, lg.gap.start))
+        # out is either the input's own array (copied) or a new one made here (kept)
+        filled_motion = motion.with_positions(out) if out is motion.positions else replace(motion, positions=out)
+        return FillResult(filled_motion, fill.done | fill.held, tuple(left), self.name, fill.measures,
+                          fill.notes, fill.shares)
+
+    def estimate_at(self, motion: Motion, only: np.ndarray | None, points: np.ndarray, frames: np.ndarray
+                    ) -> tuple[np.ndarray, GapMeasures]:
+        """As :meth:`transform`, but only the filled take's samples (``points``, ``frames``), in
+        mm, with the gaps' measures: what a caller that weighs several methods' estimates of the
+        same gaps needs (the default fill's members), without the whole filled take, its copy in
+        mm and the left gaps' records, which were most of a long take's memory in each worker.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from mocapfill import read_motion, sample_path
+        >>> from mocapfill.methods import get_method
+        >>> take = read_motion(sample_path())
+        >>> pos = take.positions.copy()
+        >>> pos[100:110, 3] = np.nan
+        >>> gappy, spline = take.with_positions(pos), get_method("spline")
+        >>> frames, points = np.arange(98, 112), np.full(14, 3)
+        >>> est, _ = spline.estimate_at(gappy, None, points, frames)
+        >>> bool((est == spline.transform(gappy).motion.positions[frames, points]).all())
+        True
+        """
+        fill = self._fill_take(motion, only)
+        est = fill.out[frames, points] * fill.scale
+        if fill.values is not None:
+            column = np.full(motion.n_points, -1)
+            column[fill.columns] = np.arange(fill.columns.size)
+            done = fill.done[frames, points]
+            est[done] = fill.values[frames[done], column[points[done]]]
+        return est, fill.measures
+
+    def _fill_take(self, motion: Motion, only: np.ndarray | None) -> "_TakeFill":
+        """What ``transform`` and ``estimate_at`` share: the gaps asked for, ``_fill`` on them,
+        which were filled whole, and the left ones' (points, starts, stops) with their reasons."""
         view = self._view(motion)
         # gaps as arrays, not Gap objects: an hour-long take has hundreds of thousands
         fillable = motion.fillable
@@ -279,11 +331,15 @@ class FillMethod(ABC):
         points, starts, stops = gap_arrays(missing)
         keep = fillable[points]
         points, starts, stops = points[keep], starts[keep], stops[keep]
-        not_asked: list[LeftGap] = []
+        left: list[tuple[tuple[np.ndarray, np.ndarray, np.ndarray], Sequence[str]]] = []
+
+        def leave(where: np.ndarray, reasons: Sequence[str] | str) -> None:
+            gaps = (points[where], starts[where], stops[where])
+            left.append((gaps, [reasons] * gaps[0].size if isinstance(reasons, str) else reasons))
+
         if only is not None:
             asked = run_sums(np.asarray(only, bool), points, starts, stops) > 0
-            not_asked = [LeftGap(Gap(int(p), int(a), int(b)), REASON_NOT_ASKED)
-                         for p, a, b in zip(points[~asked], starts[~asked], stops[~asked])]
+            leave(~asked, REASON_NOT_ASKED)
             points, starts, stops = points[asked], starts[asked], stops[asked]
         never = missing.all(axis=0) & (motion.n_frames > 0)
         n_frames = motion.n_frames
@@ -291,58 +347,61 @@ class FillMethod(ABC):
             int(np.floor(self.max_gap * motion.rate + 1e-9))
         too_long = (stops - starts > limit) if limit is not None else np.zeros(points.shape, bool)
         wanted = ~never[points] & ~too_long
-        left = not_asked + [LeftGap(Gap(int(p), int(a), int(b)), REASON_NEVER_OBSERVED if never[p] else REASON_TOO_LONG)
-                            for p, a, b in zip(points[~wanted], starts[~wanted], stops[~wanted])]
+        leave(~wanted, [REASON_NEVER_OBSERVED if never[p] else REASON_TOO_LONG for p in points[~wanted]])
         points, starts, stops = points[wanted], starts[wanted], stops[wanted]
         out = motion.positions
         held = np.zeros_like(missing)
         if self.edges != "fill":
             edge = (starts == 0) | (stops == n_frames)
             if self.edges == "leave":
-                left += [LeftGap(Gap(int(p), int(a), int(b)), REASON_EDGE)
-                         for p, a, b in zip(points[edge], starts[edge], stops[edge])]
+                leave(edge, REASON_EDGE)
             elif edge.any():
                 out = out.copy()
                 for p, a, b in zip(points[edge], starts[edge], stops[edge]):
                     out[a:b, p] = out[b if a == 0 else a - 1, p]
                 held = runs_mask(missing.shape, points[edge], starts[edge], stops[edge])
             points, starts, stops = points[~edge], starts[~edge], stops[~edge]
+        scale = motion.scale_to_mm()
+        if not points.size:
+            return _TakeFill(out, None, idx, np.zeros_like(missing), held, scale, left, {}, (), {})
         want = runs_mask(missing.shape, points, starts, stops)
-        filled = held
-        measures: GapMeasures = {}
-        notes: tuple[str, ...] = ()
-        shares: dict[str, float] = {}
-        if points.size:
-            scale = motion.scale_to_mm()
-            sub = fillable_mm(motion)
-            extra = {"distances": self._fitted_distances(motion)} if self.learns_distances else {}
-            if self.uses_view:
-                extra["view"] = view
-            filled_by = self._fill(sub, want[:, idx], motion.rate, **extra)
-            if not isinstance(filled_by, Filled):
-                filled_by = Filled(filled_by)
-            measures = {(int(idx[p]), int(a)): dict(v) for (p, a), v in filled_by.measures.items()}
-            notes, shares = tuple(filled_by.notes), dict(filled_by.shares)
-            reasons = {(int(idx[p]), int(a)): reason for (p, a), reason in filled_by.reasons.items()}
-            result = np.asarray(filled_by.values, np.float64)
-            ok = np.zeros(missing.shape, bool)
-            ok[:, idx] = np.isfinite(result).all(axis=2)
-            whole = run_sums(~ok, points, starts, stops) == 0  # a gap is filled whole or left whole
-            done = runs_mask(missing.shape, points[whole], starts[whole], stops[whole])
-            filled = done | held
-            values = result / scale if scale != 1 else result
-            if idx.size == motion.n_points:
-                out = np.where(done[..., None], values, out)
-            else:
-                out = out.copy() if out is motion.positions else out
-                out[:, idx] = np.where(done[:, idx, None], values, out[:, idx])
-            left += [LeftGap(Gap(int(p), int(a), int(b)), REASON_EDGE if a == 0 or b == n_frames
-                             else reasons.get((int(p), int(a)), REASON_METHOD))
-                     for p, a, b in zip(points[~whole], starts[~whole], stops[~whole])]
-        left.sort(key=lambda lg: (lg.gap.point, lg.gap.start))
-        # out is either the input's own array (copied) or a new one made here (kept)
-        filled_motion = motion.with_positions(out) if out is motion.positions else replace(motion, positions=out)
-        return FillResult(filled_motion, filled, tuple(left), self.name, measures, notes, shares)
+        extra = {"distances": self._fitted_distances(motion)} if self.learns_distances else {}
+        if self.uses_view:
+            extra["view"] = view
+        filled_by = self._fill(fillable_mm(motion), want[:, idx], motion.rate, **extra)
+        if not isinstance(filled_by, Filled):
+            filled_by = Filled(filled_by)
+        measures = {(int(idx[p]), int(a)): dict(v) for (p, a), v in filled_by.measures.items()}
+        reasons = {(int(idx[p]), int(a)): reason for (p, a), reason in filled_by.reasons.items()}
+        result = np.asarray(filled_by.values, np.float64)
+        ok = np.zeros(missing.shape, bool)
+        ok[:, idx] = np.isfinite(result).all(axis=2)
+        whole = run_sums(~ok, points, starts, stops) == 0  # a gap is filled whole or left whole
+        done = runs_mask(missing.shape, points[whole], starts[whole], stops[whole])
+        leave(~whole, [REASON_EDGE if a == 0 or b == n_frames else reasons.get((int(p), int(a)), REASON_METHOD)
+                       for p, a, b in zip(points[~whole], starts[~whole], stops[~whole])])
+        return _TakeFill(out, result, idx, done, held, scale, left, measures, tuple(filled_by.notes),
+                         dict(filled_by.shares))
 
     def fit_transform(self, motion: Motion, only: np.ndarray | None = None) -> FillResult:
         return self.fit([motion]).transform(motion, only)
+
+
+@dataclass(frozen=True)
+class _TakeFill:
+    """A method's fill of one take before it becomes a :class:`FillResult`: ``out`` the take's
+    positions (its own array, or a copy with the held edges), ``values`` ``_fill``'s (frames,
+    len(columns), 3) mm estimates of the fillable ``columns`` (None where no gap was asked),
+    ``done`` the samples of the gaps filled whole, ``held`` those held at an edge, ``scale`` the
+    take's mm per unit, ``left`` the gaps left as ((points, starts, stops), reasons) groups."""
+
+    out: np.ndarray
+    values: np.ndarray | None
+    columns: np.ndarray
+    done: np.ndarray
+    held: np.ndarray
+    scale: float
+    left: list
+    measures: GapMeasures
+    notes: tuple[str, ...]
+    shares: dict[str, float]

@@ -6,6 +6,7 @@ import numpy as np
 
 from ..gaps import gap_arrays
 from .base import FillMethod
+from .parallel import BATCH_BYTES
 from .params import Interval
 
 
@@ -63,7 +64,8 @@ class SplineFill(FillMethod):
     def _fill(self, positions, fill_mask, rate):
         """Every gap's spline at once: gaps whose splines have as many knots, with as many
         before the gap, are solved as one stack (thousands of small solves were most of the
-        fill's time)."""
+        fill's time), ``fills.parallel.BATCH_BYTES`` of their systems and samples at a time
+        (a 15-minute take's one stack held 0.4 GB)."""
         observed = np.isfinite(positions).all(axis=2)
         out = np.full_like(positions, np.nan)
         groups: dict[tuple[int, int], list] = {}
@@ -71,18 +73,30 @@ class SplineFill(FillMethod):
             t = self._knots(observed, int(p), int(a), int(b))
             if t is not None:
                 groups.setdefault((t.size, int(np.searchsorted(t, a)) - 1), []).append((int(p), int(a), int(b), t))
-        for (_, j), gaps in groups.items():
-            x = np.stack([g[3] for g in gaps]).astype(np.float64)
-            y = np.stack([positions[g[3], g[0]] for g in gaps])
-            slopes = knot_slopes(x, y)
-            lengths = np.array([b - a for _, a, b, _ in gaps])
-            row = np.repeat(np.arange(len(gaps)), lengths)
-            frames = np.concatenate([np.arange(a, b) for _, a, b, _ in gaps])
-            points = np.repeat([g[0] for g in gaps], lengths)
-            ends = [j, j + 1]  # each query needs only its piece's two knots
-            out[frames, points] = _hermite(x[:, ends][row], y[:, ends][row], slopes[:, ends][row],
-                                           frames.astype(np.float64))
+        for (n, j), gaps in groups.items():
+            # a gap's (n, n) system and (n, 3) sides, and per sample its piece's two knots,
+            # values and slopes, the query and the weights: float64s
+            cost = np.cumsum([8 * n * (n + 9) + 8 * 20 * (b - a) for _, a, b, _ in gaps])
+            cuts = np.searchsorted(cost, np.arange(BATCH_BYTES, cost[-1], BATCH_BYTES), side="right")
+            for batch in np.split(np.arange(len(gaps)), cuts):
+                if batch.size:
+                    self._fill_batch(positions, out, [gaps[i] for i in batch], j)
         return out
+
+    @staticmethod
+    def _fill_batch(positions: np.ndarray, out: np.ndarray, gaps: list, j: int) -> None:
+        """The splines of ``gaps`` ((point, start, stop, knot frames), as many knots each, the
+        gap after knot ``j``) into ``out``."""
+        x = np.stack([g[3] for g in gaps]).astype(np.float64)
+        y = np.stack([positions[g[3], g[0]] for g in gaps])
+        slopes = knot_slopes(x, y)
+        lengths = np.array([b - a for _, a, b, _ in gaps])
+        row = np.repeat(np.arange(len(gaps)), lengths)
+        frames = np.concatenate([np.arange(a, b) for _, a, b, _ in gaps])
+        points = np.repeat([g[0] for g in gaps], lengths)
+        ends = [j, j + 1]  # each query needs only its piece's two knots
+        out[frames, points] = _hermite(x[:, ends][row], y[:, ends][row], slopes[:, ends][row],
+                                       frames.astype(np.float64))
 
 
 def knot_slopes(x: np.ndarray, y: np.ndarray) -> np.ndarray:

@@ -245,11 +245,11 @@ class TitsFill(FillMethod):
 
     def _fill(self, positions, fill_mask, rate, distances=None):
         n, m = positions.shape[:2]
-        out = np.full_like(positions, np.nan)
         observed = np.isfinite(positions).all(axis=2)
         kept = np.flatnonzero(observed.mean(axis=0) * 100 >= self.presence_min) if n else np.arange(0)
         if kept.size < 4 or not fill_mask[:, kept].any():
-            return Filled(out, notes=("tits: fewer than four markers seen often enough",) if fill_mask.any() else ())
+            return Filled(np.full_like(positions, np.nan),
+                          notes=("tits: fewer than four markers seen often enough",) if fill_mask.any() else ())
         x = np.array(positions[:, kept], dtype=np.float64)
         asked = np.asarray(fill_mask[:, kept], bool)
         # every missing sample is filled, as the published code fills the whole take, and those
@@ -258,7 +258,7 @@ class TitsFill(FillMethod):
         if self.long_gaps_only:
             x, mask, asked = self._prefill_short(x, mask, asked, rate)
             if not asked.any():
-                return Filled(out)
+                return Filled(np.full_like(positions, np.nan))
         complete = np.isfinite(x).all(axis=(0, 2))
         com = x[:, complete].mean(axis=1) if complete.any() else np.zeros((n, 3))
         x -= com[:, None]
@@ -272,7 +272,9 @@ class TitsFill(FillMethod):
         orders = (recursion_orders(todo, presence[todo], mask, GAP_KINDS.long_frames(rate), self.orders, self.seed)
                   if self.recursive else [todo])
         shared = shared_prefix(orders)
-        state = _Recursion(data=x.copy(), filled=x.copy(), present=np.isfinite(x).all(axis=2), filtered={})
+        # x itself becomes the recursion's data (nothing reads it after): a take's copy less
+        state = _Recursion(data=x, filled=x.copy(), present=np.isfinite(x).all(axis=2), filtered={})
+        del x
         inputs = (mask, order_sd, window, rate, pca)
         self._recurse(state, orders[0][:shared], *inputs)  # the markers every order fills first
         fills = []  # each order's samples of ``mask`` (the rest is the same in every order)
@@ -282,15 +284,17 @@ class TitsFill(FillMethod):
             if len(orders) > 1:
                 fills.append(run.filled[mask])
         filled = state.filled
+        del state, run, inputs, pca  # the data, its filtered tracks and the PCA model's fill: no longer read
         if fills:
             filled[mask] = _median_of(fills)
         left = sum(not np.isfinite(filled[asked[:, k], k]).all() for k in todo)
         filled += com[:, None]
-        if self.filtering:
-            cols = np.array(todo)
-            smoothed = symmetric_filter(filled[:, cols].reshape(n, -1), window).reshape(n, cols.size, 3)
-            filled[:, cols] = smoothed
-        out[:, kept] = np.where(asked[..., None], filled, np.nan)
+        if self.filtering:  # marker by marker, in place (the filter reads each column alone)
+            for k in todo:
+                filled[:, k] = symmetric_filter(filled[:, k], window)
+        filled[~asked] = np.nan
+        out = np.full_like(positions, np.nan)
+        out[:, kept] = filled
         notes = (f"tits: {left} marker(s) not completely filled (no three references seen around and during a gap)",) if left else ()
         return Filled(out, notes=notes)
 
@@ -321,7 +325,7 @@ class TitsFill(FillMethod):
         short = mask & ~long
         if short.any() and (long & asked).any():
             spline = SplineFill()._fill(x, short, rate)
-            x = np.where((short[..., None] & np.isfinite(spline)), spline, x)
+            np.copyto(x, spline, where=short[..., None] & np.isfinite(spline))  # x is the fill's own copy
         return x, long, asked & long
 
     @staticmethod
