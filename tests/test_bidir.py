@@ -136,6 +136,18 @@ def test_the_network_follows_the_takes_rate(walk):
     np.testing.assert_allclose(fast[::4], slow, atol=1e-6)
 
 
+def test_the_estimate_at_the_takes_frames_is_the_same_in_batches_of_any_size(walk, monkeypatch):
+    """The network's estimate is taken back to the take's frames ``BATCH_BYTES`` of frames at a
+    time, for memory alone: a frame at a time gives the same numbers."""
+    import mocapfill.nn.bidir as bidir
+
+    model = _eval(tiny_model(walk.names))
+    x = apply_mask(walk.positions, case_mask(walk, "l30", 0)) * walk.scale_to_mm()
+    whole = reconstruct(model, x, walk.rate)
+    monkeypatch.setattr(bidir, "BATCH_BYTES", 1)
+    np.testing.assert_array_equal(reconstruct(model, x, walk.rate), whole)
+
+
 def test_the_fill_refuses_a_take_without_the_networks_markers(walk):
     from mocapfill.errors import MarkerSetMismatch
 

@@ -33,7 +33,7 @@ import numpy as np
 from ..corruption import apply_mask
 from ..fills import METHODS
 from ..fills.base import FillMethod, learn_distances
-from ..fills.results import FillResult
+from ..fills.results import FillResult, GapMeasures
 from ..fills.params import InstanceOf, Interval, Satisfies
 from ..fills.parallel import available_cores, one_thread, progress_disabled, run_all
 from ..fills.similar import CORPUS, corpus_note
@@ -63,9 +63,11 @@ def _member_fill(method: FillMethod, motion: Motion, only: np.ndarray | None, co
     are gathered there (``FillMethod.estimate_at``), not the whole filled take."""
     if copies is None:
         return method.estimate_at(motion, only, *samples)
+    if not copies:
+        return np.empty((0, 2))
     lengths = np.array([c.stop - c.start for c in copies])
     points = np.repeat([c.point for c in copies], lengths)
-    frames = np.concatenate([np.arange(c.start, c.stop) for c in copies]) if copies else np.zeros(0, int)
+    frames = np.concatenate([np.arange(c.start, c.stop) for c in copies])
     est, _ = method.estimate_at(motion, only, points, frames)
     error = (est - truth_mm[frames, points]) / 10.0
     scores = np.empty((len(copies), 2))
@@ -369,7 +371,7 @@ class AutoFill(FillMethod):
         return replace(result, members=replace(result.members, fill=self.identity()))
 
     def estimate_at(self, motion: Motion, only: np.ndarray | None, points: np.ndarray, frames: np.ndarray
-                    ) -> tuple[np.ndarray, dict]:
+                    ) -> tuple[np.ndarray, GapMeasures]:
         """As every method's (``FillMethod.estimate_at``): the blend's samples, in mm, from its
         filled take (the default fill is not one ``_fill``)."""
         result = self.transform(motion, only)

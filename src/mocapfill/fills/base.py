@@ -296,6 +296,9 @@ class FillMethod(ABC):
         mm, with the gaps' measures: what a caller that weighs several methods' estimates of the
         same gaps needs (the default fill's members), without the whole filled take, its copy in
         mm and the left gaps' records, which were most of a long take's memory in each worker.
+        The filled samples are ``_fill``'s mm values themselves: for a take in other units they
+        can differ from ``transform``'s, converted to the take's units and back, by round-off.
+        A subclass whose ``transform`` changes samples (the default fill) overrides this too.
 
         Examples
         --------
@@ -391,7 +394,8 @@ class FillMethod(ABC):
 class _TakeFill:
     """A method's fill of one take before it becomes a :class:`FillResult`: ``out`` the take's
     positions (its own array, or a copy with the held edges), ``values`` ``_fill``'s (frames,
-    len(columns), 3) mm estimates of the fillable ``columns`` (None where no gap was asked),
+    len(columns), 3) mm estimates of the fillable ``columns`` (None where no gap reached it: none
+    asked, or every one left or held),
     ``done`` the samples of the gaps filled whole, ``held`` those held at an edge, ``scale`` the
     take's mm per unit, ``left`` the gaps left as ((points, starts, stops), reasons) groups."""
 
@@ -401,7 +405,7 @@ class _TakeFill:
     done: np.ndarray
     held: np.ndarray
     scale: float
-    left: list
+    left: list[tuple[tuple[np.ndarray, np.ndarray, np.ndarray], Sequence[str]]]
     measures: GapMeasures
     notes: tuple[str, ...]
     shares: dict[str, float]

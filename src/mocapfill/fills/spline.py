@@ -84,7 +84,7 @@ class SplineFill(FillMethod):
         return out
 
     @staticmethod
-    def _fill_batch(positions: np.ndarray, out: np.ndarray, gaps: list, j: int) -> None:
+    def _fill_batch(positions: np.ndarray, out: np.ndarray, gaps: list[tuple[int, int, int, np.ndarray]], j: int) -> None:
         """The splines of ``gaps`` ((point, start, stop, knot frames), as many knots each, the
         gap after knot ``j``) into ``out``."""
         x = np.stack([g[3] for g in gaps]).astype(np.float64)

@@ -70,7 +70,13 @@ Departures, each for a reason:
   scoring 3.26, 2.16 and 2.07 cm against 3.28, 3.11 and 3.53 in one order. Where markers tie it
   costs an order's fill per order (below);
 * determinism: the code draws its training and density frames at random (``randperm``); here they
-  are evenly spaced (the same counts);
+  are evenly spaced (the same counts). Drawn at random instead (a script outside the package,
+  2026-12-25: ``_subsample``'s middle band and the density samples taken by a seeded
+  ``permutation``, three seeds of it, six orders), gapbench's l3 on the three long takes moved
+  by under 1 % on seeds 0-5 (means 0.868 / 0.735 / 0.423 cm against 0.868 / 0.741 / 0.426 evenly
+  spaced) and by at most 0.03 cm on any mask of seeds 11-13. So the draw does not explain the
+  two masks where this fill is behind the published code (85_12 seed 11, 4.12-4.15 against its
+  4.00; HDM bd seed 13, 0.761-0.765 against 0.721);
 * the code's ``filtering`` also smooths the input before the fill, but its next step overwrites
   the smoothed copy with the unsmoothed positions, so no input smoothing reaches any model; none
   is done here either;
@@ -287,6 +293,7 @@ class TitsFill(FillMethod):
         del state, run, inputs, pca  # the data, its filtered tracks and the PCA model's fill: no longer read
         if fills:
             filled[mask] = _median_of(fills)
+            del fills
         left = sum(not np.isfinite(filled[asked[:, k], k]).all() for k in todo)
         filled += com[:, None]
         if self.filtering:  # marker by marker, in place (the filter reads each column alone)
@@ -318,7 +325,8 @@ class TitsFill(FillMethod):
                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``long_gaps_only``: the take with its short gaps (``fills.kinds``) filled by the cubic
         spline where it can (those it cannot, at an end or without two samples each side, stay
-        missing), the long gaps as the recursion's gaps, and the long gaps asked for."""
+        missing), the long gaps as the recursion's gaps, and the long gaps asked for. ``x`` is
+        the fill's own copy and is changed in place (a take's copy less at once)."""
         points, starts, stops = gap_arrays(mask)
         is_long = stops - starts >= GAP_KINDS.long_frames(rate)
         long = runs_mask(mask.shape, points[is_long], starts[is_long], stops[is_long])

@@ -41,6 +41,7 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from ..fills.parallel import BATCH_BYTES
 from ..io.errors import MotionFileError
 from .arrays import BidirNetArrays
 from .modelfile import read_payload
@@ -325,9 +326,15 @@ def reconstruct(model: BidirModel, positions: np.ndarray, rate: float) -> np.nda
     low = resample(positions, rate, model.rate)  # all the network sees, at its rate
     turn = up_rotation(low, model.top, model.bottom)
     est = reconstruct_at_rate(model, low @ turn.T)
-    if len(est) > 1:
-        t = np.arange(positions.shape[0]) / rate * model.rate
-        est = CubicSpline(np.arange(len(est)), est, axis=0)(np.minimum(t, len(est) - 1))
-    else:
-        est = np.broadcast_to(est, positions.shape).copy()
-    return est @ turn
+    if len(est) <= 1:
+        return np.broadcast_to(est, positions.shape).copy() @ turn
+    # back at the take's frames and turned back, ``BATCH_BYTES`` of frames at a time: the spline's
+    # values and their turn were two more copies of the take at once (each frame's own numbers)
+    n = positions.shape[0]
+    t = np.minimum(np.arange(n) / rate * model.rate, len(est) - 1)
+    spline = CubicSpline(np.arange(len(est)), est, axis=0)
+    out = np.empty(positions.shape)
+    step = max(1, BATCH_BYTES // max(1, out[:1].nbytes))
+    for a in range(0, n, step):
+        out[a:a + step] = spline(t[a:a + step]) @ turn
+    return out

@@ -96,8 +96,11 @@ class BidirFill(FillMethod):
             from .bidir_training import fine_tune  # imported with the fill (above): torch, for this fill alone
 
             model = fine_tune(model, pos, rate, self.fine_tune_steps)
+        rec = reconstruct(model, pos, rate)
+        del pos  # the fill's output made after the network's, the markers' copy gone: fewer at once
         out = np.full(positions.shape, np.nan)
-        out[:, columns] = reconstruct(model, pos, rate)
+        out[:, columns] = rec
+        del rec
         out = join_gap_ends(out, positions, fill_mask, in_place=True)
         if short is not None:
             out[short] = np.nan
