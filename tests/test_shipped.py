@@ -8,6 +8,17 @@ from mocapfill.ensemble.config import CONFIG
 from mocapfill.ensemble.blend_model import FEATURES, shipped_blend
 from mocapfill.shipped import BLEND, shipped
 
+#: How far the same code's fingerprint features (log cm) may lie from the stored ones: they carry the round-off of the
+#: CPU they ran on (BLAS kernels, numpy's SIMD loops). Measured 2026-12-25 with code that met the card to 1e-4 on its
+#: machine (ea81007, CI passed): the card against an AMD EPYC (AVX-512, OpenBLAS's Haswell/Zen kernels) differs by
+#: up to 6.3e-4 (pca's disagreement on one gap; 1.9e-4 for every member's spread), which the earlier 1e-4 failed on.
+#: A changed member moves them by far more: pca's min_cum_sv 0.99 -> 0.985 moves 250 of pca's features past this, by
+#: up to 0.86, and 46-109 of every other member's. OpenBLAS's other kernels (OPENBLAS_CORETYPE=SkylakeX, Sandybridge)
+#: move pca's probe score of one kind of gap by 0.14-0.56, past any tolerance: pca's fill of a few ill-conditioned
+#: gaps moves by centimetres with the kernel (its known flaw, fills/pca.py's docstring): pca's to mend, not this
+#: test's to hide.
+CPU_ROUND_OFF = 2e-3
+
 
 def test_the_shipped_blend_was_fitted_on_the_first_stage_as_it_is():
     """The shipped blend's card holds the first stage's features on the shipped sample, as
@@ -26,7 +37,7 @@ def test_the_shipped_blend_was_fitted_on_the_first_stage_as_it_is():
         b = np.array(now[member], dtype=float)
         assert a.shape == b.shape == (a.shape[0], len(FEATURES))
         np.testing.assert_array_equal(np.isnan(a), np.isnan(b), err_msg=member)
-        np.testing.assert_allclose(a[np.isfinite(a)], b[np.isfinite(b)], atol=1e-4, err_msg=member)
+        np.testing.assert_allclose(a[np.isfinite(a)], b[np.isfinite(b)], atol=CPU_ROUND_OFF, err_msg=member)
 
 
 def test_the_shipped_blend_has_its_card():
@@ -60,7 +71,7 @@ def test_the_shipped_online_blend_was_fitted_on_the_stream_as_it_is():
     b = np.array(fingerprint(), dtype=float)
     assert a.shape == b.shape and len(a) == 100
     np.testing.assert_array_equal(np.isnan(a), np.isnan(b))
-    np.testing.assert_allclose(a[np.isfinite(a)], b[np.isfinite(b)], atol=1e-4)
+    np.testing.assert_allclose(a[np.isfinite(a)], b[np.isfinite(b)], atol=CPU_ROUND_OFF)
     card = shipped(ONLINE_BLEND).with_suffix(".md").read_text()
     assert model.card["commit"] in card and "leave-one-subject-out" in card.lower()
 
