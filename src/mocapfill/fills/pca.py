@@ -318,6 +318,9 @@ class PCAFill(FillMethod):
             var_zeroed, v_zeroed = gram_axes(gram)
             cap = np.array([moments[i][3] for i in idx])
             ks = np.minimum(np.maximum(_n_axes(var_full, self.min_cum_sv), _n_axes(var_zeroed, self.min_cum_sv)), cap)
+            sv = np.sqrt(var_zeroed)
+            rank = (sv > sv[:, :1] * sv.shape[1] * np.finfo(float).eps).sum(axis=1)
+            ks = np.minimum(ks, np.maximum(rank, 1))
             for j, i in enumerate(idx):
                 scale, mu, _, _ = moments[i]
                 k = int(ks[j])
