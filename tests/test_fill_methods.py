@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from mocapfill import read_motion
+from mocapfill import read_motion, sample_path
 from mocapfill.evaluation.cases import case_mask
 from mocapfill.corruption import apply_mask, long_gap, random_gaps
 from mocapfill.evaluation.runner import score_fill
@@ -269,6 +269,22 @@ def test_pca_predictability_is_how_well_the_donors_predict_the_marker(walk):
         assert measures[(p, 100)]["predictability_frames"] > 100
     short = walk.with_positions(apply_mask(walk.positions, long_gap(*walk.missing.shape, [p], 100, 30)))
     assert not PCAFill().fit_transform(short).measures  # short gaps are filled in the lab frame, unmeasured
+
+
+def test_pca_with_three_donors_fills_the_same_from_data_moved_by_round_off():
+    """Three donors less their centroid span six dimensions, the PCA with the marker nine: axes
+    kept past the rank of the PCA with the marker zeroed are any basis of its null space, and the
+    fill rested on round-off there (a 1e-9 mm change of the data moved it by up to 28 mm)."""
+    from mocapfill.fills.pca import PCAFill
+
+    take = read_motion(sample_path()).in_units("mm")
+    rng = np.random.default_rng(0)
+    for points, start in (([18, 28, 33, 39], 294), ([12, 15, 17, 24], 91), ([1, 28, 30, 36], 312)):
+        pos = take.select(points).positions.copy()
+        pos[start:start + 15, 0] = np.nan
+        fills = [PCAFill().fit_transform(take.select(points).with_positions(p)).motion.positions[start:start + 15, 0]
+                 for p in (pos, pos + rng.normal(0.0, 1e-9, pos.shape))]
+        assert np.abs(fills[0] - fills[1]).max() < 1e-4
 
 
 def test_pca_fills_a_long_gap_through_a_turn_in_the_donors_frame(walk):
