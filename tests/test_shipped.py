@@ -15,7 +15,7 @@ from mocapfill.shipped import BLEND, shipped
 #: A changed member moves them by far more: pca's min_cum_sv 0.99 -> 0.985 moves 250 of pca's features past this, by
 #: up to 0.86, and 46-109 of every other member's. OpenBLAS's other kernels (OPENBLAS_CORETYPE=SkylakeX, Sandybridge)
 #: move pca's probe score of one kind of gap by 0.14-0.56, past any tolerance: pca's fill of a few ill-conditioned
-#: gaps moves by centimetres with the kernel (its known flaw, fills/pca.py's docstring): pca's to mend, not this
+#: gaps moves by centimetres with the kernel (fills/pca.py's docstring, mended on this branch; the blend needs refitting): not this
 #: test's to hide.
 CPU_ROUND_OFF = 2e-3
 

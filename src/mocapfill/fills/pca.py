@@ -45,17 +45,14 @@ mask and score, per take T and seed S:
 gains (benchmarks/pca_align.py: l3 2.63 -> 1.59 cm, l30 9.27 -> 7.16) were measured before
 the normalisation and distal donors.
 
-A known flaw, not mended yet: the axes kept are counted on both PCAs, and can outnumber what the
-PCA with the marker zeroed spans (three donors less their centroid span six dimensions, the PCA
-with the marker nine): the axes beyond its rank are any basis of its null space, and the fill
-rests on round-off there. On the shipped sample's probe copies (the default fill's first stage,
-r10 and l3 gaps), 7 of 139 gap models do so, and their fills move by up to 7 cm with OpenBLAS's
-kernel (``OPENBLAS_CORETYPE``; 2.9-5.9 cm RMS error on either). Keeping no more axes than that
-rank gives 0.8-4.7 cm there, within 3.3 mm of each other on every kernel tried, and on classical_fills' random gaps
-(seeds 0-2, six takes) is as good or better in 17 of 18 take-and-case means (HDM bd r10 0.59 ->
-0.24 cm, 85_12 r30 2.07 -> 1.86; 02_01 r20 0.67 -> 0.76), l3 and l30 the same. It changes the
-default fill's first stage, whose blend must then be fitted again (``benchmarks.blend_cv
---write``), so it waits for that.
+The axes kept are counted on both PCAs, and never outnumber what the PCA with the marker zeroed
+spans (its numerical rank, numpy's ``matrix_rank`` rule): three donors less their centroid span six
+dimensions, the PCA with the marker nine, and axes past that rank would be any basis of a null
+space, the fill resting on round-off (a 1e-9 mm change of the data moved it by up to 28 mm;
+on the shipped sample's probe copies, 7 of 139 gap models, whose fills moved by up to 7 cm with
+OpenBLAS's kernel). classical_fills' random gaps (seeds 0-2, six takes) with the cap against
+without: as good or better in 17 of 18 take-and-case means (HDM bd r10 0.59 -> 0.24 cm, 85_12 r30
+2.07 -> 1.86; 02_01 r20 0.67 -> 0.76), l3 and l30 the same.
 
 Assumes the take's markers move in a few correlated patterns, so that a marker is a linear
 function of its neighbours; learns only from the take itself plus any takes given to
