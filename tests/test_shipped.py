@@ -14,9 +14,8 @@ from mocapfill.shipped import BLEND, shipped
 #: up to 6.3e-4 (pca's disagreement on one gap; 1.9e-4 for every member's spread), which the earlier 1e-4 failed on.
 #: A changed member moves them by far more: pca's min_cum_sv 0.99 -> 0.985 moves 250 of pca's features past this, by
 #: up to 0.86, and 46-109 of every other member's. OpenBLAS's other kernels (OPENBLAS_CORETYPE=SkylakeX, Sandybridge)
-#: move pca's probe score of one kind of gap by 0.14-0.56, past any tolerance: pca's fill of a few ill-conditioned
-#: gaps moves by centimetres with the kernel (fills/pca.py's docstring, mended on this branch; the blend needs refitting): not this
-#: test's to hide.
+#: moved pca's probe score of one kind of gap by 0.14-0.56 before pca kept no axes past the rank of its PCA with
+#: the marker zeroed (fills/pca.py's docstring).
 CPU_ROUND_OFF = 2e-3
 
 
