@@ -52,7 +52,10 @@ space, the fill resting on round-off (a 1e-9 mm change of the data moved it by u
 on the shipped sample's probe copies, 7 of 139 gap models, whose fills moved by up to 7 cm with
 OpenBLAS's kernel). classical_fills' random gaps (seeds 0-2, six takes) with the cap against
 without: as good or better in 17 of 18 take-and-case means (HDM bd r10 0.59 -> 0.24 cm, 85_12 r30
-2.07 -> 1.86; 02_01 r20 0.67 -> 0.76), l3 and l30 the same.
+2.07 -> 1.86; 02_01 r20 0.67 -> 0.76), l3 and l30 the same. Alone on the six subjects
+(benchmarks.blend_cv, whole takes, seeds 0-2): r20 1.298 -> 1.282, r30 3.434 -> 3.390, l30
+7.193 -> 7.208; on 85_02 (``scripts/results``, docs/results.md): 20 % missing 1.84 -> 1.71, one
+5 s gap on 30 markers 19.20 -> 22.10, on 3 markers 3.21 -> 3.41.
 
 Assumes the take's markers move in a few correlated patterns, so that a marker is a linear
 function of its neighbours; learns only from the take itself plus any takes given to
