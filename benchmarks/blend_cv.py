@@ -14,12 +14,13 @@ and scores that subject's evaluation cases: those figures are the cross-validate
 paper's network trained on subjects 85, 135 and HDM bd (its card): its error model never learns
 from their gaps. The gap network (``bidir``) trained on rendered CMU motion of none of the six
 subjects: its errors are learned from all. ``--write`` fits the shipped blend on all six
-subjects (on the members the default fill runs, ``shipped_subset``; on both lengths or the 12 s
-cuts only, whichever scored better on the whole takes, ``shipped_variant``) and writes
+subjects (on the members the default fill runs, ``shipped_subset``; on both lengths, each draw
+once or each take's lengths weighed alike, whichever scored better on the whole takes,
+``shipped_variant``) and writes
 ``src/mocapfill/data/models/blend.json``, its card ``blend.md`` and ``docs/default-fill-cv.md``.
 
-Blends compared (``--variants``): the fitted ridge model with every feature; fitted on the 12 s
-cuts only; fitted without the bursts pattern; on a second draw of the random patterns too;
+Blends compared (``--variants``): the fitted ridge model with every feature; the same with a
+take's whole draws weighed as its cut (``length_weight``); fitted on the 12 s cuts only; fitted without the bursts pattern; on a second draw of the random patterns too;
 without the probes' features; with them for the members that fill gap by gap only; without the
 disagreement features; without the members' own measures; without the gap network, the paper's
 network, or both; and a kind table (each member's mean log error per kind of gap in the training
@@ -145,9 +146,12 @@ SECOND_DRAWS = ("random10@1", "random60@1")
 #: The takes' two lengths: cut to their first 12 s (harness.takes) and whole (harness.whole_takes;
 #: a take of 12 s or less is both).
 LENGTHS = ("12 s", "whole")
+#: The variant fitted on both lengths with a take's whole draws weighed as its cut (``length_weight``).
+LENGTHS_ALIKE = "fitted, lengths weighed alike"
 #: name -> (features left out, training patterns left out, SUBSETS name, lengths trained on)
 VARIANTS = {
     "fitted": ((), SECOND_DRAWS, "all", LENGTHS),
+    LENGTHS_ALIKE: ((), SECOND_DRAWS, "all", LENGTHS),
     "trained on 12 s cuts": ((), SECOND_DRAWS, "all", ("12 s",)),
     "without bursts": ((), ("bursts",) + SECOND_DRAWS, "all", LENGTHS),
     "two draws of random gaps": ((), (), "all", LENGTHS),
@@ -199,6 +203,16 @@ def in_length(draw: Draw, lengths) -> bool:
     return draw.length == "both" or draw.length in lengths
 
 
+def length_weight(draw: Draw, variant: str) -> float:
+    """How much a training draw counts in ``variant``'s fit (``fit_blend``'s weights): 1, but in
+    LENGTHS_ALIKE a whole take longer than the cut counts WINDOW_S over its length, so that each
+    take weighs as much whole as cut (whole, the three long takes, 24-43 s, hold 2-3.6 times their
+    cuts' gaps and would outweigh the short takes' subjects)."""
+    if variant != LENGTHS_ALIKE or draw.length != "whole":
+        return 1.0
+    return min(1.0, WINDOW_S * draw.take.motion.rate / draw.take.motion.n_frames)
+
+
 def row_key(draw: Draw, length: str) -> tuple[str, str, str, int]:
     return (length, draw.take.name, draw.label, draw.seed)
 
@@ -231,7 +245,7 @@ def main() -> int:
         for subject in subjects:
             picked = [d for d in train if d.take.subject != subject and d.label not in patterns and in_length(d, lengths)]
             model = fit_blend([drop(d.data[subset], names) for d in picked], [d.take.subject for d in picked],
-                              excluded=excluded_of(picked))
+                              excluded=excluded_of(picked), weights=[length_weight(d, variant) for d in picked])
             models[(variant, subject)] = model
             for e in evals:
                 if e.take.subject != subject:
@@ -279,7 +293,8 @@ def main() -> int:
         subset, lengths = VARIANTS[chosen][2], VARIANTS[chosen][3]
         keep = [d for d in train if d.label in TRAINING_PATTERNS and in_length(d, lengths)]
         model = fit_blend([d.data[subset] for d in keep], [d.take.subject for d in keep], excluded=excluded_of(keep),
-                          card=card(subjects, results, baselines, key, chosen))
+                          card=card(subjects, results, baselines, key, chosen),
+                          weights=[length_weight(d, chosen) for d in keep])
         model.save(shipped(BLEND))
         (shipped(BLEND).with_suffix(".md")).write_text(model_card(model, tables))
         (DOCS / "default-fill-cv.md").write_text(doc(tables, chosen))
@@ -290,8 +305,12 @@ def main() -> int:
 
 
 #: The blends the shipped one is chosen from, by their cross-validated figures on the whole takes
-#: (``shipped_variant``): fitted on the takes at both lengths, or on their 12 s cuts only.
-SHIPPED_CANDIDATES = ("fitted", "trained on 12 s cuts")
+#: (``shipped_variant``): both fitted on the takes at both lengths (issue #42: the blend is fitted on
+#: takes of several lengths, not only 12 s), each draw counting once or each take's two lengths
+#: weighed alike. ``trained on 12 s cuts`` stays beside them in the tables, not a candidate: on
+#: 2026-12-25 it was chosen over ``fitted`` (whole takes pooled: rec 3.10 against 3.29 cm, l3 0.80
+#: against 0.82, l30 4.41 against 4.39), and left HDM dg's l30 at 1.11 times its best member.
+SHIPPED_CANDIDATES = ("fitted", LENGTHS_ALIKE)
 
 
 def shipped_variant(results: dict) -> str:
@@ -419,6 +438,7 @@ def card(subjects, results, baselines, key, variant) -> dict:
            "code_key": key, "subjects": subjects, "members_left_out": list(SUBSETS[VARIANTS[variant][2]]),
            "variant": variant, "variant_chosen_from": [v for v in SHIPPED_CANDIDATES if v in results],
            "trained_on_lengths": list(VARIANTS[variant][3]),
+           "lengths_weighed_alike": variant == LENGTHS_ALIKE,
            "takes": [f"{t.subject}: {t.name} ({t.motion.n_frames} frames at {t.motion.rate:g} Hz; "
                      f"also its first {WINDOW_S:g} s)" if t.motion.n_frames > WINDOW_S * t.motion.rate
                      else f"{t.subject}: {t.name} ({t.motion.n_frames} frames at {t.motion.rate:g} Hz)"

@@ -182,6 +182,23 @@ def test_a_member_that_errs_more_loses_weight_and_the_blend_beats_each_member():
     assert high - low > 1.0
 
 
+def test_a_dataset_of_weight_two_counts_as_two_copies_of_it():
+    """fit_blend's weights multiply a dataset's gaps in every sum of the fit: a weight of 2 is the
+    dataset given twice (same group), and a weight changes the fit."""
+    rng = np.random.default_rng(3)
+    data = [_synthetic(rng, 200, {"good": 0.0, "poor": 1.0}, {"good": 0.2, "poor": 0.2 + 0.4 * i}) for i in range(4)]
+    twice = fit_blend(data + [data[0]], [0, 1, 2, 3, 0])
+    weighted = fit_blend(data, [0, 1, 2, 3], weights=[2.0, 1.0, 1.0, 1.0])
+    plain = fit_blend(data, [0, 1, 2, 3])
+    assert weighted.sharpness == twice.sharpness
+    for m in ("good", "poor"):
+        np.testing.assert_allclose(weighted.coefficients[m], twice.coefficients[m], rtol=1e-6, atol=1e-8)
+        assert weighted.variance[m] == pytest.approx(twice.variance[m], rel=1e-9)
+    assert not np.allclose(plain.variance["poor"], weighted.variance["poor"], rtol=1e-6)
+    with pytest.raises(ValueError, match="weights"):
+        fit_blend(data, [0, 1, 2, 3], weights=[1.0, 1.0, 1.0])
+
+
 def test_a_member_whose_errors_scatter_more_is_trusted_less_for_the_same_median():
     """Two members as good in the median, one of them now and then far off: the squared error a
     blend pays is the mean, so the scattered one gets less weight (its residual variance)."""

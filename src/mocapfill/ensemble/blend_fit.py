@@ -138,7 +138,8 @@ def gap_weight(samples: np.ndarray) -> np.ndarray:
     return np.sqrt(np.asarray(samples, np.float64))
 
 
-def _rows(data: Sequence[TrainingGaps], members: tuple[str, ...], excluded: Mapping[str, set[int]]):
+def _rows(data: Sequence[TrainingGaps], members: tuple[str, ...], excluded: Mapping[str, set[int]],
+          weights: np.ndarray):
     xs, ys, ws, ms, gs = [], [], [], [], []
     for gi, d in enumerate(data):
         y = d.log_rmse
@@ -149,7 +150,7 @@ def _rows(data: Sequence[TrainingGaps], members: tuple[str, ...], excluded: Mapp
             ok = d.available[k]
             xs.append(design(d.features[k][ok]))
             ys.append(y[k][ok])
-            ws.append(gap_weight(d.lengths[ok]))
+            ws.append(weights[gi] * gap_weight(d.lengths[ok]))
             ms.append(np.full(int(ok.sum()), mi))
             gs.append(np.full(int(ok.sum()), gi))
     return (np.concatenate(xs), np.concatenate(ys), np.concatenate(ws), np.concatenate(ms), np.concatenate(gs))
@@ -160,10 +161,11 @@ STRENGTHS = (0.01, 0.1, 1.0, 10.0)
 SHARPNESSES = (0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0)
 
 
-def blended_sse(data: Sequence[TrainingGaps], predicted: Sequence[Mapping[str, np.ndarray]], sharpness: float
-                ) -> tuple[float, int]:
+def blended_sse(data: Sequence[TrainingGaps], predicted: Sequence[Mapping[str, np.ndarray]], sharpness: float,
+                weights: Sequence[float] | None = None) -> tuple[float, float]:
     """(Σ squared error cm², coordinates) of the blend by ``predicted`` log σ (per dataset, member ->
-    (gaps,); ``BlendModel.expected_log_rms``) at ``sharpness``, over the gaps some member filled.
+    (gaps,); ``BlendModel.expected_log_rms``) at ``sharpness``, over the gaps some member filled;
+    each dataset's sums times its ``weights`` entry where given (``fit_blend``'s).
 
     Examples
     --------
@@ -172,18 +174,18 @@ def blended_sse(data: Sequence[TrainingGaps], predicted: Sequence[Mapping[str, n
     >>> d = TrainingGaps(("a", "b"), np.zeros((2, 1, 10)), np.ones((2, 1), bool), gram, np.array([4]))
     >>> sse, n = blended_sse([d], [{"a": np.array([0.0]), "b": np.array([np.log(2.0)])}], 1.0)
     >>> round(sse, 6), n                                   # weights 0.8, 0.2: 0.64·12 + 0.04·48
-    (9.6, 12)
+    (9.6, 12.0)
     """
     sse, n = 0.0, 0
-    for d, pred in zip(data, predicted):
+    for d, pred, weight in zip(data, predicted, [1.0] * len(data) if weights is None else map(float, weights)):
         mu = np.full((len(d.members), len(d.lengths)), np.inf)
         for k, m in enumerate(d.members):
             if m in pred:
                 mu[k] = np.where(d.available[k], pred[m], np.inf)
         w = blend_weights(mu, sharpness)
         ok = w.sum(axis=0) > 0
-        sse += float(np.einsum("mg,gmn,ng->", w[:, ok], d.gram[ok], w[:, ok]))
-        n += int(3 * d.lengths[ok].sum())
+        sse += weight * float(np.einsum("mg,gmn,ng->", w[:, ok], d.gram[ok], w[:, ok]))
+        n += weight * int(3 * d.lengths[ok].sum())
     return sse, n
 
 
@@ -196,11 +198,15 @@ def _predict_all(coef: np.ndarray, members: tuple[str, ...], d: TrainingGaps) ->
 
 
 def fit_blend(data: Sequence[TrainingGaps], groups: Sequence[int], members: Sequence[str] | None = None,
-              excluded: Mapping[str, set[int]] | None = None, card: Mapping | None = None) -> BlendModel:
+              excluded: Mapping[str, set[int]] | None = None, card: Mapping | None = None,
+              weights: Sequence[float] | None = None) -> BlendModel:
     """Fit the blend on ``data`` (one TrainingGaps per corrupted take), choosing the ridge strength
     and then the sharpness by leave-one-group-out cross-validation over ``groups`` (one label per
     dataset: its subject or take). ``excluded[member]``: datasets whose gaps that member's error
-    model must not learn from (the network's own training takes).
+    model must not learn from (the network's own training takes). ``weights``: how much each
+    dataset counts (default 1 each), multiplying its gaps' weight in every sum of the fit (the
+    regression, the strength's and the sharpness's cross-validated errors, the residual
+    variance): a long take cut to a short one and also used whole can then count as one take.
 
     Examples
     --------
@@ -223,10 +229,13 @@ def fit_blend(data: Sequence[TrainingGaps], groups: Sequence[int], members: Sequ
     members = tuple(members or sorted({m for d in data for m in d.members}))
     excluded = {m: set(v) for m, v in (excluded or {}).items()}
     groups = np.asarray(groups)
+    weights = np.ones(len(data)) if weights is None else np.asarray(weights, np.float64)
+    if weights.shape != (len(data),) or not (np.isfinite(weights).all() and (weights > 0).all()):
+        raise ValueError(f"weights: one positive number per dataset ({len(data)}), got {weights.shape}")
     labels = sorted(set(groups.tolist()))
     if not any(d.available.any() for d in data):
         raise ValueError("no member filled a simulated gap whole: nothing to fit the blend on")
-    x, y, w, mem, gi = _rows(data, members, excluded)
+    x, y, w, mem, gi = _rows(data, members, excluded, weights)
     row_group = groups[gi]
     scores = {}
     oof: dict[float, list[dict[str, np.ndarray]]] = {}
@@ -247,15 +256,15 @@ def fit_blend(data: Sequence[TrainingGaps], groups: Sequence[int], members: Sequ
                     j = d.members.index(m)
                     ok = d.available[j]
                     if k not in excluded.get(m, set()):
-                        err += float((gap_weight(d.lengths[ok]) * (mu[ok] - lr[j][ok]) ** 2).sum())
+                        err += weights[k] * float((gap_weight(d.lengths[ok]) * (mu[ok] - lr[j][ok]) ** 2).sum())
         scores[strength] = err
         oof[strength] = preds
     strength = min(STRENGTHS, key=lambda s: scores[s]) if len(labels) > 1 else 1.0
     coef = _ridge(x, y, w, mem, len(members), strength)
     predicted = oof[strength] if len(labels) > 1 else [_predict_all(coef, members, d) for d in data]
-    variance = _residual_variance(data, predicted, members, excluded)
+    variance = _residual_variance(data, predicted, members, excluded, weights)
     predicted = [{m: mu + variance[m] for m, mu in pred.items()} for pred in predicted]
-    sharp_scores = {s: blended_sse(data, predicted, s) for s in SHARPNESSES}
+    sharp_scores = {s: blended_sse(data, predicted, s, weights) for s in SHARPNESSES}
     sharpness = min(SHARPNESSES, key=lambda s: sharp_scores[s][0])
     card = dict(card or {})
     card.update({"ridge_strength": strength, "sharpness_chosen_from": list(SHARPNESSES),
@@ -267,7 +276,8 @@ def fit_blend(data: Sequence[TrainingGaps], groups: Sequence[int], members: Sequ
 
 
 def _residual_variance(data: Sequence[TrainingGaps], predicted: Sequence[Mapping[str, np.ndarray]],
-                       members: tuple[str, ...], excluded: Mapping[str, set[int]]) -> dict[str, float]:
+                       members: tuple[str, ...], excluded: Mapping[str, set[int]], weights: np.ndarray
+                       ) -> dict[str, float]:
     """Per member, the variance of its log RMSE about the predictions (out of fold where there
     are groups), per sample (each gap weighted by its samples): the squared error a blend pays
     is summed over samples. (Weighted as the regression is, by :func:`gap_weight`, it took r30
@@ -280,6 +290,6 @@ def _residual_variance(data: Sequence[TrainingGaps], predicted: Sequence[Mapping
                 continue
             j = d.members.index(m)
             ok = d.available[j]
-            sums[m][0] += float((d.lengths[ok] * (mu[ok] - lr[j][ok]) ** 2).sum())
-            sums[m][1] += float(d.lengths[ok].sum())
+            sums[m][0] += weights[k] * float((d.lengths[ok] * (mu[ok] - lr[j][ok]) ** 2).sum())
+            sums[m][1] += weights[k] * float(d.lengths[ok].sum())
     return {m: s / n if n > 0 else 0.0 for m, (s, n) in sums.items()}
