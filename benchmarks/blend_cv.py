@@ -20,8 +20,9 @@ once or each take's lengths weighed alike, whichever scored better on the whole 
 ``src/mocapfill/data/models/blend.json``, its card ``blend.md`` and ``docs/default-fill-cv.md``.
 
 Blends compared (``--variants``): the fitted ridge model with every feature; the same with a
-take's whole draws weighed as its cut (``length_weight``); fitted on the 12 s cuts only; fitted without the bursts pattern; on a second draw of the random patterns too;
-without the probes' features; with them for the members that fill gap by gap only; without the
+take's whole draws weighed as its cut (``length_weight``); fitted on the 12 s cuts only; fitted
+without the bursts pattern; on a second draw of the random patterns too; without the probes'
+features; with them for the members that fill gap by gap only; without the
 disagreement features; without the members' own measures; without the gap network, the paper's
 network, or both; and a kind table (each member's mean log error per kind of gap in the training
 gaps, the hand-set fill's kind of model, with no evidence from the take). Beside them: the best

@@ -9,14 +9,13 @@ from mocapfill.ensemble.blend_model import FEATURES, shipped_blend
 from mocapfill.shipped import BLEND, shipped
 
 #: How far the same code's fingerprint features (log cm) may lie from the stored ones: they carry the round-off of the
-#: CPU they ran on (BLAS kernels, numpy's SIMD loops). Measured 2026-12-25 with code that met the card to 1e-4 on its
-#: machine (ea81007, CI passed): the card against an AMD EPYC (AVX-512, OpenBLAS's Haswell/Zen kernels) differs by
-#: up to 6.3e-4 (pca's disagreement on one gap; 1.9e-4 for every member's spread), which the earlier 1e-4 failed on.
-#: A changed member moves them by far more: pca's min_cum_sv 0.99 -> 0.985 moves 250 of pca's features past this, by
-#: up to 0.86, and 46-109 of every other member's. OpenBLAS's other kernels (OPENBLAS_CORETYPE=SkylakeX, Sandybridge)
-#: moved pca's probe score of one kind of gap by 0.14-0.56 before pca kept no axes past the rank of its PCA with
-#: the marker zeroed (fills/pca.py's docstring).
-CPU_ROUND_OFF = 2e-3
+#: CPU they ran on (BLAS kernels, numpy's SIMD loops). Measured 2026-12-25 on the card's own machine (an AMD EPYC,
+#: AVX-512, OpenBLAS's default kernel there): 0 with the default kernel and Haswell's, 0.0113 with OPENBLAS_CORETYPE=
+#: SkylakeX or Sandybridge (43 of pca's disagreement and probe-score features, one of rigid's past 2e-3); before
+#: pca kept no axes past the rank of its PCA with the marker zeroed (fills/pca.py's docstring) those kernels moved
+#: pca's probe score of one kind of gap by 0.14-0.56. A changed member still moves far more than this: pca's
+#: min_cum_sv 0.99 -> 0.985 moves 158 of pca's features past it, by up to 0.86, and 13-56 of every other member's.
+CPU_ROUND_OFF = 0.02
 
 
 def test_the_shipped_blend_was_fitted_on_the_first_stage_as_it_is():

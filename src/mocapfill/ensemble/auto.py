@@ -67,7 +67,7 @@ def _member_fill(method: FillMethod, motion: Motion, only: np.ndarray | None, co
         return np.empty((0, 2))
     lengths = np.array([c.stop - c.start for c in copies])
     points = np.repeat([c.point for c in copies], lengths)
-    frames = np.concatenate([np.arange(c.start, c.stop) for c in copies])
+    frames = np.repeat([c.start for c in copies], lengths) + run_positions(lengths)
     est, _ = method.estimate_at(motion, only, points, frames)
     error = (est - truth_mm[frames, points]) / 10.0
     scores = np.empty((len(copies), 2))

@@ -9,12 +9,15 @@ from __future__ import annotations
 import numpy as np
 
 from ..corruption import apply_mask
+from ..ensemble.auto import AutoFill
+from ..ensemble.online_fit import online_samples
+from ..io import read_motion
+from ..samples import sample_path
+from .cases import case_mask
 
 
 def _fixed_gaps(take):
     """The shipped sample with the fingerprints' fixed gaps (r10 and l3, seed 0) removed."""
-    from .cases import case_mask
-
     mask = case_mask(take, "r10", 0) | case_mask(take, "l3", 0)
     return mask, take.with_positions(apply_mask(take.positions, mask))
 
@@ -36,9 +39,6 @@ def blend_fingerprint() -> dict[str, list]:
     >>> "spline" in features, len(features["spline"][0]) == len(FEATURES)
     (True, True)
     """
-    from .. import read_motion, sample_path
-    from ..ensemble.auto import AutoFill
-
     _, gappy = _fixed_gaps(read_motion(sample_path()))
     estimates = AutoFill(jobs=1).estimate(gappy)
     return {m: [_rounded(row) for row in f] for m, f in estimates.features.items()}
@@ -57,9 +57,6 @@ def online_blend_fingerprint() -> list:
     >>> len(rows), len(rows[0]) == len(FEATURES)
     (100, True)
     """
-    from .. import read_motion, sample_path
-    from ..ensemble.online_fit import online_samples
-
     take = read_motion(sample_path())
     mask, _ = _fixed_gaps(take)
     return [_rounded(row) for row in online_samples(take, mask).features[:100]]
