@@ -206,9 +206,13 @@ def in_length(draw: Draw, lengths) -> bool:
 
 def length_weight(draw: Draw, variant: str) -> float:
     """How much a training draw counts in ``variant``'s fit (``fit_blend``'s weights): 1, but in
-    LENGTHS_ALIKE a whole take longer than the cut counts WINDOW_S over its length, so that each
-    take weighs as much whole as cut (whole, the three long takes, 24-43 s, hold 2-3.6 times their
-    cuts' gaps and would outweigh the short takes' subjects)."""
+    LENGTHS_ALIKE a whole take longer than the cut counts WINDOW_S over its length, every pattern
+    alike. For the random and bursts patterns, whose gaps grow with the take, its whole draws then
+    weigh as its cut's (the three long takes, 24-43 s, hold 2-3.6 times their cuts' random gaps);
+    the long patterns cut one gap whatever the length, so a whole take's long gaps count 0.28-0.5
+    of its cut's. A long take still counts about twice a short one (its cut at 1, its whole draws
+    at about 1 more); a short take is one draw. What was cross-validated, not a derived ideal:
+    weighing each pattern by its gaps' samples instead is one more variant to try."""
     if variant != LENGTHS_ALIKE or draw.length != "whole":
         return 1.0
     return min(1.0, WINDOW_S * draw.take.motion.rate / draw.take.motion.n_frames)

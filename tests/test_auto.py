@@ -190,7 +190,8 @@ def test_a_dataset_of_weight_two_counts_as_two_copies_of_it():
     twice = fit_blend(data + [data[0]], [0, 1, 2, 3, 0])
     weighted = fit_blend(data, [0, 1, 2, 3], weights=[2.0, 1.0, 1.0, 1.0])
     plain = fit_blend(data, [0, 1, 2, 3])
-    assert weighted.sharpness == twice.sharpness
+    assert weighted.sharpness == twice.sharpness and weighted.card["ridge_strength"] == twice.card["ridge_strength"]
+    assert weighted.card["cv_rmse_cm_by_sharpness"] == twice.card["cv_rmse_cm_by_sharpness"]  # blended_sse weighs too
     for m in ("good", "poor"):
         np.testing.assert_allclose(weighted.coefficients[m], twice.coefficients[m], rtol=1e-6, atol=1e-8)
         assert weighted.variance[m] == pytest.approx(twice.variance[m], rel=1e-9)

@@ -274,7 +274,8 @@ def test_pca_predictability_is_how_well_the_donors_predict_the_marker(walk):
 def test_pca_with_three_donors_fills_the_same_from_data_moved_by_round_off():
     """Three donors less their centroid span six dimensions, the PCA with the marker nine: axes
     kept past the rank of the PCA with the marker zeroed are any basis of its null space, and the
-    fill rested on round-off there (a 1e-9 mm change of the data moved it by up to 28 mm)."""
+    fill rested on round-off there: 1e-5 mm of noise on the data (above the 1e-6 mm that pca rounds
+    its input to) moved it by up to 28 mm; with the rank kept, by 7.5e-5 mm."""
     from mocapfill.fills.pca import PCAFill
 
     take = read_motion(sample_path()).in_units("mm")
@@ -283,8 +284,8 @@ def test_pca_with_three_donors_fills_the_same_from_data_moved_by_round_off():
         pos = take.select(points).positions.copy()
         pos[start:start + 15, 0] = np.nan
         fills = [PCAFill().fit_transform(take.select(points).with_positions(p)).motion.positions[start:start + 15, 0]
-                 for p in (pos, pos + rng.normal(0.0, 1e-9, pos.shape))]
-        assert np.abs(fills[0] - fills[1]).max() < 1e-4
+                 for p in (pos, pos + rng.normal(0.0, 1e-5, pos.shape))]
+        assert np.abs(fills[0] - fills[1]).max() < 1e-3
 
 
 def test_pca_fills_a_long_gap_through_a_turn_in_the_donors_frame(walk):

@@ -16,6 +16,9 @@ from mocapfill.shipped import BLEND, shipped
 #: pca's probe score of one kind of gap by 0.14-0.56. A changed member still moves far more than this: pca's
 #: min_cum_sv 0.99 -> 0.985 moves 158 of pca's features past it, by up to 0.86, and 13-56 of every other member's.
 CPU_ROUND_OFF = 0.02
+#: The same for the online blend's stream (causal fills, no pca): measured 2026-12-25 on the card's machine, 0 with the
+#: default kernel, 3e-6 with SkylakeX, 9e-6 with Sandybridge.
+ONLINE_ROUND_OFF = 1e-4
 
 
 def test_the_shipped_blend_was_fitted_on_the_first_stage_as_it_is():
@@ -69,7 +72,7 @@ def test_the_shipped_online_blend_was_fitted_on_the_stream_as_it_is():
     b = np.array(fingerprint(), dtype=float)
     assert a.shape == b.shape and len(a) == 100
     np.testing.assert_array_equal(np.isnan(a), np.isnan(b))
-    np.testing.assert_allclose(a[np.isfinite(a)], b[np.isfinite(b)], atol=CPU_ROUND_OFF)
+    np.testing.assert_allclose(a[np.isfinite(a)], b[np.isfinite(b)], atol=ONLINE_ROUND_OFF)
     card = shipped(ONLINE_BLEND).with_suffix(".md").read_text()
     assert model.card["commit"] in card and "leave-one-subject-out" in card.lower()
 

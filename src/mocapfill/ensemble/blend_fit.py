@@ -206,7 +206,8 @@ def fit_blend(data: Sequence[TrainingGaps], groups: Sequence[int], members: Sequ
     model must not learn from (the network's own training takes). ``weights``: how much each
     dataset counts (default 1 each), multiplying its gaps' weight in every sum of the fit (the
     regression, the strength's and the sharpness's cross-validated errors, the residual
-    variance): a long take cut to a short one and also used whole can then count as one take.
+    variance): a weight of 2 is the dataset given twice, so that, for example, a long take's draws
+    at its own length can be made to weigh as its short cut's.
 
     Examples
     --------
@@ -231,7 +232,8 @@ def fit_blend(data: Sequence[TrainingGaps], groups: Sequence[int], members: Sequ
     groups = np.asarray(groups)
     weights = np.ones(len(data)) if weights is None else np.asarray(weights, np.float64)
     if weights.shape != (len(data),) or not (np.isfinite(weights).all() and (weights > 0).all()):
-        raise ValueError(f"weights: one positive number per dataset ({len(data)}), got {weights.shape}")
+        raise ValueError(f"weights: one positive finite number per dataset ({len(data)} of them), "
+                         f"got {weights.size}" + ("" if weights.shape != (len(data),) else f", min {weights.min():g}"))
     labels = sorted(set(groups.tolist()))
     if not any(d.available.any() for d in data):
         raise ValueError("no member filled a simulated gap whole: nothing to fit the blend on")

@@ -46,7 +46,10 @@ gains (benchmarks/pca_align.py: l3 2.63 -> 1.59 cm, l30 9.27 -> 7.16) were measu
 the normalisation and distal donors.
 
 The axes kept are counted on both PCAs, and never outnumber what the PCA with the marker zeroed
-spans (its numerical rank, numpy's ``matrix_rank`` rule): three donors less their centroid span six
+spans (its numerical rank: the eigenvalues of its Gram matrix above the largest times its size
+times eps, numpy's ``matrix_rank(..., hermitian=True)`` rule; read on the singular values, their
+square roots, the rule would keep null directions whose eigenvalue's round-off came out
+positive, about 1e-8 of the largest singular value): three donors less their centroid span six
 dimensions, the PCA with the marker nine, and axes past that rank would be any basis of a null
 space, the fill resting on round-off (a 1e-9 mm change of the data moved it by up to 28 mm;
 on the shipped sample's probe copies, 7 of 139 gap models, whose fills moved by up to 7 cm with
@@ -318,8 +321,8 @@ class PCAFill(FillMethod):
             var_zeroed, v_zeroed = gram_axes(gram)
             cap = np.array([moments[i][3] for i in idx])
             ks = np.minimum(np.maximum(_n_axes(var_full, self.min_cum_sv), _n_axes(var_zeroed, self.min_cum_sv)), cap)
-            sv = np.sqrt(var_zeroed)
-            rank = (sv > sv[:, :1] * sv.shape[1] * np.finfo(float).eps).sum(axis=1)
+            # the rank on the eigenvalues themselves: their round-off is about eps times the largest
+            rank = (var_zeroed > var_zeroed[:, :1] * var_zeroed.shape[1] * np.finfo(float).eps).sum(axis=1)
             ks = np.minimum(ks, np.maximum(rank, 1))
             for j, i in enumerate(idx):
                 scale, mu, _, _ = moments[i]
