@@ -211,8 +211,11 @@ def length_weight(draw: Draw, variant: str) -> float:
     weigh as its cut's (the three long takes, 24-43 s, hold 2-3.6 times their cuts' random gaps);
     the long patterns cut one gap whatever the length, so a whole take's long gaps count 0.28-0.5
     of its cut's. A long take still counts about twice a short one (its cut at 1, its whole draws
-    at about 1 more); a short take is one draw. What was cross-validated, not a derived ideal:
-    weighing each pattern by its gaps' samples instead is one more variant to try."""
+    at about 1 more); a short take is one draw. What was cross-validated, not a derived ideal.
+    Tried beside it on 2026-12-25 and not kept: each whole draw weighed by its cut's gap samples
+    over its own, pattern by pattern (the long patterns' whole draws then at 1), pooled whole
+    takes r20 0.501, r30 0.865, l3 0.806, l30 4.351, rec 3.334, against this one's 0.501, 0.865,
+    0.805, 4.372, 3.263 (worse by ``shipped_variant``'s rule)."""
     if variant != LENGTHS_ALIKE or draw.length != "whole":
         return 1.0
     return min(1.0, WINDOW_S * draw.take.motion.rate / draw.take.motion.n_frames)
